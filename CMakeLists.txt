@@ -1,0 +1,58 @@
+# Bailando serving stack: music-driven 3D dance generation (CVPR 2022) in C++/LibTorch, served over gRPC.
+cmake_minimum_required(VERSION 3.25)
+project(bailando VERSION 0.1.0 LANGUAGES CXX C)
+
+option(BAILANDO_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(BAILANDO_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
+option(BAILANDO_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+set(BAILANDO_SANITIZE "" CACHE STRING "Sanitizers to enable, e.g. address,undefined")
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+# Fixtures produced by the original implementations (read-only, beside the project).
+set(BAILANDO_FIXTURES_DIR "${CMAKE_SOURCE_DIR}/../shared/fixtures" CACHE PATH "Reference fixtures")
+# Debian's python3-torch lives under the system interpreter, not the python3 on PATH.
+set(BAILANDO_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python with torch + numpy for tooling")
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
+include(BailandoHelpers)
+
+find_package(Threads REQUIRED)
+find_package(absl CONFIG REQUIRED)
+find_package(Torch REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile)
+pkg_check_modules(SAMPLERATE REQUIRED IMPORTED_TARGET samplerate)
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+
+if(BAILANDO_SANITIZE)
+  add_compile_options(-fsanitize=${BAILANDO_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${BAILANDO_SANITIZE})
+endif()
+
+# Layers point downwards only: core (no gRPC) -> service -> client; tools use core.
+add_subdirectory(core)
+add_subdirectory(proto)
+add_subdirectory(service)
+add_subdirectory(client)
+add_subdirectory(tools)
+
+if(BAILANDO_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(BAILANDO_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

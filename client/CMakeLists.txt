@@ -1,0 +1,1 @@
+# client/: (filled by the service issue)

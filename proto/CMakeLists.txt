@@ -1,0 +1,1 @@
+# proto/: (filled by the service issue)

@@ -1,0 +1,1 @@
+# service/: (filled by the service issue)

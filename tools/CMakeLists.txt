@@ -1,0 +1,2 @@
+# tools/: the `bailando` command-line tool (offline generation, features, training, corpus).
+add_subdirectory(bailando)
