@@ -1,0 +1,64 @@
+// The music front end's facade: any audio file (path or bytes) -> Bailando's 438-d features.
+// Plain types only; service/ and tools/ include this header, never the DSP internals.
+// Spec: ../shared/docs/music-features.md (essentia MonoLoader + librosa 0.8.1, Bailando's extractor).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/types/span.h"
+
+namespace bailando {
+
+inline constexpr int kFeatureDim = 438;  // mfcc 20 | delta 20 | chroma 12 | onset 1 | beat 1 | tempogram 384
+
+// The two profiles Bailando's preprocessing used (spec sections 1-12 and 14).
+enum class FeatureProfile {
+  k7_5Fps,  // sr 3840 Hz, hop 512: the GPT's conditioning
+  k60Fps,   // sr 30720 Hz, hop 512: the beat column read by the actor-critic reward and the BAS
+};
+double ProfileSampleRate(FeatureProfile profile);  // 3840 or 30720
+double ProfileFps(FeatureProfile profile);         // 7.5 or 60
+
+struct AudioLimits {
+  double max_duration_seconds = 600.0;  // longer input is rejected, not truncated
+  int64_t max_input_bytes = 256 << 20;
+};
+
+// Decoded audio: mono float32 in [-1, 1] (stereo (L+R)/2; more channels averaged), at its own rate.
+struct DecodedAudio {
+  std::vector<float> samples;
+  double sample_rate = 0;
+  int channels = 0;  // channels in the source, before the downmix
+};
+
+// libsndfile decode from a file or from memory (WAV PCM/float, FLAC, OGG/Vorbis, Opus, MP3).
+absl::StatusOr<DecodedAudio> DecodeAudioFile(const std::string& path, const AudioLimits& limits = {});
+absl::StatusOr<DecodedAudio> DecodeAudioBytes(absl::Span<const uint8_t> bytes, const AudioLimits& limits = {});
+
+// Resamples exactly as essentia's MonoLoader does (libsamplerate SRC_SINC_MEDIUM_QUALITY, float32
+// ratio, 4096-sample chunks, its missing flush). Equal rates copy the signal.
+absl::StatusOr<std::vector<float>> ResampleLikeEssentia(absl::Span<const float> samples, double input_rate,
+                                                        double output_rate);
+
+struct MusicFeatures {
+  FeatureProfile profile = FeatureProfile::k7_5Fps;
+  int64_t num_frames = 0;        // T = 1 + floor(N / 512)
+  std::vector<double> features;  // (T, 438) row-major, float64 as Bailando stores them
+  std::vector<int64_t> beat_frames;  // frames where column 53 is 1
+  double bpm = 0;                // 0 when librosa found no onsets
+  double tuning = 0;             // estimated tuning, in fractions of a 36-per-octave bin
+};
+
+// The DSP on a mono signal already at ProfileSampleRate(profile).
+absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal, FeatureProfile profile);
+
+// Decode + resample + DSP, the whole front end.
+absl::StatusOr<MusicFeatures> ExtractFeaturesFromFile(const std::string& path, FeatureProfile profile,
+                                                      const AudioLimits& limits = {});
+absl::StatusOr<MusicFeatures> ExtractFeaturesFromBytes(absl::Span<const uint8_t> bytes, FeatureProfile profile,
+                                                       const AudioLimits& limits = {});
+
+}  // namespace bailando
