@@ -1,0 +1,197 @@
+// SMPL skeleton tables and forward kinematics. Offsets are round figures for an adult of ~1.70 m
+// (pelvis ~0.91 m above the floor when standing), chosen to match SMPL's proportions.
+#include "core/corpus/skeleton.h"
+
+#include <algorithm>
+#include <limits>
+
+namespace bailando::corpus {
+namespace {
+
+// Left-side and mid-line offsets in metres; right-side joints mirror their left twin (x negated).
+constexpr double kRestOffsets[kNumJoints][3] = {
+    {0, 0, 0},                  // pelvis (root)
+    {0.070, -0.090, -0.005},    // left_hip
+    {-0.070, -0.090, -0.005},   // right_hip
+    {0.0, 0.115, -0.025},       // spine1
+    {0.035, -0.360, 0.0},       // left_knee: thigh 0.362
+    {-0.035, -0.360, 0.0},      // right_knee
+    {0.0, 0.135, 0.025},        // spine2
+    {-0.012, -0.385, -0.035},   // left_ankle: shin 0.387
+    {0.012, -0.385, -0.035},    // right_ankle
+    {0.0, 0.055, 0.003},        // spine3
+    {0.040, -0.062, 0.120},     // left_foot (ball of the foot)
+    {-0.040, -0.062, 0.120},    // right_foot
+    {0.0, 0.215, -0.030},       // neck
+    {0.072, 0.115, -0.020},     // left_collar
+    {-0.072, 0.115, -0.020},    // right_collar
+    {0.0, 0.090, 0.050},        // head
+    {0.120, 0.045, -0.010},     // left_shoulder
+    {-0.120, 0.045, -0.010},    // right_shoulder
+    {0.255, -0.015, -0.020},    // left_elbow: upper arm 0.256
+    {-0.255, -0.015, -0.020},   // right_elbow
+    {0.260, 0.010, -0.005},     // left_wrist: forearm 0.260
+    {-0.260, 0.010, -0.005},    // right_wrist
+    {0.085, -0.010, -0.012},    // left_hand
+    {-0.085, -0.010, -0.012},   // right_hand
+};
+
+// The foot joint sits 2 cm above the sole; the ankle is higher by the foot bone's drop (6.2 cm).
+constexpr double kFootJointSoleHeight = 0.020;
+
+constexpr double kUnlimited = 1e9;
+
+struct LimitDegrees {
+  double min[3];
+  double max[3];
+};
+
+// Left-side and mid-line limits in degrees (x, y, z of EulerToMatrix). Signs: hip x < 0 swings the
+// leg forward, knee x > 0 bends it, spine x > 0 leans forward, shoulder z > 0 raises the left arm,
+// left elbow y < 0 bends the forearm forward. Right-side limits mirror these (y and z negated).
+constexpr LimitDegrees kLimitDegrees[kNumJoints] = {
+    {{-45, -kUnlimited, -30}, {45, kUnlimited, 30}},  // pelvis: pitch and roll only
+    {{-110, -40, -25}, {35, 40, 50}},                 // left_hip
+    {{}, {}},                                         // right_hip (mirrored)
+    {{-25, -35, -25}, {40, 35, 25}},                  // spine1
+    {{0, -5, -5}, {150, 5, 5}},                       // left_knee
+    {{}, {}},                                         // right_knee
+    {{-25, -35, -25}, {40, 35, 25}},                  // spine2
+    {{-30, -20, -20}, {50, 20, 20}},                  // left_ankle
+    {{}, {}},                                         // right_ankle
+    {{-25, -35, -25}, {40, 35, 25}},                  // spine3
+    {{-30, -5, -5}, {30, 5, 5}},                      // left_foot
+    {{}, {}},                                         // right_foot
+    {{-40, -60, -35}, {50, 60, 35}},                  // neck
+    {{-15, -20, -15}, {15, 20, 30}},                  // left_collar
+    {{}, {}},                                         // right_collar
+    {{-30, -30, -30}, {30, 30, 30}},                  // head
+    {{-170, -90, -95}, {60, 90, 120}},                // left_shoulder
+    {{}, {}},                                         // right_shoulder
+    {{-5, -150, -5}, {5, 0, 5}},                      // left_elbow
+    {{}, {}},                                         // right_elbow
+    {{-60, -30, -60}, {60, 30, 60}},                  // left_wrist
+    {{}, {}},                                         // right_wrist
+    {{-20, -20, -20}, {20, 20, 20}},                  // left_hand
+    {{}, {}},                                         // right_hand
+};
+
+std::array<JointLimit, kNumJoints> BuildLimits() {
+  std::array<JointLimit, kNumJoints> limits;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const bool right = JointSide(j) < 0;
+    const LimitDegrees& d = kLimitDegrees[right ? MirrorJoint(j) : j];
+    Vec3 lo{d.min[0], d.min[1], d.min[2]};
+    Vec3 hi{d.max[0], d.max[1], d.max[2]};
+    if (right) {  // mirror: (x, y, z) -> (x, -y, -z), so the bounds of y and z swap and negate
+      lo = {d.min[0], -d.max[1], -d.max[2]};
+      hi = {d.max[0], -d.min[1], -d.min[2]};
+    }
+    auto rad = [](double deg) { return std::abs(deg) >= kUnlimited ? deg : DegToRad(deg); };
+    limits[j] = JointLimit{{rad(lo.x), rad(lo.y), rad(lo.z)}, {rad(hi.x), rad(hi.y), rad(hi.z)}};
+  }
+  return limits;
+}
+
+}  // namespace
+
+const std::array<const char*, kNumJoints>& JointNames() {
+  static const std::array<const char*, kNumJoints> names = {
+      "pelvis",         "left_hip",       "right_hip",     "spine1",      "left_knee",   "right_knee",
+      "spine2",         "left_ankle",     "right_ankle",   "spine3",      "left_foot",   "right_foot",
+      "neck",           "left_collar",    "right_collar",  "head",        "left_shoulder", "right_shoulder",
+      "left_elbow",     "right_elbow",    "left_wrist",    "right_wrist", "left_hand",   "right_hand",
+  };
+  return names;
+}
+
+const std::array<int, kNumJoints>& JointParents() {
+  static const std::array<int, kNumJoints> parents = {-1, 0, 0,  0,  1,  2,  3,  4,  5,  6,  7,  8,
+                                                      9,  9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21};
+  return parents;
+}
+
+std::vector<std::pair<int, int>> Bones() {
+  std::vector<std::pair<int, int>> bones;
+  for (int j = 1; j < kNumJoints; ++j) bones.emplace_back(JointParents()[j], j);
+  return bones;
+}
+
+int JointSide(int joint) {
+  const std::string name = JointNames()[joint];
+  if (name.rfind("left_", 0) == 0) return 1;
+  if (name.rfind("right_", 0) == 0) return -1;
+  return 0;
+}
+
+int MirrorJoint(int joint) {
+  // SMPL numbers every left joint directly before its right twin.
+  switch (JointSide(joint)) {
+    case 1: return joint + 1;
+    case -1: return joint - 1;
+    default: return joint;
+  }
+}
+
+Vec3 RestOffset(int joint) {
+  const double* o = kRestOffsets[joint];
+  return {o[0], o[1], o[2]};
+}
+
+double BoneLength(int joint) { return RestOffset(joint).Norm(); }
+
+double SoleHeight(int joint) {
+  switch (joint) {
+    case kLeftFoot:
+    case kRightFoot:
+      return kFootJointSoleHeight;
+    case kLeftAnkle:
+    case kRightAnkle:
+      return kFootJointSoleHeight - RestOffset(kLeftFoot).y;
+    default:
+      return 0;
+  }
+}
+
+const JointLimit& JointLimits(int joint) {
+  static const std::array<JointLimit, kNumJoints> limits = BuildLimits();
+  return limits[joint];
+}
+
+SkeletonPose ClampToLimits(const SkeletonPose& pose) {
+  SkeletonPose clamped = pose;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const JointLimit& l = JointLimits(j);
+    Vec3& e = clamped.euler[j];
+    e.x = std::clamp(e.x, l.min.x, l.max.x);
+    e.y = std::clamp(e.y, l.min.y, l.max.y);
+    e.z = std::clamp(e.z, l.min.z, l.max.z);
+  }
+  return clamped;
+}
+
+bool WithinLimits(const SkeletonPose& pose, double tolerance_radians) {
+  for (int j = 0; j < kNumJoints; ++j) {
+    const JointLimit& l = JointLimits(j);
+    const Vec3& e = pose.euler[j];
+    if (e.x < l.min.x - tolerance_radians || e.x > l.max.x + tolerance_radians) return false;
+    if (e.y < l.min.y - tolerance_radians || e.y > l.max.y + tolerance_radians) return false;
+    if (e.z < l.min.z - tolerance_radians || e.z > l.max.z + tolerance_radians) return false;
+  }
+  return true;
+}
+
+std::array<Vec3, kNumJoints> ForwardKinematics(const SkeletonPose& pose) {
+  std::array<Vec3, kNumJoints> position;
+  std::array<Mat3, kNumJoints> world_rotation;
+  position[0] = pose.root_position;
+  world_rotation[0] = EulerToMatrix(pose.euler[0]);
+  for (int j = 1; j < kNumJoints; ++j) {
+    const int parent = JointParents()[j];
+    position[j] = position[parent] + world_rotation[parent] * RestOffset(j);
+    world_rotation[j] = world_rotation[parent] * EulerToMatrix(pose.euler[j]);
+  }
+  return position;
+}
+
+}  // namespace bailando::corpus
