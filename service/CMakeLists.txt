@@ -1,1 +1,47 @@
-# service/: (filled by the service issue)
+# service/: the gRPC serving layer. bailando_service holds the reactors, batching scheduler,
+# admission, metrics and server assembly and includes only the facade headers (no LibTorch, no
+# DSP); bailando_service_facade binds the real model and audio front end; bailando-server is the
+# binary.
+find_package(Threads REQUIRED)
+
+add_library(bailando_service
+  admission.cc
+  dance_service.cc
+  generate_reactor.cc
+  logging.cc
+  metrics.cc
+  metrics_http.cc
+  scheduler.cc
+  server.cc
+  server_config.cc
+  service_context.cc
+  service_metrics.cc
+  session.cc
+  status_util.cc
+  stream_messages.cc
+  stream_options.cc
+  work_queue.cc
+)
+bailando_target_defaults(bailando_service)
+target_link_libraries(bailando_service
+  PUBLIC bailando_proto gRPC::grpc++ gRPC::grpc++_reflection
+         absl::status absl::statusor absl::strings absl::str_format absl::time absl::span
+         Threads::Threads)
+
+add_library(bailando_server_flags server_flags.cc)
+bailando_target_defaults(bailando_server_flags)
+target_link_libraries(bailando_server_flags PUBLIC bailando_service absl::flags absl::flags_parse)
+
+# The real model and front end; they exist once core/model and core/audio are built.
+if(TARGET bailando_model AND TARGET bailando_audio)
+  add_library(bailando_service_facade facade_backend.cc)
+  bailando_target_defaults(bailando_service_facade)
+  target_link_libraries(bailando_service_facade PUBLIC bailando_service bailando_model bailando_audio)
+
+  add_executable(bailando-server main.cc)
+  bailando_target_defaults(bailando-server)
+  target_link_libraries(bailando-server PRIVATE bailando_service_facade bailando_server_flags
+                        absl::flags absl::flags_parse absl::flags_usage)
+else()
+  message(STATUS "service: bailando_model / bailando_audio not built yet; skipping bailando-server")
+endif()

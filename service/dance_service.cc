@@ -1,0 +1,138 @@
+// bailando.v1.DanceService: RPC entry points.
+#include "service/dance_service.h"
+
+#include <chrono>
+
+#include "absl/strings/str_cat.h"
+#include "service/generate_reactor.h"
+#include "service/status_util.h"
+#include "service/stream_messages.h"
+
+namespace bailando::service {
+
+const char* ServerVersion() { return "bailando-server 0.1.0 (bailando.v1)"; }
+
+grpc::ServerBidiReactor<v1::GenerateRequest, v1::GenerateResponse>* DanceServiceImpl::Generate(
+    grpc::CallbackServerContext* context) {
+  return new GenerateReactor(context_, context);
+}
+
+grpc::ServerWriteReactor<v1::GenerateResponse>* DanceServiceImpl::GenerateFromAudio(
+    grpc::CallbackServerContext* context, const v1::GenerateFromAudioRequest* request) {
+  return new GenerateFromAudioReactor(context_, context, request);
+}
+
+grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(grpc::CallbackServerContext* context,
+                                                            const v1::ExtractFeaturesRequest* request,
+                                                            v1::ExtractFeaturesResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  const ServerConfig& config = context_->config();
+  const auto reject = [&](const absl::Status& status) {
+    reactor->Finish(ToGrpcStatus(status));
+    return reactor;
+  };
+  if (context_->admission().draining()) {
+    context_->metrics().rejections.WithLabel("draining").Increment();
+    return reject(absl::UnavailableError("server is shutting down; retry on another replica"));
+  }
+  if (request->audio().empty()) {
+    context_->metrics().rejections.WithLabel("invalid_argument").Increment();
+    return reject(absl::InvalidArgumentError("ExtractFeatures: the request has no audio data"));
+  }
+  if (static_cast<int64_t>(request->audio().size()) > config.max_audio_bytes) {
+    context_->metrics().rejections.WithLabel("invalid_argument").Increment();
+    return reject(absl::InvalidArgumentError(
+        absl::StrCat("ExtractFeatures: ", request->audio().size(), " bytes of audio exceed the ",
+                     config.max_audio_bytes, "-byte limit (max_audio_bytes)")));
+  }
+  FeatureProfile profile = FeatureProfile::k7_5Fps;
+  switch (request->profile()) {
+    case v1::FEATURE_PROFILE_UNSPECIFIED:
+    case v1::FEATURE_PROFILE_7_5_FPS:
+      break;
+    case v1::FEATURE_PROFILE_60_FPS:
+      profile = FeatureProfile::k60Fps;
+      break;
+    default:
+      context_->metrics().rejections.WithLabel("invalid_argument").Increment();
+      return reject(absl::InvalidArgumentError(
+          absl::StrCat("ExtractFeatures: profile = ", request->profile(), " is not a FeatureProfile")));
+  }
+  // The request, response and context live until Finish, which only the job calls.
+  const auto job = [this, context, request, response, reactor, profile] {
+    if (context->IsCancelled()) {
+      reactor->Finish(ToGrpcStatus(absl::CancelledError("cancelled before extraction started")));
+      return;
+    }
+    const std::string& audio = request->audio();
+    absl::StatusOr<MusicFeatures> features = context_->backend().extract_features(
+        absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(audio.data()), audio.size()), profile,
+        context_->audio_limits());
+    if (!features.ok()) {
+      reactor->Finish(ToGrpcStatus(absl::Status(
+          features.status().code(), absl::StrCat("ExtractFeatures: ", features.status().message()))));
+      return;
+    }
+    // Not ProfileFps(): the service links no DSP code.
+    const double fps = profile == FeatureProfile::k60Fps ? kDanceFps : kMusicFps;
+    response->set_fps(fps);
+    response->set_num_frames(features->num_frames);
+    response->set_feature_dim(kFeatureDim);
+    response->mutable_features()->Add(features->features.begin(), features->features.end());
+    for (int64_t frame : features->beat_frames) {
+      response->add_beat_frames(frame);
+      response->add_beat_times_seconds(static_cast<double>(frame) / fps);
+    }
+    response->set_bpm(features->bpm);
+    response->set_tuning(features->tuning);
+    reactor->Finish(grpc::Status::OK);
+  };
+  const size_t max_pending = static_cast<size_t>(config.max_queued_streams + config.featurize_threads);
+  if (!context_->featurizers().TrySubmit(job, max_pending)) {
+    context_->metrics().rejections.WithLabel("queue_full").Increment();
+    return reject(absl::ResourceExhaustedError(
+        absl::StrCat("ExtractFeatures: ", max_pending, " extractions are already waiting")));
+  }
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* DanceServiceImpl::GetModelInfo(grpc::CallbackServerContext* context,
+                                                         const v1::GetModelInfoRequest* /*request*/,
+                                                         v1::GetModelInfoResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  std::shared_ptr<const DanceModel> model = context_->model();
+  if (model == nullptr) {
+    reactor->Finish(ToGrpcStatus(absl::FailedPreconditionError(
+        "the model is still loading; wait until the health service reports SERVING")));
+    return reactor;
+  }
+  const ModelInfo& info = model->info();
+  response->set_name(info.name);
+  response->set_config_json(info.config_json);
+  response->set_codebook_size_up(info.codebook_size_up);
+  response->set_codebook_size_down(info.codebook_size_down);
+  response->set_block_size(info.block_size);
+  response->set_frames_per_code(info.frames_per_code);
+  response->set_default_start_code_up(info.default_start_up);
+  response->set_default_start_code_down(info.default_start_down);
+  response->set_num_parameters(info.num_parameters);
+  response->set_has_critic(info.has_critic);
+  response->set_decode_context_codes(model->decode_context_codes());
+  response->set_server_version(ServerVersion());
+  response->set_feature_dim(kMusicFeatureDim);
+  response->set_music_fps(kMusicFps);
+  response->set_fps(kDanceFps);
+  for (const char* name : kSmplJointNames) response->add_joint_names(name);
+  const ServerConfig& config = context_->config();
+  v1::ServerLimits* limits = response->mutable_limits();
+  limits->set_max_message_bytes(config.max_message_bytes);
+  limits->set_max_audio_bytes(config.max_audio_bytes);
+  limits->set_max_audio_seconds(config.max_audio_seconds);
+  limits->set_max_music_frames(config.max_music_frames);
+  limits->set_max_active_streams(config.max_active_streams);
+  limits->set_max_queued_streams(config.max_queued_streams);
+  reactor->Finish(grpc::Status::OK);
+  return reactor;
+}
+
+}  // namespace bailando::service

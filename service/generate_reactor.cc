@@ -1,0 +1,270 @@
+// Generation reactors: input handling and the one-write-at-a-time output pump.
+#include "service/generate_reactor.h"
+
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "service/status_util.h"
+#include "service/stream_options.h"
+
+namespace bailando::service {
+
+// ---- SessionWriterReactor -------------------------------------------------------------------
+
+template <class Base>
+void SessionWriterReactor<Base>::AttachSession(std::shared_ptr<StreamSession> session) {
+  bool too_late = false;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    too_late = finished_ || cancelled_;
+    if (!too_late) {
+      session_ = session;
+      PumpLocked();
+    }
+  }
+  if (too_late) {
+    session->DetachSink();
+    session->Fail(absl::CancelledError("the RPC ended while the stream was starting"));
+    service_->Notify(session->id());
+  }
+}
+
+template <class Base>
+std::shared_ptr<StreamSession> SessionWriterReactor<Base>::session() {
+  std::lock_guard<std::mutex> lock(mu_);
+  return session_;
+}
+
+template <class Base>
+void SessionWriterReactor<Base>::FinishWithError(const absl::Status& status) {
+  std::shared_ptr<StreamSession> session;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    session = session_;
+    if (session == nullptr) {
+      if (!error_without_session_) error_without_session_ = status;
+      PumpLocked();
+      return;
+    }
+  }
+  session->Fail(status);
+  service_->Notify(session->id());  // frees its slot
+  OnOutputReady();
+}
+
+template <class Base>
+void SessionWriterReactor<Base>::PumpLocked() {
+  if (finished_ || write_in_flight_) return;
+  if (session_ == nullptr) {
+    if (error_without_session_) {
+      finished_ = true;
+      Base::Finish(ToGrpcStatus(*error_without_session_));
+    } else if (cancelled_) {
+      finished_ = true;
+      Base::Finish(ToGrpcStatus(absl::CancelledError("cancelled by the client")));
+    }
+    return;
+  }
+  absl::Status final_status;
+  bool resume = false;
+  switch (session_->TakeOutput(&write_buffer_, &final_status, &resume)) {
+    case StreamSession::Output::kMessage:
+      write_in_flight_ = true;
+      Base::StartWrite(&write_buffer_);
+      break;
+    case StreamSession::Output::kFinish:
+      finished_ = true;
+      Base::Finish(ToGrpcStatus(final_status));
+      break;
+    case StreamSession::Output::kNone:
+      break;
+  }
+  if (resume) service_->Notify(session_->id());  // a paused stream has room again
+}
+
+template <class Base>
+void SessionWriterReactor<Base>::OnOutputReady() {
+  std::lock_guard<std::mutex> lock(mu_);
+  PumpLocked();
+}
+
+template <class Base>
+void SessionWriterReactor<Base>::OnWriteDone(bool ok) {
+  std::lock_guard<std::mutex> lock(mu_);
+  write_in_flight_ = false;
+  if (!ok && session_ != nullptr && !session_->ended()) {
+    // The client is gone (the write side broke): stop generating for it.
+    service_->metrics().cancellations.Increment();
+    session_->Fail(absl::CancelledError("the client disconnected"));
+    service_->Notify(session_->id());
+  }
+  PumpLocked();
+}
+
+template <class Base>
+void SessionWriterReactor<Base>::OnCancel() {
+  std::lock_guard<std::mutex> lock(mu_);
+  cancelled_ = true;
+  if (session_ != nullptr && !session_->ended()) {
+    // gRPC cancels the call when its deadline passes, too; count only real cancellations.
+    if (absl::Now() >= session_->deadline()) {
+      session_->Fail(absl::DeadlineExceededError("the client's deadline passed"));
+    } else {
+      service_->metrics().cancellations.Increment();
+      session_->Fail(absl::CancelledError("cancelled by the client"));
+    }
+    service_->Notify(session_->id());  // leaves the batch (or the queue) at the next step
+  }
+  PumpLocked();
+}
+
+template <class Base>
+void SessionWriterReactor<Base>::OnDone() {
+  std::shared_ptr<StreamSession> session;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    session = std::move(session_);
+  }
+  if (session != nullptr) {
+    session->DetachSink();
+    session->Fail(absl::CancelledError("the RPC ended"));  // no-op if it ended already
+    service_->Notify(session->id());
+  }
+  delete this;
+}
+
+template class SessionWriterReactor<grpc::ServerBidiReactor<v1::GenerateRequest, v1::GenerateResponse>>;
+template class SessionWriterReactor<grpc::ServerWriteReactor<v1::GenerateResponse>>;
+
+// ---- GenerateReactor ------------------------------------------------------------------------
+
+GenerateReactor::GenerateReactor(ServiceContext* service, grpc::CallbackServerContext* context)
+    : SessionWriterReactor(service), context_(context) {
+  StartRead(&request_);
+}
+
+void GenerateReactor::OnReadDone(bool ok) {
+  if (!ok) {  // the client half-closed (or the call broke; then OnCancel also runs)
+    HandleEndOfInput();
+    return;
+  }
+  ++messages_;
+  absl::Status handled = HandleMessage();
+  if (!handled.ok()) {
+    FinishWithError(handled);  // no further reads: the stream is over
+    return;
+  }
+  StartRead(&request_);
+}
+
+absl::Status GenerateReactor::HandleMessage() {
+  const ServerConfig& config = service_->config();
+  const size_t bytes = request_.ByteSizeLong();
+  if (static_cast<int64_t>(bytes) > config.max_message_bytes) {
+    return absl::InvalidArgumentError(absl::StrCat("message ", messages_, " is ", bytes,
+                                                   " bytes; the limit is ", config.max_message_bytes,
+                                                   " (max_message_bytes): send smaller chunks"));
+  }
+  std::shared_ptr<StreamSession> stream = session();
+  switch (request_.payload_case()) {
+    case v1::GenerateRequest::kOptions: {
+      if (stream != nullptr || messages_ > 1) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "message ", messages_, " carries options again; they come once, in the first message"));
+      }
+      const absl::Time deadline = absl::FromChrono(context_->deadline());
+      absl::StatusOr<std::shared_ptr<StreamSession>> started =
+          service_->StartStream(request_.options(), /*audio_rpc=*/false, deadline, this);
+      if (!started.ok()) return started.status();
+      AttachSession(*started);
+      return absl::OkStatus();
+    }
+    case v1::GenerateRequest::kAudio: {
+      if (stream == nullptr) {
+        return absl::InvalidArgumentError("the first message must carry the options (got audio)");
+      }
+      if (stream->options().input != v1::INPUT_KIND_AUDIO) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "message ", messages_, " is audio, but options.input is INPUT_KIND_FEATURES"));
+      }
+      const std::string& data = request_.audio().data();
+      if (static_cast<int64_t>(audio_.size() + data.size()) > config.max_audio_bytes) {
+        return absl::InvalidArgumentError(absl::StrCat("the audio input exceeds ", config.max_audio_bytes,
+                                                       " bytes (max_audio_bytes)"));
+      }
+      audio_.append(data);
+      return absl::OkStatus();
+    }
+    case v1::GenerateRequest::kFeatures: {
+      if (stream == nullptr) {
+        return absl::InvalidArgumentError("the first message must carry the options (got features)");
+      }
+      if (stream->options().input != v1::INPUT_KIND_FEATURES) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "message ", messages_, " is feature frames, but options.input is INPUT_KIND_AUDIO"));
+      }
+      const auto& values = request_.features().values();
+      absl::Span<const float> frames(values.data(), static_cast<size_t>(values.size()));
+      absl::Status valid = ValidateFeatureFrames(frames, messages_, frames_received_);
+      if (valid.ok()) valid = stream->AppendFeatures(frames);
+      if (!valid.ok()) return valid;
+      frames_received_ += static_cast<int64_t>(frames.size() / kMusicFeatureDim);
+      service_->Notify(stream->id());
+      return absl::OkStatus();
+    }
+    case v1::GenerateRequest::PAYLOAD_NOT_SET:
+      break;
+  }
+  return absl::InvalidArgumentError(absl::StrCat("message ", messages_, " has no payload"));
+}
+
+void GenerateReactor::HandleEndOfInput() {
+  std::shared_ptr<StreamSession> stream = session();
+  if (stream == nullptr) {
+    FinishWithError(absl::InvalidArgumentError("the stream ended before its options message"));
+    return;
+  }
+  if (stream->options().input == v1::INPUT_KIND_AUDIO) {
+    if (audio_.empty()) {
+      FinishWithError(absl::InvalidArgumentError("the stream ended without any audio data"));
+      return;
+    }
+    service_->SubmitAudio(stream, std::move(audio_));
+    audio_.clear();
+    return;
+  }
+  stream->EndOfInput();
+  service_->Notify(stream->id());
+}
+
+// ---- GenerateFromAudioReactor ---------------------------------------------------------------
+
+GenerateFromAudioReactor::GenerateFromAudioReactor(ServiceContext* service,
+                                                   grpc::CallbackServerContext* context,
+                                                   const v1::GenerateFromAudioRequest* request)
+    : SessionWriterReactor(service) {
+  const ServerConfig& config = service->config();
+  if (request->audio().empty()) {
+    FinishWithError(absl::InvalidArgumentError("GenerateFromAudio: the request has no audio data"));
+    return;
+  }
+  if (static_cast<int64_t>(request->audio().size()) > config.max_audio_bytes) {
+    FinishWithError(absl::InvalidArgumentError(
+        absl::StrCat("GenerateFromAudio: ", request->audio().size(), " bytes of audio exceed the ",
+                     config.max_audio_bytes, "-byte limit (max_audio_bytes)")));
+    return;
+  }
+  absl::StatusOr<std::shared_ptr<StreamSession>> started = service->StartStream(
+      request->options(), /*audio_rpc=*/true, absl::FromChrono(context->deadline()), this);
+  if (!started.ok()) {
+    FinishWithError(started.status());
+    return;
+  }
+  std::shared_ptr<StreamSession> stream = *started;
+  AttachSession(stream);
+  // A copy: the featurizer may still run after this RPC (and its request) is gone.
+  service->SubmitAudio(stream, request->audio());
+}
+
+}  // namespace bailando::service

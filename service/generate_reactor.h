@@ -1,0 +1,82 @@
+// gRPC callback reactors of the generation RPCs. They never block: input is appended to the
+// stream's session (or handed to the featurizer pool), output is written one message at a time
+// as workers produce it, and the RPC is finished with the session's final status.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include <grpcpp/grpcpp.h>
+
+#include "absl/status/status.h"
+#include "bailando/v1/dance.grpc.pb.h"
+#include "service/service_context.h"
+#include "service/session.h"
+
+namespace bailando::service {
+
+// The output half shared by both RPCs. `Base` is grpc::ServerBidiReactor<Req, GenerateResponse>
+// or grpc::ServerWriteReactor<GenerateResponse>. Lock order: session sink lock -> mu_ ->
+// (session, scheduler) locks.
+template <class Base>
+class SessionWriterReactor : public Base, public OutputSink {
+ public:
+  void OnOutputReady() override;
+  void OnWriteDone(bool ok) override;
+  void OnCancel() override;
+  void OnDone() override;
+
+ protected:
+  explicit SessionWriterReactor(ServiceContext* service) : service_(service) {}
+  ~SessionWriterReactor() override = default;
+
+  // Adopts the stream's session (unless the RPC already ended, in which case it is failed).
+  void AttachSession(std::shared_ptr<StreamSession> session);
+  // Ends the RPC with `status`: through the session if there is one, else directly.
+  void FinishWithError(const absl::Status& status);
+  std::shared_ptr<StreamSession> session();
+
+  ServiceContext* const service_;
+
+ private:
+  void PumpLocked();  // requires mu_
+
+  std::mutex mu_;
+  std::shared_ptr<StreamSession> session_;
+  std::optional<absl::Status> error_without_session_;
+  v1::GenerateResponse write_buffer_;  // the one outstanding write
+  bool write_in_flight_ = false;
+  bool finished_ = false;
+  bool cancelled_ = false;
+};
+
+// Generate: options, then audio chunks or feature frames, then half-close.
+class GenerateReactor final
+    : public SessionWriterReactor<grpc::ServerBidiReactor<v1::GenerateRequest, v1::GenerateResponse>> {
+ public:
+  GenerateReactor(ServiceContext* service, grpc::CallbackServerContext* context);
+  void OnReadDone(bool ok) override;
+
+ private:
+  absl::Status HandleMessage();
+  void HandleEndOfInput();
+
+  grpc::CallbackServerContext* const context_;
+  v1::GenerateRequest request_;
+  int64_t messages_ = 0;
+  int64_t frames_received_ = 0;
+  std::string audio_;  // audio input collects the whole file (features are global)
+};
+
+// GenerateFromAudio: one request with the whole file.
+class GenerateFromAudioReactor final
+    : public SessionWriterReactor<grpc::ServerWriteReactor<v1::GenerateResponse>> {
+ public:
+  GenerateFromAudioReactor(ServiceContext* service, grpc::CallbackServerContext* context,
+                           const v1::GenerateFromAudioRequest* request);
+};
+
+}  // namespace bailando::service

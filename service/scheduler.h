@@ -1,0 +1,85 @@
+// The batching worker pool (continuous batching): `model_threads` workers each take up to
+// `max_batch` streams that have a step ready (oldest first, one step per stream), run one
+// batched DanceModel::Step without holding any lock, decode the new codes into each stream's
+// outbox, and put the streams back at the end of the queue. Streams join and leave between steps.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <unordered_map>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/time/time.h"
+#include "core/generation/dance_model.h"
+#include "service/admission.h"
+#include "service/service_metrics.h"
+#include "service/session.h"
+
+namespace bailando::service {
+
+struct SchedulerConfig {
+  int max_batch = 8;
+  // A step with fewer than max_batch ready streams waits this long (from when its oldest stream
+  // became ready) for more, but only while other streams could become ready meanwhile.
+  absl::Duration max_queue_delay = absl::Milliseconds(2);
+  int model_threads = 1;
+};
+
+class Scheduler {
+ public:
+  // `metrics` may be null. `admission` must outlive the scheduler.
+  Scheduler(std::shared_ptr<const DanceModel> model, SchedulerConfig config, Admission* admission,
+            ServiceMetrics* metrics);
+  ~Scheduler();  // Stop()
+  Scheduler(const Scheduler&) = delete;
+  Scheduler& operator=(const Scheduler&) = delete;
+
+  // Admits the stream (active now or queued for a slot) and keeps it until it ends.
+  // RESOURCE_EXHAUSTED / UNAVAILABLE from admission.
+  absl::Status Submit(std::shared_ptr<StreamSession> session);
+  // Something changed for the stream (input arrived, output drained, it failed or was
+  // cancelled): it is looked at again by a worker. Never blocks beyond a short lock.
+  void Notify(uint64_t stream_id);
+  // Stops the workers after their current step; streams still held end with UNAVAILABLE.
+  void Stop();
+
+  int streams() const;  // held streams (active + queued)
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  enum class State { kWaitingForSlot, kIdle, kQueued, kRunning };
+  struct Entry {
+    std::shared_ptr<StreamSession> session;
+    State state = State::kIdle;
+    bool notified_while_running = false;
+    bool awaits_streamed_input = false;  // idle, but a feature frame may arrive any moment
+    Clock::time_point ready_since{};
+  };
+
+  void WorkerLoop();
+  // With mu_ held: whether the oldest ready stream should wait for a fuller batch, and until when.
+  bool ShouldWaitForFullerBatch(Clock::time_point now, Clock::time_point* until) const;
+  void EnqueueLocked(Entry& entry, Clock::time_point now);
+  void RunBatch(std::vector<Entry*>& claimed);
+  void StepStreams(const std::vector<StreamSession*>& streams);
+
+  const std::shared_ptr<const DanceModel> model_;
+  const SchedulerConfig config_;
+  Admission* const admission_;
+  ServiceMetrics* const metrics_;
+
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::unordered_map<uint64_t, Entry> entries_;  // node-based: Entry addresses are stable
+  std::deque<Entry*> ready_;
+  bool stopping_ = false;
+  std::vector<std::thread> workers_;
+};
+
+}  // namespace bailando::service

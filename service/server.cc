@@ -1,0 +1,138 @@
+// Server assembly, model loading, drain and shutdown.
+#include "service/server.h"
+
+#include <algorithm>
+#include <chrono>
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "service/logging.h"
+
+namespace bailando::service {
+
+absl::StatusOr<std::unique_ptr<DanceServer>> DanceServer::Start(const ServerConfig& config,
+                                                                ModelBackend backend) {
+  absl::Status valid = config.Validate();
+  if (!valid.ok()) return valid;
+  std::unique_ptr<DanceServer> server(new DanceServer(config));
+  server->context_ = std::make_unique<ServiceContext>(config, backend);
+  server->service_ = std::make_unique<DanceServiceImpl>(server->context_.get());
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(config.listen_address, grpc::InsecureServerCredentials(), &server->port_);
+  builder.RegisterService(server->service_.get());
+  // gRPC's own hard cap sits above ours, so that oversize input gets our INVALID_ARGUMENT with a
+  // message instead of a bare RESOURCE_EXHAUSTED.
+  const int64_t largest = std::max(config.max_message_bytes, config.max_audio_bytes) + (1 << 20);
+  builder.SetMaxReceiveMessageSize(static_cast<int>(std::min<int64_t>(largest, INT32_MAX)));
+  // Keepalive pings find dead clients, whose streams are then cancelled and free their slots.
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 30000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 10000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+  server->server_ = builder.BuildAndStart();
+  if (server->server_ == nullptr || server->port_ == 0) {
+    return absl::UnavailableError(absl::StrCat("cannot listen on ", config.listen_address));
+  }
+  server->SetHealth(false);
+
+  DanceServer* self = server.get();
+  server->context_->metrics().SetServingGauge([self] { return self->serving() ? 1.0 : 0.0; });
+  if (!config.metrics_address.empty()) {
+    absl::StatusOr<std::unique_ptr<MetricsHttpServer>> http = MetricsHttpServer::Start(
+        config.metrics_address, &server->context_->metrics().registry, [self] { return self->serving(); });
+    if (!http.ok()) return http.status();
+    server->metrics_http_ = *std::move(http);
+  }
+  server->loader_ = std::thread([self, backend = std::move(backend)] { self->LoadModel(backend); });
+  return server;
+}
+
+DanceServer::~DanceServer() { Shutdown(); }
+
+int DanceServer::metrics_port() const { return metrics_http_ ? metrics_http_->port() : 0; }
+
+void DanceServer::SetHealth(bool serving) {
+  grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
+  if (health == nullptr) return;
+  health->SetServingStatus(serving);  // the server as a whole ("")
+  health->SetServingStatus(v1::DanceService::service_full_name(), serving);
+}
+
+void DanceServer::LoadModel(ModelBackend backend) {
+  const auto start = std::chrono::steady_clock::now();
+  LoadOptions options;
+  options.intra_op_threads = config_.intra_op_threads;
+  absl::StatusOr<std::shared_ptr<DanceModel>> model = backend.load_model(config_.model_dir, options);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!model.ok()) {
+    LogError(absl::StrCat("loading the model from ", config_.model_dir, " failed: ",
+                          model.status().ToString()));
+    load_status_ = model.status();
+  } else {
+    context_->SetModel(*std::move(model));
+    const ModelInfo& info = context_->model()->info();
+    LogInfo(absl::StrCat("model '", info.name, "' loaded from ", config_.model_dir, " in ", seconds,
+                         " s (", info.num_parameters, " parameters)"));
+    load_status_ = absl::OkStatus();
+    if (!draining_ && !shut_down_) SetHealth(true);
+  }
+  loaded_cv_.notify_all();
+}
+
+absl::Status DanceServer::WaitForModel(absl::Duration timeout) {
+  std::unique_lock<std::mutex> lock(mu_);
+  const absl::Duration bounded = std::min(timeout, absl::Hours(24 * 365));
+  if (!loaded_cv_.wait_for(lock, absl::ToChronoNanoseconds(bounded), [&] { return load_status_.has_value(); })) {
+    return absl::DeadlineExceededError("the model is still loading");
+  }
+  return *load_status_;
+}
+
+bool DanceServer::serving() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return load_status_.has_value() && load_status_->ok() && !draining_ && !shut_down_;
+}
+
+bool DanceServer::Drain() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (shut_down_) return true;
+    draining_ = true;
+    SetHealth(false);
+  }
+  Admission& admission = context_->admission();
+  admission.StartDraining();
+  LogInfo(absl::StrCat("draining: ", admission.active(), " active and ", admission.queued(),
+                       " queued streams, up to ", absl::FormatDuration(config_.drain_timeout)));
+  const absl::Time give_up = absl::Now() + config_.drain_timeout;
+  const bool generated = admission.WaitUntilIdle(config_.drain_timeout);
+  // Streams that finished generating may still be writing to slow readers: the gRPC server gets
+  // the rest of the drain time before it cancels them.
+  server_->Shutdown(absl::ToChronoTime(std::max(give_up, absl::Now())));
+  const bool all_done = generated && absl::Now() <= give_up;
+  LogInfo(all_done ? "drained: every stream finished" : "drain timeout: remaining streams were cancelled");
+  Shutdown();
+  return all_done;
+}
+
+void DanceServer::Shutdown() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (shut_down_) return;
+    shut_down_ = true;
+  }
+  SetHealth(false);
+  server_->Shutdown(std::chrono::system_clock::now());  // cancels what is still running
+  context_->StopGeneration();
+  if (metrics_http_ != nullptr) metrics_http_->Stop();
+  if (loader_.joinable()) loader_.join();
+}
+
+}  // namespace bailando::service

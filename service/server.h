@@ -1,0 +1,69 @@
+// The bailando gRPC server: DanceService + grpc.health.v1 + reflection on one port, metrics on
+// another, the model loaded in the background (health NOT_SERVING until then), graceful drain.
+#pragma once
+
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include <grpcpp/grpcpp.h>
+
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+#include "service/dance_service.h"
+#include "service/metrics_http.h"
+#include "service/model_backend.h"
+#include "service/server_config.h"
+#include "service/service_context.h"
+
+namespace bailando::service {
+
+class DanceServer {
+ public:
+  // Validates the config, starts listening and starts loading the model. Errors: the config's
+  // INVALID_ARGUMENT, or UNAVAILABLE when an address cannot be bound.
+  static absl::StatusOr<std::unique_ptr<DanceServer>> Start(const ServerConfig& config,
+                                                            ModelBackend backend);
+  ~DanceServer();  // Shutdown()
+  DanceServer(const DanceServer&) = delete;
+  DanceServer& operator=(const DanceServer&) = delete;
+
+  int port() const { return port_; }                  // the bound gRPC port
+  int metrics_port() const;                          // 0 without a metrics endpoint
+  // OK once the model is loaded, the load error if it failed, DEADLINE_EXCEEDED on timeout.
+  absl::Status WaitForModel(absl::Duration timeout);
+  // Model loaded, not draining.
+  bool serving() const;
+
+  // Graceful stop: health NOT_SERVING, new streams UNAVAILABLE, in-flight streams get up to
+  // drain_timeout to finish (and their clients to read them), then Shutdown(). True if every
+  // stream finished in time.
+  bool Drain();
+  // Immediate stop: in-flight streams are cancelled. Idempotent.
+  void Shutdown();
+
+  ServiceContext& context() { return *context_; }
+
+ private:
+  explicit DanceServer(const ServerConfig& config) : config_(config) {}
+  void SetHealth(bool serving);
+  void LoadModel(ModelBackend backend);
+
+  const ServerConfig config_;
+  std::unique_ptr<ServiceContext> context_;
+  std::unique_ptr<DanceServiceImpl> service_;
+  std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<MetricsHttpServer> metrics_http_;
+  int port_ = 0;
+
+  mutable std::mutex mu_;
+  std::condition_variable loaded_cv_;
+  std::optional<absl::Status> load_status_;  // set when loading ends
+  bool draining_ = false;
+  bool shut_down_ = false;
+  std::thread loader_;
+};
+
+}  // namespace bailando::service

@@ -1,0 +1,74 @@
+// ServerConfig validation and printing.
+#include "service/server_config.h"
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+
+namespace bailando::service {
+namespace {
+
+absl::Status OutOfRange(const char* name, int64_t value, int64_t lo, int64_t hi) {
+  return absl::InvalidArgumentError(
+      absl::StrFormat("server config: %s = %d is outside [%d, %d]", name, value, lo, hi));
+}
+
+}  // namespace
+
+absl::Status ServerConfig::Validate() const {
+  if (listen_address.empty()) return absl::InvalidArgumentError("server config: listen_address is empty");
+  if (model_dir.empty()) return absl::InvalidArgumentError("server config: model_dir is empty (--model_dir)");
+  struct IntRange {
+    const char* name;
+    int64_t value, lo, hi;
+  };
+  const IntRange ranges[] = {
+      {"max_batch", max_batch, 1, 1024},
+      {"model_threads", model_threads, 1, 256},
+      {"intra_op_threads", intra_op_threads, 0, 1024},
+      {"featurize_threads", featurize_threads, 1, 256},
+      {"max_active_streams", max_active_streams, 1, 1 << 20},
+      {"max_queued_streams", max_queued_streams, 0, 1 << 20},
+      {"outbox_messages", outbox_messages, 1, 1 << 16},
+      {"max_message_bytes", max_message_bytes, 1024, int64_t{1} << 30},
+      {"max_audio_bytes", max_audio_bytes, 1024, int64_t{1} << 31},
+      {"max_music_frames", max_music_frames, 2, int64_t{1} << 24},
+  };
+  for (const IntRange& r : ranges) {
+    if (r.value < r.lo || r.value > r.hi) return OutOfRange(r.name, r.value, r.lo, r.hi);
+  }
+  if (!(max_audio_seconds > 0 && max_audio_seconds <= 24 * 3600)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("server config: max_audio_seconds = ", max_audio_seconds, " is outside (0, 86400]"));
+  }
+  if (max_queue_delay < absl::ZeroDuration() || max_queue_delay > absl::Seconds(10)) {
+    return absl::InvalidArgumentError(absl::StrCat("server config: max_queue_delay = ",
+                                                   absl::FormatDuration(max_queue_delay),
+                                                   " is outside [0, 10s]"));
+  }
+  if (drain_timeout < absl::ZeroDuration()) {
+    return absl::InvalidArgumentError("server config: drain_timeout is negative");
+  }
+  return absl::OkStatus();
+}
+
+std::string ServerConfig::ToString() const {
+  return absl::StrCat(                                                        //
+      "listen_address=", listen_address, "\n",                                //
+      "metrics_address=", metrics_address.empty() ? "(off)" : metrics_address, "\n",  //
+      "model_dir=", model_dir, "\n",                                          //
+      "max_batch=", max_batch, "\n",                                          //
+      "max_queue_delay=", absl::FormatDuration(max_queue_delay), "\n",        //
+      "model_threads=", model_threads, "\n",                                  //
+      "intra_op_threads=", intra_op_threads, "\n",                            //
+      "featurize_threads=", featurize_threads, "\n",                          //
+      "max_active_streams=", max_active_streams, "\n",                        //
+      "max_queued_streams=", max_queued_streams, "\n",                        //
+      "outbox_messages=", outbox_messages, "\n",                              //
+      "drain_timeout=", absl::FormatDuration(drain_timeout), "\n",            //
+      "max_message_bytes=", max_message_bytes, "\n",                          //
+      "max_audio_bytes=", max_audio_bytes, "\n",                              //
+      "max_audio_seconds=", max_audio_seconds, "\n",                          //
+      "max_music_frames=", max_music_frames, "\n");
+}
+
+}  // namespace bailando::service

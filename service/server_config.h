@@ -1,0 +1,47 @@
+// The server's effective configuration: every knob of the service in one struct, validated and
+// printed at start-up. Flags and environment variables fill it (server_flags.h).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/time/time.h"
+
+namespace bailando::service {
+
+struct ServerConfig {
+  // Where to listen for gRPC, "host:port" (port 0 = pick a free one).
+  std::string listen_address = "0.0.0.0:50051";
+  // Prometheus /metrics and /healthz over HTTP, "host:port"; empty = no metrics endpoint.
+  std::string metrics_address = "0.0.0.0:9090";
+  // Model directory (config.json + weights) as written by tools/convert_bailando_checkpoint.py or
+  // `bailando init-model`.
+  std::string model_dir;
+
+  // --- batching worker pool ---
+  int max_batch = 8;                                        // streams per batched model step
+  absl::Duration max_queue_delay = absl::Milliseconds(2);  // how long a step may wait for a fuller batch
+  int model_threads = 1;     // workers, each running its own batched steps
+  int intra_op_threads = 0;  // LibTorch threads per forward pass (0 = LibTorch's default)
+  int featurize_threads = 1; // audio decode + features (never on gRPC threads)
+
+  // --- admission and backpressure ---
+  int max_active_streams = 32;  // streams being generated (or receiving input) at once
+  int max_queued_streams = 64;  // streams waiting for an active slot; beyond: RESOURCE_EXHAUSTED
+  int outbox_messages = 8;      // per-stream messages waiting for a slow reader before it pauses
+  absl::Duration drain_timeout = absl::Seconds(30);  // SIGTERM: how long in-flight streams may take
+
+  // --- input validation ---
+  int64_t max_message_bytes = 4 << 20;  // one Generate request message
+  int64_t max_audio_bytes = 64 << 20;   // one audio input (also GenerateFromAudio's message)
+  double max_audio_seconds = 600;       // longer audio is rejected, not truncated
+  int64_t max_music_frames = 4500;      // feature frames per stream (10 minutes at 7.5 fps)
+
+  // OK, or INVALID_ARGUMENT naming the first bad field and its allowed range.
+  absl::Status Validate() const;
+  // One "name=value" per line, in declaration order.
+  std::string ToString() const;
+};
+
+}  // namespace bailando::service

@@ -1,0 +1,91 @@
+// Flag definitions of bailando-server and their environment-variable twins.
+#include "service/server_flags.h"
+
+#include <cstdlib>
+
+#include "absl/flags/flag.h"
+#include "absl/flags/reflection.h"
+#include "absl/strings/ascii.h"
+#include "absl/strings/str_cat.h"
+#include "absl/time/time.h"
+
+namespace {
+const bailando::service::ServerConfig kDefaults;
+}  // namespace
+
+ABSL_FLAG(std::string, listen, kDefaults.listen_address, "gRPC listen address host:port (port 0 = any)");
+ABSL_FLAG(std::string, metrics_listen, kDefaults.metrics_address,
+          "Prometheus /metrics + /healthz HTTP address host:port; empty = off");
+ABSL_FLAG(std::string, model_dir, kDefaults.model_dir, "Model directory (config.json + weights)");
+ABSL_FLAG(int, max_batch, kDefaults.max_batch, "Streams per batched model step");
+ABSL_FLAG(absl::Duration, max_queue_delay, kDefaults.max_queue_delay,
+          "How long a step may wait for a fuller batch (e.g. 2ms; 0 = never)");
+ABSL_FLAG(int, model_threads, kDefaults.model_threads, "Worker threads running batched steps");
+ABSL_FLAG(int, intra_op_threads, kDefaults.intra_op_threads,
+          "LibTorch threads per forward pass (0 = LibTorch default)");
+ABSL_FLAG(int, featurize_threads, kDefaults.featurize_threads, "Audio decode + feature threads");
+ABSL_FLAG(int, max_active_streams, kDefaults.max_active_streams, "Streams generating at once");
+ABSL_FLAG(int, max_queued_streams, kDefaults.max_queued_streams,
+          "Streams waiting for an active slot; beyond: RESOURCE_EXHAUSTED");
+ABSL_FLAG(int, outbox_messages, kDefaults.outbox_messages,
+          "Messages buffered per stream for a slow reader before its generation pauses");
+ABSL_FLAG(absl::Duration, drain_timeout, kDefaults.drain_timeout,
+          "On SIGTERM/SIGINT: time in-flight streams get to finish");
+ABSL_FLAG(int64_t, max_message_bytes, kDefaults.max_message_bytes, "Largest Generate request message");
+ABSL_FLAG(int64_t, max_audio_bytes, kDefaults.max_audio_bytes, "Largest audio input (bytes)");
+ABSL_FLAG(double, max_audio_seconds, kDefaults.max_audio_seconds, "Longest audio input (seconds)");
+ABSL_FLAG(int64_t, max_music_frames, kDefaults.max_music_frames,
+          "Most feature frames per stream (7.5 fps)");
+
+namespace bailando::service {
+
+const std::vector<std::string>& ServerFlagNames() {
+  static const std::vector<std::string> names = {
+      "listen",          "metrics_listen",     "model_dir",          "max_batch",
+      "max_queue_delay", "model_threads",      "intra_op_threads",   "featurize_threads",
+      "max_active_streams", "max_queued_streams", "outbox_messages", "drain_timeout",
+      "max_message_bytes", "max_audio_bytes",  "max_audio_seconds",  "max_music_frames"};
+  return names;
+}
+
+std::string EnvironmentVariableFor(const std::string& flag_name) {
+  return absl::StrCat("BAILANDO_", absl::AsciiStrToUpper(flag_name));
+}
+
+absl::Status ApplyEnvironmentToFlags() {
+  for (const std::string& name : ServerFlagNames()) {
+    const std::string variable = EnvironmentVariableFor(name);
+    const char* value = std::getenv(variable.c_str());
+    if (value == nullptr) continue;
+    absl::CommandLineFlag* flag = absl::FindCommandLineFlag(name);
+    if (flag == nullptr) return absl::InternalError(absl::StrCat("flag --", name, " is not defined"));
+    std::string error;
+    if (!flag->ParseFrom(value, &error)) {
+      return absl::InvalidArgumentError(absl::StrCat(variable, "='", value, "': ", error));
+    }
+  }
+  return absl::OkStatus();
+}
+
+ServerConfig ServerConfigFromFlags() {
+  ServerConfig config;
+  config.listen_address = absl::GetFlag(FLAGS_listen);
+  config.metrics_address = absl::GetFlag(FLAGS_metrics_listen);
+  config.model_dir = absl::GetFlag(FLAGS_model_dir);
+  config.max_batch = absl::GetFlag(FLAGS_max_batch);
+  config.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
+  config.model_threads = absl::GetFlag(FLAGS_model_threads);
+  config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
+  config.featurize_threads = absl::GetFlag(FLAGS_featurize_threads);
+  config.max_active_streams = absl::GetFlag(FLAGS_max_active_streams);
+  config.max_queued_streams = absl::GetFlag(FLAGS_max_queued_streams);
+  config.outbox_messages = absl::GetFlag(FLAGS_outbox_messages);
+  config.drain_timeout = absl::GetFlag(FLAGS_drain_timeout);
+  config.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
+  config.max_audio_bytes = absl::GetFlag(FLAGS_max_audio_bytes);
+  config.max_audio_seconds = absl::GetFlag(FLAGS_max_audio_seconds);
+  config.max_music_frames = absl::GetFlag(FLAGS_max_music_frames);
+  return config;
+}
+
+}  // namespace bailando::service

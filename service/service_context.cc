@@ -1,0 +1,130 @@
+// Stream start-up and audio featurisation.
+#include "service/service_context.h"
+
+#include <chrono>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "service/stream_messages.h"
+#include "service/stream_options.h"
+
+namespace bailando::service {
+
+ServiceContext::ServiceContext(ServerConfig config, ModelBackend backend)
+    : config_(std::move(config)),
+      backend_(std::move(backend)),
+      admission_(Admission::Limits{config_.max_active_streams, config_.max_queued_streams}),
+      featurizers_(config_.featurize_threads) {
+  metrics_.SetStreamGauges([this] { return static_cast<double>(admission_.active()); },
+                           [this] { return static_cast<double>(admission_.queued()); });
+}
+
+ServiceContext::~ServiceContext() { StopGeneration(); }
+
+void ServiceContext::SetModel(std::shared_ptr<DanceModel> model) {
+  if (scheduler_owner_ != nullptr) return;
+  model_ = std::move(model);
+  SchedulerConfig scheduler_config;
+  scheduler_config.max_batch = config_.max_batch;
+  scheduler_config.max_queue_delay = config_.max_queue_delay;
+  scheduler_config.model_threads = config_.model_threads;
+  scheduler_owner_ = std::make_unique<Scheduler>(model_, scheduler_config, &admission_, &metrics_);
+  scheduler_.store(scheduler_owner_.get(), std::memory_order_release);
+}
+
+std::shared_ptr<const DanceModel> ServiceContext::model() const {
+  if (!model_loaded()) return nullptr;
+  return model_;
+}
+
+AudioLimits ServiceContext::audio_limits() const {
+  AudioLimits limits;
+  limits.max_duration_seconds = config_.max_audio_seconds;
+  limits.max_input_bytes = config_.max_audio_bytes;
+  return limits;
+}
+
+absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
+    const v1::GenerateOptions& options, bool audio_rpc, absl::Time deadline, OutputSink* sink) {
+  Scheduler* scheduler = scheduler_.load(std::memory_order_acquire);
+  if (scheduler == nullptr) {
+    metrics_.rejections.WithLabel("not_ready").Increment();
+    return absl::FailedPreconditionError(
+        "the model is still loading; wait until the health service reports SERVING");
+  }
+  if (admission_.draining()) {
+    metrics_.rejections.WithLabel("draining").Increment();
+    return absl::UnavailableError("server is shutting down; retry on another replica");
+  }
+  const ModelInfo& info = model_->info();
+  absl::StatusOr<StreamOptions> resolved =
+      ResolveStreamOptions(options, info, config_.max_music_frames, audio_rpc);
+  if (!resolved.ok()) {
+    metrics_.rejections.WithLabel("invalid_argument").Increment();
+    return resolved.status();
+  }
+  absl::StatusOr<std::unique_ptr<GenerationSession>> generation = model_->NewSession(resolved->session);
+  if (!generation.ok()) return generation.status();
+  absl::StatusOr<std::unique_ptr<StreamingDecoder>> decoder =
+      backend_.make_decoder(model_, resolved->low_latency);
+  if (!decoder.ok()) return decoder.status();
+
+  StreamSession::Config session_config;
+  session_config.id = next_stream_id_.fetch_add(1);
+  session_config.options = *resolved;
+  session_config.header =
+      MakeStreamHeader(info, *resolved, resolved->declared_music_frames * info.frames_per_code);
+  session_config.frames_per_code = info.frames_per_code;
+  session_config.outbox_capacity = config_.outbox_messages;
+  session_config.max_music_frames = config_.max_music_frames;
+  session_config.deadline = deadline;
+  auto session = std::make_shared<StreamSession>(std::move(session_config), *std::move(generation),
+                                                 *std::move(decoder), &metrics_);
+  session->AttachSink(sink);  // before Submit: no output notification can be missed
+  absl::Status submitted = scheduler->Submit(session);
+  if (!submitted.ok()) {
+    session->DetachSink();
+    return submitted;
+  }
+  return session;
+}
+
+void ServiceContext::SubmitAudio(std::shared_ptr<StreamSession> session, std::string audio) {
+  featurizers_.Submit([this, session = std::move(session), audio = std::move(audio)] {
+    if (!session->ended()) {
+      const auto start = std::chrono::steady_clock::now();
+      absl::StatusOr<MusicFeatures> features = backend_.extract_features(
+          absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(audio.data()), audio.size()),
+          FeatureProfile::k7_5Fps, audio_limits());
+      const double seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (!features.ok()) {
+        session->Fail(absl::Status(features.status().code(),
+                                   absl::StrCat("audio input: ", features.status().message())));
+      } else if (features->num_frames <= 0 ||
+                 features->features.size() != static_cast<size_t>(features->num_frames) * kFeatureDim) {
+        session->Fail(absl::InternalError(absl::StrCat(
+            "audio input: the front end returned ", features->features.size(), " values for ",
+            features->num_frames, " frames")));
+      } else {
+        // float64 -> float32: the model reads float32 (as the reference did).
+        std::vector<float> frames(features->features.begin(), features->features.end());
+        session->SetAudioFeatures(std::move(frames), features->bpm, seconds);
+      }
+    }
+    Notify(session->id());
+    session->NotifySink();
+  });
+}
+
+void ServiceContext::Notify(uint64_t stream_id) {
+  Scheduler* scheduler = scheduler_.load(std::memory_order_acquire);
+  if (scheduler != nullptr) scheduler->Notify(stream_id);
+}
+
+void ServiceContext::StopGeneration() {
+  Scheduler* scheduler = scheduler_.load(std::memory_order_acquire);
+  if (scheduler != nullptr) scheduler->Stop();
+}
+
+}  // namespace bailando::service

@@ -1,0 +1,70 @@
+// What every RPC handler shares: configuration, the loaded model and its scheduler, admission,
+// the featurizer pool, metrics. Starts generation streams (options -> StreamSession).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+#include "bailando/v1/dance.pb.h"
+#include "service/admission.h"
+#include "service/model_backend.h"
+#include "service/scheduler.h"
+#include "service/server_config.h"
+#include "service/service_metrics.h"
+#include "service/session.h"
+#include "service/work_queue.h"
+
+namespace bailando::service {
+
+class ServiceContext {
+ public:
+  ServiceContext(ServerConfig config, ModelBackend backend);
+  ~ServiceContext();  // StopGeneration()
+  ServiceContext(const ServiceContext&) = delete;
+  ServiceContext& operator=(const ServiceContext&) = delete;
+
+  // Installs the loaded model and starts the scheduler; once only. Until then streams get
+  // FAILED_PRECONDITION.
+  void SetModel(std::shared_ptr<DanceModel> model);
+  // Null while loading.
+  std::shared_ptr<const DanceModel> model() const;
+  bool model_loaded() const { return scheduler_.load(std::memory_order_acquire) != nullptr; }
+
+  // Options -> an admitted stream whose output goes to `sink`. INVALID_ARGUMENT (bad options),
+  // FAILED_PRECONDITION (model loading), RESOURCE_EXHAUSTED (full), UNAVAILABLE (draining).
+  absl::StatusOr<std::shared_ptr<StreamSession>> StartStream(const v1::GenerateOptions& options,
+                                                             bool audio_rpc, absl::Time deadline,
+                                                             OutputSink* sink);
+  // The audio input is complete: decode + featurise on the featurizer pool, then generate.
+  void SubmitAudio(std::shared_ptr<StreamSession> session, std::string audio);
+  // Forwards to the scheduler (no-op before the model is loaded).
+  void Notify(uint64_t stream_id);
+  // Stops the scheduler: remaining streams end with UNAVAILABLE. Idempotent.
+  void StopGeneration();
+
+  const ServerConfig& config() const { return config_; }
+  const ModelBackend& backend() const { return backend_; }
+  ServiceMetrics& metrics() { return metrics_; }
+  Admission& admission() { return admission_; }
+  WorkQueue& featurizers() { return featurizers_; }
+  AudioLimits audio_limits() const;
+
+ private:
+  const ServerConfig config_;
+  const ModelBackend backend_;
+  ServiceMetrics metrics_;
+  Admission admission_;
+  std::atomic<uint64_t> next_stream_id_{1};
+
+  std::shared_ptr<DanceModel> model_;         // written once, before scheduler_ is published
+  std::unique_ptr<Scheduler> scheduler_owner_;
+  std::atomic<Scheduler*> scheduler_{nullptr};
+  // Destroyed first: its queued jobs may still call into the scheduler.
+  WorkQueue featurizers_;
+};
+
+}  // namespace bailando::service

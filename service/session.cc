@@ -1,0 +1,319 @@
+// A generation stream's state machine: input buffering, stepping hooks, outbox.
+#include "service/session.h"
+
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "service/stream_messages.h"
+
+namespace bailando::service {
+namespace {
+
+const char* ResultLabel(const absl::Status& status) {
+  switch (status.code()) {
+    case absl::StatusCode::kOk:
+      return "ok";
+    case absl::StatusCode::kInvalidArgument:
+      return "invalid_argument";
+    case absl::StatusCode::kCancelled:
+      return "cancelled";
+    case absl::StatusCode::kDeadlineExceeded:
+      return "deadline_exceeded";
+    case absl::StatusCode::kUnavailable:
+      return "unavailable";
+    default:
+      return "error";
+  }
+}
+
+double Seconds(StreamSession::Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+}  // namespace
+
+StreamSession::StreamSession(Config config, std::unique_ptr<GenerationSession> generation,
+                             std::unique_ptr<StreamingDecoder> decoder, ServiceMetrics* metrics)
+    : config_(std::move(config)),
+      metrics_(metrics),
+      generation_(std::move(generation)),
+      decoder_(std::move(decoder)) {
+  if (config_.options.input == v1::INPUT_KIND_FEATURES) {
+    v1::GenerateResponse header;
+    *header.mutable_header() = config_.header;
+    outbox_.push_back(std::move(header));
+  }
+}
+
+double StreamSession::SecondsSinceStart(Clock::time_point t) const { return Seconds(t - created_at_); }
+
+// ---- input ----------------------------------------------------------------------------------
+
+absl::Status StreamSession::AppendFeatures(absl::Span<const float> frames) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (ended_) return absl::OkStatus();  // the stream's outcome is already decided
+  const int64_t n = static_cast<int64_t>(frames.size() / kMusicFeatureDim);
+  if (music_frames_received_ + n > config_.max_music_frames) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the stream sent more than ", config_.max_music_frames,
+        " music frames (the server's max_music_frames limit, ",
+        static_cast<double>(config_.max_music_frames) / kMusicFps, " s at 7.5 fps)"));
+  }
+  const int64_t declared = config_.options.declared_music_frames;
+  if (declared > 0 && music_frames_received_ + n > declared) {
+    return absl::InvalidArgumentError(absl::StrCat("the stream sent more music frames than the ",
+                                                   declared, " declared in options.music_frames"));
+  }
+  AppendBeatTimes(frames, music_frames_received_, &beat_times_);
+  pending_music_.insert(pending_music_.end(), frames.begin(), frames.end());
+  music_frames_received_ += n;
+  return absl::OkStatus();
+}
+
+void StreamSession::SetAudioFeatures(std::vector<float> frames, double bpm, double featurize_seconds) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (ended_) return;
+  const int64_t n = static_cast<int64_t>(frames.size() / kMusicFeatureDim);
+  v1::GenerateResponse header;
+  *header.mutable_header() = config_.header;
+  header.mutable_header()->set_expected_frames(n * config_.frames_per_code);
+  EnqueueLocked(std::move(header));
+  AppendBeatTimes(frames, 0, &beat_times_);
+  pending_music_ = std::move(frames);
+  music_frames_received_ = n;
+  input_ended_ = true;
+  bpm_ = bpm;
+  featurize_seconds_ = featurize_seconds;
+  if (metrics_ != nullptr) metrics_->featurize_seconds.Observe(featurize_seconds);
+}
+
+void StreamSession::EndOfInput() {
+  std::lock_guard<std::mutex> lock(mu_);
+  input_ended_ = true;
+}
+
+void StreamSession::Fail(const absl::Status& status) {
+  std::lock_guard<std::mutex> lock(mu_);
+  EndWithStatusLocked(status.ok() ? absl::InternalError("stream failed with an OK status") : status);
+}
+
+bool StreamSession::ended() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return ended_;
+}
+
+bool StreamSession::input_ended() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return input_ended_;
+}
+
+void StreamSession::EndWithStatusLocked(const absl::Status& status) {
+  if (ended_) return;
+  ended_ = true;
+  final_status_ = status;
+  if (!status.ok()) {
+    outbox_.clear();
+    pending_music_.clear();
+  }
+  if (metrics_ != nullptr) metrics_->streams_finished.WithLabel(ResultLabel(status)).Increment();
+}
+
+void StreamSession::EnqueueLocked(v1::GenerateResponse message) { outbox_.push_back(std::move(message)); }
+
+// ---- output ---------------------------------------------------------------------------------
+
+StreamSession::Output StreamSession::TakeOutput(v1::GenerateResponse* message,
+                                                absl::Status* final_status, bool* resume) {
+  std::lock_guard<std::mutex> lock(mu_);
+  *resume = false;
+  if (ended_ && !final_status_.ok()) {
+    outbox_.clear();
+    *final_status = final_status_;
+    return Output::kFinish;
+  }
+  if (!outbox_.empty()) {
+    *message = std::move(outbox_.front());
+    outbox_.pop_front();
+    if (message->has_motion() && metrics_ != nullptr) {
+      metrics_->frames_generated.Increment(static_cast<uint64_t>(message->motion().num_frames()));
+    }
+    if (waiting_for_output_ && static_cast<int>(outbox_.size()) < config_.outbox_capacity) {
+      waiting_for_output_ = false;
+      *resume = true;
+    }
+    return Output::kMessage;
+  }
+  if (ended_) {
+    *final_status = absl::OkStatus();
+    return Output::kFinish;
+  }
+  return Output::kNone;
+}
+
+void StreamSession::AttachSink(OutputSink* sink) {
+  std::lock_guard<std::mutex> lock(sink_mu_);
+  sink_ = sink;
+}
+
+void StreamSession::DetachSink() {
+  std::lock_guard<std::mutex> lock(sink_mu_);
+  sink_ = nullptr;
+}
+
+void StreamSession::NotifySink() {
+  std::lock_guard<std::mutex> lock(sink_mu_);
+  if (sink_ != nullptr) sink_->OnOutputReady();
+}
+
+// ---- scheduling -----------------------------------------------------------------------------
+
+StreamSession::Action StreamSession::Prepare(absl::Time now) {
+  std::vector<float> arrived;
+  bool input_ended = false;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (ended_) return Action::kEnded;
+    if (now >= config_.deadline) {
+      EndWithStatusLocked(absl::DeadlineExceededError(
+          absl::StrCat("deadline exceeded after ", steps_, " generation steps")));
+      return Action::kEnded;
+    }
+    arrived.swap(pending_music_);
+    input_ended = input_ended_;
+  }
+  if (!arrived.empty()) {
+    absl::Status appended = generation_->AppendMusic(arrived);
+    if (!appended.ok()) {
+      Fail(appended);
+      return Action::kEnded;
+    }
+  }
+  if (input_ended && !end_of_music_sent_) {
+    const int64_t frames = generation_->music_frames();
+    const int64_t declared = config_.options.declared_music_frames;
+    if (frames < 2) {
+      Fail(absl::InvalidArgumentError(absl::StrCat(
+          "the input has ", frames, " music frame(s); generation needs at least 2 (",
+          2.0 / kMusicFps, " s of music at 7.5 fps)")));
+      return Action::kEnded;
+    }
+    if (declared > 0 && frames != declared) {
+      Fail(absl::InvalidArgumentError(absl::StrCat("the stream sent ", frames,
+                                                   " music frames but options.music_frames declared ",
+                                                   declared)));
+      return Action::kEnded;
+    }
+    generation_->EndOfMusic();
+    end_of_music_sent_ = true;
+  }
+  if (generation_->StepReady()) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (static_cast<int>(outbox_.size()) >= config_.outbox_capacity) {
+      waiting_for_output_ = true;
+      return Action::kWaitOutput;
+    }
+    return Action::kStep;
+  }
+  if (generation_->Finished() && !flushed_) return Action::kFinish;
+  return Action::kWaitInput;
+}
+
+void StreamSession::AfterStep(int batch_size, double step_seconds) {
+  const Clock::time_point now = Clock::now();
+  if (!first_step_at_) {
+    first_step_at_ = now - std::chrono::duration_cast<Clock::duration>(
+                               std::chrono::duration<double>(step_seconds));
+  }
+  ++steps_;
+  batch_size_sum_ += batch_size;
+  if (metrics_ != nullptr) metrics_->codes_generated.Increment();
+  absl::Status pushed = PushDecoded(/*final=*/false);
+  if (!pushed.ok()) Fail(absl::InternalError(absl::StrCat("streaming decode failed: ", pushed.message())));
+}
+
+absl::Status StreamSession::PushDecoded(bool final) {
+  const Clock::time_point start = Clock::now();
+  absl::StatusOr<StreamingDecoder::Chunk> chunk = decoder_->Push(generation_->codes(), final);
+  const Clock::time_point done = Clock::now();
+  if (metrics_ != nullptr) metrics_->decode_seconds.Observe(Seconds(done - start));
+  if (!chunk.ok()) return chunk.status();
+  if (chunk->num_frames == 0) return absl::OkStatus();
+  const int64_t expected_joints = chunk->num_frames * kNumJoints * 3;
+  if (static_cast<int64_t>(chunk->joints.size()) != expected_joints ||
+      chunk->num_frames % config_.frames_per_code != 0) {
+    return absl::InternalError(absl::StrCat("decoder chunk of ", chunk->num_frames, " frames has ",
+                                            chunk->joints.size(), " joint values (expected ",
+                                            expected_joints, ")"));
+  }
+  v1::GenerateResponse message;
+  FillMotionChunk(*chunk, config_.options, config_.frames_per_code, message.mutable_motion());
+  last_frames_at_ = done;
+  std::lock_guard<std::mutex> lock(mu_);
+  if (ended_) return absl::OkStatus();
+  if (!time_to_first_frame_) {
+    time_to_first_frame_ = SecondsSinceStart(done);
+    if (metrics_ != nullptr) metrics_->time_to_first_frame_seconds.Observe(*time_to_first_frame_);
+  }
+  EnqueueLocked(std::move(message));
+  return absl::OkStatus();
+}
+
+void StreamSession::Finish() {
+  absl::Status pushed = PushDecoded(/*final=*/true);
+  if (!pushed.ok()) {
+    Fail(absl::InternalError(absl::StrCat("streaming decode failed: ", pushed.message())));
+    return;
+  }
+  flushed_ = true;
+  const int64_t codes = static_cast<int64_t>(generation_->codes().up.size());
+  const int64_t frames = decoder_->frames_emitted();
+  if (frames != codes * config_.frames_per_code) {
+    Fail(absl::InternalError(absl::StrCat("the decoder emitted ", frames, " frames for ", codes,
+                                          " codes (expected ", codes * config_.frames_per_code, ")")));
+    return;
+  }
+  const Clock::time_point now = Clock::now();
+  v1::GenerateResponse message;
+  v1::GenerationSummary* summary = message.mutable_summary();
+  summary->set_frames(frames);
+  summary->set_codes(codes);
+  summary->set_music_frames(generation_->music_frames());
+  std::lock_guard<std::mutex> lock(mu_);
+  if (ended_) return;
+  summary->mutable_beat_times_seconds()->Add(beat_times_.begin(), beat_times_.end());
+  summary->set_bpm(bpm_);
+  v1::Timings* timings = summary->mutable_timings();
+  timings->set_queue_wait_seconds(queue_wait_seconds_);
+  timings->set_featurize_seconds(featurize_seconds_);
+  timings->set_ready_wait_seconds(ready_wait_seconds_);
+  timings->set_time_to_first_frame_seconds(time_to_first_frame_.value_or(0));
+  timings->set_generation_seconds(first_step_at_ ? Seconds(last_frames_at_ - *first_step_at_) : 0);
+  timings->set_total_seconds(SecondsSinceStart(now));
+  timings->set_steps(steps_);
+  timings->set_mean_batch_size(steps_ > 0 ? static_cast<double>(batch_size_sum_) / steps_ : 0);
+  EnqueueLocked(std::move(message));
+  EndWithStatusLocked(absl::OkStatus());
+}
+
+bool StreamSession::Runnable() const {
+  if (flushed_) return false;
+  if (generation_->StepReady() || (end_of_music_sent_ && generation_->Finished())) return true;
+  std::lock_guard<std::mutex> lock(mu_);
+  return ended_ || !pending_music_.empty() || (input_ended_ && !end_of_music_sent_);
+}
+
+bool StreamSession::AwaitsStreamedInput() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return config_.options.input == v1::INPUT_KIND_FEATURES && !input_ended_ && !ended_;
+}
+
+void StreamSession::MarkActivated() {
+  std::lock_guard<std::mutex> lock(mu_);
+  queue_wait_seconds_ = SecondsSinceStart(Clock::now());
+  if (metrics_ != nullptr) metrics_->queue_wait_seconds.Observe(queue_wait_seconds_);
+}
+
+void StreamSession::AddReadyWait(double seconds) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ready_wait_seconds_ += seconds;
+}
+
+}  // namespace bailando::service

@@ -1,0 +1,145 @@
+// One generation stream's server-side state, shared by its reactor (music in, messages out) and
+// the scheduler (model steps, streaming decode). The reactor side only appends input and takes
+// output under a short lock; the GenerationSession and StreamingDecoder are touched only by the
+// scheduler worker that has claimed the stream (one at a time).
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/time/time.h"
+#include "absl/types/span.h"
+#include "bailando/v1/dance.pb.h"
+#include "core/generation/dance_model.h"
+#include "service/service_metrics.h"
+#include "service/stream_options.h"
+
+namespace bailando::service {
+
+// Implemented by a stream's reactor: the outbox gained messages, or the stream ended.
+class OutputSink {
+ public:
+  virtual ~OutputSink() = default;
+  // Called from worker threads with no scheduler or session lock held.
+  virtual void OnOutputReady() = 0;
+};
+
+class StreamSession {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  struct Config {
+    uint64_t id = 0;
+    StreamOptions options;
+    // Sent first: at once for feature input, once the frame count is known for audio input.
+    v1::StreamHeader header;
+    int64_t frames_per_code = 8;
+    int outbox_capacity = 8;          // messages; at capacity the stream is not stepped
+    int64_t max_music_frames = 4500;  // per stream
+    absl::Time deadline = absl::InfiniteFuture();
+  };
+
+  // `metrics` may be null (unit tests).
+  StreamSession(Config config, std::unique_ptr<GenerationSession> generation,
+                std::unique_ptr<StreamingDecoder> decoder, ServiceMetrics* metrics);
+
+  uint64_t id() const { return config_.id; }
+  const StreamOptions& options() const { return config_.options; }
+  absl::Time deadline() const { return config_.deadline; }
+
+  // ---- input: reactor and featurizer threads ----------------------------------------------
+  // Feature input: (n, 438) frames already checked by ValidateFeatureFrames. INVALID_ARGUMENT
+  // past max_music_frames or past the declared count.
+  absl::Status AppendFeatures(absl::Span<const float> frames);
+  // Audio input: the whole music (n, 438) from the front end, which ends the input. Sends the
+  // header (now that the frame count is known).
+  void SetAudioFeatures(std::vector<float> frames, double bpm, double featurize_seconds);
+  // The client half-closed (feature input: no more frames).
+  void EndOfInput();
+  // Ends the stream with a non-OK status (bad input, cancellation, featurizer error, shutdown):
+  // pending output is dropped. No effect once the stream has ended.
+  void Fail(const absl::Status& status);
+  // The scheduler has nothing more to do: the summary is queued (OK) or the stream failed.
+  bool ended() const;
+  bool input_ended() const;
+
+  // ---- output: the reactor ------------------------------------------------------------------
+  enum class Output { kNone, kMessage, kFinish };
+  // kMessage: `*message` is the next one to write. kFinish: write nothing more, finish the RPC
+  // with `*final_status`. kNone: nothing yet. `*resume` is set when taking the message made room
+  // for a paused stream (the caller then notifies the scheduler).
+  Output TakeOutput(v1::GenerateResponse* message, absl::Status* final_status, bool* resume);
+  void AttachSink(OutputSink* sink);
+  void DetachSink();  // the reactor is going away; later notifications are dropped
+  void NotifySink();
+
+  // ---- scheduling: the worker that claimed the stream ---------------------------------------
+  enum class Action {
+    kStep,        // a model step is ready
+    kFinish,      // every step has run: flush the decoder and send the summary
+    kEnded,       // the stream is over (failed, or finished before)
+    kWaitInput,   // the next music frame (or audio) has not arrived
+    kWaitOutput,  // outbox full: paused until the reader catches up
+  };
+  // Moves arrived music into the generation session and decides what the stream needs. Fails
+  // the stream (DEADLINE_EXCEEDED, INVALID_ARGUMENT for too little music) where due.
+  Action Prepare(absl::Time now);
+  GenerationSession* generation() { return generation_.get(); }
+  // After a batched step that included this stream: streaming decode into the outbox.
+  void AfterStep(int batch_size, double step_seconds);
+  // Final decoder flush + summary; the stream then ends OK once its outbox drains.
+  void Finish();
+  // Whether the stream can make progress if scheduled again now (a step or the final flush is
+  // due, or input has arrived that Prepare has not seen).
+  bool Runnable() const;
+  // Feature input still open: a frame may arrive at any moment (batch-fill heuristic).
+  bool AwaitsStreamedInput() const;
+  void MarkActivated();                // got an active slot (ends the queue wait)
+  void AddReadyWait(double seconds);   // time spent ready but waiting for a batch
+
+ private:
+  void EndWithStatusLocked(const absl::Status& status);  // requires mu_
+  void EnqueueLocked(v1::GenerateResponse message);      // requires mu_
+  absl::Status PushDecoded(bool final);                  // worker only
+  double SecondsSinceStart(Clock::time_point t) const;
+
+  const Config config_;
+  ServiceMetrics* const metrics_;
+  const Clock::time_point created_at_ = Clock::now();
+
+  // Worker-owned (the claiming worker only).
+  std::unique_ptr<GenerationSession> generation_;
+  std::unique_ptr<StreamingDecoder> decoder_;
+  bool end_of_music_sent_ = false;
+  bool flushed_ = false;
+  int64_t steps_ = 0;
+  int64_t batch_size_sum_ = 0;
+  std::optional<Clock::time_point> first_step_at_;
+  Clock::time_point last_frames_at_{};
+
+  mutable std::mutex mu_;
+  std::vector<float> pending_music_;  // arrived, not yet in generation_
+  int64_t music_frames_received_ = 0;
+  bool input_ended_ = false;
+  std::vector<double> beat_times_;
+  double bpm_ = 0;
+  double featurize_seconds_ = 0;
+  double queue_wait_seconds_ = 0;
+  double ready_wait_seconds_ = 0;
+  std::optional<double> time_to_first_frame_;
+  std::deque<v1::GenerateResponse> outbox_;
+  bool waiting_for_output_ = false;
+  bool ended_ = false;
+  absl::Status final_status_;  // valid once ended_
+
+  std::mutex sink_mu_;  // ordered before any reactor lock, which is ordered before mu_
+  OutputSink* sink_ = nullptr;
+};
+
+}  // namespace bailando::service

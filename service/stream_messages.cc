@@ -1,0 +1,59 @@
+// Proto builders for generation streams.
+#include "service/stream_messages.h"
+
+namespace bailando::service {
+
+const std::array<const char*, kNumJoints> kSmplJointNames = {
+    "pelvis",         "left_hip",       "right_hip",   "spine1",      "left_knee",  "right_knee",
+    "spine2",         "left_ankle",     "right_ankle", "spine3",      "left_foot",  "right_foot",
+    "neck",           "left_collar",    "right_collar", "head",       "left_shoulder",
+    "right_shoulder", "left_elbow",     "right_elbow", "left_wrist",  "right_wrist", "left_hand",
+    "right_hand"};
+
+v1::StreamHeader MakeStreamHeader(const ModelInfo& model, const StreamOptions& options,
+                                  int64_t expected_frames) {
+  v1::StreamHeader header;
+  header.set_fps(kDanceFps);
+  header.set_music_fps(kMusicFps);
+  header.set_frames_per_code(static_cast<int32_t>(model.frames_per_code));
+  for (const char* name : kSmplJointNames) header.add_joint_names(name);
+  v1::CoordinateSystem* coordinates = header.mutable_coordinates();
+  coordinates->set_units("metres");
+  coordinates->set_up_axis("+y");
+  coordinates->set_positions("world");
+  coordinates->set_root(
+      "pelvis integrated from the model's per-frame velocity, starting at the origin at frame 0 "
+      "(p[0] = 0, p[i] = p[i-1] + v[i-1])");
+  header.set_expected_frames(expected_frames);
+  header.set_model(model.name);
+  header.set_start_code_up(options.session.start_up.value_or(model.default_start_up));
+  header.set_start_code_down(options.session.start_down.value_or(model.default_start_down));
+  header.set_shift(options.session.shift);
+  header.set_latency_mode(options.low_latency ? v1::LATENCY_MODE_LOW : v1::LATENCY_MODE_EXACT);
+  return header;
+}
+
+void FillMotionChunk(const StreamingDecoder::Chunk& chunk, const StreamOptions& options,
+                     int64_t frames_per_code, v1::MotionChunk* out) {
+  out->set_first_frame(chunk.first_frame);
+  out->set_num_frames(static_cast<int32_t>(chunk.num_frames));
+  out->set_first_code(frames_per_code > 0 ? chunk.first_frame / frames_per_code : 0);
+  if (!options.omit_joints) {
+    out->mutable_joints()->Add(chunk.joints.begin(), chunk.joints.end());
+  }
+  if (!options.omit_codes) {
+    out->mutable_codes_up()->Add(chunk.codes.up.begin(), chunk.codes.up.end());
+    out->mutable_codes_down()->Add(chunk.codes.down.begin(), chunk.codes.down.end());
+  }
+}
+
+void AppendBeatTimes(absl::Span<const float> frames, int64_t first_frame, std::vector<double>* times) {
+  const size_t n = frames.size() / kMusicFeatureDim;
+  for (size_t i = 0; i < n; ++i) {
+    if (frames[i * kMusicFeatureDim + kBeatColumn] > 0.5f) {
+      times->push_back(static_cast<double>(first_frame + static_cast<int64_t>(i)) / kMusicFps);
+    }
+  }
+}
+
+}  // namespace bailando::service
