@@ -52,8 +52,11 @@ struct MusicFeatures {
   double tuning = 0;             // estimated tuning, in fractions of a 36-per-octave bin
 };
 
-// The DSP on a mono signal already at ProfileSampleRate(profile).
-absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal, FeatureProfile profile);
+// The DSP on a mono signal already at ProfileSampleRate(profile). Rejects (InvalidArgument) fewer
+// than 1024 samples (T >= 3 frames, what librosa's delta needs), non-finite or absurd (|x| > 1024)
+// samples, and more than limits.max_duration_seconds of signal.
+absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal, FeatureProfile profile,
+                                              const AudioLimits& limits = {});
 
 // Decode + resample + DSP, the whole front end.
 absl::StatusOr<MusicFeatures> ExtractFeaturesFromFile(const std::string& path, FeatureProfile profile,

@@ -1,0 +1,29 @@
+# bailando_audio: the music front end (decode -> essentia-equivalent resample -> librosa 0.8.1
+# features). No LibTorch: its own double-precision FFT, libsndfile and libsamplerate only.
+add_library(bailando_audio
+  audio_decoder.cc
+  beat_track.cc
+  chroma.cc
+  cqt.cc
+  delta.cc
+  feature_pipeline.cc
+  fft.cc
+  hpss.cc
+  median_filter.cc
+  mel_filterbank.cc
+  mfcc.cc
+  music_features.cc
+  onset.cc
+  parallel.cc
+  power_to_db.cc
+  resampler.cc
+  resampy_halfband.cc
+  stft.cc
+  tempogram.cc
+  tuning.cc
+  window.cc
+)
+bailando_target_defaults(bailando_audio)
+target_link_libraries(bailando_audio
+  PUBLIC bailando_common absl::status absl::statusor absl::span
+  PRIVATE absl::strings absl::str_format PkgConfig::SNDFILE PkgConfig::SAMPLERATE Threads::Threads)

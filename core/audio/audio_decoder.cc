@@ -1,0 +1,169 @@
+// libsndfile decoding (path or memory via sf_open_virtual), downmix and input validation.
+#include <sys/stat.h>
+
+#include <sndfile.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <memory>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/audio/audio_decoder.h"
+#include "core/audio/music_features.h"
+
+namespace bailando {
+namespace {
+
+using audio::kMaxInputChannels;
+using audio::kMaxInputSampleRate;
+using audio::kMinInputSampleRate;
+
+struct SndfileCloser {
+  void operator()(SNDFILE* f) const { sf_close(f); }
+};
+using SndfileHandle = std::unique_ptr<SNDFILE, SndfileCloser>;
+
+// A read-only memory file for sf_open_virtual.
+struct MemoryFile {
+  const uint8_t* data;
+  sf_count_t size;
+  sf_count_t pos;
+};
+
+sf_count_t MemLength(void* user) { return static_cast<MemoryFile*>(user)->size; }
+
+sf_count_t MemSeek(sf_count_t offset, int whence, void* user) {
+  auto* m = static_cast<MemoryFile*>(user);
+  sf_count_t base = 0;
+  switch (whence) {
+    case SEEK_SET: base = 0; break;
+    case SEEK_CUR: base = m->pos; break;
+    case SEEK_END: base = m->size; break;
+    default: return -1;
+  }
+  // Overflow-safe: offsets come from file headers and may be anything.
+  if ((offset > 0 && base > m->size - offset) || base + offset < 0) return -1;
+  m->pos = base + offset;
+  return m->pos;
+}
+
+sf_count_t MemRead(void* ptr, sf_count_t count, void* user) {
+  auto* m = static_cast<MemoryFile*>(user);
+  if (count <= 0 || m->pos >= m->size) return 0;
+  const sf_count_t n = std::min(count, m->size - m->pos);
+  std::memcpy(ptr, m->data + m->pos, static_cast<size_t>(n));
+  m->pos += n;
+  return n;
+}
+
+sf_count_t MemWrite(const void*, sf_count_t, void*) { return 0; }
+sf_count_t MemTell(void* user) { return static_cast<MemoryFile*>(user)->pos; }
+
+// Reads every frame, downmixing as essentia's MonoMixer does: mono as is, stereo (L + R) * 0.5 in
+// float32; more channels (which essentia rejects) averaged in double.
+absl::StatusOr<DecodedAudio> ReadAll(SNDFILE* file, const SF_INFO& info, const AudioLimits& limits,
+                                     const std::string& what) {
+  if (info.channels < 1 || info.channels > kMaxInputChannels) {
+    return absl::InvalidArgumentError(absl::StrCat(what, ": unsupported channel count ", info.channels,
+                                                   " (1..", kMaxInputChannels, ")"));
+  }
+  if (info.samplerate < kMinInputSampleRate || info.samplerate > kMaxInputSampleRate) {
+    return absl::InvalidArgumentError(absl::StrCat(what, ": sample rate ", info.samplerate,
+                                                   " Hz is outside ", kMinInputSampleRate, "..",
+                                                   kMaxInputSampleRate, " Hz"));
+  }
+  const double max_frames_d = std::floor(limits.max_duration_seconds * info.samplerate);
+  const sf_count_t max_frames = static_cast<sf_count_t>(std::min(max_frames_d, 9.0e15));
+  if (info.frames > max_frames && info.frames != SF_COUNT_MAX) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s: %.1f s of audio exceeds the %.1f s limit", what,
+        static_cast<double>(info.frames) / info.samplerate, limits.max_duration_seconds));
+  }
+  DecodedAudio out;
+  out.sample_rate = info.samplerate;
+  out.channels = info.channels;
+  if (info.frames > 0 && info.frames <= max_frames) out.samples.reserve(static_cast<size_t>(info.frames));
+
+  constexpr sf_count_t kBlockFrames = 1 << 14;
+  const int channels = info.channels;
+  std::vector<float> block(static_cast<size_t>(kBlockFrames) * channels);
+  while (true) {
+    const sf_count_t got = sf_readf_float(file, block.data(), kBlockFrames);
+    if (got <= 0) break;
+    if (static_cast<sf_count_t>(out.samples.size()) + got > max_frames) {
+      return absl::InvalidArgumentError(absl::StrFormat("%s: audio exceeds the %.1f s limit", what,
+                                                        limits.max_duration_seconds));
+    }
+    const float* in = block.data();
+    for (sf_count_t i = 0; i < got; ++i, in += channels) {
+      if (channels == 1) {
+        out.samples.push_back(in[0]);
+      } else if (channels == 2) {
+        out.samples.push_back((in[0] + in[1]) * 0.5f);
+      } else {
+        double sum = 0.0;
+        for (int c = 0; c < channels; ++c) sum += in[c];
+        out.samples.push_back(static_cast<float>(sum / channels));
+      }
+    }
+    if (got < kBlockFrames) break;
+  }
+  if (const int err = sf_error(file); err != SF_ERR_NO_ERROR) {
+    return absl::InvalidArgumentError(absl::StrCat(what, ": decoding failed after ", out.samples.size(),
+                                                   " frames: ", sf_error_number(err)));
+  }
+  if (out.samples.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(what, ": the file holds no audio frames"));
+  }
+  for (size_t i = 0; i < out.samples.size(); ++i) {
+    if (!std::isfinite(out.samples[i])) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "%s: sample %d (%.3f s) is not finite", what, i, static_cast<double>(i) / info.samplerate));
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+absl::StatusOr<DecodedAudio> DecodeAudioFile(const std::string& path, const AudioLimits& limits) {
+  struct stat st;
+  if (stat(path.c_str(), &st) != 0) {
+    return absl::NotFoundError(absl::StrCat("cannot open '", path, "': ", std::strerror(errno)));
+  }
+  if (!S_ISREG(st.st_mode)) return absl::InvalidArgumentError(absl::StrCat("'", path, "' is not a regular file"));
+  if (st.st_size == 0) return absl::InvalidArgumentError(absl::StrCat("'", path, "' is empty"));
+  if (st.st_size > limits.max_input_bytes) {
+    return absl::InvalidArgumentError(absl::StrCat("'", path, "' is ", st.st_size, " bytes, over the ",
+                                                   limits.max_input_bytes, "-byte limit"));
+  }
+  SF_INFO info{};
+  SndfileHandle file(sf_open(path.c_str(), SFM_READ, &info));
+  if (!file) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cannot decode '", path, "': ", sf_strerror(nullptr)));
+  }
+  return ReadAll(file.get(), info, limits, absl::StrCat("'", path, "'"));
+}
+
+absl::StatusOr<DecodedAudio> DecodeAudioBytes(absl::Span<const uint8_t> bytes, const AudioLimits& limits) {
+  if (bytes.empty()) return absl::InvalidArgumentError("audio input is empty (0 bytes)");
+  if (static_cast<int64_t>(bytes.size()) > limits.max_input_bytes) {
+    return absl::InvalidArgumentError(absl::StrCat("audio input is ", bytes.size(), " bytes, over the ",
+                                                   limits.max_input_bytes, "-byte limit"));
+  }
+  MemoryFile memory{bytes.data(), static_cast<sf_count_t>(bytes.size()), 0};
+  SF_VIRTUAL_IO io{MemLength, MemSeek, MemRead, MemWrite, MemTell};
+  SF_INFO info{};
+  SndfileHandle file(sf_open_virtual(&io, SFM_READ, &info, &memory));
+  if (!file) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cannot decode the audio input (", bytes.size(), " bytes): ", sf_strerror(nullptr)));
+  }
+  return ReadAll(file.get(), info, limits, "audio input");
+}
+
+}  // namespace bailando

@@ -1,0 +1,53 @@
+// Double-precision FFTs of power-of-two sizes for the feature pipeline (numpy/pocketfft conventions).
+// librosa runs every FFT in double and stores the result as single precision; doing the same here
+// is what keeps the port within ~1e-7 of the reference (spec section 1).
+#pragma once
+
+#include <complex>
+#include <vector>
+
+namespace bailando::audio {
+
+using Complex = std::complex<double>;
+
+bool IsPowerOfTwo(int n);
+
+// In-place complex FFT of size n (a power of two >= 1). Immutable after construction, so one
+// instance can be shared by threads.
+class ComplexFft {
+ public:
+  explicit ComplexFft(int n);
+  int size() const { return n_; }
+  // X[k] = sum_m x[m] e^{-2 pi i k m / n}; data has n entries.
+  void Forward(Complex* data) const;
+  // x[m] = sum_k X[k] e^{+2 pi i k m / n}, unnormalised (numpy's ifft times n).
+  void Inverse(Complex* data) const;
+
+ private:
+  void Transform(Complex* data, bool inverse) const;
+
+  int n_;
+  std::vector<int> bit_reverse_;  // (n,) permutation
+  // Per stage of half-length h (1, 2, 4, ...): e^{-2 pi i j / (2h)} for j < h, concatenated.
+  std::vector<Complex> twiddles_;
+};
+
+// Real FFT of size n (a power of two >= 2) through a complex FFT of size n/2.
+class RealFft {
+ public:
+  explicit RealFft(int n);
+  int size() const { return n_; }
+  int num_bins() const { return n_ / 2 + 1; }
+  // numpy.fft.rfft: n reals -> n/2 + 1 bins. `out` may not alias `in`.
+  void Forward(const double* in, Complex* out) const;
+  // numpy.fft.irfft: n/2 + 1 bins -> n reals, scaled by 1/n. The imaginary parts of the DC and
+  // Nyquist bins are ignored, as pocketfft's c2r does. `work` needs n/2 entries.
+  void Inverse(const Complex* in, double* out, Complex* work) const;
+
+ private:
+  int n_;
+  ComplexFft half_;
+  std::vector<Complex> twiddles_;  // e^{-2 pi i k / n}, k <= n/4 ... n/2 (n/2 + 1 entries)
+};
+
+}  // namespace bailando::audio

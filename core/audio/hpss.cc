@@ -1,0 +1,113 @@
+// HPSS in frame blocks: median filters, soft masks and the inverse STFT run per block, in parallel
+// over contiguous frame ranges; nothing of size (T, bins) is allocated besides the input magnitude.
+#include "core/audio/hpss.h"
+
+#include <algorithm>
+#include <cfloat>
+
+#include "core/audio/median_filter.h"
+#include "core/audio/parallel.h"
+
+namespace bailando::audio {
+namespace {
+
+constexpr int64_t kBlockFrames = 128;  // frames per median block: amortises the window sorts
+
+// librosa.util.softmask(X, X_ref, power=2, split_zeros=True) in float32:
+// (X/Z)^2 / ((X/Z)^2 + (X_ref/Z)^2) with Z = max(X, X_ref), and 0.5 where Z < FLT_MIN.
+inline void SoftMasks(float h, float p, float* mask_h, float* mask_p) {
+  const float z = std::max(h, p);
+  if (z < FLT_MIN) {
+    *mask_h = *mask_p = 0.5f;
+    return;
+  }
+  float a = h / z, b = p / z;
+  a *= a;
+  b *= b;
+  *mask_h = a / (a + b);
+  *mask_p = b / (b + a);
+}
+
+// The part of one chunk's overlap-add that lands in the next chunk's samples.
+struct Spill {
+  int64_t begin = 0;
+  std::vector<float> harmonic, percussive;
+};
+
+}  // namespace
+
+HpssResult Hpss(absl::Span<const float> y, const Spectrogram& magnitude, const Stft& stft,
+                int kernel_size, int num_threads) {
+  const int64_t n = static_cast<int64_t>(y.size());
+  const int64_t num_frames = magnitude.num_frames;
+  const int bins = magnitude.num_bins;
+  const int n_fft = stft.n_fft();
+  const int hop = stft.hop_length();
+  const int64_t out_len = hop * (num_frames - 1);  // istft without `length`; then fix_length to N
+  const InverseStft istft(n_fft, hop);
+
+  HpssResult result;
+  result.harmonic.assign(n, 0.0f);
+  result.percussive.assign(n, 0.0f);
+
+  // Frame t overlap-adds into output samples [t*hop - n_fft/2, t*hop + n_fft/2). Frames [t0, t1)
+  // own the samples [t0*hop - n_fft/2, t1*hop - n_fft/2); what they write beyond that (n_fft - hop
+  // samples) goes to a spill buffer that is added after the join.
+  auto owned_begin = [&](int64_t t) { return std::clamp<int64_t>(t * hop - n_fft / 2, 0, out_len); };
+  const ChunkPlan plan = PlanChunks(0, num_frames, num_threads, 2 * kernel_size);
+  std::vector<Spill> spills(plan.chunks);
+
+  RunChunks(plan, [&](int chunk, int64_t t0, int64_t t1) {
+    const int64_t lo = owned_begin(t0), hi = owned_begin(t1);
+    Spill& spill = spills[chunk];
+    spill.begin = hi;
+    const int64_t spill_end = std::min<int64_t>(hi + (n_fft - hop), out_len);
+    spill.harmonic.assign(spill_end - hi, 0.0f);
+    spill.percussive.assign(spill_end - hi, 0.0f);
+
+    std::vector<float> harm_block(static_cast<size_t>(kBlockFrames) * bins);
+    std::vector<float> perc_row(bins), window(kernel_size);
+    std::vector<double> work(n_fft), frame_h(n_fft), frame_p(n_fft);
+    std::vector<Complex> spectrum(bins), spec_h(bins), spec_p(bins), ifft_work(n_fft / 2);
+    for (int64_t b0 = t0; b0 < t1; b0 += kBlockFrames) {
+      const int64_t b1 = std::min(b0 + kBlockFrames, t1);
+      MedianFilterColumns(magnitude.values.data(), num_frames, bins, kernel_size, b0, b1,
+                          harm_block.data());
+      for (int64_t t = b0; t < b1; ++t) {
+        const float* harm = harm_block.data() + (t - b0) * bins;
+        MedianFilterRow(magnitude.frame(t), bins, kernel_size, perc_row.data(), window.data());
+        stft.Frame(y, t, work.data(), spectrum.data());
+        for (int k = 0; k < bins; ++k) {
+          float mask_h, mask_p;
+          SoftMasks(harm[k], perc_row[k], &mask_h, &mask_p);
+          // librosa holds the STFT as complex64 and the masked parts too.
+          const double re = static_cast<float>(spectrum[k].real());
+          const double im = static_cast<float>(spectrum[k].imag());
+          spec_h[k] = Complex(static_cast<float>(re * mask_h), static_cast<float>(im * mask_h));
+          spec_p[k] = Complex(static_cast<float>(re * mask_p), static_cast<float>(im * mask_p));
+        }
+        istft.SynthesizeFrame(spec_h.data(), frame_h.data(), ifft_work.data());
+        istft.SynthesizeFrame(spec_p.data(), frame_p.data(), ifft_work.data());
+        istft.AddFrame(frame_h.data(), t, result.harmonic.data(), 0, lo, hi);
+        istft.AddFrame(frame_p.data(), t, result.percussive.data(), 0, lo, hi);
+        if (spill_end > hi) {
+          istft.AddFrame(frame_h.data(), t, spill.harmonic.data(), hi, hi, spill_end);
+          istft.AddFrame(frame_p.data(), t, spill.percussive.data(), hi, hi, spill_end);
+        }
+      }
+    }
+  });
+  for (const Spill& spill : spills) {
+    for (size_t i = 0; i < spill.harmonic.size(); ++i) {
+      result.harmonic[spill.begin + i] += spill.harmonic[i];
+      result.percussive[spill.begin + i] += spill.percussive[i];
+    }
+  }
+  ParallelFor(0, out_len, num_threads, 4096, [&](int64_t s0, int64_t s1) {
+    istft.Normalize(result.harmonic.data(), s0, s1, num_frames);
+    istft.Normalize(result.percussive.data(), s0, s1, num_frames);
+  });
+  return result;
+}
+
+}  // namespace bailando::audio

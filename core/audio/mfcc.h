@@ -1,0 +1,15 @@
+// MFCCs from a dB mel spectrogram: librosa.feature.mfcc(S=...) = scipy's orthonormal DCT-II over the
+// mel axis, first n_mfcc coefficients, no lifter (spec section 5).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "absl/types/span.h"
+
+namespace bailando::audio {
+
+// mel_db: (n_mels, T) row-major float32 -> (n_mfcc, T) float32, accumulated in double.
+std::vector<float> Mfcc(absl::Span<const float> mel_db, int n_mels, int64_t num_frames, int n_mfcc);
+
+}  // namespace bailando::audio

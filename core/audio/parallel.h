@@ -1,0 +1,33 @@
+// A minimal fork-join helper: splits an index range into contiguous chunks run on std::threads.
+// The feature pipeline's stages are data-parallel over frames, bins or samples; this is all they
+// need, and it keeps the library free of a thread-pool dependency.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+
+namespace bailando::audio {
+
+// Threads the pipeline uses when the caller does not say: hardware concurrency, at most 8.
+int DefaultThreadCount();
+
+// [begin, end) cut into `chunks` contiguous, non-empty pieces of near-equal length.
+struct ChunkPlan {
+  int64_t begin = 0, end = 0;
+  int chunks = 0;
+  int64_t bound(int c) const { return begin + (end - begin) * c / chunks; }  // start of chunk c
+};
+
+// At most num_threads chunks, each at least min_chunk long (fewer for small ranges); 0 chunks for an
+// empty range.
+ChunkPlan PlanChunks(int64_t begin, int64_t end, int num_threads, int64_t min_chunk);
+
+// Calls fn(c, bound(c), bound(c + 1)) for every chunk, chunk 0 on the calling thread, the others on
+// new threads (inline if a thread cannot be created). Returns when all are done. fn must not throw.
+void RunChunks(const ChunkPlan& plan, const std::function<void(int, int64_t, int64_t)>& fn);
+
+// RunChunks(PlanChunks(...)) for callers that do not need the chunk index.
+void ParallelFor(int64_t begin, int64_t end, int num_threads, int64_t min_chunk,
+                 const std::function<void(int64_t, int64_t)>& fn);
+
+}  // namespace bailando::audio

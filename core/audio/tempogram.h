@@ -1,0 +1,20 @@
+// Autocorrelation tempogram, librosa.feature.tempogram(onset_envelope=..., center=True,
+// window='hann', norm=inf) (spec section 10), and its frame average used by the tempo estimate.
+#pragma once
+
+#include <vector>
+
+#include "absl/types/span.h"
+
+namespace bailando::audio {
+
+// onset: (T,) float32. Column t is the linear autocorrelation (lags 0 .. win_length - 1) of the
+// Hann-windowed onset excerpt centred on t (win_length / 2 linear-ramp padding to 0 on each side),
+// divided by its largest |value| unless that is < DBL_MIN. Returns (win_length, T) float64.
+std::vector<double> Tempogram(absl::Span<const float> onset, int win_length, int num_threads);
+
+// The mean over t of Tempogram(onset, win_length): (win_length,) float64, without storing the
+// whole tempogram.
+std::vector<double> MeanTempogram(absl::Span<const float> onset, int win_length, int num_threads);
+
+}  // namespace bailando::audio
