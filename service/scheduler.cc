@@ -80,12 +80,36 @@ void Scheduler::EnqueueLocked(Entry& entry, Clock::time_point now) {
   entry.state = State::kQueued;
   entry.ready_since = now;
   entry.awaits_streamed_input = false;
+  entry.paused = false;
   ready_.push_back(&entry);
 }
 
 int Scheduler::streams() const {
   std::lock_guard<std::mutex> lock(mu_);
   return static_cast<int>(entries_.size());
+}
+
+Scheduler::Stats Scheduler::stats() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stats stats;
+  for (const auto& [id, entry] : entries_) {
+    switch (entry.state) {
+      case State::kWaitingForSlot:
+        ++stats.waiting_for_slot;
+        break;
+      case State::kIdle:
+        ++stats.idle;
+        stats.paused += entry.paused ? 1 : 0;
+        break;
+      case State::kQueued:
+        ++stats.ready;
+        break;
+      case State::kRunning:
+        ++stats.running;
+        break;
+    }
+  }
+  return stats;
 }
 
 bool Scheduler::ShouldWaitForFullerBatch(Clock::time_point now, Clock::time_point* until) const {
@@ -174,8 +198,8 @@ void Scheduler::RunBatch(std::vector<Entry*>& claimed) {
         EnqueueLocked(entry, queued_at);
       } else {
         entry.state = State::kIdle;
-        entry.awaits_streamed_input =
-            actions[i] != StreamSession::Action::kWaitOutput && session.AwaitsStreamedInput();
+        entry.paused = actions[i] == StreamSession::Action::kWaitOutput;
+        entry.awaits_streamed_input = !entry.paused && session.AwaitsStreamedInput();
       }
     }
     for (int i = 0; i < slots_freed; ++i) {

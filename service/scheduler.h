@@ -51,6 +51,16 @@ class Scheduler {
 
   int streams() const;  // held streams (active + queued)
 
+  // Where the held streams are right now (for metrics and tests).
+  struct Stats {
+    int waiting_for_slot = 0;  // queued by admission
+    int idle = 0;              // waiting for input, or paused by a full outbox
+    int paused = 0;            // of the idle: outbox full
+    int ready = 0;             // a step is (probably) ready: waiting for a batch
+    int running = 0;           // being stepped
+  };
+  Stats stats() const;
+
  private:
   using Clock = std::chrono::steady_clock;
   enum class State { kWaitingForSlot, kIdle, kQueued, kRunning };
@@ -59,6 +69,7 @@ class Scheduler {
     State state = State::kIdle;
     bool notified_while_running = false;
     bool awaits_streamed_input = false;  // idle, but a feature frame may arrive any moment
+    bool paused = false;                 // idle because the outbox is full
     Clock::time_point ready_since{};
   };
 

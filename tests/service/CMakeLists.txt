@@ -1,0 +1,13 @@
+# tests/service/: the serving layer. Unit tests run against a deterministic TEST DOUBLE of the
+# facade (fake_dance_model.*); the gRPC tests also run the real tiny fixture model once
+# core/model exists.
+add_library(bailando_service_testing STATIC fake_dance_model.cc)
+bailando_target_defaults(bailando_service_testing)
+target_link_libraries(bailando_service_testing PUBLIC bailando_service)
+
+bailando_add_test(NAME service_metrics_test SOURCES metrics_test.cc LIBS bailando_service)
+bailando_add_test(NAME service_admission_test SOURCES admission_test.cc LIBS bailando_service)
+bailando_add_test(NAME service_stream_options_test SOURCES stream_options_test.cc LIBS bailando_service)
+bailando_add_test(NAME service_config_test SOURCES server_config_test.cc LIBS bailando_server_flags)
+bailando_add_test(NAME service_scheduler_test SOURCES scheduler_test.cc LIBS bailando_service_testing
+                  TIMEOUT 120)

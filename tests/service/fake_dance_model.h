@@ -1,0 +1,97 @@
+// TEST DOUBLE of the generation facade (DanceModel, GenerationSession, StreamingDecoder) and of
+// the audio front end, for the service's unit and protocol tests. Deterministic and cheap; NOT
+// Bailando: codes are a hash of the music and the previous codes, joints a function of the codes.
+// It follows the facade's contract where the service relies on it: step k needs music frame
+// k + 1, N music frames give N codes and 8N frames, results do not depend on batching, the
+// exact-mode decoder equals the offline decode and the low-latency one differs near chunk edges.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "core/audio/music_features.h"
+#include "core/generation/dance_model.h"
+#include "service/model_backend.h"
+
+namespace bailando::testing {
+
+// Music frames whose column 1 holds this value make the fake's Step fail for that stream
+// (to test that one stream's failure leaves the others alone).
+inline constexpr float kPoisonValue = 12345.0f;
+
+class FakeDanceModel : public DanceModel {
+ public:
+  struct Options {
+    std::chrono::microseconds step_delay{0};  // sleep per batched Step (emulates compute)
+    int64_t decode_context_codes = 2;
+  };
+  explicit FakeDanceModel(Options options);
+  FakeDanceModel() : FakeDanceModel(Options{}) {}
+
+  const ModelInfo& info() const override { return info_; }
+  absl::StatusOr<std::unique_ptr<GenerationSession>> NewSession(const SessionOptions& options) const override;
+  absl::Status Step(absl::Span<GenerationSession* const> sessions) const override;
+  absl::StatusOr<DanceCodes> Generate(absl::Span<const float> music, int64_t num_frames,
+                                      const SessionOptions& options) const override;
+  absl::StatusOr<std::vector<float>> DecodeJoints(const DanceCodes& codes) const override;
+  int64_t decode_context_codes() const override { return options_.decode_context_codes; }
+
+  // Joints (8 frames, 24 x 3) of code `index` of `codes`, seeing codes[index - C .. index + C]
+  // within [0, available) (C = decode_context_codes).
+  void DecodeCode(const DanceCodes& codes, int64_t index, int64_t available, float* out) const;
+  // Next code pair from the previous pair, the music frame it conditions on and the shift.
+  static std::pair<int64_t, int64_t> NextCodes(int64_t up, int64_t down, const float* music_frame,
+                                               int shift, int64_t step);
+
+  // Batch sizes of every Step call so far.
+  std::vector<int> batch_sizes() const;
+  int max_batch_size() const;
+  int64_t steps_run() const { return steps_run_.load(); }
+
+ private:
+  const Options options_;
+  ModelInfo info_;
+  mutable std::mutex mu_;
+  mutable std::vector<int> batch_sizes_;
+  mutable std::atomic<int64_t> steps_run_{0};
+};
+
+class FakeStreamingDecoder : public StreamingDecoder {
+ public:
+  FakeStreamingDecoder(std::shared_ptr<const FakeDanceModel> model, bool low_latency)
+      : model_(std::move(model)), low_latency_(low_latency) {}
+  absl::StatusOr<Chunk> Push(const DanceCodes& codes_so_far, bool final) override;
+  int64_t frames_emitted() const override { return codes_emitted_ * 8; }
+
+ private:
+  std::shared_ptr<const FakeDanceModel> model_;
+  const bool low_latency_;
+  int64_t codes_emitted_ = 0;
+};
+
+// Deterministic "front end": one 7.5 fps frame per 64 bytes of input (at least 2 for any input of
+// 128+ bytes); bytes starting with "BAD" are undecodable (INVALID_ARGUMENT).
+absl::StatusOr<MusicFeatures> FakeExtractFeatures(absl::Span<const uint8_t> audio, FeatureProfile profile,
+                                                  const AudioLimits& limits);
+
+// A ModelBackend whose load returns `model` (after `load_gate` opens, if given).
+struct LoadGate {
+  std::mutex mu;
+  std::condition_variable cv;
+  bool open = false;
+  void Open();
+  void Wait();
+};
+service::ModelBackend FakeBackend(std::shared_ptr<FakeDanceModel> model,
+                                  std::shared_ptr<LoadGate> load_gate = nullptr);
+
+// Deterministic pseudo-random finite features (n, 438), different per seed.
+std::vector<float> MakeMusic(int64_t frames, uint32_t seed);
+
+}  // namespace bailando::testing

@@ -1,0 +1,97 @@
+// Server configuration: validation ranges, printing, flags and their BAILANDO_* environment twins.
+#include "service/server_config.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+#include "absl/flags/flag.h"
+#include "absl/flags/reflection.h"
+#include "service/server_flags.h"
+#include "service/status_util.h"
+
+namespace bailando::service {
+namespace {
+
+ServerConfig Valid() {
+  ServerConfig config;
+  config.model_dir = "/models/tiny";
+  return config;
+}
+
+TEST(ServerConfigTest, DefaultsWithAModelDirAreValid) {
+  EXPECT_TRUE(Valid().Validate().ok());
+  EXPECT_EQ(ServerConfig().Validate().code(), absl::StatusCode::kInvalidArgument);  // no model_dir
+}
+
+TEST(ServerConfigTest, OutOfRangeKnobsAreNamed) {
+  ServerConfig c = Valid();
+  c.max_batch = 0;
+  EXPECT_NE(c.Validate().message().find("max_batch = 0"), std::string::npos);
+  c = Valid();
+  c.model_threads = 0;
+  EXPECT_NE(c.Validate().message().find("model_threads"), std::string::npos);
+  c = Valid();
+  c.max_queue_delay = absl::Milliseconds(-1);
+  EXPECT_NE(c.Validate().message().find("max_queue_delay"), std::string::npos);
+  c = Valid();
+  c.max_audio_seconds = 0;
+  EXPECT_NE(c.Validate().message().find("max_audio_seconds"), std::string::npos);
+  c = Valid();
+  c.outbox_messages = 0;
+  EXPECT_NE(c.Validate().message().find("outbox_messages"), std::string::npos);
+}
+
+TEST(ServerConfigTest, ToStringListsEveryKnob) {
+  const std::string text = Valid().ToString();
+  for (const char* knob : {"listen_address=", "metrics_address=", "model_dir=/models/tiny", "max_batch=8",
+                           "max_queue_delay=2ms", "model_threads=1", "intra_op_threads=0",
+                           "featurize_threads=1", "max_active_streams=32", "max_queued_streams=64",
+                           "outbox_messages=8", "drain_timeout=30s", "max_message_bytes=",
+                           "max_audio_bytes=", "max_audio_seconds=600", "max_music_frames=4500"}) {
+    EXPECT_NE(text.find(knob), std::string::npos) << knob;
+  }
+}
+
+TEST(ServerFlagsTest, EveryFlagHasAnEnvironmentVariable) {
+  EXPECT_EQ(EnvironmentVariableFor("max_batch"), "BAILANDO_MAX_BATCH");
+  for (const std::string& name : ServerFlagNames()) {
+    EXPECT_NE(absl::FindCommandLineFlag(name), nullptr) << name;
+  }
+}
+
+TEST(ServerFlagsTest, EnvironmentSetsFlags) {
+  absl::FlagSaver restore_flags_at_exit;
+  setenv("BAILANDO_MAX_BATCH", "16", 1);
+  setenv("BAILANDO_MAX_QUEUE_DELAY", "5ms", 1);
+  setenv("BAILANDO_MODEL_DIR", "/m", 1);
+  setenv("BAILANDO_METRICS_LISTEN", "", 1);
+  ASSERT_TRUE(ApplyEnvironmentToFlags().ok());
+  const ServerConfig config = ServerConfigFromFlags();
+  EXPECT_EQ(config.max_batch, 16);
+  EXPECT_EQ(config.max_queue_delay, absl::Milliseconds(5));
+  EXPECT_EQ(config.model_dir, "/m");
+  EXPECT_EQ(config.metrics_address, "");
+  setenv("BAILANDO_MAX_BATCH", "many", 1);
+  const absl::Status bad = ApplyEnvironmentToFlags();
+  EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.message().find("BAILANDO_MAX_BATCH='many'"), std::string::npos) << bad;
+  for (const char* v : {"BAILANDO_MAX_BATCH", "BAILANDO_MAX_QUEUE_DELAY", "BAILANDO_MODEL_DIR",
+                        "BAILANDO_METRICS_LISTEN"}) {
+    unsetenv(v);
+  }
+}
+
+TEST(StatusUtilTest, CodesAndMessagesCarryOver) {
+  const grpc::Status s = ToGrpcStatus(absl::InvalidArgumentError("options.shift = 40"));
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(s.error_message(), "options.shift = 40");
+  EXPECT_TRUE(ToGrpcStatus(absl::OkStatus()).ok());
+  EXPECT_EQ(ToGrpcStatus(absl::ResourceExhaustedError("x")).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(ToGrpcStatus(absl::UnavailableError("x")).error_code(), grpc::StatusCode::UNAVAILABLE);
+  EXPECT_EQ(ToGrpcStatus(absl::Status(static_cast<absl::StatusCode>(99), "odd")).error_code(),
+            grpc::StatusCode::UNKNOWN);
+}
+
+}  // namespace
+}  // namespace bailando::service

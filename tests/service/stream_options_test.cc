@@ -1,0 +1,112 @@
+// Option resolution and feature-frame validation: defaults, and a precise INVALID_ARGUMENT for
+// every bad field.
+#include "service/stream_options.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+namespace bailando::service {
+namespace {
+
+ModelInfo TinyInfo() {
+  ModelInfo info;
+  info.name = "tiny";
+  info.codebook_size_up = 64;
+  info.codebook_size_down = 32;
+  info.block_size = 29;
+  info.frames_per_code = 8;
+  info.default_start_up = 42;
+  info.default_start_down = 12;
+  return info;
+}
+
+v1::GenerateOptions FeatureOptions() {
+  v1::GenerateOptions options;
+  options.set_input(v1::INPUT_KIND_FEATURES);
+  return options;
+}
+
+void ExpectInvalid(const v1::GenerateOptions& options, const std::string& mentions, bool audio_rpc = false) {
+  const absl::StatusOr<StreamOptions> resolved = ResolveStreamOptions(options, TinyInfo(), 100, audio_rpc);
+  ASSERT_EQ(resolved.status().code(), absl::StatusCode::kInvalidArgument) << mentions;
+  EXPECT_NE(resolved.status().message().find(mentions), std::string::npos) << resolved.status();
+}
+
+TEST(StreamOptionsTest, DefaultsComeFromTheModel) {
+  const StreamOptions resolved = *ResolveStreamOptions(FeatureOptions(), TinyInfo(), 100, false);
+  EXPECT_EQ(resolved.input, v1::INPUT_KIND_FEATURES);
+  EXPECT_EQ(resolved.session.start_up, 42);
+  EXPECT_EQ(resolved.session.start_down, 12);
+  EXPECT_EQ(resolved.session.shift, 0);
+  EXPECT_FALSE(resolved.low_latency);
+  EXPECT_EQ(resolved.declared_music_frames, 0);
+}
+
+TEST(StreamOptionsTest, ExplicitValuesAreKept) {
+  v1::GenerateOptions options = FeatureOptions();
+  options.set_model("tiny");
+  options.set_start_code_up(0);
+  options.set_start_code_down(31);
+  options.set_shift(27);
+  options.set_latency_mode(v1::LATENCY_MODE_LOW);
+  options.set_music_frames(100);
+  options.mutable_output()->set_omit_codes(true);
+  const StreamOptions resolved = *ResolveStreamOptions(options, TinyInfo(), 100, false);
+  EXPECT_EQ(resolved.session.start_up, 0);
+  EXPECT_EQ(resolved.session.start_down, 31);
+  EXPECT_EQ(resolved.session.shift, 27);
+  EXPECT_TRUE(resolved.low_latency);
+  EXPECT_TRUE(resolved.omit_codes);
+  EXPECT_EQ(resolved.declared_music_frames, 100);
+}
+
+TEST(StreamOptionsTest, GenerateFromAudioImpliesAudioInput) {
+  EXPECT_EQ(ResolveStreamOptions(v1::GenerateOptions(), TinyInfo(), 100, true)->input, v1::INPUT_KIND_AUDIO);
+}
+
+TEST(StreamOptionsTest, EveryBadFieldIsNamed) {
+  ExpectInvalid(v1::GenerateOptions(), "options.input");
+  v1::GenerateOptions o = FeatureOptions();
+  o.set_model("other");
+  ExpectInvalid(o, "options.model = 'other'");
+  o = FeatureOptions();
+  o.set_start_code_up(64);
+  ExpectInvalid(o, "options.start_code_up = 64 is outside [0, 64)");
+  o = FeatureOptions();
+  o.set_start_code_down(-1);
+  ExpectInvalid(o, "options.start_code_down = -1 is outside [0, 32)");
+  o = FeatureOptions();
+  o.set_shift(28);
+  ExpectInvalid(o, "options.shift = 28 is outside [0, 27]");
+  o = FeatureOptions();
+  o.set_latency_mode(static_cast<v1::LatencyMode>(7));
+  ExpectInvalid(o, "options.latency_mode = 7");
+  o = FeatureOptions();
+  o.set_music_frames(101);
+  ExpectInvalid(o, "options.music_frames = 101 is outside [2, 100]");
+  o = FeatureOptions();
+  o.set_input(v1::INPUT_KIND_AUDIO);
+  o.set_music_frames(10);
+  ExpectInvalid(o, "feature input only");
+}
+
+TEST(StreamOptionsTest, FeatureFramesMustBeWholeAndFinite) {
+  std::vector<float> frames(2 * kMusicFeatureDim, 0.5f);
+  EXPECT_TRUE(ValidateFeatureFrames(frames, 2, 0).ok());
+  EXPECT_EQ(ValidateFeatureFrames({}, 2, 0).code(), absl::StatusCode::kInvalidArgument);
+  const std::vector<float> ragged(kMusicFeatureDim + 1, 0.f);
+  const absl::Status width = ValidateFeatureFrames(ragged, 3, 0);
+  EXPECT_EQ(width.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(width.message().find("439 floats is not a positive multiple of 438"), std::string::npos) << width;
+  frames[kMusicFeatureDim + 17] = std::numeric_limits<float>::quiet_NaN();
+  const absl::Status nan = ValidateFeatureFrames(frames, 4, 10);
+  EXPECT_EQ(nan.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(nan.message().find("music frame 11, column 17 is nan"), std::string::npos) << nan;
+  frames[kMusicFeatureDim + 17] = INFINITY;
+  EXPECT_EQ(ValidateFeatureFrames(frames, 4, 10).code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace bailando::service
