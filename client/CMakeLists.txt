@@ -1,1 +1,15 @@
-# client/: (filled by the service issue)
+# client/: bailando_client (the C++ client library: streaming calls, health probe, .npy streaming
+# writer, the CLI as a function) and the bailando-client binary. Uses the proto, never service/.
+add_library(bailando_client
+  client_cli.cc
+  dance_client.cc
+  npy_stream_writer.cc
+)
+bailando_target_defaults(bailando_client)
+target_link_libraries(bailando_client
+  PUBLIC bailando_proto bailando_common gRPC::grpc++ absl::status absl::statusor absl::strings
+         absl::str_format absl::time Threads::Threads)
+
+add_executable(bailando-client main.cc)
+bailando_target_defaults(bailando-client)
+target_link_libraries(bailando-client PRIVATE bailando_client)

@@ -1,0 +1,256 @@
+// Client library: streaming calls with a background sender, protocol checks, health probe.
+#include "client/dance_client.h"
+
+#include <algorithm>
+#include <chrono>
+
+#include "absl/strings/str_cat.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+
+namespace bailando::client {
+namespace {
+
+void ApplyCallOptions(const CallOptions& call, grpc::ClientContext* context) {
+  if (call.deadline < absl::Hours(24 * 365)) {
+    context->set_deadline(std::chrono::system_clock::now() +
+                          std::chrono::duration_cast<std::chrono::system_clock::duration>(
+                              absl::ToChronoNanoseconds(call.deadline)));
+  }
+}
+
+}  // namespace
+
+absl::Status FromGrpcStatus(const grpc::Status& status) {
+  if (status.ok()) return absl::OkStatus();
+  return absl::Status(static_cast<absl::StatusCode>(status.error_code()), status.error_message());
+}
+
+MusicInput MusicInput::Audio(std::string bytes) {
+  MusicInput input;
+  input.kind = Kind::kAudio;
+  input.audio = std::move(bytes);
+  return input;
+}
+
+MusicInput MusicInput::Features(std::vector<float> frames) {
+  MusicInput input;
+  input.kind = Kind::kFeatures;
+  input.features = std::move(frames);
+  return input;
+}
+
+// ---- GenerateStream -------------------------------------------------------------------------
+
+GenerateStream::~GenerateStream() {
+  if (!finished_) Finish().IgnoreError();  // an abandoned call: nobody asks for its status
+}
+
+bool GenerateStream::Read(v1::GenerateResponse* response) {
+  const bool ok = bidi_ ? bidi_->Read(response) : reader_->Read(response);
+  if (!ok) {
+    std::lock_guard<std::mutex> lock(mu_);
+    reads_done_ = true;
+  }
+  return ok;
+}
+
+void GenerateStream::Cancel() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    cancelled_ = true;
+  }
+  cancel_cv_.notify_all();
+  context_.TryCancel();
+}
+
+absl::Status GenerateStream::Finish() {
+  bool reads_done = false;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (finished_) return status_;
+    reads_done = reads_done_;
+  }
+  if (!reads_done) {
+    Cancel();
+    v1::GenerateResponse discard;
+    while (Read(&discard)) {
+    }
+  }
+  if (sender_.joinable()) sender_.join();
+  const grpc::Status status = bidi_ ? bidi_->Finish() : reader_->Finish();
+  std::lock_guard<std::mutex> lock(mu_);
+  finished_ = true;
+  status_ = FromGrpcStatus(status);
+  return status_;
+}
+
+void GenerateStream::SendInput(v1::GenerateOptions options, MusicInput input, SendOptions send) {
+  v1::GenerateRequest request;
+  *request.mutable_options() = std::move(options);
+  if (!bidi_->Write(request)) return;  // the call ended; Finish() reports why
+  if (input.kind == MusicInput::Kind::kAudio) {
+    const size_t chunk = std::max<size_t>(1, send.audio_chunk_bytes);
+    for (size_t offset = 0; offset < input.audio.size(); offset += chunk) {
+      request.Clear();
+      request.mutable_audio()->set_data(input.audio.substr(offset, chunk));
+      if (!bidi_->Write(request)) return;
+    }
+  } else {
+    const int64_t frames = input.num_frames();
+    const int64_t per_message = std::max(1, send.frames_per_message);
+    const auto start = std::chrono::steady_clock::now();
+    for (int64_t first = 0; first < frames; first += per_message) {
+      const int64_t count = std::min(per_message, frames - first);
+      if (send.pace_fps > 0) {
+        // Frame `first + count - 1` exists at (first + count) / fps seconds into the music.
+        const auto due = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                     std::chrono::duration<double>((first + count) / send.pace_fps));
+        std::unique_lock<std::mutex> lock(mu_);
+        cancel_cv_.wait_until(lock, due, [&] { return cancelled_; });
+        if (cancelled_) return;
+      }
+      request.Clear();
+      const float* begin = input.features.data() + first * kFeatureDim;
+      request.mutable_features()->mutable_values()->Add(begin, begin + count * kFeatureDim);
+      if (!bidi_->Write(request)) return;
+    }
+  }
+  bidi_->WritesDone();
+}
+
+// ---- DanceClient ----------------------------------------------------------------------------
+
+std::unique_ptr<DanceClient> DanceClient::Connect(const std::string& address) {
+  grpc::ChannelArguments arguments;
+  arguments.SetMaxReceiveMessageSize(-1);  // feature responses of long files are large
+  arguments.SetMaxSendMessageSize(-1);
+  return std::make_unique<DanceClient>(
+      grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), arguments));
+}
+
+DanceClient::DanceClient(std::shared_ptr<grpc::Channel> channel)
+    : channel_(std::move(channel)), stub_(v1::DanceService::NewStub(channel_)) {}
+
+std::unique_ptr<GenerateStream> DanceClient::StartGenerate(v1::GenerateOptions options, MusicInput input,
+                                                           const SendOptions& send, const CallOptions& call) {
+  std::unique_ptr<GenerateStream> stream(new GenerateStream());
+  ApplyCallOptions(call, &stream->context_);
+  if (input.kind == MusicInput::Kind::kAudio) {
+    options.set_input(v1::INPUT_KIND_AUDIO);
+  } else {
+    options.set_input(v1::INPUT_KIND_FEATURES);
+    if (send.declare_frame_count && options.music_frames() == 0) options.set_music_frames(input.num_frames());
+  }
+  stream->bidi_ = stub_->Generate(&stream->context_);
+  GenerateStream* raw = stream.get();
+  stream->sender_ = std::thread([raw, options = std::move(options), input = std::move(input), send]() mutable {
+    raw->SendInput(std::move(options), std::move(input), send);
+  });
+  return stream;
+}
+
+std::unique_ptr<GenerateStream> DanceClient::StartGenerateFromAudio(v1::GenerateOptions options,
+                                                                    std::string audio, const CallOptions& call) {
+  std::unique_ptr<GenerateStream> stream(new GenerateStream());
+  ApplyCallOptions(call, &stream->context_);
+  v1::GenerateFromAudioRequest request;
+  *request.mutable_options() = std::move(options);
+  request.set_audio(std::move(audio));
+  stream->reader_ = stub_->GenerateFromAudio(&stream->context_, request);
+  return stream;
+}
+
+absl::Status DanceClient::Consume(GenerateStream& stream, const GenerateCallbacks& callbacks) {
+  v1::GenerateResponse response;
+  bool header_seen = false;
+  bool summary_seen = false;
+  int64_t next_frame = 0;
+  absl::Status protocol_error;
+  while (protocol_error.ok() && stream.Read(&response)) {
+    switch (response.payload_case()) {
+      case v1::GenerateResponse::kHeader:
+        if (header_seen) protocol_error = absl::InternalError("the server sent a second header");
+        header_seen = true;
+        if (protocol_error.ok() && callbacks.on_header) callbacks.on_header(response.header());
+        break;
+      case v1::GenerateResponse::kMotion:
+        if (!header_seen || summary_seen) {
+          protocol_error = absl::InternalError("the server sent motion outside header..summary");
+        } else if (response.motion().first_frame() != next_frame) {
+          protocol_error = absl::InternalError(absl::StrCat("the server sent frame ", response.motion().first_frame(),
+                                                            " where frame ", next_frame, " was due"));
+        } else {
+          next_frame += response.motion().num_frames();
+          if (callbacks.on_motion) callbacks.on_motion(response.motion());
+        }
+        break;
+      case v1::GenerateResponse::kSummary:
+        summary_seen = true;
+        if (callbacks.on_summary) callbacks.on_summary(response.summary());
+        break;
+      case v1::GenerateResponse::PAYLOAD_NOT_SET:
+        protocol_error = absl::InternalError("the server sent an empty message");
+        break;
+    }
+  }
+  if (!protocol_error.ok()) {
+    stream.Cancel();
+    stream.Finish().IgnoreError();  // the protocol error is what gets reported
+    return protocol_error;
+  }
+  absl::Status status = stream.Finish();
+  if (status.ok() && !summary_seen) return absl::InternalError("the stream ended without a summary");
+  return status;
+}
+
+absl::StatusOr<GenerationResult> DanceClient::Collect(GenerateStream& stream) {
+  GenerationResult result;
+  GenerateCallbacks callbacks;
+  callbacks.on_header = [&](const v1::StreamHeader& header) { result.header = header; };
+  callbacks.on_motion = [&](const v1::MotionChunk& motion) {
+    result.joints.insert(result.joints.end(), motion.joints().begin(), motion.joints().end());
+    result.codes_up.insert(result.codes_up.end(), motion.codes_up().begin(), motion.codes_up().end());
+    result.codes_down.insert(result.codes_down.end(), motion.codes_down().begin(), motion.codes_down().end());
+  };
+  callbacks.on_summary = [&](const v1::GenerationSummary& summary) { result.summary = summary; };
+  absl::Status status = Consume(stream, callbacks);
+  if (!status.ok()) return status;
+  return result;
+}
+
+absl::StatusOr<v1::GetModelInfoResponse> DanceClient::GetModelInfo(const CallOptions& call) {
+  grpc::ClientContext context;
+  ApplyCallOptions(call, &context);
+  v1::GetModelInfoResponse response;
+  grpc::Status status = stub_->GetModelInfo(&context, v1::GetModelInfoRequest(), &response);
+  if (!status.ok()) return FromGrpcStatus(status);
+  return response;
+}
+
+absl::StatusOr<v1::ExtractFeaturesResponse> DanceClient::ExtractFeatures(std::string audio,
+                                                                         v1::FeatureProfile profile,
+                                                                         const CallOptions& call) {
+  grpc::ClientContext context;
+  ApplyCallOptions(call, &context);
+  v1::ExtractFeaturesRequest request;
+  request.set_audio(std::move(audio));
+  request.set_profile(profile);
+  v1::ExtractFeaturesResponse response;
+  grpc::Status status = stub_->ExtractFeatures(&context, request, &response);
+  if (!status.ok()) return FromGrpcStatus(status);
+  return response;
+}
+
+absl::StatusOr<bool> DanceClient::CheckHealth(const std::string& service, const CallOptions& call) {
+  grpc::ClientContext context;
+  ApplyCallOptions(call, &context);
+  grpc::health::v1::HealthCheckRequest request;
+  request.set_service(service);
+  grpc::health::v1::HealthCheckResponse response;
+  auto health = grpc::health::v1::Health::NewStub(channel_);
+  grpc::Status status = health->Check(&context, request, &response);
+  if (!status.ok()) return FromGrpcStatus(status);
+  return response.status() == grpc::health::v1::HealthCheckResponse::SERVING;
+}
+
+}  // namespace bailando::client
