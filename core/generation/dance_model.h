@@ -54,7 +54,8 @@ struct SessionOptions {
   std::optional<int64_t> start_up;    // default: the model config's start codes
   std::optional<int64_t> start_down;
   // 0 = the reference's default sliding window (shift None). s in [1, block_size - 2] = the
-  // reference's cyclic window with shift s (exact key/value reuse within a cycle).
+  // reference's cyclic window with shift s (exact key/value reuse within a cycle);
+  // s = block_size - 1 is accepted and equals the default window, as in the reference.
   int shift = 0;
 };
 

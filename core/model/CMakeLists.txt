@@ -1,0 +1,25 @@
+# bailando_model: the LibTorch model core (SepVQVAER, CrossCondGPT2 + critic, model directory
+# I/O, the batched incremental GPT engine) and the generation facade of core/generation/
+# (dance_model.h is LibTorch-free; service/ links this target and includes only that header).
+find_package(OpenMP REQUIRED)
+
+add_library(bailando_model
+  model_config.cc
+  safetensors.cc
+  pose.cc
+  vqvae.cc
+  gpt.cc
+  model_io.cc
+  gpt_step_engine.cc
+  ${PROJECT_SOURCE_DIR}/core/generation/dance_model.cc
+  ${PROJECT_SOURCE_DIR}/core/generation/streaming_decoder.cc
+)
+bailando_target_defaults(bailando_model)
+target_link_libraries(bailando_model PUBLIC
+  bailando_common absl::status absl::statusor absl::strings absl::span nlohmann_json::nlohmann_json
+  OpenMP::OpenMP_CXX)
+bailando_use_torch(bailando_model PUBLIC)
+# These translation units do not use LibTorch; skipping its precompiled header keeps them quick.
+set_source_files_properties(model_config.cc safetensors.cc pose.cc
+  ${PROJECT_SOURCE_DIR}/core/generation/streaming_decoder.cc
+  PROPERTIES SKIP_PRECOMPILE_HEADERS ON)

@@ -1,0 +1,416 @@
+// Ragged batched GPT step: row layout, row-stable GEMMs, per-stream cached attention.
+#include "core/model/gpt_step_engine.h"
+
+#include <ATen/Parallel.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <set>
+
+#include "absl/strings/str_cat.h"
+
+namespace bailando::model {
+namespace {
+
+// OpenBLAS (Haswell kernels, as OPENBLAS_CORETYPE selects here) computes C = A B^T for our
+// row-major activations with the rows in the kernel's N dimension, in tiles of 12 rows; tails of
+// 8 / 4 / 1..3 rows use other kernels. Measured on this build: the first 6 rows of a full 12-row
+// tile round one way ("class 0"), its last 6 rows and the rows of a 1..3-row tail after full
+// tiles round another ("class 1"), 4- and 8-row tails differ again. A row therefore gets the
+// same bits whenever it sits in a slot of the same class, whatever the other rows are.
+constexpr int64_t kTileRows = 12;
+constexpr int64_t kHalfTile = 6;
+constexpr int64_t kMaxClass1Tail = 3;
+// Column splits across threads at multiples of the kernel's M tile keep each column's kernel
+// path (and so its bits) independent of the thread count.
+constexpr int64_t kColumnQuantum = 16;
+
+// Row class of a token: its slot parity, so that a stream's rows split evenly between classes
+// and a batch needs little padding (3 rows of one new time step: 2 + 1 or 1 + 2).
+uint8_t SlotClass(int64_t slot) { return static_cast<uint8_t>(slot & 1); }
+
+torch::Tensor LongTensor(const std::vector<int64_t>& values) {
+  return torch::from_blob(const_cast<int64_t*>(values.data()), {static_cast<int64_t>(values.size())}, torch::kLong)
+      .clone();
+}
+
+torch::Tensor LayerNorm(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
+  return torch::layer_norm(x, {x.size(1)}, weight, bias, 1e-5);
+}
+
+}  // namespace
+
+RowLayout PlanRowLayout(const std::vector<uint8_t>& row_class) {
+  int64_t n0 = 0, n1 = 0;
+  for (uint8_t c : row_class) (c == 0 ? n0 : n1)++;
+  RowLayout layout;
+  layout.position.resize(row_class.size());
+  int64_t tiles = 0, tail = 0;
+  if (n0 == 0 && n1 <= kMaxClass1Tail) {
+    tail = n1;  // a bare tail of 1..3 rows is class 1
+  } else {
+    tiles = (n0 + kHalfTile - 1) / kHalfTile;
+    int64_t extra = std::max<int64_t>(0, n1 - tiles * kHalfTile);
+    tiles += extra / kHalfTile;
+    tail = extra % kHalfTile;
+    if (tail > kMaxClass1Tail) {
+      ++tiles;
+      tail = 0;
+    }
+  }
+  layout.rows = tiles * kTileRows + tail;
+  int64_t i0 = 0, i1 = 0;
+  for (size_t r = 0; r < row_class.size(); ++r) {
+    if (row_class[r] == 0) {
+      layout.position[r] = (i0 / kHalfTile) * kTileRows + i0 % kHalfTile;
+      ++i0;
+    } else {
+      layout.position[r] = i1 < tiles * kHalfTile ? (i1 / kHalfTile) * kTileRows + kHalfTile + i1 % kHalfTile
+                                                  : tiles * kTileRows + (i1 - tiles * kHalfTile);
+      ++i1;
+    }
+  }
+  return layout;
+}
+
+torch::Tensor RowStableLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
+                              bool gelu) {
+  const int64_t rows = x.size(0), columns = weight.size(0);
+  torch::Tensor out = torch::empty({rows, columns}, x.options());
+  auto part = [&](int64_t c0, int64_t c1) {
+    torch::Tensor o = out.narrow(1, c0, c1 - c0);
+    torch::Tensor w = weight.narrow(0, c0, c1 - c0).t();
+    if (bias.defined()) {
+      torch::addmm_out(o, bias.narrow(0, c0, c1 - c0), x, w);
+    } else {
+      torch::mm_out(o, x, w);
+    }
+    if (gelu) torch::gelu_out(o, o);
+  };
+  const int64_t threads = at::get_num_threads();
+  const int64_t parts = std::min<int64_t>(threads, columns / kColumnQuantum);
+  if (parts <= 1 || rows == 0) {
+    part(0, columns);
+    return out;
+  }
+  // Inside the parallel region OpenBLAS sees omp_in_parallel() and stays single-threaded.
+  at::parallel_for(0, parts, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t p = begin; p < end; ++p) {
+      const int64_t c0 = p == 0 ? 0 : (columns * p / parts) / kColumnQuantum * kColumnQuantum;
+      const int64_t c1 = p + 1 == parts ? columns : (columns * (p + 1) / parts) / kColumnQuantum * kColumnQuantum;
+      part(c0, c1);
+    }
+  });
+  return out;
+}
+
+// Bookkeeping of one Step(): which rows each stream feeds and where they sit.
+struct GptStepEngine::Plan {
+  struct Stream {
+    GptStreamCache* cache;
+    int64_t first_time;  // window time of the first new token (0 = recompute)
+    int64_t context;
+    int64_t rows;        // new tokens = 3 * (context - first_time)
+    std::vector<int64_t> positions;  // main-layout row of each new token (token order: time-major)
+    int64_t query_up = 0, query_down = 0;  // last-layer layout rows of the last time's up / down token
+  };
+  std::vector<Stream> streams;
+  RowLayout main;    // all new tokens
+  RowLayout last;    // two query tokens per stream (last layer)
+};
+
+absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGPT2 gpt) {
+  if (!gpt) return absl::InvalidArgumentError("GptStepEngine: null module");
+  std::unique_ptr<GptStepEngine> engine(new GptStepEngine());
+  const GptConfig& config = gpt->config();
+  engine->gpt_ = gpt;
+  engine->block_size_ = config.block_size;
+  engine->n_embd_ = config.base.n_embd;
+  engine->n_head_ = config.base.n_head;
+  engine->n_music_ = config.base.n_music;
+  engine->vocab_up_ = config.head.vocab_size_up;
+  engine->vocab_down_ = config.head.vocab_size_down;
+  if (config.head.n_head != config.base.n_head) {
+    return absl::InvalidArgumentError("GptStepEngine: base and head must have the same n_head");
+  }
+  try {
+    torch::NoGradGuard no_grad;
+    std::vector<BlockImpl*> blocks;
+    for (const auto& m : gpt->gpt_base->blocks->children()) blocks.push_back(m->as<Block>());
+    for (const auto& m : gpt->gpt_head->blocks->children()) blocks.push_back(m->as<Block>());
+    const int64_t c = engine->n_embd_;
+    for (BlockImpl* block : blocks) {
+      Layer layer;
+      auto& attn = *block->attn;
+      layer.ln1_weight = block->ln1->weight;
+      layer.ln1_bias = block->ln1->bias;
+      layer.ln2_weight = block->ln2->weight;
+      layer.ln2_bias = block->ln2->bias;
+      layer.kvq_weight = torch::cat({attn.key->weight, attn.value->weight, attn.query->weight}, 0).contiguous();
+      layer.kvq_bias = torch::cat({attn.key->bias, attn.value->bias, attn.query->bias}, 0).contiguous();
+      // One copy of the weights: the module's parameters become views of the fused tensors.
+      attn.key->weight.set_data(layer.kvq_weight.narrow(0, 0, c));
+      attn.value->weight.set_data(layer.kvq_weight.narrow(0, c, c));
+      attn.query->weight.set_data(layer.kvq_weight.narrow(0, 2 * c, c));
+      attn.key->bias.set_data(layer.kvq_bias.narrow(0, 0, c));
+      attn.value->bias.set_data(layer.kvq_bias.narrow(0, c, c));
+      attn.query->bias.set_data(layer.kvq_bias.narrow(0, 2 * c, c));
+      layer.proj_weight = attn.proj->weight;
+      layer.proj_bias = attn.proj->bias;
+      auto* fc1 = block->mlp[0]->as<torch::nn::Linear>();
+      auto* fc2 = block->mlp[2]->as<torch::nn::Linear>();
+      layer.fc1_weight = fc1->weight;
+      layer.fc1_bias = fc1->bias;
+      layer.fc2_weight = fc2->weight;
+      layer.fc2_bias = fc2->bias;
+      engine->layers_.push_back(layer);
+    }
+    auto& base = *gpt->gpt_base;
+    auto& head = *gpt->gpt_head;
+    engine->tok_emb_up_ = base.tok_emb_up->weight;
+    engine->tok_emb_down_ = base.tok_emb_down->weight;
+    engine->pos_emb_ = base.pos_emb.view({3 * engine->block_size_, c});
+    engine->cond_weight_ = base.cond_emb->weight;
+    engine->cond_bias_ = base.cond_emb->bias;
+    engine->ln_f_weight_ = head.ln_f->weight;
+    engine->ln_f_bias_ = head.ln_f->bias;
+    engine->heads_weight_ = torch::cat({head.head_up->weight, head.head_down->weight}, 0).contiguous();
+    head.head_up->weight.set_data(engine->heads_weight_.narrow(0, 0, engine->vocab_up_));
+    head.head_down->weight.set_data(engine->heads_weight_.narrow(0, engine->vocab_up_, engine->vocab_down_));
+    const int64_t slots = 3 * engine->block_size_;
+    torch::Tensor slot_time = torch::arange(slots, torch::kLong).div(3, "floor");
+    engine->blocked_ = slot_time.view({1, slots}) > slot_time.view({slots, 1});
+  } catch (const c10::Error& e) {
+    return absl::InternalError(absl::StrCat("GptStepEngine: ", e.what_without_backtrace()));
+  }
+  return engine;
+}
+
+bool GptStepEngine::ReusesCache(const GptStepInput& input) const {
+  const GptStreamCache& cache = *input.cache;
+  return input.reuse_cache && !cache.keys.empty() && cache.window_start == input.window_start &&
+         cache.cached_steps == input.context - 1 && input.context > 1;
+}
+
+int64_t GptStepEngine::NewTokens(const GptStepInput& input) const {
+  if (input.cache == nullptr) return 3 * input.context;
+  return ReusesCache(input) ? 3 : 3 * input.context;
+}
+
+void GptStepEngine::Attention(const Plan& plan, int64_t layer, const std::vector<torch::Tensor>& kv_rows,
+                              const std::vector<torch::Tensor>& q_rows, bool queries_are_new_tokens,
+                              std::vector<torch::Tensor>* out) const {
+  const int64_t c = n_embd_, heads = n_head_, hd = c / heads;
+  const int64_t streams = static_cast<int64_t>(plan.streams.size());
+  const int64_t threads = at::get_num_threads();
+  // Work items = (stream, group of heads); split heads only when streams alone cannot use the
+  // threads. Each head is its own small matmul either way, so grouping does not change results.
+  const int64_t groups = streams >= threads ? 1 : std::min<int64_t>(heads, (threads + streams - 1) / streams);
+  const double scale = 1.0 / std::sqrt(static_cast<double>(hd));
+  auto item = [&](int64_t s, int64_t g) {
+    const Plan::Stream& st = plan.streams[s];
+    const int64_t h0 = heads * g / groups, hc = heads * (g + 1) / groups - h0;
+    const int64_t first_slot = 3 * st.first_time, keys = 3 * st.context;
+    torch::Tensor k_cache = st.cache->keys[layer].narrow(0, h0, hc);    // (hc, 3B, hd)
+    torch::Tensor v_cache = st.cache->values[layer].narrow(0, h0, hc);
+    const torch::Tensor& kv = kv_rows[s];  // (rows, 2C): [key | value]
+    k_cache.narrow(1, first_slot, st.rows)
+        .copy_(kv.narrow(1, 0, c).view({st.rows, heads, hd}).narrow(1, h0, hc).transpose(0, 1));
+    v_cache.narrow(1, first_slot, st.rows)
+        .copy_(kv.narrow(1, c, c).view({st.rows, heads, hd}).narrow(1, h0, hc).transpose(0, 1));
+    const torch::Tensor& q_all = q_rows[s];  // (queries, C)
+    const int64_t queries = q_all.size(0);
+    torch::Tensor q = q_all.view({queries, heads, hd}).narrow(1, h0, hc).transpose(0, 1);  // (hc, q, hd)
+    torch::Tensor att = torch::bmm(q, k_cache.narrow(1, 0, keys).transpose(1, 2)) * scale;  // (hc, q, keys)
+    if (queries_are_new_tokens && st.first_time < st.context - 1) {
+      // Queries are the new tokens of several times (slots first_slot.. in order): mask the keys
+      // of later times. Queries of the last time see every key.
+      att.masked_fill_(blocked_.narrow(0, first_slot, queries).narrow(1, 0, keys),
+                       -std::numeric_limits<float>::infinity());
+    }
+    att = torch::softmax(att, -1);
+    torch::Tensor y = torch::bmm(att, v_cache.narrow(1, 0, keys));  // (hc, q, hd)
+    (*out)[s].view({queries, heads, hd}).narrow(1, h0, hc).copy_(y.transpose(0, 1));
+  };
+  const int64_t items = streams * groups;
+  if (items == 1 || threads == 1) {
+    for (int64_t i = 0; i < items; ++i) item(i / groups, i % groups);
+  } else {
+    at::parallel_for(0, items, 1, [&](int64_t begin, int64_t end) {
+      for (int64_t i = begin; i < end; ++i) item(i / groups, i % groups);
+    });
+  }
+}
+
+absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput> inputs) const {
+  c10::InferenceMode inference_mode;
+  const int64_t c = n_embd_, heads = n_head_, hd = c / heads;
+  const int64_t streams = static_cast<int64_t>(inputs.size());
+  if (streams == 0) return GptStepOutput{torch::empty({0, vocab_up_}), torch::empty({0, vocab_down_})};
+
+  // Validate before touching any cache.
+  std::set<const GptStreamCache*> caches;
+  for (int64_t s = 0; s < streams; ++s) {
+    const GptStepInput& in = inputs[s];
+    auto bad = [&](const std::string& what) {
+      return absl::InvalidArgumentError(absl::StrCat("GptStepEngine::Step: input ", s, ": ", what));
+    };
+    if (in.cache == nullptr || in.music == nullptr || in.codes_up == nullptr || in.codes_down == nullptr) {
+      return bad("null cache, music or codes");
+    }
+    if (!caches.insert(in.cache).second) return bad("its cache is also used by another input");
+    if (in.context < 1 || in.context > block_size_) {
+      return bad(absl::StrCat("context ", in.context, " outside [1, ", block_size_, "]"));
+    }
+    if (in.window_start < 0) return bad("negative window start");
+    for (int64_t i = 0; i < in.context; ++i) {
+      if (in.codes_up[i] < 0 || in.codes_up[i] >= vocab_up_) {
+        return bad(absl::StrCat("up code ", in.codes_up[i], " at window time ", i, " outside [0, ", vocab_up_, ")"));
+      }
+      if (in.codes_down[i] < 0 || in.codes_down[i] >= vocab_down_) {
+        return bad(absl::StrCat("down code ", in.codes_down[i], " at window time ", i, " outside [0, ", vocab_down_, ")"));
+      }
+    }
+  }
+
+  try {
+    // Plan rows: token j of a stream's new tokens is (time first_time + j / 3, stream j % 3).
+    Plan plan;
+    std::vector<uint8_t> main_classes, music_classes, last_classes;
+    for (const GptStepInput& in : inputs) {
+      Plan::Stream st;
+      st.cache = in.cache;
+      st.context = in.context;
+      st.first_time = ReusesCache(in) ? in.context - 1 : 0;
+      st.rows = 3 * (in.context - st.first_time);
+      for (int64_t j = 0; j < st.rows; ++j) {
+        const int64_t slot = 3 * st.first_time + j;
+        main_classes.push_back(SlotClass(slot));
+        if (j % 3 == 0) music_classes.push_back(SlotClass(slot));
+      }
+      const int64_t last_slot = 3 * (in.context - 1);
+      last_classes.push_back(SlotClass(last_slot + 1));
+      last_classes.push_back(SlotClass(last_slot + 2));
+      plan.streams.push_back(std::move(st));
+    }
+    plan.main = PlanRowLayout(main_classes);
+    plan.last = PlanRowLayout(last_classes);
+    RowLayout music_layout = PlanRowLayout(music_classes);
+
+    // Embeddings: cond_emb(music) for stream 0, token tables for 1 and 2, plus pos_emb.
+    torch::Tensor music = torch::zeros({music_layout.rows, n_music_});
+    std::vector<int64_t> music_src, music_dst, music_pos, up_dst, up_pos, up_code, down_dst, down_pos, down_code;
+    int64_t row = 0, music_row = 0;
+    for (int64_t s = 0; s < streams; ++s) {
+      Plan::Stream& st = plan.streams[s];
+      const GptStepInput& in = inputs[s];
+      st.positions.assign(plan.main.position.begin() + row, plan.main.position.begin() + row + st.rows);
+      for (int64_t time = st.first_time; time < st.context; ++time) {
+        const int64_t j = 3 * (time - st.first_time);
+        const int64_t mpos = music_layout.position[music_row++];
+        std::memcpy(music[mpos].data_ptr<float>(), in.music + time * n_music_, sizeof(float) * n_music_);
+        music_src.push_back(mpos);
+        music_dst.push_back(st.positions[j]);
+        music_pos.push_back(time);
+        up_dst.push_back(st.positions[j + 1]);
+        up_pos.push_back(block_size_ + time);
+        up_code.push_back(in.codes_up[time]);
+        down_dst.push_back(st.positions[j + 2]);
+        down_pos.push_back(2 * block_size_ + time);
+        down_code.push_back(in.codes_down[time]);
+      }
+      row += st.rows;
+      st.query_up = plan.last.position[2 * s];
+      st.query_down = plan.last.position[2 * s + 1];
+      if (st.cache->keys.empty()) {
+        for (int64_t l = 0; l < num_layers(); ++l) {
+          st.cache->keys.push_back(torch::zeros({heads, 3 * block_size_, hd}));
+          st.cache->values.push_back(torch::zeros({heads, 3 * block_size_, hd}));
+        }
+      }
+    }
+    torch::Tensor cond = RowStableLinear(music, cond_weight_, cond_bias_, /*gelu=*/false);
+    torch::Tensor x = torch::zeros({plan.main.rows, c});  // (rows, C) residual stream; padding rows stay finite
+    x.index_copy_(0, LongTensor(music_dst),
+                  cond.index_select(0, LongTensor(music_src)) + pos_emb_.index_select(0, LongTensor(music_pos)));
+    x.index_copy_(0, LongTensor(up_dst),
+                  tok_emb_up_.index_select(0, LongTensor(up_code)) + pos_emb_.index_select(0, LongTensor(up_pos)));
+    x.index_copy_(0, LongTensor(down_dst), tok_emb_down_.index_select(0, LongTensor(down_code)) +
+                                               pos_emb_.index_select(0, LongTensor(down_pos)));
+
+    std::vector<torch::Tensor> stream_rows(streams);  // main-layout rows of each stream (long)
+    for (int64_t s = 0; s < streams; ++s) stream_rows[s] = LongTensor(plan.streams[s].positions);
+    std::vector<torch::Tensor> kv_rows(streams), q_rows(streams), attn_out(streams);
+
+    const int64_t last_layer = num_layers() - 1;
+    for (int64_t l = 0; l < last_layer; ++l) {
+      const Layer& w = layers_[l];
+      torch::Tensor kvq = RowStableLinear(LayerNorm(x, w.ln1_weight, w.ln1_bias), w.kvq_weight, w.kvq_bias, false);
+      for (int64_t s = 0; s < streams; ++s) {
+        torch::Tensor rows = kvq.index_select(0, stream_rows[s]);  // (rows, 3C)
+        kv_rows[s] = rows.narrow(1, 0, 2 * c);
+        q_rows[s] = rows.narrow(1, 2 * c, c);
+        attn_out[s] = torch::empty({plan.streams[s].rows, c});
+      }
+      Attention(plan, l, kv_rows, q_rows, /*queries_are_new_tokens=*/true, &attn_out);
+      torch::Tensor y = torch::zeros({plan.main.rows, c});
+      for (int64_t s = 0; s < streams; ++s) y.index_copy_(0, stream_rows[s], attn_out[s]);
+      x.add_(RowStableLinear(y, w.proj_weight, w.proj_bias, false));
+      torch::Tensor hidden = RowStableLinear(LayerNorm(x, w.ln2_weight, w.ln2_bias), w.fc1_weight, w.fc1_bias, true);
+      x.add_(RowStableLinear(hidden, w.fc2_weight, w.fc2_bias, false));
+    }
+
+    // Last layer: keys/values for every new token (later steps attend to them), everything else
+    // only for the last time's up and down tokens, whose outputs feed the heads.
+    const Layer& w = layers_[last_layer];
+    torch::Tensor h = LayerNorm(x, w.ln1_weight, w.ln1_bias);
+    torch::Tensor kv = RowStableLinear(h, w.kvq_weight.narrow(0, 0, 2 * c), w.kvq_bias.narrow(0, 0, 2 * c), false);
+    std::vector<int64_t> query_src, query_dst;
+    for (int64_t s = 0; s < streams; ++s) {
+      const Plan::Stream& st = plan.streams[s];
+      const int64_t j_up = 3 * (st.context - 1 - st.first_time) + 1;
+      query_src.push_back(st.positions[j_up]);
+      query_src.push_back(st.positions[j_up + 1]);
+      query_dst.push_back(st.query_up);
+      query_dst.push_back(st.query_down);
+    }
+    torch::Tensor src = LongTensor(query_src), dst = LongTensor(query_dst);
+    torch::Tensor hq = torch::zeros({plan.last.rows, c});
+    hq.index_copy_(0, dst, h.index_select(0, src));
+    torch::Tensor xq = torch::zeros({plan.last.rows, c});
+    xq.index_copy_(0, dst, x.index_select(0, src));
+    torch::Tensor q = RowStableLinear(hq, w.kvq_weight.narrow(0, 2 * c, c), w.kvq_bias.narrow(0, 2 * c, c), false);
+    for (int64_t s = 0; s < streams; ++s) {
+      kv_rows[s] = kv.index_select(0, stream_rows[s]);
+      q_rows[s] = q.index_select(0, dst.narrow(0, 2 * s, 2));
+      attn_out[s] = torch::empty({2, c});
+    }
+    Attention(plan, last_layer, kv_rows, q_rows, /*queries_are_new_tokens=*/false, &attn_out);
+    torch::Tensor yq = torch::zeros({plan.last.rows, c});
+    for (int64_t s = 0; s < streams; ++s) yq.index_copy_(0, dst.narrow(0, 2 * s, 2), attn_out[s]);
+    xq.add_(RowStableLinear(yq, w.proj_weight, w.proj_bias, false));
+    torch::Tensor hidden = RowStableLinear(LayerNorm(xq, w.ln2_weight, w.ln2_bias), w.fc1_weight, w.fc1_bias, true);
+    xq.add_(RowStableLinear(hidden, w.fc2_weight, w.fc2_bias, false));
+    torch::Tensor logits = RowStableLinear(LayerNorm(xq, ln_f_weight_, ln_f_bias_), heads_weight_, {}, false);
+
+    GptStepOutput out;
+    std::vector<int64_t> up_rows, down_rows;
+    for (const Plan::Stream& st : plan.streams) {
+      up_rows.push_back(st.query_up);
+      down_rows.push_back(st.query_down);
+    }
+    out.logits_up = logits.index_select(0, LongTensor(up_rows)).narrow(1, 0, vocab_up_).contiguous();
+    out.logits_down = logits.index_select(0, LongTensor(down_rows)).narrow(1, vocab_up_, vocab_down_).contiguous();
+    for (int64_t s = 0; s < streams; ++s) {
+      inputs[s].cache->window_start = inputs[s].window_start;
+      inputs[s].cache->cached_steps = inputs[s].context;
+    }
+    return out;
+  } catch (const c10::Error& e) {
+    for (const GptStepInput& in : inputs) in.cache->Invalidate();
+    return absl::InternalError(absl::StrCat("GptStepEngine::Step: ", e.what_without_backtrace()));
+  }
+}
+
+}  // namespace bailando::model

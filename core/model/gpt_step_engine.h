@@ -1,0 +1,112 @@
+// Batched incremental inference for CrossCondGPT2: one generation step for many streams in one
+// ragged batch. The new tokens of every stream (3 for a new time step when its attention cache
+// covers the rest of the window, 3 * t when the window must be recomputed) are stacked and go
+// through the Linear / MLP layers together; attention runs per stream against its own cache.
+//
+// Exactness: a stream's logits do not depend on which other streams share the batch, nor on the
+// intra-op thread count (bit for bit; tests/model/gpt_step_engine_test.cc). OpenBLAS's sgemm
+// rounds a row differently depending on where the row sits in its kernel tiles, so the engine
+// places every row in a fixed kind of tile slot (see RowLayout in the .cc) and splits columns,
+// never rows, across threads. Logits equal the plain full-window forward within float error.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/types/span.h"
+#include "core/model/gpt.h"
+
+namespace bailando::model {
+
+// One stream's attention keys/values for every layer, and which window they belong to.
+struct GptStreamCache {
+  // Per layer (n_head, 3 * block_size, head_dim) float32. Slot = 3 * time + stream
+  // (stream 0 music, 1 up, 2 down; time relative to the window start).
+  std::vector<torch::Tensor> keys, values;
+  int64_t window_start = -1;  // absolute code index of the cached window's time 0 (-1: empty)
+  int64_t cached_steps = 0;   // window times [0, cached_steps) are in the cache
+  void Invalidate() {
+    window_start = -1;
+    cached_steps = 0;
+  }
+};
+
+// One stream's step: the window of `context` time steps starting at code `window_start`.
+struct GptStepInput {
+  GptStreamCache* cache = nullptr;  // updated in place; must not be shared by two inputs
+  int64_t window_start = 0;
+  int64_t context = 1;                // t, 1 <= t <= block_size
+  const float* music = nullptr;       // (t, n_music) row-major: the window's conditioning frames
+  const int64_t* codes_up = nullptr;  // (t) codes of the window
+  const int64_t* codes_down = nullptr;
+  // False recomputes the whole window even when the cache holds times [0, t-1) of this window
+  // (the reference behaviour; for tests and benchmarks).
+  bool reuse_cache = true;
+};
+
+struct GptStepOutput {
+  torch::Tensor logits_up;    // (S, vocab_size_up) float32: logits at the window's last time
+  torch::Tensor logits_down;  // (S, vocab_size_down)
+};
+
+class GptStepEngine {
+ public:
+  // Shares the module (eval mode). Its key/value/query weights (and head_up/head_down) are
+  // rebound to views of fused tensors (values unchanged), so later in-place updates of the
+  // module's parameters are seen by the engine; replacing them (set_data) is not.
+  static absl::StatusOr<std::unique_ptr<GptStepEngine>> Create(CrossCondGPT2 gpt);
+
+  // Tokens Step() will feed through the layers for `input` (3 or 3 * context).
+  int64_t NewTokens(const GptStepInput& input) const;
+
+  // One step for every input. Thread-safe for inputs with disjoint caches; runs under the
+  // caller's intra-op thread setting (at::get_num_threads()). Enables InferenceMode itself.
+  absl::StatusOr<GptStepOutput> Step(absl::Span<const GptStepInput> inputs) const;
+
+  int64_t block_size() const { return block_size_; }
+  int64_t n_music() const { return n_music_; }
+  int64_t num_layers() const { return static_cast<int64_t>(layers_.size()); }
+
+ private:
+  struct Layer {
+    torch::Tensor ln1_weight, ln1_bias, ln2_weight, ln2_bias;
+    torch::Tensor kvq_weight, kvq_bias;  // (3C, C), (3C): rows [key | value | query]
+    torch::Tensor proj_weight, proj_bias, fc1_weight, fc1_bias, fc2_weight, fc2_bias;
+  };
+  struct Plan;  // per-Step bookkeeping (gpt_step_engine.cc)
+
+  GptStepEngine() = default;
+  bool ReusesCache(const GptStepInput& input) const;
+  void Attention(const Plan& plan, int64_t layer, const std::vector<torch::Tensor>& kv_rows,
+                 const std::vector<torch::Tensor>& q_rows, bool queries_are_new_tokens,
+                 std::vector<torch::Tensor>* out) const;
+
+  CrossCondGPT2 gpt_{nullptr};
+  std::vector<Layer> layers_;
+  torch::Tensor tok_emb_up_, tok_emb_down_, pos_emb_;  // pos_emb_ (3 * block, C)
+  torch::Tensor cond_weight_, cond_bias_, ln_f_weight_, ln_f_bias_;
+  torch::Tensor heads_weight_;  // (vocab_up + vocab_down, C): rows [head_up | head_down]
+  torch::Tensor blocked_;       // (3 * block, 3 * block) bool: key slot after the query's time
+  int64_t block_size_ = 0, n_embd_ = 0, n_head_ = 0, n_music_ = 0, vocab_up_ = 0, vocab_down_ = 0;
+};
+
+// Y = X W^T (+ b) (then GELU if `gelu`), X (n, K), W (N, K) -> (n, N) float32, computed so that
+// every row's result depends only on that row and on which OpenBLAS tile slot class it occupies,
+// not on n or on the thread count: columns are split across threads at multiples of 16, each
+// part a single-threaded sgemm. Exposed for tests.
+torch::Tensor RowStableLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
+                              bool gelu);
+
+// Padded row layout for RowStableLinear inputs: real row i (of class row_class[i], 0 or 1) goes
+// to row position[i] of a matrix with `rows` rows; the others are padding. Exposed for tests.
+struct RowLayout {
+  int64_t rows = 0;
+  std::vector<int64_t> position;
+};
+RowLayout PlanRowLayout(const std::vector<uint8_t>& row_class);
+
+}  // namespace bailando::model

@@ -1,0 +1,249 @@
+// Model directory load/save and seeded random initialisation.
+#include "core/model/model_io.h"
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <set>
+#include <sstream>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "core/common/status_macros.h"
+
+namespace bailando::model {
+namespace {
+
+constexpr const char* kMaskSuffix = ".attn.mask";
+
+void AppendNamed(const torch::nn::Module& module, const std::string& prefix, bool with_masks,
+                 std::vector<std::pair<std::string, torch::Tensor>>* out) {
+  for (const auto& item : module.named_parameters(/*recurse=*/true)) {
+    out->emplace_back(prefix + item.key(), item.value());
+  }
+  for (const auto& item : module.named_buffers(/*recurse=*/true)) {
+    if (!with_masks && absl::EndsWith(item.key(), kMaskSuffix)) continue;
+    out->emplace_back(prefix + item.key(), item.value());
+  }
+}
+
+std::vector<std::pair<std::string, torch::Tensor>> Collect(const BailandoModel& model, bool with_masks) {
+  std::vector<std::pair<std::string, torch::Tensor>> out;
+  // The VQ-VAE's children are vqvae_up / vqvae_down and the GPT's gpt_base / gpt_head / critic_net:
+  // the same top-level names as the original checkpoints' keys after `module.`.
+  AppendNamed(*model.vqvae, "", with_masks, &out);
+  AppendNamed(*model.gpt, "", with_masks, &out);
+  return out;
+}
+
+std::string ShapeString(c10::IntArrayRef sizes) {
+  std::string s = "[";
+  for (size_t i = 0; i < sizes.size(); ++i) absl::StrAppend(&s, i ? ", " : "", sizes[i]);
+  return s + "]";
+}
+
+absl::StatusOr<std::string> ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open"));
+  std::stringstream text;
+  text << in.rdbuf();
+  if (in.bad()) return absl::DataLossError(absl::StrCat(path, ": read failed"));
+  return text.str();
+}
+
+// A float32 view (or widened copy) of a validated safetensors entry.
+absl::StatusOr<torch::Tensor> EntryAsFloat(const std::shared_ptr<const SafetensorsFile>& file,
+                                           const SafetensorsEntry& entry) {
+  void* data = const_cast<uint8_t*>(file->data(entry));
+  const auto address = reinterpret_cast<uintptr_t>(data);
+  torch::ScalarType stored;
+  switch (entry.dtype) {
+    case TensorDtype::kF32: stored = torch::kFloat; break;
+    case TensorDtype::kF16: stored = torch::kHalf; break;
+    case TensorDtype::kBF16: stored = torch::kBFloat16; break;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat(file->origin(), ": tensor '", entry.name, "' has dtype ",
+                                                     TensorDtypeName(entry.dtype),
+                                                     "; weights must be F32, F16 or BF16"));
+  }
+  const size_t element = TensorDtypeSize(entry.dtype);
+  torch::Tensor tensor;
+  if (address % element == 0) {
+    // Zero-copy: the deleter holds the mapping until the last tensor using it is gone.
+    tensor = torch::from_blob(data, entry.shape, [keep = file](void*) {}, torch::TensorOptions().dtype(stored));
+  } else {
+    tensor = torch::empty(entry.shape, torch::TensorOptions().dtype(stored));
+    std::memcpy(tensor.data_ptr(), data, entry.byte_size);
+  }
+  if (stored != torch::kFloat) tensor = tensor.to(torch::kFloat);
+  return tensor;
+}
+
+std::mutex& InitMutex() {
+  static std::mutex mutex;
+  return mutex;
+}
+
+}  // namespace
+
+int64_t BailandoModel::num_parameters() const {
+  int64_t n = 0;
+  for (const auto& item : StoredTensors(*this)) n += item.second.numel();
+  return n;
+}
+
+std::vector<std::pair<std::string, torch::Tensor>> StoredTensors(const BailandoModel& model) {
+  return Collect(model, /*with_masks=*/false);
+}
+
+std::vector<std::pair<std::string, torch::Tensor>> StateDict(const BailandoModel& model) {
+  return Collect(model, /*with_masks=*/true);
+}
+
+absl::StatusOr<BailandoModel> BuildModel(const ModelConfig& config) {
+  RETURN_IF_ERROR(config.Validate());
+  BailandoModel model;
+  model.config = config;
+  try {
+    model.vqvae = SepVQVAER(config.up_half, config.down_half);
+    model.gpt = CrossCondGPT2(config.gpt);
+  } catch (const c10::Error& e) {
+    return absl::InternalError(absl::StrCat("building the model failed: ", e.what_without_backtrace()));
+  }
+  model.vqvae->eval();
+  model.gpt->eval();
+  return model;
+}
+
+absl::StatusOr<BailandoModel> InitModel(const ModelConfig& config, uint64_t seed) {
+  std::lock_guard<std::mutex> lock(InitMutex());
+  torch::manual_seed(seed);
+  ASSIGN_OR_RETURN(BailandoModel model, BuildModel(config));
+  torch::NoGradGuard no_grad;
+  InitGptWeightsLikeOriginal(*model.gpt);
+  for (auto* vqvae : {&model.vqvae->vqvae_up, &model.vqvae->vqvae_down}) {
+    for (const auto& block : (*vqvae)->bottleneck->level_blocks->children()) {
+      block->as<BottleneckBlock>()->k.normal_(0.0, 1.0);
+    }
+  }
+  model.config_json = config.ToJson();
+  return model;
+}
+
+absl::StatusOr<BailandoModel> LoadModel(const std::string& dir) {
+  const std::string config_path = (std::filesystem::path(dir) / kConfigFileName).string();
+  const std::string weights_path = (std::filesystem::path(dir) / kWeightsFileName).string();
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) {
+    return absl::NotFoundError(absl::StrCat(dir, ": not a model directory (no such directory)"));
+  }
+  ASSIGN_OR_RETURN(std::string config_text, ReadText(config_path));
+  auto config = ModelConfig::Parse(config_text);
+  if (!config.ok()) {
+    return absl::Status(config.status().code(), absl::StrCat(config_path, ": ", config.status().message()));
+  }
+  ASSIGN_OR_RETURN(BailandoModel model, BuildModel(*config));
+  model.config_json = config_text;
+  ASSIGN_OR_RETURN(std::shared_ptr<SafetensorsFile> weights, SafetensorsFile::Open(weights_path));
+
+  torch::NoGradGuard no_grad;
+  std::set<std::string> used;
+  try {
+    for (auto& [name, target] : StoredTensors(model)) {
+      const SafetensorsEntry* entry = weights->Find(name);
+      if (entry == nullptr) {
+        return absl::InvalidArgumentError(absl::StrCat(weights_path, ": missing tensor '", name, "' (shape ",
+                                                       ShapeString(target.sizes()), ")"));
+      }
+      if (c10::IntArrayRef(entry->shape) != target.sizes()) {
+        return absl::InvalidArgumentError(absl::StrCat(weights_path, ": tensor '", name, "' has shape ",
+                                                       entry->ShapeString(), ", the config needs ",
+                                                       ShapeString(target.sizes())));
+      }
+      ASSIGN_OR_RETURN(torch::Tensor value, EntryAsFloat(weights, *entry));
+      if (!torch::isfinite(value).all().item<bool>()) {
+        return absl::InvalidArgumentError(absl::StrCat(weights_path, ": tensor '", name, "' (file byte ",
+                                                       entry->offset, ") contains NaN or Inf"));
+      }
+      target.set_data(value);
+      used.insert(name);
+    }
+    std::set<std::string> masks;
+    for (const auto& item : StateDict(model)) {
+      if (absl::EndsWith(item.first, kMaskSuffix)) masks.insert(item.first);
+    }
+    for (const SafetensorsEntry& entry : weights->entries()) {
+      if (used.count(entry.name)) continue;
+      if (!masks.count(entry.name)) {
+        return absl::InvalidArgumentError(absl::StrCat(weights_path, ": unexpected tensor '", entry.name,
+                                                       "' (the config '", model.config.name, "' has no such parameter)"));
+      }
+      // Optional: masks written by other tools must be the causal mask the model rebuilds.
+      const int64_t block = model.config.gpt.block_size;
+      ASSIGN_OR_RETURN(torch::Tensor mask, EntryAsFloat(weights, entry));
+      torch::Tensor expected = torch::tril(torch::ones({block, block})).view({1, 1, block, block});
+      if (mask.sizes() != expected.sizes() || !torch::equal(mask, expected)) {
+        return absl::InvalidArgumentError(absl::StrCat(weights_path, ": tensor '", entry.name,
+                                                       "' is not tril(ones(", block, ", ", block, "))"));
+      }
+    }
+  } catch (const c10::Error& e) {
+    return absl::InternalError(absl::StrCat(weights_path, ": ", e.what_without_backtrace()));
+  }
+  model.weights_file = std::move(weights);
+  return model;
+}
+
+absl::Status SaveModel(const BailandoModel& model, const std::string& dir, TensorDtype storage) {
+  torch::ScalarType dtype;
+  switch (storage) {
+    case TensorDtype::kF32: dtype = torch::kFloat; break;
+    case TensorDtype::kF16: dtype = torch::kHalf; break;
+    case TensorDtype::kBF16: dtype = torch::kBFloat16; break;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat("SaveModel: storage dtype ", TensorDtypeName(storage),
+                                                     " is not F32, F16 or BF16"));
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return absl::PermissionDeniedError(absl::StrCat("cannot create ", dir, ": ", ec.message()));
+
+  std::vector<torch::Tensor> keep_alive;
+  std::vector<SafetensorsTensor> tensors;
+  try {
+    torch::NoGradGuard no_grad;
+    for (const auto& [name, tensor] : StoredTensors(model)) {
+      torch::Tensor stored = tensor.detach().to(torch::kCPU).to(dtype).contiguous();
+      if (!torch::isfinite(stored.to(torch::kFloat)).all().item<bool>()) {
+        return absl::InvalidArgumentError(absl::StrCat("SaveModel: tensor '", name, "' has NaN/Inf values in ",
+                                                       TensorDtypeName(storage)));
+      }
+      keep_alive.push_back(stored);
+      SafetensorsTensor t;
+      t.name = name;
+      t.dtype = storage;
+      t.shape.assign(stored.sizes().begin(), stored.sizes().end());
+      t.bytes = absl::MakeConstSpan(static_cast<const uint8_t*>(stored.data_ptr()), stored.nbytes());
+      tensors.push_back(std::move(t));
+    }
+  } catch (const c10::Error& e) {
+    return absl::InternalError(absl::StrCat("SaveModel: ", e.what_without_backtrace()));
+  }
+  const std::filesystem::path base(dir);
+  RETURN_IF_ERROR(WriteSafetensors((base / kWeightsFileName).string(), tensors,
+                                   {{"format", kModelFormatName}, {"writer", "bailando SaveModel"}}));
+  const std::string config_path = (base / kConfigFileName).string();
+  const std::string tmp = config_path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << model.config.ToJson();
+    out.flush();
+    if (!out) return absl::DataLossError(absl::StrCat("cannot write ", tmp));
+  }
+  std::filesystem::rename(tmp, config_path, ec);
+  if (ec) return absl::InternalError(absl::StrCat("cannot rename ", tmp, ": ", ec.message()));
+  return absl::OkStatus();
+}
+
+}  // namespace bailando::model
