@@ -12,6 +12,10 @@ add_library(bailando_corpus
   corpus_layout.cc
   corpus_writer.cc
   corpus_features.cc
+  gif_writer.cc
+  preview_renderer.cc
+  video_writer.cc
+  preview_file.cc
 )
 bailando_target_defaults(bailando_corpus)
 target_link_libraries(bailando_corpus

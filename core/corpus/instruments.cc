@@ -69,8 +69,24 @@ double PolyBlep(double t, double dt) {
 
 double Noise(Random& rng) { return rng.Uniform(-1.0, 1.0); }
 
-// Samples over which a voice with an exponential decay of time constant tau is audible (-70 dB).
-int64_t RingSamples(double tau_s, int sample_rate) { return static_cast<int64_t>(tau_s * 8.0 * sample_rate) + 1; }
+// Samples over which a voice with an exponential decay of time constant tau stays above -52 dB
+// (six time constants); below that it is masked by the rest of the mix.
+int64_t RingSamples(double tau_s, int sample_rate) { return static_cast<int64_t>(tau_s * 6.0 * sample_rate) + 1; }
+
+// exp(-n / (tau * rate)) for n = 0, 1, ... by repeated multiplication (one exp per voice, not per sample).
+class Decay {
+ public:
+  Decay(double tau_s, int sample_rate) : factor_(std::exp(-1.0 / (tau_s * sample_rate))) {}
+  double Next() {
+    const double v = value_;
+    value_ *= factor_;
+    return v;
+  }
+
+ private:
+  double factor_;
+  double value_ = 1.0;
+};
 
 }  // namespace
 
@@ -112,13 +128,13 @@ void RenderKick(const DrumKit& kit, double start_s, double velocity, StereoBuffe
   float lg, rg;
   StereoBuffer::PanGains(0.0, &lg, &rg);
   double phase = 0;
+  Decay sweep(kit.kick_sweep_s, sr), body_decay(kit.kick_decay_s, sr), click_decay(0.002, sr);
   for (int64_t i = 0; i < length; ++i) {
-    const double t = static_cast<double>(i) / sr;
-    const double hz = kit.kick_end_hz + (kit.kick_start_hz - kit.kick_end_hz) * std::exp(-t / kit.kick_sweep_s);
+    const double hz = kit.kick_end_hz + (kit.kick_start_hz - kit.kick_end_hz) * sweep.Next();
     phase += hz / sr;
     phase -= std::floor(phase);
-    const double body = std::sin(kTwoPi * phase) * std::exp(-t / kit.kick_decay_s);
-    const double click = std::exp(-t / 0.002) * 0.5;  // the beater's 2 ms transient
+    const double body = std::sin(kTwoPi * phase) * body_decay.Next();
+    const double click = click_decay.Next() * 0.5;  // the beater's 2 ms transient
     bus.AddPanned(start + i, static_cast<float>(velocity * 0.9 * (body + click)), lg, rg);
   }
 }
@@ -134,15 +150,16 @@ void RenderSnare(const DrumKit& kit, double start_s, double velocity, double pan
   const int64_t length = RingSamples(kit.snare_decay_s, sr);
   // A clap is three 10 ms noise bursts followed by a longer tail.
   const double burst_gap_s = 0.011;
+  Decay noise_decay(kit.snare_decay_s, sr), tone_decay(0.05, sr);
   for (int64_t i = 0; i < length; ++i) {
     const double t = static_cast<double>(i) / sr;
-    double envelope = std::exp(-t / kit.snare_decay_s);
+    double envelope = noise_decay.Next();
     double tone = 0;
     if (kit.clap) {
       const double since_burst = t < 3 * burst_gap_s ? std::fmod(t, burst_gap_s) : t - 2 * burst_gap_s;
       envelope = std::exp(-since_burst / (t < 3 * burst_gap_s ? 0.004 : kit.snare_decay_s));
-    } else {
-      tone = 0.5 * std::sin(kTwoPi * kit.snare_tone_hz * t) * std::exp(-t / 0.05);
+    } else if (t < 0.3) {  // the drum's tone is 52 dB down after 0.3 s
+      tone = 0.5 * std::sin(kTwoPi * kit.snare_tone_hz * t) * tone_decay.Next();
     }
     const double noise = band.BandPass(Noise(rng)) * 1.6;
     bus.AddPanned(start + i, static_cast<float>(velocity * 0.6 * (tone + noise * envelope)), lg, rg);
@@ -159,9 +176,9 @@ void RenderHat(const DrumKit& kit, double start_s, double velocity, bool open, d
   high.SetCutoff(kit.hat_cutoff_hz, 0.9, sr);
   const double decay = open ? kit.hat_decay_s * 6 : kit.hat_decay_s;
   const int64_t length = RingSamples(decay, sr);
+  Decay envelope(decay, sr);
   for (int64_t i = 0; i < length; ++i) {
-    const double t = static_cast<double>(i) / sr;
-    const double value = high.HighPass(Noise(rng)) * std::exp(-t / decay);
+    const double value = high.HighPass(Noise(rng)) * envelope.Next();
     bus.AddPanned(start + i, static_cast<float>(velocity * 0.35 * value), lg, rg);
   }
 }
@@ -175,9 +192,9 @@ void RenderCrash(const DrumKit& kit, double start_s, double velocity, double pan
   high.SetCutoff(kit.hat_cutoff_hz * 0.6, 0.6, sr);
   const double decay = 0.6;
   const int64_t length = RingSamples(decay, sr);
+  Decay envelope(decay, sr);
   for (int64_t i = 0; i < length; ++i) {
-    const double t = static_cast<double>(i) / sr;
-    const double value = high.HighPass(Noise(rng)) * std::exp(-t / decay);
+    const double value = high.HighPass(Noise(rng)) * envelope.Next();
     bus.AddPanned(start + i, static_cast<float>(velocity * 0.3 * value), lg, rg);
   }
 }
@@ -191,11 +208,11 @@ void RenderTom(const DrumKit& kit, int tom_index, double start_s, double velocit
   const double decay = 0.18;
   const int64_t length = RingSamples(decay, sr);
   double phase = 0;
+  Decay bend(0.02, sr), envelope(decay, sr);
   for (int64_t i = 0; i < length; ++i) {
-    const double t = static_cast<double>(i) / sr;
-    phase += base_hz * (1.0 + 0.5 * std::exp(-t / 0.02)) / sr;
+    phase += base_hz * (1.0 + 0.5 * bend.Next()) / sr;
     phase -= std::floor(phase);
-    const double value = std::sin(kTwoPi * phase) * std::exp(-t / decay);
+    const double value = std::sin(kTwoPi * phase) * envelope.Next();
     bus.AddPanned(start + i, static_cast<float>(velocity * 0.7 * value), lg, rg);
   }
 }
@@ -234,35 +251,38 @@ void RenderNote(const Patch& patch, const NoteEvent& note, StereoBuffer& bus, Ra
 
   StateVariableFilter filter;
   const double cutoff_base = patch.cutoff_hz * std::pow(2.0, 3.0 * (note.brightness - 0.5));
-  constexpr int kControlInterval = 32;  // filter coefficients are updated every 32 samples
+  constexpr int kControlInterval = 32;  // filter coefficients and vibrato are updated every 32 samples
   const double attack = std::max(1.0, patch.attack_s * sr);
-  const double decay = std::max(1.0, patch.decay_s * sr);
+  Decay body(std::max(1e-3, patch.decay_s), sr);        // after the attack
+  Decay damping(0.3 * patch.release_s + 1e-3, sr);      // percussive voices after the gate
+  Decay filter_envelope(std::max(0.01, patch.decay_s), sr);
+  Decay fm_envelope(std::max(1e-3, 0.5 * patch.decay_s), sr);
   double level_at_release = 0;
+  double vibrato = 1.0;
 
   for (int64_t i = 0; i < length; ++i) {
     const double t = static_cast<double>(i) / sr;
-    // Amplitude envelope.
+    // Amplitude envelope: linear attack, exponential decay (to the sustain level unless the voice
+    // is percussive), then a linear release after the gate.
     double amp;
+    const double decayed = i < attack ? 1.0 : body.Next();
     if (percussive) {
-      amp = i < attack ? i / attack : std::exp(-(i - attack) / decay);
-      if (i >= gate) amp *= std::exp(-static_cast<double>(i - gate) / (0.3 * release));
+      amp = i < attack ? i / attack : decayed;
+      if (i >= gate) amp *= damping.Next();
     } else if (i < gate) {
-      if (i < attack) {
-        amp = i / attack;
-      } else {
-        amp = patch.sustain_level + (1.0 - patch.sustain_level) * std::exp(-(i - attack) / decay);
-      }
+      amp = i < attack ? i / attack : patch.sustain_level + (1.0 - patch.sustain_level) * decayed;
       level_at_release = amp;
     } else {
       amp = level_at_release * (1.0 - static_cast<double>(i - gate) / release);
     }
+    const double filter_open = filter_envelope.Next();
+    const double fm_index = patch.fm_index * fm_envelope.Next();
     if (i % kControlInterval == 0) {
-      const double env_octaves = patch.cutoff_envelope_octaves * std::exp(-t / std::max(0.01, patch.decay_s));
-      filter.SetCutoff(cutoff_base * std::pow(2.0, env_octaves), patch.resonance_q, sr);
+      filter.SetCutoff(cutoff_base * std::pow(2.0, patch.cutoff_envelope_octaves * filter_open), patch.resonance_q, sr);
+      if (patch.vibrato_cents != 0) {
+        vibrato = std::pow(2.0, patch.vibrato_cents / 1200.0 * std::sin(kTwoPi * patch.vibrato_hz * t));
+      }
     }
-    const double vibrato = patch.vibrato_cents == 0
-                               ? 1.0
-                               : std::pow(2.0, patch.vibrato_cents / 1200.0 * std::sin(kTwoPi * patch.vibrato_hz * t));
     double raw = 0;
     switch (patch.waveform) {
       case Waveform::kPluck: {
@@ -279,8 +299,7 @@ void RenderNote(const Patch& patch, const NoteEvent& note, StereoBuffer& bus, Ra
         fm_phase += dt * patch.fm_ratio;
         phases[0] -= std::floor(phases[0]);
         fm_phase -= std::floor(fm_phase);
-        const double index = patch.fm_index * std::exp(-t / (0.5 * patch.decay_s));
-        raw = std::sin(kTwoPi * phases[0] + index * std::sin(kTwoPi * fm_phase));
+        raw = std::sin(kTwoPi * phases[0] + fm_index * std::sin(kTwoPi * fm_phase));
         break;
       }
       default: {

@@ -122,6 +122,9 @@ std::string Chord::Name() const {
   return absl::StrCat(kNames[root_pitch_class], ChordQualityName(quality));
 }
 
+// Out of line: an inline default for the vector trips GCC 12's -Wmaybe-uninitialized in callers.
+PlanOptions::PlanOptions() : bpm_bands{{80.0, 160.0}} {}
+
 absl::Status ValidatePlanOptions(const PlanOptions& options) {
   if (!(options.min_seconds >= 1.0) || !(options.max_seconds >= options.min_seconds) ||
       options.max_seconds > 600) {

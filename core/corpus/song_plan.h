@@ -37,10 +37,12 @@ struct Chord {
 };
 
 struct PlanOptions {
+  PlanOptions();  // bpm_bands = {[80, 160)}
+
   double min_seconds = 20;
   double max_seconds = 40;
   // The tempo is drawn uniformly over the union of these [low, high) BPM bands.
-  std::vector<std::pair<double, double>> bpm_bands = {{80, 160}};
+  std::vector<std::pair<double, double>> bpm_bands;
   double three_four_probability = 0.25;  // otherwise 4/4
 };
 absl::Status ValidatePlanOptions(const PlanOptions& options);
