@@ -27,3 +27,6 @@ bailando_target_defaults(bailando_audio)
 target_link_libraries(bailando_audio
   PUBLIC bailando_common absl::status absl::statusor absl::span
   PRIVATE absl::strings absl::str_format PkgConfig::SNDFILE PkgConfig::SAMPLERATE Threads::Threads)
+# The float32 emulation of numpy's arithmetic (softmasks, dB, the resampy accumulator) must not be
+# contracted into fused multiply-adds when someone builds with -march=native or -mfma.
+target_compile_options(bailando_audio PRIVATE -ffp-contract=off)

@@ -147,8 +147,12 @@ absl::StatusOr<CqtMagnitude> ComputeCqtMagnitude(absl::Span<const float> y, cons
   out.n_bins = config.n_bins;
   out.num_frames = NumStftFrames(static_cast<int64_t>(y.size()), config.hop_length);
   const int64_t num_frames = out.num_frames;
-  // Complex response, (n_bins, T), before the length scaling.
-  std::vector<Complex> response(static_cast<size_t>(config.n_bins) * num_frames);
+  out.values.resize(static_cast<size_t>(config.n_bins) * num_frames);
+  // scale=True divides bin b by sqrt(Q sr / f_b) (filter lengths at the original rate).
+  std::vector<double> inv_sqrt_length(config.n_bins);
+  for (int b = 0; b < config.n_bins; ++b) {
+    inv_sqrt_length[b] = 1.0 / std::sqrt(q * config.sr / cqt_frequency(b));
+  }
 
   const ResampyHalfband halfband;
   std::vector<float> octave_signal(y.begin(), y.end());
@@ -185,23 +189,16 @@ absl::StatusOr<CqtMagnitude> ComputeCqtMagnitude(absl::Span<const float> y, cons
             const Complex w(basis.weights[e]);
             acc += Complex(w.real() * d.real() - w.imag() * d.imag(), w.real() * d.imag() + w.imag() * d.real());
           }
-          response[static_cast<size_t>(row_end - rows + r) * num_frames + t] = acc;
+          // The stacked response is complex64; C = |V| in single precision.
+          const int b = row_end - rows + r;
+          const Complex v(static_cast<float>(acc.real() * inv_sqrt_length[b]),
+                          static_cast<float>(acc.imag() * inv_sqrt_length[b]));
+          out.values[static_cast<size_t>(b) * num_frames + t] = Complex64Magnitude(v);
         }
       }
     });
   }
 
-  // scale=True: divide bin b by sqrt(Q sr / f_b) (lengths at the original rate); C = |V| in
-  // single precision.
-  out.values.resize(response.size());
-  for (int b = 0; b < config.n_bins; ++b) {
-    const double inv_sqrt_len = 1.0 / std::sqrt(q * config.sr / cqt_frequency(b));
-    for (int64_t t = 0; t < num_frames; ++t) {
-      const size_t i = static_cast<size_t>(b) * num_frames + t;
-      const ComplexF v(response[i].real() * inv_sqrt_len, response[i].imag() * inv_sqrt_len);
-      out.values[i] = std::hypot(v.real(), v.imag());
-    }
-  }
   return out;
 }
 

@@ -105,18 +105,17 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
 
   // effects.hpss (spec 7), sharing the STFT magnitude with the mel spectrogram.
   HpssResult parts = Hpss(signal, magnitude, stft, p.hpss_kernel, threads);
-  Release(magnitude.values);
   r.harmonic = std::move(parts.harmonic);
   r.percussive = std::move(parts.percussive);
 
-  // chroma_cqt(harmonic, tuning=None) (spec 8).
+  // chroma_cqt(harmonic, tuning=None) (spec 8). `magnitude` is reused for each STFT.
   {
-    const Spectrogram harmonic_mag = MagnitudeSpectrogram(r.harmonic, stft, threads);
+    ComputeMagnitudeSpectrogram(r.harmonic, stft, threads, &magnitude);
     TuningConfig tuning_config;
     tuning_config.sr = p.sr;
     tuning_config.n_fft = p.n_fft;
     tuning_config.bins_per_octave = p.bins_per_octave;
-    r.tuning = EstimateTuning(harmonic_mag, tuning_config, threads);
+    r.tuning = EstimateTuning(magnitude, tuning_config, threads);
   }
   CqtConfig cqt_config;
   cqt_config.sr = p.sr;
@@ -132,11 +131,12 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
 
   // onset_strength(percussive, aggregate=median) -> tempogram, beat_track (spec 9-11).
   {
-    const Spectrogram percussive_mag = MagnitudeSpectrogram(r.percussive, stft, threads);
+    ComputeMagnitudeSpectrogram(r.percussive, stft, threads, &magnitude);
     if (!keep) Release(r.percussive);
     const MelFilterbank onset_bank(p.sr, p.n_fft, p.n_mels, 0.0, kOnsetMelFmax);
     OnsetStrength onset =
-        ComputeOnsetStrength(percussive_mag, onset_bank, p.n_fft, p.hop_length, p.onset_lag, threads);
+        ComputeOnsetStrength(magnitude, onset_bank, p.n_fft, p.hop_length, p.onset_lag, threads);
+    Release(magnitude.values);
     r.onset_env = std::move(onset.onset);
     if (keep) r.onset_melspec_db = std::move(onset.mel_db);
   }

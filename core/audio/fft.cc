@@ -22,11 +22,11 @@ ComplexFft::ComplexFft(int n) : n_(n) {
   assert(IsPowerOfTwo(n));
   int bits = 0;
   while ((1 << bits) < n) ++bits;
-  bit_reverse_.resize(n);
+  bits_ = bits;
   for (int i = 0; i < n; ++i) {
     int r = 0;
     for (int b = 0; b < bits; ++b) r |= ((i >> b) & 1) << (bits - 1 - b);
-    bit_reverse_[i] = r;
+    if (r > i) swaps_.emplace_back(i, r);
   }
   twiddles_.reserve(n > 1 ? n - 1 : 0);
   for (int h = 1; h < n; h *= 2) {
@@ -38,32 +38,83 @@ void ComplexFft::Forward(Complex* data) const { Transform(data, false); }
 void ComplexFft::Inverse(Complex* data) const { Transform(data, true); }
 
 void ComplexFft::Transform(Complex* data, bool inverse) const {
-  for (int i = 0; i < n_; ++i) {
-    const int r = bit_reverse_[i];
-    if (r > i) std::swap(data[i], data[r]);
-  }
+  for (const auto& [i, r] : swaps_) std::swap(data[i], data[r]);
   // Raw doubles: std::complex's operator* goes through the NaN-checking __muldc3 slow path.
   double* d = reinterpret_cast<double*>(data);
   const double sign = inverse ? -1.0 : 1.0;
-  const Complex* stage = twiddles_.data();
-  for (int h = 1; h < n_; h *= 2) {
-    const double* w = reinterpret_cast<const double*>(stage);
-    for (int start = 0; start < n_; start += 2 * h) {
-      double* lo = d + 2 * start;
-      double* hi = d + 2 * (start + h);
-      for (int j = 0; j < h; ++j) {
-        const double wr = w[2 * j], wi = sign * w[2 * j + 1];
-        const double hr = hi[2 * j], hi_im = hi[2 * j + 1];
-        const double tr = wr * hr - wi * hi_im;
-        const double ti = wr * hi_im + wi * hr;
-        const double lr = lo[2 * j], li = lo[2 * j + 1];
-        hi[2 * j] = lr - tr;
-        hi[2 * j + 1] = li - ti;
-        lo[2 * j] = lr + tr;
-        lo[2 * j + 1] = li + ti;
-      }
+  int h = 1;
+  const Complex* stage = twiddles_.data();  // twiddles of the stage with half-length h
+  if (bits_ % 2 == 1) {  // one radix-2 stage first when log2(n) is odd
+    for (int start = 0; start < n_; start += 2) {
+      double* a = d + 2 * start;
+      const double br = a[2], bi = a[3];
+      a[2] = a[0] - br;
+      a[3] = a[1] - bi;
+      a[0] += br;
+      a[1] += bi;
     }
     stage += h;
+    h = 2;
+  }
+  if (h == 1 && n_ >= 4) {  // first radix-4 pass: all twiddles are 1
+    for (int start = 0; start < n_; start += 4) {
+      double* a = d + 2 * start;
+      const double b0r = a[0] + a[2], b0i = a[1] + a[3];
+      const double b1r = a[0] - a[2], b1i = a[1] - a[3];
+      const double b2r = a[4] + a[6], b2i = a[5] + a[7];
+      const double b3r = a[4] - a[6], b3i = a[5] - a[7];
+      const double u3r = sign * b3i, u3i = -sign * b3r;  // -i b3 (forward), +i b3 (inverse)
+      a[0] = b0r + b2r;
+      a[1] = b0i + b2i;
+      a[4] = b0r - b2r;
+      a[5] = b0i - b2i;
+      a[2] = b1r + u3r;
+      a[3] = b1i + u3i;
+      a[6] = b1r - u3r;
+      a[7] = b1i - u3i;
+    }
+    stage += 3;
+    h = 4;
+  }
+  // Two radix-2 stages (half-lengths h and 2h) fused into one radix-4 pass:
+  //   b0,1 = a0 +- w2 a1, b2,3 = a2 +- w2 a3       (w2 = e^{-2 pi i j / 2h})
+  //   out0,2 = b0 +- w4 b2, out1,3 = b1 +- (-i) w4 b3  (w4 = e^{-2 pi i j / 4h})
+  for (; h < n_; h *= 4) {
+    const double* w2 = reinterpret_cast<const double*>(stage);
+    const double* w4 = reinterpret_cast<const double*>(stage + h);
+    for (int start = 0; start < n_; start += 4 * h) {
+      double* p0 = d + 2 * start;
+      double* p1 = p0 + 2 * h;
+      double* p2 = p1 + 2 * h;
+      double* p3 = p2 + 2 * h;
+      for (int j = 0; j < h; ++j) {
+        const double w2r = w2[2 * j], w2i = sign * w2[2 * j + 1];
+        const double w4r = w4[2 * j], w4i = sign * w4[2 * j + 1];
+        const double a0r = p0[2 * j], a0i = p0[2 * j + 1];
+        const double a1r = p1[2 * j], a1i = p1[2 * j + 1];
+        const double a2r = p2[2 * j], a2i = p2[2 * j + 1];
+        const double a3r = p3[2 * j], a3i = p3[2 * j + 1];
+        const double t1r = w2r * a1r - w2i * a1i, t1i = w2r * a1i + w2i * a1r;
+        const double t3r = w2r * a3r - w2i * a3i, t3i = w2r * a3i + w2i * a3r;
+        const double b0r = a0r + t1r, b0i = a0i + t1i;
+        const double b1r = a0r - t1r, b1i = a0i - t1i;
+        const double b2r = a2r + t3r, b2i = a2i + t3i;
+        const double b3r = a2r - t3r, b3i = a2i - t3i;
+        const double u2r = w4r * b2r - w4i * b2i, u2i = w4r * b2i + w4i * b2r;
+        const double v3r = w4r * b3r - w4i * b3i, v3i = w4r * b3i + w4i * b3r;
+        // u3 = -i v3 (forward) or +i v3 (inverse)
+        const double u3r = sign * v3i, u3i = -sign * v3r;
+        p0[2 * j] = b0r + u2r;
+        p0[2 * j + 1] = b0i + u2i;
+        p2[2 * j] = b0r - u2r;
+        p2[2 * j + 1] = b0i - u2i;
+        p1[2 * j] = b1r + u3r;
+        p1[2 * j + 1] = b1i + u3i;
+        p3[2 * j] = b1r - u3r;
+        p3[2 * j + 1] = b1i - u3i;
+      }
+    }
+    stage += h + 2 * h;  // this pass used the stages of half-lengths h and 2h
   }
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <complex>
+#include <utility>
 #include <vector>
 
 namespace bailando::audio {
@@ -12,8 +13,9 @@ using Complex = std::complex<double>;
 
 bool IsPowerOfTwo(int n);
 
-// In-place complex FFT of size n (a power of two >= 1). Immutable after construction, so one
-// instance can be shared by threads.
+// In-place complex FFT of size n (a power of two >= 1): bit reversal, then radix-4 passes (one
+// radix-2 pass first when log2 n is odd). Immutable after construction, so one instance can be
+// shared by threads.
 class ComplexFft {
  public:
   explicit ComplexFft(int n);
@@ -27,7 +29,8 @@ class ComplexFft {
   void Transform(Complex* data, bool inverse) const;
 
   int n_;
-  std::vector<int> bit_reverse_;  // (n,) permutation
+  int bits_ = 0;                  // log2(n)
+  std::vector<std::pair<int, int>> swaps_;  // bit-reversal permutation as (i, r) swaps, i < r
   // Per stage of half-length h (1, 2, 4, ...): e^{-2 pi i j / (2h)} for j < h, concatenated.
   std::vector<Complex> twiddles_;
 };

@@ -66,7 +66,7 @@ HpssResult Hpss(absl::Span<const float> y, const Spectrogram& magnitude, const S
     spill.percussive.assign(spill_end - hi, 0.0f);
 
     std::vector<float> harm_block(static_cast<size_t>(kBlockFrames) * bins);
-    std::vector<float> perc_row(bins), window(kernel_size);
+    std::vector<float> perc_row(bins);
     std::vector<double> work(n_fft), frame_h(n_fft), frame_p(n_fft);
     std::vector<Complex> spectrum(bins), spec_h(bins), spec_p(bins), ifft_work(n_fft / 2);
     for (int64_t b0 = t0; b0 < t1; b0 += kBlockFrames) {
@@ -75,7 +75,7 @@ HpssResult Hpss(absl::Span<const float> y, const Spectrogram& magnitude, const S
                           harm_block.data());
       for (int64_t t = b0; t < b1; ++t) {
         const float* harm = harm_block.data() + (t - b0) * bins;
-        MedianFilterRow(magnitude.frame(t), bins, kernel_size, perc_row.data(), window.data());
+        MedianFilterRow(magnitude.frame(t), bins, kernel_size, perc_row.data());
         stft.Frame(y, t, work.data(), spectrum.data());
         for (int k = 0; k < bins; ++k) {
           float mask_h, mask_p;

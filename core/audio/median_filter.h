@@ -8,8 +8,8 @@
 namespace bailando::audio {
 
 // out[i] = median of x[i - size/2 .. i + size/2] (borders mirrored, edge repeated), i < n.
-// size: odd, >= 1. window: scratch of `size` floats.
-void MedianFilterRow(const float* x, int64_t n, int size, float* out, float* window);
+// size: odd, >= 1.
+void MedianFilterRow(const float* x, int64_t n, int size, float* out);
 
 // Medians down the columns of a row-major (rows, cols) matrix, for output rows
 // [row_begin, row_end): out[(r - row_begin) * cols + c] = median over rows r - size/2 .. r + size/2

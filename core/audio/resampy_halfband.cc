@@ -1,6 +1,7 @@
 // resampy 0.2.2 kaiser_fast halfband decimation (see header).
 #include "core/audio/resampy_halfband.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/audio/parallel.h"
@@ -48,22 +49,37 @@ ResampyHalfband::ResampyHalfband() {
 
 std::vector<float> ResampyHalfband::Decimate(absl::Span<const float> x, int num_threads) const {
   const int64_t n_in = static_cast<int64_t>(x.size());
-  std::vector<float> y(n_in / 2);
-  ParallelFor(0, static_cast<int64_t>(y.size()), num_threads, 1 << 14, [&](int64_t t0, int64_t t1) {
-    for (int64_t t = t0; t < t1; ++t) {
-      const int64_t centre = 2 * t;
-      float acc = 0.0f;
-      // resampy: i < min(n + 1, 32) taps to the left (including the centre) ...
-      const int64_t left = std::min<int64_t>(centre + 1, 32);
-      for (int64_t i = 0; i < left; ++i) {
-        acc = static_cast<float>(acc + taps_[i] * x[centre - i]);
+  const int64_t n_out = n_in / 2;
+  std::vector<float> y(n_out);
+  // Even and odd input samples, each zero-padded on both sides: tap j of output t reads
+  // x[2t - j], i.e. even[t - j/2] for even j and odd[t - (j+1)/2] for odd j, so every tap reads a
+  // contiguous run over t and blocks of outputs vectorise. Padding zeros stand for the samples
+  // resampy skips; adding weight * 0 leaves a float32 accumulator unchanged, so skipping and
+  // padding give identical results.
+  constexpr int64_t kPad = 32;  // >= 31/2 + 1 on the left, >= 15 + block - 1 on the right
+  const int64_t half_len = (n_in + 1) / 2;
+  std::vector<float> even(half_len + 2 * kPad, 0.0f), odd(half_len + 2 * kPad, 0.0f);
+  for (int64_t i = 0; i < n_in; ++i) (i % 2 == 0 ? even : odd)[kPad + i / 2] = x[i];
+  const float* e = even.data() + kPad;
+  const float* o = odd.data() + kPad;
+  ParallelFor(0, n_out, num_threads, 1 << 14, [&](int64_t t0, int64_t t1) {
+    constexpr int kBlock = 8;
+    for (int64_t tb = t0; tb < t1; tb += kBlock) {
+      const int lanes = static_cast<int>(std::min<int64_t>(kBlock, t1 - tb));
+      float acc[kBlock] = {};
+      // resampy's order: the centre and 31 taps to the left (x[2t], x[2t-1], ..., x[2t-31]) ...
+      for (int j = 0; j < 32; ++j) {
+        const double g = taps_[j];
+        const float* src = (j % 2 == 0 ? e - j / 2 : o - (j + 1) / 2) + tb;
+        for (int l = 0; l < kBlock; ++l) acc[l] = static_cast<float>(acc[l] + g * src[l]);
       }
-      // ... and k < min(n_in - n - 1, 31) to the right, with weight g[k + 1].
-      const int64_t right = std::min<int64_t>(n_in - centre - 1, 31);
-      for (int64_t k = 0; k < right; ++k) {
-        acc = static_cast<float>(acc + taps_[k + 1] * x[centre + k + 1]);
+      // ... then 31 taps to the right (x[2t+1], ..., x[2t+31]), weights g[1..31].
+      for (int j = 1; j < 32; ++j) {
+        const double g = taps_[j];
+        const float* src = (j % 2 == 0 ? e + j / 2 : o + (j - 1) / 2) + tb;
+        for (int l = 0; l < kBlock; ++l) acc[l] = static_cast<float>(acc[l] + g * src[l]);
       }
-      y[t] = acc;
+      for (int l = 0; l < lanes; ++l) y[tb + l] = acc[l];
     }
   });
   return y;

@@ -34,11 +34,20 @@ void Stft::Frame(absl::Span<const float> y, int64_t t, double* work, Complex* ou
 }
 
 float Complex64Magnitude(const Complex& z) {
-  return std::hypot(static_cast<float>(z.real()), static_cast<float>(z.imag()));
+  // numpy 1.24's SIMD complex64 absolute (the loop x86-64 builds run): larger * sqrt(1 + r^2),
+  // r = smaller / larger, with a fused multiply-add; it differs from hypotf in ~1/4 of cases.
+  const float re = std::fabs(static_cast<float>(z.real()));
+  const float im = std::fabs(static_cast<float>(z.imag()));
+  const float larger = std::max(re, im), smaller = std::min(re, im);
+  if (larger == 0.0f) return 0.0f;
+  if (std::isinf(larger)) return larger;
+  const float ratio = smaller / larger;
+  return larger * std::sqrt(std::fma(ratio, ratio, 1.0f));
 }
 
-Spectrogram MagnitudeSpectrogram(absl::Span<const float> y, const Stft& stft, int num_threads) {
-  Spectrogram s;
+void ComputeMagnitudeSpectrogram(absl::Span<const float> y, const Stft& stft, int num_threads,
+                                 Spectrogram* out) {
+  Spectrogram& s = *out;
   s.num_frames = NumStftFrames(static_cast<int64_t>(y.size()), stft.hop_length());
   s.num_bins = stft.num_bins();
   s.values.resize(static_cast<size_t>(s.num_frames) * s.num_bins);
@@ -51,6 +60,11 @@ Spectrogram MagnitudeSpectrogram(absl::Span<const float> y, const Stft& stft, in
       for (int k = 0; k < s.num_bins; ++k) row[k] = Complex64Magnitude(spectrum[k]);
     }
   });
+}
+
+Spectrogram MagnitudeSpectrogram(absl::Span<const float> y, const Stft& stft, int num_threads) {
+  Spectrogram s;
+  ComputeMagnitudeSpectrogram(y, stft, num_threads, &s);
   return s;
 }
 

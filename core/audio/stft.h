@@ -45,8 +45,11 @@ struct Spectrogram {
 };
 
 Spectrogram MagnitudeSpectrogram(absl::Span<const float> y, const Stft& stft, int num_threads);
+// The same into *out, reusing its storage (the pipeline computes three same-sized spectrograms).
+void ComputeMagnitudeSpectrogram(absl::Span<const float> y, const Stft& stft, int num_threads,
+                                 Spectrogram* out);
 
-// |z| of z rounded to complex64, in float32 (numpy's abs on a complex64 array).
+// |z| of z rounded to complex64, in float32, the way numpy's abs computes it on a complex64 array.
 float Complex64Magnitude(const Complex& z);
 
 // librosa.istft(center=True, window='hann', length=None) split into pieces so that callers can

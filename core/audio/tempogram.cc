@@ -34,11 +34,19 @@ void ForEachColumn(const std::vector<float>& padded, int64_t t0, int64_t t1, int
                    const std::vector<double>& window, const RealFft& fft,
                    const std::function<void(int64_t, const double*)>& column) {
   const int n_fft = fft.size();
-  std::vector<double> frame(n_fft, 0.0), acf(n_fft);
+  std::vector<double> frame(n_fft, 0.0), acf(n_fft);  // frame[win_length:] stays 0
   std::vector<Complex> spectrum(fft.num_bins()), work(n_fft / 2);
   for (int64_t t = t0; t < t1; ++t) {
-    for (int j = 0; j < win_length; ++j) frame[j] = padded[t + j] * window[j];
-    std::fill(frame.begin() + win_length, frame.end(), 0.0);
+    bool silent = true;
+    for (int j = 0; j < win_length; ++j) {
+      frame[j] = padded[t + j] * window[j];
+      silent = silent && frame[j] == 0.0;
+    }
+    if (silent) {  // the autocorrelation of zeros is 0, and so is its normalisation
+      std::fill(acf.begin(), acf.begin() + win_length, 0.0);
+      column(t, acf.data());
+      continue;
+    }
     fft.Forward(frame.data(), spectrum.data());
     for (Complex& c : spectrum) c = Complex(std::norm(c), 0.0);
     fft.Inverse(spectrum.data(), acf.data(), work.data());
