@@ -1,0 +1,48 @@
+# Scale-out on one host: two bailando-server replicas behind nginx (grpc_pass), which spreads
+# gRPC calls over them. Clients connect to the balancer only (localhost:${BAILANDO_LB_PORT}).
+#
+#   docker compose -f docker/compose.yaml up -d --build          (Docker, from the repo root)
+#   podman-compose -f docker/compose.yaml up -d                   (Debian 12's podman-compose 1.0.3;
+#                                                                  build the images first, see
+#                                                                  docs/deployment.md)
+# docker/test.sh brings this file up with podman-compose and checks that streams reach both
+# replicas. Environment: BAILANDO_IMAGE, BAILANDO_LB_IMAGE, BASE_IMAGE, BAILANDO_LB_PORT,
+# BAILANDO_MODELS (a host directory of models to mount; see the commented volume below).
+services:
+  bailando:
+    image: ${BAILANDO_IMAGE:-localhost/bailando:latest}
+    build:
+      context: ..
+      dockerfile: docker/Dockerfile
+      args:
+        BASE_IMAGE: ${BASE_IMAGE:-debian:bookworm-slim}
+    deploy:
+      replicas: 2
+    environment:
+      # Streams in flight at SIGTERM get 25 s to finish, inside the 30 s stop grace period.
+      BAILANDO_DRAIN_TIMEOUT: 25s
+      BAILANDO_MAX_BATCH: "8"
+      BAILANDO_MAX_ACTIVE_STREAMS: "32"
+      BAILANDO_MAX_QUEUED_STREAMS: "64"
+      # A mounted model instead of the baked-in one:
+      # BAILANDO_MODEL_DIR: /models/bailando-aistpp
+    # volumes:
+    #   - ${BAILANDO_MODELS:-../models}:/models:ro
+    stop_grace_period: 30s
+    # gRPC and metrics on the compose network only: clients go through the balancer, and
+    # Prometheus scrapes each replica's :9090/metrics by its container name.
+    expose:
+      - "50051"
+      - "9090"
+
+  lb:
+    image: ${BAILANDO_LB_IMAGE:-localhost/bailando-lb:latest}
+    build:
+      context: nginx
+      args:
+        BASE_IMAGE: ${BASE_IMAGE:-debian:bookworm-slim}
+    # nginx resolves the replicas when it starts, so it starts after them.
+    depends_on:
+      - bailando
+    ports:
+      - "${BAILANDO_LB_PORT:-50051}:50051"

@@ -1,0 +1,424 @@
+#!/usr/bin/env bash
+# End-to-end test of the container image on a fresh Debian 12 machine, with podman: installs and
+# configures podman, builds the base image (debootstrap) if missing and the image, then runs it:
+# health, a dance over the published port checked against the offline generator (features and
+# audio), memory under load, SIGTERM drain during a stream, and the two-replica nginx setup of
+# docker/compose.yaml. Cleans up its containers and networks; keeps the images (a cache).
+#
+# Usage: docker/test.sh [STEP...]     (as root; default: every step, in order)
+#   steps: setup base image run scale
+#   (run and scale need the image; `image` needs the base; each step's prerequisites must exist)
+# Env:
+#   BAILANDO_DOCKER_CACHE   scratch, logs, base rootfs cache (default /var/tmp/bailando-docker)
+#   BAILANDO_DOCKER_SOURCE  what the image is built from: worktree (default: tracked + untracked,
+#                           not ignored files) or a git revision such as HEAD (committed files only)
+#   BAILANDO_TEST_MODEL_CONFIG  when models/demo/ is absent from the source, the test bakes in a
+#                           seeded random model of this config (default configs/cc_motion_gpt.json,
+#                           the original Bailando architecture)
+#   BASE_IMAGE, BAILANDO_IMAGE, BAILANDO_LB_IMAGE   image names (defaults below)
+#   BAILANDO_TEST_PORT      first of three host ports on 127.0.0.1 (default 15051)
+# Exit 0 when every check passed; 1 otherwise (the failing check is printed last).
+set -euo pipefail
+
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+CACHE=${BAILANDO_DOCKER_CACHE:-/var/tmp/bailando-docker}
+SOURCE=${BAILANDO_DOCKER_SOURCE:-worktree}
+MODEL_CONFIG=${BAILANDO_TEST_MODEL_CONFIG:-configs/cc_motion_gpt.json}
+BASE_IMAGE=${BASE_IMAGE:-localhost/bailando-base:bookworm}
+IMAGE=${BAILANDO_IMAGE:-localhost/bailando:latest}
+LB_IMAGE=${BAILANDO_LB_IMAGE:-localhost/bailando-lb:latest}
+GRPC_PORT=${BAILANDO_TEST_PORT:-15051}
+METRICS_PORT=$((GRPC_PORT + 1))
+LB_PORT=$((GRPC_PORT + 2))
+
+NAME=bailando-test                # container name prefix and compose project name
+CONTEXT=$CACHE/context            # staged build context
+RUN_DIR=$CACHE/run                # this run's inputs and outputs, mounted at /work
+SUMMARY=$CACHE/summary.txt
+# Tighter than the fixtures' 1e-4: server and offline generator run the same code on the same
+# machine, so only float summation order (batching, chunked decode) may differ.
+JOINTS_REL_TOL=1e-4
+DRAIN_TIMEOUT_S=25                # as in docker/compose.yaml
+STOP_TIMEOUT_S=30
+CLIP_SECONDS=20                   # synthetic song length; the paced drain stream lasts this long
+
+# OPENBLAS_* of the host (e.g. OPENBLAS_CORETYPE) go into every container, so that the server and
+# the offline generator run the same BLAS kernels as the host's tests.
+OPENBLAS_ENV=()
+while IFS= read -r name; do OPENBLAS_ENV+=(-e "$name"); done < <(compgen -e | grep '^OPENBLAS_' || true)
+
+T0=$(date +%s)
+log() { printf '[%s +%4ss] %s\n' "$(date +%H:%M:%S)" "$(($(date +%s) - T0))" "$*" >&2; }
+fail() { log "FAIL: $*"; exit 1; }
+# Figures for the final report, also kept in $SUMMARY.
+record() { printf '%s\n' "$*" >>"$SUMMARY"; log "$*"; }
+human() { numfmt --to=iec --suffix=B "$1"; }
+
+in_image() {  # in_image [podman run options...] -- COMMAND...: a one-off container of $IMAGE
+  local opts=()
+  while [ "$1" != "--" ]; do opts+=("$1"); shift; done
+  shift
+  podman run --rm "${OPENBLAS_ENV[@]}" -v "$RUN_DIR:/work" "${opts[@]}" --entrypoint "$1" "$IMAGE" "${@:2}"
+}
+client() {  # client ARGS...: bailando-client from the image on the host network (published ports)
+  in_image --network=host -- bailando-client "$@"
+}
+compare() { /usr/bin/python3 "$ROOT/docker/compare_npy.py" "$@"; }
+metric() {  # metric URL NAME: the value of an unlabelled Prometheus sample
+  curl -fsS "$1" | awk -v n="$2" '$1 == n {print $2}'
+}
+
+# --------------------------------------------------------------------------------------------
+step_setup() {
+  log "setup: host packages"
+  # podman + runc (the OCI runtime that works here), debootstrap for the base image, netavark +
+  # aardvark-dns so that compose service names resolve between containers (the CNI backend has
+  # no DNS), podman-compose (Debian 12 has 1.0.3), numpy for comparing results, curl for metrics.
+  local packages=(podman runc debootstrap netavark aardvark-dns podman-compose python3-numpy curl
+    ca-certificates) missing=()
+  for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    log "setup: apt-get install ${missing[*]}"
+    DEBIAN_FRONTEND=noninteractive apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  fi
+
+  # This machine's container facts: the kernel refuses the rlimits podman sets by default, there
+  # is no systemd to manage cgroups, runc is the runtime. netavark gives the DNS compose needs.
+  local conf=/etc/containers/containers.conf settings
+  settings=$(cat <<'EOF'
+# Written by docker/test.sh (bailando).
+[containers]
+default_ulimits = []
+
+[engine]
+cgroup_manager = "cgroupfs"
+runtime = "runc"
+
+[network]
+network_backend = "netavark"
+EOF
+)
+  if [ ! -e "$conf" ]; then
+    mkdir -p /etc/containers
+    printf '%s\n' "$settings" >"$conf"
+    log "setup: wrote $conf"
+  elif ! grep -q '^default_ulimits = \[\]' "$conf"; then
+    # Someone else's file: leave it alone and override through a drop-in (podman >= 4 reads them).
+    mkdir -p /etc/containers/containers.conf.d
+    printf '%s\n' "$settings" >/etc/containers/containers.conf.d/50-bailando.conf
+    log "setup: wrote /etc/containers/containers.conf.d/50-bailando.conf"
+  fi
+  local backend
+  backend=$(podman info --format '{{.Host.NetworkBackend}}')
+  [ "$backend" = netavark ] || fail "podman uses the $backend network backend (containers made with CNI exist?); compose DNS needs netavark"
+  log "setup: $(podman --version), runtime $(podman info --format '{{.Host.OCIRuntime.Name}}'), cgroups $(podman info --format '{{.Host.CgroupManager}}'), network $backend"
+}
+
+# --------------------------------------------------------------------------------------------
+step_base() {
+  local start=$SECONDS
+  if podman image exists "$BASE_IMAGE"; then
+    log "base: $BASE_IMAGE present (cached)"
+  else
+    "$ROOT/docker/build-base.sh" "$BASE_IMAGE"
+    record "base image build (debootstrap + import): $((SECONDS - start)) s"
+  fi
+  record "base image size: $(human "$(podman image inspect --format '{{.Size}}' "$BASE_IMAGE")")"
+  # Smoke test of the runtime configuration on the base image.
+  podman run --rm "$BASE_IMAGE" true || fail "podman cannot run a container (see setup)"
+}
+
+# --------------------------------------------------------------------------------------------
+stage_context() {
+  # The image is built from a copy: other work in the checkout can go on during a long build,
+  # and the test model (when there is no models/demo/) is added to the copy, not to the checkout.
+  rm -rf "$CONTEXT"
+  mkdir -p "$CONTEXT"
+  if [ "$SOURCE" = worktree ]; then
+    (cd "$ROOT" && git ls-files -z -co --exclude-standard |
+      while IFS= read -r -d '' f; do [ -e "$f" ] && printf '%s\0' "$f"; done |
+      tar --null -T - -c) | tar -x -C "$CONTEXT"
+  else
+    git -C "$ROOT" archive "$SOURCE" | tar -x -C "$CONTEXT"
+  fi
+  log "image: build context staged from $SOURCE ($(du -sh "$CONTEXT" | cut -f1))"
+}
+
+build() {  # build TARGET TAG [extra podman build args...]
+  local target=$1 tag=$2
+  shift 2
+  # --format docker keeps HEALTHCHECK (OCI image configs have no such field); --network=host is
+  # how builds reach the Debian archive here.
+  podman build --format docker --network=host --target "$target" -t "$tag" \
+    --build-arg BASE_IMAGE="$BASE_IMAGE" -f "$CONTEXT/docker/Dockerfile" "$@" "$CONTEXT" \
+    >>"$CACHE/build.log" 2>&1 || { tail -40 "$CACHE/build.log" >&2; fail "podman build --target $target"; }
+}
+
+step_image() {
+  podman image exists "$BASE_IMAGE" || fail "no $BASE_IMAGE: run the base step"
+  stage_context
+  : >"$CACHE/build.log"
+  local start=$SECONDS
+  log "image: build stage (compiles the project; log: $CACHE/build.log)"
+  build build "$IMAGE-build"
+  local build_s=$((SECONDS - start))
+  log "image: runtime stage without model"
+  build runtime-base "$IMAGE-nomodel"
+
+  local model_note
+  if [ -f "$CONTEXT/models/demo/config.json" ]; then
+    model_note="models/demo/ of the source"
+  else
+    # No demo model yet: a seeded random model of the real architecture, written by the image's
+    # own `bailando init-model` (so the test needs no host build).
+    model_note="init-model $MODEL_CONFIG --seed 1 (models/demo/ absent from the source)"
+    log "image: $model_note"
+    mkdir -p "$CONTEXT/models"
+    podman run --rm "${OPENBLAS_ENV[@]}" --user 0 -v "$CONTEXT:/ctx" --entrypoint bailando \
+      "$IMAGE-nomodel" init-model --config "/ctx/$MODEL_CONFIG" --seed 1 --out /ctx/models/demo \
+      || fail "bailando init-model"
+    chmod -R a+rX "$CONTEXT/models/demo"
+  fi
+  log "image: runtime stage with the model ($model_note)"
+  build runtime "$IMAGE"
+  local total_s=$((SECONDS - start))
+  record "image build (build stage incl. compile): $build_s s; all stages: $total_s s"
+  record "model baked in: $model_note, $(du -sh "$CONTEXT/models/demo" | cut -f1)"
+  for tag in "$IMAGE-build" "$IMAGE-nomodel" "$IMAGE"; do
+    record "image size $tag: $(human "$(podman image inspect --format '{{.Size}}' "$tag")")"
+  done
+
+  log "image: build tag for docker/compose.yaml's balancer"
+  podman build --network=host --build-arg BASE_IMAGE="$BASE_IMAGE" -t "$LB_IMAGE" \
+    "$CONTEXT/docker/nginx" >>"$CACHE/build.log" 2>&1 || fail "podman build docker/nginx"
+}
+
+# --------------------------------------------------------------------------------------------
+check_image_config() {
+  local user ports health stop
+  user=$(podman image inspect --format '{{.Config.User}}' "$IMAGE")
+  ports=$(podman image inspect --format '{{range $p, $_ := .Config.ExposedPorts}}{{$p}} {{end}}' "$IMAGE")
+  health=$(podman image inspect --format '{{if .Config.Healthcheck}}{{join .Config.Healthcheck.Test " "}}{{end}}' "$IMAGE")
+  stop=$(podman image inspect --format '{{.Config.StopSignal}}' "$IMAGE")
+  log "image config: user=$user ports=[$ports] stopsignal=$stop healthcheck=[$health]"
+  case "$user" in 0 | 0:* | root* | "") fail "image runs as root" ;; esac
+  [[ "$ports" == *50051/tcp* && "$ports" == *9090/tcp* ]] || fail "image does not expose 50051 and 9090"
+  [[ "$health" == *bailando-client*--health* ]] || fail "image has no HEALTHCHECK with the client's probe"
+  [ "$stop" = SIGTERM ] || fail "image stop signal is '$stop'"
+  # Shared libraries resolve; LibTorch's BLAS is OpenMP OpenBLAS (also checked during the build).
+  podman run --rm --entrypoint /opt/bailando/check-runtime.sh "$IMAGE" >&2 || fail "check-runtime.sh"
+  podman run --rm --entrypoint update-alternatives "$IMAGE" \
+    --query "libblas.so.3-$(uname -m)-linux-gnu" | grep -E '^(Value|Best):' >&2
+}
+
+wait_serving() {  # wait_serving SERVER SECONDS: until the health probe says SERVING
+  local server=$1 deadline=$((SECONDS + $2))
+  until client --server "$server" --health >/dev/null 2>&1; do
+    [ $SECONDS -lt $deadline ] || fail "$server not SERVING after $2 s"
+    sleep 2
+  done
+}
+
+server_pid_status() {  # server_pid_status CONTAINER FIELD: a field of /proc/PID/status, in bytes
+  local pid
+  pid=$(podman inspect --format '{{.State.Pid}}' "$1")
+  awk -v f="$2:" '$1 == f {print $2 * 1024}' "/proc/$pid/status"
+}
+
+step_run() {
+  podman image exists "$IMAGE" || fail "no $IMAGE: run the image step"
+  check_image_config
+  rm -rf "$RUN_DIR"
+  mkdir -p "$RUN_DIR"
+  chmod 0777 "$RUN_DIR"  # the image's user (uid 10001) writes its outputs here
+
+  log "run: a ${CLIP_SECONDS} s synthetic song, its features, the offline reference"
+  in_image -- bailando synth-corpus --clips 1 --heldout 0 --seed 7 --min-seconds "$CLIP_SECONDS" \
+    --max-seconds "$CLIP_SECONDS" --audio-format wav16 --out /work/corpus >/dev/null \
+    || fail "bailando synth-corpus"
+  local song
+  song=$(cd "$RUN_DIR" && find corpus -name 'music.*' | sort | head -1)
+  [ -n "$song" ] || fail "synth-corpus wrote no music file"
+  in_image -- bailando features "/work/$song" --out /work/features.npy || fail "bailando features"
+  local offline_start=$SECONDS
+  in_image -- bailando generate --model /opt/bailando/models/demo --features /work/features.npy \
+    --out /work/offline_joints.npy --codes-out /work/offline_codes.npy || fail "bailando generate"
+  record "offline generate of a ${CLIP_SECONDS} s song (one container): $((SECONDS - offline_start)) s"
+
+  log "run: server container, ports $GRPC_PORT (gRPC) and $METRICS_PORT (metrics) on 127.0.0.1"
+  podman rm -f "$NAME-server" >/dev/null 2>&1 || true
+  podman run -d --name "$NAME-server" "${OPENBLAS_ENV[@]}" \
+    -p "127.0.0.1:$GRPC_PORT:50051" -p "127.0.0.1:$METRICS_PORT:9090" \
+    -e BAILANDO_DRAIN_TIMEOUT="${DRAIN_TIMEOUT_S}s" --stop-timeout "$STOP_TIMEOUT_S" "$IMAGE" >/dev/null
+  local up_start=$SECONDS
+  wait_serving "127.0.0.1:$GRPC_PORT" 300
+  record "container start to SERVING: $((SECONDS - up_start)) s"
+  # The image's own HEALTHCHECK (podman runs it on demand: no systemd timers here).
+  podman healthcheck run "$NAME-server" >/dev/null || fail "HEALTHCHECK reports unhealthy while SERVING"
+  log "run: HEALTHCHECK healthy; metrics: active=$(metric "http://127.0.0.1:$METRICS_PORT/metrics" bailando_active_streams)"
+
+  log "run: a dance over the published port, from features"
+  client --server "127.0.0.1:$GRPC_PORT" --features /work/features.npy --out /work/grpc_joints.npy \
+    --codes-out /work/grpc_codes.npy --quiet || fail "bailando-client --features"
+  compare exact "$RUN_DIR/offline_codes.npy" "$RUN_DIR/grpc_codes.npy" >&2 || fail "codes over gRPC differ from offline"
+  compare close "$RUN_DIR/offline_joints.npy" "$RUN_DIR/grpc_joints.npy" "$JOINTS_REL_TOL" >&2 \
+    || fail "joints over gRPC differ from offline"
+
+  log "run: a dance over the published port, from the audio file (featurised by the server)"
+  client --server "127.0.0.1:$GRPC_PORT" --audio "/work/$song" --out /work/audio_joints.npy \
+    --codes-out /work/audio_codes.npy --quiet || fail "bailando-client --audio"
+  compare exact "$RUN_DIR/offline_codes.npy" "$RUN_DIR/audio_codes.npy" >&2 || fail "codes from audio differ from offline"
+  compare close "$RUN_DIR/offline_joints.npy" "$RUN_DIR/audio_joints.npy" "$JOINTS_REL_TOL" >&2 \
+    || fail "joints from audio differ from offline"
+
+  # Memory for the Kubernetes requests/limits: the server's peak RSS (VmHWM) and the container
+  # cgroup's peak, after 8 concurrent streams (one full batch at the default max_batch).
+  log "run: 8 concurrent streams, for the memory figures"
+  local rss_idle pids=() i load_start=$SECONDS
+  rss_idle=$(server_pid_status "$NAME-server" VmRSS)
+  for i in 1 2 3 4 5 6 7 8; do
+    client --server "127.0.0.1:$GRPC_PORT" --features /work/features.npy --out "/work/load_$i.npy" \
+      --codes-out "/work/load_codes_$i.npy" --quiet &
+    pids+=($!)
+  done
+  for i in "${pids[@]}"; do wait "$i" || fail "a concurrent stream failed"; done
+  for i in 1 2 3 4 5 6 7 8; do
+    compare exact "$RUN_DIR/offline_codes.npy" "$RUN_DIR/load_codes_$i.npy" >/dev/null || fail "batched stream $i: codes differ"
+  done
+  record "8 concurrent ${CLIP_SECONDS} s streams: $((SECONDS - load_start)) s wall, codes identical to offline"
+  local cgroup_peak
+  cgroup_peak=$(podman exec "$NAME-server" cat /sys/fs/cgroup/memory/memory.max_usage_in_bytes 2>/dev/null ||
+    podman exec "$NAME-server" cat /sys/fs/cgroup/memory.peak 2>/dev/null || echo 0)
+  record "server memory: RSS idle after load+2 streams $(human "$rss_idle"), peak RSS (VmHWM) after 8 streams" \
+    "$(human "$(server_pid_status "$NAME-server" VmHWM)"), container cgroup peak (incl. page cache)" \
+    "$(human "$cgroup_peak"); podman stats: $(podman stats --no-stream --format '{{.MemUsage}}' "$NAME-server")"
+
+  log "run: SIGTERM during a paced stream (drain ${DRAIN_TIMEOUT_S} s inside stop timeout ${STOP_TIMEOUT_S} s)"
+  podman rm -f "$NAME-paced" >/dev/null 2>&1 || true
+  podman run -d --name "$NAME-paced" "${OPENBLAS_ENV[@]}" --network=host -v "$RUN_DIR:/work" \
+    --entrypoint bailando-client "$IMAGE" --server "127.0.0.1:$GRPC_PORT" --features /work/features.npy \
+    --pace --out /work/drain_joints.npy --codes-out /work/drain_codes.npy --quiet >/dev/null
+  local deadline=$((SECONDS + 30))
+  until [ "$(metric "http://127.0.0.1:$METRICS_PORT/metrics" bailando_active_streams)" = 1 ]; do
+    [ $SECONDS -lt $deadline ] || fail "the paced stream never became active"
+    sleep 0.5
+  done
+  sleep 2  # well inside the stream: it lasts ~${CLIP_SECONDS} s at 7.5 frames/s
+  local stop_start=$SECONDS
+  podman stop "$NAME-server" >/dev/null &  # the image's STOPSIGNAL, then SIGKILL after --stop-timeout
+  local stopper=$!
+  sleep 1
+  if client --server "127.0.0.1:$GRPC_PORT" --health >/dev/null 2>&1; then
+    fail "health still SERVING while draining"
+  fi
+  wait "$stopper" || fail "podman stop"
+  local stop_s=$((SECONDS - stop_start)) exit_code paced_code
+  exit_code=$(podman inspect --format '{{.State.ExitCode}}' "$NAME-server")
+  paced_code=$(podman wait "$NAME-paced")
+  podman logs "$NAME-server" >"$RUN_DIR/server.log" 2>&1
+  podman logs "$NAME-paced" >"$RUN_DIR/paced-client.log" 2>&1
+  grep -E 'draining|drain' "$RUN_DIR/server.log" >&2 || true
+  [ "$exit_code" = 0 ] || fail "server exited $exit_code after SIGTERM (137 = killed at the stop timeout)"
+  [ "$stop_s" -lt "$STOP_TIMEOUT_S" ] || fail "stop took $stop_s s, not inside the $STOP_TIMEOUT_S s stop timeout"
+  grep -q 'draining: 1 active' "$RUN_DIR/server.log" || fail "SIGTERM did not arrive during the stream"
+  grep -q 'drained: every stream finished' "$RUN_DIR/server.log" || fail "the drain did not finish the stream"
+  [ "$paced_code" = 0 ] || fail "the stream in flight at SIGTERM failed (client exit $paced_code)"
+  compare exact "$RUN_DIR/offline_codes.npy" "$RUN_DIR/drain_codes.npy" >&2 || fail "drained stream: codes differ"
+  compare close "$RUN_DIR/offline_joints.npy" "$RUN_DIR/drain_joints.npy" "$JOINTS_REL_TOL" >&2 \
+    || fail "drained stream: joints differ"
+  record "SIGTERM during a stream: complete result, server exit 0, stopped in $stop_s s (stop timeout $STOP_TIMEOUT_S s)"
+  podman rm -f "$NAME-server" "$NAME-paced" >/dev/null
+}
+
+# --------------------------------------------------------------------------------------------
+compose() {
+  BAILANDO_IMAGE=$IMAGE BAILANDO_LB_IMAGE=$LB_IMAGE BASE_IMAGE=$BASE_IMAGE BAILANDO_LB_PORT=$LB_PORT \
+    podman-compose -p "$NAME" -f "$ROOT/docker/compose.yaml" "$@"
+}
+
+replica_metric() {  # replica_metric CONTAINER NAME: from inside (the replicas publish no ports)
+  # bash's /dev/tcp: the runtime image has no HTTP client, and needs none.
+  podman exec "$1" bash -c 'exec 3<>/dev/tcp/127.0.0.1/9090 &&
+    printf "GET /metrics HTTP/1.0\r\nHost: localhost\r\n\r\n" >&3 && cat <&3' |
+    tr -d '\r' | awk -v n="$2" '$1 == n {print $2}'
+}
+
+step_scale() {
+  if ! podman image exists "$IMAGE" || ! podman image exists "$LB_IMAGE"; then
+    fail "images missing: run the image step"
+  fi
+  [ -f "$RUN_DIR/features.npy" ] || fail "no $RUN_DIR/features.npy: run the run step"
+  log "scale: docker/compose.yaml with podman-compose (2 replicas behind nginx on port $LB_PORT)"
+  compose down >/dev/null 2>&1 || true
+  # --no-build: the images were built above with --network=host; podman-compose would not pass it.
+  compose up -d --no-build >"$RUN_DIR/compose-up.log" 2>&1 || { cat "$RUN_DIR/compose-up.log" >&2; fail "podman-compose up"; }
+  local replicas
+  mapfile -t replicas < <(podman ps --filter "label=com.docker.compose.project=$NAME" \
+    --filter "label=com.docker.compose.service=bailando" --format '{{.Names}}' | sort)
+  [ ${#replicas[@]} -eq 2 ] || fail "expected 2 replicas, found ${#replicas[@]}: ${replicas[*]}"
+  local r deadline=$((SECONDS + 300))
+  for r in "${replicas[@]}"; do
+    until podman exec "$r" bailando-client --server 127.0.0.1:50051 --health >/dev/null 2>&1; do
+      [ $SECONDS -lt $deadline ] || fail "replica $r not SERVING"
+      sleep 2
+    done
+  done
+  wait_serving "127.0.0.1:$LB_PORT" 60
+  log "scale: both replicas SERVING; 6 concurrent streams through the balancer"
+  local pids=() i
+  for i in 1 2 3 4 5 6; do
+    client --server "127.0.0.1:$LB_PORT" --features /work/features.npy --out "/work/lb_$i.npy" \
+      --codes-out "/work/lb_codes_$i.npy" --quiet &
+    pids+=($!)
+  done
+  for i in "${pids[@]}"; do wait "$i" || fail "a stream through the balancer failed"; done
+  for i in 1 2 3 4 5 6; do
+    compare exact "$RUN_DIR/offline_codes.npy" "$RUN_DIR/lb_codes_$i.npy" >/dev/null || fail "balanced stream $i: codes differ"
+  done
+  local counts=() total=0 n
+  for r in "${replicas[@]}"; do
+    n=$(replica_metric "$r" bailando_streams_started_total)
+    n=${n:-0}
+    counts+=("$r=$n")
+    total=$((total + ${n%.*}))
+    [ "${n%.*}" -ge 1 ] || fail "replica $r served no stream (${counts[*]})"
+  done
+  [ "$total" -eq 6 ] || fail "replicas report $total streams, expected 6 (${counts[*]})"
+  podman logs "${NAME}_lb_1" >"$RUN_DIR/lb.log" 2>&1 || true
+  record "scale-out: 6 streams through nginx spread as ${counts[*]} (bailando_streams_started_total); upstreams in the nginx log: $(grep -o 'upstream=[0-9.:]*' "$RUN_DIR/lb.log" | sort | uniq -c | tr -s ' ' | tr '\n' ';')"
+  compose down >/dev/null 2>&1 || fail "podman-compose down"
+}
+
+# --------------------------------------------------------------------------------------------
+cleanup() {
+  local code=$?
+  podman rm -f "$NAME-server" "$NAME-paced" >/dev/null 2>&1 || true
+  if command -v podman-compose >/dev/null && [ -n "$(podman ps -aq --filter "label=com.docker.compose.project=$NAME")" ]; then
+    compose down >/dev/null 2>&1 || true
+  fi
+  podman network rm "${NAME}_default" >/dev/null 2>&1 || true
+  if [ "$code" -eq 0 ]; then
+    log "PASS in $(($(date +%s) - T0)) s; figures in $SUMMARY"
+  else
+    log "FAILED (exit $code); logs in $CACHE"
+  fi
+}
+
+main() {
+  [ "$(id -u)" -eq 0 ] || { echo "docker/test.sh: run as root (apt-get, debootstrap, rootful podman)" >&2; exit 1; }
+  local steps=("$@")
+  [ ${#steps[@]} -gt 0 ] || steps=(setup base image run scale)
+  for s in "${steps[@]}"; do
+    case "$s" in setup | base | image | run | scale) ;; *) echo "docker/test.sh: unknown step $s" >&2; exit 2 ;; esac
+  done
+  mkdir -p "$CACHE"
+  printf '# docker/test.sh %s, %s, source %s\n' "${steps[*]}" "$(date -u +%FT%TZ)" "$SOURCE" >"$SUMMARY"
+  trap cleanup EXIT
+  for s in "${steps[@]}"; do "step_$s"; done
+  record "docker/test.sh ${steps[*]}: total $(($(date +%s) - T0)) s"
+}
+
+main "$@"
