@@ -177,7 +177,8 @@ std::vector<ClipSpec> CorpusClipSpecs(const CorpusOptions& options) {
       ClipSpec spec;
       spec.split = heldout ? "heldout" : "train";
       spec.id = absl::StrFormat("%s_%04d", spec.split, i);
-      spec.seed = DeriveSeed(options.seed, {heldout ? kHeldoutSeedTag : kTrainSeedTag, static_cast<uint64_t>(i)});
+      // 53 bits, so that every JSON reader (many parse numbers as doubles) gets the seed exactly.
+      spec.seed = DeriveSeed(options.seed, {heldout ? kHeldoutSeedTag : kTrainSeedTag, static_cast<uint64_t>(i)}) >> 11;
       spec.plan.min_seconds = options.min_seconds;
       spec.plan.max_seconds = options.max_seconds;
       spec.plan.three_four_probability = options.three_four_probability;

@@ -125,8 +125,12 @@ std::vector<MoveKey> LowerMoveKeys(LowerMove move, const MoveParams& params, dou
         break;
       case LowerMove::kStepTouch: {
         // Weight on side s, the other foot touches beside it; the next supporting leg lifts
-        // between the beats.
-        d.root_position.x += s * 0.10 * a;
+        // between the beats. Odd variants rock forward and back instead of side to side.
+        if (params.variant % 2 == 1) {
+          d.root_position.z += s * 0.08 * a;
+        } else {
+          d.root_position.x += s * 0.10 * a;
+        }
         AddLimb(d, kLeftHip, -s, 0, 0, -4);  // the touching leg reaches in (left convention: inward)
         BendLeg(d, -s, 20 * a);
         AddLimb(d, kLeftAnkle, -s, 15 * a, 0, 0);  // toe touch
@@ -161,8 +165,18 @@ std::vector<MoveKey> LowerMoveKeys(LowerMove move, const MoveParams& params, dou
         break;
       }
       case LowerMove::kLunge: {
-        // Strong beats: lunge to one side (alternating); weak beats: back to the centre.
-        if (w == 1.0) {
+        // Strong beats: lunge (alternating legs), to the side or, in odd variants, forward;
+        // weak beats: back to the centre.
+        if (w == 1.0 && params.variant % 2 == 1) {
+          const int leg = alternate_side;
+          d.root_position.z += 0.14 * a;
+          AddLimb(d, kLeftHip, leg, -55 * a, 0, 0);
+          AddLimb(d, kLeftKnee, leg, 75 * a, 0, 0);
+          AddLimb(d, kLeftAnkle, leg, -20 * a, 0, 0);
+          AddLimb(d, kLeftHip, -leg, 20 * a, 0, 0);  // the back leg extends behind
+          AddLimb(d, kLeftKnee, -leg, 10 * a, 0, 0);
+          AddMid(d, kSpine1, 5 * a, 0, 0);
+        } else if (w == 1.0) {
           const int lunge_side = alternate_side;
           d.root_position.x += lunge_side * 0.16 * a;
           AddLimb(d, kLeftHip, lunge_side, -40 * a, 0, 12 * a);

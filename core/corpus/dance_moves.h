@@ -33,7 +33,8 @@ struct MoveParams {
   // Per beat of the phrase: movement size, ~0.3 (quiet) .. ~1.2 (full energy, accented downbeat).
   std::vector<double> amplitude;
   bool mirror = false;     // start with the right side instead of the left
-  int variant = 0;         // a move's sub-pattern (arm raise: alternate / both / out)
+  int variant = 0;         // a sub-pattern: arm raise alternate / both / out; step-touch and lunge
+                           // sideways (even) or forward-back (odd)
   int turn_direction = 1;  // +1 anticlockwise seen from above, -1 clockwise
 };
 

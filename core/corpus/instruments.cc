@@ -105,12 +105,13 @@ const char* WaveformName(Waveform waveform) {
   return "?";
 }
 
-DrumKit DrawDrumKit(Random& rng) {
+DrumKit DrawDrumKit(Random& rng, int tonic_pitch_class) {
   DrumKit kit;
   kit.kick_start_hz = rng.Uniform(110, 190);
-  kit.kick_end_hz = rng.Uniform(42, 60);
+  // The tonic in the octave from E1 (MIDI 28, 41.2 Hz) to D#2 (77.8 Hz).
+  kit.kick_end_hz = MidiToHz(28 + ((tonic_pitch_class - 4) % 12 + 12) % 12);
   kit.kick_sweep_s = rng.Uniform(0.025, 0.06);
-  kit.kick_decay_s = rng.Uniform(0.18, 0.45);
+  kit.kick_decay_s = rng.Uniform(0.12, 0.3);
   kit.snare_tone_hz = rng.Uniform(160, 240);
   kit.snare_decay_s = rng.Uniform(0.09, 0.22);
   kit.snare_noise_hz = rng.Uniform(1500, 4500);

@@ -21,7 +21,9 @@ struct DrumKit {
   double hat_cutoff_hz = 7000;   // high-pass corner of the hat noise
   double tom_hz = 110;           // lowest tom; fills use it and two higher ones
 };
-DrumKit DrawDrumKit(Random& rng);
+// tonic_pitch_class: the kick is tuned to the key's tonic (between 41 and 78 Hz), as producers
+// do; an untuned kick's tail is a steady low tone that would dominate the chroma of every bar.
+DrumKit DrawDrumKit(Random& rng, int tonic_pitch_class);
 
 void RenderKick(const DrumKit& kit, double start_s, double velocity, StereoBuffer& bus);
 void RenderSnare(const DrumKit& kit, double start_s, double velocity, double pan, StereoBuffer& bus, Random& rng);

@@ -127,9 +127,10 @@ Patch DrawLeadPatch(Random& rng) {
   return p;
 }
 
-MusicStyle DrawStyle(Random& rng, int beats_per_bar) {
+MusicStyle DrawStyle(Random& rng, const SongPlan& plan) {
+  const int beats_per_bar = plan.beats_per_bar;
   MusicStyle style;
-  style.kit = DrawDrumKit(rng);
+  style.kit = DrawDrumKit(rng, plan.key_root);
   style.bass = DrawBassPatch(rng);
   style.chord_stabs = rng.Bernoulli(0.5);
   style.chords = DrawChordPatch(rng, style.chord_stabs);
@@ -404,7 +405,7 @@ absl::StatusOr<RenderedMusic> RenderMusic(const SongPlan& plan, int sample_rate)
   Random rng(DeriveSeed(plan.seed, {0x5EC7}));
   RenderedMusic out;
   out.sample_rate = sample_rate;
-  out.style = DrawStyle(rng, plan.beats_per_bar);
+  out.style = DrawStyle(rng, plan);
 
   const int64_t frames = std::llround(plan.duration_seconds() * sample_rate);
   StereoBuffer bus(sample_rate, frames);

@@ -7,3 +7,7 @@ bailando_add_test(NAME corpus_writer_test SOURCES corpus_writer_test.cc LIBS bai
                   LABELS quick)
 bailando_add_test(NAME corpus_gif_writer_test SOURCES gif_writer_test.cc LIBS bailando_corpus LABELS quick)
 bailando_add_test(NAME corpus_preview_test SOURCES preview_test.cc LIBS bailando_corpus LABELS quick)
+# The features step needs the music front end.
+if(TARGET bailando_audio)
+  bailando_add_test(NAME corpus_features_test SOURCES corpus_features_test.cc LIBS bailando_corpus LABELS quick)
+endif()

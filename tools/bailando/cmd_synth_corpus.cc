@@ -128,7 +128,7 @@ BAILANDO_COMMAND(synth_corpus, "synth-corpus", "write a synthetic music + SMPL d
                                     : cli::kExitFailure);
   }
   std::cout << absl::StrFormat(
-      "wrote %d clips (%d train, %d held out) to %s in %.1f s wall (clip CPU time: synth %.1f s, features %.1f s)%s\n",
+      "wrote %d clips (%d train, %d held out) to %s in %.1f s (per-clip times summed over threads: synth %.1f s, features %.1f s)%s\n",
       static_cast<int>(index->clips.size()), options.num_train_clips, options.num_heldout_clips, options.out_dir,
       elapsed(), synth_total, features_total, options.compute_features ? "" : "; no features");
   return cli::kExitOk;
