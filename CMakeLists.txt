@@ -48,6 +48,9 @@ add_subdirectory(proto)
 add_subdirectory(service)
 add_subdirectory(client)
 add_subdirectory(tools)
+if(BAILANDO_BUILD_FUZZERS)
+  add_subdirectory(fuzz)  # clang only; scripts/fuzz-audio.sh builds the same targets standalone
+endif()
 
 if(BAILANDO_BUILD_TESTS)
   enable_testing()
