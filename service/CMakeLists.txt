@@ -3,6 +3,9 @@
 # DSP); bailando_service_facade binds the real model and audio front end; bailando-server is the
 # binary.
 find_package(Threads REQUIRED)
+# Debian's cpp-httplib is a compiled library; its pkg-config flags (OpenSSL/zlib/brotli support)
+# must match the header's view of its classes.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 
 add_library(bailando_service
   admission.cc
@@ -26,7 +29,8 @@ bailando_target_defaults(bailando_service)
 target_link_libraries(bailando_service
   PUBLIC bailando_proto gRPC::grpc++ gRPC::grpc++_reflection
          absl::status absl::statusor absl::strings absl::str_format absl::time absl::span
-         Threads::Threads)
+         Threads::Threads
+  PRIVATE PkgConfig::HTTPLIB)
 
 add_library(bailando_server_flags server_flags.cc)
 bailando_target_defaults(bailando_server_flags)

@@ -94,8 +94,7 @@ void SessionWriterReactor<Base>::OnWriteDone(bool ok) {
   std::lock_guard<std::mutex> lock(mu_);
   write_in_flight_ = false;
   if (!ok && session_ != nullptr && !session_->ended()) {
-    // The client is gone (the write side broke): stop generating for it.
-    service_->metrics().cancellations.Increment();
+    // The client is gone (the write side broke): stop generating for it. (OnCancel counts it.)
     session_->Fail(absl::CancelledError("the client disconnected"));
     service_->Notify(session_->id());
   }
@@ -106,9 +105,11 @@ template <class Base>
 void SessionWriterReactor<Base>::OnCancel() {
   std::lock_guard<std::mutex> lock(mu_);
   cancelled_ = true;
-  if (session_ != nullptr && !session_->ended()) {
-    // gRPC cancels the call when its deadline passes, too; count only real cancellations.
-    if (absl::Now() >= session_->deadline()) {
+  if (session_ != nullptr && !finished_) {
+    // A call is also cancelled when its deadline passes, usually by the client's own timer, which
+    // runs slightly ahead of the server's copy of the deadline (that one starts when the headers
+    // arrive): a cancellation that close to the deadline is counted as the deadline.
+    if (absl::Now() >= session_->deadline() - absl::Milliseconds(250)) {
       session_->Fail(absl::DeadlineExceededError("the client's deadline passed"));
     } else {
       service_->metrics().cancellations.Increment();
@@ -145,8 +146,10 @@ GenerateReactor::GenerateReactor(ServiceContext* service, grpc::CallbackServerCo
 }
 
 void GenerateReactor::OnReadDone(bool ok) {
-  if (!ok) {  // the client half-closed (or the call broke; then OnCancel also runs)
-    HandleEndOfInput();
+  if (!ok) {
+    // A half-close, or the call was cancelled (a cancelled call's read fails too, possibly before
+    // OnCancel runs): only a half-close ends the input.
+    if (!context_->IsCancelled()) HandleEndOfInput();
     return;
   }
   ++messages_;

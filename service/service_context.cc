@@ -122,6 +122,11 @@ void ServiceContext::Notify(uint64_t stream_id) {
   if (scheduler != nullptr) scheduler->Notify(stream_id);
 }
 
+Scheduler::Stats ServiceContext::scheduler_stats() const {
+  Scheduler* scheduler = scheduler_.load(std::memory_order_acquire);
+  return scheduler != nullptr ? scheduler->stats() : Scheduler::Stats{};
+}
+
 void ServiceContext::StopGeneration() {
   Scheduler* scheduler = scheduler_.load(std::memory_order_acquire);
   if (scheduler != nullptr) scheduler->Stop();

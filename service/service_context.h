@@ -43,6 +43,8 @@ class ServiceContext {
   void SubmitAudio(std::shared_ptr<StreamSession> session, std::string audio);
   // Forwards to the scheduler (no-op before the model is loaded).
   void Notify(uint64_t stream_id);
+  // Where the streams are (all zero before the model is loaded).
+  Scheduler::Stats scheduler_stats() const;
   // Stops the scheduler: remaining streams end with UNAVAILABLE. Idempotent.
   void StopGeneration();
 

@@ -1,0 +1,660 @@
+// End-to-end tests of bailando-server over real gRPC on 127.0.0.1, run against the facade TEST
+// DOUBLE and (when core/model is built) the real tiny fixture model: parity with the offline
+// generator (features and audio), batching invariance, cancellation, overload, bad input,
+// deadlines, slow readers, graceful shutdown, health, reflection, metrics.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "core/common/npy.h"
+#include "service/stream_messages.h"
+#include "tests/service/fake_dance_model.h"
+#include "tests/service/grpc_test_support.h"
+
+namespace bailando::testing {
+namespace {
+
+using namespace std::chrono_literals;
+using client::GenerationResult;
+using client::MusicInput;
+
+struct FakeEnvType {
+  static std::shared_ptr<ServiceTestEnv> Get() {
+    static std::shared_ptr<ServiceTestEnv> env = MakeFakeEnv();
+    return env;
+  }
+  static std::string Name() { return "FakeModel"; }
+};
+#ifdef BAILANDO_HAVE_MODEL
+struct TinyEnvType {
+  static std::shared_ptr<ServiceTestEnv> Get() { return MakeTinyModelEnv(); }
+  static std::string Name() { return "TinyModel"; }
+};
+using Envs = ::testing::Types<FakeEnvType, TinyEnvType>;
+#else
+using Envs = ::testing::Types<FakeEnvType>;
+#endif
+struct EnvNames {
+  template <class T>
+  static std::string GetName(int) {
+    return T::Name();
+  }
+};
+
+template <class E>
+class ServiceGrpcTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    env_ = E::Get();
+    ASSERT_NE(env_, nullptr);
+  }
+  std::unique_ptr<TestServer> Start(const std::function<void(service::ServerConfig&)>& tweak = {}) {
+    return TestServer::Start(*env_, tweak);
+  }
+  const ServiceTestEnv& env() const { return *env_; }
+  double tolerance() const { return env_->joint_relative_tolerance; }
+
+  std::shared_ptr<ServiceTestEnv> env_;
+};
+TYPED_TEST_SUITE(ServiceGrpcTest, Envs, EnvNames);
+
+int64_t Frames(const std::vector<float>& music) { return static_cast<int64_t>(music.size() / kMusicFeatureDim); }
+
+std::vector<double> BeatTimes(const std::vector<float>& music) {
+  std::vector<double> times;
+  service::AppendBeatTimes(music, 0, &times);
+  return times;
+}
+
+TYPED_TEST(ServiceGrpcTest, FeatureStreamMatchesTheOfflineGenerator) {
+  auto server = this->Start();
+  ASSERT_NE(server, nullptr);
+  const std::vector<float> music = MakeMusic(40, 1);
+  auto stream = server->client().StartGenerate({}, MusicInput::Features(music));
+  absl::StatusOr<GenerationResult> result = server->client().Collect(*stream);
+  ASSERT_TRUE(result.ok()) << result.status();
+  const OfflineResult offline = Offline(this->env(), music);
+  EXPECT_EQ(result->codes_up, offline.codes.up);
+  EXPECT_EQ(result->codes_down, offline.codes.down);
+  EXPECT_TRUE(JointsNear(result->joints, offline.joints, this->tolerance()));
+
+  const v1::StreamHeader& header = result->header;
+  EXPECT_EQ(header.fps(), 60);
+  EXPECT_EQ(header.music_fps(), 7.5);
+  EXPECT_EQ(header.frames_per_code(), 8);
+  ASSERT_EQ(header.joint_names_size(), 24);
+  EXPECT_EQ(header.joint_names(0), "pelvis");
+  EXPECT_EQ(header.joint_names(15), "head");
+  EXPECT_EQ(header.joint_names(23), "right_hand");
+  EXPECT_EQ(header.coordinates().units(), "metres");
+  EXPECT_EQ(header.coordinates().up_axis(), "+y");
+  EXPECT_EQ(header.expected_frames(), 320);  // the client declared 40 frames
+  EXPECT_EQ(header.model(), this->env().reference->info().name);
+  EXPECT_EQ(header.start_code_up(), this->env().reference->info().default_start_up);
+
+  const v1::GenerationSummary& summary = result->summary;
+  EXPECT_EQ(summary.frames(), 320);
+  EXPECT_EQ(summary.codes(), 40);
+  EXPECT_EQ(summary.music_frames(), 40);
+  EXPECT_EQ(std::vector<double>(summary.beat_times_seconds().begin(), summary.beat_times_seconds().end()),
+            BeatTimes(music));
+  EXPECT_EQ(summary.timings().steps(), 39);
+  EXPECT_GT(summary.timings().time_to_first_frame_seconds(), 0);
+  EXPECT_GE(summary.timings().total_seconds(), summary.timings().generation_seconds());
+}
+
+TYPED_TEST(ServiceGrpcTest, OptionsReachTheModel) {
+  auto server = this->Start();
+  ASSERT_NE(server, nullptr);
+  const std::vector<float> music = MakeMusic(45, 2);
+  v1::GenerateOptions options;
+  options.set_start_code_up(3);
+  options.set_start_code_down(4);
+  options.set_shift(15);
+  options.mutable_output()->set_omit_joints(true);
+  auto stream = server->client().StartGenerate(options, MusicInput::Features(music));
+  absl::StatusOr<GenerationResult> result = server->client().Collect(*stream);
+  ASSERT_TRUE(result.ok()) << result.status();
+  SessionOptions session;
+  session.start_up = 3;
+  session.start_down = 4;
+  session.shift = 15;
+  const OfflineResult offline = Offline(this->env(), music, session);
+  EXPECT_EQ(result->codes_up, offline.codes.up);
+  EXPECT_EQ(result->codes_down, offline.codes.down);
+  EXPECT_TRUE(result->joints.empty());  // omit_joints
+  EXPECT_EQ(result->summary.frames(), 360);
+  EXPECT_EQ(result->header.shift(), 15);
+}
+
+TYPED_TEST(ServiceGrpcTest, AudioStreamAndWholeFileMatchTheOfflineGenerator) {
+  auto server = this->Start();
+  ASSERT_NE(server, nullptr);
+  const std::vector<float> features = AudioFeaturesOf(this->env(), this->env().audio);
+  ASSERT_GE(Frames(features), 2);
+  const OfflineResult offline = Offline(this->env(), features);
+  for (bool whole_file : {false, true}) {
+    SCOPED_TRACE(whole_file ? "GenerateFromAudio" : "Generate with audio chunks");
+    auto stream = whole_file ? server->client().StartGenerateFromAudio({}, this->env().audio)
+                             : server->client().StartGenerate({}, MusicInput::Audio(this->env().audio));
+    absl::StatusOr<GenerationResult> result = server->client().Collect(*stream);
+    ASSERT_TRUE(result.ok()) << result.status();
+    EXPECT_EQ(result->codes_up, offline.codes.up);
+    EXPECT_EQ(result->codes_down, offline.codes.down);
+    EXPECT_TRUE(JointsNear(result->joints, offline.joints, this->tolerance()));
+    EXPECT_EQ(result->header.expected_frames(), 8 * Frames(features));
+    EXPECT_EQ(result->summary.music_frames(), Frames(features));
+    EXPECT_EQ(std::vector<double>(result->summary.beat_times_seconds().begin(),
+                                  result->summary.beat_times_seconds().end()),
+              BeatTimes(features));
+    EXPECT_GT(result->summary.timings().featurize_seconds(), 0);
+  }
+}
+
+TYPED_TEST(ServiceGrpcTest, ExtractFeaturesReturnsTheFrontEndsFeatures) {
+  auto server = this->Start();
+  ASSERT_NE(server, nullptr);
+  absl::StatusOr<v1::ExtractFeaturesResponse> response =
+      server->client().ExtractFeatures(this->env().audio, v1::FEATURE_PROFILE_7_5_FPS);
+  ASSERT_TRUE(response.ok()) << response.status();
+  const std::vector<float> expected = AudioFeaturesOf(this->env(), this->env().audio);
+  EXPECT_EQ(response->num_frames(), Frames(expected));
+  EXPECT_EQ(response->feature_dim(), 438);
+  EXPECT_EQ(response->fps(), 7.5);
+  EXPECT_EQ(std::vector<float>(response->features().begin(), response->features().end()), expected);
+  EXPECT_EQ(response->beat_times_seconds_size(), response->beat_frames_size());
+}
+
+TYPED_TEST(ServiceGrpcTest, ConcurrentStreamsAreBatchedAndEachEqualsItsResultAlone) {
+  auto server = this->Start([](service::ServerConfig& c) {
+    c.max_batch = 8;
+    c.max_queue_delay = absl::Milliseconds(5);
+  });
+  ASSERT_NE(server, nullptr);
+  constexpr int kStreams = 8;
+  std::vector<std::vector<float>> musics;
+  std::vector<GenerationResult> alone;
+  for (int i = 0; i < kStreams; ++i) {
+    musics.push_back(MakeMusic(30 + 4 * i, 200 + i));
+    auto stream = server->client().StartGenerate({}, MusicInput::Features(musics[i]));
+    absl::StatusOr<GenerationResult> result = server->client().Collect(*stream);
+    ASSERT_TRUE(result.ok()) << result.status();
+    alone.push_back(*result);
+  }
+  const service::Histogram::Snapshot before = server->server().context().metrics().batch_size.snapshot();
+  std::vector<absl::StatusOr<GenerationResult>> together(kStreams, absl::UnknownError("not run"));
+  std::vector<std::thread> threads;
+  for (int i = 0; i < kStreams; ++i) {
+    threads.emplace_back([&, i] {
+      auto stream = server->client().StartGenerate({}, MusicInput::Features(musics[i]));
+      together[i] = server->client().Collect(*stream);
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (int i = 0; i < kStreams; ++i) {
+    ASSERT_TRUE(together[i].ok()) << together[i].status();
+    EXPECT_EQ(together[i]->codes_up, alone[i].codes_up) << i;
+    EXPECT_EQ(together[i]->codes_down, alone[i].codes_down) << i;
+    EXPECT_EQ(together[i]->codes_up, Offline(this->env(), musics[i]).codes.up) << i;
+    EXPECT_TRUE(JointsNear(together[i]->joints, alone[i].joints, this->tolerance())) << i;
+  }
+  const service::Histogram::Snapshot after = server->server().context().metrics().batch_size.snapshot();
+  const double steps = static_cast<double>(after.count - before.count);
+  const double stream_steps = after.sum - before.sum;
+  ASSERT_GT(steps, 0);
+  EXPECT_GT(stream_steps / steps, 1.2) << "the concurrent streams were hardly batched";
+  EXPECT_LE(after.cumulative_counts[5] - before.cumulative_counts[5], after.count - before.count);  // le=8: nothing above max_batch
+  EXPECT_EQ(after.cumulative_counts[5], after.count);
+}
+
+TYPED_TEST(ServiceGrpcTest, LowLatencyModeEmitsBeforeExactModeWithTheSameCodes) {
+  auto server = this->Start();
+  ASSERT_NE(server, nullptr);
+  absl::StatusOr<v1::GetModelInfoResponse> info = server->client().GetModelInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  const int64_t context = info->decode_context_codes();
+  if (context < 2) GTEST_SKIP() << "decode context " << context << " is too short to tell the modes apart";
+  const std::vector<float> music = MakeMusic(context + 20, 5);
+  const std::vector<float> head(music.begin(), music.begin() + context * kMusicFeatureDim);
+  const std::vector<float> tail(music.begin() + context * kMusicFeatureDim, music.end());
+  v1::GenerateOptions low_options = FeatureOptions();
+  low_options.set_latency_mode(v1::LATENCY_MODE_LOW);
+  ManualStream exact(server->client().channel());
+  ManualStream low(server->client().channel());
+  ASSERT_TRUE(exact.SendOptions(FeatureOptions()));
+  ASSERT_TRUE(low.SendOptions(low_options));
+  ASSERT_TRUE(exact.SendFeatures(head));
+  ASSERT_TRUE(low.SendFeatures(head));
+  // `context` frames -> `context` codes: low latency sends them, exact mode waits for lookahead.
+  EXPECT_TRUE(low.WaitForMotion(1));
+  std::this_thread::sleep_for(200ms);
+  EXPECT_EQ(exact.result().joints.size(), 0u);
+  ASSERT_TRUE(exact.SendFeatures(tail));
+  ASSERT_TRUE(low.SendFeatures(tail));
+  exact.CloseInput();
+  low.CloseInput();
+  ASSERT_TRUE(exact.Finish().ok());
+  ASSERT_TRUE(low.Finish().ok());
+  const OfflineResult offline = Offline(this->env(), music);
+  EXPECT_EQ(exact.result().codes_up, offline.codes.up);
+  EXPECT_EQ(low.result().codes_up, offline.codes.up);
+  EXPECT_EQ(low.result().codes_down, offline.codes.down);
+  EXPECT_TRUE(JointsNear(exact.result().joints, offline.joints, this->tolerance()));
+  EXPECT_EQ(low.result().joints.size(), offline.joints.size());
+}
+
+TYPED_TEST(ServiceGrpcTest, CancellingAStreamFreesItsSlot) {
+  auto server = this->Start([](service::ServerConfig& c) {
+    c.max_active_streams = 1;
+    c.max_queued_streams = 1;
+  });
+  ASSERT_NE(server, nullptr);
+  service::Admission& admission = server->server().context().admission();
+  ManualStream first(server->client().channel());
+  ASSERT_TRUE(first.SendOptions(FeatureOptions()));
+  ASSERT_TRUE(first.SendFeatures(MakeMusic(5, 1)));
+  ASSERT_TRUE(WaitUntil([&] { return admission.active() == 1; }));
+
+  const std::vector<float> music = MakeMusic(20, 2);
+  absl::StatusOr<GenerationResult> second = absl::UnknownError("not run");
+  std::thread waiter([&] {
+    auto stream = server->client().StartGenerate({}, MusicInput::Features(music));
+    second = server->client().Collect(*stream);
+  });
+  ASSERT_TRUE(WaitUntil([&] { return admission.queued() == 1; }));
+  std::this_thread::sleep_for(50ms);
+  EXPECT_EQ(admission.queued(), 1);  // still waiting behind the first stream
+
+  first.Cancel();
+  EXPECT_EQ(first.Finish().error_code(), grpc::StatusCode::CANCELLED);
+  waiter.join();
+  ASSERT_TRUE(second.ok()) << second.status();
+  EXPECT_EQ(second->codes_up, Offline(this->env(), music).codes.up);
+  EXPECT_TRUE(WaitUntil([&] { return admission.active() == 0 && admission.queued() == 0; }));
+  EXPECT_TRUE(WaitUntil([&] { return server->server().context().metrics().cancellations.value() == 1; }))
+      << server->server().context().metrics().cancellations.value() << " cancellations; finished: "
+      << server->server().context().metrics().registry.RenderText();
+}
+
+TYPED_TEST(ServiceGrpcTest, OverloadIsRejectedAtOnceAndNobodyElseSuffers) {
+  auto server = this->Start([](service::ServerConfig& c) {
+    c.max_active_streams = 2;
+    c.max_queued_streams = 1;
+  });
+  ASSERT_NE(server, nullptr);
+  service::Admission& admission = server->server().context().admission();
+  const std::vector<float> music = MakeMusic(24, 3);
+  const std::vector<float> head(music.begin(), music.begin() + 4 * kMusicFeatureDim);
+  const std::vector<float> tail(music.begin() + 4 * kMusicFeatureDim, music.end());
+  ManualStream a(server->client().channel());
+  ManualStream b(server->client().channel());
+  for (ManualStream* s : {&a, &b}) {
+    ASSERT_TRUE(s->SendOptions(FeatureOptions()));
+    ASSERT_TRUE(s->SendFeatures(head));
+  }
+  ASSERT_TRUE(WaitUntil([&] { return admission.active() == 2; }));
+  absl::StatusOr<GenerationResult> queued = absl::UnknownError("not run");
+  std::thread waiter([&] {
+    auto stream = server->client().StartGenerate({}, MusicInput::Features(music));
+    queued = server->client().Collect(*stream);
+  });
+  ASSERT_TRUE(WaitUntil([&] { return admission.queued() == 1; }));
+
+  const auto start = std::chrono::steady_clock::now();
+  auto rejected_stream = server->client().StartGenerate({}, MusicInput::Features(music));
+  absl::StatusOr<GenerationResult> rejected = server->client().Collect(*rejected_stream);
+  EXPECT_EQ(rejected.status().code(), absl::StatusCode::kResourceExhausted) << rejected.status();
+  EXPECT_NE(rejected.status().message().find("capacity"), std::string::npos);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 5s);
+
+  const OfflineResult offline = Offline(this->env(), music);
+  for (ManualStream* s : {&a, &b}) {
+    ASSERT_TRUE(s->SendFeatures(tail));
+    s->CloseInput();
+    ASSERT_TRUE(s->Finish().ok());
+    EXPECT_EQ(s->result().codes_up, offline.codes.up);
+    EXPECT_TRUE(JointsNear(s->result().joints, offline.joints, this->tolerance()));
+  }
+  waiter.join();
+  ASSERT_TRUE(queued.ok()) << queued.status();
+  EXPECT_EQ(queued->codes_up, offline.codes.up);
+  EXPECT_EQ(server->server().context().metrics().rejections.Snapshot()["queue_full"], 1u);
+}
+
+TYPED_TEST(ServiceGrpcTest, BadInputOfEachKindIsInvalidArgument) {
+  auto server = this->Start([](service::ServerConfig& c) {
+    c.max_message_bytes = 64 << 10;
+    c.max_audio_bytes = 256 << 10;
+    c.max_music_frames = 100;
+    c.max_audio_seconds = 5;
+  });
+  ASSERT_NE(server, nullptr);
+  const std::vector<float> two = MakeMusic(2, 1);
+  std::vector<float> nan_frames = MakeMusic(3, 2);
+  nan_frames[kMusicFeatureDim + 9] = std::numeric_limits<float>::quiet_NaN();
+  const auto with = [](v1::GenerateOptions options, const std::function<void(v1::GenerateOptions&)>& edit) {
+    edit(options);
+    return OptionsMessage(options);
+  };
+  const auto audio_stream = [](const std::string& audio) {  // options, then 32 KiB chunks
+    std::vector<v1::GenerateRequest> messages = {OptionsMessage(AudioOptions())};
+    for (size_t offset = 0; offset < audio.size(); offset += 32 << 10) {
+      messages.push_back(AudioMessage(audio.substr(offset, 32 << 10)));
+    }
+    return messages;
+  };
+  const std::string garbage = "BAD" + std::string(5000, 'x');  // neither the fake nor libsndfile decodes it
+  struct Case {
+    std::string name;
+    std::vector<v1::GenerateRequest> messages;
+    std::string mentions;
+  };
+  const std::vector<Case> cases = {
+      {"no messages", {}, "ended before its options"},
+      {"features before options", {FeaturesMessage(two)}, "first message must carry the options"},
+      {"options twice", {OptionsMessage(FeatureOptions()), OptionsMessage(FeatureOptions())}, "options again"},
+      {"empty message", {OptionsMessage(FeatureOptions()), v1::GenerateRequest()}, "has no payload"},
+      {"input kind missing", {OptionsMessage(v1::GenerateOptions())}, "options.input"},
+      {"start code out of range",
+       {with(FeatureOptions(), [](auto& o) { o.set_start_code_up(1 << 20); })}, "options.start_code_up"},
+      {"negative start code", {with(FeatureOptions(), [](auto& o) { o.set_start_code_down(-1); })},
+       "options.start_code_down"},
+      {"shift out of range", {with(FeatureOptions(), [](auto& o) { o.set_shift(99); })}, "options.shift = 99"},
+      {"unknown latency mode",
+       {with(FeatureOptions(), [](auto& o) { o.set_latency_mode(static_cast<v1::LatencyMode>(9)); })},
+       "options.latency_mode"},
+      {"wrong model", {with(FeatureOptions(), [](auto& o) { o.set_model("somebody-else"); })}, "options.model"},
+      {"declared frames out of range", {with(FeatureOptions(), [](auto& o) { o.set_music_frames(5000); })},
+       "options.music_frames"},
+      {"ragged features",
+       {OptionsMessage(FeatureOptions()), FeaturesMessage(std::vector<float>(kMusicFeatureDim + 1, 0.f))},
+       "439 floats is not a positive multiple of 438"},
+      {"NaN feature", {OptionsMessage(FeatureOptions()), FeaturesMessage(nan_frames)}, "music frame 1, column 9 is nan"},
+      {"audio in a feature stream", {OptionsMessage(FeatureOptions()), AudioMessage("RIFF")},
+       "options.input is INPUT_KIND_FEATURES"},
+      {"features in an audio stream", {OptionsMessage(AudioOptions()), FeaturesMessage(two)},
+       "options.input is INPUT_KIND_AUDIO"},
+      {"message too large", {OptionsMessage(FeatureOptions()), FeaturesMessage(MakeMusic(40, 3))},
+       "max_message_bytes"},
+      {"too many music frames",
+       {OptionsMessage(FeatureOptions()), FeaturesMessage(MakeMusic(30, 4)), FeaturesMessage(MakeMusic(30, 5)),
+        FeaturesMessage(MakeMusic(30, 6)), FeaturesMessage(MakeMusic(30, 7))},
+       "max_music_frames"},
+      {"fewer frames than declared",
+       {with(FeatureOptions(), [](auto& o) { o.set_music_frames(10); }), FeaturesMessage(MakeMusic(4, 8))},
+       "declared 10"},
+      {"too little music", {OptionsMessage(FeatureOptions()), FeaturesMessage(MakeMusic(1, 9))}, "at least 2"},
+      {"no audio", {OptionsMessage(AudioOptions())}, "without any audio"},
+      {"undecodable audio", {OptionsMessage(AudioOptions()), AudioMessage(garbage)}, "audio input"},
+      {"audio too long", audio_stream(this->env().audio), "audio input"},
+      {"audio too large",
+       {OptionsMessage(AudioOptions()), AudioMessage(std::string(60 << 10, 'a')), AudioMessage(std::string(60 << 10, 'a')),
+        AudioMessage(std::string(60 << 10, 'a')), AudioMessage(std::string(60 << 10, 'a')),
+        AudioMessage(std::string(60 << 10, 'a'))},
+       "max_audio_bytes"},
+  };
+  for (const Case& c : cases) {
+    const grpc::Status status = RunGenerate(server->stub(), c.messages);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.name << ": " << status.error_message();
+    EXPECT_NE(status.error_message().find(c.mentions), std::string::npos)
+        << c.name << ": '" << status.error_message() << "' does not mention '" << c.mentions << "'";
+  }
+  // The unary and server-streaming RPCs validate too.
+  auto empty_file = server->client().StartGenerateFromAudio({}, "");
+  EXPECT_EQ(server->client().Collect(*empty_file).status().code(), absl::StatusCode::kInvalidArgument);
+  auto large_file = server->client().StartGenerateFromAudio({}, std::string(300 << 10, 'a'));
+  absl::Status large = server->client().Collect(*large_file).status();
+  EXPECT_EQ(large.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(large.message().find("max_audio_bytes"), std::string::npos) << large;
+  absl::Status no_audio = server->client().ExtractFeatures("", v1::FEATURE_PROFILE_7_5_FPS).status();
+  EXPECT_EQ(no_audio.code(), absl::StatusCode::kInvalidArgument);
+  absl::Status bad_profile =
+      server->client().ExtractFeatures(this->env().audio, static_cast<v1::FeatureProfile>(7)).status();
+  EXPECT_EQ(bad_profile.code(), absl::StatusCode::kInvalidArgument);
+
+  // Nothing leaked, and a good stream still works.
+  service::Admission& admission = server->server().context().admission();
+  EXPECT_TRUE(WaitUntil([&] { return admission.active() == 0 && admission.queued() == 0; }));
+  const std::vector<float> music = MakeMusic(12, 10);
+  auto good = server->client().StartGenerate({}, MusicInput::Features(music));
+  absl::StatusOr<GenerationResult> result = server->client().Collect(*good);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->codes_up, Offline(this->env(), music).codes.up);
+}
+
+TYPED_TEST(ServiceGrpcTest, DeadlinesAreHonouredWhileGeneratingAndWhileQueued) {
+  auto server = this->Start([](service::ServerConfig& c) {
+    c.max_active_streams = 1;
+    c.max_queued_streams = 2;
+  });
+  ASSERT_NE(server, nullptr);
+  service::Admission& admission = server->server().context().admission();
+  {
+    ManualStream generating(server->client().channel(), absl::Milliseconds(400));
+    ASSERT_TRUE(generating.SendOptions(FeatureOptions()));
+    ASSERT_TRUE(generating.SendFeatures(MakeMusic(5, 1)));
+    EXPECT_EQ(generating.Finish().error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  }
+  ASSERT_TRUE(WaitUntil([&] { return admission.active() == 0; }));
+
+  const std::vector<float> music = MakeMusic(10, 2);
+  ManualStream holder(server->client().channel());
+  ASSERT_TRUE(holder.SendOptions(FeatureOptions()));
+  ASSERT_TRUE(holder.SendFeatures(std::vector<float>(music.begin(), music.begin() + 3 * kMusicFeatureDim)));
+  ASSERT_TRUE(WaitUntil([&] { return admission.active() == 1; }));
+  {
+    ManualStream queued(server->client().channel(), absl::Milliseconds(400));
+    ASSERT_TRUE(queued.SendOptions(FeatureOptions()));
+    ASSERT_TRUE(WaitUntil([&] { return admission.queued() == 1; }));
+    EXPECT_EQ(queued.Finish().error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  }
+  EXPECT_TRUE(WaitUntil([&] { return admission.queued() == 0; }));
+  ASSERT_TRUE(holder.SendFeatures(std::vector<float>(music.begin() + 3 * kMusicFeatureDim, music.end())));
+  holder.CloseInput();
+  ASSERT_TRUE(holder.Finish().ok());
+  EXPECT_EQ(holder.result().codes_up, Offline(this->env(), music).codes.up);
+  EXPECT_TRUE(WaitUntil([&] {
+    return server->server().context().metrics().streams_finished.Snapshot()["deadline_exceeded"] == 2;
+  }));
+}
+
+TYPED_TEST(ServiceGrpcTest, ASlowReaderPausesItsOwnStreamAndDoesNotStallOthers) {
+  auto server = this->Start([](service::ServerConfig& c) { c.outbox_messages = 4; });
+  ASSERT_NE(server, nullptr);
+  const std::vector<float> slow_music = MakeMusic(600, 1);
+  ManualStream slow(server->NewChannel(/*small_receive_window=*/true), absl::InfiniteDuration(),
+                    /*start_reading=*/false);
+  ASSERT_TRUE(slow.SendOptions(FeatureOptions()));
+  ASSERT_TRUE(slow.SendFeatures(slow_music, 50));
+  slow.CloseInput();
+  ASSERT_TRUE(WaitUntil([&] { return server->server().context().scheduler_stats().paused == 1; }, 60s))
+      << "the unread stream never paused";
+
+  for (int i = 0; i < 2; ++i) {
+    const std::vector<float> music = MakeMusic(40, 10 + i);
+    auto stream = server->client().StartGenerate({}, MusicInput::Features(music));
+    absl::StatusOr<GenerationResult> result = server->client().Collect(*stream);
+    ASSERT_TRUE(result.ok()) << result.status();
+    EXPECT_EQ(result->codes_up, Offline(this->env(), music).codes.up);
+  }
+  EXPECT_EQ(server->server().context().scheduler_stats().paused, 1);  // still paused, still waiting
+  slow.StartReading();
+  ASSERT_TRUE(slow.Finish().ok());
+  const OfflineResult offline = Offline(this->env(), slow_music);
+  EXPECT_EQ(slow.result().codes_up, offline.codes.up);
+  EXPECT_TRUE(JointsNear(slow.result().joints, offline.joints, this->tolerance()));
+}
+
+TYPED_TEST(ServiceGrpcTest, GracefulShutdownFinishesInFlightStreams) {
+  auto server = this->Start([](service::ServerConfig& c) { c.drain_timeout = absl::Seconds(30); });
+  ASSERT_NE(server, nullptr);
+  const std::vector<float> music = MakeMusic(30, 4);
+  ManualStream in_flight(server->client().channel());
+  ASSERT_TRUE(in_flight.SendOptions(FeatureOptions()));
+  ASSERT_TRUE(in_flight.SendFeatures(std::vector<float>(music.begin(), music.begin() + 10 * kMusicFeatureDim)));
+  ASSERT_TRUE(WaitUntil([&] { return server->server().context().admission().active() == 1; }));
+
+  std::atomic<bool> drained{false};
+  std::atomic<bool> drain_returned{false};
+  std::thread drainer([&] {
+    drained = server->server().Drain();
+    drain_returned = true;
+  });
+  ASSERT_TRUE(WaitUntil([&] { return !server->server().serving(); }));
+  absl::StatusOr<bool> health = server->client().CheckHealth();
+  ASSERT_TRUE(health.ok()) << health.status();
+  EXPECT_FALSE(*health);
+  auto refused = server->client().StartGenerate({}, MusicInput::Features(music));
+  EXPECT_EQ(server->client().Collect(*refused).status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_FALSE(drain_returned);
+
+  ASSERT_TRUE(in_flight.SendFeatures(std::vector<float>(music.begin() + 10 * kMusicFeatureDim, music.end())));
+  in_flight.CloseInput();
+  ASSERT_TRUE(in_flight.Finish().ok());
+  EXPECT_EQ(in_flight.result().codes_up, Offline(this->env(), music).codes.up);
+  drainer.join();
+  EXPECT_TRUE(drained);
+}
+
+TYPED_TEST(ServiceGrpcTest, DrainTimeoutCancelsStragglers) {
+  auto server = this->Start([](service::ServerConfig& c) { c.drain_timeout = absl::Milliseconds(300); });
+  ASSERT_NE(server, nullptr);
+  ManualStream straggler(server->client().channel());
+  ASSERT_TRUE(straggler.SendOptions(FeatureOptions()));
+  ASSERT_TRUE(straggler.SendFeatures(MakeMusic(4, 1)));
+  ASSERT_TRUE(WaitUntil([&] { return server->server().context().admission().active() == 1; }));
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_FALSE(server->server().Drain());
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 10s);
+  EXPECT_FALSE(straggler.Finish().ok());
+}
+
+TYPED_TEST(ServiceGrpcTest, HealthAndReflectionAnswer) {
+  auto server = this->Start();
+  ASSERT_NE(server, nullptr);
+  EXPECT_EQ(server->client().CheckHealth(""), absl::StatusOr<bool>(true));
+  EXPECT_EQ(server->client().CheckHealth("bailando.v1.DanceService"), absl::StatusOr<bool>(true));
+  EXPECT_EQ(server->client().CheckHealth("no.such.Service").status().code(), absl::StatusCode::kNotFound);
+
+  absl::StatusOr<std::vector<std::string>> services = ReflectionListServices(server->client().channel());
+  ASSERT_TRUE(services.ok()) << services.status();
+  const auto has = [&](const std::string& name) {
+    return std::find(services->begin(), services->end(), name) != services->end();
+  };
+  EXPECT_TRUE(has("bailando.v1.DanceService"));
+  EXPECT_TRUE(has("grpc.health.v1.Health"));
+  absl::StatusOr<std::vector<std::string>> files =
+      ReflectionFileContainingSymbol(server->client().channel(), "bailando.v1.DanceService");
+  ASSERT_TRUE(files.ok()) << files.status();
+  ASSERT_FALSE(files->empty());
+  EXPECT_NE(files->front().find("bailando/v1/dance.proto"), std::string::npos) << files->front();
+  EXPECT_NE(files->front().find("DanceService.Generate"), std::string::npos) << files->front();
+}
+
+TYPED_TEST(ServiceGrpcTest, NotServingWhileTheModelLoads) {
+  auto gate = std::make_shared<LoadGate>();
+  service::ModelBackend backend = this->env().backend;
+  backend.load_model = [inner = this->env().backend.load_model, gate](const std::string& dir,
+                                                                      const LoadOptions& options) {
+    gate->Wait();
+    return inner(dir, options);
+  };
+  auto server = TestServer::Start(this->env(), {}, &backend, /*wait_for_model=*/false);
+  ASSERT_NE(server, nullptr);
+  EXPECT_EQ(server->client().CheckHealth(), absl::StatusOr<bool>(false));
+  EXPECT_EQ(HttpGet(server->server().metrics_port(), "/healthz").first, 503);
+  auto stream = server->client().StartGenerate({}, MusicInput::Features(MakeMusic(4, 1)));
+  absl::Status loading = server->client().Collect(*stream).status();
+  EXPECT_EQ(loading.code(), absl::StatusCode::kFailedPrecondition) << loading;
+  EXPECT_NE(loading.message().find("still loading"), std::string::npos);
+  EXPECT_EQ(server->client().GetModelInfo().status().code(), absl::StatusCode::kFailedPrecondition);
+  gate->Open();
+  ASSERT_TRUE(server->server().WaitForModel(absl::Seconds(120)).ok());
+  EXPECT_EQ(server->client().CheckHealth(), absl::StatusOr<bool>(true));
+  EXPECT_EQ(HttpGet(server->server().metrics_port(), "/healthz").first, 200);
+}
+
+TYPED_TEST(ServiceGrpcTest, GetModelInfoDescribesTheModelAndLimits) {
+  auto server = this->Start();
+  ASSERT_NE(server, nullptr);
+  absl::StatusOr<v1::GetModelInfoResponse> info = server->client().GetModelInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  const ModelInfo& expected = this->env().reference->info();
+  EXPECT_EQ(info->name(), expected.name);
+  EXPECT_EQ(info->codebook_size_up(), expected.codebook_size_up);
+  EXPECT_EQ(info->codebook_size_down(), expected.codebook_size_down);
+  EXPECT_EQ(info->block_size(), expected.block_size);
+  EXPECT_EQ(info->decode_context_codes(), this->env().reference->decode_context_codes());
+  EXPECT_EQ(info->joint_names_size(), 24);
+  EXPECT_EQ(info->limits().max_active_streams(), 32);
+  EXPECT_FALSE(info->server_version().empty());
+}
+
+TYPED_TEST(ServiceGrpcTest, MetricsEndpointReportsStreams) {
+  auto server = this->Start();
+  ASSERT_NE(server, nullptr);
+  const std::vector<float> music = MakeMusic(20, 6);
+  auto stream = server->client().StartGenerate({}, MusicInput::Features(music));
+  ASSERT_TRUE(server->client().Collect(*stream).ok());
+  client::SendOptions undeclared;
+  undeclared.declare_frame_count = false;  // so that the stream starts, then fails at its end
+  auto rejected = server->client().StartGenerate({}, MusicInput::Features(MakeMusic(1, 1)), undeclared);
+  ASSERT_FALSE(server->client().Collect(*rejected).ok());
+  ASSERT_TRUE(WaitUntil([&] {
+    return server->server().context().metrics().streams_finished.Snapshot()["invalid_argument"] == 1;
+  }));
+  const auto [code, body] = HttpGet(server->server().metrics_port(), "/metrics");
+  ASSERT_EQ(code, 200);
+  for (const char* line : {"bailando_active_streams 0", "bailando_queued_streams 0", "bailando_serving 1",
+                           "bailando_streams_finished_total{result=\"ok\"} 1",
+                           "bailando_streams_finished_total{result=\"invalid_argument\"} 1",
+                           "bailando_frames_generated_total 160", "bailando_codes_generated_total 19",
+                           "bailando_step_seconds_count", "bailando_batch_size_bucket{le=\"1\"}",
+                           "bailando_time_to_first_frame_seconds_count 1", "bailando_cancellations_total 0"}) {
+    EXPECT_NE(body.find(line), std::string::npos) << line << "\n" << body;
+  }
+}
+
+#ifdef BAILANDO_HAVE_MODEL
+std::vector<float> FixtureFloats(const std::string& name) {
+  absl::StatusOr<NpyArray> array = ReadNpy(std::string(BAILANDO_FIXTURES_DIR) + "/bailando-tiny/" + name);
+  EXPECT_TRUE(array.ok()) << array.status();
+  return array.ok() ? array->ToFloat() : std::vector<float>();
+}
+std::vector<int64_t> FixtureInts(const std::string& name) {
+  absl::StatusOr<NpyArray> array = ReadNpy(std::string(BAILANDO_FIXTURES_DIR) + "/bailando-tiny/" + name);
+  EXPECT_TRUE(array.ok()) << array.status();
+  return array.ok() ? *array->ToInt64() : std::vector<int64_t>();
+}
+
+// Over gRPC, the tiny model reproduces the original Bailando code's greedy sampling: the
+// fixture's music has its first frame dropped already, which a stream's start codes stand for.
+TEST(TinyModelServiceTest, StreamReproducesTheReferenceImplementation) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  auto server = TestServer::Start(*env);
+  ASSERT_NE(server, nullptr);
+  std::vector<float> music(kMusicFeatureDim, 0.0f);  // m[0]: stands for the start codes, never read
+  const std::vector<float> conditioning = FixtureFloats("music.npy");
+  music.insert(music.end(), conditioning.begin(), conditioning.end());
+  const std::vector<int64_t> first = FixtureInts("first_codes.npy");
+  for (const auto& [shift, prefix] : {std::pair<int, std::string>{0, "greedy_"}, {15, "greedy_shift15_"}}) {
+    SCOPED_TRACE(prefix);
+    v1::GenerateOptions options;
+    options.set_start_code_up(first[0]);
+    options.set_start_code_down(first[1]);
+    options.set_shift(shift);
+    auto stream = server->client().StartGenerate(options, MusicInput::Features(music));
+    absl::StatusOr<GenerationResult> result = server->client().Collect(*stream);
+    ASSERT_TRUE(result.ok()) << result.status();
+    EXPECT_EQ(result->codes_up, FixtureInts(prefix + "codes_up.npy"));
+    EXPECT_EQ(result->codes_down, FixtureInts(prefix + "codes_down.npy"));
+    EXPECT_TRUE(JointsNear(result->joints, FixtureFloats(prefix + "joints.npy"), 1e-4));
+  }
+}
+#endif
+
+}  // namespace
+}  // namespace bailando::testing
