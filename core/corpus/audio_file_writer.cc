@@ -16,10 +16,14 @@ struct SndfileCloser {
 
 int SndfileFormat(AudioEncoding encoding) {
   switch (encoding) {
-    case AudioEncoding::kFlac16: return SF_FORMAT_FLAC | SF_FORMAT_PCM_16;
-    case AudioEncoding::kFlac24: return SF_FORMAT_FLAC | SF_FORMAT_PCM_24;
-    case AudioEncoding::kWavPcm16: return SF_FORMAT_WAV | SF_FORMAT_PCM_16;
-    case AudioEncoding::kWavFloat: return SF_FORMAT_WAV | SF_FORMAT_FLOAT;
+    case AudioEncoding::kFlac16:
+      return SF_FORMAT_FLAC | SF_FORMAT_PCM_16;
+    case AudioEncoding::kFlac24:
+      return SF_FORMAT_FLAC | SF_FORMAT_PCM_24;
+    case AudioEncoding::kWavPcm16:
+      return SF_FORMAT_WAV | SF_FORMAT_PCM_16;
+    case AudioEncoding::kWavFloat:
+      return SF_FORMAT_WAV | SF_FORMAT_FLOAT;
   }
   return 0;
 }
@@ -28,10 +32,14 @@ int SndfileFormat(AudioEncoding encoding) {
 
 const char* AudioEncodingName(AudioEncoding encoding) {
   switch (encoding) {
-    case AudioEncoding::kFlac16: return "flac16";
-    case AudioEncoding::kFlac24: return "flac24";
-    case AudioEncoding::kWavPcm16: return "wav16";
-    case AudioEncoding::kWavFloat: return "wavf32";
+    case AudioEncoding::kFlac16:
+      return "flac16";
+    case AudioEncoding::kFlac24:
+      return "flac24";
+    case AudioEncoding::kWavPcm16:
+      return "wav16";
+    case AudioEncoding::kWavFloat:
+      return "wavf32";
   }
   return "?";
 }
@@ -51,8 +59,9 @@ absl::Status WriteAudioFile(const std::string& path, absl::Span<const float> sam
   info.channels = channels;
   info.format = SndfileFormat(encoding);
   if (!sf_format_check(&info)) {
-    return absl::InvalidArgumentError(absl::StrCat("libsndfile cannot write ", AudioEncodingName(encoding), " at ",
-                                                   sample_rate, " Hz x ", channels));
+    return absl::InvalidArgumentError(absl::StrCat("libsndfile cannot write ",
+                                                   AudioEncodingName(encoding), " at ", sample_rate,
+                                                   " Hz x ", channels));
   }
   std::unique_ptr<SNDFILE, SndfileCloser> file(sf_open(path.c_str(), SFM_WRITE, &info));
   if (!file) {
@@ -64,7 +73,8 @@ absl::Status WriteAudioFile(const std::string& path, absl::Span<const float> sam
   sf_command(file.get(), SFC_SET_ADD_PEAK_CHUNK, nullptr, SF_FALSE);
   const sf_count_t frames = static_cast<sf_count_t>(samples.size() / channels);
   if (sf_writef_float(file.get(), samples.data(), frames) != frames) {
-    return absl::DataLossError(absl::StrCat("short write to ", path, ": ", sf_strerror(file.get())));
+    return absl::DataLossError(
+        absl::StrCat("short write to ", path, ": ", sf_strerror(file.get())));
   }
   if (sf_close(file.release()) != 0) {
     return absl::DataLossError(absl::StrCat("closing ", path, " failed"));

@@ -62,12 +62,14 @@ std::vector<PhrasePlan> PlanPhrases(const SongPlan& plan, int beats_needed, Rand
     for (int m = 0; m < kNumUpperMoves; ++m) uw[m] = kUpperWeights[tier][m] * upper_bias[m];
     if (!phrases.empty()) {
       // No turn right after a turn, and never the same pair of moves twice in a row.
-      lw[static_cast<int>(LowerMove::kTurn)] *= phrases.back().lower == LowerMove::kTurn ? 0.0 : 1.0;
+      lw[static_cast<int>(LowerMove::kTurn)] *=
+          phrases.back().lower == LowerMove::kTurn ? 0.0 : 1.0;
     }
     for (int attempt = 0; attempt < 8; ++attempt) {
       p.lower = static_cast<LowerMove>(rng.WeightedIndex(lw));
       p.upper = static_cast<UpperMove>(rng.WeightedIndex(uw));
-      if (phrases.empty() || p.lower != phrases.back().lower || p.upper != phrases.back().upper) break;
+      if (phrases.empty() || p.lower != phrases.back().lower || p.upper != phrases.back().upper)
+        break;
     }
     p.mirror = rng.Bernoulli(0.5);
     p.variant = rng.UniformInt(0, 2);
@@ -97,7 +99,8 @@ std::vector<BeatKey> BuildKeys(const SongPlan& plan, const std::vector<PhrasePla
     for (int i = 0; i < p.num_beats; ++i) {
       const int beat = p.first_beat + i;
       const double accent = plan.IsDownbeat(beat) ? 1.15 : 1.0;
-      params.amplitude.push_back(style.amplitude_scale * (0.35 + 0.65 * plan.EnergyAtBeat(beat)) * accent);
+      params.amplitude.push_back(style.amplitude_scale * (0.35 + 0.65 * plan.EnergyAtBeat(beat)) *
+                                 accent);
     }
     double heading_change = 0;
     const std::vector<MoveKey> lower = LowerMoveKeys(p.lower, params, &heading_change);
@@ -132,7 +135,8 @@ std::array<Vec3, kNumJoints> PlaceOnFloor(SkeletonPose& pose) {
   pose.root_position.y = 0;
   std::array<Vec3, kNumJoints> joints = ForwardKinematics(pose);
   double lowest = 1e9;
-  for (int j : {kLeftAnkle, kRightAnkle, kLeftFoot, kRightFoot}) lowest = std::min(lowest, joints[j].y - SoleHeight(j));
+  for (int j : {kLeftAnkle, kRightAnkle, kLeftFoot, kRightFoot})
+    lowest = std::min(lowest, joints[j].y - SoleHeight(j));
   pose.root_position.y = -lowest;
   for (Vec3& p : joints) p.y -= lowest;
   return joints;
@@ -149,8 +153,8 @@ absl::StatusOr<Dance> Choreograph(const SongPlan& plan) {
   const double beat_s = plan.beat_seconds();
   const double last_frame_s = (dance.num_frames - 1) / kDanceFps;
   // Keys up to the beat after the last frame, so every frame has a key on both sides.
-  const int beats_needed =
-      std::max(2, static_cast<int>(std::floor((last_frame_s - plan.first_beat_seconds) / beat_s)) + 2);
+  const int beats_needed = std::max(
+      2, static_cast<int>(std::floor((last_frame_s - plan.first_beat_seconds) / beat_s)) + 2);
   dance.phrases = PlanPhrases(plan, beats_needed, rng);
   const std::vector<BeatKey> keys = BuildKeys(plan, dance.phrases, dance.style, rng);
 

@@ -25,9 +25,9 @@ struct PhrasePlan {
 
 // The dancer's personality, drawn per clip.
 struct DanceStyle {
-  double amplitude_scale = 1.0;    // multiplies every move
+  double amplitude_scale = 1.0;  // multiplies every move
   double elbow_carriage_rad = 0.3;
-  double lean_rad = 0.05;          // forward lean of the torso
+  double lean_rad = 0.05;  // forward lean of the torso
   // Easing between keys: s(phase) = phase^p / (phase^p + (1 - phase)^p). Speed is zero on the beats
   // for p > 1, and larger p rests longer around the beat and moves faster between, a sharper hit.
   // The curve is symmetric in time so that the smoothed speed's minimum stays on the beat.
@@ -35,9 +35,9 @@ struct DanceStyle {
 };
 
 struct Dance {
-  int num_frames = 0;                 // = SongPlan::num_dance_frames()
-  std::vector<SkeletonPose> poses;    // per frame, within JointLimits; root height set by the floor
-  std::vector<float> positions;       // (num_frames, 24, 3) float32, world metres, y up
+  int num_frames = 0;               // = SongPlan::num_dance_frames()
+  std::vector<SkeletonPose> poses;  // per frame, within JointLimits; root height set by the floor
+  std::vector<float> positions;     // (num_frames, 24, 3) float32, world metres, y up
   std::vector<PhrasePlan> phrases;
   DanceStyle style;
 };

@@ -19,24 +19,33 @@ absl::Status ComputeClipFeatures(const std::string& clip_dir, ClipRecord* clip) 
   ASSIGN_OR_RETURN(MusicFeatures music60, ExtractFeaturesFromFile(audio, FeatureProfile::k60Fps));
   // The clip length was chosen so these hold exactly (song_plan.h); a mismatch is a bug, not noise.
   if (music.num_frames != clip->num_music_frames || music60.num_frames != clip->num_dance_frames) {
-    return absl::InternalError(absl::StrCat(audio, ": front end gave ", music.num_frames, " frames at 7.5 fps and ",
-                                            music60.num_frames, " at 60 fps; the corpus expects ",
-                                            clip->num_music_frames, " and ", clip->num_dance_frames));
+    return absl::InternalError(
+        absl::StrCat(audio, ": front end gave ", music.num_frames, " frames at 7.5 fps and ",
+                     music60.num_frames, " at 60 fps; the corpus expects ", clip->num_music_frames,
+                     " and ", clip->num_dance_frames));
   }
-  RETURN_IF_ERROR(WriteNpy(absl::StrCat(clip_dir, "/", kFeaturesFile),
-                           MakeNpy(absl::MakeConstSpan(music.features), {music.num_frames, kFeatureDim})));
+  RETURN_IF_ERROR(
+      WriteNpy(absl::StrCat(clip_dir, "/", kFeaturesFile),
+               MakeNpy(absl::MakeConstSpan(music.features), {music.num_frames, kFeatureDim})));
   constexpr int kBeatColumn = 53;
   std::vector<double> beat60(music60.num_frames);
-  for (int64_t t = 0; t < music60.num_frames; ++t) beat60[t] = music60.features[t * kFeatureDim + kBeatColumn];
+  for (int64_t t = 0; t < music60.num_frames; ++t)
+    beat60[t] = music60.features[t * kFeatureDim + kBeatColumn];
   RETURN_IF_ERROR(WriteNpy(absl::StrCat(clip_dir, "/", kBeat60File),
                            MakeNpy(absl::MakeConstSpan(beat60), {music60.num_frames})));
 
   nlohmann::json meta = {
       {"front_end", kFeatureFrontEndName},
-      {"fps7_5", {{"num_frames", music.num_frames}, {"bpm", music.bpm}, {"tuning", music.tuning},
-                  {"beat_frames", music.beat_frames}}},
-      {"fps60", {{"num_frames", music60.num_frames}, {"bpm", music60.bpm}, {"tuning", music60.tuning},
-                 {"beat_frames", music60.beat_frames}}},
+      {"fps7_5",
+       {{"num_frames", music.num_frames},
+        {"bpm", music.bpm},
+        {"tuning", music.tuning},
+        {"beat_frames", music.beat_frames}}},
+      {"fps60",
+       {{"num_frames", music60.num_frames},
+        {"bpm", music60.bpm},
+        {"tuning", music60.tuning},
+        {"beat_frames", music60.beat_frames}}},
   };
   const std::string path = absl::StrCat(clip_dir, "/", kFeaturesMetadataFile);
   std::ofstream out(path, std::ios::trunc);

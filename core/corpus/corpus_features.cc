@@ -13,7 +13,8 @@ namespace bailando::corpus {
 absl::Status ComputeCorpusFeatures(const std::string& corpus_dir, bool recompute, int threads,
                                    const FeatureProgress& progress) {
   if (!FeatureFrontEndLinked()) {
-    return absl::FailedPreconditionError("this build has no music front end (core/audio); cannot compute features");
+    return absl::FailedPreconditionError(
+        "this build has no music front end (core/audio); cannot compute features");
   }
   ASSIGN_OR_RETURN(CorpusIndex index, ReadCorpusIndex(corpus_dir));
   std::vector<int> todo;
@@ -27,7 +28,8 @@ absl::Status ComputeCorpusFeatures(const std::string& corpus_dir, bool recompute
     ClipRecord clip = index.clips[todo[k]];
     const auto start = std::chrono::steady_clock::now();
     absl::Status status = ComputeClipFeatures(ClipDir(corpus_dir, clip), &clip);
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::lock_guard<std::mutex> lock(mutex);
     if (!status.ok()) {
       if (first_error.ok()) first_error = status;

@@ -24,7 +24,8 @@ absl::StatusOr<json> ReadJson(const std::string& path) {
   std::stringstream text;
   text << in.rdbuf();
   json parsed = json::parse(text.str(), nullptr, /*allow_exceptions=*/false);
-  if (parsed.is_discarded()) return absl::InvalidArgumentError(absl::StrCat(path, " is not valid JSON"));
+  if (parsed.is_discarded())
+    return absl::InvalidArgumentError(absl::StrCat(path, " is not valid JSON"));
   return parsed;
 }
 
@@ -36,15 +37,18 @@ absl::StatusOr<T> Field(const json& object, const char* key, const std::string& 
   }
   const json& value = object.at(key);
   if constexpr (std::is_same_v<T, std::string>) {
-    if (!value.is_string()) return absl::InvalidArgumentError(absl::StrCat(where, ".", key, " must be a string"));
+    if (!value.is_string())
+      return absl::InvalidArgumentError(absl::StrCat(where, ".", key, " must be a string"));
   } else if constexpr (std::is_same_v<T, bool>) {
-    if (!value.is_boolean()) return absl::InvalidArgumentError(absl::StrCat(where, ".", key, " must be a boolean"));
+    if (!value.is_boolean())
+      return absl::InvalidArgumentError(absl::StrCat(where, ".", key, " must be a boolean"));
   } else if constexpr (std::is_integral_v<T>) {
     if (!value.is_number_integer()) {
       return absl::InvalidArgumentError(absl::StrCat(where, ".", key, " must be an integer"));
     }
   } else {
-    if (!value.is_number()) return absl::InvalidArgumentError(absl::StrCat(where, ".", key, " must be a number"));
+    if (!value.is_number())
+      return absl::InvalidArgumentError(absl::StrCat(where, ".", key, " must be a number"));
   }
   return value.get<T>();
 }
@@ -84,17 +88,20 @@ absl::StatusOr<ClipRecord> ClipFromJson(const json& j, const std::string& where)
   ASSIGN_OR_RETURN(c.channels, Field<int>(j, "channels", where));
   ASSIGN_OR_RETURN(c.has_features, Field<bool>(j, "has_features", where));
   if (c.split != "train" && c.split != "heldout") {
-    return absl::InvalidArgumentError(absl::StrCat(where, ".split is '", c.split, "', not train or heldout"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(where, ".split is '", c.split, "', not train or heldout"));
   }
   if (c.id.empty() || c.id.find('/') != std::string::npos || c.id[0] == '.') {
-    return absl::InvalidArgumentError(absl::StrCat(where, ".id '", c.id, "' is not a plain folder name"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(where, ".id '", c.id, "' is not a plain folder name"));
   }
   if (c.beats_per_bar != 3 && c.beats_per_bar != 4) {
     return absl::InvalidArgumentError(absl::StrCat(where, ".beats_per_bar must be 3 or 4"));
   }
   if (c.num_music_frames < 1 || c.num_dance_frames != 8 * c.num_music_frames) {
-    return absl::InvalidArgumentError(absl::StrCat(where, ": num_dance_frames (", c.num_dance_frames,
-                                                   ") must be 8 x num_music_frames (", c.num_music_frames, ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(where, ": num_dance_frames (", c.num_dance_frames,
+                     ") must be 8 x num_music_frames (", c.num_music_frames, ")"));
   }
   return c;
 }
@@ -140,12 +147,14 @@ absl::StatusOr<CorpusIndex> ReadCorpusIndex(const std::string& corpus_dir) {
   CorpusIndex index;
   ASSIGN_OR_RETURN(index.format, Field<std::string>(root, "format", path));
   if (index.format != kCorpusFormat) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": format is '", index.format, "', expected ", kCorpusFormat));
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": format is '", index.format, "', expected ", kCorpusFormat));
   }
   ASSIGN_OR_RETURN(index.generator_version, Field<int>(root, "generator_version", path));
   if (index.generator_version != kGeneratorVersion) {
-    return absl::FailedPreconditionError(absl::StrCat(path, ": generator version ", index.generator_version,
-                                                      ", this build reads version ", kGeneratorVersion));
+    return absl::FailedPreconditionError(
+        absl::StrCat(path, ": generator version ", index.generator_version,
+                     ", this build reads version ", kGeneratorVersion));
   }
   ASSIGN_OR_RETURN(index.corpus_seed, Field<uint64_t>(root, "corpus_seed", path));
   ASSIGN_OR_RETURN(index.dance_fps, Field<double>(root, "dance_fps", path));
@@ -155,7 +164,8 @@ absl::StatusOr<CorpusIndex> ReadCorpusIndex(const std::string& corpus_dir) {
   ASSIGN_OR_RETURN(index.features_front_end, Field<std::string>(root, "features_front_end", path));
   if (!root.contains("joint_names") || !root["joint_names"].is_array() ||
       root["joint_names"].size() != static_cast<size_t>(kNumJoints)) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": joint_names must list ", kNumJoints, " names"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": joint_names must list ", kNumJoints, " names"));
   }
   index.joint_names = root["joint_names"].get<std::vector<std::string>>();
   index.joint_parents = root.value("joint_parents", std::vector<int>{});
@@ -163,7 +173,8 @@ absl::StatusOr<CorpusIndex> ReadCorpusIndex(const std::string& corpus_dir) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": missing clips array"));
   }
   for (size_t i = 0; i < root["clips"].size(); ++i) {
-    ASSIGN_OR_RETURN(ClipRecord clip, ClipFromJson(root["clips"][i], absl::StrCat(path, ": clips[", i, "]")));
+    ASSIGN_OR_RETURN(ClipRecord clip,
+                     ClipFromJson(root["clips"][i], absl::StrCat(path, ": clips[", i, "]")));
     index.clips.push_back(std::move(clip));
   }
   return index;
@@ -197,28 +208,31 @@ absl::StatusOr<ClipData> LoadClip(const std::string& corpus_dir, const ClipRecor
   ASSIGN_OR_RETURN(NpyArray dance, ReadNpy(absl::StrCat(dir, "/", kDanceFile)));
   const std::vector<int64_t> dance_shape = {clip.num_dance_frames, kNumJoints, 3};
   if (dance.dtype != NpyDtype::kFloat32 || dance.shape != dance_shape) {
-    return absl::InvalidArgumentError(absl::StrCat(dir, "/", kDanceFile, " is ", NpyDtypeName(dance.dtype), " ",
-                                                   dance.ShapeString(), ", expected float32 (", clip.num_dance_frames,
-                                                   ", 24, 3)"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        dir, "/", kDanceFile, " is ", NpyDtypeName(dance.dtype), " ", dance.ShapeString(),
+        ", expected float32 (", clip.num_dance_frames, ", 24, 3)"));
   }
   data.dance = dance.ToFloat();
   ASSIGN_OR_RETURN(data.beats, ReadClipBeats(dir));
   if (static_cast<int>(data.beats.seconds.size()) != clip.num_beats) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(dir, ": clip.json has ", data.beats.seconds.size(), " beats, index.json says ", clip.num_beats));
+    return absl::InvalidArgumentError(absl::StrCat(dir, ": clip.json has ",
+                                                   data.beats.seconds.size(),
+                                                   " beats, index.json says ", clip.num_beats));
   }
   if (!clip.has_features) return data;
   ASSIGN_OR_RETURN(NpyArray features, ReadNpy(absl::StrCat(dir, "/", kFeaturesFile)));
   const std::vector<int64_t> features_shape = {clip.num_music_frames, kFeatureDim};
   if (features.shape != features_shape) {
-    return absl::InvalidArgumentError(absl::StrCat(dir, "/", kFeaturesFile, " is ", features.ShapeString(),
-                                                   ", expected (", clip.num_music_frames, ", ", kFeatureDim, ")"));
+    return absl::InvalidArgumentError(absl::StrCat(dir, "/", kFeaturesFile, " is ",
+                                                   features.ShapeString(), ", expected (",
+                                                   clip.num_music_frames, ", ", kFeatureDim, ")"));
   }
   data.features = features.ToDouble();
   ASSIGN_OR_RETURN(NpyArray beat60, ReadNpy(absl::StrCat(dir, "/", kBeat60File)));
   if (beat60.shape != std::vector<int64_t>{clip.num_dance_frames}) {
-    return absl::InvalidArgumentError(absl::StrCat(dir, "/", kBeat60File, " is ", beat60.ShapeString(),
-                                                   ", expected (", clip.num_dance_frames, ",)"));
+    return absl::InvalidArgumentError(absl::StrCat(dir, "/", kBeat60File, " is ",
+                                                   beat60.ShapeString(), ", expected (",
+                                                   clip.num_dance_frames, ",)"));
   }
   data.beat60 = beat60.ToDouble();
   return data;

@@ -21,21 +21,22 @@ inline constexpr char kIndexFile[] = "index.json";
 inline constexpr char kDanceFile[] = "dance.npy";         // (T, 24, 3) float32 world metres, 60 fps
 inline constexpr char kClipMetadataFile[] = "clip.json";  // beats, sections, chords, moves
 inline constexpr char kFeaturesFile[] = "features.npy";   // (T / 8, 438) float64, 7.5 fps front end
-inline constexpr char kBeat60File[] = "beat60.npy";       // (T,) float64: column 53 of the 60 fps profile
+inline constexpr char kBeat60File[] =
+    "beat60.npy";  // (T,) float64: column 53 of the 60 fps profile
 inline constexpr char kFeaturesMetadataFile[] = "features.json";
 
 struct ClipRecord {
-  std::string id;      // folder name, e.g. "train_0003"
-  std::string split;   // "train" or "heldout"
-  uint64_t seed = 0;   // the clip's own seed (derived from the corpus seed, split and index)
+  std::string id;     // folder name, e.g. "train_0003"
+  std::string split;  // "train" or "heldout"
+  uint64_t seed = 0;  // the clip's own seed (derived from the corpus seed, split and index)
   double bpm = 0;
   int beats_per_bar = 4;
   double duration_seconds = 0;
-  int num_dance_frames = 0;   // T at 60 fps
-  int num_music_frames = 0;   // T / 8 at 7.5 fps
+  int num_dance_frames = 0;  // T at 60 fps
+  int num_music_frames = 0;  // T / 8 at 7.5 fps
   int num_beats = 0;
-  std::string audio_file;     // relative to the clip folder: "music.flac" or "music.wav"
-  std::string audio_encoding; // flac16, flac24, wav16, wavf32
+  std::string audio_file;      // relative to the clip folder: "music.flac" or "music.wav"
+  std::string audio_encoding;  // flac16, flac24, wav16, wavf32
   int sample_rate = 0;
   int channels = 2;
   bool has_features = false;
@@ -72,9 +73,9 @@ absl::StatusOr<ClipBeats> ReadClipBeats(const std::string& clip_dir);
 
 // One clip's arrays, shapes checked against the record and against each other.
 struct ClipData {
-  std::vector<float> dance;        // (num_dance_frames, 24, 3)
-  std::vector<double> features;    // (num_music_frames, 438); empty without features
-  std::vector<double> beat60;      // (num_dance_frames,); empty without features
+  std::vector<float> dance;      // (num_dance_frames, 24, 3)
+  std::vector<double> features;  // (num_music_frames, 438); empty without features
+  std::vector<double> beat60;    // (num_dance_frames,); empty without features
   ClipBeats beats;
 };
 absl::StatusOr<ClipData> LoadClip(const std::string& corpus_dir, const ClipRecord& clip);

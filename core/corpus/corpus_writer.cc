@@ -48,8 +48,10 @@ EncodingChoice ChooseEncoding(uint64_t clip_seed, const std::optional<AudioEncod
   return {e, rate_of(e)};
 }
 
-json ClipMetadataJson(const ClipSpec& spec, const SongPlan& plan, const RenderedMusic& music, const Dance& dance) {
-  static const char* kKeyNames[12] = {"C", "C#", "D", "Eb", "E", "F", "F#", "G", "Ab", "A", "Bb", "B"};
+json ClipMetadataJson(const ClipSpec& spec, const SongPlan& plan, const RenderedMusic& music,
+                      const Dance& dance) {
+  static const char* kKeyNames[12] = {"C",  "C#", "D",  "Eb", "E",  "F",
+                                      "F#", "G",  "Ab", "A",  "Bb", "B"};
   json beats_seconds = json::array(), beats_frames = json::array(), downbeats = json::array(),
        bars = json::array(), energy = json::array();
   for (int b = 0; b < plan.num_beats(); ++b) {
@@ -75,7 +77,8 @@ json ClipMetadataJson(const ClipSpec& spec, const SongPlan& plan, const Rendered
                        {"num_beats", p.num_beats},
                        {"lower", LowerMoveName(p.lower)},
                        {"upper", UpperMoveName(p.upper)},
-                       {"mirror", p.mirror}});
+                       {"mirror", p.mirror},
+                       {"variant", p.variant}});
   }
   return json{
       {"id", spec.id},
@@ -90,14 +93,19 @@ json ClipMetadataJson(const ClipSpec& spec, const SongPlan& plan, const Rendered
       {"num_dance_frames", plan.num_dance_frames()},
       {"num_music_frames", plan.num_music_frames},
       {"first_beat_seconds", plan.first_beat_seconds},
-      {"beats", {{"seconds", beats_seconds}, {"frames60", beats_frames}, {"downbeat", downbeats}, {"bar", bars},
-                 {"energy", energy}}},
+      {"beats",
+       {{"seconds", beats_seconds},
+        {"frames60", beats_frames},
+        {"downbeat", downbeats},
+        {"bar", bars},
+        {"energy", energy}}},
       {"sections", sections},
       {"chords_per_bar", chords},
       {"music_style", music.style.Describe()},
-      {"dance", {{"amplitude_scale", dance.style.amplitude_scale},
-                 {"ease_sharpness", dance.style.ease_sharpness},
-                 {"phrases", phrases}}},
+      {"dance",
+       {{"amplitude_scale", dance.style.amplitude_scale},
+        {"ease_sharpness", dance.style.ease_sharpness},
+        {"phrases", phrases}}},
   };
 }
 
@@ -114,7 +122,9 @@ absl::Status WriteText(const std::string& path, const std::string& text) {
 std::vector<std::pair<double, double>> TrainTempoBands() {
   return {{80, 96}, {100, 124}, {128, 148}, {152, 160}};
 }
-std::vector<std::pair<double, double>> HeldoutTempoBands() { return {{96, 100}, {124, 128}, {148, 152}}; }
+std::vector<std::pair<double, double>> HeldoutTempoBands() {
+  return {{96, 100}, {124, 128}, {148, 152}};
+}
 
 absl::StatusOr<ClipRecord> GenerateClip(const ClipSpec& spec, const std::string& clip_dir) {
   ASSIGN_OR_RETURN(SongPlan plan, PlanSong(spec.seed, spec.plan));
@@ -124,7 +134,8 @@ absl::StatusOr<ClipRecord> GenerateClip(const ClipSpec& spec, const std::string&
 
   std::error_code error;
   fs::create_directories(clip_dir, error);
-  if (error) return absl::UnavailableError(absl::StrCat("cannot create ", clip_dir, ": ", error.message()));
+  if (error)
+    return absl::UnavailableError(absl::StrCat("cannot create ", clip_dir, ": ", error.message()));
 
   ClipRecord record;
   record.id = spec.id;
@@ -141,10 +152,11 @@ absl::StatusOr<ClipRecord> GenerateClip(const ClipSpec& spec, const std::string&
   record.sample_rate = encoding.sample_rate;
   record.channels = 2;
 
-  RETURN_IF_ERROR(WriteAudioFile(absl::StrCat(clip_dir, "/", record.audio_file), music.interleaved, 2,
-                                 music.sample_rate, encoding.encoding));
-  RETURN_IF_ERROR(WriteNpy(absl::StrCat(clip_dir, "/", kDanceFile),
-                           MakeNpy(absl::MakeConstSpan(dance.positions), {dance.num_frames, kNumJoints, 3})));
+  RETURN_IF_ERROR(WriteAudioFile(absl::StrCat(clip_dir, "/", record.audio_file), music.interleaved,
+                                 2, music.sample_rate, encoding.encoding));
+  RETURN_IF_ERROR(
+      WriteNpy(absl::StrCat(clip_dir, "/", kDanceFile),
+               MakeNpy(absl::MakeConstSpan(dance.positions), {dance.num_frames, kNumJoints, 3})));
   RETURN_IF_ERROR(WriteText(absl::StrCat(clip_dir, "/", kClipMetadataFile),
                             ClipMetadataJson(spec, plan, music, dance).dump(1) + "\n"));
   return record;
@@ -155,11 +167,13 @@ absl::Status ValidateCorpusOptions(const CorpusOptions& options) {
   if (options.num_train_clips < 0 || options.num_heldout_clips < 0 ||
       options.num_train_clips + options.num_heldout_clips < 1 || options.num_train_clips > 100000 ||
       options.num_heldout_clips > 100000) {
-    return absl::InvalidArgumentError(absl::StrCat("clip counts (", options.num_train_clips, " train, ",
-                                                   options.num_heldout_clips, " held out) must be >= 0, <= 100000 and not both 0"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "clip counts (", options.num_train_clips, " train, ", options.num_heldout_clips,
+        " held out) must be >= 0, <= 100000 and not both 0"));
   }
   if (options.threads < 1 || options.threads > 256) {
-    return absl::InvalidArgumentError(absl::StrCat("threads must be within 1..256, got ", options.threads));
+    return absl::InvalidArgumentError(
+        absl::StrCat("threads must be within 1..256, got ", options.threads));
   }
   PlanOptions plan;
   plan.min_seconds = options.min_seconds;
@@ -178,7 +192,9 @@ std::vector<ClipSpec> CorpusClipSpecs(const CorpusOptions& options) {
       spec.split = heldout ? "heldout" : "train";
       spec.id = absl::StrFormat("%s_%04d", spec.split, i);
       // 53 bits, so that every JSON reader (many parse numbers as doubles) gets the seed exactly.
-      spec.seed = DeriveSeed(options.seed, {heldout ? kHeldoutSeedTag : kTrainSeedTag, static_cast<uint64_t>(i)}) >> 11;
+      spec.seed = DeriveSeed(options.seed, {heldout ? kHeldoutSeedTag : kTrainSeedTag,
+                                            static_cast<uint64_t>(i)}) >>
+                  11;
       spec.plan.min_seconds = options.min_seconds;
       spec.plan.max_seconds = options.max_seconds;
       spec.plan.three_four_probability = options.three_four_probability;
@@ -190,20 +206,25 @@ std::vector<ClipSpec> CorpusClipSpecs(const CorpusOptions& options) {
   return specs;
 }
 
-absl::StatusOr<CorpusIndex> GenerateCorpus(const CorpusOptions& options, const CorpusProgress& progress) {
+absl::StatusOr<CorpusIndex> GenerateCorpus(const CorpusOptions& options,
+                                           const CorpusProgress& progress) {
   RETURN_IF_ERROR(ValidateCorpusOptions(options));
   if (options.compute_features && !FeatureFrontEndLinked()) {
     return absl::FailedPreconditionError(
-        "features were requested but this build has no music front end (core/audio); generate without features");
+        "features were requested but this build has no music front end (core/audio); generate "
+        "without features");
   }
   const std::string index_path = absl::StrCat(options.out_dir, "/", kIndexFile);
   if (fs::exists(index_path) && !options.overwrite) {
-    return absl::AlreadyExistsError(absl::StrCat(options.out_dir, " already holds a corpus (", kIndexFile,
+    return absl::AlreadyExistsError(absl::StrCat(options.out_dir, " already holds a corpus (",
+                                                 kIndexFile,
                                                  "); choose another directory or overwrite it"));
   }
   std::error_code error;
   fs::create_directories(options.out_dir, error);
-  if (error) return absl::UnavailableError(absl::StrCat("cannot create ", options.out_dir, ": ", error.message()));
+  if (error)
+    return absl::UnavailableError(
+        absl::StrCat("cannot create ", options.out_dir, ": ", error.message()));
 
   const std::vector<ClipSpec> specs = CorpusClipSpecs(options);
   std::vector<ClipRecord> records(specs.size());
@@ -224,7 +245,8 @@ absl::StatusOr<CorpusIndex> GenerateCorpus(const CorpusOptions& options, const C
     absl::Status status = record.status();
     if (status.ok() && options.compute_features) {
       status = ComputeClipFeatures(clip_dir, &*record);
-      timing.features_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - generated).count();
+      timing.features_seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - generated).count();
     }
     std::lock_guard<std::mutex> lock(mutex);
     if (!status.ok()) {

@@ -27,7 +27,8 @@ struct ClipSpec {
   std::string split;  // "train" or "heldout"
   uint64_t seed = 0;
   PlanOptions plan;
-  std::optional<AudioEncoding> encoding;  // unset: drawn from the seed (mostly FLAC 16-bit 44.1 kHz)
+  std::optional<AudioEncoding>
+      encoding;  // unset: drawn from the seed (mostly FLAC 16-bit 44.1 kHz)
 };
 
 // Writes audio, dance.npy and clip.json into clip_dir (created if missing). No features.
@@ -55,8 +56,10 @@ struct ClipTiming {
   double synth_seconds = 0;     // plan + music + choreography + writing
   double features_seconds = 0;  // the front end, both profiles
 };
-using CorpusProgress = std::function<void(const ClipRecord& clip, const ClipTiming& timing, int done, int total)>;
+using CorpusProgress =
+    std::function<void(const ClipRecord& clip, const ClipTiming& timing, int done, int total)>;
 
-absl::StatusOr<CorpusIndex> GenerateCorpus(const CorpusOptions& options, const CorpusProgress& progress = nullptr);
+absl::StatusOr<CorpusIndex> GenerateCorpus(const CorpusOptions& options,
+                                           const CorpusProgress& progress = nullptr);
 
 }  // namespace bailando::corpus

@@ -18,7 +18,9 @@ void AddLimb(SkeletonPose& pose, int left_joint, int side, double x, double y, d
     pose.euler[MirrorJoint(left_joint)] += Deg(x, -y, -z);
   }
 }
-void AddMid(SkeletonPose& pose, int joint, double x, double y, double z) { pose.euler[joint] += Deg(x, y, z); }
+void AddMid(SkeletonPose& pose, int joint, double x, double y, double z) {
+  pose.euler[joint] += Deg(x, y, z);
+}
 
 // Leg length hip -> ankle at rest (metres), used to tilt the legs so the feet stay put while the
 // pelvis shifts sideways.
@@ -59,26 +61,40 @@ int StrongBeatIndex(int i, int beats_per_bar) { return beats_per_bar == 3 ? i / 
 
 const char* LowerMoveName(LowerMove move) {
   switch (move) {
-    case LowerMove::kBounce: return "bounce";
-    case LowerMove::kSway: return "sway";
-    case LowerMove::kStepTouch: return "step_touch";
-    case LowerMove::kSquat: return "squat";
-    case LowerMove::kKick: return "kick";
-    case LowerMove::kLunge: return "lunge";
-    case LowerMove::kTurn: return "turn";
+    case LowerMove::kBounce:
+      return "bounce";
+    case LowerMove::kSway:
+      return "sway";
+    case LowerMove::kStepTouch:
+      return "step_touch";
+    case LowerMove::kSquat:
+      return "squat";
+    case LowerMove::kKick:
+      return "kick";
+    case LowerMove::kLunge:
+      return "lunge";
+    case LowerMove::kTurn:
+      return "turn";
   }
   return "?";
 }
 
 const char* UpperMoveName(UpperMove move) {
   switch (move) {
-    case UpperMove::kRelaxed: return "relaxed";
-    case UpperMove::kArmSwing: return "arm_swing";
-    case UpperMove::kArmRaise: return "arm_raise";
-    case UpperMove::kClap: return "clap";
-    case UpperMove::kPunch: return "punch";
-    case UpperMove::kTwist: return "twist";
-    case UpperMove::kRaiseTheRoof: return "raise_the_roof";
+    case UpperMove::kRelaxed:
+      return "relaxed";
+    case UpperMove::kArmSwing:
+      return "arm_swing";
+    case UpperMove::kArmRaise:
+      return "arm_raise";
+    case UpperMove::kClap:
+      return "clap";
+    case UpperMove::kPunch:
+      return "punch";
+    case UpperMove::kTwist:
+      return "twist";
+    case UpperMove::kRaiseTheRoof:
+      return "raise_the_roof";
   }
   return "?";
 }
@@ -99,7 +115,8 @@ SkeletonPose BasePosture(double elbow_carriage_rad, double lean_rad) {
   return p;
 }
 
-std::vector<MoveKey> LowerMoveKeys(LowerMove move, const MoveParams& params, double* heading_change) {
+std::vector<MoveKey> LowerMoveKeys(LowerMove move, const MoveParams& params,
+                                   double* heading_change) {
   *heading_change = 0;
   std::vector<MoveKey> keys(params.num_beats);
   for (int i = 0; i < params.num_beats; ++i) {
@@ -131,7 +148,8 @@ std::vector<MoveKey> LowerMoveKeys(LowerMove move, const MoveParams& params, dou
         } else {
           d.root_position.x += s * 0.10 * a;
         }
-        AddLimb(d, kLeftHip, -s, 0, 0, -4);  // the touching leg reaches in (left convention: inward)
+        AddLimb(d, kLeftHip, -s, 0, 0,
+                -4);  // the touching leg reaches in (left convention: inward)
         BendLeg(d, -s, 20 * a);
         AddLimb(d, kLeftAnkle, -s, 15 * a, 0, 0);  // toe touch
         BendLeg(d, s, 8 * a);
@@ -151,7 +169,8 @@ std::vector<MoveKey> LowerMoveKeys(LowerMove move, const MoveParams& params, dou
         AddMid(d, kSpine2, 8 * a * w, 0, 0);
         break;
       case LowerMove::kKick: {
-        // The weak beat after each strong one kicks, alternating legs; the others land with bent knees.
+        // The weak beat after each strong one kicks, alternating legs; the others land with bent
+        // knees.
         if (w > 0) {
           for (int side : {1, -1}) BendLeg(d, side, 18 * a * w);
         } else {

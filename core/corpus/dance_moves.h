@@ -28,7 +28,7 @@ struct MoveKey {
 };
 
 struct MoveParams {
-  int num_beats = 4;       // phrase length
+  int num_beats = 4;  // phrase length
   int beats_per_bar = 4;
   // Per beat of the phrase: movement size, ~0.3 (quiet) .. ~1.2 (full energy, accented downbeat).
   std::vector<double> amplitude;
@@ -40,7 +40,8 @@ struct MoveParams {
 
 // Keys for one phrase (num_beats entries). A turn also reports its total yaw (radians) through
 // `heading_change`, which the choreography carries into the following phrases.
-std::vector<MoveKey> LowerMoveKeys(LowerMove move, const MoveParams& params, double* heading_change);
+std::vector<MoveKey> LowerMoveKeys(LowerMove move, const MoveParams& params,
+                                   double* heading_change);
 std::vector<MoveKey> UpperMoveKeys(UpperMove move, const MoveParams& params);
 
 // The standing posture every delta is added to: soft knees, arms hanging, elbows bent by

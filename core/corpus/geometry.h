@@ -17,7 +17,9 @@ struct Vec3 {
     return *this;
   }
   double Dot(const Vec3& o) const { return x * o.x + y * o.y + z * o.z; }
-  Vec3 Cross(const Vec3& o) const { return {y * o.z - z * o.y, z * o.x - x * o.z, x * o.y - y * o.x}; }
+  Vec3 Cross(const Vec3& o) const {
+    return {y * o.z - z * o.y, z * o.x - x * o.z, x * o.y - y * o.x};
+  }
   double Norm() const { return std::sqrt(Dot(*this)); }
 };
 
@@ -53,9 +55,12 @@ inline Mat3 RotationZ(double a) {
   return {{c, -s, 0, s, c, 0, 0, 0, 1}};
 }
 
-// The project's joint-angle convention: R = Ry(e.y) * Rx(e.x) * Rz(e.z), angles in radians about the
-// parent's axes (y up, x to the body's left, z forward). For the root: yaw outermost, then pitch, roll.
-inline Mat3 EulerToMatrix(const Vec3& e) { return RotationY(e.y) * RotationX(e.x) * RotationZ(e.z); }
+// The project's joint-angle convention: R = Ry(e.y) * Rx(e.x) * Rz(e.z), angles in radians about
+// the parent's axes (y up, x to the body's left, z forward). For the root: yaw outermost, then
+// pitch, roll.
+inline Mat3 EulerToMatrix(const Vec3& e) {
+  return RotationY(e.y) * RotationX(e.x) * RotationZ(e.z);
+}
 
 inline double DegToRad(double degrees) { return degrees * (M_PI / 180.0); }
 

@@ -15,7 +15,9 @@ constexpr int kRedLevels = 6, kGreenLevels = 7, kBlueLevels = 6;  // 252 cube co
 constexpr Rgb kExtraGreys[4] = {{28, 28, 34}, {62, 62, 72}, {110, 110, 122}, {235, 235, 235}};
 
 int Level(uint8_t value, int levels) { return (value * (levels - 1) + 127) / 255; }
-uint8_t LevelValue(int level, int levels) { return static_cast<uint8_t>((level * 255 + (levels - 1) / 2) / (levels - 1)); }
+uint8_t LevelValue(int level, int levels) {
+  return static_cast<uint8_t>((level * 255 + (levels - 1) / 2) / (levels - 1));
+}
 
 int CubeIndex(int r, int g, int b) { return (r * kGreenLevels + g) * kBlueLevels + b; }
 
@@ -69,7 +71,9 @@ class LzwTable {
 
  private:
   static constexpr int kSize = 16384;  // > 2 x 4096 entries keeps probes short
-  static int Hash(int key) { return static_cast<int>((static_cast<uint32_t>(key) * 2654435761u) >> 18); }
+  static int Hash(int key) {
+    return static_cast<int>((static_cast<uint32_t>(key) * 2654435761u) >> 18);
+  }
   std::vector<int> keys_;
   std::vector<int16_t> codes_;
 };
@@ -87,7 +91,8 @@ const std::vector<Rgb>& GifPalette() {
     for (int r = 0; r < kRedLevels; ++r) {
       for (int g = 0; g < kGreenLevels; ++g) {
         for (int b = 0; b < kBlueLevels; ++b) {
-          p.push_back({LevelValue(r, kRedLevels), LevelValue(g, kGreenLevels), LevelValue(b, kBlueLevels)});
+          p.push_back(
+              {LevelValue(r, kRedLevels), LevelValue(g, kGreenLevels), LevelValue(b, kBlueLevels)});
         }
       }
     }
@@ -151,7 +156,8 @@ std::vector<uint8_t> LzwEncode(const std::vector<uint8_t>& indices) {
   return bits.Finish();
 }
 
-GifWriter::GifWriter(std::unique_ptr<std::FILE, FileCloser> file, std::string path, int width, int height)
+GifWriter::GifWriter(std::unique_ptr<std::FILE, FileCloser> file, std::string path, int width,
+                     int height)
     : file_(std::move(file)), path_(std::move(path)), width_(width), height_(height) {}
 
 absl::Status GifWriter::Write(const void* data, size_t size) {
@@ -162,9 +168,11 @@ absl::Status GifWriter::Write(const void* data, size_t size) {
   return absl::OkStatus();
 }
 
-absl::StatusOr<std::unique_ptr<GifWriter>> GifWriter::Create(const std::string& path, int width, int height) {
+absl::StatusOr<std::unique_ptr<GifWriter>> GifWriter::Create(const std::string& path, int width,
+                                                             int height) {
   if (width < 1 || height < 1 || width > 65535 || height > 65535) {
-    return absl::InvalidArgumentError(absl::StrCat("GIF size ", width, "x", height, " is outside 1..65535"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("GIF size ", width, "x", height, " is outside 1..65535"));
   }
   std::unique_ptr<std::FILE, FileCloser> file(std::fopen(path.c_str(), "wb"));
   if (!file) return absl::UnavailableError(absl::StrCat("cannot create ", path));
@@ -180,7 +188,8 @@ absl::StatusOr<std::unique_ptr<GifWriter>> GifWriter::Create(const std::string& 
     header.push_back(c.r), header.push_back(c.g), header.push_back(c.b);
   }
   // NETSCAPE2.0 application extension: loop forever.
-  const uint8_t loop[] = {0x21, 0xFF, 0x0B, 'N', 'E', 'T', 'S', 'C', 'A', 'P', 'E', '2', '.', '0', 0x03, 0x01, 0x00, 0x00, 0x00};
+  const uint8_t loop[] = {0x21, 0xFF, 0x0B, 'N', 'E',  'T',  'S',  'C',  'A', 'P',
+                          'E',  '2',  '.',  '0', 0x03, 0x01, 0x00, 0x00, 0x00};
   header.insert(header.end(), std::begin(loop), std::end(loop));
   RETURN_IF_ERROR(writer->Write(header.data(), header.size()));
   return writer;
@@ -188,12 +197,13 @@ absl::StatusOr<std::unique_ptr<GifWriter>> GifWriter::Create(const std::string& 
 
 absl::Status GifWriter::AddFrame(const RgbImage& frame, int delay_centiseconds) {
   if (frame.width != width_ || frame.height != height_) {
-    return absl::InvalidArgumentError(absl::StrCat("frame is ", frame.width, "x", frame.height, ", the GIF is ",
-                                                   width_, "x", height_));
+    return absl::InvalidArgumentError(absl::StrCat("frame is ", frame.width, "x", frame.height,
+                                                   ", the GIF is ", width_, "x", height_));
   }
   std::vector<uint8_t> indices(static_cast<size_t>(width_) * height_);
   for (size_t i = 0; i < indices.size(); ++i) {
-    indices[i] = NearestPaletteIndex(frame.pixels[3 * i], frame.pixels[3 * i + 1], frame.pixels[3 * i + 2]);
+    indices[i] =
+        NearestPaletteIndex(frame.pixels[3 * i], frame.pixels[3 * i + 1], frame.pixels[3 * i + 2]);
   }
   // Store only the bounding box of what changed; the rest stays from the previous frame
   // (disposal method 1, "do not dispose").
@@ -215,7 +225,8 @@ absl::Status GifWriter::AddFrame(const RgbImage& frame, int delay_centiseconds) 
   std::vector<uint8_t> patch;
   patch.reserve(static_cast<size_t>(w) * h);
   for (int y = top; y <= bottom; ++y) {
-    for (int x = left; x <= right; ++x) patch.push_back(indices[static_cast<size_t>(y) * width_ + x]);
+    for (int x = left; x <= right; ++x)
+      patch.push_back(indices[static_cast<size_t>(y) * width_ + x]);
   }
   std::vector<uint8_t> out;
   // Graphic control extension (section 23): disposal 1, no transparency.
@@ -247,7 +258,8 @@ absl::Status GifWriter::Finish() {
   const uint8_t trailer = 0x3B;
   RETURN_IF_ERROR(Write(&trailer, 1));
   std::FILE* file = file_.release();
-  if (std::fclose(file) != 0) return absl::DataLossError(absl::StrCat("closing ", path_, " failed"));
+  if (std::fclose(file) != 0)
+    return absl::DataLossError(absl::StrCat("closing ", path_, " failed"));
   return absl::OkStatus();
 }
 

@@ -28,7 +28,8 @@ struct FileCloser {
 
 class GifWriter {
  public:
-  static absl::StatusOr<std::unique_ptr<GifWriter>> Create(const std::string& path, int width, int height);
+  static absl::StatusOr<std::unique_ptr<GifWriter>> Create(const std::string& path, int width,
+                                                           int height);
 
   // delay_centiseconds: how long the frame shows (GIF's unit is 1/100 s).
   absl::Status AddFrame(const RgbImage& frame, int delay_centiseconds);

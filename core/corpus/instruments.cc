@@ -54,7 +54,8 @@ class StateVariableFilter {
   double k_ = 1, a1_ = 0, a2_ = 0, a3_ = 0, ic1_ = 0, ic2_ = 0;
 };
 
-// PolyBLEP residual that removes most of the aliasing of a naive saw/square step (t: phase in [0,1)).
+// PolyBLEP residual that removes most of the aliasing of a naive saw/square step (t: phase in
+// [0,1)).
 double PolyBlep(double t, double dt) {
   if (t < dt) {
     t /= dt;
@@ -71,9 +72,12 @@ double Noise(Random& rng) { return rng.Uniform(-1.0, 1.0); }
 
 // Samples over which a voice with an exponential decay of time constant tau stays above -52 dB
 // (six time constants); below that it is masked by the rest of the mix.
-int64_t RingSamples(double tau_s, int sample_rate) { return static_cast<int64_t>(tau_s * 6.0 * sample_rate) + 1; }
+int64_t RingSamples(double tau_s, int sample_rate) {
+  return static_cast<int64_t>(tau_s * 6.0 * sample_rate) + 1;
+}
 
-// exp(-n / (tau * rate)) for n = 0, 1, ... by repeated multiplication (one exp per voice, not per sample).
+// exp(-n / (tau * rate)) for n = 0, 1, ... by repeated multiplication (one exp per voice, not per
+// sample).
 class Decay {
  public:
   Decay(double tau_s, int sample_rate) : factor_(std::exp(-1.0 / (tau_s * sample_rate))) {}
@@ -94,13 +98,20 @@ double MidiToHz(double midi_note) { return 440.0 * std::pow(2.0, (midi_note - 69
 
 const char* WaveformName(Waveform waveform) {
   switch (waveform) {
-    case Waveform::kSaw: return "saw";
-    case Waveform::kSquare: return "square";
-    case Waveform::kTriangle: return "triangle";
-    case Waveform::kSine: return "sine";
-    case Waveform::kPluck: return "pluck";
-    case Waveform::kFmKeys: return "fm_keys";
-    case Waveform::kOrgan: return "organ";
+    case Waveform::kSaw:
+      return "saw";
+    case Waveform::kSquare:
+      return "square";
+    case Waveform::kTriangle:
+      return "triangle";
+    case Waveform::kSine:
+      return "sine";
+    case Waveform::kPluck:
+      return "pluck";
+    case Waveform::kFmKeys:
+      return "fm_keys";
+    case Waveform::kOrgan:
+      return "organ";
   }
   return "?";
 }
@@ -157,18 +168,20 @@ void RenderSnare(const DrumKit& kit, double start_s, double velocity, double pan
     double envelope = noise_decay.Next();
     double tone = 0;
     if (kit.clap) {
-      const double since_burst = t < 3 * burst_gap_s ? std::fmod(t, burst_gap_s) : t - 2 * burst_gap_s;
+      const double since_burst =
+          t < 3 * burst_gap_s ? std::fmod(t, burst_gap_s) : t - 2 * burst_gap_s;
       envelope = std::exp(-since_burst / (t < 3 * burst_gap_s ? 0.004 : kit.snare_decay_s));
     } else if (t < 0.3) {  // the drum's tone is 52 dB down after 0.3 s
       tone = 0.5 * std::sin(kTwoPi * kit.snare_tone_hz * t) * tone_decay.Next();
     }
     const double noise = band.BandPass(Noise(rng)) * 1.6;
-    bus.AddPanned(start + i, static_cast<float>(velocity * 0.6 * (tone + noise * envelope)), lg, rg);
+    bus.AddPanned(start + i, static_cast<float>(velocity * 0.6 * (tone + noise * envelope)), lg,
+                  rg);
   }
 }
 
-void RenderHat(const DrumKit& kit, double start_s, double velocity, bool open, double pan, StereoBuffer& bus,
-               Random& rng) {
+void RenderHat(const DrumKit& kit, double start_s, double velocity, bool open, double pan,
+               StereoBuffer& bus, Random& rng) {
   const int sr = bus.sample_rate;
   const int64_t start = bus.FrameAt(start_s);
   float lg, rg;
@@ -184,7 +197,8 @@ void RenderHat(const DrumKit& kit, double start_s, double velocity, bool open, d
   }
 }
 
-void RenderCrash(const DrumKit& kit, double start_s, double velocity, double pan, StereoBuffer& bus, Random& rng) {
+void RenderCrash(const DrumKit& kit, double start_s, double velocity, double pan, StereoBuffer& bus,
+                 Random& rng) {
   const int sr = bus.sample_rate;
   const int64_t start = bus.FrameAt(start_s);
   float lg, rg;
@@ -200,7 +214,8 @@ void RenderCrash(const DrumKit& kit, double start_s, double velocity, double pan
   }
 }
 
-void RenderTom(const DrumKit& kit, int tom_index, double start_s, double velocity, double pan, StereoBuffer& bus) {
+void RenderTom(const DrumKit& kit, int tom_index, double start_s, double velocity, double pan,
+               StereoBuffer& bus) {
   const int sr = bus.sample_rate;
   const int64_t start = bus.FrameAt(start_s);
   float lg, rg;
@@ -226,7 +241,8 @@ void RenderNote(const Patch& patch, const NoteEvent& note, StereoBuffer& bus, Ra
   const int64_t release = static_cast<int64_t>(patch.release_s * sr) + 1;
   // Plucks and FM keys decay on their own: they ring for their decay, whatever the gate.
   const bool percussive = patch.waveform == Waveform::kPluck || patch.waveform == Waveform::kFmKeys;
-  const int64_t length = percussive ? std::max(gate, RingSamples(patch.decay_s, sr)) : gate + release;
+  const int64_t length =
+      percussive ? std::max(gate, RingSamples(patch.decay_s, sr)) : gate + release;
   float lg, rg;
   StereoBuffer::PanGains(note.pan, &lg, &rg);
 
@@ -235,7 +251,8 @@ void RenderNote(const Patch& patch, const NoteEvent& note, StereoBuffer& bus, Ra
   double ratios[3];
   for (int u = 0; u < unison; ++u) {
     phases[u] = rng.Uniform01();
-    const double spread = unison == 1 ? 0.0 : (static_cast<double>(u) / (unison - 1) - 0.5) * patch.detune_cents;
+    const double spread =
+        unison == 1 ? 0.0 : (static_cast<double>(u) / (unison - 1) - 0.5) * patch.detune_cents;
     ratios[u] = std::pow(2.0, spread / 1200.0);
   }
   double fm_phase = 0;
@@ -252,10 +269,11 @@ void RenderNote(const Patch& patch, const NoteEvent& note, StereoBuffer& bus, Ra
 
   StateVariableFilter filter;
   const double cutoff_base = patch.cutoff_hz * std::pow(2.0, 3.0 * (note.brightness - 0.5));
-  constexpr int kControlInterval = 32;  // filter coefficients and vibrato are updated every 32 samples
+  constexpr int kControlInterval =
+      32;  // filter coefficients and vibrato are updated every 32 samples
   const double attack = std::max(1.0, patch.attack_s * sr);
-  Decay body(std::max(1e-3, patch.decay_s), sr);        // after the attack
-  Decay damping(0.3 * patch.release_s + 1e-3, sr);      // percussive voices after the gate
+  Decay body(std::max(1e-3, patch.decay_s), sr);    // after the attack
+  Decay damping(0.3 * patch.release_s + 1e-3, sr);  // percussive voices after the gate
   Decay filter_envelope(std::max(0.01, patch.decay_s), sr);
   Decay fm_envelope(std::max(1e-3, 0.5 * patch.decay_s), sr);
   double level_at_release = 0;
@@ -279,9 +297,11 @@ void RenderNote(const Patch& patch, const NoteEvent& note, StereoBuffer& bus, Ra
     const double filter_open = filter_envelope.Next();
     const double fm_index = patch.fm_index * fm_envelope.Next();
     if (i % kControlInterval == 0) {
-      filter.SetCutoff(cutoff_base * std::pow(2.0, patch.cutoff_envelope_octaves * filter_open), patch.resonance_q, sr);
+      filter.SetCutoff(cutoff_base * std::pow(2.0, patch.cutoff_envelope_octaves * filter_open),
+                       patch.resonance_q, sr);
       if (patch.vibrato_cents != 0) {
-        vibrato = std::pow(2.0, patch.vibrato_cents / 1200.0 * std::sin(kTwoPi * patch.vibrato_hz * t));
+        vibrato =
+            std::pow(2.0, patch.vibrato_cents / 1200.0 * std::sin(kTwoPi * patch.vibrato_hz * t));
       }
     }
     double raw = 0;
@@ -311,21 +331,28 @@ void RenderNote(const Patch& patch, const NoteEvent& note, StereoBuffer& bus, Ra
           p -= std::floor(p);
           double v = 0;
           switch (patch.waveform) {
-            case Waveform::kSaw: v = 2.0 * p - 1.0 - PolyBlep(p, dt); break;
+            case Waveform::kSaw:
+              v = 2.0 * p - 1.0 - PolyBlep(p, dt);
+              break;
             case Waveform::kSquare: {
               v = (p < 0.5 ? 1.0 : -1.0) + PolyBlep(p, dt) - PolyBlep(std::fmod(p + 0.5, 1.0), dt);
               break;
             }
-            case Waveform::kTriangle: v = 1.0 - 4.0 * std::abs(p - 0.5); break;
-            case Waveform::kSine: v = std::sin(kTwoPi * p); break;
+            case Waveform::kTriangle:
+              v = 1.0 - 4.0 * std::abs(p - 0.5);
+              break;
+            case Waveform::kSine:
+              v = std::sin(kTwoPi * p);
+              break;
             case Waveform::kOrgan: {
               // Drawbar-like partials 1, 2, 3, 4 (the octave and twelfth carry the chroma).
-              v = std::sin(kTwoPi * p) + 0.5 * std::sin(2 * kTwoPi * p) + 0.3 * std::sin(3 * kTwoPi * p) +
-                  0.2 * std::sin(4 * kTwoPi * p);
+              v = std::sin(kTwoPi * p) + 0.5 * std::sin(2 * kTwoPi * p) +
+                  0.3 * std::sin(3 * kTwoPi * p) + 0.2 * std::sin(4 * kTwoPi * p);
               v *= 0.5;
               break;
             }
-            default: break;
+            default:
+              break;
           }
           raw += v;
         }
@@ -334,7 +361,8 @@ void RenderNote(const Patch& patch, const NoteEvent& note, StereoBuffer& bus, Ra
       }
     }
     const double filtered = filter.LowPass(raw);
-    bus.AddPanned(start + i, static_cast<float>(patch.gain * note.velocity * amp * filtered), lg, rg);
+    bus.AddPanned(start + i, static_cast<float>(patch.gain * note.velocity * amp * filtered), lg,
+                  rg);
   }
 }
 

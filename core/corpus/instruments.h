@@ -1,5 +1,6 @@
 // The synthesiser's voices: a drum kit (kick, snare/clap, hats, crash, toms) and a subtractive /
-// plucked / FM tone voice for bass, chords and melody. Each call renders one hit or note into a bus.
+// plucked / FM tone voice for bass, chords and melody. Each call renders one hit or note into a
+// bus.
 #pragma once
 
 #include "core/corpus/random.h"
@@ -9,10 +10,10 @@ namespace bailando::corpus {
 
 // Per-clip drum sound; drawn once so a clip keeps one kit.
 struct DrumKit {
-  double kick_start_hz = 150;   // pitch sweep start ..
-  double kick_end_hz = 50;      // .. and end
-  double kick_sweep_s = 0.04;   // time constant of the sweep, seconds
-  double kick_decay_s = 0.3;    // amplitude time constant, seconds
+  double kick_start_hz = 150;  // pitch sweep start ..
+  double kick_end_hz = 50;     // .. and end
+  double kick_sweep_s = 0.04;  // time constant of the sweep, seconds
+  double kick_decay_s = 0.3;   // amplitude time constant, seconds
   double snare_tone_hz = 190;
   double snare_decay_s = 0.15;
   double snare_noise_hz = 3000;  // centre of the snare's noise band
@@ -26,11 +27,14 @@ struct DrumKit {
 DrumKit DrawDrumKit(Random& rng, int tonic_pitch_class);
 
 void RenderKick(const DrumKit& kit, double start_s, double velocity, StereoBuffer& bus);
-void RenderSnare(const DrumKit& kit, double start_s, double velocity, double pan, StereoBuffer& bus, Random& rng);
-void RenderHat(const DrumKit& kit, double start_s, double velocity, bool open, double pan, StereoBuffer& bus,
-               Random& rng);
-void RenderCrash(const DrumKit& kit, double start_s, double velocity, double pan, StereoBuffer& bus, Random& rng);
-void RenderTom(const DrumKit& kit, int tom_index, double start_s, double velocity, double pan, StereoBuffer& bus);
+void RenderSnare(const DrumKit& kit, double start_s, double velocity, double pan, StereoBuffer& bus,
+                 Random& rng);
+void RenderHat(const DrumKit& kit, double start_s, double velocity, bool open, double pan,
+               StereoBuffer& bus, Random& rng);
+void RenderCrash(const DrumKit& kit, double start_s, double velocity, double pan, StereoBuffer& bus,
+                 Random& rng);
+void RenderTom(const DrumKit& kit, int tom_index, double start_s, double velocity, double pan,
+               StereoBuffer& bus);
 
 enum class Waveform { kSaw, kSquare, kTriangle, kSine, kPluck, kFmKeys, kOrgan };
 const char* WaveformName(Waveform waveform);
@@ -38,10 +42,10 @@ const char* WaveformName(Waveform waveform);
 // A tone voice: oscillator(s) -> resonant low-pass with an envelope -> ADSR amplifier.
 struct Patch {
   Waveform waveform = Waveform::kSaw;
-  int unison = 1;             // detuned oscillators per note (1..3)
-  double detune_cents = 0;    // spread between unison oscillators
+  int unison = 1;           // detuned oscillators per note (1..3)
+  double detune_cents = 0;  // spread between unison oscillators
   double attack_s = 0.005, decay_s = 0.2, sustain_level = 0.7, release_s = 0.1;
-  double cutoff_hz = 2000;    // low-pass corner at brightness 0.5, before the envelope
+  double cutoff_hz = 2000;               // low-pass corner at brightness 0.5, before the envelope
   double cutoff_envelope_octaves = 1.0;  // how far the filter opens at the note's start
   double resonance_q = 0.8;
   double vibrato_cents = 0, vibrato_hz = 5;

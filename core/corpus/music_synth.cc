@@ -17,9 +17,7 @@ const std::vector<std::string>& KickPatterns(int beats_per_bar) {
   static const std::vector<std::string> four = {
       "x...x...x...x...",  // four on the floor
       "x.......x.x.....",  // rock
-      "x..x....x.x.....",
-      "x.....x...x.....",
-      "x...x...x...x.x.",
+      "x..x....x.x.....", "x.....x...x.....", "x...x...x...x.x.",
   };
   static const std::vector<std::string> three = {
       "x...........",  // waltz: kick on one
@@ -30,13 +28,16 @@ const std::vector<std::string>& KickPatterns(int beats_per_bar) {
 }
 
 enum class Tier { kLow, kMid, kHigh };
-Tier TierOf(double energy) { return energy < 0.4 ? Tier::kLow : (energy < 0.75 ? Tier::kMid : Tier::kHigh); }
+Tier TierOf(double energy) {
+  return energy < 0.4 ? Tier::kLow : (energy < 0.75 ? Tier::kMid : Tier::kHigh);
+}
 
 std::vector<int> ScalePitchClasses(const SongPlan& plan) {
   static const int kMajor[7] = {0, 2, 4, 5, 7, 9, 11};
   static const int kMinor[7] = {0, 2, 3, 5, 7, 8, 10};
   std::vector<int> pcs;
-  for (int i = 0; i < 7; ++i) pcs.push_back((plan.key_root + (plan.minor ? kMinor[i] : kMajor[i])) % 12);
+  for (int i = 0; i < 7; ++i)
+    pcs.push_back((plan.key_root + (plan.minor ? kMinor[i] : kMajor[i])) % 12);
   return pcs;
 }
 
@@ -49,7 +50,8 @@ int NearestNote(int pc, double near) {
   return best;
 }
 
-// Close voicing of the chord inside [low, low + 12), then shifted to stay near the previous voicing.
+// Close voicing of the chord inside [low, low + 12), then shifted to stay near the previous
+// voicing.
 std::vector<int> VoiceChord(const Chord& chord, const std::vector<int>& previous) {
   double centre = 61;
   if (!previous.empty()) {
@@ -58,7 +60,8 @@ std::vector<int> VoiceChord(const Chord& chord, const std::vector<int>& previous
     centre /= previous.size();
   }
   std::vector<int> notes;
-  for (int pc : chord.PitchClasses()) notes.push_back(NearestNote(pc, std::clamp(centre, 55.0, 67.0)));
+  for (int pc : chord.PitchClasses())
+    notes.push_back(NearestNote(pc, std::clamp(centre, 55.0, 67.0)));
   std::sort(notes.begin(), notes.end());
   return notes;
 }
@@ -175,8 +178,14 @@ std::vector<MotifNote> DrawMotif(Random& rng, int beats_per_bar, double density)
 // Everything the arranger needs while walking through the bars.
 class Arranger {
  public:
-  Arranger(const SongPlan& plan, const MusicStyle& style, StereoBuffer& bus, StereoBuffer& lead_bus, Random& rng)
-      : plan_(plan), style_(style), bus_(bus), lead_bus_(lead_bus), rng_(rng), scale_(ScalePitchClasses(plan)) {
+  Arranger(const SongPlan& plan, const MusicStyle& style, StereoBuffer& bus, StereoBuffer& lead_bus,
+           Random& rng)
+      : plan_(plan),
+        style_(style),
+        bus_(bus),
+        lead_bus_(lead_bus),
+        rng_(rng),
+        scale_(ScalePitchClasses(plan)) {
     verse_motif_ = DrawMotif(rng_, plan.beats_per_bar, 0.45);
     chorus_motif_ = DrawMotif(rng_, plan.beats_per_bar, 0.7);
   }
@@ -204,20 +213,26 @@ class Arranger {
   double EnergyAt(int bar, int step) const {
     return plan_.EnergyAtBeat(bar * plan_.beats_per_bar + step / kStepsPerBeat);
   }
-  double Humanise(double velocity) { return std::clamp(velocity * rng_.Uniform(0.9, 1.05), 0.0, 1.0); }
-  bool LastBarOfSection(int bar, const Section& s) const { return bar == s.first_bar + s.num_bars - 1; }
+  double Humanise(double velocity) {
+    return std::clamp(velocity * rng_.Uniform(0.9, 1.05), 0.0, 1.0);
+  }
+  bool LastBarOfSection(int bar, const Section& s) const {
+    return bar == s.first_bar + s.num_bars - 1;
+  }
 
   void Drums(int bar, const Section& section, int section_index) {
     const int steps = plan_.beats_per_bar * kStepsPerBeat;
     const bool chorus_like = section.kind == SectionKind::kChorus;
-    const std::string& kick =
-        KickPatterns(plan_.beats_per_bar)[chorus_like ? style_.chorus_kick_pattern : style_.verse_kick_pattern];
+    const std::string& kick = KickPatterns(
+        plan_.beats_per_bar)[chorus_like ? style_.chorus_kick_pattern : style_.verse_kick_pattern];
     const bool next_is_louder = section_index + 1 < static_cast<int>(plan_.sections.size()) &&
                                 plan_.sections[section_index + 1].energy > section.energy + 0.15;
-    const bool fill = LastBarOfSection(bar, section) && next_is_louder && section.kind != SectionKind::kIntro;
+    const bool fill =
+        LastBarOfSection(bar, section) && next_is_louder && section.kind != SectionKind::kIntro;
     // A fill takes the last beat of the bar (the last two beats in a build).
     const int fill_start = steps - kStepsPerBeat * (section.kind == SectionKind::kBuild ? 2 : 1);
-    if (bar == section.first_bar && (chorus_like || (section.kind == SectionKind::kVerse && section_index > 1))) {
+    if (bar == section.first_bar &&
+        (chorus_like || (section.kind == SectionKind::kVerse && section_index > 1))) {
       RenderCrash(style_.kit, StepTime(bar, 0), Humanise(0.8), 0.3, bus_, rng_);
     }
     for (int step = 0; step < steps; ++step) {
@@ -228,9 +243,11 @@ class Arranger {
       const int beat_in_bar = step / kStepsPerBeat;
       if (fill && step >= fill_start) {
         // 16th snare and toms, rising in level towards the next section.
-        const double rise = 0.5 + 0.5 * (step - fill_start) / static_cast<double>(steps - fill_start);
+        const double rise =
+            0.5 + 0.5 * (step - fill_start) / static_cast<double>(steps - fill_start);
         if (step % 2 == 0 && rng_.Bernoulli(0.5)) {
-          RenderTom(style_.kit, rng_.UniformInt(0, 2), t, Humanise(rise), rng_.Uniform(-0.4, 0.4), bus_);
+          RenderTom(style_.kit, rng_.UniformInt(0, 2), t, Humanise(rise), rng_.Uniform(-0.4, 0.4),
+                    bus_);
         } else {
           RenderSnare(style_.kit, t, Humanise(0.7 * rise), 0.1, bus_, rng_);
         }
@@ -239,16 +256,20 @@ class Arranger {
       }
       if (section.kind == SectionKind::kBuild) {
         // Quarter kicks and a snare roll doubling its rate halfway through.
-        const int beat = bar * plan_.beats_per_bar + beat_in_bar - section.first_bar * plan_.beats_per_bar;
+        const int beat =
+            bar * plan_.beats_per_bar + beat_in_bar - section.first_bar * plan_.beats_per_bar;
         const int beats = section.num_bars * plan_.beats_per_bar;
         const int every = beat < beats / 2 ? 2 : 1;
         if (on_beat) RenderKick(style_.kit, t, Humanise(0.85), bus_);
-        if (step % every == 0) RenderSnare(style_.kit, t, Humanise(0.3 + 0.4 * energy), 0.1, bus_, rng_);
+        if (step % every == 0)
+          RenderSnare(style_.kit, t, Humanise(0.3 + 0.4 * energy), 0.1, bus_, rng_);
         continue;
       }
-      // Kick: the pattern from the mid tier up; only the downbeat in quiet sections (none in a break).
+      // Kick: the pattern from the mid tier up; only the downbeat in quiet sections (none in a
+      // break).
       if (tier == Tier::kLow) {
-        if (step == 0 && section.kind != SectionKind::kBreak) RenderKick(style_.kit, t, Humanise(0.7), bus_);
+        if (step == 0 && section.kind != SectionKind::kBreak)
+          RenderKick(style_.kit, t, Humanise(0.7), bus_);
       } else if (kick[step] == 'x') {
         RenderKick(style_.kit, t, Humanise(on_beat ? 0.95 : 0.8), bus_);
       }
@@ -256,12 +277,15 @@ class Arranger {
       if (tier != Tier::kLow && on_beat && beat_in_bar > 0) {
         const bool backbeat = plan_.beats_per_bar == 3 || beat_in_bar % 2 == 1;
         if (backbeat) {
-          RenderSnare(style_.kit, t, Humanise(plan_.beats_per_bar == 3 ? 0.55 : 0.8), 0.1, bus_, rng_);
+          RenderSnare(style_.kit, t, Humanise(plan_.beats_per_bar == 3 ? 0.55 : 0.8), 0.1, bus_,
+                      rng_);
         }
       }
-      // Hats: quarters when quiet, 8ths in the middle, 16ths (with open hats on the off-beats) when loud.
+      // Hats: quarters when quiet, 8ths in the middle, 16ths (with open hats on the off-beats) when
+      // loud.
       const int hat_every = tier == Tier::kLow ? 4 : (tier == Tier::kMid ? 2 : 1);
-      if (step % hat_every == 0 && !(tier == Tier::kLow && section.kind == SectionKind::kIntro && bar % 2 == 0)) {
+      if (step % hat_every == 0 &&
+          !(tier == Tier::kLow && section.kind == SectionKind::kIntro && bar % 2 == 0)) {
         const bool open = tier == Tier::kHigh && step % kStepsPerBeat == 2;
         const double accent = on_beat ? 1.0 : (step % 2 == 0 ? 0.75 : 0.5);
         RenderHat(style_.kit, t, Humanise((0.35 + 0.5 * energy) * accent), open, -0.3, bus_, rng_);
@@ -313,7 +337,8 @@ class Arranger {
     if (!style_.chord_stabs || TierOf(energy) == Tier::kLow) {
       hits.push_back({0, steps});
     } else if (TierOf(energy) == Tier::kMid) {
-      for (int beat = 0; beat < plan_.beats_per_bar; ++beat) hits.push_back({beat * kStepsPerBeat, 2});
+      for (int beat = 0; beat < plan_.beats_per_bar; ++beat)
+        hits.push_back({beat * kStepsPerBeat, 2});
     } else {
       for (int step = 0; step < steps; step += 2) {
         if (step % kStepsPerBeat != 0 || rng_.Bernoulli(0.5)) hits.push_back({step, 1});
@@ -392,12 +417,14 @@ void MixLeadWithEcho(const StereoBuffer& lead, double beat_seconds, StereoBuffer
 std::string MusicStyle::Describe() const {
   return absl::StrCat("kit=", kit.clap ? "clap" : "snare", " bass=", WaveformName(bass.waveform),
                       " chords=", chord_stabs ? "stabs:" : "pad:", WaveformName(chords.waveform),
-                      " lead=", WaveformName(lead.waveform), " swing=", std::round(swing * 100) / 100);
+                      " lead=", WaveformName(lead.waveform),
+                      " swing=", std::round(swing * 100) / 100);
 }
 
 absl::StatusOr<RenderedMusic> RenderMusic(const SongPlan& plan, int sample_rate) {
   if (sample_rate < 8000 || sample_rate > 192000) {
-    return absl::InvalidArgumentError(absl::StrCat("sample rate ", sample_rate, " Hz is outside 8000..192000"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("sample rate ", sample_rate, " Hz is outside 8000..192000"));
   }
   if (plan.sections.empty() || plan.chord_per_bar.empty()) {
     return absl::InvalidArgumentError("song plan has no bars");

@@ -1,6 +1,6 @@
-// Renders a SongPlan to stereo audio: drum patterns with fills and crashes, a bass line on the chord
-// roots, chords (pad or stabs) with voice leading, and a melody on chord and scale tones; every part
-// follows the sections' energy (density, loudness, filter brightness).
+// Renders a SongPlan to stereo audio: drum patterns with fills and crashes, a bass line on the
+// chord roots, chords (pad or stabs) with voice leading, and a melody on chord and scale tones;
+// every part follows the sections' energy (density, loudness, filter brightness).
 #pragma once
 
 #include <string>
@@ -26,7 +26,8 @@ struct MusicStyle {
 
 struct RenderedMusic {
   int sample_rate = 44100;
-  // (frames, 2) interleaved L/R float32, peak-normalised to -1 dBFS; frames = round(duration * rate).
+  // (frames, 2) interleaved L/R float32, peak-normalised to -1 dBFS; frames = round(duration *
+  // rate).
   std::vector<float> interleaved;
   MusicStyle style;
   int64_t frames() const { return static_cast<int64_t>(interleaved.size() / 2); }

@@ -17,22 +17,24 @@ int SourceFrame(int output_frame, const PreviewFileOptions& options) {
   return static_cast<int>(std::lround(output_frame * options.joints_fps / options.fps));
 }
 int OutputFrames(int num_frames, const PreviewFileOptions& options) {
-  return static_cast<int>(std::floor((num_frames - 1) / options.joints_fps * options.fps + 1e-9)) + 1;
+  return static_cast<int>(std::floor((num_frames - 1) / options.joints_fps * options.fps + 1e-9)) +
+         1;
 }
 
-absl::Status WriteGif(const PreviewRenderer& renderer, const std::string& path, const PreviewFileOptions& options,
-                      int frames) {
+absl::Status WriteGif(const PreviewRenderer& renderer, const std::string& path,
+                      const PreviewFileOptions& options, int frames) {
   ASSIGN_OR_RETURN(auto gif, GifWriter::Create(path, options.view.width, options.view.height));
   for (int i = 0; i < frames; ++i) {
     // GIF delays are whole centiseconds; rounding the running time keeps the average rate exact.
-    const int delay = static_cast<int>(std::lround(100.0 * (i + 1) / options.fps) - std::lround(100.0 * i / options.fps));
+    const int delay = static_cast<int>(std::lround(100.0 * (i + 1) / options.fps) -
+                                       std::lround(100.0 * i / options.fps));
     RETURN_IF_ERROR(gif->AddFrame(renderer.Render(SourceFrame(i, options)), delay));
   }
   return gif->Finish();
 }
 
-absl::Status WriteMp4(const PreviewRenderer& renderer, const std::string& path, const PreviewFileOptions& options,
-                      int frames) {
+absl::Status WriteMp4(const PreviewRenderer& renderer, const std::string& path,
+                      const PreviewFileOptions& options, int frames) {
   VideoOptions video;
   video.width = options.view.width;
   video.height = options.view.height;
@@ -40,22 +42,27 @@ absl::Status WriteMp4(const PreviewRenderer& renderer, const std::string& path, 
   video.audio_path = options.audio_path;
   video.ffmpeg = options.ffmpeg;
   ASSIGN_OR_RETURN(auto writer, VideoWriter::Start(path, video));
-  for (int i = 0; i < frames; ++i) RETURN_IF_ERROR(writer->AddFrame(renderer.Render(SourceFrame(i, options))));
+  for (int i = 0; i < frames; ++i)
+    RETURN_IF_ERROR(writer->AddFrame(renderer.Render(SourceFrame(i, options))));
   return writer->Finish();
 }
 
 }  // namespace
 
 absl::StatusOr<PreviewResult> WritePreview(absl::Span<const float> joints, int num_frames,
-                                           const std::string& out_path, const PreviewFileOptions& options) {
+                                           const std::string& out_path,
+                                           const PreviewFileOptions& options) {
   if (!(options.fps > 0 && options.fps <= 120) || !(options.joints_fps > 0)) {
-    return absl::InvalidArgumentError(absl::StrCat("preview fps ", options.fps, " must be within (0, 120]"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("preview fps ", options.fps, " must be within (0, 120]"));
   }
   const bool want_mp4 = absl::EndsWithIgnoreCase(out_path, ".mp4");
   if (!want_mp4 && !absl::EndsWithIgnoreCase(out_path, ".gif")) {
-    return absl::InvalidArgumentError(absl::StrCat("preview path ", out_path, " must end in .mp4 or .gif"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("preview path ", out_path, " must end in .mp4 or .gif"));
   }
-  ASSIGN_OR_RETURN(PreviewRenderer renderer, PreviewRenderer::Create(joints, num_frames, options.view));
+  ASSIGN_OR_RETURN(PreviewRenderer renderer,
+                   PreviewRenderer::Create(joints, num_frames, options.view));
   PreviewResult result;
   result.frames = OutputFrames(num_frames, options);
   result.path = out_path;

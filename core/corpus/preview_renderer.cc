@@ -27,9 +27,11 @@ struct Capsule {
 // Blends an anti-aliased capsule (a thick segment with round ends) into the image.
 void DrawCapsule(RgbImage& image, const Capsule& c) {
   const int x_lo = std::max(0, static_cast<int>(std::floor(std::min(c.x0, c.x1) - c.radius - 1)));
-  const int x_hi = std::min(image.width - 1, static_cast<int>(std::ceil(std::max(c.x0, c.x1) + c.radius + 1)));
+  const int x_hi =
+      std::min(image.width - 1, static_cast<int>(std::ceil(std::max(c.x0, c.x1) + c.radius + 1)));
   const int y_lo = std::max(0, static_cast<int>(std::floor(std::min(c.y0, c.y1) - c.radius - 1)));
-  const int y_hi = std::min(image.height - 1, static_cast<int>(std::ceil(std::max(c.y0, c.y1) + c.radius + 1)));
+  const int y_hi =
+      std::min(image.height - 1, static_cast<int>(std::ceil(std::max(c.y0, c.y1) + c.radius + 1)));
   const double dx = c.x1 - c.x0, dy = c.y1 - c.y0;
   const double length_sq = dx * dx + dy * dy;
   for (int y = y_lo; y <= y_hi; ++y) {
@@ -55,17 +57,20 @@ Rgb SideColour(int joint) {
 }  // namespace
 
 absl::Status ValidatePreviewOptions(const PreviewOptions& o) {
-  if (o.width < 16 || o.height < 16 || o.width > 4096 || o.height > 4096 || o.width % 2 || o.height % 2) {
-    return absl::InvalidArgumentError(absl::StrCat("preview size ", o.width, "x", o.height,
-                                                   " must be even and within 16..4096"));
+  if (o.width < 16 || o.height < 16 || o.width > 4096 || o.height > 4096 || o.width % 2 ||
+      o.height % 2) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("preview size ", o.width, "x", o.height, " must be even and within 16..4096"));
   }
   if (!(o.view_height_metres > 0.1) || std::abs(o.view_pitch_degrees) > 80) {
-    return absl::InvalidArgumentError("preview view height must exceed 0.1 m and the pitch lie within +-80 degrees");
+    return absl::InvalidArgumentError(
+        "preview view height must exceed 0.1 m and the pitch lie within +-80 degrees");
   }
   return absl::OkStatus();
 }
 
-PreviewRenderer::PreviewRenderer(std::vector<float> joints, int num_frames, const PreviewOptions& options)
+PreviewRenderer::PreviewRenderer(std::vector<float> joints, int num_frames,
+                                 const PreviewOptions& options)
     : joints_(std::move(joints)), num_frames_(num_frames), options_(options) {
   // Centre on the root's mean floor position over the clip.
   double sx = 0, sz = 0;
@@ -78,12 +83,13 @@ PreviewRenderer::PreviewRenderer(std::vector<float> joints, int num_frames, cons
   pixels_per_metre_ = options_.height / options_.view_height_metres;
 }
 
-absl::StatusOr<PreviewRenderer> PreviewRenderer::Create(absl::Span<const float> joints, int num_frames,
+absl::StatusOr<PreviewRenderer> PreviewRenderer::Create(absl::Span<const float> joints,
+                                                        int num_frames,
                                                         const PreviewOptions& options) {
   if (absl::Status s = ValidatePreviewOptions(options); !s.ok()) return s;
   if (num_frames < 1 || joints.size() != static_cast<size_t>(num_frames) * kNumJoints * 3) {
-    return absl::InvalidArgumentError(absl::StrCat("joints hold ", joints.size(), " values, expected ", num_frames,
-                                                   " x 24 x 3"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("joints hold ", joints.size(), " values, expected ", num_frames, " x 24 x 3"));
   }
   for (float v : joints) {
     if (!std::isfinite(v)) return absl::InvalidArgumentError("joints contain NaN or infinity");
@@ -91,8 +97,10 @@ absl::StatusOr<PreviewRenderer> PreviewRenderer::Create(absl::Span<const float> 
   return PreviewRenderer(std::vector<float>(joints.begin(), joints.end()), num_frames, options);
 }
 
-void PreviewRenderer::Project(double x, double y, double z, double* px, double* py, double* depth) const {
-  const double yaw = DegToRad(options_.view_yaw_degrees), pitch = DegToRad(options_.view_pitch_degrees);
+void PreviewRenderer::Project(double x, double y, double z, double* px, double* py,
+                              double* depth) const {
+  const double yaw = DegToRad(options_.view_yaw_degrees),
+               pitch = DegToRad(options_.view_pitch_degrees);
   // Camera in front of the dancer (on +z), turned by yaw about y, then raised by pitch.
   const double cx = x - centre_x_, cz = z - centre_z_;
   const double rx = std::cos(yaw) * cx - std::sin(yaw) * cz;
@@ -129,14 +137,21 @@ RgbImage PreviewRenderer::Render(int frame) const {
   // Shadow: a flat dark disc under the pelvis.
   double sx, sy, sd;
   Project(j[0], 0, j[2], &sx, &sy, &sd);
-  DrawCapsule(image, {sx - 0.18 * pixels_per_metre_, sy, sx + 0.18 * pixels_per_metre_, sy, 3 * line, 0, {18, 18, 22}});
+  DrawCapsule(image, {sx - 0.18 * pixels_per_metre_,
+                      sy,
+                      sx + 0.18 * pixels_per_metre_,
+                      sy,
+                      3 * line,
+                      0,
+                      {18, 18, 22}});
 
   std::vector<Capsule> parts;
   double px[kNumJoints], py[kNumJoints], depth[kNumJoints];
-  for (int k = 0; k < kNumJoints; ++k) Project(j[3 * k], j[3 * k + 1], j[3 * k + 2], &px[k], &py[k], &depth[k]);
+  for (int k = 0; k < kNumJoints; ++k)
+    Project(j[3 * k], j[3 * k + 1], j[3 * k + 2], &px[k], &py[k], &depth[k]);
   for (const auto& [parent, child] : Bones()) {
-    parts.push_back({px[parent], py[parent], px[child], py[child], 2.5 * line, 0.5 * (depth[parent] + depth[child]),
-                     SideColour(child)});
+    parts.push_back({px[parent], py[parent], px[child], py[child], 2.5 * line,
+                     0.5 * (depth[parent] + depth[child]), SideColour(child)});
   }
   for (int k = 0; k < kNumJoints; ++k) {
     parts.push_back({px[k], py[k], px[k], py[k], 3.5 * line, depth[k] + 1e-3, SideColour(k)});
@@ -145,7 +160,8 @@ RgbImage PreviewRenderer::Render(int frame) const {
   double hx, hy, hd;
   Project(j[3 * kHead], j[3 * kHead + 1] + 0.08, j[3 * kHead + 2], &hx, &hy, &hd);
   parts.push_back({hx, hy, hx, hy, 0.1 * pixels_per_metre_, hd, kMidColour});
-  std::stable_sort(parts.begin(), parts.end(), [](const Capsule& a, const Capsule& b) { return a.depth < b.depth; });
+  std::stable_sort(parts.begin(), parts.end(),
+                   [](const Capsule& a, const Capsule& b) { return a.depth < b.depth; });
   for (const Capsule& c : parts) DrawCapsule(image, c);
   return image;
 }

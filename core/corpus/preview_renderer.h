@@ -12,10 +12,10 @@
 namespace bailando::corpus {
 
 struct PreviewOptions {
-  int width = 480;               // pixels; even, as H.264 in yuv420p needs
+  int width = 480;  // pixels; even, as H.264 in yuv420p needs
   int height = 480;
   double view_yaw_degrees = 25;  // camera turned about the vertical axis (0 = straight front view)
-  double view_pitch_degrees = 12;  // camera raised, looking down, so the floor reads as a plane
+  double view_pitch_degrees = 12;   // camera raised, looking down, so the floor reads as a plane
   double view_height_metres = 2.3;  // world height that fills the image
 };
 absl::Status ValidatePreviewOptions(const PreviewOptions& options);

@@ -1,4 +1,5 @@
-// xoshiro256** and SplitMix64, written from the published algorithm descriptions (prng.di.unimi.it).
+// xoshiro256** and SplitMix64, written from the published algorithm descriptions
+// (prng.di.unimi.it).
 #include "core/corpus/random.h"
 
 #include <cmath>
@@ -50,7 +51,8 @@ double Random::Uniform(double low, double high) { return low + (high - low) * Un
 
 int Random::UniformInt(int low, int high) {
   const uint64_t span = static_cast<uint64_t>(static_cast<int64_t>(high) - low) + 1;
-  // Rejection keeps the draw exactly uniform; the loop runs more than once with probability < 2^-32.
+  // Rejection keeps the draw exactly uniform; the loop runs more than once with probability <
+  // 2^-32.
   const uint64_t limit = UINT64_MAX - UINT64_MAX % span;
   uint64_t draw;
   do {

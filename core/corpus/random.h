@@ -8,8 +8,8 @@
 
 namespace bailando::corpus {
 
-// Mixes a seed with a list of integer tags (SplitMix64 finaliser), e.g. DeriveSeed(corpus, {split, i}),
-// so that independent streams (per clip, per instrument) never share state.
+// Mixes a seed with a list of integer tags (SplitMix64 finaliser), e.g. DeriveSeed(corpus, {split,
+// i}), so that independent streams (per clip, per instrument) never share state.
 uint64_t DeriveSeed(uint64_t seed, std::initializer_list<uint64_t> tags);
 
 // xoshiro256** (Blackman and Vigna), seeded through SplitMix64.
@@ -18,9 +18,9 @@ class Random {
   explicit Random(uint64_t seed);
 
   uint64_t NextU64();
-  double Uniform01();                     // [0, 1), 53 random bits
+  double Uniform01();                       // [0, 1), 53 random bits
   double Uniform(double low, double high);  // [low, high)
-  int UniformInt(int low, int high);      // inclusive on both ends; low <= high
+  int UniformInt(int low, int high);        // inclusive on both ends; low <= high
   bool Bernoulli(double probability);
   double Normal(double mean, double stddev);  // Box-Muller, no cached second value
   // Index drawn with probability proportional to weights[i] (weights >= 0, not all zero).

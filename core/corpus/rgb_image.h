@@ -12,13 +12,16 @@ struct Rgb {
 };
 
 struct RgbImage {
-  RgbImage(int w, int h, Rgb fill = {}) : width(w), height(h), pixels(static_cast<size_t>(w) * h * 3) {
+  RgbImage(int w, int h, Rgb fill = {})
+      : width(w), height(h), pixels(static_cast<size_t>(w) * h * 3) {
     for (size_t i = 0; i < pixels.size(); i += 3) {
       pixels[i] = fill.r, pixels[i + 1] = fill.g, pixels[i + 2] = fill.b;
     }
   }
   uint8_t* at(int x, int y) { return &pixels[(static_cast<size_t>(y) * width + x) * 3]; }
-  const uint8_t* at(int x, int y) const { return &pixels[(static_cast<size_t>(y) * width + x) * 3]; }
+  const uint8_t* at(int x, int y) const {
+    return &pixels[(static_cast<size_t>(y) * width + x) * 3];
+  }
 
   int width;
   int height;

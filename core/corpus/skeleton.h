@@ -1,5 +1,6 @@
-// The SMPL 24-joint skeleton: joint order, names, kinematic tree, rest offsets (metres), joint limits
-// and forward kinematics. Plain C++ types only, so service/ and the preview renderer can include it.
+// The SMPL 24-joint skeleton: joint order, names, kinematic tree, rest offsets (metres), joint
+// limits and forward kinematics. Plain C++ types only, so service/ and the preview renderer can
+// include it.
 #pragma once
 
 #include <array>
@@ -15,9 +16,30 @@ inline constexpr int kNumJoints = 24;
 
 // SMPL joint order (as in Bailando's data: 24 x 3 floats a frame).
 enum Joint : int {
-  kPelvis = 0, kLeftHip, kRightHip, kSpine1, kLeftKnee, kRightKnee, kSpine2, kLeftAnkle, kRightAnkle,
-  kSpine3, kLeftFoot, kRightFoot, kNeck, kLeftCollar, kRightCollar, kHead, kLeftShoulder,
-  kRightShoulder, kLeftElbow, kRightElbow, kLeftWrist, kRightWrist, kLeftHand, kRightHand,
+  kPelvis = 0,
+  kLeftHip,
+  kRightHip,
+  kSpine1,
+  kLeftKnee,
+  kRightKnee,
+  kSpine2,
+  kLeftAnkle,
+  kRightAnkle,
+  kSpine3,
+  kLeftFoot,
+  kRightFoot,
+  kNeck,
+  kLeftCollar,
+  kRightCollar,
+  kHead,
+  kLeftShoulder,
+  kRightShoulder,
+  kLeftElbow,
+  kRightElbow,
+  kLeftWrist,
+  kRightWrist,
+  kLeftHand,
+  kRightHand,
 };
 
 // "pelvis", "left_hip", ... in SMPL order.
@@ -31,8 +53,8 @@ int JointSide(int joint);
 // The joint on the other side (itself for mid-line joints).
 int MirrorJoint(int joint);
 
-// Offset of a joint from its parent in the rest pose (T-pose, y up, facing +z, the body's left = +x),
-// metres; zero for the root. Proportions of a ~1.70 m adult; left and right are mirror images.
+// Offset of a joint from its parent in the rest pose (T-pose, y up, facing +z, the body's left =
+// +x), metres; zero for the root. Proportions of a ~1.70 m adult; left and right are mirror images.
 Vec3 RestOffset(int joint);
 // |RestOffset(j)|: the constant length of the bone from the parent to j, metres (0 for the root).
 double BoneLength(int joint);

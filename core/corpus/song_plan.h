@@ -1,6 +1,6 @@
-// The score of one synthetic clip: tempo, meter, key, chords per bar, sections with an energy level,
-// and the exact beat grid. Both the music synthesiser and the choreography read it, which is what
-// puts the dance's accents on the music's beats.
+// The score of one synthetic clip: tempo, meter, key, chords per bar, sections with an energy
+// level, and the exact beat grid. Both the music synthesiser and the choreography read it, which is
+// what puts the dance's accents on the music's beats.
 #pragma once
 
 #include <cstdint>
@@ -49,14 +49,14 @@ absl::Status ValidatePlanOptions(const PlanOptions& options);
 
 struct SongPlan {
   uint64_t seed = 0;
-  double bpm = 120;             // rounded to 0.01 BPM
-  int beats_per_bar = 4;        // 4 (4/4) or 3 (3/4)
+  double bpm = 120;               // rounded to 0.01 BPM
+  int beats_per_bar = 4;          // 4 (4/4) or 3 (3/4)
   double first_beat_seconds = 0;  // time of beat 0, a downbeat
   // The clip lasts (num_music_frames - 0.1) / 7.5 s, so the 7.5 fps front end yields exactly
   // num_music_frames frames (T = 1 + floor(N / 512)), the 60 fps one 8x that, and the dance has
   // 8 * num_music_frames frames at 60 fps: dance frame 8t is music frame t.
   int num_music_frames = 0;
-  int key_root = 0;             // pitch class of the tonic
+  int key_root = 0;  // pitch class of the tonic
   bool minor = false;
   std::vector<Chord> chord_per_bar;
   std::vector<Section> sections;  // cover bars 0 .. num_bars-1 without gaps

@@ -8,10 +8,13 @@
 namespace bailando::corpus {
 
 struct StereoBuffer {
-  StereoBuffer(int rate, int64_t frames) : sample_rate(rate), left(frames, 0.0f), right(frames, 0.0f) {}
+  StereoBuffer(int rate, int64_t frames)
+      : sample_rate(rate), left(frames, 0.0f), right(frames, 0.0f) {}
 
   int64_t frames() const { return static_cast<int64_t>(left.size()); }
-  int64_t FrameAt(double seconds) const { return static_cast<int64_t>(std::llround(seconds * sample_rate)); }
+  int64_t FrameAt(double seconds) const {
+    return static_cast<int64_t>(std::llround(seconds * sample_rate));
+  }
 
   // Adds a mono sample with an equal-power pan (-1 hard left .. +1 hard right); ignores frames
   // outside the buffer, so voices may ring past the end of the clip.

@@ -33,15 +33,21 @@ std::string FindExecutable(const std::string& name) {
     if (dir.empty()) continue;
     std::string candidate = absl::StrCat(dir, "/", name);
     struct stat info;
-    if (stat(candidate.c_str(), &info) == 0 && S_ISREG(info.st_mode) && access(candidate.c_str(), X_OK) == 0) {
+    if (stat(candidate.c_str(), &info) == 0 && S_ISREG(info.st_mode) &&
+        access(candidate.c_str(), X_OK) == 0) {
       return candidate;
     }
   }
   return "";
 }
 
-VideoWriter::VideoWriter(int fd, int pid, std::string path, std::string log_path, const VideoOptions& options)
-    : fd_(fd), pid_(pid), path_(std::move(path)), log_path_(std::move(log_path)), options_(options) {}
+VideoWriter::VideoWriter(int fd, int pid, std::string path, std::string log_path,
+                         const VideoOptions& options)
+    : fd_(fd),
+      pid_(pid),
+      path_(std::move(path)),
+      log_path_(std::move(log_path)),
+      options_(options) {}
 
 VideoWriter::~VideoWriter() {
   if (fd_ >= 0) close(fd_);
@@ -56,24 +62,31 @@ VideoWriter::~VideoWriter() {
 absl::StatusOr<std::unique_ptr<VideoWriter>> VideoWriter::Start(const std::string& path,
                                                                 const VideoOptions& options) {
   if (options.width < 2 || options.height < 2 || options.width % 2 || options.height % 2) {
-    return absl::InvalidArgumentError(absl::StrCat("video size ", options.width, "x", options.height, " must be even"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("video size ", options.width, "x", options.height, " must be even"));
   }
   if (!(options.fps > 0 && options.fps <= 240)) {
-    return absl::InvalidArgumentError(absl::StrCat("video fps ", options.fps, " must be within (0, 240]"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("video fps ", options.fps, " must be within (0, 240]"));
   }
   if (FindExecutable(options.ffmpeg).empty()) {
-    return absl::FailedPreconditionError(absl::StrCat("'", options.ffmpeg, "' is not installed or not on PATH"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("'", options.ffmpeg, "' is not installed or not on PATH"));
   }
-  std::vector<std::string> argv = {options.ffmpeg, "-hide_banner", "-loglevel", "error", "-nostdin", "-y",
-                                   "-f", "rawvideo", "-pix_fmt", "rgb24",
-                                   "-video_size", absl::StrCat(options.width, "x", options.height),
-                                   "-framerate", absl::StrFormat("%.6g", options.fps), "-i", "pipe:0"};
+  std::vector<std::string> argv = {options.ffmpeg, "-hide_banner",
+                                   "-loglevel",    "error",
+                                   "-nostdin",     "-y",
+                                   "-f",           "rawvideo",
+                                   "-pix_fmt",     "rgb24",
+                                   "-video_size",  absl::StrCat(options.width, "x", options.height),
+                                   "-framerate",   absl::StrFormat("%.6g", options.fps),
+                                   "-i",           "pipe:0"};
   if (!options.audio_path.empty()) {
-    argv.insert(argv.end(), {"-i", options.audio_path, "-map", "0:v:0", "-map", "1:a:0", "-c:a", "aac", "-b:a",
-                             "128k", "-shortest"});
+    argv.insert(argv.end(), {"-i", options.audio_path, "-map", "0:v:0", "-map", "1:a:0", "-c:a",
+                             "aac", "-b:a", "128k", "-shortest"});
   }
-  argv.insert(argv.end(), {"-c:v", "libx264", "-preset", "veryfast", "-crf", "23", "-pix_fmt", "yuv420p",
-                           "-movflags", "+faststart", path});
+  argv.insert(argv.end(), {"-c:v", "libx264", "-preset", "veryfast", "-crf", "23", "-pix_fmt",
+                           "yuv420p", "-movflags", "+faststart", path});
   // -nostdin stops ffmpeg reading keyboard commands; the frames still arrive on pipe:0.
 
   int sockets[2];
@@ -88,7 +101,8 @@ absl::StatusOr<std::unique_ptr<VideoWriter>> VideoWriter::Start(const std::strin
   if (log_fd < 0) {
     close(sockets[0]);
     close(sockets[1]);
-    return absl::UnavailableError(absl::StrCat("cannot create a log file beside ", path, ": ", std::strerror(errno)));
+    return absl::UnavailableError(
+        absl::StrCat("cannot create a log file beside ", path, ": ", std::strerror(errno)));
   }
   log_path = log_template.data();
 
@@ -101,14 +115,16 @@ absl::StatusOr<std::unique_ptr<VideoWriter>> VideoWriter::Start(const std::strin
   for (std::string& a : argv) c_argv.push_back(a.data());
   c_argv.push_back(nullptr);
   pid_t pid = -1;
-  const int spawn_error = posix_spawnp(&pid, options.ffmpeg.c_str(), &actions, nullptr, c_argv.data(), environ);
+  const int spawn_error =
+      posix_spawnp(&pid, options.ffmpeg.c_str(), &actions, nullptr, c_argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
   close(sockets[1]);
   close(log_fd);
   if (spawn_error != 0) {
     close(sockets[0]);
     unlink(log_path.c_str());
-    return absl::UnavailableError(absl::StrCat("cannot start ", options.ffmpeg, ": ", std::strerror(spawn_error)));
+    return absl::UnavailableError(
+        absl::StrCat("cannot start ", options.ffmpeg, ": ", std::strerror(spawn_error)));
   }
   return std::unique_ptr<VideoWriter>(new VideoWriter(sockets[0], pid, path, log_path, options));
 }
@@ -125,8 +141,9 @@ std::string VideoWriter::ReadLog() const {
 absl::Status VideoWriter::AddFrame(const RgbImage& frame) {
   if (fd_ < 0) return absl::FailedPreconditionError(absl::StrCat(path_, " is already finished"));
   if (frame.width != options_.width || frame.height != options_.height) {
-    return absl::InvalidArgumentError(absl::StrCat("frame is ", frame.width, "x", frame.height, ", the video is ",
-                                                   options_.width, "x", options_.height));
+    return absl::InvalidArgumentError(absl::StrCat("frame is ", frame.width, "x", frame.height,
+                                                   ", the video is ", options_.width, "x",
+                                                   options_.height));
   }
   const uint8_t* data = frame.pixels.data();
   size_t left = frame.pixels.size();
@@ -134,7 +151,8 @@ absl::Status VideoWriter::AddFrame(const RgbImage& frame) {
     const ssize_t sent = send(fd_, data, left, MSG_NOSIGNAL);
     if (sent < 0) {
       if (errno == EINTR) continue;
-      return absl::UnavailableError(absl::StrCat("ffmpeg stopped reading frames for ", path_, ": ", ReadLog()));
+      return absl::UnavailableError(
+          absl::StrCat("ffmpeg stopped reading frames for ", path_, ": ", ReadLog()));
     }
     data += sent;
     left -= static_cast<size_t>(sent);

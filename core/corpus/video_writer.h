@@ -1,5 +1,6 @@
 // Writes RGB frames to an MP4 (H.264, with an optional audio track muxed in as AAC) by piping raw
-// frames into Debian's `ffmpeg` executable: no library dependency, and nothing when ffmpeg is absent.
+// frames into Debian's `ffmpeg` executable: no library dependency, and nothing when ffmpeg is
+// absent.
 #pragma once
 
 #include <memory>
@@ -23,7 +24,8 @@ struct VideoOptions {
 
 class VideoWriter {
  public:
-  static absl::StatusOr<std::unique_ptr<VideoWriter>> Start(const std::string& path, const VideoOptions& options);
+  static absl::StatusOr<std::unique_ptr<VideoWriter>> Start(const std::string& path,
+                                                            const VideoOptions& options);
   ~VideoWriter();  // kills and reaps ffmpeg if Finish was not called
 
   absl::Status AddFrame(const RgbImage& frame);

@@ -48,7 +48,8 @@ std::vector<int> MotionBeats(const Dance& d) {
   const int radius = static_cast<int>(4 * sigma + 0.5);
   std::vector<double> kernel(2 * radius + 1);
   double sum = 0;
-  for (int k = -radius; k <= radius; ++k) sum += kernel[k + radius] = std::exp(-0.5 * k * k / (sigma * sigma));
+  for (int k = -radius; k <= radius; ++k)
+    sum += kernel[k + radius] = std::exp(-0.5 * k * k / (sigma * sigma));
   std::vector<double> smooth(n, 0.0);
   for (int f = 0; f < n; ++f) {
     for (int k = -radius; k <= radius; ++k) {
@@ -67,7 +68,8 @@ std::vector<int> MotionBeats(const Dance& d) {
 
 // Fraction of the beats (given in seconds, from the second beat on) that have a motion beat
 // within `tolerance` frames.
-double FractionOfBeatsWithAccent(const Dance& d, const std::vector<double>& beat_seconds, int tolerance) {
+double FractionOfBeatsWithAccent(const Dance& d, const std::vector<double>& beat_seconds,
+                                 int tolerance) {
   const std::vector<int> minima = MotionBeats(d);
   int hit = 0, total = 0;
   for (size_t b = 1; b < beat_seconds.size(); ++b) {
@@ -111,7 +113,8 @@ TEST(ChoreographyTest, FeetStayOnTheFloorAndThePelvisAtARealisticHeight) {
       root_min = std::min(root_min, root);
       root_max = std::max(root_max, root);
       // Nothing goes through the floor, hands included.
-      for (int j = 0; j < kNumJoints; ++j) ASSERT_GT(Joint(c.dance, f, j).y, -0.005) << "frame " << f << " joint " << j;
+      for (int j = 0; j < kNumJoints; ++j)
+        ASSERT_GT(Joint(c.dance, f, j).y, -0.005) << "frame " << f << " joint " << j;
     }
     EXPECT_GE(lowest_foot, SoleHeight(kLeftFoot) - 1e-5);
     EXPECT_NEAR(root_sum / c.dance.num_frames, 0.9, 0.06);
@@ -122,7 +125,8 @@ TEST(ChoreographyTest, FeetStayOnTheFloorAndThePelvisAtARealisticHeight) {
 
 TEST(ChoreographyTest, PosesRespectTheJointLimits) {
   for (const Case& c : Cases()) {
-    for (int f = 0; f < c.dance.num_frames; ++f) ASSERT_TRUE(WithinLimits(c.dance.poses[f])) << "frame " << f;
+    for (int f = 0; f < c.dance.num_frames; ++f)
+      ASSERT_TRUE(WithinLimits(c.dance.poses[f])) << "frame " << f;
     // Independently of the angle bookkeeping: knees and elbows never fold beyond 155 degrees.
     for (int f = 0; f < c.dance.num_frames; f += 7) {
       for (auto [a, b, cj] : {std::array<int, 3>{kLeftHip, kLeftKnee, kLeftAnkle},
@@ -163,7 +167,8 @@ TEST(ChoreographyTest, MovementGrowsWithTheMusicsEnergy) {
       const int beat = static_cast<int>((t - c.plan.first_beat_seconds) / c.plan.beat_seconds());
       if (beat >= c.plan.num_beats()) break;
       double speed = 0;
-      for (int j = 0; j < kNumJoints; ++j) speed += (Joint(c.dance, f + 1, j) - Joint(c.dance, f, j)).Norm();
+      for (int j = 0; j < kNumJoints; ++j)
+        speed += (Joint(c.dance, f + 1, j) - Joint(c.dance, f, j)).Norm();
       const double e = c.plan.EnergyAtBeat(beat);
       if (e < 0.35) quiet += speed, ++quiet_frames;
       if (e > 0.8) loud += speed, ++loud_frames;

@@ -28,7 +28,8 @@ std::string ReadBytes(const std::string& path) {
 class CorpusFeaturesTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    root_ = fs::temp_directory_path() / ("bailando_corpus_features_test_" + std::to_string(getpid()));
+    root_ =
+        fs::temp_directory_path() / ("bailando_corpus_features_test_" + std::to_string(getpid()));
     fs::remove_all(root_);
   }
   void TearDown() override { fs::remove_all(root_); }
@@ -105,10 +106,14 @@ TEST_F(CorpusFeaturesTest, AddingFeaturesLaterGivesTheSameBytes) {
           << clip.id << "/" << file;
     }
   }
-  EXPECT_EQ(ReadBytes(later.out_dir + "/index.json"), ReadBytes(inline_features.out_dir + "/index.json"));
+  EXPECT_EQ(ReadBytes(later.out_dir + "/index.json"),
+            ReadBytes(inline_features.out_dir + "/index.json"));
   // Nothing left to do: the clips already have features.
   int redone = 0;
-  ASSERT_TRUE(ComputeCorpusFeatures(later.out_dir, false, 2, [&](const ClipRecord&, double, int, int) { ++redone; }).ok());
+  ASSERT_TRUE(
+      ComputeCorpusFeatures(later.out_dir, false, 2, [&](const ClipRecord&, double, int, int) {
+        ++redone;
+      }).ok());
   EXPECT_EQ(redone, 0);
 }
 

@@ -6,8 +6,8 @@
 #include <unistd.h>
 
 #include <filesystem>
-#include <set>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "core/corpus/corpus_features.h"
@@ -118,10 +118,12 @@ TEST_F(CorpusWriterTest, SameSeedGivesIdenticalBytesOtherSeedDiffers) {
   for (size_t i = 0; i < index_a->clips.size(); ++i) {
     const ClipRecord& clip = index_a->clips[i];
     encodings.insert(clip.audio_encoding);
-    for (const std::string& file : {clip.audio_file, std::string(kDanceFile), std::string(kClipMetadataFile)}) {
+    for (const std::string& file :
+         {clip.audio_file, std::string(kDanceFile), std::string(kClipMetadataFile)}) {
       const std::string bytes_a = ReadBytes(ClipDir(a.out_dir, clip) + "/" + file);
       ASSERT_FALSE(bytes_a.empty());
-      EXPECT_EQ(bytes_a, ReadBytes(ClipDir(b.out_dir, clip) + "/" + file)) << clip.id << "/" << file;
+      EXPECT_EQ(bytes_a, ReadBytes(ClipDir(b.out_dir, clip) + "/" + file))
+          << clip.id << "/" << file;
     }
     const ClipRecord& other = index_c->clips[i];
     EXPECT_NE(ReadBytes(ClipDir(a.out_dir, clip) + "/" + kDanceFile),
@@ -143,7 +145,8 @@ TEST_F(CorpusWriterTest, EveryAudioEncodingIsWrittenAndDecodable) {
     const ClipRecord& clip = index->clips[0];
     EXPECT_EQ(clip.audio_encoding, AudioEncodingName(e));
     SF_INFO info{};
-    SNDFILE* file = sf_open((ClipDir(o.out_dir, clip) + "/" + clip.audio_file).c_str(), SFM_READ, &info);
+    SNDFILE* file =
+        sf_open((ClipDir(o.out_dir, clip) + "/" + clip.audio_file).c_str(), SFM_READ, &info);
     ASSERT_NE(file, nullptr);
     std::vector<float> samples(info.frames * info.channels);
     EXPECT_EQ(sf_readf_float(file, samples.data(), info.frames), info.frames);

@@ -107,7 +107,8 @@ DecodedGif ParseGif(const std::string& s) {
     }
     EXPECT_EQ(block, 0x2C) << "unknown block at byte " << pos - 1;
     if (block != 0x2C) return gif;
-    const int left = Le16(s, pos), top = Le16(s, pos + 2), w = Le16(s, pos + 4), h = Le16(s, pos + 6);
+    const int left = Le16(s, pos), top = Le16(s, pos + 2), w = Le16(s, pos + 4),
+              h = Le16(s, pos + 6);
     EXPECT_EQ(static_cast<uint8_t>(s[pos + 8]), 0);  // no local table, not interlaced
     pos += 9;
     EXPECT_LE(left + w, gif.width);
@@ -121,7 +122,8 @@ DecodedGif ParseGif(const std::string& s) {
     const std::vector<uint8_t> pixels = LzwDecode(data, min_code_size);
     EXPECT_EQ(pixels.size(), static_cast<size_t>(w) * h);
     for (int y = 0; y < h && static_cast<size_t>(y) * w < pixels.size(); ++y) {
-      for (int x = 0; x < w; ++x) canvas[static_cast<size_t>(top + y) * gif.width + left + x] = pixels[y * w + x];
+      for (int x = 0; x < w; ++x)
+        canvas[static_cast<size_t>(top + y) * gif.width + left + x] = pixels[y * w + x];
     }
     gif.frames.push_back(canvas);
     gif.delays.push_back(delay);
@@ -192,7 +194,8 @@ TEST(GifWriterTest, FileStructureAndEveryFrameDecode) {
     EXPECT_EQ(decoded.delays[f], 3 + f % 2);
     for (int i = 0; i < w * h; ++i) {
       const uint8_t* p = &frames[f].pixels[3 * i];
-      ASSERT_EQ(decoded.frames[f][i], NearestPaletteIndex(p[0], p[1], p[2])) << "frame " << f << " pixel " << i;
+      ASSERT_EQ(decoded.frames[f][i], NearestPaletteIndex(p[0], p[1], p[2]))
+          << "frame " << f << " pixel " << i;
     }
   }
   std::remove(path.c_str());
@@ -219,8 +222,8 @@ TEST(GifWriterTest, FfmpegDecodesTheSamePixels) {
   ASSERT_TRUE(gif.ok());
   for (const RgbImage& f : frames) ASSERT_TRUE((*gif)->AddFrame(f, 4).ok());
   ASSERT_TRUE((*gif)->Finish().ok());
-  const std::string command =
-      "ffmpeg -v error -y -i '" + path + "' -f rawvideo -pix_fmt rgb24 -vsync passthrough '" + raw + "'";
+  const std::string command = "ffmpeg -v error -y -i '" + path +
+                              "' -f rawvideo -pix_fmt rgb24 -vsync passthrough '" + raw + "'";
   ASSERT_EQ(std::system(command.c_str()), 0) << command;
   const std::string pixels = ReadFile(raw);
   ASSERT_EQ(pixels.size(), static_cast<size_t>(w) * h * 3 * n);

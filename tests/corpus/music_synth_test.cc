@@ -18,15 +18,19 @@ SongPlan SixBarPlan(uint64_t seed) {
   p.first_beat_seconds = 0.1;
   p.num_music_frames = 92;  // 12.25 s: six 2-s bars after the first beat
   p.key_root = 0;
-  p.chord_per_bar = {{0, ChordQuality::kMajor}, {9, ChordQuality::kMinor}, {5, ChordQuality::kMajor},
-                     {7, ChordQuality::kMajor}, {0, ChordQuality::kMajor}, {9, ChordQuality::kMinor}};
-  p.sections = {{SectionKind::kIntro, 0, 2, 0.2}, {SectionKind::kVerse, 2, 2, 0.55}, {SectionKind::kChorus, 4, 2, 0.95}};
+  p.chord_per_bar = {{0, ChordQuality::kMajor}, {9, ChordQuality::kMinor},
+                     {5, ChordQuality::kMajor}, {7, ChordQuality::kMajor},
+                     {0, ChordQuality::kMajor}, {9, ChordQuality::kMinor}};
+  p.sections = {{SectionKind::kIntro, 0, 2, 0.2},
+                {SectionKind::kVerse, 2, 2, 0.55},
+                {SectionKind::kChorus, 4, 2, 0.95}};
   return p;
 }
 
 std::vector<double> Mono(const RenderedMusic& m, double from_s, double to_s) {
   std::vector<double> out;
-  for (int64_t i = std::llround(from_s * m.sample_rate); i < std::llround(to_s * m.sample_rate) && i < m.frames(); ++i) {
+  for (int64_t i = std::llround(from_s * m.sample_rate);
+       i < std::llround(to_s * m.sample_rate) && i < m.frames(); ++i) {
     out.push_back(0.5 * (m.interleaved[2 * i] + m.interleaved[2 * i + 1]));
   }
   return out;
@@ -42,7 +46,8 @@ double RmsDb(const std::vector<double>& x) {
 std::array<double, 12> Chroma(const std::vector<double>& x, int sample_rate) {
   std::array<double, 12> chroma{};
   std::vector<double> windowed(x.size());
-  for (size_t i = 0; i < x.size(); ++i) windowed[i] = x[i] * (0.5 - 0.5 * std::cos(2 * M_PI * i / x.size()));
+  for (size_t i = 0; i < x.size(); ++i)
+    windowed[i] = x[i] * (0.5 - 0.5 * std::cos(2 * M_PI * i / x.size()));
   for (int midi = 48; midi < 84; ++midi) {
     const double hz = 440.0 * std::pow(2.0, (midi - 69) / 12.0);
     const double coeff = 2 * std::cos(2 * M_PI * hz / sample_rate);
@@ -74,7 +79,7 @@ TEST(MusicSynthTest, LengthAndPeakLevel) {
     EXPECT_EQ(m->frames(), std::llround(plan.duration_seconds() * rate));
     float peak = 0;
     for (float v : m->interleaved) peak = std::max(peak, std::abs(v));
-    EXPECT_NEAR(peak, 0.891, 1e-3);  // -1 dBFS
+    EXPECT_NEAR(peak, 0.891, 1e-3);           // -1 dBFS
     EXPECT_EQ(m->interleaved.front(), 0.0f);  // the fade-in starts at silence
   }
 }
@@ -99,7 +104,8 @@ TEST(MusicSynthTest, PitchContentFollowsTheChords) {
     ASSERT_TRUE(m.ok());
     for (int bar = 0; bar < plan.num_bars(); ++bar) {
       const double start = plan.BeatTime(bar * 4) + 0.05;
-      const std::array<double, 12> chroma = Chroma(Mono(*m, start, start + plan.bar_seconds() - 0.1), 44100);
+      const std::array<double, 12> chroma =
+          Chroma(Mono(*m, start, start + plan.bar_seconds() - 0.1), 44100);
       double total = 0, chord = 0;
       for (double v : chroma) total += v;
       for (int pc : plan.chord_per_bar[bar].PitchClasses()) chord += chroma[pc];

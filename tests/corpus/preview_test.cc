@@ -8,9 +8,9 @@
 #include <filesystem>
 #include <memory>
 
+#include "core/corpus/audio_file_writer.h"
 #include "core/corpus/choreography.h"
 #include "core/corpus/music_synth.h"
-#include "core/corpus/audio_file_writer.h"
 #include "core/corpus/preview_renderer.h"
 #include "core/corpus/video_writer.h"
 #include "gtest/gtest.h"
@@ -25,7 +25,9 @@ std::vector<float> StandingFrames(int n) {
   const auto joints = PlaceOnFloor(pose);
   std::vector<float> out;
   for (int f = 0; f < n; ++f) {
-    for (const Vec3& j : joints) out.insert(out.end(), {static_cast<float>(j.x), static_cast<float>(j.y), static_cast<float>(j.z)});
+    for (const Vec3& j : joints)
+      out.insert(out.end(),
+                 {static_cast<float>(j.x), static_cast<float>(j.y), static_cast<float>(j.z)});
   }
   return out;
 }
@@ -70,7 +72,8 @@ TEST(PreviewRendererTest, DrawsTheFigureUprightAndSidesWhereTheyBelong) {
 
 TEST(PreviewRendererTest, DifferentPosesGiveDifferentImagesAndBadInputIsRejected) {
   std::vector<float> frames = StandingFrames(2);
-  for (size_t i = 24 * 3; i < frames.size(); i += 3) frames[i] += 0.3f;  // second frame shifted 0.3 m
+  for (size_t i = 24 * 3; i < frames.size(); i += 3)
+    frames[i] += 0.3f;  // second frame shifted 0.3 m
   auto renderer = PreviewRenderer::Create(frames, 2, PreviewOptions());
   ASSERT_TRUE(renderer.ok());
   EXPECT_NE(renderer->Render(0).pixels, renderer->Render(1).pixels);
@@ -112,7 +115,8 @@ TEST(PreviewFileTest, FallsBackToGifWithoutFfmpeg) {
 }
 
 TEST(PreviewFileTest, Mp4WithAudioIsAcceptedByFfprobe) {
-  if (FindExecutable("ffmpeg").empty() || FindExecutable("ffprobe").empty()) GTEST_SKIP() << "ffmpeg not installed";
+  if (FindExecutable("ffmpeg").empty() || FindExecutable("ffprobe").empty())
+    GTEST_SKIP() << "ffmpeg not installed";
   // Two seconds of a synthetic clip: its dance and its music.
   PlanOptions two_seconds;
   two_seconds.min_seconds = two_seconds.max_seconds = 2;
@@ -129,9 +133,12 @@ TEST(PreviewFileTest, Mp4WithAudioIsAcceptedByFfprobe) {
   auto result = WritePreview(dance->positions, dance->num_frames, path, options);
   ASSERT_TRUE(result.ok()) << result.status();
   EXPECT_TRUE(result->is_video);
-  const std::string probe = RunCommand("ffprobe -v error -show_entries stream=codec_type,codec_name,width,height "
-                                "-show_entries format=duration -of compact=p=0 '" + path + "'");
-  EXPECT_NE(probe.find("codec_name=h264|codec_type=video|width=128|height=128"), std::string::npos) << probe;
+  const std::string probe = RunCommand(
+      "ffprobe -v error -show_entries stream=codec_type,codec_name,width,height "
+      "-show_entries format=duration -of compact=p=0 '" +
+      path + "'");
+  EXPECT_NE(probe.find("codec_name=h264|codec_type=video|width=128|height=128"), std::string::npos)
+      << probe;
   EXPECT_NE(probe.find("codec_name=aac|codec_type=audio"), std::string::npos) << probe;
   const size_t at = probe.find("duration=");
   ASSERT_NE(at, std::string::npos) << probe;

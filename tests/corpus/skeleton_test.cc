@@ -16,7 +16,8 @@ TEST(SkeletonTest, JointOrderAndParentsAreSmpl) {
   EXPECT_STREQ(JointNames()[12], "neck");
   EXPECT_STREQ(JointNames()[15], "head");
   EXPECT_STREQ(JointNames()[23], "right_hand");
-  const std::array<int, kNumJoints> smpl = {-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21};
+  const std::array<int, kNumJoints> smpl = {-1, 0, 0, 0,  1,  2,  3,  4,  5,  6,  7,  8,
+                                            9,  9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21};
   EXPECT_EQ(JointParents(), smpl);
   EXPECT_EQ(Bones().size(), 23u);
   for (int j = 1; j < kNumJoints; ++j) EXPECT_LT(JointParents()[j], j);
@@ -36,10 +37,10 @@ TEST(SkeletonTest, SidesMirrorEachOther) {
 }
 
 TEST(SkeletonTest, BoneLengthsArePlausibleForAnAdult) {
-  EXPECT_NEAR(BoneLength(kLeftKnee), 0.36, 0.06);      // thigh
-  EXPECT_NEAR(BoneLength(kLeftAnkle), 0.39, 0.06);     // shin
-  EXPECT_NEAR(BoneLength(kLeftElbow), 0.26, 0.05);     // upper arm
-  EXPECT_NEAR(BoneLength(kLeftWrist), 0.25, 0.05);     // forearm
+  EXPECT_NEAR(BoneLength(kLeftKnee), 0.36, 0.06);   // thigh
+  EXPECT_NEAR(BoneLength(kLeftAnkle), 0.39, 0.06);  // shin
+  EXPECT_NEAR(BoneLength(kLeftElbow), 0.26, 0.05);  // upper arm
+  EXPECT_NEAR(BoneLength(kLeftWrist), 0.25, 0.05);  // forearm
   SkeletonPose rest;
   const auto joints = ForwardKinematics(rest);
   // Standing in the rest pose, head joint about 0.6 m above the pelvis.
@@ -66,10 +67,12 @@ TEST(SkeletonTest, KneeFlexionBendsTheShinBackwards) {
   SkeletonPose pose;
   pose.euler[kLeftKnee].x = DegToRad(90);
   const auto joints = ForwardKinematics(pose);
-  EXPECT_LT(joints[kLeftAnkle].z - joints[kLeftKnee].z, -0.3);  // behind the knee (the body faces +z)
+  EXPECT_LT(joints[kLeftAnkle].z - joints[kLeftKnee].z,
+            -0.3);  // behind the knee (the body faces +z)
   pose = SkeletonPose();
   pose.euler[kLeftShoulder].z = DegToRad(80);  // raises the left arm
-  EXPECT_GT(ForwardKinematics(pose)[kLeftWrist].y, ForwardKinematics(SkeletonPose())[kLeftShoulder].y + 0.4);
+  EXPECT_GT(ForwardKinematics(pose)[kLeftWrist].y,
+            ForwardKinematics(SkeletonPose())[kLeftShoulder].y + 0.4);
 }
 
 TEST(SkeletonTest, LimitsAreMirroredAndClampingRespectsThem) {

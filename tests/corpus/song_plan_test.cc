@@ -27,7 +27,8 @@ TEST(SongPlanTest, LengthsAlignTheFeatureFramesWithTheDanceFrames) {
     EXPECT_GE(p.duration_seconds(), options.min_seconds - 0.2);
     EXPECT_LE(p.duration_seconds(), options.max_seconds + 0.2);
     EXPECT_EQ(p.num_dance_frames(), 8 * p.num_music_frames);
-    // T = 1 + floor(N / 512) at 3840 Hz gives num_music_frames, with 0.1 frame of margin either way.
+    // T = 1 + floor(N / 512) at 3840 Hz gives num_music_frames, with 0.1 frame of margin either
+    // way.
     const double samples_3840 = p.duration_seconds() * 3840;
     EXPECT_EQ(1 + static_cast<int>(std::floor(samples_3840 / 512)), p.num_music_frames);
     EXPECT_GT(samples_3840 - 512 * (p.num_music_frames - 1), 0.85 * 512);
@@ -72,7 +73,7 @@ TEST(SongPlanTest, TemposAndMetersCoverTheRequestedRange) {
     tempo_bins.insert(static_cast<int>(p.bpm / 10));
     for (const Section& s : p.sections) kinds.insert(s.kind);
   }
-  EXPECT_GE(three_four, 6);   // ~25 % of 60
+  EXPECT_GE(three_four, 6);  // ~25 % of 60
   EXPECT_LE(three_four, 26);
   EXPECT_EQ(tempo_bins.size(), 8u);  // every bin of 80..160
   EXPECT_EQ(kinds.size(), 6u);
@@ -92,7 +93,8 @@ TEST(SongPlanTest, HeldOutTempoBandsAreDisjointFromTraining) {
     EXPECT_TRUE(in(p.bpm, TrainTempoBands())) << p.bpm;
     EXPECT_FALSE(in(p.bpm, HeldoutTempoBands())) << p.bpm;
   }
-  for (const SongPlan& p : Plans(20, heldout, 5)) EXPECT_TRUE(in(p.bpm, HeldoutTempoBands())) << p.bpm;
+  for (const SongPlan& p : Plans(20, heldout, 5))
+    EXPECT_TRUE(in(p.bpm, HeldoutTempoBands())) << p.bpm;
 }
 
 TEST(SongPlanTest, SameSeedSamePlanAndBadOptionsAreRejected) {

@@ -29,14 +29,18 @@ bool ParseEncoding(const std::string& name, std::optional<AudioEncoding>* encodi
 
 }  // namespace
 
-BAILANDO_COMMAND(synth_corpus, "synth-corpus", "write a synthetic music + SMPL dance corpus (docs/corpus.md)") {
+BAILANDO_COMMAND(synth_corpus, "synth-corpus",
+                 "write a synthetic music + SMPL dance corpus (docs/corpus.md)") {
   namespace cli = bailando::cli;
   namespace corpus = bailando::corpus;
-  cli::ArgParser parser("synth-corpus",
-                        "bailando synth-corpus --clips N --seed S --out DIR [--heldout K] [options]\n"
-                        "       bailando synth-corpus --features-only --out DIR   (add features to a corpus)");
+  cli::ArgParser parser(
+      "synth-corpus",
+      "bailando synth-corpus --clips N --seed S --out DIR [--heldout K] [options]\n"
+      "       bailando synth-corpus --features-only --out DIR   (add features to a corpus)");
   parser.AddFlag("clips", "number of training clips", "40");
-  parser.AddFlag("heldout", "number of held-out clips (other seeds, tempi from other bands); default ceil(N/10)");
+  parser.AddFlag(
+      "heldout",
+      "number of held-out clips (other seeds, tempi from other bands); default ceil(N/10)");
   parser.AddFlag("seed", "corpus seed; the same seed gives byte-identical files", "1");
   parser.AddFlag("out", "output directory");
   parser.AddFlag("min-seconds", "shortest clip, seconds", "20");
@@ -44,7 +48,8 @@ BAILANDO_COMMAND(synth_corpus, "synth-corpus", "write a synthetic music + SMPL d
   parser.AddFlag("three-four", "probability of a 3/4 clip (else 4/4)", "0.25");
   parser.AddFlag("audio-format", "mixed | flac16 | flac24 | wav16 | wavf32", "mixed");
   parser.AddFlag("threads", "clips rendered in parallel", "2");
-  parser.AddSwitch("no-features", "skip the music front end (features can be added later with --features-only)");
+  parser.AddSwitch("no-features",
+                   "skip the music front end (features can be added later with --features-only)");
   parser.AddSwitch("features-only", "compute the features of an existing corpus in --out");
   parser.AddSwitch("recompute", "with --features-only: also recompute clips that have features");
   parser.AddSwitch("force", "replace an existing corpus in --out");
@@ -59,17 +64,20 @@ BAILANDO_COMMAND(synth_corpus, "synth-corpus", "write a synthetic music + SMPL d
   if (!out.ok()) return fail(out.status(), cli::kExitBadInput);
   if (!threads.ok()) return fail(threads.status(), cli::kExitBadInput);
   const auto start = std::chrono::steady_clock::now();
-  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+  auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
 
   if (parser.Switch("features-only")) {
     absl::Status status = corpus::ComputeCorpusFeatures(
         *out, parser.Switch("recompute"), static_cast<int>(*threads),
         [&](const corpus::ClipRecord& clip, double seconds, int done, int total) {
-          std::cerr << absl::StrFormat("[%d/%d] %s features %.1f s (%.0f s elapsed)\n", done, total, clip.id, seconds,
-                                       elapsed());
+          std::cerr << absl::StrFormat("[%d/%d] %s features %.1f s (%.0f s elapsed)\n", done, total,
+                                       clip.id, seconds, elapsed());
         });
-    if (!status.ok()) return fail(status, status.code() == absl::StatusCode::kInvalidArgument ? cli::kExitBadInput
-                                                                                            : cli::kExitFailure);
+    if (!status.ok())
+      return fail(status, status.code() == absl::StatusCode::kInvalidArgument ? cli::kExitBadInput
+                                                                              : cli::kExitFailure);
     std::cout << absl::StrFormat("features written for %s in %.1f s\n", *out, elapsed());
     return cli::kExitOk;
   }
@@ -82,8 +90,8 @@ BAILANDO_COMMAND(synth_corpus, "synth-corpus", "write a synthetic music + SMPL d
   auto max_seconds = parser.Double("max-seconds");
   auto three_four = parser.Double("three-four");
   auto format = parser.String("audio-format");
-  for (const absl::Status& s : {clips.status(), seed.status(), min_seconds.status(), max_seconds.status(),
-                                three_four.status(), format.status()}) {
+  for (const absl::Status& s : {clips.status(), seed.status(), min_seconds.status(),
+                                max_seconds.status(), three_four.status(), format.status()}) {
     if (!s.ok()) return fail(s, cli::kExitBadInput);
   }
   options.num_train_clips = static_cast<int>(*clips);
@@ -101,35 +109,43 @@ BAILANDO_COMMAND(synth_corpus, "synth-corpus", "write a synthetic music + SMPL d
   options.threads = static_cast<int>(*threads);
   options.overwrite = parser.Switch("force");
   if (!ParseEncoding(*format, &options.encoding)) {
-    return fail(absl::InvalidArgumentError("--audio-format must be mixed, flac16, flac24, wav16 or wavf32"),
-                cli::kExitBadInput);
+    return fail(
+        absl::InvalidArgumentError("--audio-format must be mixed, flac16, flac24, wav16 or wavf32"),
+        cli::kExitBadInput);
   }
   options.compute_features = !parser.Switch("no-features");
   if (options.compute_features && !corpus::FeatureFrontEndLinked()) {
-    std::cerr << "synth-corpus: this build has no music front end (core/audio); writing the corpus without "
+    std::cerr << "synth-corpus: this build has no music front end (core/audio); writing the corpus "
+                 "without "
                  "features (add them later with --features-only)\n";
     options.compute_features = false;
   }
-  if (absl::Status s = corpus::ValidateCorpusOptions(options); !s.ok()) return fail(s, cli::kExitBadInput);
+  if (absl::Status s = corpus::ValidateCorpusOptions(options); !s.ok())
+    return fail(s, cli::kExitBadInput);
 
   double synth_total = 0, features_total = 0;
-  auto index = corpus::GenerateCorpus(options, [&](const corpus::ClipRecord& clip, const corpus::ClipTiming& timing,
-                                                   int done, int total) {
-    synth_total += timing.synth_seconds;
-    features_total += timing.features_seconds;
-    std::cerr << absl::StrFormat("[%d/%d] %s %6.2f BPM %s %4.1f s %s: synth %.1f s, features %.1f s (%.0f s elapsed)\n",
-                                 done, total, clip.id, clip.bpm, clip.meter(), clip.duration_seconds,
-                                 clip.audio_encoding, timing.synth_seconds, timing.features_seconds, elapsed());
-  });
+  auto index = corpus::GenerateCorpus(
+      options,
+      [&](const corpus::ClipRecord& clip, const corpus::ClipTiming& timing, int done, int total) {
+        synth_total += timing.synth_seconds;
+        features_total += timing.features_seconds;
+        std::cerr << absl::StrFormat(
+            "[%d/%d] %s %6.2f BPM %s %4.1f s %s: synth %.1f s, features %.1f s (%.0f s elapsed)\n",
+            done, total, clip.id, clip.bpm, clip.meter(), clip.duration_seconds,
+            clip.audio_encoding, timing.synth_seconds, timing.features_seconds, elapsed());
+      });
   if (!index.ok()) {
     const auto code = index.status().code();
-    return fail(index.status(), code == absl::StatusCode::kInvalidArgument || code == absl::StatusCode::kAlreadyExists
+    return fail(index.status(), code == absl::StatusCode::kInvalidArgument ||
+                                        code == absl::StatusCode::kAlreadyExists
                                     ? cli::kExitBadInput
                                     : cli::kExitFailure);
   }
   std::cout << absl::StrFormat(
-      "wrote %d clips (%d train, %d held out) to %s in %.1f s (per-clip times summed over threads: synth %.1f s, features %.1f s)%s\n",
-      static_cast<int>(index->clips.size()), options.num_train_clips, options.num_heldout_clips, options.out_dir,
-      elapsed(), synth_total, features_total, options.compute_features ? "" : "; no features");
+      "wrote %d clips (%d train, %d held out) to %s in %.1f s (per-clip times summed over threads: "
+      "synth %.1f s, features %.1f s)%s\n",
+      static_cast<int>(index->clips.size()), options.num_train_clips, options.num_heldout_clips,
+      options.out_dir, elapsed(), synth_total, features_total,
+      options.compute_features ? "" : "; no features");
   return cli::kExitOk;
 }
