@@ -117,6 +117,28 @@ absl::Status WriteText(const std::string& path, const std::string& text) {
   return absl::OkStatus();
 }
 
+// Deletes an existing corpus before it is replaced: its index first (so a failed run never leaves
+// an index describing half-rewritten clips), then the clip folders that index listed. Nothing
+// else in the directory is touched.
+absl::Status RemoveCorpus(const std::string& corpus_dir) {
+  absl::StatusOr<CorpusIndex> old = ReadCorpusIndex(corpus_dir);
+  std::error_code error;
+  fs::remove(absl::StrCat(corpus_dir, "/", kIndexFile), error);
+  if (error) {
+    return absl::UnavailableError(absl::StrCat("cannot remove the old ", kIndexFile, " in ",
+                                               corpus_dir, ": ", error.message()));
+  }
+  if (!old.ok()) return absl::OkStatus();  // unreadable: its clips cannot be told from other files
+  for (const ClipRecord& clip : old->clips) {
+    fs::remove_all(ClipDir(corpus_dir, clip), error);
+    if (error) {
+      return absl::UnavailableError(
+          absl::StrCat("cannot remove ", ClipDir(corpus_dir, clip), ": ", error.message()));
+    }
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 std::vector<std::pair<double, double>> TrainTempoBands() {
@@ -215,10 +237,13 @@ absl::StatusOr<CorpusIndex> GenerateCorpus(const CorpusOptions& options,
         "without features");
   }
   const std::string index_path = absl::StrCat(options.out_dir, "/", kIndexFile);
-  if (fs::exists(index_path) && !options.overwrite) {
-    return absl::AlreadyExistsError(absl::StrCat(options.out_dir, " already holds a corpus (",
-                                                 kIndexFile,
-                                                 "); choose another directory or overwrite it"));
+  if (fs::exists(index_path)) {
+    if (!options.overwrite) {
+      return absl::AlreadyExistsError(absl::StrCat(options.out_dir, " already holds a corpus (",
+                                                   kIndexFile,
+                                                   "); choose another directory or overwrite it"));
+    }
+    RETURN_IF_ERROR(RemoveCorpus(options.out_dir));
   }
   std::error_code error;
   fs::create_directories(options.out_dir, error);

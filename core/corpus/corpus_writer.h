@@ -43,7 +43,7 @@ struct CorpusOptions {
   double three_four_probability = 0.25;
   std::optional<AudioEncoding> encoding;  // unset: varied per clip
   bool compute_features = true;  // fails if the front end is not linked (see corpus_features.h)
-  bool overwrite = false;        // replace an existing corpus in out_dir
+  bool overwrite = false;  // replace an existing corpus in out_dir (its index and clip folders)
   int threads = 2;
 };
 absl::Status ValidateCorpusOptions(const CorpusOptions& options);

@@ -163,8 +163,16 @@ TEST_F(CorpusWriterTest, RefusesToOverwriteAndRejectsBadOptions) {
   o.num_heldout_clips = 0;
   ASSERT_TRUE(GenerateCorpus(o).ok());
   EXPECT_EQ(GenerateCorpus(o).status().code(), absl::StatusCode::kAlreadyExists);
+  // Overwriting a bigger corpus removes the clips the new one does not have, and only those.
   o.overwrite = true;
+  o.num_train_clips = 2;
+  ASSERT_TRUE(GenerateCorpus(o).ok());
+  std::ofstream(o.out_dir + "/notes.txt") << "kept";
+  o.num_train_clips = 1;
   EXPECT_TRUE(GenerateCorpus(o).ok());
+  EXPECT_TRUE(fs::exists(o.out_dir + "/train_0000/dance.npy"));
+  EXPECT_FALSE(fs::exists(o.out_dir + "/train_0001"));
+  EXPECT_TRUE(fs::exists(o.out_dir + "/notes.txt"));
 
   CorpusOptions bad = Tiny("bad", 1);
   bad.num_train_clips = bad.num_heldout_clips = 0;
