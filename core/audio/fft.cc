@@ -5,6 +5,10 @@
 #include <cmath>
 #include <utility>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace bailando::audio {
 namespace {
 
@@ -31,6 +35,11 @@ ComplexFft::ComplexFft(int n) : n_(n) {
   twiddles_.reserve(n > 1 ? n - 1 : 0);
   for (int h = 1; h < n; h *= 2) {
     for (int j = 0; j < h; ++j) twiddles_.push_back(UnitRoot(j, 2L * h));
+  }
+  for (const Complex& w : twiddles_) {
+    for (auto [table, wi] : {std::pair{&split_forward_, w.imag()}, std::pair{&split_inverse_, -w.imag()}}) {
+      table->insert(table->end(), {w.real(), w.real(), -wi, wi});
+    }
   }
 }
 
@@ -79,7 +88,42 @@ void ComplexFft::Transform(Complex* data, bool inverse) const {
   // Two radix-2 stages (half-lengths h and 2h) fused into one radix-4 pass:
   //   b0,1 = a0 +- w2 a1, b2,3 = a2 +- w2 a3       (w2 = e^{-2 pi i j / 2h})
   //   out0,2 = b0 +- w4 b2, out1,3 = b1 +- (-i) w4 b3  (w4 = e^{-2 pi i j / 4h})
+  // The SSE2 path holds one complex per register and performs the same operations in the same
+  // order as the scalar one, so both give identical results.
   for (; h < n_; h *= 4) {
+#if defined(__SSE2__)
+    // Twiddles pre-split per direction as (wr, wr, -wi, wi): a * w = a wr + swap(a) (-wi, wi),
+    // i.e. (ar wr - ai wi, ai wr + ar wi).
+    const double* split = (inverse ? split_inverse_ : split_forward_).data();
+    const double* s2 = split + 4 * (stage - twiddles_.data());
+    const double* s4 = s2 + 4 * h;
+    const __m128d neg_imag = _mm_set_pd(-0.0, 0.0);
+    auto cmul = [](__m128d a, const double* w) {
+      const __m128d swapped = _mm_shuffle_pd(a, a, 1);  // (ai, ar)
+      return _mm_add_pd(_mm_mul_pd(a, _mm_load_pd(w)), _mm_mul_pd(swapped, _mm_load_pd(w + 2)));
+    };
+    for (int start = 0; start < n_; start += 4 * h) {
+      double* p0 = d + 2 * start;
+      double* p1 = p0 + 2 * h;
+      double* p2 = p1 + 2 * h;
+      double* p3 = p2 + 2 * h;
+      for (int j = 0; j < h; ++j) {
+        const __m128d a0 = _mm_loadu_pd(p0 + 2 * j), a1 = _mm_loadu_pd(p1 + 2 * j);
+        const __m128d a2 = _mm_loadu_pd(p2 + 2 * j), a3 = _mm_loadu_pd(p3 + 2 * j);
+        const __m128d t1 = cmul(a1, s2 + 4 * j), t3 = cmul(a3, s2 + 4 * j);
+        const __m128d b0 = _mm_add_pd(a0, t1), b1 = _mm_sub_pd(a0, t1);
+        const __m128d b2 = _mm_add_pd(a2, t3), b3 = _mm_sub_pd(a2, t3);
+        const __m128d u2 = cmul(b2, s4 + 4 * j), v3 = cmul(b3, s4 + 4 * j);
+        // u3 = -i v3 = (v3i, -v3r) forward, +i v3 = (-v3i, v3r) inverse
+        __m128d u3 = _mm_xor_pd(_mm_shuffle_pd(v3, v3, 1), neg_imag);
+        if (inverse) u3 = _mm_xor_pd(u3, _mm_set1_pd(-0.0));
+        _mm_storeu_pd(p0 + 2 * j, _mm_add_pd(b0, u2));
+        _mm_storeu_pd(p2 + 2 * j, _mm_sub_pd(b0, u2));
+        _mm_storeu_pd(p1 + 2 * j, _mm_add_pd(b1, u3));
+        _mm_storeu_pd(p3 + 2 * j, _mm_sub_pd(b1, u3));
+      }
+    }
+#else
     const double* w2 = reinterpret_cast<const double*>(stage);
     const double* w4 = reinterpret_cast<const double*>(stage + h);
     for (int start = 0; start < n_; start += 4 * h) {
@@ -94,16 +138,15 @@ void ComplexFft::Transform(Complex* data, bool inverse) const {
         const double a1r = p1[2 * j], a1i = p1[2 * j + 1];
         const double a2r = p2[2 * j], a2i = p2[2 * j + 1];
         const double a3r = p3[2 * j], a3i = p3[2 * j + 1];
-        const double t1r = w2r * a1r - w2i * a1i, t1i = w2r * a1i + w2i * a1r;
-        const double t3r = w2r * a3r - w2i * a3i, t3i = w2r * a3i + w2i * a3r;
+        const double t1r = a1r * w2r - a1i * w2i, t1i = a1i * w2r + a1r * w2i;
+        const double t3r = a3r * w2r - a3i * w2i, t3i = a3i * w2r + a3r * w2i;
         const double b0r = a0r + t1r, b0i = a0i + t1i;
         const double b1r = a0r - t1r, b1i = a0i - t1i;
         const double b2r = a2r + t3r, b2i = a2i + t3i;
         const double b3r = a2r - t3r, b3i = a2i - t3i;
-        const double u2r = w4r * b2r - w4i * b2i, u2i = w4r * b2i + w4i * b2r;
-        const double v3r = w4r * b3r - w4i * b3i, v3i = w4r * b3i + w4i * b3r;
-        // u3 = -i v3 (forward) or +i v3 (inverse)
-        const double u3r = sign * v3i, u3i = -sign * v3r;
+        const double u2r = b2r * w4r - b2i * w4i, u2i = b2i * w4r + b2r * w4i;
+        const double v3r = b3r * w4r - b3i * w4i, v3i = b3i * w4r + b3r * w4i;
+        const double u3r = sign * v3i, u3i = -sign * v3r;  // -i v3 (forward), +i v3 (inverse)
         p0[2 * j] = b0r + u2r;
         p0[2 * j + 1] = b0i + u2i;
         p2[2 * j] = b0r - u2r;
@@ -114,6 +157,7 @@ void ComplexFft::Transform(Complex* data, bool inverse) const {
         p3[2 * j + 1] = b1i - u3i;
       }
     }
+#endif
     stage += h + 2 * h;  // this pass used the stages of half-lengths h and 2h
   }
 }

@@ -33,6 +33,9 @@ class ComplexFft {
   std::vector<std::pair<int, int>> swaps_;  // bit-reversal permutation as (i, r) swaps, i < r
   // Per stage of half-length h (1, 2, 4, ...): e^{-2 pi i j / (2h)} for j < h, concatenated.
   std::vector<Complex> twiddles_;
+  // The same as (wr, wr, -wi, wi) quadruples for the SIMD butterflies, forward and inverse
+  // (conjugated); 16-byte aligned by the allocator.
+  std::vector<double> split_forward_, split_inverse_;
 };
 
 // Real FFT of size n (a power of two >= 2) through a complex FFT of size n/2.

@@ -33,16 +33,35 @@ void Stft::Frame(absl::Span<const float> y, int64_t t, double* work, Complex* ou
   fft_.Forward(work, out);
 }
 
-float Complex64Magnitude(const Complex& z) {
-  // numpy 1.24's SIMD complex64 absolute (the loop x86-64 builds run): larger * sqrt(1 + r^2),
-  // r = smaller / larger, with a fused multiply-add; it differs from hypotf in ~1/4 of cases.
-  const float re = std::fabs(static_cast<float>(z.real()));
-  const float im = std::fabs(static_cast<float>(z.imag()));
+namespace {
+
+// numpy 1.24's SIMD complex64 absolute (the loop x86-64 builds run): larger * sqrt(1 + r^2),
+// r = smaller / larger, with a fused multiply-add; it differs from hypotf in ~1/4 of cases.
+// Branch-free so that it vectorises; exact for finite input (spectra here always are), and
+// |0| = 0, |inf| = inf like numpy.
+inline float NumpyComplex64Abs(float re, float im) {
+  re = std::fabs(re);
+  im = std::fabs(im);
   const float larger = std::max(re, im), smaller = std::min(re, im);
-  if (larger == 0.0f) return 0.0f;
-  if (std::isinf(larger)) return larger;
-  const float ratio = smaller / larger;
+  const float ratio = smaller / (larger > 0.0f ? larger : 1.0f);
   return larger * std::sqrt(std::fma(ratio, ratio, 1.0f));
+}
+
+}  // namespace
+
+float Complex64Magnitude(const Complex& z) {
+  return NumpyComplex64Abs(static_cast<float>(z.real()), static_cast<float>(z.imag()));
+}
+
+// std::fma is one instruction on FMA hardware and a libm call elsewhere; the clone keeps the
+// common case fast, and both compute the same correctly rounded fused result.
+#if defined(__x86_64__) && (defined(__clang__) || defined(__GNUC__))
+__attribute__((target_clones("fma", "default")))
+#endif
+void Complex64Magnitudes(const Complex* z, int n, float* out) {
+  for (int k = 0; k < n; ++k) {
+    out[k] = NumpyComplex64Abs(static_cast<float>(z[k].real()), static_cast<float>(z[k].imag()));
+  }
 }
 
 void ComputeMagnitudeSpectrogram(absl::Span<const float> y, const Stft& stft, int num_threads,
@@ -56,8 +75,7 @@ void ComputeMagnitudeSpectrogram(absl::Span<const float> y, const Stft& stft, in
     std::vector<Complex> spectrum(stft.num_bins());
     for (int64_t t = t0; t < t1; ++t) {
       stft.Frame(y, t, work.data(), spectrum.data());
-      float* row = s.frame(t);
-      for (int k = 0; k < s.num_bins; ++k) row[k] = Complex64Magnitude(spectrum[k]);
+      Complex64Magnitudes(spectrum.data(), s.num_bins, s.frame(t));
     }
   });
 }

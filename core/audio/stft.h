@@ -51,6 +51,8 @@ void ComputeMagnitudeSpectrogram(absl::Span<const float> y, const Stft& stft, in
 
 // |z| of z rounded to complex64, in float32, the way numpy's abs computes it on a complex64 array.
 float Complex64Magnitude(const Complex& z);
+// The same for n values (vectorised; uses hardware FMA where the CPU has it, same results).
+void Complex64Magnitudes(const Complex* z, int n, float* out);
 
 // librosa.istft(center=True, window='hann', length=None) split into pieces so that callers can
 // synthesise frames in parallel. Output sample s (0 <= s < hop*(T-1)) sits at s + n_fft/2 of the

@@ -1,0 +1,173 @@
+// Benchmarks the music front end end to end on realistic input: a 48 kHz stereo 16-bit FLAC
+// (the fixture "Media Threat" excerpt, tiled to 30 s and 3 min), for both profiles.
+//   audio_frontend_bench                  timings (decode, resample, DSP and their sum)
+//   audio_frontend_bench --memory         peak RSS of one extraction per case, in child processes
+#include <sndfile.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_format.h"
+#include "benchmark/benchmark.h"
+#include "core/audio/music_features.h"
+
+namespace {
+
+using bailando::FeatureProfile;
+
+constexpr char kSource[] = BAILANDO_FIXTURES_DIR "/features/audio/media_threat_60s_30s.flac";
+
+// Writes `seconds` of the fixture (tiled) as a 48 kHz stereo PCM16 FLAC; returns its path.
+std::string MakeClip(double seconds) {
+  const std::string path = absl::StrFormat("/tmp/bailando_bench_%d_%.0fs.flac", getpid(), seconds);
+  SF_INFO in_info{};
+  SNDFILE* in = sf_open(kSource, SFM_READ, &in_info);
+  if (!in) {
+    std::fprintf(stderr, "cannot open %s: %s\n", kSource, sf_strerror(nullptr));
+    std::exit(1);
+  }
+  std::vector<float> source(static_cast<size_t>(in_info.frames) * in_info.channels);
+  sf_readf_float(in, source.data(), in_info.frames);
+  sf_close(in);
+  SF_INFO out_info{};
+  out_info.samplerate = in_info.samplerate;
+  out_info.channels = in_info.channels;
+  out_info.format = SF_FORMAT_FLAC | SF_FORMAT_PCM_16;
+  SNDFILE* out = sf_open(path.c_str(), SFM_WRITE, &out_info);
+  const sf_count_t frames = static_cast<sf_count_t>(seconds * in_info.samplerate);
+  for (sf_count_t done = 0; done < frames;) {
+    const sf_count_t n = std::min<sf_count_t>(frames - done, in_info.frames);
+    sf_writef_float(out, source.data(), n);
+    done += n;
+  }
+  sf_close(out);
+  return path;
+}
+
+const std::string& Clip(double seconds) {
+  static const std::string clip30 = MakeClip(30), clip180 = MakeClip(180);
+  return seconds < 60 ? clip30 : clip180;
+}
+
+double Now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+
+// One iteration = the whole front end, timed per stage; the sum is what ExtractFeaturesFromFile costs.
+void BM_FrontEnd(benchmark::State& state, FeatureProfile profile, double seconds) {
+  const std::string& path = Clip(seconds);
+  double decode = 0, resample = 0, dsp = 0;
+  for (auto _ : state) {
+    const double t0 = Now();
+    auto decoded = bailando::DecodeAudioFile(path);
+    const double t1 = Now();
+    auto signal = bailando::ResampleLikeEssentia(decoded->samples, decoded->sample_rate,
+                                                 bailando::ProfileSampleRate(profile));
+    const double t2 = Now();
+    auto features = bailando::ExtractFeatures(*signal, profile);
+    const double t3 = Now();
+    if (!features.ok()) state.SkipWithError(std::string(features.status().message()).c_str());
+    benchmark::DoNotOptimize(features->features.data());
+    decode += t1 - t0;
+    resample += t2 - t1;
+    dsp += t3 - t2;
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["decode_s"] = decode / n;
+  state.counters["resample_s"] = resample / n;
+  state.counters["dsp_s"] = dsp / n;
+  state.counters["audio_s"] = seconds;
+}
+
+// The facade in one call, as the service uses it (decoding from memory).
+void BM_ExtractFeaturesFromBytes(benchmark::State& state, FeatureProfile profile, double seconds) {
+  std::ifstream in(Clip(seconds), std::ios::binary);
+  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (auto _ : state) {
+    auto features = bailando::ExtractFeaturesFromBytes(bytes, profile);
+    if (!features.ok()) state.SkipWithError(std::string(features.status().message()).c_str());
+    benchmark::DoNotOptimize(features->features.data());
+  }
+  state.counters["audio_s"] = seconds;
+}
+
+long CurrentRssKb() {
+  std::ifstream statm("/proc/self/statm");
+  long size = 0, resident = 0;
+  statm >> size >> resident;
+  return resident * (sysconf(_SC_PAGESIZE) / 1024);
+}
+
+// Peak RSS of a fresh process doing one ExtractFeaturesFromFile, relative to its RSS before.
+int MemoryReport() {
+  std::printf("%-8s %-6s %10s %10s %12s %12s %8s\n", "profile", "audio", "base_MB", "peak_MB", "extra_MB",
+              "decoded_MB", "ratio");
+  for (FeatureProfile profile : {FeatureProfile::k7_5Fps, FeatureProfile::k60Fps}) {
+    for (double seconds : {30.0, 180.0}) {
+      const std::string& path = Clip(seconds);
+      int fds[2];
+      if (pipe(fds) != 0) return 1;
+      const pid_t child = fork();
+      if (child == 0) {
+        close(fds[0]);
+        const long base = CurrentRssKb();
+        auto features = bailando::ExtractFeaturesFromFile(path, profile);
+        rusage usage{};
+        getrusage(RUSAGE_SELF, &usage);
+        const long result[3] = {base, usage.ru_maxrss, features.ok() ? 1 : 0};
+        if (write(fds[1], result, sizeof(result)) != sizeof(result)) _exit(1);
+        _exit(0);
+      }
+      close(fds[1]);
+      long result[3] = {0, 0, 0};
+      const bool got = read(fds[0], result, sizeof(result)) == sizeof(result);
+      close(fds[0]);
+      int status = 0;
+      waitpid(child, &status, 0);
+      if (!got || !result[2]) {
+        std::fprintf(stderr, "memory run failed\n");
+        return 1;
+      }
+      // The decoded signal as the decoder first holds it: 48 kHz stereo float32, interleaved.
+      const double decoded_mb = seconds * 48000 * 2 * sizeof(float) / 1e6;
+      const double extra_mb = (result[1] - result[0]) / 1024.0;
+      std::printf("%-8s %5.0fs %10.1f %10.1f %12.1f %12.1f %8.2f\n",
+                  profile == FeatureProfile::k60Fps ? "60fps" : "7.5fps", seconds, result[0] / 1024.0,
+                  result[1] / 1024.0, extra_mb, decoded_mb, extra_mb / decoded_mb);
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+BENCHMARK_CAPTURE(BM_FrontEnd, fps7_5_30s, FeatureProfile::k7_5Fps, 30.0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_FrontEnd, fps7_5_3min, FeatureProfile::k7_5Fps, 180.0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_FrontEnd, fps60_30s, FeatureProfile::k60Fps, 30.0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_FrontEnd, fps60_3min, FeatureProfile::k60Fps, 180.0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps7_5_30s, FeatureProfile::k7_5Fps, 30.0)
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps60_30s, FeatureProfile::k60Fps, 30.0)
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+
+int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--memory") == 0) {
+      const int rc = MemoryReport();
+      std::remove(Clip(30).c_str());
+      std::remove(Clip(180).c_str());
+      return rc;
+    }
+  }
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  std::remove(Clip(30).c_str());
+  std::remove(Clip(180).c_str());
+  return 0;
+}
