@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <string>
 #include <tuple>
 
@@ -59,11 +60,16 @@ class FeaturePipelineFixtureTest : public ::testing::TestWithParam<Case> {
     std::ifstream meta_file(dir_ + "/meta.json");
     ASSERT_TRUE(meta_file) << "missing " << dir_ << "/meta.json";
     meta_ = nlohmann::json::parse(meta_file);
-    const NpyArray audio = LoadFixture(dir_, "audio");
-    signal_ = audio.ToFloat();
-    auto result = RunFeaturePipeline(signal_, c.profile);
-    ASSERT_TRUE(result.ok()) << result.status();
-    r_ = *std::move(result);
+    // One pipeline run per clip and profile, shared by the tests of that case.
+    static std::map<std::string, FeatureIntermediates>* cache = new std::map<std::string, FeatureIntermediates>();
+    const std::string key = dir_;
+    if (!cache->count(key)) {
+      const std::vector<float> signal = LoadFixture(dir_, "audio").ToFloat();
+      auto result = RunFeaturePipeline(signal, c.profile);
+      ASSERT_TRUE(result.ok()) << result.status();
+      (*cache)[key] = *std::move(result);
+    }
+    r_ = &cache->at(key);
   }
 
   bool Has(const std::string& name) const { return FixtureExists(dir_ + "/" + name + ".npy"); }
@@ -101,88 +107,87 @@ class FeaturePipelineFixtureTest : public ::testing::TestWithParam<Case> {
   bool sixty_ = false;
   std::string dir_;
   nlohmann::json meta_;
-  std::vector<float> signal_;
-  FeatureIntermediates r_;
+  const FeatureIntermediates* r_ = nullptr;
 };
 
 TEST_P(FeaturePipelineFixtureTest, ShapesMatchTheReference) {
-  EXPECT_EQ(r_.num_samples, meta_["N"].get<int64_t>());
-  EXPECT_EQ(r_.num_frames, meta_["T"].get<int64_t>());
-  EXPECT_EQ(r_.cqt_n_bins, (sixty_ ? 7 : 5) * 36);
+  EXPECT_EQ(r_->num_samples, meta_["N"].get<int64_t>());
+  EXPECT_EQ(r_->num_frames, meta_["T"].get<int64_t>());
+  EXPECT_EQ(r_->cqt_n_bins, (sixty_ ? 7 : 5) * 36);
 }
 
 TEST_P(FeaturePipelineFixtureTest, MelMfccDelta) {
-  if (Has("melspe_db")) Compare("melspe_db", ToDoubles(r_.melspe_db), kMelDbTol);
-  Compare("mfcc", ToDoubles(r_.mfcc), kMfccTol);
-  Compare("mfcc_delta", ToDoubles(r_.mfcc_delta), kDeltaTol);
+  if (Has("melspe_db")) Compare("melspe_db", ToDoubles(r_->melspe_db), kMelDbTol);
+  Compare("mfcc", ToDoubles(r_->mfcc), kMfccTol);
+  Compare("mfcc_delta", ToDoubles(r_->mfcc_delta), kDeltaTol);
 }
 
 TEST_P(FeaturePipelineFixtureTest, HarmonicPercussive) {
   if (!Has("harmonic")) GTEST_SKIP() << "no HPSS dump for this clip/profile";
-  Compare("harmonic", ToDoubles(r_.harmonic), kHpssTol);
-  Compare("percussive", ToDoubles(r_.percussive), kHpssTol);
+  Compare("harmonic", ToDoubles(r_->harmonic), kHpssTol);
+  Compare("percussive", ToDoubles(r_->percussive), kHpssTol);
   // The istft tail: samples from hop * floor(N / hop) on are exactly 0.
-  const int64_t tail = r_.params.hop_length * (r_.num_samples / r_.params.hop_length);
-  for (int64_t i = tail; i < r_.num_samples; ++i) {
-    ASSERT_EQ(r_.harmonic[i], 0.0f) << i;
-    ASSERT_EQ(r_.percussive[i], 0.0f) << i;
+  const int64_t tail = r_->params.hop_length * (r_->num_samples / r_->params.hop_length);
+  for (int64_t i = tail; i < r_->num_samples; ++i) {
+    ASSERT_EQ(r_->harmonic[i], 0.0f) << i;
+    ASSERT_EQ(r_->percussive[i], 0.0f) << i;
   }
 }
 
 TEST_P(FeaturePipelineFixtureTest, TuningIsExact) {
   const double expected = meta_["tuning_bins36"].get<double>();
-  EXPECT_NEAR(r_.tuning, expected, 1e-9) << "tau must be the same histogram bin";
+  EXPECT_NEAR(r_->tuning, expected, 1e-9) << "tau must be the same histogram bin";
   std::printf("agreement %-5s %-22s %-18s %.2f (reference %.2f)\n", sixty_ ? "60" : "7.5",
-              GetParam().clip.c_str(), "tuning", r_.tuning, expected);
+              GetParam().clip.c_str(), "tuning", r_->tuning, expected);
 }
 
 TEST_P(FeaturePipelineFixtureTest, CqtAndChroma) {
-  if (Has("cqt_mag")) Compare("cqt_mag", ToDoubles(r_.cqt_mag), kCqtTol);
-  Compare("chroma_cqt", ToDoubles(r_.chroma_cqt), kChromaTol);
+  if (Has("cqt_mag")) Compare("cqt_mag", ToDoubles(r_->cqt_mag), kCqtTol);
+  Compare("chroma_cqt", ToDoubles(r_->chroma_cqt), kChromaTol);
 }
 
 TEST_P(FeaturePipelineFixtureTest, OnsetStrength) {
-  if (Has("onset_melspec_db")) Compare("onset_melspec_db", ToDoubles(r_.onset_melspec_db), kOnsetMelDbTol);
-  Compare("onset_env", ToDoubles(r_.onset_env), sixty_ ? kOnsetTol60 : kOnsetTol);
-  ExpectZerosWhereReferenceZero("onset_env", ToDoubles(r_.onset_env));
+  if (Has("onset_melspec_db")) Compare("onset_melspec_db", ToDoubles(r_->onset_melspec_db), kOnsetMelDbTol);
+  Compare("onset_env", ToDoubles(r_->onset_env), sixty_ ? kOnsetTol60 : kOnsetTol);
+  ExpectZerosWhereReferenceZero("onset_env", ToDoubles(r_->onset_env));
   int64_t nonzero = 0;
-  for (float v : r_.onset_env) nonzero += v != 0.0f;
+  for (float v : r_->onset_env) nonzero += v != 0.0f;
   EXPECT_EQ(nonzero, meta_["onset_env_nonzero_frames"].get<int64_t>());
 }
 
 TEST_P(FeaturePipelineFixtureTest, Tempogram) {
   if (!Has("tempogram")) GTEST_SKIP() << "no tempogram dump for this clip/profile";
-  Compare("tempogram", r_.tempogram, kTempogramTol);
+  Compare("tempogram", r_->tempogram, kTempogramTol);
   // Columns are all-or-nothing (section 10): the zero columns must coincide.
   const std::vector<double> ref = LoadFixture(dir_, "tempogram").ToDouble();
-  const int64_t T = r_.num_frames;
+  const int64_t T = r_->num_frames;
   for (int64_t t = 0; t < T; ++t) {
-    EXPECT_EQ(ref[t] == 0.0, r_.tempogram[t] == 0.0) << "lag-0 entry of column " << t;
+    EXPECT_EQ(ref[t] == 0.0, r_->tempogram[t] == 0.0) << "lag-0 entry of column " << t;
   }
 }
 
 TEST_P(FeaturePipelineFixtureTest, TempoAndBeats) {
-  EXPECT_EQ(r_.beats.bpm, meta_["bpm"].get<double>());
+  EXPECT_EQ(r_->beats.bpm, meta_["bpm"].get<double>());
   const std::vector<int64_t> expected_frames = meta_["beat_frames"].get<std::vector<int64_t>>();
-  EXPECT_EQ(r_.beats.beat_frames, expected_frames);
+  EXPECT_EQ(r_->beats.beat_frames, expected_frames);
   auto frames_npy = LoadFixture(dir_, "beat_frames").ToInt64();
   ASSERT_TRUE(frames_npy.ok());
-  EXPECT_EQ(r_.beats.beat_frames, *frames_npy);
-  Compare("beats_onehot", r_.beats_onehot, 0.0);
-  if (Has("tempo_acf_mean") && !r_.beats.mean_autocorrelation.empty()) {
-    Compare("tempo_acf_mean", r_.beats.mean_autocorrelation, kTempogramTol);
+  EXPECT_EQ(r_->beats.beat_frames, *frames_npy);
+  Compare("beats_onehot", r_->beats_onehot, 0.0);
+  if (Has("tempo_acf_mean") && !r_->beats.mean_autocorrelation.empty()) {
+    Compare("tempo_acf_mean", r_->beats.mean_autocorrelation, kTempogramTol);
   }
   if (meta_.contains("beat_period_frames")) {
-    EXPECT_EQ(r_.beats.period, meta_["beat_period_frames"].get<int64_t>());
-    EXPECT_EQ(r_.beats.last_beat_before_trim, meta_["last_beat_before_trim"].get<int64_t>());
+    EXPECT_EQ(r_->beats.period, meta_["beat_period_frames"].get<int64_t>());
+    EXPECT_EQ(r_->beats.last_beat_before_trim, meta_["last_beat_before_trim"].get<int64_t>());
   }
   if (Has("beat_backlink")) {
     auto backlink = LoadFixture(dir_, "beat_backlink").ToInt64();
     ASSERT_TRUE(backlink.ok());
-    EXPECT_EQ(r_.beats.backlink, *backlink);
+    EXPECT_EQ(r_->beats.backlink, *backlink);
     for (const char* name : {"beat_localscore", "beat_cumscore"}) {
       const std::vector<double>& actual =
-          std::string(name) == "beat_localscore" ? r_.beats.local_score : r_.beats.cumulative_score;
+          std::string(name) == "beat_localscore" ? r_->beats.local_score : r_->beats.cumulative_score;
       const std::vector<double> ref = LoadFixture(dir_, name).ToDouble();
       double peak = 0.0;
       for (double v : ref) peak = std::max(peak, std::fabs(v));
@@ -193,9 +198,9 @@ TEST_P(FeaturePipelineFixtureTest, TempoAndBeats) {
 
 TEST_P(FeaturePipelineFixtureTest, AssembledFeatures) {
   const NpyArray expected = LoadFixture(dir_, "features");
-  ASSERT_EQ(expected.shape, (std::vector<int64_t>{r_.num_frames, 438}));
+  ASSERT_EQ(expected.shape, (std::vector<int64_t>{r_->num_frames, 438}));
   const std::vector<double> ref = expected.ToDouble();
-  ASSERT_EQ(ref.size(), r_.features.size());
+  ASSERT_EQ(ref.size(), r_->features.size());
   struct Group {
     const char* name;
     int begin, end;
@@ -206,9 +211,9 @@ TEST_P(FeaturePipelineFixtureTest, AssembledFeatures) {
                           {"features[beat]", 53, 54, 0.0},           {"features[tempogram]", 54, 438, kTempogramTol}};
   for (const Group& g : groups) {
     double err = 0.0;
-    for (int64_t t = 0; t < r_.num_frames; ++t) {
+    for (int64_t t = 0; t < r_->num_frames; ++t) {
       for (int c = g.begin; c < g.end; ++c) {
-        err = std::max(err, std::fabs(r_.features[t * 438 + c] - ref[t * 438 + c]));
+        err = std::max(err, std::fabs(r_->features[t * 438 + c] - ref[t * 438 + c]));
       }
     }
     EXPECT_LE(err, g.tol) << g.name;

@@ -16,12 +16,14 @@ std::vector<LongComplex> NaiveDft(const std::vector<Complex>& x, int sign) {
   const size_t n = x.size();
   std::vector<LongComplex> out(n);
   const long double pi = std::acos(-1.0L);
+  std::vector<LongComplex> roots(n);  // e^{sign 2 pi i j / n}
+  for (size_t j = 0; j < n; ++j) {
+    const long double angle = sign * 2 * pi * static_cast<long double>(j) / n;
+    roots[j] = LongComplex(std::cos(angle), std::sin(angle));
+  }
   for (size_t k = 0; k < n; ++k) {
     LongComplex acc = 0;
-    for (size_t m = 0; m < n; ++m) {
-      const long double angle = sign * 2 * pi * static_cast<long double>((k * m) % n) / n;
-      acc += LongComplex(x[m].real(), x[m].imag()) * LongComplex(std::cos(angle), std::sin(angle));
-    }
+    for (size_t m = 0; m < n; ++m) acc += LongComplex(x[m].real(), x[m].imag()) * roots[(k * m) % n];
     out[k] = acc;
   }
   return out;
