@@ -1,14 +1,14 @@
 // Benchmarks the music front end end to end on realistic input: a 48 kHz stereo 16-bit FLAC
 // (the fixture "Media Threat" excerpt, tiled to 30 s and 3 min), for both profiles.
 //   audio_frontend_bench                  timings (decode, resample, DSP and their sum)
-//   audio_frontend_bench --memory         peak RSS of one extraction per case, in child processes
+//   audio_frontend_bench --memory         peak RSS of one extraction per case, each in a fresh
+//                                         process (--memory-case FPS PATH SECONDS is that child)
 #include <sndfile.h>
-#include <sys/resource.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <string>
@@ -96,49 +96,43 @@ void BM_ExtractFeaturesFromBytes(benchmark::State& state, FeatureProfile profile
   state.counters["audio_s"] = seconds;
 }
 
-long CurrentRssKb() {
-  std::ifstream statm("/proc/self/statm");
-  long size = 0, resident = 0;
-  statm >> size >> resident;
-  return resident * (sysconf(_SC_PAGESIZE) / 1024);
+// VmRSS / VmHWM (peak) of this process from /proc/self/status, in kB.
+long StatusKb(const char* field) {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind(field, 0) == 0) return std::atol(line.c_str() + std::strlen(field));
+  }
+  return -1;
 }
 
-// Peak RSS of a fresh process doing one ExtractFeaturesFromFile, relative to its RSS before.
-int MemoryReport() {
+// Child process mode: one ExtractFeaturesFromFile, then the peak RSS above the start-up RSS.
+int MemoryCase(const std::string& fps, const std::string& path, double seconds) {
+  const FeatureProfile profile = fps == "60" ? FeatureProfile::k60Fps : FeatureProfile::k7_5Fps;
+  const long base = StatusKb("VmRSS:");
+  auto features = bailando::ExtractFeaturesFromFile(path, profile);
+  if (!features.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(features.status().message()).c_str());
+    return 1;
+  }
+  const long peak = StatusKb("VmHWM:");
+  // The decoded signal as the decoder first holds it: 48 kHz stereo float32, interleaved.
+  const double decoded_mb = seconds * 48000 * 2 * sizeof(float) / 1e6;
+  const double extra_mb = (peak - base) / 1024.0;
+  std::printf("%-8s %5.0fs %10.1f %10.1f %12.1f %12.1f %8.2f\n", fps == "60" ? "60fps" : "7.5fps", seconds,
+              base / 1024.0, peak / 1024.0, extra_mb, decoded_mb, extra_mb / decoded_mb);
+  return 0;
+}
+
+// Runs MemoryCase in fresh processes (a forked child would inherit the parent's heap).
+int MemoryReport(const char* self) {
   std::printf("%-8s %-6s %10s %10s %12s %12s %8s\n", "profile", "audio", "base_MB", "peak_MB", "extra_MB",
               "decoded_MB", "ratio");
-  for (FeatureProfile profile : {FeatureProfile::k7_5Fps, FeatureProfile::k60Fps}) {
+  std::fflush(stdout);
+  for (const char* fps : {"7.5", "60"}) {
     for (double seconds : {30.0, 180.0}) {
-      const std::string& path = Clip(seconds);
-      int fds[2];
-      if (pipe(fds) != 0) return 1;
-      const pid_t child = fork();
-      if (child == 0) {
-        close(fds[0]);
-        const long base = CurrentRssKb();
-        auto features = bailando::ExtractFeaturesFromFile(path, profile);
-        rusage usage{};
-        getrusage(RUSAGE_SELF, &usage);
-        const long result[3] = {base, usage.ru_maxrss, features.ok() ? 1 : 0};
-        if (write(fds[1], result, sizeof(result)) != sizeof(result)) _exit(1);
-        _exit(0);
-      }
-      close(fds[1]);
-      long result[3] = {0, 0, 0};
-      const bool got = read(fds[0], result, sizeof(result)) == sizeof(result);
-      close(fds[0]);
-      int status = 0;
-      waitpid(child, &status, 0);
-      if (!got || !result[2]) {
-        std::fprintf(stderr, "memory run failed\n");
-        return 1;
-      }
-      // The decoded signal as the decoder first holds it: 48 kHz stereo float32, interleaved.
-      const double decoded_mb = seconds * 48000 * 2 * sizeof(float) / 1e6;
-      const double extra_mb = (result[1] - result[0]) / 1024.0;
-      std::printf("%-8s %5.0fs %10.1f %10.1f %12.1f %12.1f %8.2f\n",
-                  profile == FeatureProfile::k60Fps ? "60fps" : "7.5fps", seconds, result[0] / 1024.0,
-                  result[1] / 1024.0, extra_mb, decoded_mb, extra_mb / decoded_mb);
+      const std::string cmd = absl::StrFormat("'%s' --memory-case %s '%s' %.0f", self, fps, Clip(seconds), seconds);
+      if (std::system(cmd.c_str()) != 0) return 1;
     }
   }
   return 0;
@@ -156,9 +150,10 @@ BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps60_30s, FeatureProfile::k60Fps
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 int main(int argc, char** argv) {
+  if (argc == 5 && std::strcmp(argv[1], "--memory-case") == 0) return MemoryCase(argv[2], argv[3], std::atof(argv[4]));
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--memory") == 0) {
-      const int rc = MemoryReport();
+      const int rc = MemoryReport(argv[0]);
       std::remove(Clip(30).c_str());
       std::remove(Clip(180).c_str());
       return rc;

@@ -2,6 +2,7 @@
 // part (with estimated tuning), onset/tempogram/beats on the percussive part, then assembly.
 #include "core/audio/feature_pipeline.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
@@ -108,7 +109,8 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
   r.harmonic = std::move(parts.harmonic);
   r.percussive = std::move(parts.percussive);
 
-  // chroma_cqt(harmonic, tuning=None) (spec 8). `magnitude` is reused for each STFT.
+  // chroma_cqt(harmonic, tuning=None) (spec 8), first its tuning estimate. `magnitude` is reused
+  // for each STFT.
   {
     ComputeMagnitudeSpectrogram(r.harmonic, stft, threads, &magnitude);
     TuningConfig tuning_config;
@@ -117,6 +119,19 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
     tuning_config.bins_per_octave = p.bins_per_octave;
     r.tuning = EstimateTuning(magnitude, tuning_config, threads);
   }
+  // onset_strength(percussive, aggregate=median) (spec 9), before the CQT so that the magnitude
+  // buffer and the percussive part are gone when the CQT allocates its octave signals.
+  {
+    ComputeMagnitudeSpectrogram(r.percussive, stft, threads, &magnitude);
+    if (!keep) Release(r.percussive);
+    const MelFilterbank onset_bank(p.sr, p.n_fft, p.n_mels, 0.0, kOnsetMelFmax);
+    OnsetStrength onset =
+        ComputeOnsetStrength(magnitude, onset_bank, p.n_fft, p.hop_length, p.onset_lag, threads);
+    Release(magnitude.values);
+    r.onset_env = std::move(onset.onset);
+    if (keep) r.onset_melspec_db = std::move(onset.mel_db);
+  }
+  // The CQT with the estimated tuning, and the chroma folding.
   CqtConfig cqt_config;
   cqt_config.sr = p.sr;
   cqt_config.hop_length = p.hop_length;
@@ -129,18 +144,7 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
   r.chroma_cqt = ChromaFromCqt(cqt.values, cqt.n_bins, T, p.bins_per_octave, p.n_chroma);
   if (keep) r.cqt_mag = std::move(cqt.values);
 
-  // onset_strength(percussive, aggregate=median) -> tempogram, beat_track (spec 9-11).
-  {
-    ComputeMagnitudeSpectrogram(r.percussive, stft, threads, &magnitude);
-    if (!keep) Release(r.percussive);
-    const MelFilterbank onset_bank(p.sr, p.n_fft, p.n_mels, 0.0, kOnsetMelFmax);
-    OnsetStrength onset =
-        ComputeOnsetStrength(magnitude, onset_bank, p.n_fft, p.hop_length, p.onset_lag, threads);
-    Release(magnitude.values);
-    r.onset_env = std::move(onset.onset);
-    if (keep) r.onset_melspec_db = std::move(onset.mel_db);
-  }
-  r.tempogram = Tempogram(r.onset_env, p.tempogram_win, threads);
+  // tempogram, beat_track (spec 10-11).
   TempoConfig tempo_config;
   tempo_config.sr = p.sr;
   tempo_config.hop_length = p.hop_length;
@@ -150,10 +154,19 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
     if (b >= 0 && b < T) r.beats_onehot[b] = 1.0;
   }
 
-  // Assembly (spec 12): rows mfcc | delta | chroma | onset | beat | tempogram, transposed.
+  // Assembly (spec 12): rows mfcc | delta | chroma | onset | beat | tempogram, transposed. The
+  // tempogram (the widest group) goes straight into its columns.
   const int dim = 2 * p.n_mfcc + p.n_chroma + 2 + p.tempogram_win;
   if (dim != kFeatureDim) return absl::InternalError(absl::StrCat("feature width ", dim, " != ", kFeatureDim));
+  const int tempogram_col = dim - p.tempogram_win;
   r.features.resize(static_cast<size_t>(T) * dim);
+  if (keep) r.tempogram.assign(static_cast<size_t>(p.tempogram_win) * T, 0.0);
+  TempogramColumns(r.onset_env, p.tempogram_win, threads, [&](int64_t t, const double* column) {
+    std::copy(column, column + p.tempogram_win, r.features.data() + static_cast<size_t>(t) * dim + tempogram_col);
+    if (keep) {
+      for (int l = 0; l < p.tempogram_win; ++l) r.tempogram[static_cast<size_t>(l) * T + t] = column[l];
+    }
+  });
   ParallelFor(0, T, threads, 256, [&](int64_t t0, int64_t t1) {
     for (int64_t t = t0; t < t1; ++t) {
       double* row = r.features.data() + static_cast<size_t>(t) * dim;
@@ -163,14 +176,12 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
       for (int q = 0; q < p.n_chroma; ++q) row[c++] = r.chroma_cqt[q * T + t];
       row[c++] = r.onset_env[t];
       row[c++] = r.beats_onehot[t];
-      for (int l = 0; l < p.tempogram_win; ++l) row[c++] = r.tempogram[static_cast<size_t>(l) * T + t];
     }
   });
   if (!keep) {
     Release(r.mfcc);
     Release(r.mfcc_delta);
     Release(r.chroma_cqt);
-    Release(r.tempogram);
     Release(r.beats.local_score);
     Release(r.beats.cumulative_score);
     Release(r.beats.backlink);

@@ -36,10 +36,12 @@ absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal, Fe
 
 namespace {
 
-absl::StatusOr<MusicFeatures> FromDecoded(const DecodedAudio& decoded, FeatureProfile profile,
+// Takes the decoded audio by value so that it is freed before the DSP allocates its buffers.
+absl::StatusOr<MusicFeatures> FromDecoded(DecodedAudio decoded, FeatureProfile profile,
                                           const AudioLimits& limits) {
   ASSIGN_OR_RETURN(std::vector<float> signal,
                    ResampleLikeEssentia(decoded.samples, decoded.sample_rate, ProfileSampleRate(profile)));
+  std::vector<float>().swap(decoded.samples);
   return ExtractFeatures(signal, profile, limits);
 }
 
@@ -48,13 +50,13 @@ absl::StatusOr<MusicFeatures> FromDecoded(const DecodedAudio& decoded, FeaturePr
 absl::StatusOr<MusicFeatures> ExtractFeaturesFromFile(const std::string& path, FeatureProfile profile,
                                                       const AudioLimits& limits) {
   ASSIGN_OR_RETURN(DecodedAudio decoded, DecodeAudioFile(path, limits));
-  return FromDecoded(decoded, profile, limits);
+  return FromDecoded(std::move(decoded), profile, limits);
 }
 
 absl::StatusOr<MusicFeatures> ExtractFeaturesFromBytes(absl::Span<const uint8_t> bytes, FeatureProfile profile,
                                                        const AudioLimits& limits) {
   ASSIGN_OR_RETURN(DecodedAudio decoded, DecodeAudioBytes(bytes, limits));
-  return FromDecoded(decoded, profile, limits);
+  return FromDecoded(std::move(decoded), profile, limits);
 }
 
 }  // namespace bailando

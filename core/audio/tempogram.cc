@@ -66,17 +66,23 @@ int AutocorrelationFftSize(int win_length) {
 
 }  // namespace
 
-std::vector<double> Tempogram(absl::Span<const float> onset, int win_length, int num_threads) {
+void TempogramColumns(absl::Span<const float> onset, int win_length, int num_threads,
+                      const std::function<void(int64_t, const double*)>& column) {
   const int64_t n = static_cast<int64_t>(onset.size());
-  std::vector<double> out(static_cast<size_t>(win_length) * n, 0.0);
-  if (n == 0) return out;
+  if (n == 0) return;
   const std::vector<float> padded = RampPadded(onset, win_length / 2);
   const std::vector<double> window = HannPeriodic(win_length);
   const RealFft fft(AutocorrelationFftSize(win_length));
   ParallelFor(0, n, num_threads, 64, [&](int64_t t0, int64_t t1) {
-    ForEachColumn(padded, t0, t1, win_length, window, fft, [&](int64_t t, const double* acf) {
-      for (int l = 0; l < win_length; ++l) out[static_cast<size_t>(l) * n + t] = acf[l];
-    });
+    ForEachColumn(padded, t0, t1, win_length, window, fft, column);
+  });
+}
+
+std::vector<double> Tempogram(absl::Span<const float> onset, int win_length, int num_threads) {
+  const int64_t n = static_cast<int64_t>(onset.size());
+  std::vector<double> out(static_cast<size_t>(win_length) * n, 0.0);
+  TempogramColumns(onset, win_length, num_threads, [&](int64_t t, const double* acf) {
+    for (int l = 0; l < win_length; ++l) out[static_cast<size_t>(l) * n + t] = acf[l];
   });
   return out;
 }

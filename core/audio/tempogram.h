@@ -2,6 +2,8 @@
 // window='hann', norm=inf) (spec section 10), and its frame average used by the tempo estimate.
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "absl/types/span.h"
@@ -12,6 +14,11 @@ namespace bailando::audio {
 // Hann-windowed onset excerpt centred on t (win_length / 2 linear-ramp padding to 0 on each side),
 // divided by its largest |value| unless that is < DBL_MIN. Returns (win_length, T) float64.
 std::vector<double> Tempogram(absl::Span<const float> onset, int win_length, int num_threads);
+
+// Tempogram(onset, win_length) column by column: column(t, values) with win_length values, called
+// from up to num_threads threads (distinct t), so callers can place columns without a copy.
+void TempogramColumns(absl::Span<const float> onset, int win_length, int num_threads,
+                      const std::function<void(int64_t, const double*)>& column);
 
 // The mean over t of Tempogram(onset, win_length): (win_length,) float64, without storing the
 // whole tempogram.
