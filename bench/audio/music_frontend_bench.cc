@@ -58,7 +58,8 @@ const std::string& Clip(double seconds) {
 
 double Now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
-// One iteration = the whole front end, timed per stage; the sum is what ExtractFeaturesFromFile costs.
+// One iteration = decode, resample and DSP run one after the other and timed separately (the
+// facade overlaps the first two, see BM_ExtractFeaturesFromBytes).
 void BM_FrontEnd(benchmark::State& state, FeatureProfile profile, double seconds) {
   const std::string& path = Clip(seconds);
   double decode = 0, resample = 0, dsp = 0;
@@ -84,7 +85,8 @@ void BM_FrontEnd(benchmark::State& state, FeatureProfile profile, double seconds
   state.counters["audio_s"] = seconds;
 }
 
-// The facade in one call, as the service uses it (decoding from memory).
+// The facade in one call, as the service uses it: decoding from memory overlapped with resampling,
+// then the DSP.
 void BM_ExtractFeaturesFromBytes(benchmark::State& state, FeatureProfile profile, double seconds) {
   std::ifstream in(Clip(seconds), std::ios::binary);
   const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -146,7 +148,11 @@ BENCHMARK_CAPTURE(BM_FrontEnd, fps60_30s, FeatureProfile::k60Fps, 30.0)->Unit(be
 BENCHMARK_CAPTURE(BM_FrontEnd, fps60_3min, FeatureProfile::k60Fps, 180.0)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps7_5_30s, FeatureProfile::k7_5Fps, 30.0)
     ->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps7_5_3min, FeatureProfile::k7_5Fps, 180.0)
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps60_30s, FeatureProfile::k60Fps, 30.0)
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps60_3min, FeatureProfile::k60Fps, 180.0)
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 int main(int argc, char** argv) {

@@ -2,6 +2,7 @@
 # features). No LibTorch: its own double-precision FFT, libsndfile and libsamplerate only.
 add_library(bailando_audio
   audio_decoder.cc
+  audio_loader.cc
   beat_track.cc
   chroma.cc
   cqt.cc

@@ -13,6 +13,7 @@
 #include "absl/strings/str_format.h"
 #include "core/audio/audio_decoder.h"
 #include "core/audio/music_features.h"
+#include "core/common/status_macros.h"
 
 namespace bailando {
 namespace {
@@ -62,10 +63,9 @@ sf_count_t MemRead(void* ptr, sf_count_t count, void* user) {
 sf_count_t MemWrite(const void*, sf_count_t, void*) { return 0; }
 sf_count_t MemTell(void* user) { return static_cast<MemoryFile*>(user)->pos; }
 
-// Reads every frame, downmixing as essentia's MonoMixer does: mono as is, stereo (L + R) * 0.5 in
-// float32; more channels (which essentia rejects) averaged in double.
-absl::StatusOr<DecodedAudio> ReadAll(SNDFILE* file, const SF_INFO& info, const AudioLimits& limits,
-                                     const std::string& what) {
+// Reads every frame and hands the mono mix to the sink in blocks.
+absl::Status ReadAll(SNDFILE* file, const SF_INFO& info, const AudioLimits& limits, const std::string& what,
+                     audio::DecodeSink* sink) {
   if (info.channels < 1 || info.channels > kMaxInputChannels) {
     return absl::InvalidArgumentError(absl::StrCat(what, ": unsupported channel count ", info.channels,
                                                    " (1..", kMaxInputChannels, ")"));
@@ -77,59 +77,79 @@ absl::StatusOr<DecodedAudio> ReadAll(SNDFILE* file, const SF_INFO& info, const A
   }
   const double max_frames_d = std::floor(limits.max_duration_seconds * info.samplerate);
   const sf_count_t max_frames = static_cast<sf_count_t>(std::min(max_frames_d, 9.0e15));
-  if (info.frames > max_frames && info.frames != SF_COUNT_MAX) {
+  const bool frames_known = info.frames >= 0 && info.frames != SF_COUNT_MAX;
+  if (frames_known && info.frames > max_frames) {
     return absl::InvalidArgumentError(absl::StrFormat(
         "%s: %.1f s of audio exceeds the %.1f s limit", what,
         static_cast<double>(info.frames) / info.samplerate, limits.max_duration_seconds));
   }
-  DecodedAudio out;
-  out.sample_rate = info.samplerate;
-  out.channels = info.channels;
-  if (info.frames > 0 && info.frames <= max_frames) out.samples.reserve(static_cast<size_t>(info.frames));
+  RETURN_IF_ERROR(sink->Begin(info.samplerate, info.channels, frames_known ? info.frames : -1));
 
   constexpr sf_count_t kBlockFrames = 1 << 14;
   const int channels = info.channels;
-  std::vector<float> block(static_cast<size_t>(kBlockFrames) * channels);
+  std::vector<float> block(static_cast<size_t>(kBlockFrames) * channels), mono(kBlockFrames);
+  sf_count_t total = 0;
   while (true) {
     const sf_count_t got = sf_readf_float(file, block.data(), kBlockFrames);
     if (got <= 0) break;
-    if (static_cast<sf_count_t>(out.samples.size()) + got > max_frames) {
+    if (total + got > max_frames) {
       return absl::InvalidArgumentError(absl::StrFormat("%s: audio exceeds the %.1f s limit", what,
                                                         limits.max_duration_seconds));
     }
     const float* in = block.data();
     for (sf_count_t i = 0; i < got; ++i, in += channels) {
+      float v;
       if (channels == 1) {
-        out.samples.push_back(in[0]);
+        v = in[0];
       } else if (channels == 2) {
-        out.samples.push_back((in[0] + in[1]) * 0.5f);
+        v = (in[0] + in[1]) * 0.5f;
       } else {
         double sum = 0.0;
         for (int c = 0; c < channels; ++c) sum += in[c];
-        out.samples.push_back(static_cast<float>(sum / channels));
+        v = static_cast<float>(sum / channels);
       }
+      if (!std::isfinite(v)) {
+        return absl::InvalidArgumentError(absl::StrFormat("%s: sample %d (%.3f s) is not finite", what, total + i,
+                                                          static_cast<double>(total + i) / info.samplerate));
+      }
+      mono[i] = v;
     }
+    RETURN_IF_ERROR(sink->Block(absl::MakeConstSpan(mono.data(), static_cast<size_t>(got))));
+    total += got;
     if (got < kBlockFrames) break;
   }
   if (const int err = sf_error(file); err != SF_ERR_NO_ERROR) {
-    return absl::InvalidArgumentError(absl::StrCat(what, ": decoding failed after ", out.samples.size(),
-                                                   " frames: ", sf_error_number(err)));
+    return absl::InvalidArgumentError(
+        absl::StrCat(what, ": decoding failed after ", total, " frames: ", sf_error_number(err)));
   }
-  if (out.samples.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat(what, ": the file holds no audio frames"));
-  }
-  for (size_t i = 0; i < out.samples.size(); ++i) {
-    if (!std::isfinite(out.samples[i])) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "%s: sample %d (%.3f s) is not finite", what, i, static_cast<double>(i) / info.samplerate));
-    }
-  }
-  return out;
+  if (total == 0) return absl::InvalidArgumentError(absl::StrCat(what, ": the file holds no audio frames"));
+  return absl::OkStatus();
 }
+
+// Collects the whole mono signal (DecodeAudioFile / DecodeAudioBytes).
+class CollectingSink : public audio::DecodeSink {
+ public:
+  absl::Status Begin(double sample_rate, int channels, int64_t frames_hint) override {
+    audio_.sample_rate = sample_rate;
+    audio_.channels = channels;
+    if (frames_hint > 0) audio_.samples.reserve(static_cast<size_t>(frames_hint));
+    return absl::OkStatus();
+  }
+  absl::Status Block(absl::Span<const float> mono) override {
+    audio_.samples.insert(audio_.samples.end(), mono.begin(), mono.end());
+    return absl::OkStatus();
+  }
+  DecodedAudio Take() { return std::move(audio_); }
+
+ private:
+  DecodedAudio audio_;
+};
 
 }  // namespace
 
-absl::StatusOr<DecodedAudio> DecodeAudioFile(const std::string& path, const AudioLimits& limits) {
+namespace audio {
+
+absl::Status DecodeAudioFileTo(const std::string& path, const AudioLimits& limits, DecodeSink* sink) {
   struct stat st;
   if (stat(path.c_str(), &st) != 0) {
     return absl::NotFoundError(absl::StrCat("cannot open '", path, "': ", std::strerror(errno)));
@@ -143,13 +163,12 @@ absl::StatusOr<DecodedAudio> DecodeAudioFile(const std::string& path, const Audi
   SF_INFO info{};
   SndfileHandle file(sf_open(path.c_str(), SFM_READ, &info));
   if (!file) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("cannot decode '", path, "': ", sf_strerror(nullptr)));
+    return absl::InvalidArgumentError(absl::StrCat("cannot decode '", path, "': ", sf_strerror(nullptr)));
   }
-  return ReadAll(file.get(), info, limits, absl::StrCat("'", path, "'"));
+  return ReadAll(file.get(), info, limits, absl::StrCat("'", path, "'"), sink);
 }
 
-absl::StatusOr<DecodedAudio> DecodeAudioBytes(absl::Span<const uint8_t> bytes, const AudioLimits& limits) {
+absl::Status DecodeAudioBytesTo(absl::Span<const uint8_t> bytes, const AudioLimits& limits, DecodeSink* sink) {
   if (bytes.empty()) return absl::InvalidArgumentError("audio input is empty (0 bytes)");
   if (static_cast<int64_t>(bytes.size()) > limits.max_input_bytes) {
     return absl::InvalidArgumentError(absl::StrCat("audio input is ", bytes.size(), " bytes, over the ",
@@ -163,7 +182,21 @@ absl::StatusOr<DecodedAudio> DecodeAudioBytes(absl::Span<const uint8_t> bytes, c
     return absl::InvalidArgumentError(
         absl::StrCat("cannot decode the audio input (", bytes.size(), " bytes): ", sf_strerror(nullptr)));
   }
-  return ReadAll(file.get(), info, limits, "audio input");
+  return ReadAll(file.get(), info, limits, "audio input", sink);
+}
+
+}  // namespace audio
+
+absl::StatusOr<DecodedAudio> DecodeAudioFile(const std::string& path, const AudioLimits& limits) {
+  CollectingSink sink;
+  RETURN_IF_ERROR(audio::DecodeAudioFileTo(path, limits, &sink));
+  return sink.Take();
+}
+
+absl::StatusOr<DecodedAudio> DecodeAudioBytes(absl::Span<const uint8_t> bytes, const AudioLimits& limits) {
+  CollectingSink sink;
+  RETURN_IF_ERROR(audio::DecodeAudioBytesTo(bytes, limits, &sink));
+  return sink.Take();
 }
 
 }  // namespace bailando

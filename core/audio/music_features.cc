@@ -2,6 +2,7 @@
 #include "core/audio/music_features.h"
 
 #include "absl/strings/str_format.h"
+#include "core/audio/audio_loader.h"
 #include "core/audio/feature_pipeline.h"
 #include "core/common/status_macros.h"
 
@@ -34,29 +35,16 @@ absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal, Fe
   return out;
 }
 
-namespace {
-
-// Takes the decoded audio by value so that it is freed before the DSP allocates its buffers.
-absl::StatusOr<MusicFeatures> FromDecoded(DecodedAudio decoded, FeatureProfile profile,
-                                          const AudioLimits& limits) {
-  ASSIGN_OR_RETURN(std::vector<float> signal,
-                   ResampleLikeEssentia(decoded.samples, decoded.sample_rate, ProfileSampleRate(profile)));
-  std::vector<float>().swap(decoded.samples);
-  return ExtractFeatures(signal, profile, limits);
-}
-
-}  // namespace
-
 absl::StatusOr<MusicFeatures> ExtractFeaturesFromFile(const std::string& path, FeatureProfile profile,
                                                       const AudioLimits& limits) {
-  ASSIGN_OR_RETURN(DecodedAudio decoded, DecodeAudioFile(path, limits));
-  return FromDecoded(std::move(decoded), profile, limits);
+  ASSIGN_OR_RETURN(audio::LoadedAudio loaded, audio::LoadMonoFile(path, ProfileSampleRate(profile), limits));
+  return ExtractFeatures(loaded.signal, profile, limits);
 }
 
 absl::StatusOr<MusicFeatures> ExtractFeaturesFromBytes(absl::Span<const uint8_t> bytes, FeatureProfile profile,
                                                        const AudioLimits& limits) {
-  ASSIGN_OR_RETURN(DecodedAudio decoded, DecodeAudioBytes(bytes, limits));
-  return FromDecoded(std::move(decoded), profile, limits);
+  ASSIGN_OR_RETURN(audio::LoadedAudio loaded, audio::LoadMonoBytes(bytes, ProfileSampleRate(profile), limits));
+  return ExtractFeatures(loaded.signal, profile, limits);
 }
 
 }  // namespace bailando

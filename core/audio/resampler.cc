@@ -3,84 +3,122 @@
 
 #include <samplerate.h>
 
+#include <algorithm>
 #include <cmath>
-#include <memory>
 
 #include "absl/strings/str_cat.h"
 #include "core/audio/music_features.h"
+#include "core/common/status_macros.h"
 
 namespace bailando {
-namespace {
-
-struct SrcStateDeleter {
-  void operator()(SRC_STATE* s) const { src_delete(s); }
-};
-using SrcStateHandle = std::unique_ptr<SRC_STATE, SrcStateDeleter>;
-
-}  // namespace
-
 namespace audio {
 
 double EssentiaResampleRatio(double input_rate, double output_rate) {
   return static_cast<double>(static_cast<float>(output_rate) / static_cast<float>(input_rate));
 }
 
-}  // namespace audio
-
-absl::StatusOr<std::vector<float>> ResampleLikeEssentia(absl::Span<const float> samples, double input_rate,
-                                                        double output_rate) {
+absl::StatusOr<std::unique_ptr<EssentiaResampler>> EssentiaResampler::Create(double input_rate,
+                                                                             double output_rate) {
   if (!(input_rate > 0) || !(output_rate > 0) || !std::isfinite(input_rate) || !std::isfinite(output_rate)) {
     return absl::InvalidArgumentError(
         absl::StrCat("resampling needs positive sample rates, got ", input_rate, " -> ", output_rate));
   }
-  const double ratio = audio::EssentiaResampleRatio(input_rate, output_rate);
-  if (ratio == 1.0) return std::vector<float>(samples.begin(), samples.end());  // essentia copies
+  const double ratio = EssentiaResampleRatio(input_rate, output_rate);
+  if (ratio == 1.0) return std::unique_ptr<EssentiaResampler>(new EssentiaResampler(ratio, nullptr));
   if (!src_is_valid_ratio(ratio)) {
     return absl::InvalidArgumentError(absl::StrCat("resampling ratio ", ratio, " (", input_rate, " -> ",
                                                    output_rate, " Hz) is outside libsamplerate's range"));
   }
   int error = 0;
-  SrcStateHandle state(src_new(SRC_SINC_MEDIUM_QUALITY, 1, &error));
+  SRC_STATE* state = src_new(SRC_SINC_MEDIUM_QUALITY, 1, &error);
   if (!state) return absl::InternalError(absl::StrCat("src_new: ", src_strerror(error)));
+  return std::unique_ptr<EssentiaResampler>(new EssentiaResampler(ratio, state));
+}
 
-  const long n = static_cast<long>(samples.size());
-  std::vector<float> out;
-  out.reserve(static_cast<size_t>(std::ceil(n * ratio)) + 256);
-  std::vector<float> buffer;
-  float delay = 0.0f;  // essentia's `Real _delay`: latency accumulated by libsamplerate
-  long pos = 0;
-  bool end_of_input = false;
-  // Full chunks while at least 4096 samples remain; then the rest with end_of_input, repeated while
-  // libsamplerate leaves input unconsumed. An exact multiple of 4096 never reaches the flush.
-  while (pos < n) {
-    const long available = n - pos;
-    long input_frames = audio::kEssentiaResampleChunk;
-    long output_frames = static_cast<long>(ratio * audio::kEssentiaResampleChunk) + 100;
-    if (available < audio::kEssentiaResampleChunk) {
-      end_of_input = true;
-      input_frames = available;
-      output_frames = static_cast<long>(ratio * available + 100 + static_cast<int>(delay));
-    }
-    buffer.resize(static_cast<size_t>(output_frames));
-    SRC_DATA data{};
-    data.data_in = samples.data() + pos;
-    data.input_frames = input_frames;
-    data.data_out = buffer.data();
-    data.output_frames = output_frames;
-    data.src_ratio = ratio;
-    data.end_of_input = end_of_input ? 1 : 0;
-    if ((error = src_process(state.get(), &data)) != 0) {
-      return absl::InternalError(absl::StrCat("src_process: ", src_strerror(error)));
-    }
-    if (data.input_frames_used == 0) {
-      return absl::InternalError("resampler consumed no input (essentia: internal consumption problem)");
-    }
-    delay = static_cast<float>(delay + (static_cast<float>(data.input_frames_used) * ratio -
-                                        static_cast<float>(data.output_frames_gen)));
-    out.insert(out.end(), buffer.begin(), buffer.begin() + data.output_frames_gen);
-    pos += data.input_frames_used;
+EssentiaResampler::EssentiaResampler(double ratio, SRC_STATE_tag* state) : ratio_(ratio), state_(state) {}
+
+EssentiaResampler::~EssentiaResampler() {
+  if (state_) src_delete(state_);
+}
+
+absl::StatusOr<long> EssentiaResampler::Process(const float* input, long input_frames, bool end_of_input) {
+  // Output room as essentia acquires it: ratio * 4096 + 100 per chunk; at the end
+  // ratio * available + 100 + (int) delay.
+  const long output_frames = end_of_input ? static_cast<long>(ratio_ * input_frames + 100 + static_cast<int>(delay_))
+                                          : static_cast<long>(ratio_ * kEssentiaResampleChunk) + 100;
+  buffer_.resize(static_cast<size_t>(output_frames));
+  SRC_DATA data{};
+  data.data_in = input;
+  data.input_frames = input_frames;
+  data.data_out = buffer_.data();
+  data.output_frames = output_frames;
+  data.src_ratio = ratio_;
+  data.end_of_input = end_of_input ? 1 : 0;
+  if (const int error = src_process(state_, &data); error != 0) {
+    return absl::InternalError(absl::StrCat("src_process: ", src_strerror(error)));
   }
-  return out;
+  if (data.input_frames_used == 0) {
+    return absl::InternalError("resampler consumed no input (essentia: internal consumption problem)");
+  }
+  delay_ = static_cast<float>(delay_ + (static_cast<float>(data.input_frames_used) * ratio_ -
+                                        static_cast<float>(data.output_frames_gen)));
+  out_.insert(out_.end(), buffer_.begin(), buffer_.begin() + data.output_frames_gen);
+  return data.input_frames_used;
+}
+
+void EssentiaResampler::ReserveOutput(int64_t input_frames) {
+  if (input_frames > 0) out_.reserve(static_cast<size_t>(std::ceil(input_frames * ratio_)) + 256);
+}
+
+absl::Status EssentiaResampler::Push(absl::Span<const float> samples) {
+  if (!state_) {  // equal rates: essentia copies the signal
+    out_.insert(out_.end(), samples.begin(), samples.end());
+    return absl::OkStatus();
+  }
+  size_t pos = 0;
+  // Input left over from earlier pushes is topped up to a full chunk first.
+  while (Pending() > 0) {
+    const size_t take = std::min(static_cast<size_t>(kEssentiaResampleChunk - Pending()), samples.size() - pos);
+    pending_.insert(pending_.end(), samples.begin() + pos, samples.begin() + pos + take);
+    pos += take;
+    if (Pending() < kEssentiaResampleChunk) return absl::OkStatus();  // wait for more input
+    ASSIGN_OR_RETURN(const long used, Process(pending_.data() + consumed_, kEssentiaResampleChunk, false));
+    consumed_ += static_cast<size_t>(used);
+    if (Pending() == 0) {
+      pending_.clear();
+      consumed_ = 0;
+    }
+  }
+  // Then full chunks straight from the caller's buffer, and the tail is kept.
+  while (samples.size() - pos >= static_cast<size_t>(kEssentiaResampleChunk)) {
+    ASSIGN_OR_RETURN(const long used, Process(samples.data() + pos, kEssentiaResampleChunk, false));
+    pos += static_cast<size_t>(used);
+  }
+  pending_.assign(samples.begin() + pos, samples.end());
+  consumed_ = 0;
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::vector<float>> EssentiaResampler::Finish() {
+  // Repeated while libsamplerate leaves input unconsumed, as essentia's process() loop would.
+  while (state_ && Pending() > 0) {
+    ASSIGN_OR_RETURN(const long used, Process(pending_.data() + consumed_, Pending(), true));
+    consumed_ += static_cast<size_t>(used);
+  }
+  pending_.clear();
+  consumed_ = 0;
+  return std::move(out_);
+}
+
+}  // namespace audio
+
+absl::StatusOr<std::vector<float>> ResampleLikeEssentia(absl::Span<const float> samples, double input_rate,
+                                                        double output_rate) {
+  ASSIGN_OR_RETURN(std::unique_ptr<audio::EssentiaResampler> resampler,
+                   audio::EssentiaResampler::Create(input_rate, output_rate));
+  resampler->ReserveOutput(static_cast<int64_t>(samples.size()));
+  RETURN_IF_ERROR(resampler->Push(samples));
+  return resampler->Finish();
 }
 
 }  // namespace bailando

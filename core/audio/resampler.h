@@ -1,8 +1,18 @@
 // essentia's MonoLoader resampling stage (streaming Resample over libsamplerate), reproduced call
 // for call: SRC_SINC_MEDIUM_QUALITY, the ratio computed in float32, 4096-sample src_process calls
 // and a final end_of_input call that never happens when the length is a multiple of 4096
-// (spec section 2). The public entry point is ResampleLikeEssentia in music_features.h.
+// (spec section 2). The one-shot entry point is ResampleLikeEssentia in music_features.h; the
+// incremental form lets decoding and resampling overlap.
 #pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/types/span.h"
+
+struct SRC_STATE_tag;
 
 namespace bailando::audio {
 
@@ -11,5 +21,34 @@ inline constexpr long kEssentiaResampleChunk = 4096;
 
 // float(output_rate) / float(input_rate), widened to double (essentia's `Real factor`).
 double EssentiaResampleRatio(double input_rate, double output_rate);
+
+// Feed input in any pieces; the libsamplerate calls (and so the output, bit for bit) are the same
+// as for the whole signal at once.
+class EssentiaResampler {
+ public:
+  static absl::StatusOr<std::unique_ptr<EssentiaResampler>> Create(double input_rate, double output_rate);
+  ~EssentiaResampler();
+
+  // Reserves the output for this many input frames (a hint; output grows as needed).
+  void ReserveOutput(int64_t input_frames);
+  // Appends input and runs every complete 4096-sample chunk through libsamplerate.
+  absl::Status Push(absl::Span<const float> samples);
+  // End of stream: the remaining partial chunk with end_of_input (none when the total length was a
+  // multiple of 4096: essentia never flushes then). Returns the whole output.
+  absl::StatusOr<std::vector<float>> Finish();
+
+ private:
+  EssentiaResampler(double ratio, SRC_STATE_tag* state);
+  // One essentia process() call on input[0, input_frames); returns the frames consumed.
+  absl::StatusOr<long> Process(const float* input, long input_frames, bool end_of_input);
+  long Pending() const { return static_cast<long>(pending_.size() - consumed_); }
+
+  double ratio_;
+  SRC_STATE_tag* state_;  // owned; null when the rates are equal (essentia copies)
+  std::vector<float> pending_;  // input not yet consumed, from consumed_
+  size_t consumed_ = 0;
+  float delay_ = 0.0f;  // essentia's `Real _delay`: latency accumulated by libsamplerate
+  std::vector<float> buffer_, out_;
+};
 
 }  // namespace bailando::audio

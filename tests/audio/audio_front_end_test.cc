@@ -7,6 +7,7 @@
 #include <numeric>
 #include <string>
 
+#include "core/audio/audio_loader.h"
 #include "core/audio/music_features.h"
 #include "core/audio/resampler.h"
 #include "gtest/gtest.h"
@@ -74,6 +75,52 @@ TEST(DecoderTest, DecodingFromMemoryEqualsDecodingTheFile) {
     EXPECT_EQ(from_file->samples, from_bytes->samples) << clip;
     EXPECT_EQ(from_file->sample_rate, from_bytes->sample_rate) << clip;
     EXPECT_EQ(from_file->channels, from_bytes->channels) << clip;
+  }
+}
+
+TEST(LoaderTest, OverlappedDecodeAndResampleEqualsTheTwoSteps) {
+  for (const std::string& clip : FixtureClips()) {
+    const std::string path = FixtureAudioPath(clip);
+    for (FeatureProfile profile : {FeatureProfile::k7_5Fps, FeatureProfile::k60Fps}) {
+      const double rate = ProfileSampleRate(profile);
+      auto decoded = DecodeAudioFile(path);
+      ASSERT_TRUE(decoded.ok());
+      auto two_steps = ResampleLikeEssentia(decoded->samples, decoded->sample_rate, rate);
+      auto loaded = audio::LoadMonoBytes(ReadBytes(path), rate, AudioLimits{});
+      ASSERT_TRUE(two_steps.ok() && loaded.ok()) << clip;
+      EXPECT_EQ(loaded->signal, *two_steps) << clip << " at " << rate;
+      EXPECT_EQ(loaded->source_rate, decoded->sample_rate);
+      EXPECT_EQ(loaded->source_channels, decoded->channels);
+      EXPECT_EQ(loaded->source_frames, static_cast<int64_t>(decoded->samples.size()));
+    }
+  }
+}
+
+TEST(LoaderTest, ErrorsPropagateFromBothThreads) {
+  EXPECT_TRUE(absl::IsInvalidArgument(audio::LoadMonoBytes({}, 3840, AudioLimits{}).status()));
+  const std::vector<uint8_t> garbage(5000, 0x5a);
+  EXPECT_TRUE(absl::IsInvalidArgument(audio::LoadMonoBytes(garbage, 3840, AudioLimits{}).status()));
+  const std::string path = FixtureAudioPath("synth120");
+  EXPECT_TRUE(absl::IsInvalidArgument(audio::LoadMonoFile(path, -1, AudioLimits{}).status()));
+}
+
+TEST(ResamplerTest, PushingInPiecesIsBitIdenticalToOneShot) {
+  std::vector<float> x(50001);
+  for (size_t i = 0; i < x.size(); ++i) x[i] = static_cast<float>(0.5 * std::sin(0.003 * i) * std::cos(0.0007 * i));
+  for (double in_rate : {44100.0, 48000.0, 3840.0}) {
+    auto one_shot = ResampleLikeEssentia(x, in_rate, 30720);
+    ASSERT_TRUE(one_shot.ok());
+    for (size_t piece : {1u, 1000u, 4095u, 4096u, 4097u, 16384u}) {
+      auto r = audio::EssentiaResampler::Create(in_rate, 30720);
+      ASSERT_TRUE(r.ok());
+      for (size_t pos = 0; pos < x.size(); pos += piece) {
+        const size_t n = std::min(piece, x.size() - pos);
+        ASSERT_TRUE((*r)->Push(absl::MakeConstSpan(x.data() + pos, n)).ok());
+      }
+      auto out = (*r)->Finish();
+      ASSERT_TRUE(out.ok());
+      EXPECT_EQ(*out, *one_shot) << in_rate << " Hz in pieces of " << piece;
+    }
   }
 }
 

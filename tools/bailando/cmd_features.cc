@@ -12,6 +12,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/audio/audio_loader.h"
 #include "core/audio/cqt.h"
 #include "core/audio/feature_pipeline.h"
 #include "core/audio/music_features.h"
@@ -59,12 +60,12 @@ absl::StatusOr<Source> LoadSource(const std::string& path, FeatureProfile profil
     s.source_samples = static_cast<int64_t>(s.signal.size());
     return s;
   }
-  ASSIGN_OR_RETURN(bailando::DecodedAudio decoded, bailando::DecodeAudioFile(path, limits));
-  s.source_rate = decoded.sample_rate;
-  s.source_channels = decoded.channels;
-  s.source_samples = static_cast<int64_t>(decoded.samples.size());
-  s.src_ratio = bailando::audio::EssentiaResampleRatio(decoded.sample_rate, rate);
-  ASSIGN_OR_RETURN(s.signal, bailando::ResampleLikeEssentia(decoded.samples, decoded.sample_rate, rate));
+  ASSIGN_OR_RETURN(bailando::audio::LoadedAudio loaded, bailando::audio::LoadMonoFile(path, rate, limits));
+  s.source_rate = loaded.source_rate;
+  s.source_channels = loaded.source_channels;
+  s.source_samples = loaded.source_frames;
+  s.src_ratio = bailando::audio::EssentiaResampleRatio(loaded.source_rate, rate);
+  s.signal = std::move(loaded.signal);
   return s;
 }
 
