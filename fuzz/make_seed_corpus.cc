@@ -13,7 +13,8 @@
 namespace {
 
 // Encodes a two-tone signal with libsndfile into a temporary file and returns its bytes.
-std::vector<uint8_t> Encode(int format, int rate, int channels, double seconds, const std::string& tmp) {
+std::vector<uint8_t> Encode(int format, int rate, int channels, double seconds,
+                            const std::string& tmp) {
   SF_INFO info{};
   info.samplerate = rate;
   info.channels = channels;
@@ -25,14 +26,15 @@ std::vector<uint8_t> Encode(int format, int rate, int channels, double seconds, 
   std::vector<float> x(static_cast<size_t>(frames) * channels);
   for (int i = 0; i < frames; ++i) {
     for (int c = 0; c < channels; ++c) {
-      x[static_cast<size_t>(i) * channels + c] =
-          static_cast<float>(0.3 * std::sin(2 * M_PI * (220.0 * (c + 1)) * i / rate) + 0.2 * ((i / 400) % 2));
+      x[static_cast<size_t>(i) * channels + c] = static_cast<float>(
+          0.3 * std::sin(2 * M_PI * (220.0 * (c + 1)) * i / rate) + 0.2 * ((i / 400) % 2));
     }
   }
   sf_writef_float(f, x.data(), frames);
   sf_close(f);
   std::ifstream in(tmp, std::ios::binary);
-  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
   std::remove(tmp.c_str());
   return bytes;
 }
@@ -73,7 +75,8 @@ int main(int argc, char** argv) {
   for (const Seed& s : seeds) {
     const std::vector<uint8_t> bytes = Encode(s.format, s.rate, s.channels, s.seconds, tmp);
     if (bytes.empty()) {
-      std::fprintf(stderr, "make_seed_corpus: skipping %s (libsndfile cannot encode it here)\n", s.name);
+      std::fprintf(stderr, "make_seed_corpus: skipping %s (libsndfile cannot encode it here)\n",
+                   s.name);
       continue;
     }
     written += Write(dir + "/" + s.name + "_7_5fps", 0, bytes);
@@ -83,7 +86,8 @@ int main(int argc, char** argv) {
   std::vector<float> raw(1920);
   for (size_t i = 0; i < raw.size(); ++i) raw[i] = static_cast<float>(0.4 * std::sin(0.3 * i));
   const auto* p = reinterpret_cast<const uint8_t*>(raw.data());
-  written += Write(dir + "/raw_float_7_5fps", 2, std::vector<uint8_t>(p, p + raw.size() * sizeof(float)));
+  written +=
+      Write(dir + "/raw_float_7_5fps", 2, std::vector<uint8_t>(p, p + raw.size() * sizeof(float)));
   std::printf("make_seed_corpus: %d seeds in %s\n", written, dir.c_str());
   return written > 0 ? 0 : 1;
 }

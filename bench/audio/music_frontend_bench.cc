@@ -56,7 +56,9 @@ const std::string& Clip(double seconds) {
   return seconds < 60 ? clip30 : clip180;
 }
 
-double Now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 // One iteration = decode, resample and DSP run one after the other and timed separately (the
 // facade overlaps the first two, see BM_ExtractFeaturesFromBytes).
@@ -89,7 +91,8 @@ void BM_FrontEnd(benchmark::State& state, FeatureProfile profile, double seconds
 // then the DSP.
 void BM_ExtractFeaturesFromBytes(benchmark::State& state, FeatureProfile profile, double seconds) {
   std::ifstream in(Clip(seconds), std::ios::binary);
-  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                   std::istreambuf_iterator<char>());
   for (auto _ : state) {
     auto features = bailando::ExtractFeaturesFromBytes(bytes, profile);
     if (!features.ok()) state.SkipWithError(std::string(features.status().message()).c_str());
@@ -121,19 +124,20 @@ int MemoryCase(const std::string& fps, const std::string& path, double seconds) 
   // The decoded signal as the decoder first holds it: 48 kHz stereo float32, interleaved.
   const double decoded_mb = seconds * 48000 * 2 * sizeof(float) / 1e6;
   const double extra_mb = (peak - base) / 1024.0;
-  std::printf("%-8s %5.0fs %10.1f %10.1f %12.1f %12.1f %8.2f\n", fps == "60" ? "60fps" : "7.5fps", seconds,
-              base / 1024.0, peak / 1024.0, extra_mb, decoded_mb, extra_mb / decoded_mb);
+  std::printf("%-8s %5.0fs %10.1f %10.1f %12.1f %12.1f %8.2f\n", fps == "60" ? "60fps" : "7.5fps",
+              seconds, base / 1024.0, peak / 1024.0, extra_mb, decoded_mb, extra_mb / decoded_mb);
   return 0;
 }
 
 // Runs MemoryCase in fresh processes (a forked child would inherit the parent's heap).
 int MemoryReport(const char* self) {
-  std::printf("%-8s %-6s %10s %10s %12s %12s %8s\n", "profile", "audio", "base_MB", "peak_MB", "extra_MB",
-              "decoded_MB", "ratio");
+  std::printf("%-8s %-6s %10s %10s %12s %12s %8s\n", "profile", "audio", "base_MB", "peak_MB",
+              "extra_MB", "decoded_MB", "ratio");
   std::fflush(stdout);
   for (const char* fps : {"7.5", "60"}) {
     for (double seconds : {30.0, 180.0}) {
-      const std::string cmd = absl::StrFormat("'%s' --memory-case %s '%s' %.0f", self, fps, Clip(seconds), seconds);
+      const std::string cmd =
+          absl::StrFormat("'%s' --memory-case %s '%s' %.0f", self, fps, Clip(seconds), seconds);
       if (std::system(cmd.c_str()) != 0) return 1;
     }
   }
@@ -142,21 +146,34 @@ int MemoryReport(const char* self) {
 
 }  // namespace
 
-BENCHMARK_CAPTURE(BM_FrontEnd, fps7_5_30s, FeatureProfile::k7_5Fps, 30.0)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_FrontEnd, fps7_5_3min, FeatureProfile::k7_5Fps, 180.0)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_FrontEnd, fps60_30s, FeatureProfile::k60Fps, 30.0)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_FrontEnd, fps60_3min, FeatureProfile::k60Fps, 180.0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_FrontEnd, fps7_5_30s, FeatureProfile::k7_5Fps, 30.0)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_FrontEnd, fps7_5_3min, FeatureProfile::k7_5Fps, 180.0)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_FrontEnd, fps60_30s, FeatureProfile::k60Fps, 30.0)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_FrontEnd, fps60_3min, FeatureProfile::k60Fps, 180.0)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps7_5_30s, FeatureProfile::k7_5Fps, 30.0)
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps7_5_3min, FeatureProfile::k7_5Fps, 180.0)
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps60_30s, FeatureProfile::k60Fps, 30.0)
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps60_3min, FeatureProfile::k60Fps, 180.0)
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 int main(int argc, char** argv) {
-  if (argc == 5 && std::strcmp(argv[1], "--memory-case") == 0) return MemoryCase(argv[2], argv[3], std::atof(argv[4]));
+  if (argc == 5 && std::strcmp(argv[1], "--memory-case") == 0)
+    return MemoryCase(argv[2], argv[3], std::atof(argv[4]));
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--memory") == 0) {
       const int rc = MemoryReport(argv[0]);

@@ -40,10 +40,17 @@ sf_count_t MemSeek(sf_count_t offset, int whence, void* user) {
   auto* m = static_cast<MemoryFile*>(user);
   sf_count_t base = 0;
   switch (whence) {
-    case SEEK_SET: base = 0; break;
-    case SEEK_CUR: base = m->pos; break;
-    case SEEK_END: base = m->size; break;
-    default: return -1;
+    case SEEK_SET:
+      base = 0;
+      break;
+    case SEEK_CUR:
+      base = m->pos;
+      break;
+    case SEEK_END:
+      base = m->size;
+      break;
+    default:
+      return -1;
   }
   // Overflow-safe: offsets come from file headers and may be anything.
   if ((offset > 0 && base > m->size - offset) || base + offset < 0) return -1;
@@ -64,11 +71,11 @@ sf_count_t MemWrite(const void*, sf_count_t, void*) { return 0; }
 sf_count_t MemTell(void* user) { return static_cast<MemoryFile*>(user)->pos; }
 
 // Reads every frame and hands the mono mix to the sink in blocks.
-absl::Status ReadAll(SNDFILE* file, const SF_INFO& info, const AudioLimits& limits, const std::string& what,
-                     audio::DecodeSink* sink) {
+absl::Status ReadAll(SNDFILE* file, const SF_INFO& info, const AudioLimits& limits,
+                     const std::string& what, audio::DecodeSink* sink) {
   if (info.channels < 1 || info.channels > kMaxInputChannels) {
-    return absl::InvalidArgumentError(absl::StrCat(what, ": unsupported channel count ", info.channels,
-                                                   " (1..", kMaxInputChannels, ")"));
+    return absl::InvalidArgumentError(absl::StrCat(what, ": unsupported channel count ",
+                                                   info.channels, " (1..", kMaxInputChannels, ")"));
   }
   if (info.samplerate < kMinInputSampleRate || info.samplerate > kMaxInputSampleRate) {
     return absl::InvalidArgumentError(absl::StrCat(what, ": sample rate ", info.samplerate,
@@ -93,8 +100,8 @@ absl::Status ReadAll(SNDFILE* file, const SF_INFO& info, const AudioLimits& limi
     const sf_count_t got = sf_readf_float(file, block.data(), kBlockFrames);
     if (got <= 0) break;
     if (total + got > max_frames) {
-      return absl::InvalidArgumentError(absl::StrFormat("%s: audio exceeds the %.1f s limit", what,
-                                                        limits.max_duration_seconds));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s: audio exceeds the %.1f s limit", what, limits.max_duration_seconds));
     }
     const float* in = block.data();
     for (sf_count_t i = 0; i < got; ++i, in += channels) {
@@ -109,8 +116,9 @@ absl::Status ReadAll(SNDFILE* file, const SF_INFO& info, const AudioLimits& limi
         v = static_cast<float>(sum / channels);
       }
       if (!std::isfinite(v)) {
-        return absl::InvalidArgumentError(absl::StrFormat("%s: sample %d (%.3f s) is not finite", what, total + i,
-                                                          static_cast<double>(total + i) / info.samplerate));
+        return absl::InvalidArgumentError(
+            absl::StrFormat("%s: sample %d (%.3f s) is not finite", what, total + i,
+                            static_cast<double>(total + i) / info.samplerate));
       }
       mono[i] = v;
     }
@@ -122,7 +130,8 @@ absl::Status ReadAll(SNDFILE* file, const SF_INFO& info, const AudioLimits& limi
     return absl::InvalidArgumentError(
         absl::StrCat(what, ": decoding failed after ", total, " frames: ", sf_error_number(err)));
   }
-  if (total == 0) return absl::InvalidArgumentError(absl::StrCat(what, ": the file holds no audio frames"));
+  if (total == 0)
+    return absl::InvalidArgumentError(absl::StrCat(what, ": the file holds no audio frames"));
   return absl::OkStatus();
 }
 
@@ -149,38 +158,44 @@ class CollectingSink : public audio::DecodeSink {
 
 namespace audio {
 
-absl::Status DecodeAudioFileTo(const std::string& path, const AudioLimits& limits, DecodeSink* sink) {
+absl::Status DecodeAudioFileTo(const std::string& path, const AudioLimits& limits,
+                               DecodeSink* sink) {
   struct stat st;
   if (stat(path.c_str(), &st) != 0) {
     return absl::NotFoundError(absl::StrCat("cannot open '", path, "': ", std::strerror(errno)));
   }
-  if (!S_ISREG(st.st_mode)) return absl::InvalidArgumentError(absl::StrCat("'", path, "' is not a regular file"));
+  if (!S_ISREG(st.st_mode))
+    return absl::InvalidArgumentError(absl::StrCat("'", path, "' is not a regular file"));
   if (st.st_size == 0) return absl::InvalidArgumentError(absl::StrCat("'", path, "' is empty"));
   if (st.st_size > limits.max_input_bytes) {
-    return absl::InvalidArgumentError(absl::StrCat("'", path, "' is ", st.st_size, " bytes, over the ",
-                                                   limits.max_input_bytes, "-byte limit"));
+    return absl::InvalidArgumentError(absl::StrCat("'", path, "' is ", st.st_size,
+                                                   " bytes, over the ", limits.max_input_bytes,
+                                                   "-byte limit"));
   }
   SF_INFO info{};
   SndfileHandle file(sf_open(path.c_str(), SFM_READ, &info));
   if (!file) {
-    return absl::InvalidArgumentError(absl::StrCat("cannot decode '", path, "': ", sf_strerror(nullptr)));
+    return absl::InvalidArgumentError(
+        absl::StrCat("cannot decode '", path, "': ", sf_strerror(nullptr)));
   }
   return ReadAll(file.get(), info, limits, absl::StrCat("'", path, "'"), sink);
 }
 
-absl::Status DecodeAudioBytesTo(absl::Span<const uint8_t> bytes, const AudioLimits& limits, DecodeSink* sink) {
+absl::Status DecodeAudioBytesTo(absl::Span<const uint8_t> bytes, const AudioLimits& limits,
+                                DecodeSink* sink) {
   if (bytes.empty()) return absl::InvalidArgumentError("audio input is empty (0 bytes)");
   if (static_cast<int64_t>(bytes.size()) > limits.max_input_bytes) {
-    return absl::InvalidArgumentError(absl::StrCat("audio input is ", bytes.size(), " bytes, over the ",
-                                                   limits.max_input_bytes, "-byte limit"));
+    return absl::InvalidArgumentError(absl::StrCat("audio input is ", bytes.size(),
+                                                   " bytes, over the ", limits.max_input_bytes,
+                                                   "-byte limit"));
   }
   MemoryFile memory{bytes.data(), static_cast<sf_count_t>(bytes.size()), 0};
   SF_VIRTUAL_IO io{MemLength, MemSeek, MemRead, MemWrite, MemTell};
   SF_INFO info{};
   SndfileHandle file(sf_open_virtual(&io, SFM_READ, &info, &memory));
   if (!file) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("cannot decode the audio input (", bytes.size(), " bytes): ", sf_strerror(nullptr)));
+    return absl::InvalidArgumentError(absl::StrCat("cannot decode the audio input (", bytes.size(),
+                                                   " bytes): ", sf_strerror(nullptr)));
   }
   return ReadAll(file.get(), info, limits, "audio input", sink);
 }
@@ -193,7 +208,8 @@ absl::StatusOr<DecodedAudio> DecodeAudioFile(const std::string& path, const Audi
   return sink.Take();
 }
 
-absl::StatusOr<DecodedAudio> DecodeAudioBytes(absl::Span<const uint8_t> bytes, const AudioLimits& limits) {
+absl::StatusOr<DecodedAudio> DecodeAudioBytes(absl::Span<const uint8_t> bytes,
+                                              const AudioLimits& limits) {
   CollectingSink sink;
   RETURN_IF_ERROR(audio::DecodeAudioBytesTo(bytes, limits, &sink));
   return sink.Take();

@@ -34,7 +34,9 @@ class DecodeSink {
 
 // Validates the header (rate, channels, duration), decodes and downmixes, checks every sample and
 // the limits while reading. InvalidArgument for bad input, NotFound for a missing file.
-absl::Status DecodeAudioFileTo(const std::string& path, const AudioLimits& limits, DecodeSink* sink);
-absl::Status DecodeAudioBytesTo(absl::Span<const uint8_t> bytes, const AudioLimits& limits, DecodeSink* sink);
+absl::Status DecodeAudioFileTo(const std::string& path, const AudioLimits& limits,
+                               DecodeSink* sink);
+absl::Status DecodeAudioBytesTo(absl::Span<const uint8_t> bytes, const AudioLimits& limits,
+                                DecodeSink* sink);
 
 }  // namespace bailando::audio

@@ -108,7 +108,8 @@ class ResamplingSink : public DecodeSink {
 
 }  // namespace
 
-absl::StatusOr<LoadedAudio> LoadMonoFile(const std::string& path, double sample_rate, const AudioLimits& limits) {
+absl::StatusOr<LoadedAudio> LoadMonoFile(const std::string& path, double sample_rate,
+                                         const AudioLimits& limits) {
   ResamplingSink sink(sample_rate);
   RETURN_IF_ERROR(DecodeAudioFileTo(path, limits, &sink));
   return sink.Finish();

@@ -1,7 +1,7 @@
 // The equivalent of essentia's MonoLoader(filename, sampleRate): decode, downmix and resample to
 // the target rate. Decoding runs on the calling thread and resampling (the slower half) on a
-// second one, overlapped through a bounded queue of decoded blocks, so the full-rate signal is never
-// held in memory at once. The output is bit-identical to DecodeAudio* + ResampleLikeEssentia.
+// second one, overlapped through a bounded queue of decoded blocks, so the full-rate signal is
+// never held in memory at once. The output is bit-identical to DecodeAudio* + ResampleLikeEssentia.
 #pragma once
 
 #include <cstdint>
@@ -21,7 +21,8 @@ struct LoadedAudio {
   int64_t source_frames = 0;
 };
 
-absl::StatusOr<LoadedAudio> LoadMonoFile(const std::string& path, double sample_rate, const AudioLimits& limits);
+absl::StatusOr<LoadedAudio> LoadMonoFile(const std::string& path, double sample_rate,
+                                         const AudioLimits& limits);
 absl::StatusOr<LoadedAudio> LoadMonoBytes(absl::Span<const uint8_t> bytes, double sample_rate,
                                           const AudioLimits& limits);
 

@@ -68,7 +68,8 @@ double Median(std::vector<double> v) {
 
 }  // namespace
 
-TempoEstimate EstimateTempo(absl::Span<const float> onset, const TempoConfig& config, int num_threads) {
+TempoEstimate EstimateTempo(absl::Span<const float> onset, const TempoConfig& config,
+                            int num_threads) {
   TempoEstimate est;
   // time_to_frames(ac_size): samples = int(ac_size * sr), frames = samples // hop.
   const int64_t win = static_cast<int64_t>(config.ac_size_seconds * config.sr) / config.hop_length;
@@ -186,7 +187,8 @@ BeatTrack TrackBeats(absl::Span<const float> onset, const TempoConfig& config, d
   }
   // librosa raises when no beat passes the threshold; an empty beat list is the faithful outcome
   // for the feature column.
-  if (first_valid >= 0) out.beat_frames.assign(beats.begin() + first_valid, beats.begin() + last_valid);
+  if (first_valid >= 0)
+    out.beat_frames.assign(beats.begin() + first_valid, beats.begin() + last_valid);
   return out;
 }
 

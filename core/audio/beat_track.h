@@ -20,19 +20,21 @@ struct TempoConfig {
 
 struct TempoEstimate {
   double bpm = 0;
-  std::vector<double> mean_autocorrelation;  // (win,) the frame-averaged tempogram ("tempo_acf_mean")
+  std::vector<double>
+      mean_autocorrelation;  // (win,) the frame-averaged tempogram ("tempo_acf_mean")
 };
 
 // win = floor(floor(ac_size * sr) / hop); bpm = 60 sr / (hop l*) with l* the first argmax of
 // ln(1 + 1e6 A[l]) - 0.5 ((log2 BPM(l) - log2 start_bpm) / std_bpm)^2 over lags whose BPM is below
 // max_tempo.
-TempoEstimate EstimateTempo(absl::Span<const float> onset, const TempoConfig& config, int num_threads);
+TempoEstimate EstimateTempo(absl::Span<const float> onset, const TempoConfig& config,
+                            int num_threads);
 
 struct BeatTrack {
   double bpm = 0;                    // 0 when the onset envelope is all zero
   std::vector<int64_t> beat_frames;  // ascending
   // The DP's arrays (empty when there are no onsets).
-  std::vector<double> local_score;   // (T,)
+  std::vector<double> local_score;  // (T,)
   std::vector<double> cumulative_score;
   std::vector<int64_t> backlink;
   int64_t period = 0;

@@ -54,7 +54,8 @@ SparseBasis BuildOctaveBasis(double sr, double fmin, int n_filters, const CqtCon
   std::vector<Complex> atom(n_fft);
   std::vector<double> mags(num_bins), sorted(num_bins);
   for (int k = 0; k < n_filters; ++k) {
-    // Atom: e^{2 pi i f n / sr} for n = floor(-L/2) .. floor(L/2) - 1, Hann-windowed, L1-normalised.
+    // Atom: e^{2 pi i f n / sr} for n = floor(-L/2) .. floor(L/2) - 1, Hann-windowed,
+    // L1-normalised.
     const double len = lengths[k];
     const int64_t n_first = static_cast<int64_t>(std::floor(-len / 2));
     const int64_t n_end = static_cast<int64_t>(std::floor(len / 2));
@@ -118,7 +119,8 @@ absl::StatusOr<CqtMagnitude> ComputeCqtMagnitude(absl::Span<const float> y, cons
   const double q = config.filter_scale / alpha;
   const double fmin = config.fmin * std::pow(2.0, config.tuning / bpo);
   auto cqt_frequency = [&](int b) { return fmin * std::pow(2.0, static_cast<double>(b) / bpo); };
-  const double fmin_top = cqt_frequency(config.n_bins - n_filters);  // lowest tone of the top octave
+  const double fmin_top =
+      cqt_frequency(config.n_bins - n_filters);  // lowest tone of the top octave
   const double fmax_top = cqt_frequency(config.n_bins - 1);
 
   // librosa's resampler choice and early-downsampling count; only the plain kaiser_fast path is
@@ -129,18 +131,22 @@ absl::StatusOr<CqtMagnitude> ComputeCqtMagnitude(absl::Span<const float> y, cons
     return absl::InvalidArgumentError("CQT: filter pass-band lies beyond Nyquist");
   }
   if (!(filter_cutoff < kKaiserFastRolloff * nyquist)) {
-    return absl::InvalidArgumentError("CQT: these settings need librosa's kaiser_best path (not implemented)");
+    return absl::InvalidArgumentError(
+        "CQT: these settings need librosa's kaiser_best path (not implemented)");
   }
   int hop_twos = 0;
   for (int h = config.hop_length; h > 0 && h % 2 == 0; h /= 2) ++hop_twos;
   if (hop_twos < n_octaves - 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("CQT: hop_length must be a multiple of 2^", n_octaves - 1, " for ", n_octaves, " octaves"));
+    return absl::InvalidArgumentError(absl::StrCat("CQT: hop_length must be a multiple of 2^",
+                                                   n_octaves - 1, " for ", n_octaves, " octaves"));
   }
-  const int early1 = std::max(0, static_cast<int>(std::ceil(std::log2(kKaiserFastRolloff * nyquist / filter_cutoff)) - 1) - 1);
+  const int early1 = std::max(
+      0,
+      static_cast<int>(std::ceil(std::log2(kKaiserFastRolloff * nyquist / filter_cutoff)) - 1) - 1);
   const int early2 = std::max(0, hop_twos - n_octaves + 1);
   if (std::min(early1, early2) > 0) {
-    return absl::InvalidArgumentError("CQT: these settings need early downsampling (not implemented)");
+    return absl::InvalidArgumentError(
+        "CQT: these settings need early downsampling (not implemented)");
   }
 
   CqtMagnitude out;
@@ -167,7 +173,8 @@ absl::StatusOr<CqtMagnitude> ComputeCqtMagnitude(absl::Span<const float> y, cons
       sr /= 2.0;
       hop /= 2;
     }
-    const SparseBasis basis = BuildOctaveBasis(sr, fmin_top * std::pow(2.0, -octave), n_filters, config, q, octave);
+    const SparseBasis basis =
+        BuildOctaveBasis(sr, fmin_top * std::pow(2.0, -octave), n_filters, config, q, octave);
     // Octave o fills the rows just below octave o - 1 (top octave first); a partial lowest octave
     // keeps its highest filters.
     const int row_end = config.n_bins - octave * n_filters;
@@ -187,7 +194,8 @@ absl::StatusOr<CqtMagnitude> ComputeCqtMagnitude(absl::Span<const float> y, cons
             const Complex d(static_cast<float>(spectrum[basis.bins[e]].real()),
                             static_cast<float>(spectrum[basis.bins[e]].imag()));
             const Complex w(basis.weights[e]);
-            acc += Complex(w.real() * d.real() - w.imag() * d.imag(), w.real() * d.imag() + w.imag() * d.real());
+            acc += Complex(w.real() * d.real() - w.imag() * d.imag(),
+                           w.real() * d.imag() + w.imag() * d.real());
           }
           // The stacked response is complex64; C = |V| in single precision.
           const int b = row_end - rows + r;

@@ -13,7 +13,8 @@ std::vector<float> DeltaWidth3(absl::Span<const float> data, int rows, int64_t n
     const float* x = data.data() + static_cast<size_t>(r) * num_frames;
     float* d = out.data() + static_cast<size_t>(r) * num_frames;
     for (int64_t t = 1; t + 1 < num_frames; ++t) {
-      d[t] = static_cast<float>(0.5 * (static_cast<double>(x[t + 1]) - static_cast<double>(x[t - 1])));
+      d[t] =
+          static_cast<float>(0.5 * (static_cast<double>(x[t + 1]) - static_cast<double>(x[t - 1])));
     }
     d[0] = d[1];
     d[num_frames - 1] = d[num_frames - 2];

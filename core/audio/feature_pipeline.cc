@@ -25,7 +25,8 @@ namespace bailando::audio {
 namespace {
 
 // Power mel spectrogram of a magnitude STFT: (n_mels, T) float32, mel-major.
-std::vector<float> MelPower(const Spectrogram& magnitude, const MelFilterbank& bank, int num_threads) {
+std::vector<float> MelPower(const Spectrogram& magnitude, const MelFilterbank& bank,
+                            int num_threads) {
   const int64_t num_frames = magnitude.num_frames;
   const int n_mels = bank.n_mels();
   std::vector<float> out(static_cast<size_t>(n_mels) * num_frames);
@@ -71,9 +72,9 @@ absl::Status ValidateSignal(absl::Span<const float> signal, FeatureProfile profi
           absl::StrFormat("sample %d (%.3f s) is not finite", i, static_cast<double>(i) / sr));
     }
     if (std::fabs(v) > kMaxAbsSample) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "sample %d (%.3f s) is %g, beyond the +-%g an audio signal can hold", i,
-          static_cast<double>(i) / sr, v, kMaxAbsSample));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("sample %d (%.3f s) is %g, beyond the +-%g an audio signal can hold", i,
+                          static_cast<double>(i) / sr, v, kMaxAbsSample));
     }
   }
   return absl::OkStatus();
@@ -157,14 +158,17 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
   // Assembly (spec 12): rows mfcc | delta | chroma | onset | beat | tempogram, transposed. The
   // tempogram (the widest group) goes straight into its columns.
   const int dim = 2 * p.n_mfcc + p.n_chroma + 2 + p.tempogram_win;
-  if (dim != kFeatureDim) return absl::InternalError(absl::StrCat("feature width ", dim, " != ", kFeatureDim));
+  if (dim != kFeatureDim)
+    return absl::InternalError(absl::StrCat("feature width ", dim, " != ", kFeatureDim));
   const int tempogram_col = dim - p.tempogram_win;
   r.features.resize(static_cast<size_t>(T) * dim);
   if (keep) r.tempogram.assign(static_cast<size_t>(p.tempogram_win) * T, 0.0);
   TempogramColumns(r.onset_env, p.tempogram_win, threads, [&](int64_t t, const double* column) {
-    std::copy(column, column + p.tempogram_win, r.features.data() + static_cast<size_t>(t) * dim + tempogram_col);
+    std::copy(column, column + p.tempogram_win,
+              r.features.data() + static_cast<size_t>(t) * dim + tempogram_col);
     if (keep) {
-      for (int l = 0; l < p.tempogram_win; ++l) r.tempogram[static_cast<size_t>(l) * T + t] = column[l];
+      for (int l = 0; l < p.tempogram_win; ++l)
+        r.tempogram[static_cast<size_t>(l) * T + t] = column[l];
     }
   });
   ParallelFor(0, T, threads, 256, [&](int64_t t0, int64_t t1) {

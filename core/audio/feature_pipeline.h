@@ -42,12 +42,12 @@ struct FeatureIntermediates {
   int64_t num_samples = 0;  // N
   int64_t num_frames = 0;   // T = 1 + N / hop
   // Row-major float32 unless noted; names follow the reference dump files.
-  std::vector<float> melspe_db;         // (n_mels, T)
-  std::vector<float> mfcc;              // (n_mfcc, T)
-  std::vector<float> mfcc_delta;        // (n_mfcc, T)
-  std::vector<float> harmonic;          // (N,)
-  std::vector<float> percussive;        // (N,)
-  double tuning = 0;                    // tau, fractions of a 36-per-octave bin
+  std::vector<float> melspe_db;   // (n_mels, T)
+  std::vector<float> mfcc;        // (n_mfcc, T)
+  std::vector<float> mfcc_delta;  // (n_mfcc, T)
+  std::vector<float> harmonic;    // (N,)
+  std::vector<float> percussive;  // (N,)
+  double tuning = 0;              // tau, fractions of a 36-per-octave bin
   int cqt_n_bins = 0;
   std::vector<float> cqt_mag;           // (cqt_n_bins, T)
   std::vector<float> chroma_cqt;        // (n_chroma, T)
@@ -60,8 +60,8 @@ struct FeatureIntermediates {
 };
 
 struct PipelineOptions {
-  int num_threads = 0;               // 0: DefaultThreadCount()
-  bool keep_intermediates = true;    // false: free each intermediate once used (features only)
+  int num_threads = 0;             // 0: DefaultThreadCount()
+  bool keep_intermediates = true;  // false: free each intermediate once used (features only)
 };
 
 // Checks the signal (length, finiteness, amplitude) and runs the pipeline.

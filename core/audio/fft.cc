@@ -37,7 +37,8 @@ ComplexFft::ComplexFft(int n) : n_(n) {
     for (int j = 0; j < h; ++j) twiddles_.push_back(UnitRoot(j, 2L * h));
   }
   for (const Complex& w : twiddles_) {
-    for (auto [table, wi] : {std::pair{&split_forward_, w.imag()}, std::pair{&split_inverse_, -w.imag()}}) {
+    for (auto [table, wi] :
+         {std::pair{&split_forward_, w.imag()}, std::pair{&split_inverse_, -w.imag()}}) {
       table->insert(table->end(), {w.real(), w.real(), -wi, wi});
     }
   }
@@ -53,7 +54,7 @@ void ComplexFft::Transform(Complex* data, bool inverse) const {
   const double sign = inverse ? -1.0 : 1.0;
   int h = 1;
   const Complex* stage = twiddles_.data();  // twiddles of the stage with half-length h
-  if (bits_ % 2 == 1) {  // one radix-2 stage first when log2(n) is odd
+  if (bits_ % 2 == 1) {                     // one radix-2 stage first when log2(n) is odd
     for (int start = 0; start < n_; start += 2) {
       double* a = d + 2 * start;
       const double br = a[2], bi = a[3];
@@ -206,8 +207,8 @@ void RealFft::Inverse(const Complex* in, double* out, Complex* work) const {
     // O = conj(W^k) (X_k - conj X_{n/2-k}) / 2
     const double wr = twiddles_[k].real(), wi = -twiddles_[k].imag();
     const double orr = wr * dr - wi * di, oi = wr * di + wi * dr;
-    work[k] = Complex(er - oi, ei + orr);            // E + i O
-    work[half - k] = Complex(er + oi, -ei + orr);    // conj(E) + i conj(O)
+    work[k] = Complex(er - oi, ei + orr);          // E + i O
+    work[half - k] = Complex(er + oi, -ei + orr);  // conj(E) + i conj(O)
   }
   half_.Inverse(work);
   const double scale = 2.0 / n_;

@@ -1,6 +1,6 @@
-// Double-precision FFTs of power-of-two sizes for the feature pipeline (numpy/pocketfft conventions).
-// librosa runs every FFT in double and stores the result as single precision; doing the same here
-// is what keeps the port within ~1e-7 of the reference (spec section 1).
+// Double-precision FFTs of power-of-two sizes for the feature pipeline (numpy/pocketfft
+// conventions). librosa runs every FFT in double and stores the result as single precision; doing
+// the same here is what keeps the port within ~1e-7 of the reference (spec section 1).
 #pragma once
 
 #include <complex>
@@ -29,7 +29,7 @@ class ComplexFft {
   void Transform(Complex* data, bool inverse) const;
 
   int n_;
-  int bits_ = 0;                  // log2(n)
+  int bits_ = 0;                            // log2(n)
   std::vector<std::pair<int, int>> swaps_;  // bit-reversal permutation as (i, r) swaps, i < r
   // Per stage of half-length h (1, 2, 4, ...): e^{-2 pi i j / (2h)} for j < h, concatenated.
   std::vector<Complex> twiddles_;

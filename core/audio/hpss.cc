@@ -53,7 +53,9 @@ HpssResult Hpss(absl::Span<const float> y, const Spectrogram& magnitude, const S
   // Frame t overlap-adds into output samples [t*hop - n_fft/2, t*hop + n_fft/2). Frames [t0, t1)
   // own the samples [t0*hop - n_fft/2, t1*hop - n_fft/2); what they write beyond that (n_fft - hop
   // samples) goes to a spill buffer that is added after the join.
-  auto owned_begin = [&](int64_t t) { return std::clamp<int64_t>(t * hop - n_fft / 2, 0, out_len); };
+  auto owned_begin = [&](int64_t t) {
+    return std::clamp<int64_t>(t * hop - n_fft / 2, 0, out_len);
+  };
   const ChunkPlan plan = PlanChunks(0, num_frames, num_threads, 2 * kernel_size);
   std::vector<Spill> spills(plan.chunks);
 

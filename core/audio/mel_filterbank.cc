@@ -35,7 +35,8 @@ double HzToMel(double hz, bool htk) {
 
 double MelToHz(double mel, bool htk) {
   if (htk) return 700.0 * (std::pow(10.0, mel / 2595.0) - 1.0);
-  if (mel >= kSlaneyMinLogMel) return kMinLogHz * std::exp(kSlaneyLogStep * (mel - kSlaneyMinLogMel));
+  if (mel >= kSlaneyMinLogMel)
+    return kMinLogHz * std::exp(kSlaneyLogStep * (mel - kSlaneyMinLogMel));
   return kSlaneyHzPerMel * mel;
 }
 

@@ -1,11 +1,13 @@
-// Orthonormal DCT-II: c_q = s_q sum_m D_m cos(pi q (2m + 1) / (2 M)), s_0 = sqrt(1/M), s_q = sqrt(2/M).
+// Orthonormal DCT-II: c_q = s_q sum_m D_m cos(pi q (2m + 1) / (2 M)), s_0 = sqrt(1/M), s_q =
+// sqrt(2/M).
 #include "core/audio/mfcc.h"
 
 #include <cmath>
 
 namespace bailando::audio {
 
-std::vector<float> Mfcc(absl::Span<const float> mel_db, int n_mels, int64_t num_frames, int n_mfcc) {
+std::vector<float> Mfcc(absl::Span<const float> mel_db, int n_mels, int64_t num_frames,
+                        int n_mfcc) {
   std::vector<double> basis(static_cast<size_t>(n_mfcc) * n_mels);  // (n_mfcc, n_mels)
   for (int q = 0; q < n_mfcc; ++q) {
     const double scale = std::sqrt((q == 0 ? 1.0 : 2.0) / n_mels);

@@ -15,16 +15,18 @@ double ProfileFps(FeatureProfile profile) {
   return p.sr / p.hop_length;
 }
 
-absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal, FeatureProfile profile,
-                                              const AudioLimits& limits) {
+absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal,
+                                              FeatureProfile profile, const AudioLimits& limits) {
   const double sr = ProfileSampleRate(profile);
   if (static_cast<double>(signal.size()) > limits.max_duration_seconds * sr) {
     return absl::InvalidArgumentError(absl::StrFormat("%.1f s of audio exceeds the %.1f s limit",
-                                                      signal.size() / sr, limits.max_duration_seconds));
+                                                      signal.size() / sr,
+                                                      limits.max_duration_seconds));
   }
   audio::PipelineOptions options;
   options.keep_intermediates = false;
-  ASSIGN_OR_RETURN(audio::FeatureIntermediates r, audio::RunFeaturePipeline(signal, profile, options));
+  ASSIGN_OR_RETURN(audio::FeatureIntermediates r,
+                   audio::RunFeaturePipeline(signal, profile, options));
   MusicFeatures out;
   out.profile = profile;
   out.num_frames = r.num_frames;
@@ -35,15 +37,19 @@ absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal, Fe
   return out;
 }
 
-absl::StatusOr<MusicFeatures> ExtractFeaturesFromFile(const std::string& path, FeatureProfile profile,
+absl::StatusOr<MusicFeatures> ExtractFeaturesFromFile(const std::string& path,
+                                                      FeatureProfile profile,
                                                       const AudioLimits& limits) {
-  ASSIGN_OR_RETURN(audio::LoadedAudio loaded, audio::LoadMonoFile(path, ProfileSampleRate(profile), limits));
+  ASSIGN_OR_RETURN(audio::LoadedAudio loaded,
+                   audio::LoadMonoFile(path, ProfileSampleRate(profile), limits));
   return ExtractFeatures(loaded.signal, profile, limits);
 }
 
-absl::StatusOr<MusicFeatures> ExtractFeaturesFromBytes(absl::Span<const uint8_t> bytes, FeatureProfile profile,
+absl::StatusOr<MusicFeatures> ExtractFeaturesFromBytes(absl::Span<const uint8_t> bytes,
+                                                       FeatureProfile profile,
                                                        const AudioLimits& limits) {
-  ASSIGN_OR_RETURN(audio::LoadedAudio loaded, audio::LoadMonoBytes(bytes, ProfileSampleRate(profile), limits));
+  ASSIGN_OR_RETURN(audio::LoadedAudio loaded,
+                   audio::LoadMonoBytes(bytes, ProfileSampleRate(profile), limits));
   return ExtractFeatures(loaded.signal, profile, limits);
 }
 

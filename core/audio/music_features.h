@@ -1,6 +1,7 @@
 // The music front end's facade: any audio file (path or bytes) -> Bailando's 438-d features.
 // Plain types only; service/ and tools/ include this header, never the DSP internals.
-// Spec: ../shared/docs/music-features.md (essentia MonoLoader + librosa 0.8.1, Bailando's extractor).
+// Spec: ../shared/docs/music-features.md (essentia MonoLoader + librosa 0.8.1, Bailando's
+// extractor).
 #pragma once
 
 #include <cstdint>
@@ -12,7 +13,8 @@
 
 namespace bailando {
 
-inline constexpr int kFeatureDim = 438;  // mfcc 20 | delta 20 | chroma 12 | onset 1 | beat 1 | tempogram 384
+inline constexpr int kFeatureDim =
+    438;  // mfcc 20 | delta 20 | chroma 12 | onset 1 | beat 1 | tempogram 384
 
 // The two profiles Bailando's preprocessing used (spec sections 1-12 and 14).
 enum class FeatureProfile {
@@ -35,33 +37,38 @@ struct DecodedAudio {
 };
 
 // libsndfile decode from a file or from memory (WAV PCM/float, FLAC, OGG/Vorbis, Opus, MP3).
-absl::StatusOr<DecodedAudio> DecodeAudioFile(const std::string& path, const AudioLimits& limits = {});
-absl::StatusOr<DecodedAudio> DecodeAudioBytes(absl::Span<const uint8_t> bytes, const AudioLimits& limits = {});
+absl::StatusOr<DecodedAudio> DecodeAudioFile(const std::string& path,
+                                             const AudioLimits& limits = {});
+absl::StatusOr<DecodedAudio> DecodeAudioBytes(absl::Span<const uint8_t> bytes,
+                                              const AudioLimits& limits = {});
 
 // Resamples exactly as essentia's MonoLoader does (libsamplerate SRC_SINC_MEDIUM_QUALITY, float32
 // ratio, 4096-sample chunks, its missing flush). Equal rates copy the signal.
-absl::StatusOr<std::vector<float>> ResampleLikeEssentia(absl::Span<const float> samples, double input_rate,
-                                                        double output_rate);
+absl::StatusOr<std::vector<float>> ResampleLikeEssentia(absl::Span<const float> samples,
+                                                        double input_rate, double output_rate);
 
 struct MusicFeatures {
   FeatureProfile profile = FeatureProfile::k7_5Fps;
-  int64_t num_frames = 0;        // T = 1 + floor(N / 512)
-  std::vector<double> features;  // (T, 438) row-major, float64 as Bailando stores them
+  int64_t num_frames = 0;            // T = 1 + floor(N / 512)
+  std::vector<double> features;      // (T, 438) row-major, float64 as Bailando stores them
   std::vector<int64_t> beat_frames;  // frames where column 53 is 1
-  double bpm = 0;                // 0 when librosa found no onsets
-  double tuning = 0;             // estimated tuning, in fractions of a 36-per-octave bin
+  double bpm = 0;                    // 0 when librosa found no onsets
+  double tuning = 0;                 // estimated tuning, in fractions of a 36-per-octave bin
 };
 
 // The DSP on a mono signal already at ProfileSampleRate(profile). Rejects (InvalidArgument) fewer
 // than 1024 samples (T >= 3 frames, what librosa's delta needs), non-finite or absurd (|x| > 1024)
 // samples, and more than limits.max_duration_seconds of signal.
-absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal, FeatureProfile profile,
+absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal,
+                                              FeatureProfile profile,
                                               const AudioLimits& limits = {});
 
 // Decode + resample + DSP, the whole front end.
-absl::StatusOr<MusicFeatures> ExtractFeaturesFromFile(const std::string& path, FeatureProfile profile,
+absl::StatusOr<MusicFeatures> ExtractFeaturesFromFile(const std::string& path,
+                                                      FeatureProfile profile,
                                                       const AudioLimits& limits = {});
-absl::StatusOr<MusicFeatures> ExtractFeaturesFromBytes(absl::Span<const uint8_t> bytes, FeatureProfile profile,
+absl::StatusOr<MusicFeatures> ExtractFeaturesFromBytes(absl::Span<const uint8_t> bytes,
+                                                       FeatureProfile profile,
                                                        const AudioLimits& limits = {});
 
 }  // namespace bailando

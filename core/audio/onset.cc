@@ -8,8 +8,8 @@
 
 namespace bailando::audio {
 
-OnsetStrength ComputeOnsetStrength(const Spectrogram& magnitude, const MelFilterbank& bank, int n_fft,
-                                   int hop_length, int lag, int num_threads) {
+OnsetStrength ComputeOnsetStrength(const Spectrogram& magnitude, const MelFilterbank& bank,
+                                   int n_fft, int hop_length, int lag, int num_threads) {
   const int64_t num_frames = magnitude.num_frames;
   const int n_mels = bank.n_mels();
   OnsetStrength out;

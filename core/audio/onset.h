@@ -21,7 +21,7 @@ struct OnsetStrength {
 // 0, kOnsetMelFmax). onset[t] = 0 for t < lag + n_fft / (2 hop), else the median over bands of
 // max(0, E[m, t'] - E[m, t' - lag]) with t' = t - n_fft / (2 hop). All in float32, as librosa, so
 // that bands clipped to the dB floor give exactly zero flux.
-OnsetStrength ComputeOnsetStrength(const Spectrogram& magnitude, const MelFilterbank& bank, int n_fft,
-                                   int hop_length, int lag, int num_threads);
+OnsetStrength ComputeOnsetStrength(const Spectrogram& magnitude, const MelFilterbank& bank,
+                                   int n_fft, int hop_length, int lag, int num_threads);
 
 }  // namespace bailando::audio

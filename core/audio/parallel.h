@@ -18,8 +18,8 @@ struct ChunkPlan {
   int64_t bound(int c) const { return begin + (end - begin) * c / chunks; }  // start of chunk c
 };
 
-// At most num_threads chunks, each at least min_chunk long (fewer for small ranges); 0 chunks for an
-// empty range.
+// At most num_threads chunks, each at least min_chunk long (fewer for small ranges); 0 chunks for
+// an empty range.
 ChunkPlan PlanChunks(int64_t begin, int64_t end, int num_threads, int64_t min_chunk);
 
 // Calls fn(c, bound(c), bound(c + 1)) for every chunk, chunk 0 on the calling thread, the others on

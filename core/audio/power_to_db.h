@@ -11,7 +11,9 @@ enum class DbReference {
   kMax,  // ref=np.max (Bailando's get_melspectrogram)
 };
 
-// In place: x <- 10 log10(max(amin, x)) - 10 log10(max(amin, ref)), then x <- max(x, max(x) - top_db).
-void PowerToDbInPlace(absl::Span<float> values, DbReference ref, double amin = 1e-10, double top_db = 80.0);
+// In place: x <- 10 log10(max(amin, x)) - 10 log10(max(amin, ref)), then x <- max(x, max(x) -
+// top_db).
+void PowerToDbInPlace(absl::Span<float> values, DbReference ref, double amin = 1e-10,
+                      double top_db = 80.0);
 
 }  // namespace bailando::audio

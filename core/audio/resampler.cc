@@ -19,15 +19,18 @@ double EssentiaResampleRatio(double input_rate, double output_rate) {
 
 absl::StatusOr<std::unique_ptr<EssentiaResampler>> EssentiaResampler::Create(double input_rate,
                                                                              double output_rate) {
-  if (!(input_rate > 0) || !(output_rate > 0) || !std::isfinite(input_rate) || !std::isfinite(output_rate)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("resampling needs positive sample rates, got ", input_rate, " -> ", output_rate));
+  if (!(input_rate > 0) || !(output_rate > 0) || !std::isfinite(input_rate) ||
+      !std::isfinite(output_rate)) {
+    return absl::InvalidArgumentError(absl::StrCat("resampling needs positive sample rates, got ",
+                                                   input_rate, " -> ", output_rate));
   }
   const double ratio = EssentiaResampleRatio(input_rate, output_rate);
-  if (ratio == 1.0) return std::unique_ptr<EssentiaResampler>(new EssentiaResampler(ratio, nullptr));
+  if (ratio == 1.0)
+    return std::unique_ptr<EssentiaResampler>(new EssentiaResampler(ratio, nullptr));
   if (!src_is_valid_ratio(ratio)) {
-    return absl::InvalidArgumentError(absl::StrCat("resampling ratio ", ratio, " (", input_rate, " -> ",
-                                                   output_rate, " Hz) is outside libsamplerate's range"));
+    return absl::InvalidArgumentError(absl::StrCat("resampling ratio ", ratio, " (", input_rate,
+                                                   " -> ", output_rate,
+                                                   " Hz) is outside libsamplerate's range"));
   }
   int error = 0;
   SRC_STATE* state = src_new(SRC_SINC_MEDIUM_QUALITY, 1, &error);
@@ -35,17 +38,20 @@ absl::StatusOr<std::unique_ptr<EssentiaResampler>> EssentiaResampler::Create(dou
   return std::unique_ptr<EssentiaResampler>(new EssentiaResampler(ratio, state));
 }
 
-EssentiaResampler::EssentiaResampler(double ratio, SRC_STATE_tag* state) : ratio_(ratio), state_(state) {}
+EssentiaResampler::EssentiaResampler(double ratio, SRC_STATE_tag* state)
+    : ratio_(ratio), state_(state) {}
 
 EssentiaResampler::~EssentiaResampler() {
   if (state_) src_delete(state_);
 }
 
-absl::StatusOr<long> EssentiaResampler::Process(const float* input, long input_frames, bool end_of_input) {
+absl::StatusOr<long> EssentiaResampler::Process(const float* input, long input_frames,
+                                                bool end_of_input) {
   // Output room as essentia acquires it: ratio * 4096 + 100 per chunk; at the end
   // ratio * available + 100 + (int) delay.
-  const long output_frames = end_of_input ? static_cast<long>(ratio_ * input_frames + 100 + static_cast<int>(delay_))
-                                          : static_cast<long>(ratio_ * kEssentiaResampleChunk) + 100;
+  const long output_frames =
+      end_of_input ? static_cast<long>(ratio_ * input_frames + 100 + static_cast<int>(delay_))
+                   : static_cast<long>(ratio_ * kEssentiaResampleChunk) + 100;
   buffer_.resize(static_cast<size_t>(output_frames));
   SRC_DATA data{};
   data.data_in = input;
@@ -58,7 +64,8 @@ absl::StatusOr<long> EssentiaResampler::Process(const float* input, long input_f
     return absl::InternalError(absl::StrCat("src_process: ", src_strerror(error)));
   }
   if (data.input_frames_used == 0) {
-    return absl::InternalError("resampler consumed no input (essentia: internal consumption problem)");
+    return absl::InternalError(
+        "resampler consumed no input (essentia: internal consumption problem)");
   }
   delay_ = static_cast<float>(delay_ + (static_cast<float>(data.input_frames_used) * ratio_ -
                                         static_cast<float>(data.output_frames_gen)));
@@ -78,11 +85,13 @@ absl::Status EssentiaResampler::Push(absl::Span<const float> samples) {
   size_t pos = 0;
   // Input left over from earlier pushes is topped up to a full chunk first.
   while (Pending() > 0) {
-    const size_t take = std::min(static_cast<size_t>(kEssentiaResampleChunk - Pending()), samples.size() - pos);
+    const size_t take =
+        std::min(static_cast<size_t>(kEssentiaResampleChunk - Pending()), samples.size() - pos);
     pending_.insert(pending_.end(), samples.begin() + pos, samples.begin() + pos + take);
     pos += take;
     if (Pending() < kEssentiaResampleChunk) return absl::OkStatus();  // wait for more input
-    ASSIGN_OR_RETURN(const long used, Process(pending_.data() + consumed_, kEssentiaResampleChunk, false));
+    ASSIGN_OR_RETURN(const long used,
+                     Process(pending_.data() + consumed_, kEssentiaResampleChunk, false));
     consumed_ += static_cast<size_t>(used);
     if (Pending() == 0) {
       pending_.clear();
@@ -112,8 +121,8 @@ absl::StatusOr<std::vector<float>> EssentiaResampler::Finish() {
 
 }  // namespace audio
 
-absl::StatusOr<std::vector<float>> ResampleLikeEssentia(absl::Span<const float> samples, double input_rate,
-                                                        double output_rate) {
+absl::StatusOr<std::vector<float>> ResampleLikeEssentia(absl::Span<const float> samples,
+                                                        double input_rate, double output_rate) {
   ASSIGN_OR_RETURN(std::unique_ptr<audio::EssentiaResampler> resampler,
                    audio::EssentiaResampler::Create(input_rate, output_rate));
   resampler->ReserveOutput(static_cast<int64_t>(samples.size()));

@@ -26,7 +26,8 @@ double EssentiaResampleRatio(double input_rate, double output_rate);
 // as for the whole signal at once.
 class EssentiaResampler {
  public:
-  static absl::StatusOr<std::unique_ptr<EssentiaResampler>> Create(double input_rate, double output_rate);
+  static absl::StatusOr<std::unique_ptr<EssentiaResampler>> Create(double input_rate,
+                                                                   double output_rate);
   ~EssentiaResampler();
 
   // Reserves the output for this many input frames (a hint; output grows as needed).
@@ -44,7 +45,7 @@ class EssentiaResampler {
   long Pending() const { return static_cast<long>(pending_.size() - consumed_); }
 
   double ratio_;
-  SRC_STATE_tag* state_;  // owned; null when the rates are equal (essentia copies)
+  SRC_STATE_tag* state_;        // owned; null when the rates are equal (essentia copies)
   std::vector<float> pending_;  // input not yet consumed, from consumed_
   size_t consumed_ = 0;
   float delay_ = 0.0f;  // essentia's `Real _delay`: latency accumulated by libsamplerate

@@ -85,7 +85,8 @@ std::vector<float> ResampyHalfband::Decimate(absl::Span<const float> x, int num_
   return y;
 }
 
-std::vector<float> ResampyHalfband::DownsampleScaled(absl::Span<const float> x, int num_threads) const {
+std::vector<float> ResampyHalfband::DownsampleScaled(absl::Span<const float> x,
+                                                     int num_threads) const {
   std::vector<float> y = Decimate(x, num_threads);
   y.resize((x.size() + 1) / 2, 0.0f);  // util.fix_length to ceil(len * 0.5)
   const float sqrt_ratio = static_cast<float>(std::sqrt(0.5));

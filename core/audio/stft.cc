@@ -97,8 +97,8 @@ void InverseStft::SynthesizeFrame(const Complex* spectrum, double* frame, Comple
   for (int j = 0; j < n_fft_; ++j) frame[j] *= window_[j];
 }
 
-void InverseStft::AddFrame(const double* frame, int64_t t, float* out, int64_t out_begin, int64_t lo,
-                           int64_t hi) const {
+void InverseStft::AddFrame(const double* frame, int64_t t, float* out, int64_t out_begin,
+                           int64_t lo, int64_t hi) const {
   const int64_t start = t * hop_length_ - n_fft_ / 2;  // output index of frame[0]
   const int64_t j0 = std::max<int64_t>(0, lo - start);
   const int64_t j1 = std::min<int64_t>(n_fft_, hi - start);

@@ -35,7 +35,8 @@ void FramePeaks(const float* s, int bins, int k_begin, int k_end, const TuningCo
     }
     const float skew = 0.5f * avg * shift;
     // (k + shift) is an int64 + float32 sum in numpy, i.e. double; it is stored as float32.
-    const float pitch = static_cast<float>((static_cast<double>(k) + shift) * config.sr / config.n_fft);
+    const float pitch =
+        static_cast<float>((static_cast<double>(k) + shift) * config.sr / config.n_fft);
     out->push_back({pitch, s[k] + skew});
   }
 }
@@ -107,7 +108,8 @@ double EstimateTuning(const Spectrogram& magnitude, const TuningConfig& config, 
     ++used;
   }
   if (used == 0) return 0.0;
-  const int best = static_cast<int>(std::max_element(counts.begin(), counts.end()) - counts.begin());
+  const int best =
+      static_cast<int>(std::max_element(counts.begin(), counts.end()) - counts.begin());
   return edges[best];
 }
 

@@ -11,8 +11,8 @@
 namespace bailando::audio::testing {
 
 // interleaved: frames * channels floats in [-1, 1]. format: SF_FORMAT_* container | codec.
-absl::Status WriteAudioFile(const std::string& path, const std::vector<float>& interleaved, int channels,
-                            int sample_rate, int format);
+absl::Status WriteAudioFile(const std::string& path, const std::vector<float>& interleaved,
+                            int channels, int sample_rate, int format);
 
 std::vector<uint8_t> ReadBytes(const std::string& path);
 

@@ -37,7 +37,8 @@ TEST_P(FixtureFrontEndTest, DecodeAndResampleIsBitExact) {
   const bool sixty = c.profile == FeatureProfile::k60Fps;
   auto decoded = DecodeAudioFile(FixtureAudioPath(c.clip));
   ASSERT_TRUE(decoded.ok()) << decoded.status();
-  auto signal = ResampleLikeEssentia(decoded->samples, decoded->sample_rate, ProfileSampleRate(c.profile));
+  auto signal =
+      ResampleLikeEssentia(decoded->samples, decoded->sample_rate, ProfileSampleRate(c.profile));
   ASSERT_TRUE(signal.ok()) << signal.status();
   const std::vector<float> expected = LoadFixture(FixtureDir(sixty, c.clip), "audio").ToFloat();
   ASSERT_EQ(signal->size(), expected.size());
@@ -47,8 +48,11 @@ TEST_P(FixtureFrontEndTest, DecodeAndResampleIsBitExact) {
     mismatches += (*signal)[i] != expected[i];
     max_err = std::max(max_err, std::fabs(static_cast<double>((*signal)[i]) - expected[i]));
   }
-  std::printf("agreement %-5s %-22s %-18s max_abs_err %.3g (%zu of %zu samples differ; tolerance: bit-exact)\n",
-              sixty ? "60" : "7.5", c.clip.c_str(), "audio (decode+SRC)", max_err, mismatches, expected.size());
+  std::printf(
+      "agreement %-5s %-22s %-18s max_abs_err %.3g (%zu of %zu samples differ; tolerance: "
+      "bit-exact)\n",
+      sixty ? "60" : "7.5", c.clip.c_str(), "audio (decode+SRC)", max_err, mismatches,
+      expected.size());
   EXPECT_EQ(mismatches, 0u) << "max |error| " << max_err;
 }
 
@@ -62,7 +66,9 @@ std::vector<Case> AllCases() {
 
 INSTANTIATE_TEST_SUITE_P(Fixtures, FixtureFrontEndTest, ::testing::ValuesIn(AllCases()),
                          [](const ::testing::TestParamInfo<Case>& info) {
-                           return std::string(info.param.profile == FeatureProfile::k60Fps ? "fps60_" : "fps7_5_") +
+                           return std::string(info.param.profile == FeatureProfile::k60Fps
+                                                  ? "fps60_"
+                                                  : "fps7_5_") +
                                   info.param.clip;
                          });
 
@@ -106,7 +112,8 @@ TEST(LoaderTest, ErrorsPropagateFromBothThreads) {
 
 TEST(ResamplerTest, PushingInPiecesIsBitIdenticalToOneShot) {
   std::vector<float> x(50001);
-  for (size_t i = 0; i < x.size(); ++i) x[i] = static_cast<float>(0.5 * std::sin(0.003 * i) * std::cos(0.0007 * i));
+  for (size_t i = 0; i < x.size(); ++i)
+    x[i] = static_cast<float>(0.5 * std::sin(0.003 * i) * std::cos(0.0007 * i));
   for (double in_rate : {44100.0, 48000.0, 3840.0}) {
     auto one_shot = ResampleLikeEssentia(x, in_rate, 30720);
     ASSERT_TRUE(one_shot.ok());
@@ -152,7 +159,8 @@ TEST(ResamplerTest, LengthMultipleOf4096LosesTheFlushLikeEssentia) {
   EXPECT_GT(with_flush->size(), without_flush->size() + 40);
   EXPECT_LT(with_flush->size(), without_flush->size() + 50);
   // Up to the missing tail both runs agree sample for sample (same chunking).
-  for (size_t i = 0; i < without_flush->size(); ++i) ASSERT_EQ((*with_flush)[i], (*without_flush)[i]) << i;
+  for (size_t i = 0; i < without_flush->size(); ++i)
+    ASSERT_EQ((*with_flush)[i], (*without_flush)[i]) << i;
 }
 
 TEST(ResamplerTest, RejectsBadRates) {
@@ -176,7 +184,8 @@ std::vector<float> StereoTone(int sample_rate, double seconds) {
 
 // Best normalised correlation of `decoded` with the (L+R)/2 mix over lags up to +-max_lag (lossy
 // codecs delay the signal).
-double BestCorrelation(const std::vector<float>& decoded, const std::vector<float>& interleaved, int max_lag) {
+double BestCorrelation(const std::vector<float>& decoded, const std::vector<float>& interleaved,
+                       int max_lag) {
   const size_t frames = interleaved.size() / 2;
   std::vector<double> mix(frames);
   for (size_t i = 0; i < frames; ++i) mix[i] = 0.5 * (interleaved[2 * i] + interleaved[2 * i + 1]);

@@ -31,7 +31,8 @@ std::vector<uint8_t> WavBytes(const std::vector<float>& interleaved, int channel
 
 std::vector<float> Tone(int frames, int rate) {
   std::vector<float> x(frames);
-  for (int i = 0; i < frames; ++i) x[i] = static_cast<float>(0.3 * std::sin(2 * M_PI * 330 * i / rate));
+  for (int i = 0; i < frames; ++i)
+    x[i] = static_cast<float>(0.3 * std::sin(2 * M_PI * 330 * i / rate));
   return x;
 }
 
@@ -77,11 +78,15 @@ TEST(BadInputTest, ZeroLengthAudio) {
 
 TEST(BadInputTest, TooShortForTheFeatures) {
   // 1023 samples at the profile rate is one short of T = 3 frames (what delta(width=3) needs).
-  ExpectRejected(ExtractFeatures(std::vector<float>(1023, 0.1f), FeatureProfile::k7_5Fps).status(), "too short");
-  ExpectRejected(ExtractFeatures(std::vector<float>(100, 0.1f), FeatureProfile::k60Fps).status(), "too short");
-  // 0.1 s at 44.1 kHz becomes 384 samples at 3840 Hz.
-  ExpectRejected(ExtractFeaturesFromBytes(WavBytes(Tone(4410, 44100), 1, 44100), FeatureProfile::k7_5Fps).status(),
+  ExpectRejected(ExtractFeatures(std::vector<float>(1023, 0.1f), FeatureProfile::k7_5Fps).status(),
                  "too short");
+  ExpectRejected(ExtractFeatures(std::vector<float>(100, 0.1f), FeatureProfile::k60Fps).status(),
+                 "too short");
+  // 0.1 s at 44.1 kHz becomes 384 samples at 3840 Hz.
+  ExpectRejected(
+      ExtractFeaturesFromBytes(WavBytes(Tone(4410, 44100), 1, 44100), FeatureProfile::k7_5Fps)
+          .status(),
+      "too short");
   auto minimal = ExtractFeatures(Tone(1024, 3840), FeatureProfile::k7_5Fps);
   ASSERT_TRUE(minimal.ok()) << minimal.status();
   EXPECT_EQ(minimal->num_frames, 3);
@@ -114,7 +119,8 @@ std::vector<uint8_t> WithSampleRate(std::vector<uint8_t> wav, uint32_t rate, int
 }
 
 TEST(BadInputTest, AbsurdSampleRates) {
-  const std::vector<uint8_t> wav = WavBytes(Tone(8000, 8000), 1, 8000, SF_FORMAT_WAV | SF_FORMAT_PCM_16);
+  const std::vector<uint8_t> wav =
+      WavBytes(Tone(8000, 8000), 1, 8000, SF_FORMAT_WAV | SF_FORMAT_PCM_16);
   ASSERT_EQ(std::memcmp(wav.data() + 36, "data", 4), 0) << "expected a canonical header";
   for (uint32_t rate : {1u, 999u, 800000u, 96000000u}) {
     const absl::Status st = DecodeAudioBytes(WithSampleRate(wav, rate, 2)).status();
@@ -136,7 +142,8 @@ TEST(BadInputTest, OverTheDurationLimit) {
   const std::vector<uint8_t> wav = WavBytes(Tone(3 * 8000, 8000), 1, 8000);
   ExpectRejected(DecodeAudioBytes(wav, limits).status(), "limit");
   ExpectRejected(ExtractFeaturesFromBytes(wav, FeatureProfile::k7_5Fps, limits).status(), "limit");
-  ExpectRejected(ExtractFeatures(Tone(3 * 3840, 3840), FeatureProfile::k7_5Fps, limits).status(), "limit");
+  ExpectRejected(ExtractFeatures(Tone(3 * 3840, 3840), FeatureProfile::k7_5Fps, limits).status(),
+                 "limit");
   limits.max_duration_seconds = 3.5;
   EXPECT_TRUE(DecodeAudioBytes(wav, limits).ok());
 }
@@ -147,7 +154,8 @@ TEST(BadInputTest, OverTheByteLimit) {
   const std::vector<uint8_t> wav = WavBytes(Tone(8000, 8000), 1, 8000);
   ExpectRejected(DecodeAudioBytes(wav, limits).status(), "byte limit");
   const std::string path = TempPath("too_big.wav");
-  ASSERT_TRUE(WriteAudioFile(path, Tone(8000, 8000), 1, 8000, SF_FORMAT_WAV | SF_FORMAT_FLOAT).ok());
+  ASSERT_TRUE(
+      WriteAudioFile(path, Tone(8000, 8000), 1, 8000, SF_FORMAT_WAV | SF_FORMAT_FLOAT).ok());
   ExpectRejected(DecodeAudioFile(path, limits).status(), "byte limit");
   std::remove(path.c_str());
 }
@@ -161,7 +169,8 @@ TEST(BadInputTest, SilenceAndExtremesAreValidInput) {
   // Digital silence, DC and a full-scale square wave are unusual but legal audio.
   std::vector<float> square(20000);
   for (size_t i = 0; i < square.size(); ++i) square[i] = (i / 50) % 2 ? 1.0f : -1.0f;
-  for (const std::vector<float>& x : {std::vector<float>(20000, 0.0f), std::vector<float>(20000, 0.5f), square}) {
+  for (const std::vector<float>& x :
+       {std::vector<float>(20000, 0.0f), std::vector<float>(20000, 0.5f), square}) {
     for (FeatureProfile p : {FeatureProfile::k7_5Fps, FeatureProfile::k60Fps}) {
       auto f = ExtractFeatures(x, p);
       ASSERT_TRUE(f.ok()) << f.status();

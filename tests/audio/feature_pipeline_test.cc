@@ -24,12 +24,12 @@ using testing::MaxAbsDiff;
 using testing::ToDoubles;
 
 // Spec section 13, "expected tolerance for a faithful port".
-constexpr double kMelDbTol = 1e-4;      // dB
-constexpr double kMfccTol = 2e-4;       // values up to +-900
+constexpr double kMelDbTol = 1e-4;  // dB
+constexpr double kMfccTol = 2e-4;   // values up to +-900
 constexpr double kDeltaTol = 2e-4;
 constexpr double kHpssTol = 1e-6;
-constexpr double kChromaTol = 1e-4;     // given tau matches exactly
-constexpr double kCqtTol = 1e-4;        // chroma is a normalised sum of these
+constexpr double kChromaTol = 1e-4;  // given tau matches exactly
+constexpr double kCqtTol = 1e-4;     // chroma is a normalised sum of these
 // Onset: exact zeros where the reference is 0; 1e-5 at 7.5 fps as the spec says. At 60 fps the
 // flux subtracts float32 dB values of 64-128 dB whose spacing is 7.6e-6, and numpy's SIMD log10f
 // differs from glibc's by one ulp in about half of the cases, so two-ulp differences (1.5e-5) are
@@ -48,7 +48,8 @@ struct Case {
 };
 
 std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
-  return std::string(info.param.profile == FeatureProfile::k60Fps ? "fps60_" : "fps7_5_") + info.param.clip;
+  return std::string(info.param.profile == FeatureProfile::k60Fps ? "fps60_" : "fps7_5_") +
+         info.param.clip;
 }
 
 class FeaturePipelineFixtureTest : public ::testing::TestWithParam<Case> {
@@ -61,7 +62,8 @@ class FeaturePipelineFixtureTest : public ::testing::TestWithParam<Case> {
     ASSERT_TRUE(meta_file) << "missing " << dir_ << "/meta.json";
     meta_ = nlohmann::json::parse(meta_file);
     // One pipeline run per clip and profile, shared by the tests of that case.
-    static std::map<std::string, FeatureIntermediates>* cache = new std::map<std::string, FeatureIntermediates>();
+    static std::map<std::string, FeatureIntermediates>* cache =
+        new std::map<std::string, FeatureIntermediates>();
     const std::string key = dir_;
     if (!cache->count(key)) {
       const std::vector<float> signal = LoadFixture(dir_, "audio").ToFloat();
@@ -100,8 +102,8 @@ class FeaturePipelineFixtureTest : public ::testing::TestWithParam<Case> {
   }
 
   void Report(const std::string& name, double err, double tol) const {
-    std::printf("agreement %-5s %-22s %-18s max_abs_err %.3g (tolerance %.0e)\n", sixty_ ? "60" : "7.5",
-                GetParam().clip.c_str(), name.c_str(), err, tol);
+    std::printf("agreement %-5s %-22s %-18s max_abs_err %.3g (tolerance %.0e)\n",
+                sixty_ ? "60" : "7.5", GetParam().clip.c_str(), name.c_str(), err, tol);
   }
 
   bool sixty_ = false;
@@ -147,7 +149,8 @@ TEST_P(FeaturePipelineFixtureTest, CqtAndChroma) {
 }
 
 TEST_P(FeaturePipelineFixtureTest, OnsetStrength) {
-  if (Has("onset_melspec_db")) Compare("onset_melspec_db", ToDoubles(r_->onset_melspec_db), kOnsetMelDbTol);
+  if (Has("onset_melspec_db"))
+    Compare("onset_melspec_db", ToDoubles(r_->onset_melspec_db), kOnsetMelDbTol);
   Compare("onset_env", ToDoubles(r_->onset_env), sixty_ ? kOnsetTol60 : kOnsetTol);
   ExpectZerosWhereReferenceZero("onset_env", ToDoubles(r_->onset_env));
   int64_t nonzero = 0;
@@ -186,8 +189,9 @@ TEST_P(FeaturePipelineFixtureTest, TempoAndBeats) {
     ASSERT_TRUE(backlink.ok());
     EXPECT_EQ(r_->beats.backlink, *backlink);
     for (const char* name : {"beat_localscore", "beat_cumscore"}) {
-      const std::vector<double>& actual =
-          std::string(name) == "beat_localscore" ? r_->beats.local_score : r_->beats.cumulative_score;
+      const std::vector<double>& actual = std::string(name) == "beat_localscore"
+                                              ? r_->beats.local_score
+                                              : r_->beats.cumulative_score;
       const std::vector<double> ref = LoadFixture(dir_, name).ToDouble();
       double peak = 0.0;
       for (double v : ref) peak = std::max(peak, std::fabs(v));
@@ -206,9 +210,12 @@ TEST_P(FeaturePipelineFixtureTest, AssembledFeatures) {
     int begin, end;
     double tol;
   };
-  const Group groups[] = {{"features[mfcc]", 0, 20, kMfccTol},       {"features[delta]", 20, 40, kDeltaTol},
-                          {"features[chroma]", 40, 52, kChromaTol},  {"features[onset]", 52, 53, sixty_ ? kOnsetTol60 : kOnsetTol},
-                          {"features[beat]", 53, 54, 0.0},           {"features[tempogram]", 54, 438, kTempogramTol}};
+  const Group groups[] = {{"features[mfcc]", 0, 20, kMfccTol},
+                          {"features[delta]", 20, 40, kDeltaTol},
+                          {"features[chroma]", 40, 52, kChromaTol},
+                          {"features[onset]", 52, 53, sixty_ ? kOnsetTol60 : kOnsetTol},
+                          {"features[beat]", 53, 54, 0.0},
+                          {"features[tempogram]", 54, 438, kTempogramTol}};
   for (const Group& g : groups) {
     double err = 0.0;
     for (int64_t t = 0; t < r_->num_frames; ++t) {
@@ -229,7 +236,8 @@ std::vector<Case> AllCases() {
   return cases;
 }
 
-INSTANTIATE_TEST_SUITE_P(Fixtures, FeaturePipelineFixtureTest, ::testing::ValuesIn(AllCases()), CaseName);
+INSTANTIATE_TEST_SUITE_P(Fixtures, FeaturePipelineFixtureTest, ::testing::ValuesIn(AllCases()),
+                         CaseName);
 
 }  // namespace
 }  // namespace bailando::audio

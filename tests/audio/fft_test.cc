@@ -23,7 +23,8 @@ std::vector<LongComplex> NaiveDft(const std::vector<Complex>& x, int sign) {
   }
   for (size_t k = 0; k < n; ++k) {
     LongComplex acc = 0;
-    for (size_t m = 0; m < n; ++m) acc += LongComplex(x[m].real(), x[m].imag()) * roots[(k * m) % n];
+    for (size_t m = 0; m < n; ++m)
+      acc += LongComplex(x[m].real(), x[m].imag()) * roots[(k * m) % n];
     out[k] = acc;
   }
   return out;
@@ -97,7 +98,8 @@ TEST(RealFftTest, InverseIgnoresImaginaryPartsOfDcAndNyquistLikePocketfft) {
   for (double v : out) EXPECT_NEAR(v, 1.0, 1e-15);
 }
 
-INSTANTIATE_TEST_SUITE_P(PowersOfTwo, FftSizeTest, ::testing::Values(1, 2, 4, 8, 16, 64, 128, 256, 512, 1024, 2048));
+INSTANTIATE_TEST_SUITE_P(PowersOfTwo, FftSizeTest,
+                         ::testing::Values(1, 2, 4, 8, 16, 64, 128, 256, 512, 1024, 2048));
 
 }  // namespace
 }  // namespace bailando::audio

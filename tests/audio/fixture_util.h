@@ -11,7 +11,8 @@
 namespace bailando::audio::testing {
 
 inline const std::vector<std::string>& FixtureClips() {
-  static const std::vector<std::string> clips = {"synth120", "media_threat_60s_30s", "clicks_sparse_3840"};
+  static const std::vector<std::string> clips = {"synth120", "media_threat_60s_30s",
+                                                 "clicks_sparse_3840"};
   return clips;
 }
 

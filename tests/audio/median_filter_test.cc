@@ -12,7 +12,8 @@ namespace bailando::audio {
 namespace {
 
 TEST(PaddingTest, ReflectMatchesNumpyPadReflect) {
-  // np.pad(np.arange(5), 12, mode='reflect') starts 4 3 2 1 0 1 2 3 4 3 2 1 | 0 1 2 3 4 | 3 2 1 0 1 ...
+  // np.pad(np.arange(5), 12, mode='reflect') starts 4 3 2 1 0 1 2 3 4 3 2 1 | 0 1 2 3 4 | 3 2 1 0 1
+  // ...
   const int64_t expected_left[] = {4, 3, 2, 1, 0, 1, 2, 3, 4, 3, 2, 1};
   for (int j = 0; j < 12; ++j) EXPECT_EQ(ReflectIndex(j - 12, 5), expected_left[j]) << j;
   const int64_t expected_right[] = {3, 2, 1, 0, 1, 2, 3, 4, 3, 2, 1, 0};
@@ -30,7 +31,8 @@ TEST(PaddingTest, SymmetricRepeatsTheEdge) {
 
 float BruteMedian(const std::vector<float>& x, int64_t i, int size) {
   std::vector<float> w;
-  for (int j = -size / 2; j <= size / 2; ++j) w.push_back(x[SymmetricIndex(i + j, static_cast<int64_t>(x.size()))]);
+  for (int j = -size / 2; j <= size / 2; ++j)
+    w.push_back(x[SymmetricIndex(i + j, static_cast<int64_t>(x.size()))]);
   std::sort(w.begin(), w.end());
   return w[size / 2];
 }
@@ -51,7 +53,8 @@ TEST_P(MedianFilterTest, RowMatchesBruteForce) {
   const std::vector<float> x = TestData(n, static_cast<uint32_t>(n * 100 + size));
   std::vector<float> out(n);
   MedianFilterRow(x.data(), n, size, out.data());
-  for (int64_t i = 0; i < n; ++i) ASSERT_EQ(out[i], BruteMedian(x, i, size)) << "n=" << n << " size=" << size << " i=" << i;
+  for (int64_t i = 0; i < n; ++i)
+    ASSERT_EQ(out[i], BruteMedian(x, i, size)) << "n=" << n << " size=" << size << " i=" << i;
 }
 
 TEST_P(MedianFilterTest, ColumnsMatchBruteForceForAnyRowRange) {
@@ -66,7 +69,8 @@ TEST_P(MedianFilterTest, ColumnsMatchBruteForceForAnyRowRange) {
       std::vector<float> column(rows);
       for (int64_t r = 0; r < rows; ++r) column[r] = x[r * cols + c];
       for (int64_t r = begin; r < end; ++r) {
-        ASSERT_EQ(out[(r - begin) * cols + c], BruteMedian(column, r, size)) << "r=" << r << " c=" << c;
+        ASSERT_EQ(out[(r - begin) * cols + c], BruteMedian(column, r, size))
+            << "r=" << r << " c=" << c;
       }
     }
   }
@@ -85,7 +89,8 @@ TEST(MedianFilterTest, RandomFloatsWithKernel31) {
   for (float& v : x) v = u(rng);
   std::vector<float> out(x.size());
   MedianFilterRow(x.data(), static_cast<int64_t>(x.size()), 31, out.data());
-  for (size_t i = 0; i < x.size(); ++i) ASSERT_EQ(out[i], BruteMedian(x, static_cast<int64_t>(i), 31)) << i;
+  for (size_t i = 0; i < x.size(); ++i)
+    ASSERT_EQ(out[i], BruteMedian(x, static_cast<int64_t>(i), 31)) << i;
 }
 
 }  // namespace

@@ -46,8 +46,8 @@ TEST(ResampyHalfbandTest, TapsAreResampysKaiserFastTable) {
   const ResampyHalfband halfband;
   const auto& g = halfband.taps();
   // resampy 0.2.2 data/kaiser_fast.npz, half_window[256 j], times the ratio 1/2.
-  const std::pair<int, double> table[] = {{1, 0.6166043268285959},   {2, 0.1422564402710741},
-                                          {3, -0.1557509303598279},  {7, 0.005874102559630261},
+  const std::pair<int, double> table[] = {{1, 0.6166043268285959},    {2, 0.1422564402710741},
+                                          {3, -0.1557509303598279},   {7, 0.005874102559630261},
                                           {16, 0.008008591740126265}, {31, -3.705156545068236e-05}};
   EXPECT_DOUBLE_EQ(g[0], 0.5 * 0.85);
   // Within two ulps: the table was built by scipy, these taps by this file's Bessel series.

@@ -43,7 +43,8 @@ TEST(StftTest, InverseOfTheUnmodifiedStftReconstructsTheSignal) {
   const Stft stft(n_fft, hop, StftWindow::kHann);
   const InverseStft istft(n_fft, hop);
   std::vector<float> y(20000);
-  for (size_t i = 0; i < y.size(); ++i) y[i] = static_cast<float>(std::sin(0.013 * i) + 0.3 * std::sin(0.41 * i));
+  for (size_t i = 0; i < y.size(); ++i)
+    y[i] = static_cast<float>(std::sin(0.013 * i) + 0.3 * std::sin(0.41 * i));
   const int64_t frames = NumStftFrames(static_cast<int64_t>(y.size()), hop);
   const int64_t out_len = hop * (frames - 1);
   std::vector<float> out(out_len, 0.0f);
@@ -56,7 +57,8 @@ TEST(StftTest, InverseOfTheUnmodifiedStftReconstructsTheSignal) {
   }
   istft.Normalize(out.data(), 0, out_len, frames);
   double err = 0;
-  for (int64_t i = 0; i < out_len; ++i) err = std::max(err, std::fabs(out[i] - static_cast<double>(y[i])));
+  for (int64_t i = 0; i < out_len; ++i)
+    err = std::max(err, std::fabs(out[i] - static_cast<double>(y[i])));
   EXPECT_LT(err, 1e-6);
 }
 

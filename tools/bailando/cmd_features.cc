@@ -3,8 +3,8 @@
 #include <sys/stat.h>
 
 #include <cerrno>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <iostream>
@@ -60,7 +60,8 @@ absl::StatusOr<Source> LoadSource(const std::string& path, FeatureProfile profil
     s.source_samples = static_cast<int64_t>(s.signal.size());
     return s;
   }
-  ASSIGN_OR_RETURN(bailando::audio::LoadedAudio loaded, bailando::audio::LoadMonoFile(path, rate, limits));
+  ASSIGN_OR_RETURN(bailando::audio::LoadedAudio loaded,
+                   bailando::audio::LoadMonoFile(path, rate, limits));
   s.source_rate = loaded.source_rate;
   s.source_channels = loaded.source_channels;
   s.source_samples = loaded.source_frames;
@@ -77,7 +78,8 @@ absl::Status MakeDirectory(const std::string& dir) {
 }
 
 // Writes each intermediate as <dir>/<fixture name>.npy plus meta.json (spec section 13 names).
-absl::Status WriteDump(const std::string& dir, const Source& source, const FeatureIntermediates& r) {
+absl::Status WriteDump(const std::string& dir, const Source& source,
+                       const FeatureIntermediates& r) {
   RETURN_IF_ERROR(MakeDirectory(dir));
   const int64_t T = r.num_frames, N = r.num_samples;
   const auto& p = r.params;
@@ -92,20 +94,25 @@ absl::Status WriteDump(const std::string& dir, const Source& source, const Featu
   RETURN_IF_ERROR(put("percussive", MakeNpy(absl::MakeConstSpan(r.percussive), {N})));
   RETURN_IF_ERROR(put("cqt_mag", MakeNpy(absl::MakeConstSpan(r.cqt_mag), {r.cqt_n_bins, T})));
   RETURN_IF_ERROR(put("chroma_cqt", MakeNpy(absl::MakeConstSpan(r.chroma_cqt), {p.n_chroma, T})));
-  RETURN_IF_ERROR(put("onset_melspec_db", MakeNpy(absl::MakeConstSpan(r.onset_melspec_db), {p.n_mels, T})));
+  RETURN_IF_ERROR(
+      put("onset_melspec_db", MakeNpy(absl::MakeConstSpan(r.onset_melspec_db), {p.n_mels, T})));
   RETURN_IF_ERROR(put("onset_env", MakeNpy(absl::MakeConstSpan(r.onset_env), {T})));
-  RETURN_IF_ERROR(put("tempogram", MakeNpy(absl::MakeConstSpan(r.tempogram), {p.tempogram_win, T})));
+  RETURN_IF_ERROR(
+      put("tempogram", MakeNpy(absl::MakeConstSpan(r.tempogram), {p.tempogram_win, T})));
   RETURN_IF_ERROR(put("beats_onehot", MakeNpy(absl::MakeConstSpan(r.beats_onehot), {T})));
   RETURN_IF_ERROR(put("beat_frames", MakeNpy(absl::MakeConstSpan(r.beats.beat_frames),
                                              {static_cast<int64_t>(r.beats.beat_frames.size())})));
-  RETURN_IF_ERROR(put("features", MakeNpy(absl::MakeConstSpan(r.features), {T, bailando::kFeatureDim})));
+  RETURN_IF_ERROR(
+      put("features", MakeNpy(absl::MakeConstSpan(r.features), {T, bailando::kFeatureDim})));
   const auto& acf = r.beats.mean_autocorrelation;
   if (!acf.empty()) {
-    RETURN_IF_ERROR(put("tempo_acf_mean", MakeNpy(absl::MakeConstSpan(acf), {static_cast<int64_t>(acf.size())})));
+    RETURN_IF_ERROR(put("tempo_acf_mean",
+                        MakeNpy(absl::MakeConstSpan(acf), {static_cast<int64_t>(acf.size())})));
   }
   if (!r.beats.local_score.empty()) {  // the beat DP ran (non-zero onsets)
     RETURN_IF_ERROR(put("beat_localscore", MakeNpy(absl::MakeConstSpan(r.beats.local_score), {T})));
-    RETURN_IF_ERROR(put("beat_cumscore", MakeNpy(absl::MakeConstSpan(r.beats.cumulative_score), {T})));
+    RETURN_IF_ERROR(
+        put("beat_cumscore", MakeNpy(absl::MakeConstSpan(r.beats.cumulative_score), {T})));
     RETURN_IF_ERROR(put("beat_backlink", MakeNpy(absl::MakeConstSpan(r.beats.backlink), {T})));
   }
   int64_t onset_nonzero = 0;
@@ -120,7 +127,8 @@ absl::Status WriteDump(const std::string& dir, const Source& source, const Featu
       {"source_channels", source.source_channels},
       {"source_samples", source.source_samples},
       {"src_ratio", source.src_ratio},
-      {"resampler", "libsamplerate SRC_SINC_MEDIUM_QUALITY, essentia-style 4096 chunks (bailando_audio)"},
+      {"resampler",
+       "libsamplerate SRC_SINC_MEDIUM_QUALITY, essentia-style 4096 chunks (bailando_audio)"},
       {"sr", p.sr},
       {"N", N},
       {"T", T},
@@ -142,11 +150,15 @@ absl::Status WriteDump(const std::string& dir, const Source& source, const Featu
 BAILANDO_COMMAND(features, "features", "audio file -> Bailando's (T, 438) music features (.npy)") {
   namespace cli = bailando::cli;
   cli::ArgParser parser("features", "IN [--fps 7.5|60] --out feats.npy [--dump DIR]");
-  parser.AddPositional("IN", "audio file (WAV, FLAC, OGG/Vorbis, Opus, MP3, any rate, mono/stereo), or a "
-                             "float32 .npy signal already at the profile's rate (3840 or 30720 Hz)");
-  parser.AddFlag("fps", "7.5 (3840 Hz, the GPT's conditioning) or 60 (30720 Hz, beats for rewards/BAS)", "7.5");
+  parser.AddPositional("IN",
+                       "audio file (WAV, FLAC, OGG/Vorbis, Opus, MP3, any rate, mono/stereo), or a "
+                       "float32 .npy signal already at the profile's rate (3840 or 30720 Hz)");
+  parser.AddFlag("fps",
+                 "7.5 (3840 Hz, the GPT's conditioning) or 60 (30720 Hz, beats for rewards/BAS)",
+                 "7.5");
   parser.AddFlag("out", "output .npy: (T, 438) float64");
-  parser.AddFlag("dump", "also write every intermediate here, under the reference fixtures' file names");
+  parser.AddFlag("dump",
+                 "also write every intermediate here, under the reference fixtures' file names");
   parser.AddFlag("threads", "DSP threads (0: all cores, at most 8)", "0");
   parser.AddFlag("max-seconds", "reject longer input", "600");
   if (int code = cli::ParseOrExit(parser, args); code >= 0) return code;
@@ -160,7 +172,8 @@ BAILANDO_COMMAND(features, "features", "audio file -> Bailando's (T, 438) music 
   auto fps = parser.String("fps");
   auto threads = parser.Int("threads");
   auto max_seconds = parser.Double("max-seconds");
-  for (const absl::Status& s : {in.status(), out.status(), fps.status(), threads.status(), max_seconds.status()}) {
+  for (const absl::Status& s :
+       {in.status(), out.status(), fps.status(), threads.status(), max_seconds.status()}) {
     if (!s.ok()) return fail(s, cli::kExitBadInput);
   }
   FeatureProfile profile;
@@ -169,13 +182,15 @@ BAILANDO_COMMAND(features, "features", "audio file -> Bailando's (T, 438) music 
   } else if (*fps == "60") {
     profile = FeatureProfile::k60Fps;
   } else {
-    return fail(absl::InvalidArgumentError(absl::StrCat("--fps must be 7.5 or 60, got '", *fps, "'")),
-                cli::kExitBadInput);
+    return fail(
+        absl::InvalidArgumentError(absl::StrCat("--fps must be 7.5 or 60, got '", *fps, "'")),
+        cli::kExitBadInput);
   }
   if (*threads < 0 || *threads > 256) {
     return fail(absl::InvalidArgumentError("--threads must be in 0..256"), cli::kExitBadInput);
   }
-  if (!(*max_seconds > 0)) return fail(absl::InvalidArgumentError("--max-seconds must be > 0"), cli::kExitBadInput);
+  if (!(*max_seconds > 0))
+    return fail(absl::InvalidArgumentError("--max-seconds must be > 0"), cli::kExitBadInput);
   bailando::AudioLimits limits;
   limits.max_duration_seconds = *max_seconds;
 
@@ -191,17 +206,19 @@ BAILANDO_COMMAND(features, "features", "audio file -> Bailando's (T, 438) music 
   options.keep_intermediates = parser.Has("dump");
   auto result = bailando::audio::RunFeaturePipeline(source->signal, profile, options);
   if (!result.ok()) return fail(result.status(), ExitCodeFor(result.status()));
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
-  absl::Status st = bailando::WriteNpy(
-      *out, MakeNpy(absl::MakeConstSpan(result->features), {result->num_frames, bailando::kFeatureDim}));
+  absl::Status st = bailando::WriteNpy(*out, MakeNpy(absl::MakeConstSpan(result->features),
+                                                     {result->num_frames, bailando::kFeatureDim}));
   if (!st.ok()) return fail(st, cli::kExitFailure);
   if (parser.Has("dump")) {
     auto dir = parser.String("dump");
     if (st = WriteDump(*dir, *source, *result); !st.ok()) return fail(st, cli::kExitFailure);
   }
-  std::cout << absl::StrFormat("%s: %d frames at %s fps, tuning %.2f, bpm %.2f, %d beats (%.3f s) -> %s\n", *in,
-                               result->num_frames, *fps, result->tuning, result->beats.bpm,
-                               result->beats.beat_frames.size(), seconds, *out);
+  std::cout << absl::StrFormat(
+      "%s: %d frames at %s fps, tuning %.2f, bpm %.2f, %d beats (%.3f s) -> %s\n", *in,
+      result->num_frames, *fps, result->tuning, result->beats.bpm, result->beats.beat_frames.size(),
+      seconds, *out);
   return cli::kExitOk;
 }
