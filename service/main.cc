@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
     std::cerr << "bailando-server: " << valid.message() << "\n";
     return kExitBadArguments;
   }
-  LogInfo(absl::StrCat("bailando-server ", ServerVersion(), "; effective config:\n  ",
+  LogInfo(absl::StrCat(ServerVersion(), "; effective config:\n  ",
                        absl::StrReplaceAll(config.ToString().substr(0, config.ToString().size() - 1),
                                            {{"\n", "\n  "}})));
 

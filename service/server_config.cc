@@ -26,6 +26,7 @@ absl::Status ServerConfig::Validate() const {
       {"model_threads", model_threads, 1, 256},
       {"intra_op_threads", intra_op_threads, 0, 1024},
       {"featurize_threads", featurize_threads, 1, 256},
+      {"min_codes_per_chunk", min_codes_per_chunk, 1, 4096},
       {"max_active_streams", max_active_streams, 1, 1 << 20},
       {"max_queued_streams", max_queued_streams, 0, 1 << 20},
       {"outbox_messages", outbox_messages, 1, 1 << 16},
@@ -61,6 +62,7 @@ std::string ServerConfig::ToString() const {
       "model_threads=", model_threads, "\n",                                  //
       "intra_op_threads=", intra_op_threads, "\n",                            //
       "featurize_threads=", featurize_threads, "\n",                          //
+      "min_codes_per_chunk=", min_codes_per_chunk, "\n",                      //
       "max_active_streams=", max_active_streams, "\n",                        //
       "max_queued_streams=", max_queued_streams, "\n",                        //
       "outbox_messages=", outbox_messages, "\n",                              //

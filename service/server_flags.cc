@@ -24,6 +24,8 @@ ABSL_FLAG(int, model_threads, kDefaults.model_threads, "Worker threads running b
 ABSL_FLAG(int, intra_op_threads, kDefaults.intra_op_threads,
           "LibTorch threads per forward pass (0 = LibTorch default)");
 ABSL_FLAG(int, featurize_threads, kDefaults.featurize_threads, "Audio decode + feature threads");
+ABSL_FLAG(int, min_codes_per_chunk, kDefaults.min_codes_per_chunk,
+          "Streaming decode: new codes per motion chunk after the first (1 code = 8 frames)");
 ABSL_FLAG(int, max_active_streams, kDefaults.max_active_streams, "Streams generating at once");
 ABSL_FLAG(int, max_queued_streams, kDefaults.max_queued_streams,
           "Streams waiting for an active slot; beyond: RESOURCE_EXHAUSTED");
@@ -43,6 +45,7 @@ const std::vector<std::string>& ServerFlagNames() {
   static const std::vector<std::string> names = {
       "listen",          "metrics_listen",     "model_dir",          "max_batch",
       "max_queue_delay", "model_threads",      "intra_op_threads",   "featurize_threads",
+      "min_codes_per_chunk",
       "max_active_streams", "max_queued_streams", "outbox_messages", "drain_timeout",
       "max_message_bytes", "max_audio_bytes",  "max_audio_seconds",  "max_music_frames"};
   return names;
@@ -77,6 +80,7 @@ ServerConfig ServerConfigFromFlags() {
   config.model_threads = absl::GetFlag(FLAGS_model_threads);
   config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
   config.featurize_threads = absl::GetFlag(FLAGS_featurize_threads);
+  config.min_codes_per_chunk = absl::GetFlag(FLAGS_min_codes_per_chunk);
   config.max_active_streams = absl::GetFlag(FLAGS_max_active_streams);
   config.max_queued_streams = absl::GetFlag(FLAGS_max_queued_streams);
   config.outbox_messages = absl::GetFlag(FLAGS_outbox_messages);

@@ -75,6 +75,8 @@ absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
   session_config.header =
       MakeStreamHeader(info, *resolved, resolved->declared_music_frames * info.frames_per_code);
   session_config.frames_per_code = info.frames_per_code;
+  session_config.decode_context_codes = model_->decode_context_codes();
+  session_config.min_codes_per_chunk = config_.min_codes_per_chunk;
   session_config.outbox_capacity = config_.outbox_messages;
   session_config.max_music_frames = config_.max_music_frames;
   session_config.deadline = deadline;

@@ -225,6 +225,12 @@ void StreamSession::AfterStep(int batch_size, double step_seconds) {
   ++steps_;
   batch_size_sum_ += batch_size;
   if (metrics_ != nullptr) metrics_->codes_generated.Increment();
+  // Codes the decoder would emit now (exact mode holds back the lookahead).
+  const int64_t codes = static_cast<int64_t>(generation_->codes().up.size());
+  const int64_t decodable = config_.options.low_latency ? codes : codes - config_.decode_context_codes;
+  const int64_t pending = decodable - decoder_->frames_emitted() / config_.frames_per_code;
+  const bool first_chunk = decoder_->frames_emitted() == 0;
+  if (pending <= 0 || (!first_chunk && pending < config_.min_codes_per_chunk)) return;
   absl::Status pushed = PushDecoded(/*final=*/false);
   if (!pushed.ok()) Fail(absl::InternalError(absl::StrCat("streaming decode failed: ", pushed.message())));
 }

@@ -40,6 +40,13 @@ class StreamSession {
     // Sent first: at once for feature input, once the frame count is known for audio input.
     v1::StreamHeader header;
     int64_t frames_per_code = 8;
+    // The decoder's lookahead (DanceModel::decode_context_codes): in exact mode a code can be
+    // decoded once this many later codes exist.
+    int64_t decode_context_codes = 0;
+    // After the first motion chunk (sent as early as possible), the decoder runs once this many
+    // new codes can be decoded: each run decodes its codes plus the context on both sides, so
+    // larger chunks cost less per frame and arrive less often. The stream's end flushes the rest.
+    int64_t min_codes_per_chunk = 1;
     int outbox_capacity = 8;          // messages; at capacity the stream is not stepped
     int64_t max_music_frames = 4500;  // per stream
     absl::Time deadline = absl::InfiniteFuture();

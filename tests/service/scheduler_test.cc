@@ -28,13 +28,15 @@ struct Harness {
         scheduler(model, config, &admission, nullptr) {}
 
   std::shared_ptr<StreamSession> NewStream(StreamOptions options = {}, int outbox = 8,
-                                           absl::Time deadline = absl::InfiniteFuture()) {
+                                           absl::Time deadline = absl::InfiniteFuture(), int64_t codes_per_chunk = 1) {
     options.session.start_up = options.session.start_up.value_or(model->info().default_start_up);
     options.session.start_down = options.session.start_down.value_or(model->info().default_start_down);
     StreamSession::Config config;
     config.id = next_id++;
     config.options = options;
     config.header = MakeStreamHeader(model->info(), options, 0);
+    config.decode_context_codes = model->decode_context_codes();
+    config.min_codes_per_chunk = codes_per_chunk;
     config.outbox_capacity = outbox;
     config.max_music_frames = 1000;
     config.deadline = deadline;
@@ -378,6 +380,36 @@ TEST(SchedulerTest, LowLatencyEmitsFramesBeforeExactModeAndKeepsTheCodes) {
   EXPECT_EQ(exact_out.joints(), offline);
   ASSERT_EQ(low_out.joints().size(), offline.size());
   EXPECT_NE(low_out.joints(), offline);  // decoded without right-hand context at chunk edges
+}
+
+TEST(SchedulerTest, FirstChunkComesAsSoonAsPossibleThenChunksOfMinCodesPerChunk) {
+  Harness h;
+  for (bool low_latency : {false, true}) {
+    SCOPED_TRACE(low_latency ? "low latency" : "exact");
+    StreamOptions options;
+    options.low_latency = low_latency;
+    auto stream = h.NewStream(options, 64, absl::InfiniteFuture(), /*codes_per_chunk=*/5);
+    StreamCollector out(stream, &h.scheduler);
+    ASSERT_TRUE(h.scheduler.Submit(stream).ok());
+    const std::vector<float> music = MakeMusic(23, 4);
+    h.Feed(*stream, music);
+    h.End(*stream);
+    ASSERT_TRUE(out.WaitDone());
+    ASSERT_TRUE(out.status().ok()) << out.status();
+    std::vector<int> codes_per_chunk;
+    for (const auto& m : out.messages()) {
+      if (m.has_motion()) codes_per_chunk.push_back(m.motion().num_frames() / 8);
+    }
+    // Exact (lookahead 2): code 0 is decodable after 2 steps, then 5 at a time, the rest at the end.
+    // Low latency: 2 codes after the first step, then 5 at a time.
+    const std::vector<int> expected = low_latency ? std::vector<int>{2, 5, 5, 5, 5, 1} : std::vector<int>{1, 5, 5, 5, 5, 2};
+    EXPECT_EQ(codes_per_chunk, expected);
+    const DanceCodes offline = h.Offline(music);
+    EXPECT_EQ(out.codes().up, offline.up);
+    if (!low_latency) {
+      EXPECT_EQ(out.joints(), *h.model->DecodeJoints(offline));
+    }
+  }
 }
 
 TEST(SchedulerTest, QueueDelayLetsAStreamWaitForAnotherStreamsFrame) {

@@ -1,0 +1,308 @@
+// bailando-loadgen: the service's load generator. Runs 1, 2, 4, 8 (--concurrency) simultaneous
+// Generate streams over real gRPC against an in-process bailando server (--model_dir) or a
+// running one (--server + --metrics), and reports aggregate dance-seconds per wall-second, client
+// time to first frame (p50/p95), model step latency and batch size from the server's metrics, and
+// the gain of batching over running the same streams one after another (same run, same model).
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <httplib.h>
+
+#include "absl/flags/flag.h"
+#include "absl/flags/parse.h"
+#include "absl/flags/usage.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "client/dance_client.h"
+#include "service/facade_backend.h"
+#include "service/metrics.h"
+#include "service/server.h"
+
+ABSL_FLAG(std::string, model_dir, "", "Model directory to serve in-process (or use --server)");
+ABSL_FLAG(std::string, server, "", "host:port of a running bailando-server instead of an in-process one");
+ABSL_FLAG(std::string, metrics, "", "host:port of that server's metrics endpoint (for step latency)");
+ABSL_FLAG(std::string, concurrency, "1,2,4,8", "Concurrent stream counts to measure");
+ABSL_FLAG(int, music_frames, 120, "Music frames per stream (7.5 fps; 120 = 16 s of dance)");
+ABSL_FLAG(int, repeats, 1, "Rounds per concurrency level (more samples for the percentiles)");
+ABSL_FLAG(bool, low_latency, false, "Request LATENCY_MODE_LOW");
+ABSL_FLAG(bool, skip_serial, false, "Do not run the serial baseline");
+ABSL_FLAG(int, max_batch, 8, "In-process server: max_batch");
+ABSL_FLAG(int, model_threads, 1, "In-process server: model_threads");
+ABSL_FLAG(int, intra_op_threads, 0, "In-process server: intra_op_threads");
+ABSL_FLAG(absl::Duration, max_queue_delay, absl::Milliseconds(2), "In-process server: max_queue_delay");
+
+namespace {
+
+using bailando::client::DanceClient;
+using bailando::client::MusicInput;
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+// Deterministic synthetic features (n, 438): a beat every 4th frame, smooth-ish values.
+std::vector<float> SyntheticMusic(int frames, uint32_t seed) {
+  std::vector<float> music(static_cast<size_t>(frames) * 438);
+  uint32_t state = seed * 2654435761u + 1;
+  for (int t = 0; t < frames; ++t) {
+    for (int c = 0; c < 438; ++c) {
+      state = state * 1664525u + 1013904223u;
+      music[t * 438 + c] = static_cast<float>(state >> 8) / static_cast<float>(1 << 24) - 0.5f;
+    }
+    music[t * 438 + 53] = t % 4 == 0 ? 1.0f : 0.0f;
+  }
+  return music;
+}
+
+struct StreamResult {
+  bool ok = false;
+  std::string error;
+  double start = 0, first_frame = -1, end = 0;  // seconds since the round began
+  int64_t frames = 0;
+};
+
+StreamResult RunStream(DanceClient& client, const std::vector<float>& music, bool low_latency, Clock::time_point t0) {
+  StreamResult r;
+  r.start = Seconds(Clock::now() - t0);
+  bailando::v1::GenerateOptions options;
+  if (low_latency) options.set_latency_mode(bailando::v1::LATENCY_MODE_LOW);
+  auto stream = client.StartGenerate(options, MusicInput::Features(music));
+  bailando::v1::GenerateResponse response;
+  while (stream->Read(&response)) {
+    if (!response.has_motion()) continue;
+    if (r.first_frame < 0) r.first_frame = Seconds(Clock::now() - t0) - r.start;
+    r.frames += response.motion().num_frames();
+  }
+  absl::Status status = stream->Finish();
+  r.end = Seconds(Clock::now() - t0);
+  r.ok = status.ok();
+  if (!status.ok()) r.error = status.ToString();
+  return r;
+}
+
+// The server's histograms, from its /metrics text.
+struct ServerHistograms {
+  std::map<std::string, bailando::service::Histogram::Snapshot> by_name;
+};
+
+ServerHistograms Scrape(const std::string& host, int port) {
+  ServerHistograms out;
+  httplib::Client http(host, port);
+  auto response = http.Get("/metrics");
+  if (!response || response->status != 200) return out;
+  for (absl::string_view line : absl::StrSplit(response->body, '\n')) {
+    if (line.empty() || line[0] == '#') continue;
+    const size_t space = line.rfind(' ');
+    if (space == absl::string_view::npos) continue;
+    double value = 0;
+    if (!absl::SimpleAtod(line.substr(space + 1), &value)) continue;
+    const absl::string_view key = line.substr(0, space);
+    if (const size_t b = key.find("_bucket{le=\""); b != absl::string_view::npos) {
+      auto& s = out.by_name[std::string(key.substr(0, b))];
+      const absl::string_view le = key.substr(b + 12, key.size() - b - 14);
+      if (le != "+Inf") {
+        double bound = 0;
+        if (absl::SimpleAtod(le, &bound)) s.upper_bounds.push_back(bound);
+      }
+      s.cumulative_counts.push_back(static_cast<uint64_t>(value));
+    } else if (absl::EndsWith(key, "_sum")) {
+      out.by_name[std::string(key.substr(0, key.size() - 4))].sum = value;
+    } else if (absl::EndsWith(key, "_count")) {
+      out.by_name[std::string(key.substr(0, key.size() - 6))].count = static_cast<uint64_t>(value);
+    }
+  }
+  return out;
+}
+
+bailando::service::Histogram::Snapshot Delta(const bailando::service::Histogram::Snapshot& after,
+                                             const bailando::service::Histogram::Snapshot& before) {
+  bailando::service::Histogram::Snapshot d = after;
+  for (size_t i = 0; i < d.cumulative_counts.size() && i < before.cumulative_counts.size(); ++i) {
+    d.cumulative_counts[i] -= before.cumulative_counts[i];
+  }
+  d.sum -= before.sum;
+  d.count -= before.count;
+  return d;
+}
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const double rank = q * static_cast<double>(v.size() - 1);
+  const size_t lo = static_cast<size_t>(rank);
+  const size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (v[hi] - v[lo]) * (rank - static_cast<double>(lo));
+}
+
+struct RoundStats {
+  double wall = 0;
+  double dance_seconds = 0;
+  std::vector<double> ttff;
+  int failures = 0;
+};
+
+// `concurrent` streams at once (true) or one after another (false).
+RoundStats RunRound(DanceClient& client, int streams, int frames, bool concurrent, bool low_latency, uint32_t seed) {
+  std::vector<std::vector<float>> musics;
+  for (int i = 0; i < streams; ++i) musics.push_back(SyntheticMusic(frames, seed + static_cast<uint32_t>(i)));
+  std::vector<StreamResult> results(static_cast<size_t>(streams));
+  const Clock::time_point t0 = Clock::now();
+  if (concurrent) {
+    std::vector<std::thread> threads;
+    for (int i = 0; i < streams; ++i) {
+      threads.emplace_back([&, i] { results[i] = RunStream(client, musics[i], low_latency, t0); });
+    }
+    for (auto& t : threads) t.join();
+  } else {
+    for (int i = 0; i < streams; ++i) results[i] = RunStream(client, musics[i], low_latency, t0);
+  }
+  RoundStats stats;
+  stats.wall = Seconds(Clock::now() - t0);
+  for (const auto& r : results) {
+    if (!r.ok) {
+      ++stats.failures;
+      std::cerr << "stream failed: " << r.error << "\n";
+      continue;
+    }
+    stats.dance_seconds += static_cast<double>(r.frames) / 60.0;
+    stats.ttff.push_back(r.first_frame);
+  }
+  return stats;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  absl::SetProgramUsageMessage("bailando-loadgen --model_dir DIR [--concurrency 1,2,4,8] [--music_frames 120]");
+  absl::ParseCommandLine(argc, argv);
+  std::vector<int> levels;
+  for (absl::string_view part : absl::StrSplit(absl::GetFlag(FLAGS_concurrency), ',')) {
+    int n = 0;
+    if (!absl::SimpleAtoi(part, &n) || n < 1) {
+      std::cerr << "--concurrency: bad value '" << part << "'\n";
+      return 2;
+    }
+    levels.push_back(n);
+  }
+  const int frames = absl::GetFlag(FLAGS_music_frames);
+  if (frames < 2) {
+    std::cerr << "--music_frames must be >= 2\n";
+    return 2;
+  }
+
+  std::unique_ptr<bailando::service::DanceServer> server;
+  std::string address = absl::GetFlag(FLAGS_server);
+  std::string metrics_host = "127.0.0.1";
+  int metrics_port = 0;
+  if (address.empty()) {
+    if (absl::GetFlag(FLAGS_model_dir).empty()) {
+      std::cerr << "give --model_dir (in-process server) or --server\n";
+      return 2;
+    }
+    bailando::service::ServerConfig config;
+    config.listen_address = "127.0.0.1:0";
+    config.metrics_address = "127.0.0.1:0";
+    config.model_dir = absl::GetFlag(FLAGS_model_dir);
+    config.max_batch = absl::GetFlag(FLAGS_max_batch);
+    config.model_threads = absl::GetFlag(FLAGS_model_threads);
+    config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
+    config.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
+    auto started = bailando::service::DanceServer::Start(config, bailando::service::FacadeBackend());
+    if (!started.ok()) {
+      std::cerr << started.status() << "\n";
+      return 1;
+    }
+    server = *std::move(started);
+    absl::Status loaded = server->WaitForModel(absl::Minutes(10));
+    if (!loaded.ok()) {
+      std::cerr << loaded << "\n";
+      return 1;
+    }
+    address = absl::StrCat("127.0.0.1:", server->port());
+    metrics_port = server->metrics_port();
+    std::cout << "in-process server:\n" << config.ToString();
+  } else if (!absl::GetFlag(FLAGS_metrics).empty()) {
+    std::vector<std::string> hp = absl::StrSplit(absl::GetFlag(FLAGS_metrics), ':');
+    if (hp.size() == 2) {
+      metrics_host = hp[0];
+      absl::SimpleAtoi(hp[1], &metrics_port);
+    }
+  }
+  std::unique_ptr<DanceClient> client = DanceClient::Connect(address);
+  auto info = client->GetModelInfo();
+  if (!info.ok()) {
+    std::cerr << "GetModelInfo: " << info.status() << "\n";
+    return 1;
+  }
+  std::cout << absl::StrFormat("model %s: %lld parameters, exact-mode lookahead %lld codes; %d music frames "
+                               "(%.1f s of dance) per stream, %s mode\n\n",
+                               info->name(), static_cast<long long>(info->num_parameters()),
+                               static_cast<long long>(info->decode_context_codes()), frames, frames * 8 / 60.0,
+                               absl::GetFlag(FLAGS_low_latency) ? "low-latency" : "exact");
+
+  // Warm-up: first-touch allocations and LibTorch's lazy initialisation.
+  RunRound(*client, 1, std::min(frames, 40), true, absl::GetFlag(FLAGS_low_latency), 999);
+
+  std::cout << absl::StrFormat("%-7s | %-26s | %-26s | %-17s | %-22s | %s\n", "streams", "batched: dance-s/wall-s",
+                               "serial: dance-s/wall-s", "batching gain", "TTFF p50 / p95 (s)",
+                               "step ms p50/p95, mean batch");
+  bool failed = false;
+  for (int level : levels) {
+    RoundStats batched, serial;
+    std::vector<double> ttff;
+    bailando::service::Histogram::Snapshot steps{}, batches{};
+    for (int round = 0; round < absl::GetFlag(FLAGS_repeats); ++round) {
+      const uint32_t seed = 1000u * static_cast<uint32_t>(level) + 17u * static_cast<uint32_t>(round);
+      if (!absl::GetFlag(FLAGS_skip_serial)) {
+        RoundStats s = RunRound(*client, level, frames, false, absl::GetFlag(FLAGS_low_latency), seed);
+        serial.wall += s.wall;
+        serial.dance_seconds += s.dance_seconds;
+        serial.failures += s.failures;
+      }
+      const ServerHistograms before = metrics_port > 0 ? Scrape(metrics_host, metrics_port) : ServerHistograms{};
+      RoundStats b = RunRound(*client, level, frames, true, absl::GetFlag(FLAGS_low_latency), seed);
+      const ServerHistograms after = metrics_port > 0 ? Scrape(metrics_host, metrics_port) : ServerHistograms{};
+      batched.wall += b.wall;
+      batched.dance_seconds += b.dance_seconds;
+      batched.failures += b.failures;
+      ttff.insert(ttff.end(), b.ttff.begin(), b.ttff.end());
+      if (after.by_name.count("bailando_step_seconds") && before.by_name.count("bailando_step_seconds")) {
+        const auto d = Delta(after.by_name.at("bailando_step_seconds"), before.by_name.at("bailando_step_seconds"));
+        const auto db = Delta(after.by_name.at("bailando_batch_size"), before.by_name.at("bailando_batch_size"));
+        if (round == 0) {
+          steps = d;
+          batches = db;
+        } else {
+          for (size_t i = 0; i < steps.cumulative_counts.size(); ++i) steps.cumulative_counts[i] += d.cumulative_counts[i];
+          steps.sum += d.sum;
+          steps.count += d.count;
+          batches.sum += db.sum;
+          batches.count += db.count;
+        }
+      }
+    }
+    failed = failed || batched.failures > 0 || serial.failures > 0;
+    const double batched_rate = batched.dance_seconds / batched.wall;
+    const double serial_rate = serial.wall > 0 ? serial.dance_seconds / serial.wall : 0;
+    std::cout << absl::StrFormat(
+        "%-7d | %10.2f (%6.2f s wall) | %10.2f (%6.2f s wall) | %-17s | %8.3f / %8.3f | %6.1f / %6.1f, %.2f\n", level,
+        batched_rate, batched.wall, serial_rate, serial.wall,
+        serial_rate > 0 ? absl::StrFormat("%.2fx", batched_rate / serial_rate) : "-", Percentile(ttff, 0.5),
+        Percentile(ttff, 0.95), steps.count > 0 ? 1000 * steps.Quantile(0.5) : 0,
+        steps.count > 0 ? 1000 * steps.Quantile(0.95) : 0,
+        batches.count > 0 ? batches.sum / static_cast<double>(batches.count) : 0);
+  }
+  std::cout << "\ndance-s/wall-s: seconds of 60 fps dance delivered per wall-clock second, all streams together.\n"
+               "TTFF: client-side, call start to first motion chunk. Step latency: server histogram (bucket\n"
+               "interpolation), one batched DanceModel::Step.\n";
+  if (server != nullptr) server->Shutdown();
+  return failed ? 1 : 0;
+}
