@@ -39,6 +39,7 @@ ABSL_FLAG(int, max_batch, 8, "In-process server: max_batch");
 ABSL_FLAG(int, model_threads, 1, "In-process server: model_threads");
 ABSL_FLAG(int, intra_op_threads, 0, "In-process server: intra_op_threads");
 ABSL_FLAG(absl::Duration, max_queue_delay, absl::Milliseconds(2), "In-process server: max_queue_delay");
+ABSL_FLAG(int, min_codes_per_chunk, 4, "In-process server: min_codes_per_chunk");
 
 namespace {
 
@@ -215,6 +216,7 @@ int main(int argc, char** argv) {
     config.model_threads = absl::GetFlag(FLAGS_model_threads);
     config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
     config.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
+    config.min_codes_per_chunk = absl::GetFlag(FLAGS_min_codes_per_chunk);
     auto started = bailando::service::DanceServer::Start(config, bailando::service::FacadeBackend());
     if (!started.ok()) {
       std::cerr << started.status() << "\n";
@@ -253,12 +255,12 @@ int main(int argc, char** argv) {
 
   std::cout << absl::StrFormat("%-7s | %-26s | %-26s | %-17s | %-22s | %s\n", "streams", "batched: dance-s/wall-s",
                                "serial: dance-s/wall-s", "batching gain", "TTFF p50 / p95 (s)",
-                               "step ms p50/p95, mean batch");
+                               "step ms p50/p95, mean batch, decode ms mean");
   bool failed = false;
   for (int level : levels) {
     RoundStats batched, serial;
     std::vector<double> ttff;
-    bailando::service::Histogram::Snapshot steps{}, batches{};
+    bailando::service::Histogram::Snapshot steps{}, batches{}, decodes{};
     for (int round = 0; round < absl::GetFlag(FLAGS_repeats); ++round) {
       const uint32_t seed = 1000u * static_cast<uint32_t>(level) + 17u * static_cast<uint32_t>(round);
       if (!absl::GetFlag(FLAGS_skip_serial)) {
@@ -277,10 +279,14 @@ int main(int argc, char** argv) {
       if (after.by_name.count("bailando_step_seconds") && before.by_name.count("bailando_step_seconds")) {
         const auto d = Delta(after.by_name.at("bailando_step_seconds"), before.by_name.at("bailando_step_seconds"));
         const auto db = Delta(after.by_name.at("bailando_batch_size"), before.by_name.at("bailando_batch_size"));
+        const auto dd = Delta(after.by_name.at("bailando_decode_seconds"), before.by_name.at("bailando_decode_seconds"));
         if (round == 0) {
           steps = d;
           batches = db;
+          decodes = dd;
         } else {
+          decodes.sum += dd.sum;
+          decodes.count += dd.count;
           for (size_t i = 0; i < steps.cumulative_counts.size(); ++i) steps.cumulative_counts[i] += d.cumulative_counts[i];
           steps.sum += d.sum;
           steps.count += d.count;
@@ -293,12 +299,14 @@ int main(int argc, char** argv) {
     const double batched_rate = batched.dance_seconds / batched.wall;
     const double serial_rate = serial.wall > 0 ? serial.dance_seconds / serial.wall : 0;
     std::cout << absl::StrFormat(
-        "%-7d | %10.2f (%6.2f s wall) | %10.2f (%6.2f s wall) | %-17s | %8.3f / %8.3f | %6.1f / %6.1f, %.2f\n", level,
+        "%-7d | %10.2f (%6.2f s wall) | %10.2f (%6.2f s wall) | %-17s | %8.3f / %8.3f | %6.1f / %6.1f, %.2f, %.1f\n",
+        level,
         batched_rate, batched.wall, serial_rate, serial.wall,
         serial_rate > 0 ? absl::StrFormat("%.2fx", batched_rate / serial_rate) : "-", Percentile(ttff, 0.5),
         Percentile(ttff, 0.95), steps.count > 0 ? 1000 * steps.Quantile(0.5) : 0,
         steps.count > 0 ? 1000 * steps.Quantile(0.95) : 0,
-        batches.count > 0 ? batches.sum / static_cast<double>(batches.count) : 0);
+        batches.count > 0 ? batches.sum / static_cast<double>(batches.count) : 0,
+        decodes.count > 0 ? 1000 * decodes.sum / static_cast<double>(decodes.count) : 0);
   }
   std::cout << "\ndance-s/wall-s: seconds of 60 fps dance delivered per wall-clock second, all streams together.\n"
                "TTFF: client-side, call start to first motion chunk. Step latency: server histogram (bucket\n"

@@ -28,3 +28,10 @@ if(TARGET bailando_service_facade)
 endif()
 bailando_add_test(NAME service_grpc_test SOURCES service_grpc_test.cc LIBS bailando_service_grpc_testing
                   TIMEOUT 300)
+
+# The binaries themselves (environment configuration, SIGTERM drain, exit codes).
+if(TARGET bailando-server)
+  bailando_add_test(NAME service_binary_test SOURCES server_binary_test.cc LIBS bailando_service_grpc_testing
+                    TIMEOUT 300)
+  add_dependencies(service_binary_test bailando-server bailando-client)
+endif()

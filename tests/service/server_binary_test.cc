@@ -1,0 +1,127 @@
+// The bailando-server and bailando-client binaries as a container runs them: configuration from
+// BAILANDO_* environment variables, the health probe, a generation, SIGTERM -> drain -> exit 0,
+// and the start-up failures' exit codes.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "core/common/npy.h"
+#include "tests/service/fake_dance_model.h"
+#include "tests/service/grpc_test_support.h"
+
+namespace bailando::testing {
+namespace {
+
+const std::string kServer = std::string(BAILANDO_BINARY_DIR) + "/bin/bailando-server";
+const std::string kClient = std::string(BAILANDO_BINARY_DIR) + "/bin/bailando-client";
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return buffer.str();
+}
+
+// Runs `command` through the shell; returns its exit code.
+int Shell(const std::string& command) {
+  const int status = std::system(command.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// Starts the server with `env` (NAME=VALUE...) added to its environment, stderr to `log`.
+pid_t SpawnServer(const std::vector<std::string>& env, const std::string& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    for (const std::string& kv : env) putenv(const_cast<char*>(kv.c_str()));
+    FILE* f = std::freopen(log.c_str(), "w", stderr);
+    (void)f;
+    execl(kServer.c_str(), kServer.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
+}
+
+int WaitExit(pid_t pid, std::chrono::seconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < until) {
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  return -1;
+}
+
+class ServerBinaryTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = ::testing::TempDir() + "/server_binary_" + std::to_string(getpid());
+    ASSERT_EQ(Shell("mkdir -p " + dir_), 0);
+  }
+  std::string dir_;
+};
+
+TEST_F(ServerBinaryTest, EnvironmentConfiguredServerServesAndDrainsOnSigterm) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  const std::string log = dir_ + "/server.log";
+  const pid_t pid = SpawnServer({"BAILANDO_MODEL_DIR=" + env->model_dir, "BAILANDO_LISTEN=127.0.0.1:0",
+                                 "BAILANDO_METRICS_LISTEN=", "BAILANDO_MAX_BATCH=3", "BAILANDO_DRAIN_TIMEOUT=20s"},
+                                log);
+  ASSERT_GT(pid, 0);
+  std::string port;
+  ASSERT_TRUE(WaitUntil([&] {
+    std::smatch match;
+    const std::string text = ReadText(log);
+    if (!std::regex_search(text, match, std::regex("listening on port ([0-9]+)"))) return false;
+    port = match[1];
+    return true;
+  })) << ReadText(log);
+  const std::string address = "127.0.0.1:" + port;
+  EXPECT_NE(ReadText(log).find("max_batch=3"), std::string::npos);  // the env var, in the logged config
+  EXPECT_NE(ReadText(log).find("metrics_address=(off)"), std::string::npos);
+  ASSERT_TRUE(WaitUntil([&] { return Shell(kClient + " --quiet --health --server " + address) == 0; }))
+      << ReadText(log);
+
+  const std::vector<float> music = MakeMusic(20, 3);
+  ASSERT_TRUE(WriteNpy(dir_ + "/music.npy", MakeNpy(absl::MakeConstSpan(music), {20, 438})).ok());
+  EXPECT_EQ(Shell(absl::StrCat(kClient, " --quiet --server ", address, " --features ", dir_, "/music.npy --out ", dir_,
+                               "/joints.npy")),
+            0);
+  absl::StatusOr<NpyArray> joints = ReadNpy(dir_ + "/joints.npy");
+  ASSERT_TRUE(joints.ok()) << joints.status();
+  EXPECT_EQ(joints->shape, (std::vector<int64_t>{160, 24, 3}));
+  EXPECT_TRUE(JointsNear(joints->ToFloat(), Offline(*env, music).joints, env->joint_relative_tolerance));
+
+  ASSERT_EQ(kill(pid, SIGTERM), 0);
+  EXPECT_EQ(WaitExit(pid, std::chrono::seconds(30)), 0) << ReadText(log);
+  EXPECT_NE(ReadText(log).find("drained: every stream finished"), std::string::npos) << ReadText(log);
+}
+
+TEST_F(ServerBinaryTest, BadConfigurationExits2AndAnUnloadableModelExits1) {
+  const std::string log = dir_ + "/bad.log";
+  EXPECT_EQ(WaitExit(SpawnServer({"BAILANDO_MODEL_DIR=/nowhere", "BAILANDO_MAX_BATCH=0"}, log), std::chrono::seconds(30)),
+            2);
+  EXPECT_NE(ReadText(log).find("max_batch = 0"), std::string::npos) << ReadText(log);
+  EXPECT_EQ(WaitExit(SpawnServer({"BAILANDO_MAX_BATCH=lots"}, log), std::chrono::seconds(30)), 2);
+  EXPECT_NE(ReadText(log).find("BAILANDO_MAX_BATCH='lots'"), std::string::npos) << ReadText(log);
+  EXPECT_EQ(WaitExit(SpawnServer({"BAILANDO_MODEL_DIR=" + dir_ + "/no-model", "BAILANDO_LISTEN=127.0.0.1:0",
+                                  "BAILANDO_METRICS_LISTEN="},
+                                 log),
+                     std::chrono::seconds(60)),
+            1);
+  EXPECT_NE(ReadText(log).find("loading the model"), std::string::npos) << ReadText(log);
+}
+
+}  // namespace
+}  // namespace bailando::testing
