@@ -166,17 +166,16 @@ def check_and_drop_masks(gpt_state, block_size, torch):
 
 
 def convert(args):
-    import torch
     import yaml
 
-    install_easydict_shim()
-    if not os.path.isfile(args.config):
-        raise InputError(f"{args.config}: no such file")
-    with open(args.config) as f:
+    for path in (args.config, args.vqvae, args.gpt):
+        if not os.path.isfile(path):
+            raise InputError(f"{path}: no such file")
+    with open(args.config, "rb") as f:
         try:
-            yaml_config = yaml.safe_load(f)
-        except yaml.YAMLError as e:
-            raise InputError(f"{args.config}: invalid YAML ({e})")
+            yaml_config = yaml.safe_load(f.read().decode("utf-8"))
+        except (yaml.YAMLError, UnicodeDecodeError) as e:
+            raise InputError(f"{args.config}: not a YAML config ({e})")
     if not isinstance(yaml_config, dict):
         raise InputError(f"{args.config}: the top level must be a mapping")
     name = args.name or yaml_config.get("expname") or "bailando"
@@ -185,6 +184,9 @@ def convert(args):
     if not isinstance(block_size, int) or block_size < 2:
         raise InputError("config: structure_generate.block_size must be an integer >= 2")
 
+    import torch  # slow to import: only once the cheap checks passed
+
+    install_easydict_shim()
     vqvae_state, vqvae_epoch = load_state_dict(args.vqvae, torch)
     gpt_state, gpt_epoch = load_state_dict(args.gpt, torch)
     for key in vqvae_state:

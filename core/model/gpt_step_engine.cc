@@ -22,9 +22,18 @@ namespace {
 constexpr int64_t kTileRows = 12;
 constexpr int64_t kHalfTile = 6;
 constexpr int64_t kMaxClass1Tail = 3;
-// Column splits across threads at multiples of the kernel's M tile keep each column's kernel
-// path (and so its bits) independent of the thread count.
+// Columns go to separate single-threaded sgemm calls in chunks that depend only on the column
+// count: OpenBLAS's blocking of a call's M dimension (its own column blocks, 320 wide here, with
+// a remainder rule) changes a column's rounding, so the chunks must be the same whatever the
+// thread count. Chunk edges are multiples of the 16-wide M tile.
+constexpr int64_t kMaxColumnChunk = 384;
 constexpr int64_t kColumnQuantum = 16;
+
+int64_t ColumnChunk(int64_t columns) {
+  if (columns > 2 * kMaxColumnChunk) return kMaxColumnChunk;
+  const int64_t half = (columns + 1) / 2;
+  return std::max(kColumnQuantum, (half + kColumnQuantum - 1) / kColumnQuantum * kColumnQuantum);
+}
 
 // Row class of a token: its slot parity, so that a stream's rows split evenly between classes
 // and a batch needs little padding (3 rows of one new time step: 2 + 1 or 1 + 2).
@@ -79,29 +88,31 @@ torch::Tensor RowStableLinear(const torch::Tensor& x, const torch::Tensor& weigh
   const int64_t rows = x.size(0), columns = weight.size(0);
   torch::Tensor out = torch::empty({rows, columns}, x.options());
   auto part = [&](int64_t c0, int64_t c1) {
+    // Autograd modes are thread-local and ATen's parallel_for does not carry them to its threads.
+    c10::InferenceMode inference_mode;
     torch::Tensor o = out.narrow(1, c0, c1 - c0);
     torch::Tensor w = weight.narrow(0, c0, c1 - c0).t();
+    // GELU goes through a contiguous buffer: on a strided slice ATen takes a loop whose erf
+    // rounds differently from its vectorised contiguous loop (which is position-independent
+    // here, as chunk widths are multiples of 16).
+    torch::Tensor target = gelu ? torch::empty({rows, c1 - c0}) : o;
     if (bias.defined()) {
-      torch::addmm_out(o, bias.narrow(0, c0, c1 - c0), x, w);
+      torch::addmm_out(target, bias.narrow(0, c0, c1 - c0), x, w);
     } else {
-      torch::mm_out(o, x, w);
+      torch::mm_out(target, x, w);
     }
-    if (gelu) torch::gelu_out(o, o);
+    if (gelu) o.copy_(torch::gelu(target));
   };
-  const int64_t threads = at::get_num_threads();
-  const int64_t parts = std::min<int64_t>(threads, columns / kColumnQuantum);
-  if (parts <= 1 || rows == 0) {
-    part(0, columns);
-    return out;
+  const int64_t chunk = ColumnChunk(columns);
+  const int64_t chunks = (columns + chunk - 1) / chunk;
+  auto run = [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) part(i * chunk, std::min(columns, (i + 1) * chunk));
+  };
+  if (chunks <= 1 || rows == 0 || at::get_num_threads() == 1) {
+    run(0, chunks);  // one thread: OpenBLAS sees omp_get_max_threads() == 1 and stays single-threaded
+  } else {
+    at::parallel_for(0, chunks, 1, run);  // in an active parallel region OpenBLAS stays single-threaded
   }
-  // Inside the parallel region OpenBLAS sees omp_in_parallel() and stays single-threaded.
-  at::parallel_for(0, parts, 1, [&](int64_t begin, int64_t end) {
-    for (int64_t p = begin; p < end; ++p) {
-      const int64_t c0 = p == 0 ? 0 : (columns * p / parts) / kColumnQuantum * kColumnQuantum;
-      const int64_t c1 = p + 1 == parts ? columns : (columns * (p + 1) / parts) / kColumnQuantum * kColumnQuantum;
-      part(c0, c1);
-    }
-  });
   return out;
 }
 
@@ -209,6 +220,7 @@ void GptStepEngine::Attention(const Plan& plan, int64_t layer, const std::vector
   const int64_t groups = streams >= threads ? 1 : std::min<int64_t>(heads, (threads + streams - 1) / streams);
   const double scale = 1.0 / std::sqrt(static_cast<double>(hd));
   auto item = [&](int64_t s, int64_t g) {
+    c10::InferenceMode inference_mode;  // thread-local: parallel_for threads do not inherit it
     const Plan::Stream& st = plan.streams[s];
     const int64_t h0 = heads * g / groups, hc = heads * (g + 1) / groups - h0;
     const int64_t first_slot = 3 * st.first_time, keys = 3 * st.context;

@@ -6,8 +6,8 @@
 // Exactness: a stream's logits do not depend on which other streams share the batch, nor on the
 // intra-op thread count (bit for bit; tests/model/gpt_step_engine_test.cc). OpenBLAS's sgemm
 // rounds a row differently depending on where the row sits in its kernel tiles, so the engine
-// places every row in a fixed kind of tile slot (see RowLayout in the .cc) and splits columns,
-// never rows, across threads. Logits equal the plain full-window forward within float error.
+// places every row in a fixed kind of tile slot (see PlanRowLayout) and splits columns, never
+// rows, into fixed chunks. Logits equal the plain full-window forward within float error.
 #pragma once
 
 #include <torch/torch.h>
@@ -96,8 +96,8 @@ class GptStepEngine {
 
 // Y = X W^T (+ b) (then GELU if `gelu`), X (n, K), W (N, K) -> (n, N) float32, computed so that
 // every row's result depends only on that row and on which OpenBLAS tile slot class it occupies,
-// not on n or on the thread count: columns are split across threads at multiples of 16, each
-// part a single-threaded sgemm. Exposed for tests.
+// not on n or on the thread count: columns go in chunks that depend only on N to separate
+// single-threaded sgemm calls, spread over the threads. Exposed for tests.
 torch::Tensor RowStableLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
                               bool gelu);
 
