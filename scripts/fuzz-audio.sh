@@ -5,6 +5,8 @@
 #   scripts/fuzz-audio.sh 3600            a long run (FUZZ_JOBS=2 to use both cores)
 # FUZZ_BUILD_DIR (default build-fuzz) holds the build, the generated seeds, the growing corpus and
 # artifacts/; any crash, leak, sanitizer report or timeout there fails the run (exit code != 0).
+# FUZZ_FRESH_CORPUS=1 starts from the seeds alone (the ctest smoke run: a grown corpus would make
+# its start-up pass longer every time).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RUN_SECONDS=${1:-25}
@@ -19,6 +21,7 @@ if [ ! -f "$BUILD/build.ninja" ]; then
 fi
 cmake --build "$BUILD" --target audio_features_fuzzer audio_fuzz_seed_corpus -j"$(nproc)" | grep -v '^\[' || true
 test -x "$BUILD/audio_features_fuzzer" || { echo "fuzz-audio: build failed" >&2; exit 1; }
+if [ "${FUZZ_FRESH_CORPUS:-0}" = 1 ]; then rm -rf "$BUILD/corpus"; fi
 mkdir -p "$BUILD/seeds" "$BUILD/corpus" "$BUILD/artifacts"
 "$BUILD/audio_fuzz_seed_corpus" "$BUILD/seeds"
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=1}

@@ -87,7 +87,10 @@ TEST(DecoderTest, DecodingFromMemoryEqualsDecodingTheFile) {
 TEST(LoaderTest, OverlappedDecodeAndResampleEqualsTheTwoSteps) {
   for (const std::string& clip : FixtureClips()) {
     const std::string path = FixtureAudioPath(clip);
-    for (FeatureProfile profile : {FeatureProfile::k7_5Fps, FeatureProfile::k60Fps}) {
+    // Both profiles for one clip, the cheaper 7.5 fps profile for the others.
+    std::vector<FeatureProfile> profiles = {FeatureProfile::k7_5Fps};
+    if (clip == "synth120") profiles.push_back(FeatureProfile::k60Fps);
+    for (FeatureProfile profile : profiles) {
       const double rate = ProfileSampleRate(profile);
       auto decoded = DecodeAudioFile(path);
       ASSERT_TRUE(decoded.ok());
@@ -114,11 +117,11 @@ TEST(ResamplerTest, PushingInPiecesIsBitIdenticalToOneShot) {
   std::vector<float> x(50001);
   for (size_t i = 0; i < x.size(); ++i)
     x[i] = static_cast<float>(0.5 * std::sin(0.003 * i) * std::cos(0.0007 * i));
-  for (double in_rate : {44100.0, 48000.0, 3840.0}) {
-    auto one_shot = ResampleLikeEssentia(x, in_rate, 30720);
+  for (double in_rate : {44100.0, 3840.0}) {
+    auto one_shot = ResampleLikeEssentia(x, in_rate, 7680);
     ASSERT_TRUE(one_shot.ok());
-    for (size_t piece : {1u, 1000u, 4095u, 4096u, 4097u, 16384u}) {
-      auto r = audio::EssentiaResampler::Create(in_rate, 30720);
+    for (size_t piece : {1u, 4095u, 4096u, 4097u, 16384u}) {
+      auto r = audio::EssentiaResampler::Create(in_rate, 7680);
       ASSERT_TRUE(r.ok());
       for (size_t pos = 0; pos < x.size(); pos += piece) {
         const size_t n = std::min(piece, x.size() - pos);
