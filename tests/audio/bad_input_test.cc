@@ -87,10 +87,15 @@ TEST(BadInputTest, TooShortForTheFeatures) {
       ExtractFeaturesFromBytes(WavBytes(Tone(4410, 44100), 1, 44100), FeatureProfile::k7_5Fps)
           .status(),
       "too short");
-  auto minimal = ExtractFeatures(Tone(1024, 3840), FeatureProfile::k7_5Fps);
-  ASSERT_TRUE(minimal.ok()) << minimal.status();
-  EXPECT_EQ(minimal->num_frames, 3);
-  EXPECT_EQ(minimal->features.size(), 3u * kFeatureDim);
+  // The shortest valid input works at both profiles (7 CQT octaves of a 1024-sample signal at
+  // 60 fps leave 16 samples in the lowest one).
+  for (FeatureProfile p : {FeatureProfile::k7_5Fps, FeatureProfile::k60Fps}) {
+    auto minimal = ExtractFeatures(Tone(1024, static_cast<int>(ProfileSampleRate(p))), p);
+    ASSERT_TRUE(minimal.ok()) << minimal.status();
+    EXPECT_EQ(minimal->num_frames, 3);
+    EXPECT_EQ(minimal->features.size(), 3u * kFeatureDim);
+    for (double v : minimal->features) ASSERT_TRUE(std::isfinite(v));
+  }
 }
 
 TEST(BadInputTest, NonFiniteSamples) {
