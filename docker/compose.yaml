@@ -6,8 +6,9 @@
 #                                                                  build the images first, see
 #                                                                  docs/deployment.md)
 # docker/test.sh brings this file up with podman-compose and checks that streams reach both
-# replicas. Environment: BAILANDO_IMAGE, BAILANDO_LB_IMAGE, BASE_IMAGE, BAILANDO_LB_PORT,
-# BAILANDO_MODELS (a host directory of models to mount; see the commented volume below).
+# replicas. Environment: BAILANDO_IMAGE, BAILANDO_LB_IMAGE, BASE_IMAGE, BAILANDO_LB_PORT (the
+# balancer's host port, or HOST_IP:PORT), BAILANDO_MODELS (a host directory of models to mount;
+# see the commented volume below).
 services:
   bailando:
     image: ${BAILANDO_IMAGE:-localhost/bailando:latest}
@@ -41,8 +42,10 @@ services:
       context: nginx
       args:
         BASE_IMAGE: ${BASE_IMAGE:-debian:bookworm-slim}
-    # nginx resolves the replicas when it starts, so it starts after them.
+    # nginx resolves the replicas' addresses when it starts, so it starts after them (Docker waits
+    # for them to be healthy; podman-compose 1.0.3 only orders the start).
     depends_on:
-      - bailando
+      bailando:
+        condition: service_healthy
     ports:
       - "${BAILANDO_LB_PORT:-50051}:50051"

@@ -15,9 +15,11 @@
 #   BAILANDO_TEST_MODEL_CONFIG  when models/demo/ is absent from the source, the test bakes in a
 #                           seeded random model of this config (default configs/cc_motion_gpt.json,
 #                           the original Bailando architecture)
-#   BASE_IMAGE, BAILANDO_IMAGE, BAILANDO_LB_IMAGE   image names (defaults below)
-#   BAILANDO_TEST_PORT      first of three host ports on 127.0.0.1 (default 15051)
+#   BASE_IMAGE, BAILANDO_IMAGE, BAILANDO_BUILD_IMAGE, BAILANDO_NOMODEL_IMAGE, BAILANDO_LB_IMAGE
+#                           image names (defaults below)
+#   BAILANDO_TEST_PORT      first of five host ports on 127.0.0.1 (default 15051)
 # Exit 0 when every check passed; 1 otherwise (the failing check is printed last).
+# shellcheck disable=SC2317  # main exits itself (see its end); shellcheck then calls every function unreachable
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -26,21 +28,30 @@ SOURCE=${BAILANDO_DOCKER_SOURCE:-worktree}
 MODEL_CONFIG=${BAILANDO_TEST_MODEL_CONFIG:-configs/cc_motion_gpt.json}
 BASE_IMAGE=${BASE_IMAGE:-localhost/bailando-base:bookworm}
 IMAGE=${BAILANDO_IMAGE:-localhost/bailando:latest}
+BUILD_IMAGE=${BAILANDO_BUILD_IMAGE:-localhost/bailando-build:latest}        # the build stage
+NOMODEL_IMAGE=${BAILANDO_NOMODEL_IMAGE:-localhost/bailando-nomodel:latest}  # runtime-base
 LB_IMAGE=${BAILANDO_LB_IMAGE:-localhost/bailando-lb:latest}
 GRPC_PORT=${BAILANDO_TEST_PORT:-15051}
 METRICS_PORT=$((GRPC_PORT + 1))
 LB_PORT=$((GRPC_PORT + 2))
+MOUNTED_PORT=$((GRPC_PORT + 3))
+MOUNTED_METRICS_PORT=$((GRPC_PORT + 4))
+FIXTURE=$ROOT/../shared/fixtures/bailando-tiny   # original-code checkpoints, when present
 
 NAME=bailando-test                # container name prefix and compose project name
 CONTEXT=$CACHE/context            # staged build context
 RUN_DIR=$CACHE/run                # this run's inputs and outputs, mounted at /work
 SUMMARY=$CACHE/summary.txt
-# Tighter than the fixtures' 1e-4: server and offline generator run the same code on the same
-# machine, so only float summation order (batching, chunked decode) may differ.
+# The fixtures' agreement criterion (max |diff| <= 1e-4 x max |joint|). Server and offline
+# generator run the same code on the same machine: only float summation order (batching, chunked
+# decode) may differ, which measured ~2e-7 relative here.
 JOINTS_REL_TOL=1e-4
 DRAIN_TIMEOUT_S=25                # as in docker/compose.yaml
 STOP_TIMEOUT_S=30
 CLIP_SECONDS=20                   # synthetic song length; the paced drain stream lasts this long
+# Concurrent streams (batching, memory, scale-out) use the song's first SHORT_FRAMES feature frames
+# (7.5 fps): on 2 shared cores a full-size model needs minutes per 20 s stream.
+SHORT_FRAMES=40
 
 # OPENBLAS_* of the host (e.g. OPENBLAS_CORETYPE) go into every container, so that the server and
 # the offline generator run the same BLAS kernels as the host's tests.
@@ -52,13 +63,16 @@ log() { printf '[%s +%4ss] %s\n' "$(date +%H:%M:%S)" "$(($(date +%s) - T0))" "$*
 fail() { log "FAIL: $*"; exit 1; }
 # Figures for the final report, also kept in $SUMMARY.
 record() { printf '%s\n' "$*" >>"$SUMMARY"; log "$*"; }
-human() { numfmt --to=iec --suffix=B "$1"; }
+human() { numfmt --to=si --suffix=B "$1"; }  # MB = 10^6 B, as podman prints sizes
+mib() { echo $(($1 / 1048576)); }
 
 in_image() {  # in_image [podman run options...] -- COMMAND...: a one-off container of $IMAGE
   local opts=()
   while [ "$1" != "--" ]; do opts+=("$1"); shift; done
   shift
-  podman run --rm "${OPENBLAS_ENV[@]}" -v "$RUN_DIR:/work" "${opts[@]}" --entrypoint "$1" "$IMAGE" "${@:2}"
+  # --no-healthcheck: a one-off command, not a server (and podman would look for systemd timers).
+  podman run --rm --no-healthcheck "${OPENBLAS_ENV[@]}" -v "$RUN_DIR:/work" "${opts[@]}" \
+    --entrypoint "$1" "$IMAGE" "${@:2}"
 }
 client() {  # client ARGS...: bailando-client from the image on the host network (published ports)
   in_image --network=host -- bailando-client "$@"
@@ -110,6 +124,13 @@ EOF
     mkdir -p /etc/containers/containers.conf.d
     printf '%s\n' "$settings" >/etc/containers/containers.conf.d/50-bailando.conf
     log "setup: wrote /etc/containers/containers.conf.d/50-bailando.conf"
+  fi
+  # A bridge left by podman's CNI backend (used before netavark was configured) keeps a route for
+  # the same 10.88.0.0/16 ahead of netavark's podman0, and published ports then time out. It is
+  # removed only while no container is attached to it.
+  if ip link show cni-podman0 >/dev/null 2>&1 && [ -z "$(ip link show master cni-podman0)" ]; then
+    ip link delete cni-podman0
+    log "setup: removed the stale CNI bridge cni-podman0"
   fi
   local backend
   backend=$(podman info --format '{{.Host.NetworkBackend}}')
@@ -163,10 +184,10 @@ step_image() {
   : >"$CACHE/build.log"
   local start=$SECONDS
   log "image: build stage (compiles the project; log: $CACHE/build.log)"
-  build build "$IMAGE-build"
+  build build "$BUILD_IMAGE"
   local build_s=$((SECONDS - start))
   log "image: runtime stage without model"
-  build runtime-base "$IMAGE-nomodel"
+  build runtime-base "$NOMODEL_IMAGE"
 
   local model_note
   if [ -f "$CONTEXT/models/demo/config.json" ]; then
@@ -177,8 +198,8 @@ step_image() {
     model_note="init-model $MODEL_CONFIG --seed 1 (models/demo/ absent from the source)"
     log "image: $model_note"
     mkdir -p "$CONTEXT/models"
-    podman run --rm "${OPENBLAS_ENV[@]}" --user 0 -v "$CONTEXT:/ctx" --entrypoint bailando \
-      "$IMAGE-nomodel" init-model --config "/ctx/$MODEL_CONFIG" --seed 1 --out /ctx/models/demo \
+    podman run --rm --no-healthcheck "${OPENBLAS_ENV[@]}" --user 0 -v "$CONTEXT:/ctx" --entrypoint bailando \
+      "$NOMODEL_IMAGE" init-model --config "/ctx/$MODEL_CONFIG" --seed 1 --out /ctx/models/demo \
       || fail "bailando init-model"
     chmod -R a+rX "$CONTEXT/models/demo"
   fi
@@ -187,7 +208,7 @@ step_image() {
   local total_s=$((SECONDS - start))
   record "image build (build stage incl. compile): $build_s s; all stages: $total_s s"
   record "model baked in: $model_note, $(du -sh "$CONTEXT/models/demo" | cut -f1)"
-  for tag in "$IMAGE-build" "$IMAGE-nomodel" "$IMAGE"; do
+  for tag in "$BUILD_IMAGE" "$NOMODEL_IMAGE" "$IMAGE"; do
     record "image size $tag: $(human "$(podman image inspect --format '{{.Size}}' "$tag")")"
   done
 
@@ -209,15 +230,27 @@ check_image_config() {
   [[ "$health" == *bailando-client*--health* ]] || fail "image has no HEALTHCHECK with the client's probe"
   [ "$stop" = SIGTERM ] || fail "image stop signal is '$stop'"
   # Shared libraries resolve; LibTorch's BLAS is OpenMP OpenBLAS (also checked during the build).
-  podman run --rm --entrypoint /opt/bailando/check-runtime.sh "$IMAGE" >&2 || fail "check-runtime.sh"
-  podman run --rm --entrypoint update-alternatives "$IMAGE" \
+  podman run --rm --no-healthcheck --entrypoint /opt/bailando/check-runtime.sh "$IMAGE" >&2 || fail "check-runtime.sh"
+  podman run --rm --no-healthcheck --entrypoint update-alternatives "$IMAGE" \
     --query "libblas.so.3-$(uname -m)-linux-gnu" | grep -E '^(Value|Best):' >&2
+}
+
+# podman 4.3 logs that it cannot manage systemd timers for containers with a HEALTHCHECK (there
+# is no systemd here; the test runs the check itself with `podman healthcheck run`).
+no_timer_noise() { "$@" 2> >(grep -v 'unable to get systemd connection' >&2); }
+
+start_server() {  # start_server NAME PODMAN_RUN_ARGS...: a detached server container of $IMAGE
+  local name=$1
+  shift
+  podman rm -f "$name" >/dev/null 2>&1 || true
+  # --health-interval disable: the image's HEALTHCHECK stays, run on demand below.
+  no_timer_noise podman run -d --name "$name" --health-interval disable "${OPENBLAS_ENV[@]}" "$@" "$IMAGE" >/dev/null
 }
 
 wait_serving() {  # wait_serving SERVER SECONDS: until the health probe says SERVING
   local server=$1 deadline=$((SECONDS + $2))
   until client --server "$server" --health >/dev/null 2>&1; do
-    [ $SECONDS -lt $deadline ] || fail "$server not SERVING after $2 s"
+    [ "$SECONDS" -lt "$deadline" ] || fail "$server not SERVING after $2 s"
     sleep 2
   done
 }
@@ -226,6 +259,44 @@ server_pid_status() {  # server_pid_status CONTAINER FIELD: a field of /proc/PID
   local pid
   pid=$(podman inspect --format '{{.State.Pid}}' "$1")
   awk -v f="$2:" '$1 == f {print $2 * 1024}' "/proc/$pid/status"
+}
+
+check_mounted_model() {
+  # Another model than the baked-in one, mounted read-only (docs/deployment.md): the original
+  # code's checkpoints converted by tools/convert_bailando_checkpoint.py when the fixture and
+  # Debian's python3-torch are there, else a small seeded model from the image's init-model.
+  local dir=$RUN_DIR/mounted-model name=bailando-mounted-test note
+  rm -rf "$dir"
+  if [ -f "$FIXTURE/gpt.pt" ] && /usr/bin/python3 -c 'import torch, yaml' 2>/dev/null; then
+    note="converted $FIXTURE checkpoints"
+    /usr/bin/python3 "$ROOT/tools/convert_bailando_checkpoint.py" --vqvae "$FIXTURE/vqvae.pt" \
+      --gpt "$FIXTURE/gpt.pt" --config "$FIXTURE/config.yaml" --start-codes 19,25 --name "$name" \
+      --out "$dir" >&2 || fail "convert_bailando_checkpoint.py"
+  else
+    note="init-model tests/model/data/tiny_config.json (no fixture or python3-torch for the converter)"
+    # The first "name" is the model's (later ones name the structures).
+    sed "0,/\"name\": \"[^\"]*\"/s//\"name\": \"$name\"/" "$ROOT/tests/model/data/tiny_config.json" \
+      >"$RUN_DIR/tiny_config.json"
+    in_image -- bailando init-model --config /work/tiny_config.json --seed 1 --out /work/mounted-model \
+      >&2 || fail "init-model of the tiny config"
+  fi
+  log "run: mounted model ($note)"
+  start_server "$NAME-mounted" -p "127.0.0.1:$MOUNTED_PORT:50051" -p "127.0.0.1:$MOUNTED_METRICS_PORT:9090" \
+    -v "$dir:/models/custom:ro" -e BAILANDO_MODEL_DIR=/models/custom \
+    -e BAILANDO_DRAIN_TIMEOUT="${DRAIN_TIMEOUT_S}s" --stop-timeout "$STOP_TIMEOUT_S"
+  wait_serving "127.0.0.1:$MOUNTED_PORT" 120
+  client --server "127.0.0.1:$MOUNTED_PORT" --info | grep -q "^model $name " \
+    || fail "the mounted-model server does not serve $name"
+  in_image -v "$dir:/models/custom:ro" -- bailando generate --model /models/custom \
+    --features /work/features.npy --out /work/mounted_offline_joints.npy \
+    --codes-out /work/mounted_offline_codes.npy >/dev/null 2>&1 || fail "offline generate, mounted model"
+  client --server "127.0.0.1:$MOUNTED_PORT" --features /work/features.npy \
+    --out /work/mounted_joints.npy --codes-out /work/mounted_codes.npy --quiet || fail "client, mounted model"
+  compare codes "$RUN_DIR/mounted_offline_codes.npy" "$RUN_DIR/mounted_codes.npy" >&2 \
+    || fail "mounted model: codes over gRPC differ from offline"
+  compare close "$RUN_DIR/mounted_offline_joints.npy" "$RUN_DIR/mounted_joints.npy" "$JOINTS_REL_TOL" >&2 \
+    || fail "mounted model: joints differ"
+  record "mounted model ($note): served, result identical to offline"
 }
 
 step_run() {
@@ -247,12 +318,15 @@ step_run() {
   in_image -- bailando generate --model /opt/bailando/models/demo --features /work/features.npy \
     --out /work/offline_joints.npy --codes-out /work/offline_codes.npy || fail "bailando generate"
   record "offline generate of a ${CLIP_SECONDS} s song (one container): $((SECONDS - offline_start)) s"
+  /usr/bin/python3 -c 'import sys, numpy as np; np.save(sys.argv[2], np.load(sys.argv[1])[:int(sys.argv[3])])' \
+    "$RUN_DIR/features.npy" "$RUN_DIR/features_short.npy" "$SHORT_FRAMES"
+  in_image -- bailando generate --model /opt/bailando/models/demo --features /work/features_short.npy \
+    --out /work/offline_short_joints.npy --codes-out /work/offline_short_codes.npy >/dev/null 2>&1 \
+    || fail "bailando generate (short)"
 
   log "run: server container, ports $GRPC_PORT (gRPC) and $METRICS_PORT (metrics) on 127.0.0.1"
-  podman rm -f "$NAME-server" >/dev/null 2>&1 || true
-  podman run -d --name "$NAME-server" "${OPENBLAS_ENV[@]}" \
-    -p "127.0.0.1:$GRPC_PORT:50051" -p "127.0.0.1:$METRICS_PORT:9090" \
-    -e BAILANDO_DRAIN_TIMEOUT="${DRAIN_TIMEOUT_S}s" --stop-timeout "$STOP_TIMEOUT_S" "$IMAGE" >/dev/null
+  start_server "$NAME-server" -p "127.0.0.1:$GRPC_PORT:50051" -p "127.0.0.1:$METRICS_PORT:9090" \
+    -e BAILANDO_DRAIN_TIMEOUT="${DRAIN_TIMEOUT_S}s" --stop-timeout "$STOP_TIMEOUT_S"
   local up_start=$SECONDS
   wait_serving "127.0.0.1:$GRPC_PORT" 300
   record "container start to SERVING: $((SECONDS - up_start)) s"
@@ -261,81 +335,107 @@ step_run() {
   log "run: HEALTHCHECK healthy; metrics: active=$(metric "http://127.0.0.1:$METRICS_PORT/metrics" bailando_active_streams)"
 
   log "run: a dance over the published port, from features"
+  local stream_start=$SECONDS
   client --server "127.0.0.1:$GRPC_PORT" --features /work/features.npy --out /work/grpc_joints.npy \
     --codes-out /work/grpc_codes.npy --quiet || fail "bailando-client --features"
-  compare exact "$RUN_DIR/offline_codes.npy" "$RUN_DIR/grpc_codes.npy" >&2 || fail "codes over gRPC differ from offline"
+  compare codes "$RUN_DIR/offline_codes.npy" "$RUN_DIR/grpc_codes.npy" >&2 || fail "codes over gRPC differ from offline"
   compare close "$RUN_DIR/offline_joints.npy" "$RUN_DIR/grpc_joints.npy" "$JOINTS_REL_TOL" >&2 \
     || fail "joints over gRPC differ from offline"
+  record "one ${CLIP_SECONDS} s stream over gRPC (features, unpaced): $((SECONDS - stream_start)) s, codes identical to offline"
 
   log "run: a dance over the published port, from the audio file (featurised by the server)"
   client --server "127.0.0.1:$GRPC_PORT" --audio "/work/$song" --out /work/audio_joints.npy \
     --codes-out /work/audio_codes.npy --quiet || fail "bailando-client --audio"
-  compare exact "$RUN_DIR/offline_codes.npy" "$RUN_DIR/audio_codes.npy" >&2 || fail "codes from audio differ from offline"
+  compare codes "$RUN_DIR/offline_codes.npy" "$RUN_DIR/audio_codes.npy" >&2 || fail "codes from audio differ from offline"
   compare close "$RUN_DIR/offline_joints.npy" "$RUN_DIR/audio_joints.npy" "$JOINTS_REL_TOL" >&2 \
     || fail "joints from audio differ from offline"
 
   # Memory for the Kubernetes requests/limits: the server's peak RSS (VmHWM) and the container
   # cgroup's peak, after 8 concurrent streams (one full batch at the default max_batch).
-  log "run: 8 concurrent streams, for the memory figures"
-  local rss_idle pids=() i load_start=$SECONDS
-  rss_idle=$(server_pid_status "$NAME-server" VmRSS)
+  log "run: 8 concurrent streams (${SHORT_FRAMES} frames each), for batching and the memory figures"
+  local rss_before pids=() i load_start=$SECONDS
+  rss_before=$(server_pid_status "$NAME-server" VmRSS)
   for i in 1 2 3 4 5 6 7 8; do
-    client --server "127.0.0.1:$GRPC_PORT" --features /work/features.npy --out "/work/load_$i.npy" \
+    client --server "127.0.0.1:$GRPC_PORT" --features /work/features_short.npy --out "/work/load_$i.npy" \
       --codes-out "/work/load_codes_$i.npy" --quiet &
     pids+=($!)
   done
   for i in "${pids[@]}"; do wait "$i" || fail "a concurrent stream failed"; done
   for i in 1 2 3 4 5 6 7 8; do
-    compare exact "$RUN_DIR/offline_codes.npy" "$RUN_DIR/load_codes_$i.npy" >/dev/null || fail "batched stream $i: codes differ"
+    compare codes "$RUN_DIR/offline_short_codes.npy" "$RUN_DIR/load_codes_$i.npy" >/dev/null || fail "batched stream $i: codes differ"
   done
-  record "8 concurrent ${CLIP_SECONDS} s streams: $((SECONDS - load_start)) s wall, codes identical to offline"
+  record "8 concurrent streams of ${SHORT_FRAMES} music frames: $((SECONDS - load_start)) s wall," \
+    "codes identical to offline; mean batch $(curl -fsS "http://127.0.0.1:$METRICS_PORT/metrics" |
+      awk '$1 == "bailando_batch_size_sum" {s = $2} $1 == "bailando_batch_size_count" {c = $2} END {printf "%.2f", s / c}')" \
+    "over all steps so far"
   local cgroup_peak
   cgroup_peak=$(podman exec "$NAME-server" cat /sys/fs/cgroup/memory/memory.max_usage_in_bytes 2>/dev/null ||
     podman exec "$NAME-server" cat /sys/fs/cgroup/memory.peak 2>/dev/null || echo 0)
-  record "server memory: RSS idle after load+2 streams $(human "$rss_idle"), peak RSS (VmHWM) after 8 streams" \
-    "$(human "$(server_pid_status "$NAME-server" VmHWM)"), container cgroup peak (incl. page cache)" \
-    "$(human "$cgroup_peak"); podman stats: $(podman stats --no-stream --format '{{.MemUsage}}' "$NAME-server")"
+  # RSS counts the mapped shared libraries (RssFile) in full; the cgroup is charged only for pages
+  # it faulted in first (the image's libraries may already be cached by earlier containers).
+  record "server memory (MiB): RSS after 2 single streams $(mib "$rss_before"); after 8 concurrent:" \
+    "peak RSS (VmHWM) $(mib "$(server_pid_status "$NAME-server" VmHWM)")," \
+    "RssAnon $(mib "$(server_pid_status "$NAME-server" RssAnon)"), RssFile $(mib "$(server_pid_status "$NAME-server" RssFile)");" \
+    "cgroup peak $(mib "$cgroup_peak"); podman stats $(podman stats --no-stream --format '{{.MemUsage}}' "$NAME-server")"
 
+  # The idle server stops at once: SIGTERM, empty drain, exit 0.
+  podman logs "$NAME-server" >"$RUN_DIR/server.log" 2>&1
+  local stop_start=$SECONDS exit_code
+  no_timer_noise podman stop "$NAME-server" >/dev/null
+  exit_code=$(podman inspect --format '{{.State.ExitCode}}' "$NAME-server")
+  [ "$exit_code" = 0 ] || fail "idle server exited $exit_code on SIGTERM"
+  record "idle server: podman stop -> exit 0 in $((SECONDS - stop_start)) s"
+  no_timer_noise podman rm -f "$NAME-server" >/dev/null
+
+  check_mounted_model
+  check_drain "$NAME-mounted" "$MOUNTED_PORT" "$MOUNTED_METRICS_PORT" mounted_offline
+}
+
+# SIGTERM during a stream, on the mounted (small) model's server: there the stream lasts as long
+# as its paced input (~CLIP_SECONDS), whatever the load on the machine, so it must fit the drain.
+check_drain() {  # check_drain CONTAINER GRPC_PORT METRICS_PORT REFERENCE_PREFIX
+  local server=$1 port=$2 metrics=http://127.0.0.1:$3/metrics ref=$RUN_DIR/$4
   log "run: SIGTERM during a paced stream (drain ${DRAIN_TIMEOUT_S} s inside stop timeout ${STOP_TIMEOUT_S} s)"
   podman rm -f "$NAME-paced" >/dev/null 2>&1 || true
-  podman run -d --name "$NAME-paced" "${OPENBLAS_ENV[@]}" --network=host -v "$RUN_DIR:/work" \
-    --entrypoint bailando-client "$IMAGE" --server "127.0.0.1:$GRPC_PORT" --features /work/features.npy \
+  podman run -d --name "$NAME-paced" --no-healthcheck "${OPENBLAS_ENV[@]}" --network=host -v "$RUN_DIR:/work" \
+    --entrypoint bailando-client "$IMAGE" --server "127.0.0.1:$port" --features /work/features.npy \
     --pace --out /work/drain_joints.npy --codes-out /work/drain_codes.npy --quiet >/dev/null
   local deadline=$((SECONDS + 30))
-  until [ "$(metric "http://127.0.0.1:$METRICS_PORT/metrics" bailando_active_streams)" = 1 ]; do
-    [ $SECONDS -lt $deadline ] || fail "the paced stream never became active"
+  until [ "$(metric "$metrics" bailando_active_streams)" = 1 ]; do
+    [ "$SECONDS" -lt "$deadline" ] || fail "the paced stream never became active"
     sleep 0.5
   done
-  sleep 2  # well inside the stream: it lasts ~${CLIP_SECONDS} s at 7.5 frames/s
+  sleep 2  # inside the stream: it lasts ~CLIP_SECONDS at 7.5 frames/s
   local stop_start=$SECONDS
-  podman stop "$NAME-server" >/dev/null &  # the image's STOPSIGNAL, then SIGKILL after --stop-timeout
+  no_timer_noise podman stop "$server" >/dev/null &  # the image's STOPSIGNAL, then SIGKILL after --stop-timeout
   local stopper=$!
   sleep 1
-  if client --server "127.0.0.1:$GRPC_PORT" --health >/dev/null 2>&1; then
+  if client --server "127.0.0.1:$port" --health >/dev/null 2>&1; then
     fail "health still SERVING while draining"
   fi
   wait "$stopper" || fail "podman stop"
   local stop_s=$((SECONDS - stop_start)) exit_code paced_code
-  exit_code=$(podman inspect --format '{{.State.ExitCode}}' "$NAME-server")
+  exit_code=$(podman inspect --format '{{.State.ExitCode}}' "$server")
   paced_code=$(podman wait "$NAME-paced")
-  podman logs "$NAME-server" >"$RUN_DIR/server.log" 2>&1
+  podman logs "$server" >"$RUN_DIR/drained-server.log" 2>&1
   podman logs "$NAME-paced" >"$RUN_DIR/paced-client.log" 2>&1
-  grep -E 'draining|drain' "$RUN_DIR/server.log" >&2 || true
+  grep -E 'SIGTERM|drain' "$RUN_DIR/drained-server.log" >&2 || true
   [ "$exit_code" = 0 ] || fail "server exited $exit_code after SIGTERM (137 = killed at the stop timeout)"
   [ "$stop_s" -lt "$STOP_TIMEOUT_S" ] || fail "stop took $stop_s s, not inside the $STOP_TIMEOUT_S s stop timeout"
-  grep -q 'draining: 1 active' "$RUN_DIR/server.log" || fail "SIGTERM did not arrive during the stream"
-  grep -q 'drained: every stream finished' "$RUN_DIR/server.log" || fail "the drain did not finish the stream"
+  grep -q 'draining: 1 active' "$RUN_DIR/drained-server.log" || fail "SIGTERM did not arrive during the stream"
+  grep -q 'drained: every stream finished' "$RUN_DIR/drained-server.log" || fail "the drain did not finish the stream"
   [ "$paced_code" = 0 ] || fail "the stream in flight at SIGTERM failed (client exit $paced_code)"
-  compare exact "$RUN_DIR/offline_codes.npy" "$RUN_DIR/drain_codes.npy" >&2 || fail "drained stream: codes differ"
-  compare close "$RUN_DIR/offline_joints.npy" "$RUN_DIR/drain_joints.npy" "$JOINTS_REL_TOL" >&2 \
+  compare codes "${ref}_codes.npy" "$RUN_DIR/drain_codes.npy" >&2 || fail "drained stream: codes differ"
+  compare close "${ref}_joints.npy" "$RUN_DIR/drain_joints.npy" "$JOINTS_REL_TOL" >&2 \
     || fail "drained stream: joints differ"
-  record "SIGTERM during a stream: complete result, server exit 0, stopped in $stop_s s (stop timeout $STOP_TIMEOUT_S s)"
-  podman rm -f "$NAME-server" "$NAME-paced" >/dev/null
+  record "SIGTERM 2 s into a paced ${CLIP_SECONDS} s stream: stream complete and equal to offline, health NOT_SERVING" \
+    "during the drain, server exit 0 after $stop_s s (stop timeout $STOP_TIMEOUT_S s)"
+  no_timer_noise podman rm -f "$server" "$NAME-paced" >/dev/null
 }
 
 # --------------------------------------------------------------------------------------------
 compose() {
-  BAILANDO_IMAGE=$IMAGE BAILANDO_LB_IMAGE=$LB_IMAGE BASE_IMAGE=$BASE_IMAGE BAILANDO_LB_PORT=$LB_PORT \
+  BAILANDO_IMAGE=$IMAGE BAILANDO_LB_IMAGE=$LB_IMAGE BASE_IMAGE=$BASE_IMAGE BAILANDO_LB_PORT=127.0.0.1:$LB_PORT \
     podman-compose -p "$NAME" -f "$ROOT/docker/compose.yaml" "$@"
 }
 
@@ -350,7 +450,7 @@ step_scale() {
   if ! podman image exists "$IMAGE" || ! podman image exists "$LB_IMAGE"; then
     fail "images missing: run the image step"
   fi
-  [ -f "$RUN_DIR/features.npy" ] || fail "no $RUN_DIR/features.npy: run the run step"
+  [ -f "$RUN_DIR/features_short.npy" ] || fail "no $RUN_DIR/features_short.npy: run the run step"
   log "scale: docker/compose.yaml with podman-compose (2 replicas behind nginx on port $LB_PORT)"
   compose down >/dev/null 2>&1 || true
   # --no-build: the images were built above with --network=host; podman-compose would not pass it.
@@ -362,7 +462,7 @@ step_scale() {
   local r deadline=$((SECONDS + 300))
   for r in "${replicas[@]}"; do
     until podman exec "$r" bailando-client --server 127.0.0.1:50051 --health >/dev/null 2>&1; do
-      [ $SECONDS -lt $deadline ] || fail "replica $r not SERVING"
+      [ "$SECONDS" -lt "$deadline" ] || fail "replica $r not SERVING"
       sleep 2
     done
   done
@@ -370,13 +470,13 @@ step_scale() {
   log "scale: both replicas SERVING; 6 concurrent streams through the balancer"
   local pids=() i
   for i in 1 2 3 4 5 6; do
-    client --server "127.0.0.1:$LB_PORT" --features /work/features.npy --out "/work/lb_$i.npy" \
+    client --server "127.0.0.1:$LB_PORT" --features /work/features_short.npy --out "/work/lb_$i.npy" \
       --codes-out "/work/lb_codes_$i.npy" --quiet &
     pids+=($!)
   done
   for i in "${pids[@]}"; do wait "$i" || fail "a stream through the balancer failed"; done
   for i in 1 2 3 4 5 6; do
-    compare exact "$RUN_DIR/offline_codes.npy" "$RUN_DIR/lb_codes_$i.npy" >/dev/null || fail "balanced stream $i: codes differ"
+    compare codes "$RUN_DIR/offline_short_codes.npy" "$RUN_DIR/lb_codes_$i.npy" >/dev/null || fail "balanced stream $i: codes differ"
   done
   local counts=() total=0 n
   for r in "${replicas[@]}"; do
@@ -395,7 +495,7 @@ step_scale() {
 # --------------------------------------------------------------------------------------------
 cleanup() {
   local code=$?
-  podman rm -f "$NAME-server" "$NAME-paced" >/dev/null 2>&1 || true
+  podman rm -f "$NAME-server" "$NAME-paced" "$NAME-mounted" >/dev/null 2>&1 || true
   if command -v podman-compose >/dev/null && [ -n "$(podman ps -aq --filter "label=com.docker.compose.project=$NAME")" ]; then
     compose down >/dev/null 2>&1 || true
   fi
@@ -419,6 +519,9 @@ main() {
   trap cleanup EXIT
   for s in "${steps[@]}"; do "step_$s"; done
   record "docker/test.sh ${steps[*]}: total $(($(date +%s) - T0)) s"
+  # Exit from inside main: bash reads a script as it runs it, and a file edited during a run
+  # must not be read on after main returns.
+  exit 0
 }
 
 main "$@"
