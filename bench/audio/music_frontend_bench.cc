@@ -4,6 +4,7 @@
 //   audio_frontend_bench --memory         peak RSS of one extraction per case, each in a fresh
 //                                         process (--memory-case FPS PATH SECONDS is that child)
 #include <sndfile.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -60,30 +61,44 @@ double Now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+// CPU seconds of all threads of this process: on a loaded machine this, not wall time, says what a
+// stage costs (the DSP's worker threads included).
+double ProcessCpu() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
 // One iteration = decode, resample and DSP run one after the other and timed separately (the
 // facade overlaps the first two, see BM_ExtractFeaturesFromBytes).
 void BM_FrontEnd(benchmark::State& state, FeatureProfile profile, double seconds) {
   const std::string& path = Clip(seconds);
-  double decode = 0, resample = 0, dsp = 0;
+  double decode = 0, resample = 0, dsp = 0, decode_cpu = 0, resample_cpu = 0, dsp_cpu = 0;
   for (auto _ : state) {
-    const double t0 = Now();
+    const double t0 = Now(), c0 = ProcessCpu();
     auto decoded = bailando::DecodeAudioFile(path);
-    const double t1 = Now();
+    const double t1 = Now(), c1 = ProcessCpu();
     auto signal = bailando::ResampleLikeEssentia(decoded->samples, decoded->sample_rate,
                                                  bailando::ProfileSampleRate(profile));
-    const double t2 = Now();
+    const double t2 = Now(), c2 = ProcessCpu();
     auto features = bailando::ExtractFeatures(*signal, profile);
-    const double t3 = Now();
+    const double t3 = Now(), c3 = ProcessCpu();
     if (!features.ok()) state.SkipWithError(std::string(features.status().message()).c_str());
     benchmark::DoNotOptimize(features->features.data());
     decode += t1 - t0;
     resample += t2 - t1;
     dsp += t3 - t2;
+    decode_cpu += c1 - c0;
+    resample_cpu += c2 - c1;
+    dsp_cpu += c3 - c2;
   }
   const double n = static_cast<double>(state.iterations());
   state.counters["decode_s"] = decode / n;
   state.counters["resample_s"] = resample / n;
   state.counters["dsp_s"] = dsp / n;
+  state.counters["decode_cpu_s"] = decode_cpu / n;
+  state.counters["resample_cpu_s"] = resample_cpu / n;
+  state.counters["dsp_cpu_s"] = dsp_cpu / n;
   state.counters["audio_s"] = seconds;
 }
 
@@ -148,27 +163,35 @@ int MemoryReport(const char* self) {
 
 BENCHMARK_CAPTURE(BM_FrontEnd, fps7_5_30s, FeatureProfile::k7_5Fps, 30.0)
     ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_FrontEnd, fps7_5_3min, FeatureProfile::k7_5Fps, 180.0)
     ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_FrontEnd, fps60_30s, FeatureProfile::k60Fps, 30.0)
     ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_FrontEnd, fps60_3min, FeatureProfile::k60Fps, 180.0)
     ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps7_5_30s, FeatureProfile::k7_5Fps, 30.0)
     ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps7_5_3min, FeatureProfile::k7_5Fps, 180.0)
     ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps60_30s, FeatureProfile::k60Fps, 30.0)
     ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps60_3min, FeatureProfile::k60Fps, 180.0)
     ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
     ->UseRealTime();
 
 int main(int argc, char** argv) {
