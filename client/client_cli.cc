@@ -43,20 +43,26 @@ int ExitCodeFor(const absl::Status& status) {
 
 std::string ClientUsage() {
   return "usage:\n"
-         "  bailando-client --server HOST:PORT (--audio FILE | --features FILE.npy) --out joints.npy\n"
-         "                  [--codes-out codes.npy] [--start-codes U,D] [--shift S] [--low-latency]\n"
+         "  bailando-client --server HOST:PORT (--audio FILE | --features FILE.npy) --out "
+         "joints.npy\n"
+         "                  [--codes-out codes.npy] [--start-codes U,D] [--shift S] "
+         "[--low-latency]\n"
          "                  [--deadline SECONDS] [--pace] [--whole-file] [--quiet]\n"
          "  bailando-client --server HOST:PORT --health [--health-service NAME]\n"
          "  bailando-client --server HOST:PORT --info\n"
          "\n"
-         "  --server         host:port of bailando-server (default: $BAILANDO_SERVER or localhost:50051)\n"
+         "  --server         host:port of bailando-server (default: $BAILANDO_SERVER or "
+         "localhost:50051)\n"
          "  --audio FILE     an audio file (WAV, FLAC, OGG, Opus, MP3), streamed in chunks\n"
-         "  --features FILE  music features (N, 438) float32/float64 .npy at 7.5 fps, streamed by frames\n"
-         "  --out FILE       joints (8N, 24, 3) float32 .npy, world positions in metres, written as they arrive\n"
+         "  --features FILE  music features (N, 438) float32/float64 .npy at 7.5 fps, streamed by "
+         "frames\n"
+         "  --out FILE       joints (8N, 24, 3) float32 .npy, world positions in metres, written "
+         "as they arrive\n"
          "  --codes-out FILE codes (N, 2) int64 .npy, columns (up, down)\n"
          "  --start-codes U,D start codes (default: the model's)\n"
          "  --shift S        cyclic window shift (0 = default sliding window)\n"
-         "  --low-latency    emit frames as soon as their code exists (may differ from the offline\n"
+         "  --low-latency    emit frames as soon as their code exists (may differ from the "
+         "offline\n"
          "                   decode near chunk edges); default: exact\n"
          "  --deadline S     give up after S seconds (exit 6)\n"
          "  --pace           send feature frames at 7.5 fps, as a live source would\n"
@@ -65,8 +71,10 @@ std::string ClientUsage() {
          "  --health         exit 0 iff the server (or --health-service) reports SERVING\n"
          "  --info           print the served model's information\n"
          "\n"
-         "exit codes: 0 ok, 1 failure (or not SERVING), 2 bad arguments/input file, 3 rejected by the\n"
-         "server (INVALID_ARGUMENT), 4 unavailable/loading/draining, 5 overloaded (RESOURCE_EXHAUSTED),\n"
+         "exit codes: 0 ok, 1 failure (or not SERVING), 2 bad arguments/input file, 3 rejected by "
+         "the\n"
+         "server (INVALID_ARGUMENT), 4 unavailable/loading/draining, 5 overloaded "
+         "(RESOURCE_EXHAUSTED),\n"
          "6 deadline exceeded, 7 cancelled\n";
 }
 
@@ -80,13 +88,15 @@ struct Args {
 };
 
 absl::StatusOr<Args> ParseArgs(const std::vector<std::string>& args) {
-  static const char* kValued[] = {"server", "audio", "features", "out", "codes-out", "start-codes",
-                                  "shift", "deadline", "health-service"};
-  static const char* kSwitches[] = {"low-latency", "pace", "whole-file", "quiet", "health", "info", "help"};
+  static const char* kValued[] = {"server",      "audio", "features", "out",           "codes-out",
+                                  "start-codes", "shift", "deadline", "health-service"};
+  static const char* kSwitches[] = {"low-latency", "pace", "whole-file", "quiet",
+                                    "health",      "info", "help"};
   Args parsed;
   for (size_t i = 0; i < args.size(); ++i) {
     std::string arg = args[i];
-    if (arg.rfind("--", 0) != 0) return absl::InvalidArgumentError(absl::StrCat("unexpected argument '", arg, "'"));
+    if (arg.rfind("--", 0) != 0)
+      return absl::InvalidArgumentError(absl::StrCat("unexpected argument '", arg, "'"));
     arg = arg.substr(2);
     std::optional<std::string> inline_value;
     if (const size_t eq = arg.find('='); eq != std::string::npos) {
@@ -108,7 +118,8 @@ absl::StatusOr<Args> ParseArgs(const std::vector<std::string>& args) {
     for (const char* name : kSwitches) {
       if (arg != name) continue;
       known = true;
-      if (inline_value) return absl::InvalidArgumentError(absl::StrCat("--", arg, " takes no value"));
+      if (inline_value)
+        return absl::InvalidArgumentError(absl::StrCat("--", arg, " takes no value"));
       parsed.switches[arg] = true;
     }
     if (!known) return absl::InvalidArgumentError(absl::StrCat("unknown flag --", arg));
@@ -126,7 +137,8 @@ absl::StatusOr<std::string> ReadFile(const std::string& path) {
 
 absl::StatusOr<std::vector<float>> ReadFeatures(const std::string& path) {
   absl::StatusOr<NpyArray> array = ReadNpy(path);
-  if (!array.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ": ", array.status().message()));
+  if (!array.ok())
+    return absl::InvalidArgumentError(absl::StrCat(path, ": ", array.status().message()));
   if (array->shape.size() != 2 || array->shape[1] != kFeatureDim || array->shape[0] < 2) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": shape ", array->ShapeString(),
                                                    ", expected (N >= 2, 438) music features"));
@@ -150,13 +162,16 @@ class ProgressBar {
     const double seconds = frames / 60.0;
     if (expected > 0) {
       const int width = 30;
-      const int filled = static_cast<int>(width * std::min<double>(1.0, static_cast<double>(frames) / expected));
+      const int filled =
+          static_cast<int>(width * std::min<double>(1.0, static_cast<double>(frames) / expected));
       err_ << "\r[" << std::string(filled, '#') << std::string(width - filled, '-') << "] "
-           << absl::StrFormat("%3.0f%% %lld/%lld frames (%.1f s of dance)", 100.0 * frames / expected,
-                              static_cast<long long>(frames), static_cast<long long>(expected), seconds)
+           << absl::StrFormat("%3.0f%% %lld/%lld frames (%.1f s of dance)",
+                              100.0 * frames / expected, static_cast<long long>(frames),
+                              static_cast<long long>(expected), seconds)
            << std::flush;
     } else {
-      err_ << absl::StrFormat("\r%lld frames (%.1f s of dance)", static_cast<long long>(frames), seconds)
+      err_ << absl::StrFormat("\r%lld frames (%.1f s of dance)", static_cast<long long>(frames),
+                              seconds)
            << std::flush;
     }
     drawn_ = true;
@@ -184,9 +199,10 @@ int FailStatus(std::ostream& err, const absl::Status& status) {
 
 void PrintSummary(std::ostream& out, const v1::GenerationSummary& s, const std::string& out_path) {
   const v1::Timings& t = s.timings();
-  out << absl::StrFormat("wrote %s: %lld frames (%.2f s at 60 fps) from %lld codes, %lld music frames\n",
-                         out_path, static_cast<long long>(s.frames()), s.frames() / 60.0,
-                         static_cast<long long>(s.codes()), static_cast<long long>(s.music_frames()));
+  out << absl::StrFormat(
+      "wrote %s: %lld frames (%.2f s at 60 fps) from %lld codes, %lld music frames\n", out_path,
+      static_cast<long long>(s.frames()), s.frames() / 60.0, static_cast<long long>(s.codes()),
+      static_cast<long long>(s.music_frames()));
   out << "beats: " << s.beat_times_seconds_size();
   for (int i = 0; i < std::min(8, s.beat_times_seconds_size()); ++i) {
     out << (i == 0 ? " at " : ", ") << absl::StrFormat("%.2f", s.beat_times_seconds(i));
@@ -196,10 +212,12 @@ void PrintSummary(std::ostream& out, const v1::GenerationSummary& s, const std::
   if (s.bpm() > 0) out << absl::StrFormat(" (%.1f bpm)", s.bpm());
   out << "\n";
   out << absl::StrFormat(
-      "timings: queue %.3f s, featurize %.3f s, first frame %.3f s, generation %.3f s, total %.3f s; "
+      "timings: queue %.3f s, featurize %.3f s, first frame %.3f s, generation %.3f s, total %.3f "
+      "s; "
       "%lld steps, mean batch %.2f\n",
-      t.queue_wait_seconds(), t.featurize_seconds(), t.time_to_first_frame_seconds(), t.generation_seconds(),
-      t.total_seconds(), static_cast<long long>(t.steps()), t.mean_batch_size());
+      t.queue_wait_seconds(), t.featurize_seconds(), t.time_to_first_frame_seconds(),
+      t.generation_seconds(), t.total_seconds(), static_cast<long long>(t.steps()),
+      t.mean_batch_size());
 }
 
 }  // namespace
@@ -207,19 +225,23 @@ void PrintSummary(std::ostream& out, const v1::GenerationSummary& s, const std::
 int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, std::ostream& err,
                  bool err_is_tty) {
   absl::StatusOr<Args> parsed = ParseArgs(arg_list);
-  if (!parsed.ok()) return Fail(err, kExitBadArguments, absl::StrCat(parsed.status().message(), "\n", ClientUsage()));
+  if (!parsed.ok())
+    return Fail(err, kExitBadArguments,
+                absl::StrCat(parsed.status().message(), "\n", ClientUsage()));
   const Args& args = *parsed;
   if (args.Switch("help")) {
     out << ClientUsage();
     return kExitOk;
   }
   std::string server = "localhost:50051";
-  if (const char* env = std::getenv("BAILANDO_SERVER"); env != nullptr && *env != '\0') server = env;
+  if (const char* env = std::getenv("BAILANDO_SERVER"); env != nullptr && *env != '\0')
+    server = env;
   if (args.Has("server")) server = args.values.at("server");
   CallOptions call;
   if (args.Has("deadline")) {
     double seconds = 0;
-    if (!absl::SimpleAtod(args.values.at("deadline"), &seconds) || !(seconds > 0) || !std::isfinite(seconds)) {
+    if (!absl::SimpleAtod(args.values.at("deadline"), &seconds) || !(seconds > 0) ||
+        !std::isfinite(seconds)) {
       return Fail(err, kExitBadArguments, "--deadline needs a positive number of seconds");
     }
     call.deadline = absl::Seconds(seconds);
@@ -238,28 +260,37 @@ int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, st
     absl::StatusOr<v1::GetModelInfoResponse> info = client->GetModelInfo(call);
     if (!info.ok()) return FailStatus(err, info.status());
     out << absl::StrFormat(
-        "model %s (%lld parameters%s), codebooks %lld/%lld, block size %lld, default start codes %lld,%lld, "
-        "exact-mode lookahead %lld codes\nserver %s; limits: %lld active + %lld queued streams, %.0f s audio, "
+        "model %s (%lld parameters%s), codebooks %lld/%lld, block size %lld, default start codes "
+        "%lld,%lld, "
+        "exact-mode lookahead %lld codes\nserver %s; limits: %lld active + %lld queued streams, "
+        "%.0f s audio, "
         "%lld music frames\n",
-        info->name(), static_cast<long long>(info->num_parameters()), info->has_critic() ? ", actor-critic" : "",
-        static_cast<long long>(info->codebook_size_up()), static_cast<long long>(info->codebook_size_down()),
-        static_cast<long long>(info->block_size()), static_cast<long long>(info->default_start_code_up()),
-        static_cast<long long>(info->default_start_code_down()), static_cast<long long>(info->decode_context_codes()),
-        info->server_version(), static_cast<long long>(info->limits().max_active_streams()),
-        static_cast<long long>(info->limits().max_queued_streams()), info->limits().max_audio_seconds(),
+        info->name(), static_cast<long long>(info->num_parameters()),
+        info->has_critic() ? ", actor-critic" : "",
+        static_cast<long long>(info->codebook_size_up()),
+        static_cast<long long>(info->codebook_size_down()),
+        static_cast<long long>(info->block_size()),
+        static_cast<long long>(info->default_start_code_up()),
+        static_cast<long long>(info->default_start_code_down()),
+        static_cast<long long>(info->decode_context_codes()), info->server_version(),
+        static_cast<long long>(info->limits().max_active_streams()),
+        static_cast<long long>(info->limits().max_queued_streams()),
+        info->limits().max_audio_seconds(),
         static_cast<long long>(info->limits().max_music_frames()));
     return kExitOk;
   }
 
   if (args.Has("audio") == args.Has("features")) {
-    return Fail(err, kExitBadArguments, absl::StrCat("give exactly one of --audio and --features\n", ClientUsage()));
+    return Fail(err, kExitBadArguments,
+                absl::StrCat("give exactly one of --audio and --features\n", ClientUsage()));
   }
   if (!args.Has("out")) return Fail(err, kExitBadArguments, "--out joints.npy is required");
   v1::GenerateOptions options;
   if (args.Has("start-codes")) {
     std::vector<std::string> parts = absl::StrSplit(args.values.at("start-codes"), ',');
     int64_t up = 0, down = 0;
-    if (parts.size() != 2 || !absl::SimpleAtoi(parts[0], &up) || !absl::SimpleAtoi(parts[1], &down)) {
+    if (parts.size() != 2 || !absl::SimpleAtoi(parts[0], &up) ||
+        !absl::SimpleAtoi(parts[1], &down)) {
       return Fail(err, kExitBadArguments, "--start-codes needs two integers U,D (e.g. 423,12)");
     }
     options.set_start_code_up(up);
@@ -267,7 +298,8 @@ int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, st
   }
   if (args.Has("shift")) {
     int shift = 0;
-    if (!absl::SimpleAtoi(args.values.at("shift"), &shift)) return Fail(err, kExitBadArguments, "--shift needs an integer");
+    if (!absl::SimpleAtoi(args.values.at("shift"), &shift))
+      return Fail(err, kExitBadArguments, "--shift needs an integer");
     options.set_shift(shift);
   }
   if (args.Switch("low-latency")) options.set_latency_mode(v1::LATENCY_MODE_LOW);
@@ -277,13 +309,17 @@ int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, st
   if (args.Has("audio")) {
     absl::StatusOr<std::string> audio = ReadFile(args.values.at("audio"));
     if (!audio.ok()) return Fail(err, kExitBadArguments, std::string(audio.status().message()));
-    if (audio->empty()) return Fail(err, kExitBadArguments, absl::StrCat(args.values.at("audio"), " is empty"));
-    stream = args.Switch("whole-file") ? client->StartGenerateFromAudio(options, *std::move(audio), call)
-                                       : client->StartGenerate(options, MusicInput::Audio(*std::move(audio)), {}, call);
+    if (audio->empty())
+      return Fail(err, kExitBadArguments, absl::StrCat(args.values.at("audio"), " is empty"));
+    stream = args.Switch("whole-file")
+                 ? client->StartGenerateFromAudio(options, *std::move(audio), call)
+                 : client->StartGenerate(options, MusicInput::Audio(*std::move(audio)), {}, call);
   } else {
-    if (args.Switch("whole-file")) return Fail(err, kExitBadArguments, "--whole-file is for --audio");
+    if (args.Switch("whole-file"))
+      return Fail(err, kExitBadArguments, "--whole-file is for --audio");
     absl::StatusOr<std::vector<float>> features = ReadFeatures(args.values.at("features"));
-    if (!features.ok()) return Fail(err, kExitBadArguments, std::string(features.status().message()));
+    if (!features.ok())
+      return Fail(err, kExitBadArguments, std::string(features.status().message()));
     SendOptions send;
     if (args.Switch("pace")) send.pace_fps = 7.5;
     stream = client->StartGenerate(options, MusicInput::Features(*std::move(features)), send, call);
@@ -302,10 +338,13 @@ int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, st
   absl::Status write_error;
   v1::GenerationSummary summary;
   GenerateCallbacks callbacks;
-  callbacks.on_header = [&](const v1::StreamHeader& header) { expected_frames = header.expected_frames(); };
+  callbacks.on_header = [&](const v1::StreamHeader& header) {
+    expected_frames = header.expected_frames();
+  };
   callbacks.on_motion = [&](const v1::MotionChunk& motion) {
     if (write_error.ok()) {
-      write_error = joints.Append(absl::MakeConstSpan(motion.joints().data(), motion.joints().size()));
+      write_error =
+          joints.Append(absl::MakeConstSpan(motion.joints().data(), motion.joints().size()));
       if (!write_error.ok()) stream->Cancel();
     }
     for (int i = 0; i < motion.codes_up_size() && i < motion.codes_down_size(); ++i) {
@@ -328,10 +367,12 @@ int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, st
     joints.Abort();
     return FailStatus(err, status);
   }
-  if (absl::Status closed = joints.Close(); !closed.ok()) return Fail(err, kExitFailure, std::string(closed.message()));
+  if (absl::Status closed = joints.Close(); !closed.ok())
+    return Fail(err, kExitFailure, std::string(closed.message()));
   if (args.Has("codes-out")) {
     const int64_t n = static_cast<int64_t>(codes.size() / 2);
-    if (absl::Status written = WriteNpy(args.values.at("codes-out"), MakeNpy(absl::MakeConstSpan(codes), {n, 2}));
+    if (absl::Status written =
+            WriteNpy(args.values.at("codes-out"), MakeNpy(absl::MakeConstSpan(codes), {n, 2}));
         !written.ok()) {
       return Fail(err, kExitFailure, std::string(written.message()));
     }

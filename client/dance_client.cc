@@ -103,8 +103,9 @@ void GenerateStream::SendInput(v1::GenerateOptions options, MusicInput input, Se
       const int64_t count = std::min(per_message, frames - first);
       if (send.pace_fps > 0) {
         // Frame `first + count - 1` exists at (first + count) / fps seconds into the music.
-        const auto due = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                     std::chrono::duration<double>((first + count) / send.pace_fps));
+        const auto due =
+            start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                        std::chrono::duration<double>((first + count) / send.pace_fps));
         std::unique_lock<std::mutex> lock(mu_);
         cancel_cv_.wait_until(lock, due, [&] { return cancelled_; });
         if (cancelled_) return;
@@ -131,26 +132,31 @@ std::unique_ptr<DanceClient> DanceClient::Connect(const std::string& address) {
 DanceClient::DanceClient(std::shared_ptr<grpc::Channel> channel)
     : channel_(std::move(channel)), stub_(v1::DanceService::NewStub(channel_)) {}
 
-std::unique_ptr<GenerateStream> DanceClient::StartGenerate(v1::GenerateOptions options, MusicInput input,
-                                                           const SendOptions& send, const CallOptions& call) {
+std::unique_ptr<GenerateStream> DanceClient::StartGenerate(v1::GenerateOptions options,
+                                                           MusicInput input,
+                                                           const SendOptions& send,
+                                                           const CallOptions& call) {
   std::unique_ptr<GenerateStream> stream(new GenerateStream());
   ApplyCallOptions(call, &stream->context_);
   if (input.kind == MusicInput::Kind::kAudio) {
     options.set_input(v1::INPUT_KIND_AUDIO);
   } else {
     options.set_input(v1::INPUT_KIND_FEATURES);
-    if (send.declare_frame_count && options.music_frames() == 0) options.set_music_frames(input.num_frames());
+    if (send.declare_frame_count && options.music_frames() == 0)
+      options.set_music_frames(input.num_frames());
   }
   stream->bidi_ = stub_->Generate(&stream->context_);
   GenerateStream* raw = stream.get();
-  stream->sender_ = std::thread([raw, options = std::move(options), input = std::move(input), send]() mutable {
-    raw->SendInput(std::move(options), std::move(input), send);
-  });
+  stream->sender_ =
+      std::thread([raw, options = std::move(options), input = std::move(input), send]() mutable {
+        raw->SendInput(std::move(options), std::move(input), send);
+      });
   return stream;
 }
 
 std::unique_ptr<GenerateStream> DanceClient::StartGenerateFromAudio(v1::GenerateOptions options,
-                                                                    std::string audio, const CallOptions& call) {
+                                                                    std::string audio,
+                                                                    const CallOptions& call) {
   std::unique_ptr<GenerateStream> stream(new GenerateStream());
   ApplyCallOptions(call, &stream->context_);
   v1::GenerateFromAudioRequest request;
@@ -177,8 +183,9 @@ absl::Status DanceClient::Consume(GenerateStream& stream, const GenerateCallback
         if (!header_seen || summary_seen) {
           protocol_error = absl::InternalError("the server sent motion outside header..summary");
         } else if (response.motion().first_frame() != next_frame) {
-          protocol_error = absl::InternalError(absl::StrCat("the server sent frame ", response.motion().first_frame(),
-                                                            " where frame ", next_frame, " was due"));
+          protocol_error = absl::InternalError(
+              absl::StrCat("the server sent frame ", response.motion().first_frame(),
+                           " where frame ", next_frame, " was due"));
         } else {
           next_frame += response.motion().num_frames();
           if (callbacks.on_motion) callbacks.on_motion(response.motion());
@@ -199,7 +206,8 @@ absl::Status DanceClient::Consume(GenerateStream& stream, const GenerateCallback
     return protocol_error;
   }
   absl::Status status = stream.Finish();
-  if (status.ok() && !summary_seen) return absl::InternalError("the stream ended without a summary");
+  if (status.ok() && !summary_seen)
+    return absl::InternalError("the stream ended without a summary");
   return status;
 }
 
@@ -209,8 +217,10 @@ absl::StatusOr<GenerationResult> DanceClient::Collect(GenerateStream& stream) {
   callbacks.on_header = [&](const v1::StreamHeader& header) { result.header = header; };
   callbacks.on_motion = [&](const v1::MotionChunk& motion) {
     result.joints.insert(result.joints.end(), motion.joints().begin(), motion.joints().end());
-    result.codes_up.insert(result.codes_up.end(), motion.codes_up().begin(), motion.codes_up().end());
-    result.codes_down.insert(result.codes_down.end(), motion.codes_down().begin(), motion.codes_down().end());
+    result.codes_up.insert(result.codes_up.end(), motion.codes_up().begin(),
+                           motion.codes_up().end());
+    result.codes_down.insert(result.codes_down.end(), motion.codes_down().begin(),
+                             motion.codes_down().end());
   };
   callbacks.on_summary = [&](const v1::GenerationSummary& summary) { result.summary = summary; };
   absl::Status status = Consume(stream, callbacks);

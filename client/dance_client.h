@@ -22,7 +22,7 @@
 
 namespace bailando::client {
 
-inline constexpr int kFeatureDim = 438;   // floats per music frame (7.5 fps)
+inline constexpr int kFeatureDim = 438;  // floats per music frame (7.5 fps)
 inline constexpr int kNumJoints = 24;
 
 // gRPC status -> absl::Status with the same code and the server's message.
@@ -111,9 +111,11 @@ class DanceClient {
   // Generate (bidirectional): sends `options` (input kind set from `input`), then the input, then
   // half-closes.
   std::unique_ptr<GenerateStream> StartGenerate(v1::GenerateOptions options, MusicInput input,
-                                                const SendOptions& send = {}, const CallOptions& call = {});
+                                                const SendOptions& send = {},
+                                                const CallOptions& call = {});
   // GenerateFromAudio: the whole file in one request.
-  std::unique_ptr<GenerateStream> StartGenerateFromAudio(v1::GenerateOptions options, std::string audio,
+  std::unique_ptr<GenerateStream> StartGenerateFromAudio(v1::GenerateOptions options,
+                                                         std::string audio,
                                                          const CallOptions& call = {});
 
   // Runs a stream to its end, calling back per message (on the calling thread). Checks the
@@ -123,7 +125,8 @@ class DanceClient {
   absl::StatusOr<GenerationResult> Collect(GenerateStream& stream);
 
   absl::StatusOr<v1::GetModelInfoResponse> GetModelInfo(const CallOptions& call = {});
-  absl::StatusOr<v1::ExtractFeaturesResponse> ExtractFeatures(std::string audio, v1::FeatureProfile profile,
+  absl::StatusOr<v1::ExtractFeaturesResponse> ExtractFeatures(std::string audio,
+                                                              v1::FeatureProfile profile,
                                                               const CallOptions& call = {});
   // grpc.health.v1 Check of `service` ("" = the server as a whole): true iff SERVING.
   absl::StatusOr<bool> CheckHealth(const std::string& service = "", const CallOptions& call = {});

@@ -8,6 +8,6 @@
 #include "client/client_cli.h"
 
 int main(int argc, char** argv) {
-  return bailando::client::RunClientCli(std::vector<std::string>(argv + 1, argv + argc), std::cout, std::cerr,
-                                        isatty(STDERR_FILENO) != 0);
+  return bailando::client::RunClientCli(std::vector<std::string>(argv + 1, argv + argc), std::cout,
+                                        std::cerr, isatty(STDERR_FILENO) != 0);
 }

@@ -15,7 +15,8 @@ constexpr size_t kHeaderBytes = 128;  // magic(6) + version(2) + length(2) + dic
 std::string NpyFloat32Header(const std::vector<int64_t>& shape) {
   std::string dims = absl::StrJoin(shape, ", ");
   if (shape.size() == 1) dims += ",";
-  std::string dict = absl::StrCat("{'descr': '<f4', 'fortran_order': False, 'shape': (", dims, "), }");
+  std::string dict =
+      absl::StrCat("{'descr': '<f4', 'fortran_order': False, 'shape': (", dims, "), }");
   const size_t dict_room = kHeaderBytes - 10;
   dict.resize(dict_room - 1, ' ');
   dict += '\n';
@@ -38,7 +39,8 @@ absl::Status NpyStreamWriter::Open(const std::string& path, std::vector<int64_t>
   rows_ = 0;
   file_ = std::fopen(partial_path_.c_str(), "wb");
   if (file_ == nullptr) {
-    return absl::InvalidArgumentError(absl::StrCat("cannot write ", partial_path_, ": ", std::strerror(errno)));
+    return absl::InvalidArgumentError(
+        absl::StrCat("cannot write ", partial_path_, ": ", std::strerror(errno)));
   }
   return WriteHeader();
 }
@@ -47,9 +49,11 @@ absl::Status NpyStreamWriter::WriteHeader() {
   std::vector<int64_t> shape = {rows_};
   shape.insert(shape.end(), row_shape_.begin(), row_shape_.end());
   const std::string header = NpyFloat32Header(shape);
-  if (std::fseek(file_, 0, SEEK_SET) != 0 || std::fwrite(header.data(), 1, header.size(), file_) != header.size() ||
+  if (std::fseek(file_, 0, SEEK_SET) != 0 ||
+      std::fwrite(header.data(), 1, header.size(), file_) != header.size() ||
       std::fseek(file_, 0, SEEK_END) != 0) {
-    return absl::InternalError(absl::StrCat("writing ", partial_path_, " failed: ", std::strerror(errno)));
+    return absl::InternalError(
+        absl::StrCat("writing ", partial_path_, " failed: ", std::strerror(errno)));
   }
   return absl::OkStatus();
 }
@@ -57,11 +61,13 @@ absl::Status NpyStreamWriter::WriteHeader() {
 absl::Status NpyStreamWriter::Append(absl::Span<const float> values) {
   if (file_ == nullptr) return absl::FailedPreconditionError("NpyStreamWriter: not open");
   if (row_size_ == 0 || values.size() % static_cast<size_t>(row_size_) != 0) {
-    return absl::InvalidArgumentError(absl::StrCat(values.size(), " values are not whole rows of ", row_size_));
+    return absl::InvalidArgumentError(
+        absl::StrCat(values.size(), " values are not whole rows of ", row_size_));
   }
   // .npy is little-endian; so is every platform this project targets (x86-64, aarch64).
   if (std::fwrite(values.data(), sizeof(float), values.size(), file_) != values.size()) {
-    return absl::InternalError(absl::StrCat("writing ", partial_path_, " failed: ", std::strerror(errno)));
+    return absl::InternalError(
+        absl::StrCat("writing ", partial_path_, " failed: ", std::strerror(errno)));
   }
   rows_ += static_cast<int64_t>(values.size()) / row_size_;
   return absl::OkStatus();
@@ -74,12 +80,14 @@ absl::Status NpyStreamWriter::Close() {
   file_ = nullptr;
   if (!header.ok() || !closed) {
     std::remove(partial_path_.c_str());
-    return header.ok() ? absl::InternalError(absl::StrCat("closing ", partial_path_, " failed")) : header;
+    return header.ok() ? absl::InternalError(absl::StrCat("closing ", partial_path_, " failed"))
+                       : header;
   }
   if (std::rename(partial_path_.c_str(), path_.c_str()) != 0) {
     const std::string reason = std::strerror(errno);
     std::remove(partial_path_.c_str());
-    return absl::InternalError(absl::StrCat("renaming ", partial_path_, " to ", path_, " failed: ", reason));
+    return absl::InternalError(
+        absl::StrCat("renaming ", partial_path_, " to ", path_, " failed: ", reason));
   }
   return absl::OkStatus();
 }

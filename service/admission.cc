@@ -21,9 +21,9 @@ absl::StatusOr<Admission::Placement> Admission::Admit(uint64_t stream_id) {
     waiting_.push_back(stream_id);
     return Placement::kQueued;
   }
-  return absl::ResourceExhaustedError(absl::StrCat(
-      "server is at capacity: ", active_, " active streams (max ", limits_.max_active, ") and ",
-      waiting_.size(), " queued (max ", limits_.max_queued, ")"));
+  return absl::ResourceExhaustedError(
+      absl::StrCat("server is at capacity: ", active_, " active streams (max ", limits_.max_active,
+                   ") and ", waiting_.size(), " queued (max ", limits_.max_queued, ")"));
 }
 
 std::optional<uint64_t> Admission::Release() {

@@ -29,7 +29,8 @@ class Admission {
   // An active stream ended: frees its slot and returns the queued stream (oldest first) that
   // takes it over, if any.
   std::optional<uint64_t> Release();
-  // A queued stream gave up (cancelled, deadline) before getting a slot. False if it was not queued.
+  // A queued stream gave up (cancelled, deadline) before getting a slot. False if it was not
+  // queued.
   bool Withdraw(uint64_t stream_id);
 
   // New streams get UNAVAILABLE from now on; admitted ones (active and queued) carry on.

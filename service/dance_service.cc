@@ -22,9 +22,9 @@ grpc::ServerWriteReactor<v1::GenerateResponse>* DanceServiceImpl::GenerateFromAu
   return new GenerateFromAudioReactor(context_, context, request);
 }
 
-grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(grpc::CallbackServerContext* context,
-                                                            const v1::ExtractFeaturesRequest* request,
-                                                            v1::ExtractFeaturesResponse* response) {
+grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(
+    grpc::CallbackServerContext* context, const v1::ExtractFeaturesRequest* request,
+    v1::ExtractFeaturesResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   const ServerConfig& config = context_->config();
   const auto reject = [&](const absl::Status& status) {
@@ -55,8 +55,8 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(grpc::CallbackServer
       break;
     default:
       context_->metrics().rejections.WithLabel("invalid_argument").Increment();
-      return reject(absl::InvalidArgumentError(
-          absl::StrCat("ExtractFeatures: profile = ", request->profile(), " is not a FeatureProfile")));
+      return reject(absl::InvalidArgumentError(absl::StrCat(
+          "ExtractFeatures: profile = ", request->profile(), " is not a FeatureProfile")));
   }
   // The request, response and context live until Finish, which only the job calls.
   const auto job = [this, context, request, response, reactor, profile] {
@@ -69,8 +69,9 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(grpc::CallbackServer
         absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(audio.data()), audio.size()), profile,
         context_->audio_limits());
     if (!features.ok()) {
-      reactor->Finish(ToGrpcStatus(absl::Status(
-          features.status().code(), absl::StrCat("ExtractFeatures: ", features.status().message()))));
+      reactor->Finish(ToGrpcStatus(
+          absl::Status(features.status().code(),
+                       absl::StrCat("ExtractFeatures: ", features.status().message()))));
       return;
     }
     // Not ProfileFps(): the service links no DSP code.
@@ -87,7 +88,8 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(grpc::CallbackServer
     response->set_tuning(features->tuning);
     reactor->Finish(grpc::Status::OK);
   };
-  const size_t max_pending = static_cast<size_t>(config.max_queued_streams + config.featurize_threads);
+  const size_t max_pending =
+      static_cast<size_t>(config.max_queued_streams + config.featurize_threads);
   if (!context_->featurizers().TrySubmit(job, max_pending)) {
     context_->metrics().rejections.WithLabel("queue_full").Increment();
     return reject(absl::ResourceExhaustedError(

@@ -135,7 +135,8 @@ void SessionWriterReactor<Base>::OnDone() {
   delete this;
 }
 
-template class SessionWriterReactor<grpc::ServerBidiReactor<v1::GenerateRequest, v1::GenerateResponse>>;
+template class SessionWriterReactor<
+    grpc::ServerBidiReactor<v1::GenerateRequest, v1::GenerateResponse>>;
 template class SessionWriterReactor<grpc::ServerWriteReactor<v1::GenerateResponse>>;
 
 // ---- GenerateReactor ------------------------------------------------------------------------
@@ -165,9 +166,9 @@ absl::Status GenerateReactor::HandleMessage() {
   const ServerConfig& config = service_->config();
   const size_t bytes = request_.ByteSizeLong();
   if (static_cast<int64_t>(bytes) > config.max_message_bytes) {
-    return absl::InvalidArgumentError(absl::StrCat("message ", messages_, " is ", bytes,
-                                                   " bytes; the limit is ", config.max_message_bytes,
-                                                   " (max_message_bytes): send smaller chunks"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("message ", messages_, " is ", bytes, " bytes; the limit is ",
+                     config.max_message_bytes, " (max_message_bytes): send smaller chunks"));
   }
   std::shared_ptr<StreamSession> stream = session();
   switch (request_.payload_case()) {
@@ -193,15 +194,16 @@ absl::Status GenerateReactor::HandleMessage() {
       }
       const std::string& data = request_.audio().data();
       if (static_cast<int64_t>(audio_.size() + data.size()) > config.max_audio_bytes) {
-        return absl::InvalidArgumentError(absl::StrCat("the audio input exceeds ", config.max_audio_bytes,
-                                                       " bytes (max_audio_bytes)"));
+        return absl::InvalidArgumentError(absl::StrCat(
+            "the audio input exceeds ", config.max_audio_bytes, " bytes (max_audio_bytes)"));
       }
       audio_.append(data);
       return absl::OkStatus();
     }
     case v1::GenerateRequest::kFeatures: {
       if (stream == nullptr) {
-        return absl::InvalidArgumentError("the first message must carry the options (got features)");
+        return absl::InvalidArgumentError(
+            "the first message must carry the options (got features)");
       }
       if (stream->options().input != v1::INPUT_KIND_FEATURES) {
         return absl::InvalidArgumentError(absl::StrCat(

@@ -55,7 +55,8 @@ class SessionWriterReactor : public Base, public OutputSink {
 
 // Generate: options, then audio chunks or feature frames, then half-close.
 class GenerateReactor final
-    : public SessionWriterReactor<grpc::ServerBidiReactor<v1::GenerateRequest, v1::GenerateResponse>> {
+    : public SessionWriterReactor<
+          grpc::ServerBidiReactor<v1::GenerateRequest, v1::GenerateResponse>> {
  public:
   GenerateReactor(ServiceContext* service, grpc::CallbackServerContext* context);
   void OnReadDone(bool ok) override;

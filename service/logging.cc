@@ -13,7 +13,8 @@ namespace {
 
 void Log(char level, std::string_view message) {
   static std::mutex mu;
-  const std::string time = absl::FormatTime("%Y-%m-%dT%H:%M:%E3SZ", absl::Now(), absl::UTCTimeZone());
+  const std::string time =
+      absl::FormatTime("%Y-%m-%dT%H:%M:%E3SZ", absl::Now(), absl::UTCTimeZone());
   std::lock_guard<std::mutex> lock(mu);
   std::fprintf(stderr, "%s %c %.*s\n", time.c_str(), level, static_cast<int>(message.size()),
                message.data());

@@ -50,9 +50,10 @@ int main(int argc, char** argv) {
     std::cerr << "bailando-server: " << valid.message() << "\n";
     return kExitBadArguments;
   }
-  LogInfo(absl::StrCat(ServerVersion(), "; effective config:\n  ",
-                       absl::StrReplaceAll(config.ToString().substr(0, config.ToString().size() - 1),
-                                           {{"\n", "\n  "}})));
+  LogInfo(
+      absl::StrCat(ServerVersion(), "; effective config:\n  ",
+                   absl::StrReplaceAll(config.ToString().substr(0, config.ToString().size() - 1),
+                                       {{"\n", "\n  "}})));
 
   absl::StatusOr<std::unique_ptr<DanceServer>> server = DanceServer::Start(config, FacadeBackend());
   if (!server.ok()) {

@@ -200,7 +200,8 @@ std::string MetricsRegistry::RenderText() const {
   std::string out;
   for (const auto& e : entries_) {
     const char* type = "gauge";
-    if (e->kind == Entry::Kind::kCounter || e->kind == Entry::Kind::kCounterFamily) type = "counter";
+    if (e->kind == Entry::Kind::kCounter || e->kind == Entry::Kind::kCounterFamily)
+      type = "counter";
     if (e->kind == Entry::Kind::kHistogram) type = "histogram";
     absl::StrAppend(&out, "# HELP ", e->name, " ", EscapeHelp(e->help), "\n# TYPE ", e->name, " ",
                     type, "\n");
@@ -210,8 +211,8 @@ std::string MetricsRegistry::RenderText() const {
         break;
       case Entry::Kind::kCounterFamily:
         for (const auto& [label, value] : e->family->Snapshot()) {
-          absl::StrAppend(&out, e->name, "{", e->family->label_name(), "=\"", EscapeLabelValue(label),
-                          "\"} ", value, "\n");
+          absl::StrAppend(&out, e->name, "{", e->family->label_name(), "=\"",
+                          EscapeLabelValue(label), "\"} ", value, "\n");
         }
         break;
       case Entry::Kind::kGauge:
@@ -220,7 +221,8 @@ std::string MetricsRegistry::RenderText() const {
       case Entry::Kind::kHistogram: {
         const Histogram::Snapshot s = e->histogram->snapshot();
         for (size_t i = 0; i < s.cumulative_counts.size(); ++i) {
-          const std::string le = i < s.upper_bounds.size() ? FormatMetricValue(s.upper_bounds[i]) : "+Inf";
+          const std::string le =
+              i < s.upper_bounds.size() ? FormatMetricValue(s.upper_bounds[i]) : "+Inf";
           absl::StrAppend(&out, e->name, "_bucket{le=\"", le, "\"} ", s.cumulative_counts[i], "\n");
         }
         absl::StrAppend(&out, e->name, "_sum ", FormatMetricValue(s.sum), "\n", e->name, "_count ",

@@ -29,7 +29,8 @@ absl::StatusOr<std::unique_ptr<MetricsHttpServer>> MetricsHttpServer::Start(
   std::string host;
   int port = 0;
   absl::Status split = SplitHostPort(address, &host, &port);
-  if (!split.ok()) return absl::InvalidArgumentError(absl::StrCat("metrics_address: ", split.message()));
+  if (!split.ok())
+    return absl::InvalidArgumentError(absl::StrCat("metrics_address: ", split.message()));
 
   std::unique_ptr<MetricsHttpServer> server(new MetricsHttpServer());
   server->http_ = std::make_unique<httplib::Server>();

@@ -21,8 +21,8 @@ struct ModelBackend {
   std::function<absl::StatusOr<std::unique_ptr<StreamingDecoder>>(
       std::shared_ptr<const DanceModel> model, bool low_latency)>
       make_decoder;
-  std::function<absl::StatusOr<MusicFeatures>(absl::Span<const uint8_t> audio, FeatureProfile profile,
-                                              const AudioLimits& limits)>
+  std::function<absl::StatusOr<MusicFeatures>(absl::Span<const uint8_t> audio,
+                                              FeatureProfile profile, const AudioLimits& limits)>
       extract_features;
 };
 

@@ -115,14 +115,15 @@ Scheduler::Stats Scheduler::stats() const {
 bool Scheduler::ShouldWaitForFullerBatch(Clock::time_point now, Clock::time_point* until) const {
   if (config_.max_queue_delay <= absl::ZeroDuration()) return false;
   if (static_cast<int>(ready_.size()) >= config_.max_batch) return false;
-  *until = ready_.front()->ready_since +
-           std::chrono::duration_cast<Clock::duration>(absl::ToChronoNanoseconds(config_.max_queue_delay));
+  *until = ready_.front()->ready_since + std::chrono::duration_cast<Clock::duration>(
+                                             absl::ToChronoNanoseconds(config_.max_queue_delay));
   if (now >= *until) return false;
   // Only worth waiting if some stream could become ready meanwhile: one being stepped by another
   // worker, or a feature stream waiting for its next frame. (Paused readers and audio streams
   // still uploading cannot.)
   for (const auto& [id, entry] : entries_) {
-    if (entry.state == State::kRunning || (entry.state == State::kIdle && entry.awaits_streamed_input)) {
+    if (entry.state == State::kRunning ||
+        (entry.state == State::kIdle && entry.awaits_streamed_input)) {
       return true;
     }
   }

@@ -24,7 +24,8 @@ absl::StatusOr<std::unique_ptr<DanceServer>> DanceServer::Start(const ServerConf
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(config.listen_address, grpc::InsecureServerCredentials(), &server->port_);
+  builder.AddListeningPort(config.listen_address, grpc::InsecureServerCredentials(),
+                           &server->port_);
   builder.RegisterService(server->service_.get());
   // gRPC's own hard cap sits above ours, so that oversize input gets our INVALID_ARGUMENT with a
   // message instead of a bare RESOURCE_EXHAUSTED.
@@ -44,8 +45,9 @@ absl::StatusOr<std::unique_ptr<DanceServer>> DanceServer::Start(const ServerConf
   DanceServer* self = server.get();
   server->context_->metrics().SetServingGauge([self] { return self->serving() ? 1.0 : 0.0; });
   if (!config.metrics_address.empty()) {
-    absl::StatusOr<std::unique_ptr<MetricsHttpServer>> http = MetricsHttpServer::Start(
-        config.metrics_address, &server->context_->metrics().registry, [self] { return self->serving(); });
+    absl::StatusOr<std::unique_ptr<MetricsHttpServer>> http =
+        MetricsHttpServer::Start(config.metrics_address, &server->context_->metrics().registry,
+                                 [self] { return self->serving(); });
     if (!http.ok()) return http.status();
     server->metrics_http_ = *std::move(http);
   }
@@ -68,12 +70,14 @@ void DanceServer::LoadModel(ModelBackend backend) {
   const auto start = std::chrono::steady_clock::now();
   LoadOptions options;
   options.intra_op_threads = config_.intra_op_threads;
-  absl::StatusOr<std::shared_ptr<DanceModel>> model = backend.load_model(config_.model_dir, options);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  absl::StatusOr<std::shared_ptr<DanceModel>> model =
+      backend.load_model(config_.model_dir, options);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::lock_guard<std::mutex> lock(mu_);
   if (!model.ok()) {
-    LogError(absl::StrCat("loading the model from ", config_.model_dir, " failed: ",
-                          model.status().ToString()));
+    LogError(absl::StrCat("loading the model from ", config_.model_dir,
+                          " failed: ", model.status().ToString()));
     load_status_ = model.status();
   } else {
     context_->SetModel(*std::move(model));
@@ -89,7 +93,8 @@ void DanceServer::LoadModel(ModelBackend backend) {
 absl::Status DanceServer::WaitForModel(absl::Duration timeout) {
   std::unique_lock<std::mutex> lock(mu_);
   const absl::Duration bounded = std::min(timeout, absl::Hours(24 * 365));
-  if (!loaded_cv_.wait_for(lock, absl::ToChronoNanoseconds(bounded), [&] { return load_status_.has_value(); })) {
+  if (!loaded_cv_.wait_for(lock, absl::ToChronoNanoseconds(bounded),
+                           [&] { return load_status_.has_value(); })) {
     return absl::DeadlineExceededError("the model is still loading");
   }
   return *load_status_;
@@ -117,7 +122,8 @@ bool DanceServer::Drain() {
   // the rest of the drain time before it cancels them.
   server_->Shutdown(absl::ToChronoTime(std::max(give_up, absl::Now())));
   const bool all_done = generated && absl::Now() <= give_up;
-  LogInfo(all_done ? "drained: every stream finished" : "drain timeout: remaining streams were cancelled");
+  LogInfo(all_done ? "drained: every stream finished"
+                   : "drain timeout: remaining streams were cancelled");
   Shutdown();
   return all_done;
 }

@@ -30,8 +30,8 @@ class DanceServer {
   DanceServer(const DanceServer&) = delete;
   DanceServer& operator=(const DanceServer&) = delete;
 
-  int port() const { return port_; }                  // the bound gRPC port
-  int metrics_port() const;                          // 0 without a metrics endpoint
+  int port() const { return port_; }  // the bound gRPC port
+  int metrics_port() const;           // 0 without a metrics endpoint
   // OK once the model is loaded, the load error if it failed, DEADLINE_EXCEEDED on timeout.
   absl::Status WaitForModel(absl::Duration timeout);
   // Model loaded, not draining.

@@ -15,8 +15,10 @@ absl::Status OutOfRange(const char* name, int64_t value, int64_t lo, int64_t hi)
 }  // namespace
 
 absl::Status ServerConfig::Validate() const {
-  if (listen_address.empty()) return absl::InvalidArgumentError("server config: listen_address is empty");
-  if (model_dir.empty()) return absl::InvalidArgumentError("server config: model_dir is empty (--model_dir)");
+  if (listen_address.empty())
+    return absl::InvalidArgumentError("server config: listen_address is empty");
+  if (model_dir.empty())
+    return absl::InvalidArgumentError("server config: model_dir is empty (--model_dir)");
   struct IntRange {
     const char* name;
     int64_t value, lo, hi;
@@ -38,13 +40,13 @@ absl::Status ServerConfig::Validate() const {
     if (r.value < r.lo || r.value > r.hi) return OutOfRange(r.name, r.value, r.lo, r.hi);
   }
   if (!(max_audio_seconds > 0 && max_audio_seconds <= 24 * 3600)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("server config: max_audio_seconds = ", max_audio_seconds, " is outside (0, 86400]"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "server config: max_audio_seconds = ", max_audio_seconds, " is outside (0, 86400]"));
   }
   if (max_queue_delay < absl::ZeroDuration() || max_queue_delay > absl::Seconds(10)) {
-    return absl::InvalidArgumentError(absl::StrCat("server config: max_queue_delay = ",
-                                                   absl::FormatDuration(max_queue_delay),
-                                                   " is outside [0, 10s]"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("server config: max_queue_delay = ", absl::FormatDuration(max_queue_delay),
+                     " is outside [0, 10s]"));
   }
   if (drain_timeout < absl::ZeroDuration()) {
     return absl::InvalidArgumentError("server config: drain_timeout is negative");
@@ -53,23 +55,23 @@ absl::Status ServerConfig::Validate() const {
 }
 
 std::string ServerConfig::ToString() const {
-  return absl::StrCat(                                                        //
-      "listen_address=", listen_address, "\n",                                //
+  return absl::StrCat(                                                                //
+      "listen_address=", listen_address, "\n",                                        //
       "metrics_address=", metrics_address.empty() ? "(off)" : metrics_address, "\n",  //
-      "model_dir=", model_dir, "\n",                                          //
-      "max_batch=", max_batch, "\n",                                          //
-      "max_queue_delay=", absl::FormatDuration(max_queue_delay), "\n",        //
-      "model_threads=", model_threads, "\n",                                  //
-      "intra_op_threads=", intra_op_threads, "\n",                            //
-      "featurize_threads=", featurize_threads, "\n",                          //
-      "min_codes_per_chunk=", min_codes_per_chunk, "\n",                      //
-      "max_active_streams=", max_active_streams, "\n",                        //
-      "max_queued_streams=", max_queued_streams, "\n",                        //
-      "outbox_messages=", outbox_messages, "\n",                              //
-      "drain_timeout=", absl::FormatDuration(drain_timeout), "\n",            //
-      "max_message_bytes=", max_message_bytes, "\n",                          //
-      "max_audio_bytes=", max_audio_bytes, "\n",                              //
-      "max_audio_seconds=", max_audio_seconds, "\n",                          //
+      "model_dir=", model_dir, "\n",                                                  //
+      "max_batch=", max_batch, "\n",                                                  //
+      "max_queue_delay=", absl::FormatDuration(max_queue_delay), "\n",                //
+      "model_threads=", model_threads, "\n",                                          //
+      "intra_op_threads=", intra_op_threads, "\n",                                    //
+      "featurize_threads=", featurize_threads, "\n",                                  //
+      "min_codes_per_chunk=", min_codes_per_chunk, "\n",                              //
+      "max_active_streams=", max_active_streams, "\n",                                //
+      "max_queued_streams=", max_queued_streams, "\n",                                //
+      "outbox_messages=", outbox_messages, "\n",                                      //
+      "drain_timeout=", absl::FormatDuration(drain_timeout), "\n",                    //
+      "max_message_bytes=", max_message_bytes, "\n",                                  //
+      "max_audio_bytes=", max_audio_bytes, "\n",                                      //
+      "max_audio_seconds=", max_audio_seconds, "\n",                                  //
       "max_music_frames=", max_music_frames, "\n");
 }
 

@@ -20,14 +20,15 @@ struct ServerConfig {
   std::string model_dir;
 
   // --- batching worker pool ---
-  int max_batch = 8;                                        // streams per batched model step
-  absl::Duration max_queue_delay = absl::Milliseconds(2);  // how long a step may wait for a fuller batch
-  int model_threads = 1;     // workers, each running its own batched steps
-  int intra_op_threads = 0;  // LibTorch threads per forward pass (0 = LibTorch's default)
-  int featurize_threads = 1; // audio decode + features (never on gRPC threads)
+  int max_batch = 8;  // streams per batched model step
+  absl::Duration max_queue_delay =
+      absl::Milliseconds(2);  // how long a step may wait for a fuller batch
+  int model_threads = 1;      // workers, each running its own batched steps
+  int intra_op_threads = 0;   // LibTorch threads per forward pass (0 = LibTorch's default)
+  int featurize_threads = 1;  // audio decode + features (never on gRPC threads)
   // Streaming decode: after a stream's first motion chunk (sent as soon as possible), the decoder
   // runs when this many new codes are ready (1 code = 8 frames). See docs/service.md.
-  int min_codes_per_chunk = 4;
+  int min_codes_per_chunk = 8;
 
   // --- admission and backpressure ---
   int max_active_streams = 32;  // streams being generated (or receiving input) at once

@@ -13,7 +13,8 @@ namespace {
 const bailando::service::ServerConfig kDefaults;
 }  // namespace
 
-ABSL_FLAG(std::string, listen, kDefaults.listen_address, "gRPC listen address host:port (port 0 = any)");
+ABSL_FLAG(std::string, listen, kDefaults.listen_address,
+          "gRPC listen address host:port (port 0 = any)");
 ABSL_FLAG(std::string, metrics_listen, kDefaults.metrics_address,
           "Prometheus /metrics + /healthz HTTP address host:port; empty = off");
 ABSL_FLAG(std::string, model_dir, kDefaults.model_dir, "Model directory (config.json + weights)");
@@ -33,7 +34,8 @@ ABSL_FLAG(int, outbox_messages, kDefaults.outbox_messages,
           "Messages buffered per stream for a slow reader before its generation pauses");
 ABSL_FLAG(absl::Duration, drain_timeout, kDefaults.drain_timeout,
           "On SIGTERM/SIGINT: time in-flight streams get to finish");
-ABSL_FLAG(int64_t, max_message_bytes, kDefaults.max_message_bytes, "Largest Generate request message");
+ABSL_FLAG(int64_t, max_message_bytes, kDefaults.max_message_bytes,
+          "Largest Generate request message");
 ABSL_FLAG(int64_t, max_audio_bytes, kDefaults.max_audio_bytes, "Largest audio input (bytes)");
 ABSL_FLAG(double, max_audio_seconds, kDefaults.max_audio_seconds, "Longest audio input (seconds)");
 ABSL_FLAG(int64_t, max_music_frames, kDefaults.max_music_frames,
@@ -42,12 +44,23 @@ ABSL_FLAG(int64_t, max_music_frames, kDefaults.max_music_frames,
 namespace bailando::service {
 
 const std::vector<std::string>& ServerFlagNames() {
-  static const std::vector<std::string> names = {
-      "listen",          "metrics_listen",     "model_dir",          "max_batch",
-      "max_queue_delay", "model_threads",      "intra_op_threads",   "featurize_threads",
-      "min_codes_per_chunk",
-      "max_active_streams", "max_queued_streams", "outbox_messages", "drain_timeout",
-      "max_message_bytes", "max_audio_bytes",  "max_audio_seconds",  "max_music_frames"};
+  static const std::vector<std::string> names = {"listen",
+                                                 "metrics_listen",
+                                                 "model_dir",
+                                                 "max_batch",
+                                                 "max_queue_delay",
+                                                 "model_threads",
+                                                 "intra_op_threads",
+                                                 "featurize_threads",
+                                                 "min_codes_per_chunk",
+                                                 "max_active_streams",
+                                                 "max_queued_streams",
+                                                 "outbox_messages",
+                                                 "drain_timeout",
+                                                 "max_message_bytes",
+                                                 "max_audio_bytes",
+                                                 "max_audio_seconds",
+                                                 "max_music_frames"};
   return names;
 }
 
@@ -61,7 +74,8 @@ absl::Status ApplyEnvironmentToFlags() {
     const char* value = std::getenv(variable.c_str());
     if (value == nullptr) continue;
     absl::CommandLineFlag* flag = absl::FindCommandLineFlag(name);
-    if (flag == nullptr) return absl::InternalError(absl::StrCat("flag --", name, " is not defined"));
+    if (flag == nullptr)
+      return absl::InternalError(absl::StrCat("flag --", name, " is not defined"));
     std::string error;
     if (!flag->ParseFrom(value, &error)) {
       return absl::InvalidArgumentError(absl::StrCat(variable, "='", value, "': ", error));

@@ -63,7 +63,8 @@ absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
     metrics_.rejections.WithLabel("invalid_argument").Increment();
     return resolved.status();
   }
-  absl::StatusOr<std::unique_ptr<GenerationSession>> generation = model_->NewSession(resolved->session);
+  absl::StatusOr<std::unique_ptr<GenerationSession>> generation =
+      model_->NewSession(resolved->session);
   if (!generation.ok()) return generation.status();
   absl::StatusOr<std::unique_ptr<StreamingDecoder>> decoder =
       backend_.make_decoder(model_, resolved->low_latency);
@@ -104,10 +105,11 @@ void ServiceContext::SubmitAudio(std::shared_ptr<StreamSession> session, std::st
         session->Fail(absl::Status(features.status().code(),
                                    absl::StrCat("audio input: ", features.status().message())));
       } else if (features->num_frames <= 0 ||
-                 features->features.size() != static_cast<size_t>(features->num_frames) * kFeatureDim) {
-        session->Fail(absl::InternalError(absl::StrCat(
-            "audio input: the front end returned ", features->features.size(), " values for ",
-            features->num_frames, " frames")));
+                 features->features.size() !=
+                     static_cast<size_t>(features->num_frames) * kFeatureDim) {
+        session->Fail(absl::InternalError(absl::StrCat("audio input: the front end returned ",
+                                                       features->features.size(), " values for ",
+                                                       features->num_frames, " frames")));
       } else {
         // float64 -> float32: the model reads float32 (as the reference did).
         std::vector<float> frames(features->features.begin(), features->features.end());

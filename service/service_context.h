@@ -62,7 +62,7 @@ class ServiceContext {
   Admission admission_;
   std::atomic<uint64_t> next_stream_id_{1};
 
-  std::shared_ptr<DanceModel> model_;         // written once, before scheduler_ is published
+  std::shared_ptr<DanceModel> model_;  // written once, before scheduler_ is published
   std::unique_ptr<Scheduler> scheduler_owner_;
   std::atomic<Scheduler*> scheduler_{nullptr};
   // Destroyed first: its queued jobs may still call into the scheduler.

@@ -4,10 +4,10 @@
 namespace bailando::service {
 
 ServiceMetrics::ServiceMetrics()
-    : streams_started(registry.AddCounter("bailando_streams_started_total",
-                                          "Generation streams admitted.")),
-      streams_finished(registry.AddCounterFamily(
-          "bailando_streams_finished_total", "Generation streams ended, by result.", "result")),
+    : streams_started(
+          registry.AddCounter("bailando_streams_started_total", "Generation streams admitted.")),
+      streams_finished(registry.AddCounterFamily("bailando_streams_finished_total",
+                                                 "Generation streams ended, by result.", "result")),
       rejections(registry.AddCounterFamily(
           "bailando_rejections_total", "Requests refused before generating, by reason.", "reason")),
       cancellations(registry.AddCounter("bailando_cancellations_total",
@@ -24,10 +24,10 @@ ServiceMetrics::ServiceMetrics()
       decode_seconds(registry.AddHistogram("bailando_decode_seconds",
                                            "Wall time of one streaming-decoder push.",
                                            ExponentialBuckets(0.0001, 2, 14))),
-      time_to_first_frame_seconds(registry.AddHistogram(
-          "bailando_time_to_first_frame_seconds",
-          "Options received to first motion chunk handed to gRPC.",
-          ExponentialBuckets(0.001, 2, 16))),
+      time_to_first_frame_seconds(
+          registry.AddHistogram("bailando_time_to_first_frame_seconds",
+                                "Options received to first motion chunk handed to gRPC.",
+                                ExponentialBuckets(0.001, 2, 16))),
       queue_wait_seconds(registry.AddHistogram("bailando_queue_wait_seconds",
                                                "Time a stream waited for an active slot.",
                                                ExponentialBuckets(0.001, 2, 16))),
@@ -35,13 +35,17 @@ ServiceMetrics::ServiceMetrics()
                                               "Audio decode + feature extraction time.",
                                               ExponentialBuckets(0.01, 2, 12))) {}
 
-void ServiceMetrics::SetStreamGauges(std::function<double()> active, std::function<double()> queued) {
-  registry.AddGauge("bailando_active_streams", "Streams holding an active slot.", std::move(active));
-  registry.AddGauge("bailando_queued_streams", "Streams waiting for an active slot.", std::move(queued));
+void ServiceMetrics::SetStreamGauges(std::function<double()> active,
+                                     std::function<double()> queued) {
+  registry.AddGauge("bailando_active_streams", "Streams holding an active slot.",
+                    std::move(active));
+  registry.AddGauge("bailando_queued_streams", "Streams waiting for an active slot.",
+                    std::move(queued));
 }
 
 void ServiceMetrics::SetServingGauge(std::function<double()> serving) {
-  registry.AddGauge("bailando_serving", "1 when the model is loaded and the server is not draining.",
+  registry.AddGauge("bailando_serving",
+                    "1 when the model is loaded and the server is not draining.",
                     std::move(serving));
 }
 

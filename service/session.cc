@@ -26,7 +26,9 @@ const char* ResultLabel(const absl::Status& status) {
   }
 }
 
-double Seconds(StreamSession::Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+double Seconds(StreamSession::Clock::duration d) {
+  return std::chrono::duration<double>(d).count();
+}
 
 }  // namespace
 
@@ -43,7 +45,9 @@ StreamSession::StreamSession(Config config, std::unique_ptr<GenerationSession> g
   }
 }
 
-double StreamSession::SecondsSinceStart(Clock::time_point t) const { return Seconds(t - created_at_); }
+double StreamSession::SecondsSinceStart(Clock::time_point t) const {
+  return Seconds(t - created_at_);
+}
 
 // ---- input ----------------------------------------------------------------------------------
 
@@ -52,10 +56,10 @@ absl::Status StreamSession::AppendFeatures(absl::Span<const float> frames) {
   if (ended_) return absl::OkStatus();  // the stream's outcome is already decided
   const int64_t n = static_cast<int64_t>(frames.size() / kMusicFeatureDim);
   if (music_frames_received_ + n > config_.max_music_frames) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "the stream sent more than ", config_.max_music_frames,
-        " music frames (the server's max_music_frames limit, ",
-        static_cast<double>(config_.max_music_frames) / kMusicFps, " s at 7.5 fps)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("the stream sent more than ", config_.max_music_frames,
+                     " music frames (the server's max_music_frames limit, ",
+                     static_cast<double>(config_.max_music_frames) / kMusicFps, " s at 7.5 fps)"));
   }
   const int64_t declared = config_.options.declared_music_frames;
   if (declared > 0 && music_frames_received_ + n > declared) {
@@ -68,7 +72,8 @@ absl::Status StreamSession::AppendFeatures(absl::Span<const float> frames) {
   return absl::OkStatus();
 }
 
-void StreamSession::SetAudioFeatures(std::vector<float> frames, double bpm, double featurize_seconds) {
+void StreamSession::SetAudioFeatures(std::vector<float> frames, double bpm,
+                                     double featurize_seconds) {
   std::lock_guard<std::mutex> lock(mu_);
   if (ended_) return;
   const int64_t n = static_cast<int64_t>(frames.size() / kMusicFeatureDim);
@@ -92,7 +97,8 @@ void StreamSession::EndOfInput() {
 
 void StreamSession::Fail(const absl::Status& status) {
   std::lock_guard<std::mutex> lock(mu_);
-  EndWithStatusLocked(status.ok() ? absl::InternalError("stream failed with an OK status") : status);
+  EndWithStatusLocked(status.ok() ? absl::InternalError("stream failed with an OK status")
+                                  : status);
 }
 
 bool StreamSession::ended() const {
@@ -116,7 +122,9 @@ void StreamSession::EndWithStatusLocked(const absl::Status& status) {
   if (metrics_ != nullptr) metrics_->streams_finished.WithLabel(ResultLabel(status)).Increment();
 }
 
-void StreamSession::EnqueueLocked(v1::GenerateResponse message) { outbox_.push_back(std::move(message)); }
+void StreamSession::EnqueueLocked(v1::GenerateResponse message) {
+  outbox_.push_back(std::move(message));
+}
 
 // ---- output ---------------------------------------------------------------------------------
 
@@ -190,15 +198,15 @@ StreamSession::Action StreamSession::Prepare(absl::Time now) {
     const int64_t frames = generation_->music_frames();
     const int64_t declared = config_.options.declared_music_frames;
     if (frames < 2) {
-      Fail(absl::InvalidArgumentError(absl::StrCat(
-          "the input has ", frames, " music frame(s); generation needs at least 2 (",
-          2.0 / kMusicFps, " s of music at 7.5 fps)")));
+      Fail(absl::InvalidArgumentError(absl::StrCat("the input has ", frames,
+                                                   " music frame(s); generation needs at least 2 (",
+                                                   2.0 / kMusicFps, " s of music at 7.5 fps)")));
       return Action::kEnded;
     }
     if (declared > 0 && frames != declared) {
-      Fail(absl::InvalidArgumentError(absl::StrCat("the stream sent ", frames,
-                                                   " music frames but options.music_frames declared ",
-                                                   declared)));
+      Fail(absl::InvalidArgumentError(
+          absl::StrCat("the stream sent ", frames,
+                       " music frames but options.music_frames declared ", declared)));
       return Action::kEnded;
     }
     generation_->EndOfMusic();
@@ -227,12 +235,14 @@ void StreamSession::AfterStep(int batch_size, double step_seconds) {
   if (metrics_ != nullptr) metrics_->codes_generated.Increment();
   // Codes the decoder would emit now (exact mode holds back the lookahead).
   const int64_t codes = static_cast<int64_t>(generation_->codes().up.size());
-  const int64_t decodable = config_.options.low_latency ? codes : codes - config_.decode_context_codes;
+  const int64_t decodable =
+      config_.options.low_latency ? codes : codes - config_.decode_context_codes;
   const int64_t pending = decodable - decoder_->frames_emitted() / config_.frames_per_code;
   const bool first_chunk = decoder_->frames_emitted() == 0;
   if (pending <= 0 || (!first_chunk && pending < config_.min_codes_per_chunk)) return;
   absl::Status pushed = PushDecoded(/*final=*/false);
-  if (!pushed.ok()) Fail(absl::InternalError(absl::StrCat("streaming decode failed: ", pushed.message())));
+  if (!pushed.ok())
+    Fail(absl::InternalError(absl::StrCat("streaming decode failed: ", pushed.message())));
 }
 
 absl::Status StreamSession::PushDecoded(bool final) {
@@ -273,7 +283,8 @@ void StreamSession::Finish() {
   const int64_t frames = decoder_->frames_emitted();
   if (frames != codes * config_.frames_per_code) {
     Fail(absl::InternalError(absl::StrCat("the decoder emitted ", frames, " frames for ", codes,
-                                          " codes (expected ", codes * config_.frames_per_code, ")")));
+                                          " codes (expected ", codes * config_.frames_per_code,
+                                          ")")));
     return;
   }
   const Clock::time_point now = Clock::now();

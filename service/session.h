@@ -107,8 +107,8 @@ class StreamSession {
   bool Runnable() const;
   // Feature input still open: a frame may arrive at any moment (batch-fill heuristic).
   bool AwaitsStreamedInput() const;
-  void MarkActivated();                // got an active slot (ends the queue wait)
-  void AddReadyWait(double seconds);   // time spent ready but waiting for a batch
+  void MarkActivated();               // got an active slot (ends the queue wait)
+  void AddReadyWait(double seconds);  // time spent ready but waiting for a batch
 
  private:
   void EndWithStatusLocked(const absl::Status& status);  // requires mu_

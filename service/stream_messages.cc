@@ -4,11 +4,10 @@
 namespace bailando::service {
 
 const std::array<const char*, kNumJoints> kSmplJointNames = {
-    "pelvis",         "left_hip",       "right_hip",   "spine1",      "left_knee",  "right_knee",
-    "spine2",         "left_ankle",     "right_ankle", "spine3",      "left_foot",  "right_foot",
-    "neck",           "left_collar",    "right_collar", "head",       "left_shoulder",
-    "right_shoulder", "left_elbow",     "right_elbow", "left_wrist",  "right_wrist", "left_hand",
-    "right_hand"};
+    "pelvis",     "left_hip",    "right_hip",    "spine1",      "left_knee",     "right_knee",
+    "spine2",     "left_ankle",  "right_ankle",  "spine3",      "left_foot",     "right_foot",
+    "neck",       "left_collar", "right_collar", "head",        "left_shoulder", "right_shoulder",
+    "left_elbow", "right_elbow", "left_wrist",   "right_wrist", "left_hand",     "right_hand"};
 
 v1::StreamHeader MakeStreamHeader(const ModelInfo& model, const StreamOptions& options,
                                   int64_t expected_frames) {
@@ -47,7 +46,8 @@ void FillMotionChunk(const StreamingDecoder::Chunk& chunk, const StreamOptions& 
   }
 }
 
-void AppendBeatTimes(absl::Span<const float> frames, int64_t first_frame, std::vector<double>* times) {
+void AppendBeatTimes(absl::Span<const float> frames, int64_t first_frame,
+                     std::vector<double>* times) {
   const size_t n = frames.size() / kMusicFeatureDim;
   for (size_t i = 0; i < n; ++i) {
     if (frames[i * kMusicFeatureDim + kBeatColumn] > 0.5f) {

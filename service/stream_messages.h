@@ -28,6 +28,7 @@ void FillMotionChunk(const StreamingDecoder::Chunk& chunk, const StreamOptions& 
 
 // Appends the times (seconds) of the frames of `frames` ((n, 438), starting at stream frame
 // `first_frame`) whose beat column is set.
-void AppendBeatTimes(absl::Span<const float> frames, int64_t first_frame, std::vector<double>* times);
+void AppendBeatTimes(absl::Span<const float> frames, int64_t first_frame,
+                     std::vector<double>* times);
 
 }  // namespace bailando::service

@@ -13,28 +13,31 @@ absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& op
   StreamOptions out;
   if (audio_rpc) {
     out.input = v1::INPUT_KIND_AUDIO;
-  } else if (options.input() == v1::INPUT_KIND_AUDIO || options.input() == v1::INPUT_KIND_FEATURES) {
+  } else if (options.input() == v1::INPUT_KIND_AUDIO ||
+             options.input() == v1::INPUT_KIND_FEATURES) {
     out.input = options.input();
   } else {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "options.input = ", options.input(),
-        ": must be INPUT_KIND_AUDIO (1) or INPUT_KIND_FEATURES (2)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("options.input = ", options.input(),
+                     ": must be INPUT_KIND_AUDIO (1) or INPUT_KIND_FEATURES (2)"));
   }
   if (!options.model().empty() && options.model() != model.name) {
     return absl::InvalidArgumentError(absl::StrCat("options.model = '", options.model(),
                                                    "': this server serves '", model.name, "'"));
   }
-  out.session.start_up = options.has_start_code_up() ? options.start_code_up() : model.default_start_up;
+  out.session.start_up =
+      options.has_start_code_up() ? options.start_code_up() : model.default_start_up;
   out.session.start_down =
       options.has_start_code_down() ? options.start_code_down() : model.default_start_down;
   if (*out.session.start_up < 0 || *out.session.start_up >= model.codebook_size_up) {
-    return absl::InvalidArgumentError(absl::StrCat("options.start_code_up = ", *out.session.start_up,
-                                                   " is outside [0, ", model.codebook_size_up, ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("options.start_code_up = ", *out.session.start_up, " is outside [0, ",
+                     model.codebook_size_up, ")"));
   }
   if (*out.session.start_down < 0 || *out.session.start_down >= model.codebook_size_down) {
-    return absl::InvalidArgumentError(absl::StrCat("options.start_code_down = ",
-                                                   *out.session.start_down, " is outside [0, ",
-                                                   model.codebook_size_down, ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("options.start_code_down = ", *out.session.start_down, " is outside [0, ",
+                     model.codebook_size_down, ")"));
   }
   const int64_t max_shift = model.block_size - 2;
   if (options.shift() < 0 || options.shift() > max_shift) {
@@ -63,8 +66,9 @@ absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& op
           "options.music_frames is for feature input only (audio's length is known once decoded)");
     }
     if (options.music_frames() < 2 || options.music_frames() > max_music_frames) {
-      return absl::InvalidArgumentError(absl::StrCat("options.music_frames = ", options.music_frames(),
-                                                     " is outside [2, ", max_music_frames, "]"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("options.music_frames = ", options.music_frames(), " is outside [2, ",
+                       max_music_frames, "]"));
     }
   }
   out.declared_music_frames = options.music_frames();
@@ -81,10 +85,10 @@ absl::Status ValidateFeatureFrames(absl::Span<const float> values, int64_t messa
   }
   for (size_t i = 0; i < values.size(); ++i) {
     if (!std::isfinite(values[i])) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "feature message ", message_index, ": music frame ",
-          first_frame + static_cast<int64_t>(i / kMusicFeatureDim), ", column ",
-          i % kMusicFeatureDim, " is ", values[i], " (features must be finite)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("feature message ", message_index, ": music frame ",
+                       first_frame + static_cast<int64_t>(i / kMusicFeatureDim), ", column ",
+                       i % kMusicFeatureDim, " is ", values[i], " (features must be finite)"));
     }
   }
   return absl::OkStatus();

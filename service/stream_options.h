@@ -14,7 +14,7 @@ namespace bailando::service {
 
 struct StreamOptions {
   v1::InputKind input = v1::INPUT_KIND_FEATURES;
-  SessionOptions session;        // start codes always set (resolved from the model's defaults)
+  SessionOptions session;  // start codes always set (resolved from the model's defaults)
   bool low_latency = false;
   bool omit_joints = false;
   bool omit_codes = false;

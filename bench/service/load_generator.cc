@@ -28,8 +28,10 @@
 #include "service/server.h"
 
 ABSL_FLAG(std::string, model_dir, "", "Model directory to serve in-process (or use --server)");
-ABSL_FLAG(std::string, server, "", "host:port of a running bailando-server instead of an in-process one");
-ABSL_FLAG(std::string, metrics, "", "host:port of that server's metrics endpoint (for step latency)");
+ABSL_FLAG(std::string, server, "",
+          "host:port of a running bailando-server instead of an in-process one");
+ABSL_FLAG(std::string, metrics, "",
+          "host:port of that server's metrics endpoint (for step latency)");
 ABSL_FLAG(std::string, concurrency, "1,2,4,8", "Concurrent stream counts to measure");
 ABSL_FLAG(int, music_frames, 120, "Music frames per stream (7.5 fps; 120 = 16 s of dance)");
 ABSL_FLAG(int, repeats, 1, "Rounds per concurrency level (more samples for the percentiles)");
@@ -38,8 +40,9 @@ ABSL_FLAG(bool, skip_serial, false, "Do not run the serial baseline");
 ABSL_FLAG(int, max_batch, 8, "In-process server: max_batch");
 ABSL_FLAG(int, model_threads, 1, "In-process server: model_threads");
 ABSL_FLAG(int, intra_op_threads, 0, "In-process server: intra_op_threads");
-ABSL_FLAG(absl::Duration, max_queue_delay, absl::Milliseconds(2), "In-process server: max_queue_delay");
-ABSL_FLAG(int, min_codes_per_chunk, 4, "In-process server: min_codes_per_chunk");
+ABSL_FLAG(absl::Duration, max_queue_delay, absl::Milliseconds(2),
+          "In-process server: max_queue_delay");
+ABSL_FLAG(int, min_codes_per_chunk, 8, "In-process server: min_codes_per_chunk");
 
 namespace {
 
@@ -70,7 +73,8 @@ struct StreamResult {
   int64_t frames = 0;
 };
 
-StreamResult RunStream(DanceClient& client, const std::vector<float>& music, bool low_latency, Clock::time_point t0) {
+StreamResult RunStream(DanceClient& client, const std::vector<float>& music, bool low_latency,
+                       Clock::time_point t0) {
   StreamResult r;
   r.start = Seconds(Clock::now() - t0);
   bailando::v1::GenerateOptions options;
@@ -151,9 +155,11 @@ struct RoundStats {
 };
 
 // `concurrent` streams at once (true) or one after another (false).
-RoundStats RunRound(DanceClient& client, int streams, int frames, bool concurrent, bool low_latency, uint32_t seed) {
+RoundStats RunRound(DanceClient& client, int streams, int frames, bool concurrent, bool low_latency,
+                    uint32_t seed) {
   std::vector<std::vector<float>> musics;
-  for (int i = 0; i < streams; ++i) musics.push_back(SyntheticMusic(frames, seed + static_cast<uint32_t>(i)));
+  for (int i = 0; i < streams; ++i)
+    musics.push_back(SyntheticMusic(frames, seed + static_cast<uint32_t>(i)));
   std::vector<StreamResult> results(static_cast<size_t>(streams));
   const Clock::time_point t0 = Clock::now();
   if (concurrent) {
@@ -182,7 +188,8 @@ RoundStats RunRound(DanceClient& client, int streams, int frames, bool concurren
 }  // namespace
 
 int main(int argc, char** argv) {
-  absl::SetProgramUsageMessage("bailando-loadgen --model_dir DIR [--concurrency 1,2,4,8] [--music_frames 120]");
+  absl::SetProgramUsageMessage(
+      "bailando-loadgen --model_dir DIR [--concurrency 1,2,4,8] [--music_frames 120]");
   absl::ParseCommandLine(argc, argv);
   std::vector<int> levels;
   for (absl::string_view part : absl::StrSplit(absl::GetFlag(FLAGS_concurrency), ',')) {
@@ -217,7 +224,8 @@ int main(int argc, char** argv) {
     config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
     config.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
     config.min_codes_per_chunk = absl::GetFlag(FLAGS_min_codes_per_chunk);
-    auto started = bailando::service::DanceServer::Start(config, bailando::service::FacadeBackend());
+    auto started =
+        bailando::service::DanceServer::Start(config, bailando::service::FacadeBackend());
     if (!started.ok()) {
       std::cerr << started.status() << "\n";
       return 1;
@@ -244,42 +252,51 @@ int main(int argc, char** argv) {
     std::cerr << "GetModelInfo: " << info.status() << "\n";
     return 1;
   }
-  std::cout << absl::StrFormat("model %s: %lld parameters, exact-mode lookahead %lld codes; %d music frames "
-                               "(%.1f s of dance) per stream, %s mode\n\n",
-                               info->name(), static_cast<long long>(info->num_parameters()),
-                               static_cast<long long>(info->decode_context_codes()), frames, frames * 8 / 60.0,
-                               absl::GetFlag(FLAGS_low_latency) ? "low-latency" : "exact");
+  std::cout << absl::StrFormat(
+      "model %s: %lld parameters, exact-mode lookahead %lld codes; %d music frames "
+      "(%.1f s of dance) per stream, %s mode\n\n",
+      info->name(), static_cast<long long>(info->num_parameters()),
+      static_cast<long long>(info->decode_context_codes()), frames, frames * 8 / 60.0,
+      absl::GetFlag(FLAGS_low_latency) ? "low-latency" : "exact");
 
   // Warm-up: first-touch allocations and LibTorch's lazy initialisation.
   RunRound(*client, 1, std::min(frames, 40), true, absl::GetFlag(FLAGS_low_latency), 999);
 
-  std::cout << absl::StrFormat("%-7s | %-26s | %-26s | %-17s | %-22s | %s\n", "streams", "batched: dance-s/wall-s",
-                               "serial: dance-s/wall-s", "batching gain", "TTFF p50 / p95 (s)",
-                               "step ms p50/p95, mean batch, decode ms mean");
+  std::cout << absl::StrFormat("%-7s | %-26s | %-26s | %-17s | %-22s | %s\n", "streams",
+                               "batched: dance-s/wall-s", "serial: dance-s/wall-s", "batching gain",
+                               "TTFF p50 / p95 (s)", "step ms p50/p95, mean batch, decode ms mean");
   bool failed = false;
   for (int level : levels) {
     RoundStats batched, serial;
     std::vector<double> ttff;
     bailando::service::Histogram::Snapshot steps{}, batches{}, decodes{};
     for (int round = 0; round < absl::GetFlag(FLAGS_repeats); ++round) {
-      const uint32_t seed = 1000u * static_cast<uint32_t>(level) + 17u * static_cast<uint32_t>(round);
+      const uint32_t seed =
+          1000u * static_cast<uint32_t>(level) + 17u * static_cast<uint32_t>(round);
       if (!absl::GetFlag(FLAGS_skip_serial)) {
-        RoundStats s = RunRound(*client, level, frames, false, absl::GetFlag(FLAGS_low_latency), seed);
+        RoundStats s =
+            RunRound(*client, level, frames, false, absl::GetFlag(FLAGS_low_latency), seed);
         serial.wall += s.wall;
         serial.dance_seconds += s.dance_seconds;
         serial.failures += s.failures;
       }
-      const ServerHistograms before = metrics_port > 0 ? Scrape(metrics_host, metrics_port) : ServerHistograms{};
+      const ServerHistograms before =
+          metrics_port > 0 ? Scrape(metrics_host, metrics_port) : ServerHistograms{};
       RoundStats b = RunRound(*client, level, frames, true, absl::GetFlag(FLAGS_low_latency), seed);
-      const ServerHistograms after = metrics_port > 0 ? Scrape(metrics_host, metrics_port) : ServerHistograms{};
+      const ServerHistograms after =
+          metrics_port > 0 ? Scrape(metrics_host, metrics_port) : ServerHistograms{};
       batched.wall += b.wall;
       batched.dance_seconds += b.dance_seconds;
       batched.failures += b.failures;
       ttff.insert(ttff.end(), b.ttff.begin(), b.ttff.end());
-      if (after.by_name.count("bailando_step_seconds") && before.by_name.count("bailando_step_seconds")) {
-        const auto d = Delta(after.by_name.at("bailando_step_seconds"), before.by_name.at("bailando_step_seconds"));
-        const auto db = Delta(after.by_name.at("bailando_batch_size"), before.by_name.at("bailando_batch_size"));
-        const auto dd = Delta(after.by_name.at("bailando_decode_seconds"), before.by_name.at("bailando_decode_seconds"));
+      if (after.by_name.count("bailando_step_seconds") &&
+          before.by_name.count("bailando_step_seconds")) {
+        const auto d = Delta(after.by_name.at("bailando_step_seconds"),
+                             before.by_name.at("bailando_step_seconds"));
+        const auto db = Delta(after.by_name.at("bailando_batch_size"),
+                              before.by_name.at("bailando_batch_size"));
+        const auto dd = Delta(after.by_name.at("bailando_decode_seconds"),
+                              before.by_name.at("bailando_decode_seconds"));
         if (round == 0) {
           steps = d;
           batches = db;
@@ -287,7 +304,8 @@ int main(int argc, char** argv) {
         } else {
           decodes.sum += dd.sum;
           decodes.count += dd.count;
-          for (size_t i = 0; i < steps.cumulative_counts.size(); ++i) steps.cumulative_counts[i] += d.cumulative_counts[i];
+          for (size_t i = 0; i < steps.cumulative_counts.size(); ++i)
+            steps.cumulative_counts[i] += d.cumulative_counts[i];
           steps.sum += d.sum;
           steps.count += d.count;
           batches.sum += db.sum;
@@ -299,17 +317,20 @@ int main(int argc, char** argv) {
     const double batched_rate = batched.dance_seconds / batched.wall;
     const double serial_rate = serial.wall > 0 ? serial.dance_seconds / serial.wall : 0;
     std::cout << absl::StrFormat(
-        "%-7d | %10.2f (%6.2f s wall) | %10.2f (%6.2f s wall) | %-17s | %8.3f / %8.3f | %6.1f / %6.1f, %.2f, %.1f\n",
-        level,
-        batched_rate, batched.wall, serial_rate, serial.wall,
-        serial_rate > 0 ? absl::StrFormat("%.2fx", batched_rate / serial_rate) : "-", Percentile(ttff, 0.5),
-        Percentile(ttff, 0.95), steps.count > 0 ? 1000 * steps.Quantile(0.5) : 0,
+        "%-7d | %10.2f (%6.2f s wall) | %10.2f (%6.2f s wall) | %-17s | %8.3f / %8.3f | %6.1f / "
+        "%6.1f, %.2f, %.1f\n",
+        level, batched_rate, batched.wall, serial_rate, serial.wall,
+        serial_rate > 0 ? absl::StrFormat("%.2fx", batched_rate / serial_rate) : "-",
+        Percentile(ttff, 0.5), Percentile(ttff, 0.95),
+        steps.count > 0 ? 1000 * steps.Quantile(0.5) : 0,
         steps.count > 0 ? 1000 * steps.Quantile(0.95) : 0,
         batches.count > 0 ? batches.sum / static_cast<double>(batches.count) : 0,
         decodes.count > 0 ? 1000 * decodes.sum / static_cast<double>(decodes.count) : 0);
   }
-  std::cout << "\ndance-s/wall-s: seconds of 60 fps dance delivered per wall-clock second, all streams together.\n"
-               "TTFF: client-side, call start to first motion chunk. Step latency: server histogram (bucket\n"
+  std::cout << "\ndance-s/wall-s: seconds of 60 fps dance delivered per wall-clock second, all "
+               "streams together.\n"
+               "TTFF: client-side, call start to first motion chunk. Step latency: server "
+               "histogram (bucket\n"
                "interpolation), one batched DanceModel::Step.\n";
   if (server != nullptr) server->Shutdown();
   return failed ? 1 : 0;

@@ -41,7 +41,9 @@ class ClientCliTest : public ::testing::Test {
   }
   std::string WriteFeatures(const std::string& name, const std::vector<float>& music) {
     const std::string path = Path(name);
-    EXPECT_TRUE(WriteNpy(path, MakeNpy(absl::MakeConstSpan(music), {static_cast<int64_t>(music.size() / 438), 438})).ok());
+    EXPECT_TRUE(WriteNpy(path, MakeNpy(absl::MakeConstSpan(music),
+                                       {static_cast<int64_t>(music.size() / 438), 438}))
+                    .ok());
     return path;
   }
   static bool Exists(const std::string& path) { return std::ifstream(path).good(); }
@@ -56,8 +58,8 @@ TEST_F(ClientCliTest, FeaturesToJointsAndCodes) {
   ASSERT_NE(server, nullptr);
   const std::vector<float> music = MakeMusic(30, 1);
   const std::string features = WriteFeatures("music.npy", music);
-  ASSERT_EQ(Run({"--server", server->address(), "--features", features, "--out", Path("joints.npy"), "--codes-out",
-                 Path("codes.npy")}),
+  ASSERT_EQ(Run({"--server", server->address(), "--features", features, "--out", Path("joints.npy"),
+                 "--codes-out", Path("codes.npy")}),
             kExitOk)
       << err_.str();
   const bailando::testing::OfflineResult offline = bailando::testing::Offline(*env_, music);
@@ -73,7 +75,8 @@ TEST_F(ClientCliTest, FeaturesToJointsAndCodes) {
     EXPECT_EQ(values[2 * i], offline.codes.up[i]);
     EXPECT_EQ(values[2 * i + 1], offline.codes.down[i]);
   }
-  EXPECT_NE(out_.str().find("240 frames (4.00 s at 60 fps) from 30 codes"), std::string::npos) << out_.str();
+  EXPECT_NE(out_.str().find("240 frames (4.00 s at 60 fps) from 30 codes"), std::string::npos)
+      << out_.str();
   EXPECT_NE(out_.str().find("timings:"), std::string::npos);
 }
 
@@ -83,7 +86,8 @@ TEST_F(ClientCliTest, AudioStreamedAndWholeFile) {
   const std::string audio = Path("song.wav");
   std::ofstream(audio, std::ios::binary) << env_->audio;
   for (bool whole : {false, true}) {
-    std::vector<std::string> args = {"--server", server->address(), "--audio", audio, "--out", Path("a.npy"), "--quiet"};
+    std::vector<std::string> args = {"--server", server->address(), "--audio", audio,
+                                     "--out",    Path("a.npy"),     "--quiet"};
     if (whole) args.push_back("--whole-file");
     ASSERT_EQ(Run(args), kExitOk) << err_.str();
     EXPECT_TRUE(out_.str().empty());  // --quiet
@@ -100,11 +104,14 @@ TEST_F(ClientCliTest, BadArgumentsAndBadLocalInputExitWith2) {
   EXPECT_EQ(Run({"--audio", "a.wav", "--features", "b.npy", "--out", "x.npy"}), kExitBadArguments);
   EXPECT_EQ(Run({"--features", Path("missing.npy"), "--out", Path("x.npy")}), kExitBadArguments);
   const std::string narrow = Path("narrow.npy");
-  ASSERT_TRUE(WriteNpy(narrow, MakeNpy(absl::MakeConstSpan(std::vector<float>(20, 0.f)), {2, 10})).ok());
+  ASSERT_TRUE(
+      WriteNpy(narrow, MakeNpy(absl::MakeConstSpan(std::vector<float>(20, 0.f)), {2, 10})).ok());
   EXPECT_EQ(Run({"--features", narrow, "--out", Path("x.npy")}), kExitBadArguments);
   EXPECT_NE(err_.str().find("expected (N >= 2, 438)"), std::string::npos) << err_.str();
-  EXPECT_EQ(Run({"--features", narrow, "--out", Path("x.npy"), "--start-codes", "1"}), kExitBadArguments);
-  EXPECT_EQ(Run({"--features", narrow, "--out", Path("x.npy"), "--deadline", "-1"}), kExitBadArguments);
+  EXPECT_EQ(Run({"--features", narrow, "--out", Path("x.npy"), "--start-codes", "1"}),
+            kExitBadArguments);
+  EXPECT_EQ(Run({"--features", narrow, "--out", Path("x.npy"), "--deadline", "-1"}),
+            kExitBadArguments);
   EXPECT_EQ(Run({"--help"}), kExitOk);
   EXPECT_NE(out_.str().find("exit codes"), std::string::npos);
 }
@@ -113,9 +120,11 @@ TEST_F(ClientCliTest, ServerRejectionExitsWith3AndLeavesNoOutput) {
   auto server = TestServer::Start(*env_);
   ASSERT_NE(server, nullptr);
   const std::string features = WriteFeatures("music.npy", MakeMusic(10, 2));
-  EXPECT_EQ(Run({"--server", server->address(), "--features", features, "--out", Path("j.npy"), "--shift", "99"}),
+  EXPECT_EQ(Run({"--server", server->address(), "--features", features, "--out", Path("j.npy"),
+                 "--shift", "99"}),
             kExitRejected);
-  EXPECT_NE(err_.str().find("INVALID_ARGUMENT: options.shift = 99"), std::string::npos) << err_.str();
+  EXPECT_NE(err_.str().find("INVALID_ARGUMENT: options.shift = 99"), std::string::npos)
+      << err_.str();
   EXPECT_FALSE(Exists(Path("j.npy")));
   EXPECT_FALSE(Exists(Path("j.npy.partial")));
 }
@@ -129,8 +138,9 @@ TEST_F(ClientCliTest, UnreachableServerExitsWith4) {
   }
   const std::string address = "127.0.0.1:" + std::to_string(port);
   const std::string features = WriteFeatures("music.npy", MakeMusic(10, 3));
-  EXPECT_EQ(Run({"--server", address, "--features", features, "--out", Path("j.npy"), "--deadline", "5"}),
-            kExitUnavailable)
+  EXPECT_EQ(
+      Run({"--server", address, "--features", features, "--out", Path("j.npy"), "--deadline", "5"}),
+      kExitUnavailable)
       << err_.str();
   EXPECT_EQ(Run({"--server", address, "--health"}), kExitUnavailable);
 }
@@ -143,9 +153,11 @@ TEST_F(ClientCliTest, OverloadExitsWith5) {
   ASSERT_NE(server, nullptr);
   ManualStream holder(server->client().channel());
   ASSERT_TRUE(holder.SendOptions(FeatureOptions()));
-  ASSERT_TRUE(bailando::testing::WaitUntil([&] { return server->server().context().admission().active() == 1; }));
+  ASSERT_TRUE(bailando::testing::WaitUntil(
+      [&] { return server->server().context().admission().active() == 1; }));
   const std::string features = WriteFeatures("music.npy", MakeMusic(10, 4));
-  EXPECT_EQ(Run({"--server", server->address(), "--features", features, "--out", Path("j.npy")}), kExitOverloaded)
+  EXPECT_EQ(Run({"--server", server->address(), "--features", features, "--out", Path("j.npy")}),
+            kExitOverloaded)
       << err_.str();
 }
 
@@ -155,8 +167,8 @@ TEST_F(ClientCliTest, DeadlineExitsWith6) {
   // 40 frames paced at 7.5 fps take 5.3 s; the deadline is 0.5 s.
   const std::string features = WriteFeatures("music.npy", MakeMusic(40, 5));
   const auto start = std::chrono::steady_clock::now();
-  EXPECT_EQ(Run({"--server", server->address(), "--features", features, "--out", Path("j.npy"), "--pace",
-                 "--deadline", "0.5"}),
+  EXPECT_EQ(Run({"--server", server->address(), "--features", features, "--out", Path("j.npy"),
+                 "--pace", "--deadline", "0.5"}),
             kExitDeadline)
       << err_.str();
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(4));
@@ -166,7 +178,8 @@ TEST_F(ClientCliTest, DeadlineExitsWith6) {
 TEST_F(ClientCliTest, HealthProbeExits0OnlyWhenServing) {
   auto gate = std::make_shared<bailando::testing::LoadGate>();
   service::ModelBackend backend = env_->backend;
-  backend.load_model = [inner = env_->backend.load_model, gate](const std::string& dir, const LoadOptions& o) {
+  backend.load_model = [inner = env_->backend.load_model, gate](const std::string& dir,
+                                                                const LoadOptions& o) {
     gate->Wait();
     return inner(dir, o);
   };
@@ -179,7 +192,9 @@ TEST_F(ClientCliTest, HealthProbeExits0OnlyWhenServing) {
   ASSERT_TRUE(server->server().WaitForModel(absl::Seconds(30)).ok());
   EXPECT_EQ(Run({"--server", server->address(), "--health"}), kExitOk);
   EXPECT_EQ(out_.str(), "SERVING\n");
-  EXPECT_EQ(Run({"--server", server->address(), "--health", "--health-service", "bailando.v1.DanceService"}), kExitOk);
+  EXPECT_EQ(Run({"--server", server->address(), "--health", "--health-service",
+                 "bailando.v1.DanceService"}),
+            kExitOk);
   EXPECT_EQ(Run({"--server", server->address(), "--info"}), kExitOk);
   EXPECT_NE(out_.str().find("model fake-test-double"), std::string::npos) << out_.str();
 }

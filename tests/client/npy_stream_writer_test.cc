@@ -35,7 +35,8 @@ TEST(NpyStreamWriterTest, RowsAppendedInPiecesReadBackWhole) {
   std::vector<float> all;
   for (int chunk = 0; chunk < 3; ++chunk) {
     std::vector<float> values(8 * 72);
-    for (size_t i = 0; i < values.size(); ++i) values[i] = static_cast<float>(chunk * 1000 + i) * 0.5f;
+    for (size_t i = 0; i < values.size(); ++i)
+      values[i] = static_cast<float>(chunk * 1000 + i) * 0.5f;
     ASSERT_TRUE(writer.Append(values).ok());
     all.insert(all.end(), values.begin(), values.end());
   }

@@ -66,7 +66,8 @@ TEST(AdmissionTest, DrainingRejectsNewStreamsButKeepsAdmittedOnes) {
   });
   EXPECT_TRUE(admission.WaitUntilIdle(absl::Seconds(10)));
   finisher.join();
-  EXPECT_TRUE(admission.WaitUntilIdle(absl::InfiniteDuration()));  // already idle: no overflow, no wait
+  EXPECT_TRUE(
+      admission.WaitUntilIdle(absl::InfiniteDuration()));  // already idle: no overflow, no wait
 }
 
 }  // namespace

@@ -35,7 +35,9 @@ class FakeSession : public GenerationSession {
   void EndOfMusic() override { end_of_music_ = true; }
   bool StepReady() const override { return music_frames() >= steps_done() + 2; }
   bool Finished() const override { return end_of_music_ && steps_done() + 1 >= music_frames(); }
-  int64_t music_frames() const override { return static_cast<int64_t>(music_.size() / kMusicFeatureDim); }
+  int64_t music_frames() const override {
+    return static_cast<int64_t>(music_.size() / kMusicFeatureDim);
+  }
   int64_t steps_done() const override { return static_cast<int64_t>(codes_.up.size()) - 1; }
   int64_t next_step_tokens() const override { return 3; }
   const DanceCodes& codes() const override { return codes_; }
@@ -44,7 +46,8 @@ class FakeSession : public GenerationSession {
   const float* frame(int64_t index) const { return music_.data() + index * kMusicFeatureDim; }
   void Advance() {
     const int64_t k = steps_done();
-    auto [up, down] = FakeDanceModel::NextCodes(codes_.up.back(), codes_.down.back(), frame(k + 1), shift_, k);
+    auto [up, down] =
+        FakeDanceModel::NextCodes(codes_.up.back(), codes_.down.back(), frame(k + 1), shift_, k);
     codes_.up.push_back(up);
     codes_.down.push_back(down);
   }
@@ -82,8 +85,9 @@ FakeDanceModel::FakeDanceModel(Options options) : options_(options) {
   info_.num_parameters = 1;
 }
 
-std::pair<int64_t, int64_t> FakeDanceModel::NextCodes(int64_t up, int64_t down, const float* music_frame,
-                                                      int shift, int64_t step) {
+std::pair<int64_t, int64_t> FakeDanceModel::NextCodes(int64_t up, int64_t down,
+                                                      const float* music_frame, int shift,
+                                                      int64_t step) {
   uint64_t h = Mix(static_cast<uint64_t>(up), static_cast<uint64_t>(down));
   for (int column : {0, 5, 53, 100, 437}) h = Mix(h, FloatBits(music_frame[column]));
   h = Mix(h, static_cast<uint64_t>(shift));
@@ -108,7 +112,8 @@ absl::Status FakeDanceModel::Step(absl::Span<GenerationSession* const> sessions)
   std::vector<FakeSession*> fakes;
   for (GenerationSession* s : sessions) {
     auto* fake = dynamic_cast<FakeSession*>(s);
-    if (fake == nullptr || fake->owner() != this) return absl::InvalidArgumentError("fake: foreign session");
+    if (fake == nullptr || fake->owner() != this)
+      return absl::InvalidArgumentError("fake: foreign session");
     if (!fake->StepReady()) return absl::FailedPreconditionError("fake: session not StepReady");
     if (fake->frame(fake->steps_done() + 1)[1] == kPoisonValue) {
       return absl::InternalError("fake: poisoned music frame");  // nobody advanced
@@ -123,7 +128,8 @@ absl::Status FakeDanceModel::Step(absl::Span<GenerationSession* const> sessions)
   return absl::OkStatus();
 }
 
-absl::StatusOr<DanceCodes> FakeDanceModel::Generate(absl::Span<const float> music, int64_t num_frames,
+absl::StatusOr<DanceCodes> FakeDanceModel::Generate(absl::Span<const float> music,
+                                                    int64_t num_frames,
                                                     const SessionOptions& options) const {
   if (num_frames < 2 || music.size() != static_cast<size_t>(num_frames) * kMusicFeatureDim) {
     return absl::InvalidArgumentError("fake: Generate needs (N >= 2, 438) music");
@@ -140,11 +146,14 @@ absl::StatusOr<DanceCodes> FakeDanceModel::Generate(absl::Span<const float> musi
   return codes;
 }
 
-void FakeDanceModel::DecodeCode(const DanceCodes& codes, int64_t index, int64_t available, float* out) const {
+void FakeDanceModel::DecodeCode(const DanceCodes& codes, int64_t index, int64_t available,
+                                float* out) const {
   const int64_t context = options_.decode_context_codes;
   double base = 0;
-  for (int64_t c = std::max<int64_t>(0, index - context); c <= index + context && c < available; ++c) {
-    base += (codes.up[c] * 0.01 + codes.down[c] * 0.001) * (1.0 + 0.1 * static_cast<double>(c - index));
+  for (int64_t c = std::max<int64_t>(0, index - context); c <= index + context && c < available;
+       ++c) {
+    base +=
+        (codes.up[c] * 0.01 + codes.down[c] * 0.001) * (1.0 + 0.1 * static_cast<double>(c - index));
   }
   for (int64_t f = 0; f < kFramesPerCode; ++f) {
     for (int j = 0; j < kNumJoints; ++j) {
@@ -159,7 +168,8 @@ void FakeDanceModel::DecodeCode(const DanceCodes& codes, int64_t index, int64_t 
 absl::StatusOr<std::vector<float>> FakeDanceModel::DecodeJoints(const DanceCodes& codes) const {
   const int64_t n = static_cast<int64_t>(codes.up.size());
   std::vector<float> joints(static_cast<size_t>(n * kFramesPerCode * kNumJoints * 3));
-  for (int64_t i = 0; i < n; ++i) DecodeCode(codes, i, n, joints.data() + i * kFramesPerCode * kNumJoints * 3);
+  for (int64_t i = 0; i < n; ++i)
+    DecodeCode(codes, i, n, joints.data() + i * kFramesPerCode * kNumJoints * 3);
   return joints;
 }
 
@@ -175,7 +185,8 @@ int FakeDanceModel::max_batch_size() const {
   return best;
 }
 
-absl::StatusOr<StreamingDecoder::Chunk> FakeStreamingDecoder::Push(const DanceCodes& codes_so_far, bool final) {
+absl::StatusOr<StreamingDecoder::Chunk> FakeStreamingDecoder::Push(const DanceCodes& codes_so_far,
+                                                                   bool final) {
   const int64_t n = static_cast<int64_t>(codes_so_far.up.size());
   const int64_t context = model_->decode_context_codes();
   const int64_t ready = (final || low_latency_) ? n : std::max<int64_t>(0, n - context);
@@ -190,15 +201,18 @@ absl::StatusOr<StreamingDecoder::Chunk> FakeStreamingDecoder::Push(const DanceCo
                        chunk.joints.data() + i * kFramesPerCode * kNumJoints * 3);
   }
   chunk.codes.up.assign(codes_so_far.up.begin() + codes_emitted_, codes_so_far.up.begin() + ready);
-  chunk.codes.down.assign(codes_so_far.down.begin() + codes_emitted_, codes_so_far.down.begin() + ready);
+  chunk.codes.down.assign(codes_so_far.down.begin() + codes_emitted_,
+                          codes_so_far.down.begin() + ready);
   codes_emitted_ = ready;
   return chunk;
 }
 
-absl::StatusOr<MusicFeatures> FakeExtractFeatures(absl::Span<const uint8_t> audio, FeatureProfile profile,
+absl::StatusOr<MusicFeatures> FakeExtractFeatures(absl::Span<const uint8_t> audio,
+                                                  FeatureProfile profile,
                                                   const AudioLimits& limits) {
   if (audio.size() < 3 || std::memcmp(audio.data(), "BAD", 3) == 0) {
-    return absl::InvalidArgumentError("fake front end: cannot decode the audio (not a known format)");
+    return absl::InvalidArgumentError(
+        "fake front end: cannot decode the audio (not a known format)");
   }
   if (static_cast<int64_t>(audio.size()) > limits.max_input_bytes) {
     return absl::InvalidArgumentError("fake front end: input too large");
@@ -233,15 +247,17 @@ void LoadGate::Wait() {
   cv.wait(lock, [&] { return open; });
 }
 
-service::ModelBackend FakeBackend(std::shared_ptr<FakeDanceModel> model, std::shared_ptr<LoadGate> load_gate) {
+service::ModelBackend FakeBackend(std::shared_ptr<FakeDanceModel> model,
+                                  std::shared_ptr<LoadGate> load_gate) {
   service::ModelBackend backend;
-  backend.load_model = [model, load_gate](const std::string&, const LoadOptions&)
-      -> absl::StatusOr<std::shared_ptr<DanceModel>> {
+  backend.load_model = [model, load_gate](
+                           const std::string&,
+                           const LoadOptions&) -> absl::StatusOr<std::shared_ptr<DanceModel>> {
     if (load_gate != nullptr) load_gate->Wait();
     return std::static_pointer_cast<DanceModel>(model);
   };
-  backend.make_decoder = [](std::shared_ptr<const DanceModel> m, bool low_latency)
-      -> absl::StatusOr<std::unique_ptr<StreamingDecoder>> {
+  backend.make_decoder = [](std::shared_ptr<const DanceModel> m,
+                            bool low_latency) -> absl::StatusOr<std::unique_ptr<StreamingDecoder>> {
     auto fake = std::dynamic_pointer_cast<const FakeDanceModel>(m);
     if (fake == nullptr) return absl::InternalError("fake decoder needs the fake model");
     return std::make_unique<FakeStreamingDecoder>(fake, low_latency);
@@ -256,7 +272,8 @@ std::vector<float> MakeMusic(int64_t frames, uint32_t seed) {
   for (int64_t t = 0; t < frames; ++t) {
     for (int c = 0; c < kMusicFeatureDim; ++c) {
       state = state * 1664525u + 1013904223u;
-      music[t * kMusicFeatureDim + c] = static_cast<float>(state >> 8) / static_cast<float>(1 << 24) * 2.0f - 1.0f;
+      music[t * kMusicFeatureDim + c] =
+          static_cast<float>(state >> 8) / static_cast<float>(1 << 24) * 2.0f - 1.0f;
     }
     music[t * kMusicFeatureDim + 53] = (t % 4 == 0) ? 1.0f : 0.0f;
   }

@@ -35,7 +35,8 @@ class FakeDanceModel : public DanceModel {
   FakeDanceModel() : FakeDanceModel(Options{}) {}
 
   const ModelInfo& info() const override { return info_; }
-  absl::StatusOr<std::unique_ptr<GenerationSession>> NewSession(const SessionOptions& options) const override;
+  absl::StatusOr<std::unique_ptr<GenerationSession>> NewSession(
+      const SessionOptions& options) const override;
   absl::Status Step(absl::Span<GenerationSession* const> sessions) const override;
   absl::StatusOr<DanceCodes> Generate(absl::Span<const float> music, int64_t num_frames,
                                       const SessionOptions& options) const override;
@@ -77,7 +78,8 @@ class FakeStreamingDecoder : public StreamingDecoder {
 
 // Deterministic "front end": one 7.5 fps frame per 64 bytes of input (at least 2 for any input of
 // 128+ bytes); bytes starting with "BAD" are undecodable (INVALID_ARGUMENT).
-absl::StatusOr<MusicFeatures> FakeExtractFeatures(absl::Span<const uint8_t> audio, FeatureProfile profile,
+absl::StatusOr<MusicFeatures> FakeExtractFeatures(absl::Span<const uint8_t> audio,
+                                                  FeatureProfile profile,
                                                   const AudioLimits& limits);
 
 // A ModelBackend whose load returns `model` (after `load_gate` opens, if given).

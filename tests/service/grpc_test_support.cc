@@ -34,7 +34,8 @@ std::shared_ptr<ServiceTestEnv> MakeFakeEnv() {
   env->reference = model;
   // Any bytes the fake front end accepts: 64 bytes per music frame.
   env->audio.resize(64 * 40);
-  for (size_t i = 0; i < env->audio.size(); ++i) env->audio[i] = static_cast<char>('a' + (i * 7) % 26);
+  for (size_t i = 0; i < env->audio.size(); ++i)
+    env->audio[i] = static_cast<char>('a' + (i * 7) % 26);
   env->joint_relative_tolerance = 0;  // the fake decoder is exact
   return env;
 }
@@ -69,11 +70,12 @@ std::shared_ptr<ServiceTestEnv> MakeTinyModelEnv() {
   const std::string model_dir = std::string(dir) + "/tiny";
   // first_codes.npy = [19, 25]: the start codes the fixture's sampler used.
   const std::string command = absl::StrCat(
-      BAILANDO_PYTHON, " ", BAILANDO_SOURCE_DIR, "/tools/convert_bailando_checkpoint.py --vqvae ", fixtures,
-      "/vqvae.pt --gpt ", fixtures, "/gpt.pt --config ", fixtures, "/config.yaml --start-codes 19,25 --out ", model_dir,
-      " > ", dir, "/convert.log 2>&1");
+      BAILANDO_PYTHON, " ", BAILANDO_SOURCE_DIR, "/tools/convert_bailando_checkpoint.py --vqvae ",
+      fixtures, "/vqvae.pt --gpt ", fixtures, "/gpt.pt --config ", fixtures,
+      "/config.yaml --start-codes 19,25 --out ", model_dir, " > ", dir, "/convert.log 2>&1");
   if (std::system(command.c_str()) != 0) {
-    ADD_FAILURE() << "checkpoint conversion failed: " << command << "\n" << ReadBytes(std::string(dir) + "/convert.log");
+    ADD_FAILURE() << "checkpoint conversion failed: " << command << "\n"
+                  << ReadBytes(std::string(dir) + "/convert.log");
     return nullptr;
   }
   auto env = std::make_shared<ServiceTestEnv>();
@@ -86,7 +88,8 @@ std::shared_ptr<ServiceTestEnv> MakeTinyModelEnv() {
     return nullptr;
   }
   env->reference = *reference;
-  env->audio = ReadBytes(std::string(BAILANDO_FIXTURES_DIR) + "/features/audio/clicks_sparse_3840.wav");
+  env->audio =
+      ReadBytes(std::string(BAILANDO_FIXTURES_DIR) + "/features/audio/clicks_sparse_3840.wav");
   env->joint_relative_tolerance = 1e-4;  // the fixtures' own agreement bound for poses
   cached = env;
   return env;
@@ -95,9 +98,9 @@ std::shared_ptr<ServiceTestEnv> MakeTinyModelEnv() {
 
 // ---- TestServer -----------------------------------------------------------------------------
 
-std::unique_ptr<TestServer> TestServer::Start(const ServiceTestEnv& env,
-                                              const std::function<void(service::ServerConfig&)>& tweak,
-                                              const service::ModelBackend* backend, bool wait_for_model) {
+std::unique_ptr<TestServer> TestServer::Start(
+    const ServiceTestEnv& env, const std::function<void(service::ServerConfig&)>& tweak,
+    const service::ModelBackend* backend, bool wait_for_model) {
   service::ServerConfig config;
   config.listen_address = "127.0.0.1:0";
   config.metrics_address = "127.0.0.1:0";
@@ -137,7 +140,8 @@ std::shared_ptr<grpc::Channel> TestServer::NewChannel(bool small_receive_window)
 
 // ---- ManualStream ---------------------------------------------------------------------------
 
-ManualStream::ManualStream(std::shared_ptr<grpc::Channel> channel, absl::Duration deadline, bool start_reading)
+ManualStream::ManualStream(std::shared_ptr<grpc::Channel> channel, absl::Duration deadline,
+                           bool start_reading)
     : channel_(std::move(channel)), stub_(v1::DanceService::NewStub(channel_)) {
   if (deadline < absl::Hours(24 * 365)) {
     context_.set_deadline(std::chrono::system_clock::now() +
@@ -172,13 +176,16 @@ void ManualStream::StartReading() {
 
 bool ManualStream::Send(const v1::GenerateRequest& request) { return stream_->Write(request); }
 
-bool ManualStream::SendOptions(const v1::GenerateOptions& options) { return Send(OptionsMessage(options)); }
+bool ManualStream::SendOptions(const v1::GenerateOptions& options) {
+  return Send(OptionsMessage(options));
+}
 
 bool ManualStream::SendFeatures(const std::vector<float>& frames, int per_message) {
   const size_t step = static_cast<size_t>(per_message) * kMusicFeatureDim;
   for (size_t offset = 0; offset < frames.size(); offset += step) {
     const size_t end = std::min(frames.size(), offset + step);
-    if (!Send(FeaturesMessage(std::vector<float>(frames.begin() + offset, frames.begin() + end)))) return false;
+    if (!Send(FeaturesMessage(std::vector<float>(frames.begin() + offset, frames.begin() + end))))
+      return false;
   }
   return true;
 }
@@ -226,14 +233,18 @@ client::GenerationResult ManualStream::result() {
     if (r.has_header()) result.header = r.header();
     if (r.has_summary()) result.summary = r.summary();
     if (!r.has_motion()) continue;
-    result.joints.insert(result.joints.end(), r.motion().joints().begin(), r.motion().joints().end());
-    result.codes_up.insert(result.codes_up.end(), r.motion().codes_up().begin(), r.motion().codes_up().end());
-    result.codes_down.insert(result.codes_down.end(), r.motion().codes_down().begin(), r.motion().codes_down().end());
+    result.joints.insert(result.joints.end(), r.motion().joints().begin(),
+                         r.motion().joints().end());
+    result.codes_up.insert(result.codes_up.end(), r.motion().codes_up().begin(),
+                           r.motion().codes_up().end());
+    result.codes_down.insert(result.codes_down.end(), r.motion().codes_down().begin(),
+                             r.motion().codes_down().end());
   }
   return result;
 }
 
-grpc::Status RunGenerate(v1::DanceService::Stub& stub, const std::vector<v1::GenerateRequest>& messages,
+grpc::Status RunGenerate(v1::DanceService::Stub& stub,
+                         const std::vector<v1::GenerateRequest>& messages,
                          std::vector<v1::GenerateResponse>* responses) {
   grpc::ClientContext context;
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
@@ -287,17 +298,21 @@ namespace pb = google::protobuf;
 
 // One request/response exchange on ServerReflectionInfo, with messages built from the
 // descriptors libgrpc++_reflection registers (its headers are not installed).
-absl::StatusOr<std::unique_ptr<pb::Message>> ReflectionExchange(const std::shared_ptr<grpc::Channel>& channel,
-                                                                const std::string& request_field,
-                                                                const std::string& value) {
+absl::StatusOr<std::unique_ptr<pb::Message>> ReflectionExchange(
+    const std::shared_ptr<grpc::Channel>& channel, const std::string& request_field,
+    const std::string& value) {
   const pb::DescriptorPool* pool = pb::DescriptorPool::generated_pool();
-  const pb::Descriptor* request_type = pool->FindMessageTypeByName("grpc.reflection.v1alpha.ServerReflectionRequest");
-  const pb::Descriptor* response_type = pool->FindMessageTypeByName("grpc.reflection.v1alpha.ServerReflectionResponse");
+  const pb::Descriptor* request_type =
+      pool->FindMessageTypeByName("grpc.reflection.v1alpha.ServerReflectionRequest");
+  const pb::Descriptor* response_type =
+      pool->FindMessageTypeByName("grpc.reflection.v1alpha.ServerReflectionResponse");
   if (request_type == nullptr || response_type == nullptr) {
     return absl::InternalError("reflection message types are not linked in");
   }
-  std::unique_ptr<pb::Message> request(pb::MessageFactory::generated_factory()->GetPrototype(request_type)->New());
-  request->GetReflection()->SetString(request.get(), request_type->FindFieldByName(request_field), value);
+  std::unique_ptr<pb::Message> request(
+      pb::MessageFactory::generated_factory()->GetPrototype(request_type)->New());
+  request->GetReflection()->SetString(request.get(), request_type->FindFieldByName(request_field),
+                                      value);
   std::string serialized;
   request->SerializeToString(&serialized);
 
@@ -305,10 +320,13 @@ absl::StatusOr<std::unique_ptr<pb::Message>> ReflectionExchange(const std::share
   grpc::ClientContext context;
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
   grpc::CompletionQueue cq;
-  auto call = stub.PrepareCall(&context, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
+  auto call = stub.PrepareCall(
+      &context, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
   void* tag = nullptr;
   bool ok = false;
-  const auto step = [&](intptr_t expected) { return cq.Next(&tag, &ok) && ok && reinterpret_cast<intptr_t>(tag) == expected; };
+  const auto step = [&](intptr_t expected) {
+    return cq.Next(&tag, &ok) && ok && reinterpret_cast<intptr_t>(tag) == expected;
+  };
   call->StartCall(reinterpret_cast<void*>(1));
   if (!step(1)) return absl::UnavailableError("reflection: call did not start");
   grpc::Slice slice(serialized);
@@ -327,45 +345,57 @@ absl::StatusOr<std::unique_ptr<pb::Message>> ReflectionExchange(const std::share
   incoming.Dump(&slices);
   std::string bytes;
   for (const auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
-  std::unique_ptr<pb::Message> response(pb::MessageFactory::generated_factory()->GetPrototype(response_type)->New());
-  if (!response->ParseFromString(bytes)) return absl::InternalError("reflection: unparsable response");
+  std::unique_ptr<pb::Message> response(
+      pb::MessageFactory::generated_factory()->GetPrototype(response_type)->New());
+  if (!response->ParseFromString(bytes))
+    return absl::InternalError("reflection: unparsable response");
   return response;
 }
 
 }  // namespace
 
-absl::StatusOr<std::vector<std::string>> ReflectionListServices(const std::shared_ptr<grpc::Channel>& channel) {
-  absl::StatusOr<std::unique_ptr<pb::Message>> response = ReflectionExchange(channel, "list_services", "*");
+absl::StatusOr<std::vector<std::string>> ReflectionListServices(
+    const std::shared_ptr<grpc::Channel>& channel) {
+  absl::StatusOr<std::unique_ptr<pb::Message>> response =
+      ReflectionExchange(channel, "list_services", "*");
   if (!response.ok()) return response.status();
   const pb::Message& r = **response;
-  const pb::FieldDescriptor* list_field = r.GetDescriptor()->FindFieldByName("list_services_response");
-  if (!r.GetReflection()->HasField(r, list_field)) return absl::InternalError("reflection: no list_services_response");
+  const pb::FieldDescriptor* list_field =
+      r.GetDescriptor()->FindFieldByName("list_services_response");
+  if (!r.GetReflection()->HasField(r, list_field))
+    return absl::InternalError("reflection: no list_services_response");
   const pb::Message& list = r.GetReflection()->GetMessage(r, list_field);
   const pb::FieldDescriptor* service_field = list.GetDescriptor()->FindFieldByName("service");
   std::vector<std::string> names;
   for (int i = 0; i < list.GetReflection()->FieldSize(list, service_field); ++i) {
     const pb::Message& service = list.GetReflection()->GetRepeatedMessage(list, service_field, i);
-    names.push_back(service.GetReflection()->GetString(service, service.GetDescriptor()->FindFieldByName("name")));
+    names.push_back(service.GetReflection()->GetString(
+        service, service.GetDescriptor()->FindFieldByName("name")));
   }
   return names;
 }
 
-absl::StatusOr<std::vector<std::string>> ReflectionFileContainingSymbol(const std::shared_ptr<grpc::Channel>& channel,
-                                                                        const std::string& symbol) {
-  absl::StatusOr<std::unique_ptr<pb::Message>> response = ReflectionExchange(channel, "file_containing_symbol", symbol);
+absl::StatusOr<std::vector<std::string>> ReflectionFileContainingSymbol(
+    const std::shared_ptr<grpc::Channel>& channel, const std::string& symbol) {
+  absl::StatusOr<std::unique_ptr<pb::Message>> response =
+      ReflectionExchange(channel, "file_containing_symbol", symbol);
   if (!response.ok()) return response.status();
   const pb::Message& r = **response;
-  const pb::FieldDescriptor* files_field = r.GetDescriptor()->FindFieldByName("file_descriptor_response");
-  if (!r.GetReflection()->HasField(r, files_field)) return absl::NotFoundError("reflection: no file_descriptor_response");
+  const pb::FieldDescriptor* files_field =
+      r.GetDescriptor()->FindFieldByName("file_descriptor_response");
+  if (!r.GetReflection()->HasField(r, files_field))
+    return absl::NotFoundError("reflection: no file_descriptor_response");
   const pb::Message& files = r.GetReflection()->GetMessage(r, files_field);
-  const pb::FieldDescriptor* proto_field = files.GetDescriptor()->FindFieldByName("file_descriptor_proto");
+  const pb::FieldDescriptor* proto_field =
+      files.GetDescriptor()->FindFieldByName("file_descriptor_proto");
   std::vector<std::string> names;
   for (int i = 0; i < files.GetReflection()->FieldSize(files, proto_field); ++i) {
     pb::FileDescriptorProto file;
     file.ParseFromString(files.GetReflection()->GetRepeatedString(files, proto_field, i));
     std::string entry = file.name();
     for (const auto& service : file.service()) {
-      for (const auto& method : service.method()) absl::StrAppend(&entry, " ", service.name(), ".", method.name());
+      for (const auto& method : service.method())
+        absl::StrAppend(&entry, " ", service.name(), ".", method.name());
     }
     names.push_back(entry);
   }
@@ -383,10 +413,11 @@ std::pair<int, std::string> HttpGet(int port, const std::string& path) {
 
 // ---- offline references ---------------------------------------------------------------------
 
-OfflineResult Offline(const ServiceTestEnv& env, const std::vector<float>& music, const SessionOptions& options) {
+OfflineResult Offline(const ServiceTestEnv& env, const std::vector<float>& music,
+                      const SessionOptions& options) {
   OfflineResult result;
-  absl::StatusOr<DanceCodes> codes =
-      env.reference->Generate(music, static_cast<int64_t>(music.size() / kMusicFeatureDim), options);
+  absl::StatusOr<DanceCodes> codes = env.reference->Generate(
+      music, static_cast<int64_t>(music.size() / kMusicFeatureDim), options);
   EXPECT_TRUE(codes.ok()) << codes.status();
   if (!codes.ok()) return result;
   result.codes = *codes;
@@ -398,17 +429,19 @@ OfflineResult Offline(const ServiceTestEnv& env, const std::vector<float>& music
 
 std::vector<float> AudioFeaturesOf(const ServiceTestEnv& env, const std::string& audio) {
   absl::StatusOr<MusicFeatures> features = env.backend.extract_features(
-      absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(audio.data()), audio.size()), FeatureProfile::k7_5Fps,
-      AudioLimits{});
+      absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(audio.data()), audio.size()),
+      FeatureProfile::k7_5Fps, AudioLimits{});
   EXPECT_TRUE(features.ok()) << features.status();
   if (!features.ok()) return {};
   return std::vector<float>(features->features.begin(), features->features.end());
 }
 
-::testing::AssertionResult JointsNear(const std::vector<float>& actual, const std::vector<float>& expected,
+::testing::AssertionResult JointsNear(const std::vector<float>& actual,
+                                      const std::vector<float>& expected,
                                       double relative_tolerance) {
   if (actual.size() != expected.size()) {
-    return ::testing::AssertionFailure() << "joint value counts differ: " << actual.size() << " vs " << expected.size();
+    return ::testing::AssertionFailure()
+           << "joint value counts differ: " << actual.size() << " vs " << expected.size();
   }
   double scale = 1.0;
   for (float v : expected) scale = std::max(scale, static_cast<double>(std::fabs(v)));
@@ -422,8 +455,9 @@ std::vector<float> AudioFeaturesOf(const ServiceTestEnv& env, const std::string&
     }
   }
   if (worst <= relative_tolerance * scale) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "max |difference| " << worst << " at value " << worst_index << " (frame "
-                                       << worst_index / 72 << ") exceeds " << relative_tolerance << " x " << scale;
+  return ::testing::AssertionFailure()
+         << "max |difference| " << worst << " at value " << worst_index << " (frame "
+         << worst_index / 72 << ") exceeds " << relative_tolerance << " x " << scale;
 }
 
 bool WaitUntil(const std::function<bool()>& condition, std::chrono::milliseconds timeout) {

@@ -49,10 +49,9 @@ class TestServer {
  public:
   // Listens on 127.0.0.1:0 (metrics too) and, unless wait_for_model is false, waits until the
   // model is loaded.
-  static std::unique_ptr<TestServer> Start(const ServiceTestEnv& env,
-                                           const std::function<void(service::ServerConfig&)>& tweak = {},
-                                           const service::ModelBackend* backend = nullptr,
-                                           bool wait_for_model = true);
+  static std::unique_ptr<TestServer> Start(
+      const ServiceTestEnv& env, const std::function<void(service::ServerConfig&)>& tweak = {},
+      const service::ModelBackend* backend = nullptr, bool wait_for_model = true);
   service::DanceServer& server() { return *server_; }
   const std::string& address() const { return address_; }
   client::DanceClient& client() { return *client_; }
@@ -72,7 +71,8 @@ class TestServer {
 // read by a background thread (started at once, or later for a slow reader).
 class ManualStream {
  public:
-  explicit ManualStream(std::shared_ptr<grpc::Channel> channel, absl::Duration deadline = absl::InfiniteDuration(),
+  explicit ManualStream(std::shared_ptr<grpc::Channel> channel,
+                        absl::Duration deadline = absl::InfiniteDuration(),
                         bool start_reading = true);
   ~ManualStream();
 
@@ -85,7 +85,8 @@ class ManualStream {
   void StartReading();
   void Cancel() { context_.TryCancel(); }
   // Waits for `n` motion chunks, or the end of the stream.
-  bool WaitForMotion(size_t n, std::chrono::milliseconds timeout = std::chrono::milliseconds(30000));
+  bool WaitForMotion(size_t n,
+                     std::chrono::milliseconds timeout = std::chrono::milliseconds(30000));
   bool WaitForEnd(std::chrono::milliseconds timeout = std::chrono::milliseconds(60000));
   grpc::Status Finish();  // waits for the end of the responses, returns the status
   std::vector<v1::GenerateResponse> responses();
@@ -106,7 +107,8 @@ class ManualStream {
 };
 
 // Runs a whole Generate call from a list of messages (half-closing after them).
-grpc::Status RunGenerate(v1::DanceService::Stub& stub, const std::vector<v1::GenerateRequest>& messages,
+grpc::Status RunGenerate(v1::DanceService::Stub& stub,
+                         const std::vector<v1::GenerateRequest>& messages,
                          std::vector<v1::GenerateResponse>* responses = nullptr);
 
 v1::GenerateRequest OptionsMessage(const v1::GenerateOptions& options);
@@ -117,9 +119,10 @@ v1::GenerateOptions AudioOptions();
 
 // Reflection (grpc.reflection.v1alpha, as grpcurl uses it): the listed service names, and the
 // names of the files in the descriptor set containing `symbol`.
-absl::StatusOr<std::vector<std::string>> ReflectionListServices(const std::shared_ptr<grpc::Channel>& channel);
-absl::StatusOr<std::vector<std::string>> ReflectionFileContainingSymbol(const std::shared_ptr<grpc::Channel>& channel,
-                                                                        const std::string& symbol);
+absl::StatusOr<std::vector<std::string>> ReflectionListServices(
+    const std::shared_ptr<grpc::Channel>& channel);
+absl::StatusOr<std::vector<std::string>> ReflectionFileContainingSymbol(
+    const std::shared_ptr<grpc::Channel>& channel, const std::string& symbol);
 
 // GET http://127.0.0.1:port/path -> (status code, body).
 std::pair<int, std::string> HttpGet(int port, const std::string& path);
@@ -129,13 +132,16 @@ struct OfflineResult {
   DanceCodes codes;
   std::vector<float> joints;
 };
-OfflineResult Offline(const ServiceTestEnv& env, const std::vector<float>& music, const SessionOptions& options = {});
+OfflineResult Offline(const ServiceTestEnv& env, const std::vector<float>& music,
+                      const SessionOptions& options = {});
 std::vector<float> AudioFeaturesOf(const ServiceTestEnv& env, const std::string& audio);
 
 // max |a - b| <= tolerance * max(1, max |b|), with a readable failure.
-::testing::AssertionResult JointsNear(const std::vector<float>& actual, const std::vector<float>& expected,
+::testing::AssertionResult JointsNear(const std::vector<float>& actual,
+                                      const std::vector<float>& expected,
                                       double relative_tolerance);
 
-bool WaitUntil(const std::function<bool()>& condition, std::chrono::milliseconds timeout = std::chrono::milliseconds(20000));
+bool WaitUntil(const std::function<bool()>& condition,
+               std::chrono::milliseconds timeout = std::chrono::milliseconds(20000));
 
 }  // namespace bailando::testing

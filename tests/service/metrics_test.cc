@@ -44,7 +44,8 @@ TEST(MetricsTest, CountersAreThreadSafe) {
 TEST(MetricsTest, RendersTheTextExpositionFormat) {
   MetricsRegistry registry;
   registry.AddCounter("requests_total", "Requests.").Increment(3);
-  CounterFamily& by_reason = registry.AddCounterFamily("rejections_total", "Rejected \"x\".", "reason");
+  CounterFamily& by_reason =
+      registry.AddCounterFamily("rejections_total", "Rejected \"x\".", "reason");
   by_reason.WithLabel("queue_full").Increment();
   by_reason.WithLabel("a\"b").Increment(2);
   registry.AddGauge("active", "Active.\nNow.", [] { return 2.5; });

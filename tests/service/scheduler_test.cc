@@ -28,9 +28,11 @@ struct Harness {
         scheduler(model, config, &admission, nullptr) {}
 
   std::shared_ptr<StreamSession> NewStream(StreamOptions options = {}, int outbox = 8,
-                                           absl::Time deadline = absl::InfiniteFuture(), int64_t codes_per_chunk = 1) {
+                                           absl::Time deadline = absl::InfiniteFuture(),
+                                           int64_t codes_per_chunk = 1) {
     options.session.start_up = options.session.start_up.value_or(model->info().default_start_up);
-    options.session.start_down = options.session.start_down.value_or(model->info().default_start_down);
+    options.session.start_down =
+        options.session.start_down.value_or(model->info().default_start_down);
     StreamSession::Config config;
     config.id = next_id++;
     config.options = options;
@@ -41,8 +43,10 @@ struct Harness {
     config.max_music_frames = 1000;
     config.deadline = deadline;
     auto generation = model->NewSession(options.session);
-    auto decoder = std::make_unique<bailando::testing::FakeStreamingDecoder>(model, options.low_latency);
-    return std::make_shared<StreamSession>(config, *std::move(generation), std::move(decoder), nullptr);
+    auto decoder =
+        std::make_unique<bailando::testing::FakeStreamingDecoder>(model, options.low_latency);
+    return std::make_shared<StreamSession>(config, *std::move(generation), std::move(decoder),
+                                           nullptr);
   }
   void Feed(StreamSession& session, const std::vector<float>& music) {
     ASSERT_TRUE(session.AppendFeatures(music).ok());
@@ -115,7 +119,8 @@ TEST(SchedulerTest, FeatureFramesAreConsumedAsTheyArrive) {
   ASSERT_TRUE(h.scheduler.Submit(stream).ok());
   const std::vector<float> music = MakeMusic(12, 2);
   const auto frames = [&](int from, int to) {
-    return std::vector<float>(music.begin() + from * kMusicFeatureDim, music.begin() + to * kMusicFeatureDim);
+    return std::vector<float>(music.begin() + from * kMusicFeatureDim,
+                              music.begin() + to * kMusicFeatureDim);
   };
   h.Feed(*stream, frames(0, 1));
   std::this_thread::sleep_for(30ms);
@@ -343,7 +348,8 @@ TEST(SchedulerTest, DeclaredFrameCountIsEnforced) {
   EXPECT_EQ(out.status().code(), absl::StatusCode::kInvalidArgument);
 
   auto long_stream = h.NewStream(options);
-  EXPECT_EQ(long_stream->AppendFeatures(MakeMusic(11, 5)).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(long_stream->AppendFeatures(MakeMusic(11, 5)).code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(SchedulerTest, LowLatencyEmitsFramesBeforeExactModeAndKeepsTheCodes) {
@@ -400,9 +406,10 @@ TEST(SchedulerTest, FirstChunkComesAsSoonAsPossibleThenChunksOfMinCodesPerChunk)
     for (const auto& m : out.messages()) {
       if (m.has_motion()) codes_per_chunk.push_back(m.motion().num_frames() / 8);
     }
-    // Exact (lookahead 2): code 0 is decodable after 2 steps, then 5 at a time, the rest at the end.
-    // Low latency: 2 codes after the first step, then 5 at a time.
-    const std::vector<int> expected = low_latency ? std::vector<int>{2, 5, 5, 5, 5, 1} : std::vector<int>{1, 5, 5, 5, 5, 2};
+    // Exact (lookahead 2): code 0 is decodable after 2 steps, then 5 at a time, the rest at the
+    // end. Low latency: 2 codes after the first step, then 5 at a time.
+    const std::vector<int> expected =
+        low_latency ? std::vector<int>{2, 5, 5, 5, 5, 1} : std::vector<int>{1, 5, 5, 5, 5, 2};
     EXPECT_EQ(codes_per_chunk, expected);
     const DanceCodes offline = h.Offline(music);
     EXPECT_EQ(out.codes().up, offline.up);

@@ -54,7 +54,8 @@ int WaitExit(pid_t pid, std::chrono::seconds timeout) {
   const auto until = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < until) {
     int status = 0;
-    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    if (waitpid(pid, &status, WNOHANG) == pid)
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   kill(pid, SIGKILL);
@@ -75,9 +76,10 @@ TEST_F(ServerBinaryTest, EnvironmentConfiguredServerServesAndDrainsOnSigterm) {
   std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
   ASSERT_NE(env, nullptr);
   const std::string log = dir_ + "/server.log";
-  const pid_t pid = SpawnServer({"BAILANDO_MODEL_DIR=" + env->model_dir, "BAILANDO_LISTEN=127.0.0.1:0",
-                                 "BAILANDO_METRICS_LISTEN=", "BAILANDO_MAX_BATCH=3", "BAILANDO_DRAIN_TIMEOUT=20s"},
-                                log);
+  const pid_t pid = SpawnServer(
+      {"BAILANDO_MODEL_DIR=" + env->model_dir, "BAILANDO_LISTEN=127.0.0.1:0",
+       "BAILANDO_METRICS_LISTEN=", "BAILANDO_MAX_BATCH=3", "BAILANDO_DRAIN_TIMEOUT=20s"},
+      log);
   ASSERT_GT(pid, 0);
   std::string port;
   ASSERT_TRUE(WaitUntil([&] {
@@ -88,35 +90,40 @@ TEST_F(ServerBinaryTest, EnvironmentConfiguredServerServesAndDrainsOnSigterm) {
     return true;
   })) << ReadText(log);
   const std::string address = "127.0.0.1:" + port;
-  EXPECT_NE(ReadText(log).find("max_batch=3"), std::string::npos);  // the env var, in the logged config
+  EXPECT_NE(ReadText(log).find("max_batch=3"),
+            std::string::npos);  // the env var, in the logged config
   EXPECT_NE(ReadText(log).find("metrics_address=(off)"), std::string::npos);
-  ASSERT_TRUE(WaitUntil([&] { return Shell(kClient + " --quiet --health --server " + address) == 0; }))
-      << ReadText(log);
+  ASSERT_TRUE(WaitUntil([&] {
+    return Shell(kClient + " --quiet --health --server " + address) == 0;
+  })) << ReadText(log);
 
   const std::vector<float> music = MakeMusic(20, 3);
   ASSERT_TRUE(WriteNpy(dir_ + "/music.npy", MakeNpy(absl::MakeConstSpan(music), {20, 438})).ok());
-  EXPECT_EQ(Shell(absl::StrCat(kClient, " --quiet --server ", address, " --features ", dir_, "/music.npy --out ", dir_,
-                               "/joints.npy")),
+  EXPECT_EQ(Shell(absl::StrCat(kClient, " --quiet --server ", address, " --features ", dir_,
+                               "/music.npy --out ", dir_, "/joints.npy")),
             0);
   absl::StatusOr<NpyArray> joints = ReadNpy(dir_ + "/joints.npy");
   ASSERT_TRUE(joints.ok()) << joints.status();
   EXPECT_EQ(joints->shape, (std::vector<int64_t>{160, 24, 3}));
-  EXPECT_TRUE(JointsNear(joints->ToFloat(), Offline(*env, music).joints, env->joint_relative_tolerance));
+  EXPECT_TRUE(
+      JointsNear(joints->ToFloat(), Offline(*env, music).joints, env->joint_relative_tolerance));
 
   ASSERT_EQ(kill(pid, SIGTERM), 0);
   EXPECT_EQ(WaitExit(pid, std::chrono::seconds(30)), 0) << ReadText(log);
-  EXPECT_NE(ReadText(log).find("drained: every stream finished"), std::string::npos) << ReadText(log);
+  EXPECT_NE(ReadText(log).find("drained: every stream finished"), std::string::npos)
+      << ReadText(log);
 }
 
 TEST_F(ServerBinaryTest, BadConfigurationExits2AndAnUnloadableModelExits1) {
   const std::string log = dir_ + "/bad.log";
-  EXPECT_EQ(WaitExit(SpawnServer({"BAILANDO_MODEL_DIR=/nowhere", "BAILANDO_MAX_BATCH=0"}, log), std::chrono::seconds(30)),
+  EXPECT_EQ(WaitExit(SpawnServer({"BAILANDO_MODEL_DIR=/nowhere", "BAILANDO_MAX_BATCH=0"}, log),
+                     std::chrono::seconds(30)),
             2);
   EXPECT_NE(ReadText(log).find("max_batch = 0"), std::string::npos) << ReadText(log);
   EXPECT_EQ(WaitExit(SpawnServer({"BAILANDO_MAX_BATCH=lots"}, log), std::chrono::seconds(30)), 2);
   EXPECT_NE(ReadText(log).find("BAILANDO_MAX_BATCH='lots'"), std::string::npos) << ReadText(log);
-  EXPECT_EQ(WaitExit(SpawnServer({"BAILANDO_MODEL_DIR=" + dir_ + "/no-model", "BAILANDO_LISTEN=127.0.0.1:0",
-                                  "BAILANDO_METRICS_LISTEN="},
+  EXPECT_EQ(WaitExit(SpawnServer({"BAILANDO_MODEL_DIR=" + dir_ + "/no-model",
+                                  "BAILANDO_LISTEN=127.0.0.1:0", "BAILANDO_METRICS_LISTEN="},
                                  log),
                      std::chrono::seconds(60)),
             1);

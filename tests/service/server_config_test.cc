@@ -44,11 +44,12 @@ TEST(ServerConfigTest, OutOfRangeKnobsAreNamed) {
 
 TEST(ServerConfigTest, ToStringListsEveryKnob) {
   const std::string text = Valid().ToString();
-  for (const char* knob : {"listen_address=", "metrics_address=", "model_dir=/models/tiny", "max_batch=8",
-                           "max_queue_delay=2ms", "model_threads=1", "intra_op_threads=0",
-                           "featurize_threads=1", "min_codes_per_chunk=4", "max_active_streams=32", "max_queued_streams=64",
-                           "outbox_messages=8", "drain_timeout=30s", "max_message_bytes=",
-                           "max_audio_bytes=", "max_audio_seconds=600", "max_music_frames=4500"}) {
+  for (const char* knob :
+       {"listen_address=", "metrics_address=", "model_dir=/models/tiny", "max_batch=8",
+        "max_queue_delay=2ms", "model_threads=1", "intra_op_threads=0", "featurize_threads=1",
+        "min_codes_per_chunk=8", "max_active_streams=32", "max_queued_streams=64",
+        "outbox_messages=8", "drain_timeout=30s", "max_message_bytes=", "max_audio_bytes=",
+        "max_audio_seconds=600", "max_music_frames=4500"}) {
     EXPECT_NE(text.find(knob), std::string::npos) << knob;
   }
 }
@@ -87,7 +88,8 @@ TEST(StatusUtilTest, CodesAndMessagesCarryOver) {
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_EQ(s.error_message(), "options.shift = 40");
   EXPECT_TRUE(ToGrpcStatus(absl::OkStatus()).ok());
-  EXPECT_EQ(ToGrpcStatus(absl::ResourceExhaustedError("x")).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(ToGrpcStatus(absl::ResourceExhaustedError("x")).error_code(),
+            grpc::StatusCode::RESOURCE_EXHAUSTED);
   EXPECT_EQ(ToGrpcStatus(absl::UnavailableError("x")).error_code(), grpc::StatusCode::UNAVAILABLE);
   EXPECT_EQ(ToGrpcStatus(absl::Status(static_cast<absl::StatusCode>(99), "odd")).error_code(),
             grpc::StatusCode::UNKNOWN);

@@ -60,7 +60,9 @@ class ServiceGrpcTest : public ::testing::Test {
 };
 TYPED_TEST_SUITE(ServiceGrpcTest, Envs, EnvNames);
 
-int64_t Frames(const std::vector<float>& music) { return static_cast<int64_t>(music.size() / kMusicFeatureDim); }
+int64_t Frames(const std::vector<float>& music) {
+  return static_cast<int64_t>(music.size() / kMusicFeatureDim);
+}
 
 std::vector<double> BeatTimes(const std::vector<float>& music) {
   std::vector<double> times;
@@ -98,8 +100,9 @@ TYPED_TEST(ServiceGrpcTest, FeatureStreamMatchesTheOfflineGenerator) {
   EXPECT_EQ(summary.frames(), 320);
   EXPECT_EQ(summary.codes(), 40);
   EXPECT_EQ(summary.music_frames(), 40);
-  EXPECT_EQ(std::vector<double>(summary.beat_times_seconds().begin(), summary.beat_times_seconds().end()),
-            BeatTimes(music));
+  EXPECT_EQ(
+      std::vector<double>(summary.beat_times_seconds().begin(), summary.beat_times_seconds().end()),
+      BeatTimes(music));
   EXPECT_EQ(summary.timings().steps(), 39);
   EXPECT_GT(summary.timings().time_to_first_frame_seconds(), 0);
   EXPECT_GE(summary.timings().total_seconds(), summary.timings().generation_seconds());
@@ -137,8 +140,9 @@ TYPED_TEST(ServiceGrpcTest, AudioStreamAndWholeFileMatchTheOfflineGenerator) {
   const OfflineResult offline = Offline(this->env(), features);
   for (bool whole_file : {false, true}) {
     SCOPED_TRACE(whole_file ? "GenerateFromAudio" : "Generate with audio chunks");
-    auto stream = whole_file ? server->client().StartGenerateFromAudio({}, this->env().audio)
-                             : server->client().StartGenerate({}, MusicInput::Audio(this->env().audio));
+    auto stream = whole_file
+                      ? server->client().StartGenerateFromAudio({}, this->env().audio)
+                      : server->client().StartGenerate({}, MusicInput::Audio(this->env().audio));
     absl::StatusOr<GenerationResult> result = server->client().Collect(*stream);
     ASSERT_TRUE(result.ok()) << result.status();
     EXPECT_EQ(result->codes_up, offline.codes.up);
@@ -183,7 +187,8 @@ TYPED_TEST(ServiceGrpcTest, ConcurrentStreamsAreBatchedAndEachEqualsItsResultAlo
     ASSERT_TRUE(result.ok()) << result.status();
     alone.push_back(*result);
   }
-  const service::Histogram::Snapshot before = server->server().context().metrics().batch_size.snapshot();
+  const service::Histogram::Snapshot before =
+      server->server().context().metrics().batch_size.snapshot();
   std::vector<absl::StatusOr<GenerationResult>> together(kStreams, absl::UnknownError("not run"));
   std::vector<std::thread> threads;
   for (int i = 0; i < kStreams; ++i) {
@@ -200,12 +205,14 @@ TYPED_TEST(ServiceGrpcTest, ConcurrentStreamsAreBatchedAndEachEqualsItsResultAlo
     EXPECT_EQ(together[i]->codes_up, Offline(this->env(), musics[i]).codes.up) << i;
     EXPECT_TRUE(JointsNear(together[i]->joints, alone[i].joints, this->tolerance())) << i;
   }
-  const service::Histogram::Snapshot after = server->server().context().metrics().batch_size.snapshot();
+  const service::Histogram::Snapshot after =
+      server->server().context().metrics().batch_size.snapshot();
   const double steps = static_cast<double>(after.count - before.count);
   const double stream_steps = after.sum - before.sum;
   ASSERT_GT(steps, 0);
   EXPECT_GT(stream_steps / steps, 1.2) << "the concurrent streams were hardly batched";
-  EXPECT_LE(after.cumulative_counts[5] - before.cumulative_counts[5], after.count - before.count);  // le=8: nothing above max_batch
+  EXPECT_LE(after.cumulative_counts[5] - before.cumulative_counts[5],
+            after.count - before.count);  // le=8: nothing above max_batch
   EXPECT_EQ(after.cumulative_counts[5], after.count);
 }
 
@@ -215,7 +222,8 @@ TYPED_TEST(ServiceGrpcTest, LowLatencyModeEmitsBeforeExactModeWithTheSameCodes) 
   absl::StatusOr<v1::GetModelInfoResponse> info = server->client().GetModelInfo();
   ASSERT_TRUE(info.ok()) << info.status();
   const int64_t context = info->decode_context_codes();
-  if (context < 2) GTEST_SKIP() << "decode context " << context << " is too short to tell the modes apart";
+  if (context < 2)
+    GTEST_SKIP() << "decode context " << context << " is too short to tell the modes apart";
   const std::vector<float> music = MakeMusic(context + 20, 5);
   const std::vector<float> head(music.begin(), music.begin() + context * kMusicFeatureDim);
   const std::vector<float> tail(music.begin() + context * kMusicFeatureDim, music.end());
@@ -273,9 +281,10 @@ TYPED_TEST(ServiceGrpcTest, CancellingAStreamFreesItsSlot) {
   ASSERT_TRUE(second.ok()) << second.status();
   EXPECT_EQ(second->codes_up, Offline(this->env(), music).codes.up);
   EXPECT_TRUE(WaitUntil([&] { return admission.active() == 0 && admission.queued() == 0; }));
-  EXPECT_TRUE(WaitUntil([&] { return server->server().context().metrics().cancellations.value() == 1; }))
-      << server->server().context().metrics().cancellations.value() << " cancellations; finished: "
-      << server->server().context().metrics().registry.RenderText();
+  EXPECT_TRUE(WaitUntil([&] {
+    return server->server().context().metrics().cancellations.value() == 1;
+  })) << server->server().context().metrics().cancellations.value()
+      << " cancellations; finished: " << server->server().context().metrics().registry.RenderText();
 }
 
 TYPED_TEST(ServiceGrpcTest, OverloadIsRejectedAtOnceAndNobodyElseSuffers) {
@@ -334,7 +343,8 @@ TYPED_TEST(ServiceGrpcTest, BadInputOfEachKindIsInvalidArgument) {
   const std::vector<float> two = MakeMusic(2, 1);
   std::vector<float> nan_frames = MakeMusic(3, 2);
   nan_frames[kMusicFeatureDim + 9] = std::numeric_limits<float>::quiet_NaN();
-  const auto with = [](v1::GenerateOptions options, const std::function<void(v1::GenerateOptions&)>& edit) {
+  const auto with = [](v1::GenerateOptions options,
+                       const std::function<void(v1::GenerateOptions&)>& edit) {
     edit(options);
     return OptionsMessage(options);
   };
@@ -345,7 +355,8 @@ TYPED_TEST(ServiceGrpcTest, BadInputOfEachKindIsInvalidArgument) {
     }
     return messages;
   };
-  const std::string garbage = "BAD" + std::string(5000, 'x');  // neither the fake nor libsndfile decodes it
+  const std::string garbage =
+      "BAD" + std::string(5000, 'x');  // neither the fake nor libsndfile decodes it
   struct Case {
     std::string name;
     std::vector<v1::GenerateRequest> messages;
@@ -354,64 +365,91 @@ TYPED_TEST(ServiceGrpcTest, BadInputOfEachKindIsInvalidArgument) {
   const std::vector<Case> cases = {
       {"no messages", {}, "ended before its options"},
       {"features before options", {FeaturesMessage(two)}, "first message must carry the options"},
-      {"options twice", {OptionsMessage(FeatureOptions()), OptionsMessage(FeatureOptions())}, "options again"},
-      {"empty message", {OptionsMessage(FeatureOptions()), v1::GenerateRequest()}, "has no payload"},
+      {"options twice",
+       {OptionsMessage(FeatureOptions()), OptionsMessage(FeatureOptions())},
+       "options again"},
+      {"empty message",
+       {OptionsMessage(FeatureOptions()), v1::GenerateRequest()},
+       "has no payload"},
       {"input kind missing", {OptionsMessage(v1::GenerateOptions())}, "options.input"},
       {"start code out of range",
-       {with(FeatureOptions(), [](auto& o) { o.set_start_code_up(1 << 20); })}, "options.start_code_up"},
-      {"negative start code", {with(FeatureOptions(), [](auto& o) { o.set_start_code_down(-1); })},
+       {with(FeatureOptions(), [](auto& o) { o.set_start_code_up(1 << 20); })},
+       "options.start_code_up"},
+      {"negative start code",
+       {with(FeatureOptions(), [](auto& o) { o.set_start_code_down(-1); })},
        "options.start_code_down"},
-      {"shift out of range", {with(FeatureOptions(), [](auto& o) { o.set_shift(99); })}, "options.shift = 99"},
+      {"shift out of range",
+       {with(FeatureOptions(), [](auto& o) { o.set_shift(99); })},
+       "options.shift = 99"},
       {"unknown latency mode",
-       {with(FeatureOptions(), [](auto& o) { o.set_latency_mode(static_cast<v1::LatencyMode>(9)); })},
+       {with(FeatureOptions(),
+             [](auto& o) { o.set_latency_mode(static_cast<v1::LatencyMode>(9)); })},
        "options.latency_mode"},
-      {"wrong model", {with(FeatureOptions(), [](auto& o) { o.set_model("somebody-else"); })}, "options.model"},
-      {"declared frames out of range", {with(FeatureOptions(), [](auto& o) { o.set_music_frames(5000); })},
+      {"wrong model",
+       {with(FeatureOptions(), [](auto& o) { o.set_model("somebody-else"); })},
+       "options.model"},
+      {"declared frames out of range",
+       {with(FeatureOptions(), [](auto& o) { o.set_music_frames(5000); })},
        "options.music_frames"},
       {"ragged features",
-       {OptionsMessage(FeatureOptions()), FeaturesMessage(std::vector<float>(kMusicFeatureDim + 1, 0.f))},
+       {OptionsMessage(FeatureOptions()),
+        FeaturesMessage(std::vector<float>(kMusicFeatureDim + 1, 0.f))},
        "439 floats is not a positive multiple of 438"},
-      {"NaN feature", {OptionsMessage(FeatureOptions()), FeaturesMessage(nan_frames)}, "music frame 1, column 9 is nan"},
-      {"audio in a feature stream", {OptionsMessage(FeatureOptions()), AudioMessage("RIFF")},
+      {"NaN feature",
+       {OptionsMessage(FeatureOptions()), FeaturesMessage(nan_frames)},
+       "music frame 1, column 9 is nan"},
+      {"audio in a feature stream",
+       {OptionsMessage(FeatureOptions()), AudioMessage("RIFF")},
        "options.input is INPUT_KIND_FEATURES"},
-      {"features in an audio stream", {OptionsMessage(AudioOptions()), FeaturesMessage(two)},
+      {"features in an audio stream",
+       {OptionsMessage(AudioOptions()), FeaturesMessage(two)},
        "options.input is INPUT_KIND_AUDIO"},
-      {"message too large", {OptionsMessage(FeatureOptions()), FeaturesMessage(MakeMusic(40, 3))},
+      {"message too large",
+       {OptionsMessage(FeatureOptions()), FeaturesMessage(MakeMusic(40, 3))},
        "max_message_bytes"},
       {"too many music frames",
-       {OptionsMessage(FeatureOptions()), FeaturesMessage(MakeMusic(30, 4)), FeaturesMessage(MakeMusic(30, 5)),
-        FeaturesMessage(MakeMusic(30, 6)), FeaturesMessage(MakeMusic(30, 7))},
+       {OptionsMessage(FeatureOptions()), FeaturesMessage(MakeMusic(30, 4)),
+        FeaturesMessage(MakeMusic(30, 5)), FeaturesMessage(MakeMusic(30, 6)),
+        FeaturesMessage(MakeMusic(30, 7))},
        "max_music_frames"},
       {"fewer frames than declared",
-       {with(FeatureOptions(), [](auto& o) { o.set_music_frames(10); }), FeaturesMessage(MakeMusic(4, 8))},
+       {with(FeatureOptions(), [](auto& o) { o.set_music_frames(10); }),
+        FeaturesMessage(MakeMusic(4, 8))},
        "declared 10"},
-      {"too little music", {OptionsMessage(FeatureOptions()), FeaturesMessage(MakeMusic(1, 9))}, "at least 2"},
+      {"too little music",
+       {OptionsMessage(FeatureOptions()), FeaturesMessage(MakeMusic(1, 9))},
+       "at least 2"},
       {"no audio", {OptionsMessage(AudioOptions())}, "without any audio"},
       {"undecodable audio", {OptionsMessage(AudioOptions()), AudioMessage(garbage)}, "audio input"},
       {"audio too long", audio_stream(this->env().audio), "audio input"},
       {"audio too large",
-       {OptionsMessage(AudioOptions()), AudioMessage(std::string(60 << 10, 'a')), AudioMessage(std::string(60 << 10, 'a')),
+       {OptionsMessage(AudioOptions()), AudioMessage(std::string(60 << 10, 'a')),
         AudioMessage(std::string(60 << 10, 'a')), AudioMessage(std::string(60 << 10, 'a')),
-        AudioMessage(std::string(60 << 10, 'a'))},
+        AudioMessage(std::string(60 << 10, 'a')), AudioMessage(std::string(60 << 10, 'a'))},
        "max_audio_bytes"},
   };
   for (const Case& c : cases) {
     const grpc::Status status = RunGenerate(server->stub(), c.messages);
-    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.name << ": " << status.error_message();
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT)
+        << c.name << ": " << status.error_message();
     EXPECT_NE(status.error_message().find(c.mentions), std::string::npos)
         << c.name << ": '" << status.error_message() << "' does not mention '" << c.mentions << "'";
   }
   // The unary and server-streaming RPCs validate too.
   auto empty_file = server->client().StartGenerateFromAudio({}, "");
-  EXPECT_EQ(server->client().Collect(*empty_file).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(server->client().Collect(*empty_file).status().code(),
+            absl::StatusCode::kInvalidArgument);
   auto large_file = server->client().StartGenerateFromAudio({}, std::string(300 << 10, 'a'));
   absl::Status large = server->client().Collect(*large_file).status();
   EXPECT_EQ(large.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(large.message().find("max_audio_bytes"), std::string::npos) << large;
-  absl::Status no_audio = server->client().ExtractFeatures("", v1::FEATURE_PROFILE_7_5_FPS).status();
+  absl::Status no_audio =
+      server->client().ExtractFeatures("", v1::FEATURE_PROFILE_7_5_FPS).status();
   EXPECT_EQ(no_audio.code(), absl::StatusCode::kInvalidArgument);
   absl::Status bad_profile =
-      server->client().ExtractFeatures(this->env().audio, static_cast<v1::FeatureProfile>(7)).status();
+      server->client()
+          .ExtractFeatures(this->env().audio, static_cast<v1::FeatureProfile>(7))
+          .status();
   EXPECT_EQ(bad_profile.code(), absl::StatusCode::kInvalidArgument);
 
   // Nothing leaked, and a good stream still works.
@@ -442,7 +480,8 @@ TYPED_TEST(ServiceGrpcTest, DeadlinesAreHonouredWhileGeneratingAndWhileQueued) {
   const std::vector<float> music = MakeMusic(10, 2);
   ManualStream holder(server->client().channel());
   ASSERT_TRUE(holder.SendOptions(FeatureOptions()));
-  ASSERT_TRUE(holder.SendFeatures(std::vector<float>(music.begin(), music.begin() + 3 * kMusicFeatureDim)));
+  ASSERT_TRUE(
+      holder.SendFeatures(std::vector<float>(music.begin(), music.begin() + 3 * kMusicFeatureDim)));
   ASSERT_TRUE(WaitUntil([&] { return admission.active() == 1; }));
   {
     ManualStream queued(server->client().channel(), absl::Milliseconds(400));
@@ -451,12 +490,14 @@ TYPED_TEST(ServiceGrpcTest, DeadlinesAreHonouredWhileGeneratingAndWhileQueued) {
     EXPECT_EQ(queued.Finish().error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
   }
   EXPECT_TRUE(WaitUntil([&] { return admission.queued() == 0; }));
-  ASSERT_TRUE(holder.SendFeatures(std::vector<float>(music.begin() + 3 * kMusicFeatureDim, music.end())));
+  ASSERT_TRUE(
+      holder.SendFeatures(std::vector<float>(music.begin() + 3 * kMusicFeatureDim, music.end())));
   holder.CloseInput();
   ASSERT_TRUE(holder.Finish().ok());
   EXPECT_EQ(holder.result().codes_up, Offline(this->env(), music).codes.up);
   EXPECT_TRUE(WaitUntil([&] {
-    return server->server().context().metrics().streams_finished.Snapshot()["deadline_exceeded"] == 2;
+    return server->server().context().metrics().streams_finished.Snapshot()["deadline_exceeded"] ==
+           2;
   }));
 }
 
@@ -469,7 +510,8 @@ TYPED_TEST(ServiceGrpcTest, ASlowReaderPausesItsOwnStreamAndDoesNotStallOthers) 
   ASSERT_TRUE(slow.SendOptions(FeatureOptions()));
   ASSERT_TRUE(slow.SendFeatures(slow_music, 50));
   slow.CloseInput();
-  ASSERT_TRUE(WaitUntil([&] { return server->server().context().scheduler_stats().paused == 1; }, 60s))
+  ASSERT_TRUE(
+      WaitUntil([&] { return server->server().context().scheduler_stats().paused == 1; }, 60s))
       << "the unread stream never paused";
 
   for (int i = 0; i < 2; ++i) {
@@ -493,7 +535,8 @@ TYPED_TEST(ServiceGrpcTest, GracefulShutdownFinishesInFlightStreams) {
   const std::vector<float> music = MakeMusic(30, 4);
   ManualStream in_flight(server->client().channel());
   ASSERT_TRUE(in_flight.SendOptions(FeatureOptions()));
-  ASSERT_TRUE(in_flight.SendFeatures(std::vector<float>(music.begin(), music.begin() + 10 * kMusicFeatureDim)));
+  ASSERT_TRUE(in_flight.SendFeatures(
+      std::vector<float>(music.begin(), music.begin() + 10 * kMusicFeatureDim)));
   ASSERT_TRUE(WaitUntil([&] { return server->server().context().admission().active() == 1; }));
 
   std::atomic<bool> drained{false};
@@ -510,7 +553,8 @@ TYPED_TEST(ServiceGrpcTest, GracefulShutdownFinishesInFlightStreams) {
   EXPECT_EQ(server->client().Collect(*refused).status().code(), absl::StatusCode::kUnavailable);
   EXPECT_FALSE(drain_returned);
 
-  ASSERT_TRUE(in_flight.SendFeatures(std::vector<float>(music.begin() + 10 * kMusicFeatureDim, music.end())));
+  ASSERT_TRUE(in_flight.SendFeatures(
+      std::vector<float>(music.begin() + 10 * kMusicFeatureDim, music.end())));
   in_flight.CloseInput();
   ASSERT_TRUE(in_flight.Finish().ok());
   EXPECT_EQ(in_flight.result().codes_up, Offline(this->env(), music).codes.up);
@@ -519,7 +563,8 @@ TYPED_TEST(ServiceGrpcTest, GracefulShutdownFinishesInFlightStreams) {
 }
 
 TYPED_TEST(ServiceGrpcTest, DrainTimeoutCancelsStragglers) {
-  auto server = this->Start([](service::ServerConfig& c) { c.drain_timeout = absl::Milliseconds(300); });
+  auto server =
+      this->Start([](service::ServerConfig& c) { c.drain_timeout = absl::Milliseconds(300); });
   ASSERT_NE(server, nullptr);
   ManualStream straggler(server->client().channel());
   ASSERT_TRUE(straggler.SendOptions(FeatureOptions()));
@@ -536,9 +581,11 @@ TYPED_TEST(ServiceGrpcTest, HealthAndReflectionAnswer) {
   ASSERT_NE(server, nullptr);
   EXPECT_EQ(server->client().CheckHealth(""), absl::StatusOr<bool>(true));
   EXPECT_EQ(server->client().CheckHealth("bailando.v1.DanceService"), absl::StatusOr<bool>(true));
-  EXPECT_EQ(server->client().CheckHealth("no.such.Service").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(server->client().CheckHealth("no.such.Service").status().code(),
+            absl::StatusCode::kNotFound);
 
-  absl::StatusOr<std::vector<std::string>> services = ReflectionListServices(server->client().channel());
+  absl::StatusOr<std::vector<std::string>> services =
+      ReflectionListServices(server->client().channel());
   ASSERT_TRUE(services.ok()) << services.status();
   const auto has = [&](const std::string& name) {
     return std::find(services->begin(), services->end(), name) != services->end();
@@ -600,31 +647,36 @@ TYPED_TEST(ServiceGrpcTest, MetricsEndpointReportsStreams) {
   ASSERT_TRUE(server->client().Collect(*stream).ok());
   client::SendOptions undeclared;
   undeclared.declare_frame_count = false;  // so that the stream starts, then fails at its end
-  auto rejected = server->client().StartGenerate({}, MusicInput::Features(MakeMusic(1, 1)), undeclared);
+  auto rejected =
+      server->client().StartGenerate({}, MusicInput::Features(MakeMusic(1, 1)), undeclared);
   ASSERT_FALSE(server->client().Collect(*rejected).ok());
   ASSERT_TRUE(WaitUntil([&] {
-    return server->server().context().metrics().streams_finished.Snapshot()["invalid_argument"] == 1;
+    return server->server().context().metrics().streams_finished.Snapshot()["invalid_argument"] ==
+           1;
   }));
   const auto [code, body] = HttpGet(server->server().metrics_port(), "/metrics");
   ASSERT_EQ(code, 200);
-  for (const char* line : {"bailando_active_streams 0", "bailando_queued_streams 0", "bailando_serving 1",
-                           "bailando_streams_finished_total{result=\"ok\"} 1",
-                           "bailando_streams_finished_total{result=\"invalid_argument\"} 1",
-                           "bailando_frames_generated_total 160", "bailando_codes_generated_total 19",
-                           "bailando_step_seconds_count", "bailando_batch_size_bucket{le=\"1\"}",
-                           "bailando_time_to_first_frame_seconds_count 1", "bailando_cancellations_total 0"}) {
+  for (const char* line :
+       {"bailando_active_streams 0", "bailando_queued_streams 0", "bailando_serving 1",
+        "bailando_streams_finished_total{result=\"ok\"} 1",
+        "bailando_streams_finished_total{result=\"invalid_argument\"} 1",
+        "bailando_frames_generated_total 160", "bailando_codes_generated_total 19",
+        "bailando_step_seconds_count", "bailando_batch_size_bucket{le=\"1\"}",
+        "bailando_time_to_first_frame_seconds_count 1", "bailando_cancellations_total 0"}) {
     EXPECT_NE(body.find(line), std::string::npos) << line << "\n" << body;
   }
 }
 
 #ifdef BAILANDO_HAVE_MODEL
 std::vector<float> FixtureFloats(const std::string& name) {
-  absl::StatusOr<NpyArray> array = ReadNpy(std::string(BAILANDO_FIXTURES_DIR) + "/bailando-tiny/" + name);
+  absl::StatusOr<NpyArray> array =
+      ReadNpy(std::string(BAILANDO_FIXTURES_DIR) + "/bailando-tiny/" + name);
   EXPECT_TRUE(array.ok()) << array.status();
   return array.ok() ? array->ToFloat() : std::vector<float>();
 }
 std::vector<int64_t> FixtureInts(const std::string& name) {
-  absl::StatusOr<NpyArray> array = ReadNpy(std::string(BAILANDO_FIXTURES_DIR) + "/bailando-tiny/" + name);
+  absl::StatusOr<NpyArray> array =
+      ReadNpy(std::string(BAILANDO_FIXTURES_DIR) + "/bailando-tiny/" + name);
   EXPECT_TRUE(array.ok()) << array.status();
   return array.ok() ? *array->ToInt64() : std::vector<int64_t>();
 }
@@ -640,7 +692,8 @@ TEST(TinyModelServiceTest, StreamReproducesTheReferenceImplementation) {
   const std::vector<float> conditioning = FixtureFloats("music.npy");
   music.insert(music.end(), conditioning.begin(), conditioning.end());
   const std::vector<int64_t> first = FixtureInts("first_codes.npy");
-  for (const auto& [shift, prefix] : {std::pair<int, std::string>{0, "greedy_"}, {15, "greedy_shift15_"}}) {
+  for (const auto& [shift, prefix] :
+       {std::pair<int, std::string>{0, "greedy_"}, {15, "greedy_shift15_"}}) {
     SCOPED_TRACE(prefix);
     v1::GenerateOptions options;
     options.set_start_code_up(first[0]);

@@ -39,7 +39,8 @@ class StreamCollector : public service::OutputSink {
     return cv_.wait_for(lock, timeout, [&] { return done_; });
   }
   // Waits until at least `n` motion chunks arrived (or the stream ended).
-  bool WaitForChunks(size_t n, std::chrono::milliseconds timeout = std::chrono::milliseconds(20000)) {
+  bool WaitForChunks(size_t n,
+                     std::chrono::milliseconds timeout = std::chrono::milliseconds(20000)) {
     std::unique_lock<std::mutex> lock(mu_);
     return cv_.wait_for(lock, timeout, [&] { return done_ || motion_chunks() >= n; });
   }
@@ -67,7 +68,8 @@ class StreamCollector : public service::OutputSink {
     for (const auto& m : messages_) {
       if (!m.has_motion()) continue;
       codes.up.insert(codes.up.end(), m.motion().codes_up().begin(), m.motion().codes_up().end());
-      codes.down.insert(codes.down.end(), m.motion().codes_down().begin(), m.motion().codes_down().end());
+      codes.down.insert(codes.down.end(), m.motion().codes_down().begin(),
+                        m.motion().codes_down().end());
     }
     return codes;
   }
@@ -75,7 +77,8 @@ class StreamCollector : public service::OutputSink {
     std::lock_guard<std::mutex> lock(mu_);
     std::vector<float> joints;
     for (const auto& m : messages_) {
-      if (m.has_motion()) joints.insert(joints.end(), m.motion().joints().begin(), m.motion().joints().end());
+      if (m.has_motion())
+        joints.insert(joints.end(), m.motion().joints().begin(), m.motion().joints().end());
     }
     return joints;
   }

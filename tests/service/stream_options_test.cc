@@ -28,8 +28,10 @@ v1::GenerateOptions FeatureOptions() {
   return options;
 }
 
-void ExpectInvalid(const v1::GenerateOptions& options, const std::string& mentions, bool audio_rpc = false) {
-  const absl::StatusOr<StreamOptions> resolved = ResolveStreamOptions(options, TinyInfo(), 100, audio_rpc);
+void ExpectInvalid(const v1::GenerateOptions& options, const std::string& mentions,
+                   bool audio_rpc = false) {
+  const absl::StatusOr<StreamOptions> resolved =
+      ResolveStreamOptions(options, TinyInfo(), 100, audio_rpc);
   ASSERT_EQ(resolved.status().code(), absl::StatusCode::kInvalidArgument) << mentions;
   EXPECT_NE(resolved.status().message().find(mentions), std::string::npos) << resolved.status();
 }
@@ -63,7 +65,8 @@ TEST(StreamOptionsTest, ExplicitValuesAreKept) {
 }
 
 TEST(StreamOptionsTest, GenerateFromAudioImpliesAudioInput) {
-  EXPECT_EQ(ResolveStreamOptions(v1::GenerateOptions(), TinyInfo(), 100, true)->input, v1::INPUT_KIND_AUDIO);
+  EXPECT_EQ(ResolveStreamOptions(v1::GenerateOptions(), TinyInfo(), 100, true)->input,
+            v1::INPUT_KIND_AUDIO);
 }
 
 TEST(StreamOptionsTest, EveryBadFieldIsNamed) {
@@ -99,7 +102,8 @@ TEST(StreamOptionsTest, FeatureFramesMustBeWholeAndFinite) {
   const std::vector<float> ragged(kMusicFeatureDim + 1, 0.f);
   const absl::Status width = ValidateFeatureFrames(ragged, 3, 0);
   EXPECT_EQ(width.code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(width.message().find("439 floats is not a positive multiple of 438"), std::string::npos) << width;
+  EXPECT_NE(width.message().find("439 floats is not a positive multiple of 438"), std::string::npos)
+      << width;
   frames[kMusicFeatureDim + 17] = std::numeric_limits<float>::quiet_NaN();
   const absl::Status nan = ValidateFeatureFrames(frames, 4, 10);
   EXPECT_EQ(nan.code(), absl::StatusCode::kInvalidArgument);
