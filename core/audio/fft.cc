@@ -1,12 +1,17 @@
 // Radix-2 complex FFT and the real FFT built on it (double precision throughout).
 #include "core/audio/fft.h"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <utility>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
+#endif
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#define BAILANDO_FFT_AVX 1
 #endif
 
 namespace bailando::audio {
@@ -17,6 +22,49 @@ Complex UnitRoot(long k, long n) {
   const double angle = -2.0 * M_PI * static_cast<double>(k % n) / static_cast<double>(n);
   return {std::cos(angle), std::sin(angle)};
 }
+
+#if defined(BAILANDO_FFT_AVX)
+// One radix-4 pass of ComplexFft::Transform (half-lengths h and 2h, h even) doing two butterflies
+// per 256-bit register. Per element it performs exactly the SSE2 pass's operations, so the result
+// does not depend on which path ran. paired: twiddles as (wr_j, wr_j, wr_j+1, wr_j+1, -wi_j, wi_j,
+// -wi_j+1, wi_j+1) for the half-length-h stage, followed by the half-length-2h stage.
+// Two complex products a * w at once (w as paired above).
+__attribute__((target("avx"))) inline __m256d ComplexMulAvx(__m256d a, const double* w) {
+  const __m256d swapped = _mm256_permute_pd(a, 0x5);  // (ai, ar) in each complex
+  return _mm256_add_pd(_mm256_mul_pd(a, _mm256_loadu_pd(w)),
+                       _mm256_mul_pd(swapped, _mm256_loadu_pd(w + 4)));
+}
+
+__attribute__((target("avx"))) void RadixFourPassAvx(double* d, int n, int h, const double* pair2,
+                                                     const double* pair4, bool inverse) {
+  const __m256d neg_imag = _mm256_set_pd(-0.0, 0.0, -0.0, 0.0);
+  const __m256d negate = _mm256_set1_pd(inverse ? -0.0 : 0.0);
+  for (int start = 0; start < n; start += 4 * h) {
+    double* p0 = d + 2 * start;
+    double* p1 = p0 + 2 * h;
+    double* p2 = p1 + 2 * h;
+    double* p3 = p2 + 2 * h;
+    for (int j = 0; j < h; j += 2) {
+      const __m256d a0 = _mm256_loadu_pd(p0 + 2 * j), a1 = _mm256_loadu_pd(p1 + 2 * j);
+      const __m256d a2 = _mm256_loadu_pd(p2 + 2 * j), a3 = _mm256_loadu_pd(p3 + 2 * j);
+      const __m256d t1 = ComplexMulAvx(a1, pair2 + 4 * j), t3 = ComplexMulAvx(a3, pair2 + 4 * j);
+      const __m256d b0 = _mm256_add_pd(a0, t1), b1 = _mm256_sub_pd(a0, t1);
+      const __m256d b2 = _mm256_add_pd(a2, t3), b3 = _mm256_sub_pd(a2, t3);
+      const __m256d u2 = ComplexMulAvx(b2, pair4 + 4 * j), v3 = ComplexMulAvx(b3, pair4 + 4 * j);
+      const __m256d u3 = _mm256_xor_pd(_mm256_xor_pd(_mm256_permute_pd(v3, 0x5), neg_imag), negate);
+      _mm256_storeu_pd(p0 + 2 * j, _mm256_add_pd(b0, u2));
+      _mm256_storeu_pd(p2 + 2 * j, _mm256_sub_pd(b0, u2));
+      _mm256_storeu_pd(p1 + 2 * j, _mm256_add_pd(b1, u3));
+      _mm256_storeu_pd(p3 + 2 * j, _mm256_sub_pd(b1, u3));
+    }
+  }
+}
+
+bool CpuHasAvx() {
+  static const bool has_avx = __builtin_cpu_supports("avx");
+  return has_avx;
+}
+#endif
 
 }  // namespace
 
@@ -40,6 +88,21 @@ ComplexFft::ComplexFft(int n) : n_(n) {
     for (auto [table, wi] :
          {std::pair{&split_forward_, w.imag()}, std::pair{&split_inverse_, -w.imag()}}) {
       table->insert(table->end(), {w.real(), w.real(), -wi, wi});
+    }
+  }
+  // The same twiddles paired for the AVX pass: stage h occupies entries h - 1 .. 2h - 2, i.e.
+  // doubles 4 (h - 1) .. 4 (2h - 1); each pair (j, j + 1) of an even-length stage fills its 8
+  // doubles.
+  for (auto [table, sign] : {std::pair{&paired_forward_, 1.0}, std::pair{&paired_inverse_, -1.0}}) {
+    table->assign(4 * twiddles_.size(), 0.0);
+    for (int h = 2; h < n; h *= 2) {
+      for (int j = 0; j < h; j += 2) {
+        const Complex w0 = twiddles_[h - 1 + j], w1 = twiddles_[h - 1 + j + 1];
+        const double wi0 = sign * w0.imag(), wi1 = sign * w1.imag();
+        double* q = table->data() + 4 * (h - 1 + j);
+        const double values[8] = {w0.real(), w0.real(), w1.real(), w1.real(), -wi0, wi0, -wi1, wi1};
+        std::copy(values, values + 8, q);
+      }
     }
   }
 }
@@ -92,6 +155,15 @@ void ComplexFft::Transform(Complex* data, bool inverse) const {
   // The SSE2 path holds one complex per register and performs the same operations in the same
   // order as the scalar one, so both give identical results.
   for (; h < n_; h *= 4) {
+#if defined(BAILANDO_FFT_AVX)
+    if (h >= 2 && CpuHasAvx()) {
+      const double* paired = (inverse ? paired_inverse_ : paired_forward_).data();
+      const size_t offset = 4 * static_cast<size_t>(stage - twiddles_.data());
+      RadixFourPassAvx(d, n_, h, paired + offset, paired + offset + 4 * h, inverse);
+      stage += h + 2 * h;
+      continue;
+    }
+#endif
 #if defined(__SSE2__)
     // Twiddles pre-split per direction as (wr, wr, -wi, wi): a * w = a wr + swap(a) (-wi, wi),
     // i.e. (ar wr - ai wi, ai wr + ar wi).
@@ -167,6 +239,8 @@ RealFft::RealFft(int n) : n_(n), half_(n / 2) {
   assert(IsPowerOfTwo(n) && n >= 2);
   twiddles_.resize(n / 4 + 1);
   for (int k = 0; k <= n / 4; ++k) twiddles_[k] = UnitRoot(k, n);
+  for (const Complex& w : twiddles_)
+    split_.insert(split_.end(), {w.real(), w.real(), -w.imag(), w.imag()});
 }
 
 // With z[m] = x[2m] + i x[2m+1] and Z = FFT_{n/2}(z):
@@ -175,22 +249,41 @@ RealFft::RealFft(int n) : n_(n), half_(n / 2) {
 //   X_k = E_k + W^k O_k,  X_{n/2-k} = conj(E_k - W^k O_k),  W = e^{-2 pi i / n}.
 void RealFft::Forward(const double* in, Complex* out) const {
   const int half = n_ / 2;
-  for (int m = 0; m < half; ++m) out[m] = Complex(in[2 * m], in[2 * m + 1]);
+  std::copy(in, in + n_, reinterpret_cast<double*>(out));  // z[m] = x[2m] + i x[2m+1]
   half_.Forward(out);
   const Complex z0 = out[0];
   out[0] = Complex(z0.real() + z0.imag(), 0.0);
   out[half] = Complex(z0.real() - z0.imag(), 0.0);
+#if defined(__SSE2__)
+  // The scalar loop below, one complex per register, same operations in the same order.
+  double* d = reinterpret_cast<double*>(out);
+  const __m128d conj = _mm_set_pd(-0.0, 0.0), half_v = _mm_set1_pd(0.5);
+  for (int k = 1; k <= half / 2; ++k) {
+    const __m128d zk = _mm_loadu_pd(d + 2 * k);
+    const __m128d zc = _mm_xor_pd(_mm_loadu_pd(d + 2 * (half - k)), conj);
+    const __m128d e = _mm_mul_pd(half_v, _mm_add_pd(zk, zc));
+    const __m128d diff = _mm_sub_pd(zk, zc);
+    const __m128d o =
+        _mm_mul_pd(half_v, _mm_xor_pd(_mm_shuffle_pd(diff, diff, 1), conj));  // -i diff / 2
+    const double* w = split_.data() + 4 * k;
+    const __m128d p = _mm_add_pd(_mm_mul_pd(o, _mm_load_pd(w)),
+                                 _mm_mul_pd(_mm_shuffle_pd(o, o, 1), _mm_load_pd(w + 2)));  // W^k O
+    _mm_storeu_pd(d + 2 * k, _mm_add_pd(e, p));
+    _mm_storeu_pd(d + 2 * (half - k), _mm_xor_pd(_mm_sub_pd(e, p), conj));
+  }
+#else
   for (int k = 1; k <= half / 2; ++k) {
     const Complex zk = out[k];
     const Complex zc = std::conj(out[half - k]);
     const double er = 0.5 * (zk.real() + zc.real()), ei = 0.5 * (zk.imag() + zc.imag());
     // O = -i (zk - zc) / 2
-    const double orr = 0.5 * (zk.imag() - zc.imag()), oi = -0.5 * (zk.real() - zc.real());
+    const double orr = 0.5 * (zk.imag() - zc.imag()), oi = 0.5 * -(zk.real() - zc.real());
     const double wr = twiddles_[k].real(), wi = twiddles_[k].imag();
-    const double pr = wr * orr - wi * oi, pi = wr * oi + wi * orr;  // W^k O
+    const double pr = orr * wr - oi * wi, pi = oi * wr + orr * wi;  // W^k O
     out[k] = Complex(er + pr, ei + pi);
     out[half - k] = Complex(er - pr, -(ei - pi));
   }
+#endif
 }
 
 void RealFft::Inverse(const Complex* in, double* out, Complex* work) const {

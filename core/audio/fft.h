@@ -36,6 +36,8 @@ class ComplexFft {
   // The same as (wr, wr, -wi, wi) quadruples for the SIMD butterflies, forward and inverse
   // (conjugated); 16-byte aligned by the allocator.
   std::vector<double> split_forward_, split_inverse_;
+  // Pairs of consecutive twiddles for the 256-bit (AVX) pass, used when the CPU has AVX.
+  std::vector<double> paired_forward_, paired_inverse_;
 };
 
 // Real FFT of size n (a power of two >= 2) through a complex FFT of size n/2.
@@ -53,7 +55,8 @@ class RealFft {
  private:
   int n_;
   ComplexFft half_;
-  std::vector<Complex> twiddles_;  // e^{-2 pi i k / n}, k <= n/4 ... n/2 (n/2 + 1 entries)
+  std::vector<Complex> twiddles_;  // e^{-2 pi i k / n}, k = 0 .. n/4
+  std::vector<double> split_;      // the same as (wr, wr, -wi, wi) for the SSE2 loop
 };
 
 }  // namespace bailando::audio
