@@ -255,6 +255,11 @@ wait_serving() {  # wait_serving SERVER SECONDS: until the health probe says SER
   done
 }
 
+batch_totals() {  # batch_totals URL: "streams-stepped steps" from the batch size histogram
+  curl -fsS "$1" | awk '$1 == "bailando_batch_size_sum" {s = $2} $1 == "bailando_batch_size_count" {c = $2}
+    END {print s, c}'
+}
+
 server_pid_status() {  # server_pid_status CONTAINER FIELD: a field of /proc/PID/status, in bytes
   local pid
   pid=$(podman inspect --format '{{.State.Pid}}' "$1")
@@ -325,7 +330,10 @@ step_run() {
     || fail "bailando generate (short)"
 
   log "run: server container, ports $GRPC_PORT (gRPC) and $METRICS_PORT (metrics) on 127.0.0.1"
+  # Locked down as deploy/k8s/deployment.yaml's securityContext: read-only root (no tmpfs
+  # either), no capabilities, no privilege escalation.
   start_server "$NAME-server" -p "127.0.0.1:$GRPC_PORT:50051" -p "127.0.0.1:$METRICS_PORT:9090" \
+    --read-only --read-only-tmpfs=false --cap-drop=ALL --security-opt no-new-privileges \
     -e BAILANDO_DRAIN_TIMEOUT="${DRAIN_TIMEOUT_S}s" --stop-timeout "$STOP_TIMEOUT_S"
   local up_start=$SECONDS
   wait_serving "127.0.0.1:$GRPC_PORT" 300
@@ -353,8 +361,9 @@ step_run() {
   # Memory for the Kubernetes requests/limits: the server's peak RSS (VmHWM) and the container
   # cgroup's peak, after 8 concurrent streams (one full batch at the default max_batch).
   log "run: 8 concurrent streams (${SHORT_FRAMES} frames each), for batching and the memory figures"
-  local rss_before pids=() i load_start=$SECONDS
+  local rss_before pids=() i load_start=$SECONDS batches_before
   rss_before=$(server_pid_status "$NAME-server" VmRSS)
+  batches_before=$(batch_totals "http://127.0.0.1:$METRICS_PORT/metrics")
   for i in 1 2 3 4 5 6 7 8; do
     client --server "127.0.0.1:$GRPC_PORT" --features /work/features_short.npy --out "/work/load_$i.npy" \
       --codes-out "/work/load_codes_$i.npy" --quiet &
@@ -365,9 +374,9 @@ step_run() {
     compare codes "$RUN_DIR/offline_short_codes.npy" "$RUN_DIR/load_codes_$i.npy" >/dev/null || fail "batched stream $i: codes differ"
   done
   record "8 concurrent streams of ${SHORT_FRAMES} music frames: $((SECONDS - load_start)) s wall," \
-    "codes identical to offline; mean batch $(curl -fsS "http://127.0.0.1:$METRICS_PORT/metrics" |
-      awk '$1 == "bailando_batch_size_sum" {s = $2} $1 == "bailando_batch_size_count" {c = $2} END {printf "%.2f", s / c}')" \
-    "over all steps so far"
+    "codes identical to offline (batched); mean batch size of their steps" \
+    "$(echo "$batches_before $(batch_totals "http://127.0.0.1:$METRICS_PORT/metrics")" |
+      awk '{printf "%.2f (%d steps)", ($3 - $1) / ($4 - $2), $4 - $2}')"
   local cgroup_peak
   cgroup_peak=$(podman exec "$NAME-server" cat /sys/fs/cgroup/memory/memory.max_usage_in_bytes 2>/dev/null ||
     podman exec "$NAME-server" cat /sys/fs/cgroup/memory.peak 2>/dev/null || echo 0)

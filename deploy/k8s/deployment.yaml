@@ -1,0 +1,123 @@
+# bailando-server pods. Probes ask the standard gRPC health service natively (Kubernetes >= 1.24);
+# SIGTERM drains in-flight streams within the grace period; resources follow the memory measured
+# by docker/test.sh (docs/deployment.md, "Resources").
+apiVersion: apps/v1
+kind: Deployment
+metadata:
+  name: bailando-server
+  labels:
+    app.kubernetes.io/name: bailando
+    app.kubernetes.io/component: server
+spec:
+  replicas: 2  # the HPA (hpa.yaml) owns this once applied
+  selector:
+    matchLabels:
+      app.kubernetes.io/name: bailando
+      app.kubernetes.io/component: server
+  strategy:
+    type: RollingUpdate
+    rollingUpdate:
+      maxUnavailable: 0  # a new pod is SERVING before an old one starts draining
+      maxSurge: 1
+  template:
+    metadata:
+      labels:
+        app.kubernetes.io/name: bailando
+        app.kubernetes.io/component: server
+      annotations:
+        # For Prometheus without the Operator (else podmonitor.yaml).
+        prometheus.io/scrape: "true"
+        prometheus.io/port: "9090"
+        prometheus.io/path: /metrics
+    spec:
+      # preStop (5 s) + drain (BAILANDO_DRAIN_TIMEOUT, 30 s) + 10 s margin for the final
+      # shutdown; the kubelet SIGKILLs at this deadline.
+      terminationGracePeriodSeconds: 45
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 10001  # the image's user
+        runAsGroup: 10001
+        fsGroup: 10001
+        seccompProfile:
+          type: RuntimeDefault
+      containers:
+        - name: server
+          image: bailando  # kustomization.yaml sets the registry and tag
+          imagePullPolicy: IfNotPresent
+          ports:
+            - name: grpc
+              containerPort: 50051
+            - name: metrics
+              containerPort: 9090
+          env:
+            - name: BAILANDO_DRAIN_TIMEOUT
+              value: 30s
+            # LibTorch would start one thread per node core, not per core of the CPU limit.
+            - name: BAILANDO_INTRA_OP_THREADS
+              value: "2"
+            - name: OMP_NUM_THREADS
+              value: "2"
+            - name: BAILANDO_MAX_BATCH
+              value: "8"
+            # Streams generating at once; beyond, they queue (bailando_queued_streams, the HPA's
+            # signal). One full batch here; set it to the pod's real-time capacity as measured by
+            # the load generator (docs/service.md) so that a queue means "add pods".
+            - name: BAILANDO_MAX_ACTIVE_STREAMS
+              value: "8"
+            - name: BAILANDO_MAX_QUEUED_STREAMS
+              value: "32"
+            # Another model than the image's demo model (see the volume below):
+            # - name: BAILANDO_MODEL_DIR
+            #   value: /models/bailando-aistpp
+          # Loading the model takes ~10 s for the full-size model (measured in the container);
+          # allow up to 5 min on a cold node before liveness takes over.
+          startupProbe:
+            grpc:
+              port: 50051
+            periodSeconds: 5
+            failureThreshold: 60
+          # Out of the endpoints while NOT_SERVING (loading, draining).
+          readinessProbe:
+            grpc:
+              port: 50051
+            periodSeconds: 5
+            timeoutSeconds: 3
+            failureThreshold: 1
+            successThreshold: 1
+          # 4 x 10 s = 40 s of NOT_SERVING before a restart: longer than a drain (30 s).
+          livenessProbe:
+            grpc:
+              port: 50051
+            periodSeconds: 10
+            timeoutSeconds: 5
+            failureThreshold: 4
+          lifecycle:
+            preStop:
+              # Let endpoint/DNS removal reach clients and proxies before the drain refuses new
+              # streams (the image has coreutils' sleep).
+              exec:
+                command: ["sleep", "5"]
+          resources:
+            # Measured (docker/test.sh, full-size model, f32 weights): peak RSS 1085 MiB with 8
+            # concurrent streams; featurising a 10-minute song adds ~110 MiB; each audio upload
+            # in flight holds its bytes (<= BAILANDO_MAX_AUDIO_BYTES, 64 MiB). Request = the
+            # measured peak plus that margin; limit leaves room for several large uploads.
+            requests:
+              cpu: "2"
+              memory: 1536Mi
+            limits:
+              cpu: "2"
+              memory: 2Gi
+          securityContext:
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true  # the server writes nothing
+            capabilities:
+              drop: ["ALL"]
+          # volumeMounts:
+          #   - name: models
+          #     mountPath: /models
+          #     readOnly: true
+      # volumes:
+      #   - name: models
+      #     persistentVolumeClaim:
+      #       claimName: bailando-models  # model directories from tools/convert_bailando_checkpoint.py
