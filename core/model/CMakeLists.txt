@@ -10,6 +10,7 @@ add_library(bailando_model
   vqvae.cc
   gpt.cc
   model_io.cc
+  skinny_gemm.cc
   gpt_step_engine.cc
   ${PROJECT_SOURCE_DIR}/core/generation/dance_model.cc
   ${PROJECT_SOURCE_DIR}/core/generation/streaming_decoder.cc
@@ -20,6 +21,6 @@ target_link_libraries(bailando_model PUBLIC
   OpenMP::OpenMP_CXX)
 bailando_use_torch(bailando_model PUBLIC)
 # These translation units do not use LibTorch; skipping its precompiled header keeps them quick.
-set_source_files_properties(model_config.cc safetensors.cc pose.cc
+set_source_files_properties(model_config.cc safetensors.cc pose.cc skinny_gemm.cc
   ${PROJECT_SOURCE_DIR}/core/generation/streaming_decoder.cc
   PROPERTIES SKIP_PRECOMPILE_HEADERS ON)

@@ -9,6 +9,7 @@
 #include <set>
 
 #include "absl/strings/str_cat.h"
+#include "core/model/skinny_gemm.h"
 
 namespace bailando::model {
 namespace {
@@ -83,29 +84,16 @@ RowLayout PlanRowLayout(const std::vector<uint8_t>& row_class) {
   return layout;
 }
 
-torch::Tensor RowStableLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
-                              bool gelu) {
-  const int64_t rows = x.size(0), columns = weight.size(0);
-  torch::Tensor out = torch::empty({rows, columns}, x.options());
-  auto part = [&](int64_t c0, int64_t c1) {
-    // Autograd modes are thread-local and ATen's parallel_for does not carry them to its threads.
-    c10::InferenceMode inference_mode;
-    torch::Tensor o = out.narrow(1, c0, c1 - c0);
-    torch::Tensor w = weight.narrow(0, c0, c1 - c0).t();
-    // GELU goes through a contiguous buffer: on a strided slice ATen takes a loop whose erf
-    // rounds differently from its vectorised contiguous loop (which is position-independent
-    // here, as chunk widths are multiples of 16).
-    torch::Tensor target = gelu ? torch::empty({rows, c1 - c0}) : o;
-    if (bias.defined()) {
-      torch::addmm_out(target, bias.narrow(0, c0, c1 - c0), x, w);
-    } else {
-      torch::mm_out(target, x, w);
-    }
-    if (gelu) o.copy_(torch::gelu(target));
-  };
+namespace {
+
+// Runs part(c0, c1) over the fixed column chunks of `columns`, spread over the threads.
+template <typename Part>
+void ForColumnChunks(int64_t columns, int64_t rows, const Part& part) {
   const int64_t chunk = ColumnChunk(columns);
   const int64_t chunks = (columns + chunk - 1) / chunk;
   auto run = [&](int64_t begin, int64_t end) {
+    // Autograd modes are thread-local and ATen's parallel_for does not carry them to its threads.
+    c10::InferenceMode inference_mode;
     for (int64_t i = begin; i < end; ++i) part(i * chunk, std::min(columns, (i + 1) * chunk));
   };
   if (chunks <= 1 || rows == 0 || at::get_num_threads() == 1) {
@@ -113,6 +101,64 @@ torch::Tensor RowStableLinear(const torch::Tensor& x, const torch::Tensor& weigh
   } else {
     at::parallel_for(0, chunks, 1, run);  // in an active parallel region OpenBLAS stays single-threaded
   }
+}
+
+// GELU goes through a contiguous buffer: on a strided slice ATen takes a loop whose erf rounds
+// differently from its vectorised contiguous loop (which is position-independent here, as chunk
+// widths are multiples of 16).
+void GeluInto(const torch::Tensor& contiguous, torch::Tensor out) { out.copy_(torch::gelu(contiguous)); }
+
+}  // namespace
+
+void RowStableLinearInto(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, bool gelu,
+                         torch::Tensor out) {
+  const int64_t rows = x.size(0);
+  ForColumnChunks(weight.size(0), rows, [&](int64_t c0, int64_t c1) {
+    torch::Tensor o = out.narrow(1, c0, c1 - c0);
+    torch::Tensor w = weight.narrow(0, c0, c1 - c0).t();
+    torch::Tensor target = gelu ? torch::empty({rows, c1 - c0}) : o;
+    if (bias.defined()) {
+      torch::addmm_out(target, bias.narrow(0, c0, c1 - c0), x, w);
+    } else {
+      torch::mm_out(target, x, w);
+    }
+    if (gelu) GeluInto(target, o);
+  });
+}
+
+void SkinnyLinearInto(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, bool gelu,
+                      torch::Tensor out) {
+  TORCH_CHECK(x.is_contiguous() && weight.is_contiguous() && (!bias.defined() || bias.is_contiguous()) &&
+                  out.stride(1) == 1,
+              "SkinnyLinearInto: contiguous operands expected");
+  const int64_t rows = x.size(0), k = x.size(1), columns = weight.size(0);
+  const float* xp = x.data_ptr<float>();
+  const float* wp = weight.data_ptr<float>();
+  const float* bp = bias.defined() ? bias.data_ptr<float>() : nullptr;
+  float* op = out.data_ptr<float>();
+  const int64_t ldo = out.stride(0);
+  ForColumnChunks(columns, rows, [&](int64_t c0, int64_t c1) {
+    if (!gelu) {
+      SkinnyGemm(xp, k, rows, wp, k, bp, c0, c1, op, ldo);
+      return;
+    }
+    torch::Tensor target = torch::empty({rows, c1 - c0});
+    // SkinnyGemm indexes columns absolutely: shift the weight and bias pointers to the chunk.
+    SkinnyGemm(xp, k, rows, wp + c0 * k, k, bp ? bp + c0 : nullptr, 0, c1 - c0, target.data_ptr<float>(), c1 - c0);
+    GeluInto(target, out.narrow(1, c0, c1 - c0));
+  });
+}
+
+torch::Tensor RowStableLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
+                              bool gelu) {
+  torch::Tensor out = torch::empty({x.size(0), weight.size(0)}, x.options());
+  RowStableLinearInto(x, weight, bias, gelu, out);
+  return out;
+}
+
+torch::Tensor SkinnyLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, bool gelu) {
+  torch::Tensor out = torch::empty({x.size(0), weight.size(0)}, x.options());
+  SkinnyLinearInto(x.contiguous(), weight, bias, gelu, out);
   return out;
 }
 
@@ -120,16 +166,28 @@ torch::Tensor RowStableLinear(const torch::Tensor& x, const torch::Tensor& weigh
 struct GptStepEngine::Plan {
   struct Stream {
     GptStreamCache* cache;
+    bool incremental;    // one new time step against the cache (else the window is recomputed)
     int64_t first_time;  // window time of the first new token (0 = recompute)
     int64_t context;
     int64_t rows;        // new tokens = 3 * (context - first_time)
-    std::vector<int64_t> positions;  // main-layout row of each new token (token order: time-major)
-    int64_t query_up = 0, query_down = 0;  // last-layer layout rows of the last time's up / down token
+    std::vector<int64_t> positions;  // row of each new token (token order: time-major)
   };
   std::vector<Stream> streams;
-  RowLayout main;    // all new tokens
-  RowLayout last;    // two query tokens per stream (last layer)
+  RowSplit main;  // rows [0, blas_rows): recomputing streams; then the incremental streams' tokens
 };
+
+torch::Tensor GptStepEngine::Linear(const torch::Tensor& x, const RowSplit& split, const torch::Tensor& weight,
+                                    const torch::Tensor& bias, bool gelu) const {
+  torch::Tensor out = torch::empty({split.total(), weight.size(0)});
+  if (split.blas_rows > 0) {
+    RowStableLinearInto(x.narrow(0, 0, split.blas_rows), weight, bias, gelu, out.narrow(0, 0, split.blas_rows));
+  }
+  if (split.skinny_rows > 0) {
+    SkinnyLinearInto(x.narrow(0, split.blas_rows, split.skinny_rows), weight, bias, gelu,
+                     out.narrow(0, split.blas_rows, split.skinny_rows));
+  }
+  return out;
+}
 
 absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGPT2 gpt) {
   if (!gpt) return absl::InvalidArgumentError("GptStepEngine: null module");
@@ -288,39 +346,50 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
 
   try {
     // Plan rows: token j of a stream's new tokens is (time first_time + j / 3, stream j % 3).
+    // Streams that recompute their window put their tokens in the row-stable BLAS group (a padded
+    // tile layout); streams with one new time step put their 3 tokens in the skinny group. Which
+    // group a token is in depends only on its own stream, so results do not depend on the batch.
     Plan plan;
-    std::vector<uint8_t> main_classes, music_classes, last_classes;
+    std::vector<uint8_t> blas_classes, blas_music_classes;
+    int64_t skinny_rows = 0;
     for (const GptStepInput& in : inputs) {
       Plan::Stream st;
       st.cache = in.cache;
       st.context = in.context;
-      st.first_time = ReusesCache(in) ? in.context - 1 : 0;
+      st.incremental = ReusesCache(in);
+      st.first_time = st.incremental ? in.context - 1 : 0;
       st.rows = 3 * (in.context - st.first_time);
-      for (int64_t j = 0; j < st.rows; ++j) {
-        const int64_t slot = 3 * st.first_time + j;
-        main_classes.push_back(SlotClass(slot));
-        if (j % 3 == 0) music_classes.push_back(SlotClass(slot));
+      if (st.incremental) {
+        skinny_rows += st.rows;
+      } else {
+        for (int64_t j = 0; j < st.rows; ++j) {
+          const int64_t slot = 3 * st.first_time + j;
+          blas_classes.push_back(SlotClass(slot));
+          if (j % 3 == 0) blas_music_classes.push_back(SlotClass(slot));
+        }
       }
-      const int64_t last_slot = 3 * (in.context - 1);
-      last_classes.push_back(SlotClass(last_slot + 1));
-      last_classes.push_back(SlotClass(last_slot + 2));
       plan.streams.push_back(std::move(st));
     }
-    plan.main = PlanRowLayout(main_classes);
-    plan.last = PlanRowLayout(last_classes);
-    RowLayout music_layout = PlanRowLayout(music_classes);
+    const RowLayout blas_layout = PlanRowLayout(blas_classes);
+    const RowLayout music_layout = PlanRowLayout(blas_music_classes);
+    plan.main = {blas_layout.rows, skinny_rows};
+    const RowSplit music_split{music_layout.rows, skinny_rows / 3};
+    const RowSplit query_split{0, 2 * streams};  // the last layer's queries: all skinny
 
     // Embeddings: cond_emb(music) for stream 0, token tables for 1 and 2, plus pos_emb.
-    torch::Tensor music = torch::zeros({music_layout.rows, n_music_});
+    torch::Tensor music = torch::zeros({music_split.total(), n_music_});
     std::vector<int64_t> music_src, music_dst, music_pos, up_dst, up_pos, up_code, down_dst, down_pos, down_code;
-    int64_t row = 0, music_row = 0;
+    int64_t blas_row = 0, blas_music_row = 0, skinny_row = 0;
     for (int64_t s = 0; s < streams; ++s) {
       Plan::Stream& st = plan.streams[s];
       const GptStepInput& in = inputs[s];
-      st.positions.assign(plan.main.position.begin() + row, plan.main.position.begin() + row + st.rows);
+      for (int64_t j = 0; j < st.rows; ++j) {
+        st.positions.push_back(st.incremental ? plan.main.blas_rows + skinny_row++ : blas_layout.position[blas_row++]);
+      }
       for (int64_t time = st.first_time; time < st.context; ++time) {
         const int64_t j = 3 * (time - st.first_time);
-        const int64_t mpos = music_layout.position[music_row++];
+        const int64_t mpos = st.incremental ? music_split.blas_rows + (st.positions[j] - plan.main.blas_rows) / 3
+                                            : music_layout.position[blas_music_row++];
         std::memcpy(music[mpos].data_ptr<float>(), in.music + time * n_music_, sizeof(float) * n_music_);
         music_src.push_back(mpos);
         music_dst.push_back(st.positions[j]);
@@ -332,9 +401,6 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
         down_pos.push_back(2 * block_size_ + time);
         down_code.push_back(in.codes_down[time]);
       }
-      row += st.rows;
-      st.query_up = plan.last.position[2 * s];
-      st.query_down = plan.last.position[2 * s + 1];
       if (st.cache->keys.empty()) {
         for (int64_t l = 0; l < num_layers(); ++l) {
           st.cache->keys.push_back(torch::zeros({heads, 3 * block_size_, hd}));
@@ -342,8 +408,8 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
         }
       }
     }
-    torch::Tensor cond = RowStableLinear(music, cond_weight_, cond_bias_, /*gelu=*/false);
-    torch::Tensor x = torch::zeros({plan.main.rows, c});  // (rows, C) residual stream; padding rows stay finite
+    torch::Tensor cond = Linear(music, music_split, cond_weight_, cond_bias_, /*gelu=*/false);
+    torch::Tensor x = torch::zeros({plan.main.total(), c});  // (rows, C) residual stream; padding rows stay finite
     x.index_copy_(0, LongTensor(music_dst),
                   cond.index_select(0, LongTensor(music_src)) + pos_emb_.index_select(0, LongTensor(music_pos)));
     x.index_copy_(0, LongTensor(up_dst),
@@ -358,7 +424,7 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
     const int64_t last_layer = num_layers() - 1;
     for (int64_t l = 0; l < last_layer; ++l) {
       const Layer& w = layers_[l];
-      torch::Tensor kvq = RowStableLinear(LayerNorm(x, w.ln1_weight, w.ln1_bias), w.kvq_weight, w.kvq_bias, false);
+      torch::Tensor kvq = Linear(LayerNorm(x, w.ln1_weight, w.ln1_bias), plan.main, w.kvq_weight, w.kvq_bias, false);
       for (int64_t s = 0; s < streams; ++s) {
         torch::Tensor rows = kvq.index_select(0, stream_rows[s]);  // (rows, 3C)
         kv_rows[s] = rows.narrow(1, 0, 2 * c);
@@ -366,54 +432,43 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
         attn_out[s] = torch::empty({plan.streams[s].rows, c});
       }
       Attention(plan, l, kv_rows, q_rows, /*queries_are_new_tokens=*/true, &attn_out);
-      torch::Tensor y = torch::zeros({plan.main.rows, c});
+      torch::Tensor y = torch::zeros({plan.main.total(), c});
       for (int64_t s = 0; s < streams; ++s) y.index_copy_(0, stream_rows[s], attn_out[s]);
-      x.add_(RowStableLinear(y, w.proj_weight, w.proj_bias, false));
-      torch::Tensor hidden = RowStableLinear(LayerNorm(x, w.ln2_weight, w.ln2_bias), w.fc1_weight, w.fc1_bias, true);
-      x.add_(RowStableLinear(hidden, w.fc2_weight, w.fc2_bias, false));
+      x.add_(Linear(y, plan.main, w.proj_weight, w.proj_bias, false));
+      torch::Tensor hidden = Linear(LayerNorm(x, w.ln2_weight, w.ln2_bias), plan.main, w.fc1_weight, w.fc1_bias, true);
+      x.add_(Linear(hidden, plan.main, w.fc2_weight, w.fc2_bias, false));
     }
 
     // Last layer: keys/values for every new token (later steps attend to them), everything else
     // only for the last time's up and down tokens, whose outputs feed the heads.
     const Layer& w = layers_[last_layer];
     torch::Tensor h = LayerNorm(x, w.ln1_weight, w.ln1_bias);
-    torch::Tensor kv = RowStableLinear(h, w.kvq_weight.narrow(0, 0, 2 * c), w.kvq_bias.narrow(0, 0, 2 * c), false);
-    std::vector<int64_t> query_src, query_dst;
-    for (int64_t s = 0; s < streams; ++s) {
-      const Plan::Stream& st = plan.streams[s];
+    torch::Tensor kv = Linear(h, plan.main, w.kvq_weight.narrow(0, 0, 2 * c), w.kvq_bias.narrow(0, 0, 2 * c), false);
+    std::vector<int64_t> query_src;  // query row 2s = stream s's last up token, 2s + 1 its last down token
+    for (const Plan::Stream& st : plan.streams) {
       const int64_t j_up = 3 * (st.context - 1 - st.first_time) + 1;
       query_src.push_back(st.positions[j_up]);
       query_src.push_back(st.positions[j_up + 1]);
-      query_dst.push_back(st.query_up);
-      query_dst.push_back(st.query_down);
     }
-    torch::Tensor src = LongTensor(query_src), dst = LongTensor(query_dst);
-    torch::Tensor hq = torch::zeros({plan.last.rows, c});
-    hq.index_copy_(0, dst, h.index_select(0, src));
-    torch::Tensor xq = torch::zeros({plan.last.rows, c});
-    xq.index_copy_(0, dst, x.index_select(0, src));
-    torch::Tensor q = RowStableLinear(hq, w.kvq_weight.narrow(0, 2 * c, c), w.kvq_bias.narrow(0, 2 * c, c), false);
+    torch::Tensor src = LongTensor(query_src);
+    torch::Tensor xq = x.index_select(0, src);  // (2S, C)
+    torch::Tensor q = Linear(h.index_select(0, src), query_split, w.kvq_weight.narrow(0, 2 * c, c),
+                             w.kvq_bias.narrow(0, 2 * c, c), false);
     for (int64_t s = 0; s < streams; ++s) {
       kv_rows[s] = kv.index_select(0, stream_rows[s]);
-      q_rows[s] = q.index_select(0, dst.narrow(0, 2 * s, 2));
+      q_rows[s] = q.narrow(0, 2 * s, 2);
       attn_out[s] = torch::empty({2, c});
     }
     Attention(plan, last_layer, kv_rows, q_rows, /*queries_are_new_tokens=*/false, &attn_out);
-    torch::Tensor yq = torch::zeros({plan.last.rows, c});
-    for (int64_t s = 0; s < streams; ++s) yq.index_copy_(0, dst.narrow(0, 2 * s, 2), attn_out[s]);
-    xq.add_(RowStableLinear(yq, w.proj_weight, w.proj_bias, false));
-    torch::Tensor hidden = RowStableLinear(LayerNorm(xq, w.ln2_weight, w.ln2_bias), w.fc1_weight, w.fc1_bias, true);
-    xq.add_(RowStableLinear(hidden, w.fc2_weight, w.fc2_bias, false));
-    torch::Tensor logits = RowStableLinear(LayerNorm(xq, ln_f_weight_, ln_f_bias_), heads_weight_, {}, false);
-
+    torch::Tensor yq = torch::cat(attn_out, 0);  // (2S, C)
+    xq.add_(Linear(yq, query_split, w.proj_weight, w.proj_bias, false));
+    torch::Tensor hidden = Linear(LayerNorm(xq, w.ln2_weight, w.ln2_bias), query_split, w.fc1_weight, w.fc1_bias, true);
+    xq.add_(Linear(hidden, query_split, w.fc2_weight, w.fc2_bias, false));
+    torch::Tensor logits = Linear(LayerNorm(xq, ln_f_weight_, ln_f_bias_), query_split, heads_weight_, {}, false);
     GptStepOutput out;
-    std::vector<int64_t> up_rows, down_rows;
-    for (const Plan::Stream& st : plan.streams) {
-      up_rows.push_back(st.query_up);
-      down_rows.push_back(st.query_down);
-    }
-    out.logits_up = logits.index_select(0, LongTensor(up_rows)).narrow(1, 0, vocab_up_).contiguous();
-    out.logits_down = logits.index_select(0, LongTensor(down_rows)).narrow(1, vocab_up_, vocab_down_).contiguous();
+    torch::Tensor per_stream = logits.view({streams, 2, vocab_up_ + vocab_down_});
+    out.logits_up = per_stream.select(1, 0).narrow(1, 0, vocab_up_).contiguous();
+    out.logits_down = per_stream.select(1, 1).narrow(1, vocab_up_, vocab_down_).contiguous();
     for (int64_t s = 0; s < streams; ++s) {
       inputs[s].cache->window_start = inputs[s].window_start;
       inputs[s].cache->cached_steps = inputs[s].context;

@@ -3,11 +3,17 @@
 // covers the rest of the window, 3 * t when the window must be recomputed) are stacked and go
 // through the Linear / MLP layers together; attention runs per stream against its own cache.
 //
+// Tokens of recomputed windows go through OpenBLAS; the 3 tokens of a cached step, and the last
+// layer's 2 query tokens per stream, through a packing-free skinny kernel (skinny_gemm.h), which
+// for a handful of rows is several times faster than sgemm, whose weight packing dominates there.
+//
 // Exactness: a stream's logits do not depend on which other streams share the batch, nor on the
 // intra-op thread count (bit for bit; tests/model/gpt_step_engine_test.cc). OpenBLAS's sgemm
 // rounds a row differently depending on where the row sits in its kernel tiles, so the engine
-// places every row in a fixed kind of tile slot (see PlanRowLayout) and splits columns, never
-// rows, into fixed chunks. Logits equal the plain full-window forward within float error.
+// places every BLAS row in a fixed kind of tile slot (see PlanRowLayout) and splits columns,
+// never rows, into fixed chunks; the skinny kernel is row-independent by construction. Which
+// path a token takes depends only on its own stream. Logits equal the plain full-window forward
+// within float error.
 #pragma once
 
 #include <torch/torch.h>
@@ -53,6 +59,14 @@ struct GptStepOutput {
   torch::Tensor logits_down;  // (S, vocab_size_down)
 };
 
+// Rows of a batched activation: [0, blas_rows) go through RowStableLinear (padded tile layout),
+// the next skinny_rows through SkinnyLinear.
+struct RowSplit {
+  int64_t blas_rows = 0;
+  int64_t skinny_rows = 0;
+  int64_t total() const { return blas_rows + skinny_rows; }
+};
+
 class GptStepEngine {
  public:
   // Shares the module (eval mode). Its key/value/query weights (and head_up/head_down) are
@@ -81,6 +95,8 @@ class GptStepEngine {
 
   GptStepEngine() = default;
   bool ReusesCache(const GptStepInput& input) const;
+  torch::Tensor Linear(const torch::Tensor& x, const RowSplit& split, const torch::Tensor& weight,
+                       const torch::Tensor& bias, bool gelu) const;
   void Attention(const Plan& plan, int64_t layer, const std::vector<torch::Tensor>& kv_rows,
                  const std::vector<torch::Tensor>& q_rows, bool queries_are_new_tokens,
                  std::vector<torch::Tensor>* out) const;
@@ -100,6 +116,13 @@ class GptStepEngine {
 // single-threaded sgemm calls, spread over the threads. Exposed for tests.
 torch::Tensor RowStableLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
                               bool gelu);
+void RowStableLinearInto(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, bool gelu,
+                         torch::Tensor out);
+// The same product for a few rows with the skinny kernel (skinny_gemm.h): no packing, and every
+// row's result independent of the other rows, their number and the thread count.
+torch::Tensor SkinnyLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, bool gelu);
+void SkinnyLinearInto(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, bool gelu,
+                      torch::Tensor out);
 
 // Padded row layout for RowStableLinear inputs: real row i (of class row_class[i], 0 or 1) goes
 // to row position[i] of a matrix with `rows` rows; the others are padding. Exposed for tests.

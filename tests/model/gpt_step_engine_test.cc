@@ -274,6 +274,34 @@ TEST(RowStableLinearTest, RowsAreBitStableAtFullModelSizes) {
   }
 }
 
+TEST(SkinnyLinearTest, RowsAreBitStableAndCloseToBlas) {
+  torch::manual_seed(2);
+  std::mt19937 rng(8);
+  // Full-model shapes (with the odd K = 438 of cond_emb) and a tiny-model one.
+  const std::vector<std::pair<int64_t, int64_t>> shapes = {{2304, 768}, {3072, 768}, {768, 3072}, {768, 438}, {192, 48}};
+  for (const auto& [out_features, in_features] : shapes) {
+    const bool gelu = out_features == 4 * in_features;
+    torch::Tensor w = torch::randn({out_features, in_features}) * 0.02;
+    torch::Tensor b = torch::randn({out_features}) * 0.02;
+    torch::Tensor probe = torch::randn({1, in_features});
+    torch::Tensor reference;
+    {
+      ThreadCount one(1);
+      reference = SkinnyLinear(probe, w, b, gelu)[0].clone();
+    }
+    torch::Tensor blas = RowStableLinear(torch::cat({probe, torch::zeros({11, in_features})}), w, b, gelu)[0];
+    EXPECT_LT((blas - reference).abs().max().item<double>(), 1e-5) << out_features << "x" << in_features;
+    for (int trial = 0; trial < 8; ++trial) {
+      ThreadCount threads(1 + trial % 2);
+      const int64_t rows = 1 + rng() % 40, at = rng() % rows;
+      torch::Tensor x = torch::randn({rows, in_features});
+      x[at] = probe[0];
+      ASSERT_TRUE(torch::equal(SkinnyLinear(x, w, b, gelu)[at], reference))
+          << out_features << "x" << in_features << " rows " << rows << " at " << at;
+    }
+  }
+}
+
 TEST(CriticTest, ActorCriticModelsHaveACriticHeadThatRoundTrips) {
   auto config = TinyConfig();
   ASSERT_TRUE(config.ok());

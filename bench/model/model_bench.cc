@@ -1,0 +1,255 @@
+// Model core benchmarks on the full-size AIST++ configuration (configs/cc_motion_gpt.json) with
+// seeded random weights: GPT step latency (default window at 28 steps of context, shift 15 over
+// whole cycles, the cached first 28 steps), batched steps of B sessions, VQ-VAE decode per code,
+// and dance-seconds generated per wall-second, each with 1 and 2 intra-op threads.
+//
+// The model directory is $BAILANDO_BENCH_MODEL, or <build>/bench-data/cc_motion_gpt-seed1,
+// created on first use (init-model, seed 1; about 600 MB).
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <random>
+
+#include "core/generation/dance_model.h"
+#include "core/model/model_io.h"
+
+namespace {
+
+using bailando::DanceModel;
+using bailando::GenerationSession;
+using bailando::kMusicFeatureDim;
+
+std::string ModelDir() {
+  if (const char* env = std::getenv("BAILANDO_BENCH_MODEL")) return env;
+  return std::string(BAILANDO_BINARY_DIR) + "/bench-data/cc_motion_gpt-seed1";
+}
+
+std::shared_ptr<DanceModel> Model(int threads) {
+  static std::mutex mutex;
+  static std::map<int, std::shared_ptr<DanceModel>> models;
+  std::lock_guard<std::mutex> lock(mutex);
+  if (auto it = models.find(threads); it != models.end()) return it->second;
+  const std::string dir = ModelDir();
+  if (!std::filesystem::exists(dir + "/weights.safetensors")) {
+    std::cerr << "creating " << dir << " (full-size random model, seed 1)\n";
+    auto config = bailando::model::ModelConfig::ReadFile(std::string(BAILANDO_SOURCE_DIR) + "/configs/cc_motion_gpt.json");
+    auto model = config.ok() ? bailando::model::InitModel(*config, 1) : config.status();
+    if (!model.ok() || !bailando::model::SaveModel(*model, dir).ok()) {
+      std::cerr << "cannot create the benchmark model in " << dir << "\n";
+      std::exit(1);
+    }
+  }
+  bailando::LoadOptions options;
+  options.intra_op_threads = threads;
+  auto model = DanceModel::Load(dir, options);
+  if (!model.ok()) {
+    std::cerr << model.status() << "\n";
+    std::exit(1);
+  }
+  return models[threads] = *model;
+}
+
+std::vector<float> Music(int seed, int64_t frames) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> normal;
+  std::vector<float> music(static_cast<size_t>(frames * kMusicFeatureDim));
+  for (float& v : music) v = normal(rng);
+  return music;
+}
+
+// A session with `frames` music frames that has already run `steps` steps.
+std::unique_ptr<GenerationSession> SessionAt(const DanceModel& model, int shift, int64_t steps, int64_t frames, int seed) {
+  bailando::SessionOptions options;
+  options.shift = shift;
+  auto session = model.NewSession(options);
+  std::vector<float> music = Music(seed, frames);
+  if (!session.ok() || !(*session)->AppendMusic(music).ok()) std::exit(1);
+  GenerationSession* one[] = {session->get()};
+  for (int64_t k = 0; k < steps; ++k) {
+    if (!model.Step(one).ok()) std::exit(1);
+  }
+  return std::move(*session);
+}
+
+void StepOrDie(const DanceModel& model, absl::Span<GenerationSession* const> sessions) {
+  if (absl::Status s = model.Step(sessions); !s.ok()) {
+    std::cerr << s << "\n";
+    std::exit(1);
+  }
+}
+
+// Wall milliseconds per step over the benchmark, as a counter.
+void ReportPerStep(benchmark::State& state, double seconds, int64_t steps) {
+  state.counters["ms_per_step"] = 1e3 * seconds / static_cast<double>(steps);
+}
+
+// Default window, k >= 28: every step recomputes a 28-step window.
+void BM_GptStepDefaultWindow(benchmark::State& state) {
+  auto model = Model(static_cast<int>(state.range(0)));
+  const int64_t frames = 400;
+  auto session = SessionAt(*model, 0, 28, frames, 1);
+  double seconds = 0;
+  int64_t steps = 0;
+  for (auto _ : state) {
+    if (!session->StepReady()) {
+      state.PauseTiming();
+      session = SessionAt(*model, 0, 28, frames, 1);
+      state.ResumeTiming();
+    }
+    GenerationSession* one[] = {session.get()};
+    auto t0 = std::chrono::steady_clock::now();
+    StepOrDie(*model, one);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++steps;
+  }
+  ReportPerStep(state, seconds, steps);
+}
+
+// Shift 15: one iteration = one whole cycle (1 recomputed window of 15 steps + 13 cached steps).
+void BM_GptStepShift15Cycle(benchmark::State& state) {
+  auto model = Model(static_cast<int>(state.range(0)));
+  const int64_t cycle = 28 - 15 + 1, frames = 29 + 40 * cycle;
+  auto session = SessionAt(*model, 15, 29, frames, 2);  // step 29 starts a cycle
+  double seconds = 0;
+  int64_t steps = 0;
+  for (auto _ : state) {
+    if (session->music_frames() < session->steps_done() + 2 + cycle) {
+      state.PauseTiming();
+      session = SessionAt(*model, 15, 29, frames, 2);
+      state.ResumeTiming();
+    }
+    GenerationSession* one[] = {session.get()};
+    auto t0 = std::chrono::steady_clock::now();
+    for (int64_t i = 0; i < cycle; ++i) StepOrDie(*model, one);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    steps += cycle;
+  }
+  ReportPerStep(state, seconds, steps);
+}
+
+// Steps 0..27 (window start 0, one new time step each, keys/values cached).
+void BM_GptStepFirst28Cached(benchmark::State& state) {
+  auto model = Model(static_cast<int>(state.range(0)));
+  double seconds = 0;
+  int64_t steps = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    auto session = SessionAt(*model, 0, 0, 30, 3);
+    state.ResumeTiming();
+    GenerationSession* one[] = {session.get()};
+    auto t0 = std::chrono::steady_clock::now();
+    for (int64_t i = 0; i < 28; ++i) StepOrDie(*model, one);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    steps += 28;
+  }
+  ReportPerStep(state, seconds, steps);
+}
+
+// B sessions stepped together. Mode 0: default window past step 28 (every session recomputes a
+// 28-step window); mode 1: shift 15 with the sessions spread over the cycle phases (mostly cached
+// single-step tokens, one or two recomputed windows per batch).
+void BM_BatchedStep(benchmark::State& state) {
+  auto model = Model(static_cast<int>(state.range(0)));
+  const int64_t batch = state.range(1);
+  const int shift = state.range(2) == 0 ? 0 : 15;
+  const int64_t frames = 600;
+  std::vector<std::unique_ptr<GenerationSession>> sessions;
+  auto reset = [&] {
+    sessions.clear();
+    for (int64_t b = 0; b < batch; ++b) {
+      sessions.push_back(SessionAt(*model, shift, 29 + b * 14 / std::max<int64_t>(1, batch), frames, 10 + static_cast<int>(b)));
+    }
+  };
+  reset();
+  double seconds = 0;
+  int64_t steps = 0;
+  for (auto _ : state) {
+    std::vector<GenerationSession*> ready;
+    for (auto& s : sessions) {
+      if (s->StepReady()) ready.push_back(s.get());
+    }
+    if (static_cast<int64_t>(ready.size()) < batch) {
+      state.PauseTiming();
+      reset();
+      ready.clear();
+      for (auto& s : sessions) ready.push_back(s.get());
+      state.ResumeTiming();
+    }
+    auto t0 = std::chrono::steady_clock::now();
+    StepOrDie(*model, ready);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++steps;
+  }
+  state.counters["ms_per_batch_step"] = 1e3 * seconds / static_cast<double>(steps);
+  state.counters["session_steps_per_s"] = static_cast<double>(steps * batch) / seconds;
+}
+
+// VQ-VAE decode of 16 s of dance (120 codes) to world joints.
+void BM_VqvaeDecode(benchmark::State& state) {
+  auto model = Model(static_cast<int>(state.range(0)));
+  const int64_t codes = 120;
+  std::mt19937 rng(4);
+  bailando::DanceCodes dance;
+  for (int64_t i = 0; i < codes; ++i) {
+    dance.up.push_back(rng() % 512);
+    dance.down.push_back(rng() % 512);
+  }
+  double seconds = 0;
+  int64_t decoded = 0;
+  for (auto _ : state) {
+    auto t0 = std::chrono::steady_clock::now();
+    auto joints = model->DecodeJoints(dance);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!joints.ok()) std::exit(1);
+    benchmark::DoNotOptimize(joints->data());
+    decoded += codes;
+  }
+  state.counters["ms_per_code"] = 1e3 * seconds / static_cast<double>(decoded);
+}
+
+// Offline generation of 20 s of music (150 frames) plus the decode, end to end.
+void BM_DanceSecondsPerWallSecond(benchmark::State& state) {
+  auto model = Model(static_cast<int>(state.range(0)));
+  bailando::SessionOptions options;
+  options.shift = state.range(1) == 0 ? 0 : 15;
+  const int64_t frames = 150;
+  std::vector<float> music = Music(5, frames);
+  double seconds = 0;
+  double dance_seconds = 0;
+  for (auto _ : state) {
+    auto t0 = std::chrono::steady_clock::now();
+    auto codes = model->Generate(music, frames, options);
+    if (!codes.ok()) std::exit(1);
+    auto joints = model->DecodeJoints(*codes);
+    if (!joints.ok()) std::exit(1);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    dance_seconds += static_cast<double>(codes->up.size() * 8) / bailando::kDanceFps;
+  }
+  state.counters["dance_s_per_wall_s"] = dance_seconds / seconds;
+}
+
+BENCHMARK(BM_GptStepDefaultWindow)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3);
+BENCHMARK(BM_GptStepShift15Cycle)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3);
+BENCHMARK(BM_GptStepFirst28Cached)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3);
+BENCHMARK(BM_BatchedStep)
+    ->ArgNames({"threads", "B", "shift15"})
+    ->ArgsProduct({{1, 2}, {1, 2, 4, 8}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(2);
+BENCHMARK(BM_VqvaeDecode)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2);
+BENCHMARK(BM_DanceSecondsPerWallSecond)
+    ->ArgNames({"threads", "shift15"})
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(5);
+
+}  // namespace
+
+BENCHMARK_MAIN();
