@@ -32,6 +32,33 @@ double Sinc(double x) {
   return std::sin(px) / px;
 }
 
+// Outputs [t0, t1) from the padded even/odd streams (see Decimate). Cloned for AVX, where the
+// float -> double -> float accumulation runs four lanes wide; the arithmetic is the same IEEE
+// operations either way.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+__attribute__((target_clones("avx", "default")))
+#endif
+void DecimateRange(const double* taps, const float* e, const float* o, int64_t t0, int64_t t1, float* y) {
+  constexpr int kBlock = 8;
+  for (int64_t tb = t0; tb < t1; tb += kBlock) {
+    const int lanes = static_cast<int>(std::min<int64_t>(kBlock, t1 - tb));
+    float acc[kBlock] = {};
+    // resampy's order: the centre and 31 taps to the left (x[2t], x[2t-1], ..., x[2t-31]) ...
+    for (int j = 0; j < 32; ++j) {
+      const double g = taps[j];
+      const float* src = (j % 2 == 0 ? e - j / 2 : o - (j + 1) / 2) + tb;
+      for (int l = 0; l < kBlock; ++l) acc[l] = static_cast<float>(acc[l] + g * src[l]);
+    }
+    // ... then 31 taps to the right (x[2t+1], ..., x[2t+31]), weights g[1..31].
+    for (int j = 1; j < 32; ++j) {
+      const double g = taps[j];
+      const float* src = (j % 2 == 0 ? e + j / 2 : o + (j - 1) / 2) + tb;
+      for (int l = 0; l < kBlock; ++l) acc[l] = static_cast<float>(acc[l] + g * src[l]);
+    }
+    for (int l = 0; l < lanes; ++l) y[tb + l] = acc[l];
+  }
+}
+
 }  // namespace
 
 ResampyHalfband::ResampyHalfband() {
@@ -62,26 +89,8 @@ std::vector<float> ResampyHalfband::Decimate(absl::Span<const float> x, int num_
   for (int64_t i = 0; i < n_in; ++i) (i % 2 == 0 ? even : odd)[kPad + i / 2] = x[i];
   const float* e = even.data() + kPad;
   const float* o = odd.data() + kPad;
-  ParallelFor(0, n_out, num_threads, 1 << 14, [&](int64_t t0, int64_t t1) {
-    constexpr int kBlock = 8;
-    for (int64_t tb = t0; tb < t1; tb += kBlock) {
-      const int lanes = static_cast<int>(std::min<int64_t>(kBlock, t1 - tb));
-      float acc[kBlock] = {};
-      // resampy's order: the centre and 31 taps to the left (x[2t], x[2t-1], ..., x[2t-31]) ...
-      for (int j = 0; j < 32; ++j) {
-        const double g = taps_[j];
-        const float* src = (j % 2 == 0 ? e - j / 2 : o - (j + 1) / 2) + tb;
-        for (int l = 0; l < kBlock; ++l) acc[l] = static_cast<float>(acc[l] + g * src[l]);
-      }
-      // ... then 31 taps to the right (x[2t+1], ..., x[2t+31]), weights g[1..31].
-      for (int j = 1; j < 32; ++j) {
-        const double g = taps_[j];
-        const float* src = (j % 2 == 0 ? e + j / 2 : o + (j - 1) / 2) + tb;
-        for (int l = 0; l < kBlock; ++l) acc[l] = static_cast<float>(acc[l] + g * src[l]);
-      }
-      for (int l = 0; l < lanes; ++l) y[tb + l] = acc[l];
-    }
-  });
+  ParallelFor(0, n_out, num_threads, 1 << 14,
+              [&](int64_t t0, int64_t t1) { DecimateRange(taps_.data(), e, o, t0, t1, y.data()); });
   return y;
 }
 

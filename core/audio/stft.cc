@@ -109,13 +109,30 @@ void InverseStft::AddFrame(const double* frame, int64_t t, float* out, int64_t o
 }
 
 void InverseStft::Normalize(float* out, int64_t lo, int64_t hi, int64_t num_frames) const {
+  // librosa's window_sumsquare: a float32 buffer that every frame adds its squared window to, in
+  // frame order. Away from both ends every sample gets n_fft / hop terms and the sum depends only
+  // on (n mod hop), so those are computed once.
+  const int64_t per_sample = n_fft_ / hop_length_;
+  std::vector<float> interior(hop_length_);
+  for (int r = 0; r < hop_length_; ++r) {
+    float sum = 0.0f;
+    for (int64_t k = per_sample - 1; k >= 0; --k) {
+      sum = static_cast<float>(static_cast<double>(sum) + window_squared_[r + k * hop_length_]);
+    }
+    interior[r] = sum;
+  }
   for (int64_t s = lo; s < hi; ++s) {
     const int64_t n = s + n_fft_ / 2;  // index in the padded overlap-add buffer
     const int64_t t_first = n >= n_fft_ ? (n - n_fft_) / hop_length_ + 1 : 0;
     const int64_t t_last = std::min<int64_t>(num_frames - 1, n / hop_length_);
-    float sum = 0.0f;  // librosa's window_sumsquare buffer is float32, filled frame by frame
-    for (int64_t t = t_first; t <= t_last; ++t) {
-      sum = static_cast<float>(static_cast<double>(sum) + window_squared_[n - t * hop_length_]);
+    float sum;
+    if (t_last - t_first + 1 == per_sample && n_fft_ % hop_length_ == 0) {
+      sum = interior[n % hop_length_];
+    } else {
+      sum = 0.0f;
+      for (int64_t t = t_first; t <= t_last; ++t) {
+        sum = static_cast<float>(static_cast<double>(sum) + window_squared_[n - t * hop_length_]);
+      }
     }
     if (sum > FLT_MIN) out[s] /= sum;
   }
