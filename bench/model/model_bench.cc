@@ -16,6 +16,7 @@
 #include <random>
 
 #include "core/generation/dance_model.h"
+#include "core/model/gpt_step_engine.h"
 #include "core/model/model_io.h"
 
 namespace {
@@ -232,6 +233,30 @@ void BM_DanceSecondsPerWallSecond(benchmark::State& state) {
   }
   state.counters["dance_s_per_wall_s"] = dance_seconds / seconds;
 }
+
+// Where a step's time goes: one (rows x 768) x (768 x 2304) product (the fused QKV projection)
+// through the row-stable OpenBLAS path (kind 0) or the skinny kernel (kind 1).
+void BM_QkvProjection(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  const bool skinny = state.range(1) == 1;
+  const int64_t rows = state.range(2);
+  c10::InferenceMode guard;
+  const int previous = at::get_num_threads();
+  at::set_num_threads(threads);
+  torch::Tensor w = torch::randn({2304, 768}) * 0.02, b = torch::randn({2304}) * 0.02;
+  torch::Tensor x = torch::randn({rows, 768});
+  for (auto _ : state) {
+    torch::Tensor y = skinny ? bailando::model::SkinnyLinear(x, w, b, false) : bailando::model::RowStableLinear(x, w, b, false);
+    benchmark::DoNotOptimize(y.data_ptr());
+  }
+  state.counters["GFLOPS"] = benchmark::Counter(2.0 * rows * 2304 * 768, benchmark::Counter::kIsIterationInvariantRate);
+  at::set_num_threads(previous);
+}
+BENCHMARK(BM_QkvProjection)
+    ->ArgNames({"threads", "skinny", "rows"})
+    ->ArgsProduct({{1, 2}, {0, 1}, {3, 12, 24, 48, 84}})
+    ->Unit(benchmark::kMicrosecond)
+    ->UseRealTime();
 
 BENCHMARK(BM_GptStepDefaultWindow)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3);
 BENCHMARK(BM_GptStepShift15Cycle)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3);

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <set>
+#include <string>
 
 #include "absl/strings/str_cat.h"
 #include "core/model/skinny_gemm.h"
@@ -167,6 +168,7 @@ struct GptStepEngine::Plan {
   struct Stream {
     GptStreamCache* cache;
     bool incremental;    // one new time step against the cache (else the window is recomputed)
+    bool skinny;         // its tokens go through the skinny kernel (else the BLAS group)
     int64_t first_time;  // window time of the first new token (0 = recompute)
     int64_t context;
     int64_t rows;        // new tokens = 3 * (context - first_time)
@@ -200,6 +202,7 @@ absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGP
   engine->n_music_ = config.base.n_music;
   engine->vocab_up_ = config.head.vocab_size_up;
   engine->vocab_down_ = config.head.vocab_size_down;
+  engine->all_skinny_ = std::string(SkinnyGemmIsa()) == "avx512";
   if (config.head.n_head != config.base.n_head) {
     return absl::InvalidArgumentError("GptStepEngine: base and head must have the same n_head");
   }
@@ -346,9 +349,11 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
 
   try {
     // Plan rows: token j of a stream's new tokens is (time first_time + j / 3, stream j % 3).
-    // Streams that recompute their window put their tokens in the row-stable BLAS group (a padded
-    // tile layout); streams with one new time step put their 3 tokens in the skinny group. Which
-    // group a token is in depends only on its own stream, so results do not depend on the batch.
+    // With the AVX-512 skinny kernel every token goes through it (it beats sgemm at every row
+    // count here). Otherwise streams that recompute their window put their tokens in the
+    // row-stable BLAS group (a padded tile layout) and streams with one new time step their 3
+    // tokens in the skinny group. Which group a token is in depends only on its own stream, so
+    // results do not depend on the batch.
     Plan plan;
     std::vector<uint8_t> blas_classes, blas_music_classes;
     int64_t skinny_rows = 0;
@@ -359,7 +364,8 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
       st.incremental = ReusesCache(in);
       st.first_time = st.incremental ? in.context - 1 : 0;
       st.rows = 3 * (in.context - st.first_time);
-      if (st.incremental) {
+      st.skinny = st.incremental || all_skinny_;
+      if (st.skinny) {
         skinny_rows += st.rows;
       } else {
         for (int64_t j = 0; j < st.rows; ++j) {
@@ -384,12 +390,12 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
       Plan::Stream& st = plan.streams[s];
       const GptStepInput& in = inputs[s];
       for (int64_t j = 0; j < st.rows; ++j) {
-        st.positions.push_back(st.incremental ? plan.main.blas_rows + skinny_row++ : blas_layout.position[blas_row++]);
+        st.positions.push_back(st.skinny ? plan.main.blas_rows + skinny_row++ : blas_layout.position[blas_row++]);
       }
       for (int64_t time = st.first_time; time < st.context; ++time) {
         const int64_t j = 3 * (time - st.first_time);
-        const int64_t mpos = st.incremental ? music_split.blas_rows + (st.positions[j] - plan.main.blas_rows) / 3
-                                            : music_layout.position[blas_music_row++];
+        const int64_t mpos = st.skinny ? music_split.blas_rows + (st.positions[j] - plan.main.blas_rows) / 3
+                                       : music_layout.position[blas_music_row++];
         std::memcpy(music[mpos].data_ptr<float>(), in.music + time * n_music_, sizeof(float) * n_music_);
         music_src.push_back(mpos);
         music_dst.push_back(st.positions[j]);

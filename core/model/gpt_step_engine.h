@@ -3,9 +3,11 @@
 // covers the rest of the window, 3 * t when the window must be recomputed) are stacked and go
 // through the Linear / MLP layers together; attention runs per stream against its own cache.
 //
-// Tokens of recomputed windows go through OpenBLAS; the 3 tokens of a cached step, and the last
-// layer's 2 query tokens per stream, through a packing-free skinny kernel (skinny_gemm.h), which
-// for a handful of rows is several times faster than sgemm, whose weight packing dominates there.
+// The 3 tokens of a cached step, and the last layer's 2 query tokens per stream, go through a
+// packing-free skinny kernel (skinny_gemm.h), which for a handful of rows is several times faster
+// than sgemm (whose weight packing dominates there); tokens of recomputed windows too when the
+// kernel is the AVX-512 one (faster than OpenBLAS's Haswell kernels at every size here), else
+// through OpenBLAS.
 //
 // Exactness: a stream's logits do not depend on which other streams share the batch, nor on the
 // intra-op thread count (bit for bit; tests/model/gpt_step_engine_test.cc). OpenBLAS's sgemm
@@ -107,6 +109,7 @@ class GptStepEngine {
   torch::Tensor cond_weight_, cond_bias_, ln_f_weight_, ln_f_bias_;
   torch::Tensor heads_weight_;  // (vocab_up + vocab_down, C): rows [head_up | head_down]
   torch::Tensor blocked_;       // (3 * block, 3 * block) bool: key slot after the query's time
+  bool all_skinny_ = false;  // every token through the skinny kernel (AVX-512), else BLAS for windows
   int64_t block_size_ = 0, n_embd_ = 0, n_head_ = 0, n_music_ = 0, vocab_up_ = 0, vocab_down_ = 0;
 };
 

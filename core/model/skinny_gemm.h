@@ -14,8 +14,10 @@ namespace bailando::model {
 void SkinnyGemm(const float* x, int64_t ldx, int64_t rows, const float* w, int64_t k, const float* bias,
                 int64_t n_begin, int64_t n_end, float* y, int64_t ldy);
 
-// True when SkinnyGemm runs the AVX2/FMA kernel (else a portable loop with the same
-// accumulation order, much slower).
-bool SkinnyGemmIsVectorized();
+// The kernel SkinnyGemm runs: "avx512", "avx2" or "portable" (the AVX2 kernel's accumulation
+// order in plain C++, much slower). The best the CPU supports, or a lesser one requested with
+// BAILANDO_SKINNY_ISA=avx2|portable. Results are bit-identical for avx2 and portable; avx512
+// accumulates in 16 lanes and differs from them in the last bits.
+const char* SkinnyGemmIsa();
 
 }  // namespace bailando::model
