@@ -13,8 +13,8 @@
 
 namespace bailando {
 
-inline constexpr int kFeatureDim =
-    438;  // mfcc 20 | delta 20 | chroma 12 | onset 1 | beat 1 | tempogram 384
+// mfcc 20 | delta 20 | chroma 12 | onset 1 | beat 1 | tempogram 384
+inline constexpr int kFeatureDim = 438;
 
 // The two profiles Bailando's preprocessing used (spec sections 1-12 and 14).
 enum class FeatureProfile {
@@ -63,7 +63,8 @@ absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal,
                                               FeatureProfile profile,
                                               const AudioLimits& limits = {});
 
-// Decode + resample + DSP, the whole front end.
+// Decode + resample + DSP, the whole front end. Decoding overlaps resampling on a second thread;
+// the DSP uses up to hardware-concurrency threads (at most 8). Safe to call concurrently.
 absl::StatusOr<MusicFeatures> ExtractFeaturesFromFile(const std::string& path,
                                                       FeatureProfile profile,
                                                       const AudioLimits& limits = {});
