@@ -36,6 +36,7 @@ ABSL_FLAG(std::string, concurrency, "1,2,4,8", "Concurrent stream counts to meas
 ABSL_FLAG(int, music_frames, 120, "Music frames per stream (7.5 fps; 120 = 16 s of dance)");
 ABSL_FLAG(int, repeats, 1, "Rounds per concurrency level (more samples for the percentiles)");
 ABSL_FLAG(bool, low_latency, false, "Request LATENCY_MODE_LOW");
+ABSL_FLAG(int, shift, 0, "Request this window shift (0 = the reference's sliding window)");
 ABSL_FLAG(bool, skip_serial, false, "Do not run the serial baseline");
 ABSL_FLAG(int, max_batch, 8, "In-process server: max_batch");
 ABSL_FLAG(int, model_threads, 1, "In-process server: model_threads");
@@ -79,6 +80,7 @@ StreamResult RunStream(DanceClient& client, const std::vector<float>& music, boo
   r.start = Seconds(Clock::now() - t0);
   bailando::v1::GenerateOptions options;
   if (low_latency) options.set_latency_mode(bailando::v1::LATENCY_MODE_LOW);
+  options.set_shift(absl::GetFlag(FLAGS_shift));
   auto stream = client.StartGenerate(options, MusicInput::Features(music));
   bailando::v1::GenerateResponse response;
   while (stream->Read(&response)) {
@@ -254,10 +256,10 @@ int main(int argc, char** argv) {
   }
   std::cout << absl::StrFormat(
       "model %s: %lld parameters, exact-mode lookahead %lld codes; %d music frames "
-      "(%.1f s of dance) per stream, %s mode\n\n",
+      "(%.1f s of dance) per stream, %s mode, shift %d\n\n",
       info->name(), static_cast<long long>(info->num_parameters()),
       static_cast<long long>(info->decode_context_codes()), frames, frames * 8 / 60.0,
-      absl::GetFlag(FLAGS_low_latency) ? "low-latency" : "exact");
+      absl::GetFlag(FLAGS_low_latency) ? "low-latency" : "exact", absl::GetFlag(FLAGS_shift));
 
   // Warm-up: first-touch allocations and LibTorch's lazy initialisation.
   RunRound(*client, 1, std::min(frames, 40), true, absl::GetFlag(FLAGS_low_latency), 999);
