@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# Rebuilds the shipped demo model (models/demo) from nothing, with the paper's three training stages:
+#   synthetic corpus + features  ->  train-vqvae  ->  train-gpt  ->  finetune-ac  ->  evaluate  ->  export (F16)
+# Every step is seeded; the run directory keeps each stage's model, checkpoint and train_log.jsonl.
+#
+# Usage: scripts/build-demo-model.sh [RUN_DIR]      (default: runs/demo)
+# Environment: BUILD_DIR (default build), CONFIG (default configs/demo.json), CLIPS (training clips,
+#   default 40), HELDOUT (default 8), CORPUS_SEED (default 1), THREADS (default: all cores),
+#   MODEL_OUT (default models/demo), RESUME=1 (continue interrupted stages).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+RUN=${1:-runs/demo}
+BUILD_DIR=${BUILD_DIR:-build}
+CONFIG=${CONFIG:-configs/demo.json}
+CLIPS=${CLIPS:-40}
+HELDOUT=${HELDOUT:-8}
+CORPUS_SEED=${CORPUS_SEED:-1}
+THREADS=${THREADS:-0}
+MODEL_OUT=${MODEL_OUT:-models/demo}
+BAILANDO=$BUILD_DIR/bin/bailando
+RESUME_FLAG=()
+[ "${RESUME:-0}" = 1 ] && RESUME_FLAG=(--resume)
+
+if [ ! -x "$BAILANDO" ]; then
+  echo "build-demo-model: building ($BAILANDO is missing)" >&2
+  BUILD_DIR=$BUILD_DIR scripts/build.sh
+fi
+mkdir -p "$RUN"
+TIMES="$RUN/timings.txt"
+: > "$TIMES"
+TOTAL_START=$(date +%s)
+stage() {  # stage NAME command...: runs it, logs to RUN/NAME.log (and the terminal), records the time
+  local name=$1
+  shift
+  local start
+  start=$(date +%s)
+  echo "== $name: $*" >&2
+  set +e
+  "$@" 2>&1 | tee "$RUN/$name.log" >&2
+  local rc=${PIPESTATUS[0]}
+  set -e
+  [ "$rc" -eq 0 ] || { echo "build-demo-model: $name failed (exit $rc), see $RUN/$name.log" >&2; exit "$rc"; }
+  local seconds=$(( $(date +%s) - start ))
+  printf '%-12s %6d s\n' "$name" "$seconds" | tee -a "$TIMES" >&2
+}
+
+CORPUS="$RUN/corpus"
+if [ -f "$CORPUS/index.json" ] && [ "${RESUME:-0}" = 1 ]; then
+  echo "== corpus: reusing $CORPUS" >&2
+else
+  stage corpus "$BAILANDO" synth-corpus --clips "$CLIPS" --heldout "$HELDOUT" --seed "$CORPUS_SEED" --force --out "$CORPUS"
+fi
+stage vqvae "$BAILANDO" train-vqvae --config "$CONFIG" --data "$CORPUS" --out "$RUN/vqvae" --threads "$THREADS" "${RESUME_FLAG[@]}"
+stage gpt "$BAILANDO" train-gpt --config "$CONFIG" --vqvae "$RUN/vqvae" --data "$CORPUS" --out "$RUN/gpt" \
+  --threads "$THREADS" "${RESUME_FLAG[@]}"
+stage ac "$BAILANDO" finetune-ac --config "$CONFIG" --model "$RUN/gpt" --data "$CORPUS" --out "$RUN/ac" \
+  --threads "$THREADS" "${RESUME_FLAG[@]}"
+# The shipped F16 model, and the pre-fine-tuning GPT in the same storage so that both rows of the
+# evaluation see the same rounding.
+stage export "$BAILANDO" export-model --model "$RUN/ac" --out "$RUN/export" --storage f16 --name bailando-demo
+stage export-gpt "$BAILANDO" export-model --model "$RUN/gpt" --out "$RUN/export-gpt" --storage f16 \
+  --name bailando-demo-before-ac
+stage evaluate "$BAILANDO" evaluate --data "$CORPUS" --split heldout --vqvae "$RUN/export" --gpt "$RUN/export-gpt" \
+  --ac "$RUN/export" --json "$RUN/evaluation.json" --threads "$THREADS"
+
+TOTAL=$(( $(date +%s) - TOTAL_START ))
+printf '%-12s %6d s\n' total "$TOTAL" | tee -a "$TIMES" >&2
+mkdir -p "$MODEL_OUT"
+cp "$RUN/export/config.json" "$RUN/export/weights.safetensors" "$MODEL_OUT/"
+cp "$RUN/evaluation.json" "$MODEL_OUT/evaluation.json"
+cp "$TIMES" "$MODEL_OUT/build-timings.txt"
+echo "build-demo-model: $MODEL_OUT rebuilt in $TOTAL s ($(du -sh "$MODEL_OUT" | cut -f1)); evaluation:" >&2
+cat "$RUN/evaluate.log" >&2

@@ -1,0 +1,91 @@
+#!/usr/bin/env bash
+# The demo: builds if needed, serves the shipped demo model (models/demo) on a free local port,
+# synthesises a music clip (the project's own synthesiser, fixed seed, a clip the model never saw),
+# streams it through bailando-client, writes the joints and a watchable preview (MP4 with the music
+# via ffmpeg, or an animated GIF without ffmpeg), and stops the server.
+#
+# Usage: scripts/demo.sh [OUT_DIR]          (default: out/demo)
+# Environment: BUILD_DIR (default build), MODEL (default models/demo), DEMO_SEED (music, default 2022),
+#              DEMO_SECONDS (clip length, default 20).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$(pwd)
+OUT=${1:-out/demo}
+BUILD_DIR=${BUILD_DIR:-build}
+MODEL=${MODEL:-models/demo}
+DEMO_SEED=${DEMO_SEED:-2022}
+DEMO_SECONDS=${DEMO_SECONDS:-20}
+BIN=$BUILD_DIR/bin
+START=$(date +%s)
+
+say() { echo "demo: $*" >&2; }
+
+if [ ! -f "$MODEL/config.json" ] || [ ! -f "$MODEL/weights.safetensors" ]; then
+  say "no model in $MODEL (scripts/build-demo-model.sh rebuilds it)"
+  exit 1
+fi
+for tool in bailando bailando-server bailando-client; do
+  if [ ! -x "$BIN/$tool" ]; then
+    say "building ($BIN/$tool is missing; this takes a while on a fresh machine)"
+    BUILD_DIR=$BUILD_DIR scripts/build.sh
+    break
+  fi
+done
+
+mkdir -p "$OUT"
+OUT=$(cd "$OUT" && pwd)
+
+# 1. The music: one held-out-style clip of the synthetic corpus generator (no dance needed).
+say "synthesising a ${DEMO_SECONDS}s music clip (seed $DEMO_SEED)"
+"$BIN/bailando" synth-corpus --clips 0 --heldout 1 --seed "$DEMO_SEED" --min-seconds "$DEMO_SECONDS" \
+  --max-seconds "$DEMO_SECONDS" --no-features --force --out "$OUT/music" > "$OUT/synth.log" 2>&1 ||
+  { cat "$OUT/synth.log" >&2; exit 1; }
+MUSIC=$(ls "$OUT"/music/heldout_0000/music.* | head -n 1)
+cp "$MUSIC" "$OUT/music${MUSIC##*/music}"
+MUSIC="$OUT/music${MUSIC##*/music}"
+
+# 2. The server on a port the kernel picks (--listen 127.0.0.1:0), no metrics endpoint.
+SERVER_LOG="$OUT/server.log"
+"$BIN/bailando-server" --listen 127.0.0.1:0 --metrics_listen= --model_dir "$ROOT/$MODEL" > "$SERVER_LOG" 2>&1 &
+SERVER_PID=$!
+stop_server() {
+  if kill -0 "$SERVER_PID" 2>/dev/null; then
+    kill -TERM "$SERVER_PID" 2>/dev/null || true
+    wait "$SERVER_PID" 2>/dev/null || true
+  fi
+}
+trap stop_server EXIT
+
+PORT=""
+for _ in $(seq 1 300); do
+  PORT=$(sed -n 's/.*listening on port \([0-9]*\).*/\1/p' "$SERVER_LOG" | head -n 1)
+  [ -n "$PORT" ] && break
+  kill -0 "$SERVER_PID" 2>/dev/null || { say "the server exited:"; cat "$SERVER_LOG" >&2; exit 1; }
+  sleep 0.1
+done
+[ -n "$PORT" ] || { say "the server did not report its port:"; cat "$SERVER_LOG" >&2; exit 1; }
+SERVER="127.0.0.1:$PORT"
+for i in $(seq 1 600); do
+  if "$BIN/bailando-client" --server "$SERVER" --health >/dev/null 2>&1; then break; fi
+  kill -0 "$SERVER_PID" 2>/dev/null || { say "the server exited:"; cat "$SERVER_LOG" >&2; exit 1; }
+  [ "$i" -eq 600 ] && { say "the server did not become healthy in 60 s:"; cat "$SERVER_LOG" >&2; exit 1; }
+  sleep 0.1
+done
+say "server up on $SERVER (model $MODEL)"
+
+# 3. Stream the music, receive the dance.
+"$BIN/bailando-client" --server "$SERVER" --audio "$MUSIC" --out "$OUT/joints.npy" --codes-out "$OUT/codes.npy"
+
+# 4. The preview (render-preview falls back to preview.gif when ffmpeg is missing).
+rm -f "$OUT/preview.mp4" "$OUT/preview.gif"
+"$BIN/bailando" render-preview --joints "$OUT/joints.npy" --audio "$MUSIC" --out "$OUT/preview.mp4"
+PREVIEW="$OUT/preview.mp4"
+[ -s "$PREVIEW" ] || PREVIEW="$OUT/preview.gif"
+[ -s "$PREVIEW" ] || { say "no preview was written"; exit 1; }
+
+stop_server
+trap - EXIT
+say "done in $(( $(date +%s) - START )) s"
+echo "music:   $MUSIC"
+echo "joints:  $OUT/joints.npy  ((T, 24, 3) float32 world positions in metres, 60 fps; codes in $OUT/codes.npy)"
+echo "preview: $PREVIEW"
