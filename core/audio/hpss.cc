@@ -28,10 +28,21 @@ inline void SoftMasks(float h, float p, float* mask_h, float* mask_p) {
   *mask_p = b / (b + a);
 }
 
-// The part of one chunk's overlap-add that lands in the next chunk's samples.
+// The part of one chunk's overlap-add that lands in the next chunk's samples: the complete,
+// in-order float32 prefix of those samples' sums (no earlier frame reaches them).
 struct Spill {
   int64_t begin = 0;
   std::vector<float> harmonic, percussive;
+};
+
+// A chunk's own contributions to its first n_fft - hop samples, one row per frame, kept apart
+// so that they can be added after the previous chunk's spill, in frame order, as librosa's single
+// float32 buffer would have them.
+struct Deferred {
+  int64_t begin = 0, end = 0;  // the samples [begin, end)
+  int64_t first_frame = 0;
+  int frames = 0;
+  std::vector<double> harmonic, percussive;  // (frames, end - begin)
 };
 
 }  // namespace
@@ -52,20 +63,34 @@ HpssResult Hpss(absl::Span<const float> y, const Spectrogram& magnitude, const S
 
   // Frame t overlap-adds into output samples [t*hop - n_fft/2, t*hop + n_fft/2). Frames [t0, t1)
   // own the samples [t0*hop - n_fft/2, t1*hop - n_fft/2); what they write beyond that (n_fft - hop
-  // samples) goes to a spill buffer that is added after the join.
+  // samples) goes to a spill buffer, and what their first frames write into their first n_fft - hop
+  // samples is deferred. After the join each deferred head is added onto the previous chunk's
+  // spill frame by frame, which gives every sample exactly the float32 sum a single sequential pass
+  // computes: the output does not depend on the number of threads.
   auto owned_begin = [&](int64_t t) {
     return std::clamp<int64_t>(t * hop - n_fft / 2, 0, out_len);
   };
   const ChunkPlan plan = PlanChunks(0, num_frames, num_threads, 2 * kernel_size);
   std::vector<Spill> spills(plan.chunks);
+  std::vector<Deferred> heads(plan.chunks);
 
   RunChunks(plan, [&](int chunk, int64_t t0, int64_t t1) {
-    const int64_t lo = owned_begin(t0), hi = owned_begin(t1);
+    // The last chunk owns everything up to the end (no spill).
+    const int64_t lo = owned_begin(t0), hi = chunk + 1 == plan.chunks ? out_len : owned_begin(t1);
     Spill& spill = spills[chunk];
     spill.begin = hi;
     const int64_t spill_end = std::min<int64_t>(hi + (n_fft - hop), out_len);
     spill.harmonic.assign(spill_end - hi, 0.0f);
     spill.percussive.assign(spill_end - hi, 0.0f);
+    Deferred& head = heads[chunk];
+    head.begin = head.end = lo;
+    if (chunk > 0) {
+      head.end = std::min<int64_t>(lo + (n_fft - hop), hi);
+      head.first_frame = t0;
+      head.frames = n_fft / hop;
+      head.harmonic.assign(static_cast<size_t>(head.frames) * (head.end - head.begin), 0.0);
+      head.percussive.assign(head.harmonic.size(), 0.0);
+    }
 
     std::vector<float> harm_block(static_cast<size_t>(kBlockFrames) * bins);
     std::vector<float> perc_row(bins);
@@ -90,8 +115,18 @@ HpssResult Hpss(absl::Span<const float> y, const Spectrogram& magnitude, const S
         }
         istft.SynthesizeFrame(spec_h.data(), frame_h.data(), ifft_work.data());
         istft.SynthesizeFrame(spec_p.data(), frame_p.data(), ifft_work.data());
-        istft.AddFrame(frame_h.data(), t, result.harmonic.data(), 0, lo, hi);
-        istft.AddFrame(frame_p.data(), t, result.percussive.data(), 0, lo, hi);
+        istft.AddFrame(frame_h.data(), t, result.harmonic.data(), 0, head.end, hi);
+        istft.AddFrame(frame_p.data(), t, result.percussive.data(), 0, head.end, hi);
+        if (t - head.first_frame < head.frames) {
+          const int64_t start = t * hop - n_fft / 2;  // output index of frame[0]
+          const int64_t width = head.end - head.begin;
+          const size_t row = static_cast<size_t>(t - head.first_frame) * width;
+          for (int64_t s = std::max(head.begin, start); s < std::min(head.end, start + n_fft);
+               ++s) {
+            head.harmonic[row + (s - head.begin)] = frame_h[s - start];
+            head.percussive[row + (s - head.begin)] = frame_p[s - start];
+          }
+        }
         if (spill_end > hi) {
           istft.AddFrame(frame_h.data(), t, spill.harmonic.data(), hi, hi, spill_end);
           istft.AddFrame(frame_p.data(), t, spill.percussive.data(), hi, hi, spill_end);
@@ -99,10 +134,21 @@ HpssResult Hpss(absl::Span<const float> y, const Spectrogram& magnitude, const S
       }
     }
   });
-  for (const Spill& spill : spills) {
-    for (size_t i = 0; i < spill.harmonic.size(); ++i) {
-      result.harmonic[spill.begin + i] += spill.harmonic[i];
-      result.percussive[spill.begin + i] += spill.percussive[i];
+  for (int c = 1; c < plan.chunks; ++c) {
+    const Spill& prefix = spills[c - 1];
+    const Deferred& head = heads[c];
+    const int64_t width = head.end - head.begin;
+    for (int64_t s = head.begin; s < head.end; ++s) {
+      float h = prefix.harmonic[s - prefix.begin], p = prefix.percussive[s - prefix.begin];
+      for (int f = 0; f < head.frames; ++f) {
+        const int64_t start = (head.first_frame + f) * hop - n_fft / 2;
+        if (s < start || s >= start + n_fft) continue;  // frame f does not reach sample s
+        const size_t i = static_cast<size_t>(f) * width + (s - head.begin);
+        h = static_cast<float>(static_cast<double>(h) + head.harmonic[i]);
+        p = static_cast<float>(static_cast<double>(p) + head.percussive[i]);
+      }
+      result.harmonic[s] = h;
+      result.percussive[s] = p;
     }
   }
   ParallelFor(0, out_len, num_threads, 4096, [&](int64_t s0, int64_t s1) {

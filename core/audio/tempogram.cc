@@ -94,15 +94,23 @@ std::vector<double> MeanTempogram(absl::Span<const float> onset, int win_length,
   const std::vector<float> padded = RampPadded(onset, win_length / 2);
   const std::vector<double> window = HannPeriodic(win_length);
   const RealFft fft(AutocorrelationFftSize(win_length));
-  const ChunkPlan plan = PlanChunks(0, n, num_threads, 64);
-  std::vector<std::vector<double>> partial(plan.chunks, std::vector<double>(win_length, 0.0));
-  RunChunks(plan, [&](int c, int64_t t0, int64_t t1) {
-    ForEachColumn(padded, t0, t1, win_length, window, fft, [&](int64_t, const double* acf) {
-      for (int l = 0; l < win_length; ++l) partial[c][l] += acf[l];
-    });
+  // Sums over fixed blocks of columns, then over the blocks in order: the same additions whatever
+  // the thread count.
+  constexpr int64_t kBlock = 64;
+  const int64_t num_blocks = (n + kBlock - 1) / kBlock;
+  std::vector<double> partial(static_cast<size_t>(num_blocks) * win_length, 0.0);
+  ParallelFor(0, num_blocks, num_threads, 1, [&](int64_t b0, int64_t b1) {
+    for (int64_t b = b0; b < b1; ++b) {
+      double* sum = partial.data() + static_cast<size_t>(b) * win_length;
+      ForEachColumn(padded, b * kBlock, std::min(n, (b + 1) * kBlock), win_length, window, fft,
+                    [&](int64_t, const double* acf) {
+                      for (int l = 0; l < win_length; ++l) sum[l] += acf[l];
+                    });
+    }
   });
-  for (const auto& p : partial) {
-    for (int l = 0; l < win_length; ++l) mean[l] += p[l];
+  for (int64_t b = 0; b < num_blocks; ++b) {
+    for (int l = 0; l < win_length; ++l)
+      mean[l] += partial[static_cast<size_t>(b) * win_length + l];
   }
   for (double& m : mean) m /= static_cast<double>(n);
   return mean;

@@ -241,3 +241,32 @@ INSTANTIATE_TEST_SUITE_P(Fixtures, FeaturePipelineFixtureTest, ::testing::Values
 
 }  // namespace
 }  // namespace bailando::audio
+
+namespace bailando::audio {
+namespace {
+
+// The thread count must not change a single bit: the HPSS overlap-add and the tempo average are
+// summed in a fixed order however the frames are split.
+TEST(FeaturePipelineDeterminismTest, ResultsDoNotDependOnTheThreadCount) {
+  for (FeatureProfile profile : {FeatureProfile::k7_5Fps, FeatureProfile::k60Fps}) {
+    const std::string dir = FixtureDir(profile == FeatureProfile::k60Fps, "synth120");
+    const std::vector<float> signal = LoadFixture(dir, "audio").ToFloat();
+    std::vector<FeatureIntermediates> runs;
+    for (int threads : {1, 2, 3}) {
+      PipelineOptions options;
+      options.num_threads = threads;
+      auto r = RunFeaturePipeline(signal, profile, options);
+      ASSERT_TRUE(r.ok()) << r.status();
+      runs.push_back(*std::move(r));
+    }
+    for (size_t i = 1; i < runs.size(); ++i) {
+      EXPECT_EQ(runs[i].features, runs[0].features) << "threads run " << i;
+      EXPECT_EQ(runs[i].harmonic, runs[0].harmonic) << "threads run " << i;
+      EXPECT_EQ(runs[i].percussive, runs[0].percussive) << "threads run " << i;
+      EXPECT_EQ(runs[i].beats.mean_autocorrelation, runs[0].beats.mean_autocorrelation);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace bailando::audio
