@@ -13,6 +13,8 @@
 namespace bailando {
 namespace audio {
 
+void SrcStateDeleter::operator()(SRC_STATE_tag* state) const { src_delete(state); }
+
 double EssentiaResampleRatio(double input_rate, double output_rate) {
   return static_cast<double>(static_cast<float>(output_rate) / static_cast<float>(input_rate));
 }
@@ -33,17 +35,13 @@ absl::StatusOr<std::unique_ptr<EssentiaResampler>> EssentiaResampler::Create(dou
                                                    " Hz) is outside libsamplerate's range"));
   }
   int error = 0;
-  SRC_STATE* state = src_new(SRC_SINC_MEDIUM_QUALITY, 1, &error);
+  SrcStateHandle state(src_new(SRC_SINC_MEDIUM_QUALITY, 1, &error));
   if (!state) return absl::InternalError(absl::StrCat("src_new: ", src_strerror(error)));
-  return std::unique_ptr<EssentiaResampler>(new EssentiaResampler(ratio, state));
+  return std::unique_ptr<EssentiaResampler>(new EssentiaResampler(ratio, std::move(state)));
 }
 
-EssentiaResampler::EssentiaResampler(double ratio, SRC_STATE_tag* state)
-    : ratio_(ratio), state_(state) {}
-
-EssentiaResampler::~EssentiaResampler() {
-  if (state_) src_delete(state_);
-}
+EssentiaResampler::EssentiaResampler(double ratio, SrcStateHandle state)
+    : ratio_(ratio), state_(std::move(state)) {}
 
 absl::StatusOr<long> EssentiaResampler::Process(const float* input, long input_frames,
                                                 bool end_of_input) {
@@ -60,7 +58,7 @@ absl::StatusOr<long> EssentiaResampler::Process(const float* input, long input_f
   data.output_frames = output_frames;
   data.src_ratio = ratio_;
   data.end_of_input = end_of_input ? 1 : 0;
-  if (const int error = src_process(state_, &data); error != 0) {
+  if (const int error = src_process(state_.get(), &data); error != 0) {
     return absl::InternalError(absl::StrCat("src_process: ", src_strerror(error)));
   }
   if (data.input_frames_used == 0) {

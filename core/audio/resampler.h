@@ -16,6 +16,12 @@ struct SRC_STATE_tag;
 
 namespace bailando::audio {
 
+// RAII for libsamplerate's state (src_delete).
+struct SrcStateDeleter {
+  void operator()(SRC_STATE_tag* state) const;
+};
+using SrcStateHandle = std::unique_ptr<SRC_STATE_tag, SrcStateDeleter>;
+
 // essentia streaming Resample's preferred input chunk.
 inline constexpr long kEssentiaResampleChunk = 4096;
 
@@ -28,7 +34,6 @@ class EssentiaResampler {
  public:
   static absl::StatusOr<std::unique_ptr<EssentiaResampler>> Create(double input_rate,
                                                                    double output_rate);
-  ~EssentiaResampler();
 
   // Reserves the output for this many input frames (a hint; output grows as needed).
   void ReserveOutput(int64_t input_frames);
@@ -39,13 +44,13 @@ class EssentiaResampler {
   absl::StatusOr<std::vector<float>> Finish();
 
  private:
-  EssentiaResampler(double ratio, SRC_STATE_tag* state);
+  EssentiaResampler(double ratio, SrcStateHandle state);
   // One essentia process() call on input[0, input_frames); returns the frames consumed.
   absl::StatusOr<long> Process(const float* input, long input_frames, bool end_of_input);
   long Pending() const { return static_cast<long>(pending_.size() - consumed_); }
 
   double ratio_;
-  SRC_STATE_tag* state_;        // owned; null when the rates are equal (essentia copies)
+  SrcStateHandle state_;  // null when the rates are equal (essentia copies)
   std::vector<float> pending_;  // input not yet consumed, from consumed_
   size_t consumed_ = 0;
   float delay_ = 0.0f;  // essentia's `Real _delay`: latency accumulated by libsamplerate
