@@ -8,6 +8,7 @@
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
@@ -213,6 +214,56 @@ void BM_VqvaeDecode(benchmark::State& state) {
   state.counters["ms_per_code"] = 1e3 * seconds / static_cast<double>(decoded);
 }
 
+// StreamingDecoder over 16 s of generated dance, pushing `chunk` new codes at a time: decode
+// cost per code, and how far the concatenated frames are from DecodeJoints of the whole sequence
+// (max |difference| / max |value|): float error in exact mode; the missing right context in
+// low-latency mode, which also shifts later root positions (velocities are integrated).
+void BM_StreamingDecode(benchmark::State& state) {
+  auto model = Model(static_cast<int>(state.range(0)));
+  const bool low_latency = state.range(1) == 1;
+  const size_t chunk = static_cast<size_t>(state.range(2));
+  static bailando::DanceCodes codes = [&] {
+    auto generated = model->Generate(Music(6, 120), 120, {});
+    if (!generated.ok()) std::exit(1);
+    return *generated;
+  }();
+  auto offline = model->DecodeJoints(codes);
+  if (!offline.ok()) std::exit(1);
+  std::vector<float> streamed;
+  double seconds = 0;
+  int64_t decoded = 0;
+  for (auto _ : state) {
+    auto decoder = bailando::StreamingDecoder::Create(model, low_latency);
+    if (!decoder.ok()) std::exit(1);
+    streamed.clear();
+    bailando::DanceCodes so_far;
+    auto t0 = std::chrono::steady_clock::now();
+    for (size_t n = 0; n < codes.up.size();) {
+      n = std::min(codes.up.size(), n + chunk);
+      so_far.up.assign(codes.up.begin(), codes.up.begin() + n);
+      so_far.down.assign(codes.down.begin(), codes.down.begin() + n);
+      auto piece = (*decoder)->Push(so_far, n == codes.up.size());
+      if (!piece.ok()) std::exit(1);
+      streamed.insert(streamed.end(), piece->joints.begin(), piece->joints.end());
+    }
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    decoded += static_cast<int64_t>(codes.up.size());
+  }
+  // World joints, and joints relative to the root (the pose without the integrated translation).
+  double diff = 0, scale = 0, pose_diff = 0, pose_scale = 0;
+  for (size_t i = 0; i < offline->size(); ++i) {
+    diff = std::max(diff, static_cast<double>(std::fabs(streamed[i] - (*offline)[i])));
+    scale = std::max(scale, static_cast<double>(std::fabs((*offline)[i])));
+    const size_t root = i / 72 * 72 + i % 3;
+    const double a = streamed[i] - streamed[root], b = (*offline)[i] - (*offline)[root];
+    pose_diff = std::max(pose_diff, std::fabs(a - b));
+    pose_scale = std::max(pose_scale, std::fabs(b));
+  }
+  state.counters["ms_per_code"] = 1e3 * seconds / static_cast<double>(decoded);
+  state.counters["rel_diff_vs_offline"] = diff / scale;
+  state.counters["rel_diff_root_relative"] = pose_diff / pose_scale;
+}
+
 // Offline generation of 20 s of music (150 frames) plus the decode, end to end.
 void BM_DanceSecondsPerWallSecond(benchmark::State& state) {
   auto model = Model(static_cast<int>(state.range(0)));
@@ -268,6 +319,12 @@ BENCHMARK(BM_BatchedStep)
     ->UseRealTime()
     ->MinTime(2);
 BENCHMARK(BM_VqvaeDecode)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2);
+BENCHMARK(BM_StreamingDecode)
+    ->ArgNames({"threads", "low_latency", "chunk"})
+    ->ArgsProduct({{1, 2}, {0, 1}, {1, 8}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(1);
 BENCHMARK(BM_DanceSecondsPerWallSecond)
     ->ArgNames({"threads", "shift15"})
     ->ArgsProduct({{1, 2}, {0, 1}})

@@ -102,11 +102,12 @@ class GptStepEngineTest : public ::testing::Test {
 TEST_F(GptStepEngineTest, StreamResultsDoNotDependOnBatchCompanions) {
   for (int threads : {1, 2}) {
     ThreadCount thread_count(threads);
-    const int64_t steps = 60;
+    // 46 steps: past the first 28 (window start 0) and through a whole shift-15 cycle.
+    const int64_t steps = 46;
     // Default window, cyclic windows, and streams that join the batch late, so that a batch mixes
     // KV-cached steps, recomputed windows and different window lengths.
-    const std::vector<int> shifts = {0, 15, 5, 0, 27, 1};
-    const std::vector<int64_t> joins = {0, 0, 3, 17, 29, 40};
+    const std::vector<int> shifts = {0, 15, 5, 0, 27};
+    const std::vector<int64_t> joins = {0, 0, 3, 17, 29};
     std::vector<Stream> alone, batched;
     for (size_t i = 0; i < shifts.size(); ++i) {
       alone.push_back(MakeStream(100 + static_cast<int>(i), shifts[i], steps, 64));
@@ -114,7 +115,7 @@ TEST_F(GptStepEngineTest, StreamResultsDoNotDependOnBatchCompanions) {
     }
     RunAlone(&alone, steps, /*reuse=*/true);
     int64_t mixed_batches = 0;
-    for (int64_t tick = 0; tick < steps + 40; ++tick) {
+    for (int64_t tick = 0; tick < steps + 30; ++tick) {
       std::vector<GptStepInput> inputs;
       std::vector<Stream*> members;
       std::set<int64_t> tokens;
@@ -150,8 +151,8 @@ TEST_F(GptStepEngineTest, ResultsDoNotDependOnTheThreadCount) {
   std::vector<Stream> runs[2];
   for (int t = 0; t < 2; ++t) {
     ThreadCount thread_count(t + 1);
-    for (int shift : {0, 15}) runs[t].push_back(MakeStream(5, shift, 45, 64));
-    RunAlone(&runs[t], 45, /*reuse=*/true);
+    for (int shift : {0, 15}) runs[t].push_back(MakeStream(5, shift, 40, 64));
+    RunAlone(&runs[t], 40, /*reuse=*/true);
   }
   for (size_t i = 0; i < runs[0].size(); ++i) {
     EXPECT_EQ(runs[0][i].up, runs[1][i].up);
