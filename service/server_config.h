@@ -28,7 +28,7 @@ struct ServerConfig {
   int featurize_threads = 1;  // audio decode + features (never on gRPC threads)
   // Streaming decode: after a stream's first motion chunk (sent as soon as possible), the decoder
   // runs when this many new codes are ready (1 code = 8 frames). See docs/service.md.
-  int min_codes_per_chunk = 8;
+  int min_codes_per_chunk = 16;
 
   // --- admission and backpressure ---
   int max_active_streams = 32;  // streams being generated (or receiving input) at once

@@ -39,7 +39,8 @@ absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& op
         absl::StrCat("options.start_code_down = ", *out.session.start_down, " is outside [0, ",
                      model.codebook_size_down, ")"));
   }
-  const int64_t max_shift = model.block_size - 2;
+  // block_size - 1 is the reference's default window again (dance_model.h accepts it).
+  const int64_t max_shift = model.block_size - 1;
   if (options.shift() < 0 || options.shift() > max_shift) {
     return absl::InvalidArgumentError(absl::StrCat("options.shift = ", options.shift(),
                                                    " is outside [0, ", max_shift,

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include <httplib.h>
+#include <sys/resource.h>
 
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
@@ -43,7 +44,7 @@ ABSL_FLAG(int, model_threads, 1, "In-process server: model_threads");
 ABSL_FLAG(int, intra_op_threads, 0, "In-process server: intra_op_threads");
 ABSL_FLAG(absl::Duration, max_queue_delay, absl::Milliseconds(2),
           "In-process server: max_queue_delay");
-ABSL_FLAG(int, min_codes_per_chunk, 8, "In-process server: min_codes_per_chunk");
+ABSL_FLAG(int, min_codes_per_chunk, 16, "In-process server: min_codes_per_chunk");
 
 namespace {
 
@@ -52,6 +53,15 @@ using bailando::client::MusicInput;
 using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+// CPU time (user + system) of this process, all threads: the in-process server's work. Unlike
+// wall time it barely depends on what else the machine runs.
+double ProcessCpuSeconds() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+}
 
 // Deterministic synthetic features (n, 438): a beat every 4th frame, smooth-ish values.
 std::vector<float> SyntheticMusic(int frames, uint32_t seed) {
@@ -151,6 +161,7 @@ double Percentile(std::vector<double> v, double q) {
 
 struct RoundStats {
   double wall = 0;
+  double cpu = 0;  // process CPU seconds
   double dance_seconds = 0;
   std::vector<double> ttff;
   int failures = 0;
@@ -163,6 +174,7 @@ RoundStats RunRound(DanceClient& client, int streams, int frames, bool concurren
   for (int i = 0; i < streams; ++i)
     musics.push_back(SyntheticMusic(frames, seed + static_cast<uint32_t>(i)));
   std::vector<StreamResult> results(static_cast<size_t>(streams));
+  const double cpu0 = ProcessCpuSeconds();
   const Clock::time_point t0 = Clock::now();
   if (concurrent) {
     std::vector<std::thread> threads;
@@ -175,6 +187,7 @@ RoundStats RunRound(DanceClient& client, int streams, int frames, bool concurren
   }
   RoundStats stats;
   stats.wall = Seconds(Clock::now() - t0);
+  stats.cpu = ProcessCpuSeconds() - cpu0;
   for (const auto& r : results) {
     if (!r.ok) {
       ++stats.failures;
@@ -264,9 +277,12 @@ int main(int argc, char** argv) {
   // Warm-up: first-touch allocations and LibTorch's lazy initialisation.
   RunRound(*client, 1, std::min(frames, 40), true, absl::GetFlag(FLAGS_low_latency), 999);
 
-  std::cout << absl::StrFormat("%-7s | %-26s | %-26s | %-17s | %-22s | %s\n", "streams",
-                               "batched: dance-s/wall-s", "serial: dance-s/wall-s", "batching gain",
-                               "TTFF p50 / p95 (s)", "step ms p50/p95, mean batch, decode ms mean");
+  std::cout << absl::StrFormat("%-7s | %-22s | %-22s | %-6s | %-15s | %-6s | %-15s | %-15s | %-5s | %s\n",
+                               "streams", "batched dance-s/wall-s", "serial dance-s/wall-s", "gain", "CPU-s/dance-s",
+                               "gain", "TTFF p50/p95 s", "step ms p50/p95", "batch", "decode ms");
+  std::cout << absl::StrFormat("%-7s | %-22s | %-22s | %-6s | %-15s | %-6s | %-15s | %-15s | %-5s | %s\n", "",
+                               "(wall s)", "(wall s)", "wall", "batched/serial", "CPU", "(client)", "(server)",
+                               "mean", "mean");
   bool failed = false;
   for (int level : levels) {
     RoundStats batched, serial;
@@ -279,6 +295,7 @@ int main(int argc, char** argv) {
         RoundStats s =
             RunRound(*client, level, frames, false, absl::GetFlag(FLAGS_low_latency), seed);
         serial.wall += s.wall;
+        serial.cpu += s.cpu;
         serial.dance_seconds += s.dance_seconds;
         serial.failures += s.failures;
       }
@@ -288,6 +305,7 @@ int main(int argc, char** argv) {
       const ServerHistograms after =
           metrics_port > 0 ? Scrape(metrics_host, metrics_port) : ServerHistograms{};
       batched.wall += b.wall;
+      batched.cpu += b.cpu;
       batched.dance_seconds += b.dance_seconds;
       batched.failures += b.failures;
       ttff.insert(ttff.end(), b.ttff.begin(), b.ttff.end());
@@ -318,19 +336,23 @@ int main(int argc, char** argv) {
     failed = failed || batched.failures > 0 || serial.failures > 0;
     const double batched_rate = batched.dance_seconds / batched.wall;
     const double serial_rate = serial.wall > 0 ? serial.dance_seconds / serial.wall : 0;
+    const double batched_cpu = batched.cpu / batched.dance_seconds;
+    const double serial_cpu = serial.dance_seconds > 0 ? serial.cpu / serial.dance_seconds : 0;
     std::cout << absl::StrFormat(
-        "%-7d | %10.2f (%6.2f s wall) | %10.2f (%6.2f s wall) | %-17s | %8.3f / %8.3f | %6.1f / "
-        "%6.1f, %.2f, %.1f\n",
+        "%-7d | %7.2f (%6.1f)       | %7.2f (%6.1f)       | %-6s | %6.2f / %6.2f | %-6s | %6.2f / %6.2f | %6.0f / %6.0f | "
+        "%5.2f | %.0f\n",
         level, batched_rate, batched.wall, serial_rate, serial.wall,
-        serial_rate > 0 ? absl::StrFormat("%.2fx", batched_rate / serial_rate) : "-",
-        Percentile(ttff, 0.5), Percentile(ttff, 0.95),
-        steps.count > 0 ? 1000 * steps.Quantile(0.5) : 0,
+        serial_rate > 0 ? absl::StrFormat("%.2fx", batched_rate / serial_rate) : "-", batched_cpu, serial_cpu,
+        serial_cpu > 0 ? absl::StrFormat("%.2fx", serial_cpu / batched_cpu) : "-", Percentile(ttff, 0.5),
+        Percentile(ttff, 0.95), steps.count > 0 ? 1000 * steps.Quantile(0.5) : 0,
         steps.count > 0 ? 1000 * steps.Quantile(0.95) : 0,
         batches.count > 0 ? batches.sum / static_cast<double>(batches.count) : 0,
         decodes.count > 0 ? 1000 * decodes.sum / static_cast<double>(decodes.count) : 0);
   }
   std::cout << "\ndance-s/wall-s: seconds of 60 fps dance delivered per wall-clock second, all "
                "streams together.\n"
+               "CPU-s/dance-s: CPU seconds of this process (server + client threads) per second of dance;\n"
+               "it barely depends on other load on the machine, unlike wall time.\n"
                "TTFF: client-side, call start to first motion chunk. Step latency: server "
                "histogram (bucket\n"
                "interpolation), one batched DanceModel::Step.\n";

@@ -42,8 +42,10 @@ class StreamingDecoderImpl final : public StreamingDecoder {
     chunk.first_frame = emitted_ * frames_per_code_;
     const bool to_the_end = final || low_latency_;
     const int64_t ready_end = to_the_end ? n : std::max(emitted_, n - context_);
-    if (final) finished_ = true;
-    if (ready_end <= emitted_) return chunk;
+    if (ready_end <= emitted_) {
+      if (final) finished_ = true;
+      return chunk;
+    }
 
     // Decode codes [begin, end): the left context is exact (final codes); on the right, exact
     // mode has `context_` codes (or the stream's end), low-latency mode whatever exists.
@@ -62,6 +64,7 @@ class StreamingDecoderImpl final : public StreamingDecoder {
     chunk.codes.up.assign(up_.begin() + (emitted_ - kept_from_), up_.begin() + (ready_end - kept_from_));
     chunk.codes.down.assign(down_.begin() + (emitted_ - kept_from_), down_.begin() + (ready_end - kept_from_));
     emitted_ = ready_end;
+    if (final) finished_ = true;
 
     const int64_t keep = std::max<int64_t>(0, emitted_ - context_);
     if (keep - kept_from_ > 1024) {

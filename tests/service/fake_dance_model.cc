@@ -102,7 +102,7 @@ absl::StatusOr<std::unique_ptr<GenerationSession>> FakeDanceModel::NewSession(
   if (up < 0 || up >= kCodebook || down < 0 || down >= kCodebook) {
     return absl::InvalidArgumentError("fake: start code out of range");
   }
-  if (options.shift < 0 || options.shift > info_.block_size - 2) {
+  if (options.shift < 0 || options.shift > info_.block_size - 1) {
     return absl::InvalidArgumentError("fake: shift out of range");
   }
   return std::make_unique<FakeSession>(this, up, down, options.shift);

@@ -47,7 +47,7 @@ TEST(ServerConfigTest, ToStringListsEveryKnob) {
   for (const char* knob :
        {"listen_address=", "metrics_address=", "model_dir=/models/tiny", "max_batch=8",
         "max_queue_delay=2ms", "model_threads=1", "intra_op_threads=0", "featurize_threads=1",
-        "min_codes_per_chunk=8", "max_active_streams=32", "max_queued_streams=64",
+        "min_codes_per_chunk=16", "max_active_streams=32", "max_queued_streams=64",
         "outbox_messages=8", "drain_timeout=30s", "max_message_bytes=", "max_audio_bytes=",
         "max_audio_seconds=600", "max_music_frames=4500"}) {
     EXPECT_NE(text.find(knob), std::string::npos) << knob;

@@ -51,14 +51,14 @@ TEST(StreamOptionsTest, ExplicitValuesAreKept) {
   options.set_model("tiny");
   options.set_start_code_up(0);
   options.set_start_code_down(31);
-  options.set_shift(27);
+  options.set_shift(28);
   options.set_latency_mode(v1::LATENCY_MODE_LOW);
   options.set_music_frames(100);
   options.mutable_output()->set_omit_codes(true);
   const StreamOptions resolved = *ResolveStreamOptions(options, TinyInfo(), 100, false);
   EXPECT_EQ(resolved.session.start_up, 0);
   EXPECT_EQ(resolved.session.start_down, 31);
-  EXPECT_EQ(resolved.session.shift, 27);
+  EXPECT_EQ(resolved.session.shift, 28);
   EXPECT_TRUE(resolved.low_latency);
   EXPECT_TRUE(resolved.omit_codes);
   EXPECT_EQ(resolved.declared_music_frames, 100);
@@ -81,8 +81,8 @@ TEST(StreamOptionsTest, EveryBadFieldIsNamed) {
   o.set_start_code_down(-1);
   ExpectInvalid(o, "options.start_code_down = -1 is outside [0, 32)");
   o = FeatureOptions();
-  o.set_shift(28);
-  ExpectInvalid(o, "options.shift = 28 is outside [0, 27]");
+  o.set_shift(29);
+  ExpectInvalid(o, "options.shift = 29 is outside [0, 28]");
   o = FeatureOptions();
   o.set_latency_mode(static_cast<v1::LatencyMode>(7));
   ExpectInvalid(o, "options.latency_mode = 7");
