@@ -174,8 +174,16 @@ absl::StatusOr<LoadedCheckpoint> LoadCheckpoint(const std::string& run_dir, mode
   };
   if (out.state.stage != expected.stage) return mismatch(absl::StrCat("stage (", out.state.stage, ")"));
   if (out.state.seed != expected.seed) return mismatch(absl::StrCat("seed (", out.state.seed, ")"));
-  if (nlohmann::json::parse(expected.training_config_json) != j.at("training_config")) {
-    return mismatch("training config");
+  // Only the seed and this stage's own section matter: another stage's schedule (say, more GPT
+  // iterations) must not invalidate a VQ-VAE checkpoint.
+  {
+    const nlohmann::json want = nlohmann::json::parse(expected.training_config_json);
+    const nlohmann::json& have = j.at("training_config");
+    for (const char* key : {"seed", expected.stage.c_str()}) {
+      if (want.value(key, nlohmann::json()) != have.value(key, nlohmann::json())) {
+        return mismatch(absl::StrCat("training config (\"", key, "\")"));
+      }
+    }
   }
   if (out.state.data_fingerprint != expected.data_fingerprint) return mismatch("training data");
   if (out.state.step < 0 || out.state.step > out.state.total_steps) {

@@ -169,6 +169,17 @@ TEST_F(TrainStages, ResumingWithAnotherSeedOrDataIsRefused) {
   auto data = TrainVqvae(*model_config_, *training_, one, run);
   ASSERT_FALSE(data.ok());
   EXPECT_NE(data.status().message().find("training data"), std::string::npos) << data.status();
+  // The stage's own section of the training config must match; other stages' sections need not.
+  TrainingConfig own = *training_;
+  own.vqvae.optimizer.lr *= 2;
+  auto lr = TrainVqvae(*model_config_, own, *clips_, run);
+  ASSERT_FALSE(lr.ok());
+  EXPECT_NE(lr.status().message().find("training config (\"vqvae\")"), std::string::npos) << lr.status();
+  TrainingConfig later = *training_;
+  later.gpt.batch_size += 1;
+  run.stop_after = 3;
+  auto resumed = TrainVqvae(*model_config_, later, *clips_, run);
+  EXPECT_TRUE(resumed.ok()) << resumed.status();
 }
 
 TEST_F(TrainStages, GptLossFallsResumesIdenticallyAndSetsStartCodes) {
