@@ -128,7 +128,7 @@ def run(model_dir, threads, steps, CrossCondGPT2, SepVQVAER):
         t0 = time.perf_counter()
         for _ in range(reps):
             vqvae.decode((codes[0], codes[1]))
-        out["vqvae_decode_ms_per_code"] = 1e3 * (time.perf_counter() - t0) / reps / codes[0].size(1)
+        out["vqvae_decode_ms_per_code"] = 1e3 * (time.perf_counter() - t0) / reps / codes[0][0].size(1)
     return out
 
 
