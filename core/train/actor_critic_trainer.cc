@@ -32,10 +32,12 @@ struct Window {
   int64_t clip, start;  // first code
 };
 
-// Rollout monitors: mean per-step reward and Beat Align Score of whole decoded rollouts, distinct codes.
+// Rollout monitors: mean per-step reward, Beat Align Score and mean joint speed (m/s) of whole
+// decoded rollouts, distinct codes. The speed shows the reward's degenerate optimum: a dancer that
+// barely moves has a speed curve full of small local minima, i.e. motion beats near every music beat.
 Metrics RolloutMetrics(model::SepVQVAERImpl& vqvae, const std::vector<ClipCodes>& rollouts,
                        const std::vector<ClipInput>& inputs, double rate) {
-  double reward = 0, bas = 0;
+  double reward = 0, bas = 0, speed = 0;
   int64_t bas_clips = 0;
   std::set<int64_t> up_used, down_used;
   for (size_t i = 0; i < rollouts.size(); ++i) {
@@ -49,6 +51,15 @@ Metrics RolloutMetrics(model::SepVQVAERImpl& vqvae, const std::vector<ClipCodes>
     std::vector<float> world = ModelSpaceToWorldJoints(
         absl::Span<const float>(pose.data_ptr<float>(), static_cast<size_t>(pose.numel())), 8 * n, root0);
     BeatAlignResult r = DanceBeatAlignScore(world.data(), 8 * n, inputs[i].beats);
+    double clip_speed = 0;
+    for (int64_t f = 0; f + 1 < 8 * n; ++f) {
+      for (int64_t k = 0; k < 72; k += 3) {
+        const float* a = &world[static_cast<size_t>(f * 72 + k)];
+        const float* b = a + 72;
+        clip_speed += std::sqrt((b[0] - a[0]) * (b[0] - a[0]) + (b[1] - a[1]) * (b[1] - a[1]) + (b[2] - a[2]) * (b[2] - a[2]));
+      }
+    }
+    speed += 8 * n > 1 ? clip_speed * 60.0 / static_cast<double>((8 * n - 1) * 24) : 0.0;
     if (r.defined) {
       bas += r.score;
       ++bas_clips;
@@ -58,6 +69,7 @@ Metrics RolloutMetrics(model::SepVQVAERImpl& vqvae, const std::vector<ClipCodes>
   }
   return {{"rollout_reward", reward / static_cast<double>(rollouts.size())},
           {"rollout_bas", bas_clips > 0 ? bas / static_cast<double>(bas_clips) : NAN},
+          {"rollout_speed", speed / static_cast<double>(rollouts.size())},
           {"codes_up", static_cast<double>(up_used.size())},
           {"codes_down", static_cast<double>(down_used.size())}};
 }
@@ -128,7 +140,9 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
   const int64_t pretrain_steps = static_cast<int64_t>(std::llround(cfg.pretrain_critic_epochs * steps_per_epoch));
 
   auto actor_optimizer = MakeAdam(Parameters(*gpt.gpt_head), cfg.optimizer);
-  auto critic_optimizer = MakeAdam(Parameters(*gpt.critic_net), cfg.optimizer);
+  OptimizerConfig critic_config = cfg.optimizer;
+  critic_config.lr *= cfg.critic_lr_scale;
+  auto critic_optimizer = MakeAdam(Parameters(*gpt.critic_net), critic_config);
   for (torch::Tensor& p : Parameters(*gpt.gpt_base)) p.set_requires_grad(false);
   for (torch::Tensor& p : Parameters(*m.vqvae)) p.set_requires_grad(false);
   const NamedOptimizers optimizers = {{"actor", actor_optimizer.get()}, {"critic", critic_optimizer.get()}};
@@ -167,7 +181,9 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
   progress.Note(absl::StrCat(step > 0 ? absl::StrCat("resumed at step ", step) : "start", ": ", clips.size(), " clips, ",
                              windows.size(), " windows of ", length, " codes, ", steps_per_epoch,
                              " steps per epoch (batch ", cfg.batch_size, "), ", total, " steps; gamma ", cfg.gamma,
-                             ", actor/critic ", cfg.actor_iter, "/", cfg.critic_iter, ", reward rate ", cfg.reward_rate));
+                             ", actor/critic ", cfg.actor_iter, "/", cfg.critic_iter, ", reward rate ", cfg.reward_rate,
+                             ", critic lr x", cfg.critic_lr_scale,
+                             ", rollout temperature ", cfg.rollout_temperature));
 
   auto save = [&](int64_t steps_done) -> absl::Status {
     CheckpointState state = expected;
@@ -182,12 +198,13 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
     tensors.emplace_back("rollout.down", torch::tensor(down, torch::kLong));
     return SaveCheckpoint(run.out_dir, m, optimizers, tensors, state);
   };
-  auto make_rollouts = [&]() {
+  auto make_rollouts = [&](int64_t epoch, double temperature) {
+    torch::manual_seed(MixSeed(seed, kStageTag, 50000 + static_cast<uint64_t>(epoch)));
     std::vector<RolloutRequest> requests;
     for (const ClipInput& in : inputs) {
       requests.push_back({in.music.data_ptr<float>(), in.music.size(0), in.start_up, in.start_down});
     }
-    rollouts = GreedyRollouts(gpt, requests);
+    rollouts = GreedyRollouts(gpt, requests, /*max_batch=*/64, temperature);
     gpt.eval();
   };
 
@@ -199,16 +216,16 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
   while (step < total) {
     const int64_t epoch = step / steps_per_epoch, index = step % steps_per_epoch;
     if (index == 0 || rollouts.empty()) {
-      make_rollouts();
+      make_rollouts(epoch, cfg.rollout_temperature);
       Metrics rm = RolloutMetrics(vqvae, rollouts, inputs, cfg.reward_rate);
-      std::string line = absl::StrCat("epoch ", epoch, " rollouts:");
+      std::string line = absl::StrCat("epoch ", epoch, cfg.rollout_temperature > 0 ? " sampled" : "", " rollouts:");
       for (const auto& [name, value] : rm) absl::StrAppend(&line, " ", name, " ", absl::StrFormat("%.4g", value));
       progress.Note(line);
     }
     torch::manual_seed(MixSeed(seed, kStageTag, 100 + static_cast<uint64_t>(step)));
     const double lr = LearningRateAt(cfg.optimizer, milestones, step);
     SetLearningRate(*actor_optimizer, lr);
-    SetLearningRate(*critic_optimizer, lr);
+    SetLearningRate(*critic_optimizer, lr * cfg.critic_lr_scale);
     const std::vector<int64_t> batch = sampler.BatchOfEpoch(epoch, index);
     const int64_t b = static_cast<int64_t>(batch.size());
     torch::Tensor up = torch::empty({b, length}, torch::kLong), down = torch::empty({b, length}, torch::kLong);
@@ -298,9 +315,9 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
     }
   }
   // The fine-tuned policy's own rollouts, for the log.
-  make_rollouts();
+  make_rollouts(0, /*temperature=*/0.0);  // greedy, as served
   Metrics rm = RolloutMetrics(vqvae, rollouts, inputs, cfg.reward_rate);
-  std::string line = "final rollouts:";
+  std::string line = "final greedy rollouts:";
   for (const auto& [name, value] : rm) absl::StrAppend(&line, " ", name, " ", absl::StrFormat("%.4g", value));
   progress.Note(line);
   for (const auto& item : rm) result.last_metrics.push_back(item);

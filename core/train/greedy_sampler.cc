@@ -6,7 +6,7 @@
 namespace bailando::train {
 
 std::vector<ClipCodes> GreedyRollouts(model::CrossCondGPT2Impl& gpt, const std::vector<RolloutRequest>& requests,
-                                      int64_t max_batch) {
+                                      int64_t max_batch, double temperature) {
   torch::NoGradGuard no_grad;
   gpt.eval();
   const int64_t context_max = gpt.config().block_size - 1;  // 28: the reference's default window
@@ -37,8 +37,12 @@ std::vector<ClipCodes> GreedyRollouts(model::CrossCondGPT2Impl& gpt, const std::
         std::copy_n(requests[i].music + (k + 2 - t) * n_music, t * n_music, cond[j].data_ptr<float>());
       }
       model::HeadOutput logits = gpt.forward(up, down, cond);
-      torch::Tensor next_up = logits.up.select(1, t - 1).argmax(-1);
-      torch::Tensor next_down = logits.down.select(1, t - 1).argmax(-1);
+      auto choose = [temperature](const torch::Tensor& last) {  // (count, vocab) -> (count,)
+        if (temperature <= 0) return last.argmax(-1);
+        return torch::multinomial(torch::softmax(last.to(torch::kDouble) / temperature, -1), 1).squeeze(-1);
+      };
+      torch::Tensor next_up = choose(logits.up.select(1, t - 1));
+      torch::Tensor next_down = choose(logits.down.select(1, t - 1));
       for (size_t j = 0; j < count; ++j) {
         const size_t i = alive[first + j];
         out[i].up.push_back(next_up[j].item<int64_t>());

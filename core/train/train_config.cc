@@ -194,6 +194,10 @@ absl::Status TrainingConfig::Validate() const {
     return KeyError("actor_critic.critic_iter", "and actor_iter must be >= 0 with a positive sum");
   }
   if (ac.pretrain_critic_epochs < 0) return KeyError("actor_critic.pretrain_critic_epochs", "must be >= 0");
+  if (!(ac.critic_lr_scale > 0)) return KeyError("actor_critic.critic_lr_scale", "must be > 0");
+  if (!(ac.rollout_temperature >= 0 && ac.rollout_temperature <= 10)) {
+    return KeyError("actor_critic.rollout_temperature", "must be in [0, 10]");
+  }
   if (ac.reward_rate < 0) return KeyError("actor_critic.reward_rate", "must be >= 0");
   if (ac.start_codes != "data" && ac.start_codes != "config") {
     return KeyError("actor_critic.start_codes", "must be \"data\" or \"config\"");
@@ -232,6 +236,8 @@ std::string TrainingConfig::ToJson() const {
   a["critic_iter"] = ac.critic_iter;
   a["actor_iter"] = ac.actor_iter;
   a["pretrain_critic_epochs"] = ac.pretrain_critic_epochs;
+  a["critic_lr_scale"] = ac.critic_lr_scale;
+  a["rollout_temperature"] = ac.rollout_temperature;
   a["reward_rate"] = ac.reward_rate;
   a["start_codes"] = ac.start_codes;
   Json root = {{"seed", seed}, {"vqvae", v}, {"gpt", g}, {"actor_critic", a}};
@@ -292,6 +298,8 @@ absl::StatusOr<TrainingConfig> TrainingConfig::Parse(const std::string& config_j
     RETURN_IF_ERROR(r.Int("critic_iter", &ac.critic_iter));
     RETURN_IF_ERROR(r.Int("actor_iter", &ac.actor_iter));
     RETURN_IF_ERROR(r.Double("pretrain_critic_epochs", &ac.pretrain_critic_epochs));
+    RETURN_IF_ERROR(r.Double("critic_lr_scale", &ac.critic_lr_scale));
+    RETURN_IF_ERROR(r.Double("rollout_temperature", &ac.rollout_temperature));
     RETURN_IF_ERROR(r.Double("reward_rate", &ac.reward_rate));
     RETURN_IF_ERROR(r.String("start_codes", &ac.start_codes));
     RETURN_IF_ERROR(r.Finish());

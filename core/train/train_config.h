@@ -67,6 +67,15 @@ struct ActorCriticStageConfig {
   int critic_iter = 5;            // per cycle: actor_iter actor updates, then critic_iter critic updates
   int actor_iter = 5;
   double pretrain_critic_epochs = 0;  // critic-only epochs first
+  // The critic's learning rate is lr x this (1 = the original's one rate for both). A fresh critic
+  // must first reach the scale of the returns (about mean reward / (1 - gamma)) before its TD
+  // errors say anything about the actions; until then they only push every choice down.
+  double critic_lr_scale = 1.0;
+  // Rollouts: 0 = greedy (the original); > 0 = codes drawn from softmax(logits / T). Greedy
+  // rollouts are deterministic, so the actor only ever sees the choices it already prefers and
+  // the TD-weighted cross-entropy can only push them up or down, not find better ones; sampled
+  // rollouts let it discover and reinforce choices that land on the beat.
+  double rollout_temperature = 0.0;
   double reward_rate = 0.0;       // weight of the facing-consistency term (0 in the original)
   std::string start_codes = "data";  // rollout start: "data" (the clip's own first codes) or "config"
 };

@@ -26,7 +26,8 @@ TEST(TrainingConfig, ParsesEveryStageAndRejectsUnknownKeys) {
   auto c = TrainingConfig::Parse(R"({"training": {"seed": 7,
       "vqvae": {"iterations": 100, "lr": 1e-3, "root_iterations": 20, "lr_milestones": [80]},
       "gpt": {"epochs": 2, "batch_size": 4},
-      "actor_critic": {"iterations": 9, "gamma": 0.5, "reward_rate": 1.5, "start_codes": "config"}}})");
+      "actor_critic": {"iterations": 9, "gamma": 0.5, "reward_rate": 1.5, "start_codes": "config",
+                       "critic_lr_scale": 10}}})");
   ASSERT_TRUE(c.ok()) << c.status();
   EXPECT_EQ(c->seed, 7u);
   EXPECT_EQ(c->vqvae.schedule.iterations, 100);
@@ -34,6 +35,7 @@ TEST(TrainingConfig, ParsesEveryStageAndRejectsUnknownKeys) {
   EXPECT_EQ(ResolveMilestones(c->vqvae.optimizer, 10), (std::vector<int64_t>{80}));
   EXPECT_EQ(ResolveIterations(c->gpt.schedule, 13), 26);
   EXPECT_EQ(c->actor_critic.start_codes, "config");
+  EXPECT_DOUBLE_EQ(c->actor_critic.critic_lr_scale, 10.0);
 
   auto typo = TrainingConfig::Parse(R"({"training": {"gpt": {"bacth_size": 4}}})");
   ASSERT_FALSE(typo.ok());
@@ -41,6 +43,7 @@ TEST(TrainingConfig, ParsesEveryStageAndRejectsUnknownKeys) {
   EXPECT_FALSE(TrainingConfig::Parse(R"({"training": {"vqvae": {"lr": -1}}})").ok());
   EXPECT_FALSE(TrainingConfig::Parse(R"({"training": {"vqvae": {"window": 100}}})").ok());
   EXPECT_FALSE(TrainingConfig::Parse(R"({"training": {"actor_critic": {"gamma": 2}}})").ok());
+  EXPECT_FALSE(TrainingConfig::Parse(R"({"training": {"actor_critic": {"critic_lr_scale": 0}}})").ok());
   EXPECT_FALSE(TrainingConfig::Parse(R"({"training": {"gpt": {"iterations": 0, "epochs": 0}}})").ok());
   EXPECT_FALSE(TrainingConfig::Parse(R"({"training": [1]})").ok());
 }

@@ -269,6 +269,31 @@ TEST_F(TrainStages, RolloutsEqualTheServingGenerator) {
   }
 }
 
+TEST_F(TrainStages, SampledRolloutsAreSeededAndExplore) {
+  auto trained = LoadTrainingModel(gpt_dir_);
+  ASSERT_TRUE(trained.ok());
+  std::vector<RolloutRequest> requests;
+  for (const DanceClip& c : *clips_) requests.push_back({c.music.data(), c.num_music_frames, 3, 5});
+  const std::vector<ClipCodes> greedy = GreedyRollouts(*trained->gpt, requests);
+  torch::manual_seed(7);
+  const std::vector<ClipCodes> a = GreedyRollouts(*trained->gpt, requests, 64, /*temperature=*/1.0);
+  torch::manual_seed(7);
+  const std::vector<ClipCodes> b = GreedyRollouts(*trained->gpt, requests, 64, /*temperature=*/1.0);
+  int64_t differ = 0, total = 0;
+  for (size_t i = 0; i < requests.size(); ++i) {
+    EXPECT_EQ(a[i].up, b[i].up);
+    EXPECT_EQ(a[i].down, b[i].down);
+    ASSERT_EQ(a[i].up.size(), greedy[i].up.size());
+    EXPECT_EQ(a[i].up[0], 3);  // the start codes stay
+    for (size_t k = 1; k < a[i].up.size(); ++k) {
+      differ += (a[i].up[k] != greedy[i].up[k]) + (a[i].down[k] != greedy[i].down[k]);
+      total += 2;
+    }
+  }
+  EXPECT_GT(differ, 0) << "sampling at temperature 1 never left the greedy path";
+  EXPECT_LT(differ, total);
+}
+
 TEST_F(TrainStages, EvaluationReportsEveryRow) {
   EvaluationOptions options;
   options.vqvae_model = vqvae_dir_;
