@@ -80,6 +80,19 @@ PreviewRenderer::PreviewRenderer(std::vector<float> joints, int num_frames,
   }
   centre_x_ = num_frames_ ? sx / num_frames_ : 0;
   centre_z_ = num_frames_ ? sz / num_frames_ : 0;
+  // The floor: the median over frames of the lowest joint's height. Corpus dances stand on y = 0,
+  // generated ones start with the root at the origin (as the original integrates it), feet ~0.9 m
+  // below; a slowly drifting root then shows as the dancer sinking or rising.
+  std::vector<float> lowest(static_cast<size_t>(num_frames_));
+  for (int f = 0; f < num_frames_; ++f) {
+    float low = joints_[static_cast<size_t>(f) * kNumJoints * 3 + 1];
+    for (int k = 1; k < kNumJoints; ++k) low = std::min(low, joints_[(static_cast<size_t>(f) * kNumJoints + k) * 3 + 1]);
+    lowest[static_cast<size_t>(f)] = low;
+  }
+  if (!lowest.empty()) {
+    std::nth_element(lowest.begin(), lowest.begin() + lowest.size() / 2, lowest.end());
+    floor_y_ = lowest[lowest.size() / 2];
+  }
   pixels_per_metre_ = options_.height / options_.view_height_metres;
 }
 
@@ -106,8 +119,9 @@ void PreviewRenderer::Project(double x, double y, double z, double* px, double* 
   const double rx = std::cos(yaw) * cx - std::sin(yaw) * cz;
   const double rz = std::sin(yaw) * cx + std::cos(yaw) * cz;
   // Looking down by `pitch`: far floor points (negative rz) rise towards the horizon.
-  const double up = std::cos(pitch) * y - std::sin(pitch) * rz;
-  *depth = std::cos(pitch) * rz + std::sin(pitch) * y;
+  const double h = y - floor_y_;
+  const double up = std::cos(pitch) * h - std::sin(pitch) * rz;
+  *depth = std::cos(pitch) * rz + std::sin(pitch) * h;
   // The floor sits 8 % above the bottom edge; the figure's left (+x) appears on the image's right,
   // as when facing a dancer.
   *px = options_.width / 2.0 + rx * pixels_per_metre_;
@@ -125,18 +139,18 @@ RgbImage PreviewRenderer::Render(int frame) const {
   for (int i = -3; i <= 3; ++i) {
     const double offset = 0.5 * i;
     double ax, ay, bx, by, d;
-    Project(centre_x_ + offset, 0, centre_z_ - 1.5, &ax, &ay, &d);
-    Project(centre_x_ + offset, 0, centre_z_ + 1.5, &bx, &by, &d);
+    Project(centre_x_ + offset, floor_y_, centre_z_ - 1.5, &ax, &ay, &d);
+    Project(centre_x_ + offset, floor_y_, centre_z_ + 1.5, &bx, &by, &d);
     floor.push_back({ax, ay, bx, by, 0.5 * line, 0, kFloorLine});
-    Project(centre_x_ - 1.5, 0, centre_z_ + offset, &ax, &ay, &d);
-    Project(centre_x_ + 1.5, 0, centre_z_ + offset, &bx, &by, &d);
+    Project(centre_x_ - 1.5, floor_y_, centre_z_ + offset, &ax, &ay, &d);
+    Project(centre_x_ + 1.5, floor_y_, centre_z_ + offset, &bx, &by, &d);
     floor.push_back({ax, ay, bx, by, 0.5 * line, 0, kFloorLine});
   }
   for (const Capsule& c : floor) DrawCapsule(image, c);
 
   // Shadow: a flat dark disc under the pelvis.
   double sx, sy, sd;
-  Project(j[0], 0, j[2], &sx, &sy, &sd);
+  Project(j[0], floor_y_, j[2], &sx, &sy, &sd);
   DrawCapsule(image, {sx - 0.18 * pixels_per_metre_,
                       sy,
                       sx + 0.18 * pixels_per_metre_,

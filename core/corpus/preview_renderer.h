@@ -38,6 +38,7 @@ class PreviewRenderer {
   int num_frames_;
   PreviewOptions options_;
   double centre_x_ = 0, centre_z_ = 0;  // world point at the image's horizontal centre, metres
+  double floor_y_ = 0;  // metres: the height drawn as the floor (see the constructor)
   double pixels_per_metre_ = 1;
 };
 

@@ -85,6 +85,22 @@ TEST(PreviewRendererTest, DifferentPosesGiveDifferentImagesAndBadInputIsRejected
   EXPECT_FALSE(PreviewRenderer::Create(StandingFrames(1), 1, odd).ok());
 }
 
+TEST(PreviewRendererTest, StandsTheFigureOnItsOwnFloor) {
+  // Generated dances start with the root at the origin, feet ~0.9 m below y = 0: the preview must
+  // look the same as for a figure standing on y = 0.
+  const std::vector<float> standing = StandingFrames(1);
+  std::vector<float> lowered = standing;
+  for (size_t i = 1; i < lowered.size(); i += 3) lowered[i] -= 0.9f;
+  auto a = PreviewRenderer::Create(standing, 1, PreviewOptions());
+  auto b = PreviewRenderer::Create(lowered, 1, PreviewOptions());
+  ASSERT_TRUE(a.ok() && b.ok());
+  const RgbImage ia = a->Render(0), ib = b->Render(0);
+  ASSERT_EQ(ia.pixels.size(), ib.pixels.size());
+  int max_diff = 0;  // float rounding of the shifted heights moves anti-aliased edges slightly
+  for (size_t i = 0; i < ia.pixels.size(); ++i) max_diff = std::max(max_diff, std::abs(int(ia.pixels[i]) - int(ib.pixels[i])));
+  EXPECT_LE(max_diff, 8);
+}
+
 TEST(PreviewFileTest, WritesAGifWithOneFramePerOutputTick) {
   const std::string path = TempPath("preview.gif");
   PreviewFileOptions options;
