@@ -6,6 +6,8 @@
 # Usage: scripts/build-demo-model.sh [RUN_DIR]      (default: runs/demo)
 # Environment: BUILD_DIR (default build), CONFIG (default configs/demo.json), CLIPS (training clips,
 #   default 40), HELDOUT (default 8), CORPUS_SEED (default 1), THREADS (default: all cores),
+#   AC_THREADS (the actor-critic stage, default 1: its outcome is sensitive to the last bits, and
+#   the shipped model was trained with 1 thread; results repeat exactly for the same thread count),
 #   MODEL_OUT (default models/demo), RESUME=1 (continue interrupted stages).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -54,7 +56,7 @@ stage vqvae "$BAILANDO" train-vqvae --config "$CONFIG" --data "$CORPUS" --out "$
 stage gpt "$BAILANDO" train-gpt --config "$CONFIG" --vqvae "$RUN/vqvae" --data "$CORPUS" --out "$RUN/gpt" \
   --threads "$THREADS" "${RESUME_FLAG[@]}"
 stage ac "$BAILANDO" finetune-ac --config "$CONFIG" --model "$RUN/gpt" --data "$CORPUS" --out "$RUN/ac" \
-  --threads "$THREADS" "${RESUME_FLAG[@]}"
+  --threads "${AC_THREADS:-1}" "${RESUME_FLAG[@]}"
 # The shipped F16 model, and the pre-fine-tuning GPT in the same storage so that both rows of the
 # evaluation see the same rounding.
 stage export "$BAILANDO" export-model --model "$RUN/ac" --out "$RUN/export" --storage f16 --name bailando-demo
