@@ -13,6 +13,7 @@
 #include "core/train/checkpoint.h"
 #include "core/train/clip_codes.h"
 #include "core/train/greedy_sampler.h"
+#include "core/train/motion_beats.h"
 #include "core/train/reward.h"
 #include "core/train/training_model.h"
 #include "core/train/window_sampler.h"
@@ -51,15 +52,10 @@ Metrics RolloutMetrics(model::SepVQVAERImpl& vqvae, const std::vector<ClipCodes>
     std::vector<float> world = ModelSpaceToWorldJoints(
         absl::Span<const float>(pose.data_ptr<float>(), static_cast<size_t>(pose.numel())), 8 * n, root0);
     BeatAlignResult r = DanceBeatAlignScore(world.data(), 8 * n, inputs[i].beats);
+    const std::vector<double> frame_speed = MeanJointSpeed(world.data(), 8 * n);  // m per frame
     double clip_speed = 0;
-    for (int64_t f = 0; f + 1 < 8 * n; ++f) {
-      for (int64_t k = 0; k < 72; k += 3) {
-        const float* a = &world[static_cast<size_t>(f * 72 + k)];
-        const float* b = a + 72;
-        clip_speed += std::sqrt((b[0] - a[0]) * (b[0] - a[0]) + (b[1] - a[1]) * (b[1] - a[1]) + (b[2] - a[2]) * (b[2] - a[2]));
-      }
-    }
-    speed += 8 * n > 1 ? clip_speed * 60.0 / static_cast<double>((8 * n - 1) * 24) : 0.0;
+    for (double v : frame_speed) clip_speed += v;
+    speed += frame_speed.empty() ? 0.0 : clip_speed / static_cast<double>(frame_speed.size()) * 60.0;
     if (r.defined) {
       bas += r.score;
       ++bas_clips;
