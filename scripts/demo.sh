@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The demo: builds if needed, serves the shipped demo model (models/demo) on a free local port,
-# synthesises a music clip (the project's own synthesiser, fixed seed, a clip the model never saw),
+# The demo: installs the packages and builds if needed, serves the shipped demo model
+# (models/demo) on a free local port, synthesises a music clip (the project's own synthesiser, fixed seed, a clip the model never saw),
 # streams it through bailando-client, writes the joints and a watchable preview (MP4 with the music
 # via ffmpeg, or an animated GIF without ffmpeg), and stops the server.
 #
@@ -27,6 +27,7 @@ fi
 for tool in bailando bailando-server bailando-client; do
   if [ ! -x "$BIN/$tool" ]; then
     say "building ($BIN/$tool is missing; this takes a while on a fresh machine)"
+    scripts/install-deps.sh  # quiet and quick when everything is installed
     BUILD_DIR=$BUILD_DIR scripts/build.sh
     break
   fi
