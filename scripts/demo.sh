@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The demo: installs the packages and builds if needed, serves the shipped demo model
-# (models/demo) on a free local port, synthesises a music clip (the project's own synthesiser, fixed seed, a clip the model never saw),
-# streams it through bailando-client, writes the joints and a watchable preview (MP4 with the music
-# via ffmpeg, or an animated GIF without ffmpeg), and stops the server.
+# (models/demo) on a free local port, synthesises a music clip (the project's own synthesiser,
+# fixed seed, a clip the model never saw), streams it through bailando-client, writes the joints
+# and a watchable preview (MP4 with the music via ffmpeg, or an animated GIF without ffmpeg), and
+# stops the server.
 #
 # Usage: scripts/demo.sh [OUT_DIR]          (default: out/demo)
 # Environment: BUILD_DIR (default build), MODEL (default models/demo), DEMO_SEED (music, default 2022),
