@@ -79,11 +79,8 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
   const uint64_t seed = training.seed;
   ASSIGN_OR_RETURN(model::ModelConfig config, StageModelConfig(file_config, /*with_critic=*/true));
   if (clips.empty()) return absl::InvalidArgumentError("finetune-ac: no training clips");
-  auto source = LoadTrainingModel(gpt_dir);
-  if (!source.ok()) {
-    return absl::Status(source.status().code(),
-                        absl::StrCat("finetune-ac: the GPT model --model ", gpt_dir, ": ", source.status().message()));
-  }
+  auto source = LoadStageInput(gpt_dir, "finetune-ac: the GPT model --model");
+  RETURN_IF_ERROR(source.status());
   config.default_start_up = source->config.default_start_up;
   config.default_start_down = source->config.default_start_down;
   ASSIGN_OR_RETURN(model::BailandoModel m, NewTrainingModel(config, MixSeed(seed, kStageTag, 3)));
@@ -303,11 +300,7 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
     const bool stop = run.stop_after > 0 && step >= run.stop_after && step < total;
     if (step % cfg.schedule.checkpoint_every == 0 || step == total || stop) RETURN_IF_ERROR(save(step));
     if (stop) {
-      if (acc.count() > 0) progress.Report(step, samples, acc.Average());  // the interval so far
-      progress.Note(absl::StrCat("stopped after step ", step, " (checkpoint written; --resume continues)"));
-      result.steps_done = step;
-      result.seconds = progress.elapsed_seconds();
-      return result;
+      return StoppedAfter(step, samples, acc, progress, std::move(result));
     }
   }
   // The fine-tuned policy's own rollouts, for the log.
@@ -317,14 +310,7 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
   for (const auto& [name, value] : rm) absl::StrAppend(&line, " ", name, " ", absl::StrFormat("%.4g", value));
   progress.Note(line);
   for (const auto& item : rm) result.last_metrics.push_back(item);
-  RETURN_IF_ERROR(CheckFinite(m));
-  RETURN_IF_ERROR(model::SaveModel(m, run.out_dir, run.storage));
-  progress.Note(absl::StrCat("done: ", total, " steps in ", FormatDuration(progress.elapsed_seconds()), "; model in ",
-                             run.out_dir));
-  result.steps_done = step;
-  result.finished = true;
-  result.seconds = progress.elapsed_seconds();
-  return result;
+  return FinishStage(m, run, step, progress, std::move(result));
 }
 
 }  // namespace bailando::train

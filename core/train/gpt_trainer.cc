@@ -31,11 +31,8 @@ absl::StatusOr<StageResult> TrainGpt(const model::ModelConfig& file_config, cons
   const uint64_t seed = training.seed;
   ASSIGN_OR_RETURN(model::ModelConfig config, StageModelConfig(file_config, /*with_critic=*/false));
   if (clips.empty()) return absl::InvalidArgumentError("train-gpt: no training clips");
-  auto vq_model = LoadTrainingModel(vqvae_dir);
-  if (!vq_model.ok()) {
-    return absl::Status(vq_model.status().code(),
-                        absl::StrCat("train-gpt: the VQ-VAE model --vqvae ", vqvae_dir, ": ", vq_model.status().message()));
-  }
+  auto vq_model = LoadStageInput(vqvae_dir, "train-gpt: the VQ-VAE model --vqvae");
+  RETURN_IF_ERROR(vq_model.status());
   const int64_t block = config.gpt.block_size;
   const int64_t length = block + 1;  // codes per window
 
@@ -169,22 +166,11 @@ absl::StatusOr<StageResult> TrainGpt(const model::ModelConfig& file_config, cons
       RETURN_IF_ERROR(saved);
     }
     if (stop) {
-      if (acc.count() > 0) progress.Report(step, samples, acc.Average());  // the interval so far
-      progress.Note(absl::StrCat("stopped after step ", step, " (checkpoint written; --resume continues)"));
-      result.steps_done = step;
-      result.seconds = progress.elapsed_seconds();
-      return result;
+      return StoppedAfter(step, samples, acc, progress, std::move(result));
     }
   }
   gpt.eval();
-  RETURN_IF_ERROR(CheckFinite(m));
-  RETURN_IF_ERROR(model::SaveModel(m, run.out_dir, run.storage));
-  progress.Note(absl::StrCat("done: ", total, " steps in ", FormatDuration(progress.elapsed_seconds()), "; model in ",
-                             run.out_dir));
-  result.steps_done = step;
-  result.finished = true;
-  result.seconds = progress.elapsed_seconds();
-  return result;
+  return FinishStage(m, run, step, progress, std::move(result));
 }
 
 }  // namespace bailando::train

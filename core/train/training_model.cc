@@ -80,6 +80,35 @@ std::vector<torch::Tensor> Parameters(const std::vector<const torch::nn::Module*
   return out;
 }
 
+absl::StatusOr<model::BailandoModel> LoadStageInput(const std::string& dir, const std::string& what) {
+  auto loaded = LoadTrainingModel(dir);
+  if (!loaded.ok()) {
+    return absl::Status(loaded.status().code(), absl::StrCat(what, " ", dir, ": ", loaded.status().message()));
+  }
+  return loaded;
+}
+
+StageResult StoppedAfter(int64_t step, int64_t samples, const MetricAccumulator& acc, ProgressMeter& progress,
+                         StageResult result) {
+  if (acc.count() > 0) progress.Report(step, samples, acc.Average());  // the interval so far
+  progress.Note(absl::StrCat("stopped after step ", step, " (checkpoint written; --resume continues)"));
+  result.steps_done = step;
+  result.seconds = progress.elapsed_seconds();
+  return result;
+}
+
+absl::StatusOr<StageResult> FinishStage(const model::BailandoModel& model, const RunOptions& run, int64_t step,
+                                        ProgressMeter& progress, StageResult result) {
+  RETURN_IF_ERROR(CheckFinite(model));
+  RETURN_IF_ERROR(model::SaveModel(model, run.out_dir, run.storage));
+  progress.Note(absl::StrCat("done: ", step, " steps in ", FormatDuration(progress.elapsed_seconds()), "; model in ",
+                             run.out_dir));
+  result.steps_done = step;
+  result.finished = true;
+  result.seconds = progress.elapsed_seconds();
+  return result;
+}
+
 absl::Status CheckFinite(const model::BailandoModel& model) {
   torch::NoGradGuard no_grad;
   for (const auto& [name, tensor] : model::StoredTensors(model)) {

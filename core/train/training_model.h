@@ -11,6 +11,8 @@
 
 #include "absl/status/statusor.h"
 #include "core/model/model_io.h"
+#include "core/train/progress.h"
+#include "core/train/run_options.h"
 
 namespace bailando::train {
 
@@ -22,6 +24,9 @@ absl::StatusOr<model::ModelConfig> StageModelConfig(const model::ModelConfig& fi
 absl::StatusOr<model::BailandoModel> NewTrainingModel(const model::ModelConfig& config, uint64_t seed);
 // LoadModel, then every tensor copied into owned memory and the file mapping released.
 absl::StatusOr<model::BailandoModel> LoadTrainingModel(const std::string& dir);
+// The same for a stage's input model; errors start with `what` ("train-gpt: the VQ-VAE model
+// --vqvae") and the directory.
+absl::StatusOr<model::BailandoModel> LoadStageInput(const std::string& dir, const std::string& what);
 
 // Copies every stored tensor of `to` whose name starts with `prefix` from `from` (same name and
 // shape required; the message names the first mismatch). Returns the number copied.
@@ -33,6 +38,16 @@ std::vector<torch::Tensor> Parameters(const std::vector<const torch::nn::Module*
 
 // Fails with a message naming the first non-finite stored tensor.
 absl::Status CheckFinite(const model::BailandoModel& model);
+
+// The two ways a stage's loop ends, shared by the three trainers. `result` comes filled with
+// total_steps and last_metrics; both set steps_done and seconds.
+// --stop-after: reports the unfinished logging interval and notes how to resume (the caller has
+// written the checkpoint).
+StageResult StoppedAfter(int64_t step, int64_t samples, const MetricAccumulator& acc, ProgressMeter& progress,
+                         StageResult result);
+// The end: checks every tensor is finite, writes the final model into run.out_dir, notes it.
+absl::StatusOr<StageResult> FinishStage(const model::BailandoModel& model, const RunOptions& run, int64_t step,
+                                        ProgressMeter& progress, StageResult result);
 
 // Bytes the model's weights take in a storage dtype (for size reports).
 int64_t WeightBytes(const model::BailandoModel& model, model::TensorDtype storage);

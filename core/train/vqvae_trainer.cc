@@ -315,22 +315,11 @@ absl::StatusOr<StageResult> TrainVqvae(const model::ModelConfig& file_config, co
       RETURN_IF_ERROR(save(step));
     }
     if (stop) {
-      if (acc.count() > 0) progress.Report(step, samples, acc.Average());  // the interval so far
-      progress.Note(absl::StrCat("stopped after step ", step, " (checkpoint written; --resume continues)"));
-      result.steps_done = step;
-      result.seconds = progress.elapsed_seconds();
-      return result;
+      return StoppedAfter(step, samples, acc, progress, std::move(result));
     }
   }
   if (!folded) fold();
-  RETURN_IF_ERROR(CheckFinite(m));
-  RETURN_IF_ERROR(model::SaveModel(m, run.out_dir, run.storage));
-  progress.Note(absl::StrCat("done: ", total, " steps in ", FormatDuration(progress.elapsed_seconds()), "; model in ",
-                             run.out_dir));
-  result.steps_done = step;
-  result.finished = true;
-  result.seconds = progress.elapsed_seconds();
-  return result;
+  return FinishStage(m, run, step, progress, std::move(result));
 }
 
 }  // namespace bailando::train
