@@ -19,13 +19,14 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
-# Fixtures produced by the original implementations (read-only, beside the project).
-set(BAILANDO_FIXTURES_DIR "${CMAKE_SOURCE_DIR}/../shared/fixtures" CACHE PATH "Reference fixtures")
+# Reference data made with the original implementations (tests/data/README.md).
+set(BAILANDO_TEST_DATA_DIR "${CMAKE_SOURCE_DIR}/tests/data" CACHE PATH "Reference data of the tests")
 # Debian's python3-torch lives under the system interpreter, not the python3 on PATH.
 set(BAILANDO_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python with torch + numpy for tooling")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
 include(BailandoHelpers)
+include(GNUInstallDirs)
 
 find_package(Threads REQUIRED)
 find_package(absl CONFIG REQUIRED)
@@ -36,6 +37,8 @@ pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile)
 pkg_check_modules(SAMPLERATE REQUIRED IMPORTED_TARGET samplerate)
 find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(OpenSSL REQUIRED)
 
 if(BAILANDO_SANITIZE)
   add_compile_options(-fsanitize=${BAILANDO_SANITIZE} -fno-omit-frame-pointer)
@@ -59,3 +62,10 @@ endif()
 if(BAILANDO_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+# `cmake --install build --prefix P`: the binaries in P/bin, the demo model and the model configs
+# in P/share/bailando, the docs in P/share/doc/bailando (what the container image ships).
+install(DIRECTORY models/demo DESTINATION ${CMAKE_INSTALL_DATADIR}/bailando/models)
+install(DIRECTORY configs DESTINATION ${CMAKE_INSTALL_DATADIR}/bailando)
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES README.md LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR})

@@ -1,26 +1,25 @@
-// bailando-client: argument parsing, input loading, streaming to .npy, summary, exit codes.
+// bailando-client: argument parsing (CLI11), input loading, streaming to .npy, summary, exit
+// codes (client/exit_codes.h).
 #include "client/client_cli.h"
 
+#include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <cstdlib>
-#include <fstream>
-#include <map>
-#include <optional>
-#include <sstream>
 
-#include "absl/strings/numbers.h"
+#include "CLI/CLI.hpp"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "absl/strings/str_split.h"
 #include "client/dance_client.h"
 #include "client/exit_codes.h"
-#include "client/npy_stream_writer.h"
+#include "core/common/constants.h"
+#include "core/common/file_io.h"
 #include "core/common/npy.h"
+#include "core/common/npy_stream_writer.h"
+#include "core/common/status_macros.h"
 
 namespace bailando::client {
 
-int ExitCodeFor(const absl::Status& status) {
+int RemoteExitCode(const absl::Status& status) {
   switch (status.code()) {
     case absl::StatusCode::kOk:
       return kExitOk;
@@ -41,113 +40,67 @@ int ExitCodeFor(const absl::Status& status) {
   }
 }
 
-std::string ClientUsage() {
-  return "usage:\n"
-         "  bailando-client --server HOST:PORT (--audio FILE | --features FILE.npy) --out "
-         "joints.npy\n"
-         "                  [--codes-out codes.npy] [--start-codes U,D] [--shift S] "
-         "[--low-latency]\n"
-         "                  [--deadline SECONDS] [--pace] [--whole-file] [--quiet]\n"
-         "  bailando-client --server HOST:PORT --health [--health-service NAME]\n"
-         "  bailando-client --server HOST:PORT --info\n"
-         "\n"
-         "  --server         host:port of bailando-server (default: $BAILANDO_SERVER or "
-         "localhost:50051)\n"
-         "  --audio FILE     an audio file (WAV, FLAC, OGG, Opus, MP3), streamed in chunks\n"
-         "  --features FILE  music features (N, 438) float32/float64 .npy at 7.5 fps, streamed by "
-         "frames\n"
-         "  --out FILE       joints (8N, 24, 3) float32 .npy, world positions in metres, written "
-         "as they arrive\n"
-         "  --codes-out FILE codes (N, 2) int64 .npy, columns (up, down)\n"
-         "  --start-codes U,D start codes (default: the model's)\n"
-         "  --shift S        cyclic window shift (0 = default sliding window)\n"
-         "  --low-latency    emit frames as soon as their code exists (may differ from the "
-         "offline\n"
-         "                   decode near chunk edges); default: exact\n"
-         "  --deadline S     give up after S seconds (exit 6)\n"
-         "  --pace           send feature frames at 7.5 fps, as a live source would\n"
-         "  --whole-file     send the audio in one GenerateFromAudio request instead of a stream\n"
-         "  --quiet          no progress bar, no summary\n"
-         "  --health         exit 0 iff the server (or --health-service) reports SERVING\n"
-         "  --info           print the served model's information\n"
-         "\n"
-         "exit codes: 0 ok, 1 failure (or not SERVING), 2 bad arguments/input file, 3 rejected by "
-         "the\n"
-         "server (INVALID_ARGUMENT), 4 unavailable/loading/draining, 5 overloaded "
-         "(RESOURCE_EXHAUSTED),\n"
-         "6 deadline exceeded, 7 cancelled\n";
-}
-
 namespace {
 
-struct Args {
-  std::map<std::string, std::string> values;
-  std::map<std::string, bool> switches;
-  bool Has(const std::string& name) const { return values.count(name) > 0; }
-  bool Switch(const std::string& name) const { return switches.count(name) > 0; }
+constexpr char kExitCodesHelp[] =
+    "Exit codes: 0 ok, 1 failure (or not SERVING), 2 bad arguments or input file, 3 rejected by\n"
+    "the server (INVALID_ARGUMENT), 4 unavailable / loading / draining, 5 overloaded\n"
+    "(RESOURCE_EXHAUSTED), 6 deadline exceeded, 7 cancelled.";
+
+struct ClientArgs {
+  std::string server = "localhost:50051";
+  std::string audio, features;
+  std::string out, codes_out;
+  std::vector<int64_t> start_codes;
+  int shift = 0;
+  bool low_latency = false, pace = false, whole_file = false, quiet = false;
+  bool health = false, info = false;
+  std::string health_service;
+  double deadline_seconds = 0;
 };
 
-absl::StatusOr<Args> ParseArgs(const std::vector<std::string>& args) {
-  static const char* kValued[] = {"server",      "audio", "features", "out",           "codes-out",
-                                  "start-codes", "shift", "deadline", "health-service"};
-  static const char* kSwitches[] = {"low-latency", "pace", "whole-file", "quiet",
-                                    "health",      "info", "help"};
-  Args parsed;
-  for (size_t i = 0; i < args.size(); ++i) {
-    std::string arg = args[i];
-    if (arg.rfind("--", 0) != 0)
-      return absl::InvalidArgumentError(absl::StrCat("unexpected argument '", arg, "'"));
-    arg = arg.substr(2);
-    std::optional<std::string> inline_value;
-    if (const size_t eq = arg.find('='); eq != std::string::npos) {
-      inline_value = arg.substr(eq + 1);
-      arg = arg.substr(0, eq);
-    }
-    bool known = false;
-    for (const char* name : kValued) {
-      if (arg != name) continue;
-      known = true;
-      if (inline_value) {
-        parsed.values[arg] = *inline_value;
-      } else if (i + 1 < args.size()) {
-        parsed.values[arg] = args[++i];
-      } else {
-        return absl::InvalidArgumentError(absl::StrCat("--", arg, " needs a value"));
-      }
-    }
-    for (const char* name : kSwitches) {
-      if (arg != name) continue;
-      known = true;
-      if (inline_value)
-        return absl::InvalidArgumentError(absl::StrCat("--", arg, " takes no value"));
-      parsed.switches[arg] = true;
-    }
-    if (!known) return absl::InvalidArgumentError(absl::StrCat("unknown flag --", arg));
-  }
-  return parsed;
-}
-
-absl::StatusOr<std::string> ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::InvalidArgumentError(absl::StrCat("cannot read ", path));
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
+// Declares every flag on `app`, bound to `args`.
+void AddFlags(CLI::App& app, ClientArgs& args) {
+  app.add_option("--server", args.server, "host:port of bailando-server ($BAILANDO_SERVER)")
+      ->envname("BAILANDO_SERVER")
+      ->capture_default_str();
+  CLI::Option* audio =
+      app.add_option("--audio", args.audio, "an audio file (WAV, FLAC, OGG, Opus, MP3), streamed");
+  CLI::Option* features = app.add_option(
+      "--features", args.features,
+      "music features (N, 438) float32/float64 .npy at 7.5 fps, streamed by frames");
+  audio->excludes(features);
+  app.add_option("--out", args.out,
+                 "joints (8N, 24, 3) float32 .npy, world positions in metres, written as they "
+                 "arrive");
+  app.add_option("--codes-out", args.codes_out, "codes (N, 2) int64 .npy, columns (up, down)");
+  app.add_option("--start-codes", args.start_codes, "start codes U,D (default: the model's)")
+      ->delimiter(',')
+      ->expected(2)
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--shift", args.shift, "cyclic window shift (0 = default sliding window)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--low-latency", args.low_latency,
+               "emit frames as soon as their code exists (may differ from the offline decode "
+               "near chunk edges); default: exact");
+  app.add_option("--deadline", args.deadline_seconds, "give up after S seconds (exit 6)")
+      ->check(CLI::PositiveNumber);
+  app.add_flag("--pace", args.pace, "send feature frames at 7.5 fps, as a live source would")
+      ->needs(features);
+  app.add_flag("--whole-file", args.whole_file,
+               "send the audio in one GenerateFromAudio request instead of a stream")
+      ->needs(audio);
+  app.add_flag("--quiet", args.quiet, "no progress bar, no summary");
+  CLI::Option* health =
+      app.add_flag("--health", args.health, "exit 0 iff the server (or --health-service) is SERVING");
+  app.add_option("--health-service", args.health_service, "service name for --health")
+      ->needs(health);
+  app.add_flag("--info", args.info, "print the served model's information")->excludes(health);
 }
 
 absl::StatusOr<std::vector<float>> ReadFeatures(const std::string& path) {
-  absl::StatusOr<NpyArray> array = ReadNpy(path);
-  if (!array.ok())
-    return absl::InvalidArgumentError(absl::StrCat(path, ": ", array.status().message()));
-  if (array->shape.size() != 2 || array->shape[1] != kFeatureDim || array->shape[0] < 2) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": shape ", array->ShapeString(),
-                                                   ", expected (N >= 2, 438) music features"));
-  }
-  if (array->dtype != NpyDtype::kFloat32 && array->dtype != NpyDtype::kFloat64) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": dtype ", NpyDtypeName(array->dtype),
-                                                   ", expected float32 or float64"));
-  }
-  return array->ToFloat();
+  ASSIGN_OR_RETURN(FloatRows rows, ReadFloatRows(path, {kMusicFeatureDim}, /*min_rows=*/2));
+  return std::move(rows.values);
 }
 
 // A one-line progress bar on a terminal, redrawn at most 10 times a second.
@@ -159,7 +112,7 @@ class ProgressBar {
     const auto now = std::chrono::steady_clock::now();
     if (!force && now - last_ < std::chrono::milliseconds(100)) return;
     last_ = now;
-    const double seconds = frames / 60.0;
+    const double seconds = frames / kDanceFps;
     if (expected > 0) {
       const int width = 30;
       const int filled =
@@ -192,8 +145,14 @@ int Fail(std::ostream& err, int code, const std::string& message) {
   return code;
 }
 
-int FailStatus(std::ostream& err, const absl::Status& status) {
-  return Fail(err, ExitCodeFor(status),
+// A local problem (arguments, files): the project's exit code for its status.
+int FailLocal(std::ostream& err, const absl::Status& status) {
+  return Fail(err, ExitCodeFor(status), std::string(status.message()));
+}
+
+// The server's (or the channel's) final status.
+int FailRemote(std::ostream& err, const absl::Status& status) {
+  return Fail(err, RemoteExitCode(status),
               absl::StrCat(absl::StatusCodeToString(status.code()), ": ", status.message()));
 }
 
@@ -201,7 +160,7 @@ void PrintSummary(std::ostream& out, const v1::GenerationSummary& s, const std::
   const v1::Timings& t = s.timings();
   out << absl::StrFormat(
       "wrote %s: %lld frames (%.2f s at 60 fps) from %lld codes, %lld music frames\n", out_path,
-      static_cast<long long>(s.frames()), s.frames() / 60.0, static_cast<long long>(s.codes()),
+      static_cast<long long>(s.frames()), s.frames() / kDanceFps, static_cast<long long>(s.codes()),
       static_cast<long long>(s.music_frames()));
   out << "beats: " << s.beat_times_seconds_size();
   for (int i = 0; i < std::min(8, s.beat_times_seconds_size()); ++i) {
@@ -220,120 +179,65 @@ void PrintSummary(std::ostream& out, const v1::GenerationSummary& s, const std::
       t.mean_batch_size());
 }
 
-}  // namespace
+int PrintInfo(DanceClient& client, const CallOptions& call, std::ostream& out, std::ostream& err) {
+  absl::StatusOr<v1::GetModelInfoResponse> info = client.GetModelInfo(call);
+  if (!info.ok()) return FailRemote(err, info.status());
+  out << absl::StrFormat(
+      "model %s (%lld parameters%s), codebooks %lld/%lld, block size %lld, default start codes "
+      "%lld,%lld, exact-mode lookahead %lld codes\nserver %s; limits: %lld active + %lld queued "
+      "streams, %.0f s audio, %lld music frames\n",
+      info->name(), static_cast<long long>(info->num_parameters()),
+      info->has_critic() ? ", actor-critic" : "", static_cast<long long>(info->codebook_size_up()),
+      static_cast<long long>(info->codebook_size_down()),
+      static_cast<long long>(info->block_size()),
+      static_cast<long long>(info->default_start_code_up()),
+      static_cast<long long>(info->default_start_code_down()),
+      static_cast<long long>(info->decode_context_codes()), info->server_version(),
+      static_cast<long long>(info->limits().max_active_streams()),
+      static_cast<long long>(info->limits().max_queued_streams()),
+      info->limits().max_audio_seconds(),
+      static_cast<long long>(info->limits().max_music_frames()));
+  return kExitOk;
+}
 
-int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, std::ostream& err,
-                 bool err_is_tty) {
-  absl::StatusOr<Args> parsed = ParseArgs(arg_list);
-  if (!parsed.ok())
-    return Fail(err, kExitBadArguments,
-                absl::StrCat(parsed.status().message(), "\n", ClientUsage()));
-  const Args& args = *parsed;
-  if (args.Switch("help")) {
-    out << ClientUsage();
-    return kExitOk;
+int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& call,
+             std::ostream& out, std::ostream& err, bool err_is_tty) {
+  if (args.audio.empty() == args.features.empty()) {
+    return Fail(err, kExitBadArguments, "give exactly one of --audio and --features (see --help)");
   }
-  std::string server = "localhost:50051";
-  if (const char* env = std::getenv("BAILANDO_SERVER"); env != nullptr && *env != '\0')
-    server = env;
-  if (args.Has("server")) server = args.values.at("server");
-  CallOptions call;
-  if (args.Has("deadline")) {
-    double seconds = 0;
-    if (!absl::SimpleAtod(args.values.at("deadline"), &seconds) || !(seconds > 0) ||
-        !std::isfinite(seconds)) {
-      return Fail(err, kExitBadArguments, "--deadline needs a positive number of seconds");
-    }
-    call.deadline = absl::Seconds(seconds);
-  }
-  std::unique_ptr<DanceClient> client = DanceClient::Connect(server);
-
-  if (args.Switch("health")) {
-    if (!args.Has("deadline")) call.deadline = absl::Seconds(5);
-    const std::string service = args.Has("health-service") ? args.values.at("health-service") : "";
-    absl::StatusOr<bool> serving = client->CheckHealth(service, call);
-    if (!serving.ok()) return FailStatus(err, serving.status());
-    if (!args.Switch("quiet")) out << (*serving ? "SERVING" : "NOT_SERVING") << "\n";
-    return *serving ? kExitOk : kExitFailure;
-  }
-  if (args.Switch("info")) {
-    absl::StatusOr<v1::GetModelInfoResponse> info = client->GetModelInfo(call);
-    if (!info.ok()) return FailStatus(err, info.status());
-    out << absl::StrFormat(
-        "model %s (%lld parameters%s), codebooks %lld/%lld, block size %lld, default start codes "
-        "%lld,%lld, "
-        "exact-mode lookahead %lld codes\nserver %s; limits: %lld active + %lld queued streams, "
-        "%.0f s audio, "
-        "%lld music frames\n",
-        info->name(), static_cast<long long>(info->num_parameters()),
-        info->has_critic() ? ", actor-critic" : "",
-        static_cast<long long>(info->codebook_size_up()),
-        static_cast<long long>(info->codebook_size_down()),
-        static_cast<long long>(info->block_size()),
-        static_cast<long long>(info->default_start_code_up()),
-        static_cast<long long>(info->default_start_code_down()),
-        static_cast<long long>(info->decode_context_codes()), info->server_version(),
-        static_cast<long long>(info->limits().max_active_streams()),
-        static_cast<long long>(info->limits().max_queued_streams()),
-        info->limits().max_audio_seconds(),
-        static_cast<long long>(info->limits().max_music_frames()));
-    return kExitOk;
-  }
-
-  if (args.Has("audio") == args.Has("features")) {
-    return Fail(err, kExitBadArguments,
-                absl::StrCat("give exactly one of --audio and --features\n", ClientUsage()));
-  }
-  if (!args.Has("out")) return Fail(err, kExitBadArguments, "--out joints.npy is required");
+  if (args.out.empty()) return Fail(err, kExitBadArguments, "--out joints.npy is required");
   v1::GenerateOptions options;
-  if (args.Has("start-codes")) {
-    std::vector<std::string> parts = absl::StrSplit(args.values.at("start-codes"), ',');
-    int64_t up = 0, down = 0;
-    if (parts.size() != 2 || !absl::SimpleAtoi(parts[0], &up) ||
-        !absl::SimpleAtoi(parts[1], &down)) {
-      return Fail(err, kExitBadArguments, "--start-codes needs two integers U,D (e.g. 423,12)");
-    }
-    options.set_start_code_up(up);
-    options.set_start_code_down(down);
+  if (args.start_codes.size() == 2) {
+    options.set_start_code_up(args.start_codes[0]);
+    options.set_start_code_down(args.start_codes[1]);
   }
-  if (args.Has("shift")) {
-    int shift = 0;
-    if (!absl::SimpleAtoi(args.values.at("shift"), &shift))
-      return Fail(err, kExitBadArguments, "--shift needs an integer");
-    options.set_shift(shift);
-  }
-  if (args.Switch("low-latency")) options.set_latency_mode(v1::LATENCY_MODE_LOW);
+  options.set_shift(args.shift);
+  if (args.low_latency) options.set_latency_mode(v1::LATENCY_MODE_LOW);
 
   std::unique_ptr<GenerateStream> stream;
-  int64_t expected_frames = 0;
-  if (args.Has("audio")) {
-    absl::StatusOr<std::string> audio = ReadFile(args.values.at("audio"));
-    if (!audio.ok()) return Fail(err, kExitBadArguments, std::string(audio.status().message()));
-    if (audio->empty())
-      return Fail(err, kExitBadArguments, absl::StrCat(args.values.at("audio"), " is empty"));
-    stream = args.Switch("whole-file")
-                 ? client->StartGenerateFromAudio(options, *std::move(audio), call)
-                 : client->StartGenerate(options, MusicInput::Audio(*std::move(audio)), {}, call);
+  if (!args.audio.empty()) {
+    absl::StatusOr<std::string> audio = ReadFile(args.audio);
+    if (!audio.ok()) return FailLocal(err, audio.status());
+    if (audio->empty()) return Fail(err, kExitBadArguments, absl::StrCat(args.audio, " is empty"));
+    stream = args.whole_file
+                 ? client.StartGenerateFromAudio(options, *std::move(audio), call)
+                 : client.StartGenerate(options, MusicInput::Audio(*std::move(audio)), {}, call);
   } else {
-    if (args.Switch("whole-file"))
-      return Fail(err, kExitBadArguments, "--whole-file is for --audio");
-    absl::StatusOr<std::vector<float>> features = ReadFeatures(args.values.at("features"));
-    if (!features.ok())
-      return Fail(err, kExitBadArguments, std::string(features.status().message()));
+    absl::StatusOr<std::vector<float>> features = ReadFeatures(args.features);
+    if (!features.ok()) return FailLocal(err, features.status());
     SendOptions send;
-    if (args.Switch("pace")) send.pace_fps = 7.5;
-    stream = client->StartGenerate(options, MusicInput::Features(*std::move(features)), send, call);
+    if (args.pace) send.pace_fps = kMusicFps;
+    stream = client.StartGenerate(options, MusicInput::Features(*std::move(features)), send, call);
   }
 
-  const std::string out_path = args.values.at("out");
   NpyStreamWriter joints;
-  if (absl::Status opened = joints.Open(out_path, {kNumJoints, 3}); !opened.ok()) {
+  if (absl::Status opened = joints.Open(args.out, {kNumJoints, 3}); !opened.ok()) {
     stream->Cancel();
     stream->Finish().IgnoreError();  // the local error is what gets reported
-    return Fail(err, kExitBadArguments, std::string(opened.message()));
+    return FailLocal(err, opened);
   }
-  const bool quiet = args.Switch("quiet");
-  ProgressBar progress(err, err_is_tty && !quiet);
+  ProgressBar progress(err, err_is_tty && !args.quiet);
+  int64_t expected_frames = 0;
   std::vector<int64_t> codes;  // (N, 2) interleaved up, down
   absl::Status write_error;
   v1::GenerationSummary summary;
@@ -357,28 +261,61 @@ int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, st
     summary = s;
     progress.Update(s.frames(), expected_frames, /*force=*/true);
   };
-  const absl::Status status = client->Consume(*stream, callbacks);
+  const absl::Status status = client.Consume(*stream, callbacks);
   progress.Done();
-  if (!write_error.ok()) {
-    joints.Abort();
-    return Fail(err, kExitFailure, std::string(write_error.message()));
-  }
-  if (!status.ok()) {
-    joints.Abort();
-    return FailStatus(err, status);
-  }
-  if (absl::Status closed = joints.Close(); !closed.ok())
-    return Fail(err, kExitFailure, std::string(closed.message()));
-  if (args.Has("codes-out")) {
+  if (!write_error.ok()) return Fail(err, kExitFailure, std::string(write_error.message()));
+  if (!status.ok()) return FailRemote(err, status);
+  if (absl::Status closed = joints.Close(); !closed.ok()) return FailLocal(err, closed);
+  if (!args.codes_out.empty()) {
     const int64_t n = static_cast<int64_t>(codes.size() / 2);
-    if (absl::Status written =
-            WriteNpy(args.values.at("codes-out"), MakeNpy(absl::MakeConstSpan(codes), {n, 2}));
+    if (absl::Status written = WriteNpy(args.codes_out, MakeNpy(absl::MakeConstSpan(codes), {n, 2}));
         !written.ok()) {
-      return Fail(err, kExitFailure, std::string(written.message()));
+      return FailLocal(err, written);
     }
   }
-  if (!quiet) PrintSummary(out, summary, out_path);
+  if (!args.quiet) PrintSummary(out, summary, args.out);
   return kExitOk;
+}
+
+}  // namespace
+
+std::string ClientUsage() {
+  ClientArgs args;
+  CLI::App app("bailando-client: streams music to bailando-server and writes the dance.",
+               "bailando-client");
+  AddFlags(app, args);
+  app.footer(kExitCodesHelp);
+  return app.help();
+}
+
+int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, std::ostream& err,
+                 bool err_is_tty) {
+  ClientArgs args;
+  CLI::App app("bailando-client: streams music to bailando-server and writes the dance.",
+               "bailando-client");
+  AddFlags(app, args);
+  app.footer(kExitCodesHelp);
+  try {
+    app.parse(std::vector<std::string>(arg_list.rbegin(), arg_list.rend()));  // CLI11 pops from the back
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) {
+      app.exit(e, out, err);
+      return kExitOk;
+    }
+    return Fail(err, kExitBadArguments, absl::StrCat(e.what(), " (see --help)"));
+  }
+  CallOptions call;
+  if (args.deadline_seconds > 0) call.deadline = absl::Seconds(args.deadline_seconds);
+  std::unique_ptr<DanceClient> client = DanceClient::Connect(args.server);
+  if (args.health) {
+    if (args.deadline_seconds == 0) call.deadline = absl::Seconds(5);
+    absl::StatusOr<bool> serving = client->CheckHealth(args.health_service, call);
+    if (!serving.ok()) return FailRemote(err, serving.status());
+    if (!args.quiet) out << (*serving ? "SERVING" : "NOT_SERVING") << "\n";
+    return *serving ? kExitOk : kExitFailure;
+  }
+  if (args.info) return PrintInfo(*client, call, out, err);
+  return Generate(args, *client, call, out, err, err_is_tty);
 }
 
 }  // namespace bailando::client

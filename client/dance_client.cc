@@ -111,8 +111,8 @@ void GenerateStream::SendInput(v1::GenerateOptions options, MusicInput input, Se
         if (cancelled_) return;
       }
       request.Clear();
-      const float* begin = input.features.data() + first * kFeatureDim;
-      request.mutable_features()->mutable_values()->Add(begin, begin + count * kFeatureDim);
+      const float* begin = input.features.data() + first * kMusicFeatureDim;
+      request.mutable_features()->mutable_values()->Add(begin, begin + count * kMusicFeatureDim);
       if (!bidi_->Write(request)) return;
     }
   }

@@ -19,11 +19,10 @@
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "bailando/v1/dance.grpc.pb.h"
+#include "core/common/constants.h"
 
 namespace bailando::client {
 
-inline constexpr int kFeatureDim = 438;  // floats per music frame (7.5 fps)
-inline constexpr int kNumJoints = 24;
 
 // gRPC status -> absl::Status with the same code and the server's message.
 absl::Status FromGrpcStatus(const grpc::Status& status);
@@ -37,7 +36,7 @@ struct MusicInput {
 
   static MusicInput Audio(std::string bytes);
   static MusicInput Features(std::vector<float> frames);
-  int64_t num_frames() const { return static_cast<int64_t>(features.size() / kFeatureDim); }
+  int64_t num_frames() const { return static_cast<int64_t>(features.size() / kMusicFeatureDim); }
 };
 
 // How the input is sent.

@@ -21,15 +21,16 @@ function(bailando_use_torch target)
 endfunction()
 
 # bailando_add_test(NAME n SOURCES a.cc ... [LIBS l ...] [LABELS quick|slow ...] [TIMEOUT s])
-# One GoogleTest binary, run from the project root so relative paths read naturally.
+# One GoogleTest binary with the test support library (tests/support), run from the project root
+# so that relative paths read naturally.
 function(bailando_add_test)
   cmake_parse_arguments(T "" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${T_NAME} ${T_SOURCES})
   bailando_target_defaults(${T_NAME})
-  target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} bailando_test_support
+                        GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(${T_NAME} PRIVATE
     BAILANDO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    BAILANDO_FIXTURES_DIR="${BAILANDO_FIXTURES_DIR}"
     BAILANDO_BINARY_DIR="${PROJECT_BINARY_DIR}"
     BAILANDO_PYTHON="${BAILANDO_PYTHON}")
   set_target_properties(${T_NAME} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)

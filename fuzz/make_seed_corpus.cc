@@ -3,10 +3,10 @@
 // plus a raw-float seed. Usage: make_seed_corpus DIR
 #include <sndfile.h>
 
+#include "core/common/file_io.h"
+
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <iterator>
 #include <string>
 #include <vector>
 
@@ -32,18 +32,15 @@ std::vector<uint8_t> Encode(int format, int rate, int channels, double seconds,
   }
   sf_writef_float(f, x.data(), frames);
   sf_close(f);
-  std::ifstream in(tmp, std::ios::binary);
-  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                             std::istreambuf_iterator<char>());
+  const std::string bytes = bailando::ReadFile(tmp).value_or("");
   std::remove(tmp.c_str());
-  return bytes;
+  return std::vector<uint8_t>(bytes.begin(), bytes.end());
 }
 
 bool Write(const std::string& path, uint8_t mode, const std::vector<uint8_t>& body) {
-  std::ofstream out(path, std::ios::binary);
-  out.put(static_cast<char>(mode));
-  out.write(reinterpret_cast<const char*>(body.data()), static_cast<std::streamsize>(body.size()));
-  return static_cast<bool>(out);
+  std::string bytes(1, static_cast<char>(mode));
+  bytes.append(body.begin(), body.end());
+  return bailando::WriteFileAtomically(path, bytes).ok();
 }
 
 }  // namespace

@@ -25,9 +25,10 @@ add_library(bailando_service
   stream_options.cc
   work_queue.cc
 )
+add_library(bailando::service ALIAS bailando_service)
 bailando_target_defaults(bailando_service)
 target_link_libraries(bailando_service
-  PUBLIC bailando_proto gRPC::grpc++ gRPC::grpc++_reflection
+  PUBLIC bailando_proto bailando_common gRPC::grpc++ gRPC::grpc++_reflection
          absl::status absl::statusor absl::strings absl::str_format absl::time absl::span
          Threads::Threads
   PRIVATE PkgConfig::HTTPLIB)
@@ -36,16 +37,14 @@ add_library(bailando_server_flags server_flags.cc)
 bailando_target_defaults(bailando_server_flags)
 target_link_libraries(bailando_server_flags PUBLIC bailando_service absl::flags absl::flags_parse)
 
-# The real model and front end; they exist once core/model and core/audio are built.
-if(TARGET bailando_model AND TARGET bailando_audio)
-  add_library(bailando_service_facade facade_backend.cc)
-  bailando_target_defaults(bailando_service_facade)
-  target_link_libraries(bailando_service_facade PUBLIC bailando_service bailando_model bailando_audio)
+# The real model and music front end behind the service's backend interface.
+add_library(bailando_service_facade facade_backend.cc)
+add_library(bailando::service_facade ALIAS bailando_service_facade)
+bailando_target_defaults(bailando_service_facade)
+target_link_libraries(bailando_service_facade PUBLIC bailando_service bailando_generation bailando_audio)
 
-  add_executable(bailando-server main.cc)
-  bailando_target_defaults(bailando-server)
-  target_link_libraries(bailando-server PRIVATE bailando_service_facade bailando_server_flags
-                        absl::flags absl::flags_parse absl::flags_usage)
-else()
-  message(STATUS "service: bailando_model / bailando_audio not built yet; skipping bailando-server")
-endif()
+add_executable(bailando-server main.cc)
+bailando_target_defaults(bailando-server)
+target_link_libraries(bailando-server PRIVATE bailando_service_facade bailando_server_flags
+                      absl::flags absl::flags_parse absl::flags_usage)
+install(TARGETS bailando-server RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -78,7 +78,7 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(
     const double fps = profile == FeatureProfile::k60Fps ? kDanceFps : kMusicFps;
     response->set_fps(fps);
     response->set_num_frames(features->num_frames);
-    response->set_feature_dim(kFeatureDim);
+    response->set_feature_dim(kMusicFeatureDim);
     response->mutable_features()->Add(features->features.begin(), features->features.end());
     for (int64_t frame : features->beat_frames) {
       response->add_beat_frames(frame);

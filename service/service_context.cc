@@ -106,7 +106,7 @@ void ServiceContext::SubmitAudio(std::shared_ptr<StreamSession> session, std::st
                                    absl::StrCat("audio input: ", features.status().message())));
       } else if (features->num_frames <= 0 ||
                  features->features.size() !=
-                     static_cast<size_t>(features->num_frames) * kFeatureDim) {
+                     static_cast<size_t>(features->num_frames) * kMusicFeatureDim) {
         session->Fail(absl::InternalError(absl::StrCat("audio input: the front end returned ",
                                                        features->features.size(), " values for ",
                                                        features->num_frames, " frames")));

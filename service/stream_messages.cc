@@ -3,12 +3,6 @@
 
 namespace bailando::service {
 
-const std::array<const char*, kNumJoints> kSmplJointNames = {
-    "pelvis",     "left_hip",    "right_hip",    "spine1",      "left_knee",     "right_knee",
-    "spine2",     "left_ankle",  "right_ankle",  "spine3",      "left_foot",     "right_foot",
-    "neck",       "left_collar", "right_collar", "head",        "left_shoulder", "right_shoulder",
-    "left_elbow", "right_elbow", "left_wrist",   "right_wrist", "left_hand",     "right_hand"};
-
 v1::StreamHeader MakeStreamHeader(const ModelInfo& model, const StreamOptions& options,
                                   int64_t expected_frames) {
   v1::StreamHeader header;

@@ -7,17 +7,11 @@
 
 #include "absl/types/span.h"
 #include "bailando/v1/dance.pb.h"
+#include "core/common/smpl_skeleton.h"
 #include "core/generation/dance_model.h"
 #include "service/stream_options.h"
 
 namespace bailando::service {
-
-// SMPL joint order (joint 0 = pelvis, the root).
-extern const std::array<const char*, kNumJoints> kSmplJointNames;
-
-// Column of the music features that holds the beat one-hot (mfcc 20 | delta 20 | chroma 12 |
-// onset 1 | beat 1 | tempogram 384).
-inline constexpr int kBeatColumn = 53;
 
 v1::StreamHeader MakeStreamHeader(const ModelInfo& model, const StreamOptions& options,
                                   int64_t expected_frames);

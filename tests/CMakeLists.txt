@@ -1,7 +1,14 @@
-# tests/: GoogleTest suites, one folder per area; `ctest -L quick` runs the fast subset.
+# tests/: GoogleTest suites, one folder per area of the tree; `ctest -L quick` runs the fast
+# subset. Reference data lives in tests/data (README there); support/ is linked by every test.
 find_package(GTest CONFIG REQUIRED)
-foreach(area common audio model generation corpus service client train tools)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
-    add_subdirectory(${area})
-  endif()
-endforeach()
+add_subdirectory(support)
+add_subdirectory(common)
+add_subdirectory(audio)
+add_subdirectory(model)
+add_subdirectory(generation)
+add_subdirectory(render)
+add_subdirectory(corpus)
+add_subdirectory(train)
+add_subdirectory(service)
+add_subdirectory(client)
+add_subdirectory(tools)

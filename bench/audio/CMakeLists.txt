@@ -4,4 +4,4 @@ add_executable(audio_frontend_bench music_frontend_bench.cc)
 bailando_target_defaults(audio_frontend_bench)
 target_link_libraries(audio_frontend_bench PRIVATE bailando_audio benchmark::benchmark PkgConfig::SNDFILE
                       absl::strings absl::str_format)
-target_compile_definitions(audio_frontend_bench PRIVATE BAILANDO_FIXTURES_DIR="${BAILANDO_FIXTURES_DIR}")
+target_compile_definitions(audio_frontend_bench PRIVATE BAILANDO_TEST_DATA_DIR="${BAILANDO_TEST_DATA_DIR}")

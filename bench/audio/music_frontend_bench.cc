@@ -11,19 +11,20 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <string>
 #include <vector>
 
 #include "absl/strings/str_format.h"
 #include "benchmark/benchmark.h"
 #include "core/audio/music_features.h"
+#include "core/common/file_io.h"
 
 namespace {
 
 using bailando::FeatureProfile;
 
-constexpr char kSource[] = BAILANDO_FIXTURES_DIR "/features/audio/media_threat_60s_30s.flac";
+// A real track from the reference data (tests/data/README.md), tiled to the benchmark lengths.
+constexpr char kSource[] = BAILANDO_TEST_DATA_DIR "/audio/media_threat_80s_8s.flac";
 
 // Writes `seconds` of the fixture (tiled) as a 48 kHz stereo PCM16 FLAC; returns its path.
 std::string MakeClip(double seconds) {
@@ -105,9 +106,8 @@ void BM_FrontEnd(benchmark::State& state, FeatureProfile profile, double seconds
 // The facade in one call, as the service uses it: decoding from memory overlapped with resampling,
 // then the DSP.
 void BM_ExtractFeaturesFromBytes(benchmark::State& state, FeatureProfile profile, double seconds) {
-  std::ifstream in(Clip(seconds), std::ios::binary);
-  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                                   std::istreambuf_iterator<char>());
+  const std::string file = bailando::ReadFile(Clip(seconds)).value_or("");
+  const std::vector<uint8_t> bytes(file.begin(), file.end());
   for (auto _ : state) {
     auto features = bailando::ExtractFeaturesFromBytes(bytes, profile);
     if (!features.ok()) state.SkipWithError(std::string(features.status().message()).c_str());
@@ -118,12 +118,9 @@ void BM_ExtractFeaturesFromBytes(benchmark::State& state, FeatureProfile profile
 
 // VmRSS / VmHWM (peak) of this process from /proc/self/status, in kB.
 long StatusKb(const char* field) {
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line)) {
-    if (line.rfind(field, 0) == 0) return std::atol(line.c_str() + std::strlen(field));
-  }
-  return -1;
+  const std::string status = bailando::ReadFile("/proc/self/status").value_or("");
+  const size_t at = status.find(field);
+  return at == std::string::npos ? -1 : std::atol(status.c_str() + at + std::strlen(field));
 }
 
 // Child process mode: one ExtractFeaturesFromFile, then the peak RSS above the start-up RSS.

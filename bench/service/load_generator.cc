@@ -24,6 +24,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "client/dance_client.h"
+#include "core/common/constants.h"
 #include "service/facade_backend.h"
 #include "service/metrics.h"
 #include "service/server.h"
@@ -50,6 +51,10 @@ namespace {
 
 using bailando::client::DanceClient;
 using bailando::client::MusicInput;
+using bailando::kBeatColumn;
+using bailando::kDanceFps;
+using bailando::kFramesPerCode;
+using bailando::kMusicFeatureDim;
 using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
@@ -63,16 +68,16 @@ double ProcessCpuSeconds() {
          1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
 }
 
-// Deterministic synthetic features (n, 438): a beat every 4th frame, smooth-ish values.
+// Deterministic synthetic features (n, kMusicFeatureDim): a beat every 4th frame, smooth-ish values.
 std::vector<float> SyntheticMusic(int frames, uint32_t seed) {
-  std::vector<float> music(static_cast<size_t>(frames) * 438);
+  std::vector<float> music(static_cast<size_t>(frames) * kMusicFeatureDim);
   uint32_t state = seed * 2654435761u + 1;
   for (int t = 0; t < frames; ++t) {
-    for (int c = 0; c < 438; ++c) {
+    for (int c = 0; c < kMusicFeatureDim; ++c) {
       state = state * 1664525u + 1013904223u;
-      music[t * 438 + c] = static_cast<float>(state >> 8) / static_cast<float>(1 << 24) - 0.5f;
+      music[t * kMusicFeatureDim + c] = static_cast<float>(state >> 8) / static_cast<float>(1 << 24) - 0.5f;
     }
-    music[t * 438 + 53] = t % 4 == 0 ? 1.0f : 0.0f;
+    music[t * kMusicFeatureDim + kBeatColumn] = t % 4 == 0 ? 1.0f : 0.0f;
   }
   return music;
 }
@@ -194,7 +199,7 @@ RoundStats RunRound(DanceClient& client, int streams, int frames, bool concurren
       std::cerr << "stream failed: " << r.error << "\n";
       continue;
     }
-    stats.dance_seconds += static_cast<double>(r.frames) / 60.0;
+    stats.dance_seconds += static_cast<double>(r.frames) / kDanceFps;
     stats.ttff.push_back(r.first_frame);
   }
   return stats;
@@ -271,7 +276,7 @@ int main(int argc, char** argv) {
       "model %s: %lld parameters, exact-mode lookahead %lld codes; %d music frames "
       "(%.1f s of dance) per stream, %s mode, shift %d\n\n",
       info->name(), static_cast<long long>(info->num_parameters()),
-      static_cast<long long>(info->decode_context_codes()), frames, frames * 8 / 60.0,
+      static_cast<long long>(info->decode_context_codes()), frames, frames * kFramesPerCode / kDanceFps,
       absl::GetFlag(FLAGS_low_latency) ? "low-latency" : "exact", absl::GetFlag(FLAGS_shift));
 
   // Warm-up: first-touch allocations and LibTorch's lazy initialisation.

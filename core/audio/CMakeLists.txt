@@ -15,7 +15,6 @@ add_library(bailando_audio
   mfcc.cc
   music_features.cc
   onset.cc
-  parallel.cc
   power_to_db.cc
   resampler.cc
   resampy_halfband.cc
@@ -24,6 +23,7 @@ add_library(bailando_audio
   tuning.cc
   window.cc
 )
+add_library(bailando::audio ALIAS bailando_audio)
 bailando_target_defaults(bailando_audio)
 target_link_libraries(bailando_audio
   PUBLIC bailando_common absl::status absl::statusor absl::span

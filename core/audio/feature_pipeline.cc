@@ -14,7 +14,7 @@
 #include "core/audio/mel_filterbank.h"
 #include "core/audio/mfcc.h"
 #include "core/audio/onset.h"
-#include "core/audio/parallel.h"
+#include "core/common/parallel_for.h"
 #include "core/audio/power_to_db.h"
 #include "core/audio/stft.h"
 #include "core/audio/tempogram.h"
@@ -158,8 +158,8 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
   // Assembly (spec 12): rows mfcc | delta | chroma | onset | beat | tempogram, transposed. The
   // tempogram (the widest group) goes straight into its columns.
   const int dim = 2 * p.n_mfcc + p.n_chroma + 2 + p.tempogram_win;
-  if (dim != kFeatureDim)
-    return absl::InternalError(absl::StrCat("feature width ", dim, " != ", kFeatureDim));
+  if (dim != kMusicFeatureDim)
+    return absl::InternalError(absl::StrCat("feature width ", dim, " != ", kMusicFeatureDim));
   const int tempogram_col = dim - p.tempogram_win;
   r.features.resize(static_cast<size_t>(T) * dim);
   if (keep) r.tempogram.assign(static_cast<size_t>(p.tempogram_win) * T, 0.0);

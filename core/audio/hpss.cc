@@ -6,7 +6,7 @@
 #include <cfloat>
 
 #include "core/audio/median_filter.h"
-#include "core/audio/parallel.h"
+#include "core/common/parallel_for.h"
 
 namespace bailando::audio {
 namespace {

@@ -1,7 +1,6 @@
 // The music front end's facade: any audio file (path or bytes) -> Bailando's 438-d features.
 // Plain types only; service/ and tools/ include this header, never the DSP internals.
-// Spec: ../shared/docs/music-features.md (essentia MonoLoader + librosa 0.8.1, Bailando's
-// extractor).
+// Spec: docs/feature-spec.md (essentia MonoLoader + librosa 0.8.1, Bailando's extractor).
 #pragma once
 
 #include <cstdint>
@@ -10,11 +9,9 @@
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "core/common/constants.h"
 
 namespace bailando {
-
-// mfcc 20 | delta 20 | chroma 12 | onset 1 | beat 1 | tempogram 384
-inline constexpr int kFeatureDim = 438;
 
 // The two profiles Bailando's preprocessing used (spec sections 1-12 and 14).
 enum class FeatureProfile {

@@ -3,7 +3,7 @@
 
 #include <algorithm>
 
-#include "core/audio/parallel.h"
+#include "core/common/parallel_for.h"
 #include "core/audio/power_to_db.h"
 
 namespace bailando::audio {

@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/audio/parallel.h"
+#include "core/common/parallel_for.h"
 
 namespace bailando::audio {
 namespace {

@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "core/audio/padding.h"
-#include "core/audio/parallel.h"
+#include "core/common/parallel_for.h"
 #include "core/audio/window.h"
 
 namespace bailando::audio {

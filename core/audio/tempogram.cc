@@ -8,7 +8,7 @@
 #include <functional>
 
 #include "core/audio/fft.h"
-#include "core/audio/parallel.h"
+#include "core/common/parallel_for.h"
 #include "core/audio/window.h"
 
 namespace bailando::audio {

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <vector>
 
-#include "core/audio/parallel.h"
+#include "core/common/parallel_for.h"
 
 namespace bailando::audio {
 namespace {

@@ -1,10 +1,9 @@
 // .npy parsing/serialisation. Spec: numpy/lib/format.py (NEP 1); only little-endian types.
 #include "core/common/npy.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <fstream>
-#include <iterator>
 #include <limits>
 
 #include "absl/strings/ascii.h"
@@ -14,6 +13,8 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/string_view.h"
+#include "core/common/file_io.h"
+#include "core/common/status_macros.h"
 
 namespace bailando {
 namespace {
@@ -273,17 +274,16 @@ absl::StatusOr<NpyArray> ParseNpy(absl::Span<const uint8_t> bytes) {
 }
 
 absl::StatusOr<NpyArray> ReadNpy(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot open '", path, "'"));
-  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  absl::StatusOr<NpyArray> a = ParseNpy(bytes);
+  ASSIGN_OR_RETURN(const std::string bytes, ReadFile(path));
+  absl::StatusOr<NpyArray> a =
+      ParseNpy(absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()));
   if (!a.ok()) return absl::Status(a.status().code(), absl::StrCat(path, ": ", a.status().message()));
   return a;
 }
 
-std::vector<uint8_t> SerializeNpy(const NpyArray& array) {
+std::string NpyHeader(NpyDtype dtype, const std::vector<int64_t>& shape, size_t min_bytes) {
   const char* descr = "<f4";
-  switch (array.dtype) {
+  switch (dtype) {
     case NpyDtype::kFloat32: descr = "<f4"; break;
     case NpyDtype::kFloat64: descr = "<f8"; break;
     case NpyDtype::kInt64: descr = "<i8"; break;
@@ -292,46 +292,80 @@ std::vector<uint8_t> SerializeNpy(const NpyArray& array) {
     case NpyDtype::kUInt8: descr = "|u1"; break;
     case NpyDtype::kBool: descr = "|b1"; break;
   }
-  std::string shape = array.shape.size() == 1 ? absl::StrCat("(", array.shape[0], ",)")
-                                              : absl::StrCat("(", absl::StrJoin(array.shape, ", "), ")");
-  std::string header =
-      absl::StrCat("{'descr': '", descr, "', 'fortran_order': False, 'shape': ", shape, ", }");
-  // Pad with spaces so that the data starts on a 64-byte boundary; the header ends in '\n'.
+  const std::string dims = shape.size() == 1 ? absl::StrCat("(", shape[0], ",)")
+                                             : absl::StrCat("(", absl::StrJoin(shape, ", "), ")");
+  std::string dict =
+      absl::StrCat("{'descr': '", descr, "', 'fortran_order': False, 'shape': ", dims, ", }");
+  // Pad with spaces so that the data starts on a 64-byte boundary (and at min_bytes at least);
+  // the dict ends in '\n'. Version 2.0 (4-byte length) only when the dict needs it.
   size_t preamble = 10;
-  size_t total = preamble + header.size() + 1;
-  bool v2 = false;
-  if (total + (64 - total % 64) % 64 - preamble > 65535) {
-    v2 = true;
-    preamble = 12;
-    total = preamble + header.size() + 1;
-  }
-  header.append((64 - total % 64) % 64, ' ');
-  header.push_back('\n');
-  const size_t hl = header.size();
-  std::vector<uint8_t> out(preamble);
-  std::memcpy(out.data(), kMagic, kMagicLen);
-  out[6] = v2 ? 2 : 1;
-  out[7] = 0;
-  out[8] = hl & 0xff;
-  out[9] = (hl >> 8) & 0xff;
-  if (v2) {
-    out[10] = (hl >> 16) & 0xff;
-    out[11] = (hl >> 24) & 0xff;
-  }
-  out.reserve(preamble + header.size() + array.data.size());
+  auto total = [&] {
+    size_t t = std::max(preamble + dict.size() + 1, min_bytes);
+    return t + (64 - t % 64) % 64;
+  };
+  bool v2 = total() - preamble > 65535;
+  if (v2) preamble = 12;
+  const size_t length = total() - preamble;
+  dict.resize(length - 1, ' ');
+  dict.push_back('\n');
+  std::string header(kMagic, kMagicLen);
+  header.push_back(v2 ? 2 : 1);
+  header.push_back(0);
+  for (int i = 0; i < (v2 ? 4 : 2); ++i) header.push_back(static_cast<char>((length >> (8 * i)) & 0xff));
+  return header + dict;
+}
+
+std::vector<uint8_t> SerializeNpy(const NpyArray& array) {
+  const std::string header = NpyHeader(array.dtype, array.shape);
+  std::vector<uint8_t> out;
+  out.reserve(header.size() + array.data.size());
   out.insert(out.end(), header.begin(), header.end());
   out.insert(out.end(), array.data.begin(), array.data.end());
   return out;
 }
 
 absl::Status WriteNpy(const std::string& path, const NpyArray& array) {
-  std::vector<uint8_t> bytes = SerializeNpy(array);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return absl::PermissionDeniedError(absl::StrCat("cannot write '", path, "'"));
-  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-  out.close();
-  if (!out) return absl::DataLossError(absl::StrCat("error while writing '", path, "'"));
-  return absl::OkStatus();
+  const std::vector<uint8_t> bytes = SerializeNpy(array);
+  return WriteFileAtomically(
+      path, absl::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+}
+
+absl::StatusOr<FloatRows> ReadFloatRows(const std::string& path,
+                                        const std::vector<int64_t>& row_shape, int64_t min_rows) {
+  ASSIGN_OR_RETURN(const NpyArray array, ReadNpy(path));
+  int64_t row_size = 1;
+  for (int64_t d : row_shape) row_size *= d;
+  std::vector<int64_t> expected = {-1};
+  expected.insert(expected.end(), row_shape.begin(), row_shape.end());
+  const bool full = array.shape.size() == expected.size() &&
+                    std::equal(row_shape.begin(), row_shape.end(), array.shape.begin() + 1);
+  const bool flat = row_shape.size() > 1 && array.shape.size() == 2 && array.shape[1] == row_size;
+  std::string wanted = "(N";
+  for (int64_t d : row_shape) absl::StrAppend(&wanted, ", ", d);
+  wanted += ")";
+  if (!full && !flat) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": shape ", array.ShapeString(), ", expected ", wanted));
+  }
+  if (array.dtype != NpyDtype::kFloat32 && array.dtype != NpyDtype::kFloat64) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": dtype ", NpyDtypeName(array.dtype),
+                                                   ", expected float32 or float64"));
+  }
+  FloatRows out;
+  out.rows = array.shape[0];
+  if (out.rows < min_rows) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": ", out.rows, " rows, at least ", min_rows, " needed"));
+  }
+  out.values = array.ToFloat();
+  for (size_t i = 0; i < out.values.size(); ++i) {
+    if (!std::isfinite(out.values[i])) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          path, ": row ", static_cast<int64_t>(i) / row_size, ", column ",
+          static_cast<int64_t>(i) % row_size, " is not finite (or overflows float32)"));
+    }
+  }
+  return out;
 }
 
 namespace {

@@ -38,9 +38,24 @@ struct NpyArray {
 absl::StatusOr<NpyArray> ParseNpy(absl::Span<const uint8_t> bytes);
 absl::StatusOr<NpyArray> ReadNpy(const std::string& path);
 
-// Serialises to .npy v1.0 (v2.0 if the header needs it) bytes / a file.
+// The .npy header (magic, version, length, dict) for C-order data of `dtype` and `shape`, padded
+// so that the data starts at a multiple of 64 bytes and at `min_bytes` at least (a streaming
+// writer reserves room for a larger row count).
+std::string NpyHeader(NpyDtype dtype, const std::vector<int64_t>& shape, size_t min_bytes = 0);
+
+// Serialises to .npy v1.0 (v2.0 if the header needs it) bytes / a file (written atomically).
 std::vector<uint8_t> SerializeNpy(const NpyArray& array);
 absl::Status WriteNpy(const std::string& path, const NpyArray& array);
+
+// A float32 or float64 array of `rows` rows of shape `row_shape` (the flattened row is accepted
+// too: (T, 72) for a (24, 3) row), read as float32 with every value finite. Errors
+// (INVALID_ARGUMENT) name the path and, for a bad value, its row and column.
+struct FloatRows {
+  int64_t rows = 0;
+  std::vector<float> values;  // rows x prod(row_shape), row-major
+};
+absl::StatusOr<FloatRows> ReadFloatRows(const std::string& path,
+                                        const std::vector<int64_t>& row_shape, int64_t min_rows);
 
 // Convenience constructors copying typed data.
 NpyArray MakeNpy(absl::Span<const float> values, std::vector<int64_t> shape);

@@ -1,5 +1,4 @@
 // ComputeClipFeatures on the project's music front end (linked when bailando_audio exists).
-#include <fstream>
 
 #include <nlohmann/json.hpp>
 
@@ -8,10 +7,9 @@
 #include "core/common/npy.h"
 #include "core/common/status_macros.h"
 #include "core/corpus/corpus_features.h"
+#include "core/common/file_io.h"
 
 namespace bailando::corpus {
-
-bool FeatureFrontEndLinked() { return true; }
 
 absl::Status ComputeClipFeatures(const std::string& clip_dir, ClipRecord* clip) {
   const std::string audio = absl::StrCat(clip_dir, "/", clip->audio_file);
@@ -26,11 +24,10 @@ absl::Status ComputeClipFeatures(const std::string& clip_dir, ClipRecord* clip) 
   }
   RETURN_IF_ERROR(
       WriteNpy(absl::StrCat(clip_dir, "/", kFeaturesFile),
-               MakeNpy(absl::MakeConstSpan(music.features), {music.num_frames, kFeatureDim})));
-  constexpr int kBeatColumn = 53;
+               MakeNpy(absl::MakeConstSpan(music.features), {music.num_frames, kMusicFeatureDim})));
   std::vector<double> beat60(music60.num_frames);
   for (int64_t t = 0; t < music60.num_frames; ++t)
-    beat60[t] = music60.features[t * kFeatureDim + kBeatColumn];
+    beat60[t] = music60.features[t * kMusicFeatureDim + kBeatColumn];
   RETURN_IF_ERROR(WriteNpy(absl::StrCat(clip_dir, "/", kBeat60File),
                            MakeNpy(absl::MakeConstSpan(beat60), {music60.num_frames})));
 
@@ -48,9 +45,7 @@ absl::Status ComputeClipFeatures(const std::string& clip_dir, ClipRecord* clip) 
         {"beat_frames", music60.beat_frames}}},
   };
   const std::string path = absl::StrCat(clip_dir, "/", kFeaturesMetadataFile);
-  std::ofstream out(path, std::ios::trunc);
-  out << meta.dump(1) << "\n";
-  if (!out) return absl::DataLossError(absl::StrCat("cannot write ", path));
+  RETURN_IF_ERROR(WriteFileAtomically(path, meta.dump(1) + "\n"));
   clip->has_features = true;
   return absl::OkStatus();
 }

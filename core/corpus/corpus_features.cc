@@ -6,16 +6,12 @@
 #include <vector>
 
 #include "core/common/status_macros.h"
-#include "core/corpus/parallel_for.h"
+#include "core/common/parallel_for.h"
 
 namespace bailando::corpus {
 
 absl::Status ComputeCorpusFeatures(const std::string& corpus_dir, bool recompute, int threads,
                                    const FeatureProgress& progress) {
-  if (!FeatureFrontEndLinked()) {
-    return absl::FailedPreconditionError(
-        "this build has no music front end (core/audio); cannot compute features");
-  }
   ASSIGN_OR_RETURN(CorpusIndex index, ReadCorpusIndex(corpus_dir));
   std::vector<int> todo;
   for (size_t i = 0; i < index.clips.size(); ++i) {
@@ -24,7 +20,7 @@ absl::Status ComputeCorpusFeatures(const std::string& corpus_dir, bool recompute
   std::mutex mutex;
   absl::Status first_error;
   int done = 0;
-  ParallelFor(static_cast<int>(todo.size()), threads, [&](int k) {
+  const auto job = [&](int k) {
     ClipRecord clip = index.clips[todo[k]];
     const auto start = std::chrono::steady_clock::now();
     absl::Status status = ComputeClipFeatures(ClipDir(corpus_dir, clip), &clip);
@@ -38,6 +34,9 @@ absl::Status ComputeCorpusFeatures(const std::string& corpus_dir, bool recompute
     index.clips[todo[k]] = clip;
     ++done;
     if (progress) progress(clip, seconds, done, static_cast<int>(todo.size()));
+  };
+  ParallelFor(0, static_cast<int>(todo.size()), threads, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t k = begin; k < end; ++k) job(static_cast<int>(k));
   });
   // Clips that succeeded are recorded even when another failed, so a rerun only does the rest.
   index.features_front_end = kFeatureFrontEndName;

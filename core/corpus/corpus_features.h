@@ -11,9 +11,6 @@
 
 namespace bailando::corpus {
 
-// False when this build has no bailando_audio library; ComputeClipFeatures then fails with
-// FAILED_PRECONDITION and corpora are written without features.
-bool FeatureFrontEndLinked();
 // Recorded in index.json as features_front_end.
 inline constexpr char kFeatureFrontEndName[] =
     "bailando_audio ExtractFeaturesFromFile (7.5 fps + 60 fps profiles)";

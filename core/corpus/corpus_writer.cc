@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <mutex>
 
 #include <nlohmann/json.hpp>
@@ -16,9 +15,10 @@
 #include "core/corpus/choreography.h"
 #include "core/corpus/corpus_features.h"
 #include "core/corpus/music_synth.h"
-#include "core/corpus/parallel_for.h"
+#include "core/common/parallel_for.h"
 #include "core/corpus/random.h"
 #include "core/corpus/skeleton.h"
+#include "core/common/file_io.h"
 
 namespace bailando::corpus {
 namespace {
@@ -109,14 +109,6 @@ json ClipMetadataJson(const ClipSpec& spec, const SongPlan& plan, const Rendered
   };
 }
 
-absl::Status WriteText(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::trunc);
-  if (!out) return absl::UnavailableError(absl::StrCat("cannot create ", path));
-  out << text;
-  if (!out) return absl::DataLossError(absl::StrCat("short write to ", path));
-  return absl::OkStatus();
-}
-
 // Deletes an existing corpus before it is replaced: its index first (so a failed run never leaves
 // an index describing half-rewritten clips), then the clip folders that index listed. Nothing
 // else in the directory is touched.
@@ -179,7 +171,7 @@ absl::StatusOr<ClipRecord> GenerateClip(const ClipSpec& spec, const std::string&
   RETURN_IF_ERROR(
       WriteNpy(absl::StrCat(clip_dir, "/", kDanceFile),
                MakeNpy(absl::MakeConstSpan(dance.positions), {dance.num_frames, kNumJoints, 3})));
-  RETURN_IF_ERROR(WriteText(absl::StrCat(clip_dir, "/", kClipMetadataFile),
+  RETURN_IF_ERROR(WriteFileAtomically(absl::StrCat(clip_dir, "/", kClipMetadataFile),
                             ClipMetadataJson(spec, plan, music, dance).dump(1) + "\n"));
   return record;
 }
@@ -231,11 +223,6 @@ std::vector<ClipSpec> CorpusClipSpecs(const CorpusOptions& options) {
 absl::StatusOr<CorpusIndex> GenerateCorpus(const CorpusOptions& options,
                                            const CorpusProgress& progress) {
   RETURN_IF_ERROR(ValidateCorpusOptions(options));
-  if (options.compute_features && !FeatureFrontEndLinked()) {
-    return absl::FailedPreconditionError(
-        "features were requested but this build has no music front end (core/audio); generate "
-        "without features");
-  }
   const std::string index_path = absl::StrCat(options.out_dir, "/", kIndexFile);
   if (fs::exists(index_path)) {
     if (!options.overwrite) {
@@ -256,7 +243,7 @@ absl::StatusOr<CorpusIndex> GenerateCorpus(const CorpusOptions& options,
   std::mutex mutex;
   absl::Status first_error;
   int done = 0;
-  ParallelFor(static_cast<int>(specs.size()), options.threads, [&](int i) {
+  const auto job = [&](int i) {
     {
       std::lock_guard<std::mutex> lock(mutex);
       if (!first_error.ok()) return;  // stop early after a failure
@@ -281,6 +268,9 @@ absl::StatusOr<CorpusIndex> GenerateCorpus(const CorpusOptions& options,
     records[i] = *record;
     ++done;
     if (progress) progress(records[i], timing, done, static_cast<int>(specs.size()));
+  };
+  ParallelFor(0, static_cast<int>(specs.size()), options.threads, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) job(static_cast<int>(i));
   });
   RETURN_IF_ERROR(first_error);
 
@@ -288,8 +278,8 @@ absl::StatusOr<CorpusIndex> GenerateCorpus(const CorpusOptions& options,
   index.corpus_seed = options.seed;
   index.min_seconds = options.min_seconds;
   index.max_seconds = options.max_seconds;
-  for (const char* name : JointNames()) index.joint_names.push_back(name);
-  index.joint_parents.assign(JointParents().begin(), JointParents().end());
+  for (const char* name : kSmplJointNames) index.joint_names.emplace_back(name);
+  index.joint_parents.assign(kSmplParents.begin(), kSmplParents.end());
   index.features_front_end = options.compute_features ? kFeatureFrontEndName : "";
   index.clips = std::move(records);
   RETURN_IF_ERROR(WriteCorpusIndex(options.out_dir, index));

@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 
+#include "core/common/constants.h"
+
 namespace bailando::corpus {
 
 struct Vec3 {
@@ -62,6 +64,5 @@ inline Mat3 EulerToMatrix(const Vec3& e) {
   return RotationY(e.y) * RotationX(e.x) * RotationZ(e.z);
 }
 
-inline double DegToRad(double degrees) { return degrees * (M_PI / 180.0); }
 
 }  // namespace bailando::corpus

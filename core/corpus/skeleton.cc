@@ -1,5 +1,4 @@
-// SMPL skeleton tables and forward kinematics. Offsets are round figures for an adult of ~1.70 m
-// (pelvis ~0.91 m above the floor when standing), chosen to match SMPL's proportions.
+// The corpus body: joint limits, sole heights and Euler forward kinematics on the SMPL rest pose.
 #include "core/corpus/skeleton.h"
 
 #include <algorithm>
@@ -7,34 +6,6 @@
 
 namespace bailando::corpus {
 namespace {
-
-// Left-side and mid-line offsets in metres; right-side joints mirror their left twin (x negated).
-constexpr double kRestOffsets[kNumJoints][3] = {
-    {0, 0, 0},                 // pelvis (root)
-    {0.070, -0.090, -0.005},   // left_hip
-    {-0.070, -0.090, -0.005},  // right_hip
-    {0.0, 0.115, -0.025},      // spine1
-    {0.035, -0.360, 0.0},      // left_knee: thigh 0.362
-    {-0.035, -0.360, 0.0},     // right_knee
-    {0.0, 0.135, 0.025},       // spine2
-    {-0.012, -0.385, -0.035},  // left_ankle: shin 0.387
-    {0.012, -0.385, -0.035},   // right_ankle
-    {0.0, 0.055, 0.003},       // spine3
-    {0.040, -0.062, 0.120},    // left_foot (ball of the foot)
-    {-0.040, -0.062, 0.120},   // right_foot
-    {0.0, 0.215, -0.030},      // neck
-    {0.072, 0.115, -0.020},    // left_collar
-    {-0.072, 0.115, -0.020},   // right_collar
-    {0.0, 0.090, 0.050},       // head
-    {0.120, 0.045, -0.010},    // left_shoulder
-    {-0.120, 0.045, -0.010},   // right_shoulder
-    {0.255, -0.015, -0.020},   // left_elbow: upper arm 0.256
-    {-0.255, -0.015, -0.020},  // right_elbow
-    {0.260, 0.010, -0.005},    // left_wrist: forearm 0.260
-    {-0.260, 0.010, -0.005},   // right_wrist
-    {0.085, -0.010, -0.012},   // left_hand
-    {-0.085, -0.010, -0.012},  // right_hand
-};
 
 // The foot joint sits 2 cm above the sole; the ankle is higher by the foot bone's drop (6.2 cm).
 constexpr double kFootJointSoleHeight = 0.020;
@@ -95,49 +66,8 @@ std::array<JointLimit, kNumJoints> BuildLimits() {
 
 }  // namespace
 
-const std::array<const char*, kNumJoints>& JointNames() {
-  static const std::array<const char*, kNumJoints> names = {
-      "pelvis",     "left_hip",    "right_hip",    "spine1",      "left_knee",     "right_knee",
-      "spine2",     "left_ankle",  "right_ankle",  "spine3",      "left_foot",     "right_foot",
-      "neck",       "left_collar", "right_collar", "head",        "left_shoulder", "right_shoulder",
-      "left_elbow", "right_elbow", "left_wrist",   "right_wrist", "left_hand",     "right_hand",
-  };
-  return names;
-}
-
-const std::array<int, kNumJoints>& JointParents() {
-  static const std::array<int, kNumJoints> parents = {-1, 0, 0, 0,  1,  2,  3,  4,  5,  6,  7,  8,
-                                                      9,  9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21};
-  return parents;
-}
-
-std::vector<std::pair<int, int>> Bones() {
-  std::vector<std::pair<int, int>> bones;
-  for (int j = 1; j < kNumJoints; ++j) bones.emplace_back(JointParents()[j], j);
-  return bones;
-}
-
-int JointSide(int joint) {
-  const std::string name = JointNames()[joint];
-  if (name.rfind("left_", 0) == 0) return 1;
-  if (name.rfind("right_", 0) == 0) return -1;
-  return 0;
-}
-
-int MirrorJoint(int joint) {
-  // SMPL numbers every left joint directly before its right twin.
-  switch (JointSide(joint)) {
-    case 1:
-      return joint + 1;
-    case -1:
-      return joint - 1;
-    default:
-      return joint;
-  }
-}
-
 Vec3 RestOffset(int joint) {
-  const double* o = kRestOffsets[joint];
+  const std::array<double, 3> o = SmplRestOffset(joint);
   return {o[0], o[1], o[2]};
 }
 
@@ -190,7 +120,7 @@ std::array<Vec3, kNumJoints> ForwardKinematics(const SkeletonPose& pose) {
   position[0] = pose.root_position;
   world_rotation[0] = EulerToMatrix(pose.euler[0]);
   for (int j = 1; j < kNumJoints; ++j) {
-    const int parent = JointParents()[j];
+    const int parent = kSmplParents[j];
     position[j] = position[parent] + world_rotation[parent] * RestOffset(j);
     world_rotation[j] = world_rotation[parent] * EulerToMatrix(pose.euler[j]);
   }

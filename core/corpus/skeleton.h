@@ -1,6 +1,5 @@
-// The SMPL 24-joint skeleton: joint order, names, kinematic tree, rest offsets (metres), joint
-// limits and forward kinematics. Plain C++ types only, so service/ and the preview renderer can
-// include it.
+// The corpus's body on the SMPL skeleton (core/common/smpl_skeleton.h): rest offsets, joint limits
+// and Euler-angle forward kinematics for the procedural choreography.
 #pragma once
 
 #include <array>
@@ -8,53 +7,12 @@
 #include <utility>
 #include <vector>
 
+#include "core/common/smpl_skeleton.h"
 #include "core/corpus/geometry.h"
 
 namespace bailando::corpus {
 
-inline constexpr int kNumJoints = 24;
-
-// SMPL joint order (as in Bailando's data: 24 x 3 floats a frame).
-enum Joint : int {
-  kPelvis = 0,
-  kLeftHip,
-  kRightHip,
-  kSpine1,
-  kLeftKnee,
-  kRightKnee,
-  kSpine2,
-  kLeftAnkle,
-  kRightAnkle,
-  kSpine3,
-  kLeftFoot,
-  kRightFoot,
-  kNeck,
-  kLeftCollar,
-  kRightCollar,
-  kHead,
-  kLeftShoulder,
-  kRightShoulder,
-  kLeftElbow,
-  kRightElbow,
-  kLeftWrist,
-  kRightWrist,
-  kLeftHand,
-  kRightHand,
-};
-
-// "pelvis", "left_hip", ... in SMPL order.
-const std::array<const char*, kNumJoints>& JointNames();
-// Parent of each joint; -1 for the pelvis (root). Every parent index is smaller than its child's.
-const std::array<int, kNumJoints>& JointParents();
-// The 23 (parent, child) pairs, in child order: what a renderer draws.
-std::vector<std::pair<int, int>> Bones();
-// Which side a joint is on: +1 left, -1 right, 0 on the mid-line (renderers colour by it).
-int JointSide(int joint);
-// The joint on the other side (itself for mid-line joints).
-int MirrorJoint(int joint);
-
-// Offset of a joint from its parent in the rest pose (T-pose, y up, facing +z, the body's left =
-// +x), metres; zero for the root. Proportions of a ~1.70 m adult; left and right are mirror images.
+// SmplRestOffset(joint) as a Vec3: the corpus dances with the canonical rest body.
 Vec3 RestOffset(int joint);
 // |RestOffset(j)|: the constant length of the bone from the parent to j, metres (0 for the root).
 double BoneLength(int joint);

@@ -9,11 +9,10 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "core/common/constants.h"
 
 namespace bailando::corpus {
 
-inline constexpr double kDanceFps = 60.0;
-inline constexpr double kMusicFeatureFps = 7.5;
 inline constexpr int kDanceFramesPerMusicFrame = 8;
 
 enum class SectionKind { kIntro, kVerse, kBuild, kChorus, kBreak, kOutro };
@@ -63,7 +62,7 @@ struct SongPlan {
 
   double beat_seconds() const { return 60.0 / bpm; }
   double bar_seconds() const { return beat_seconds() * beats_per_bar; }
-  double duration_seconds() const { return (num_music_frames - 0.1) / kMusicFeatureFps; }
+  double duration_seconds() const { return (num_music_frames - 0.1) / kMusicFps; }
   int num_dance_frames() const { return num_music_frames * kDanceFramesPerMusicFrame; }
   int num_bars() const { return static_cast<int>(chord_per_bar.size()); }
   std::string meter() const { return beats_per_bar == 3 ? "3/4" : "4/4"; }

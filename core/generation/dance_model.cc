@@ -108,7 +108,6 @@ class GenerationSessionImpl final : public GenerationSession {
     return music_dropped_ + static_cast<int64_t>(music_.size()) / kMusicFeatureDim;
   }
   int64_t steps_done() const override { return steps_done_; }
-  int64_t next_step_tokens() const override;
   const DanceCodes& codes() const override { return codes_; }
 
   const DanceModelImpl* owner() const { return owner_; }
@@ -261,7 +260,7 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
     ASSIGN_OR_RETURN(std::vector<float> pose, DecodeModelSpace(codes.up, codes.down));
     std::vector<float> joints(pose.size());
     float root[3] = {0, 0, 0};
-    model::ModelSpaceToWorld(pose.data(), static_cast<int64_t>(pose.size() / model::kPoseChannels), root, joints.data());
+    model::ModelSpaceToWorld(pose.data(), static_cast<int64_t>(pose.size() / kPoseChannels), root, joints.data());
     return joints;
   }
 
@@ -300,10 +299,6 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
   ModelInfo info_;
   int64_t decode_context_ = 0;
 };
-
-int64_t GenerationSessionImpl::next_step_tokens() const {
-  return owner_->engine().NewTokens(NextInput(owner_->info().block_size));
-}
 
 }  // namespace
 

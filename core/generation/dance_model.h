@@ -17,13 +17,9 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "core/common/constants.h"
 
 namespace bailando {
-
-inline constexpr int kMusicFeatureDim = 438;  // mfcc 20 | delta 20 | chroma 12 | onset | beat | tempogram 384
-inline constexpr int kNumJoints = 24;         // SMPL joint order, joint 0 = pelvis (root)
-inline constexpr double kMusicFps = 7.5;
-inline constexpr double kDanceFps = 60.0;
 
 // One code sequence per body half, equal lengths.
 struct DanceCodes {
@@ -74,8 +70,6 @@ class GenerationSession {
   virtual bool Finished() const = 0;    // EndOfMusic() was called and every step has run
   virtual int64_t music_frames() const = 0;
   virtual int64_t steps_done() const = 0;
-  // Tokens the next step feeds through the GPT (3 per new time step); used to balance batches.
-  virtual int64_t next_step_tokens() const = 0;
   // Codes so far, including the start codes (length steps_done() + 1).
   virtual const DanceCodes& codes() const = 0;
 };

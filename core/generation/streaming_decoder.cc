@@ -11,7 +11,6 @@
 namespace bailando {
 namespace {
 
-constexpr int64_t kPoseChannels = kNumJoints * 3;
 
 class StreamingDecoderImpl final : public StreamingDecoder {
  public:

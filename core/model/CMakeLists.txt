@@ -1,6 +1,6 @@
 # bailando_model: the LibTorch model core (SepVQVAER, CrossCondGPT2 + critic, model directory
-# I/O, the batched incremental GPT engine) and the generation facade of core/generation/
-# (dance_model.h is LibTorch-free; service/ links this target and includes only that header).
+# I/O, the batched incremental GPT engine). service/ never links it directly: it goes through the
+# facade in core/generation.
 find_package(OpenMP REQUIRED)
 
 add_library(bailando_model
@@ -12,9 +12,8 @@ add_library(bailando_model
   model_io.cc
   skinny_gemm.cc
   gpt_step_engine.cc
-  ${PROJECT_SOURCE_DIR}/core/generation/dance_model.cc
-  ${PROJECT_SOURCE_DIR}/core/generation/streaming_decoder.cc
 )
+add_library(bailando::model ALIAS bailando_model)
 bailando_target_defaults(bailando_model)
 target_link_libraries(bailando_model PUBLIC
   bailando_common absl::status absl::statusor absl::strings absl::span nlohmann_json::nlohmann_json
@@ -22,5 +21,4 @@ target_link_libraries(bailando_model PUBLIC
 bailando_use_torch(bailando_model PUBLIC)
 # These translation units do not use LibTorch; skipping its precompiled header keeps them quick.
 set_source_files_properties(model_config.cc safetensors.cc pose.cc skinny_gemm.cc
-  ${PROJECT_SOURCE_DIR}/core/generation/streaming_decoder.cc
   PROPERTIES SKIP_PRECOMPILE_HEADERS ON)

@@ -2,13 +2,12 @@
 #include "core/model/model_config.h"
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/common/file_io.h"
+#include "core/common/json_reader.h"
 #include "core/common/status_macros.h"
-#include "nlohmann/json.hpp"
 
 namespace bailando::model {
 namespace {
@@ -19,139 +18,67 @@ absl::Status KeyError(const std::string& path, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat("config.json: '", path, "' ", what));
 }
 
-absl::StatusOr<const Json*> Member(const Json& object, const std::string& path,
-                                   const std::string& key, bool required) {
-  auto it = object.find(key);
-  if (it == object.end() || it->is_null()) {
-    if (required) return KeyError(absl::StrCat(path, key), "is missing");
-    return nullptr;
-  }
-  return &*it;
-}
-
-absl::StatusOr<const Json*> Object(const Json& object, const std::string& path,
-                                   const std::string& key) {
-  ASSIGN_OR_RETURN(const Json* value, Member(object, path, key, /*required=*/true));
-  if (!value->is_object()) return KeyError(absl::StrCat(path, key), "must be an object");
-  return value;
-}
-
-absl::StatusOr<int64_t> AsInt(const Json& value, const std::string& where) {
-  if (value.is_number_integer()) return value.get<int64_t>();
-  if (value.is_number_float()) {
-    double d = value.get<double>();
-    if (std::isfinite(d) && d == std::floor(d) && std::fabs(d) < 9.0e15) {
-      return static_cast<int64_t>(d);
+absl::Status ReadSmallInts(JsonObjectReader& r, const char* key, std::vector<int>* out) {
+  RETURN_IF_ERROR(r.Read(key, out));
+  for (size_t i = 0; i < out->size(); ++i) {
+    if ((*out)[i] < 0 || (*out)[i] > (1 << 20)) {
+      return r.Error(absl::StrCat(key, "[", i, "]"), "is out of range");
     }
   }
-  return KeyError(where, "must be an integer");
-}
-
-// Reads an integer field into `out` (left at its default when optional and absent).
-absl::Status ReadInt(const Json& object, const std::string& path, const std::string& key,
-                     bool required, int* out) {
-  ASSIGN_OR_RETURN(const Json* value, Member(object, path, key, required));
-  if (value == nullptr) return absl::OkStatus();
-  ASSIGN_OR_RETURN(int64_t v, AsInt(*value, path + key));
-  if (v < -(int64_t{1} << 31) || v >= (int64_t{1} << 31)) {
-    return KeyError(path + key, "is out of range");
-  }
-  *out = static_cast<int>(v);
   return absl::OkStatus();
 }
 
-absl::Status ReadInt64(const Json& object, const std::string& path, const std::string& key,
-                       int64_t* out) {
-  ASSIGN_OR_RETURN(const Json* value, Member(object, path, key, /*required=*/true));
-  ASSIGN_OR_RETURN(*out, AsInt(*value, path + key));
-  return absl::OkStatus();
-}
-
-absl::Status ReadDouble(const Json& object, const std::string& path, const std::string& key,
-                        bool required, double* out) {
-  ASSIGN_OR_RETURN(const Json* value, Member(object, path, key, required));
-  if (value == nullptr) return absl::OkStatus();
-  if (!value->is_number()) return KeyError(path + key, "must be a number");
-  *out = value->get<double>();
-  if (!std::isfinite(*out)) return KeyError(path + key, "must be finite");
-  return absl::OkStatus();
-}
-
-absl::Status ReadBool(const Json& object, const std::string& path, const std::string& key,
-                      bool required, bool* out) {
-  ASSIGN_OR_RETURN(const Json* value, Member(object, path, key, required));
-  if (value == nullptr) return absl::OkStatus();
-  if (!value->is_boolean()) return KeyError(path + key, "must be true or false");
-  *out = value->get<bool>();
-  return absl::OkStatus();
-}
-
-absl::Status ReadString(const Json& object, const std::string& path, const std::string& key,
-                        bool required, std::string* out) {
-  ASSIGN_OR_RETURN(const Json* value, Member(object, path, key, required));
-  if (value == nullptr) return absl::OkStatus();
-  if (!value->is_string()) return KeyError(path + key, "must be a string");
-  *out = value->get<std::string>();
-  return absl::OkStatus();
-}
-
-absl::Status ReadIntList(const Json& object, const std::string& path, const std::string& key,
-                         std::vector<int>* out) {
-  ASSIGN_OR_RETURN(const Json* value, Member(object, path, key, /*required=*/true));
-  if (!value->is_array()) return KeyError(path + key, "must be a list of integers");
-  out->clear();
-  for (size_t i = 0; i < value->size(); ++i) {
-    ASSIGN_OR_RETURN(int64_t v, AsInt((*value)[i], absl::StrCat(path, key, "[", i, "]")));
-    if (v < 0 || v > (1 << 20)) return KeyError(absl::StrCat(path, key, "[", i, "]"), "is out of range");
-    out->push_back(static_cast<int>(v));
-  }
-  return absl::OkStatus();
-}
-
-absl::StatusOr<VqvaeConfig> ParseVqvae(const Json& object, const std::string& path) {
+absl::StatusOr<VqvaeConfig> ParseVqvae(JsonObjectReader r) {
   VqvaeConfig c;
-  RETURN_IF_ERROR(ReadInt(object, path, "levels", true, &c.levels));
-  RETURN_IF_ERROR(ReadIntList(object, path, "downs_t", &c.downs_t));
-  RETURN_IF_ERROR(ReadIntList(object, path, "strides_t", &c.strides_t));
-  RETURN_IF_ERROR(ReadInt(object, path, "emb_width", true, &c.emb_width));
-  RETURN_IF_ERROR(ReadInt(object, path, "l_bins", true, &c.l_bins));
-  RETURN_IF_ERROR(ReadDouble(object, path, "l_mu", false, &c.l_mu));
-  RETURN_IF_ERROR(ReadDouble(object, path, "commit", false, &c.commit));
-  RETURN_IF_ERROR(ReadIntList(object, path, "hvqvae_multipliers", &c.hvqvae_multipliers));
-  RETURN_IF_ERROR(ReadInt(object, path, "width", true, &c.width));
-  RETURN_IF_ERROR(ReadInt(object, path, "depth", true, &c.depth));
-  RETURN_IF_ERROR(ReadDouble(object, path, "m_conv", true, &c.m_conv));
-  RETURN_IF_ERROR(ReadInt(object, path, "dilation_growth_rate", true, &c.dilation_growth_rate));
-  ASSIGN_OR_RETURN(const Json* cycle, Member(object, path, "dilation_cycle", false));
-  if (cycle != nullptr) {
-    // The YAML writes `None` for "no cycle"; converted configs may carry it as the string.
-    if (!(cycle->is_string() && cycle->get<std::string>() == "None")) {
-      ASSIGN_OR_RETURN(int64_t v, AsInt(*cycle, path + "dilation_cycle"));
-      c.dilation_cycle = static_cast<int>(v);
-    }
+  RETURN_IF_ERROR(r.Read("levels", &c.levels));
+  RETURN_IF_ERROR(ReadSmallInts(r, "downs_t", &c.downs_t));
+  RETURN_IF_ERROR(ReadSmallInts(r, "strides_t", &c.strides_t));
+  RETURN_IF_ERROR(r.Read("emb_width", &c.emb_width));
+  RETURN_IF_ERROR(r.Read("l_bins", &c.l_bins));
+  RETURN_IF_ERROR(r.ReadOptional("l_mu", &c.l_mu));
+  RETURN_IF_ERROR(r.ReadOptional("commit", &c.commit));
+  RETURN_IF_ERROR(ReadSmallInts(r, "hvqvae_multipliers", &c.hvqvae_multipliers));
+  RETURN_IF_ERROR(r.Read("width", &c.width));
+  RETURN_IF_ERROR(r.Read("depth", &c.depth));
+  RETURN_IF_ERROR(r.Read("m_conv", &c.m_conv));
+  RETURN_IF_ERROR(r.Read("dilation_growth_rate", &c.dilation_growth_rate));
+  // The YAML writes `None` for "no cycle"; converted configs may carry it as the string.
+  if (const Json* cycle = r.Find("dilation_cycle");
+      cycle != nullptr && !(cycle->is_string() && cycle->get<std::string>() == "None")) {
+    int value = 0;
+    RETURN_IF_ERROR(r.Read("dilation_cycle", &value));
+    c.dilation_cycle = value;
   }
-  RETURN_IF_ERROR(ReadInt(object, path, "sample_length", false, &c.sample_length));
-  RETURN_IF_ERROR(ReadBool(object, path, "use_bottleneck", true, &c.use_bottleneck));
-  RETURN_IF_ERROR(ReadInt(object, path, "joint_channel", true, &c.joint_channel));
-  RETURN_IF_ERROR(ReadBool(object, path, "vqvae_reverse_decoder_dilation", true,
-                           &c.vqvae_reverse_decoder_dilation));
+  RETURN_IF_ERROR(r.ReadOptional("sample_length", &c.sample_length));
+  RETURN_IF_ERROR(r.Read("use_bottleneck", &c.use_bottleneck));
+  RETURN_IF_ERROR(r.Read("joint_channel", &c.joint_channel));
+  RETURN_IF_ERROR(r.Read("vqvae_reverse_decoder_dilation", &c.vqvae_reverse_decoder_dilation));
+  RETURN_IF_ERROR(r.Finish());
   return c;
 }
 
-absl::StatusOr<GptPartConfig> ParseGptPart(const Json& object, const std::string& path,
-                                           bool needs_music, double default_pdrop) {
+absl::StatusOr<GptPartConfig> ParseGptPart(JsonObjectReader r, bool needs_music,
+                                           double default_pdrop) {
   GptPartConfig c;
   c.embd_pdrop = c.resid_pdrop = c.attn_pdrop = default_pdrop;
-  RETURN_IF_ERROR(ReadInt(object, path, "vocab_size_up", true, &c.vocab_size_up));
-  RETURN_IF_ERROR(ReadInt(object, path, "vocab_size_down", true, &c.vocab_size_down));
-  RETURN_IF_ERROR(ReadInt(object, path, "block_size", true, &c.block_size));
-  RETURN_IF_ERROR(ReadInt(object, path, "n_layer", true, &c.n_layer));
-  RETURN_IF_ERROR(ReadInt(object, path, "n_head", true, &c.n_head));
-  RETURN_IF_ERROR(ReadInt(object, path, "n_embd", true, &c.n_embd));
-  RETURN_IF_ERROR(ReadInt(object, path, "n_music", needs_music, &c.n_music));
-  RETURN_IF_ERROR(ReadDouble(object, path, "embd_pdrop", false, &c.embd_pdrop));
-  RETURN_IF_ERROR(ReadDouble(object, path, "resid_pdrop", false, &c.resid_pdrop));
-  RETURN_IF_ERROR(ReadDouble(object, path, "attn_pdrop", false, &c.attn_pdrop));
+  RETURN_IF_ERROR(r.Read("vocab_size_up", &c.vocab_size_up));
+  RETURN_IF_ERROR(r.Read("vocab_size_down", &c.vocab_size_down));
+  RETURN_IF_ERROR(r.Read("block_size", &c.block_size));
+  RETURN_IF_ERROR(r.Read("n_layer", &c.n_layer));
+  RETURN_IF_ERROR(r.Read("n_head", &c.n_head));
+  RETURN_IF_ERROR(r.Read("n_embd", &c.n_embd));
+  if (needs_music) {
+    RETURN_IF_ERROR(r.Read("n_music", &c.n_music));
+  } else {
+    RETURN_IF_ERROR(r.ReadOptional("n_music", &c.n_music));
+  }
+  RETURN_IF_ERROR(r.ReadOptional("embd_pdrop", &c.embd_pdrop));
+  RETURN_IF_ERROR(r.ReadOptional("resid_pdrop", &c.resid_pdrop));
+  RETURN_IF_ERROR(r.ReadOptional("attn_pdrop", &c.attn_pdrop));
+  // The original YAML carries these; its modules never read them.
+  r.Ignore("vocab_size");
+  r.Ignore("n_music_emb");
+  RETURN_IF_ERROR(r.Finish());
   return c;
 }
 
@@ -330,60 +257,60 @@ std::string ModelConfig::ToString() const {
 }
 
 absl::StatusOr<ModelConfig> ModelConfig::Parse(const std::string& json_text) {
-  Json root = Json::parse(json_text, /*cb=*/nullptr, /*allow_exceptions=*/false);
-  if (root.is_discarded()) return absl::InvalidArgumentError("config.json: not valid JSON");
-  if (!root.is_object()) return absl::InvalidArgumentError("config.json: the top level must be an object");
+  ASSIGN_OR_RETURN(const Json root, ParseJson(json_text, "config.json"));
+  ASSIGN_OR_RETURN(JsonObjectReader top, JsonObjectReader::Of(root, "config.json"));
   ModelConfig c;
   std::string format;
-  RETURN_IF_ERROR(ReadString(root, "", "format", true, &format));
+  RETURN_IF_ERROR(top.Read("format", &format));
   if (format != kModelFormatName) {
     return KeyError("format", absl::StrCat("is '", format, "', expected '", kModelFormatName, "'"));
   }
-  RETURN_IF_ERROR(ReadInt(root, "", "format_version", true, &c.format_version));
-  RETURN_IF_ERROR(ReadString(root, "", "name", true, &c.name));
-  ASSIGN_OR_RETURN(const Json* starts, Object(root, "", "default_start_codes"));
-  RETURN_IF_ERROR(ReadInt64(*starts, "default_start_codes.", "up", &c.default_start_up));
-  RETURN_IF_ERROR(ReadInt64(*starts, "default_start_codes.", "down", &c.default_start_down));
+  RETURN_IF_ERROR(top.Read("format_version", &c.format_version));
+  RETURN_IF_ERROR(top.Read("name", &c.name));
+  ASSIGN_OR_RETURN(JsonObjectReader starts, top.Object("default_start_codes"));
+  RETURN_IF_ERROR(starts.Read("up", &c.default_start_up));
+  RETURN_IF_ERROR(starts.Read("down", &c.default_start_down));
+  RETURN_IF_ERROR(starts.Finish());
 
-  ASSIGN_OR_RETURN(const Json* structure, Object(root, "", "structure"));
-  ASSIGN_OR_RETURN(const Json* up, Object(*structure, "structure.", "up_half"));
-  ASSIGN_OR_RETURN(c.up_half, ParseVqvae(*up, "structure.up_half."));
-  ASSIGN_OR_RETURN(const Json* down, Object(*structure, "structure.", "down_half"));
-  ASSIGN_OR_RETURN(c.down_half, ParseVqvae(*down, "structure.down_half."));
-  RETURN_IF_ERROR(ReadInt(*structure, "structure.", "joint_channel", true, &c.joint_channel));
+  ASSIGN_OR_RETURN(JsonObjectReader structure, top.Object("structure"));
+  ASSIGN_OR_RETURN(JsonObjectReader up, structure.Object("up_half"));
+  ASSIGN_OR_RETURN(c.up_half, ParseVqvae(std::move(up)));
+  ASSIGN_OR_RETURN(JsonObjectReader down, structure.Object("down_half"));
+  ASSIGN_OR_RETURN(c.down_half, ParseVqvae(std::move(down)));
+  RETURN_IF_ERROR(structure.Read("joint_channel", &c.joint_channel));
+  structure.Ignore("name");            // always SepVQVAER
+  structure.Ignore("use_bottleneck");  // per half, above
+  RETURN_IF_ERROR(structure.Finish());
 
-  const std::string g = "structure_generate.";
-  ASSIGN_OR_RETURN(const Json* generate, Object(root, "", "structure_generate"));
-  RETURN_IF_ERROR(ReadString(*generate, g, "name", true, &c.gpt.name));
-  RETURN_IF_ERROR(ReadInt(*generate, g, "block_size", true, &c.gpt.block_size));
-  ASSIGN_OR_RETURN(const Json* base, Object(*generate, g, "base"));
-  ASSIGN_OR_RETURN(c.gpt.base, ParseGptPart(*base, g + "base.", /*needs_music=*/true, 0.1));
-  ASSIGN_OR_RETURN(const Json* head, Object(*generate, g, "head"));
-  ASSIGN_OR_RETURN(c.gpt.head, ParseGptPart(*head, g + "head.", /*needs_music=*/false, 0.1));
+  ASSIGN_OR_RETURN(JsonObjectReader generate, top.Object("structure_generate"));
+  RETURN_IF_ERROR(generate.Read("name", &c.gpt.name));
+  RETURN_IF_ERROR(generate.Read("block_size", &c.gpt.block_size));
+  ASSIGN_OR_RETURN(JsonObjectReader base, generate.Object("base"));
+  ASSIGN_OR_RETURN(c.gpt.base, ParseGptPart(std::move(base), /*needs_music=*/true, 0.1));
+  ASSIGN_OR_RETURN(JsonObjectReader head, generate.Object("head"));
+  ASSIGN_OR_RETURN(c.gpt.head, ParseGptPart(std::move(head), /*needs_music=*/false, 0.1));
   c.gpt.head.n_music = c.gpt.base.n_music;
-  ASSIGN_OR_RETURN(const Json* critic, Member(*generate, g, "critic_net", /*required=*/false));
-  if (critic != nullptr) {
-    if (!critic->is_object()) return KeyError(g + "critic_net", "must be an object");
+  ASSIGN_OR_RETURN(std::optional<JsonObjectReader> critic, generate.OptionalObject("critic_net"));
+  if (critic) {
     ASSIGN_OR_RETURN(GptPartConfig critic_config,
-                     ParseGptPart(*critic, g + "critic_net.", /*needs_music=*/false, 0.0));
+                     ParseGptPart(std::move(*critic), /*needs_music=*/false, 0.0));
     critic_config.n_music = c.gpt.base.n_music;
     c.gpt.critic_net = critic_config;
   }
   c.gpt.n_music = c.gpt.base.n_music;
-  RETURN_IF_ERROR(ReadInt(*generate, g, "n_music", false, &c.gpt.n_music));
+  RETURN_IF_ERROR(generate.ReadOptional("n_music", &c.gpt.n_music));
   c.gpt.n_music_emb = c.gpt.base.n_embd;
-  RETURN_IF_ERROR(ReadInt(*generate, g, "n_music_emb", false, &c.gpt.n_music_emb));
+  RETURN_IF_ERROR(generate.ReadOptional("n_music_emb", &c.gpt.n_music_emb));
+  RETURN_IF_ERROR(generate.Finish());
+  top.Ignore("training");  // the training stages' options (core/train/train_config.h)
+  RETURN_IF_ERROR(top.Finish());
   RETURN_IF_ERROR(c.Validate());
   return c;
 }
 
 absl::StatusOr<ModelConfig> ModelConfig::ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot open ", path));
-  std::stringstream text;
-  text << in.rdbuf();
-  if (in.bad()) return absl::DataLossError(absl::StrCat("cannot read ", path));
-  auto config = Parse(text.str());
+  ASSIGN_OR_RETURN(const std::string text, bailando::ReadFile(path));
+  auto config = Parse(text);
   if (!config.ok()) {
     return absl::Status(config.status().code(), absl::StrCat(path, ": ", config.status().message()));
   }

@@ -81,8 +81,9 @@ struct ModelConfig {
   // One line for logs: "name: vqvae 512x512 (W 512), gpt 6+6 x 768/12 block 29, critic 3".
   std::string ToString() const;
 
-  // Parses config.json text. Unknown keys are ignored (the original YAML carries training
-  // fields); missing required keys and bad values are errors naming the key path.
+  // Parses config.json text. Missing required keys, unknown keys and bad values are errors naming
+  // the key path; "training" (core/train/train_config.h) and the original YAML's unused keys
+  // (vocab_size, n_music_emb in a GPT part) are accepted.
   static absl::StatusOr<ModelConfig> Parse(const std::string& json_text);
   static absl::StatusOr<ModelConfig> ReadFile(const std::string& path);
 };

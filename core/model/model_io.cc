@@ -3,14 +3,13 @@
 
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <mutex>
 #include <set>
-#include <sstream>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
+#include "core/common/file_io.h"
 
 namespace bailando::model {
 namespace {
@@ -41,15 +40,6 @@ std::string ShapeString(c10::IntArrayRef sizes) {
   std::string s = "[";
   for (size_t i = 0; i < sizes.size(); ++i) absl::StrAppend(&s, i ? ", " : "", sizes[i]);
   return s + "]";
-}
-
-absl::StatusOr<std::string> ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open"));
-  std::stringstream text;
-  text << in.rdbuf();
-  if (in.bad()) return absl::DataLossError(absl::StrCat(path, ": read failed"));
-  return text.str();
 }
 
 // A float32 view (or widened copy) of a validated safetensors entry.
@@ -138,7 +128,7 @@ absl::StatusOr<BailandoModel> LoadModel(const std::string& dir) {
   if (!std::filesystem::is_directory(dir, ec)) {
     return absl::NotFoundError(absl::StrCat(dir, ": not a model directory (no such directory)"));
   }
-  ASSIGN_OR_RETURN(std::string config_text, ReadText(config_path));
+  ASSIGN_OR_RETURN(std::string config_text, ReadFile(config_path));
   auto config = ModelConfig::Parse(config_text);
   if (!config.ok()) {
     return absl::Status(config.status().code(), absl::StrCat(config_path, ": ", config.status().message()));
@@ -234,16 +224,7 @@ absl::Status SaveModel(const BailandoModel& model, const std::string& dir, Tenso
   RETURN_IF_ERROR(WriteSafetensors((base / kWeightsFileName).string(), tensors,
                                    {{"format", kModelFormatName}, {"writer", "bailando SaveModel"}}));
   const std::string config_path = (base / kConfigFileName).string();
-  const std::string tmp = config_path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << model.config.ToJson();
-    out.flush();
-    if (!out) return absl::DataLossError(absl::StrCat("cannot write ", tmp));
-  }
-  std::filesystem::rename(tmp, config_path, ec);
-  if (ec) return absl::InternalError(absl::StrCat("cannot rename ", tmp, ": ", ec.message()));
-  return absl::OkStatus();
+  return WriteFileAtomically(config_path, model.config.ToJson());
 }
 
 }  // namespace bailando::model

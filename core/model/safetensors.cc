@@ -10,12 +10,12 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <limits>
 #include <set>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/common/file_io.h"
 #include "core/common/status_macros.h"
 #include "nlohmann/json.hpp"
 
@@ -43,8 +43,6 @@ constexpr DtypeSpelling kDtypes[] = {
 absl::Status Corrupt(const std::string& origin, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat(origin, ": ", what));
 }
-
-std::string ErrnoText() { return std::strerror(errno); }
 
 }  // namespace
 
@@ -76,15 +74,12 @@ SafetensorsFile::~SafetensorsFile() {
 
 absl::StatusOr<std::shared_ptr<SafetensorsFile>> SafetensorsFile::Open(const std::string& path) {
   int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
-    if (errno == ENOENT) return absl::NotFoundError(absl::StrCat(path, ": no such file"));
-    return absl::PermissionDeniedError(absl::StrCat(path, ": cannot open: ", ErrnoText()));
-  }
+  if (fd < 0) return FileError(path, "cannot open", errno);
   struct stat st;
   if (fstat(fd, &st) != 0) {
-    std::string err = ErrnoText();
+    const int error = errno;
     ::close(fd);
-    return absl::InternalError(absl::StrCat(path, ": fstat failed: ", err));
+    return FileError(path, "cannot stat", error);
   }
   if (!S_ISREG(st.st_mode)) {
     ::close(fd);
@@ -98,9 +93,9 @@ absl::StatusOr<std::shared_ptr<SafetensorsFile>> SafetensorsFile::Open(const std
     return Corrupt(path, absl::StrCat("truncated: ", file->size_, " bytes, the 8-byte header length is missing"));
   }
   void* mapping = mmap(nullptr, file->size_, PROT_READ | PROT_WRITE, MAP_PRIVATE, fd, 0);
-  std::string err = ErrnoText();
+  const int error = errno;
   ::close(fd);
-  if (mapping == MAP_FAILED) return absl::InternalError(absl::StrCat(path, ": mmap failed: ", err));
+  if (mapping == MAP_FAILED) return FileError(path, "cannot map", error);
   file->mapping_ = mapping;
   file->base_ = static_cast<const uint8_t*>(mapping);
   RETURN_IF_ERROR(file->Parse());
@@ -279,30 +274,14 @@ absl::Status WriteSafetensors(const std::string& path, const std::vector<Safeten
   std::string header_text = header.dump();
   header_text.append((8 - header_text.size() % 8) % 8, ' ');
 
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return absl::PermissionDeniedError(absl::StrCat("cannot write ", tmp));
-    uint8_t len_bytes[8];
-    uint64_t len = header_text.size();
-    for (int i = 0; i < 8; ++i) len_bytes[i] = static_cast<uint8_t>(len >> (8 * i));
-    out.write(reinterpret_cast<const char*>(len_bytes), 8);
-    out.write(header_text.data(), static_cast<std::streamsize>(header_text.size()));
-    for (const SafetensorsTensor* t : order) {
-      out.write(reinterpret_cast<const char*>(t->bytes.data()), static_cast<std::streamsize>(t->bytes.size()));
-    }
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      return absl::DataLossError(absl::StrCat("write to ", tmp, " failed (disk full?)"));
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::string err = ErrnoText();
-    std::remove(tmp.c_str());
-    return absl::InternalError(absl::StrCat("cannot rename ", tmp, " to ", path, ": ", err));
-  }
-  return absl::OkStatus();
+  ASSIGN_OR_RETURN(AtomicFileWriter out, AtomicFileWriter::Open(path));
+  uint8_t len_bytes[8];
+  const uint64_t len = header_text.size();
+  for (int i = 0; i < 8; ++i) len_bytes[i] = static_cast<uint8_t>(len >> (8 * i));
+  RETURN_IF_ERROR(out.Write(len_bytes, 8));
+  RETURN_IF_ERROR(out.Write(header_text));
+  for (const SafetensorsTensor* t : order) RETURN_IF_ERROR(out.Write(t->bytes.data(), t->bytes.size()));
+  return out.Commit();
 }
 
 }  // namespace bailando::model

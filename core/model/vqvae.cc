@@ -21,7 +21,7 @@ torch::Tensor SelectJoints(const torch::Tensor& pose, const int* joints, int cou
   // (B, T, 72) -> (B, T, 3 * count), joints in the given order.
   const int64_t b = pose.size(0), t = pose.size(1);
   auto index = torch::tensor(std::vector<int64_t>(joints, joints + count), torch::kLong);
-  return pose.view({b, t, kPoseJoints, 3}).index_select(2, index).reshape({b, t, 3 * count});
+  return pose.view({b, t, kNumJoints, 3}).index_select(2, index).reshape({b, t, 3 * count});
 }
 
 }  // namespace
@@ -195,8 +195,8 @@ SepVQVAERImpl::SepVQVAERImpl(const VqvaeConfig& up_half, const VqvaeConfig& down
 }
 
 std::pair<torch::Tensor, torch::Tensor> SepVQVAERImpl::Encode(const torch::Tensor& pose) {
-  torch::Tensor up = SelectJoints(pose, kUpperBodyJoints, 15);
-  torch::Tensor down = SelectJoints(pose, kLowerBodyJoints, 9).clone();
+  torch::Tensor up = SelectJoints(pose, kUpperBodyJoints.data(), kUpperBodyJoints.size());
+  torch::Tensor down = SelectJoints(pose, kLowerBodyJoints.data(), kLowerBodyJoints.size()).clone();
   down.narrow(2, 0, vqvae_down->config().joint_channel).zero_();
   return {vqvae_up->Encode(up), vqvae_down->Encode(down)};
 }
@@ -205,10 +205,10 @@ torch::Tensor SepVQVAERImpl::Decode(const torch::Tensor& codes_up, const torch::
   torch::Tensor up = vqvae_up->Decode(codes_up);        // (B, T, 45)
   torch::Tensor down = vqvae_down->Decode(codes_down);  // (B, T, 27), channels 0..2 = root velocity
   const int64_t b = up.size(0), t = up.size(1);
-  torch::Tensor pose = torch::zeros({b, t, kPoseJoints, 3}, up.options());
-  pose.index_copy_(2, torch::tensor(std::vector<int64_t>(kUpperBodyJoints, kUpperBodyJoints + 15), torch::kLong),
+  torch::Tensor pose = torch::zeros({b, t, kNumJoints, 3}, up.options());
+  pose.index_copy_(2, torch::tensor(std::vector<int64_t>(kUpperBodyJoints.begin(), kUpperBodyJoints.end()), torch::kLong),
                    up.reshape({b, t, 15, 3}));
-  pose.index_copy_(2, torch::tensor(std::vector<int64_t>(kLowerBodyJoints, kLowerBodyJoints + 9), torch::kLong),
+  pose.index_copy_(2, torch::tensor(std::vector<int64_t>(kLowerBodyJoints.begin(), kLowerBodyJoints.end()), torch::kLong),
                    down.reshape({b, t, 9, 3}));
   return pose.view({b, t, kPoseChannels});
 }

@@ -10,16 +10,10 @@
 #include <utility>
 #include <vector>
 
+#include "core/common/smpl_skeleton.h"
 #include "core/model/model_config.h"
 
 namespace bailando::model {
-
-// SMPL joint indices of the two body halves (joint 0, the pelvis, is the root; it belongs to the
-// lower half, whose first 3 channels therefore carry the root velocity).
-inline constexpr int kUpperBodyJoints[15] = {3, 6, 9, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23};
-inline constexpr int kLowerBodyJoints[9] = {0, 1, 2, 4, 5, 7, 8, 10, 11};
-inline constexpr int kPoseJoints = 24;
-inline constexpr int kPoseChannels = 72;  // 24 joints x (x, y, z)
 
 // A Sequential that can itself be stored in a Sequential (LibTorch's own cannot: its forward is
 // templated). The original nests nn.Sequential inside nn.Sequential; child names stay 0, 1, ...

@@ -25,9 +25,10 @@ add_library(bailando_train
   evaluator.cc
   model_export.cc
 )
+add_library(bailando::train ALIAS bailando_train)
 bailando_target_defaults(bailando_train)
 target_link_libraries(bailando_train PUBLIC
-  bailando_model bailando_corpus bailando_common
+  bailando_model bailando_generation bailando_corpus bailando_audio bailando_common
   absl::status absl::statusor absl::strings absl::str_format absl::span
   nlohmann_json::nlohmann_json)
 bailando_use_torch(bailando_train PUBLIC)

@@ -106,7 +106,7 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
       return absl::InvalidArgumentError(absl::StrCat(clip.name, ": no 60 fps beat column; the reward needs it"));
     }
     ClipInput in;
-    in.music = torch::from_blob(const_cast<float*>(clip.music.data()), {clip.num_music_frames, kMusicDim}, torch::kFloat).clone();
+    in.music = torch::from_blob(const_cast<float*>(clip.music.data()), {clip.num_music_frames, kMusicFeatureDim}, torch::kFloat).clone();
     in.beats = clip.beat60;
     if (cfg.start_codes == "data") {
       ClipCodes gt = EncodeClip(vqvae, clip);

@@ -4,13 +4,12 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "core/common/status_macros.h"
 #include "nlohmann/json.hpp"
+#include "core/common/json_reader.h"
 
 namespace bailando::train {
 namespace {
@@ -18,12 +17,7 @@ namespace {
 using Json = nlohmann::json;
 
 absl::StatusOr<Json> ReadJson(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open"));
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  Json json = Json::parse(buffer.str(), nullptr, /*allow_exceptions=*/false);
-  if (json.is_discarded()) return absl::InvalidArgumentError(absl::StrCat(path, ": not valid JSON"));
+  ASSIGN_OR_RETURN(Json json, ReadJsonFile(path));
   if (!json.is_object()) return absl::InvalidArgumentError(absl::StrCat(path, ": expected a JSON object"));
   return json;
 }
@@ -92,11 +86,11 @@ absl::StatusOr<std::vector<DanceClip>> ReadBailandoClips(const std::string& clip
     DanceClip clip;
     clip.name = std::filesystem::path(path).filename().string();
     int64_t music60_rows = 0;
-    ASSIGN_OR_RETURN(std::vector<float> music60, ReadMatrix(json, "music_array", kMusicDim, path, &music60_rows));
+    ASSIGN_OR_RETURN(std::vector<float> music60, ReadMatrix(json, "music_array", kMusicFeatureDim, path, &music60_rows));
     ASSIGN_OR_RETURN(clip.joints, ReadMatrix(json, "dance_array", kPoseChannels, path, &clip.num_frames));
     clip.beat60.resize(music60_rows);
     for (int64_t t = 0; t < music60_rows; ++t) {
-      const float b = music60[t * kMusicDim + kBeatColumn];
+      const float b = music60[t * kMusicFeatureDim + kBeatColumn];
       if (b != 0.0f && b != 1.0f) {
         return absl::InvalidArgumentError(absl::StrCat(path, ": music_array[", t, "][53] = ", b,
                                                        "; the beat column must be 0 or 1 (is this the 60 fps file?)"));
@@ -106,10 +100,10 @@ absl::StatusOr<std::vector<DanceClip>> ReadBailandoClips(const std::string& clip
     ASSIGN_OR_RETURN(std::string music_name, BailandoMusicFileName(clip.name));
     const std::string music_path = (std::filesystem::path(music_dir) / music_name).string();
     ASSIGN_OR_RETURN(Json music_json, ReadJson(music_path));
-    ASSIGN_OR_RETURN(clip.music, ReadMatrix(music_json, "music_array", kMusicDim, music_path, &clip.num_music_frames));
+    ASSIGN_OR_RETURN(clip.music, ReadMatrix(music_json, "music_array", kMusicFeatureDim, music_path, &clip.num_music_frames));
     // The 60 fps beat column is cut or padded to the dance length as the dance defines the clip.
     if (static_cast<int64_t>(clip.beat60.size()) > clip.num_frames) clip.beat60.resize(clip.num_frames);
-    if (static_cast<int64_t>(clip.beat60.size()) + kFramesPerMusicFrame < clip.num_frames) {
+    if (static_cast<int64_t>(clip.beat60.size()) + kFramesPerCode < clip.num_frames) {
       return absl::InvalidArgumentError(absl::StrCat(path, ": ", clip.beat60.size(), " music frames at 60 fps for ",
                                                      clip.num_frames, " dance frames"));
     }

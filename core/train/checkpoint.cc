@@ -3,13 +3,12 @@
 
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
 #include "core/model/safetensors.h"
 #include "core/train/training_model.h"
+#include "core/common/file_io.h"
 
 namespace bailando::train {
 namespace fs = std::filesystem;
@@ -62,14 +61,6 @@ absl::StatusOr<std::map<std::string, torch::Tensor>> ReadTensors(const std::stri
   return out;
 }
 
-absl::StatusOr<std::string> ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open"));
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
-}
-
 }  // namespace
 
 std::string CheckpointDir(const std::string& run_dir) { return (fs::path(run_dir) / kCheckpointName).string(); }
@@ -77,11 +68,6 @@ std::string CheckpointDir(const std::string& run_dir) { return (fs::path(run_dir
 bool HasCheckpoint(const std::string& run_dir) {
   std::error_code ec;
   return fs::exists(fs::path(CheckpointDir(run_dir)) / kStateJson, ec);
-}
-
-bool CheckpointHasOptimizer(const std::string& run_dir, const std::string& name) {
-  std::error_code ec;
-  return fs::exists(fs::path(CheckpointDir(run_dir)) / OptimizerFile(name), ec);
 }
 
 absl::Status PrepareRunDir(const std::string& run_dir, bool resume) {
@@ -131,11 +117,7 @@ absl::Status SaveCheckpoint(const std::string& run_dir, const model::BailandoMod
                       {"training_config", nlohmann::json::parse(state.training_config_json)},
                       {"data", state.data_fingerprint},
                       {"extra", state.extra}};
-  {
-    std::ofstream out(tmp_dir / kStateJson);
-    out << j.dump(2) << "\n";
-    if (!out) return absl::InternalError(absl::StrCat((tmp_dir / kStateJson).string(), ": write failed"));
-  }
+  RETURN_IF_ERROR(WriteFileAtomically((tmp_dir / kStateJson).string(), j.dump(2) + "\n"));
   fs::remove_all(old_dir, ec);
   if (fs::exists(final_dir, ec)) {
     fs::rename(final_dir, old_dir, ec);
@@ -150,7 +132,7 @@ absl::Status SaveCheckpoint(const std::string& run_dir, const model::BailandoMod
 absl::StatusOr<LoadedCheckpoint> LoadCheckpoint(const std::string& run_dir, model::BailandoModel* model,
                                                 const NamedOptimizers& optimizers, const CheckpointState& expected) {
   const fs::path dir = CheckpointDir(run_dir);
-  ASSIGN_OR_RETURN(std::string text, ReadText((dir / kStateJson).string()));
+  ASSIGN_OR_RETURN(std::string text, ReadFile((dir / kStateJson).string()));
   nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded() || !j.is_object()) {
     return absl::InvalidArgumentError(absl::StrCat((dir / kStateJson).string(), ": not valid JSON"));

@@ -55,8 +55,6 @@ struct LoadedCheckpoint {
 absl::StatusOr<LoadedCheckpoint> LoadCheckpoint(const std::string& run_dir, model::BailandoModel* model,
                                                 const NamedOptimizers& optimizers, const CheckpointState& expected);
 
-// Whether the checkpoint holds the optimizer `name` (phases add optimizers as they start).
-bool CheckpointHasOptimizer(const std::string& run_dir, const std::string& name);
 
 // Creates the run directory. A fresh start (not resuming) removes an old checkpoint and log there.
 absl::Status PrepareRunDir(const std::string& run_dir, bool resume);

@@ -17,9 +17,9 @@ absl::Status ValidateClip(const DanceClip& clip) {
   if (static_cast<int64_t>(clip.joints.size()) != clip.num_frames * kPoseChannels) {
     return bad(absl::StrCat("dance has ", clip.joints.size(), " values, expected ", clip.num_frames, " x 24 x 3"));
   }
-  if (static_cast<int64_t>(clip.music.size()) != clip.num_music_frames * kMusicDim) {
+  if (static_cast<int64_t>(clip.music.size()) != clip.num_music_frames * kMusicFeatureDim) {
     return bad(absl::StrCat("music has ", clip.music.size(), " values, expected ", clip.num_music_frames, " x ",
-                            kMusicDim));
+                            kMusicFeatureDim));
   }
   if (!clip.beat60.empty() && static_cast<int64_t>(clip.beat60.size()) != clip.num_frames) {
     return bad(absl::StrCat("beat60 has ", clip.beat60.size(), " values for ", clip.num_frames, " dance frames"));
@@ -36,7 +36,7 @@ absl::Status ValidateClip(const DanceClip& clip) {
   }
   for (size_t i = 0; i < clip.music.size(); ++i) {
     if (!std::isfinite(clip.music[i])) {
-      return bad(absl::StrCat("music frame ", i / kMusicDim, ", feature ", i % kMusicDim, " is not finite"));
+      return bad(absl::StrCat("music frame ", i / kMusicFeatureDim, ", feature ", i % kMusicFeatureDim, " is not finite"));
     }
   }
   for (size_t i = 0; i < clip.beat60.size(); ++i) {
@@ -48,24 +48,24 @@ absl::Status ValidateClip(const DanceClip& clip) {
 }
 
 absl::Status AlignClip(DanceClip* clip, int64_t min_music_frames) {
-  const int64_t n = std::min(clip->num_music_frames, clip->num_frames / kFramesPerMusicFrame);
+  const int64_t n = std::min(clip->num_music_frames, clip->num_frames / kFramesPerCode);
   if (n < min_music_frames) {
     return absl::OutOfRangeError(absl::StrCat(
         clip->name, ": ", clip->num_music_frames, " music frames and ", clip->num_frames, " dance frames give ", n,
-        " aligned music frames (", n * kFramesPerMusicFrame, " dance frames); at least ", min_music_frames,
+        " aligned music frames (", n * kFramesPerCode, " dance frames); at least ", min_music_frames,
         " are needed"));
   }
-  const int64_t t = n * kFramesPerMusicFrame;
+  const int64_t t = n * kFramesPerCode;
   if (!clip->beat60.empty()) {
     const int64_t have = static_cast<int64_t>(clip->beat60.size());
-    if (have + kFramesPerMusicFrame < t) {
+    if (have + kFramesPerCode < t) {
       return absl::InvalidArgumentError(absl::StrCat(clip->name, ": the 60 fps beat column has ", have,
                                                      " frames, the dance ", t));
     }
     clip->beat60.resize(t, clip->beat60.back());
   }
   clip->joints.resize(t * kPoseChannels);
-  clip->music.resize(n * kMusicDim);
+  clip->music.resize(n * kMusicFeatureDim);
   clip->num_frames = t;
   clip->num_music_frames = n;
   return absl::OkStatus();
@@ -75,7 +75,7 @@ std::vector<float> WorldToModelSpace(absl::Span<const float> joints, int64_t fra
   std::vector<float> pose(joints.begin(), joints.end());
   for (int64_t f = 0; f < frames; ++f) {
     float* p = pose.data() + f * kPoseChannels;
-    for (int j = 1; j < kJoints; ++j) {
+    for (int j = 1; j < kNumJoints; ++j) {
       for (int c = 0; c < 3; ++c) p[3 * j + c] -= p[c];
     }
   }
@@ -101,7 +101,7 @@ std::vector<float> ModelSpaceToWorldJoints(absl::Span<const float> pose, int64_t
     float* p = world.data() + f * kPoseChannels;
     const float velocity[3] = {p[0], p[1], p[2]};
     for (int c = 0; c < 3; ++c) p[c] = root[c];
-    for (int j = 1; j < kJoints; ++j) {
+    for (int j = 1; j < kNumJoints; ++j) {
       for (int c = 0; c < 3; ++c) p[3 * j + c] += root[c];
     }
     for (int c = 0; c < 3; ++c) root[c] += velocity[c];

@@ -9,14 +9,9 @@
 
 #include "absl/status/status.h"
 #include "absl/types/span.h"
+#include "core/common/constants.h"
 
 namespace bailando::train {
-
-inline constexpr int kJoints = 24;           // SMPL order, joint 0 = pelvis (root)
-inline constexpr int kPoseChannels = 72;     // 24 x (x, y, z)
-inline constexpr int kMusicDim = 438;        // Bailando's music feature width
-inline constexpr int kFramesPerMusicFrame = 8;  // 60 fps dance / 7.5 fps music (= frames per code)
-inline constexpr int kBeatColumn = 53;       // beat one-hot column of the features
 
 struct DanceClip {
   std::string name;              // clip id or file, for messages

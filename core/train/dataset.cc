@@ -35,7 +35,7 @@ absl::StatusOr<LoadedClips> LoadClips(const DataSpec& spec, int64_t min_music_fr
   }
   if (out.clips.empty()) {
     return absl::InvalidArgumentError(absl::StrCat(spec.dir, ": no clip has the ", min_music_frames,
-                                                   " music frames (", min_music_frames * kFramesPerMusicFrame,
+                                                   " music frames (", min_music_frames * kFramesPerCode,
                                                    " dance frames) training needs",
                                                    out.skipped.empty() ? "" : absl::StrCat("; first: ", out.skipped[0])));
   }

@@ -112,7 +112,7 @@ absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips, c
     const std::vector<float> truth_pose = WorldToModelSpace(clip.joints, t);
     const float* o = out.data_ptr<float>();
     for (int64_t f = 0; f < t; ++f) {
-      for (int j = 0; j < kJoints; ++j) {
+      for (int j = 0; j < kNumJoints; ++j) {
         double d2 = 0;
         for (int c = 0; c < 3; ++c) {
           const double d = static_cast<double>(o[f * 72 + 3 * j + c]) - truth_pose[f * 72 + 3 * j + c];
@@ -129,7 +129,7 @@ absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips, c
     }
     const float root0[3] = {clip.joints[0], clip.joints[1], clip.joints[2]};
     std::vector<float> world = ModelSpaceToWorldJoints(absl::Span<const float>(o, static_cast<size_t>(t * 72)), t, root0);
-    for (int64_t i = 0; i < t * kJoints; ++i) {
+    for (int64_t i = 0; i < t * kNumJoints; ++i) {
       double d2 = 0;
       for (int c = 0; c < 3; ++c) {
         const double d = static_cast<double>(world[3 * i + c]) - clip.joints[3 * i + c];

@@ -47,7 +47,7 @@ absl::StatusOr<StageResult> TrainGpt(const model::ModelConfig& file_config, cons
     if (n != clip.num_music_frames) {
       return absl::InternalError(absl::StrCat(clip.name, ": ", n, " codes for ", clip.num_music_frames, " music frames"));
     }
-    music.push_back(torch::from_blob(const_cast<float*>(clip.music.data()), {n, kMusicDim}, torch::kFloat).clone());
+    music.push_back(torch::from_blob(const_cast<float*>(clip.music.data()), {n, kMusicFeatureDim}, torch::kFloat).clone());
     fingerprint.emplace_back(clip.name, clip.num_frames);
     first_pairs[{codes.back().up[0], codes.back().down[0]}] += 1;
   }
@@ -61,7 +61,7 @@ absl::StatusOr<StageResult> TrainGpt(const model::ModelConfig& file_config, cons
     }
   }
   std::vector<CodeWindow> windows;
-  const int64_t move = cfg.move / kFramesPerMusicFrame;
+  const int64_t move = cfg.move / kFramesPerCode;
   for (size_t c = 0; c < codes.size(); ++c) {
     const int64_t n = static_cast<int64_t>(codes[c].up.size());
     for (int64_t s = 0; s + length <= n; s += move) windows.push_back({static_cast<int64_t>(c), s});

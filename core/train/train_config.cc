@@ -3,12 +3,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
-#include <set>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/common/file_io.h"
+#include "core/common/json_reader.h"
 #include "core/common/status_macros.h"
 #include "nlohmann/json.hpp"
 
@@ -21,109 +20,26 @@ absl::Status KeyError(const std::string& path, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat("config: 'training.", path, "' ", what));
 }
 
-// Reads the members of one JSON object, remembering which keys were consumed.
-class ObjectReader {
- public:
-  ObjectReader(const Json& object, std::string path) : object_(object), path_(std::move(path)) {}
-
-  const Json* Find(const std::string& key) {
-    seen_.insert(key);
-    auto it = object_.find(key);
-    return it == object_.end() || it->is_null() ? nullptr : &*it;
-  }
-  std::string Path(const std::string& key) const { return path_.empty() ? key : absl::StrCat(path_, ".", key); }
-
-  absl::Status Int(const std::string& key, int64_t* out) {
-    const Json* v = Find(key);
-    if (v == nullptr) return absl::OkStatus();
-    if (v->is_number_integer()) {
-      *out = v->get<int64_t>();
-      return absl::OkStatus();
-    }
-    if (v->is_number_float() && std::floor(v->get<double>()) == v->get<double>() && std::fabs(v->get<double>()) < 9e15) {
-      *out = static_cast<int64_t>(v->get<double>());
-      return absl::OkStatus();
-    }
-    return KeyError(Path(key), "must be an integer");
-  }
-  absl::Status Int(const std::string& key, int* out) {
-    int64_t v = *out;
-    RETURN_IF_ERROR(Int(key, &v));
-    if (v < -(int64_t{1} << 31) || v >= (int64_t{1} << 31)) return KeyError(Path(key), "is out of range");
-    *out = static_cast<int>(v);
-    return absl::OkStatus();
-  }
-  absl::Status Double(const std::string& key, double* out) {
-    const Json* v = Find(key);
-    if (v == nullptr) return absl::OkStatus();
-    if (!v->is_number() || !std::isfinite(v->get<double>())) return KeyError(Path(key), "must be a finite number");
-    *out = v->get<double>();
-    return absl::OkStatus();
-  }
-  absl::Status String(const std::string& key, std::string* out) {
-    const Json* v = Find(key);
-    if (v == nullptr) return absl::OkStatus();
-    if (!v->is_string()) return KeyError(Path(key), "must be a string");
-    *out = v->get<std::string>();
-    return absl::OkStatus();
-  }
-  template <typename T>
-  absl::Status List(const std::string& key, std::vector<T>* out) {
-    const Json* v = Find(key);
-    if (v == nullptr) return absl::OkStatus();
-    if (!v->is_array()) return KeyError(Path(key), "must be an array of numbers");
-    out->clear();
-    for (const Json& item : *v) {
-      if (!item.is_number() || !std::isfinite(item.get<double>())) {
-        return KeyError(Path(key), "must be an array of numbers");
-      }
-      if constexpr (std::is_integral_v<T>) {
-        if (std::floor(item.get<double>()) != item.get<double>()) return KeyError(Path(key), "must hold integers");
-      }
-      out->push_back(item.get<T>());
-    }
-    return absl::OkStatus();
-  }
-  // Errors for keys nobody asked for.
-  absl::Status Finish() const {
-    for (auto it = object_.begin(); it != object_.end(); ++it) {
-      if (!seen_.count(it.key())) return KeyError(Path(it.key()), "is not a known training option");
-    }
-    return absl::OkStatus();
-  }
-
- private:
-  const Json& object_;
-  std::string path_;
-  std::set<std::string> seen_;
-};
-
-absl::StatusOr<const Json*> SubObject(ObjectReader& reader, const std::string& key) {
-  const Json* v = reader.Find(key);
-  if (v != nullptr && !v->is_object()) return KeyError(reader.Path(key), "must be an object");
-  return v;
-}
-
-absl::Status ReadSchedule(ObjectReader& r, const std::string& prefix, ScheduleConfig* s) {
-  RETURN_IF_ERROR(r.Int(prefix + "iterations", &s->iterations));
-  RETURN_IF_ERROR(r.Double(prefix + "epochs", &s->epochs));
-  RETURN_IF_ERROR(r.Int(prefix + "log_every", &s->log_every));
-  RETURN_IF_ERROR(r.Int(prefix + "checkpoint_every", &s->checkpoint_every));
+absl::Status ReadSchedule(JsonObjectReader& r, const std::string& prefix, ScheduleConfig* s) {
+  RETURN_IF_ERROR(r.ReadOptional(prefix + "iterations", &s->iterations));
+  RETURN_IF_ERROR(r.ReadOptional(prefix + "epochs", &s->epochs));
+  RETURN_IF_ERROR(r.ReadOptional(prefix + "log_every", &s->log_every));
+  RETURN_IF_ERROR(r.ReadOptional(prefix + "checkpoint_every", &s->checkpoint_every));
   return absl::OkStatus();
 }
 
-absl::Status ReadOptimizer(ObjectReader& r, const std::string& prefix, OptimizerConfig* o) {
-  RETURN_IF_ERROR(r.Double(prefix + "lr", &o->lr));
+absl::Status ReadOptimizer(JsonObjectReader& r, const std::string& prefix, OptimizerConfig* o) {
+  RETURN_IF_ERROR(r.ReadOptional(prefix + "lr", &o->lr));
   std::vector<double> betas(o->betas.begin(), o->betas.end());
-  RETURN_IF_ERROR(r.List(prefix + "betas", &betas));
-  if (betas.size() != 2) return KeyError(r.Path(prefix + "betas"), "must be [beta1, beta2]");
+  RETURN_IF_ERROR(r.ReadOptional(prefix + "betas", &betas));
+  if (betas.size() != 2) return r.Error(prefix + "betas", "must be [beta1, beta2]");
   o->betas = {betas[0], betas[1]};
-  RETURN_IF_ERROR(r.Double(prefix + "weight_decay", &o->weight_decay));
-  RETURN_IF_ERROR(r.List(prefix + "lr_milestones", &o->lr_milestones));
-  RETURN_IF_ERROR(r.List(prefix + "lr_milestone_epochs", &o->lr_milestone_epochs));
+  RETURN_IF_ERROR(r.ReadOptional(prefix + "weight_decay", &o->weight_decay));
+  RETURN_IF_ERROR(r.ReadOptional(prefix + "lr_milestones", &o->lr_milestones));
+  RETURN_IF_ERROR(r.ReadOptional(prefix + "lr_milestone_epochs", &o->lr_milestone_epochs));
   // Milestones given in iterations replace the (default) epoch milestones.
   if (!o->lr_milestones.empty()) o->lr_milestone_epochs.clear();
-  RETURN_IF_ERROR(r.Double(prefix + "lr_gamma", &o->lr_gamma));
+  RETURN_IF_ERROR(r.ReadOptional(prefix + "lr_gamma", &o->lr_gamma));
   return absl::OkStatus();
 }
 
@@ -245,63 +161,62 @@ std::string TrainingConfig::ToJson() const {
 }
 
 absl::StatusOr<TrainingConfig> TrainingConfig::Parse(const std::string& config_json_text) {
-  Json root = Json::parse(config_json_text, nullptr, /*allow_exceptions=*/false);
-  if (root.is_discarded() || !root.is_object()) return absl::InvalidArgumentError("config: not a JSON object");
+  ASSIGN_OR_RETURN(const Json root, ParseJson(config_json_text, "config"));
+  if (!root.is_object()) return absl::InvalidArgumentError("config: not a JSON object");
   TrainingConfig c;
   auto it = root.find("training");
   if (it == root.end() || it->is_null()) {
     RETURN_IF_ERROR(c.Validate());
     return c;
   }
-  if (!it->is_object()) return absl::InvalidArgumentError("config: 'training' must be an object");
-  ObjectReader top(*it, "");
+  ASSIGN_OR_RETURN(JsonObjectReader top, JsonObjectReader::Of(*it, "config", "training"));
   int64_t seed = static_cast<int64_t>(c.seed);
-  RETURN_IF_ERROR(top.Int("seed", &seed));
+  RETURN_IF_ERROR(top.ReadOptional("seed", &seed));
   if (seed < 0) return KeyError("seed", "must be >= 0");
   c.seed = static_cast<uint64_t>(seed);
 
-  ASSIGN_OR_RETURN(const Json* vq, SubObject(top, "vqvae"));
-  if (vq != nullptr) {
-    ObjectReader r(*vq, "vqvae");
+  ASSIGN_OR_RETURN(std::optional<JsonObjectReader> vq, top.OptionalObject("vqvae"));
+  if (vq) {
+    JsonObjectReader& r = *vq;
     RETURN_IF_ERROR(ReadSchedule(r, "", &c.vqvae.schedule));
     RETURN_IF_ERROR(ReadOptimizer(r, "", &c.vqvae.optimizer));
-    RETURN_IF_ERROR(r.Int("batch_size", &c.vqvae.batch_size));
-    RETURN_IF_ERROR(r.Int("window", &c.vqvae.window));
-    RETURN_IF_ERROR(r.Int("move", &c.vqvae.move));
-    RETURN_IF_ERROR(r.Double("vel", &c.vqvae.vel));
-    RETURN_IF_ERROR(r.Double("acc", &c.vqvae.acc));
+    RETURN_IF_ERROR(r.ReadOptional("batch_size", &c.vqvae.batch_size));
+    RETURN_IF_ERROR(r.ReadOptional("window", &c.vqvae.window));
+    RETURN_IF_ERROR(r.ReadOptional("move", &c.vqvae.move));
+    RETURN_IF_ERROR(r.ReadOptional("vel", &c.vqvae.vel));
+    RETURN_IF_ERROR(r.ReadOptional("acc", &c.vqvae.acc));
     RETURN_IF_ERROR(ReadSchedule(r, "root_", &c.vqvae.root_schedule));
     RETURN_IF_ERROR(ReadOptimizer(r, "root_", &c.vqvae.root_optimizer));
-    RETURN_IF_ERROR(r.Int("root_batch_size", &c.vqvae.root_batch_size));
-    RETURN_IF_ERROR(r.Int("root_move", &c.vqvae.root_move));
-    RETURN_IF_ERROR(r.Double("root_acc", &c.vqvae.root_acc));
+    RETURN_IF_ERROR(r.ReadOptional("root_batch_size", &c.vqvae.root_batch_size));
+    RETURN_IF_ERROR(r.ReadOptional("root_move", &c.vqvae.root_move));
+    RETURN_IF_ERROR(r.ReadOptional("root_acc", &c.vqvae.root_acc));
     RETURN_IF_ERROR(r.Finish());
   }
-  ASSIGN_OR_RETURN(const Json* gp, SubObject(top, "gpt"));
-  if (gp != nullptr) {
-    ObjectReader r(*gp, "gpt");
+  ASSIGN_OR_RETURN(std::optional<JsonObjectReader> gp, top.OptionalObject("gpt"));
+  if (gp) {
+    JsonObjectReader& r = *gp;
     RETURN_IF_ERROR(ReadSchedule(r, "", &c.gpt.schedule));
     RETURN_IF_ERROR(ReadOptimizer(r, "", &c.gpt.optimizer));
-    RETURN_IF_ERROR(r.Int("batch_size", &c.gpt.batch_size));
-    RETURN_IF_ERROR(r.Int("move", &c.gpt.move));
+    RETURN_IF_ERROR(r.ReadOptional("batch_size", &c.gpt.batch_size));
+    RETURN_IF_ERROR(r.ReadOptional("move", &c.gpt.move));
     RETURN_IF_ERROR(r.Finish());
   }
-  ASSIGN_OR_RETURN(const Json* acj, SubObject(top, "actor_critic"));
-  if (acj != nullptr) {
-    ObjectReader r(*acj, "actor_critic");
+  ASSIGN_OR_RETURN(std::optional<JsonObjectReader> acj, top.OptionalObject("actor_critic"));
+  if (acj) {
+    JsonObjectReader& r = *acj;
     ActorCriticStageConfig& ac = c.actor_critic;
     RETURN_IF_ERROR(ReadSchedule(r, "", &ac.schedule));
     RETURN_IF_ERROR(ReadOptimizer(r, "", &ac.optimizer));
-    RETURN_IF_ERROR(r.Int("batch_size", &ac.batch_size));
-    RETURN_IF_ERROR(r.Int("windows_per_epoch", &ac.windows_per_epoch));
-    RETURN_IF_ERROR(r.Double("gamma", &ac.gamma));
-    RETURN_IF_ERROR(r.Int("critic_iter", &ac.critic_iter));
-    RETURN_IF_ERROR(r.Int("actor_iter", &ac.actor_iter));
-    RETURN_IF_ERROR(r.Double("pretrain_critic_epochs", &ac.pretrain_critic_epochs));
-    RETURN_IF_ERROR(r.Double("critic_lr_scale", &ac.critic_lr_scale));
-    RETURN_IF_ERROR(r.Double("rollout_temperature", &ac.rollout_temperature));
-    RETURN_IF_ERROR(r.Double("reward_rate", &ac.reward_rate));
-    RETURN_IF_ERROR(r.String("start_codes", &ac.start_codes));
+    RETURN_IF_ERROR(r.ReadOptional("batch_size", &ac.batch_size));
+    RETURN_IF_ERROR(r.ReadOptional("windows_per_epoch", &ac.windows_per_epoch));
+    RETURN_IF_ERROR(r.ReadOptional("gamma", &ac.gamma));
+    RETURN_IF_ERROR(r.ReadOptional("critic_iter", &ac.critic_iter));
+    RETURN_IF_ERROR(r.ReadOptional("actor_iter", &ac.actor_iter));
+    RETURN_IF_ERROR(r.ReadOptional("pretrain_critic_epochs", &ac.pretrain_critic_epochs));
+    RETURN_IF_ERROR(r.ReadOptional("critic_lr_scale", &ac.critic_lr_scale));
+    RETURN_IF_ERROR(r.ReadOptional("rollout_temperature", &ac.rollout_temperature));
+    RETURN_IF_ERROR(r.ReadOptional("reward_rate", &ac.reward_rate));
+    RETURN_IF_ERROR(r.ReadOptional("start_codes", &ac.start_codes));
     RETURN_IF_ERROR(r.Finish());
   }
   RETURN_IF_ERROR(top.Finish());
@@ -310,11 +225,8 @@ absl::StatusOr<TrainingConfig> TrainingConfig::Parse(const std::string& config_j
 }
 
 absl::StatusOr<TrainingConfig> TrainingConfig::ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open"));
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  auto config = Parse(buffer.str());
+  ASSIGN_OR_RETURN(const std::string text, bailando::ReadFile(path));
+  auto config = Parse(text);
   if (!config.ok()) return absl::Status(config.status().code(), absl::StrCat(path, ": ", config.status().message()));
   return config;
 }

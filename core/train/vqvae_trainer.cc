@@ -17,8 +17,6 @@
 namespace bailando::train {
 namespace {
 
-using model::kLowerBodyJoints;
-using model::kUpperBodyJoints;
 
 constexpr uint64_t kStageTag = 0x565156;  // "VQV"
 
@@ -98,7 +96,7 @@ absl::StatusOr<StageResult> TrainVqvae(const model::ModelConfig& file_config, co
   const VqvaeStageConfig& cfg = training.vqvae;
   const uint64_t seed = training.seed;
   ASSIGN_OR_RETURN(model::ModelConfig config, StageModelConfig(file_config, /*with_critic=*/false));
-  if (config.up_half.frames_per_code() != kFramesPerMusicFrame || config.down_half.frames_per_code() != kFramesPerMusicFrame) {
+  if (config.up_half.frames_per_code() != kFramesPerCode || config.down_half.frames_per_code() != kFramesPerCode) {
     return absl::InvalidArgumentError("train-vqvae: the VQ-VAEs must have 8 frames per code (60 fps dance, 7.5 fps music)");
   }
   if (cfg.window % config.up_half.frames_per_code() != 0) {
@@ -107,8 +105,8 @@ absl::StatusOr<StageResult> TrainVqvae(const model::ModelConfig& file_config, co
   if (clips.empty()) return absl::InvalidArgumentError("train-vqvae: no training clips");
 
   // Model-space poses of every clip, (T, 72), and the per-half standardisation of phase 1's inputs.
-  const torch::Tensor up_channels = ChannelIndex(kUpperBodyJoints, 15);
-  const torch::Tensor down_channels = ChannelIndex(kLowerBodyJoints, 9);
+  const torch::Tensor up_channels = ChannelIndex(kUpperBodyJoints.data(), kUpperBodyJoints.size());
+  const torch::Tensor down_channels = ChannelIndex(kLowerBodyJoints.data(), kLowerBodyJoints.size());
   std::vector<torch::Tensor> poses, up_inputs, down_inputs;
   std::vector<std::pair<std::string, int64_t>> fingerprint;
   for (const DanceClip& clip : clips) {

@@ -2,12 +2,9 @@
 #include "tests/audio/audio_file_util.h"
 
 #include <sndfile.h>
-#include <unistd.h>
-
-#include <fstream>
-#include <iterator>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/file_io.h"
 #include "gtest/gtest.h"
 
 namespace bailando::audio::testing {
@@ -31,12 +28,10 @@ absl::Status WriteAudioFile(const std::string& path, const std::vector<float>& i
 }
 
 std::vector<uint8_t> ReadBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::vector<uint8_t>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
-
-std::string TempPath(const std::string& name) {
-  return absl::StrCat(::testing::TempDir(), "/bailando_audio_", getpid(), "_", name);
+  absl::StatusOr<std::string> bytes = ReadFile(path);
+  EXPECT_TRUE(bytes.ok()) << bytes.status();
+  if (!bytes.ok()) return {};
+  return std::vector<uint8_t>(bytes->begin(), bytes->end());
 }
 
 }  // namespace bailando::audio::testing

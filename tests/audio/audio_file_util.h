@@ -14,9 +14,7 @@ namespace bailando::audio::testing {
 absl::Status WriteAudioFile(const std::string& path, const std::vector<float>& interleaved,
                             int channels, int sample_rate, int format);
 
+// The file's bytes; fails the calling test (returning nothing) if it cannot be read.
 std::vector<uint8_t> ReadBytes(const std::string& path);
-
-// A unique path under the test's temporary directory.
-std::string TempPath(const std::string& name);
 
 }  // namespace bailando::audio::testing

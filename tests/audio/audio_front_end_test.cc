@@ -1,6 +1,6 @@
-// Stage (b) of the spec's test plan: decoding + the essentia-equivalent resampler on the fixture
-// audio files against the reference signals (audio.npy) for both profiles, decoding from memory,
-// the codecs and channel layouts libsndfile reads, and the resampler's chunking quirk.
+// Decoding + the essentia-equivalent resampler on the reference clips against the reference
+// signals (tests/data: audio.npy, or its SHA-256 at 60 fps) for both profiles, decoding from
+// memory, the codecs and channel layouts libsndfile reads, and the resampler's chunking quirk.
 #include <sndfile.h>
 
 #include <cmath>
@@ -12,59 +12,73 @@
 #include "core/audio/resampler.h"
 #include "gtest/gtest.h"
 #include "tests/audio/audio_file_util.h"
-#include "tests/audio/fixture_util.h"
+#include "tests/audio/reference_data.h"
+#include "tests/support/status_matchers.h"
+#include "tests/support/temp_dir.h"
 
 namespace bailando {
 namespace {
 
-using audio::testing::FixtureAudioPath;
-using audio::testing::FixtureClips;
-using audio::testing::FixtureDir;
-using audio::testing::LoadFixture;
 using audio::testing::ReadBytes;
-using audio::testing::TempPath;
+using audio::testing::ReferenceAudioPath;
+using audio::testing::ReferenceClip;
+using audio::testing::ReferenceClips;
+using audio::testing::Sha256Hex;
 using audio::testing::WriteAudioFile;
+using bailando::testing::TempDir;
 
 struct Case {
   FeatureProfile profile;
   std::string clip;
 };
 
-class FixtureFrontEndTest : public ::testing::TestWithParam<Case> {};
+class ReferenceFrontEndTest : public ::testing::TestWithParam<Case> {};
 
-TEST_P(FixtureFrontEndTest, DecodeAndResampleIsBitExact) {
+TEST_P(ReferenceFrontEndTest, DecodeAndResampleIsBitExact) {
   const Case& c = GetParam();
   const bool sixty = c.profile == FeatureProfile::k60Fps;
-  auto decoded = DecodeAudioFile(FixtureAudioPath(c.clip));
-  ASSERT_TRUE(decoded.ok()) << decoded.status();
-  auto signal =
-      ResampleLikeEssentia(decoded->samples, decoded->sample_rate, ProfileSampleRate(c.profile));
-  ASSERT_TRUE(signal.ok()) << signal.status();
-  const std::vector<float> expected = LoadFixture(FixtureDir(sixty, c.clip), "audio").ToFloat();
-  ASSERT_EQ(signal->size(), expected.size());
-  size_t mismatches = 0;
-  double max_err = 0;
-  for (size_t i = 0; i < expected.size(); ++i) {
-    mismatches += (*signal)[i] != expected[i];
-    max_err = std::max(max_err, std::fabs(static_cast<double>((*signal)[i]) - expected[i]));
+  ASSERT_OK_AND_ASSIGN(const ReferenceClip reference, ReferenceClip::Load(c.profile, c.clip));
+  ASSERT_OK_AND_ASSIGN(const DecodedAudio decoded, DecodeAudioFile(ReferenceAudioPath(c.clip)));
+  ASSERT_OK_AND_ASSIGN(
+      const std::vector<float> signal,
+      ResampleLikeEssentia(decoded.samples, decoded.sample_rate, ProfileSampleRate(c.profile)));
+  ASSERT_EQ(static_cast<int64_t>(signal.size()), reference.meta()["N"].get<int64_t>());
+  // The hash covers every sample; where the signal itself is stored, also say how far off it is.
+  const std::string digest = Sha256Hex(absl::MakeConstSpan(
+      reinterpret_cast<const uint8_t*>(signal.data()), signal.size() * sizeof(float)));
+  EXPECT_EQ(digest, reference.meta()["audio_sha256"].get<std::string>());
+  if (reference.Stores("audio")) {
+    ASSERT_OK_AND_ASSIGN(const NpyArray stored, reference.Array("audio"));
+    const std::vector<float> expected = stored.ToFloat();
+    ASSERT_EQ(signal.size(), expected.size());
+    size_t mismatches = 0;
+    double max_err = 0;
+    for (size_t i = 0; i < expected.size(); ++i) {
+      mismatches += signal[i] != expected[i];
+      max_err = std::max(max_err, std::fabs(static_cast<double>(signal[i]) - expected[i]));
+    }
+    std::printf("agreement %-5s %-22s %-18s max_abs_err %.3g (%zu of %zu samples differ; "
+                "tolerance: bit-exact)\n",
+                sixty ? "60" : "7.5", c.clip.c_str(), "audio (decode+SRC)", max_err, mismatches,
+                expected.size());
+    EXPECT_EQ(mismatches, 0u) << "max |error| " << max_err;
+  } else {
+    std::printf("agreement %-5s %-22s %-18s sha256 %s (tolerance: bit-exact)\n",
+                sixty ? "60" : "7.5", c.clip.c_str(), "audio (decode+SRC)",
+                digest == reference.meta()["audio_sha256"].get<std::string>() ? "equal"
+                                                                                : "DIFFERS");
   }
-  std::printf(
-      "agreement %-5s %-22s %-18s max_abs_err %.3g (%zu of %zu samples differ; tolerance: "
-      "bit-exact)\n",
-      sixty ? "60" : "7.5", c.clip.c_str(), "audio (decode+SRC)", max_err, mismatches,
-      expected.size());
-  EXPECT_EQ(mismatches, 0u) << "max |error| " << max_err;
 }
 
 std::vector<Case> AllCases() {
   std::vector<Case> cases;
   for (FeatureProfile p : {FeatureProfile::k7_5Fps, FeatureProfile::k60Fps}) {
-    for (const std::string& clip : FixtureClips()) cases.push_back({p, clip});
+    for (const std::string& clip : ReferenceClips()) cases.push_back({p, clip});
   }
   return cases;
 }
 
-INSTANTIATE_TEST_SUITE_P(Fixtures, FixtureFrontEndTest, ::testing::ValuesIn(AllCases()),
+INSTANTIATE_TEST_SUITE_P(Reference, ReferenceFrontEndTest, ::testing::ValuesIn(AllCases()),
                          [](const ::testing::TestParamInfo<Case>& info) {
                            return std::string(info.param.profile == FeatureProfile::k60Fps
                                                   ? "fps60_"
@@ -73,8 +87,8 @@ INSTANTIATE_TEST_SUITE_P(Fixtures, FixtureFrontEndTest, ::testing::ValuesIn(AllC
                          });
 
 TEST(DecoderTest, DecodingFromMemoryEqualsDecodingTheFile) {
-  for (const std::string& clip : FixtureClips()) {
-    const std::string path = FixtureAudioPath(clip);
+  for (const std::string& clip : ReferenceClips()) {
+    const std::string path = ReferenceAudioPath(clip);
     auto from_file = DecodeAudioFile(path);
     auto from_bytes = DecodeAudioBytes(ReadBytes(path));
     ASSERT_TRUE(from_file.ok() && from_bytes.ok()) << clip;
@@ -85,8 +99,8 @@ TEST(DecoderTest, DecodingFromMemoryEqualsDecodingTheFile) {
 }
 
 TEST(LoaderTest, OverlappedDecodeAndResampleEqualsTheTwoSteps) {
-  for (const std::string& clip : FixtureClips()) {
-    const std::string path = FixtureAudioPath(clip);
+  for (const std::string& clip : ReferenceClips()) {
+    const std::string path = ReferenceAudioPath(clip);
     // Both profiles for one clip, the cheaper 7.5 fps profile for the others.
     std::vector<FeatureProfile> profiles = {FeatureProfile::k7_5Fps};
     if (clip == "synth120") profiles.push_back(FeatureProfile::k60Fps);
@@ -109,7 +123,7 @@ TEST(LoaderTest, ErrorsPropagateFromBothThreads) {
   EXPECT_TRUE(absl::IsInvalidArgument(audio::LoadMonoBytes({}, 3840, AudioLimits{}).status()));
   const std::vector<uint8_t> garbage(5000, 0x5a);
   EXPECT_TRUE(absl::IsInvalidArgument(audio::LoadMonoBytes(garbage, 3840, AudioLimits{}).status()));
-  const std::string path = FixtureAudioPath("synth120");
+  const std::string path = ReferenceAudioPath("synth120");
   EXPECT_TRUE(absl::IsInvalidArgument(audio::LoadMonoFile(path, -1, AudioLimits{}).status()));
 }
 
@@ -219,12 +233,10 @@ class CodecTest : public ::testing::TestWithParam<Codec> {};
 TEST_P(CodecTest, DecodesStereoToTheMonoMix) {
   const Codec& codec = GetParam();
   const std::vector<float> tone = StereoTone(codec.sample_rate, 2.0);
-  const std::string path = TempPath(codec.name);
-  const absl::Status written = WriteAudioFile(path, tone, 2, codec.sample_rate, codec.format);
-  if (absl::IsInvalidArgument(written)) GTEST_SKIP() << written.message();
-  ASSERT_TRUE(written.ok()) << written;
+  TempDir dir("codec");
+  const std::string path = dir.File(codec.name);
+  ASSERT_OK(WriteAudioFile(path, tone, 2, codec.sample_rate, codec.format));
   auto decoded = DecodeAudioBytes(ReadBytes(path));
-  std::remove(path.c_str());
   ASSERT_TRUE(decoded.ok()) << decoded.status();
   EXPECT_EQ(decoded->channels, 2);
   EXPECT_EQ(decoded->sample_rate, codec.sample_rate);
@@ -259,10 +271,10 @@ INSTANTIATE_TEST_SUITE_P(
 
 TEST(DecoderTest, MoreThanTwoChannelsAreAveraged) {
   const std::vector<float> quad = {0.1f, 0.2f, 0.3f, 0.4f, -0.4f, 0.0f, 0.0f, 0.0f};
-  const std::string path = TempPath("quad.wav");
-  ASSERT_TRUE(WriteAudioFile(path, quad, 4, 8000, SF_FORMAT_WAV | SF_FORMAT_FLOAT).ok());
+  TempDir dir("decoder");
+  const std::string path = dir.File("quad.wav");
+  ASSERT_OK(WriteAudioFile(path, quad, 4, 8000, SF_FORMAT_WAV | SF_FORMAT_FLOAT));
   auto decoded = DecodeAudioFile(path);
-  std::remove(path.c_str());
   ASSERT_TRUE(decoded.ok()) << decoded.status();
   EXPECT_EQ(decoded->channels, 4);
   ASSERT_EQ(decoded->samples.size(), 2u);
@@ -272,25 +284,27 @@ TEST(DecoderTest, MoreThanTwoChannelsAreAveraged) {
 
 TEST(DecoderTest, StereoMixIsFloat32Sum) {
   const std::vector<float> stereo = {0.1f, 0.7f, -1.0f, 0.3f};
-  const std::string path = TempPath("stereo_float.wav");
-  ASSERT_TRUE(WriteAudioFile(path, stereo, 2, 44100, SF_FORMAT_WAV | SF_FORMAT_FLOAT).ok());
+  TempDir dir("decoder");
+  const std::string path = dir.File("stereo_float.wav");
+  ASSERT_OK(WriteAudioFile(path, stereo, 2, 44100, SF_FORMAT_WAV | SF_FORMAT_FLOAT));
   auto decoded = DecodeAudioFile(path);
-  std::remove(path.c_str());
   ASSERT_TRUE(decoded.ok());
   EXPECT_EQ(decoded->samples[0], (0.1f + 0.7f) * 0.5f);
   EXPECT_EQ(decoded->samples[1], (-1.0f + 0.3f) * 0.5f);
 }
 
 TEST(FrontEndTest, FileAndBytesGiveTheSameFeatures) {
-  const std::string path = FixtureAudioPath("clicks_sparse_3840");
+  const std::string path = ReferenceAudioPath("clicks_sparse_3840");
+  ASSERT_OK_AND_ASSIGN(const ReferenceClip reference,
+                       ReferenceClip::Load(FeatureProfile::k7_5Fps, "clicks_sparse_3840"));
   auto a = ExtractFeaturesFromFile(path, FeatureProfile::k7_5Fps);
   auto b = ExtractFeaturesFromBytes(ReadBytes(path), FeatureProfile::k7_5Fps);
   ASSERT_TRUE(a.ok() && b.ok());
-  EXPECT_EQ(a->num_frames, 153);
+  EXPECT_EQ(a->num_frames, reference.meta()["T"].get<int64_t>());
   EXPECT_EQ(a->features, b->features);
-  EXPECT_EQ(a->beat_frames.size(), 21u);
-  EXPECT_EQ(a->bpm, 75.0);
-  EXPECT_NEAR(a->tuning, -0.49, 1e-12);
+  EXPECT_EQ(a->beat_frames, reference.meta()["beat_frames"].get<std::vector<int64_t>>());
+  EXPECT_EQ(a->bpm, reference.meta()["bpm"].get<double>());
+  EXPECT_NEAR(a->tuning, reference.meta()["tuning_bins36"].get<double>(), 1e-12);
   EXPECT_EQ(ProfileFps(FeatureProfile::k7_5Fps), 7.5);
   EXPECT_EQ(ProfileFps(FeatureProfile::k60Fps), 60.0);
 }

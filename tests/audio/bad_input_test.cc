@@ -11,22 +11,23 @@
 #include "core/audio/music_features.h"
 #include "gtest/gtest.h"
 #include "tests/audio/audio_file_util.h"
+#include "tests/support/status_matchers.h"
+#include "tests/support/temp_dir.h"
 
 namespace bailando {
 namespace {
 
 using audio::testing::ReadBytes;
-using audio::testing::TempPath;
 using audio::testing::WriteAudioFile;
+using bailando::testing::TempDir;
 
 // Bytes of a WAV file holding `interleaved` (float32 samples unless `format` says otherwise).
 std::vector<uint8_t> WavBytes(const std::vector<float>& interleaved, int channels, int rate,
                               int format = SF_FORMAT_WAV | SF_FORMAT_FLOAT) {
-  const std::string path = TempPath("bad_input.wav");
-  EXPECT_TRUE(WriteAudioFile(path, interleaved, channels, rate, format).ok());
-  std::vector<uint8_t> bytes = ReadBytes(path);
-  std::remove(path.c_str());
-  return bytes;
+  TempDir dir("bad-input");
+  const std::string path = dir.File("bad_input.wav");
+  EXPECT_OK(WriteAudioFile(path, interleaved, channels, rate, format));
+  return ReadBytes(path);
 }
 
 std::vector<float> Tone(int frames, int rate) {
@@ -38,8 +39,8 @@ std::vector<float> Tone(int frames, int rate) {
 
 // The call fails with InvalidArgument and a message containing `needle`.
 void ExpectRejected(const absl::Status& status, const std::string& needle) {
-  EXPECT_TRUE(absl::IsInvalidArgument(status)) << status;
-  EXPECT_NE(std::string(status.message()).find(needle), std::string::npos) << status.message();
+  EXPECT_THAT(status, bailando::testing::StatusIs(absl::StatusCode::kInvalidArgument,
+                                                  ::testing::HasSubstr(needle)));
 }
 
 TEST(BadInputTest, EmptyBytes) {
@@ -93,7 +94,7 @@ TEST(BadInputTest, TooShortForTheFeatures) {
     auto minimal = ExtractFeatures(Tone(1024, static_cast<int>(ProfileSampleRate(p))), p);
     ASSERT_TRUE(minimal.ok()) << minimal.status();
     EXPECT_EQ(minimal->num_frames, 3);
-    EXPECT_EQ(minimal->features.size(), 3u * kFeatureDim);
+    EXPECT_EQ(minimal->features.size(), 3u * kMusicFeatureDim);
     for (double v : minimal->features) ASSERT_TRUE(std::isfinite(v));
   }
 }
@@ -158,11 +159,10 @@ TEST(BadInputTest, OverTheByteLimit) {
   limits.max_input_bytes = 1000;
   const std::vector<uint8_t> wav = WavBytes(Tone(8000, 8000), 1, 8000);
   ExpectRejected(DecodeAudioBytes(wav, limits).status(), "byte limit");
-  const std::string path = TempPath("too_big.wav");
-  ASSERT_TRUE(
-      WriteAudioFile(path, Tone(8000, 8000), 1, 8000, SF_FORMAT_WAV | SF_FORMAT_FLOAT).ok());
+  TempDir dir("bad-input");
+  const std::string path = dir.File("too_big.wav");
+  ASSERT_OK(WriteAudioFile(path, Tone(8000, 8000), 1, 8000, SF_FORMAT_WAV | SF_FORMAT_FLOAT));
   ExpectRejected(DecodeAudioFile(path, limits).status(), "byte limit");
-  std::remove(path.c_str());
 }
 
 TEST(BadInputTest, MissingFileAndDirectory) {

@@ -1,29 +1,26 @@
-// Stage (a) of the spec's test plan: each fixture clip's audio.npy straight into the DSP, every
-// intermediate compared with the librosa 0.8.1 reference dumps within the spec's tolerance table
-// (section 13), for both profiles. Prints one "agreement" line per intermediate for the docs.
+// Every intermediate of the feature pipeline against the librosa 0.8.1 reference data of both
+// profiles (tests/data/features*, docs/feature-spec.md section 13 for the tolerances), the DSP
+// fed with the reference signal. Prints one "agreement" line per intermediate for the docs.
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <map>
+#include <set>
 #include <string>
-#include <tuple>
 
 #include "core/audio/feature_pipeline.h"
 #include "gtest/gtest.h"
-#include "nlohmann/json.hpp"
-#include "tests/audio/fixture_util.h"
+#include "tests/audio/reference_data.h"
+#include "tests/support/status_matchers.h"
 
 namespace bailando::audio {
 namespace {
 
-using testing::FixtureClips;
-using testing::FixtureDir;
-using testing::FixtureExists;
-using testing::LoadFixture;
 using testing::MaxAbsDiff;
+using testing::ReferenceClip;
+using testing::ReferenceClips;
 using testing::ToDoubles;
 
-// Spec section 13, "expected tolerance for a faithful port".
+// docs/feature-spec.md section 13, "expected tolerance for a faithful port".
 constexpr double kMelDbTol = 1e-4;  // dB
 constexpr double kMfccTol = 2e-4;   // values up to +-900
 constexpr double kDeltaTol = 2e-4;
@@ -52,44 +49,41 @@ std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
          info.param.clip;
 }
 
-class FeaturePipelineFixtureTest : public ::testing::TestWithParam<Case> {
+class FeaturePipelineReferenceTest : public ::testing::TestWithParam<Case> {
  protected:
   void SetUp() override {
     const Case& c = GetParam();
     sixty_ = c.profile == FeatureProfile::k60Fps;
-    dir_ = FixtureDir(sixty_, c.clip);
-    std::ifstream meta_file(dir_ + "/meta.json");
-    ASSERT_TRUE(meta_file) << "missing " << dir_ << "/meta.json";
-    meta_ = nlohmann::json::parse(meta_file);
+    ASSERT_OK_AND_ASSIGN(ReferenceClip reference, ReferenceClip::Load(c.profile, c.clip));
+    reference_.emplace(std::move(reference));
     // One pipeline run per clip and profile, shared by the tests of that case.
-    static std::map<std::string, FeatureIntermediates>* cache =
-        new std::map<std::string, FeatureIntermediates>();
-    const std::string key = dir_;
+    static auto* cache = new std::map<std::string, FeatureIntermediates>();
+    const std::string key = reference_->dir();
     if (!cache->count(key)) {
-      const std::vector<float> signal = LoadFixture(dir_, "audio").ToFloat();
-      auto result = RunFeaturePipeline(signal, c.profile);
-      ASSERT_TRUE(result.ok()) << result.status();
-      (*cache)[key] = *std::move(result);
+      ASSERT_OK_AND_ASSIGN(const std::vector<float> signal, reference_->Signal());
+      ASSERT_OK_AND_ASSIGN(FeatureIntermediates result, RunFeaturePipeline(signal, c.profile));
+      (*cache)[key] = std::move(result);
     }
     r_ = &cache->at(key);
   }
 
-  bool Has(const std::string& name) const { return FixtureExists(dir_ + "/" + name + ".npy"); }
+  const nlohmann::json& meta() const { return reference_->meta(); }
 
-  // Compares `actual` with the fixture `name` (same element count) within atol; returns the error.
-  double Compare(const std::string& name, const std::vector<double>& actual, double atol) {
-    const NpyArray expected = LoadFixture(dir_, name);
+  bool Stores(const std::string& name) const { return reference_->Stores(name); }
+
+  // Compares `actual` with the reference array `name` (same element count) within atol.
+  void Compare(const std::string& name, const std::vector<double>& actual, double atol) {
+    ASSERT_OK_AND_ASSIGN(const NpyArray expected, reference_->Array(name));
     const std::vector<double> ref = expected.ToDouble();
     EXPECT_EQ(ref.size(), actual.size()) << name << " shape " << expected.ShapeString();
     const double err = MaxAbsDiff(actual, ref);
     EXPECT_LE(err, atol) << name;
     Report(name, err, atol);
-    return err;
   }
 
   // Where the reference is exactly zero the port must be exactly zero too (a discrete decision).
   void ExpectZerosWhereReferenceZero(const std::string& name, const std::vector<double>& actual) {
-    const std::vector<double> ref = LoadFixture(dir_, name).ToDouble();
+    ASSERT_OK_AND_ASSIGN(const std::vector<double> ref, reference_->Values(name));
     ASSERT_EQ(ref.size(), actual.size());
     int64_t mismatches = 0, first = -1;
     for (size_t i = 0; i < ref.size(); ++i) {
@@ -107,25 +101,26 @@ class FeaturePipelineFixtureTest : public ::testing::TestWithParam<Case> {
   }
 
   bool sixty_ = false;
-  std::string dir_;
-  nlohmann::json meta_;
+  std::optional<ReferenceClip> reference_;
   const FeatureIntermediates* r_ = nullptr;
 };
 
-TEST_P(FeaturePipelineFixtureTest, ShapesMatchTheReference) {
-  EXPECT_EQ(r_->num_samples, meta_["N"].get<int64_t>());
-  EXPECT_EQ(r_->num_frames, meta_["T"].get<int64_t>());
+TEST_P(FeaturePipelineReferenceTest, ShapesMatchTheReference) {
+  EXPECT_EQ(r_->num_samples, meta()["N"].get<int64_t>());
+  EXPECT_EQ(r_->num_frames, meta()["T"].get<int64_t>());
   EXPECT_EQ(r_->cqt_n_bins, (sixty_ ? 7 : 5) * 36);
 }
 
-TEST_P(FeaturePipelineFixtureTest, MelMfccDelta) {
-  if (Has("melspe_db")) Compare("melspe_db", ToDoubles(r_->melspe_db), kMelDbTol);
+TEST_P(FeaturePipelineReferenceTest, MelMfccDelta) {
+  if (Stores("melspe_db")) Compare("melspe_db", ToDoubles(r_->melspe_db), kMelDbTol);
   Compare("mfcc", ToDoubles(r_->mfcc), kMfccTol);
   Compare("mfcc_delta", ToDoubles(r_->mfcc_delta), kDeltaTol);
 }
 
-TEST_P(FeaturePipelineFixtureTest, HarmonicPercussive) {
-  if (!Has("harmonic")) GTEST_SKIP() << "no HPSS dump for this clip/profile";
+TEST_P(FeaturePipelineReferenceTest, HarmonicPercussive) {
+  // Sample-domain dumps are stored for every clip at 7.5 fps and for synth120 at 60 fps
+  // (tests/data/README.md); ReferenceDataCoversEveryIntermediate checks that coverage.
+  if (!Stores("harmonic")) return;
   Compare("harmonic", ToDoubles(r_->harmonic), kHpssTol);
   Compare("percussive", ToDoubles(r_->percussive), kHpssTol);
   // The istft tail: samples from hop * floor(N / hop) on are exactly 0.
@@ -136,63 +131,60 @@ TEST_P(FeaturePipelineFixtureTest, HarmonicPercussive) {
   }
 }
 
-TEST_P(FeaturePipelineFixtureTest, TuningIsExact) {
-  const double expected = meta_["tuning_bins36"].get<double>();
+TEST_P(FeaturePipelineReferenceTest, TuningIsExact) {
+  const double expected = meta()["tuning_bins36"].get<double>();
   EXPECT_NEAR(r_->tuning, expected, 1e-9) << "tau must be the same histogram bin";
   std::printf("agreement %-5s %-22s %-18s %.2f (reference %.2f)\n", sixty_ ? "60" : "7.5",
               GetParam().clip.c_str(), "tuning", r_->tuning, expected);
 }
 
-TEST_P(FeaturePipelineFixtureTest, CqtAndChroma) {
-  if (Has("cqt_mag")) Compare("cqt_mag", ToDoubles(r_->cqt_mag), kCqtTol);
+TEST_P(FeaturePipelineReferenceTest, CqtAndChroma) {
+  if (Stores("cqt_mag")) Compare("cqt_mag", ToDoubles(r_->cqt_mag), kCqtTol);
   Compare("chroma_cqt", ToDoubles(r_->chroma_cqt), kChromaTol);
 }
 
-TEST_P(FeaturePipelineFixtureTest, OnsetStrength) {
-  if (Has("onset_melspec_db"))
+TEST_P(FeaturePipelineReferenceTest, OnsetStrength) {
+  if (Stores("onset_melspec_db"))
     Compare("onset_melspec_db", ToDoubles(r_->onset_melspec_db), kOnsetMelDbTol);
   Compare("onset_env", ToDoubles(r_->onset_env), sixty_ ? kOnsetTol60 : kOnsetTol);
   ExpectZerosWhereReferenceZero("onset_env", ToDoubles(r_->onset_env));
   int64_t nonzero = 0;
   for (float v : r_->onset_env) nonzero += v != 0.0f;
-  EXPECT_EQ(nonzero, meta_["onset_env_nonzero_frames"].get<int64_t>());
+  EXPECT_EQ(nonzero, meta()["onset_env_nonzero_frames"].get<int64_t>());
 }
 
-TEST_P(FeaturePipelineFixtureTest, Tempogram) {
-  if (!Has("tempogram")) GTEST_SKIP() << "no tempogram dump for this clip/profile";
+TEST_P(FeaturePipelineReferenceTest, Tempogram) {
   Compare("tempogram", r_->tempogram, kTempogramTol);
   // Columns are all-or-nothing (section 10): the zero columns must coincide.
-  const std::vector<double> ref = LoadFixture(dir_, "tempogram").ToDouble();
+  ASSERT_OK_AND_ASSIGN(const std::vector<double> ref, reference_->Values("tempogram"));
   const int64_t T = r_->num_frames;
   for (int64_t t = 0; t < T; ++t) {
     EXPECT_EQ(ref[t] == 0.0, r_->tempogram[t] == 0.0) << "lag-0 entry of column " << t;
   }
 }
 
-TEST_P(FeaturePipelineFixtureTest, TempoAndBeats) {
-  EXPECT_EQ(r_->beats.bpm, meta_["bpm"].get<double>());
-  const std::vector<int64_t> expected_frames = meta_["beat_frames"].get<std::vector<int64_t>>();
+TEST_P(FeaturePipelineReferenceTest, TempoAndBeats) {
+  EXPECT_EQ(r_->beats.bpm, meta()["bpm"].get<double>());
+  const std::vector<int64_t> expected_frames = meta()["beat_frames"].get<std::vector<int64_t>>();
   EXPECT_EQ(r_->beats.beat_frames, expected_frames);
-  auto frames_npy = LoadFixture(dir_, "beat_frames").ToInt64();
-  ASSERT_TRUE(frames_npy.ok());
-  EXPECT_EQ(r_->beats.beat_frames, *frames_npy);
+  ASSERT_OK_AND_ASSIGN(const NpyArray frames_npy, reference_->Array("beat_frames"));
+  EXPECT_EQ(r_->beats.beat_frames, frames_npy.ToInt64().value_or(std::vector<int64_t>{-1}));
   Compare("beats_onehot", r_->beats_onehot, 0.0);
-  if (Has("tempo_acf_mean") && !r_->beats.mean_autocorrelation.empty()) {
+  if (Stores("tempo_acf_mean") && !r_->beats.mean_autocorrelation.empty()) {
     Compare("tempo_acf_mean", r_->beats.mean_autocorrelation, kTempogramTol);
   }
-  if (meta_.contains("beat_period_frames")) {
-    EXPECT_EQ(r_->beats.period, meta_["beat_period_frames"].get<int64_t>());
-    EXPECT_EQ(r_->beats.last_beat_before_trim, meta_["last_beat_before_trim"].get<int64_t>());
+  if (meta().contains("beat_period_frames")) {
+    EXPECT_EQ(r_->beats.period, meta()["beat_period_frames"].get<int64_t>());
+    EXPECT_EQ(r_->beats.last_beat_before_trim, meta()["last_beat_before_trim"].get<int64_t>());
   }
-  if (Has("beat_backlink")) {
-    auto backlink = LoadFixture(dir_, "beat_backlink").ToInt64();
-    ASSERT_TRUE(backlink.ok());
-    EXPECT_EQ(r_->beats.backlink, *backlink);
+  if (Stores("beat_backlink")) {
+    ASSERT_OK_AND_ASSIGN(const NpyArray backlink, reference_->Array("beat_backlink"));
+    EXPECT_EQ(r_->beats.backlink, backlink.ToInt64().value_or(std::vector<int64_t>{-1}));
     for (const char* name : {"beat_localscore", "beat_cumscore"}) {
       const std::vector<double>& actual = std::string(name) == "beat_localscore"
                                               ? r_->beats.local_score
                                               : r_->beats.cumulative_score;
-      const std::vector<double> ref = LoadFixture(dir_, name).ToDouble();
+      ASSERT_OK_AND_ASSIGN(const std::vector<double> ref, reference_->Values(name));
       double peak = 0.0;
       for (double v : ref) peak = std::max(peak, std::fabs(v));
       Compare(name, actual, kBeatScoreRelTol * peak);
@@ -200,8 +192,8 @@ TEST_P(FeaturePipelineFixtureTest, TempoAndBeats) {
   }
 }
 
-TEST_P(FeaturePipelineFixtureTest, AssembledFeatures) {
-  const NpyArray expected = LoadFixture(dir_, "features");
+TEST_P(FeaturePipelineReferenceTest, AssembledFeatures) {
+  ASSERT_OK_AND_ASSIGN(const NpyArray expected, reference_->Array("features"));
   ASSERT_EQ(expected.shape, (std::vector<int64_t>{r_->num_frames, 438}));
   const std::vector<double> ref = expected.ToDouble();
   ASSERT_EQ(ref.size(), r_->features.size());
@@ -231,33 +223,48 @@ TEST_P(FeaturePipelineFixtureTest, AssembledFeatures) {
 std::vector<Case> AllCases() {
   std::vector<Case> cases;
   for (FeatureProfile p : {FeatureProfile::k7_5Fps, FeatureProfile::k60Fps}) {
-    for (const std::string& clip : FixtureClips()) cases.push_back({p, clip});
+    for (const std::string& clip : ReferenceClips()) cases.push_back({p, clip});
   }
   return cases;
 }
 
-INSTANTIATE_TEST_SUITE_P(Fixtures, FeaturePipelineFixtureTest, ::testing::ValuesIn(AllCases()),
+INSTANTIATE_TEST_SUITE_P(Reference, FeaturePipelineReferenceTest, ::testing::ValuesIn(AllCases()),
                          CaseName);
 
-}  // namespace
-}  // namespace bailando::audio
-
-namespace bailando::audio {
-namespace {
+// The reference set stores the large sample-domain and spectrogram dumps for some clips only
+// (tests/data/README.md); every intermediate must still be compared at both profiles.
+TEST(FeaturePipelineReferenceDataTest, CoversEveryIntermediateAtBothProfiles) {
+  const std::set<std::string> intermediates = {
+      "harmonic",     "percussive",  "melspe_db",     "cqt_mag",     "onset_melspec_db",
+      "features",     "beat_frames", "tempo_acf_mean", "beat_localscore", "beat_cumscore",
+      "beat_backlink"};
+  for (FeatureProfile p : {FeatureProfile::k7_5Fps, FeatureProfile::k60Fps}) {
+    std::set<std::string> covered;
+    for (const std::string& clip : ReferenceClips()) {
+      ASSERT_OK_AND_ASSIGN(const ReferenceClip reference, ReferenceClip::Load(p, clip));
+      for (const std::string& name : intermediates) {
+        if (reference.Stores(name)) covered.insert(name);
+      }
+    }
+    for (const std::string& name : intermediates) {
+      EXPECT_TRUE(covered.count(name)) << name << " is compared for no clip at "
+                                       << ProfileFps(p) << " fps";
+    }
+  }
+}
 
 // The thread count must not change a single bit: the HPSS overlap-add and the tempo average are
 // summed in a fixed order however the frames are split.
 TEST(FeaturePipelineDeterminismTest, ResultsDoNotDependOnTheThreadCount) {
   for (FeatureProfile profile : {FeatureProfile::k7_5Fps, FeatureProfile::k60Fps}) {
-    const std::string dir = FixtureDir(profile == FeatureProfile::k60Fps, "synth120");
-    const std::vector<float> signal = LoadFixture(dir, "audio").ToFloat();
+    ASSERT_OK_AND_ASSIGN(const ReferenceClip reference, ReferenceClip::Load(profile, "synth120"));
+    ASSERT_OK_AND_ASSIGN(const std::vector<float> signal, reference.Signal());
     std::vector<FeatureIntermediates> runs;
     for (int threads : {1, 2, 3}) {
       PipelineOptions options;
       options.num_threads = threads;
-      auto r = RunFeaturePipeline(signal, profile, options);
-      ASSERT_TRUE(r.ok()) << r.status();
-      runs.push_back(*std::move(r));
+      ASSERT_OK_AND_ASSIGN(FeatureIntermediates r, RunFeaturePipeline(signal, profile, options));
+      runs.push_back(std::move(r));
     }
     for (size_t i = 1; i < runs.size(); ++i) {
       EXPECT_EQ(runs[i].features, runs[0].features) << "threads run " << i;

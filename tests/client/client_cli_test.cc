@@ -5,15 +5,16 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <fstream>
 #include <sstream>
 #include <thread>
 
 #include "client/dance_client.h"
 #include "client/exit_codes.h"
+#include "core/common/file_io.h"
 #include "core/common/npy.h"
 #include "tests/service/fake_dance_model.h"
 #include "tests/service/grpc_test_support.h"
+#include "tests/support/temp_dir.h"
 
 namespace bailando::client {
 namespace {
@@ -21,6 +22,7 @@ namespace {
 using bailando::testing::FeatureOptions;
 using bailando::testing::MakeFakeEnv;
 using bailando::testing::MakeMusic;
+using bailando::testing::PathExists;
 using bailando::testing::ManualStream;
 using bailando::testing::ServiceTestEnv;
 using bailando::testing::TestServer;
@@ -29,11 +31,8 @@ class ClientCliTest : public ::testing::Test {
  protected:
   void SetUp() override {
     env_ = MakeFakeEnv();
-    dir_ = ::testing::TempDir() + "/client_cli_" + std::to_string(getpid()) + "_" +
-           ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    ASSERT_EQ(std::system(("mkdir -p " + dir_).c_str()), 0);
   }
-  std::string Path(const std::string& name) const { return dir_ + "/" + name; }
+  std::string Path(const std::string& name) const { return temp_.File(name); }
   int Run(const std::vector<std::string>& args) {
     out_.str("");
     err_.str("");
@@ -46,10 +45,10 @@ class ClientCliTest : public ::testing::Test {
                     .ok());
     return path;
   }
-  static bool Exists(const std::string& path) { return std::ifstream(path).good(); }
+  static bool Exists(const std::string& path) { return PathExists(path); }
 
   std::shared_ptr<ServiceTestEnv> env_;
-  std::string dir_;
+  bailando::testing::TempDir temp_{"client-cli"};
   std::ostringstream out_, err_;
 };
 
@@ -84,7 +83,7 @@ TEST_F(ClientCliTest, AudioStreamedAndWholeFile) {
   auto server = TestServer::Start(*env_);
   ASSERT_NE(server, nullptr);
   const std::string audio = Path("song.wav");
-  std::ofstream(audio, std::ios::binary) << env_->audio;
+  ASSERT_TRUE(WriteFileAtomically(audio, env_->audio).ok());
   for (bool whole : {false, true}) {
     std::vector<std::string> args = {"--server", server->address(), "--audio", audio,
                                      "--out",    Path("a.npy"),     "--quiet"};
@@ -107,13 +106,13 @@ TEST_F(ClientCliTest, BadArgumentsAndBadLocalInputExitWith2) {
   ASSERT_TRUE(
       WriteNpy(narrow, MakeNpy(absl::MakeConstSpan(std::vector<float>(20, 0.f)), {2, 10})).ok());
   EXPECT_EQ(Run({"--features", narrow, "--out", Path("x.npy")}), kExitBadArguments);
-  EXPECT_NE(err_.str().find("expected (N >= 2, 438)"), std::string::npos) << err_.str();
+  EXPECT_NE(err_.str().find("expected (N, 438)"), std::string::npos) << err_.str();
   EXPECT_EQ(Run({"--features", narrow, "--out", Path("x.npy"), "--start-codes", "1"}),
             kExitBadArguments);
   EXPECT_EQ(Run({"--features", narrow, "--out", Path("x.npy"), "--deadline", "-1"}),
             kExitBadArguments);
   EXPECT_EQ(Run({"--help"}), kExitOk);
-  EXPECT_NE(out_.str().find("exit codes"), std::string::npos);
+  EXPECT_NE(out_.str().find("Exit codes"), std::string::npos) << out_.str();
 }
 
 TEST_F(ClientCliTest, ServerRejectionExitsWith3AndLeavesNoOutput) {

@@ -1,10 +1,14 @@
-// .npy reader/writer: round trips, the fixtures' real files, and malformed input.
+// .npy reader/writer: round trips, files numpy wrote (tests/data), float rows, malformed input.
 #include "core/common/npy.h"
 
 #include <cstring>
+#include <limits>
 #include <string>
 
 #include "gtest/gtest.h"
+#include "tests/support/status_matchers.h"
+#include "tests/support/temp_dir.h"
+#include "tests/support/test_data.h"
 
 namespace bailando {
 namespace {
@@ -35,15 +39,45 @@ TEST(NpyTest, DataIsAlignedTo64Bytes) {
   EXPECT_EQ((bytes.size() - f.size() * 4) % 64, 0u);
 }
 
-TEST(NpyTest, ReadsFixtureWrittenByNumpy) {
-  auto a = ReadNpy(std::string(BAILANDO_FIXTURES_DIR) + "/bailando-tiny/music.npy");
-  ASSERT_TRUE(a.ok()) << a.status();
-  EXPECT_EQ(a->shape, (std::vector<int64_t>{64, 438}));
-  EXPECT_EQ(a->dtype, NpyDtype::kFloat32);
-  auto codes = ReadNpy(std::string(BAILANDO_FIXTURES_DIR) + "/bailando-tiny/first_codes.npy");
-  ASSERT_TRUE(codes.ok()) << codes.status();
-  EXPECT_EQ(codes->dtype, NpyDtype::kInt64);
-  EXPECT_EQ(codes->num_elements(), 2);
+TEST(NpyTest, ReadsFilesWrittenByNumpy) {
+  ASSERT_OK_AND_ASSIGN(const NpyArray music, testing::ReadTestNpy("bailando-tiny/music.npy"));
+  EXPECT_EQ(music.shape, (std::vector<int64_t>{64, 438}));
+  EXPECT_EQ(music.dtype, NpyDtype::kFloat32);
+  ASSERT_OK_AND_ASSIGN(const NpyArray codes, testing::ReadTestNpy("bailando-tiny/first_codes.npy"));
+  EXPECT_EQ(codes.dtype, NpyDtype::kInt64);
+  EXPECT_EQ(codes.num_elements(), 2);
+}
+
+TEST(NpyTest, MissingFilesAreNotFoundAndNameThePath) {
+  EXPECT_THAT(ReadNpy("/nonexistent/x.npy"),
+              testing::StatusIs(absl::StatusCode::kNotFound, ::testing::HasSubstr("/nonexistent/x.npy")));
+}
+
+TEST(NpyTest, FloatRowsCheckShapeDtypeAndFiniteValues) {
+  testing::TempDir dir("npy");
+  const std::vector<float> joints(2 * 24 * 3, 0.5f);
+  ASSERT_OK(WriteNpy(dir.File("joints.npy"), MakeNpy(absl::MakeConstSpan(joints), {2, 24, 3})));
+  ASSERT_OK(WriteNpy(dir.File("flat.npy"), MakeNpy(absl::MakeConstSpan(joints), {2, 72})));
+  ASSERT_OK_AND_ASSIGN(const FloatRows rows, ReadFloatRows(dir.File("joints.npy"), {24, 3}, 1));
+  EXPECT_EQ(rows.rows, 2);
+  EXPECT_EQ(rows.values, joints);
+  ASSERT_OK_AND_ASSIGN(const FloatRows flat, ReadFloatRows(dir.File("flat.npy"), {24, 3}, 1));
+  EXPECT_EQ(flat.values, joints);
+  EXPECT_THAT(ReadFloatRows(dir.File("joints.npy"), {438}, 1),
+              testing::StatusIs(absl::StatusCode::kInvalidArgument,
+                                ::testing::HasSubstr("expected (N, 438)")));
+  EXPECT_THAT(ReadFloatRows(dir.File("joints.npy"), {24, 3}, 3),
+              testing::StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("at least 3")));
+  std::vector<float> bad = joints;
+  bad[80] = std::numeric_limits<float>::quiet_NaN();
+  ASSERT_OK(WriteNpy(dir.File("nan.npy"), MakeNpy(absl::MakeConstSpan(bad), {2, 24, 3})));
+  EXPECT_THAT(ReadFloatRows(dir.File("nan.npy"), {24, 3}, 1),
+              testing::StatusIs(absl::StatusCode::kInvalidArgument,
+                                ::testing::HasSubstr("row 1, column 8 is not finite")));
+  const std::vector<int64_t> ints = {1, 2};
+  ASSERT_OK(WriteNpy(dir.File("ints.npy"), MakeNpy(absl::MakeConstSpan(ints), {2, 1})));
+  EXPECT_THAT(ReadFloatRows(dir.File("ints.npy"), {1}, 1),
+              testing::StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("dtype int64")));
 }
 
 TEST(NpyTest, FortranOrderIsTransposedToC) {

@@ -93,7 +93,7 @@ TEST(ChoreographyTest, BonesKeepTheirLengthInEveryFrame) {
     double worst = 0;
     for (int f = 0; f < c.dance.num_frames; ++f) {
       for (int j = 1; j < kNumJoints; ++j) {
-        const double length = (Joint(c.dance, f, j) - Joint(c.dance, f, JointParents()[j])).Norm();
+        const double length = (Joint(c.dance, f, j) - Joint(c.dance, f, kSmplParents[j])).Norm();
         worst = std::max(worst, std::abs(length - BoneLength(j)));
       }
     }

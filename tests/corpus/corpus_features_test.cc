@@ -1,38 +1,27 @@
-// The features step on the real music front end (built only when core/audio is): shapes and frame
+// The features step on the real music front end: shapes and frame
 // counts agree with the dance, the 60 fps beats land on the clips' true beats, and adding features
 // later gives the same bytes as computing them during generation.
 #include <unistd.h>
 
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "core/audio/music_features.h"
 #include "core/common/npy.h"
 #include "core/corpus/corpus_features.h"
 #include "core/corpus/corpus_writer.h"
+#include "core/common/file_io.h"
 #include "gtest/gtest.h"
+#include "tests/support/temp_dir.h"
 
 namespace bailando::corpus {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string ReadBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string ReadBytes(const std::string& path) { return ReadFile(path).value_or(""); }
 
 class CorpusFeaturesTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    root_ =
-        fs::temp_directory_path() / ("bailando_corpus_features_test_" + std::to_string(getpid()));
-    fs::remove_all(root_);
-  }
-  void TearDown() override { fs::remove_all(root_); }
 
   CorpusOptions Tiny(const std::string& name, bool features) const {
     CorpusOptions o;
@@ -45,11 +34,11 @@ class CorpusFeaturesTest : public ::testing::Test {
     o.compute_features = features;
     return o;
   }
-  fs::path root_;
+  testing::TempDir temp_{"corpus-features"};
+  const fs::path root_ = temp_.path();
 };
 
 TEST_F(CorpusFeaturesTest, FeaturesMatchTheDanceFramesAndTheBeats) {
-  ASSERT_TRUE(FeatureFrontEndLinked());
   const CorpusOptions options = Tiny("a", true);
   auto written = GenerateCorpus(options);
   ASSERT_TRUE(written.ok()) << written.status();
@@ -66,7 +55,7 @@ TEST_F(CorpusFeaturesTest, FeaturesMatchTheDanceFramesAndTheBeats) {
     double mfcc0_min = 1e9, mfcc0_max = -1e9;
     int chroma_frames = 0;
     for (int t = 0; t < frames; ++t) {
-      const double* row = &data->features[static_cast<size_t>(t) * kFeatureDim];
+      const double* row = &data->features[static_cast<size_t>(t) * kMusicFeatureDim];
       mfcc0_min = std::min(mfcc0_min, row[0]);
       mfcc0_max = std::max(mfcc0_max, row[0]);
       double chroma_max = 0;

@@ -6,33 +6,23 @@
 #include <unistd.h>
 
 #include <filesystem>
-#include <fstream>
 #include <set>
-#include <sstream>
 
 #include "core/corpus/corpus_features.h"
 #include "core/corpus/skeleton.h"
+#include "core/common/file_io.h"
 #include "gtest/gtest.h"
+#include "tests/support/temp_dir.h"
 
 namespace bailando::corpus {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string ReadBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string ReadBytes(const std::string& path) { return ReadFile(path).value_or(""); }
 
 class CorpusWriterTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    root_ = fs::temp_directory_path() / ("bailando_corpus_test_" + std::to_string(getpid()));
-    fs::remove_all(root_);
-  }
-  void TearDown() override { fs::remove_all(root_); }
 
   CorpusOptions Tiny(const std::string& name, uint64_t seed) const {
     CorpusOptions o;
@@ -47,7 +37,8 @@ class CorpusWriterTest : public ::testing::Test {
     return o;
   }
 
-  fs::path root_;
+  testing::TempDir temp_{"corpus"};
+  const fs::path root_ = temp_.path();
 };
 
 TEST_F(CorpusWriterTest, LayoutRoundTripsWithConsistentShapes) {
@@ -167,7 +158,7 @@ TEST_F(CorpusWriterTest, RefusesToOverwriteAndRejectsBadOptions) {
   o.overwrite = true;
   o.num_train_clips = 2;
   ASSERT_TRUE(GenerateCorpus(o).ok());
-  std::ofstream(o.out_dir + "/notes.txt") << "kept";
+  ASSERT_TRUE(WriteFileAtomically(o.out_dir + "/notes.txt", "kept").ok());
   o.num_train_clips = 1;
   EXPECT_TRUE(GenerateCorpus(o).ok());
   EXPECT_TRUE(fs::exists(o.out_dir + "/train_0000/dance.npy"));
@@ -193,10 +184,24 @@ TEST_F(CorpusWriterTest, IndexReaderNamesTheBrokenField) {
   const size_t pos = text.find(field);
   ASSERT_NE(pos, std::string::npos);
   text.insert(pos + field.size(), "\"x\",\"ignored\":");
-  std::ofstream(o.out_dir + "/index.json", std::ios::trunc) << text;
+  ASSERT_TRUE(WriteFileAtomically(o.out_dir + "/index.json", text).ok());
   auto index = ReadCorpusIndex(o.out_dir);
   ASSERT_FALSE(index.ok());
   EXPECT_NE(index.status().message().find("num_music_frames"), std::string::npos) << index.status();
+}
+
+TEST_F(CorpusWriterTest, IndexReaderRefusesUnknownFields) {
+  CorpusOptions o = Tiny("a", 1);
+  o.num_train_clips = 1;
+  o.num_heldout_clips = 0;
+  ASSERT_TRUE(GenerateCorpus(o).ok());
+  std::string text = ReadBytes(o.out_dir + "/index.json");
+  text.insert(text.find('{') + 1, "\"dance_fsp\": 60,");
+  ASSERT_TRUE(WriteFileAtomically(o.out_dir + "/index.json", text).ok());
+  auto index = ReadCorpusIndex(o.out_dir);
+  ASSERT_FALSE(index.ok());
+  EXPECT_NE(index.status().message().find("'dance_fsp' is not a known key"), std::string::npos)
+      << index.status();
 }
 
 }  // namespace

@@ -15,6 +15,8 @@
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
 #include "tests/model/test_models.h"
+#include "tests/support/status_matchers.h"
+#include "tests/support/temp_dir.h"
 
 namespace bailando::model {
 namespace {
@@ -45,7 +47,7 @@ class ModelFilesTest : public ::testing::Test {
     ASSERT_TRUE(config.ok()) << config.status();
     auto model = InitModel(*config, 21);
     ASSERT_TRUE(model.ok()) << model.status();
-    dir_ = new std::string(testing::TempDir("files-good"));
+    dir_ = new std::string(testing::ProcessTempDir("files-good"));
     ASSERT_TRUE(SaveModel(*model, *dir_).ok());
   }
   static void TearDownTestSuite() { delete dir_; }
@@ -64,7 +66,7 @@ class ModelFilesTest : public ::testing::Test {
 
   // A copy of the good directory whose weights are `tensors`.
   static std::string Variant(const std::string& name, const std::vector<EditableTensor>& tensors) {
-    std::string dir = testing::TempDir(name);
+    std::string dir = testing::ProcessTempDir(name);
     fs::copy_file(*dir_ + "/config.json", dir + "/config.json", fs::copy_options::overwrite_existing);
     std::vector<SafetensorsTensor> out;
     for (const auto& t : tensors) out.push_back({t.name, t.dtype, t.shape, t.bytes});
@@ -111,7 +113,7 @@ TEST_F(ModelFilesTest, TruncatedWeightsAreErrors) {
   for (int i = 7; i >= 0; --i) header = (header << 8) | bytes[i];
   for (size_t size : {size_t{0}, size_t{5}, size_t{8}, size_t{8 + header / 2}, size_t{8 + header},
                       bytes.size() / 2, bytes.size() - 1}) {
-    std::string dir = testing::TempDir(absl::StrCat("truncated-", size));
+    std::string dir = testing::ProcessTempDir(absl::StrCat("truncated-", size));
     fs::copy_file(*dir_ + "/config.json", dir + "/config.json");
     WriteBytes(dir + "/weights.safetensors", std::vector<uint8_t>(bytes.begin(), bytes.begin() + size));
     auto model = LoadModel(dir);
@@ -167,7 +169,7 @@ TEST_F(ModelFilesTest, RandomBytesAreErrors) {
   for (int trial = 0; trial < 20; ++trial) {
     std::vector<uint8_t> bytes(rng() % 5000);
     for (auto& b : bytes) b = static_cast<uint8_t>(rng());
-    std::string dir = testing::TempDir(absl::StrCat("random-", trial));
+    std::string dir = testing::ProcessTempDir(absl::StrCat("random-", trial));
     fs::copy_file(*dir_ + "/config.json", dir + "/config.json");
     WriteBytes(dir + "/weights.safetensors", bytes);
     EXPECT_FALSE(LoadModel(dir).ok());
@@ -179,7 +181,7 @@ TEST_F(ModelFilesTest, HeaderBitFlipsNeverCrash) {
   uint64_t header = 0;
   for (int i = 7; i >= 0; --i) header = (header << 8) | good[i];
   std::mt19937 rng(6);
-  std::string dir = testing::TempDir("flips");
+  std::string dir = testing::ProcessTempDir("flips");
   fs::copy_file(*dir_ + "/config.json", dir + "/config.json");
   int failed = 0;
   for (int trial = 0; trial < 60; ++trial) {
@@ -192,7 +194,7 @@ TEST_F(ModelFilesTest, HeaderBitFlipsNeverCrash) {
 }
 
 TEST_F(ModelFilesTest, BadOrMismatchedConfigIsAnError) {
-  std::string dir = testing::TempDir("bad-json");
+  std::string dir = testing::ProcessTempDir("bad-json");
   fs::copy_file(*dir_ + "/weights.safetensors", dir + "/weights.safetensors");
   WriteBytes(dir + "/config.json", {'{', '"', 'a'});
   ExpectLoadError(dir, "config.json: not valid JSON");
@@ -241,7 +243,7 @@ TEST_F(ModelFilesTest, MisalignedFloat32DataIsCopied) {
   for (int i = 0; i < 8; ++i) bytes[i] = static_cast<uint8_t>(static_cast<uint64_t>(text.size()) >> (8 * i));
   bytes.insert(bytes.end(), text.begin(), text.end());
   bytes.insert(bytes.end(), data.begin(), data.end());
-  std::string dir = testing::TempDir("misaligned");
+  std::string dir = testing::ProcessTempDir("misaligned");
   fs::copy_file(*dir_ + "/config.json", dir + "/config.json");
   WriteBytes(dir + "/weights.safetensors", bytes);
   auto a = LoadModel(dir);

@@ -16,15 +16,17 @@
 #include "core/model/pose.h"
 #include "gtest/gtest.h"
 #include "tests/model/test_models.h"
+#include "tests/support/status_matchers.h"
+#include "tests/support/temp_dir.h"
 
 namespace bailando {
 namespace {
 
-using testing::ConvertedFixtureModel;
-using testing::FixturePath;
+using testing::ConvertedReferenceModel;
+using testing::ReferenceModelPath;
 
 NpyArray Fixture(const std::string& name) {
-  auto array = ReadNpy(FixturePath(name + ".npy"));
+  auto array = ReadNpy(ReferenceModelPath(name + ".npy"));
   EXPECT_TRUE(array.ok()) << array.status();
   return array.ok() ? *array : NpyArray{};
 }
@@ -49,7 +51,7 @@ double RelativeError(const torch::Tensor& a, const torch::Tensor& b) {
 class ModelParityTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    std::string dir = ConvertedFixtureModel();
+    std::string dir = ConvertedReferenceModel();
     ASSERT_FALSE(dir.empty());
     auto model = model::LoadModel(dir);
     ASSERT_TRUE(model.ok()) << model.status();
@@ -80,9 +82,9 @@ model::BailandoModel* ModelParityTest::model_ = nullptr;
 std::shared_ptr<DanceModel>* ModelParityTest::facade_ = nullptr;
 
 TEST_F(ModelParityTest, StateDictKeysAndShapesEqualTheCheckpoints) {
-  const std::string listing = testing::TempDir("keys") + "/keys.txt";
+  const std::string listing = testing::ProcessTempDir("keys") + "/keys.txt";
   const std::string command = absl::StrCat(BAILANDO_PYTHON, " ", BAILANDO_SOURCE_DIR, "/tests/model/list_checkpoint_keys.py ",
-                                           FixturePath("vqvae.pt"), " ", FixturePath("gpt.pt"), " > ", listing);
+                                           ReferenceModelPath("vqvae.pt"), " ", ReferenceModelPath("gpt.pt"), " > ", listing);
   ASSERT_EQ(testing::RunCommand(command), 0) << command;
   std::FILE* f = std::fopen(listing.c_str(), "r");
   ASSERT_NE(f, nullptr);
@@ -96,7 +98,7 @@ TEST_F(ModelParityTest, StateDictKeysAndShapesEqualTheCheckpoints) {
   std::fclose(f);
   ASSERT_GT(expected.size(), 100u);
 
-  auto config = model::ModelConfig::ReadFile(ConvertedFixtureModel() + "/config.json");
+  auto config = model::ModelConfig::ReadFile(ConvertedReferenceModel() + "/config.json");
   ASSERT_TRUE(config.ok()) << config.status();
   auto built = model::BuildModel(*config);
   ASSERT_TRUE(built.ok()) << built.status();
@@ -243,20 +245,20 @@ TEST_F(ModelParityTest, EncodeCodesEqualTheOriginal) {
 }
 
 TEST_F(ModelParityTest, ConverterRejectsBadInputWithExitCode2) {
-  const std::string out = testing::TempDir("bad-convert");
+  const std::string out = testing::ProcessTempDir("bad-convert");
   const std::string converter = absl::StrCat(BAILANDO_PYTHON, " ", BAILANDO_SOURCE_DIR, "/tools/convert_bailando_checkpoint.py");
-  const std::string ok_args = absl::StrCat(" --vqvae ", FixturePath("vqvae.pt"), " --gpt ", FixturePath("gpt.pt"),
-                                           " --config ", FixturePath("config.yaml"));
+  const std::string ok_args = absl::StrCat(" --vqvae ", ReferenceModelPath("vqvae.pt"), " --gpt ", ReferenceModelPath("gpt.pt"),
+                                           " --config ", ReferenceModelPath("config.yaml"));
   // Default start codes 423,12 do not fit the fixture's 64-entry codebooks.
   EXPECT_EQ(testing::RunCommand(converter + ok_args + " --out " + out + " 2>/dev/null"), 2);
   // Swapped checkpoints, a missing file, a config that is not YAML.
-  EXPECT_EQ(testing::RunCommand(absl::StrCat(converter, " --vqvae ", FixturePath("gpt.pt"), " --gpt ", FixturePath("vqvae.pt"),
-                                      " --config ", FixturePath("config.yaml"), " --start-codes 1,2 --out ", out,
+  EXPECT_EQ(testing::RunCommand(absl::StrCat(converter, " --vqvae ", ReferenceModelPath("gpt.pt"), " --gpt ", ReferenceModelPath("vqvae.pt"),
+                                      " --config ", ReferenceModelPath("config.yaml"), " --start-codes 1,2 --out ", out,
                                       " 2>/dev/null")),
             2);
   EXPECT_EQ(testing::RunCommand(converter + ok_args + " --start-codes 1,2 --out " + out + " --vqvae /nonexistent.pt 2>/dev/null"), 2);
-  EXPECT_EQ(testing::RunCommand(absl::StrCat(converter, " --vqvae ", FixturePath("vqvae.pt"), " --gpt ", FixturePath("gpt.pt"),
-                                      " --config ", FixturePath("music.npy"), " --start-codes 1,2 --out ", out,
+  EXPECT_EQ(testing::RunCommand(absl::StrCat(converter, " --vqvae ", ReferenceModelPath("vqvae.pt"), " --gpt ", ReferenceModelPath("gpt.pt"),
+                                      " --config ", ReferenceModelPath("music.npy"), " --start-codes 1,2 --out ", out,
                                       " 2>/dev/null")),
             2);
 }
@@ -264,7 +266,7 @@ TEST_F(ModelParityTest, ConverterRejectsBadInputWithExitCode2) {
 TEST_F(ModelParityTest, SixteenBitStorageStaysCloseToFloat32) {
   // The demo model ships in 16 bits; widening at load must give logits close to the F32 model.
   for (auto dtype : {model::TensorDtype::kF16, model::TensorDtype::kBF16}) {
-    const std::string dir = testing::TempDir(absl::StrCat("sixteen-", model::TensorDtypeName(dtype)));
+    const std::string dir = testing::ProcessTempDir(absl::StrCat("sixteen-", model::TensorDtypeName(dtype)));
     ASSERT_TRUE(model::SaveModel(*model_, dir, dtype).ok());
     auto loaded = model::LoadModel(dir);
     ASSERT_TRUE(loaded.ok()) << loaded.status();

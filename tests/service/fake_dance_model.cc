@@ -12,7 +12,6 @@ namespace bailando::testing {
 namespace {
 
 constexpr int64_t kCodebook = 64;
-constexpr int64_t kFramesPerCode = 8;
 
 class FakeSession : public GenerationSession {
  public:
@@ -39,7 +38,6 @@ class FakeSession : public GenerationSession {
     return static_cast<int64_t>(music_.size() / kMusicFeatureDim);
   }
   int64_t steps_done() const override { return static_cast<int64_t>(codes_.up.size()) - 1; }
-  int64_t next_step_tokens() const override { return 3; }
   const DanceCodes& codes() const override { return codes_; }
 
   const FakeDanceModel* owner() const { return owner_; }
@@ -223,13 +221,13 @@ absl::StatusOr<MusicFeatures> FakeExtractFeatures(absl::Span<const uint8_t> audi
   if (static_cast<double>(out.num_frames) / 7.5 > limits.max_duration_seconds) {
     return absl::InvalidArgumentError("fake front end: audio longer than max_duration_seconds");
   }
-  out.features.resize(static_cast<size_t>(out.num_frames * kFeatureDim));
+  out.features.resize(static_cast<size_t>(out.num_frames * kMusicFeatureDim));
   for (int64_t t = 0; t < out.num_frames; ++t) {
-    for (int c = 0; c < kFeatureDim; ++c) {
-      out.features[t * kFeatureDim + c] = audio[(t * 64 + c) % audio.size()] / 255.0;
+    for (int c = 0; c < kMusicFeatureDim; ++c) {
+      out.features[t * kMusicFeatureDim + c] = audio[(t * 64 + c) % audio.size()] / 255.0;
     }
     const bool beat = t % 4 == 0;
-    out.features[t * kFeatureDim + 53] = beat ? 1.0 : 0.0;
+    out.features[t * kMusicFeatureDim + 53] = beat ? 1.0 : 0.0;
     if (beat) out.beat_frames.push_back(t);
   }
   out.bpm = 112.5;

@@ -7,19 +7,16 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/message.h>
 #include <grpcpp/generic/generic_stub.h>
 
 #include "absl/strings/str_cat.h"
-#include "tests/service/fake_dance_model.h"
-
-#ifdef BAILANDO_HAVE_MODEL
 #include "service/facade_backend.h"
-#endif
+#include "tests/model/test_models.h"
+#include "tests/service/fake_dance_model.h"
+#include "tests/support/test_data.h"
 
 namespace bailando::testing {
 
@@ -40,18 +37,6 @@ std::shared_ptr<ServiceTestEnv> MakeFakeEnv() {
   return env;
 }
 
-#ifdef BAILANDO_HAVE_MODEL
-namespace {
-
-std::string ReadBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
-}
-
-}  // namespace
-
 std::shared_ptr<ServiceTestEnv> MakeTinyModelEnv() {
   static std::shared_ptr<ServiceTestEnv> cached;
   static bool tried = false;
@@ -60,24 +45,8 @@ std::shared_ptr<ServiceTestEnv> MakeTinyModelEnv() {
     return cached;
   }
   tried = true;
-  const std::string fixtures = std::string(BAILANDO_FIXTURES_DIR) + "/bailando-tiny";
-  char dir_template[] = "/tmp/bailando_service_test_XXXXXX";
-  const char* dir = mkdtemp(dir_template);
-  if (dir == nullptr) {
-    ADD_FAILURE() << "mkdtemp failed";
-    return nullptr;
-  }
-  const std::string model_dir = std::string(dir) + "/tiny";
-  // first_codes.npy = [19, 25]: the start codes the fixture's sampler used.
-  const std::string command = absl::StrCat(
-      BAILANDO_PYTHON, " ", BAILANDO_SOURCE_DIR, "/tools/convert_bailando_checkpoint.py --vqvae ",
-      fixtures, "/vqvae.pt --gpt ", fixtures, "/gpt.pt --config ", fixtures,
-      "/config.yaml --start-codes 19,25 --out ", model_dir, " > ", dir, "/convert.log 2>&1");
-  if (std::system(command.c_str()) != 0) {
-    ADD_FAILURE() << "checkpoint conversion failed: " << command << "\n"
-                  << ReadBytes(std::string(dir) + "/convert.log");
-    return nullptr;
-  }
+  const std::string model_dir = ConvertedReferenceModel();
+  if (model_dir.empty()) return nullptr;  // the conversion failed the test already
   auto env = std::make_shared<ServiceTestEnv>();
   env->name = "tiny";
   env->backend = service::FacadeBackend();
@@ -88,13 +57,16 @@ std::shared_ptr<ServiceTestEnv> MakeTinyModelEnv() {
     return nullptr;
   }
   env->reference = *reference;
-  env->audio =
-      ReadBytes(std::string(BAILANDO_FIXTURES_DIR) + "/features/audio/clicks_sparse_3840.wav");
-  env->joint_relative_tolerance = 1e-4;  // the fixtures' own agreement bound for poses
+  absl::StatusOr<std::string> audio = ReadTestFile("audio/clicks_sparse_3840.wav");
+  if (!audio.ok()) {
+    ADD_FAILURE() << audio.status();
+    return nullptr;
+  }
+  env->audio = *std::move(audio);
+  env->joint_relative_tolerance = 1e-4;  // the reference data's own agreement bound for poses
   cached = env;
   return env;
 }
-#endif
 
 // ---- TestServer -----------------------------------------------------------------------------
 

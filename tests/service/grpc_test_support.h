@@ -39,11 +39,9 @@ struct ServiceTestEnv {
 
 // The facade TEST DOUBLE (fake_dance_model.h), with a small step delay to make batching visible.
 std::shared_ptr<ServiceTestEnv> MakeFakeEnv();
-#ifdef BAILANDO_HAVE_MODEL
-// ../shared/fixtures/bailando-tiny converted into a temporary directory (once per process),
-// the real facade backend, and the fixture WAV file. Fails the test on conversion errors.
+// The reference model (tests/data/bailando-tiny) converted into a temporary folder (once per
+// process), the real facade backend, and the reference WAV clip. Fails the test on errors.
 std::shared_ptr<ServiceTestEnv> MakeTinyModelEnv();
-#endif
 
 class TestServer {
  public:

@@ -8,15 +8,15 @@
 
 #include <chrono>
 #include <cstdlib>
-#include <fstream>
 #include <regex>
-#include <sstream>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/file_io.h"
 #include "core/common/npy.h"
 #include "tests/service/fake_dance_model.h"
 #include "tests/service/grpc_test_support.h"
+#include "tests/support/temp_dir.h"
 
 namespace bailando::testing {
 namespace {
@@ -24,12 +24,7 @@ namespace {
 const std::string kServer = std::string(BAILANDO_BINARY_DIR) + "/bin/bailando-server";
 const std::string kClient = std::string(BAILANDO_BINARY_DIR) + "/bin/bailando-client";
 
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
-}
+std::string ReadText(const std::string& path) { return ReadFile(path).value_or(""); }
 
 // Runs `command` through the shell; returns its exit code.
 int Shell(const std::string& command) {
@@ -65,11 +60,8 @@ int WaitExit(pid_t pid, std::chrono::seconds timeout) {
 
 class ServerBinaryTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = ::testing::TempDir() + "/server_binary_" + std::to_string(getpid());
-    ASSERT_EQ(Shell("mkdir -p " + dir_), 0);
-  }
-  std::string dir_;
+  TempDir temp_{"server-binary"};
+  const std::string dir_ = temp_.path();
 };
 
 TEST_F(ServerBinaryTest, EnvironmentConfiguredServerServesAndDrainsOnSigterm) {

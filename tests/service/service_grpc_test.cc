@@ -1,5 +1,5 @@
 // End-to-end tests of bailando-server over real gRPC on 127.0.0.1, run against the facade TEST
-// DOUBLE and (when core/model is built) the real tiny fixture model: parity with the offline
+// DOUBLE and the real reference model (tests/data/bailando-tiny): parity with the offline
 // generator (features and audio), batching invariance, cancellation, overload, bad input,
 // deadlines, slow readers, graceful shutdown, health, reflection, metrics.
 #include <gtest/gtest.h>
@@ -12,6 +12,8 @@
 #include "service/stream_messages.h"
 #include "tests/service/fake_dance_model.h"
 #include "tests/service/grpc_test_support.h"
+#include "tests/support/status_matchers.h"
+#include "tests/support/test_data.h"
 
 namespace bailando::testing {
 namespace {
@@ -27,15 +29,11 @@ struct FakeEnvType {
   }
   static std::string Name() { return "FakeModel"; }
 };
-#ifdef BAILANDO_HAVE_MODEL
 struct TinyEnvType {
   static std::shared_ptr<ServiceTestEnv> Get() { return MakeTinyModelEnv(); }
   static std::string Name() { return "TinyModel"; }
 };
 using Envs = ::testing::Types<FakeEnvType, TinyEnvType>;
-#else
-using Envs = ::testing::Types<FakeEnvType>;
-#endif
 struct EnvNames {
   template <class T>
   static std::string GetName(int) {
@@ -667,31 +665,19 @@ TYPED_TEST(ServiceGrpcTest, MetricsEndpointReportsStreams) {
   }
 }
 
-#ifdef BAILANDO_HAVE_MODEL
-std::vector<float> FixtureFloats(const std::string& name) {
-  absl::StatusOr<NpyArray> array =
-      ReadNpy(std::string(BAILANDO_FIXTURES_DIR) + "/bailando-tiny/" + name);
-  EXPECT_TRUE(array.ok()) << array.status();
-  return array.ok() ? array->ToFloat() : std::vector<float>();
-}
-std::vector<int64_t> FixtureInts(const std::string& name) {
-  absl::StatusOr<NpyArray> array =
-      ReadNpy(std::string(BAILANDO_FIXTURES_DIR) + "/bailando-tiny/" + name);
-  EXPECT_TRUE(array.ok()) << array.status();
-  return array.ok() ? *array->ToInt64() : std::vector<int64_t>();
-}
-
 // Over gRPC, the tiny model reproduces the original Bailando code's greedy sampling: the
-// fixture's music has its first frame dropped already, which a stream's start codes stand for.
+// reference music has its first frame dropped already, which a stream's start codes stand for.
 TEST(TinyModelServiceTest, StreamReproducesTheReferenceImplementation) {
   std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
   ASSERT_NE(env, nullptr);
   auto server = TestServer::Start(*env);
   ASSERT_NE(server, nullptr);
   std::vector<float> music(kMusicFeatureDim, 0.0f);  // m[0]: stands for the start codes, never read
-  const std::vector<float> conditioning = FixtureFloats("music.npy");
-  music.insert(music.end(), conditioning.begin(), conditioning.end());
-  const std::vector<int64_t> first = FixtureInts("first_codes.npy");
+  ASSERT_OK_AND_ASSIGN(const NpyArray conditioning, ReadTestNpy("bailando-tiny/music.npy"));
+  const std::vector<float> conditioning_values = conditioning.ToFloat();
+  music.insert(music.end(), conditioning_values.begin(), conditioning_values.end());
+  ASSERT_OK_AND_ASSIGN(const NpyArray first_codes, ReadTestNpy("bailando-tiny/first_codes.npy"));
+  const std::vector<int64_t> first = first_codes.ToInt64().value_or(std::vector<int64_t>{0, 0});
   for (const auto& [shift, prefix] :
        {std::pair<int, std::string>{0, "greedy_"}, {15, "greedy_shift15_"}}) {
     SCOPED_TRACE(prefix);
@@ -702,12 +688,16 @@ TEST(TinyModelServiceTest, StreamReproducesTheReferenceImplementation) {
     auto stream = server->client().StartGenerate(options, MusicInput::Features(music));
     absl::StatusOr<GenerationResult> result = server->client().Collect(*stream);
     ASSERT_TRUE(result.ok()) << result.status();
-    EXPECT_EQ(result->codes_up, FixtureInts(prefix + "codes_up.npy"));
-    EXPECT_EQ(result->codes_down, FixtureInts(prefix + "codes_down.npy"));
-    EXPECT_TRUE(JointsNear(result->joints, FixtureFloats(prefix + "joints.npy"), 1e-4));
+    ASSERT_OK_AND_ASSIGN(const NpyArray up, ReadTestNpy("bailando-tiny/" + prefix + "codes_up.npy"));
+    ASSERT_OK_AND_ASSIGN(const NpyArray down,
+                         ReadTestNpy("bailando-tiny/" + prefix + "codes_down.npy"));
+    ASSERT_OK_AND_ASSIGN(const NpyArray joints,
+                         ReadTestNpy("bailando-tiny/" + prefix + "joints.npy"));
+    EXPECT_EQ(result->codes_up, up.ToInt64().value_or(std::vector<int64_t>{}));
+    EXPECT_EQ(result->codes_down, down.ToInt64().value_or(std::vector<int64_t>{}));
+    EXPECT_TRUE(JointsNear(result->joints, joints.ToFloat(), 1e-4));
   }
 }
-#endif
 
 }  // namespace
 }  // namespace bailando::testing

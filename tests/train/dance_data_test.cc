@@ -3,11 +3,12 @@
 
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 
+#include "core/common/file_io.h"
 #include "core/train/bailando_reader.h"
 #include "core/train/dance_clip.h"
 #include "core/train/dataset.h"
+#include "tests/support/temp_dir.h"
 
 namespace bailando::train {
 namespace {
@@ -27,7 +28,7 @@ DanceClip MakeClip(int64_t music_frames, int64_t dance_frames) {
       c.joints[f * 72 + 3 * j + 2] = std::sin(0.1f * static_cast<float>(f));
     }
   }
-  c.music.assign(music_frames * kMusicDim, 0.5f);
+  c.music.assign(music_frames * kMusicFeatureDim, 0.5f);
   c.beat60.assign(dance_frames, 0.0f);
   return c;
 }
@@ -87,12 +88,9 @@ TEST(DanceClip, AlignmentCutsToTheCommonLength) {
 class BailandoLayout : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("bailando_reader_test_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
     fs::create_directories(dir_ / "clips");
     fs::create_directories(dir_ / "music");
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
   static std::string Matrix(int64_t rows, int width, float value, int beat_every = 0) {
     std::string s = "[";
@@ -107,9 +105,12 @@ class BailandoLayout : public ::testing::Test {
     }
     return s + "]";
   }
-  void Write(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
+  void Write(const fs::path& path, const std::string& text) {
+    ASSERT_TRUE(WriteFileAtomically(path.string(), text).ok());
+  }
 
-  fs::path dir_;
+  bailando::testing::TempDir temp_{"bailando-reader"};
+  const fs::path dir_ = temp_.path();
 };
 
 TEST_F(BailandoLayout, ReadsClipsWithTheirMusicAndBeats) {

@@ -8,24 +8,15 @@
 #include <iostream>
 
 #include "core/corpus/corpus_writer.h"
+#include "tests/support/temp_dir.h"
 
 namespace bailando::train::testing {
 namespace fs = std::filesystem;
 namespace {
 
-// Never destroyed, so that the exit handler can still use it after static destructors ran.
 const fs::path& Root() {
-  static const fs::path* root = [] {
-    auto* p = new fs::path(fs::temp_directory_path() / ("bailando_train_test_" + std::to_string(::getpid())));
-    fs::remove_all(*p);
-    fs::create_directories(*p);
-    std::atexit([] {
-      std::error_code ec;
-      fs::remove_all(Root(), ec);
-    });
-    return p;
-  }();
-  return *root;
+  static const fs::path root = bailando::testing::ProcessTempDir("train");
+  return root;
 }
 
 }  // namespace

@@ -1,55 +1,57 @@
 // `bailando evaluate`: reconstruction error and the Beat Align Score table on held-out clips
 // (core/train/evaluator.h).
-#include <fstream>
 #include <iostream>
 
-#include "absl/strings/str_cat.h"
+#include "core/common/file_io.h"
+#include "core/common/status_macros.h"
 #include "core/train/evaluator.h"
-#include "tools/bailando/cmd_train_common.h"
 #include "tools/bailando/command.h"
+#include "tools/bailando/options.h"
 
-BAILANDO_COMMAND(evaluate, "evaluate", "held-out reconstruction error (mm) and Beat Align Scores of GT, random, GPT, GPT+AC") {
-  bailando::cli::ArgParser parser(
-      "evaluate", "--data CORPUS --vqvae DIR [--gpt DIR] [--ac DIR] [--split heldout] [--start data|config] [--json FILE]");
-  bailando::cli::AddDataFlags(parser, "heldout");
-  parser.AddFlag("vqvae", "model directory whose VQ-VAE is evaluated (any stage's output)");
-  parser.AddFlag("gpt", "the GPT before actor-critic fine-tuning (train-gpt output)");
-  parser.AddFlag("ac", "the GPT after actor-critic fine-tuning (finetune-ac output)");
-  parser.AddFlag("start", "start codes of generation: data (each clip's own first codes) | config (the model's default)",
-                 "data");
-  parser.AddFlag("seed", "seed of the random codes", "1");
-  parser.AddFlag("threads", "LibTorch intra-op threads (0 = all cores)", "0");
-  parser.AddFlag("json", "also write the figures as JSON to this file");
-  if (int rc = bailando::cli::ParseOrExit(parser, args); rc >= 0) return rc;
-  bailando::train::EvaluationOptions options;
-  auto vqvae = parser.String("vqvae");
-  auto start = parser.String("start");
-  auto seed = parser.Int("seed");
-  auto threads = parser.Int("threads");
-  for (const absl::Status& s : {vqvae.status(), start.status(), seed.status(), threads.status()}) {
-    if (!s.ok()) return bailando::cli::FailWith(s);
+namespace bailando::cli {
+namespace {
+
+class EvaluateCommand : public Command {
+ public:
+  void AddOptions(CLI::App& app) override {
+    data_.AddTo(app, "heldout");
+    app.add_option("--vqvae", options_.vqvae_model,
+                   "model folder whose VQ-VAE is evaluated (any stage's output)")
+        ->required();
+    app.add_option("--gpt", options_.gpt_model,
+                   "the GPT before actor-critic fine-tuning (train-gpt output)");
+    app.add_option("--ac", options_.ac_model,
+                   "the GPT after actor-critic fine-tuning (finetune-ac output)");
+    app.add_option("--start", options_.start,
+                   "start codes of generation: data (each clip's own first codes) | config (the "
+                   "model's default)")
+        ->check(CLI::IsMember({"data", "config"}))
+        ->capture_default_str();
+    app.add_option("--seed", options_.seed, "seed of the random codes")->capture_default_str();
+    AddThreadsOption(app, &threads_);
+    app.add_option("--json", json_path_, "also write the figures as JSON to this file");
   }
-  if (*seed < 0 || *threads < 0 || *threads > 1024) {
-    return bailando::cli::FailWith(absl::InvalidArgumentError("--seed and --threads must be small non-negative integers"));
+
+  absl::Status Run() override {
+    train::SetTrainingThreads(threads_);
+    ASSIGN_OR_RETURN(const train::DataSpec spec, data_.Spec());
+    ASSIGN_OR_RETURN(const std::vector<train::DanceClip> clips, LoadClipsForStage(spec, 2));
+    ASSIGN_OR_RETURN(const train::EvaluationReport report, train::Evaluate(clips, options_));
+    std::cout << report.ToText();
+    if (!json_path_.empty()) RETURN_IF_ERROR(WriteFileAtomically(json_path_, report.ToJson() + "\n"));
+    return absl::OkStatus();
   }
-  options.vqvae_model = *vqvae;
-  options.start = *start;
-  options.seed = static_cast<uint64_t>(*seed);
-  if (parser.Has("gpt")) options.gpt_model = *parser.String("gpt");
-  if (parser.Has("ac")) options.ac_model = *parser.String("ac");
-  bailando::train::SetTrainingThreads(static_cast<int>(*threads));
-  auto spec = bailando::cli::DataSpecFromFlags(parser);
-  if (!spec.ok()) return bailando::cli::FailWith(spec.status());
-  auto clips = bailando::cli::LoadClipsForStage(*spec, 2);
-  if (!clips.ok()) return bailando::cli::FailWith(clips.status());
-  auto report = bailando::train::Evaluate(*clips, options);
-  if (!report.ok()) return bailando::cli::FailWith(report.status());
-  std::cout << report->ToText();
-  if (parser.Has("json")) {
-    const std::string path = *parser.String("json");
-    std::ofstream out(path);
-    out << report->ToJson() << "\n";
-    if (!out) return bailando::cli::FailWith(absl::InternalError(absl::StrCat(path, ": write failed")));
-  }
-  return bailando::cli::kExitOk;
-}
+
+ private:
+  DataOptions data_;
+  train::EvaluationOptions options_;
+  int threads_ = 0;
+  std::string json_path_;
+};
+
+BAILANDO_REGISTER_COMMAND(
+    EvaluateCommand, "evaluate",
+    "held-out reconstruction error (mm) and Beat Align Scores of GT, random, GPT, GPT+AC");
+
+}  // namespace
+}  // namespace bailando::cli

@@ -1,33 +1,42 @@
-// `bailando model-info`: loads a model directory (validating every tensor) and prints what it is.
+// `bailando model-info`: loads a model folder (validating every tensor) and prints what it is.
 #include <iostream>
 
+#include "core/common/status_macros.h"
 #include "core/generation/dance_model.h"
-#include "tools/bailando/args.h"
 #include "tools/bailando/command.h"
 
-BAILANDO_COMMAND(model_info, "model-info", "validate a model directory and print its summary") {
-  bailando::cli::ArgParser parser("model-info", "--model DIR");
-  parser.AddFlag("model", "model directory (config.json + weights.safetensors)");
-  if (int rc = bailando::cli::ParseOrExit(parser, args); rc >= 0) return rc;
-  auto dir = parser.String("model");
-  if (!dir.ok()) {
-    std::cerr << "error: " << dir.status().message() << "\n";
-    return bailando::cli::kExitBadInput;
+namespace bailando::cli {
+namespace {
+
+class ModelInfoCommand : public Command {
+ public:
+  void AddOptions(CLI::App& app) override {
+    app.add_option("--model", dir_, "model folder (config.json + weights.safetensors)")
+        ->required();
   }
-  auto model = bailando::DanceModel::Load(*dir);
-  if (!model.ok()) {
-    std::cerr << "error: " << model.status().message() << "\n";
-    return model.status().code() == absl::StatusCode::kInternal ? bailando::cli::kExitFailure
-                                                                 : bailando::cli::kExitBadInput;
+
+  absl::Status Run() override {
+    ASSIGN_OR_RETURN(std::shared_ptr<DanceModel> model, DanceModel::Load(dir_));
+    const ModelInfo& info = model->info();
+    std::cout << "name: " << info.name << "\n"
+              << "parameters: " << info.num_parameters << "\n"
+              << "codebooks: up " << info.codebook_size_up << ", down " << info.codebook_size_down
+              << "\n"
+              << "block_size: " << info.block_size << "\n"
+              << "frames_per_code: " << info.frames_per_code << "\n"
+              << "default_start_codes: " << info.default_start_up << ","
+              << info.default_start_down << "\n"
+              << "critic: " << (info.has_critic ? "yes" : "no") << "\n"
+              << "decode_context_codes: " << model->decode_context_codes() << "\n";
+    return absl::OkStatus();
   }
-  const bailando::ModelInfo& info = (*model)->info();
-  std::cout << "name: " << info.name << "\n"
-            << "parameters: " << info.num_parameters << "\n"
-            << "codebooks: up " << info.codebook_size_up << ", down " << info.codebook_size_down << "\n"
-            << "block_size: " << info.block_size << "\n"
-            << "frames_per_code: " << info.frames_per_code << "\n"
-            << "default_start_codes: " << info.default_start_up << "," << info.default_start_down << "\n"
-            << "critic: " << (info.has_critic ? "yes" : "no") << "\n"
-            << "decode_context_codes: " << (*model)->decode_context_codes() << "\n";
-  return bailando::cli::kExitOk;
-}
+
+ private:
+  std::string dir_;
+};
+
+BAILANDO_REGISTER_COMMAND(ModelInfoCommand, "model-info",
+                          "validate a model folder and print its summary");
+
+}  // namespace
+}  // namespace bailando::cli

@@ -2,69 +2,60 @@
 #include <iostream>
 
 #include "absl/strings/str_format.h"
+#include "core/common/constants.h"
 #include "core/common/npy.h"
-#include "core/corpus/preview_file.h"
-#include "core/corpus/skeleton.h"
-#include "tools/bailando/args.h"
+#include "core/common/status_macros.h"
+#include "core/render/preview_file.h"
 #include "tools/bailando/command.h"
 
-BAILANDO_COMMAND(render_preview, "render-preview",
-                 "draw joints (T, 24, 3) as a stick-figure MP4 or GIF") {
-  namespace cli = bailando::cli;
-  namespace corpus = bailando::corpus;
-  cli::ArgParser parser(
-      "render-preview",
-      "bailando render-preview --joints joints.npy [--audio FILE] --out preview.mp4|preview.gif");
-  parser.AddFlag("joints", ".npy of world joint positions, (T, 24, 3) or (T, 72), metres, y up");
-  parser.AddFlag("audio", "music to mux into an MP4 (ignored for GIF)");
-  parser.AddFlag("out", "output .mp4 (needs ffmpeg; falls back to .gif without it) or .gif");
-  parser.AddFlag("fps", "output frames per second", "30");
-  parser.AddFlag("joints-fps", "frame rate of the joints", "60");
-  parser.AddFlag("size", "width and height in pixels (even)", "480");
-  parser.AddFlag("yaw", "camera yaw in degrees (0 = front view)", "25");
-  if (int code = cli::ParseOrExit(parser, args); code >= 0) return code;
+namespace bailando::cli {
+namespace {
 
-  auto fail = [](const absl::Status& status, int code) {
-    std::cerr << "render-preview: " << status.message() << "\n";
-    return code;
-  };
-  auto joints_path = parser.String("joints");
-  auto out = parser.String("out");
-  auto fps = parser.Double("fps");
-  auto joints_fps = parser.Double("joints-fps");
-  auto size = parser.Int("size");
-  auto yaw = parser.Double("yaw");
-  for (const absl::Status& s : {joints_path.status(), out.status(), fps.status(),
-                                joints_fps.status(), size.status(), yaw.status()}) {
-    if (!s.ok()) return fail(s, cli::kExitBadInput);
+class RenderPreviewCommand : public Command {
+ public:
+  void AddOptions(CLI::App& app) override {
+    app.add_option("--joints", joints_path_,
+                   ".npy of world joint positions, (T, 24, 3) or (T, 72), metres, y up")
+        ->required();
+    app.add_option("--audio", options_.audio_path, "music to mux into an MP4 (ignored for GIF)");
+    app.add_option("--out", out_,
+                   "output .mp4 (needs ffmpeg; falls back to .gif without it) or .gif")
+        ->required();
+    app.add_option("--fps", options_.fps, "output frames per second")
+        ->check(CLI::Range(1.0, 240.0))
+        ->capture_default_str();
+    app.add_option("--joints-fps", options_.joints_fps, "frame rate of the joints")
+        ->check(CLI::Range(1.0, 1000.0))
+        ->capture_default_str();
+    app.add_option("--size", size_, "width and height in pixels (even)")
+        ->check(CLI::Range(16, 4096))
+        ->capture_default_str();
+    app.add_option("--yaw", options_.view.view_yaw_degrees, "camera yaw in degrees (0 = front)")
+        ->capture_default_str();
   }
-  auto array = bailando::ReadNpy(*joints_path);
-  if (!array.ok()) return fail(array.status(), cli::kExitBadInput);
-  const auto& shape = array->shape;
-  const bool t24x3 = shape.size() == 3 && shape[1] == corpus::kNumJoints && shape[2] == 3;
-  const bool t72 = shape.size() == 2 && shape[1] == corpus::kNumJoints * 3;
-  if (!(t24x3 || t72) || shape[0] < 1) {
-    return fail(
-        absl::InvalidArgumentError(absl::StrFormat(
-            "%s has shape %s; expected (T, 24, 3) or (T, 72)", *joints_path, array->ShapeString())),
-        cli::kExitBadInput);
+
+  absl::Status Run() override {
+    ASSIGN_OR_RETURN(const FloatRows joints,
+                     ReadFloatRows(joints_path_, {kNumJoints, 3}, /*min_rows=*/1));
+    options_.view.width = options_.view.height = size_;
+    ASSIGN_OR_RETURN(const render::PreviewResult result,
+                     render::WritePreview(joints.values, static_cast<int>(joints.rows), out_,
+                                          options_));
+    if (!result.note.empty()) std::cerr << "render-preview: " << result.note << "\n";
+    std::cout << absl::StrFormat(
+        "wrote %s (%d frames at %.6g fps%s)\n", result.path, result.frames, options_.fps,
+        result.is_video && !options_.audio_path.empty() ? ", with audio" : "");
+    return absl::OkStatus();
   }
-  corpus::PreviewFileOptions options;
-  options.fps = *fps;
-  options.joints_fps = *joints_fps;
-  options.view.width = options.view.height = static_cast<int>(*size);
-  options.view.view_yaw_degrees = *yaw;
-  if (parser.Has("audio")) options.audio_path = *parser.String("audio");
-  const std::vector<float> joints = array->ToFloat();
-  auto result = corpus::WritePreview(joints, static_cast<int>(shape[0]), *out, options);
-  if (!result.ok()) {
-    return fail(result.status(), result.status().code() == absl::StatusCode::kInvalidArgument
-                                     ? cli::kExitBadInput
-                                     : cli::kExitFailure);
-  }
-  if (!result->note.empty()) std::cerr << "render-preview: " << result->note << "\n";
-  std::cout << absl::StrFormat(
-      "wrote %s (%d frames at %.6g fps%s)\n", result->path, result->frames, options.fps,
-      result->is_video && !options.audio_path.empty() ? ", with audio" : "");
-  return cli::kExitOk;
-}
+
+ private:
+  std::string joints_path_, out_;
+  int size_ = 480;
+  render::PreviewFileOptions options_;
+};
+
+BAILANDO_REGISTER_COMMAND(RenderPreviewCommand, "render-preview",
+                          "draw joints (T, 24, 3) as a stick-figure MP4 or GIF");
+
+}  // namespace
+}  // namespace bailando::cli

@@ -1,54 +1,57 @@
-// `bailando`: the offline tool (generate, features, init-model, training, corpus). Sub-commands
-// live in cmd_*.cc and register themselves; this file only dispatches.
+// `bailando`: the offline tool (generation, features, export, training, corpus, evaluation).
+// Sub-commands live in cmd_*.cc and register themselves; this file parses and dispatches.
 #include <algorithm>
 #include <iostream>
-#include <string>
-#include <vector>
 
+#include "core/common/exit_codes.h"
 #include "tools/bailando/command.h"
 
 namespace bailando::cli {
 
-std::vector<Command>& CommandRegistry() {
-  static std::vector<Command> registry;
+std::vector<CommandInfo>& CommandRegistry() {
+  static std::vector<CommandInfo> registry;
   return registry;
-}
-
-CommandRegistrar::CommandRegistrar(std::string name, std::string summary, CommandFn run) {
-  CommandRegistry().push_back(Command{std::move(name), std::move(summary), std::move(run)});
 }
 
 }  // namespace bailando::cli
 
-namespace {
-
-void PrintUsage(std::ostream& out) {
-  auto commands = bailando::cli::CommandRegistry();
-  std::sort(commands.begin(), commands.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
-  out << "usage: bailando COMMAND [options]   (bailando COMMAND --help for its options)\n\ncommands:\n";
-  for (const auto& c : commands) {
-    out << "  " << c.name << std::string(c.name.size() < 14 ? 14 - c.name.size() : 1, ' ') << c.summary << "\n";
-  }
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    PrintUsage(std::cerr);
-    return bailando::cli::kExitBadInput;
+  using bailando::cli::Command;
+  using bailando::cli::CommandInfo;
+  std::vector<CommandInfo> commands = bailando::cli::CommandRegistry();
+  std::sort(commands.begin(), commands.end(),
+            [](const CommandInfo& a, const CommandInfo& b) { return a.name < b.name; });
+
+  CLI::App app("bailando: music-driven 3D dance generation (Bailando, CVPR 2022), offline tool.\n"
+               "Exit codes: 0 ok, 1 runtime failure, 2 bad arguments or input.",
+               "bailando");
+  app.require_subcommand(1);
+  std::vector<std::pair<CLI::App*, std::unique_ptr<Command>>> parsers;
+  for (const CommandInfo& info : commands) {
+    std::unique_ptr<Command> command = info.make();
+    CLI::App* sub = app.add_subcommand(info.name, info.summary);
+    command->AddOptions(*sub);
+    parsers.emplace_back(sub, std::move(command));
   }
-  std::string name = argv[1];
-  if (name == "-h" || name == "--help" || name == "help") {
-    PrintUsage(std::cout);
-    return bailando::cli::kExitOk;
-  }
-  for (const auto& c : bailando::cli::CommandRegistry()) {
-    if (c.name == name) {
-      return c.run(std::vector<std::string>(argv + 2, argv + argc));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) {
+      app.exit(e);  // --help
+      return bailando::kExitOk;
     }
+    std::string command = "bailando";
+    for (const auto& [sub, unused] : parsers) {
+      if (sub->parsed()) command += " " + sub->get_name();
+    }
+    std::cerr << "error: " << e.what() << " (see '" << command << " --help')\n";
+    return bailando::kExitBadInput;
   }
-  std::cerr << "error: unknown command '" << name << "'\n";
-  PrintUsage(std::cerr);
-  return bailando::cli::kExitBadInput;
+  for (const auto& [sub, command] : parsers) {
+    if (!sub->parsed()) continue;
+    const absl::Status status = command->Run();
+    if (!status.ok()) std::cerr << "error: " << status.message() << "\n";
+    return bailando::ExitCodeFor(status);
+  }
+  return bailando::kExitBadInput;  // unreachable: require_subcommand(1)
 }

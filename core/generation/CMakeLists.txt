@@ -1,0 +1,14 @@
+# bailando_generation: the facade service/ and tools/ use (DanceModel, GenerationSession,
+# StreamingDecoder). Its header dance_model.h has no LibTorch; the implementation binds the model.
+add_library(bailando_generation
+  dance_model.cc
+  streaming_decoder.cc
+)
+add_library(bailando::generation ALIAS bailando_generation)
+bailando_target_defaults(bailando_generation)
+target_link_libraries(bailando_generation
+  PUBLIC bailando_common absl::status absl::statusor absl::span
+  PRIVATE bailando_model absl::strings)
+bailando_use_torch(bailando_generation PRIVATE)
+# The streaming decoder does not use LibTorch; skipping its precompiled header keeps it quick.
+set_source_files_properties(streaming_decoder.cc PROPERTIES SKIP_PRECOMPILE_HEADERS ON)

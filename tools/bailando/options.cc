@@ -1,0 +1,138 @@
+// Shared option groups of the `bailando` sub-commands.
+#include "tools/bailando/options.h"
+
+#include <iostream>
+
+#include "absl/strings/str_cat.h"
+#include "core/common/constants.h"
+#include "core/common/status_macros.h"
+#include "core/train/progress.h"
+
+namespace bailando::cli {
+
+void StartCodesOption::AddTo(CLI::App& app) {
+  app.add_option("--start-codes", codes,
+                 "start codes UP,DOWN standing for the first music frame (default: the model "
+                 "config's, 423,12 for AIST++)")
+      ->delimiter(',')
+      ->expected(2)
+      ->check(CLI::NonNegativeNumber);
+}
+
+void StartCodesOption::ApplyTo(SessionOptions* options) const {
+  if (codes.size() != 2) return;
+  options->start_up = codes[0];
+  options->start_down = codes[1];
+}
+
+CLI::Option* AddThreadsOption(CLI::App& app, int* threads) {
+  return app.add_option("--threads", *threads, "intra-op threads (0 = all cores)")
+      ->check(CLI::Range(0, 1024))
+      ->capture_default_str();
+}
+
+CLI::Option* AddStorageOption(CLI::App& app, const std::string& name, std::string* storage) {
+  return app.add_option(name, *storage, "weight storage: f32, f16 or bf16 (widened to f32 on load)")
+      ->check(CLI::IsMember({"f32", "f16", "bf16"}))
+      ->capture_default_str();
+}
+
+model::TensorDtype StorageDtype(const std::string& name) {
+  if (name == "f16") return model::TensorDtype::kF16;
+  if (name == "bf16") return model::TensorDtype::kBF16;
+  return model::TensorDtype::kF32;
+}
+
+void DataOptions::AddTo(CLI::App& app, const std::string& default_split) {
+  split = default_split;
+  app.add_option("--data", dir,
+                 "training data: a corpus folder (bailando synth-corpus), or Bailando's folder of "
+                 "per-clip 60 fps JSON files (with --data-format bailando)")
+      ->required();
+  app.add_option("--data-format", format, "corpus | bailando")
+      ->check(CLI::IsMember({"corpus", "bailando"}))
+      ->capture_default_str();
+  app.add_option("--music-dir", music_dir,
+                 "bailando format: the folder of 7.5 fps music JSON files "
+                 "(aistpp_music_feat_7.5fps)");
+  app.add_option("--split", split, "corpus split: train | heldout | all")
+      ->check(CLI::IsMember({"train", "heldout", "all"}))
+      ->capture_default_str();
+  app.add_option("--max-clips", max_clips, "use only the first N clips (0 = all)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+}
+
+absl::StatusOr<train::DataSpec> DataOptions::Spec() const {
+  train::DataSpec spec;
+  spec.dir = dir;
+  ASSIGN_OR_RETURN(spec.format, train::ParseDataFormat(format));
+  spec.music_dir = music_dir;
+  if (spec.format == train::DataFormat::kBailando && spec.music_dir.empty()) {
+    return absl::InvalidArgumentError(
+        "--data-format bailando needs --music-dir (the 7.5 fps music folder)");
+  }
+  spec.split = split;
+  spec.max_clips = max_clips;
+  return spec;
+}
+
+absl::StatusOr<std::vector<train::DanceClip>> LoadClipsForStage(const train::DataSpec& spec,
+                                                                int64_t min_music_frames) {
+  ASSIGN_OR_RETURN(train::LoadedClips loaded, train::LoadClips(spec, min_music_frames));
+  double seconds = 0;
+  for (const train::DanceClip& c : loaded.clips) seconds += c.num_frames / kDanceFps;
+  std::cerr << "data: " << loaded.clips.size() << " clips (" << static_cast<int64_t>(seconds)
+            << " s) from " << spec.dir;
+  if (spec.format == train::DataFormat::kCorpus) std::cerr << " [" << spec.split << "]";
+  std::cerr << "\n";
+  for (const std::string& s : loaded.skipped) std::cerr << "data: skipped " << s << "\n";
+  return std::move(loaded.clips);
+}
+
+void RunFlags::AddTo(CLI::App& app) {
+  app.add_option("--config", config,
+                 "config file: the model config plus a \"training\" object (configs/demo.json)")
+      ->required();
+  app.add_option("--out", out,
+                 "run folder: the final model folder, checkpoint/ and train_log.jsonl")
+      ->required();
+  app.add_flag("--resume", resume, "continue from --out's checkpoint (same config, seed and data)");
+  app.add_option("--iterations", iterations, "override the stage's iterations (0 = the config's)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--stop-after", stop_after,
+                 "stop after this many iterations with a checkpoint, without a final model "
+                 "(0 = run to the end)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--seed", seed, "override training.seed")->check(CLI::NonNegativeNumber);
+  AddThreadsOption(app, &threads);
+  AddStorageOption(app, "--storage", &storage);
+}
+
+absl::StatusOr<StageSetup> SetUpStage(const RunFlags& flags) {
+  StageSetup s;
+  ASSIGN_OR_RETURN(s.model_config, model::ModelConfig::ReadFile(flags.config));
+  ASSIGN_OR_RETURN(s.training, train::TrainingConfig::ReadFile(flags.config));
+  if (flags.seed >= 0) s.training.seed = static_cast<uint64_t>(flags.seed);
+  s.run.out_dir = flags.out;
+  s.run.resume = flags.resume;
+  s.run.iterations = flags.iterations;
+  s.run.stop_after = flags.stop_after;
+  s.run.storage = StorageDtype(flags.storage);
+  train::SetTrainingThreads(flags.threads);
+  s.run.log = &std::cerr;
+  return s;
+}
+
+absl::Status ReportStage(const std::string& stage,
+                         const absl::StatusOr<train::StageResult>& result) {
+  RETURN_IF_ERROR(result.status());
+  std::cerr << stage << ": " << result->steps_done << "/" << result->total_steps << " steps"
+            << (result->finished ? "" : " (stopped early; --resume continues)") << " in "
+            << train::FormatDuration(result->seconds);
+  for (const auto& [name, value] : result->last_metrics) std::cerr << " " << name << " " << value;
+  std::cerr << "\n";
+  return absl::OkStatus();
+}
+
+}  // namespace bailando::cli

@@ -1,0 +1,75 @@
+// Option groups several `bailando` sub-commands share: start codes, thread counts, weight
+// storage, and the data and run flags of the training stages.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "CLI/CLI.hpp"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/generation/dance_model.h"
+#include "core/model/model_config.h"
+#include "core/model/safetensors.h"
+#include "core/train/dataset.h"
+#include "core/train/run_options.h"
+#include "core/train/train_config.h"
+
+namespace bailando::cli {
+
+// --start-codes UP,DOWN (default: the model config's).
+struct StartCodesOption {
+  std::vector<int64_t> codes;
+  void AddTo(CLI::App& app);
+  void ApplyTo(SessionOptions* options) const;
+};
+
+// --threads N: LibTorch intra-op threads, 0 = LibTorch's default (all cores).
+CLI::Option* AddThreadsOption(CLI::App& app, int* threads);
+
+// --storage / --dtype f32 | f16 | bf16.
+CLI::Option* AddStorageOption(CLI::App& app, const std::string& name, std::string* storage);
+model::TensorDtype StorageDtype(const std::string& name);  // after the option's own check
+
+// --data, --data-format, --music-dir, --split, --max-clips.
+struct DataOptions {
+  std::string dir;
+  std::string format = "corpus";
+  std::string music_dir;
+  std::string split;
+  int64_t max_clips = 0;
+  void AddTo(CLI::App& app, const std::string& default_split);
+  absl::StatusOr<train::DataSpec> Spec() const;
+};
+
+// Loads and aligns the clips and prints what was read (and skipped) to stderr.
+absl::StatusOr<std::vector<train::DanceClip>> LoadClipsForStage(const train::DataSpec& spec,
+                                                                int64_t min_music_frames);
+
+// --config, --out, --resume, --iterations, --stop-after, --seed, --threads, --storage.
+struct RunFlags {
+  std::string config;
+  std::string out;
+  bool resume = false;
+  int64_t iterations = 0;
+  int64_t stop_after = 0;
+  int64_t seed = -1;  // -1: the config's training.seed
+  int threads = 0;
+  std::string storage = "f32";
+  void AddTo(CLI::App& app);
+};
+
+struct StageSetup {
+  model::ModelConfig model_config;
+  train::TrainingConfig training;
+  train::RunOptions run;
+};
+// Reads the config file, applies --seed, sets LibTorch's thread count.
+absl::StatusOr<StageSetup> SetUpStage(const RunFlags& flags);
+
+// Prints the stage's summary line; OK when finished (or stopped as asked).
+absl::Status ReportStage(const std::string& stage,
+                         const absl::StatusOr<train::StageResult>& result);
+
+}  // namespace bailando::cli
