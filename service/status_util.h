@@ -1,4 +1,4 @@
-// The one place where absl::Status becomes grpc::Status (style.md, "Errors and configuration").
+// The one place where absl::Status becomes grpc::Status (docs/architecture.md, "Errors").
 #pragma once
 
 #include <grpcpp/support/status.h>

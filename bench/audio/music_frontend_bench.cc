@@ -1,5 +1,5 @@
 // Benchmarks the music front end end to end on realistic input: a 48 kHz stereo 16-bit FLAC
-// (the fixture "Media Threat" excerpt, tiled to 30 s and 3 min), for both profiles.
+// (the reference data's "Media Threat" excerpt, tiled to 30 s and 3 min), for both profiles.
 //   audio_frontend_bench                  timings (decode, resample, DSP and their sum)
 //   audio_frontend_bench --memory         peak RSS of one extraction per case, each in a fresh
 //                                         process (--memory-case FPS PATH SECONDS is that child)
@@ -26,7 +26,7 @@ using bailando::FeatureProfile;
 // A real track from the reference data (tests/data/README.md), tiled to the benchmark lengths.
 constexpr char kSource[] = BAILANDO_TEST_DATA_DIR "/audio/media_threat_80s_8s.flac";
 
-// Writes `seconds` of the fixture (tiled) as a 48 kHz stereo PCM16 FLAC; returns its path.
+// Writes `seconds` of the excerpt (tiled) as a 48 kHz stereo PCM16 FLAC; returns its path.
 std::string MakeClip(double seconds) {
   const std::string path = absl::StrFormat("/tmp/bailando_bench_%d_%.0fs.flac", getpid(), seconds);
   SF_INFO in_info{};

@@ -1,5 +1,6 @@
 # bailando_audio: the music front end (decode -> essentia-equivalent resample -> librosa 0.8.1
 # features). No LibTorch: its own double-precision FFT, libsndfile and libsamplerate only.
+pkg_check_modules(FFTW REQUIRED IMPORTED_TARGET fftw3)
 add_library(bailando_audio
   audio_decoder.cc
   audio_loader.cc
@@ -27,7 +28,8 @@ add_library(bailando::audio ALIAS bailando_audio)
 bailando_target_defaults(bailando_audio)
 target_link_libraries(bailando_audio
   PUBLIC bailando_common absl::status absl::statusor absl::span
-  PRIVATE absl::strings absl::str_format PkgConfig::SNDFILE PkgConfig::SAMPLERATE Threads::Threads)
+  PRIVATE absl::strings absl::str_format PkgConfig::SNDFILE PkgConfig::SAMPLERATE PkgConfig::FFTW
+          Threads::Threads)
 # The float32 emulation of numpy's arithmetic (softmasks, dB, the resampy accumulator) must not be
 # contracted into fused multiply-adds when someone builds with -march=native or -mfma.
 target_compile_options(bailando_audio PRIVATE -ffp-contract=off)

@@ -1,5 +1,5 @@
 // chroma_cqt's folding of a CQT magnitude into 12 pitch classes with per-frame max normalisation
-// (librosa.filters.cq_to_chroma + util.normalize(norm=inf), spec section 8.3).
+// (librosa.filters.cq_to_chroma + util.normalize(norm=inf), docs/feature-spec.md section 8.3).
 #pragma once
 
 #include <cstdint>

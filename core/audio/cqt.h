@@ -1,6 +1,6 @@
 // Constant-Q transform magnitude, librosa 0.8.1 cqt() (= vqt with gamma 0) on the path Bailando's
 // settings take: kaiser_fast resampling, no early downsampling, one 2:1 decimation per octave
-// (spec section 8.2; 60 fps: section 14.1).
+// (docs/feature-spec.md section 8.2; 60 fps: section 14.1).
 #pragma once
 
 #include <cstdint>

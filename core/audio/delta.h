@@ -1,6 +1,6 @@
 // librosa.feature.delta(data, width=3): a Savitzky-Golay first derivative (window 3, polyorder 1,
 // mode 'interp'), i.e. (x[t+1] - x[t-1]) / 2 inside and the neighbouring value at both ends
-// (spec section 6).
+// (docs/feature-spec.md section 6).
 #pragma once
 
 #include <cstdint>

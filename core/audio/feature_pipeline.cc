@@ -96,7 +96,7 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
   const int64_t T = r.num_frames;
   const Stft stft(p.n_fft, p.hop_length, StftWindow::kHann);
 
-  // get_melspectrogram -> mfcc -> delta (spec 4-6).
+  // get_melspectrogram -> mfcc -> delta (docs/feature-spec.md sections 4-6).
   Spectrogram magnitude = MagnitudeSpectrogram(signal, stft, threads);
   const MelFilterbank mel_bank(p.sr, p.n_fft, p.n_mels, 0.0, p.sr / 2);
   r.melspe_db = MelPower(magnitude, mel_bank, threads);
@@ -105,12 +105,12 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
   r.mfcc_delta = DeltaWidth3(r.mfcc, p.n_mfcc, T);
   if (!keep) Release(r.melspe_db);
 
-  // effects.hpss (spec 7), sharing the STFT magnitude with the mel spectrogram.
+  // effects.hpss (docs/feature-spec.md section 7), sharing the STFT magnitude with the mel spectrogram.
   HpssResult parts = Hpss(signal, magnitude, stft, p.hpss_kernel, threads);
   r.harmonic = std::move(parts.harmonic);
   r.percussive = std::move(parts.percussive);
 
-  // chroma_cqt(harmonic, tuning=None) (spec 8), first its tuning estimate. `magnitude` is reused
+  // chroma_cqt(harmonic, tuning=None) (docs/feature-spec.md section 8), first its tuning estimate. `magnitude` is reused
   // for each STFT.
   {
     ComputeMagnitudeSpectrogram(r.harmonic, stft, threads, &magnitude);
@@ -120,7 +120,7 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
     tuning_config.bins_per_octave = p.bins_per_octave;
     r.tuning = EstimateTuning(magnitude, tuning_config, threads);
   }
-  // onset_strength(percussive, aggregate=median) (spec 9), before the CQT so that the magnitude
+  // onset_strength(percussive, aggregate=median) (docs/feature-spec.md section 9), before the CQT so that the magnitude
   // buffer and the percussive part are gone when the CQT allocates its octave signals.
   {
     ComputeMagnitudeSpectrogram(r.percussive, stft, threads, &magnitude);
@@ -145,7 +145,7 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
   r.chroma_cqt = ChromaFromCqt(cqt.values, cqt.n_bins, T, p.bins_per_octave, p.n_chroma);
   if (keep) r.cqt_mag = std::move(cqt.values);
 
-  // tempogram, beat_track (spec 10-11).
+  // tempogram, beat_track (docs/feature-spec.md sections 10-11).
   TempoConfig tempo_config;
   tempo_config.sr = p.sr;
   tempo_config.hop_length = p.hop_length;
@@ -155,7 +155,7 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
     if (b >= 0 && b < T) r.beats_onehot[b] = 1.0;
   }
 
-  // Assembly (spec 12): rows mfcc | delta | chroma | onset | beat | tempogram, transposed. The
+  // Assembly (docs/feature-spec.md section 12): rows mfcc | delta | chroma | onset | beat | tempogram, transposed. The
   // tempogram (the widest group) goes straight into its columns.
   const int dim = 2 * p.n_mfcc + p.n_chroma + 2 + p.tempogram_win;
   if (dim != kMusicFeatureDim)

@@ -1,6 +1,6 @@
 // Bailando's extract_acoustic_feature (librosa 0.8.1) on a mono signal at the profile's rate,
 // keeping every intermediate so that tests and `bailando features --dump` can compare each one
-// with the reference dumps (spec sections 3-12 and 14). Internal to core/ and tools/; the service
+// with the reference dumps (docs/feature-spec.md sections 3-12 and 14). Internal to core/ and tools/; the service
 // uses music_features.h.
 #pragma once
 

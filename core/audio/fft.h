@@ -1,11 +1,16 @@
-// Double-precision FFTs of power-of-two sizes for the feature pipeline (numpy/pocketfft
-// conventions). librosa runs every FFT in double and stores the result as single precision; doing
-// the same here is what keeps the port within ~1e-7 of the reference (spec section 1).
+// Double-precision FFTs of power-of-two sizes for the feature pipeline, in numpy/pocketfft's
+// conventions, through FFTW3 (Debian libfftw3). librosa runs every FFT in double and stores the
+// result as single precision; doing the same here is what keeps the port within ~1e-7 of the
+// reference (docs/feature-spec.md section 1).
+//
+// Plans are made once per object with FFTW_ESTIMATE, which picks the same algorithm on every run
+// (FFTW_MEASURE would time candidates, so results could change bit for bit between runs), and
+// executed on buffers of the plan's alignment, so a transform gives the same bits whichever
+// thread runs it. The objects are immutable after construction and may be shared by threads.
 #pragma once
 
 #include <complex>
-#include <utility>
-#include <vector>
+#include <memory>
 
 namespace bailando::audio {
 
@@ -13,12 +18,13 @@ using Complex = std::complex<double>;
 
 bool IsPowerOfTwo(int n);
 
-// In-place complex FFT of size n (a power of two >= 1): bit reversal, then radix-4 passes (one
-// radix-2 pass first when log2 n is odd). Immutable after construction, so one instance can be
-// shared by threads.
+// In-place complex FFT of size n (a power of two >= 1).
 class ComplexFft {
  public:
   explicit ComplexFft(int n);
+  ~ComplexFft();
+  ComplexFft(const ComplexFft&) = delete;
+  ComplexFft& operator=(const ComplexFft&) = delete;
   int size() const { return n_; }
   // X[k] = sum_m x[m] e^{-2 pi i k m / n}; data has n entries.
   void Forward(Complex* data) const;
@@ -26,24 +32,18 @@ class ComplexFft {
   void Inverse(Complex* data) const;
 
  private:
-  void Transform(Complex* data, bool inverse) const;
-
+  struct Plans;
   int n_;
-  int bits_ = 0;                            // log2(n)
-  std::vector<std::pair<int, int>> swaps_;  // bit-reversal permutation as (i, r) swaps, i < r
-  // Per stage of half-length h (1, 2, 4, ...): e^{-2 pi i j / (2h)} for j < h, concatenated.
-  std::vector<Complex> twiddles_;
-  // The same as (wr, wr, -wi, wi) quadruples for the SIMD butterflies, forward and inverse
-  // (conjugated); 16-byte aligned by the allocator.
-  std::vector<double> split_forward_, split_inverse_;
-  // Pairs of consecutive twiddles for the 256-bit (AVX) pass, used when the CPU has AVX.
-  std::vector<double> paired_forward_, paired_inverse_;
+  std::unique_ptr<Plans> plans_;
 };
 
-// Real FFT of size n (a power of two >= 2) through a complex FFT of size n/2.
+// Real FFT of size n (a power of two >= 2).
 class RealFft {
  public:
   explicit RealFft(int n);
+  ~RealFft();
+  RealFft(const RealFft&) = delete;
+  RealFft& operator=(const RealFft&) = delete;
   int size() const { return n_; }
   int num_bins() const { return n_ / 2 + 1; }
   // numpy.fft.rfft: n reals -> n/2 + 1 bins. `out` may not alias `in`.
@@ -53,10 +53,9 @@ class RealFft {
   void Inverse(const Complex* in, double* out, Complex* work) const;
 
  private:
+  struct Plans;
   int n_;
-  ComplexFft half_;
-  std::vector<Complex> twiddles_;  // e^{-2 pi i k / n}, k = 0 .. n/4
-  std::vector<double> split_;      // the same as (wr, wr, -wi, wi) for the SSE2 loop
+  std::unique_ptr<Plans> plans_;
 };
 
 }  // namespace bailando::audio

@@ -1,5 +1,5 @@
 // Harmonic/percussive source separation, librosa.effects.hpss(y) with its defaults (kernel 31,
-// power 2, margin 1: soft masks with split zeros), spec section 7.
+// power 2, margin 1: soft masks with split zeros), docs/feature-spec.md section 7.
 #pragma once
 
 #include <vector>

@@ -1,5 +1,5 @@
 // Sliding-window medians with half-sample symmetric borders, i.e. scipy.ndimage.median_filter with
-// mode='reflect' along one axis (HPSS, spec section 7). Medians are exact selections, so the result
+// mode='reflect' along one axis (HPSS, docs/feature-spec.md section 7). Medians are exact selections, so the result
 // is bit-identical to scipy's for the same input.
 #pragma once
 

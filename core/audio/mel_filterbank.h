@@ -1,4 +1,4 @@
-// librosa.filters.mel (0.8.1) and its application to a power spectrum (spec section 4).
+// librosa.filters.mel (0.8.1) and its application to a power spectrum (docs/feature-spec.md section 4).
 #pragma once
 
 #include <vector>
@@ -14,7 +14,7 @@ class MelFilterbank {
   // Triangular filters on n_mels + 2 edges evenly spaced in mel between fmin and fmax, with
   // norm='slaney' (each filter scaled by 2 / bandwidth). Weights are computed in double and stored
   // as float32, as librosa does. fmax above sr / 2 is allowed (filters past Nyquist are then empty:
-  // onset_strength's hard-coded 11025 Hz, spec section 9).
+  // onset_strength's hard-coded 11025 Hz, docs/feature-spec.md section 9).
   MelFilterbank(double sr, int n_fft, int n_mels, double fmin, double fmax, bool htk = false);
 
   int n_mels() const { return n_mels_; }

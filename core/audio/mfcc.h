@@ -1,5 +1,5 @@
 // MFCCs from a dB mel spectrogram: librosa.feature.mfcc(S=...) = scipy's orthonormal DCT-II over
-// the mel axis, first n_mfcc coefficients, no lifter (spec section 5).
+// the mel axis, first n_mfcc coefficients, no lifter (docs/feature-spec.md section 5).
 #pragma once
 
 #include <cstdint>

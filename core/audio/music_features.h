@@ -13,7 +13,7 @@
 
 namespace bailando {
 
-// The two profiles Bailando's preprocessing used (spec sections 1-12 and 14).
+// The two profiles Bailando's preprocessing used (docs/feature-spec.md sections 1-12 and 14).
 enum class FeatureProfile {
   k7_5Fps,  // sr 3840 Hz, hop 512: the GPT's conditioning
   k60Fps,   // sr 30720 Hz, hop 512: the beat column read by the actor-critic reward and the BAS

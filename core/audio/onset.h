@@ -1,6 +1,6 @@
 // Onset strength, librosa.onset.onset_strength(y, sr, aggregate=np.median) in 0.8.1: spectral flux
 // of a dB mel spectrogram whose filterbank tops out at the hard-coded fmax = 11025 Hz, median over
-// the 128 bands, shifted by lag + n_fft / (2 hop) frames (spec section 9).
+// the 128 bands, shifted by lag + n_fft / (2 hop) frames (docs/feature-spec.md section 9).
 #pragma once
 
 #include <vector>

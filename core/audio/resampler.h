@@ -1,7 +1,7 @@
 // essentia's MonoLoader resampling stage (streaming Resample over libsamplerate), reproduced call
 // for call: SRC_SINC_MEDIUM_QUALITY, the ratio computed in float32, 4096-sample src_process calls
 // and a final end_of_input call that never happens when the length is a multiple of 4096
-// (spec section 2). The one-shot entry point is ResampleLikeEssentia in music_features.h; the
+// (docs/feature-spec.md section 2). The one-shot entry point is ResampleLikeEssentia in music_features.h; the
 // incremental form lets decoding and resampling overlap.
 #pragma once
 

@@ -1,5 +1,5 @@
 // Short-time Fourier transform and its inverse as librosa 0.8.1 computes them (center=True,
-// pad_mode='reflect'): spec section 3 (analysis) and section 7 (istft).
+// pad_mode='reflect'): docs/feature-spec.md section 3 (analysis) and section 7 (istft).
 #pragma once
 
 #include <cstdint>

@@ -27,13 +27,13 @@ constexpr double kDeltaTol = 2e-4;
 constexpr double kHpssTol = 1e-6;
 constexpr double kChromaTol = 1e-4;  // given tau matches exactly
 constexpr double kCqtTol = 1e-4;     // chroma is a normalised sum of these
-// Onset: exact zeros where the reference is 0; 1e-5 at 7.5 fps as the spec says. At 60 fps the
+// Onset: exact zeros where the reference is 0; 1e-5 at 7.5 fps as docs/feature-spec.md says. At 60 fps the
 // flux subtracts float32 dB values of 64-128 dB whose spacing is 7.6e-6, and numpy's SIMD log10f
 // differs from glibc's by one ulp in about half of the cases, so two-ulp differences (1.5e-5) are
-// float32 noise; the spec's own float64 port measured 1.1e-5 there.
+// float32 noise; the specification's own float64 port measured 1.1e-5 there.
 constexpr double kOnsetTol = 1e-5;
 constexpr double kOnsetTol60 = 2e-5;
-// onset_melspec_db is a diagnostic dump (not in the spec's table): quiet bands of the percussive
+// onset_melspec_db is a diagnostic dump (not in the specification's table): quiet bands of the percussive
 // part carry the HPSS's float32 differences, ~3e-4 dB at -60 dB.
 constexpr double kOnsetMelDbTol = 1e-3;
 constexpr double kTempogramTol = 1e-6;  // and exact zero columns
@@ -155,7 +155,7 @@ TEST_P(FeaturePipelineReferenceTest, OnsetStrength) {
 
 TEST_P(FeaturePipelineReferenceTest, Tempogram) {
   Compare("tempogram", r_->tempogram, kTempogramTol);
-  // Columns are all-or-nothing (section 10): the zero columns must coincide.
+  // Columns are all-or-nothing (docs/feature-spec.md section 10): the zero columns must coincide.
   ASSERT_OK_AND_ASSIGN(const std::vector<double> ref, reference_->Values("tempogram"));
   const int64_t T = r_->num_frames;
   for (int64_t t = 0; t < T; ++t) {

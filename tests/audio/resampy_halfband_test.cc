@@ -54,7 +54,7 @@ TEST(ResampyHalfbandTest, TapsAreResampysKaiserFastTable) {
   for (const auto& [j, value] : table) EXPECT_NEAR(g[j], 0.5 * value, 3e-16) << j;
   double sum = g[0];
   for (int j = 1; j < 32; ++j) sum += 2 * g[j];
-  EXPECT_NEAR(sum, 1.0000281, 1e-7);  // spec section 8.2
+  EXPECT_NEAR(sum, 1.0000281, 1e-7);  // docs/feature-spec.md section 8.2
 }
 
 TEST(ResampyHalfbandTest, DownsampleScaledPadsToCeilAndScales) {

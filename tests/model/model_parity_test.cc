@@ -1,5 +1,5 @@
-// Parity with the original Bailando code on the bailando-tiny fixture: the fixture checkpoints
-// are converted by tools/convert_bailando_checkpoint.py inside the test run, then keys, logits,
+// Parity with the original Bailando code on the reference model (tests/data/bailando-tiny): its
+// checkpoints are converted by tools/convert_bailando_checkpoint.py inside the test run, then keys, logits,
 // greedy codes, poses, joints and encode codes are compared with what the original produced.
 #include <torch/torch.h>
 
@@ -43,7 +43,7 @@ torch::Tensor LongTensor(const NpyArray& a) {
 
 std::vector<int64_t> Longs(const NpyArray& a) { return *a.ToInt64(); }
 
-// max |a - b| / max |b|: the fixture README's pose tolerance measure.
+// max |a - b| / max |b|: the pose tolerance measure of tests/data/README.md.
 double RelativeError(const torch::Tensor& a, const torch::Tensor& b) {
   return (a - b).abs().max().item<double>() / b.abs().max().item<double>();
 }

@@ -1,6 +1,6 @@
 // Helpers for the in-process gRPC tests: a server on 127.0.0.1:0, a hand-driven Generate stream,
-// the model environments the tests run against (the facade TEST DOUBLE, and the real tiny
-// fixture model when core/model is built), reflection and comparison helpers.
+// the model environments the tests run against (the facade TEST DOUBLE, and the real reference
+// model of tests/data/bailando-tiny), reflection and comparison helpers.
 #pragma once
 
 #include <chrono>
