@@ -66,9 +66,9 @@ void AddFlags(CLI::App& app, ClientArgs& args) {
       ->capture_default_str();
   CLI::Option* audio =
       app.add_option("--audio", args.audio, "an audio file (WAV, FLAC, OGG, Opus, MP3), streamed");
-  CLI::Option* features = app.add_option(
-      "--features", args.features,
-      "music features (N, 438) float32/float64 .npy at 7.5 fps, streamed by frames");
+  CLI::Option* features =
+      app.add_option("--features", args.features,
+                     "music features (N, 438) float32/float64 .npy at 7.5 fps, streamed by frames");
   audio->excludes(features);
   app.add_option("--out", args.out,
                  "joints (8N, 24, 3) float32 .npy, world positions in metres, written as they "
@@ -91,8 +91,8 @@ void AddFlags(CLI::App& app, ClientArgs& args) {
                "send the audio in one GenerateFromAudio request instead of a stream")
       ->needs(audio);
   app.add_flag("--quiet", args.quiet, "no progress bar, no summary");
-  CLI::Option* health =
-      app.add_flag("--health", args.health, "exit 0 iff the server (or --health-service) is SERVING");
+  CLI::Option* health = app.add_flag("--health", args.health,
+                                     "exit 0 iff the server (or --health-service) is SERVING");
   app.add_option("--health-service", args.health_service, "service name for --health")
       ->needs(health);
   app.add_flag("--info", args.info, "print the served model's information")->excludes(health);
@@ -268,7 +268,8 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
   if (absl::Status closed = joints.Close(); !closed.ok()) return FailLocal(err, closed);
   if (!args.codes_out.empty()) {
     const int64_t n = static_cast<int64_t>(codes.size() / 2);
-    if (absl::Status written = WriteNpy(args.codes_out, MakeNpy(absl::MakeConstSpan(codes), {n, 2}));
+    if (absl::Status written =
+            WriteNpy(args.codes_out, MakeNpy(absl::MakeConstSpan(codes), {n, 2}));
         !written.ok()) {
       return FailLocal(err, written);
     }
@@ -296,7 +297,8 @@ int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, st
   AddFlags(app, args);
   app.footer(kExitCodesHelp);
   try {
-    app.parse(std::vector<std::string>(arg_list.rbegin(), arg_list.rend()));  // CLI11 pops from the back
+    app.parse(
+        std::vector<std::string>(arg_list.rbegin(), arg_list.rend()));  // CLI11 pops from the back
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) {
       app.exit(e, out, err);

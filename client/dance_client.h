@@ -23,7 +23,6 @@
 
 namespace bailando::client {
 
-
 // gRPC status -> absl::Status with the same code and the server's message.
 absl::Status FromGrpcStatus(const grpc::Status& status);
 

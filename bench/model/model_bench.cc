@@ -39,7 +39,8 @@ std::shared_ptr<DanceModel> Model(int threads) {
   const std::string dir = ModelDir();
   if (!std::filesystem::exists(dir + "/weights.safetensors")) {
     std::cerr << "creating " << dir << " (full-size random model, seed 1)\n";
-    auto config = bailando::model::ModelConfig::ReadFile(std::string(BAILANDO_SOURCE_DIR) + "/configs/cc_motion_gpt.json");
+    auto config = bailando::model::ModelConfig::ReadFile(std::string(BAILANDO_SOURCE_DIR) +
+                                                         "/configs/cc_motion_gpt.json");
     auto model = config.ok() ? bailando::model::InitModel(*config, 1) : config.status();
     if (!model.ok() || !bailando::model::SaveModel(*model, dir).ok()) {
       std::cerr << "cannot create the benchmark model in " << dir << "\n";
@@ -65,7 +66,8 @@ std::vector<float> Music(int seed, int64_t frames) {
 }
 
 // A session with `frames` music frames that has already run `steps` steps.
-std::unique_ptr<GenerationSession> SessionAt(const DanceModel& model, int shift, int64_t steps, int64_t frames, int seed) {
+std::unique_ptr<GenerationSession> SessionAt(const DanceModel& model, int shift, int64_t steps,
+                                             int64_t frames, int seed) {
   bailando::SessionOptions options;
   options.shift = shift;
   auto session = model.NewSession(options);
@@ -164,7 +166,8 @@ void BM_BatchedStep(benchmark::State& state) {
   auto reset = [&] {
     sessions.clear();
     for (int64_t b = 0; b < batch; ++b) {
-      sessions.push_back(SessionAt(*model, shift, 29 + b * 14 / std::max<int64_t>(1, batch), frames, 10 + static_cast<int>(b)));
+      sessions.push_back(SessionAt(*model, shift, 29 + b * 14 / std::max<int64_t>(1, batch), frames,
+                                   10 + static_cast<int>(b)));
     }
   };
   reset();
@@ -297,10 +300,12 @@ void BM_QkvProjection(benchmark::State& state) {
   torch::Tensor w = torch::randn({2304, 768}) * 0.02, b = torch::randn({2304}) * 0.02;
   torch::Tensor x = torch::randn({rows, 768});
   for (auto _ : state) {
-    torch::Tensor y = skinny ? bailando::model::SkinnyLinear(x, w, b, false) : bailando::model::RowStableLinear(x, w, b, false);
+    torch::Tensor y = skinny ? bailando::model::SkinnyLinear(x, w, b, false)
+                             : bailando::model::RowStableLinear(x, w, b, false);
     benchmark::DoNotOptimize(y.data_ptr());
   }
-  state.counters["GFLOPS"] = benchmark::Counter(2.0 * rows * 2304 * 768, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["GFLOPS"] =
+      benchmark::Counter(2.0 * rows * 2304 * 768, benchmark::Counter::kIsIterationInvariantRate);
   at::set_num_threads(previous);
 }
 BENCHMARK(BM_QkvProjection)
@@ -309,16 +314,40 @@ BENCHMARK(BM_QkvProjection)
     ->Unit(benchmark::kMicrosecond)
     ->UseRealTime();
 
-BENCHMARK(BM_GptStepDefaultWindow)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3);
-BENCHMARK(BM_GptStepShift15Cycle)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3);
-BENCHMARK(BM_GptStepFirst28Cached)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3);
+BENCHMARK(BM_GptStepDefaultWindow)
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(3);
+BENCHMARK(BM_GptStepShift15Cycle)
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(3);
+BENCHMARK(BM_GptStepFirst28Cached)
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(3);
 BENCHMARK(BM_BatchedStep)
     ->ArgNames({"threads", "B", "shift15"})
     ->ArgsProduct({{1, 2}, {1, 2, 4, 8}, {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(2);
-BENCHMARK(BM_VqvaeDecode)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2);
+BENCHMARK(BM_VqvaeDecode)
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(2);
 BENCHMARK(BM_StreamingDecode)
     ->ArgNames({"threads", "low_latency", "chunk"})
     ->ArgsProduct({{1, 2}, {0, 1}, {1, 8}})

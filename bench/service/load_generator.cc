@@ -49,12 +49,12 @@ ABSL_FLAG(int, min_codes_per_chunk, 16, "In-process server: min_codes_per_chunk"
 
 namespace {
 
-using bailando::client::DanceClient;
-using bailando::client::MusicInput;
 using bailando::kBeatColumn;
 using bailando::kDanceFps;
 using bailando::kFramesPerCode;
 using bailando::kMusicFeatureDim;
+using bailando::client::DanceClient;
+using bailando::client::MusicInput;
 using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
@@ -68,14 +68,16 @@ double ProcessCpuSeconds() {
          1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
 }
 
-// Deterministic synthetic features (n, kMusicFeatureDim): a beat every 4th frame, smooth-ish values.
+// Deterministic synthetic features (n, kMusicFeatureDim): a beat every 4th frame, smooth-ish
+// values.
 std::vector<float> SyntheticMusic(int frames, uint32_t seed) {
   std::vector<float> music(static_cast<size_t>(frames) * kMusicFeatureDim);
   uint32_t state = seed * 2654435761u + 1;
   for (int t = 0; t < frames; ++t) {
     for (int c = 0; c < kMusicFeatureDim; ++c) {
       state = state * 1664525u + 1013904223u;
-      music[t * kMusicFeatureDim + c] = static_cast<float>(state >> 8) / static_cast<float>(1 << 24) - 0.5f;
+      music[t * kMusicFeatureDim + c] =
+          static_cast<float>(state >> 8) / static_cast<float>(1 << 24) - 0.5f;
     }
     music[t * kMusicFeatureDim + kBeatColumn] = t % 4 == 0 ? 1.0f : 0.0f;
   }
@@ -276,18 +278,20 @@ int main(int argc, char** argv) {
       "model %s: %lld parameters, exact-mode lookahead %lld codes; %d music frames "
       "(%.1f s of dance) per stream, %s mode, shift %d\n\n",
       info->name(), static_cast<long long>(info->num_parameters()),
-      static_cast<long long>(info->decode_context_codes()), frames, frames * kFramesPerCode / kDanceFps,
+      static_cast<long long>(info->decode_context_codes()), frames,
+      frames * kFramesPerCode / kDanceFps,
       absl::GetFlag(FLAGS_low_latency) ? "low-latency" : "exact", absl::GetFlag(FLAGS_shift));
 
   // Warm-up: first-touch allocations and LibTorch's lazy initialisation.
   RunRound(*client, 1, std::min(frames, 40), true, absl::GetFlag(FLAGS_low_latency), 999);
 
-  std::cout << absl::StrFormat("%-7s | %-22s | %-22s | %-6s | %-15s | %-6s | %-15s | %-15s | %-5s | %s\n",
-                               "streams", "batched dance-s/wall-s", "serial dance-s/wall-s", "gain", "CPU-s/dance-s",
-                               "gain", "TTFF p50/p95 s", "step ms p50/p95", "batch", "decode ms");
-  std::cout << absl::StrFormat("%-7s | %-22s | %-22s | %-6s | %-15s | %-6s | %-15s | %-15s | %-5s | %s\n", "",
-                               "(wall s)", "(wall s)", "wall", "batched/serial", "CPU", "(client)", "(server)",
-                               "mean", "mean");
+  std::cout << absl::StrFormat(
+      "%-7s | %-22s | %-22s | %-6s | %-15s | %-6s | %-15s | %-15s | %-5s | %s\n", "streams",
+      "batched dance-s/wall-s", "serial dance-s/wall-s", "gain", "CPU-s/dance-s", "gain",
+      "TTFF p50/p95 s", "step ms p50/p95", "batch", "decode ms");
+  std::cout << absl::StrFormat(
+      "%-7s | %-22s | %-22s | %-6s | %-15s | %-6s | %-15s | %-15s | %-5s | %s\n", "", "(wall s)",
+      "(wall s)", "wall", "batched/serial", "CPU", "(client)", "(server)", "mean", "mean");
   bool failed = false;
   for (int level : levels) {
     RoundStats batched, serial;
@@ -344,19 +348,22 @@ int main(int argc, char** argv) {
     const double batched_cpu = batched.cpu / batched.dance_seconds;
     const double serial_cpu = serial.dance_seconds > 0 ? serial.cpu / serial.dance_seconds : 0;
     std::cout << absl::StrFormat(
-        "%-7d | %7.2f (%6.1f)       | %7.2f (%6.1f)       | %-6s | %6.2f / %6.2f | %-6s | %6.2f / %6.2f | %6.0f / %6.0f | "
+        "%-7d | %7.2f (%6.1f)       | %7.2f (%6.1f)       | %-6s | %6.2f / %6.2f | %-6s | %6.2f / "
+        "%6.2f | %6.0f / %6.0f | "
         "%5.2f | %.0f\n",
         level, batched_rate, batched.wall, serial_rate, serial.wall,
-        serial_rate > 0 ? absl::StrFormat("%.2fx", batched_rate / serial_rate) : "-", batched_cpu, serial_cpu,
-        serial_cpu > 0 ? absl::StrFormat("%.2fx", serial_cpu / batched_cpu) : "-", Percentile(ttff, 0.5),
-        Percentile(ttff, 0.95), steps.count > 0 ? 1000 * steps.Quantile(0.5) : 0,
+        serial_rate > 0 ? absl::StrFormat("%.2fx", batched_rate / serial_rate) : "-", batched_cpu,
+        serial_cpu, serial_cpu > 0 ? absl::StrFormat("%.2fx", serial_cpu / batched_cpu) : "-",
+        Percentile(ttff, 0.5), Percentile(ttff, 0.95),
+        steps.count > 0 ? 1000 * steps.Quantile(0.5) : 0,
         steps.count > 0 ? 1000 * steps.Quantile(0.95) : 0,
         batches.count > 0 ? batches.sum / static_cast<double>(batches.count) : 0,
         decodes.count > 0 ? 1000 * decodes.sum / static_cast<double>(decodes.count) : 0);
   }
   std::cout << "\ndance-s/wall-s: seconds of 60 fps dance delivered per wall-clock second, all "
                "streams together.\n"
-               "CPU-s/dance-s: CPU seconds of this process (server + client threads) per second of dance;\n"
+               "CPU-s/dance-s: CPU seconds of this process (server + client threads) per second of "
+               "dance;\n"
                "it barely depends on other load on the machine, unlike wall time.\n"
                "TTFF: client-side, call start to first motion chunk. Step latency: server "
                "histogram (bucket\n"

@@ -1,8 +1,9 @@
 // Decoding with libsndfile (WAV PCM/float, FLAC, OGG/Vorbis, Opus, MP3, ...) into a mono float32
 // signal at the file's own rate, the way essentia's AudioLoader + MonoMixer hand it to the
-// resampler (docs/feature-spec.md section 2): mono as is, stereo (L + R) * 0.5 in float32, more channels (which
-// essentia rejects) averaged. The public entry points are DecodeAudioFile / DecodeAudioBytes in
-// music_features.h; the block-wise form here lets the resampler start before decoding ends.
+// resampler (docs/feature-spec.md section 2): mono as is, stereo (L + R) * 0.5 in float32, more
+// channels (which essentia rejects) averaged. The public entry points are DecodeAudioFile /
+// DecodeAudioBytes in music_features.h; the block-wise form here lets the resampler start before
+// decoding ends.
 #pragma once
 
 #include <cstdint>

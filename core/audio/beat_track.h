@@ -1,5 +1,6 @@
 // Tempo estimation and dynamic-programming beat tracking, librosa 0.8.1 beat.tempo and
-// beat.beat_track(onset_envelope=..., start_bpm=120, tightness=100, trim=True) (docs/feature-spec.md section 11).
+// beat.beat_track(onset_envelope=..., start_bpm=120, tightness=100, trim=True)
+// (docs/feature-spec.md section 11).
 #pragma once
 
 #include <cstdint>

@@ -10,10 +10,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/audio/fft.h"
-#include "core/common/parallel_for.h"
 #include "core/audio/resampy_halfband.h"
 #include "core/audio/stft.h"
 #include "core/audio/window.h"
+#include "core/common/parallel_for.h"
 
 namespace bailando::audio {
 namespace {

@@ -14,11 +14,11 @@
 #include "core/audio/mel_filterbank.h"
 #include "core/audio/mfcc.h"
 #include "core/audio/onset.h"
-#include "core/common/parallel_for.h"
 #include "core/audio/power_to_db.h"
 #include "core/audio/stft.h"
 #include "core/audio/tempogram.h"
 #include "core/audio/tuning.h"
+#include "core/common/parallel_for.h"
 #include "core/common/status_macros.h"
 
 namespace bailando::audio {
@@ -105,13 +105,14 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
   r.mfcc_delta = DeltaWidth3(r.mfcc, p.n_mfcc, T);
   if (!keep) Release(r.melspe_db);
 
-  // effects.hpss (docs/feature-spec.md section 7), sharing the STFT magnitude with the mel spectrogram.
+  // effects.hpss (docs/feature-spec.md section 7), sharing the STFT magnitude with the mel
+  // spectrogram.
   HpssResult parts = Hpss(signal, magnitude, stft, p.hpss_kernel, threads);
   r.harmonic = std::move(parts.harmonic);
   r.percussive = std::move(parts.percussive);
 
-  // chroma_cqt(harmonic, tuning=None) (docs/feature-spec.md section 8), first its tuning estimate. `magnitude` is reused
-  // for each STFT.
+  // chroma_cqt(harmonic, tuning=None) (docs/feature-spec.md section 8), first its tuning estimate.
+  // `magnitude` is reused for each STFT.
   {
     ComputeMagnitudeSpectrogram(r.harmonic, stft, threads, &magnitude);
     TuningConfig tuning_config;
@@ -120,8 +121,9 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
     tuning_config.bins_per_octave = p.bins_per_octave;
     r.tuning = EstimateTuning(magnitude, tuning_config, threads);
   }
-  // onset_strength(percussive, aggregate=median) (docs/feature-spec.md section 9), before the CQT so that the magnitude
-  // buffer and the percussive part are gone when the CQT allocates its octave signals.
+  // onset_strength(percussive, aggregate=median) (docs/feature-spec.md section 9), before the CQT
+  // so that the magnitude buffer and the percussive part are gone when the CQT allocates its octave
+  // signals.
   {
     ComputeMagnitudeSpectrogram(r.percussive, stft, threads, &magnitude);
     if (!keep) Release(r.percussive);
@@ -155,8 +157,8 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
     if (b >= 0 && b < T) r.beats_onehot[b] = 1.0;
   }
 
-  // Assembly (docs/feature-spec.md section 12): rows mfcc | delta | chroma | onset | beat | tempogram, transposed. The
-  // tempogram (the widest group) goes straight into its columns.
+  // Assembly (docs/feature-spec.md section 12): rows mfcc | delta | chroma | onset | beat |
+  // tempogram, transposed. The tempogram (the widest group) goes straight into its columns.
   const int dim = 2 * p.n_mfcc + p.n_chroma + 2 + p.tempogram_win;
   if (dim != kMusicFeatureDim)
     return absl::InternalError(absl::StrCat("feature width ", dim, " != ", kMusicFeatureDim));

@@ -1,7 +1,7 @@
 // Bailando's extract_acoustic_feature (librosa 0.8.1) on a mono signal at the profile's rate,
 // keeping every intermediate so that tests and `bailando features --dump` can compare each one
-// with the reference dumps (docs/feature-spec.md sections 3-12 and 14). Internal to core/ and tools/; the service
-// uses music_features.h.
+// with the reference dumps (docs/feature-spec.md sections 3-12 and 14). Internal to core/ and
+// tools/; the service uses music_features.h.
 #pragma once
 
 #include <cstdint>

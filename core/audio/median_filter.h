@@ -1,6 +1,6 @@
 // Sliding-window medians with half-sample symmetric borders, i.e. scipy.ndimage.median_filter with
-// mode='reflect' along one axis (HPSS, docs/feature-spec.md section 7). Medians are exact selections, so the result
-// is bit-identical to scipy's for the same input.
+// mode='reflect' along one axis (HPSS, docs/feature-spec.md section 7). Medians are exact
+// selections, so the result is bit-identical to scipy's for the same input.
 #pragma once
 
 #include <cstdint>

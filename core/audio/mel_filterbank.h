@@ -1,4 +1,5 @@
-// librosa.filters.mel (0.8.1) and its application to a power spectrum (docs/feature-spec.md section 4).
+// librosa.filters.mel (0.8.1) and its application to a power spectrum (docs/feature-spec.md section
+// 4).
 #pragma once
 
 #include <vector>

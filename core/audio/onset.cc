@@ -3,8 +3,8 @@
 
 #include <algorithm>
 
-#include "core/common/parallel_for.h"
 #include "core/audio/power_to_db.h"
+#include "core/common/parallel_for.h"
 
 namespace bailando::audio {
 

@@ -1,8 +1,8 @@
 // essentia's MonoLoader resampling stage (streaming Resample over libsamplerate), reproduced call
 // for call: SRC_SINC_MEDIUM_QUALITY, the ratio computed in float32, 4096-sample src_process calls
 // and a final end_of_input call that never happens when the length is a multiple of 4096
-// (docs/feature-spec.md section 2). The one-shot entry point is ResampleLikeEssentia in music_features.h; the
-// incremental form lets decoding and resampling overlap.
+// (docs/feature-spec.md section 2). The one-shot entry point is ResampleLikeEssentia in
+// music_features.h; the incremental form lets decoding and resampling overlap.
 #pragma once
 
 #include <cstdint>
@@ -50,7 +50,7 @@ class EssentiaResampler {
   long Pending() const { return static_cast<long>(pending_.size() - consumed_); }
 
   double ratio_;
-  SrcStateHandle state_;  // null when the rates are equal (essentia copies)
+  SrcStateHandle state_;        // null when the rates are equal (essentia copies)
   std::vector<float> pending_;  // input not yet consumed, from consumed_
   size_t consumed_ = 0;
   float delay_ = 0.0f;  // essentia's `Real _delay`: latency accumulated by libsamplerate

@@ -1,7 +1,8 @@
 // The CQT's 2:1 decimator: resampy 0.2.2 resample(x, 2, 1, filter='kaiser_fast') as librosa 0.8.1
-// calls it (docs/feature-spec.md section 8.2). At ratio 1/2 resampy's interpolator reduces to a 63-tap FIR on the
-// even input samples; its float32 accumulation order is reproduced, so the output matches resampy
-// to the last bit for the same input. resampy >= 0.3 uses another table: not this one.
+// calls it (docs/feature-spec.md section 8.2). At ratio 1/2 resampy's interpolator reduces to a
+// 63-tap FIR on the even input samples; its float32 accumulation order is reproduced, so the output
+// matches resampy to the last bit for the same input. resampy >= 0.3 uses another table: not this
+// one.
 #pragma once
 
 #include <array>

@@ -6,8 +6,8 @@
 #include <cmath>
 
 #include "core/audio/padding.h"
-#include "core/common/parallel_for.h"
 #include "core/audio/window.h"
+#include "core/common/parallel_for.h"
 
 namespace bailando::audio {
 

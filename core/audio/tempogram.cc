@@ -8,8 +8,8 @@
 #include <functional>
 
 #include "core/audio/fft.h"
-#include "core/common/parallel_for.h"
 #include "core/audio/window.h"
+#include "core/common/parallel_for.h"
 
 namespace bailando::audio {
 namespace {

@@ -1,5 +1,6 @@
 // Autocorrelation tempogram, librosa.feature.tempogram(onset_envelope=..., center=True,
-// window='hann', norm=inf) (docs/feature-spec.md section 10), and its frame average used by the tempo estimate.
+// window='hann', norm=inf) (docs/feature-spec.md section 10), and its frame average used by the
+// tempo estimate.
 #pragma once
 
 #include <cstdint>

@@ -1,6 +1,7 @@
 // Tuning estimation, librosa.estimate_tuning(S=|STFT|, bins_per_octave) through piptrack and
-// pitch_tuning (docs/feature-spec.md section 8.1). Every array librosa keeps in float32 is float32 here, because
-// the result is the argmax of a histogram whose top bins are often a few counts apart.
+// pitch_tuning (docs/feature-spec.md section 8.1). Every array librosa keeps in float32 is float32
+// here, because the result is the argmax of a histogram whose top bins are often a few counts
+// apart.
 #pragma once
 
 #include "core/audio/stft.h"

@@ -24,11 +24,11 @@ inline constexpr int kMfccColumns = 20;
 inline constexpr int kChromaColumns = 12;
 inline constexpr int kTempogramColumns = 384;
 inline constexpr int kMfccColumn = 0;
-inline constexpr int kMfccDeltaColumn = kMfccColumn + kMfccColumns;          // 20
-inline constexpr int kChromaColumn = kMfccDeltaColumn + kMfccColumns;        // 40
-inline constexpr int kOnsetColumn = kChromaColumn + kChromaColumns;          // 52
-inline constexpr int kBeatColumn = kOnsetColumn + 1;                         // 53
-inline constexpr int kTempogramColumn = kBeatColumn + 1;                     // 54
+inline constexpr int kMfccDeltaColumn = kMfccColumn + kMfccColumns;            // 20
+inline constexpr int kChromaColumn = kMfccDeltaColumn + kMfccColumns;          // 40
+inline constexpr int kOnsetColumn = kChromaColumn + kChromaColumns;            // 52
+inline constexpr int kBeatColumn = kOnsetColumn + 1;                           // 53
+inline constexpr int kTempogramColumn = kBeatColumn + 1;                       // 54
 inline constexpr int kMusicFeatureDim = kTempogramColumn + kTempogramColumns;  // 438
 static_assert(kMusicFeatureDim == 438);
 

@@ -1,7 +1,8 @@
 // Reading whole files and writing files atomically: the one implementation every layer uses, so
 // that the same failure gives the same status code everywhere:
-//   missing file or folder -> NOT_FOUND, no permission -> PERMISSION_DENIED, a folder or a file over
-//   the caller's size limit -> INVALID_ARGUMENT, disk full -> RESOURCE_EXHAUSTED, other I/O errors
+//   missing file or folder -> NOT_FOUND, no permission -> PERMISSION_DENIED, a folder or a file
+//   over the caller's size limit -> INVALID_ARGUMENT, disk full -> RESOURCE_EXHAUSTED, other I/O
+//   errors
 //   -> DATA_LOSS. Every message starts with the path.
 #pragma once
 

@@ -56,32 +56,39 @@ absl::StatusOr<absl::string_view> DictValue(absl::string_view header, absl::stri
 
 absl::StatusOr<NpyDtype> ParseDescr(absl::string_view value) {
   if (value.empty() || (value[0] != '\'' && value[0] != '"')) {
-    return absl::InvalidArgumentError("npy header: 'descr' is not a string (structured dtypes are not supported)");
+    return absl::InvalidArgumentError(
+        "npy header: 'descr' is not a string (structured dtypes are not supported)");
   }
   size_t end = value.find(value[0], 1);
-  if (end == absl::string_view::npos) return absl::InvalidArgumentError("npy header: unterminated 'descr'");
+  if (end == absl::string_view::npos)
+    return absl::InvalidArgumentError("npy header: unterminated 'descr'");
   absl::string_view descr = value.substr(1, end - 1);
   if (descr.size() != 3) {
     return absl::InvalidArgumentError(absl::StrCat("npy dtype '", descr, "' is not supported"));
   }
   char order = descr[0];
   if (order == '>') {
-    return absl::InvalidArgumentError(absl::StrCat("npy dtype '", descr, "' is big-endian; only little-endian is supported"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("npy dtype '", descr, "' is big-endian; only little-endian is supported"));
   }
   if (order != '<' && order != '|' && order != '=') {
-    return absl::InvalidArgumentError(absl::StrCat("npy dtype '", descr, "' has an unknown byte order"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("npy dtype '", descr, "' has an unknown byte order"));
   }
   for (const auto& info : kDtypes) {
     if (descr.substr(1) == info.descr) return info.dtype;
   }
-  return absl::InvalidArgumentError(absl::StrCat(
-      "npy dtype '", descr, "' is not supported (float32, float64, int64, int32, int16, uint8, bool)"));
+  return absl::InvalidArgumentError(
+      absl::StrCat("npy dtype '", descr,
+                   "' is not supported (float32, float64, int64, int32, int16, uint8, bool)"));
 }
 
 absl::StatusOr<std::vector<int64_t>> ParseShape(absl::string_view value) {
-  if (value.empty() || value[0] != '(') return absl::InvalidArgumentError("npy header: 'shape' is not a tuple");
+  if (value.empty() || value[0] != '(')
+    return absl::InvalidArgumentError("npy header: 'shape' is not a tuple");
   size_t end = value.find(')');
-  if (end == absl::string_view::npos) return absl::InvalidArgumentError("npy header: unterminated 'shape'");
+  if (end == absl::string_view::npos)
+    return absl::InvalidArgumentError("npy header: unterminated 'shape'");
   std::vector<int64_t> shape;
   for (absl::string_view part : absl::StrSplit(value.substr(1, end - 1), ',')) {
     part = absl::StripAsciiWhitespace(part);
@@ -112,13 +119,27 @@ std::vector<Out> Convert(const NpyArray& a) {
   const size_t w = NpyDtypeSize(a.dtype);
   for (int64_t i = 0; i < n; ++i, p += w) {
     switch (a.dtype) {
-      case NpyDtype::kFloat32: out[i] = static_cast<Out>(LoadLE<float>(p)); break;
-      case NpyDtype::kFloat64: out[i] = static_cast<Out>(LoadLE<double>(p)); break;
-      case NpyDtype::kInt64: out[i] = static_cast<Out>(LoadLE<int64_t>(p)); break;
-      case NpyDtype::kInt32: out[i] = static_cast<Out>(LoadLE<int32_t>(p)); break;
-      case NpyDtype::kInt16: out[i] = static_cast<Out>(LoadLE<int16_t>(p)); break;
-      case NpyDtype::kUInt8: out[i] = static_cast<Out>(*p); break;
-      case NpyDtype::kBool: out[i] = static_cast<Out>(*p != 0); break;
+      case NpyDtype::kFloat32:
+        out[i] = static_cast<Out>(LoadLE<float>(p));
+        break;
+      case NpyDtype::kFloat64:
+        out[i] = static_cast<Out>(LoadLE<double>(p));
+        break;
+      case NpyDtype::kInt64:
+        out[i] = static_cast<Out>(LoadLE<int64_t>(p));
+        break;
+      case NpyDtype::kInt32:
+        out[i] = static_cast<Out>(LoadLE<int32_t>(p));
+        break;
+      case NpyDtype::kInt16:
+        out[i] = static_cast<Out>(LoadLE<int16_t>(p));
+        break;
+      case NpyDtype::kUInt8:
+        out[i] = static_cast<Out>(*p);
+        break;
+      case NpyDtype::kBool:
+        out[i] = static_cast<Out>(*p != 0);
+        break;
     }
   }
   return out;
@@ -152,26 +173,40 @@ std::vector<uint8_t> FortranToC(const std::vector<uint8_t>& src, const std::vect
 
 const char* NpyDtypeName(NpyDtype dtype) {
   switch (dtype) {
-    case NpyDtype::kFloat32: return "float32";
-    case NpyDtype::kFloat64: return "float64";
-    case NpyDtype::kInt64: return "int64";
-    case NpyDtype::kInt32: return "int32";
-    case NpyDtype::kInt16: return "int16";
-    case NpyDtype::kUInt8: return "uint8";
-    case NpyDtype::kBool: return "bool";
+    case NpyDtype::kFloat32:
+      return "float32";
+    case NpyDtype::kFloat64:
+      return "float64";
+    case NpyDtype::kInt64:
+      return "int64";
+    case NpyDtype::kInt32:
+      return "int32";
+    case NpyDtype::kInt16:
+      return "int16";
+    case NpyDtype::kUInt8:
+      return "uint8";
+    case NpyDtype::kBool:
+      return "bool";
   }
   return "?";
 }
 
 size_t NpyDtypeSize(NpyDtype dtype) {
   switch (dtype) {
-    case NpyDtype::kFloat32: return 4;
-    case NpyDtype::kFloat64: return 8;
-    case NpyDtype::kInt64: return 8;
-    case NpyDtype::kInt32: return 4;
-    case NpyDtype::kInt16: return 2;
-    case NpyDtype::kUInt8: return 1;
-    case NpyDtype::kBool: return 1;
+    case NpyDtype::kFloat32:
+      return 4;
+    case NpyDtype::kFloat64:
+      return 8;
+    case NpyDtype::kInt64:
+      return 8;
+    case NpyDtype::kInt32:
+      return 4;
+    case NpyDtype::kInt16:
+      return 2;
+    case NpyDtype::kUInt8:
+      return 1;
+    case NpyDtype::kBool:
+      return 1;
   }
   return 1;
 }
@@ -196,7 +231,8 @@ absl::StatusOr<std::vector<int64_t>> NpyArray::ToInt64() const {
     std::vector<int64_t> out(v.size());
     for (size_t i = 0; i < v.size(); ++i) {
       if (!std::isfinite(v[i]) || v[i] != std::floor(v[i]) || std::fabs(v[i]) > 9.0e18) {
-        return absl::InvalidArgumentError(absl::StrCat("element ", i, " (", v[i], ") is not an integer"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("element ", i, " (", v[i], ") is not an integer"));
       }
       out[i] = static_cast<int64_t>(v[i]);
     }
@@ -221,11 +257,13 @@ absl::StatusOr<NpyArray> ParseNpy(absl::Span<const uint8_t> bytes) {
                  (static_cast<size_t>(bytes[10]) << 16) | (static_cast<size_t>(bytes[11]) << 24);
     header_start = 12;
   } else {
-    return absl::InvalidArgumentError(absl::StrCat("npy format version ", major, " is not supported"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("npy format version ", major, " is not supported"));
   }
   if (header_len > kMaxHeaderLen || header_start + header_len > bytes.size()) {
-    return absl::InvalidArgumentError(absl::StrCat("npy header of ", header_len, " bytes runs past the end of the ",
-                                                   bytes.size(), "-byte file"));
+    return absl::InvalidArgumentError(absl::StrCat("npy header of ", header_len,
+                                                   " bytes runs past the end of the ", bytes.size(),
+                                                   "-byte file"));
   }
   absl::string_view header(reinterpret_cast<const char*>(bytes.data() + header_start), header_len);
 
@@ -258,15 +296,15 @@ absl::StatusOr<NpyArray> ParseNpy(absl::Span<const uint8_t> bytes) {
   uint64_t n = 1;
   for (int64_t d : array.shape) {
     if (d != 0 && n > available / static_cast<uint64_t>(d)) {
-      return absl::InvalidArgumentError(absl::StrCat("npy shape ", array.ShapeString(),
-                                                     " needs more data than the file holds"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("npy shape ", array.ShapeString(), " needs more data than the file holds"));
     }
     n *= static_cast<uint64_t>(d);
   }
   if (n * width > available) {
-    return absl::InvalidArgumentError(absl::StrCat("npy data truncated: shape ", array.ShapeString(), " ",
-                                                   NpyDtypeName(array.dtype), " needs ", n * width,
-                                                   " bytes from offset ", data_start, ", file has ", available));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "npy data truncated: shape ", array.ShapeString(), " ", NpyDtypeName(array.dtype),
+        " needs ", n * width, " bytes from offset ", data_start, ", file has ", available));
   }
   array.data.assign(bytes.begin() + data_start, bytes.begin() + data_start + n * width);
   if (fortran && array.shape.size() > 1) array.data = FortranToC(array.data, array.shape, width);
@@ -277,20 +315,35 @@ absl::StatusOr<NpyArray> ReadNpy(const std::string& path) {
   ASSIGN_OR_RETURN(const std::string bytes, ReadFile(path));
   absl::StatusOr<NpyArray> a =
       ParseNpy(absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()));
-  if (!a.ok()) return absl::Status(a.status().code(), absl::StrCat(path, ": ", a.status().message()));
+  if (!a.ok())
+    return absl::Status(a.status().code(), absl::StrCat(path, ": ", a.status().message()));
   return a;
 }
 
 std::string NpyHeader(NpyDtype dtype, const std::vector<int64_t>& shape, size_t min_bytes) {
   const char* descr = "<f4";
   switch (dtype) {
-    case NpyDtype::kFloat32: descr = "<f4"; break;
-    case NpyDtype::kFloat64: descr = "<f8"; break;
-    case NpyDtype::kInt64: descr = "<i8"; break;
-    case NpyDtype::kInt32: descr = "<i4"; break;
-    case NpyDtype::kInt16: descr = "<i2"; break;
-    case NpyDtype::kUInt8: descr = "|u1"; break;
-    case NpyDtype::kBool: descr = "|b1"; break;
+    case NpyDtype::kFloat32:
+      descr = "<f4";
+      break;
+    case NpyDtype::kFloat64:
+      descr = "<f8";
+      break;
+    case NpyDtype::kInt64:
+      descr = "<i8";
+      break;
+    case NpyDtype::kInt32:
+      descr = "<i4";
+      break;
+    case NpyDtype::kInt16:
+      descr = "<i2";
+      break;
+    case NpyDtype::kUInt8:
+      descr = "|u1";
+      break;
+    case NpyDtype::kBool:
+      descr = "|b1";
+      break;
   }
   const std::string dims = shape.size() == 1 ? absl::StrCat("(", shape[0], ",)")
                                              : absl::StrCat("(", absl::StrJoin(shape, ", "), ")");
@@ -311,7 +364,8 @@ std::string NpyHeader(NpyDtype dtype, const std::vector<int64_t>& shape, size_t 
   std::string header(kMagic, kMagicLen);
   header.push_back(v2 ? 2 : 1);
   header.push_back(0);
-  for (int i = 0; i < (v2 ? 4 : 2); ++i) header.push_back(static_cast<char>((length >> (8 * i)) & 0xff));
+  for (int i = 0; i < (v2 ? 4 : 2); ++i)
+    header.push_back(static_cast<char>((length >> (8 * i)) & 0xff));
   return header + dict;
 }
 
@@ -348,8 +402,8 @@ absl::StatusOr<FloatRows> ReadFloatRows(const std::string& path,
         absl::StrCat(path, ": shape ", array.ShapeString(), ", expected ", wanted));
   }
   if (array.dtype != NpyDtype::kFloat32 && array.dtype != NpyDtype::kFloat64) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": dtype ", NpyDtypeName(array.dtype),
-                                                   ", expected float32 or float64"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": dtype ", NpyDtypeName(array.dtype), ", expected float32 or float64"));
   }
   FloatRows out;
   out.rows = array.shape[0];

@@ -29,7 +29,8 @@ absl::Status NpyStreamWriter::Open(const std::string& path, std::vector<int64_t>
   file_.emplace(std::move(file));
   const std::string header = Header(0, row_shape_);
   if (header.size() != kHeaderBytes) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": row shape too large for a .npy stream"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": row shape too large for a .npy stream"));
   }
   return file_->Write(header);
 }

@@ -60,7 +60,8 @@ std::vector<PhrasePlan> PlanPhrases(const SongPlan& plan, int beats_needed, Rand
     for (int m = 0; m < kNumLowerMoves; ++m) lw[m] = kLowerWeights[tier][m] * lower_bias[m];
     for (int m = 0; m < kNumUpperMoves; ++m) uw[m] = kUpperWeights[tier][m] * upper_bias[m];
     if (!phrases.empty()) {
-      // No turn right after a turn; the same pair of moves twice in a row is redrawn (up to 8 times).
+      // No turn right after a turn; the same pair of moves twice in a row is redrawn (up to 8
+      // times).
       lw[static_cast<int>(LowerMove::kTurn)] *=
           phrases.back().lower == LowerMove::kTurn ? 0.0 : 1.0;
     }

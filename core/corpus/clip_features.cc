@@ -4,10 +4,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/audio/music_features.h"
+#include "core/common/file_io.h"
 #include "core/common/npy.h"
 #include "core/common/status_macros.h"
 #include "core/corpus/corpus_features.h"
-#include "core/common/file_io.h"
 
 namespace bailando::corpus {
 

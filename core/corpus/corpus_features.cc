@@ -5,8 +5,8 @@
 #include <mutex>
 #include <vector>
 
-#include "core/common/status_macros.h"
 #include "core/common/parallel_for.h"
+#include "core/common/status_macros.h"
 
 namespace bailando::corpus {
 

@@ -60,9 +60,9 @@ absl::StatusOr<ClipRecord> ClipFromJson(JsonObjectReader r) {
     return r.Error("beats_per_bar", "must be 3 or 4");
   }
   if (c.num_music_frames < 1 || c.num_dance_frames != kFramesPerCode * c.num_music_frames) {
-    return r.Error("num_dance_frames", absl::StrCat("(", c.num_dance_frames,
-                                                    ") must be 8 x num_music_frames (",
-                                                    c.num_music_frames, ")"));
+    return r.Error("num_dance_frames",
+                   absl::StrCat("(", c.num_dance_frames, ") must be 8 x num_music_frames (",
+                                c.num_music_frames, ")"));
   }
   return c;
 }
@@ -165,9 +165,9 @@ absl::StatusOr<ClipData> LoadClip(const std::string& corpus_dir, const ClipRecor
   ASSIGN_OR_RETURN(NpyArray features, ReadNpy(absl::StrCat(dir, "/", kFeaturesFile)));
   const std::vector<int64_t> features_shape = {clip.num_music_frames, kMusicFeatureDim};
   if (features.shape != features_shape) {
-    return absl::InvalidArgumentError(absl::StrCat(dir, "/", kFeaturesFile, " is ",
-                                                   features.ShapeString(), ", expected (",
-                                                   clip.num_music_frames, ", ", kMusicFeatureDim, ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(dir, "/", kFeaturesFile, " is ", features.ShapeString(), ", expected (",
+                     clip.num_music_frames, ", ", kMusicFeatureDim, ")"));
   }
   data.features = features.ToDouble();
   ASSIGN_OR_RETURN(NpyArray beat60, ReadNpy(absl::StrCat(dir, "/", kBeat60File)));

@@ -10,15 +10,15 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/common/file_io.h"
 #include "core/common/npy.h"
+#include "core/common/parallel_for.h"
 #include "core/common/status_macros.h"
 #include "core/corpus/choreography.h"
 #include "core/corpus/corpus_features.h"
 #include "core/corpus/music_synth.h"
-#include "core/common/parallel_for.h"
 #include "core/corpus/random.h"
 #include "core/corpus/skeleton.h"
-#include "core/common/file_io.h"
 
 namespace bailando::corpus {
 namespace {
@@ -172,7 +172,7 @@ absl::StatusOr<ClipRecord> GenerateClip(const ClipSpec& spec, const std::string&
       WriteNpy(absl::StrCat(clip_dir, "/", kDanceFile),
                MakeNpy(absl::MakeConstSpan(dance.positions), {dance.num_frames, kNumJoints, 3})));
   RETURN_IF_ERROR(WriteFileAtomically(absl::StrCat(clip_dir, "/", kClipMetadataFile),
-                            ClipMetadataJson(spec, plan, music, dance).dump(1) + "\n"));
+                                      ClipMetadataJson(spec, plan, music, dance).dump(1) + "\n"));
   return record;
 }
 
@@ -269,9 +269,10 @@ absl::StatusOr<CorpusIndex> GenerateCorpus(const CorpusOptions& options,
     ++done;
     if (progress) progress(records[i], timing, done, static_cast<int>(specs.size()));
   };
-  ParallelFor(0, static_cast<int>(specs.size()), options.threads, 1, [&](int64_t begin, int64_t end) {
-    for (int64_t i = begin; i < end; ++i) job(static_cast<int>(i));
-  });
+  ParallelFor(0, static_cast<int>(specs.size()), options.threads, 1,
+              [&](int64_t begin, int64_t end) {
+                for (int64_t i = begin; i < end; ++i) job(static_cast<int>(i));
+              });
   RETURN_IF_ERROR(first_error);
 
   CorpusIndex index;

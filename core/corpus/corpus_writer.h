@@ -42,7 +42,7 @@ struct CorpusOptions {
   double min_seconds = 20, max_seconds = 40;
   double three_four_probability = 0.25;
   std::optional<AudioEncoding> encoding;  // unset: varied per clip
-  bool compute_features = true;  // run the music front end on every clip
+  bool compute_features = true;           // run the music front end on every clip
   bool overwrite = false;  // replace an existing corpus in out_dir (its index and clip folders)
   int threads = 2;
 };

@@ -64,5 +64,4 @@ inline Mat3 EulerToMatrix(const Vec3& e) {
   return RotationY(e.y) * RotationX(e.x) * RotationZ(e.z);
 }
 
-
 }  // namespace bailando::corpus

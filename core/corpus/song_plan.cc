@@ -205,8 +205,7 @@ absl::StatusOr<SongPlan> PlanSong(uint64_t seed, const PlanOptions& options) {
   plan.bpm = DrawBpm(rng, options.bpm_bands);
   plan.beats_per_bar = rng.Bernoulli(options.three_four_probability) ? 3 : 4;
   const double target_seconds = rng.Uniform(options.min_seconds, options.max_seconds);
-  plan.num_music_frames =
-      std::max(3, static_cast<int>(std::lround(target_seconds * kMusicFps)));
+  plan.num_music_frames = std::max(3, static_cast<int>(std::lround(target_seconds * kMusicFps)));
   plan.first_beat_seconds = rng.Uniform(0.05, 0.5);
   plan.key_root = rng.UniformInt(0, 11);
   plan.minor = rng.Bernoulli(0.4);

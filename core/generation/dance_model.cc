@@ -68,8 +68,8 @@ class ScopedIntraOpThreads {
 absl::Status CheckCodes(absl::Span<const int64_t> codes, int64_t vocab, const char* half) {
   for (size_t i = 0; i < codes.size(); ++i) {
     if (codes[i] < 0 || codes[i] >= vocab) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(half, " code ", codes[i], " at index ", i, " is outside the codebook [0, ", vocab, ")"));
+      return absl::InvalidArgumentError(absl::StrCat(half, " code ", codes[i], " at index ", i,
+                                                     " is outside the codebook [0, ", vocab, ")"));
     }
   }
   return absl::OkStatus();
@@ -79,7 +79,8 @@ class DanceModelImpl;
 
 class GenerationSessionImpl final : public GenerationSession {
  public:
-  GenerationSessionImpl(const DanceModelImpl* owner, int64_t start_up, int64_t start_down, int shift)
+  GenerationSessionImpl(const DanceModelImpl* owner, int64_t start_up, int64_t start_down,
+                        int shift)
       : owner_(owner), shift_(shift) {
     codes_.up.push_back(start_up);
     codes_.down.push_back(start_down);
@@ -88,14 +89,15 @@ class GenerationSessionImpl final : public GenerationSession {
   absl::Status AppendMusic(absl::Span<const float> frames) override {
     if (end_of_music_) return absl::FailedPreconditionError("AppendMusic after EndOfMusic");
     if (frames.size() % kMusicFeatureDim != 0) {
-      return absl::InvalidArgumentError(absl::StrCat("music: ", frames.size(), " floats is not a multiple of ",
-                                                     kMusicFeatureDim, " (one frame = ", kMusicFeatureDim, " features)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("music: ", frames.size(), " floats is not a multiple of ", kMusicFeatureDim,
+                       " (one frame = ", kMusicFeatureDim, " features)"));
     }
     for (size_t i = 0; i < frames.size(); ++i) {
       if (!std::isfinite(frames[i])) {
-        return absl::InvalidArgumentError(absl::StrCat("music frame ", music_frames() + i / kMusicFeatureDim,
-                                                       ", feature ", i % kMusicFeatureDim, " is not finite (",
-                                                       frames[i], ")"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("music frame ", music_frames() + i / kMusicFeatureDim, ", feature ",
+                         i % kMusicFeatureDim, " is not finite (", frames[i], ")"));
       }
     }
     music_.insert(music_.end(), frames.begin(), frames.end());
@@ -152,10 +154,12 @@ class GenerationSessionImpl final : public GenerationSession {
 
 class DanceModelImpl final : public DanceModel, public PoseDecoder {
  public:
-  static absl::StatusOr<std::shared_ptr<DanceModelImpl>> Create(const std::string& dir, const LoadOptions& options) {
+  static absl::StatusOr<std::shared_ptr<DanceModelImpl>> Create(const std::string& dir,
+                                                                const LoadOptions& options) {
     if (options.intra_op_threads < 0 || options.intra_op_threads > 1024) {
-      return absl::InvalidArgumentError(absl::StrCat("LoadOptions.intra_op_threads = ", options.intra_op_threads,
-                                                     " (0 = LibTorch's setting, or 1..1024)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("LoadOptions.intra_op_threads = ", options.intra_op_threads,
+                       " (0 = LibTorch's setting, or 1..1024)"));
     }
     std::shared_ptr<DanceModelImpl> impl(new DanceModelImpl());
     impl->options_ = options;
@@ -163,9 +167,9 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
     ASSIGN_OR_RETURN(impl->engine_, model::GptStepEngine::Create(impl->model_.gpt));
     const model::ModelConfig& config = impl->model_.config;
     if (config.gpt.n_music != kMusicFeatureDim) {
-      return absl::InvalidArgumentError(absl::StrCat(dir, ": the model expects ", config.gpt.n_music,
-                                                     " music features per frame; this front end makes ",
-                                                     kMusicFeatureDim));
+      return absl::InvalidArgumentError(
+          absl::StrCat(dir, ": the model expects ", config.gpt.n_music,
+                       " music features per frame; this front end makes ", kMusicFeatureDim));
     }
     ModelInfo& info = impl->info_;
     info.name = config.name;
@@ -178,27 +182,32 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
     info.default_start_down = config.default_start_down;
     info.num_parameters = impl->model_.num_parameters();
     info.has_critic = impl->model_.gpt->has_critic();
-    impl->decode_context_ =
-        std::max(model::DecoderContextCodes(config.up_half), model::DecoderContextCodes(config.down_half));
+    impl->decode_context_ = std::max(model::DecoderContextCodes(config.up_half),
+                                     model::DecoderContextCodes(config.down_half));
     return impl;
   }
 
   const ModelInfo& info() const override { return info_; }
 
-  absl::StatusOr<std::unique_ptr<GenerationSession>> NewSession(const SessionOptions& options) const override {
+  absl::StatusOr<std::unique_ptr<GenerationSession>> NewSession(
+      const SessionOptions& options) const override {
     const int64_t up = options.start_up.value_or(info_.default_start_up);
     const int64_t down = options.start_down.value_or(info_.default_start_down);
     if (up < 0 || up >= info_.codebook_size_up) {
-      return absl::InvalidArgumentError(absl::StrCat("start code up = ", up, " is outside [0, ", info_.codebook_size_up, ")"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("start code up = ", up, " is outside [0, ", info_.codebook_size_up, ")"));
     }
     if (down < 0 || down >= info_.codebook_size_down) {
-      return absl::InvalidArgumentError(absl::StrCat("start code down = ", down, " is outside [0, ", info_.codebook_size_down, ")"));
+      return absl::InvalidArgumentError(absl::StrCat("start code down = ", down, " is outside [0, ",
+                                                     info_.codebook_size_down, ")"));
     }
     if (options.shift < 0 || options.shift > info_.block_size - 1) {
-      return absl::InvalidArgumentError(absl::StrCat("shift = ", options.shift, " is outside [0, ", info_.block_size - 1,
+      return absl::InvalidArgumentError(absl::StrCat("shift = ", options.shift, " is outside [0, ",
+                                                     info_.block_size - 1,
                                                      "] (0 = the default sliding window)"));
     }
-    return std::unique_ptr<GenerationSession>(new GenerationSessionImpl(this, up, down, options.shift));
+    return std::unique_ptr<GenerationSession>(
+        new GenerationSessionImpl(this, up, down, options.shift));
   }
 
   absl::Status Step(absl::Span<GenerationSession* const> sessions) const override {
@@ -207,15 +216,17 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
     for (size_t i = 0; i < sessions.size(); ++i) {
       auto* impl = dynamic_cast<GenerationSessionImpl*>(sessions[i]);
       if (impl == nullptr || impl->owner() != this) {
-        return absl::InvalidArgumentError(absl::StrCat("session ", i, " is null or was not created by this model"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("session ", i, " is null or was not created by this model"));
       }
       if (!seen.insert(sessions[i]).second) {
-        return absl::InvalidArgumentError(absl::StrCat("session ", i, " appears twice in one Step"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("session ", i, " appears twice in one Step"));
       }
       if (!impl->StepReady()) {
-        return absl::FailedPreconditionError(absl::StrCat("session ", i, " is not ready: step ", impl->steps_done(),
-                                                          " needs music frame ", impl->steps_done() + 1, " and ",
-                                                          impl->music_frames(), " frames have arrived"));
+        return absl::FailedPreconditionError(absl::StrCat(
+            "session ", i, " is not ready: step ", impl->steps_done(), " needs music frame ",
+            impl->steps_done() + 1, " and ", impl->music_frames(), " frames have arrived"));
       }
       impls.push_back(impl);
     }
@@ -228,8 +239,10 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
       c10::InferenceMode inference_mode;
       // Greedy as the reference: top-1 of the softmax (which can only differ from the argmax of
       // the logits when probabilities round to a tie; doing the same keeps codes identical).
-      torch::Tensor up = std::get<1>(torch::topk(torch::softmax(logits.logits_up, -1), 1, -1)).view(-1);
-      torch::Tensor down = std::get<1>(torch::topk(torch::softmax(logits.logits_down, -1), 1, -1)).view(-1);
+      torch::Tensor up =
+          std::get<1>(torch::topk(torch::softmax(logits.logits_up, -1), 1, -1)).view(-1);
+      torch::Tensor down =
+          std::get<1>(torch::topk(torch::softmax(logits.logits_down, -1), 1, -1)).view(-1);
       for (size_t i = 0; i < impls.size(); ++i) {
         impls[i]->Append(up[i].item<int64_t>(), down[i].item<int64_t>(), info_.block_size);
       }
@@ -242,11 +255,12 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
   absl::StatusOr<DanceCodes> Generate(absl::Span<const float> music, int64_t num_frames,
                                       const SessionOptions& options) const override {
     if (num_frames < 2) {
-      return absl::InvalidArgumentError(absl::StrCat("music has ", num_frames, " frames; generation needs at least 2"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("music has ", num_frames, " frames; generation needs at least 2"));
     }
     if (static_cast<int64_t>(music.size()) != num_frames * kMusicFeatureDim) {
-      return absl::InvalidArgumentError(absl::StrCat("music has ", music.size(), " floats, expected ", num_frames,
-                                                     " x ", kMusicFeatureDim));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "music has ", music.size(), " floats, expected ", num_frames, " x ", kMusicFeatureDim));
     }
     ASSIGN_OR_RETURN(std::unique_ptr<GenerationSession> session, NewSession(options));
     RETURN_IF_ERROR(session->AppendMusic(music));
@@ -260,17 +274,19 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
     ASSIGN_OR_RETURN(std::vector<float> pose, DecodeModelSpace(codes.up, codes.down));
     std::vector<float> joints(pose.size());
     float root[3] = {0, 0, 0};
-    model::ModelSpaceToWorld(pose.data(), static_cast<int64_t>(pose.size() / kPoseChannels), root, joints.data());
+    model::ModelSpaceToWorld(pose.data(), static_cast<int64_t>(pose.size() / kPoseChannels), root,
+                             joints.data());
     return joints;
   }
 
   int64_t decode_context_codes() const override { return decode_context_; }
   const model::GptStepEngine& engine() const { return *engine_; }
 
-  absl::StatusOr<std::vector<float>> DecodeModelSpace(absl::Span<const int64_t> up,
-                                                      absl::Span<const int64_t> down) const override {
+  absl::StatusOr<std::vector<float>> DecodeModelSpace(
+      absl::Span<const int64_t> up, absl::Span<const int64_t> down) const override {
     if (up.size() != down.size()) {
-      return absl::InvalidArgumentError(absl::StrCat("codes: ", up.size(), " up and ", down.size(), " down codes"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("codes: ", up.size(), " up and ", down.size(), " down codes"));
     }
     if (up.empty()) return absl::InvalidArgumentError("codes: no codes to decode");
     RETURN_IF_ERROR(CheckCodes(up, info_.codebook_size_up, "up"));
@@ -279,8 +295,10 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
     try {
       c10::InferenceMode inference_mode;
       const int64_t n = static_cast<int64_t>(up.size());
-      torch::Tensor codes_up = torch::from_blob(const_cast<int64_t*>(up.data()), {1, n}, torch::kLong);
-      torch::Tensor codes_down = torch::from_blob(const_cast<int64_t*>(down.data()), {1, n}, torch::kLong);
+      torch::Tensor codes_up =
+          torch::from_blob(const_cast<int64_t*>(up.data()), {1, n}, torch::kLong);
+      torch::Tensor codes_down =
+          torch::from_blob(const_cast<int64_t*>(down.data()), {1, n}, torch::kLong);
       model::SepVQVAER vqvae = model_.vqvae;  // a holder copy: forward passes are not const
       torch::Tensor pose = vqvae->Decode(codes_up, codes_down).contiguous();  // (1, 8n, 72)
       const float* data = pose.data_ptr<float>();
@@ -302,9 +320,11 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
 
 }  // namespace
 
-absl::StatusOr<std::shared_ptr<DanceModel>> DanceModel::Load(const std::string& model_dir, const LoadOptions& options) {
+absl::StatusOr<std::shared_ptr<DanceModel>> DanceModel::Load(const std::string& model_dir,
+                                                             const LoadOptions& options) {
   try {
-    ASSIGN_OR_RETURN(std::shared_ptr<DanceModelImpl> impl, DanceModelImpl::Create(model_dir, options));
+    ASSIGN_OR_RETURN(std::shared_ptr<DanceModelImpl> impl,
+                     DanceModelImpl::Create(model_dir, options));
     return std::shared_ptr<DanceModel>(std::move(impl));
   } catch (const c10::Error& e) {
     return absl::InternalError(absl::StrCat(model_dir, ": ", e.what_without_backtrace()));

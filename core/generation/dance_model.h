@@ -29,16 +29,16 @@ struct DanceCodes {
 
 // What a client may ask about the loaded model.
 struct ModelInfo {
-  std::string name;            // from the model config
-  std::string config_json;     // the model directory's config.json, verbatim
+  std::string name;         // from the model config
+  std::string config_json;  // the model directory's config.json, verbatim
   int64_t codebook_size_up = 0;
   int64_t codebook_size_down = 0;
-  int64_t block_size = 0;      // GPT context in time steps (29 in Bailando: 28 steps of context + 1)
-  int64_t frames_per_code = 0; // 8 in Bailando
+  int64_t block_size = 0;  // GPT context in time steps (29 in Bailando: 28 steps of context + 1)
+  int64_t frames_per_code = 0;  // 8 in Bailando
   int64_t default_start_up = 0;
   int64_t default_start_down = 0;
   int64_t num_parameters = 0;
-  bool has_critic = false;     // actor-critic checkpoint
+  bool has_critic = false;  // actor-critic checkpoint
 };
 
 struct LoadOptions {
@@ -47,7 +47,7 @@ struct LoadOptions {
 };
 
 struct SessionOptions {
-  std::optional<int64_t> start_up;    // default: the model config's start codes
+  std::optional<int64_t> start_up;  // default: the model config's start codes
   std::optional<int64_t> start_down;
   // 0 = the reference's default sliding window (shift None). s in [1, block_size - 2] = the
   // reference's cyclic window with shift s (exact key/value reuse within a cycle);
@@ -66,8 +66,8 @@ class GenerationSession {
   // No more music will come; the session finishes after the steps the music allows.
   virtual void EndOfMusic() = 0;
 
-  virtual bool StepReady() const = 0;   // the next step's music frame has arrived
-  virtual bool Finished() const = 0;    // EndOfMusic() was called and every step has run
+  virtual bool StepReady() const = 0;  // the next step's music frame has arrived
+  virtual bool Finished() const = 0;   // EndOfMusic() was called and every step has run
   virtual int64_t music_frames() const = 0;
   virtual int64_t steps_done() const = 0;
   // Codes so far, including the start codes (length steps_done() + 1).
@@ -114,15 +114,15 @@ class DanceModel {
 class StreamingDecoder {
  public:
   struct Chunk {
-    int64_t first_frame = 0;      // index of the first frame in the stream (60 fps)
+    int64_t first_frame = 0;  // index of the first frame in the stream (60 fps)
     int64_t num_frames = 0;
-    std::vector<float> joints;    // (num_frames, 24, 3) world positions
-    DanceCodes codes;             // the codes whose frames these are (num_frames / 8 each)
+    std::vector<float> joints;  // (num_frames, 24, 3) world positions
+    DanceCodes codes;           // the codes whose frames these are (num_frames / 8 each)
   };
 
   virtual ~StreamingDecoder() = default;
-  static absl::StatusOr<std::unique_ptr<StreamingDecoder>> Create(std::shared_ptr<const DanceModel> model,
-                                                                  bool low_latency);
+  static absl::StatusOr<std::unique_ptr<StreamingDecoder>> Create(
+      std::shared_ptr<const DanceModel> model, bool low_latency);
 
   // Feeds all codes so far (the session's codes(); only the new tail is read) and returns the
   // frames that became ready (possibly none). `final` flushes everything.

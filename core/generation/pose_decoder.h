@@ -15,8 +15,8 @@ class PoseDecoder {
   virtual ~PoseDecoder() = default;
   // VQ-VAE decode of n codes per half -> (n * frames_per_code, 72) model-space pose, row-major
   // (channels 0..2 = root velocity). Codes are range-checked.
-  virtual absl::StatusOr<std::vector<float>> DecodeModelSpace(absl::Span<const int64_t> up,
-                                                              absl::Span<const int64_t> down) const = 0;
+  virtual absl::StatusOr<std::vector<float>> DecodeModelSpace(
+      absl::Span<const int64_t> up, absl::Span<const int64_t> down) const = 0;
 };
 
 }  // namespace bailando

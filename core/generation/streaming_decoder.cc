@@ -11,10 +11,10 @@
 namespace bailando {
 namespace {
 
-
 class StreamingDecoderImpl final : public StreamingDecoder {
  public:
-  StreamingDecoderImpl(std::shared_ptr<const DanceModel> model, const PoseDecoder* decoder, bool low_latency)
+  StreamingDecoderImpl(std::shared_ptr<const DanceModel> model, const PoseDecoder* decoder,
+                       bool low_latency)
       : model_(std::move(model)),
         decoder_(decoder),
         low_latency_(low_latency),
@@ -22,15 +22,16 @@ class StreamingDecoderImpl final : public StreamingDecoder {
         frames_per_code_(model_->info().frames_per_code) {}
 
   absl::StatusOr<Chunk> Push(const DanceCodes& codes_so_far, bool final) override {
-    if (finished_) return absl::FailedPreconditionError("StreamingDecoder: Push after the final chunk");
+    if (finished_)
+      return absl::FailedPreconditionError("StreamingDecoder: Push after the final chunk");
     const int64_t n = static_cast<int64_t>(codes_so_far.up.size());
     if (static_cast<int64_t>(codes_so_far.down.size()) != n) {
       return absl::InvalidArgumentError(absl::StrCat("StreamingDecoder: ", n, " up codes but ",
                                                      codes_so_far.down.size(), " down codes"));
     }
     if (n < known_) {
-      return absl::InvalidArgumentError(absl::StrCat("StreamingDecoder: the code sequence shrank from ", known_,
-                                                     " to ", n, " codes"));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "StreamingDecoder: the code sequence shrank from ", known_, " to ", n, " codes"));
     }
     // Keep the new tail; earlier codes are only needed as left context.
     up_.insert(up_.end(), codes_so_far.up.begin() + known_, codes_so_far.up.end());
@@ -51,17 +52,21 @@ class StreamingDecoderImpl final : public StreamingDecoder {
     const int64_t begin = std::max<int64_t>(0, emitted_ - context_);
     const int64_t end = to_the_end ? n : std::min(n, ready_end + context_);
     auto window = [&](const std::vector<int64_t>& codes) {
-      return absl::MakeConstSpan(codes.data() + (begin - kept_from_), static_cast<size_t>(end - begin));
+      return absl::MakeConstSpan(codes.data() + (begin - kept_from_),
+                                 static_cast<size_t>(end - begin));
     };
-    ASSIGN_OR_RETURN(std::vector<float> pose, decoder_->DecodeModelSpace(window(up_), window(down_)));
+    ASSIGN_OR_RETURN(std::vector<float> pose,
+                     decoder_->DecodeModelSpace(window(up_), window(down_)));
 
     const int64_t frames = (ready_end - emitted_) * frames_per_code_;
     const float* first = pose.data() + (emitted_ - begin) * frames_per_code_ * kPoseChannels;
     chunk.num_frames = frames;
     chunk.joints.resize(static_cast<size_t>(frames * kPoseChannels));
     model::ModelSpaceToWorld(first, frames, root_, chunk.joints.data());
-    chunk.codes.up.assign(up_.begin() + (emitted_ - kept_from_), up_.begin() + (ready_end - kept_from_));
-    chunk.codes.down.assign(down_.begin() + (emitted_ - kept_from_), down_.begin() + (ready_end - kept_from_));
+    chunk.codes.up.assign(up_.begin() + (emitted_ - kept_from_),
+                          up_.begin() + (ready_end - kept_from_));
+    chunk.codes.down.assign(down_.begin() + (emitted_ - kept_from_),
+                            down_.begin() + (ready_end - kept_from_));
     emitted_ = ready_end;
     if (final) finished_ = true;
 
@@ -85,21 +90,23 @@ class StreamingDecoderImpl final : public StreamingDecoder {
   std::vector<int64_t> up_, down_;  // codes [kept_from_, known_)
   int64_t kept_from_ = 0;
   int64_t known_ = 0;
-  int64_t emitted_ = 0;     // codes whose frames have been emitted
+  int64_t emitted_ = 0;        // codes whose frames have been emitted
   float root_[3] = {0, 0, 0};  // world root position of the next frame to emit
   bool finished_ = false;
 };
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<StreamingDecoder>> StreamingDecoder::Create(std::shared_ptr<const DanceModel> model,
-                                                                           bool low_latency) {
+absl::StatusOr<std::unique_ptr<StreamingDecoder>> StreamingDecoder::Create(
+    std::shared_ptr<const DanceModel> model, bool low_latency) {
   if (model == nullptr) return absl::InvalidArgumentError("StreamingDecoder: null model");
   const auto* decoder = dynamic_cast<const PoseDecoder*>(model.get());
   if (decoder == nullptr) {
-    return absl::InvalidArgumentError("StreamingDecoder: the model was not loaded by DanceModel::Load");
+    return absl::InvalidArgumentError(
+        "StreamingDecoder: the model was not loaded by DanceModel::Load");
   }
-  return std::unique_ptr<StreamingDecoder>(new StreamingDecoderImpl(std::move(model), decoder, low_latency));
+  return std::unique_ptr<StreamingDecoder>(
+      new StreamingDecoderImpl(std::move(model), decoder, low_latency));
 }
 
 }  // namespace bailando

@@ -17,7 +17,8 @@ nn::Sequential MakeBlocks(const GptPartConfig& config) {
 
 }  // namespace
 
-CausalCrossConditionalSelfAttentionImpl::CausalCrossConditionalSelfAttentionImpl(const GptPartConfig& config)
+CausalCrossConditionalSelfAttentionImpl::CausalCrossConditionalSelfAttentionImpl(
+    const GptPartConfig& config)
     : n_head(config.n_head) {
   const int64_t c = config.n_embd;
   key = register_module("key", nn::Linear(c, c));
@@ -26,17 +27,19 @@ CausalCrossConditionalSelfAttentionImpl::CausalCrossConditionalSelfAttentionImpl
   attn_drop = register_module("attn_drop", nn::Dropout(config.attn_pdrop));
   resid_drop = register_module("resid_drop", nn::Dropout(config.resid_pdrop));
   proj = register_module("proj", nn::Linear(c, c));
-  mask = register_buffer(
-      "mask", torch::tril(torch::ones({config.block_size, config.block_size})).view({1, 1, config.block_size, config.block_size}));
+  mask = register_buffer("mask", torch::tril(torch::ones({config.block_size, config.block_size}))
+                                     .view({1, 1, config.block_size, config.block_size}));
 }
 
 torch::Tensor CausalCrossConditionalSelfAttentionImpl::forward(const torch::Tensor& x) {
   const int64_t b = x.size(0), tokens = x.size(1), c = x.size(2), hd = c / n_head;
-  torch::Tensor k = key->forward(x).view({b, tokens, n_head, hd}).transpose(1, 2);    // (B, nh, 3t, hd)
+  torch::Tensor k =
+      key->forward(x).view({b, tokens, n_head, hd}).transpose(1, 2);  // (B, nh, 3t, hd)
   torch::Tensor q = query->forward(x).view({b, tokens, n_head, hd}).transpose(1, 2);
   torch::Tensor v = value->forward(x).view({b, tokens, n_head, hd}).transpose(1, 2);
   const int64_t t = tokens / 3;
-  torch::Tensor att = torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(static_cast<double>(hd)));
+  torch::Tensor att =
+      torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(static_cast<double>(hd)));
   torch::Tensor visible = mask.narrow(2, 0, t).narrow(3, 0, t).repeat({1, 1, 3, 3});
   att = att.masked_fill(visible == 0, -std::numeric_limits<float>::infinity());
   att = attn_drop->forward(torch::softmax(att, -1));
@@ -49,8 +52,9 @@ BlockImpl::BlockImpl(const GptPartConfig& config) {
   ln1 = register_module("ln1", nn::LayerNorm(nn::LayerNormOptions({c})));
   ln2 = register_module("ln2", nn::LayerNorm(nn::LayerNormOptions({c})));
   attn = register_module("attn", CausalCrossConditionalSelfAttention(config));
-  mlp = register_module("mlp", nn::Sequential(nn::Linear(c, 4 * c), nn::GELU(), nn::Linear(4 * c, c),
-                                              nn::Dropout(config.resid_pdrop)));
+  mlp =
+      register_module("mlp", nn::Sequential(nn::Linear(c, 4 * c), nn::GELU(), nn::Linear(4 * c, c),
+                                            nn::Dropout(config.resid_pdrop)));
 }
 
 torch::Tensor BlockImpl::forward(const torch::Tensor& x) {
@@ -58,7 +62,8 @@ torch::Tensor BlockImpl::forward(const torch::Tensor& x) {
   return h + mlp->forward(ln2->forward(h));
 }
 
-CrossCondGPTBaseImpl::CrossCondGPTBaseImpl(const GptPartConfig& config) : block_size(config.block_size) {
+CrossCondGPTBaseImpl::CrossCondGPTBaseImpl(const GptPartConfig& config)
+    : block_size(config.block_size) {
   const int64_t c = config.n_embd;
   tok_emb_up = register_module("tok_emb_up", nn::Embedding(config.vocab_size_up, c));
   tok_emb_down = register_module("tok_emb_down", nn::Embedding(config.vocab_size_down, c));
@@ -68,14 +73,17 @@ CrossCondGPTBaseImpl::CrossCondGPTBaseImpl(const GptPartConfig& config) : block_
   blocks = register_module("blocks", MakeBlocks(config));
 }
 
-torch::Tensor CrossCondGPTBaseImpl::forward(const torch::Tensor& idx_up, const torch::Tensor& idx_down,
+torch::Tensor CrossCondGPTBaseImpl::forward(const torch::Tensor& idx_up,
+                                            const torch::Tensor& idx_down,
                                             const torch::Tensor& cond) {
   const int64_t t = idx_up.size(1);
   TORCH_CHECK(t <= block_size && idx_down.size(1) == t && cond.size(1) == t,
               "CrossCondGPTBase: window of ", t, " steps (block size ", block_size, ")");
-  torch::Tensor tokens = torch::cat({cond_emb->forward(cond), tok_emb_up->forward(idx_up), tok_emb_down->forward(idx_down)}, 1);
+  torch::Tensor tokens = torch::cat(
+      {cond_emb->forward(cond), tok_emb_up->forward(idx_up), tok_emb_down->forward(idx_down)}, 1);
   torch::Tensor positions = torch::cat({pos_emb.narrow(1, 0, t), pos_emb.narrow(1, block_size, t),
-                                        pos_emb.narrow(1, 2 * block_size, t)}, 1);
+                                        pos_emb.narrow(1, 2 * block_size, t)},
+                                       1);
   return blocks->forward(drop->forward(tokens + positions));
 }
 
@@ -83,8 +91,10 @@ CrossCondGPTHeadImpl::CrossCondGPTHeadImpl(const GptPartConfig& config) {
   const int64_t c = config.n_embd;
   blocks = register_module("blocks", MakeBlocks(config));
   ln_f = register_module("ln_f", nn::LayerNorm(nn::LayerNormOptions({c})));
-  head_up = register_module("head_up", nn::Linear(nn::LinearOptions(c, config.vocab_size_up).bias(false)));
-  head_down = register_module("head_down", nn::Linear(nn::LinearOptions(c, config.vocab_size_down).bias(false)));
+  head_up = register_module("head_up",
+                            nn::Linear(nn::LinearOptions(c, config.vocab_size_up).bias(false)));
+  head_down = register_module("head_down",
+                              nn::Linear(nn::LinearOptions(c, config.vocab_size_down).bias(false)));
 }
 
 HeadOutput CrossCondGPTHeadImpl::forward(const torch::Tensor& x) {
@@ -96,7 +106,8 @@ HeadOutput CrossCondGPTHeadImpl::forward(const torch::Tensor& x) {
 CrossCondGPT2Impl::CrossCondGPT2Impl(const GptConfig& config) : config_(config) {
   gpt_base = register_module("gpt_base", CrossCondGPTBase(config.base));
   gpt_head = register_module("gpt_head", CrossCondGPTHead(config.head));
-  if (config.critic_net) critic_net = register_module("critic_net", CrossCondGPTHead(*config.critic_net));
+  if (config.critic_net)
+    critic_net = register_module("critic_net", CrossCondGPTHead(*config.critic_net));
 }
 
 HeadOutput CrossCondGPT2Impl::forward(const torch::Tensor& idx_up, const torch::Tensor& idx_down,

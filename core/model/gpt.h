@@ -42,7 +42,8 @@ class CrossCondGPTBaseImpl : public torch::nn::Module {
   explicit CrossCondGPTBaseImpl(const GptPartConfig& config);
   // codes (B, t) int64 per half, cond (B, t, n_music) float -> features (B, 3t, C) ordered
   // [music 0..t-1 | up 0..t-1 | down 0..t-1].
-  torch::Tensor forward(const torch::Tensor& idx_up, const torch::Tensor& idx_down, const torch::Tensor& cond);
+  torch::Tensor forward(const torch::Tensor& idx_up, const torch::Tensor& idx_down,
+                        const torch::Tensor& cond);
 
   torch::nn::Embedding tok_emb_up{nullptr}, tok_emb_down{nullptr};
   torch::Tensor pos_emb;  // (1, 3 * block, C): streams at offsets 0, block, 2 * block
@@ -75,10 +76,12 @@ class CrossCondGPT2Impl : public torch::nn::Module {
 
   // The original forward without targets: logits for every window position.
   // codes (B, t) int64 per half (t <= block_size), cond (B, t, n_music) -> (B, t, K) per half.
-  HeadOutput forward(const torch::Tensor& idx_up, const torch::Tensor& idx_down, const torch::Tensor& cond);
+  HeadOutput forward(const torch::Tensor& idx_up, const torch::Tensor& idx_down,
+                     const torch::Tensor& cond);
   // The actor-critic variant's critic(): critic_net on gpt_base features, value = up + down.
   // Same inputs -> (B, t, 1). Requires has_critic().
-  torch::Tensor Critic(const torch::Tensor& idx_up, const torch::Tensor& idx_down, const torch::Tensor& cond);
+  torch::Tensor Critic(const torch::Tensor& idx_up, const torch::Tensor& idx_down,
+                       const torch::Tensor& cond);
 
   bool has_critic() const { return !critic_net.is_empty(); }
   const GptConfig& config() const { return config_; }

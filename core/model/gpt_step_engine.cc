@@ -42,11 +42,13 @@ int64_t ColumnChunk(int64_t columns) {
 uint8_t SlotClass(int64_t slot) { return static_cast<uint8_t>(slot & 1); }
 
 torch::Tensor LongTensor(const std::vector<int64_t>& values) {
-  return torch::from_blob(const_cast<int64_t*>(values.data()), {static_cast<int64_t>(values.size())}, torch::kLong)
+  return torch::from_blob(const_cast<int64_t*>(values.data()),
+                          {static_cast<int64_t>(values.size())}, torch::kLong)
       .clone();
 }
 
-torch::Tensor LayerNorm(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
+torch::Tensor LayerNorm(const torch::Tensor& x, const torch::Tensor& weight,
+                        const torch::Tensor& bias) {
   return torch::layer_norm(x, {x.size(1)}, weight, bias, 1e-5);
 }
 
@@ -77,8 +79,9 @@ RowLayout PlanRowLayout(const std::vector<uint8_t>& row_class) {
       layout.position[r] = (i0 / kHalfTile) * kTileRows + i0 % kHalfTile;
       ++i0;
     } else {
-      layout.position[r] = i1 < tiles * kHalfTile ? (i1 / kHalfTile) * kTileRows + kHalfTile + i1 % kHalfTile
-                                                  : tiles * kTileRows + (i1 - tiles * kHalfTile);
+      layout.position[r] = i1 < tiles * kHalfTile
+                               ? (i1 / kHalfTile) * kTileRows + kHalfTile + i1 % kHalfTile
+                               : tiles * kTileRows + (i1 - tiles * kHalfTile);
       ++i1;
     }
   }
@@ -98,21 +101,25 @@ void ForColumnChunks(int64_t columns, int64_t rows, const Part& part) {
     for (int64_t i = begin; i < end; ++i) part(i * chunk, std::min(columns, (i + 1) * chunk));
   };
   if (chunks <= 1 || rows == 0 || at::get_num_threads() == 1) {
-    run(0, chunks);  // one thread: OpenBLAS sees omp_get_max_threads() == 1 and stays single-threaded
+    run(0,
+        chunks);  // one thread: OpenBLAS sees omp_get_max_threads() == 1 and stays single-threaded
   } else {
-    at::parallel_for(0, chunks, 1, run);  // in an active parallel region OpenBLAS stays single-threaded
+    at::parallel_for(0, chunks, 1,
+                     run);  // in an active parallel region OpenBLAS stays single-threaded
   }
 }
 
 // GELU goes through a contiguous buffer: on a strided slice ATen takes a loop whose erf rounds
 // differently from its vectorised contiguous loop (which is position-independent here, as chunk
 // widths are multiples of 16).
-void GeluInto(const torch::Tensor& contiguous, torch::Tensor out) { out.copy_(torch::gelu(contiguous)); }
+void GeluInto(const torch::Tensor& contiguous, torch::Tensor out) {
+  out.copy_(torch::gelu(contiguous));
+}
 
 }  // namespace
 
-void RowStableLinearInto(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, bool gelu,
-                         torch::Tensor out) {
+void RowStableLinearInto(const torch::Tensor& x, const torch::Tensor& weight,
+                         const torch::Tensor& bias, bool gelu, torch::Tensor out) {
   const int64_t rows = x.size(0);
   ForColumnChunks(weight.size(0), rows, [&](int64_t c0, int64_t c1) {
     torch::Tensor o = out.narrow(1, c0, c1 - c0);
@@ -127,10 +134,10 @@ void RowStableLinearInto(const torch::Tensor& x, const torch::Tensor& weight, co
   });
 }
 
-void SkinnyLinearInto(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, bool gelu,
-                      torch::Tensor out) {
-  TORCH_CHECK(x.is_contiguous() && weight.is_contiguous() && (!bias.defined() || bias.is_contiguous()) &&
-                  out.stride(1) == 1,
+void SkinnyLinearInto(const torch::Tensor& x, const torch::Tensor& weight,
+                      const torch::Tensor& bias, bool gelu, torch::Tensor out) {
+  TORCH_CHECK(x.is_contiguous() && weight.is_contiguous() &&
+                  (!bias.defined() || bias.is_contiguous()) && out.stride(1) == 1,
               "SkinnyLinearInto: contiguous operands expected");
   const int64_t rows = x.size(0), k = x.size(1), columns = weight.size(0);
   const float* xp = x.data_ptr<float>();
@@ -145,19 +152,21 @@ void SkinnyLinearInto(const torch::Tensor& x, const torch::Tensor& weight, const
     }
     torch::Tensor target = torch::empty({rows, c1 - c0});
     // SkinnyGemm indexes columns absolutely: shift the weight and bias pointers to the chunk.
-    SkinnyGemm(xp, k, rows, wp + c0 * k, k, bp ? bp + c0 : nullptr, 0, c1 - c0, target.data_ptr<float>(), c1 - c0);
+    SkinnyGemm(xp, k, rows, wp + c0 * k, k, bp ? bp + c0 : nullptr, 0, c1 - c0,
+               target.data_ptr<float>(), c1 - c0);
     GeluInto(target, out.narrow(1, c0, c1 - c0));
   });
 }
 
-torch::Tensor RowStableLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
-                              bool gelu) {
+torch::Tensor RowStableLinear(const torch::Tensor& x, const torch::Tensor& weight,
+                              const torch::Tensor& bias, bool gelu) {
   torch::Tensor out = torch::empty({x.size(0), weight.size(0)}, x.options());
   RowStableLinearInto(x, weight, bias, gelu, out);
   return out;
 }
 
-torch::Tensor SkinnyLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, bool gelu) {
+torch::Tensor SkinnyLinear(const torch::Tensor& x, const torch::Tensor& weight,
+                           const torch::Tensor& bias, bool gelu) {
   torch::Tensor out = torch::empty({x.size(0), weight.size(0)}, x.options());
   SkinnyLinearInto(x.contiguous(), weight, bias, gelu, out);
   return out;
@@ -171,18 +180,20 @@ struct GptStepEngine::Plan {
     bool skinny;         // its tokens go through the skinny kernel (else the BLAS group)
     int64_t first_time;  // window time of the first new token (0 = recompute)
     int64_t context;
-    int64_t rows;        // new tokens = 3 * (context - first_time)
+    int64_t rows;                    // new tokens = 3 * (context - first_time)
     std::vector<int64_t> positions;  // row of each new token (token order: time-major)
   };
   std::vector<Stream> streams;
   RowSplit main;  // rows [0, blas_rows): recomputing streams; then the incremental streams' tokens
 };
 
-torch::Tensor GptStepEngine::Linear(const torch::Tensor& x, const RowSplit& split, const torch::Tensor& weight,
-                                    const torch::Tensor& bias, bool gelu) const {
+torch::Tensor GptStepEngine::Linear(const torch::Tensor& x, const RowSplit& split,
+                                    const torch::Tensor& weight, const torch::Tensor& bias,
+                                    bool gelu) const {
   torch::Tensor out = torch::empty({split.total(), weight.size(0)});
   if (split.blas_rows > 0) {
-    RowStableLinearInto(x.narrow(0, 0, split.blas_rows), weight, bias, gelu, out.narrow(0, 0, split.blas_rows));
+    RowStableLinearInto(x.narrow(0, 0, split.blas_rows), weight, bias, gelu,
+                        out.narrow(0, 0, split.blas_rows));
   }
   if (split.skinny_rows > 0) {
     SkinnyLinearInto(x.narrow(0, split.blas_rows, split.skinny_rows), weight, bias, gelu,
@@ -219,8 +230,10 @@ absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGP
       layer.ln1_bias = block->ln1->bias;
       layer.ln2_weight = block->ln2->weight;
       layer.ln2_bias = block->ln2->bias;
-      layer.kvq_weight = torch::cat({attn.key->weight, attn.value->weight, attn.query->weight}, 0).contiguous();
-      layer.kvq_bias = torch::cat({attn.key->bias, attn.value->bias, attn.query->bias}, 0).contiguous();
+      layer.kvq_weight =
+          torch::cat({attn.key->weight, attn.value->weight, attn.query->weight}, 0).contiguous();
+      layer.kvq_bias =
+          torch::cat({attn.key->bias, attn.value->bias, attn.query->bias}, 0).contiguous();
       // One copy of the weights: the module's parameters become views of the fused tensors.
       attn.key->weight.set_data(layer.kvq_weight.narrow(0, 0, c));
       attn.value->weight.set_data(layer.kvq_weight.narrow(0, c, c));
@@ -247,9 +260,11 @@ absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGP
     engine->cond_bias_ = base.cond_emb->bias;
     engine->ln_f_weight_ = head.ln_f->weight;
     engine->ln_f_bias_ = head.ln_f->bias;
-    engine->heads_weight_ = torch::cat({head.head_up->weight, head.head_down->weight}, 0).contiguous();
+    engine->heads_weight_ =
+        torch::cat({head.head_up->weight, head.head_down->weight}, 0).contiguous();
     head.head_up->weight.set_data(engine->heads_weight_.narrow(0, 0, engine->vocab_up_));
-    head.head_down->weight.set_data(engine->heads_weight_.narrow(0, engine->vocab_up_, engine->vocab_down_));
+    head.head_down->weight.set_data(
+        engine->heads_weight_.narrow(0, engine->vocab_up_, engine->vocab_down_));
     const int64_t slots = 3 * engine->block_size_;
     torch::Tensor slot_time = torch::arange(slots, torch::kLong).div(3, "floor");
     engine->blocked_ = slot_time.view({1, slots}) > slot_time.view({slots, 1});
@@ -270,7 +285,8 @@ int64_t GptStepEngine::NewTokens(const GptStepInput& input) const {
   return ReusesCache(input) ? 3 : 3 * input.context;
 }
 
-void GptStepEngine::Attention(const Plan& plan, int64_t layer, const std::vector<torch::Tensor>& kv_rows,
+void GptStepEngine::Attention(const Plan& plan, int64_t layer,
+                              const std::vector<torch::Tensor>& kv_rows,
                               const std::vector<torch::Tensor>& q_rows, bool queries_are_new_tokens,
                               std::vector<torch::Tensor>* out) const {
   const int64_t c = n_embd_, heads = n_head_, hd = c / heads;
@@ -278,14 +294,15 @@ void GptStepEngine::Attention(const Plan& plan, int64_t layer, const std::vector
   const int64_t threads = at::get_num_threads();
   // Work items = (stream, group of heads); split heads only when streams alone cannot use the
   // threads. Each head is its own small matmul either way, so grouping does not change results.
-  const int64_t groups = streams >= threads ? 1 : std::min<int64_t>(heads, (threads + streams - 1) / streams);
+  const int64_t groups =
+      streams >= threads ? 1 : std::min<int64_t>(heads, (threads + streams - 1) / streams);
   const double scale = 1.0 / std::sqrt(static_cast<double>(hd));
   auto item = [&](int64_t s, int64_t g) {
     c10::InferenceMode inference_mode;  // thread-local: parallel_for threads do not inherit it
     const Plan::Stream& st = plan.streams[s];
     const int64_t h0 = heads * g / groups, hc = heads * (g + 1) / groups - h0;
     const int64_t first_slot = 3 * st.first_time, keys = 3 * st.context;
-    torch::Tensor k_cache = st.cache->keys[layer].narrow(0, h0, hc);    // (hc, 3B, hd)
+    torch::Tensor k_cache = st.cache->keys[layer].narrow(0, h0, hc);  // (hc, 3B, hd)
     torch::Tensor v_cache = st.cache->values[layer].narrow(0, h0, hc);
     const torch::Tensor& kv = kv_rows[s];  // (rows, 2C): [key | value]
     k_cache.narrow(1, first_slot, st.rows)
@@ -294,8 +311,10 @@ void GptStepEngine::Attention(const Plan& plan, int64_t layer, const std::vector
         .copy_(kv.narrow(1, c, c).view({st.rows, heads, hd}).narrow(1, h0, hc).transpose(0, 1));
     const torch::Tensor& q_all = q_rows[s];  // (queries, C)
     const int64_t queries = q_all.size(0);
-    torch::Tensor q = q_all.view({queries, heads, hd}).narrow(1, h0, hc).transpose(0, 1);  // (hc, q, hd)
-    torch::Tensor att = torch::bmm(q, k_cache.narrow(1, 0, keys).transpose(1, 2)) * scale;  // (hc, q, keys)
+    torch::Tensor q =
+        q_all.view({queries, heads, hd}).narrow(1, h0, hc).transpose(0, 1);  // (hc, q, hd)
+    torch::Tensor att =
+        torch::bmm(q, k_cache.narrow(1, 0, keys).transpose(1, 2)) * scale;  // (hc, q, keys)
     if (queries_are_new_tokens && st.first_time < st.context - 1) {
       // Queries are the new tokens of several times (slots first_slot.. in order): mask the keys
       // of later times. Queries of the last time see every key.
@@ -320,7 +339,8 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
   c10::InferenceMode inference_mode;
   const int64_t c = n_embd_, heads = n_head_, hd = c / heads;
   const int64_t streams = static_cast<int64_t>(inputs.size());
-  if (streams == 0) return GptStepOutput{torch::empty({0, vocab_up_}), torch::empty({0, vocab_down_})};
+  if (streams == 0)
+    return GptStepOutput{torch::empty({0, vocab_up_}), torch::empty({0, vocab_down_})};
 
   // Validate before touching any cache.
   std::set<const GptStreamCache*> caches;
@@ -329,7 +349,8 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
     auto bad = [&](const std::string& what) {
       return absl::InvalidArgumentError(absl::StrCat("GptStepEngine::Step: input ", s, ": ", what));
     };
-    if (in.cache == nullptr || in.music == nullptr || in.codes_up == nullptr || in.codes_down == nullptr) {
+    if (in.cache == nullptr || in.music == nullptr || in.codes_up == nullptr ||
+        in.codes_down == nullptr) {
       return bad("null cache, music or codes");
     }
     if (!caches.insert(in.cache).second) return bad("its cache is also used by another input");
@@ -339,10 +360,12 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
     if (in.window_start < 0) return bad("negative window start");
     for (int64_t i = 0; i < in.context; ++i) {
       if (in.codes_up[i] < 0 || in.codes_up[i] >= vocab_up_) {
-        return bad(absl::StrCat("up code ", in.codes_up[i], " at window time ", i, " outside [0, ", vocab_up_, ")"));
+        return bad(absl::StrCat("up code ", in.codes_up[i], " at window time ", i, " outside [0, ",
+                                vocab_up_, ")"));
       }
       if (in.codes_down[i] < 0 || in.codes_down[i] >= vocab_down_) {
-        return bad(absl::StrCat("down code ", in.codes_down[i], " at window time ", i, " outside [0, ", vocab_down_, ")"));
+        return bad(absl::StrCat("down code ", in.codes_down[i], " at window time ", i,
+                                " outside [0, ", vocab_down_, ")"));
       }
     }
   }
@@ -384,19 +407,23 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
 
     // Embeddings: cond_emb(music) for stream 0, token tables for 1 and 2, plus pos_emb.
     torch::Tensor music = torch::zeros({music_split.total(), n_music_});
-    std::vector<int64_t> music_src, music_dst, music_pos, up_dst, up_pos, up_code, down_dst, down_pos, down_code;
+    std::vector<int64_t> music_src, music_dst, music_pos, up_dst, up_pos, up_code, down_dst,
+        down_pos, down_code;
     int64_t blas_row = 0, blas_music_row = 0, skinny_row = 0;
     for (int64_t s = 0; s < streams; ++s) {
       Plan::Stream& st = plan.streams[s];
       const GptStepInput& in = inputs[s];
       for (int64_t j = 0; j < st.rows; ++j) {
-        st.positions.push_back(st.skinny ? plan.main.blas_rows + skinny_row++ : blas_layout.position[blas_row++]);
+        st.positions.push_back(st.skinny ? plan.main.blas_rows + skinny_row++
+                                         : blas_layout.position[blas_row++]);
       }
       for (int64_t time = st.first_time; time < st.context; ++time) {
         const int64_t j = 3 * (time - st.first_time);
-        const int64_t mpos = st.skinny ? music_split.blas_rows + (st.positions[j] - plan.main.blas_rows) / 3
-                                       : music_layout.position[blas_music_row++];
-        std::memcpy(music[mpos].data_ptr<float>(), in.music + time * n_music_, sizeof(float) * n_music_);
+        const int64_t mpos =
+            st.skinny ? music_split.blas_rows + (st.positions[j] - plan.main.blas_rows) / 3
+                      : music_layout.position[blas_music_row++];
+        std::memcpy(music[mpos].data_ptr<float>(), in.music + time * n_music_,
+                    sizeof(float) * n_music_);
         music_src.push_back(mpos);
         music_dst.push_back(st.positions[j]);
         music_pos.push_back(time);
@@ -415,13 +442,17 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
       }
     }
     torch::Tensor cond = Linear(music, music_split, cond_weight_, cond_bias_, /*gelu=*/false);
-    torch::Tensor x = torch::zeros({plan.main.total(), c});  // (rows, C) residual stream; padding rows stay finite
+    torch::Tensor x = torch::zeros(
+        {plan.main.total(), c});  // (rows, C) residual stream; padding rows stay finite
     x.index_copy_(0, LongTensor(music_dst),
-                  cond.index_select(0, LongTensor(music_src)) + pos_emb_.index_select(0, LongTensor(music_pos)));
+                  cond.index_select(0, LongTensor(music_src)) +
+                      pos_emb_.index_select(0, LongTensor(music_pos)));
     x.index_copy_(0, LongTensor(up_dst),
-                  tok_emb_up_.index_select(0, LongTensor(up_code)) + pos_emb_.index_select(0, LongTensor(up_pos)));
-    x.index_copy_(0, LongTensor(down_dst), tok_emb_down_.index_select(0, LongTensor(down_code)) +
-                                               pos_emb_.index_select(0, LongTensor(down_pos)));
+                  tok_emb_up_.index_select(0, LongTensor(up_code)) +
+                      pos_emb_.index_select(0, LongTensor(up_pos)));
+    x.index_copy_(0, LongTensor(down_dst),
+                  tok_emb_down_.index_select(0, LongTensor(down_code)) +
+                      pos_emb_.index_select(0, LongTensor(down_pos)));
 
     std::vector<torch::Tensor> stream_rows(streams);  // main-layout rows of each stream (long)
     for (int64_t s = 0; s < streams; ++s) stream_rows[s] = LongTensor(plan.streams[s].positions);
@@ -430,7 +461,8 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
     const int64_t last_layer = num_layers() - 1;
     for (int64_t l = 0; l < last_layer; ++l) {
       const Layer& w = layers_[l];
-      torch::Tensor kvq = Linear(LayerNorm(x, w.ln1_weight, w.ln1_bias), plan.main, w.kvq_weight, w.kvq_bias, false);
+      torch::Tensor kvq = Linear(LayerNorm(x, w.ln1_weight, w.ln1_bias), plan.main, w.kvq_weight,
+                                 w.kvq_bias, false);
       for (int64_t s = 0; s < streams; ++s) {
         torch::Tensor rows = kvq.index_select(0, stream_rows[s]);  // (rows, 3C)
         kv_rows[s] = rows.narrow(1, 0, 2 * c);
@@ -441,7 +473,8 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
       torch::Tensor y = torch::zeros({plan.main.total(), c});
       for (int64_t s = 0; s < streams; ++s) y.index_copy_(0, stream_rows[s], attn_out[s]);
       x.add_(Linear(y, plan.main, w.proj_weight, w.proj_bias, false));
-      torch::Tensor hidden = Linear(LayerNorm(x, w.ln2_weight, w.ln2_bias), plan.main, w.fc1_weight, w.fc1_bias, true);
+      torch::Tensor hidden =
+          Linear(LayerNorm(x, w.ln2_weight, w.ln2_bias), plan.main, w.fc1_weight, w.fc1_bias, true);
       x.add_(Linear(hidden, plan.main, w.fc2_weight, w.fc2_bias, false));
     }
 
@@ -449,8 +482,10 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
     // only for the last time's up and down tokens, whose outputs feed the heads.
     const Layer& w = layers_[last_layer];
     torch::Tensor h = LayerNorm(x, w.ln1_weight, w.ln1_bias);
-    torch::Tensor kv = Linear(h, plan.main, w.kvq_weight.narrow(0, 0, 2 * c), w.kvq_bias.narrow(0, 0, 2 * c), false);
-    std::vector<int64_t> query_src;  // query row 2s = stream s's last up token, 2s + 1 its last down token
+    torch::Tensor kv = Linear(h, plan.main, w.kvq_weight.narrow(0, 0, 2 * c),
+                              w.kvq_bias.narrow(0, 0, 2 * c), false);
+    std::vector<int64_t>
+        query_src;  // query row 2s = stream s's last up token, 2s + 1 its last down token
     for (const Plan::Stream& st : plan.streams) {
       const int64_t j_up = 3 * (st.context - 1 - st.first_time) + 1;
       query_src.push_back(st.positions[j_up]);
@@ -468,9 +503,11 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
     Attention(plan, last_layer, kv_rows, q_rows, /*queries_are_new_tokens=*/false, &attn_out);
     torch::Tensor yq = torch::cat(attn_out, 0);  // (2S, C)
     xq.add_(Linear(yq, query_split, w.proj_weight, w.proj_bias, false));
-    torch::Tensor hidden = Linear(LayerNorm(xq, w.ln2_weight, w.ln2_bias), query_split, w.fc1_weight, w.fc1_bias, true);
+    torch::Tensor hidden = Linear(LayerNorm(xq, w.ln2_weight, w.ln2_bias), query_split,
+                                  w.fc1_weight, w.fc1_bias, true);
     xq.add_(Linear(hidden, query_split, w.fc2_weight, w.fc2_bias, false));
-    torch::Tensor logits = Linear(LayerNorm(xq, ln_f_weight_, ln_f_bias_), query_split, heads_weight_, {}, false);
+    torch::Tensor logits =
+        Linear(LayerNorm(xq, ln_f_weight_, ln_f_bias_), query_split, heads_weight_, {}, false);
     GptStepOutput out;
     torch::Tensor per_stream = logits.view({streams, 2, vocab_up_ + vocab_down_});
     out.logits_up = per_stream.select(1, 0).narrow(1, 0, vocab_up_).contiguous();

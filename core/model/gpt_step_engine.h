@@ -109,7 +109,8 @@ class GptStepEngine {
   torch::Tensor cond_weight_, cond_bias_, ln_f_weight_, ln_f_bias_;
   torch::Tensor heads_weight_;  // (vocab_up + vocab_down, C): rows [head_up | head_down]
   torch::Tensor blocked_;       // (3 * block, 3 * block) bool: key slot after the query's time
-  bool all_skinny_ = false;  // every token through the skinny kernel (AVX-512), else BLAS for windows
+  bool all_skinny_ =
+      false;  // every token through the skinny kernel (AVX-512), else BLAS for windows
   int64_t block_size_ = 0, n_embd_ = 0, n_head_ = 0, n_music_ = 0, vocab_up_ = 0, vocab_down_ = 0;
 };
 
@@ -117,15 +118,16 @@ class GptStepEngine {
 // every row's result depends only on that row and on which OpenBLAS tile slot class it occupies,
 // not on n or on the thread count: columns go in chunks that depend only on N to separate
 // single-threaded sgemm calls, spread over the threads. Exposed for tests.
-torch::Tensor RowStableLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias,
-                              bool gelu);
-void RowStableLinearInto(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, bool gelu,
-                         torch::Tensor out);
+torch::Tensor RowStableLinear(const torch::Tensor& x, const torch::Tensor& weight,
+                              const torch::Tensor& bias, bool gelu);
+void RowStableLinearInto(const torch::Tensor& x, const torch::Tensor& weight,
+                         const torch::Tensor& bias, bool gelu, torch::Tensor out);
 // The same product for a few rows with the skinny kernel (skinny_gemm.h): no packing, and every
 // row's result independent of the other rows, their number and the thread count.
-torch::Tensor SkinnyLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, bool gelu);
-void SkinnyLinearInto(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, bool gelu,
-                      torch::Tensor out);
+torch::Tensor SkinnyLinear(const torch::Tensor& x, const torch::Tensor& weight,
+                           const torch::Tensor& bias, bool gelu);
+void SkinnyLinearInto(const torch::Tensor& x, const torch::Tensor& weight,
+                      const torch::Tensor& bias, bool gelu, torch::Tensor out);
 
 // Padded row layout for RowStableLinear inputs: real row i (of class row_class[i], 0 or 1) goes
 // to row position[i] of a matrix with `rows` rows; the others are padding. Exposed for tests.

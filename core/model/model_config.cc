@@ -124,40 +124,51 @@ absl::Status ValidateVqvae(const VqvaeConfig& c, const std::string& path) {
     return KeyError(path + key, what);
   };
   if (c.levels < 1 || c.levels > 8) return bad("levels", "must be in [1, 8]");
-  if (static_cast<int>(c.downs_t.size()) != c.levels) return bad("downs_t", "must have `levels` entries");
-  if (static_cast<int>(c.strides_t.size()) != c.levels) return bad("strides_t", "must have `levels` entries");
+  if (static_cast<int>(c.downs_t.size()) != c.levels)
+    return bad("downs_t", "must have `levels` entries");
+  if (static_cast<int>(c.strides_t.size()) != c.levels)
+    return bad("strides_t", "must have `levels` entries");
   if (static_cast<int>(c.hvqvae_multipliers.size()) != c.levels) {
     return bad("hvqvae_multipliers", "must have `levels` entries");
   }
   for (int level = 0; level < c.levels; ++level) {
-    if (c.downs_t[level] < 1 || c.downs_t[level] > 8) return bad("downs_t", "entries must be in [1, 8]");
+    if (c.downs_t[level] < 1 || c.downs_t[level] > 8)
+      return bad("downs_t", "entries must be in [1, 8]");
     // Conv1d(k = 2s, stride s, pad s/2) halves exactly only for even strides, which the
     // original's shape assertions require as well.
-    if (c.strides_t[level] < 2 || c.strides_t[level] % 2 != 0) return bad("strides_t", "entries must be even and >= 2");
+    if (c.strides_t[level] < 2 || c.strides_t[level] % 2 != 0)
+      return bad("strides_t", "entries must be even and >= 2");
     if (c.hvqvae_multipliers[level] < 1) return bad("hvqvae_multipliers", "entries must be >= 1");
   }
   if (c.emb_width < 1) return bad("emb_width", "must be >= 1");
   if (c.l_bins < 1) return bad("l_bins", "must be >= 1");
   if (c.width < 1) return bad("width", "must be >= 1");
   if (c.depth < 1) return bad("depth", "must be >= 1");
-  if (!(c.m_conv > 0) || static_cast<int>(c.m_conv * c.width) < 1) return bad("m_conv", "must give an inner width >= 1");
+  if (!(c.m_conv > 0) || static_cast<int>(c.m_conv * c.width) < 1)
+    return bad("m_conv", "must give an inner width >= 1");
   if (c.dilation_growth_rate < 1) return bad("dilation_growth_rate", "must be >= 1");
-  if (c.dilation_cycle && *c.dilation_cycle < 1) return bad("dilation_cycle", "must be >= 1 or None");
-  if (!c.use_bottleneck) return bad("use_bottleneck", "must be true (generation needs the codebook)");
-  if (c.joint_channel != 3) return bad("joint_channel", "must be 3 (xyz positions; rotmat is not supported)");
+  if (c.dilation_cycle && *c.dilation_cycle < 1)
+    return bad("dilation_cycle", "must be >= 1 or None");
+  if (!c.use_bottleneck)
+    return bad("use_bottleneck", "must be true (generation needs the codebook)");
+  if (c.joint_channel != 3)
+    return bad("joint_channel", "must be 3 (xyz positions; rotmat is not supported)");
   int64_t frames = c.frames_per_code();
   if (frames > 4096) return bad("downs_t", "gives more than 4096 frames per code");
   return absl::OkStatus();
 }
 
-absl::Status ValidateGptPart(const GptPartConfig& c, const GptConfig& gpt, const std::string& path) {
+absl::Status ValidateGptPart(const GptPartConfig& c, const GptConfig& gpt,
+                             const std::string& path) {
   auto bad = [&](const std::string& key, const std::string& what) {
     return KeyError(path + key, what);
   };
   if (c.n_layer < 1 || c.n_layer > 256) return bad("n_layer", "must be in [1, 256]");
   if (c.n_head < 1) return bad("n_head", "must be >= 1");
-  if (c.n_embd < 1 || c.n_embd % c.n_head != 0) return bad("n_embd", "must be a positive multiple of n_head");
-  if (c.block_size != gpt.block_size) return bad("block_size", "must equal structure_generate.block_size");
+  if (c.n_embd < 1 || c.n_embd % c.n_head != 0)
+    return bad("n_embd", "must be a positive multiple of n_head");
+  if (c.block_size != gpt.block_size)
+    return bad("block_size", "must equal structure_generate.block_size");
   if (c.vocab_size_up < 1) return bad("vocab_size_up", "must be >= 1");
   if (c.vocab_size_down < 1) return bad("vocab_size_down", "must be >= 1");
   for (double p : {c.embd_pdrop, c.resid_pdrop, c.attn_pdrop}) {
@@ -177,8 +188,9 @@ int64_t VqvaeConfig::frames_per_code() const {
 
 absl::Status ModelConfig::Validate() const {
   if (format_version != kModelFormatVersion) {
-    return KeyError("format_version", absl::StrCat("is ", format_version, "; this build reads version ",
-                                                   kModelFormatVersion));
+    return KeyError(
+        "format_version",
+        absl::StrCat("is ", format_version, "; this build reads version ", kModelFormatVersion));
   }
   if (name.empty()) return KeyError("name", "must not be empty");
   RETURN_IF_ERROR(ValidateVqvae(up_half, "structure.up_half."));
@@ -191,32 +203,39 @@ absl::Status ModelConfig::Validate() const {
   if (gpt.name != "CrossCondGPT2" && gpt.name != "CrossCondGPT2AC") {
     return KeyError(g + "name", "must be CrossCondGPT2 or CrossCondGPT2AC");
   }
-  if (gpt.block_size < 2 || gpt.block_size > 4096) return KeyError(g + "block_size", "must be in [2, 4096]");
+  if (gpt.block_size < 2 || gpt.block_size > 4096)
+    return KeyError(g + "block_size", "must be in [2, 4096]");
   RETURN_IF_ERROR(ValidateGptPart(gpt.base, gpt, g + "base."));
   RETURN_IF_ERROR(ValidateGptPart(gpt.head, gpt, g + "head."));
-  if (gpt.head.n_embd != gpt.base.n_embd) return KeyError(g + "head.n_embd", "must equal base.n_embd");
+  if (gpt.head.n_embd != gpt.base.n_embd)
+    return KeyError(g + "head.n_embd", "must equal base.n_embd");
   if (gpt.base.n_music < 1) return KeyError(g + "base.n_music", "must be >= 1");
   if (gpt.base.n_music != gpt.n_music) return KeyError(g + "n_music", "must equal base.n_music");
   if (gpt.base.vocab_size_up != up_half.l_bins || gpt.head.vocab_size_up != up_half.l_bins) {
-    return KeyError(g + "base.vocab_size_up", "and head.vocab_size_up must equal structure.up_half.l_bins");
+    return KeyError(g + "base.vocab_size_up",
+                    "and head.vocab_size_up must equal structure.up_half.l_bins");
   }
-  if (gpt.base.vocab_size_down != down_half.l_bins || gpt.head.vocab_size_down != down_half.l_bins) {
-    return KeyError(g + "base.vocab_size_down", "and head.vocab_size_down must equal structure.down_half.l_bins");
+  if (gpt.base.vocab_size_down != down_half.l_bins ||
+      gpt.head.vocab_size_down != down_half.l_bins) {
+    return KeyError(g + "base.vocab_size_down",
+                    "and head.vocab_size_down must equal structure.down_half.l_bins");
   }
   bool actor_critic = gpt.name == "CrossCondGPT2AC";
   if (actor_critic != gpt.critic_net.has_value()) {
     return KeyError(g + "critic_net", actor_critic ? "is required by CrossCondGPT2AC"
-                                                  : "is only allowed with name CrossCondGPT2AC");
+                                                   : "is only allowed with name CrossCondGPT2AC");
   }
   if (gpt.critic_net) {
     RETURN_IF_ERROR(ValidateGptPart(*gpt.critic_net, gpt, g + "critic_net."));
-    if (gpt.critic_net->n_embd != gpt.base.n_embd) return KeyError(g + "critic_net.n_embd", "must equal base.n_embd");
+    if (gpt.critic_net->n_embd != gpt.base.n_embd)
+      return KeyError(g + "critic_net.n_embd", "must equal base.n_embd");
   }
   if (default_start_up < 0 || default_start_up >= up_half.l_bins) {
     return KeyError("default_start_codes.up", absl::StrCat("must be in [0, ", up_half.l_bins, ")"));
   }
   if (default_start_down < 0 || default_start_down >= down_half.l_bins) {
-    return KeyError("default_start_codes.down", absl::StrCat("must be in [0, ", down_half.l_bins, ")"));
+    return KeyError("default_start_codes.down",
+                    absl::StrCat("must be in [0, ", down_half.l_bins, ")"));
   }
   return absl::OkStatus();
 }
@@ -247,13 +266,14 @@ std::string ModelConfig::ToJson() const {
 }
 
 std::string ModelConfig::ToString() const {
-  std::string critic = gpt.critic_net ? absl::StrCat(", critic ", gpt.critic_net->n_layer, " layers") : "";
-  return absl::StrCat(name, ": vqvae up ", up_half.l_bins, "x", up_half.emb_width, " (W ", up_half.width,
-                      "), down ", down_half.l_bins, "x", down_half.emb_width, " (W ", down_half.width,
-                      "), ", up_half.frames_per_code(), " frames/code; ", gpt.name, " ", gpt.base.n_layer,
-                      "+", gpt.head.n_layer, " layers x ", gpt.base.n_embd, "/", gpt.base.n_head,
-                      " heads, block ", gpt.block_size, critic, "; start codes ", default_start_up, ",",
-                      default_start_down);
+  std::string critic =
+      gpt.critic_net ? absl::StrCat(", critic ", gpt.critic_net->n_layer, " layers") : "";
+  return absl::StrCat(name, ": vqvae up ", up_half.l_bins, "x", up_half.emb_width, " (W ",
+                      up_half.width, "), down ", down_half.l_bins, "x", down_half.emb_width, " (W ",
+                      down_half.width, "), ", up_half.frames_per_code(), " frames/code; ", gpt.name,
+                      " ", gpt.base.n_layer, "+", gpt.head.n_layer, " layers x ", gpt.base.n_embd,
+                      "/", gpt.base.n_head, " heads, block ", gpt.block_size, critic,
+                      "; start codes ", default_start_up, ",", default_start_down);
 }
 
 absl::StatusOr<ModelConfig> ModelConfig::Parse(const std::string& json_text) {
@@ -312,7 +332,8 @@ absl::StatusOr<ModelConfig> ModelConfig::ReadFile(const std::string& path) {
   ASSIGN_OR_RETURN(const std::string text, bailando::ReadFile(path));
   auto config = Parse(text);
   if (!config.ok()) {
-    return absl::Status(config.status().code(), absl::StrCat(path, ": ", config.status().message()));
+    return absl::Status(config.status().code(),
+                        absl::StrCat(path, ": ", config.status().message()));
   }
   return config;
 }

@@ -25,12 +25,12 @@ struct VqvaeConfig {
   double l_mu = 0.99;                // codebook EMA rate (training)
   double commit = 0.02;              // commitment loss weight (training)
   std::vector<int> hvqvae_multipliers = {1};
-  int width = 512;                   // conv channels W
-  int depth = 3;                     // residual blocks per Resnet1D
-  double m_conv = 1.0;               // inner width of a residual block = int(m_conv * W)
+  int width = 512;      // conv channels W
+  int depth = 3;        // residual blocks per Resnet1D
+  double m_conv = 1.0;  // inner width of a residual block = int(m_conv * W)
   int dilation_growth_rate = 3;
   std::optional<int> dilation_cycle;  // None in Bailando
-  int sample_length = 240;           // training window in frames
+  int sample_length = 240;            // training window in frames
   bool use_bottleneck = true;
   int joint_channel = 3;
   bool vqvae_reverse_decoder_dilation = true;

@@ -8,8 +8,8 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
-#include "core/common/status_macros.h"
 #include "core/common/file_io.h"
+#include "core/common/status_macros.h"
 
 namespace bailando::model {
 namespace {
@@ -27,7 +27,8 @@ void AppendNamed(const torch::nn::Module& module, const std::string& prefix, boo
   }
 }
 
-std::vector<std::pair<std::string, torch::Tensor>> Collect(const BailandoModel& model, bool with_masks) {
+std::vector<std::pair<std::string, torch::Tensor>> Collect(const BailandoModel& model,
+                                                           bool with_masks) {
   std::vector<std::pair<std::string, torch::Tensor>> out;
   // The VQ-VAE's children are vqvae_up / vqvae_down and the GPT's gpt_base / gpt_head / critic_net:
   // the same top-level names as the original checkpoints' keys after `module.`.
@@ -49,19 +50,26 @@ absl::StatusOr<torch::Tensor> EntryAsFloat(const std::shared_ptr<const Safetenso
   const auto address = reinterpret_cast<uintptr_t>(data);
   torch::ScalarType stored;
   switch (entry.dtype) {
-    case TensorDtype::kF32: stored = torch::kFloat; break;
-    case TensorDtype::kF16: stored = torch::kHalf; break;
-    case TensorDtype::kBF16: stored = torch::kBFloat16; break;
+    case TensorDtype::kF32:
+      stored = torch::kFloat;
+      break;
+    case TensorDtype::kF16:
+      stored = torch::kHalf;
+      break;
+    case TensorDtype::kBF16:
+      stored = torch::kBFloat16;
+      break;
     default:
-      return absl::InvalidArgumentError(absl::StrCat(file->origin(), ": tensor '", entry.name, "' has dtype ",
-                                                     TensorDtypeName(entry.dtype),
+      return absl::InvalidArgumentError(absl::StrCat(file->origin(), ": tensor '", entry.name,
+                                                     "' has dtype ", TensorDtypeName(entry.dtype),
                                                      "; weights must be F32, F16 or BF16"));
   }
   const size_t element = TensorDtypeSize(entry.dtype);
   torch::Tensor tensor;
   if (address % element == 0) {
     // Zero-copy: the deleter holds the mapping until the last tensor using it is gone.
-    tensor = torch::from_blob(data, entry.shape, [keep = file](void*) {}, torch::TensorOptions().dtype(stored));
+    tensor = torch::from_blob(
+        data, entry.shape, [keep = file](void*) {}, torch::TensorOptions().dtype(stored));
   } else {
     tensor = torch::empty(entry.shape, torch::TensorOptions().dtype(stored));
     std::memcpy(tensor.data_ptr(), data, entry.byte_size);
@@ -99,7 +107,8 @@ absl::StatusOr<BailandoModel> BuildModel(const ModelConfig& config) {
     model.vqvae = SepVQVAER(config.up_half, config.down_half);
     model.gpt = CrossCondGPT2(config.gpt);
   } catch (const c10::Error& e) {
-    return absl::InternalError(absl::StrCat("building the model failed: ", e.what_without_backtrace()));
+    return absl::InternalError(
+        absl::StrCat("building the model failed: ", e.what_without_backtrace()));
   }
   model.vqvae->eval();
   model.gpt->eval();
@@ -131,7 +140,8 @@ absl::StatusOr<BailandoModel> LoadModel(const std::string& dir) {
   ASSIGN_OR_RETURN(std::string config_text, ReadFile(config_path));
   auto config = ModelConfig::Parse(config_text);
   if (!config.ok()) {
-    return absl::Status(config.status().code(), absl::StrCat(config_path, ": ", config.status().message()));
+    return absl::Status(config.status().code(),
+                        absl::StrCat(config_path, ": ", config.status().message()));
   }
   ASSIGN_OR_RETURN(BailandoModel model, BuildModel(*config));
   model.config_json = config_text;
@@ -143,18 +153,20 @@ absl::StatusOr<BailandoModel> LoadModel(const std::string& dir) {
     for (auto& [name, target] : StoredTensors(model)) {
       const SafetensorsEntry* entry = weights->Find(name);
       if (entry == nullptr) {
-        return absl::InvalidArgumentError(absl::StrCat(weights_path, ": missing tensor '", name, "' (shape ",
-                                                       ShapeString(target.sizes()), ")"));
+        return absl::InvalidArgumentError(absl::StrCat(weights_path, ": missing tensor '", name,
+                                                       "' (shape ", ShapeString(target.sizes()),
+                                                       ")"));
       }
       if (c10::IntArrayRef(entry->shape) != target.sizes()) {
-        return absl::InvalidArgumentError(absl::StrCat(weights_path, ": tensor '", name, "' has shape ",
-                                                       entry->ShapeString(), ", the config needs ",
-                                                       ShapeString(target.sizes())));
+        return absl::InvalidArgumentError(
+            absl::StrCat(weights_path, ": tensor '", name, "' has shape ", entry->ShapeString(),
+                         ", the config needs ", ShapeString(target.sizes())));
       }
       ASSIGN_OR_RETURN(torch::Tensor value, EntryAsFloat(weights, *entry));
       if (!torch::isfinite(value).all().item<bool>()) {
-        return absl::InvalidArgumentError(absl::StrCat(weights_path, ": tensor '", name, "' (file byte ",
-                                                       entry->offset, ") contains NaN or Inf"));
+        return absl::InvalidArgumentError(absl::StrCat(weights_path, ": tensor '", name,
+                                                       "' (file byte ", entry->offset,
+                                                       ") contains NaN or Inf"));
       }
       target.set_data(value);
       used.insert(name);
@@ -166,8 +178,9 @@ absl::StatusOr<BailandoModel> LoadModel(const std::string& dir) {
     for (const SafetensorsEntry& entry : weights->entries()) {
       if (used.count(entry.name)) continue;
       if (!masks.count(entry.name)) {
-        return absl::InvalidArgumentError(absl::StrCat(weights_path, ": unexpected tensor '", entry.name,
-                                                       "' (the config '", model.config.name, "' has no such parameter)"));
+        return absl::InvalidArgumentError(
+            absl::StrCat(weights_path, ": unexpected tensor '", entry.name, "' (the config '",
+                         model.config.name, "' has no such parameter)"));
       }
       // Optional: masks written by other tools must be the causal mask the model rebuilds.
       const int64_t block = model.config.gpt.block_size;
@@ -175,7 +188,8 @@ absl::StatusOr<BailandoModel> LoadModel(const std::string& dir) {
       torch::Tensor expected = torch::tril(torch::ones({block, block})).view({1, 1, block, block});
       if (mask.sizes() != expected.sizes() || !torch::equal(mask, expected)) {
         return absl::InvalidArgumentError(absl::StrCat(weights_path, ": tensor '", entry.name,
-                                                       "' is not tril(ones(", block, ", ", block, "))"));
+                                                       "' is not tril(ones(", block, ", ", block,
+                                                       "))"));
       }
     }
   } catch (const c10::Error& e) {
@@ -188,16 +202,23 @@ absl::StatusOr<BailandoModel> LoadModel(const std::string& dir) {
 absl::Status SaveModel(const BailandoModel& model, const std::string& dir, TensorDtype storage) {
   torch::ScalarType dtype;
   switch (storage) {
-    case TensorDtype::kF32: dtype = torch::kFloat; break;
-    case TensorDtype::kF16: dtype = torch::kHalf; break;
-    case TensorDtype::kBF16: dtype = torch::kBFloat16; break;
+    case TensorDtype::kF32:
+      dtype = torch::kFloat;
+      break;
+    case TensorDtype::kF16:
+      dtype = torch::kHalf;
+      break;
+    case TensorDtype::kBF16:
+      dtype = torch::kBFloat16;
+      break;
     default:
-      return absl::InvalidArgumentError(absl::StrCat("SaveModel: storage dtype ", TensorDtypeName(storage),
-                                                     " is not F32, F16 or BF16"));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "SaveModel: storage dtype ", TensorDtypeName(storage), " is not F32, F16 or BF16"));
   }
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) return absl::PermissionDeniedError(absl::StrCat("cannot create ", dir, ": ", ec.message()));
+  if (ec)
+    return absl::PermissionDeniedError(absl::StrCat("cannot create ", dir, ": ", ec.message()));
 
   std::vector<torch::Tensor> keep_alive;
   std::vector<SafetensorsTensor> tensors;
@@ -206,23 +227,25 @@ absl::Status SaveModel(const BailandoModel& model, const std::string& dir, Tenso
     for (const auto& [name, tensor] : StoredTensors(model)) {
       torch::Tensor stored = tensor.detach().to(torch::kCPU).to(dtype).contiguous();
       if (!torch::isfinite(stored.to(torch::kFloat)).all().item<bool>()) {
-        return absl::InvalidArgumentError(absl::StrCat("SaveModel: tensor '", name, "' has NaN/Inf values in ",
-                                                       TensorDtypeName(storage)));
+        return absl::InvalidArgumentError(absl::StrCat(
+            "SaveModel: tensor '", name, "' has NaN/Inf values in ", TensorDtypeName(storage)));
       }
       keep_alive.push_back(stored);
       SafetensorsTensor t;
       t.name = name;
       t.dtype = storage;
       t.shape.assign(stored.sizes().begin(), stored.sizes().end());
-      t.bytes = absl::MakeConstSpan(static_cast<const uint8_t*>(stored.data_ptr()), stored.nbytes());
+      t.bytes =
+          absl::MakeConstSpan(static_cast<const uint8_t*>(stored.data_ptr()), stored.nbytes());
       tensors.push_back(std::move(t));
     }
   } catch (const c10::Error& e) {
     return absl::InternalError(absl::StrCat("SaveModel: ", e.what_without_backtrace()));
   }
   const std::filesystem::path base(dir);
-  RETURN_IF_ERROR(WriteSafetensors((base / kWeightsFileName).string(), tensors,
-                                   {{"format", kModelFormatName}, {"writer", "bailando SaveModel"}}));
+  RETURN_IF_ERROR(
+      WriteSafetensors((base / kWeightsFileName).string(), tensors,
+                       {{"format", kModelFormatName}, {"writer", "bailando SaveModel"}}));
   const std::string config_path = (base / kConfigFileName).string();
   return WriteFileAtomically(config_path, model.config.ToJson());
 }

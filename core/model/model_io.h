@@ -37,7 +37,8 @@ struct BailandoModel {
 // The tensors a model directory stores, with their state_dict names: every parameter and buffer
 // of both modules except the attention masks (constants rebuilt from block_size).
 std::vector<std::pair<std::string, torch::Tensor>> StoredTensors(const BailandoModel& model);
-// Every state_dict key of the original checkpoints (StoredTensors plus the masks), for parity tests.
+// Every state_dict key of the original checkpoints (StoredTensors plus the masks), for parity
+// tests.
 std::vector<std::pair<std::string, torch::Tensor>> StateDict(const BailandoModel& model);
 
 // Builds the modules for a validated config, with LibTorch's default initialisation, in eval mode.
@@ -57,6 +58,7 @@ absl::StatusOr<BailandoModel> LoadModel(const std::string& dir);
 
 // Writes config.json (config.ToJson()) and weights.safetensors (StoredTensors in `storage`:
 // kF32, kF16 or kBF16) into `dir`, creating it if needed.
-absl::Status SaveModel(const BailandoModel& model, const std::string& dir, TensorDtype storage = TensorDtype::kF32);
+absl::Status SaveModel(const BailandoModel& model, const std::string& dir,
+                       TensorDtype storage = TensorDtype::kF32);
 
 }  // namespace bailando::model

@@ -34,9 +34,9 @@ struct DtypeSpelling {
   size_t size;
 };
 constexpr DtypeSpelling kDtypes[] = {
-    {"F32", TensorDtype::kF32, 4}, {"F16", TensorDtype::kF16, 2},  {"BF16", TensorDtype::kBF16, 2},
-    {"F64", TensorDtype::kF64, 8}, {"I64", TensorDtype::kI64, 8},  {"I32", TensorDtype::kI32, 4},
-    {"I16", TensorDtype::kI16, 2}, {"I8", TensorDtype::kI8, 1},    {"U8", TensorDtype::kU8, 1},
+    {"F32", TensorDtype::kF32, 4},   {"F16", TensorDtype::kF16, 2}, {"BF16", TensorDtype::kBF16, 2},
+    {"F64", TensorDtype::kF64, 8},   {"I64", TensorDtype::kI64, 8}, {"I32", TensorDtype::kI32, 4},
+    {"I16", TensorDtype::kI16, 2},   {"I8", TensorDtype::kI8, 1},   {"U8", TensorDtype::kU8, 1},
     {"BOOL", TensorDtype::kBool, 1},
 };
 
@@ -66,7 +66,9 @@ int64_t SafetensorsEntry::num_elements() const {
   return n;
 }
 
-std::string SafetensorsEntry::ShapeString() const { return absl::StrCat("[", absl::StrJoin(shape, ", "), "]"); }
+std::string SafetensorsEntry::ShapeString() const {
+  return absl::StrCat("[", absl::StrJoin(shape, ", "), "]");
+}
 
 SafetensorsFile::~SafetensorsFile() {
   if (mapping_ != nullptr) munmap(mapping_, size_);
@@ -90,7 +92,8 @@ absl::StatusOr<std::shared_ptr<SafetensorsFile>> SafetensorsFile::Open(const std
   file->size_ = static_cast<uint64_t>(st.st_size);
   if (file->size_ < 8) {
     ::close(fd);
-    return Corrupt(path, absl::StrCat("truncated: ", file->size_, " bytes, the 8-byte header length is missing"));
+    return Corrupt(path, absl::StrCat("truncated: ", file->size_,
+                                      " bytes, the 8-byte header length is missing"));
   }
   void* mapping = mmap(nullptr, file->size_, PROT_READ | PROT_WRITE, MAP_PRIVATE, fd, 0);
   const int error = errno;
@@ -102,15 +105,16 @@ absl::StatusOr<std::shared_ptr<SafetensorsFile>> SafetensorsFile::Open(const std
   return file;
 }
 
-absl::StatusOr<std::shared_ptr<SafetensorsFile>> SafetensorsFile::FromBytes(std::vector<uint8_t> bytes,
-                                                                            const std::string& origin) {
+absl::StatusOr<std::shared_ptr<SafetensorsFile>> SafetensorsFile::FromBytes(
+    std::vector<uint8_t> bytes, const std::string& origin) {
   std::shared_ptr<SafetensorsFile> file(new SafetensorsFile());
   file->origin_ = origin;
   file->owned_ = std::move(bytes);
   file->base_ = file->owned_.data();
   file->size_ = file->owned_.size();
   if (file->size_ < 8) {
-    return Corrupt(origin, absl::StrCat("truncated: ", file->size_, " bytes, the 8-byte header length is missing"));
+    return Corrupt(origin, absl::StrCat("truncated: ", file->size_,
+                                        " bytes, the 8-byte header length is missing"));
   }
   RETURN_IF_ERROR(file->Parse());
   return file;
@@ -120,8 +124,9 @@ absl::Status SafetensorsFile::Parse() {
   uint64_t header_len = 0;
   for (int i = 7; i >= 0; --i) header_len = (header_len << 8) | base_[i];
   if (header_len > size_ - 8) {
-    return Corrupt(origin_, absl::StrCat("header length ", header_len, " (bytes 0..7) runs past the end of the ",
-                                         size_, "-byte file (truncated or not a safetensors file)"));
+    return Corrupt(origin_, absl::StrCat("header length ", header_len,
+                                         " (bytes 0..7) runs past the end of the ", size_,
+                                         "-byte file (truncated or not a safetensors file)"));
   }
   if (header_len > kMaxHeaderBytes) {
     return Corrupt(origin_, absl::StrCat("header length ", header_len, " is implausibly large"));
@@ -141,12 +146,14 @@ absl::Status SafetensorsFile::Parse() {
     }
     return true;
   };
-  Json header = Json::parse(header_begin, header_begin + header_len, callback, /*allow_exceptions=*/false);
+  Json header =
+      Json::parse(header_begin, header_begin + header_len, callback, /*allow_exceptions=*/false);
   if (header.is_discarded()) {
     return Corrupt(origin_, absl::StrCat("header (bytes 8..", data_begin, ") is not valid JSON"));
   }
   if (!header.is_object()) return Corrupt(origin_, "header is not a JSON object");
-  if (!duplicate.empty()) return Corrupt(origin_, absl::StrCat("header names tensor '", duplicate, "' twice"));
+  if (!duplicate.empty())
+    return Corrupt(origin_, absl::StrCat("header names tensor '", duplicate, "' twice"));
 
   for (auto it = header.begin(); it != header.end(); ++it) {
     const std::string& name = it.key();
@@ -155,13 +162,16 @@ absl::Status SafetensorsFile::Parse() {
       if (!value.is_object()) return Corrupt(origin_, "__metadata__ is not an object");
       for (auto m = value.begin(); m != value.end(); ++m) {
         if (!m.value().is_string()) {
-          return Corrupt(origin_, absl::StrCat("__metadata__ value '", m.key(), "' is not a string"));
+          return Corrupt(origin_,
+                         absl::StrCat("__metadata__ value '", m.key(), "' is not a string"));
         }
         metadata_[m.key()] = m.value().get<std::string>();
       }
       continue;
     }
-    auto bad = [&](const std::string& what) { return Corrupt(origin_, absl::StrCat("tensor '", name, "': ", what)); };
+    auto bad = [&](const std::string& what) {
+      return Corrupt(origin_, absl::StrCat("tensor '", name, "': ", what));
+    };
     if (name.empty()) return Corrupt(origin_, "a tensor has an empty name");
     if (!value.is_object()) return bad("entry is not an object");
     SafetensorsEntry entry;
@@ -179,12 +189,15 @@ absl::Status SafetensorsFile::Parse() {
     if (!known) return bad(absl::StrCat("unknown dtype '", dtype_name, "'"));
     auto shape_it = value.find("shape");
     if (shape_it == value.end() || !shape_it->is_array()) return bad("missing array 'shape'");
-    if (shape_it->size() > kMaxRank) return bad(absl::StrCat("rank ", shape_it->size(), " exceeds ", kMaxRank));
+    if (shape_it->size() > kMaxRank)
+      return bad(absl::StrCat("rank ", shape_it->size(), " exceeds ", kMaxRank));
     uint64_t numel = 1;
     for (const Json& d : *shape_it) {
-      if (!d.is_number_integer() || d.get<int64_t>() < 0) return bad("shape entries must be non-negative integers");
+      if (!d.is_number_integer() || d.get<int64_t>() < 0)
+        return bad("shape entries must be non-negative integers");
       uint64_t dim = d.get<uint64_t>();
-      if (dim != 0 && numel > std::numeric_limits<uint64_t>::max() / 16 / dim) return bad("shape overflows");
+      if (dim != 0 && numel > std::numeric_limits<uint64_t>::max() / 16 / dim)
+        return bad("shape overflows");
       numel *= dim;
       entry.shape.push_back(static_cast<int64_t>(dim));
     }
@@ -197,36 +210,40 @@ absl::Status SafetensorsFile::Parse() {
     uint64_t end = (*offsets_it)[1].get<uint64_t>();
     if (begin > end) return bad(absl::StrCat("data_offsets [", begin, ", ", end, "] are reversed"));
     if (end > data_size) {
-      return bad(absl::StrCat("data ends at file byte ", data_begin + end, " but the file has ", size_,
-                              " bytes (truncated)"));
+      return bad(absl::StrCat("data ends at file byte ", data_begin + end, " but the file has ",
+                              size_, " bytes (truncated)"));
     }
     entry.byte_size = numel * TensorDtypeSize(entry.dtype);
     if (end - begin != entry.byte_size) {
-      return bad(absl::StrCat("shape ", entry.ShapeString(), " of ", dtype_name, " needs ", entry.byte_size,
-                              " bytes but data_offsets [", begin, ", ", end, "] hold ", end - begin));
+      return bad(absl::StrCat("shape ", entry.ShapeString(), " of ", dtype_name, " needs ",
+                              entry.byte_size, " bytes but data_offsets [", begin, ", ", end,
+                              "] hold ", end - begin));
     }
     entry.offset = data_begin + begin;
     entries_.push_back(std::move(entry));
   }
 
-  std::sort(entries_.begin(), entries_.end(),
-            [](const SafetensorsEntry& a, const SafetensorsEntry& b) { return a.offset < b.offset; });
+  std::sort(
+      entries_.begin(), entries_.end(),
+      [](const SafetensorsEntry& a, const SafetensorsEntry& b) { return a.offset < b.offset; });
   uint64_t expected = data_begin;
   for (size_t i = 0; i < entries_.size(); ++i) {
     const SafetensorsEntry& e = entries_[i];
     if (e.offset < expected) {
       return Corrupt(origin_, absl::StrCat("tensor '", e.name, "' at file byte ", e.offset,
-                                           " overlaps the previous tensor (which ends at byte ", expected, ")"));
+                                           " overlaps the previous tensor (which ends at byte ",
+                                           expected, ")"));
     }
     if (e.offset > expected) {
-      return Corrupt(origin_, absl::StrCat("bytes ", expected, "..", e.offset, " before tensor '", e.name,
-                                           "' belong to no tensor"));
+      return Corrupt(origin_, absl::StrCat("bytes ", expected, "..", e.offset, " before tensor '",
+                                           e.name, "' belong to no tensor"));
     }
     expected = e.offset + e.byte_size;
     index_[e.name] = i;
   }
   if (expected != size_) {
-    return Corrupt(origin_, absl::StrCat("bytes ", expected, "..", size_, " at the end belong to no tensor"));
+    return Corrupt(
+        origin_, absl::StrCat("bytes ", expected, "..", size_, " at the end belong to no tensor"));
   }
   return absl::OkStatus();
 }
@@ -236,25 +253,31 @@ const SafetensorsEntry* SafetensorsFile::Find(const std::string& name) const {
   return it == index_.end() ? nullptr : &entries_[it->second];
 }
 
-absl::Status WriteSafetensors(const std::string& path, const std::vector<SafetensorsTensor>& tensors,
+absl::Status WriteSafetensors(const std::string& path,
+                              const std::vector<SafetensorsTensor>& tensors,
                               const std::map<std::string, std::string>& metadata) {
   std::vector<const SafetensorsTensor*> order;
   std::set<std::string> names;
   for (const auto& t : tensors) {
     if (t.name.empty() || t.name == "__metadata__") {
-      return absl::InvalidArgumentError(absl::StrCat("safetensors: invalid tensor name '", t.name, "'"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("safetensors: invalid tensor name '", t.name, "'"));
     }
     if (!names.insert(t.name).second) {
-      return absl::InvalidArgumentError(absl::StrCat("safetensors: tensor '", t.name, "' given twice"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("safetensors: tensor '", t.name, "' given twice"));
     }
     uint64_t numel = 1;
     for (int64_t d : t.shape) {
-      if (d < 0) return absl::InvalidArgumentError(absl::StrCat("safetensors: tensor '", t.name, "' has a negative dim"));
+      if (d < 0)
+        return absl::InvalidArgumentError(
+            absl::StrCat("safetensors: tensor '", t.name, "' has a negative dim"));
       numel *= static_cast<uint64_t>(d);
     }
     if (numel * TensorDtypeSize(t.dtype) != t.bytes.size()) {
-      return absl::InvalidArgumentError(absl::StrCat("safetensors: tensor '", t.name, "' has ", t.bytes.size(),
-                                                     " bytes, its shape needs ", numel * TensorDtypeSize(t.dtype)));
+      return absl::InvalidArgumentError(absl::StrCat("safetensors: tensor '", t.name, "' has ",
+                                                     t.bytes.size(), " bytes, its shape needs ",
+                                                     numel * TensorDtypeSize(t.dtype)));
     }
     order.push_back(&t);
   }
@@ -280,7 +303,8 @@ absl::Status WriteSafetensors(const std::string& path, const std::vector<Safeten
   for (int i = 0; i < 8; ++i) len_bytes[i] = static_cast<uint8_t>(len >> (8 * i));
   RETURN_IF_ERROR(out.Write(len_bytes, 8));
   RETURN_IF_ERROR(out.Write(header_text));
-  for (const SafetensorsTensor* t : order) RETURN_IF_ERROR(out.Write(t->bytes.data(), t->bytes.size()));
+  for (const SafetensorsTensor* t : order)
+    RETURN_IF_ERROR(out.Write(t->bytes.data(), t->bytes.size()));
   return out.Commit();
 }
 

@@ -23,8 +23,8 @@ struct SafetensorsEntry {
   std::string name;
   TensorDtype dtype = TensorDtype::kF32;
   std::vector<int64_t> shape;
-  uint64_t offset = 0;      // absolute byte offset of the data in the file
-  uint64_t byte_size = 0;   // = numel * TensorDtypeSize(dtype)
+  uint64_t offset = 0;     // absolute byte offset of the data in the file
+  uint64_t byte_size = 0;  // = numel * TensorDtypeSize(dtype)
   int64_t num_elements() const;
   std::string ShapeString() const;  // "[512, 768]"
 };
@@ -47,7 +47,7 @@ class SafetensorsFile {
 
   const std::string& origin() const { return origin_; }
   const std::vector<SafetensorsEntry>& entries() const { return entries_; }  // in file order
-  const SafetensorsEntry* Find(const std::string& name) const;  // nullptr if absent
+  const SafetensorsEntry* Find(const std::string& name) const;               // nullptr if absent
   const std::map<std::string, std::string>& metadata() const { return metadata_; }
   // Start of an entry's bytes (aligned to the entry's element size only if the file is).
   const uint8_t* data(const SafetensorsEntry& entry) const { return base_ + entry.offset; }
@@ -60,8 +60,8 @@ class SafetensorsFile {
   std::string origin_;
   const uint8_t* base_ = nullptr;
   uint64_t size_ = 0;
-  void* mapping_ = nullptr;        // mmap'ed region (Open), or
-  std::vector<uint8_t> owned_;     // owned bytes (FromBytes)
+  void* mapping_ = nullptr;     // mmap'ed region (Open), or
+  std::vector<uint8_t> owned_;  // owned bytes (FromBytes)
   std::vector<SafetensorsEntry> entries_;
   std::map<std::string, size_t> index_;
   std::map<std::string, std::string> metadata_;
@@ -78,7 +78,8 @@ struct SafetensorsTensor {
 // Writes a safetensors file (atomically: temporary file + rename). Tensors are laid out by
 // decreasing element size, then name, and the header is padded to 8 bytes, so every tensor is
 // aligned to its element size.
-absl::Status WriteSafetensors(const std::string& path, const std::vector<SafetensorsTensor>& tensors,
+absl::Status WriteSafetensors(const std::string& path,
+                              const std::vector<SafetensorsTensor>& tensors,
                               const std::map<std::string, std::string>& metadata);
 
 }  // namespace bailando::model

@@ -12,13 +12,14 @@
 namespace bailando::model {
 namespace {
 
-constexpr int kLanes = 8;     // partial sums per output: lane l holds k = l, l + 8, l + 16, ...
-constexpr int kOutputs = 4;   // outputs per register block
-constexpr int kRows = 3;      // rows per register block (3 = one new time step's tokens)
+constexpr int kLanes = 8;    // partial sums per output: lane l holds k = l, l + 8, l + 16, ...
+constexpr int kOutputs = 4;  // outputs per register block
+constexpr int kRows = 3;     // rows per register block (3 = one new time step's tokens)
 
 // The fixed reduction of the 8 lane sums, the scalar tail (k beyond the last full 8) and bias.
 inline float Finish(const float lanes[kLanes], float tail, const float* bias, int64_t n) {
-  float s = ((lanes[0] + lanes[4]) + (lanes[2] + lanes[6])) + ((lanes[1] + lanes[5]) + (lanes[3] + lanes[7]));
+  float s = ((lanes[0] + lanes[4]) + (lanes[2] + lanes[6])) +
+            ((lanes[1] + lanes[5]) + (lanes[3] + lanes[7]));
   s += tail;
   if (bias != nullptr) s += bias[n];
   return s;
@@ -31,8 +32,8 @@ inline float Tail(const float* x, const float* w, int64_t k8, int64_t k) {
   return t;
 }
 
-void PortableGemm(const float* x, int64_t ldx, int64_t rows, const float* w, int64_t k, const float* bias,
-                  int64_t n_begin, int64_t n_end, float* y, int64_t ldy) {
+void PortableGemm(const float* x, int64_t ldx, int64_t rows, const float* w, int64_t k,
+                  const float* bias, int64_t n_begin, int64_t n_end, float* y, int64_t ldy) {
   const int64_t k8 = k / kLanes * kLanes;
   for (int64_t r = 0; r < rows; ++r) {
     const float* xr = x + r * ldx;
@@ -49,8 +50,9 @@ void PortableGemm(const float* x, int64_t ldx, int64_t rows, const float* w, int
 
 // Up to kRows rows x up to kOutputs outputs, full K; accumulators stay in registers.
 template <int R, int O>
-__attribute__((target("avx2,fma"))) inline void Block(const float* x, int64_t ldx, const float* w, int64_t k,
-                                                      const float* bias, int64_t n0, float* y, int64_t ldy) {
+__attribute__((target("avx2,fma"))) inline void Block(const float* x, int64_t ldx, const float* w,
+                                                      int64_t k, const float* bias, int64_t n0,
+                                                      float* y, int64_t ldy) {
   const int64_t k8 = k / kLanes * kLanes;
   __m256 acc[R][O];
   for (int r = 0; r < R; ++r) {
@@ -76,24 +78,26 @@ __attribute__((target("avx2,fma"))) inline void Block(const float* x, int64_t ld
 }
 
 template <int R>
-__attribute__((target("avx2,fma"))) void RowGroup(const float* x, int64_t ldx, const float* w, int64_t k,
-                                                  const float* bias, int64_t n_begin, int64_t n_end, float* y,
-                                                  int64_t ldy) {
+__attribute__((target("avx2,fma"))) void RowGroup(const float* x, int64_t ldx, const float* w,
+                                                  int64_t k, const float* bias, int64_t n_begin,
+                                                  int64_t n_end, float* y, int64_t ldy) {
   int64_t n = n_begin;
   for (; n + kOutputs <= n_end; n += kOutputs) Block<R, kOutputs>(x, ldx, w, k, bias, n, y, ldy);
   for (; n < n_end; ++n) Block<R, 1>(x, ldx, w, k, bias, n, y, ldy);
 }
 
-__attribute__((target("avx2,fma"))) void VectorGemm(const float* x, int64_t ldx, int64_t rows, const float* w,
-                                                    int64_t k, const float* bias, int64_t n_begin, int64_t n_end,
-                                                    float* y, int64_t ldy) {
+__attribute__((target("avx2,fma"))) void VectorGemm(const float* x, int64_t ldx, int64_t rows,
+                                                    const float* w, int64_t k, const float* bias,
+                                                    int64_t n_begin, int64_t n_end, float* y,
+                                                    int64_t ldy) {
   // Column blocks outermost so that a block of weights read from memory is reused from cache by
   // every row group.
   constexpr int64_t kColumnBlock = 64;
   for (int64_t nb = n_begin; nb < n_end; nb += kColumnBlock) {
     const int64_t ne = nb + kColumnBlock < n_end ? nb + kColumnBlock : n_end;
     int64_t r = 0;
-    for (; r + kRows <= rows; r += kRows) RowGroup<kRows>(x + r * ldx, ldx, w, k, bias, nb, ne, y + r * ldy, ldy);
+    for (; r + kRows <= rows; r += kRows)
+      RowGroup<kRows>(x + r * ldx, ldx, w, k, bias, nb, ne, y + r * ldy, ldy);
     if (rows - r == 2) RowGroup<2>(x + r * ldx, ldx, w, k, bias, nb, ne, y + r * ldy, ldy);
     if (rows - r == 1) RowGroup<1>(x + r * ldx, ldx, w, k, bias, nb, ne, y + r * ldy, ldy);
   }
@@ -110,8 +114,9 @@ inline float Finish512(const float lanes[kLanes512], float tail, const float* bi
 }
 
 template <int R, int O>
-__attribute__((target("avx512f"))) inline void Block512(const float* x, int64_t ldx, const float* w, int64_t k,
-                                                        const float* bias, int64_t n0, float* y, int64_t ldy) {
+__attribute__((target("avx512f"))) inline void Block512(const float* x, int64_t ldx, const float* w,
+                                                        int64_t k, const float* bias, int64_t n0,
+                                                        float* y, int64_t ldy) {
   const int64_t k16 = k / kLanes512 * kLanes512;
   __m512 acc[R][O];
   for (int r = 0; r < R; ++r) {
@@ -137,28 +142,37 @@ __attribute__((target("avx512f"))) inline void Block512(const float* x, int64_t 
 }
 
 template <int R>
-__attribute__((target("avx512f"))) void RowGroup512(const float* x, int64_t ldx, const float* w, int64_t k,
-                                                    const float* bias, int64_t n_begin, int64_t n_end, float* y,
-                                                    int64_t ldy) {
+__attribute__((target("avx512f"))) void RowGroup512(const float* x, int64_t ldx, const float* w,
+                                                    int64_t k, const float* bias, int64_t n_begin,
+                                                    int64_t n_end, float* y, int64_t ldy) {
   int64_t n = n_begin;
   for (; n + 6 <= n_end; n += 6) Block512<R, 6>(x, ldx, w, k, bias, n, y, ldy);
   for (; n + 2 <= n_end; n += 2) Block512<R, 2>(x, ldx, w, k, bias, n, y, ldy);
   for (; n < n_end; ++n) Block512<R, 1>(x, ldx, w, k, bias, n, y, ldy);
 }
 
-__attribute__((target("avx512f"))) void VectorGemm512(const float* x, int64_t ldx, int64_t rows, const float* w,
-                                                      int64_t k, const float* bias, int64_t n_begin,
-                                                      int64_t n_end, float* y, int64_t ldy) {
+__attribute__((target("avx512f"))) void VectorGemm512(const float* x, int64_t ldx, int64_t rows,
+                                                      const float* w, int64_t k, const float* bias,
+                                                      int64_t n_begin, int64_t n_end, float* y,
+                                                      int64_t ldy) {
   constexpr int64_t kColumnBlock = 48;
   for (int64_t nb = n_begin; nb < n_end; nb += kColumnBlock) {
     const int64_t ne = nb + kColumnBlock < n_end ? nb + kColumnBlock : n_end;
     int64_t r = 0;
-    for (; r + 4 <= rows; r += 4) RowGroup512<4>(x + r * ldx, ldx, w, k, bias, nb, ne, y + r * ldy, ldy);
+    for (; r + 4 <= rows; r += 4)
+      RowGroup512<4>(x + r * ldx, ldx, w, k, bias, nb, ne, y + r * ldy, ldy);
     switch (rows - r) {
-      case 3: RowGroup512<3>(x + r * ldx, ldx, w, k, bias, nb, ne, y + r * ldy, ldy); break;
-      case 2: RowGroup512<2>(x + r * ldx, ldx, w, k, bias, nb, ne, y + r * ldy, ldy); break;
-      case 1: RowGroup512<1>(x + r * ldx, ldx, w, k, bias, nb, ne, y + r * ldy, ldy); break;
-      default: break;
+      case 3:
+        RowGroup512<3>(x + r * ldx, ldx, w, k, bias, nb, ne, y + r * ldy, ldy);
+        break;
+      case 2:
+        RowGroup512<2>(x + r * ldx, ldx, w, k, bias, nb, ne, y + r * ldy, ldy);
+        break;
+      case 1:
+        RowGroup512<1>(x + r * ldx, ldx, w, k, bias, nb, ne, y + r * ldy, ldy);
+        break;
+      default:
+        break;
     }
   }
 }
@@ -184,18 +198,27 @@ Isa SelectedIsa() {
 
 const char* SkinnyGemmIsa() {
   switch (SelectedIsa()) {
-    case Isa::kAvx512: return "avx512";
-    case Isa::kAvx2: return "avx2";
-    default: return "portable";
+    case Isa::kAvx512:
+      return "avx512";
+    case Isa::kAvx2:
+      return "avx2";
+    default:
+      return "portable";
   }
 }
 
-void SkinnyGemm(const float* x, int64_t ldx, int64_t rows, const float* w, int64_t k, const float* bias,
-                int64_t n_begin, int64_t n_end, float* y, int64_t ldy) {
+void SkinnyGemm(const float* x, int64_t ldx, int64_t rows, const float* w, int64_t k,
+                const float* bias, int64_t n_begin, int64_t n_end, float* y, int64_t ldy) {
   switch (SelectedIsa()) {
-    case Isa::kAvx512: VectorGemm512(x, ldx, rows, w, k, bias, n_begin, n_end, y, ldy); break;
-    case Isa::kAvx2: VectorGemm(x, ldx, rows, w, k, bias, n_begin, n_end, y, ldy); break;
-    default: PortableGemm(x, ldx, rows, w, k, bias, n_begin, n_end, y, ldy); break;
+    case Isa::kAvx512:
+      VectorGemm512(x, ldx, rows, w, k, bias, n_begin, n_end, y, ldy);
+      break;
+    case Isa::kAvx2:
+      VectorGemm(x, ldx, rows, w, k, bias, n_begin, n_end, y, ldy);
+      break;
+    default:
+      PortableGemm(x, ldx, rows, w, k, bias, n_begin, n_end, y, ldy);
+      break;
   }
 }
 

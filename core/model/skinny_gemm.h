@@ -11,8 +11,8 @@ namespace bailando::model {
 
 // x (rows, k) with row stride ldx, w (n, k) row-major, bias (n) or nullptr -> y (rows, n) with
 // row stride ldy. Computes columns [n_begin, n_end) only (for splitting work across threads).
-void SkinnyGemm(const float* x, int64_t ldx, int64_t rows, const float* w, int64_t k, const float* bias,
-                int64_t n_begin, int64_t n_end, float* y, int64_t ldy);
+void SkinnyGemm(const float* x, int64_t ldx, int64_t rows, const float* w, int64_t k,
+                const float* bias, int64_t n_begin, int64_t n_end, float* y, int64_t ldy);
 
 // The kernel SkinnyGemm runs: "avx512", "avx2" or "portable" (the AVX2 kernel's accumulation
 // order in plain C++, much slower). The best the CPU supports, or a lesser one requested with

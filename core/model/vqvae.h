@@ -20,7 +20,9 @@ namespace bailando::model {
 class TensorSequentialImpl : public torch::nn::SequentialImpl {
  public:
   using torch::nn::SequentialImpl::SequentialImpl;
-  torch::Tensor forward(torch::Tensor x) { return torch::nn::SequentialImpl::forward(std::move(x)); }
+  torch::Tensor forward(torch::Tensor x) {
+    return torch::nn::SequentialImpl::forward(std::move(x));
+  }
 };
 TORCH_MODULE(TensorSequential);
 
@@ -85,8 +87,9 @@ TORCH_MODULE(DecoderConvBlock);
 
 class EncoderImpl : public torch::nn::Module {
  public:
-  EncoderImpl(int64_t input_emb_width, int64_t output_emb_width, int levels, const std::vector<int>& downs_t,
-              const std::vector<int>& strides_t, const ConvBlockOptions& options);
+  EncoderImpl(int64_t input_emb_width, int64_t output_emb_width, int levels,
+              const std::vector<int>& downs_t, const std::vector<int>& strides_t,
+              const ConvBlockOptions& options);
   // (B, C_in, T) -> one (B, E, T_level) tensor per level (the original returns all of them).
   std::vector<torch::Tensor> forward(const torch::Tensor& x);
 
@@ -96,8 +99,9 @@ TORCH_MODULE(Encoder);
 
 class DecoderImpl : public torch::nn::Module {
  public:
-  DecoderImpl(int64_t input_emb_width, int64_t output_emb_width, int levels, const std::vector<int>& downs_t,
-              const std::vector<int>& strides_t, const ConvBlockOptions& options);
+  DecoderImpl(int64_t input_emb_width, int64_t output_emb_width, int levels,
+              const std::vector<int>& downs_t, const std::vector<int>& strides_t,
+              const ConvBlockOptions& options);
   // The original's forward(xs, all_levels=False): the coarsest given latent only.
   torch::Tensor forward(const torch::Tensor& x);  // (B, E, t) -> (B, C_in, t * frames_per_code)
 
@@ -135,10 +139,10 @@ class VQVAEImpl : public torch::nn::Module {
  public:
   VQVAEImpl(const VqvaeConfig& config, int64_t input_dim, bool with_root_decoder);
 
-  torch::Tensor EncodeLatent(const torch::Tensor& x);     // (B, T, C_in) -> (B, E, T / fpc), level 0
-  torch::Tensor Encode(const torch::Tensor& x);           // (B, T, C_in) -> (B, T / fpc) int64
+  torch::Tensor EncodeLatent(const torch::Tensor& x);  // (B, T, C_in) -> (B, E, T / fpc), level 0
+  torch::Tensor Encode(const torch::Tensor& x);        // (B, T, C_in) -> (B, T / fpc) int64
   torch::Tensor DecodeLatent(const torch::Tensor& latent);  // (B, E, t) -> (B, t * fpc, C_in)
-  torch::Tensor Decode(const torch::Tensor& codes);       // (B, t) int64 -> (B, t * fpc, C_in)
+  torch::Tensor Decode(const torch::Tensor& codes);         // (B, t) int64 -> (B, t * fpc, C_in)
 
   bool has_root_decoder() const { return decoders_root->size() > 0; }
   const VqvaeConfig& config() const { return config_; }

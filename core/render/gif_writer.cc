@@ -43,8 +43,8 @@ struct GifWriter::State {
   std::vector<uint8_t> previous;  // palette indices of the frame before
 
   absl::Status Error(const char* what, int code) const {
-    return absl::DataLossError(absl::StrCat(file.path(), ": GIF ", what, ": ",
-                                            GifErrorString(code)));
+    return absl::DataLossError(
+        absl::StrCat(file.path(), ": GIF ", what, ": ", GifErrorString(code)));
   }
 };
 

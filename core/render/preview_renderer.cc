@@ -86,7 +86,8 @@ PreviewRenderer::PreviewRenderer(std::vector<float> joints, int num_frames,
   std::vector<float> lowest(static_cast<size_t>(num_frames_));
   for (int f = 0; f < num_frames_; ++f) {
     float low = joints_[static_cast<size_t>(f) * kNumJoints * 3 + 1];
-    for (int k = 1; k < kNumJoints; ++k) low = std::min(low, joints_[(static_cast<size_t>(f) * kNumJoints + k) * 3 + 1]);
+    for (int k = 1; k < kNumJoints; ++k)
+      low = std::min(low, joints_[(static_cast<size_t>(f) * kNumJoints + k) * 3 + 1]);
     lowest[static_cast<size_t>(f)] = low;
   }
   if (!lowest.empty()) {

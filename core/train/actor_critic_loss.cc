@@ -5,8 +5,8 @@ namespace bailando::train {
 
 torch::Tensor TdErrors(const torch::Tensor& values, const torch::Tensor& rewards, double gamma) {
   const int64_t t = values.size(1);
-  TORCH_CHECK(rewards.size(0) == values.size(0) && rewards.size(1) == t - 1, "TdErrors: values ", values.sizes(),
-              ", rewards ", rewards.sizes());
+  TORCH_CHECK(rewards.size(0) == values.size(0) && rewards.size(1) == t - 1, "TdErrors: values ",
+              values.sizes(), ", rewards ", rewards.sizes());
   torch::Tensor target = (rewards + gamma * values.narrow(1, 1, t - 1)).detach();
   return target - values.narrow(1, 0, t - 1);
 }
@@ -21,9 +21,11 @@ torch::Tensor StepCrossEntropy(const torch::Tensor& logits, const torch::Tensor&
       .view({b, s});
 }
 
-torch::Tensor ActorLoss(const torch::Tensor& logits_up, const torch::Tensor& logits_down, const torch::Tensor& actions_up,
-                        const torch::Tensor& actions_down, const torch::Tensor& td_errors) {
-  torch::Tensor ce = 0.5 * (StepCrossEntropy(logits_up, actions_up) + StepCrossEntropy(logits_down, actions_down));
+torch::Tensor ActorLoss(const torch::Tensor& logits_up, const torch::Tensor& logits_down,
+                        const torch::Tensor& actions_up, const torch::Tensor& actions_down,
+                        const torch::Tensor& td_errors) {
+  torch::Tensor ce =
+      0.5 * (StepCrossEntropy(logits_up, actions_up) + StepCrossEntropy(logits_down, actions_down));
   return (ce * td_errors.detach()).mean();
 }
 

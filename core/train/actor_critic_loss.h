@@ -21,7 +21,8 @@ torch::Tensor CriticLoss(const torch::Tensor& td_errors);
 torch::Tensor StepCrossEntropy(const torch::Tensor& logits, const torch::Tensor& actions);
 
 // logits (B, S, K) per half, actions (B, S) per half, td_errors (B, S) (detached here).
-torch::Tensor ActorLoss(const torch::Tensor& logits_up, const torch::Tensor& logits_down, const torch::Tensor& actions_up,
-                        const torch::Tensor& actions_down, const torch::Tensor& td_errors);
+torch::Tensor ActorLoss(const torch::Tensor& logits_up, const torch::Tensor& logits_down,
+                        const torch::Tensor& actions_up, const torch::Tensor& actions_down,
+                        const torch::Tensor& td_errors);
 
 }  // namespace bailando::train

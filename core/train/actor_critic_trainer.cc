@@ -1,4 +1,5 @@
-// The actor-critic fine-tuning loop: rollouts, windows, rewards, alternating actor / critic updates.
+// The actor-critic fine-tuning loop: rollouts, windows, rewards, alternating actor / critic
+// updates.
 #include "core/train/actor_critic_trainer.h"
 
 #include <cmath>
@@ -35,7 +36,8 @@ struct Window {
 
 // Rollout monitors: mean per-step reward, Beat Align Score and mean joint speed (m/s) of whole
 // decoded rollouts, distinct codes. The speed shows the reward's degenerate optimum: a dancer that
-// barely moves has a speed curve full of small local minima, i.e. motion beats near every music beat.
+// barely moves has a speed curve full of small local minima, i.e. motion beats near every music
+// beat.
 Metrics RolloutMetrics(model::SepVQVAERImpl& vqvae, const std::vector<ClipCodes>& rollouts,
                        const std::vector<ClipInput>& inputs, double rate) {
   double reward = 0, bas = 0, speed = 0;
@@ -46,16 +48,19 @@ Metrics RolloutMetrics(model::SepVQVAERImpl& vqvae, const std::vector<ClipCodes>
     torch::Tensor up = torch::tensor(rollouts[i].up, torch::kLong).view({1, n});
     torch::Tensor down = torch::tensor(rollouts[i].down, torch::kLong).view({1, n});
     torch::Tensor pose = DecodeCodes(vqvae, up, down).contiguous();  // (1, 8N, 72)
-    torch::Tensor beats = torch::from_blob(const_cast<float*>(inputs[i].beats.data()), {1, 8 * n}, torch::kFloat);
+    torch::Tensor beats =
+        torch::from_blob(const_cast<float*>(inputs[i].beats.data()), {1, 8 * n}, torch::kFloat);
     reward += DanceReward(pose, beats, rate).mean().item<double>();
     const float root0[3] = {0, 0, 0};
     std::vector<float> world = ModelSpaceToWorldJoints(
-        absl::Span<const float>(pose.data_ptr<float>(), static_cast<size_t>(pose.numel())), 8 * n, root0);
+        absl::Span<const float>(pose.data_ptr<float>(), static_cast<size_t>(pose.numel())), 8 * n,
+        root0);
     BeatAlignResult r = DanceBeatAlignScore(world.data(), 8 * n, inputs[i].beats);
     const std::vector<double> frame_speed = MeanJointSpeed(world.data(), 8 * n);  // m per frame
     double clip_speed = 0;
     for (double v : frame_speed) clip_speed += v;
-    speed += frame_speed.empty() ? 0.0 : clip_speed / static_cast<double>(frame_speed.size()) * 60.0;
+    speed +=
+        frame_speed.empty() ? 0.0 : clip_speed / static_cast<double>(frame_speed.size()) * 60.0;
     if (r.defined) {
       bas += r.score;
       ++bas_clips;
@@ -72,8 +77,10 @@ Metrics RolloutMetrics(model::SepVQVAERImpl& vqvae, const std::vector<ClipCodes>
 
 }  // namespace
 
-absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_config, const TrainingConfig& training,
-                                                const std::string& gpt_dir, const std::vector<DanceClip>& clips,
+absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_config,
+                                                const TrainingConfig& training,
+                                                const std::string& gpt_dir,
+                                                const std::vector<DanceClip>& clips,
                                                 const RunOptions& run) {
   const ActorCriticStageConfig& cfg = training.actor_critic;
   const uint64_t seed = training.seed;
@@ -87,8 +94,8 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
   for (const char* prefix : {"vqvae_", "gpt_base.", "gpt_head."}) {
     auto copied = CopyTensors(*source, &m, prefix);
     if (!copied.ok()) {
-      return absl::InvalidArgumentError(absl::StrCat("finetune-ac: ", gpt_dir, " does not match the config: ",
-                                                     copied.status().message()));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "finetune-ac: ", gpt_dir, " does not match the config: ", copied.status().message()));
     }
   }
   source = absl::UnknownError("released");
@@ -103,10 +110,13 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
   std::vector<Window> windows;
   for (const DanceClip& clip : clips) {
     if (clip.beat60.empty()) {
-      return absl::InvalidArgumentError(absl::StrCat(clip.name, ": no 60 fps beat column; the reward needs it"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(clip.name, ": no 60 fps beat column; the reward needs it"));
     }
     ClipInput in;
-    in.music = torch::from_blob(const_cast<float*>(clip.music.data()), {clip.num_music_frames, kMusicFeatureDim}, torch::kFloat).clone();
+    in.music = torch::from_blob(const_cast<float*>(clip.music.data()),
+                                {clip.num_music_frames, kMusicFeatureDim}, torch::kFloat)
+                   .clone();
     in.beats = clip.beat60;
     if (cfg.start_codes == "data") {
       ClipCodes gt = EncodeClip(vqvae, clip);
@@ -116,21 +126,27 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
       in.start_up = config.default_start_up;
       in.start_down = config.default_start_down;
     }
-    for (int64_t s = 0; s + length <= clip.num_music_frames; ++s) windows.push_back({static_cast<int64_t>(inputs.size()), s});
+    for (int64_t s = 0; s + length <= clip.num_music_frames; ++s)
+      windows.push_back({static_cast<int64_t>(inputs.size()), s});
     inputs.push_back(std::move(in));
     fingerprint.emplace_back(clip.name, clip.num_frames);
   }
   if (windows.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat("finetune-ac: no clip has ", length, " music frames for one window"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("finetune-ac: no clip has ", length, " music frames for one window"));
   }
-  WindowSampler sampler(static_cast<int64_t>(windows.size()), cfg.batch_size, MixSeed(seed, kStageTag, 1));
+  WindowSampler sampler(static_cast<int64_t>(windows.size()), cfg.batch_size,
+                        MixSeed(seed, kStageTag, 1));
   const int64_t epoch_windows =
-      cfg.windows_per_epoch > 0 ? std::min<int64_t>(cfg.windows_per_epoch, static_cast<int64_t>(windows.size()))
-                                : static_cast<int64_t>(windows.size());
+      cfg.windows_per_epoch > 0
+          ? std::min<int64_t>(cfg.windows_per_epoch, static_cast<int64_t>(windows.size()))
+          : static_cast<int64_t>(windows.size());
   const int64_t steps_per_epoch = std::max<int64_t>(1, epoch_windows / cfg.batch_size);
-  const int64_t total = run.iterations > 0 ? run.iterations : ResolveIterations(cfg.schedule, steps_per_epoch);
+  const int64_t total =
+      run.iterations > 0 ? run.iterations : ResolveIterations(cfg.schedule, steps_per_epoch);
   const std::vector<int64_t> milestones = ResolveMilestones(cfg.optimizer, steps_per_epoch);
-  const int64_t pretrain_steps = static_cast<int64_t>(std::llround(cfg.pretrain_critic_epochs * steps_per_epoch));
+  const int64_t pretrain_steps =
+      static_cast<int64_t>(std::llround(cfg.pretrain_critic_epochs * steps_per_epoch));
 
   auto actor_optimizer = MakeAdam(Parameters(*gpt.gpt_head), cfg.optimizer);
   OptimizerConfig critic_config = cfg.optimizer;
@@ -138,7 +154,8 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
   auto critic_optimizer = MakeAdam(Parameters(*gpt.critic_net), critic_config);
   for (torch::Tensor& p : Parameters(*gpt.gpt_base)) p.set_requires_grad(false);
   for (torch::Tensor& p : Parameters(*m.vqvae)) p.set_requires_grad(false);
-  const NamedOptimizers optimizers = {{"actor", actor_optimizer.get()}, {"critic", critic_optimizer.get()}};
+  const NamedOptimizers optimizers = {{"actor", actor_optimizer.get()},
+                                      {"critic", critic_optimizer.get()}};
 
   CheckpointState expected;
   expected.stage = "actor_critic";
@@ -160,10 +177,13 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
       int64_t offset = 0;
       for (const ClipInput& in : inputs) {
         const int64_t n = in.music.size(0);
-        if (offset + n > up->second.numel()) return absl::InvalidArgumentError("checkpoint: rollout codes too short");
+        if (offset + n > up->second.numel())
+          return absl::InvalidArgumentError("checkpoint: rollout codes too short");
         ClipCodes c;
-        c.up.assign(up->second.data_ptr<int64_t>() + offset, up->second.data_ptr<int64_t>() + offset + n);
-        c.down.assign(down->second.data_ptr<int64_t>() + offset, down->second.data_ptr<int64_t>() + offset + n);
+        c.up.assign(up->second.data_ptr<int64_t>() + offset,
+                    up->second.data_ptr<int64_t>() + offset + n);
+        c.down.assign(down->second.data_ptr<int64_t>() + offset,
+                      down->second.data_ptr<int64_t>() + offset + n);
         rollouts.push_back(std::move(c));
         offset += n;
       }
@@ -171,12 +191,12 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
   }
   ProgressMeter progress("finetune-ac", step, total, "win", run.log);
   progress.OpenLog(TrainLogPath(run.out_dir));
-  progress.Note(absl::StrCat(step > 0 ? absl::StrCat("resumed at step ", step) : "start", ": ", clips.size(), " clips, ",
-                             windows.size(), " windows of ", length, " codes, ", steps_per_epoch,
-                             " steps per epoch (batch ", cfg.batch_size, "), ", total, " steps; gamma ", cfg.gamma,
-                             ", actor/critic ", cfg.actor_iter, "/", cfg.critic_iter, ", reward rate ", cfg.reward_rate,
-                             ", critic lr x", cfg.critic_lr_scale,
-                             ", rollout temperature ", cfg.rollout_temperature));
+  progress.Note(absl::StrCat(
+      step > 0 ? absl::StrCat("resumed at step ", step) : "start", ": ", clips.size(), " clips, ",
+      windows.size(), " windows of ", length, " codes, ", steps_per_epoch,
+      " steps per epoch (batch ", cfg.batch_size, "), ", total, " steps; gamma ", cfg.gamma,
+      ", actor/critic ", cfg.actor_iter, "/", cfg.critic_iter, ", reward rate ", cfg.reward_rate,
+      ", critic lr x", cfg.critic_lr_scale, ", rollout temperature ", cfg.rollout_temperature));
 
   auto save = [&](int64_t steps_done) -> absl::Status {
     CheckpointState state = expected;
@@ -195,7 +215,8 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
     torch::manual_seed(MixSeed(seed, kStageTag, 50000 + static_cast<uint64_t>(epoch)));
     std::vector<RolloutRequest> requests;
     for (const ClipInput& in : inputs) {
-      requests.push_back({in.music.data_ptr<float>(), in.music.size(0), in.start_up, in.start_down});
+      requests.push_back(
+          {in.music.data_ptr<float>(), in.music.size(0), in.start_up, in.start_down});
     }
     rollouts = GreedyRollouts(gpt, requests, /*max_batch=*/64, temperature);
     gpt.eval();
@@ -211,8 +232,10 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
     if (index == 0 || rollouts.empty()) {
       make_rollouts(epoch, cfg.rollout_temperature);
       Metrics rm = RolloutMetrics(vqvae, rollouts, inputs, cfg.reward_rate);
-      std::string line = absl::StrCat("epoch ", epoch, cfg.rollout_temperature > 0 ? " sampled" : "", " rollouts:");
-      for (const auto& [name, value] : rm) absl::StrAppend(&line, " ", name, " ", absl::StrFormat("%.4g", value));
+      std::string line = absl::StrCat("epoch ", epoch,
+                                      cfg.rollout_temperature > 0 ? " sampled" : "", " rollouts:");
+      for (const auto& [name, value] : rm)
+        absl::StrAppend(&line, " ", name, " ", absl::StrFormat("%.4g", value));
       progress.Note(line);
     }
     torch::manual_seed(MixSeed(seed, kStageTag, 100 + static_cast<uint64_t>(step)));
@@ -221,7 +244,8 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
     SetLearningRate(*critic_optimizer, lr * cfg.critic_lr_scale);
     const std::vector<int64_t> batch = sampler.BatchOfEpoch(epoch, index);
     const int64_t b = static_cast<int64_t>(batch.size());
-    torch::Tensor up = torch::empty({b, length}, torch::kLong), down = torch::empty({b, length}, torch::kLong);
+    torch::Tensor up = torch::empty({b, length}, torch::kLong),
+                  down = torch::empty({b, length}, torch::kLong);
     torch::Tensor beats = torch::empty({b, 8 * (length - 2)});  // frames of codes 1..28
     std::vector<torch::Tensor> cond;
     for (int64_t i = 0; i < b; ++i) {
@@ -233,7 +257,8 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
       float* dst = beats[i].data_ptr<float>();
       for (int64_t f = 0; f < 8 * (length - 2); ++f) {
         // The original pads a window running past the end with the last beat value.
-        const int64_t src = std::min<int64_t>(8 * (w.start + 1) + f, static_cast<int64_t>(clip_beats.size()) - 1);
+        const int64_t src =
+            std::min<int64_t>(8 * (w.start + 1) + f, static_cast<int64_t>(clip_beats.size()) - 1);
         dst[f] = clip_beats[src];
       }
     }
@@ -241,12 +266,14 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
     const bool actor_step = step >= pretrain_steps && index % cycle < cfg.actor_iter;
     Metrics metrics;
     try {
-      torch::Tensor rewards = DanceReward(DecodeCodes(vqvae, up.narrow(1, 1, length - 2), down.narrow(1, 1, length - 2)),
-                                          beats, cfg.reward_rate);  // (B, 28)
+      torch::Tensor rewards = DanceReward(
+          DecodeCodes(vqvae, up.narrow(1, 1, length - 2), down.narrow(1, 1, length - 2)), beats,
+          cfg.reward_rate);  // (B, 28)
       torch::Tensor features;
       {
         torch::NoGradGuard no_grad;
-        features = gpt.gpt_base->forward(up.narrow(1, 0, block), down.narrow(1, 0, block), music);  // (B, 3*29, C)
+        features = gpt.gpt_base->forward(up.narrow(1, 0, block), down.narrow(1, 0, block),
+                                         music);  // (B, 3*29, C)
       }
       model::HeadOutput critic = gpt.critic_net->forward(features);
       torch::Tensor values = (critic.up + critic.down).squeeze(-1);  // (B, 29): v(s_0) .. v(s_28)
@@ -257,7 +284,8 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
       if (actor_step) {
         actor_optimizer->zero_grad();
         model::HeadOutput logits = gpt.gpt_head->forward(features);
-        torch::Tensor lu = logits.up.narrow(1, 0, block - 1), ld = logits.down.narrow(1, 0, block - 1);
+        torch::Tensor lu = logits.up.narrow(1, 0, block - 1),
+                      ld = logits.down.narrow(1, 0, block - 1);
         torch::Tensor au = up.narrow(1, 1, block - 1), ad = down.narrow(1, 1, block - 1);
         actor_loss = ActorLoss(lu, ld, au, ad, td);
         actor_loss.backward();
@@ -281,11 +309,13 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
         metrics.emplace_back("critic_loss", td.pow(2).mean().item<double>());
       }
     } catch (const c10::Error& e) {
-      return absl::InternalError(absl::StrCat("finetune-ac step ", step, ": ", e.what_without_backtrace()));
+      return absl::InternalError(
+          absl::StrCat("finetune-ac step ", step, ": ", e.what_without_backtrace()));
     }
     for (const auto& [name, value] : metrics) {
       if (!std::isfinite(value)) {
-        return absl::InternalError(absl::StrCat("finetune-ac: ", name, " is ", value, " at step ", step, " (diverged)"));
+        return absl::InternalError(
+            absl::StrCat("finetune-ac: ", name, " is ", value, " at step ", step, " (diverged)"));
       }
     }
     acc.Add(metrics);
@@ -298,7 +328,8 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
       samples = 0;
     }
     const bool stop = run.stop_after > 0 && step >= run.stop_after && step < total;
-    if (step % cfg.schedule.checkpoint_every == 0 || step == total || stop) RETURN_IF_ERROR(save(step));
+    if (step % cfg.schedule.checkpoint_every == 0 || step == total || stop)
+      RETURN_IF_ERROR(save(step));
     if (stop) {
       return StoppedAfter(step, samples, acc, progress, std::move(result));
     }
@@ -307,7 +338,8 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
   make_rollouts(0, /*temperature=*/0.0);  // greedy, as served
   Metrics rm = RolloutMetrics(vqvae, rollouts, inputs, cfg.reward_rate);
   std::string line = "final greedy rollouts:";
-  for (const auto& [name, value] : rm) absl::StrAppend(&line, " ", name, " ", absl::StrFormat("%.4g", value));
+  for (const auto& [name, value] : rm)
+    absl::StrAppend(&line, " ", name, " ", absl::StrFormat("%.4g", value));
   progress.Note(line);
   for (const auto& item : rm) result.last_metrics.push_back(item);
   return FinishStage(m, run, step, progress, std::move(result));

@@ -3,7 +3,8 @@
 
 namespace bailando::train {
 
-std::unique_ptr<torch::optim::Adam> MakeAdam(const std::vector<torch::Tensor>& parameters, const OptimizerConfig& config) {
+std::unique_ptr<torch::optim::Adam> MakeAdam(const std::vector<torch::Tensor>& parameters,
+                                             const OptimizerConfig& config) {
   return std::make_unique<torch::optim::Adam>(
       parameters, torch::optim::AdamOptions(config.lr)
                       .betas(std::make_tuple(config.betas[0], config.betas[1]))

@@ -11,7 +11,8 @@
 
 namespace bailando::train {
 
-std::unique_ptr<torch::optim::Adam> MakeAdam(const std::vector<torch::Tensor>& parameters, const OptimizerConfig& config);
+std::unique_ptr<torch::optim::Adam> MakeAdam(const std::vector<torch::Tensor>& parameters,
+                                             const OptimizerConfig& config);
 
 // Sets every parameter group's learning rate.
 void SetLearningRate(torch::optim::Adam& optimizer, double lr);

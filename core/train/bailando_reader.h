@@ -16,9 +16,11 @@ namespace bailando::train {
 // Every *.json of clip_dir in name order. beat60 = column 53 of the clip's 60 fps music_array.
 // Errors name the file and what is wrong (missing key, ragged rows, width, non-finite values,
 // missing 7.5 fps music file).
-absl::StatusOr<std::vector<DanceClip>> ReadBailandoClips(const std::string& clip_dir, const std::string& music_dir);
+absl::StatusOr<std::vector<DanceClip>> ReadBailandoClips(const std::string& clip_dir,
+                                                         const std::string& music_dir);
 
-// The 7.5 fps music file name of a clip file name ("gBR_sBM_cAll_d04_mBR0_ch01.json" -> "mBR0.json").
+// The 7.5 fps music file name of a clip file name ("gBR_sBM_cAll_d04_mBR0_ch01.json" ->
+// "mBR0.json").
 absl::StatusOr<std::string> BailandoMusicFileName(const std::string& clip_file_name);
 
 }  // namespace bailando::train

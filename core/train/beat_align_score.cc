@@ -8,7 +8,8 @@
 
 namespace bailando::train {
 
-BeatAlignResult BeatAlignScore(const std::vector<int64_t>& music_beats, const std::vector<int64_t>& motion_beats) {
+BeatAlignResult BeatAlignScore(const std::vector<int64_t>& music_beats,
+                               const std::vector<int64_t>& motion_beats) {
   BeatAlignResult r;
   r.music_beats = static_cast<int64_t>(music_beats.size());
   r.motion_beats = static_cast<int64_t>(motion_beats.size());
@@ -27,7 +28,8 @@ BeatAlignResult BeatAlignScore(const std::vector<int64_t>& music_beats, const st
   return r;
 }
 
-BeatAlignResult DanceBeatAlignScore(const float* joints, int64_t frames, const std::vector<float>& beat60) {
+BeatAlignResult DanceBeatAlignScore(const float* joints, int64_t frames,
+                                    const std::vector<float>& beat60) {
   std::vector<int64_t> music;
   const int64_t limit = std::min<int64_t>(frames - 1, static_cast<int64_t>(beat60.size()));
   for (int64_t i = 0; i < limit; ++i) {

@@ -11,18 +11,21 @@ namespace bailando::train {
 inline constexpr double kBeatAlignSigma = 3.0;  // frames
 
 struct BeatAlignResult {
-  double score = 0;       // in [0, 1]; 0 when defined is false
+  double score = 0;  // in [0, 1]; 0 when defined is false
   int64_t music_beats = 0;
   int64_t motion_beats = 0;
-  bool defined = false;   // false without music beats (the original divides by zero there)
+  bool defined = false;  // false without music beats (the original divides by zero there)
 };
 
 // The score for given beat frames. With no motion beat at all every music beat scores 0 (the
 // original fails on the empty minimum).
-BeatAlignResult BeatAlignScore(const std::vector<int64_t>& music_beats, const std::vector<int64_t>& motion_beats);
+BeatAlignResult BeatAlignScore(const std::vector<int64_t>& music_beats,
+                               const std::vector<int64_t>& motion_beats);
 
-// One dance: joints (frames, 24, 3) world positions; beat60 (>= frames - 1 values, 1 on music beats).
-// Music beats are the beat frames below frames - 1 (the original cuts them to the speed's length).
-BeatAlignResult DanceBeatAlignScore(const float* joints, int64_t frames, const std::vector<float>& beat60);
+// One dance: joints (frames, 24, 3) world positions; beat60 (>= frames - 1 values, 1 on music
+// beats). Music beats are the beat frames below frames - 1 (the original cuts them to the speed's
+// length).
+BeatAlignResult DanceBeatAlignScore(const float* joints, int64_t frames,
+                                    const std::vector<float>& beat60);
 
 }  // namespace bailando::train

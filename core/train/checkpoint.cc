@@ -5,10 +5,10 @@
 #include <filesystem>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/file_io.h"
 #include "core/common/status_macros.h"
 #include "core/model/safetensors.h"
 #include "core/train/training_model.h"
-#include "core/common/file_io.h"
 
 namespace bailando::train {
 namespace fs = std::filesystem;
@@ -18,7 +18,9 @@ constexpr char kCheckpointName[] = "checkpoint";
 constexpr char kStateJson[] = "state.json";
 constexpr char kStateTensors[] = "state.safetensors";
 
-std::string OptimizerFile(const std::string& name) { return absl::StrCat("optimizer-", name, ".pt"); }
+std::string OptimizerFile(const std::string& name) {
+  return absl::StrCat("optimizer-", name, ".pt");
+}
 
 absl::Status WriteTensors(const std::string& path, const NamedTensors& tensors) {
   std::vector<torch::Tensor> keep;
@@ -42,7 +44,8 @@ absl::Status WriteTensors(const std::string& path, const NamedTensors& tensors) 
 }
 
 absl::StatusOr<std::map<std::string, torch::Tensor>> ReadTensors(const std::string& path) {
-  ASSIGN_OR_RETURN(std::shared_ptr<model::SafetensorsFile> file, model::SafetensorsFile::Open(path));
+  ASSIGN_OR_RETURN(std::shared_ptr<model::SafetensorsFile> file,
+                   model::SafetensorsFile::Open(path));
   std::map<std::string, torch::Tensor> out;
   for (const model::SafetensorsEntry& e : file->entries()) {
     torch::ScalarType type;
@@ -52,7 +55,8 @@ absl::StatusOr<std::map<std::string, torch::Tensor>> ReadTensors(const std::stri
       type = torch::kLong;
     } else {
       return absl::InvalidArgumentError(absl::StrCat(path, ": tensor '", e.name, "' has dtype ",
-                                                     model::TensorDtypeName(e.dtype), "; expected F32 or I64"));
+                                                     model::TensorDtypeName(e.dtype),
+                                                     "; expected F32 or I64"));
     }
     torch::Tensor t = torch::empty(e.shape, torch::TensorOptions().dtype(type));
     std::memcpy(t.data_ptr(), file->data(e), e.byte_size);
@@ -63,7 +67,9 @@ absl::StatusOr<std::map<std::string, torch::Tensor>> ReadTensors(const std::stri
 
 }  // namespace
 
-std::string CheckpointDir(const std::string& run_dir) { return (fs::path(run_dir) / kCheckpointName).string(); }
+std::string CheckpointDir(const std::string& run_dir) {
+  return (fs::path(run_dir) / kCheckpointName).string();
+}
 
 bool HasCheckpoint(const std::string& run_dir) {
   std::error_code ec;
@@ -74,7 +80,8 @@ absl::Status PrepareRunDir(const std::string& run_dir, bool resume) {
   std::error_code ec;
   fs::create_directories(run_dir, ec);
   if (ec || !fs::is_directory(run_dir, ec)) {
-    return absl::FailedPreconditionError(absl::StrCat(run_dir, ": cannot create the run directory"));
+    return absl::FailedPreconditionError(
+        absl::StrCat(run_dir, ": cannot create the run directory"));
   }
   if (!resume) {
     fs::remove_all(CheckpointDir(run_dir), ec);
@@ -83,7 +90,9 @@ absl::Status PrepareRunDir(const std::string& run_dir, bool resume) {
   return absl::OkStatus();
 }
 
-std::string TrainLogPath(const std::string& run_dir) { return (fs::path(run_dir) / "train_log.jsonl").string(); }
+std::string TrainLogPath(const std::string& run_dir) {
+  return (fs::path(run_dir) / "train_log.jsonl").string();
+}
 
 std::string DataFingerprint(const std::vector<std::pair<std::string, int64_t>>& clips) {
   std::string out = absl::StrCat(clips.size(), " clips:");
@@ -107,7 +116,8 @@ absl::Status SaveCheckpoint(const std::string& run_dir, const model::BailandoMod
       torch::save(*optimizer, (tmp_dir / OptimizerFile(name)).string());
     }
   } catch (const c10::Error& e) {
-    return absl::InternalError(absl::StrCat("saving the optimizer state: ", e.what_without_backtrace()));
+    return absl::InternalError(
+        absl::StrCat("saving the optimizer state: ", e.what_without_backtrace()));
   }
   RETURN_IF_ERROR(WriteTensors((tmp_dir / kStateTensors).string(), tensors));
   nlohmann::json j = {{"stage", state.stage},
@@ -121,21 +131,27 @@ absl::Status SaveCheckpoint(const std::string& run_dir, const model::BailandoMod
   fs::remove_all(old_dir, ec);
   if (fs::exists(final_dir, ec)) {
     fs::rename(final_dir, old_dir, ec);
-    if (ec) return absl::InternalError(absl::StrCat("replacing ", final_dir.string(), ": ", ec.message()));
+    if (ec)
+      return absl::InternalError(
+          absl::StrCat("replacing ", final_dir.string(), ": ", ec.message()));
   }
   fs::rename(tmp_dir, final_dir, ec);
-  if (ec) return absl::InternalError(absl::StrCat("renaming ", tmp_dir.string(), ": ", ec.message()));
+  if (ec)
+    return absl::InternalError(absl::StrCat("renaming ", tmp_dir.string(), ": ", ec.message()));
   fs::remove_all(old_dir, ec);
   return absl::OkStatus();
 }
 
-absl::StatusOr<LoadedCheckpoint> LoadCheckpoint(const std::string& run_dir, model::BailandoModel* model,
-                                                const NamedOptimizers& optimizers, const CheckpointState& expected) {
+absl::StatusOr<LoadedCheckpoint> LoadCheckpoint(const std::string& run_dir,
+                                                model::BailandoModel* model,
+                                                const NamedOptimizers& optimizers,
+                                                const CheckpointState& expected) {
   const fs::path dir = CheckpointDir(run_dir);
   ASSIGN_OR_RETURN(std::string text, ReadFile((dir / kStateJson).string()));
   nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded() || !j.is_object()) {
-    return absl::InvalidArgumentError(absl::StrCat((dir / kStateJson).string(), ": not valid JSON"));
+    return absl::InvalidArgumentError(
+        absl::StrCat((dir / kStateJson).string(), ": not valid JSON"));
   }
   LoadedCheckpoint out;
   try {
@@ -154,7 +170,8 @@ absl::StatusOr<LoadedCheckpoint> LoadCheckpoint(const std::string& run_dir, mode
         dir.string(), ": cannot resume, the checkpoint has another ", what,
         " (start a new run in another --out directory, or drop --resume to overwrite)"));
   };
-  if (out.state.stage != expected.stage) return mismatch(absl::StrCat("stage (", out.state.stage, ")"));
+  if (out.state.stage != expected.stage)
+    return mismatch(absl::StrCat("stage (", out.state.stage, ")"));
   if (out.state.seed != expected.seed) return mismatch(absl::StrCat("seed (", out.state.seed, ")"));
   // Only the seed and this stage's own section matter: another stage's schedule (say, more GPT
   // iterations) must not invalidate a VQ-VAE checkpoint.
@@ -169,8 +186,8 @@ absl::StatusOr<LoadedCheckpoint> LoadCheckpoint(const std::string& run_dir, mode
   }
   if (out.state.data_fingerprint != expected.data_fingerprint) return mismatch("training data");
   if (out.state.step < 0 || out.state.step > out.state.total_steps) {
-    return absl::InvalidArgumentError(absl::StrCat((dir / kStateJson).string(), ": step ", out.state.step, " of ",
-                                                   out.state.total_steps));
+    return absl::InvalidArgumentError(absl::StrCat((dir / kStateJson).string(), ": step ",
+                                                   out.state.step, " of ", out.state.total_steps));
   }
 
   ASSIGN_OR_RETURN(model::BailandoModel saved, model::LoadModel((dir / "model").string()));
@@ -182,8 +199,8 @@ absl::StatusOr<LoadedCheckpoint> LoadCheckpoint(const std::string& run_dir, mode
       if (fs::exists(path)) torch::load(*optimizer, path.string());
     }
   } catch (const c10::Error& e) {
-    return absl::InvalidArgumentError(absl::StrCat(dir.string(), ": restoring the optimizer state: ",
-                                                   e.what_without_backtrace()));
+    return absl::InvalidArgumentError(absl::StrCat(
+        dir.string(), ": restoring the optimizer state: ", e.what_without_backtrace()));
   }
   ASSIGN_OR_RETURN(out.tensors, ReadTensors((dir / kStateTensors).string()));
   return out;

@@ -1,4 +1,5 @@
-// Resumable training checkpoints. A run directory RUN/ holds, besides the final model, RUN/checkpoint/:
+// Resumable training checkpoints. A run directory RUN/ holds, besides the final model,
+// RUN/checkpoint/:
 //   model/                the current weights as a model directory (SaveModel, F32): the service
 //                         and `bailando generate` load it as is;
 //   optimizer-<name>.pt   each optimizer's state (LibTorch archive: Adam moments and step counts);
@@ -24,12 +25,12 @@
 namespace bailando::train {
 
 struct CheckpointState {
-  std::string stage;                  // "vqvae", "gpt", "actor_critic"
-  int64_t step = 0;                   // iterations done
+  std::string stage;  // "vqvae", "gpt", "actor_critic"
+  int64_t step = 0;   // iterations done
   int64_t total_steps = 0;
   uint64_t seed = 0;
-  std::string training_config_json;   // TrainingConfig::ToJson()
-  std::string data_fingerprint;       // clip names and lengths
+  std::string training_config_json;                 // TrainingConfig::ToJson()
+  std::string data_fingerprint;                     // clip names and lengths
   nlohmann::json extra = nlohmann::json::object();  // stage-specific scalars
 };
 
@@ -52,9 +53,10 @@ struct LoadedCheckpoint {
 // the optimizers named in `optimizers` that the checkpoint has (they must be built over the same
 // parameters in the same order), and returns the state. `expected` is checked against the state:
 // a different stage, training config, seed or data is a FailedPrecondition error.
-absl::StatusOr<LoadedCheckpoint> LoadCheckpoint(const std::string& run_dir, model::BailandoModel* model,
-                                                const NamedOptimizers& optimizers, const CheckpointState& expected);
-
+absl::StatusOr<LoadedCheckpoint> LoadCheckpoint(const std::string& run_dir,
+                                                model::BailandoModel* model,
+                                                const NamedOptimizers& optimizers,
+                                                const CheckpointState& expected);
 
 // Creates the run directory. A fresh start (not resuming) removes an old checkpoint and log there.
 absl::Status PrepareRunDir(const std::string& run_dir, bool resume);

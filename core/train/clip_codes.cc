@@ -6,7 +6,8 @@ namespace bailando::train {
 ClipCodes EncodeClip(model::SepVQVAERImpl& vqvae, const DanceClip& clip) {
   torch::NoGradGuard no_grad;
   std::vector<float> pose = WorldToModelSpace(clip.joints, clip.num_frames);
-  torch::Tensor x = torch::from_blob(pose.data(), {1, clip.num_frames, kPoseChannels}, torch::kFloat).clone();
+  torch::Tensor x =
+      torch::from_blob(pose.data(), {1, clip.num_frames, kPoseChannels}, torch::kFloat).clone();
   x.narrow(2, 0, 3).zero_();  // the GPT stage zeroes the root before encoding (mc_gpt_all.py)
   auto [up, down] = vqvae.Encode(x);
   ClipCodes out;
@@ -15,7 +16,8 @@ ClipCodes EncodeClip(model::SepVQVAERImpl& vqvae, const DanceClip& clip) {
   return out;
 }
 
-torch::Tensor DecodeCodes(model::SepVQVAERImpl& vqvae, const torch::Tensor& up, const torch::Tensor& down) {
+torch::Tensor DecodeCodes(model::SepVQVAERImpl& vqvae, const torch::Tensor& up,
+                          const torch::Tensor& down) {
   torch::NoGradGuard no_grad;
   return vqvae.Decode(up, down);
 }

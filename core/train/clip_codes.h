@@ -20,6 +20,7 @@ struct ClipCodes {
 ClipCodes EncodeClip(model::SepVQVAERImpl& vqvae, const DanceClip& clip);
 
 // codes (B, t) per half -> (B, 8t, 72) model-space poses. No gradients.
-torch::Tensor DecodeCodes(model::SepVQVAERImpl& vqvae, const torch::Tensor& up, const torch::Tensor& down);
+torch::Tensor DecodeCodes(model::SepVQVAERImpl& vqvae, const torch::Tensor& up,
+                          const torch::Tensor& down);
 
 }  // namespace bailando::train

@@ -7,22 +7,26 @@
 
 namespace bailando::train {
 
-absl::StatusOr<std::vector<DanceClip>> ReadCorpusClips(const std::string& corpus_dir, const std::string& split) {
+absl::StatusOr<std::vector<DanceClip>> ReadCorpusClips(const std::string& corpus_dir,
+                                                       const std::string& split) {
   if (split != "train" && split != "heldout" && split != "all") {
-    return absl::InvalidArgumentError(absl::StrCat("corpus split '", split, "': expected train, heldout or all"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("corpus split '", split, "': expected train, heldout or all"));
   }
   auto index = corpus::ReadCorpusIndex(corpus_dir);
   if (!index.ok()) {
-    return absl::Status(index.status().code(),
-                        absl::StrCat(corpus_dir, ": not a readable corpus: ", index.status().message()));
+    return absl::Status(
+        index.status().code(),
+        absl::StrCat(corpus_dir, ": not a readable corpus: ", index.status().message()));
   }
   std::vector<DanceClip> clips;
   for (const corpus::ClipRecord& record : index->clips) {
     if (split != "all" && record.split != split) continue;
     if (!record.has_features) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          corpus::ClipDir(corpus_dir, record), " has no features yet; run `bailando synth-corpus --features-only --out ",
-          corpus_dir, "`"));
+      return absl::FailedPreconditionError(
+          absl::StrCat(corpus::ClipDir(corpus_dir, record),
+                       " has no features yet; run `bailando synth-corpus --features-only --out ",
+                       corpus_dir, "`"));
     }
     ASSIGN_OR_RETURN(corpus::ClipData data, corpus::LoadClip(corpus_dir, record));
     DanceClip clip;
@@ -36,7 +40,8 @@ absl::StatusOr<std::vector<DanceClip>> ReadCorpusClips(const std::string& corpus
     clips.push_back(std::move(clip));
   }
   if (clips.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat(corpus_dir, ": no clips in split '", split, "'"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(corpus_dir, ": no clips in split '", split, "'"));
   }
   return clips;
 }

@@ -12,6 +12,7 @@ namespace bailando::train {
 
 // split: "train", "heldout" or "all". Fails (naming the clip) when a clip has no features yet
 // (`bailando synth-corpus --features-only`), has bad arrays, or when the split is empty.
-absl::StatusOr<std::vector<DanceClip>> ReadCorpusClips(const std::string& corpus_dir, const std::string& split);
+absl::StatusOr<std::vector<DanceClip>> ReadCorpusClips(const std::string& corpus_dir,
+                                                       const std::string& split);
 
 }  // namespace bailando::train

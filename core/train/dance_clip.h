@@ -19,15 +19,16 @@ struct DanceClip {
   std::vector<float> joints;     // (T, 24, 3) world positions, metres, y up
   int64_t num_music_frames = 0;  // N at 7.5 fps
   std::vector<float> music;      // (N, 438) features of the 7.5 fps profile
-  std::vector<float> beat60;     // (T,) column 53 of the 60 fps profile (1 on music beats); may be empty
+  std::vector<float>
+      beat60;  // (T,) column 53 of the 60 fps profile (1 on music beats); may be empty
 };
 
 // Sizes agree with the frame counts, every value is finite, beat60 is 0/1. Errors name the clip and
 // the first offending frame.
 absl::Status ValidateClip(const DanceClip& clip);
 
-// Cuts music and dance to their common length: N = min(N_music, floor(T / 8)), T = 8N. beat60 is cut
-// to T, or padded with its last value when it is at most 8 frames short (rounding of the frame
+// Cuts music and dance to their common length: N = min(N_music, floor(T / 8)), T = 8N. beat60 is
+// cut to T, or padded with its last value when it is at most 8 frames short (rounding of the frame
 // counts between profiles); shorter is an InvalidArgument error. Clips with N < min_music_frames
 // give OutOfRange (the caller decides whether to skip them).
 absl::Status AlignClip(DanceClip* clip, int64_t min_music_frames);
@@ -38,7 +39,9 @@ absl::Status AlignClip(DanceClip* clip, int64_t min_music_frames);
 std::vector<float> WorldToModelSpace(absl::Span<const float> joints, int64_t frames);
 
 // The inverse (docs/bailando-model.md): root position = running sum of the velocities from
-// `root0`, other joints = relative + root. Used for metrics; serving has its own (core/model/pose.h).
-std::vector<float> ModelSpaceToWorldJoints(absl::Span<const float> pose, int64_t frames, const float root0[3]);
+// `root0`, other joints = relative + root. Used for metrics; serving has its own
+// (core/model/pose.h).
+std::vector<float> ModelSpaceToWorldJoints(absl::Span<const float> pose, int64_t frames,
+                                           const float root0[3]);
 
 }  // namespace bailando::train

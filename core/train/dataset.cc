@@ -11,7 +11,8 @@ namespace bailando::train {
 absl::StatusOr<DataFormat> ParseDataFormat(const std::string& name) {
   if (name == "corpus") return DataFormat::kCorpus;
   if (name == "bailando") return DataFormat::kBailando;
-  return absl::InvalidArgumentError(absl::StrCat("data format '", name, "': expected corpus or bailando"));
+  return absl::InvalidArgumentError(
+      absl::StrCat("data format '", name, "': expected corpus or bailando"));
 }
 
 absl::StatusOr<LoadedClips> LoadClips(const DataSpec& spec, int64_t min_music_frames) {
@@ -21,7 +22,8 @@ absl::StatusOr<LoadedClips> LoadClips(const DataSpec& spec, int64_t min_music_fr
   } else {
     ASSIGN_OR_RETURN(clips, ReadBailandoClips(spec.dir, spec.music_dir));
   }
-  if (spec.max_clips > 0 && static_cast<int64_t>(clips.size()) > spec.max_clips) clips.resize(spec.max_clips);
+  if (spec.max_clips > 0 && static_cast<int64_t>(clips.size()) > spec.max_clips)
+    clips.resize(spec.max_clips);
   LoadedClips out;
   for (DanceClip& clip : clips) {
     absl::Status aligned = AlignClip(&clip, min_music_frames);
@@ -34,10 +36,10 @@ absl::StatusOr<LoadedClips> LoadClips(const DataSpec& spec, int64_t min_music_fr
     out.clips.push_back(std::move(clip));
   }
   if (out.clips.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat(spec.dir, ": no clip has the ", min_music_frames,
-                                                   " music frames (", min_music_frames * kFramesPerCode,
-                                                   " dance frames) training needs",
-                                                   out.skipped.empty() ? "" : absl::StrCat("; first: ", out.skipped[0])));
+    return absl::InvalidArgumentError(
+        absl::StrCat(spec.dir, ": no clip has the ", min_music_frames, " music frames (",
+                     min_music_frames * kFramesPerCode, " dance frames) training needs",
+                     out.skipped.empty() ? "" : absl::StrCat("; first: ", out.skipped[0])));
   }
   return out;
 }

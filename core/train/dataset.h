@@ -17,10 +17,10 @@ enum class DataFormat {
 
 struct DataSpec {
   DataFormat format = DataFormat::kCorpus;
-  std::string dir;        // corpus directory, or the folder of per-clip JSON files
-  std::string music_dir;  // Bailando layout only: the 7.5 fps music folder
+  std::string dir;              // corpus directory, or the folder of per-clip JSON files
+  std::string music_dir;        // Bailando layout only: the 7.5 fps music folder
   std::string split = "train";  // corpus only: train | heldout | all
-  int64_t max_clips = 0;  // 0 = all (the first max_clips in name order otherwise)
+  int64_t max_clips = 0;        // 0 = all (the first max_clips in name order otherwise)
 };
 
 absl::StatusOr<DataFormat> ParseDataFormat(const std::string& name);  // "corpus" | "bailando"

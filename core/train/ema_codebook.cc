@@ -8,7 +8,11 @@
 namespace bailando::train {
 
 EmaCodebook::EmaCodebook(model::BottleneckBlockImpl* block, double mu, double threshold)
-    : block_(block), mu_(mu), threshold_(threshold), k_bins_(block->k_bins), emb_width_(block->emb_width) {}
+    : block_(block),
+      mu_(mu),
+      threshold_(threshold),
+      k_bins_(block->k_bins),
+      emb_width_(block->emb_width) {}
 
 torch::Tensor EmaCodebook::Tile(const torch::Tensor& x) const {
   const int64_t d = x.size(0);
@@ -60,7 +64,9 @@ EmaCodebook::Result EmaCodebook::Forward(const torch::Tensor& x, bool update) {
       k_elem_ = mu_ * k_elem_ + (1.0 - mu_) * batch_elem;
       torch::Tensor usage = (k_elem_.view({k_bins_, 1}) >= threshold_).to(torch::kFloat);
       torch::Tensor new_k = usage * (k_sum_ / k_elem_.view({k_bins_, 1})) + (1.0 - usage) * k_rand;
-      result.stats.dk = (torch::norm(new_k - block_->k) / std::sqrt(static_cast<double>(k_bins_ * emb_width_))).item<double>();
+      result.stats.dk =
+          (torch::norm(new_k - block_->k) / std::sqrt(static_cast<double>(k_bins_ * emb_width_)))
+              .item<double>();
       result.stats.alive = static_cast<int64_t>(usage.sum().item<double>());
       block_->k.copy_(new_k);
     } else {
@@ -73,7 +79,8 @@ EmaCodebook::Result EmaCodebook::Forward(const torch::Tensor& x, bool update) {
   return result;
 }
 
-std::vector<std::pair<std::string, torch::Tensor>> EmaCodebook::State(const std::string& prefix) const {
+std::vector<std::pair<std::string, torch::Tensor>> EmaCodebook::State(
+    const std::string& prefix) const {
   std::vector<std::pair<std::string, torch::Tensor>> out;
   out.emplace_back(prefix + "initialised", torch::full({1}, initialised_ ? 1.0f : 0.0f));
   if (initialised_) {
@@ -83,9 +90,11 @@ std::vector<std::pair<std::string, torch::Tensor>> EmaCodebook::State(const std:
   return out;
 }
 
-absl::Status EmaCodebook::RestoreState(const std::map<std::string, torch::Tensor>& tensors, const std::string& prefix) {
+absl::Status EmaCodebook::RestoreState(const std::map<std::string, torch::Tensor>& tensors,
+                                       const std::string& prefix) {
   auto flag = tensors.find(prefix + "initialised");
-  if (flag == tensors.end()) return absl::InvalidArgumentError(absl::StrCat("checkpoint: no ", prefix, "initialised"));
+  if (flag == tensors.end())
+    return absl::InvalidArgumentError(absl::StrCat("checkpoint: no ", prefix, "initialised"));
   initialised_ = flag->second.item<float>() != 0.0f;
   if (!initialised_) return absl::OkStatus();
   auto sum = tensors.find(prefix + "k_sum");
@@ -93,8 +102,10 @@ absl::Status EmaCodebook::RestoreState(const std::map<std::string, torch::Tensor
   if (sum == tensors.end() || elem == tensors.end()) {
     return absl::InvalidArgumentError(absl::StrCat("checkpoint: no ", prefix, "k_sum / k_elem"));
   }
-  if (sum->second.sizes() != torch::IntArrayRef({k_bins_, emb_width_}) || elem->second.sizes() != torch::IntArrayRef({k_bins_})) {
-    return absl::InvalidArgumentError(absl::StrCat("checkpoint: ", prefix, "k_sum / k_elem have the wrong shape"));
+  if (sum->second.sizes() != torch::IntArrayRef({k_bins_, emb_width_}) ||
+      elem->second.sizes() != torch::IntArrayRef({k_bins_})) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("checkpoint: ", prefix, "k_sum / k_elem have the wrong shape"));
   }
   k_sum_ = sum->second.to(torch::kFloat).clone();
   k_elem_ = elem->second.to(torch::kFloat).clone();

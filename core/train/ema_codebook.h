@@ -43,7 +43,8 @@ class EmaCodebook {
   bool initialised() const { return initialised_; }
   // The running sums (K, E) and counts (K) and the initialised flag, for checkpoints.
   std::vector<std::pair<std::string, torch::Tensor>> State(const std::string& prefix) const;
-  absl::Status RestoreState(const std::map<std::string, torch::Tensor>& tensors, const std::string& prefix);
+  absl::Status RestoreState(const std::map<std::string, torch::Tensor>& tensors,
+                            const std::string& prefix);
 
  private:
   // Rows of x repeated (with N(0, (0.01/sqrt(E))^2) noise) until there are at least K.

@@ -37,7 +37,8 @@ class RowBuilder {
   BasRow Finish() {
     row_.bas = row_.clips > 0 ? bas_ / static_cast<double>(row_.clips) : NAN;
     row_.motion_beats_per_second = seconds_ > 0 ? static_cast<double>(motion_beats_) / seconds_ : 0;
-    row_.mean_speed = speed_frames_ > 0 ? speed_sum_ / static_cast<double>(speed_frames_) * 60.0 : 0;
+    row_.mean_speed =
+        speed_frames_ > 0 ? speed_sum_ / static_cast<double>(speed_frames_) * 60.0 : 0;
     return row_;
   }
 
@@ -50,13 +51,17 @@ class RowBuilder {
 }  // namespace
 
 std::string EvaluationReport::ToText() const {
-  std::string out = absl::StrFormat("held-out clips: %d (%.1f s of music, %d music beats at 60 fps)\n", clips,
-                                    seconds_of_music, music_beats);
-  absl::StrAppend(&out, absl::StrFormat("VQ-VAE reconstruction: %.2f mm (root-relative joints), root velocity %.3f mm/frame, "
-                                        "world positions %.1f mm\n",
-                                        recon_mm, root_velocity_mm, world_mm));
-  absl::StrAppend(&out, absl::StrFormat("%-26s %8s %7s %15s %12s\n", "Beat Align Score", "BAS", "clips", "motion beats/s",
-                                        "speed m/s"));
+  std::string out =
+      absl::StrFormat("held-out clips: %d (%.1f s of music, %d music beats at 60 fps)\n", clips,
+                      seconds_of_music, music_beats);
+  absl::StrAppend(
+      &out,
+      absl::StrFormat(
+          "VQ-VAE reconstruction: %.2f mm (root-relative joints), root velocity %.3f mm/frame, "
+          "world positions %.1f mm\n",
+          recon_mm, root_velocity_mm, world_mm));
+  absl::StrAppend(&out, absl::StrFormat("%-26s %8s %7s %15s %12s\n", "Beat Align Score", "BAS",
+                                        "clips", "motion beats/s", "speed m/s"));
   for (const BasRow& r : rows) {
     absl::StrAppend(&out, absl::StrFormat("%-26s %8.4f %7d %15.2f %12.3f\n", r.name, r.bas, r.clips,
                                           r.motion_beats_per_second, r.mean_speed));
@@ -82,13 +87,15 @@ std::string EvaluationReport::ToJson() const {
   return j.dump(2);
 }
 
-absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips, const EvaluationOptions& options) {
+absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips,
+                                          const EvaluationOptions& options) {
   if (clips.empty()) return absl::InvalidArgumentError("evaluate: no clips");
   if (options.start != "data" && options.start != "config") {
     return absl::InvalidArgumentError("evaluate: start must be \"data\" or \"config\"");
   }
   for (const DanceClip& clip : clips) {
-    if (clip.beat60.empty()) return absl::InvalidArgumentError(absl::StrCat(clip.name, ": no 60 fps beat column"));
+    if (clip.beat60.empty())
+      return absl::InvalidArgumentError(absl::StrCat(clip.name, ": no 60 fps beat column"));
   }
   ASSIGN_OR_RETURN(model::BailandoModel memory, LoadTrainingModel(options.vqvae_model));
   EvaluationReport report;
@@ -106,16 +113,18 @@ absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips, c
     for (int64_t f = 0; f + 1 < t; ++f) report.music_beats += clip.beat60[f] != 0.0f;
     ClipCodes codes = EncodeClip(*memory.vqvae, clip);
     const int64_t n = static_cast<int64_t>(codes.up.size());
-    torch::Tensor out = DecodeCodes(*memory.vqvae, torch::tensor(codes.up, torch::kLong).view({1, n}),
-                                    torch::tensor(codes.down, torch::kLong).view({1, n}))
-                            .contiguous();  // (1, 8N, 72) model space
+    torch::Tensor out =
+        DecodeCodes(*memory.vqvae, torch::tensor(codes.up, torch::kLong).view({1, n}),
+                    torch::tensor(codes.down, torch::kLong).view({1, n}))
+            .contiguous();  // (1, 8N, 72) model space
     const std::vector<float> truth_pose = WorldToModelSpace(clip.joints, t);
     const float* o = out.data_ptr<float>();
     for (int64_t f = 0; f < t; ++f) {
       for (int j = 0; j < kNumJoints; ++j) {
         double d2 = 0;
         for (int c = 0; c < 3; ++c) {
-          const double d = static_cast<double>(o[f * 72 + 3 * j + c]) - truth_pose[f * 72 + 3 * j + c];
+          const double d =
+              static_cast<double>(o[f * 72 + 3 * j + c]) - truth_pose[f * 72 + 3 * j + c];
           d2 += d * d;
         }
         if (j == 0) {
@@ -128,7 +137,8 @@ absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips, c
       }
     }
     const float root0[3] = {clip.joints[0], clip.joints[1], clip.joints[2]};
-    std::vector<float> world = ModelSpaceToWorldJoints(absl::Span<const float>(o, static_cast<size_t>(t * 72)), t, root0);
+    std::vector<float> world =
+        ModelSpaceToWorldJoints(absl::Span<const float>(o, static_cast<size_t>(t * 72)), t, root0);
     for (int64_t i = 0; i < t * kNumJoints; ++i) {
       double d2 = 0;
       for (int c = 0; c < 3; ++c) {
@@ -150,8 +160,8 @@ absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips, c
                                    torch::tensor(rd, torch::kLong).view({1, n}))
                            .contiguous();
     const float zero[3] = {0, 0, 0};
-    std::vector<float> rworld =
-        ModelSpaceToWorldJoints(absl::Span<const float>(rp.data_ptr<float>(), static_cast<size_t>(t * 72)), t, zero);
+    std::vector<float> rworld = ModelSpaceToWorldJoints(
+        absl::Span<const float>(rp.data_ptr<float>(), static_cast<size_t>(t * 72)), t, zero);
     random.Add(rworld.data(), t, clip.beat60);
     data_codes.push_back(std::move(codes));
   }
@@ -161,7 +171,8 @@ absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips, c
   report.rows = {truth.Finish(), recon.Finish(), random.Finish()};
 
   // Generated dances through the serving facade.
-  auto generated_row = [&](const std::string& name, const std::string& dir) -> absl::StatusOr<BasRow> {
+  auto generated_row = [&](const std::string& name,
+                           const std::string& dir) -> absl::StatusOr<BasRow> {
     ASSIGN_OR_RETURN(std::shared_ptr<DanceModel> dance_model, DanceModel::Load(dir));
     RowBuilder row(name);
     for (size_t i = 0; i < clips.size(); ++i) {
@@ -171,7 +182,8 @@ absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips, c
         session.start_up = data_codes[i].up[0];
         session.start_down = data_codes[i].down[0];
       }
-      ASSIGN_OR_RETURN(DanceCodes codes, dance_model->Generate(clip.music, clip.num_music_frames, session));
+      ASSIGN_OR_RETURN(DanceCodes codes,
+                       dance_model->Generate(clip.music, clip.num_music_frames, session));
       ASSIGN_OR_RETURN(std::vector<float> joints, dance_model->DecodeJoints(codes));
       row.Add(joints.data(), static_cast<int64_t>(joints.size() / kPoseChannels), clip.beat60);
     }

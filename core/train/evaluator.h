@@ -25,10 +25,10 @@ struct EvaluationOptions {
 
 struct BasRow {
   std::string name;
-  double bas = 0;            // mean over clips with music beats
-  int64_t clips = 0;         // clips scored
+  double bas = 0;     // mean over clips with music beats
+  int64_t clips = 0;  // clips scored
   double motion_beats_per_second = 0;
-  double mean_speed = 0;     // mean joint speed, m/s (0 = a statue)
+  double mean_speed = 0;  // mean joint speed, m/s (0 = a statue)
 };
 
 struct EvaluationReport {
@@ -44,6 +44,7 @@ struct EvaluationReport {
   std::string ToJson() const;
 };
 
-absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips, const EvaluationOptions& options);
+absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips,
+                                          const EvaluationOptions& options);
 
 }  // namespace bailando::train

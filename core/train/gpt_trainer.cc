@@ -24,9 +24,9 @@ struct CodeWindow {
 
 }  // namespace
 
-absl::StatusOr<StageResult> TrainGpt(const model::ModelConfig& file_config, const TrainingConfig& training,
-                                     const std::string& vqvae_dir, const std::vector<DanceClip>& clips,
-                                     const RunOptions& run) {
+absl::StatusOr<StageResult> TrainGpt(const model::ModelConfig& file_config,
+                                     const TrainingConfig& training, const std::string& vqvae_dir,
+                                     const std::vector<DanceClip>& clips, const RunOptions& run) {
   const GptStageConfig& cfg = training.gpt;
   const uint64_t seed = training.seed;
   ASSIGN_OR_RETURN(model::ModelConfig config, StageModelConfig(file_config, /*with_critic=*/false));
@@ -45,9 +45,12 @@ absl::StatusOr<StageResult> TrainGpt(const model::ModelConfig& file_config, cons
     codes.push_back(EncodeClip(*vq_model->vqvae, clip));
     const int64_t n = static_cast<int64_t>(codes.back().up.size());
     if (n != clip.num_music_frames) {
-      return absl::InternalError(absl::StrCat(clip.name, ": ", n, " codes for ", clip.num_music_frames, " music frames"));
+      return absl::InternalError(
+          absl::StrCat(clip.name, ": ", n, " codes for ", clip.num_music_frames, " music frames"));
     }
-    music.push_back(torch::from_blob(const_cast<float*>(clip.music.data()), {n, kMusicFeatureDim}, torch::kFloat).clone());
+    music.push_back(torch::from_blob(const_cast<float*>(clip.music.data()), {n, kMusicFeatureDim},
+                                     torch::kFloat)
+                        .clone());
     fingerprint.emplace_back(clip.name, clip.num_frames);
     first_pairs[{codes.back().up[0], codes.back().down[0]}] += 1;
   }
@@ -67,12 +70,16 @@ absl::StatusOr<StageResult> TrainGpt(const model::ModelConfig& file_config, cons
     for (int64_t s = 0; s + length <= n; s += move) windows.push_back({static_cast<int64_t>(c), s});
   }
   if (windows.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat("train-gpt: no clip has ", length, " codes (", length * 8,
-                                                   " frames) for one window"));
+    return absl::InvalidArgumentError(absl::StrCat("train-gpt: no clip has ", length, " codes (",
+                                                   length * 8, " frames) for one window"));
   }
-  WindowSampler sampler(static_cast<int64_t>(windows.size()), cfg.batch_size, MixSeed(seed, kStageTag, 1));
-  const int64_t total = run.iterations > 0 ? run.iterations : ResolveIterations(cfg.schedule, sampler.steps_per_epoch());
-  const std::vector<int64_t> milestones = ResolveMilestones(cfg.optimizer, sampler.steps_per_epoch());
+  WindowSampler sampler(static_cast<int64_t>(windows.size()), cfg.batch_size,
+                        MixSeed(seed, kStageTag, 1));
+  const int64_t total = run.iterations > 0
+                            ? run.iterations
+                            : ResolveIterations(cfg.schedule, sampler.steps_per_epoch());
+  const std::vector<int64_t> milestones =
+      ResolveMilestones(cfg.optimizer, sampler.steps_per_epoch());
 
   ASSIGN_OR_RETURN(model::BailandoModel m, NewTrainingModel(config, MixSeed(seed, kStageTag, 3)));
   RETURN_IF_ERROR(CopyTensors(*vq_model, &m, "vqvae_").status());
@@ -95,10 +102,11 @@ absl::StatusOr<StageResult> TrainGpt(const model::ModelConfig& file_config, cons
   }
   ProgressMeter progress("train-gpt", step, total, "win", run.log);
   progress.OpenLog(TrainLogPath(run.out_dir));
-  progress.Note(absl::StrCat(step > 0 ? absl::StrCat("resumed at step ", step) : "start", ": ", clips.size(), " clips, ",
-                             windows.size(), " windows of ", length, " codes; ", total, " steps (batch ", cfg.batch_size,
-                             "); default start codes ", config.default_start_up, ",", config.default_start_down,
-                             " (first codes of ", best, " of ", clips.size(), " clips)"));
+  progress.Note(absl::StrCat(
+      step > 0 ? absl::StrCat("resumed at step ", step) : "start", ": ", clips.size(), " clips, ",
+      windows.size(), " windows of ", length, " codes; ", total, " steps (batch ", cfg.batch_size,
+      "); default start codes ", config.default_start_up, ",", config.default_start_down,
+      " (first codes of ", best, " of ", clips.size(), " clips)"));
 
   StageResult result;
   result.total_steps = total;
@@ -110,7 +118,8 @@ absl::StatusOr<StageResult> TrainGpt(const model::ModelConfig& file_config, cons
     SetLearningRate(*optimizer, LearningRateAt(cfg.optimizer, milestones, step));
     const std::vector<int64_t> batch = sampler.Batch(step);
     const int64_t b = static_cast<int64_t>(batch.size());
-    torch::Tensor up = torch::empty({b, length}, torch::kLong), down = torch::empty({b, length}, torch::kLong);
+    torch::Tensor up = torch::empty({b, length}, torch::kLong),
+                  down = torch::empty({b, length}, torch::kLong);
     std::vector<torch::Tensor> cond;
     for (int64_t i = 0; i < b; ++i) {
       const CodeWindow& w = windows[batch[i]];
@@ -122,28 +131,33 @@ absl::StatusOr<StageResult> TrainGpt(const model::ModelConfig& file_config, cons
     Metrics metrics;
     try {
       optimizer->zero_grad();
-      model::HeadOutput logits = gpt.forward(up.narrow(1, 0, block), down.narrow(1, 0, block), music_batch);
+      model::HeadOutput logits =
+          gpt.forward(up.narrow(1, 0, block), down.narrow(1, 0, block), music_batch);
       torch::Tensor target_up = up.narrow(1, 1, block), target_down = down.narrow(1, 1, block);
-      torch::Tensor ce_up = torch::nn::functional::cross_entropy(logits.up.reshape({-1, logits.up.size(-1)}), target_up.reshape({-1}));
-      torch::Tensor ce_down =
-          torch::nn::functional::cross_entropy(logits.down.reshape({-1, logits.down.size(-1)}), target_down.reshape({-1}));
+      torch::Tensor ce_up = torch::nn::functional::cross_entropy(
+          logits.up.reshape({-1, logits.up.size(-1)}), target_up.reshape({-1}));
+      torch::Tensor ce_down = torch::nn::functional::cross_entropy(
+          logits.down.reshape({-1, logits.down.size(-1)}), target_down.reshape({-1}));
       torch::Tensor loss = ce_up + ce_down;
       loss.backward();
       optimizer->step();
       torch::NoGradGuard no_grad;
-      const double acc_up = (logits.up.argmax(-1) == target_up).to(torch::kFloat).mean().item<double>();
-      const double acc_down = (logits.down.argmax(-1) == target_down).to(torch::kFloat).mean().item<double>();
+      const double acc_up =
+          (logits.up.argmax(-1) == target_up).to(torch::kFloat).mean().item<double>();
+      const double acc_down =
+          (logits.down.argmax(-1) == target_down).to(torch::kFloat).mean().item<double>();
       metrics = {{"loss", loss.item<double>()},
                  {"ce_up", ce_up.item<double>()},
                  {"ce_down", ce_down.item<double>()},
                  {"acc_up", 100 * acc_up},
                  {"acc_down", 100 * acc_down}};
     } catch (const c10::Error& e) {
-      return absl::InternalError(absl::StrCat("train-gpt step ", step, ": ", e.what_without_backtrace()));
+      return absl::InternalError(
+          absl::StrCat("train-gpt step ", step, ": ", e.what_without_backtrace()));
     }
     if (!std::isfinite(metrics[0].second)) {
-      return absl::InternalError(absl::StrCat("train-gpt: loss is ", metrics[0].second, " at step ", step,
-                                              " (diverged; lower the learning rate)"));
+      return absl::InternalError(absl::StrCat("train-gpt: loss is ", metrics[0].second, " at step ",
+                                              step, " (diverged; lower the learning rate)"));
     }
     acc.Add(metrics);
     samples += b;

@@ -5,7 +5,8 @@
 
 namespace bailando::train {
 
-std::vector<ClipCodes> GreedyRollouts(model::CrossCondGPT2Impl& gpt, const std::vector<RolloutRequest>& requests,
+std::vector<ClipCodes> GreedyRollouts(model::CrossCondGPT2Impl& gpt,
+                                      const std::vector<RolloutRequest>& requests,
                                       int64_t max_batch, double temperature) {
   torch::NoGradGuard no_grad;
   gpt.eval();
@@ -34,12 +35,14 @@ std::vector<ClipCodes> GreedyRollouts(model::CrossCondGPT2Impl& gpt, const std::
         // Codes k+1-t .. k and music frames k+2-t .. k+1 (the reference drops m[0]).
         std::copy_n(out[i].up.end() - t, t, up[j].data_ptr<int64_t>());
         std::copy_n(out[i].down.end() - t, t, down[j].data_ptr<int64_t>());
-        std::copy_n(requests[i].music + (k + 2 - t) * n_music, t * n_music, cond[j].data_ptr<float>());
+        std::copy_n(requests[i].music + (k + 2 - t) * n_music, t * n_music,
+                    cond[j].data_ptr<float>());
       }
       model::HeadOutput logits = gpt.forward(up, down, cond);
       auto choose = [temperature](const torch::Tensor& last) {  // (count, vocab) -> (count,)
         if (temperature <= 0) return last.argmax(-1);
-        return torch::multinomial(torch::softmax(last.to(torch::kDouble) / temperature, -1), 1).squeeze(-1);
+        return torch::multinomial(torch::softmax(last.to(torch::kDouble) / temperature, -1), 1)
+            .squeeze(-1);
       };
       torch::Tensor next_up = choose(logits.up.select(1, t - 1));
       torch::Tensor next_down = choose(logits.down.select(1, t - 1));

@@ -22,7 +22,8 @@ struct RolloutRequest {
 
 // Runs every request (those alive at a step share one batched full-window forward, at most
 // max_batch windows each). The GPT is switched to eval mode; no gradients.
-std::vector<ClipCodes> GreedyRollouts(model::CrossCondGPT2Impl& gpt, const std::vector<RolloutRequest>& requests,
+std::vector<ClipCodes> GreedyRollouts(model::CrossCondGPT2Impl& gpt,
+                                      const std::vector<RolloutRequest>& requests,
                                       int64_t max_batch = 64, double temperature = 0.0);
 
 }  // namespace bailando::train

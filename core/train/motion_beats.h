@@ -8,11 +8,13 @@
 
 namespace bailando::train {
 
-// joints: (frames, 24, 3) -> (frames - 1): mean over the 24 joints of |p[i+1] - p[i]| (metres/frame).
+// joints: (frames, 24, 3) -> (frames - 1): mean over the 24 joints of |p[i+1] - p[i]|
+// (metres/frame).
 std::vector<double> MeanJointSpeed(const float* joints, int64_t frames);
 
-// scipy.ndimage.gaussian_filter1d(x, sigma) with its defaults: truncate 4 (radius int(4 sigma + 0.5)),
-// mode 'reflect' (half-sample symmetric: d c b a | a b c d | d c b a), weights normalised to sum 1.
+// scipy.ndimage.gaussian_filter1d(x, sigma) with its defaults: truncate 4 (radius int(4 sigma +
+// 0.5)), mode 'reflect' (half-sample symmetric: d c b a | a b c d | d c b a), weights normalised to
+// sum 1.
 std::vector<double> GaussianFilter1d(const std::vector<double>& x, double sigma);
 
 // scipy.signal.argrelextrema(x, np.less): i with x[i] < x[i-1] and x[i] < x[i+1]; the ends never

@@ -17,12 +17,17 @@ PoseStandardizer PoseStandardizer::Fit(const std::vector<torch::Tensor>& poses) 
   return s;
 }
 
-torch::Tensor PoseStandardizer::Normalize(const torch::Tensor& x) const { return (x - mean_) / std_; }
+torch::Tensor PoseStandardizer::Normalize(const torch::Tensor& x) const {
+  return (x - mean_) / std_;
+}
 
-torch::Tensor PoseStandardizer::Denormalize(const torch::Tensor& y) const { return y * std_ + mean_; }
+torch::Tensor PoseStandardizer::Denormalize(const torch::Tensor& y) const {
+  return y * std_ + mean_;
+}
 
 torch::nn::Conv1dImpl& PoseStandardizer::FirstEncoderConv(model::VQVAEImpl& vq) {
-  auto* block = vq.encoders[0]->as<model::Encoder>()->level_blocks[0]->as<model::EncoderConvBlock>();
+  auto* block =
+      vq.encoders[0]->as<model::Encoder>()->level_blocks[0]->as<model::EncoderConvBlock>();
   auto* first = block->model->ptr(0)->as<model::TensorSequentialImpl>();
   return *first->ptr(0)->as<torch::nn::Conv1dImpl>();
 }
@@ -36,7 +41,8 @@ void PoseStandardizer::Fold(model::VQVAEImpl& vq) const {
   // Encoder: W x_n + b = (W / s) x + (b - sum_{c,k} W[:, c, k] m_c / s_c). Weight (out, C, k).
   torch::nn::Conv1dImpl& enc = FirstEncoderConv(vq);
   torch::Tensor w = enc.weight.to(torch::kDouble);
-  torch::Tensor s = std_.to(torch::kDouble).view({1, -1, 1}), m = mean_.to(torch::kDouble).view({1, -1, 1});
+  torch::Tensor s = std_.to(torch::kDouble).view({1, -1, 1}),
+                m = mean_.to(torch::kDouble).view({1, -1, 1});
   torch::Tensor bias_shift = (w * m / s).sum({1, 2});
   enc.bias.copy_((enc.bias.to(torch::kDouble) - bias_shift).to(torch::kFloat));
   enc.weight.copy_((w / s).to(torch::kFloat));
@@ -47,11 +53,13 @@ void PoseStandardizer::Fold(model::VQVAEImpl& vq) const {
   out.bias.copy_((out.bias.to(torch::kDouble) * so + mo).to(torch::kFloat));
 }
 
-std::vector<std::pair<std::string, torch::Tensor>> PoseStandardizer::State(const std::string& prefix) const {
+std::vector<std::pair<std::string, torch::Tensor>> PoseStandardizer::State(
+    const std::string& prefix) const {
   return {{prefix + "mean", mean_}, {prefix + "std", std_}};
 }
 
-absl::Status PoseStandardizer::Restore(const std::map<std::string, torch::Tensor>& tensors, const std::string& prefix) {
+absl::Status PoseStandardizer::Restore(const std::map<std::string, torch::Tensor>& tensors,
+                                       const std::string& prefix) {
   auto m = tensors.find(prefix + "mean"), s = tensors.find(prefix + "std");
   if (m == tensors.end() || s == tensors.end()) {
     return absl::InvalidArgumentError(absl::StrCat("checkpoint: no ", prefix, "mean / std"));

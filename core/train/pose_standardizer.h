@@ -24,7 +24,8 @@ namespace bailando::train {
 class PoseStandardizer {
  public:
   PoseStandardizer() = default;
-  // poses: (T_i, C) tensors. Channels whose std is below 1e-4 (e.g. the zeroed root) keep mean 0, std 1.
+  // poses: (T_i, C) tensors. Channels whose std is below 1e-4 (e.g. the zeroed root) keep mean 0,
+  // std 1.
   static PoseStandardizer Fit(const std::vector<torch::Tensor>& poses);
 
   torch::Tensor Normalize(const torch::Tensor& x) const;    // (B, T, C) raw -> standardised
@@ -33,11 +34,13 @@ class PoseStandardizer {
   // The conv layers the transform folds into (the first of encoders[0], decoders[0].out).
   static torch::nn::Conv1dImpl& FirstEncoderConv(model::VQVAEImpl& vq);
   static torch::nn::Conv1dImpl& OutputConv(model::VQVAEImpl& vq);
-  // Rewrites both layers in place so that the raw-input model computes what the standardised one did.
+  // Rewrites both layers in place so that the raw-input model computes what the standardised one
+  // did.
   void Fold(model::VQVAEImpl& vq) const;
 
   std::vector<std::pair<std::string, torch::Tensor>> State(const std::string& prefix) const;
-  absl::Status Restore(const std::map<std::string, torch::Tensor>& tensors, const std::string& prefix);
+  absl::Status Restore(const std::map<std::string, torch::Tensor>& tensors,
+                       const std::string& prefix);
 
   const torch::Tensor& mean() const { return mean_; }
   const torch::Tensor& std() const { return std_; }

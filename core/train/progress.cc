@@ -47,8 +47,8 @@ void MetricAccumulator::Clear() {
   count_ = 0;
 }
 
-ProgressMeter::ProgressMeter(std::string label, int64_t first_step, int64_t total_steps, std::string unit,
-                             std::ostream* out)
+ProgressMeter::ProgressMeter(std::string label, int64_t first_step, int64_t total_steps,
+                             std::string unit, std::ostream* out)
     : label_(std::move(label)),
       unit_(std::move(unit)),
       first_step_(first_step),
@@ -73,18 +73,23 @@ void ProgressMeter::Report(int64_t step, int64_t samples, const Metrics& metrics
   const double sample_rate = interval > 0 ? static_cast<double>(samples) / interval : 0.0;
   // ETA from the average rate of this run (steady once the first interval has passed).
   const double done_here = static_cast<double>(step - first_step_);
-  const double eta = done_here > 0 ? elapsed / done_here * static_cast<double>(total_steps_ - step) : NAN;
+  const double eta =
+      done_here > 0 ? elapsed / done_here * static_cast<double>(total_steps_ - step) : NAN;
   if (out_ != nullptr) {
-    std::string line = absl::StrFormat("[%s] %*d/%d (%5.1f%%)", label_, static_cast<int>(std::to_string(total_steps_).size()),
-                                       step, total_steps_, 100.0 * static_cast<double>(step) / static_cast<double>(total_steps_));
-    for (const auto& [name, value] : metrics) absl::StrAppend(&line, " ", name, " ", absl::StrFormat("%.5g", value));
-    absl::StrAppend(&line, absl::StrFormat(" | %.2f it/s %.1f %s/s | %s elapsed, ETA %s", rate, sample_rate, unit_,
-                                           FormatDuration(elapsed), FormatDuration(eta)));
+    std::string line = absl::StrFormat(
+        "[%s] %*d/%d (%5.1f%%)", label_, static_cast<int>(std::to_string(total_steps_).size()),
+        step, total_steps_, 100.0 * static_cast<double>(step) / static_cast<double>(total_steps_));
+    for (const auto& [name, value] : metrics)
+      absl::StrAppend(&line, " ", name, " ", absl::StrFormat("%.5g", value));
+    absl::StrAppend(
+        &line, absl::StrFormat(" | %.2f it/s %.1f %s/s | %s elapsed, ETA %s", rate, sample_rate,
+                               unit_, FormatDuration(elapsed), FormatDuration(eta)));
     *out_ << line << std::endl;
   }
   if (log_.is_open()) {
     nlohmann::json row = {{"step", step}, {"elapsed_seconds", elapsed}, {"it_per_second", rate}};
-    for (const auto& [name, value] : metrics) row[name] = std::isfinite(value) ? nlohmann::json(value) : nlohmann::json();
+    for (const auto& [name, value] : metrics)
+      row[name] = std::isfinite(value) ? nlohmann::json(value) : nlohmann::json();
     log_ << row.dump() << "\n";
     log_.flush();
   }

@@ -36,7 +36,8 @@ class MetricAccumulator {
 class ProgressMeter {
  public:
   // Steps [first_step, total_steps) will run; `unit` names a sample ("win", "clip").
-  ProgressMeter(std::string label, int64_t first_step, int64_t total_steps, std::string unit, std::ostream* out);
+  ProgressMeter(std::string label, int64_t first_step, int64_t total_steps, std::string unit,
+                std::ostream* out);
 
   // Appends reports to `path` (train_log.jsonl; kept across resumes).
   void OpenLog(const std::string& path);

@@ -17,7 +17,9 @@ torch::Tensor MaxPoolSteps(const torch::Tensor& per_frame) {  // (B, 8S) -> (B, 
   return std::get<0>(per_frame.view({b, t / kRewardFramesPerStep, kRewardFramesPerStep}).max(2));
 }
 
-torch::Tensor Normalised(const torch::Tensor& v) { return v / v.norm(2, -1, /*keepdim=*/true).clamp_min(1e-8); }
+torch::Tensor Normalised(const torch::Tensor& v) {
+  return v / v.norm(2, -1, /*keepdim=*/true).clamp_min(1e-8);
+}
 
 torch::Tensor Dot(const torch::Tensor& a, const torch::Tensor& b) { return (a * b).sum(-1); }
 
@@ -27,9 +29,10 @@ torch::Tensor BeatAlignReward(const torch::Tensor& pose, const torch::Tensor& be
   torch::NoGradGuard no_grad;
   torch::Tensor joints = AsJoints(pose);
   const int64_t b = joints.size(0), t = joints.size(1);
-  TORCH_CHECK(t % kRewardFramesPerStep == 0, "BeatAlignReward: ", t, " frames is not a whole number of steps");
-  TORCH_CHECK(beats60.size(0) == b && beats60.size(1) == t, "BeatAlignReward: beats ", beats60.sizes(), " for pose ",
-              pose.sizes());
+  TORCH_CHECK(t % kRewardFramesPerStep == 0, "BeatAlignReward: ", t,
+              " frames is not a whole number of steps");
+  TORCH_CHECK(beats60.size(0) == b && beats60.size(1) == t, "BeatAlignReward: beats ",
+              beats60.sizes(), " for pose ", pose.sizes());
   torch::Tensor dance_beats = torch::zeros({b, t});
   auto mark = dance_beats.accessor<float, 2>();
   for (int64_t i = 0; i < b; ++i) {
@@ -47,13 +50,14 @@ torch::Tensor FacingReward(const torch::Tensor& pose) {
   torch::Tensor up_sign = Dot(up, joint(15) - joint(12));
   up = up * (up_sign / (up_sign.abs() + 1e-5)).unsqueeze(-1);
   torch::Tensor down = Normalised(torch::cross(joint(4), joint(5), -1));
-  torch::Tensor down_sign =
-      Dot(down, (joint(4) - joint(1)) + (joint(5) - joint(2)) + (joint(4) - joint(7)) + (joint(5) - joint(8)));
+  torch::Tensor down_sign = Dot(down, (joint(4) - joint(1)) + (joint(5) - joint(2)) +
+                                          (joint(4) - joint(7)) + (joint(5) - joint(8)));
   down = down * (down_sign / (down_sign.abs() + 1e-5)).unsqueeze(-1);
-  torch::Tensor horizontal = torch::tensor({1.0f, 0.0f, 1.0f});  // y is up: drop it
+  torch::Tensor horizontal = torch::tensor({1.0f, 0.0f, 1.0f});       // y is up: drop it
   torch::Tensor agreement = Dot(up * horizontal, down * horizontal);  // (B, T)
   const int64_t b = agreement.size(0), t = agreement.size(1);
-  torch::Tensor reward = std::get<0>(agreement.view({b, t / kRewardFramesPerStep, kRewardFramesPerStep}).min(2));
+  torch::Tensor reward =
+      std::get<0>(agreement.view({b, t / kRewardFramesPerStep, kRewardFramesPerStep}).min(2));
   return torch::where(reward >= 0, torch::ones_like(reward), reward);
 }
 

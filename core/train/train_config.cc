@@ -44,13 +44,19 @@ absl::Status ReadOptimizer(JsonObjectReader& r, const std::string& prefix, Optim
 }
 
 Json ScheduleJson(const ScheduleConfig& s) {
-  return {{"iterations", s.iterations}, {"epochs", s.epochs}, {"log_every", s.log_every},
+  return {{"iterations", s.iterations},
+          {"epochs", s.epochs},
+          {"log_every", s.log_every},
           {"checkpoint_every", s.checkpoint_every}};
 }
 
 Json OptimizerJson(const OptimizerConfig& o) {
-  return {{"lr", o.lr}, {"betas", o.betas}, {"weight_decay", o.weight_decay}, {"lr_milestones", o.lr_milestones},
-          {"lr_milestone_epochs", o.lr_milestone_epochs}, {"lr_gamma", o.lr_gamma}};
+  return {{"lr", o.lr},
+          {"betas", o.betas},
+          {"weight_decay", o.weight_decay},
+          {"lr_milestones", o.lr_milestones},
+          {"lr_milestone_epochs", o.lr_milestone_epochs},
+          {"lr_gamma", o.lr_gamma}};
 }
 
 absl::Status CheckSchedule(const ScheduleConfig& s, const std::string& path) {
@@ -62,7 +68,8 @@ absl::Status CheckSchedule(const ScheduleConfig& s, const std::string& path) {
 }
 
 absl::Status CheckRuns(const ScheduleConfig& s, const std::string& path) {
-  if (s.iterations == 0 && s.epochs == 0) return KeyError(path + "iterations", "or epochs must be > 0");
+  if (s.iterations == 0 && s.epochs == 0)
+    return KeyError(path + "iterations", "or epochs must be > 0");
   return absl::OkStatus();
 }
 
@@ -92,14 +99,18 @@ absl::Status TrainingConfig::Validate() const {
   RETURN_IF_ERROR(CheckOptimizer(vqvae.optimizer, "vqvae."));
   RETURN_IF_ERROR(CheckSchedule(vqvae.root_schedule, "vqvae.root_"));
   RETURN_IF_ERROR(CheckOptimizer(vqvae.root_optimizer, "vqvae.root_"));
-  if (vqvae.batch_size < 1 || vqvae.root_batch_size < 1) return KeyError("vqvae.batch_size", "must be >= 1");
-  if (vqvae.window < 16 || vqvae.window % 8 != 0) return KeyError("vqvae.window", "must be a multiple of 8, >= 16");
+  if (vqvae.batch_size < 1 || vqvae.root_batch_size < 1)
+    return KeyError("vqvae.batch_size", "must be >= 1");
+  if (vqvae.window < 16 || vqvae.window % 8 != 0)
+    return KeyError("vqvae.window", "must be a multiple of 8, >= 16");
   if (vqvae.move < 1 || vqvae.root_move < 1) return KeyError("vqvae.move", "must be >= 1");
-  if (vqvae.vel < 0 || vqvae.acc < 0 || vqvae.root_acc < 0) return KeyError("vqvae.vel/acc", "must be >= 0");
+  if (vqvae.vel < 0 || vqvae.acc < 0 || vqvae.root_acc < 0)
+    return KeyError("vqvae.vel/acc", "must be >= 0");
   RETURN_IF_ERROR(CheckSchedule(gpt.schedule, "gpt."));
   RETURN_IF_ERROR(CheckOptimizer(gpt.optimizer, "gpt."));
   if (gpt.batch_size < 1) return KeyError("gpt.batch_size", "must be >= 1");
-  if (gpt.move < 8 || gpt.move % 8 != 0) return KeyError("gpt.move", "must be a positive multiple of 8 frames");
+  if (gpt.move < 8 || gpt.move % 8 != 0)
+    return KeyError("gpt.move", "must be a positive multiple of 8 frames");
   const ActorCriticStageConfig& ac = actor_critic;
   RETURN_IF_ERROR(CheckSchedule(ac.schedule, "actor_critic."));
   RETURN_IF_ERROR(CheckOptimizer(ac.optimizer, "actor_critic."));
@@ -109,7 +120,8 @@ absl::Status TrainingConfig::Validate() const {
   if (ac.critic_iter < 0 || ac.actor_iter < 0 || ac.critic_iter + ac.actor_iter < 1) {
     return KeyError("actor_critic.critic_iter", "and actor_iter must be >= 0 with a positive sum");
   }
-  if (ac.pretrain_critic_epochs < 0) return KeyError("actor_critic.pretrain_critic_epochs", "must be >= 0");
+  if (ac.pretrain_critic_epochs < 0)
+    return KeyError("actor_critic.pretrain_critic_epochs", "must be >= 0");
   if (!(ac.critic_lr_scale > 0)) return KeyError("actor_critic.critic_lr_scale", "must be > 0");
   if (!(ac.rollout_temperature >= 0 && ac.rollout_temperature <= 10)) {
     return KeyError("actor_critic.rollout_temperature", "must be in [0, 10]");
@@ -129,7 +141,8 @@ std::string TrainingConfig::ToJson() const {
   v["move"] = vqvae.move;
   v["vel"] = vqvae.vel;
   v["acc"] = vqvae.acc;
-  // Named locals: iterating items() of a temporary would dangle (the proxy does not extend its life).
+  // Named locals: iterating items() of a temporary would dangle (the proxy does not extend its
+  // life).
   const Json root_schedule = ScheduleJson(vqvae.root_schedule);
   const Json root_optimizer = OptimizerJson(vqvae.root_optimizer);
   for (const auto& item : root_schedule.items()) v["root_" + item.key()] = item.value();
@@ -227,7 +240,9 @@ absl::StatusOr<TrainingConfig> TrainingConfig::Parse(const std::string& config_j
 absl::StatusOr<TrainingConfig> TrainingConfig::ReadFile(const std::string& path) {
   ASSIGN_OR_RETURN(const std::string text, bailando::ReadFile(path));
   auto config = Parse(text);
-  if (!config.ok()) return absl::Status(config.status().code(), absl::StrCat(path, ": ", config.status().message()));
+  if (!config.ok())
+    return absl::Status(config.status().code(),
+                        absl::StrCat(path, ": ", config.status().message()));
   return config;
 }
 
@@ -247,7 +262,8 @@ std::vector<int64_t> ResolveMilestones(const OptimizerConfig& optimizer, int64_t
   return out;
 }
 
-double LearningRateAt(const OptimizerConfig& optimizer, const std::vector<int64_t>& milestones, int64_t step) {
+double LearningRateAt(const OptimizerConfig& optimizer, const std::vector<int64_t>& milestones,
+                      int64_t step) {
   double lr = optimizer.lr;
   for (int64_t m : milestones) {
     if (step >= m) lr *= optimizer.lr_gamma;

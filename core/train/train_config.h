@@ -18,8 +18,8 @@ struct OptimizerConfig {
   double lr = 3e-5;
   std::array<double, 2> betas = {0.5, 0.999};
   double weight_decay = 0.0;
-  std::vector<int64_t> lr_milestones;        // iterations at which lr *= lr_gamma
-  std::vector<double> lr_milestone_epochs;   // the same in epochs (used when lr_milestones is empty)
+  std::vector<int64_t> lr_milestones;       // iterations at which lr *= lr_gamma
+  std::vector<double> lr_milestone_epochs;  // the same in epochs (used when lr_milestones is empty)
   double lr_gamma = 0.1;
 };
 
@@ -64,7 +64,7 @@ struct ActorCriticStageConfig {
   int batch_size = 128;
   int64_t windows_per_epoch = 0;  // 0 = every window start, as the original
   double gamma = 1.0;             // TD discount
-  int critic_iter = 5;            // per cycle: actor_iter actor updates, then critic_iter critic updates
+  int critic_iter = 5;  // per cycle: actor_iter actor updates, then critic_iter critic updates
   int actor_iter = 5;
   double pretrain_critic_epochs = 0;  // critic-only epochs first
   // The critic's learning rate is lr x this (1 = the original's one rate for both). A fresh critic
@@ -76,8 +76,9 @@ struct ActorCriticStageConfig {
   // the TD-weighted cross-entropy can only push them up or down, not find better ones; sampled
   // rollouts let it discover and reinforce choices that land on the beat.
   double rollout_temperature = 0.0;
-  double reward_rate = 0.0;       // weight of the facing-consistency term (0 in the original)
-  std::string start_codes = "data";  // rollout start: "data" (the clip's own first codes) or "config"
+  double reward_rate = 0.0;  // weight of the facing-consistency term (0 in the original)
+  std::string start_codes =
+      "data";  // rollout start: "data" (the clip's own first codes) or "config"
 };
 
 struct TrainingConfig {
@@ -102,6 +103,7 @@ int64_t ResolveIterations(const ScheduleConfig& schedule, int64_t steps_per_epoc
 // Milestones in iterations (sorted).
 std::vector<int64_t> ResolveMilestones(const OptimizerConfig& optimizer, int64_t steps_per_epoch);
 // The learning rate at iteration `step` (0-based) under the step schedule.
-double LearningRateAt(const OptimizerConfig& optimizer, const std::vector<int64_t>& milestones, int64_t step);
+double LearningRateAt(const OptimizerConfig& optimizer, const std::vector<int64_t>& milestones,
+                      int64_t step);
 
 }  // namespace bailando::train

@@ -13,18 +13,21 @@ namespace {
 
 void OwnTensors(model::BailandoModel* model) {
   torch::NoGradGuard no_grad;
-  for (auto& [name, tensor] : model::StoredTensors(*model)) tensor.set_data(tensor.detach().clone());
+  for (auto& [name, tensor] : model::StoredTensors(*model))
+    tensor.set_data(tensor.detach().clone());
   model->weights_file.reset();
 }
 
 }  // namespace
 
-absl::StatusOr<model::ModelConfig> StageModelConfig(const model::ModelConfig& file_config, bool with_critic) {
+absl::StatusOr<model::ModelConfig> StageModelConfig(const model::ModelConfig& file_config,
+                                                    bool with_critic) {
   model::ModelConfig c = file_config;
   if (with_critic) {
     if (!c.gpt.critic_net) {
       return absl::InvalidArgumentError(
-          "the config has no structure_generate.critic_net; actor-critic fine-tuning needs one (see configs/actor_critic.json)");
+          "the config has no structure_generate.critic_net; actor-critic fine-tuning needs one "
+          "(see configs/actor_critic.json)");
     }
     c.gpt.name = "CrossCondGPT2AC";
   } else {
@@ -35,7 +38,8 @@ absl::StatusOr<model::ModelConfig> StageModelConfig(const model::ModelConfig& fi
   return c;
 }
 
-absl::StatusOr<model::BailandoModel> NewTrainingModel(const model::ModelConfig& config, uint64_t seed) {
+absl::StatusOr<model::BailandoModel> NewTrainingModel(const model::ModelConfig& config,
+                                                      uint64_t seed) {
   ASSIGN_OR_RETURN(model::BailandoModel m, model::InitModel(config, seed));
   OwnTensors(&m);
   return m;
@@ -47,7 +51,8 @@ absl::StatusOr<model::BailandoModel> LoadTrainingModel(const std::string& dir) {
   return m;
 }
 
-absl::StatusOr<int64_t> CopyTensors(const model::BailandoModel& from, model::BailandoModel* to, const std::string& prefix) {
+absl::StatusOr<int64_t> CopyTensors(const model::BailandoModel& from, model::BailandoModel* to,
+                                    const std::string& prefix) {
   std::map<std::string, torch::Tensor> source;
   for (auto& [name, tensor] : model::StoredTensors(from)) source.emplace(name, tensor);
   torch::NoGradGuard no_grad;
@@ -56,21 +61,25 @@ absl::StatusOr<int64_t> CopyTensors(const model::BailandoModel& from, model::Bai
     if (!absl::StartsWith(name, prefix)) continue;
     auto it = source.find(name);
     if (it == source.end()) {
-      return absl::InvalidArgumentError(absl::StrCat("the source model has no tensor '", name, "'"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("the source model has no tensor '", name, "'"));
     }
     if (it->second.sizes() != tensor.sizes()) {
-      return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "' has shape ", c10::str(it->second.sizes()),
-                                                     " in the source model and ", c10::str(tensor.sizes()),
-                                                     " here: the configs differ"));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "tensor '", name, "' has shape ", c10::str(it->second.sizes()),
+          " in the source model and ", c10::str(tensor.sizes()), " here: the configs differ"));
     }
     tensor.copy_(it->second);
     ++copied;
   }
-  if (copied == 0) return absl::InvalidArgumentError(absl::StrCat("no tensor starts with '", prefix, "'"));
+  if (copied == 0)
+    return absl::InvalidArgumentError(absl::StrCat("no tensor starts with '", prefix, "'"));
   return copied;
 }
 
-std::vector<torch::Tensor> Parameters(const torch::nn::Module& module) { return module.parameters(/*recurse=*/true); }
+std::vector<torch::Tensor> Parameters(const torch::nn::Module& module) {
+  return module.parameters(/*recurse=*/true);
+}
 
 std::vector<torch::Tensor> Parameters(const std::vector<const torch::nn::Module*>& modules) {
   std::vector<torch::Tensor> out;
@@ -80,28 +89,32 @@ std::vector<torch::Tensor> Parameters(const std::vector<const torch::nn::Module*
   return out;
 }
 
-absl::StatusOr<model::BailandoModel> LoadStageInput(const std::string& dir, const std::string& what) {
+absl::StatusOr<model::BailandoModel> LoadStageInput(const std::string& dir,
+                                                    const std::string& what) {
   auto loaded = LoadTrainingModel(dir);
   if (!loaded.ok()) {
-    return absl::Status(loaded.status().code(), absl::StrCat(what, " ", dir, ": ", loaded.status().message()));
+    return absl::Status(loaded.status().code(),
+                        absl::StrCat(what, " ", dir, ": ", loaded.status().message()));
   }
   return loaded;
 }
 
-StageResult StoppedAfter(int64_t step, int64_t samples, const MetricAccumulator& acc, ProgressMeter& progress,
-                         StageResult result) {
+StageResult StoppedAfter(int64_t step, int64_t samples, const MetricAccumulator& acc,
+                         ProgressMeter& progress, StageResult result) {
   if (acc.count() > 0) progress.Report(step, samples, acc.Average());  // the interval so far
-  progress.Note(absl::StrCat("stopped after step ", step, " (checkpoint written; --resume continues)"));
+  progress.Note(
+      absl::StrCat("stopped after step ", step, " (checkpoint written; --resume continues)"));
   result.steps_done = step;
   result.seconds = progress.elapsed_seconds();
   return result;
 }
 
-absl::StatusOr<StageResult> FinishStage(const model::BailandoModel& model, const RunOptions& run, int64_t step,
-                                        ProgressMeter& progress, StageResult result) {
+absl::StatusOr<StageResult> FinishStage(const model::BailandoModel& model, const RunOptions& run,
+                                        int64_t step, ProgressMeter& progress, StageResult result) {
   RETURN_IF_ERROR(CheckFinite(model));
   RETURN_IF_ERROR(model::SaveModel(model, run.out_dir, run.storage));
-  progress.Note(absl::StrCat("done: ", step, " steps in ", FormatDuration(progress.elapsed_seconds()), "; model in ",
+  progress.Note(absl::StrCat("done: ", step, " steps in ",
+                             FormatDuration(progress.elapsed_seconds()), "; model in ",
                              run.out_dir));
   result.steps_done = step;
   result.finished = true;
@@ -113,7 +126,8 @@ absl::Status CheckFinite(const model::BailandoModel& model) {
   torch::NoGradGuard no_grad;
   for (const auto& [name, tensor] : model::StoredTensors(model)) {
     if (!torch::isfinite(tensor).all().item<bool>()) {
-      return absl::InternalError(absl::StrCat("training diverged: tensor '", name, "' has NaN or Inf values"));
+      return absl::InternalError(
+          absl::StrCat("training diverged: tensor '", name, "' has NaN or Inf values"));
     }
   }
   return absl::OkStatus();

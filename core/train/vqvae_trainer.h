@@ -21,7 +21,8 @@ namespace bailando::train {
 
 // file_config: the config file's model part (a critic_net, if any, is dropped for this stage).
 // The final model (VQ-VAE trained, GPT at its initialisation) goes to run.out_dir.
-absl::StatusOr<StageResult> TrainVqvae(const model::ModelConfig& file_config, const TrainingConfig& training,
+absl::StatusOr<StageResult> TrainVqvae(const model::ModelConfig& file_config,
+                                       const TrainingConfig& training,
                                        const std::vector<DanceClip>& clips, const RunOptions& run);
 
 }  // namespace bailando::train

@@ -19,7 +19,9 @@ class WindowSampler {
   int64_t steps_per_epoch() const { return steps_per_epoch_; }
   int64_t num_windows() const { return num_windows_; }
   // Window indices of step `step` (0-based), batch_size of them.
-  std::vector<int64_t> Batch(int64_t step) { return BatchOfEpoch(step / steps_per_epoch_, step % steps_per_epoch_); }
+  std::vector<int64_t> Batch(int64_t step) {
+    return BatchOfEpoch(step / steps_per_epoch_, step % steps_per_epoch_);
+  }
   // The index-th batch of epoch `epoch` (for epochs shorter than a full pass).
   std::vector<int64_t> BatchOfEpoch(int64_t epoch, int64_t index);
 

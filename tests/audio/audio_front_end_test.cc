@@ -57,16 +57,17 @@ TEST_P(ReferenceFrontEndTest, DecodeAndResampleIsBitExact) {
       mismatches += signal[i] != expected[i];
       max_err = std::max(max_err, std::fabs(static_cast<double>(signal[i]) - expected[i]));
     }
-    std::printf("agreement %-5s %-22s %-18s max_abs_err %.3g (%zu of %zu samples differ; "
-                "tolerance: bit-exact)\n",
-                sixty ? "60" : "7.5", c.clip.c_str(), "audio (decode+SRC)", max_err, mismatches,
-                expected.size());
+    std::printf(
+        "agreement %-5s %-22s %-18s max_abs_err %.3g (%zu of %zu samples differ; "
+        "tolerance: bit-exact)\n",
+        sixty ? "60" : "7.5", c.clip.c_str(), "audio (decode+SRC)", max_err, mismatches,
+        expected.size());
     EXPECT_EQ(mismatches, 0u) << "max |error| " << max_err;
   } else {
-    std::printf("agreement %-5s %-22s %-18s sha256 %s (tolerance: bit-exact)\n",
-                sixty ? "60" : "7.5", c.clip.c_str(), "audio (decode+SRC)",
-                digest == reference.meta()["audio_sha256"].get<std::string>() ? "equal"
-                                                                                : "DIFFERS");
+    std::printf(
+        "agreement %-5s %-22s %-18s sha256 %s (tolerance: bit-exact)\n", sixty ? "60" : "7.5",
+        c.clip.c_str(), "audio (decode+SRC)",
+        digest == reference.meta()["audio_sha256"].get<std::string>() ? "equal" : "DIFFERS");
   }
 }
 

@@ -27,14 +27,14 @@ constexpr double kDeltaTol = 2e-4;
 constexpr double kHpssTol = 1e-6;
 constexpr double kChromaTol = 1e-4;  // given tau matches exactly
 constexpr double kCqtTol = 1e-4;     // chroma is a normalised sum of these
-// Onset: exact zeros where the reference is 0; 1e-5 at 7.5 fps as docs/feature-spec.md says. At 60 fps the
-// flux subtracts float32 dB values of 64-128 dB whose spacing is 7.6e-6, and numpy's SIMD log10f
-// differs from glibc's by one ulp in about half of the cases, so two-ulp differences (1.5e-5) are
-// float32 noise; the specification's own float64 port measured 1.1e-5 there.
+// Onset: exact zeros where the reference is 0; 1e-5 at 7.5 fps as docs/feature-spec.md says. At 60
+// fps the flux subtracts float32 dB values of 64-128 dB whose spacing is 7.6e-6, and numpy's SIMD
+// log10f differs from glibc's by one ulp in about half of the cases, so two-ulp differences
+// (1.5e-5) are float32 noise; the specification's own float64 port measured 1.1e-5 there.
 constexpr double kOnsetTol = 1e-5;
 constexpr double kOnsetTol60 = 2e-5;
-// onset_melspec_db is a diagnostic dump (not in the specification's table): quiet bands of the percussive
-// part carry the HPSS's float32 differences, ~3e-4 dB at -60 dB.
+// onset_melspec_db is a diagnostic dump (not in the specification's table): quiet bands of the
+// percussive part carry the HPSS's float32 differences, ~3e-4 dB at -60 dB.
 constexpr double kOnsetMelDbTol = 1e-3;
 constexpr double kTempogramTol = 1e-6;  // and exact zero columns
 constexpr double kBeatScoreRelTol = 1e-4;
@@ -235,9 +235,9 @@ INSTANTIATE_TEST_SUITE_P(Reference, FeaturePipelineReferenceTest, ::testing::Val
 // (tests/data/README.md); every intermediate must still be compared at both profiles.
 TEST(FeaturePipelineReferenceDataTest, CoversEveryIntermediateAtBothProfiles) {
   const std::set<std::string> intermediates = {
-      "harmonic",     "percussive",  "melspe_db",     "cqt_mag",     "onset_melspec_db",
-      "features",     "beat_frames", "tempo_acf_mean", "beat_localscore", "beat_cumscore",
-      "beat_backlink"};
+      "harmonic",         "percussive",    "melspe_db",    "cqt_mag",
+      "onset_melspec_db", "features",      "beat_frames",  "tempo_acf_mean",
+      "beat_localscore",  "beat_cumscore", "beat_backlink"};
   for (FeatureProfile p : {FeatureProfile::k7_5Fps, FeatureProfile::k60Fps}) {
     std::set<std::string> covered;
     for (const std::string& clip : ReferenceClips()) {
@@ -247,8 +247,8 @@ TEST(FeaturePipelineReferenceDataTest, CoversEveryIntermediateAtBothProfiles) {
       }
     }
     for (const std::string& name : intermediates) {
-      EXPECT_TRUE(covered.count(name)) << name << " is compared for no clip at "
-                                       << ProfileFps(p) << " fps";
+      EXPECT_TRUE(covered.count(name))
+          << name << " is compared for no clip at " << ProfileFps(p) << " fps";
     }
   }
 }

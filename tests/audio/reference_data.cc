@@ -83,10 +83,11 @@ absl::StatusOr<NpyArray> ReferenceClip::Array(const std::string& name) const {
   const int rows = s.end - s.begin;
   std::vector<double> out(static_cast<size_t>(rows) * frames);
   for (int r = 0; r < rows; ++r) {
-    for (int64_t t = 0; t < frames; ++t) out[r * frames + t] = all[t * kMusicFeatureDim + s.begin + r];
+    for (int64_t t = 0; t < frames; ++t)
+      out[r * frames + t] = all[t * kMusicFeatureDim + s.begin + r];
   }
-  return MakeNpy(out, s.one_dimensional ? std::vector<int64_t>{frames}
-                                        : std::vector<int64_t>{rows, frames});
+  return MakeNpy(
+      out, s.one_dimensional ? std::vector<int64_t>{frames} : std::vector<int64_t>{rows, frames});
 }
 
 absl::StatusOr<std::vector<double>> ReferenceClip::Values(const std::string& name) const {
@@ -100,9 +101,9 @@ absl::StatusOr<std::vector<float>> ReferenceClip::Signal() const {
     return audio.ToFloat();
   }
   ASSIGN_OR_RETURN(const DecodedAudio decoded, DecodeAudioFile(ReferenceAudioPath(clip_)));
-  ASSIGN_OR_RETURN(std::vector<float> signal,
-                   ResampleLikeEssentia(decoded.samples, decoded.sample_rate,
-                                        ProfileSampleRate(profile_)));
+  ASSIGN_OR_RETURN(
+      std::vector<float> signal,
+      ResampleLikeEssentia(decoded.samples, decoded.sample_rate, ProfileSampleRate(profile_)));
   const std::string digest = Sha256Hex(absl::MakeConstSpan(
       reinterpret_cast<const uint8_t*>(signal.data()), signal.size() * sizeof(float)));
   if (!meta_.contains("audio_sha256") || digest != meta_["audio_sha256"].get<std::string>()) {

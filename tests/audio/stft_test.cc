@@ -11,7 +11,8 @@ namespace bailando::audio {
 namespace {
 
 TEST(StftTest, FrameCountAndPeakBin) {
-  EXPECT_EQ(NumStftFrames(115199, 512), 225);  // docs/feature-spec.md section 0, item 3: 30 s at 48 kHz -> 3840 Hz
+  EXPECT_EQ(NumStftFrames(115199, 512),
+            225);  // docs/feature-spec.md section 0, item 3: 30 s at 48 kHz -> 3840 Hz
   EXPECT_EQ(NumStftFrames(1024, 512), 3);
   const Stft stft(2048, 512, StftWindow::kHann);
   std::vector<float> y(8192);

@@ -22,16 +22,14 @@ namespace {
 using bailando::testing::FeatureOptions;
 using bailando::testing::MakeFakeEnv;
 using bailando::testing::MakeMusic;
-using bailando::testing::PathExists;
 using bailando::testing::ManualStream;
+using bailando::testing::PathExists;
 using bailando::testing::ServiceTestEnv;
 using bailando::testing::TestServer;
 
 class ClientCliTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    env_ = MakeFakeEnv();
-  }
+  void SetUp() override { env_ = MakeFakeEnv(); }
   std::string Path(const std::string& name) const { return temp_.File(name); }
   int Run(const std::vector<std::string>& args) {
     out_.str("");

@@ -40,7 +40,8 @@ TEST(FileIoTest, FailuresHaveOneCodeEachAndNameThePath) {
   TempDir dir("file-io");
   EXPECT_THAT(ReadFile(dir.File("missing.json")),
               StatusIs(absl::StatusCode::kNotFound, HasSubstr(dir.File("missing.json"))));
-  EXPECT_THAT(ReadFile(dir.path()), StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("folder")));
+  EXPECT_THAT(ReadFile(dir.path()),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("folder")));
   EXPECT_THAT(WriteFileAtomically(dir.File("no/such/folder/x"), "x"),
               StatusIs(absl::StatusCode::kNotFound));
   ASSERT_OK(WriteFileAtomically(dir.File("big"), std::string(100, 'x')));

@@ -48,11 +48,12 @@ TEST(JsonReaderTest, ReadsEveryTypeAndLeavesOptionalDefaults) {
 }
 
 TEST(JsonReaderTest, ErrorsNameTheFileAndTheKeyPath) {
-  EXPECT_THAT(ParseJson(R"({"lr": 1e999})", "config.json"),
-              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("config.json: not valid JSON")));
-  ASSERT_OK_AND_ASSIGN(const nlohmann::json root,
-                       ParseJson(R"({"gpt": {"n_head": "twelve", "list": [1, 2.5]}})",
-                                 "config.json"));
+  EXPECT_THAT(
+      ParseJson(R"({"lr": 1e999})", "config.json"),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("config.json: not valid JSON")));
+  ASSERT_OK_AND_ASSIGN(
+      const nlohmann::json root,
+      ParseJson(R"({"gpt": {"n_head": "twelve", "list": [1, 2.5]}})", "config.json"));
   ASSERT_OK_AND_ASSIGN(JsonObjectReader top, JsonObjectReader::Of(root, "config.json"));
   ASSERT_OK_AND_ASSIGN(JsonObjectReader gpt, top.Object("gpt"));
   int heads = 0;
@@ -68,7 +69,8 @@ TEST(JsonReaderTest, ErrorsNameTheFileAndTheKeyPath) {
   int32_t small = 0;
   ASSERT_OK_AND_ASSIGN(const nlohmann::json big, ParseJson(R"({"v": 3000000000})", "x"));
   ASSERT_OK_AND_ASSIGN(JsonObjectReader rb, JsonObjectReader::Of(big, "x"));
-  EXPECT_THAT(rb.Read("v", &small), StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("out of range")));
+  EXPECT_THAT(rb.Read("v", &small),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("out of range")));
 }
 
 TEST(JsonReaderTest, UnknownKeysAreRefusedUnlessIgnored) {

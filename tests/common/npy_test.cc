@@ -49,8 +49,9 @@ TEST(NpyTest, ReadsFilesWrittenByNumpy) {
 }
 
 TEST(NpyTest, MissingFilesAreNotFoundAndNameThePath) {
-  EXPECT_THAT(ReadNpy("/nonexistent/x.npy"),
-              testing::StatusIs(absl::StatusCode::kNotFound, ::testing::HasSubstr("/nonexistent/x.npy")));
+  EXPECT_THAT(
+      ReadNpy("/nonexistent/x.npy"),
+      testing::StatusIs(absl::StatusCode::kNotFound, ::testing::HasSubstr("/nonexistent/x.npy")));
 }
 
 TEST(NpyTest, FloatRowsCheckShapeDtypeAndFiniteValues) {
@@ -66,8 +67,9 @@ TEST(NpyTest, FloatRowsCheckShapeDtypeAndFiniteValues) {
   EXPECT_THAT(ReadFloatRows(dir.File("joints.npy"), {438}, 1),
               testing::StatusIs(absl::StatusCode::kInvalidArgument,
                                 ::testing::HasSubstr("expected (N, 438)")));
-  EXPECT_THAT(ReadFloatRows(dir.File("joints.npy"), {24, 3}, 3),
-              testing::StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("at least 3")));
+  EXPECT_THAT(
+      ReadFloatRows(dir.File("joints.npy"), {24, 3}, 3),
+      testing::StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("at least 3")));
   std::vector<float> bad = joints;
   bad[80] = std::numeric_limits<float>::quiet_NaN();
   ASSERT_OK(WriteNpy(dir.File("nan.npy"), MakeNpy(absl::MakeConstSpan(bad), {2, 24, 3})));
@@ -76,8 +78,9 @@ TEST(NpyTest, FloatRowsCheckShapeDtypeAndFiniteValues) {
                                 ::testing::HasSubstr("row 1, column 8 is not finite")));
   const std::vector<int64_t> ints = {1, 2};
   ASSERT_OK(WriteNpy(dir.File("ints.npy"), MakeNpy(absl::MakeConstSpan(ints), {2, 1})));
-  EXPECT_THAT(ReadFloatRows(dir.File("ints.npy"), {1}, 1),
-              testing::StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("dtype int64")));
+  EXPECT_THAT(
+      ReadFloatRows(dir.File("ints.npy"), {1}, 1),
+      testing::StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("dtype int64")));
 }
 
 TEST(NpyTest, FortranOrderIsTransposedToC) {
@@ -85,7 +88,14 @@ TEST(NpyTest, FortranOrderIsTransposedToC) {
   std::string header = "{'descr': '<f8', 'fortran_order': True, 'shape': (2, 3), }";
   header.append(64 - (10 + header.size() + 1) % 64, ' ');
   header.push_back('\n');
-  std::vector<uint8_t> bytes = {0x93, 'N', 'U', 'M', 'P', 'Y', 1, 0,
+  std::vector<uint8_t> bytes = {0x93,
+                                'N',
+                                'U',
+                                'M',
+                                'P',
+                                'Y',
+                                1,
+                                0,
                                 static_cast<uint8_t>(header.size() & 0xff),
                                 static_cast<uint8_t>(header.size() >> 8)};
   bytes.insert(bytes.end(), header.begin(), header.end());

@@ -1,4 +1,5 @@
-// The shared SMPL skeleton: SMPL's order and tree, the body split, mirror symmetry of the rest pose.
+// The shared SMPL skeleton: SMPL's order and tree, the body split, mirror symmetry of the rest
+// pose.
 #include "core/common/smpl_skeleton.h"
 
 #include <cmath>

@@ -6,10 +6,10 @@
 #include <filesystem>
 
 #include "core/audio/music_features.h"
+#include "core/common/file_io.h"
 #include "core/common/npy.h"
 #include "core/corpus/corpus_features.h"
 #include "core/corpus/corpus_writer.h"
-#include "core/common/file_io.h"
 #include "gtest/gtest.h"
 #include "tests/support/temp_dir.h"
 
@@ -22,7 +22,6 @@ std::string ReadBytes(const std::string& path) { return ReadFile(path).value_or(
 
 class CorpusFeaturesTest : public ::testing::Test {
  protected:
-
   CorpusOptions Tiny(const std::string& name, bool features) const {
     CorpusOptions o;
     o.out_dir = (root_ / name).string();

@@ -8,9 +8,9 @@
 #include <filesystem>
 #include <set>
 
+#include "core/common/file_io.h"
 #include "core/corpus/corpus_features.h"
 #include "core/corpus/skeleton.h"
-#include "core/common/file_io.h"
 #include "gtest/gtest.h"
 #include "tests/support/temp_dir.h"
 
@@ -23,7 +23,6 @@ std::string ReadBytes(const std::string& path) { return ReadFile(path).value_or(
 
 class CorpusWriterTest : public ::testing::Test {
  protected:
-
   CorpusOptions Tiny(const std::string& name, uint64_t seed) const {
     CorpusOptions o;
     o.out_dir = (root_ / name).string();

@@ -129,15 +129,18 @@ TEST(DanceModelTest, RejectsBadInput) {
   EXPECT_FALSE(model->DecodeJoints({{}, {}}).ok());
   auto out_of_range = model->DecodeJoints({{1, 64}, {3, 4}});
   EXPECT_EQ(out_of_range.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_TRUE(absl::StrContains(out_of_range.status().message(), "up code 64 at index 1")) << out_of_range.status();
+  EXPECT_TRUE(absl::StrContains(out_of_range.status().message(), "up code 64 at index 1"))
+      << out_of_range.status();
   LoadOptions bad_threads;
   bad_threads.intra_op_threads = -1;
   EXPECT_FALSE(DanceModel::Load(testing::TinyRandomModel(3), bad_threads).ok());
 }
 
 // Codes of a stream generated alone with Generate().
-DanceCodes Alone(const DanceModel& model, const std::vector<float>& music, const SessionOptions& options) {
-  auto codes = model.Generate(music, static_cast<int64_t>(music.size()) / kMusicFeatureDim, options);
+DanceCodes Alone(const DanceModel& model, const std::vector<float>& music,
+                 const SessionOptions& options) {
+  auto codes =
+      model.Generate(music, static_cast<int64_t>(music.size()) / kMusicFeatureDim, options);
   EXPECT_TRUE(codes.ok()) << codes.status();
   return codes.ok() ? *codes : DanceCodes{};
 }
@@ -149,7 +152,8 @@ TEST(DanceModelTest, BatchedSessionsGetTheCodesTheyGetAlone) {
     int shift;
     int64_t frames, join;
   };
-  const std::vector<Spec> specs = {{0, 70, 0}, {15, 64, 0}, {0, 50, 5}, {3, 80, 12}, {27, 45, 30}, {0, 33, 31}};
+  const std::vector<Spec> specs = {{0, 70, 0},  {15, 64, 0},  {0, 50, 5},
+                                   {3, 80, 12}, {27, 45, 30}, {0, 33, 31}};
   std::vector<std::vector<float>> music;
   std::vector<DanceCodes> expected;
   std::vector<std::unique_ptr<GenerationSession>> sessions;
@@ -185,8 +189,8 @@ TEST(DanceModelTest, ThreadCountAndConcurrentCallersDoNotChangeCodes) {
   auto one = LoadTiny(1);
   auto two = LoadTiny(2);
   ASSERT_TRUE(one && two);
-  std::vector<std::vector<float>> music = {RandomMusic(70, 60), RandomMusic(71, 45), RandomMusic(72, 52),
-                                           RandomMusic(73, 40)};
+  std::vector<std::vector<float>> music = {RandomMusic(70, 60), RandomMusic(71, 45),
+                                           RandomMusic(72, 52), RandomMusic(73, 40)};
   std::vector<SessionOptions> options(4);
   options[1].shift = 15;
   options[3].shift = 7;
@@ -238,8 +242,8 @@ double RelativeDifference(const std::vector<float>& a, const std::vector<float>&
 }
 
 // Feeds `codes` to a streaming decoder in pushes of `chunk` new codes; returns all frames.
-std::vector<float> Stream(std::shared_ptr<const DanceModel> model, const DanceCodes& codes, size_t chunk,
-                          bool low_latency) {
+std::vector<float> Stream(std::shared_ptr<const DanceModel> model, const DanceCodes& codes,
+                          size_t chunk, bool low_latency) {
   auto decoder = StreamingDecoder::Create(model, low_latency);
   EXPECT_TRUE(decoder.ok());
   std::vector<float> joints;

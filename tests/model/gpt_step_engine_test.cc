@@ -18,7 +18,8 @@ namespace bailando::model {
 namespace {
 
 absl::StatusOr<ModelConfig> TinyConfig() {
-  return ModelConfig::ReadFile(std::string(BAILANDO_SOURCE_DIR) + "/tests/model/data/tiny_config.json");
+  return ModelConfig::ReadFile(std::string(BAILANDO_SOURCE_DIR) +
+                               "/tests/model/data/tiny_config.json");
 }
 
 // Restores the process's intra-op thread count after a test changes it.
@@ -33,7 +34,7 @@ class ThreadCount {
 
 // One generation stream driven directly against the engine, greedy on the logits.
 struct Stream {
-  int shift = 0;  // 0 = default window
+  int shift = 0;             // 0 = default window
   std::vector<float> music;  // conditioning rows (cond[j] for code j)
   std::vector<int64_t> up, down;
   GptStreamCache cache;
@@ -47,7 +48,9 @@ struct Stream {
       context = s + ((k - span - 1) % period + period) % period;
       start = k + 1 - context;
     }
-    return GptStepInput{&cache, start, context, music.data() + start * 438, up.data() + start, down.data() + start, reuse};
+    return GptStepInput{
+        &cache, start, context, music.data() + start * 438, up.data() + start, down.data() + start,
+        reuse};
   }
   void Take(const GptStepOutput& out, int64_t row) {
     logits.push_back(torch::cat({out.logits_up[row], out.logits_down[row]}).clone());
@@ -157,21 +160,25 @@ TEST_F(GptStepEngineTest, ResultsDoNotDependOnTheThreadCount) {
   for (size_t i = 0; i < runs[0].size(); ++i) {
     EXPECT_EQ(runs[0][i].up, runs[1][i].up);
     for (size_t k = 0; k < runs[0][i].logits.size(); ++k) {
-      ASSERT_TRUE(torch::equal(runs[0][i].logits[k], runs[1][i].logits[k])) << "stream " << i << " step " << k;
+      ASSERT_TRUE(torch::equal(runs[0][i].logits[k], runs[1][i].logits[k]))
+          << "stream " << i << " step " << k;
     }
   }
 }
 
 TEST_F(GptStepEngineTest, CachedStepsMatchRecomputedWindowsAndThePlainForward) {
-  std::vector<Stream> cached = {MakeStream(9, 15, 70, 64), MakeStream(10, 3, 70, 64), MakeStream(11, 0, 70, 64)};
-  std::vector<Stream> recomputed = {MakeStream(9, 15, 70, 64), MakeStream(10, 3, 70, 64), MakeStream(11, 0, 70, 64)};
+  std::vector<Stream> cached = {MakeStream(9, 15, 70, 64), MakeStream(10, 3, 70, 64),
+                                MakeStream(11, 0, 70, 64)};
+  std::vector<Stream> recomputed = {MakeStream(9, 15, 70, 64), MakeStream(10, 3, 70, 64),
+                                    MakeStream(11, 0, 70, 64)};
   RunAlone(&cached, 70, /*reuse=*/true);
   RunAlone(&recomputed, 70, /*reuse=*/false);
   for (size_t i = 0; i < cached.size(); ++i) {
     EXPECT_EQ(cached[i].up, recomputed[i].up) << "stream " << i;
     EXPECT_EQ(cached[i].down, recomputed[i].down) << "stream " << i;
     for (size_t k = 0; k < cached[i].logits.size(); ++k) {
-      EXPECT_LT((cached[i].logits[k] - recomputed[i].logits[k]).abs().max().item<double>(), 1e-5) << i << " " << k;
+      EXPECT_LT((cached[i].logits[k] - recomputed[i].logits[k]).abs().max().item<double>(), 1e-5)
+          << i << " " << k;
     }
   }
   // The plain module forward on the last window of stream 0 gives the same logits.
@@ -180,11 +187,15 @@ TEST_F(GptStepEngineTest, CachedStepsMatchRecomputedWindowsAndThePlainForward) {
   s.up.pop_back();
   s.down.pop_back();
   GptStepInput last = s.Next(false);
-  torch::Tensor up = torch::from_blob(const_cast<int64_t*>(last.codes_up), {1, last.context}, torch::kLong);
-  torch::Tensor down = torch::from_blob(const_cast<int64_t*>(last.codes_down), {1, last.context}, torch::kLong);
-  torch::Tensor music = torch::from_blob(const_cast<float*>(last.music), {1, last.context, 438}, torch::kFloat);
+  torch::Tensor up =
+      torch::from_blob(const_cast<int64_t*>(last.codes_up), {1, last.context}, torch::kLong);
+  torch::Tensor down =
+      torch::from_blob(const_cast<int64_t*>(last.codes_down), {1, last.context}, torch::kLong);
+  torch::Tensor music =
+      torch::from_blob(const_cast<float*>(last.music), {1, last.context, 438}, torch::kFloat);
   HeadOutput plain = model_.gpt->forward(up, down, music);
-  torch::Tensor expected = torch::cat({plain.up[0][last.context - 1], plain.down[0][last.context - 1]});
+  torch::Tensor expected =
+      torch::cat({plain.up[0][last.context - 1], plain.down[0][last.context - 1]});
   EXPECT_LT((expected - s.logits.back()).abs().max().item<double>(), 1e-5);
 }
 
@@ -215,9 +226,11 @@ TEST_F(GptStepEngineTest, FusedWeightsLeaveTheModuleUnchanged) {
   torch::NoGradGuard no_grad;
   fresh->gpt->gpt_base->pos_emb.copy_(model_.gpt->gpt_base->pos_emb);
   c10::InferenceMode guard;
-  torch::Tensor up = torch::randint(64, {2, 10}, torch::kLong), down = torch::randint(64, {2, 10}, torch::kLong);
+  torch::Tensor up = torch::randint(64, {2, 10}, torch::kLong),
+                down = torch::randint(64, {2, 10}, torch::kLong);
   torch::Tensor music = torch::randn({2, 10, 438});
-  EXPECT_TRUE(torch::equal(fresh->gpt->forward(up, down, music).up, model_.gpt->forward(up, down, music).up));
+  EXPECT_TRUE(torch::equal(fresh->gpt->forward(up, down, music).up,
+                           model_.gpt->forward(up, down, music).up));
 }
 
 TEST(RowLayoutTest, PlacesRowsInSlotsOfTheirClass) {
@@ -244,8 +257,8 @@ TEST(RowLayoutTest, PlacesRowsInSlotsOfTheirClass) {
 TEST(RowStableLinearTest, RowsAreBitStableAtFullModelSizes) {
   // The GEMM shapes of the full AIST++ model: QKV, proj, MLP in / out, heads, cond_emb.
   torch::manual_seed(1);
-  const std::vector<std::pair<int64_t, int64_t>> shapes = {{2304, 768}, {768, 768}, {3072, 768}, {768, 3072},
-                                                           {1024, 768}, {768, 438}};
+  const std::vector<std::pair<int64_t, int64_t>> shapes = {{2304, 768}, {768, 768},  {3072, 768},
+                                                           {768, 3072}, {1024, 768}, {768, 438}};
   std::mt19937 rng(4);
   for (const auto& [out_features, in_features] : shapes) {
     torch::Tensor w = torch::randn({out_features, in_features}) * 0.02;
@@ -258,7 +271,9 @@ TEST(RowStableLinearTest, RowsAreBitStableAtFullModelSizes) {
       torch::Tensor x = torch::zeros({alone.rows, in_features});
       x[alone.position[0]] = probe[0];
       ThreadCount one(1);
-      reference[cls] = RowStableLinear(x, w, b, /*gelu=*/in_features == 768 && out_features == 3072)[alone.position[0]].clone();
+      reference[cls] = RowStableLinear(x, w, b, /*gelu=*/in_features == 768 &&
+                                                    out_features == 3072)[alone.position[0]]
+                           .clone();
     }
     for (int trial = 0; trial < 12; ++trial) {
       ThreadCount threads(1 + trial % 2);
@@ -279,7 +294,8 @@ TEST(SkinnyLinearTest, RowsAreBitStableAndCloseToBlas) {
   torch::manual_seed(2);
   std::mt19937 rng(8);
   // Full-model shapes (with the odd K = 438 of cond_emb) and a tiny-model one.
-  const std::vector<std::pair<int64_t, int64_t>> shapes = {{2304, 768}, {3072, 768}, {768, 3072}, {768, 438}, {192, 48}};
+  const std::vector<std::pair<int64_t, int64_t>> shapes = {
+      {2304, 768}, {3072, 768}, {768, 3072}, {768, 438}, {192, 48}};
   for (const auto& [out_features, in_features] : shapes) {
     const bool gelu = out_features == 4 * in_features;
     torch::Tensor w = torch::randn({out_features, in_features}) * 0.02;
@@ -290,8 +306,10 @@ TEST(SkinnyLinearTest, RowsAreBitStableAndCloseToBlas) {
       ThreadCount one(1);
       reference = SkinnyLinear(probe, w, b, gelu)[0].clone();
     }
-    torch::Tensor blas = RowStableLinear(torch::cat({probe, torch::zeros({11, in_features})}), w, b, gelu)[0];
-    EXPECT_LT((blas - reference).abs().max().item<double>(), 1e-5) << out_features << "x" << in_features;
+    torch::Tensor blas =
+        RowStableLinear(torch::cat({probe, torch::zeros({11, in_features})}), w, b, gelu)[0];
+    EXPECT_LT((blas - reference).abs().max().item<double>(), 1e-5)
+        << out_features << "x" << in_features;
     for (int trial = 0; trial < 8; ++trial) {
       ThreadCount threads(1 + trial % 2);
       const int64_t rows = 1 + rng() % 40, at = rng() % rows;
@@ -317,11 +335,13 @@ TEST(CriticTest, ActorCriticModelsHaveACriticHeadThatRoundTrips) {
   ASSERT_TRUE(model.ok()) << model.status();
   ASSERT_TRUE(model->gpt->has_critic());
   c10::InferenceMode guard;
-  torch::Tensor up = torch::randint(64, {2, 12}, torch::kLong), down = torch::randint(64, {2, 12}, torch::kLong);
+  torch::Tensor up = torch::randint(64, {2, 12}, torch::kLong),
+                down = torch::randint(64, {2, 12}, torch::kLong);
   torch::Tensor music = torch::randn({2, 12, 438});
   torch::Tensor value = model->gpt->Critic(up, down, music);
   EXPECT_EQ(value.sizes(), (c10::IntArrayRef{2, 12, 1}));
-  HeadOutput heads = model->gpt->critic_net->forward(model->gpt->gpt_base->forward(up, down, music));
+  HeadOutput heads =
+      model->gpt->critic_net->forward(model->gpt->gpt_base->forward(up, down, music));
   EXPECT_TRUE(torch::equal(value, heads.up + heads.down));
 
   const std::string dir = std::string(BAILANDO_BINARY_DIR) + "/test-tmp/critic-roundtrip";

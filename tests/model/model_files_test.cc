@@ -30,7 +30,8 @@ std::vector<uint8_t> ReadBytes(const std::string& path) {
 
 void WriteBytes(const std::string& path, const std::vector<uint8_t>& bytes) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  out.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
 }
 
 struct EditableTensor {
@@ -43,7 +44,8 @@ struct EditableTensor {
 class ModelFilesTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    auto config = ModelConfig::ReadFile(std::string(BAILANDO_SOURCE_DIR) + "/tests/model/data/tiny_config.json");
+    auto config = ModelConfig::ReadFile(std::string(BAILANDO_SOURCE_DIR) +
+                                        "/tests/model/data/tiny_config.json");
     ASSERT_TRUE(config.ok()) << config.status();
     auto model = InitModel(*config, 21);
     ASSERT_TRUE(model.ok()) << model.status();
@@ -67,7 +69,8 @@ class ModelFilesTest : public ::testing::Test {
   // A copy of the good directory whose weights are `tensors`.
   static std::string Variant(const std::string& name, const std::vector<EditableTensor>& tensors) {
     std::string dir = testing::ProcessTempDir(name);
-    fs::copy_file(*dir_ + "/config.json", dir + "/config.json", fs::copy_options::overwrite_existing);
+    fs::copy_file(*dir_ + "/config.json", dir + "/config.json",
+                  fs::copy_options::overwrite_existing);
     std::vector<SafetensorsTensor> out;
     for (const auto& t : tensors) out.push_back({t.name, t.dtype, t.shape, t.bytes});
     EXPECT_TRUE(WriteSafetensors(dir + "/weights.safetensors", out, {}).ok());
@@ -102,7 +105,8 @@ TEST_F(ModelFilesTest, SavedDirectoryLoadsWithEqualTensors) {
   for (const auto& [name, tensor] : StoredTensors(*model)) {
     const SafetensorsEntry* e = (*file)->Find(name);
     ASSERT_NE(e, nullptr) << name;
-    EXPECT_EQ(std::memcmp(tensor.contiguous().data_ptr(), (*file)->data(*e), e->byte_size), 0) << name;
+    EXPECT_EQ(std::memcmp(tensor.contiguous().data_ptr(), (*file)->data(*e), e->byte_size), 0)
+        << name;
   }
   EXPECT_TRUE(DanceModel::Load(*dir_).ok());
 }
@@ -115,11 +119,13 @@ TEST_F(ModelFilesTest, TruncatedWeightsAreErrors) {
                       bytes.size() / 2, bytes.size() - 1}) {
     std::string dir = testing::ProcessTempDir(absl::StrCat("truncated-", size));
     fs::copy_file(*dir_ + "/config.json", dir + "/config.json");
-    WriteBytes(dir + "/weights.safetensors", std::vector<uint8_t>(bytes.begin(), bytes.begin() + size));
+    WriteBytes(dir + "/weights.safetensors",
+               std::vector<uint8_t>(bytes.begin(), bytes.begin() + size));
     auto model = LoadModel(dir);
     ASSERT_FALSE(model.ok()) << "size " << size;
     const std::string message(model.status().message());
-    EXPECT_TRUE(absl::StrContains(message, "truncated") || absl::StrContains(message, "runs past the end") ||
+    EXPECT_TRUE(absl::StrContains(message, "truncated") ||
+                absl::StrContains(message, "runs past the end") ||
                 absl::StrContains(message, "not valid JSON"))
         << "size " << size << ": " << message;
   }
@@ -127,9 +133,10 @@ TEST_F(ModelFilesTest, TruncatedWeightsAreErrors) {
 
 TEST_F(ModelFilesTest, MissingTensorIsNamed) {
   auto tensors = Tensors();
-  tensors.erase(std::remove_if(tensors.begin(), tensors.end(),
-                               [](const EditableTensor& t) { return t.name == "gpt_head.ln_f.weight"; }),
-                tensors.end());
+  tensors.erase(
+      std::remove_if(tensors.begin(), tensors.end(),
+                     [](const EditableTensor& t) { return t.name == "gpt_head.ln_f.weight"; }),
+      tensors.end());
   ExpectLoadError(Variant("missing", tensors), "missing tensor 'gpt_head.ln_f.weight'");
 }
 
@@ -141,9 +148,11 @@ TEST_F(ModelFilesTest, UnexpectedTensorIsNamed) {
 
 TEST_F(ModelFilesTest, WrongShapeIsNamed) {
   auto tensors = Tensors();
-  Find(tensors, "vqvae_up.bottleneck.level_blocks.0.k")->shape = {32, 64};  // same bytes, transposed shape
+  Find(tensors, "vqvae_up.bottleneck.level_blocks.0.k")->shape = {
+      32, 64};  // same bytes, transposed shape
   ExpectLoadError(Variant("shape", tensors),
-                  "tensor 'vqvae_up.bottleneck.level_blocks.0.k' has shape [32, 64], the config needs [64, 32]");
+                  "tensor 'vqvae_up.bottleneck.level_blocks.0.k' has shape [32, 64], the config "
+                  "needs [64, 32]");
 }
 
 TEST_F(ModelFilesTest, WrongDtypeIsNamed) {
@@ -161,7 +170,8 @@ TEST_F(ModelFilesTest, NonFiniteWeightsAreErrors) {
   auto tensors = Tensors();
   const float nan = std::numeric_limits<float>::quiet_NaN();
   std::memcpy(Find(tensors, "vqvae_down.decoders_root.0.out.bias")->bytes.data(), &nan, 4);
-  ExpectLoadError(Variant("nan", tensors), "tensor 'vqvae_down.decoders_root.0.out.bias' (file byte");
+  ExpectLoadError(Variant("nan", tensors),
+                  "tensor 'vqvae_down.decoders_root.0.out.bias' (file byte");
 }
 
 TEST_F(ModelFilesTest, RandomBytesAreErrors) {
@@ -233,14 +243,17 @@ TEST_F(ModelFilesTest, MisalignedFloat32DataIsCopied) {
   uint64_t offset = 0;
   std::vector<uint8_t> data;
   for (const auto& t : tensors) {
-    header[t.name] = {{"dtype", TensorDtypeName(t.dtype)}, {"shape", t.shape}, {"data_offsets", {offset, offset + t.bytes.size()}}};
+    header[t.name] = {{"dtype", TensorDtypeName(t.dtype)},
+                      {"shape", t.shape},
+                      {"data_offsets", {offset, offset + t.bytes.size()}}};
     offset += t.bytes.size();
     data.insert(data.end(), t.bytes.begin(), t.bytes.end());
   }
   std::string text = header.dump();
   while ((8 + text.size()) % 4 != 2) text.push_back(' ');
   std::vector<uint8_t> bytes(8);
-  for (int i = 0; i < 8; ++i) bytes[i] = static_cast<uint8_t>(static_cast<uint64_t>(text.size()) >> (8 * i));
+  for (int i = 0; i < 8; ++i)
+    bytes[i] = static_cast<uint8_t>(static_cast<uint64_t>(text.size()) >> (8 * i));
   bytes.insert(bytes.end(), text.begin(), text.end());
   bytes.insert(bytes.end(), data.begin(), data.end());
   std::string dir = testing::ProcessTempDir("misaligned");
@@ -252,11 +265,13 @@ TEST_F(ModelFilesTest, MisalignedFloat32DataIsCopied) {
   ASSERT_TRUE(b.ok());
   auto ta = StoredTensors(*a), tb = StoredTensors(*b);
   ASSERT_EQ(ta.size(), tb.size());
-  for (size_t i = 0; i < ta.size(); ++i) EXPECT_TRUE(torch::equal(ta[i].second, tb[i].second)) << ta[i].first;
+  for (size_t i = 0; i < ta.size(); ++i)
+    EXPECT_TRUE(torch::equal(ta[i].second, tb[i].second)) << ta[i].first;
 }
 
 TEST_F(ModelFilesTest, InitModelIsDeterministicPerSeed) {
-  auto config = ModelConfig::ReadFile(std::string(BAILANDO_SOURCE_DIR) + "/tests/model/data/tiny_config.json");
+  auto config = ModelConfig::ReadFile(std::string(BAILANDO_SOURCE_DIR) +
+                                      "/tests/model/data/tiny_config.json");
   auto a = InitModel(*config, 21), b = InitModel(*config, 21), c = InitModel(*config, 22);
   ASSERT_TRUE(a.ok() && b.ok() && c.ok());
   auto ta = StoredTensors(*a), tb = StoredTensors(*b), tc = StoredTensors(*c);
@@ -270,7 +285,8 @@ TEST_F(ModelFilesTest, InitModelIsDeterministicPerSeed) {
   torch::NoGradGuard no_grad;
   EXPECT_TRUE(torch::equal(a->gpt->gpt_head->ln_f->weight, torch::ones({48})));
   EXPECT_TRUE(torch::equal(a->gpt->gpt_base->cond_emb->bias, torch::zeros({48})));
-  EXPECT_TRUE(torch::equal(a->gpt->gpt_base->pos_emb, torch::zeros_like(a->gpt->gpt_base->pos_emb)));
+  EXPECT_TRUE(
+      torch::equal(a->gpt->gpt_base->pos_emb, torch::zeros_like(a->gpt->gpt_base->pos_emb)));
   EXPECT_NEAR(a->gpt->gpt_base->tok_emb_up->weight.std().item<double>(), 0.02, 0.003);
 }
 

@@ -23,7 +23,9 @@ std::string ReadFile(const std::string& path) {
   return s.str();
 }
 
-std::string Source(const std::string& relative) { return std::string(BAILANDO_SOURCE_DIR) + "/" + relative; }
+std::string Source(const std::string& relative) {
+  return std::string(BAILANDO_SOURCE_DIR) + "/" + relative;
+}
 
 TEST(ModelConfigTest, ShippedConfigsAreTheOriginalAistppOnes) {
   auto gpt = ModelConfig::ReadFile(Source("configs/cc_motion_gpt.json"));
@@ -73,20 +75,26 @@ TEST(ModelConfigTest, ErrorsNameTheKey) {
   ExpectError([](auto& j) { j.erase("format"); }, "'format' is missing");
   ExpectError([](auto& j) { j["format_version"] = 2; }, "format_version");
   ExpectError([](auto& j) { j["structure"]["up_half"].erase("width"); }, "structure.up_half.width");
-  ExpectError([](auto& j) { j["structure"]["down_half"]["l_bins"] = "many"; }, "structure.down_half.l_bins");
+  ExpectError([](auto& j) { j["structure"]["down_half"]["l_bins"] = "many"; },
+              "structure.down_half.l_bins");
   ExpectError([](auto& j) { j["structure"]["up_half"]["strides_t"] = {3}; }, "strides_t");
-  ExpectError([](auto& j) { j["structure"]["up_half"]["use_bottleneck"] = false; }, "use_bottleneck");
+  ExpectError([](auto& j) { j["structure"]["up_half"]["use_bottleneck"] = false; },
+              "use_bottleneck");
   ExpectError([](auto& j) { j["structure_generate"]["base"]["n_head"] = 5; }, "base.n_embd");
-  ExpectError([](auto& j) { j["structure_generate"]["head"]["vocab_size_up"] = 63; }, "vocab_size_up");
-  ExpectError([](auto& j) { j["structure_generate"]["head"]["block_size"] = 30; }, "head.block_size");
+  ExpectError([](auto& j) { j["structure_generate"]["head"]["vocab_size_up"] = 63; },
+              "vocab_size_up");
+  ExpectError([](auto& j) { j["structure_generate"]["head"]["block_size"] = 30; },
+              "head.block_size");
   ExpectError([](auto& j) { j["structure_generate"]["name"] = "CrossCondGPT2AC"; }, "critic_net");
   ExpectError([](auto& j) { j["default_start_codes"]["up"] = 64; }, "default_start_codes.up");
-  ExpectError([](auto& j) { j["structure_generate"]["base"]["n_layer"] = 1.5; }, "must be an integer");
+  ExpectError([](auto& j) { j["structure_generate"]["base"]["n_layer"] = 1.5; },
+              "must be an integer");
   auto bad = ModelConfig::Parse("{not json");
   ASSERT_FALSE(bad.ok());
   EXPECT_TRUE(absl::StrContains(bad.status().message(), "not valid JSON"));
   EXPECT_FALSE(ModelConfig::Parse("[1, 2]").ok());
-  EXPECT_EQ(ModelConfig::ReadFile("/nonexistent/config.json").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(ModelConfig::ReadFile("/nonexistent/config.json").status().code(),
+            absl::StatusCode::kNotFound);
 }
 
 std::vector<uint8_t> Bytes(const std::vector<float>& v) {
@@ -118,10 +126,12 @@ void ExpectCorrupt(std::vector<uint8_t> bytes, const std::string& fragment) {
 }
 
 TEST(SafetensorsTest, WritesAndReadsBackAlignedTensors) {
-  const std::string path = std::string(BAILANDO_BINARY_DIR) + "/test-tmp-safetensors-roundtrip.safetensors";
+  const std::string path =
+      std::string(BAILANDO_BINARY_DIR) + "/test-tmp-safetensors-roundtrip.safetensors";
   std::vector<uint8_t> a = Bytes({1, 2, 3, 4, 5, 6});
   std::vector<uint8_t> half = {0x00, 0x3c, 0x00, 0x40, 0x00, 0x42};  // F16 1, 2, 3
-  std::vector<SafetensorsTensor> tensors = {{"half", TensorDtype::kF16, {3}, half}, {"a.weight", TensorDtype::kF32, {2, 3}, a},
+  std::vector<SafetensorsTensor> tensors = {{"half", TensorDtype::kF16, {3}, half},
+                                            {"a.weight", TensorDtype::kF32, {2, 3}, a},
                                             {"empty", TensorDtype::kF32, {0, 5}, {}}};
   ASSERT_TRUE(WriteSafetensors(path, tensors, {{"k", "v"}}).ok());
   auto file = SafetensorsFile::Open(path);
@@ -140,8 +150,11 @@ TEST(SafetensorsTest, WritesAndReadsBackAlignedTensors) {
   EXPECT_EQ((*file)->Find("missing"), nullptr);
   std::remove(path.c_str());
 
-  EXPECT_FALSE(WriteSafetensors(path, {{"x", TensorDtype::kF32, {4}, a}}, {}).ok()) << "byte count mismatch";
-  EXPECT_FALSE(WriteSafetensors(path, {{"x", TensorDtype::kF32, {6}, a}, {"x", TensorDtype::kF32, {6}, a}}, {}).ok());
+  EXPECT_FALSE(WriteSafetensors(path, {{"x", TensorDtype::kF32, {4}, a}}, {}).ok())
+      << "byte count mismatch";
+  EXPECT_FALSE(WriteSafetensors(
+                   path, {{"x", TensorDtype::kF32, {6}, a}, {"x", TensorDtype::kF32, {6}, a}}, {})
+                   .ok());
 }
 
 TEST(SafetensorsTest, RejectsMalformedContainers) {
@@ -180,7 +193,8 @@ TEST(SafetensorsTest, RejectsMalformedContainers) {
   bad["t"].erase("data_offsets");
   ExpectCorrupt(RawFile(bad, 8), "data_offsets");
   // Duplicate keys, which a lenient JSON reader would silently merge.
-  std::string dup = R"({"t":{"dtype":"F32","shape":[1],"data_offsets":[0,4]},"t":{"dtype":"F32","shape":[1],"data_offsets":[4,8]}})";
+  std::string dup =
+      R"({"t":{"dtype":"F32","shape":[1],"data_offsets":[0,4]},"t":{"dtype":"F32","shape":[1],"data_offsets":[4,8]}})";
   std::vector<uint8_t> dup_bytes(8);
   dup_bytes[0] = static_cast<uint8_t>(dup.size());
   dup_bytes.insert(dup_bytes.end(), dup.begin(), dup.end());
@@ -207,7 +221,8 @@ TEST(SafetensorsTest, RandomBytesAndBitFlipsNeverCrash) {
     } else {
       bytes = valid;
       const int flips = 1 + static_cast<int>(rng() % 4);
-      for (int f = 0; f < flips; ++f) bytes[rng() % (bytes.size() - 70)] ^= static_cast<uint8_t>(1u << (rng() % 8));
+      for (int f = 0; f < flips; ++f)
+        bytes[rng() % (bytes.size() - 70)] ^= static_cast<uint8_t>(1u << (rng() % 8));
       if (trial % 5 == 0) bytes.resize(rng() % bytes.size());
     }
     auto file = SafetensorsFile::FromBytes(bytes, "fuzz");

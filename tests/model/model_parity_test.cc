@@ -1,6 +1,7 @@
 // Parity with the original Bailando code on the reference model (tests/data/bailando-tiny): its
-// checkpoints are converted by tools/convert_bailando_checkpoint.py inside the test run, then keys, logits,
-// greedy codes, poses, joints and encode codes are compared with what the original produced.
+// checkpoints are converted by tools/convert_bailando_checkpoint.py inside the test run, then keys,
+// logits, greedy codes, poses, joints and encode codes are compared with what the original
+// produced.
 #include <torch/torch.h>
 
 #include <cstdio>
@@ -83,8 +84,9 @@ std::shared_ptr<DanceModel>* ModelParityTest::facade_ = nullptr;
 
 TEST_F(ModelParityTest, StateDictKeysAndShapesEqualTheCheckpoints) {
   const std::string listing = testing::ProcessTempDir("keys") + "/keys.txt";
-  const std::string command = absl::StrCat(BAILANDO_PYTHON, " ", BAILANDO_SOURCE_DIR, "/tests/model/list_checkpoint_keys.py ",
-                                           ReferenceModelPath("vqvae.pt"), " ", ReferenceModelPath("gpt.pt"), " > ", listing);
+  const std::string command = absl::StrCat(
+      BAILANDO_PYTHON, " ", BAILANDO_SOURCE_DIR, "/tests/model/list_checkpoint_keys.py ",
+      ReferenceModelPath("vqvae.pt"), " ", ReferenceModelPath("gpt.pt"), " > ", listing);
   ASSERT_EQ(testing::RunCommand(command), 0) << command;
   std::FILE* f = std::fopen(listing.c_str(), "r");
   ASSERT_NE(f, nullptr);
@@ -140,15 +142,18 @@ TEST_F(ModelParityTest, StepEngineLogitsMatchTheOriginalWithAndWithoutCache) {
   model::GptStreamCache cached, uncached;
   for (int64_t t = 1; t <= static_cast<int64_t>(up.size()); ++t) {
     model::GptStepInput in{&cached, 0, t, music.data(), up.data(), down.data(), true};
-    EXPECT_EQ((*engine)->NewTokens(in), 3);  // t = 1: the whole (one-step) window; later: one new time step
+    EXPECT_EQ((*engine)->NewTokens(in),
+              3);  // t = 1: the whole (one-step) window; later: one new time step
     model::GptStepInput recompute{&uncached, 0, t, music.data(), up.data(), down.data(), false};
     EXPECT_EQ((*engine)->NewTokens(recompute), 3 * t);
     auto a = (*engine)->Step({in});
     auto b = (*engine)->Step({recompute});
     ASSERT_TRUE(a.ok() && b.ok());
     for (const auto* out : {&*a, &*b}) {
-      EXPECT_LT((out->logits_up[0] - expected_up[t - 1]).abs().max().item<double>(), 1e-4) << "t " << t;
-      EXPECT_LT((out->logits_down[0] - expected_down[t - 1]).abs().max().item<double>(), 1e-4) << "t " << t;
+      EXPECT_LT((out->logits_up[0] - expected_up[t - 1]).abs().max().item<double>(), 1e-4)
+          << "t " << t;
+      EXPECT_LT((out->logits_down[0] - expected_down[t - 1]).abs().max().item<double>(), 1e-4)
+          << "t " << t;
     }
   }
 }
@@ -156,7 +161,8 @@ TEST_F(ModelParityTest, StepEngineLogitsMatchTheOriginalWithAndWithoutCache) {
 TEST_F(ModelParityTest, GreedyCodesEqualTheOriginalDefaultWindow) {
   SessionOptions options;  // the start codes come from the converted config (first_codes.npy)
   std::vector<float> music = FacadeMusic();
-  auto codes = (*facade_)->Generate(music, static_cast<int64_t>(music.size()) / kMusicFeatureDim, options);
+  auto codes =
+      (*facade_)->Generate(music, static_cast<int64_t>(music.size()) / kMusicFeatureDim, options);
   ASSERT_TRUE(codes.ok()) << codes.status();
   EXPECT_EQ(codes->up, Longs(Fixture("greedy_codes_up")));
   EXPECT_EQ(codes->down, Longs(Fixture("greedy_codes_down")));
@@ -169,7 +175,8 @@ TEST_F(ModelParityTest, GreedyCodesEqualTheOriginalShift15) {
   options.start_up = first[0];
   options.start_down = first[1];
   std::vector<float> music = FacadeMusic();
-  auto codes = (*facade_)->Generate(music, static_cast<int64_t>(music.size()) / kMusicFeatureDim, options);
+  auto codes =
+      (*facade_)->Generate(music, static_cast<int64_t>(music.size()) / kMusicFeatureDim, options);
   ASSERT_TRUE(codes.ok()) << codes.status();
   EXPECT_EQ(codes->up, Longs(Fixture("greedy_shift15_codes_up")));
   EXPECT_EQ(codes->down, Longs(Fixture("greedy_shift15_codes_down")));
@@ -196,8 +203,13 @@ TEST_F(ModelParityTest, ShiftModeWithAndWithoutCacheReuseGivesIdenticalCodes) {
           context = shift + ((k - span - 1) % period + period) % period;
           start = k + 1 - context;
         }
-        model::GptStepInput in{&cache, start, context, cond.data() + start * kMusicFeatureDim,
-                               codes_up[reuse].data() + start, codes_down[reuse].data() + start, reuse == 1};
+        model::GptStepInput in{&cache,
+                               start,
+                               context,
+                               cond.data() + start * kMusicFeatureDim,
+                               codes_up[reuse].data() + start,
+                               codes_down[reuse].data() + start,
+                               reuse == 1};
         if (reuse && (*engine)->NewTokens(in) == 3) ++reused_steps;
         auto out = (*engine)->Step({in});
         ASSERT_TRUE(out.ok()) << out.status();
@@ -246,27 +258,34 @@ TEST_F(ModelParityTest, EncodeCodesEqualTheOriginal) {
 
 TEST_F(ModelParityTest, ConverterRejectsBadInputWithExitCode2) {
   const std::string out = testing::ProcessTempDir("bad-convert");
-  const std::string converter = absl::StrCat(BAILANDO_PYTHON, " ", BAILANDO_SOURCE_DIR, "/tools/convert_bailando_checkpoint.py");
-  const std::string ok_args = absl::StrCat(" --vqvae ", ReferenceModelPath("vqvae.pt"), " --gpt ", ReferenceModelPath("gpt.pt"),
-                                           " --config ", ReferenceModelPath("config.yaml"));
+  const std::string converter = absl::StrCat(BAILANDO_PYTHON, " ", BAILANDO_SOURCE_DIR,
+                                             "/tools/convert_bailando_checkpoint.py");
+  const std::string ok_args =
+      absl::StrCat(" --vqvae ", ReferenceModelPath("vqvae.pt"), " --gpt ",
+                   ReferenceModelPath("gpt.pt"), " --config ", ReferenceModelPath("config.yaml"));
   // Default start codes 423,12 do not fit the fixture's 64-entry codebooks.
   EXPECT_EQ(testing::RunCommand(converter + ok_args + " --out " + out + " 2>/dev/null"), 2);
   // Swapped checkpoints, a missing file, a config that is not YAML.
-  EXPECT_EQ(testing::RunCommand(absl::StrCat(converter, " --vqvae ", ReferenceModelPath("gpt.pt"), " --gpt ", ReferenceModelPath("vqvae.pt"),
-                                      " --config ", ReferenceModelPath("config.yaml"), " --start-codes 1,2 --out ", out,
-                                      " 2>/dev/null")),
+  EXPECT_EQ(testing::RunCommand(absl::StrCat(converter, " --vqvae ", ReferenceModelPath("gpt.pt"),
+                                             " --gpt ", ReferenceModelPath("vqvae.pt"),
+                                             " --config ", ReferenceModelPath("config.yaml"),
+                                             " --start-codes 1,2 --out ", out, " 2>/dev/null")),
             2);
-  EXPECT_EQ(testing::RunCommand(converter + ok_args + " --start-codes 1,2 --out " + out + " --vqvae /nonexistent.pt 2>/dev/null"), 2);
-  EXPECT_EQ(testing::RunCommand(absl::StrCat(converter, " --vqvae ", ReferenceModelPath("vqvae.pt"), " --gpt ", ReferenceModelPath("gpt.pt"),
-                                      " --config ", ReferenceModelPath("music.npy"), " --start-codes 1,2 --out ", out,
-                                      " 2>/dev/null")),
+  EXPECT_EQ(testing::RunCommand(converter + ok_args + " --start-codes 1,2 --out " + out +
+                                " --vqvae /nonexistent.pt 2>/dev/null"),
+            2);
+  EXPECT_EQ(testing::RunCommand(absl::StrCat(converter, " --vqvae ", ReferenceModelPath("vqvae.pt"),
+                                             " --gpt ", ReferenceModelPath("gpt.pt"), " --config ",
+                                             ReferenceModelPath("music.npy"),
+                                             " --start-codes 1,2 --out ", out, " 2>/dev/null")),
             2);
 }
 
 TEST_F(ModelParityTest, SixteenBitStorageStaysCloseToFloat32) {
   // The demo model ships in 16 bits; widening at load must give logits close to the F32 model.
   for (auto dtype : {model::TensorDtype::kF16, model::TensorDtype::kBF16}) {
-    const std::string dir = testing::ProcessTempDir(absl::StrCat("sixteen-", model::TensorDtypeName(dtype)));
+    const std::string dir =
+        testing::ProcessTempDir(absl::StrCat("sixteen-", model::TensorDtypeName(dtype)));
     ASSERT_TRUE(model::SaveModel(*model_, dir, dtype).ok());
     auto loaded = model::LoadModel(dir);
     ASSERT_TRUE(loaded.ok()) << loaded.status();

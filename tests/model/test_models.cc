@@ -33,9 +33,10 @@ std::string ConvertedReferenceModel() {
   if (!dir.empty()) return dir;
   std::string out = ProcessTempDir("bailando-tiny");
   // first_codes.npy = [19, 25]: the start codes the reference sampler used.
-  std::string command = absl::StrCat(BAILANDO_PYTHON, " ", BAILANDO_SOURCE_DIR, "/tools/convert_bailando_checkpoint.py",
-                                     " --vqvae ", ReferenceModelPath("vqvae.pt"), " --gpt ", ReferenceModelPath("gpt.pt"),
-                                     " --config ", ReferenceModelPath("config.yaml"), " --start-codes 19,25 --out ", out);
+  std::string command = absl::StrCat(
+      BAILANDO_PYTHON, " ", BAILANDO_SOURCE_DIR, "/tools/convert_bailando_checkpoint.py",
+      " --vqvae ", ReferenceModelPath("vqvae.pt"), " --gpt ", ReferenceModelPath("gpt.pt"),
+      " --config ", ReferenceModelPath("config.yaml"), " --start-codes 19,25 --out ", out);
   int rc = RunCommand(command);
   EXPECT_EQ(rc, 0) << command;
   if (rc != 0) return "";
@@ -48,8 +49,9 @@ std::string TinyRandomModel(int seed) {
   static std::map<int, std::string> dirs;
   if (auto it = dirs.find(seed); it != dirs.end()) return it->second;
   std::string out = ProcessTempDir(absl::StrCat("tiny-random-", seed));
-  std::string command = absl::StrCat(BailandoBinary(), " init-model --config ", BAILANDO_SOURCE_DIR,
-                                     "/tests/model/data/tiny_config.json --seed ", seed, " --out ", out);
+  std::string command =
+      absl::StrCat(BailandoBinary(), " init-model --config ", BAILANDO_SOURCE_DIR,
+                   "/tests/model/data/tiny_config.json --seed ", seed, " --out ", out);
   int rc = RunCommand(command);
   EXPECT_EQ(rc, 0) << command;
   if (rc != 0) return "";

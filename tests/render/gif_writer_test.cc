@@ -150,8 +150,8 @@ TEST(GifWriterTest, AnUnfinishedWriterLeavesNoFile) {
     ASSERT_OK(gif->AddFrame(RgbImage(16, 16), 4));
   }
   EXPECT_FALSE(PathExists(path));
-  EXPECT_THAT(GifWriter::Create(path, 0, 16), ::bailando::testing::StatusIs(
-                                                  absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(GifWriter::Create(path, 0, 16),
+              ::bailando::testing::StatusIs(absl::StatusCode::kInvalidArgument));
   EXPECT_THAT(GifWriter::Create(dir.File("no/such/folder.gif"), 16, 16),
               ::bailando::testing::StatusIs(absl::StatusCode::kNotFound));
 }

@@ -105,7 +105,8 @@ TEST(PreviewRendererTest, StandsTheFigureOnItsOwnFloor) {
   const RgbImage ia = a->Render(0), ib = b->Render(0);
   ASSERT_EQ(ia.pixels.size(), ib.pixels.size());
   int max_diff = 0;  // float rounding of the shifted heights moves anti-aliased edges slightly
-  for (size_t i = 0; i < ia.pixels.size(); ++i) max_diff = std::max(max_diff, std::abs(int(ia.pixels[i]) - int(ib.pixels[i])));
+  for (size_t i = 0; i < ia.pixels.size(); ++i)
+    max_diff = std::max(max_diff, std::abs(int(ia.pixels[i]) - int(ib.pixels[i])));
   EXPECT_LE(max_diff, 8);
 }
 
@@ -150,7 +151,9 @@ TEST(PreviewFileTest, Mp4WithAudioIsAcceptedByFfprobe) {
   auto music = corpus::RenderMusic(*plan, 44100);
   ASSERT_TRUE(dance.ok() && music.ok());
   const std::string audio = TempPath("preview.wav"), path = TempPath("preview.mp4");
-  ASSERT_TRUE(corpus::WriteAudioFile(audio, music->interleaved, 2, 44100, corpus::AudioEncoding::kWavPcm16).ok());
+  ASSERT_TRUE(
+      corpus::WriteAudioFile(audio, music->interleaved, 2, 44100, corpus::AudioEncoding::kWavPcm16)
+          .ok());
   PreviewFileOptions options;
   options.view.width = options.view.height = 128;
   options.audio_path = audio;

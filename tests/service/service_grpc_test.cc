@@ -688,7 +688,8 @@ TEST(TinyModelServiceTest, StreamReproducesTheReferenceImplementation) {
     auto stream = server->client().StartGenerate(options, MusicInput::Features(music));
     absl::StatusOr<GenerationResult> result = server->client().Collect(*stream);
     ASSERT_TRUE(result.ok()) << result.status();
-    ASSERT_OK_AND_ASSIGN(const NpyArray up, ReadTestNpy("bailando-tiny/" + prefix + "codes_up.npy"));
+    ASSERT_OK_AND_ASSIGN(const NpyArray up,
+                         ReadTestNpy("bailando-tiny/" + prefix + "codes_up.npy"));
     ASSERT_OK_AND_ASSIGN(const NpyArray down,
                          ReadTestNpy("bailando-tiny/" + prefix + "codes_down.npy"));
     ASSERT_OK_AND_ASSIGN(const NpyArray joints,

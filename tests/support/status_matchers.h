@@ -50,9 +50,8 @@ MATCHER_P2(StatusIs, code, message_matcher,
 #define BAILANDO_TEST_CONCAT_INNER_(a, b) a##b
 #define BAILANDO_TEST_CONCAT_(a, b) BAILANDO_TEST_CONCAT_INNER_(a, b)
 // ASSERT_OK_AND_ASSIGN(lhs, expr): fails the test (and returns) when the StatusOr is not OK.
-#define ASSERT_OK_AND_ASSIGN(lhs, expr)                                                 \
-  BAILANDO_ASSERT_OK_AND_ASSIGN_IMPL_(BAILANDO_TEST_CONCAT_(status_or_, __LINE__), lhs, \
-                                      expr)
+#define ASSERT_OK_AND_ASSIGN(lhs, expr) \
+  BAILANDO_ASSERT_OK_AND_ASSIGN_IMPL_(BAILANDO_TEST_CONCAT_(status_or_, __LINE__), lhs, expr)
 #define BAILANDO_ASSERT_OK_AND_ASSIGN_IMPL_(status_or, lhs, expr) \
   auto status_or = (expr);                                        \
   ASSERT_THAT(status_or, ::bailando::testing::IsOk());            \

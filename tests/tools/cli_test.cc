@@ -26,13 +26,15 @@ class CliTest : public ::testing::Test {
     delete model_;
     delete dir_;
   }
-  static std::string WriteMusic(const std::string& name, std::vector<float> values, std::vector<int64_t> shape) {
+  static std::string WriteMusic(const std::string& name, std::vector<float> values,
+                                std::vector<int64_t> shape) {
     std::string path = *dir_ + "/" + name + ".npy";
     EXPECT_TRUE(WriteNpy(path, MakeNpy(values, shape)).ok());
     return path;
   }
   static int Generate(const std::string& args) {
-    return RunCommand(absl::StrCat(BailandoBinary(), " generate --model ", *model_, " ", args, " 2>>", *dir_, "/stderr.log"));
+    return RunCommand(absl::StrCat(BailandoBinary(), " generate --model ", *model_, " ", args,
+                                   " 2>>", *dir_, "/stderr.log"));
   }
 
   static std::string* model_;
@@ -42,16 +44,20 @@ std::string* CliTest::model_ = nullptr;
 std::string* CliTest::dir_ = nullptr;
 
 TEST_F(CliTest, GenerateWritesJointsAndCodes) {
-  // The fixture's conditioning with a leading frame (the generator drops frame 0 like the reference).
+  // The fixture's conditioning with a leading frame (the generator drops frame 0 like the
+  // reference).
   auto cond = ReadNpy(testing::ReferenceModelPath("music.npy"));
   ASSERT_TRUE(cond.ok());
   std::vector<double> music(438, 0.0);
   std::vector<double> rest = cond->ToDouble();
   music.insert(music.end(), rest.begin(), rest.end());
   std::string features = *dir_ + "/music64.npy";
-  ASSERT_TRUE(WriteNpy(features, MakeNpy(absl::MakeConstSpan(music), {65, 438})).ok());  // float64 input
+  ASSERT_TRUE(
+      WriteNpy(features, MakeNpy(absl::MakeConstSpan(music), {65, 438})).ok());  // float64 input
   const std::string joints = *dir_ + "/joints.npy", codes = *dir_ + "/codes.npy";
-  ASSERT_EQ(Generate(absl::StrCat("--features ", features, " --out ", joints, " --codes-out ", codes)), 0);
+  ASSERT_EQ(
+      Generate(absl::StrCat("--features ", features, " --out ", joints, " --codes-out ", codes)),
+      0);
   auto j = ReadNpy(joints);
   ASSERT_TRUE(j.ok());
   EXPECT_EQ(j->dtype, NpyDtype::kFloat32);
@@ -61,15 +67,17 @@ TEST_F(CliTest, GenerateWritesJointsAndCodes) {
   EXPECT_EQ(c->dtype, NpyDtype::kInt64);
   EXPECT_EQ(c->shape, (std::vector<int64_t>{2, 65}));
   std::vector<int64_t> got = *c->ToInt64();
-  std::vector<int64_t> expected_up = *ReadNpy(testing::ReferenceModelPath("greedy_codes_up.npy"))->ToInt64();
+  std::vector<int64_t> expected_up =
+      *ReadNpy(testing::ReferenceModelPath("greedy_codes_up.npy"))->ToInt64();
   EXPECT_EQ(std::vector<int64_t>(got.begin(), got.begin() + 65), expected_up);
 
   const std::string shifted = *dir_ + "/codes15.npy";
-  ASSERT_EQ(Generate(absl::StrCat("--features ", features, " --shift 15 --start-codes 19,25 --out ", joints,
-                                  " --codes-out ", shifted)),
+  ASSERT_EQ(Generate(absl::StrCat("--features ", features, " --shift 15 --start-codes 19,25 --out ",
+                                  joints, " --codes-out ", shifted)),
             0);
   got = *ReadNpy(shifted)->ToInt64();
-  std::vector<int64_t> expected15 = *ReadNpy(testing::ReferenceModelPath("greedy_shift15_codes_down.npy"))->ToInt64();
+  std::vector<int64_t> expected15 =
+      *ReadNpy(testing::ReferenceModelPath("greedy_shift15_codes_down.npy"))->ToInt64();
   EXPECT_EQ(std::vector<int64_t>(got.begin() + 65, got.end()), expected15);
 }
 
@@ -77,35 +85,47 @@ TEST_F(CliTest, BadInputExitsWith2) {
   // Each case starts the tool (a second or two with LibTorch), so one case per kind of mistake.
   const std::string out = " --out " + *dir_ + "/never.npy";
   std::vector<float> frames(3 * 438, 0.5f);
-  EXPECT_EQ(Generate("--features " + WriteMusic("wrong_width", std::vector<float>(3 * 437, 0.5f), {3, 437}) + out), 2);
-  EXPECT_EQ(Generate("--features " + WriteMusic("one_frame", std::vector<float>(438, 0.5f), {1, 438}) + out), 2);
+  EXPECT_EQ(Generate("--features " +
+                     WriteMusic("wrong_width", std::vector<float>(3 * 437, 0.5f), {3, 437}) + out),
+            2);
+  EXPECT_EQ(Generate("--features " +
+                     WriteMusic("one_frame", std::vector<float>(438, 0.5f), {1, 438}) + out),
+            2);
   std::vector<float> nan = frames;
   nan[500] = std::nanf("");
   EXPECT_EQ(Generate("--features " + WriteMusic("nan", nan, {3, 438}) + out), 2);
   const std::string good = WriteMusic("good", frames, {3, 438});
-  EXPECT_EQ(Generate("--features " + good + " --start-codes 64,1" + out), 2) << "start code outside the codebook";
+  EXPECT_EQ(Generate("--features " + good + " --start-codes 64,1" + out), 2)
+      << "start code outside the codebook";
   EXPECT_EQ(Generate("--features " + good + " --start-codes a,b" + out), 2);
   EXPECT_EQ(Generate("--features " + good + " --shift 40" + out), 2);
   EXPECT_EQ(Generate("--features " + good), 2) << "--out missing";
-  EXPECT_EQ(RunCommand(absl::StrCat(BailandoBinary(), " generate --model /nonexistent --features ", good, out, " 2>/dev/null")), 2);
+  EXPECT_EQ(RunCommand(absl::StrCat(BailandoBinary(), " generate --model /nonexistent --features ",
+                                    good, out, " 2>/dev/null")),
+            2);
   EXPECT_FALSE(std::filesystem::exists(*dir_ + "/never.npy"));
   EXPECT_EQ(Generate("--features " + good + out), 0);
 }
 
 TEST_F(CliTest, InitModelWritesALoadableModel) {
   const std::string out = *dir_ + "/init";
-  const std::string config = std::string(BAILANDO_SOURCE_DIR) + "/tests/model/data/tiny_config.json";
-  ASSERT_EQ(RunCommand(absl::StrCat(BailandoBinary(), " init-model --config ", config, " --seed 4 --dtype bf16 --out ", out,
-                             " 2>/dev/null")),
+  const std::string config =
+      std::string(BAILANDO_SOURCE_DIR) + "/tests/model/data/tiny_config.json";
+  ASSERT_EQ(RunCommand(absl::StrCat(BailandoBinary(), " init-model --config ", config,
+                                    " --seed 4 --dtype bf16 --out ", out, " 2>/dev/null")),
             0);
-  EXPECT_EQ(RunCommand(absl::StrCat(BailandoBinary(), " model-info --model ", out, " >/dev/null")), 0);
-  EXPECT_EQ(RunCommand(absl::StrCat(BailandoBinary(), " init-model --config /nonexistent.json --seed 1 --out ", out,
+  EXPECT_EQ(RunCommand(absl::StrCat(BailandoBinary(), " model-info --model ", out, " >/dev/null")),
+            0);
+  EXPECT_EQ(RunCommand(absl::StrCat(BailandoBinary(),
+                                    " init-model --config /nonexistent.json --seed 1 --out ", out,
                                     " 2>/dev/null")),
             2);
-  EXPECT_EQ(RunCommand(absl::StrCat(BailandoBinary(), " init-model --config ", config, " --seed 1 --dtype f8 --out ", out,
-                                    " 2>/dev/null")),
+  EXPECT_EQ(RunCommand(absl::StrCat(BailandoBinary(), " init-model --config ", config,
+                                    " --seed 1 --dtype f8 --out ", out, " 2>/dev/null")),
             2);
-  EXPECT_EQ(RunCommand(absl::StrCat(BailandoBinary(), " model-info --model /nonexistent 2>/dev/null")), 2);
+  EXPECT_EQ(
+      RunCommand(absl::StrCat(BailandoBinary(), " model-info --model /nonexistent 2>/dev/null")),
+      2);
 }
 
 }  // namespace

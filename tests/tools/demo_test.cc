@@ -20,9 +20,9 @@ namespace fs = std::filesystem;
 TEST(Demo, RunsEndToEndOnTheShippedModel) {
   bailando::testing::TempDir temp("demo");
   const fs::path out = temp.File("demo");
-  const std::string command = std::string("cd '") + BAILANDO_SOURCE_DIR + "' && BUILD_DIR='" + BAILANDO_BINARY_DIR +
-                              "' DEMO_SECONDS=12 scripts/demo.sh '" + out.string() + "' > '" + out.string() +
-                              ".log' 2>&1";
+  const std::string command = std::string("cd '") + BAILANDO_SOURCE_DIR + "' && BUILD_DIR='" +
+                              BAILANDO_BINARY_DIR + "' DEMO_SECONDS=12 scripts/demo.sh '" +
+                              out.string() + "' > '" + out.string() + ".log' 2>&1";
   const int status = std::system(command.c_str());
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
       << "scripts/demo.sh failed; its output is in " << out.string() << ".log";

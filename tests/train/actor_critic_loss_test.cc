@@ -25,21 +25,25 @@ TEST(TdErrors, HandComputedWithGradientsOnlyThroughTheCurrentValue) {
 }
 
 TEST(TdErrors, GammaZeroIsTheRewardMinusTheValue) {
-  torch::Tensor td = TdErrors(torch::tensor({4.0f, 100.0f}).view({1, 2}), torch::tensor({1.0f}).view({1, 1}), 0.0);
+  torch::Tensor td =
+      TdErrors(torch::tensor({4.0f, 100.0f}).view({1, 2}), torch::tensor({1.0f}).view({1, 1}), 0.0);
   EXPECT_FLOAT_EQ(td.item<float>(), -3.0f);
   EXPECT_THROW(TdErrors(torch::zeros({1, 3}), torch::zeros({1, 3}), 1.0), c10::Error);
 }
 
 TEST(ActorLoss, HandComputedCrossEntropyWeightedByTheDetachedTdError) {
-  // Two steps, vocabulary 2. Up logits [0, ln 3] -> p = [1/4, 3/4]; down logits [ln 2, 0] -> [2/3, 1/3].
+  // Two steps, vocabulary 2. Up logits [0, ln 3] -> p = [1/4, 3/4]; down logits [ln 2, 0] -> [2/3,
+  // 1/3].
   const float ln2 = std::log(2.0f), ln3 = std::log(3.0f);
   torch::Tensor lu = torch::tensor({0.0f, ln3, 0.0f, ln3}).view({1, 2, 2}).set_requires_grad(true);
   torch::Tensor ld = torch::tensor({ln2, 0.0f, ln2, 0.0f}).view({1, 2, 2}).set_requires_grad(true);
   torch::Tensor au = torch::tensor({1, 0}, torch::kLong).view({1, 2});
   torch::Tensor ad = torch::tensor({0, 1}, torch::kLong).view({1, 2});
   torch::Tensor values = torch::tensor({2.0f, -1.0f}).view({1, 2}).set_requires_grad(true);
-  torch::Tensor td = values * 1.0;  // stands for eps; the actor loss must not send gradients into it
-  const double ce_u0 = -std::log(0.75), ce_u1 = -std::log(0.25), ce_d0 = -std::log(2.0 / 3), ce_d1 = -std::log(1.0 / 3);
+  torch::Tensor td =
+      values * 1.0;  // stands for eps; the actor loss must not send gradients into it
+  const double ce_u0 = -std::log(0.75), ce_u1 = -std::log(0.25), ce_d0 = -std::log(2.0 / 3),
+               ce_d1 = -std::log(1.0 / 3);
   EXPECT_NEAR(StepCrossEntropy(lu, au)[0][0].item<double>(), ce_u0, 1e-6);
   EXPECT_NEAR(StepCrossEntropy(ld, ad)[0][1].item<double>(), ce_d1, 1e-6);
   torch::Tensor loss = ActorLoss(lu, ld, au, ad, td);
@@ -47,7 +51,8 @@ TEST(ActorLoss, HandComputedCrossEntropyWeightedByTheDetachedTdError) {
   EXPECT_NEAR(loss.item<double>(), expected, 1e-6);
   loss.backward();
   EXPECT_FALSE(values.grad().defined());
-  // d loss / d logit = eps_t / (2 * steps) * (softmax - onehot): up step 0, class 1: 2/4 * (3/4 - 1).
+  // d loss / d logit = eps_t / (2 * steps) * (softmax - onehot): up step 0, class 1: 2/4 * (3/4 -
+  // 1).
   EXPECT_NEAR(lu.grad()[0][0][1].item<double>(), 0.5 * (0.75 - 1.0), 1e-6);
   EXPECT_NEAR(ld.grad()[0][1][0].item<double>(), -0.25 * (2.0 / 3), 1e-6);
 }

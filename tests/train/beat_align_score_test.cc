@@ -12,7 +12,8 @@ TEST(BeatAlignScore, HandComputedCase) {
   // Music beats 10, 40, 100; motion beats 12, 39, 70: distances 2, 1, 30.
   BeatAlignResult r = BeatAlignScore({10, 40, 100}, {12, 39, 70});
   ASSERT_TRUE(r.defined);
-  const double expected = (std::exp(-4.0 / 18.0) + std::exp(-1.0 / 18.0) + std::exp(-900.0 / 18.0)) / 3.0;
+  const double expected =
+      (std::exp(-4.0 / 18.0) + std::exp(-1.0 / 18.0) + std::exp(-900.0 / 18.0)) / 3.0;
   EXPECT_NEAR(r.score, expected, 1e-12);
   EXPECT_NEAR(r.score, 0.5822, 1e-4);
   EXPECT_EQ(r.music_beats, 3);

@@ -138,19 +138,23 @@ TEST_F(BailandoLayout, ReadsClipsWithTheirMusicAndBeats) {
   EXPECT_EQ(loaded->clips[0].num_music_frames, 6);
   auto too_short = LoadClips(spec, 30);
   EXPECT_FALSE(too_short.ok());
-  EXPECT_NE(too_short.status().message().find("30 music frames"), std::string::npos) << too_short.status();
+  EXPECT_NE(too_short.status().message().find("30 music frames"), std::string::npos)
+      << too_short.status();
 }
 
 TEST_F(BailandoLayout, BadFilesGiveClearErrors) {
   const std::string name = "gBR_sBM_cAll_d04_mBR0_ch01.json";
-  Write(dir_ / "clips" / name, "{\"music_array\": " + Matrix(16, 438, 0.0f) + ", \"dance_array\": " + Matrix(16, 71, 0.2f) + "}");
+  Write(dir_ / "clips" / name, "{\"music_array\": " + Matrix(16, 438, 0.0f) +
+                                   ", \"dance_array\": " + Matrix(16, 71, 0.2f) + "}");
   Write(dir_ / "music" / "mBR0.json", "{\"music_array\": " + Matrix(2, 438, 1.0f) + "}");
   auto ragged = ReadBailandoClips((dir_ / "clips").string(), (dir_ / "music").string());
   ASSERT_FALSE(ragged.ok());
-  EXPECT_NE(ragged.status().message().find("'dance_array' row 0 has 71 values, expected 72"), std::string::npos)
+  EXPECT_NE(ragged.status().message().find("'dance_array' row 0 has 71 values, expected 72"),
+            std::string::npos)
       << ragged.status();
 
-  Write(dir_ / "clips" / name, "{\"music_array\": " + Matrix(16, 438, 0.0f) + ", \"dance_array\": " + Matrix(16, 72, 0.2f) + "}");
+  Write(dir_ / "clips" / name, "{\"music_array\": " + Matrix(16, 438, 0.0f) +
+                                   ", \"dance_array\": " + Matrix(16, 72, 0.2f) + "}");
   fs::remove(dir_ / "music" / "mBR0.json");
   auto missing = ReadBailandoClips((dir_ / "clips").string(), (dir_ / "music").string());
   ASSERT_FALSE(missing.ok());

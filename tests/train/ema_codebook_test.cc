@@ -10,7 +10,8 @@ namespace {
 // Two tight clusters around (+1, 0) and (-1, 0), width 2, as (1, 2, T).
 torch::Tensor TwoClusters(int64_t t) {
   torch::Tensor x = torch::zeros({1, 2, t});
-  for (int64_t i = 0; i < t; ++i) x[0][0][i] = (i % 2 == 0 ? 1.0f : -1.0f) + 0.01f * static_cast<float>(i % 5);
+  for (int64_t i = 0; i < t; ++i)
+    x[0][0][i] = (i % 2 == 0 ? 1.0f : -1.0f) + 0.01f * static_cast<float>(i % 5);
   return x;
 }
 
@@ -41,9 +42,13 @@ TEST(EmaCodebook, DeadCodesRestartAtBatchVectors) {
   torch::Tensor x = TwoClusters(12);
   codebook.Forward(x, true);
   // Put code 2 far away: nothing is assigned to it, its count decays below 1 and it restarts.
-  { torch::NoGradGuard g; block->k[2] = torch::tensor({50.0f, 50.0f}); }
+  {
+    torch::NoGradGuard g;
+    block->k[2] = torch::tensor({50.0f, 50.0f});
+  }
   for (int i = 0; i < 6; ++i) codebook.Forward(x, true);
-  EXPECT_LT(block->k[2].abs().max().item<double>(), 2.0) << "the dead code was not restarted near the data";
+  EXPECT_LT(block->k[2].abs().max().item<double>(), 2.0)
+      << "the dead code was not restarted near the data";
 }
 
 TEST(EmaCodebook, CommitLossAndStraightThroughGradient) {
@@ -52,7 +57,10 @@ TEST(EmaCodebook, CommitLossAndStraightThroughGradient) {
   EmaCodebook codebook(block.get(), 0.99);
   torch::Tensor x = TwoClusters(8);
   codebook.Forward(x, true);
-  { torch::NoGradGuard g; block->k.copy_(torch::tensor({1.0f, 0.0f, -1.0f, 0.0f}).view({2, 2})); }
+  {
+    torch::NoGradGuard g;
+    block->k.copy_(torch::tensor({1.0f, 0.0f, -1.0f, 0.0f}).view({2, 2}));
+  }
   torch::Tensor input = x.clone().set_requires_grad(true);
   EmaCodebook::Result r = codebook.Forward(input, /*update=*/false);
   // commit = ||sg[q] - x||^2 / numel with q the nearest of (+-1, 0).

@@ -32,7 +32,8 @@ TEST(GaussianFilter1d, ReflectModeByHand) {
 }
 
 TEST(GaussianFilter1d, RadiusLongerThanTheSignalWrapsTheReflection) {
-  // sigma 5 (radius 20) on 3 samples: the extension repeats with period 6: ... 3 2 1 | 1 2 3 | 3 2 1 ...
+  // sigma 5 (radius 20) on 3 samples: the extension repeats with period 6: ... 3 2 1 | 1 2 3 | 3 2
+  // 1 ...
   std::vector<double> x = {1, 2, 3};
   std::vector<double> out = GaussianFilter1d(x, 5.0);
   double expected = 0, total = 0;
@@ -54,7 +55,8 @@ TEST(StrictLocalMinima, EndsAndPlateausNeverCount) {
 }
 
 TEST(MotionBeats, FindsTheSpeedMinimaOfAnOscillation) {
-  // Every joint moves along x with speed 0.01 (1 - cos(2 pi (f - 10) / 40)): zero at f = 10, 50, ...
+  // Every joint moves along x with speed 0.01 (1 - cos(2 pi (f - 10) / 40)): zero at f = 10, 50,
+  // ...
   const int64_t frames = 200;
   std::vector<float> joints(frames * 72, 0.0f);
   double x = 0;
@@ -65,7 +67,8 @@ TEST(MotionBeats, FindsTheSpeedMinimaOfAnOscillation) {
   std::vector<int64_t> beats = MotionBeats(joints.data(), frames);
   ASSERT_EQ(beats.size(), 5u);
   // The filter's reflection at the ends may move the first and last minimum a little.
-  for (size_t i = 0; i < beats.size(); ++i) EXPECT_NEAR(beats[i], 10 + 40 * static_cast<int64_t>(i), 2);
+  for (size_t i = 0; i < beats.size(); ++i)
+    EXPECT_NEAR(beats[i], 10 + 40 * static_cast<int64_t>(i), 2);
   EXPECT_EQ(beats[2], 90);
 }
 

@@ -8,7 +8,8 @@ namespace bailando::train {
 namespace {
 
 TEST(PoseStandardizer, FitsMeanAndStdAndLeavesConstantChannelsAlone) {
-  torch::Tensor a = torch::stack({torch::tensor({1.0f, 5.0f, 0.0f}), torch::tensor({3.0f, 5.0f, 0.0f})});
+  torch::Tensor a =
+      torch::stack({torch::tensor({1.0f, 5.0f, 0.0f}), torch::tensor({3.0f, 5.0f, 0.0f})});
   PoseStandardizer s = PoseStandardizer::Fit({a});
   EXPECT_TRUE(torch::allclose(s.mean(), torch::tensor({2.0f, 0.0f, 0.0f})));
   EXPECT_TRUE(torch::allclose(s.std(), torch::tensor({1.0f, 1.0f, 1.0f})));
@@ -28,7 +29,8 @@ TEST(PoseStandardizer, FoldingReproducesTheStandardisedNetwork) {
   torch::Tensor x = 0.3f + 0.1f * torch::randn({2, t, 45});
   PoseStandardizer s = PoseStandardizer::Fit({x[0], x[1]});
   torch::NoGradGuard no_grad;
-  torch::Tensor latent = vq->encoders[0]->as<model::Encoder>()->forward(s.Normalize(x).permute({0, 2, 1})).back();
+  torch::Tensor latent =
+      vq->encoders[0]->as<model::Encoder>()->forward(s.Normalize(x).permute({0, 2, 1})).back();
   torch::Tensor decoded = s.Denormalize(vq->DecodeLatent(latent));
   s.Fold(*vq);
   torch::Tensor folded_latent = vq->EncodeLatent(x);
@@ -39,7 +41,8 @@ TEST(PoseStandardizer, FoldingReproducesTheStandardisedNetwork) {
   const int64_t codes = latent.size(2);
   torch::Tensor inner = (folded_latent - latent).narrow(2, 16, codes - 32).abs().max();
   EXPECT_LT(inner.item<double>(), 1e-4);
-  EXPECT_GT((folded_latent - latent).abs().max().item<double>(), 1e-4) << "the padding should make the ends differ";
+  EXPECT_GT((folded_latent - latent).abs().max().item<double>(), 1e-4)
+      << "the padding should make the ends differ";
 }
 
 }  // namespace

@@ -15,7 +15,8 @@ torch::Tensor AccentedMotion(int64_t frames, int64_t period, int64_t phase) {
   double x = 0;
   for (int64_t f = 0; f < frames; ++f) {
     pose[f].select(1, 0).fill_(x);
-    x += 0.02 * (1.0 - std::cos(2 * M_PI * static_cast<double>(f - phase) / static_cast<double>(period)));
+    x += 0.02 *
+         (1.0 - std::cos(2 * M_PI * static_cast<double>(f - phase) / static_cast<double>(period)));
   }
   return pose;
 }
@@ -23,8 +24,10 @@ torch::Tensor AccentedMotion(int64_t frames, int64_t period, int64_t phase) {
 TEST(BeatAlignReward, AccentsOnTheBeatsScoreHigherThanOffThem) {
   const int64_t steps = 16, frames = 8 * steps;
   torch::Tensor beats = torch::zeros({2, frames});
-  for (int64_t f = 20; f < frames; f += 32) beats.select(1, f).fill_(1.0);  // frames 20, 52, 84, 116
-  torch::Tensor pose = torch::stack({AccentedMotion(frames, 32, 20), AccentedMotion(frames, 32, 36)});
+  for (int64_t f = 20; f < frames; f += 32)
+    beats.select(1, f).fill_(1.0);  // frames 20, 52, 84, 116
+  torch::Tensor pose =
+      torch::stack({AccentedMotion(frames, 32, 20), AccentedMotion(frames, 32, 36)});
   torch::Tensor reward = BeatAlignReward(pose, beats);
   ASSERT_EQ(reward.sizes(), torch::IntArrayRef({2, steps}));
   // On the beats: +5 in the steps holding a beat (2, 6, 10, 14), -5 in every other step.
@@ -39,7 +42,8 @@ TEST(BeatAlignReward, AccentsOnTheBeatsScoreHigherThanOffThem) {
 TEST(BeatAlignReward, AcceptsFlatPosesAndChecksShapes) {
   torch::Tensor pose = torch::zeros({1, 16, 72});
   torch::Tensor beats = torch::ones({1, 16});
-  EXPECT_TRUE(torch::all(BeatAlignReward(pose, beats) == -5.0f).item<bool>());  // a statue has no motion beat
+  EXPECT_TRUE(torch::all(BeatAlignReward(pose, beats) == -5.0f)
+                  .item<bool>());  // a statue has no motion beat
   EXPECT_THROW(BeatAlignReward(torch::zeros({1, 12, 72}), torch::zeros({1, 12})), c10::Error);
   EXPECT_THROW(BeatAlignReward(pose, torch::zeros({1, 8})), c10::Error);
 }
@@ -48,14 +52,16 @@ TEST(BeatAlignReward, AcceptsFlatPosesAndChecksShapes) {
 // body faces +z (facing = 1) or -z (facing = -1).
 torch::Tensor Stance(double facing) {
   torch::Tensor p = torch::zeros({24, 3});
-  auto set = [&](int j, double x, double y, double z) { p[j] = torch::tensor({float(x), float(y), float(z)}); };
-  set(1, 0.1, -0.05, 0);   // hips
+  auto set = [&](int j, double x, double y, double z) {
+    p[j] = torch::tensor({float(x), float(y), float(z)});
+  };
+  set(1, 0.1, -0.05, 0);  // hips
   set(2, -0.1, -0.05, 0);
   set(4, 0.1, -0.45, 0.05);  // knees slightly forward
   set(5, -0.1, -0.45, 0.05);
-  set(7, 0.1, -0.85, 0);   // ankles
+  set(7, 0.1, -0.85, 0);  // ankles
   set(8, -0.1, -0.85, 0);
-  set(12, 0, 0.45, 0);     // neck
+  set(12, 0, 0.45, 0);            // neck
   set(13, 0.1 * facing, 0.4, 0);  // collars
   set(14, -0.1 * facing, 0.4, 0);
   set(15, 0, 0.6, 0.05 * facing);  // head slightly forward

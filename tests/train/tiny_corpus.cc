@@ -48,6 +48,8 @@ std::string ScratchDir(const std::string& name) {
   return p.string();
 }
 
-std::string TinyConfigPath() { return std::string(BAILANDO_SOURCE_DIR) + "/tests/train/data/tiny_train.json"; }
+std::string TinyConfigPath() {
+  return std::string(BAILANDO_SOURCE_DIR) + "/tests/train/data/tiny_train.json";
+}
 
 }  // namespace bailando::train::testing

@@ -39,12 +39,15 @@ TEST(TrainingConfig, ParsesEveryStageAndRejectsUnknownKeys) {
 
   auto typo = TrainingConfig::Parse(R"({"training": {"gpt": {"bacth_size": 4}}})");
   ASSERT_FALSE(typo.ok());
-  EXPECT_NE(typo.status().message().find("training.gpt.bacth_size"), std::string::npos) << typo.status();
+  EXPECT_NE(typo.status().message().find("training.gpt.bacth_size"), std::string::npos)
+      << typo.status();
   EXPECT_FALSE(TrainingConfig::Parse(R"({"training": {"vqvae": {"lr": -1}}})").ok());
   EXPECT_FALSE(TrainingConfig::Parse(R"({"training": {"vqvae": {"window": 100}}})").ok());
   EXPECT_FALSE(TrainingConfig::Parse(R"({"training": {"actor_critic": {"gamma": 2}}})").ok());
-  EXPECT_FALSE(TrainingConfig::Parse(R"({"training": {"actor_critic": {"critic_lr_scale": 0}}})").ok());
-  EXPECT_FALSE(TrainingConfig::Parse(R"({"training": {"gpt": {"iterations": 0, "epochs": 0}}})").ok());
+  EXPECT_FALSE(
+      TrainingConfig::Parse(R"({"training": {"actor_critic": {"critic_lr_scale": 0}}})").ok());
+  EXPECT_FALSE(
+      TrainingConfig::Parse(R"({"training": {"gpt": {"iterations": 0, "epochs": 0}}})").ok());
   EXPECT_FALSE(TrainingConfig::Parse(R"({"training": [1]})").ok());
 }
 

@@ -51,7 +51,8 @@ void ExpectSameWeights(const std::string& a, const std::string& b) {
   for (auto& [n, t] : model::StoredTensors(*mb)) tb.emplace(n, t);
   for (auto& [n, t] : model::StoredTensors(*ma)) {
     ASSERT_TRUE(tb.count(n)) << n;
-    ASSERT_TRUE(torch::equal(t, tb[n])) << n << " differs by up to " << (t - tb[n]).abs().max().item<double>();
+    ASSERT_TRUE(torch::equal(t, tb[n]))
+        << n << " differs by up to " << (t - tb[n]).abs().max().item<double>();
   }
 }
 
@@ -107,7 +108,8 @@ TEST_F(TrainStages, CorpusClipsAreAligned) {
   for (const DanceClip& c : *clips_) {
     EXPECT_EQ(c.num_frames, 8 * c.num_music_frames);
     EXPECT_EQ(c.beat60.size(), static_cast<size_t>(c.num_frames));
-    EXPECT_GT(std::count(c.beat60.begin(), c.beat60.end(), 1.0f), 5) << c.name << ": the 60 fps beat tracker found no beats";
+    EXPECT_GT(std::count(c.beat60.begin(), c.beat60.end(), 1.0f), 5)
+        << c.name << ": the 60 fps beat tracker found no beats";
   }
 }
 
@@ -174,7 +176,8 @@ TEST_F(TrainStages, ResumingWithAnotherSeedOrDataIsRefused) {
   own.vqvae.optimizer.lr *= 2;
   auto lr = TrainVqvae(*model_config_, own, *clips_, run);
   ASSERT_FALSE(lr.ok());
-  EXPECT_NE(lr.status().message().find("training config (\"vqvae\")"), std::string::npos) << lr.status();
+  EXPECT_NE(lr.status().message().find("training config (\"vqvae\")"), std::string::npos)
+      << lr.status();
   TrainingConfig later = *training_;
   later.gpt.batch_size += 1;
   run.stop_after = 3;
@@ -195,7 +198,8 @@ TEST_F(TrainStages, GptLossFallsResumesIdenticallyAndSetsStartCodes) {
   bool found = false;
   for (const DanceClip& c : *clips_) {
     ClipCodes codes = EncodeClip(*vq->vqvae, c);
-    found |= codes.up[0] == gpt->config.default_start_up && codes.down[0] == gpt->config.default_start_down;
+    found |= codes.up[0] == gpt->config.default_start_up &&
+             codes.down[0] == gpt->config.default_start_down;
   }
   EXPECT_TRUE(found);
 
@@ -261,8 +265,9 @@ TEST_F(TrainStages, RolloutsEqualTheServingGenerator) {
     SessionOptions options;
     options.start_up = requests[i].start_up;
     options.start_down = requests[i].start_down;
-    auto codes = (*serving)->Generate(absl::MakeConstSpan(requests[i].music, requests[i].num_frames * 438),
-                                      requests[i].num_frames, options);
+    auto codes =
+        (*serving)->Generate(absl::MakeConstSpan(requests[i].music, requests[i].num_frames * 438),
+                             requests[i].num_frames, options);
     ASSERT_TRUE(codes.ok()) << codes.status();
     EXPECT_EQ(rollouts[i].up, codes->up) << "request " << i;
     EXPECT_EQ(rollouts[i].down, codes->down) << "request " << i;
@@ -343,7 +348,8 @@ TEST_F(TrainStages, BadInputsGiveClearErrors) {
   wider.up_half.width = 24;
   auto mismatch = FinetuneActorCritic(wider, *training_, gpt_dir_, *clips_, run);
   ASSERT_FALSE(mismatch.ok());
-  EXPECT_NE(mismatch.status().message().find("configs differ"), std::string::npos) << mismatch.status();
+  EXPECT_NE(mismatch.status().message().find("configs differ"), std::string::npos)
+      << mismatch.status();
 
   DataSpec spec;
   spec.dir = run.out_dir;  // not a corpus

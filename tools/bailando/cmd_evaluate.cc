@@ -38,7 +38,8 @@ class EvaluateCommand : public Command {
     ASSIGN_OR_RETURN(const std::vector<train::DanceClip> clips, LoadClipsForStage(spec, 2));
     ASSIGN_OR_RETURN(const train::EvaluationReport report, train::Evaluate(clips, options_));
     std::cout << report.ToText();
-    if (!json_path_.empty()) RETURN_IF_ERROR(WriteFileAtomically(json_path_, report.ToJson() + "\n"));
+    if (!json_path_.empty())
+      RETURN_IF_ERROR(WriteFileAtomically(json_path_, report.ToJson() + "\n"));
     return absl::OkStatus();
   }
 

@@ -51,8 +51,7 @@ absl::StatusOr<Source> LoadSource(const std::string& path, FeatureProfile profil
     s.source_samples = static_cast<int64_t>(s.signal.size());
     return s;
   }
-  ASSIGN_OR_RETURN(audio::LoadedAudio loaded,
-                   audio::LoadMonoFile(path, rate, limits));
+  ASSIGN_OR_RETURN(audio::LoadedAudio loaded, audio::LoadMonoFile(path, rate, limits));
   s.source_rate = loaded.source_rate;
   s.source_channels = loaded.source_channels;
   s.source_samples = loaded.source_frames;
@@ -94,8 +93,7 @@ absl::Status WriteDump(const std::string& dir, const Source& source,
   RETURN_IF_ERROR(put("beats_onehot", MakeNpy(absl::MakeConstSpan(r.beats_onehot), {T})));
   RETURN_IF_ERROR(put("beat_frames", MakeNpy(absl::MakeConstSpan(r.beats.beat_frames),
                                              {static_cast<int64_t>(r.beats.beat_frames.size())})));
-  RETURN_IF_ERROR(
-      put("features", MakeNpy(absl::MakeConstSpan(r.features), {T, kMusicFeatureDim})));
+  RETURN_IF_ERROR(put("features", MakeNpy(absl::MakeConstSpan(r.features), {T, kMusicFeatureDim})));
   const auto& acf = r.beats.mean_autocorrelation;
   if (!acf.empty()) {
     RETURN_IF_ERROR(put("tempo_acf_mean",

@@ -21,9 +21,8 @@ class FinetuneAcCommand : public Command {
     ASSIGN_OR_RETURN(const train::DataSpec spec, data_.Spec());
     ASSIGN_OR_RETURN(const std::vector<train::DanceClip> clips,
                      LoadClipsForStage(spec, setup.model_config.gpt.block_size + 1));
-    return ReportStage("finetune-ac", train::FinetuneActorCritic(setup.model_config,
-                                                                 setup.training, gpt_, clips,
-                                                                 setup.run));
+    return ReportStage("finetune-ac", train::FinetuneActorCritic(setup.model_config, setup.training,
+                                                                 gpt_, clips, setup.run));
   }
 
  private:

@@ -11,8 +11,7 @@ namespace {
 class ModelInfoCommand : public Command {
  public:
   void AddOptions(CLI::App& app) override {
-    app.add_option("--model", dir_, "model folder (config.json + weights.safetensors)")
-        ->required();
+    app.add_option("--model", dir_, "model folder (config.json + weights.safetensors)")->required();
   }
 
   absl::Status Run() override {
@@ -24,8 +23,8 @@ class ModelInfoCommand : public Command {
               << "\n"
               << "block_size: " << info.block_size << "\n"
               << "frames_per_code: " << info.frames_per_code << "\n"
-              << "default_start_codes: " << info.default_start_up << ","
-              << info.default_start_down << "\n"
+              << "default_start_codes: " << info.default_start_up << "," << info.default_start_down
+              << "\n"
               << "critic: " << (info.has_critic ? "yes" : "no") << "\n"
               << "decode_context_codes: " << model->decode_context_codes() << "\n";
     return absl::OkStatus();

@@ -38,9 +38,9 @@ class RenderPreviewCommand : public Command {
     ASSIGN_OR_RETURN(const FloatRows joints,
                      ReadFloatRows(joints_path_, {kNumJoints, 3}, /*min_rows=*/1));
     options_.view.width = options_.view.height = size_;
-    ASSIGN_OR_RETURN(const render::PreviewResult result,
-                     render::WritePreview(joints.values, static_cast<int>(joints.rows), out_,
-                                          options_));
+    ASSIGN_OR_RETURN(
+        const render::PreviewResult result,
+        render::WritePreview(joints.values, static_cast<int>(joints.rows), out_, options_));
     if (!result.note.empty()) std::cerr << "render-preview: " << result.note << "\n";
     std::cout << absl::StrFormat(
         "wrote %s (%d frames at %.6g fps%s)\n", result.path, result.frames, options_.fps,

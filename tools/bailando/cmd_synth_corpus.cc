@@ -80,22 +80,22 @@ class SynthCorpusCommand : public Command {
     double synth_total = 0, features_total = 0;
     ASSIGN_OR_RETURN(
         const corpus::CorpusIndex index,
-        corpus::GenerateCorpus(options_, [&](const corpus::ClipRecord& clip,
-                                             const corpus::ClipTiming& timing, int done,
-                                             int total) {
-          synth_total += timing.synth_seconds;
-          features_total += timing.features_seconds;
-          std::cerr << absl::StrFormat(
-              "[%d/%d] %s %6.2f BPM %s %4.1f s %s: synth %.1f s, features %.1f s (%.0f s "
-              "elapsed)\n",
-              done, total, clip.id, clip.bpm, clip.meter(), clip.duration_seconds,
-              clip.audio_encoding, timing.synth_seconds, timing.features_seconds, elapsed());
-        }));
+        corpus::GenerateCorpus(
+            options_, [&](const corpus::ClipRecord& clip, const corpus::ClipTiming& timing,
+                          int done, int total) {
+              synth_total += timing.synth_seconds;
+              features_total += timing.features_seconds;
+              std::cerr << absl::StrFormat(
+                  "[%d/%d] %s %6.2f BPM %s %4.1f s %s: synth %.1f s, features %.1f s (%.0f s "
+                  "elapsed)\n",
+                  done, total, clip.id, clip.bpm, clip.meter(), clip.duration_seconds,
+                  clip.audio_encoding, timing.synth_seconds, timing.features_seconds, elapsed());
+            }));
     std::cout << absl::StrFormat(
         "wrote %d clips (%d train, %d held out) to %s in %.1f s (per-clip times summed over "
         "threads: synth %.1f s, features %.1f s)%s\n",
-        static_cast<int>(index.clips.size()), options_.num_train_clips,
-        options_.num_heldout_clips, options_.out_dir, elapsed(), synth_total, features_total,
+        static_cast<int>(index.clips.size()), options_.num_train_clips, options_.num_heldout_clips,
+        options_.out_dir, elapsed(), synth_total, features_total,
         options_.compute_features ? "" : "; no features");
     return absl::OkStatus();
   }

@@ -21,8 +21,8 @@ class TrainGptCommand : public Command {
     ASSIGN_OR_RETURN(const train::DataSpec spec, data_.Spec());
     ASSIGN_OR_RETURN(const std::vector<train::DanceClip> clips,
                      LoadClipsForStage(spec, setup.model_config.gpt.block_size + 1));
-    return ReportStage("train-gpt", train::TrainGpt(setup.model_config, setup.training, vqvae_,
-                                                    clips, setup.run));
+    return ReportStage(
+        "train-gpt", train::TrainGpt(setup.model_config, setup.training, vqvae_, clips, setup.run));
   }
 
  private:

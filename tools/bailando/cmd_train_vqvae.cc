@@ -20,8 +20,8 @@ class TrainVqvaeCommand : public Command {
     ASSIGN_OR_RETURN(const train::DataSpec spec, data_.Spec());
     ASSIGN_OR_RETURN(const std::vector<train::DanceClip> clips,
                      LoadClipsForStage(spec, setup.training.vqvae.window / kFramesPerCode));
-    return ReportStage("train-vqvae", train::TrainVqvae(setup.model_config, setup.training, clips,
-                                                        setup.run));
+    return ReportStage("train-vqvae",
+                       train::TrainVqvae(setup.model_config, setup.training, clips, setup.run));
   }
 
  private:

@@ -38,6 +38,6 @@ struct CommandRegistrar {
 }  // namespace bailando::cli
 
 // BAILANDO_REGISTER_COMMAND(GenerateCommand, "generate", "one-line summary");
-#define BAILANDO_REGISTER_COMMAND(Class, name, summary)                    \
+#define BAILANDO_REGISTER_COMMAND(Class, name, summary)                      \
   static const ::bailando::cli::CommandRegistrar bailando_registrar_##Class( \
       {name, summary, [] { return std::unique_ptr<::bailando::cli::Command>(new Class()); }})

@@ -22,9 +22,10 @@ int main(int argc, char** argv) {
   std::sort(commands.begin(), commands.end(),
             [](const CommandInfo& a, const CommandInfo& b) { return a.name < b.name; });
 
-  CLI::App app("bailando: music-driven 3D dance generation (Bailando, CVPR 2022), offline tool.\n"
-               "Exit codes: 0 ok, 1 runtime failure, 2 bad arguments or input.",
-               "bailando");
+  CLI::App app(
+      "bailando: music-driven 3D dance generation (Bailando, CVPR 2022), offline tool.\n"
+      "Exit codes: 0 ok, 1 runtime failure, 2 bad arguments or input.",
+      "bailando");
   app.require_subcommand(1);
   std::vector<std::pair<CLI::App*, std::unique_ptr<Command>>> parsers;
   for (const CommandInfo& info : commands) {

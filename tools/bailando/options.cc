@@ -32,7 +32,8 @@ CLI::Option* AddThreadsOption(CLI::App& app, int* threads) {
 }
 
 CLI::Option* AddStorageOption(CLI::App& app, const std::string& name, std::string* storage) {
-  return app.add_option(name, *storage, "weight storage: f32, f16 or bf16 (widened to f32 on load)")
+  return app
+      .add_option(name, *storage, "weight storage: f32, f16 or bf16 (widened to f32 on load)")
       ->check(CLI::IsMember({"f32", "f16", "bf16"}))
       ->capture_default_str();
 }
