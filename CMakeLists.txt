@@ -63,9 +63,10 @@ if(BAILANDO_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
 
-# `cmake --install build --prefix P`: the binaries in P/bin, the demo model and the model configs
-# in P/share/bailando, the docs in P/share/doc/bailando (what the container image ships).
-install(DIRECTORY models/demo DESTINATION ${CMAKE_INSTALL_DATADIR}/bailando/models)
-install(DIRECTORY configs DESTINATION ${CMAKE_INSTALL_DATADIR}/bailando)
-install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR})
-install(FILES README.md LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR})
+# `cmake --install build --prefix P`: the binaries in P/bin (component `runtime`), the demo model
+# and the model configs in P/share/bailando (`model`), the docs in P/share/doc/bailando (`docs`).
+# The container image installs `runtime` and `docs` (docker/Dockerfile).
+install(DIRECTORY models/demo DESTINATION ${CMAKE_INSTALL_DATADIR}/bailando/models COMPONENT model)
+install(DIRECTORY configs DESTINATION ${CMAKE_INSTALL_DATADIR}/bailando COMPONENT model)
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT docs)
+install(FILES README.md LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT docs)

@@ -14,4 +14,4 @@ target_link_libraries(bailando_client
 add_executable(bailando-client main.cc)
 bailando_target_defaults(bailando-client)
 target_link_libraries(bailando-client PRIVATE bailando_client)
-install(TARGETS bailando-client RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS bailando-client RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)

@@ -35,8 +35,15 @@ COPY client/ client/
 COPY tools/ tools/
 # The project's own build script; tests, benchmarks and fuzzers are not part of the image.
 RUN BUILD_DIR=/src/build scripts/build.sh \
-      -DBAILANDO_BUILD_TESTS=OFF -DBAILANDO_BUILD_BENCHMARKS=OFF -DBAILANDO_BUILD_FUZZERS=OFF \
- && strip --strip-unneeded build/bin/bailando build/bin/bailando-server build/bin/bailando-client
+      -DBAILANDO_BUILD_TESTS=OFF -DBAILANDO_BUILD_BENCHMARKS=OFF -DBAILANDO_BUILD_FUZZERS=OFF
+# The install rules put the binaries (stripped) and the docs under one prefix; the image takes
+# that tree as it is. (The install step reads these files, so they come after the compile.)
+COPY README.md LICENSE ./
+COPY docs/ docs/
+COPY configs/ configs/
+COPY models/demo/ models/demo/
+RUN cmake --install build --prefix /install --component runtime --strip \
+ && cmake --install build --prefix /install --component docs
 
 # ---------------------------------------------------------------------------------------------
 FROM ${BASE_IMAGE} AS runtime-base
@@ -51,8 +58,7 @@ RUN groupadd --system --gid 10001 bailando \
  && useradd --system --uid 10001 --gid 10001 --home-dir /nonexistent --no-create-home \
       --shell /usr/sbin/nologin bailando
 
-COPY --from=build /src/build/bin/bailando-server /src/build/bin/bailando-client \
-                  /src/build/bin/bailando /usr/local/bin/
+COPY --from=build /install/ /usr/local/
 COPY docker/check-runtime.sh /opt/bailando/check-runtime.sh
 # Fail the build when a library is missing or LibTorch's BLAS is not OpenMP OpenBLAS.
 RUN /opt/bailando/check-runtime.sh

@@ -5,7 +5,8 @@
 #
 # Usage: docker/build-base.sh [--force] [IMAGE]      (default IMAGE: localhost/bailando-base:bookworm)
 # Env:   BAILANDO_DOCKER_CACHE  scratch + .deb cache (default /var/tmp/bailando-docker)
-#        DEBIAN_MIRROR          archive URL (default http://deb.debian.org/debian)
+#        DEBIAN_MIRROR          archive URL (default: this machine's own apt source for bookworm)
+#        DEBIAN_SECURITY_MIRROR security archive URL (default: this machine's bookworm-security)
 # Needs root (debootstrap chroots and creates device nodes) and podman.
 # Exit: 0 built or already present, 1 failure, 2 bad arguments.
 set -euo pipefail
@@ -22,9 +23,18 @@ for arg in "$@"; do
 done
 
 cache=${BAILANDO_DOCKER_CACHE:-/var/tmp/bailando-docker}
-mirror=${DEBIAN_MIRROR:-http://deb.debian.org/debian}
-# The security archive lives beside the main one on deb.debian.org.
-security_mirror=${DEBIAN_SECURITY_MIRROR:-${mirror%/debian}/debian-security}
+# The archives this machine's apt already uses (after `apt-get update`), so no archive host is
+# written into the project: `apt-get indextargets` lists the URI of each configured suite.
+apt_source() {  # $1: suite, e.g. bookworm or bookworm-security
+  apt-get indextargets --format '$(REPO_URI) $(RELEASE)' 2>/dev/null |
+    awk -v suite="$1" '$2 == suite { sub(/\/$/, "", $1); print $1; exit }'
+}
+mirror=${DEBIAN_MIRROR:-$(apt_source bookworm)}
+security_mirror=${DEBIAN_SECURITY_MIRROR:-$(apt_source bookworm-security)}
+if [ -z "$mirror" ]; then
+  echo "build-base: no bookworm apt source on this machine (run apt-get update, or set DEBIAN_MIRROR)" >&2
+  exit 1
+fi
 
 if [ "$force" -eq 0 ] && podman image exists "$image"; then
   echo "build-base: $image already present (use --force to rebuild)"
@@ -50,11 +60,11 @@ if ! debootstrap --variant=minbase --cache-dir="$cache/debootstrap-debs" \
 fi
 
 # Security and point-release updates, so `apt-get install` in image builds gets fixed packages.
-cat >"$rootfs/etc/apt/sources.list" <<EOF
-deb $mirror bookworm main
-deb $mirror bookworm-updates main
-deb $security_mirror bookworm-security main
-EOF
+{
+  echo "deb $mirror bookworm main"
+  echo "deb $mirror bookworm-updates main"
+  if [ -n "$security_mirror" ]; then echo "deb $security_mirror bookworm-security main"; fi
+} >"$rootfs/etc/apt/sources.list"
 
 # What makes the official image "slim": documentation, man pages and translations are never
 # unpacked (copyright files stay: they are the licences). Applies to every later apt-get install.

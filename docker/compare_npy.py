@@ -6,7 +6,7 @@
                                                  --codes-out` writes them, (2, N) rows up/down,
                                                  CLIENT as `bailando-client --codes-out`, (N, 2)
   compare_npy.py close EXPECTED ACTUAL REL_TOL  same shape, max |a - e| <= REL_TOL * max |e|
-                                                 (joints: the fixtures' agreement criterion)
+                                                 (joints: the reference data's agreement criterion)
 Prints one line with the shapes and the largest difference. Exit 0 equal, 1 different, 2 bad use.
 """
 

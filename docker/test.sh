@@ -36,13 +36,13 @@ METRICS_PORT=$((GRPC_PORT + 1))
 LB_PORT=$((GRPC_PORT + 2))
 MOUNTED_PORT=$((GRPC_PORT + 3))
 MOUNTED_METRICS_PORT=$((GRPC_PORT + 4))
-FIXTURE=$ROOT/../shared/fixtures/bailando-tiny   # original-code checkpoints, when present
+REFERENCE_MODEL=$ROOT/tests/data/bailando-tiny   # the original code's checkpoints (tests/data)
 
 NAME=bailando-test                # container name prefix and compose project name
 CONTEXT=$CACHE/context            # staged build context
 RUN_DIR=$CACHE/run                # this run's inputs and outputs, mounted at /work
 SUMMARY=$CACHE/summary.txt
-# The fixtures' agreement criterion (max |diff| <= 1e-4 x max |joint|). Server and offline
+# The reference data's agreement criterion (max |diff| <= 1e-4 x max |joint|). Server and offline
 # generator run the same code on the same machine: only float summation order (batching, chunked
 # decode) may differ, which measured ~2e-7 relative here.
 JOINTS_REL_TOL=1e-4
@@ -87,9 +87,11 @@ step_setup() {
   log "setup: host packages"
   # podman + runc (the OCI runtime that works here), debootstrap for the base image, netavark +
   # aardvark-dns so that compose service names resolve between containers (the CNI backend has
-  # no DNS), podman-compose (Debian 12 has 1.0.3), numpy for comparing results, curl for metrics.
-  local packages=(podman runc debootstrap netavark aardvark-dns podman-compose python3-numpy curl
-    ca-certificates) missing=()
+  # no DNS), iptables (netavark programs the container networks with it: without it "netavark:
+  # No such file or directory" and no container starts), podman-compose (Debian 12 has 1.0.3),
+  # numpy for comparing results, curl for metrics.
+  local packages=(podman runc debootstrap netavark aardvark-dns iptables podman-compose
+    python3-numpy curl ca-certificates) missing=()
   for p in "${packages[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
@@ -268,17 +270,17 @@ server_pid_status() {  # server_pid_status CONTAINER FIELD: a field of /proc/PID
 
 check_mounted_model() {
   # Another model than the baked-in one, mounted read-only (docs/deployment.md): the original
-  # code's checkpoints converted by tools/convert_bailando_checkpoint.py when the fixture and
-  # Debian's python3-torch are there, else a small seeded model from the image's init-model.
+  # code's checkpoints (tests/data/bailando-tiny) converted by tools/convert_bailando_checkpoint.py
+  # when Debian's python3-torch is there, else a small seeded model from the image's init-model.
   local dir=$RUN_DIR/mounted-model name=bailando-mounted-test note
   rm -rf "$dir"
-  if [ -f "$FIXTURE/gpt.pt" ] && /usr/bin/python3 -c 'import torch, yaml' 2>/dev/null; then
-    note="converted $FIXTURE checkpoints"
-    /usr/bin/python3 "$ROOT/tools/convert_bailando_checkpoint.py" --vqvae "$FIXTURE/vqvae.pt" \
-      --gpt "$FIXTURE/gpt.pt" --config "$FIXTURE/config.yaml" --start-codes 19,25 --name "$name" \
+  if /usr/bin/python3 -c 'import torch, yaml' 2>/dev/null; then
+    note="converted reference checkpoints"
+    /usr/bin/python3 "$ROOT/tools/convert_bailando_checkpoint.py" --vqvae "$REFERENCE_MODEL/vqvae.pt" \
+      --gpt "$REFERENCE_MODEL/gpt.pt" --config "$REFERENCE_MODEL/config.yaml" --start-codes 19,25 --name "$name" \
       --out "$dir" >&2 || fail "convert_bailando_checkpoint.py"
   else
-    note="init-model tests/model/data/tiny_config.json (no fixture or python3-torch for the converter)"
+    note="init-model tests/model/data/tiny_config.json (no python3-torch for the converter)"
     # The first "name" is the model's (later ones name the structures).
     sed "0,/\"name\": \"[^\"]*\"/s//\"name\": \"$name\"/" "$ROOT/tests/model/data/tiny_config.json" \
       >"$RUN_DIR/tiny_config.json"

@@ -12,10 +12,12 @@ PACKAGES=(
   libgrpc++-dev libgrpc-dev protobuf-compiler-grpc protobuf-compiler libprotobuf-dev libabsl-dev grpc-proto
   # music front end: decoding (WAV/FLAC/OGG/Opus/MP3) and the essentia-equivalent resampler
   libsndfile1-dev libsamplerate0-dev
-  # configs, metrics endpoint
-  nlohmann-json3-dev libcpp-httplib-dev
-  # tests, benchmarks, fuzzing (clang + libFuzzer runtime)
-  libgtest-dev libgmock-dev libbenchmark-dev clang libclang-rt-14-dev
+  # configs, metrics endpoint, command lines, hashing in tests
+  nlohmann-json3-dev libcpp-httplib-dev libcli11-dev libssl-dev
+  # FFTs of the music front end; GIF previews
+  libfftw3-dev libgif-dev
+  # tests, benchmarks, fuzzing (clang + libFuzzer runtime), the format check
+  libgtest-dev libgmock-dev libbenchmark-dev clang libclang-rt-14-dev clang-format
   # tooling: checkpoint converter (Debian's python3-torch, numpy, yaml)
   python3-torch python3-numpy python3-yaml
   # demo preview video

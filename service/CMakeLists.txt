@@ -47,4 +47,4 @@ add_executable(bailando-server main.cc)
 bailando_target_defaults(bailando-server)
 target_link_libraries(bailando-server PRIVATE bailando_service_facade bailando_server_flags
                       absl::flags absl::flags_parse absl::flags_usage)
-install(TARGETS bailando-server RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS bailando-server RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)

@@ -7,4 +7,4 @@ target_link_libraries(bailando PRIVATE
   bailando_common bailando_audio bailando_generation bailando_model bailando_render
   bailando_corpus bailando_train CLI11::CLI11 absl::strings absl::str_format absl::status
   absl::statusor)
-install(TARGETS bailando RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS bailando RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
