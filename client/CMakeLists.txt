@@ -7,7 +7,7 @@ add_library(bailando_client
 add_library(bailando::client ALIAS bailando_client)
 bailando_target_defaults(bailando_client)
 target_link_libraries(bailando_client
-  PUBLIC bailando_proto bailando_common gRPC::grpc++ absl::status absl::statusor absl::strings
+  PUBLIC bailando_proto bailando_common bailando_motion gRPC::grpc++ absl::status absl::statusor absl::strings
          absl::str_format absl::time Threads::Threads
   PRIVATE CLI11::CLI11)
 

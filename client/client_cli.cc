@@ -7,8 +7,11 @@
 #include <cstdlib>
 
 #include "CLI/CLI.hpp"
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "client/dance_client.h"
 #include "client/exit_codes.h"
 #include "core/common/constants.h"
@@ -16,6 +19,7 @@
 #include "core/common/npy.h"
 #include "core/common/npy_stream_writer.h"
 #include "core/common/status_macros.h"
+#include "core/motion/dance_file.h"
 
 namespace bailando::client {
 
@@ -50,7 +54,8 @@ constexpr char kExitCodesHelp[] =
 struct ClientArgs {
   std::string server = "localhost:50051";
   std::string audio, features;
-  std::string out, codes_out;
+  std::vector<std::string> outs;  // .npy joints, .bvh / .glb animation
+  std::string codes_out;
   std::vector<int64_t> start_codes;
   int shift = 0;
   bool low_latency = false, pace = false, whole_file = false, quiet = false;
@@ -70,9 +75,10 @@ void AddFlags(CLI::App& app, ClientArgs& args) {
       app.add_option("--features", args.features,
                      "music features (N, 438) float32/float64 .npy at 7.5 fps, streamed by frames");
   audio->excludes(features);
-  app.add_option("--out", args.out,
-                 "joints (8N, 24, 3) float32 .npy, world positions in metres, written as they "
-                 "arrive");
+  app.add_option("--out", args.outs,
+                 "output file, by extension (repeat for several): .npy joints (8N, 24, 3) float32 "
+                 "world positions in metres, written as they arrive; .bvh or .glb animation on "
+                 "the model's skeleton (docs/motion.md)");
   app.add_option("--codes-out", args.codes_out, "codes (N, 2) int64 .npy, columns (up, down)");
   app.add_option("--start-codes", args.start_codes, "start codes U,D (default: the model's)")
       ->delimiter(',')
@@ -205,8 +211,25 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
   if (args.audio.empty() == args.features.empty()) {
     return Fail(err, kExitBadArguments, "give exactly one of --audio and --features (see --help)");
   }
-  if (args.out.empty()) return Fail(err, kExitBadArguments, "--out joints.npy is required");
+  if (args.outs.empty()) {
+    return Fail(err, kExitBadArguments, "--out is required (joints.npy, dance.bvh or dance.glb)");
+  }
+  // Every output is checked before the stream starts; animation files need the rotations.
+  std::vector<std::string> npy_outs;
+  std::vector<std::pair<std::string, motion::DanceFileFormat>> dance_outs;
+  for (const std::string& path : args.outs) {
+    if (absl::EndsWith(absl::AsciiStrToLower(path), ".npy")) {
+      npy_outs.push_back(path);
+      continue;
+    }
+    absl::StatusOr<motion::DanceFileFormat> format = motion::DanceFileFormatFromPath(path);
+    if (!format.ok())
+      return FailLocal(
+          err, absl::InvalidArgumentError(absl::StrCat(format.status().message(), " or .npy")));
+    dance_outs.emplace_back(path, *format);
+  }
   v1::GenerateOptions options;
+  if (!dance_outs.empty()) options.mutable_output()->set_rotations(true);
   if (args.start_codes.size() == 2) {
     options.set_start_code_up(args.start_codes[0]);
     options.set_start_code_down(args.start_codes[1]);
@@ -230,12 +253,16 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
     stream = client.StartGenerate(options, MusicInput::Features(*std::move(features)), send, call);
   }
 
-  NpyStreamWriter joints;
-  if (absl::Status opened = joints.Open(args.out, {kNumJoints, 3}); !opened.ok()) {
-    stream->Cancel();
-    stream->Finish().IgnoreError();  // the local error is what gets reported
-    return FailLocal(err, opened);
+  std::vector<NpyStreamWriter> joints(npy_outs.size());
+  for (size_t i = 0; i < npy_outs.size(); ++i) {
+    if (absl::Status opened = joints[i].Open(npy_outs[i], {kNumJoints, 3}); !opened.ok()) {
+      stream->Cancel();
+      stream->Finish().IgnoreError();  // the local error is what gets reported
+      return FailLocal(err, opened);
+    }
   }
+  motion::RestSkeleton skeleton;
+  motion::MotionFrames animation;
   ProgressBar progress(err, err_is_tty && !args.quiet);
   int64_t expected_frames = 0;
   std::vector<int64_t> codes;  // (N, 2) interleaved up, down
@@ -244,12 +271,39 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
   GenerateCallbacks callbacks;
   callbacks.on_header = [&](const v1::StreamHeader& header) {
     expected_frames = header.expected_frames();
+    const auto& offsets = header.skeleton().rest_offsets();
+    if (offsets.size() == kNumJoints * 3) {
+      for (int j = 0; j < kNumJoints; ++j) {
+        for (int c = 0; c < 3; ++c) skeleton.offsets[j][c] = offsets[3 * j + c];
+      }
+    } else if (!dance_outs.empty()) {
+      write_error = absl::DataLossError("the server sent no skeleton for the rotations");
+      stream->Cancel();
+    }
   };
   callbacks.on_motion = [&](const v1::MotionChunk& motion) {
-    if (write_error.ok()) {
+    for (NpyStreamWriter& writer : joints) {
+      if (!write_error.ok()) break;
       write_error =
-          joints.Append(absl::MakeConstSpan(motion.joints().data(), motion.joints().size()));
+          writer.Append(absl::MakeConstSpan(motion.joints().data(), motion.joints().size()));
       if (!write_error.ok()) stream->Cancel();
+    }
+    if (!dance_outs.empty() && write_error.ok()) {
+      if (motion.local_rotations_size() != motion.num_frames() * kNumJoints * 4 ||
+          motion.root_positions_size() != motion.num_frames() * 3) {
+        write_error = absl::DataLossError(
+            absl::StrCat("the server sent ", motion.local_rotations_size(), " rotation values for ",
+                         motion.num_frames(), " frames"));
+        stream->Cancel();
+      } else {
+        animation.local_rotations.insert(animation.local_rotations.end(),
+                                         motion.local_rotations().begin(),
+                                         motion.local_rotations().end());
+        animation.root_positions.insert(animation.root_positions.end(),
+                                        motion.root_positions().begin(),
+                                        motion.root_positions().end());
+        animation.num_frames += motion.num_frames();
+      }
     }
     for (int i = 0; i < motion.codes_up_size() && i < motion.codes_down_size(); ++i) {
       codes.push_back(motion.codes_up(i));
@@ -265,7 +319,15 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
   progress.Done();
   if (!write_error.ok()) return Fail(err, kExitFailure, std::string(write_error.message()));
   if (!status.ok()) return FailRemote(err, status);
-  if (absl::Status closed = joints.Close(); !closed.ok()) return FailLocal(err, closed);
+  for (NpyStreamWriter& writer : joints) {
+    if (absl::Status closed = writer.Close(); !closed.ok()) return FailLocal(err, closed);
+  }
+  for (const auto& [path, format] : dance_outs) {
+    if (absl::Status written = motion::WriteDanceFile(path, skeleton, animation, kDanceFps);
+        !written.ok()) {
+      return FailLocal(err, written);
+    }
+  }
   if (!args.codes_out.empty()) {
     const int64_t n = static_cast<int64_t>(codes.size() / 2);
     if (absl::Status written =
@@ -274,7 +336,7 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
       return FailLocal(err, written);
     }
   }
-  if (!args.quiet) PrintSummary(out, summary, args.out);
+  if (!args.quiet) PrintSummary(out, summary, absl::StrJoin(args.outs, ", "));
   return kExitOk;
 }
 

@@ -125,6 +125,7 @@ grpc::ServerUnaryReactor* DanceServiceImpl::GetModelInfo(grpc::CallbackServerCon
   response->set_music_fps(kMusicFps);
   response->set_fps(kDanceFps);
   for (const char* name : kSmplJointNames) response->add_joint_names(name);
+  FillSkeleton(info.rest_skeleton, response->mutable_skeleton());
   const ServerConfig& config = context_->config();
   v1::ServerLimits* limits = response->mutable_limits();
   limits->set_max_message_bytes(config.max_message_bytes);

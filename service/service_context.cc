@@ -81,6 +81,7 @@ absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
   session_config.outbox_capacity = config_.outbox_messages;
   session_config.max_music_frames = config_.max_music_frames;
   session_config.deadline = deadline;
+  session_config.skeleton = info.rest_skeleton;
   auto session = std::make_shared<StreamSession>(std::move(session_config), *std::move(generation),
                                                  *std::move(decoder), &metrics_);
   session->AttachSink(sink);  // before Submit: no output notification can be missed

@@ -38,6 +38,7 @@ StreamSession::StreamSession(Config config, std::unique_ptr<GenerationSession> g
       metrics_(metrics),
       generation_(std::move(generation)),
       decoder_(std::move(decoder)) {
+  if (config_.options.rotations) rotations_.emplace(config_.skeleton);
   if (config_.options.input == v1::INPUT_KIND_FEATURES) {
     v1::GenerateResponse header;
     *header.mutable_header() = config_.header;
@@ -259,8 +260,19 @@ absl::Status StreamSession::PushDecoded(bool final) {
                                             chunk->joints.size(), " joint values (expected ",
                                             expected_joints, ")"));
   }
+  std::optional<motion::MotionFrames> rotations;
+  if (rotations_) {
+    absl::StatusOr<motion::MotionFrames> converted =
+        rotations_->Convert(chunk->joints, chunk->num_frames);
+    if (!converted.ok()) {
+      return absl::Status(converted.status().code(),
+                          absl::StrCat("rotations: ", converted.status().message()));
+    }
+    rotations = *std::move(converted);
+  }
   v1::GenerateResponse message;
-  FillMotionChunk(*chunk, config_.options, config_.frames_per_code, message.mutable_motion());
+  FillMotionChunk(*chunk, config_.options, config_.frames_per_code,
+                  rotations ? &*rotations : nullptr, message.mutable_motion());
   last_frames_at_ = done;
   std::lock_guard<std::mutex> lock(mu_);
   if (ended_) return absl::OkStatus();

@@ -17,6 +17,7 @@
 #include "absl/types/span.h"
 #include "bailando/v1/dance.pb.h"
 #include "core/generation/dance_model.h"
+#include "core/motion/kinematics.h"
 #include "service/service_metrics.h"
 #include "service/stream_options.h"
 
@@ -50,6 +51,8 @@ class StreamSession {
     int outbox_capacity = 8;          // messages; at capacity the stream is not stepped
     int64_t max_music_frames = 4500;  // per stream
     absl::Time deadline = absl::InfiniteFuture();
+    // The skeleton of rotation outputs (options.rotations): the model's rest skeleton.
+    motion::RestSkeleton skeleton;
   };
 
   // `metrics` may be null (unit tests).
@@ -123,6 +126,7 @@ class StreamSession {
   // Worker-owned (the claiming worker only).
   std::unique_ptr<GenerationSession> generation_;
   std::unique_ptr<StreamingDecoder> decoder_;
+  std::optional<motion::InverseKinematics> rotations_;  // with OutputOptions.rotations
   bool end_of_music_sent_ = false;
   bool flushed_ = false;
   int64_t steps_ = 0;

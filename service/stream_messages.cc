@@ -10,6 +10,7 @@ v1::StreamHeader MakeStreamHeader(const ModelInfo& model, const StreamOptions& o
   header.set_music_fps(kMusicFps);
   header.set_frames_per_code(static_cast<int32_t>(model.frames_per_code));
   for (const char* name : kSmplJointNames) header.add_joint_names(name);
+  FillSkeleton(model.rest_skeleton, header.mutable_skeleton());
   v1::CoordinateSystem* coordinates = header.mutable_coordinates();
   coordinates->set_units("metres");
   coordinates->set_up_axis("+y");
@@ -26,8 +27,23 @@ v1::StreamHeader MakeStreamHeader(const ModelInfo& model, const StreamOptions& o
   return header;
 }
 
+void FillSkeleton(const motion::RestSkeleton& skeleton, v1::Skeleton* out) {
+  for (int j = 0; j < kNumJoints; ++j) {
+    out->add_joint_names(kSmplJointNames[j]);
+    out->add_parents(kSmplParents[j]);
+    for (double v : skeleton.offsets[j]) out->add_rest_offsets(static_cast<float>(v));
+  }
+  out->set_quaternion_order("x,y,z,w");
+  out->set_convention(
+      "local rotation of each joint in its parent's frame (active, unit quaternion); "
+      "R_world[j] = R_world[parent] * R_local[j]; p[child] = p[j] + R_world[j] * "
+      "rest_offset[child]; "
+      "p[root] = root_position; metres, +y up, rest pose a T-pose facing +z");
+}
+
 void FillMotionChunk(const StreamingDecoder::Chunk& chunk, const StreamOptions& options,
-                     int64_t frames_per_code, v1::MotionChunk* out) {
+                     int64_t frames_per_code, const motion::MotionFrames* rotations,
+                     v1::MotionChunk* out) {
   out->set_first_frame(chunk.first_frame);
   out->set_num_frames(static_cast<int32_t>(chunk.num_frames));
   out->set_first_code(frames_per_code > 0 ? chunk.first_frame / frames_per_code : 0);
@@ -37,6 +53,12 @@ void FillMotionChunk(const StreamingDecoder::Chunk& chunk, const StreamOptions& 
   if (!options.omit_codes) {
     out->mutable_codes_up()->Add(chunk.codes.up.begin(), chunk.codes.up.end());
     out->mutable_codes_down()->Add(chunk.codes.down.begin(), chunk.codes.down.end());
+  }
+  if (rotations != nullptr) {
+    out->mutable_local_rotations()->Add(rotations->local_rotations.begin(),
+                                        rotations->local_rotations.end());
+    out->mutable_root_positions()->Add(rotations->root_positions.begin(),
+                                       rotations->root_positions.end());
   }
 }
 

@@ -9,6 +9,7 @@
 #include "bailando/v1/dance.pb.h"
 #include "core/common/smpl_skeleton.h"
 #include "core/generation/dance_model.h"
+#include "core/motion/kinematics.h"
 #include "service/stream_options.h"
 
 namespace bailando::service {
@@ -16,9 +17,14 @@ namespace bailando::service {
 v1::StreamHeader MakeStreamHeader(const ModelInfo& model, const StreamOptions& options,
                                   int64_t expected_frames);
 
-// Fills `out` from a decoder chunk, leaving out joints or codes as the options ask.
+// The rest skeleton of a model's rotation outputs, as the API sends it.
+void FillSkeleton(const motion::RestSkeleton& skeleton, v1::Skeleton* out);
+
+// Fills `out` from a decoder chunk, leaving out joints or codes as the options ask; `rotations`
+// (the chunk's frames through inverse kinematics) is added when not null.
 void FillMotionChunk(const StreamingDecoder::Chunk& chunk, const StreamOptions& options,
-                     int64_t frames_per_code, v1::MotionChunk* out);
+                     int64_t frames_per_code, const motion::MotionFrames* rotations,
+                     v1::MotionChunk* out);
 
 // Appends the times (seconds) of the frames of `frames` ((n, 438), starting at stream frame
 // `first_frame`) whose beat column is set.

@@ -61,6 +61,7 @@ absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& op
   }
   out.omit_joints = options.output().omit_joints();
   out.omit_codes = options.output().omit_codes();
+  out.rotations = options.output().rotations();
   if (options.music_frames() != 0) {
     if (out.input != v1::INPUT_KIND_FEATURES) {
       return absl::InvalidArgumentError(

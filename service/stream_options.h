@@ -18,6 +18,7 @@ struct StreamOptions {
   bool low_latency = false;
   bool omit_joints = false;
   bool omit_codes = false;
+  bool rotations = false;             // also send local rotations + root positions (core/motion)
   int64_t declared_music_frames = 0;  // 0 = not declared
 };
 

@@ -7,7 +7,7 @@ add_library(bailando_generation
 add_library(bailando::generation ALIAS bailando_generation)
 bailando_target_defaults(bailando_generation)
 target_link_libraries(bailando_generation
-  PUBLIC bailando_common absl::status absl::statusor absl::span
+  PUBLIC bailando_common bailando_motion absl::status absl::statusor absl::span
   PRIVATE bailando_model absl::strings)
 bailando_use_torch(bailando_generation PRIVATE)
 # The streaming decoder does not use LibTorch; skipping its precompiled header keeps it quick.

@@ -10,6 +10,7 @@
 #include <set>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/smpl_skeleton.h"
 #include "core/common/status_macros.h"
 #include "core/generation/pose_decoder.h"
 #include "core/model/gpt_step_engine.h"
@@ -184,6 +185,7 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
     info.has_critic = impl->model_.gpt->has_critic();
     impl->decode_context_ = std::max(model::DecoderContextCodes(config.up_half),
                                      model::DecoderContextCodes(config.down_half));
+    info.rest_skeleton = impl->MedianSkeleton();
     return impl;
   }
 
@@ -310,6 +312,30 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
 
  private:
   DanceModelImpl() = default;
+
+  // Bone lengths: the medians over the decode of 32 codes spread over both codebooks (256
+  // frames). A model whose decode has a degenerate bone (a random model can) gets the canonical
+  // SMPL lengths instead, so that rotation outputs still work.
+  motion::RestSkeleton MedianSkeleton() const {
+    constexpr int64_t kCodes = 32;
+    DanceCodes codes;
+    for (int64_t k = 0; k < kCodes; ++k) {
+      codes.up.push_back((k * 7919) % info_.codebook_size_up);
+      codes.down.push_back((k * 104729 + 3) % info_.codebook_size_down);
+    }
+    absl::StatusOr<std::vector<float>> joints = DecodeJoints(codes);
+    if (joints.ok()) {
+      absl::StatusOr<motion::RestSkeleton> skeleton = motion::EstimateRestSkeleton(
+          *joints, static_cast<int64_t>(joints->size()) / kPoseChannels);
+      if (skeleton.ok()) return *skeleton;
+    }
+    std::array<double, kNumJoints> lengths{};
+    for (int j = 1; j < kNumJoints; ++j) {
+      const std::array<double, 3> o = SmplRestOffset(j);
+      lengths[j] = std::sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]);
+    }
+    return motion::MakeRestSkeleton(lengths);
+  }
 
   LoadOptions options_;
   model::BailandoModel model_;

@@ -18,6 +18,7 @@
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
 #include "core/common/constants.h"
+#include "core/motion/rest_skeleton.h"
 
 namespace bailando {
 
@@ -39,6 +40,10 @@ struct ModelInfo {
   int64_t default_start_down = 0;
   int64_t num_parameters = 0;
   bool has_critic = false;  // actor-critic checkpoint
+  // The skeleton rotation outputs use (BVH, glTF, MotionChunk.local_rotations): the canonical
+  // T-pose with this model's bone lengths, the medians over the decode of a fixed code sequence,
+  // so that it is the same on every load and known before a stream's first frame.
+  motion::RestSkeleton rest_skeleton;
 };
 
 struct LoadOptions {

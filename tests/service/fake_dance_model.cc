@@ -81,6 +81,9 @@ FakeDanceModel::FakeDanceModel(Options options) : options_(options) {
   info_.default_start_up = 5;
   info_.default_start_down = 7;
   info_.num_parameters = 1;
+  std::array<double, kNumJoints> lengths{};
+  for (int j = 1; j < kNumJoints; ++j) lengths[j] = 0.1;
+  info_.rest_skeleton = motion::MakeRestSkeleton(lengths);
 }
 
 std::pair<int64_t, int64_t> FakeDanceModel::NextCodes(int64_t up, int64_t down,

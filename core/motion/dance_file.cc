@@ -1,0 +1,39 @@
+// Format selection and atomic writing of dance files (see dance_file.h).
+#include "core/motion/dance_file.h"
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "core/common/file_io.h"
+#include "core/common/status_macros.h"
+#include "core/motion/bvh_writer.h"
+#include "core/motion/gltf_writer.h"
+
+namespace bailando::motion {
+
+absl::StatusOr<DanceFileFormat> DanceFileFormatFromPath(const std::string& path) {
+  const std::string lower = absl::AsciiStrToLower(path);
+  if (absl::EndsWith(lower, ".bvh")) return DanceFileFormat::kBvh;
+  if (absl::EndsWith(lower, ".glb")) return DanceFileFormat::kGlb;
+  return absl::InvalidArgumentError(
+      absl::StrCat(path, ": unknown dance file type (expected .bvh or .glb)"));
+}
+
+const char* DanceFileFormatName(DanceFileFormat format) {
+  return format == DanceFileFormat::kBvh ? "bvh" : "glb";
+}
+
+absl::StatusOr<std::string> DanceFileBytes(DanceFileFormat format, const RestSkeleton& skeleton,
+                                           const MotionFrames& motion, double fps) {
+  if (format == DanceFileFormat::kBvh) return BvhText(skeleton, motion, fps);
+  return GlbBytes(skeleton, motion, fps);
+}
+
+absl::Status WriteDanceFile(const std::string& path, const RestSkeleton& skeleton,
+                            const MotionFrames& motion, double fps) {
+  ASSIGN_OR_RETURN(const DanceFileFormat format, DanceFileFormatFromPath(path));
+  ASSIGN_OR_RETURN(const std::string bytes, DanceFileBytes(format, skeleton, motion, fps));
+  return WriteFileAtomically(path, bytes);
+}
+
+}  // namespace bailando::motion

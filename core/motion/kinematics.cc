@@ -1,0 +1,299 @@
+// Inverse and forward kinematics on the SMPL skeleton (see kinematics.h).
+#include "core/motion/kinematics.h"
+
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "core/common/smpl_skeleton.h"
+
+namespace bailando::motion {
+namespace {
+
+using Eigen::Matrix3d;
+using Eigen::Quaterniond;
+using Eigen::Vector3d;
+
+// Limb bend (sine of the angle between the bone and its child) below which the limb plane says
+// nothing about twist, and above which it alone decides; smoothstep between the two.
+const double kBendIgnored = std::sin(DegToRad(5.0));
+const double kBendTrusted = std::sin(DegToRad(20.0));
+// How fast the limb plane regains its say after the limb was straight, per 60 fps frame: a twist
+// that changed unseen while the limb was straight is caught up over at least 10 frames (1/6 s)
+// instead of in the frame the limb bends again.
+constexpr double kTrustPerFrame = 0.1;
+// Bends up to this angle may be hyperextensions (the limb bent backwards), so the limb plane's
+// normal is read with either sign, whichever keeps the twist closest to what it was; larger
+// bends are read as bends forwards.
+const double kMaxHyperextension = DegToRad(25.0);
+
+Vector3d ToEigen(const Vec3d& v) { return {v[0], v[1], v[2]}; }
+
+// The rest normal of the limb plane for the joints whose twist follows their limb: hips (the
+// knee bends the shin backwards, about +x) and shoulders (the elbow brings the forearm forwards,
+// about -y on the left and +y on the right). Zero for every other joint.
+Vector3d LimbPlaneNormal(int joint) {
+  switch (joint) {
+    case kLeftHip:
+    case kRightHip:
+      return {1, 0, 0};
+    case kLeftShoulder:
+      return {0, -1, 0};
+    case kRightShoulder:
+      return {0, 1, 0};
+    default:
+      return Vector3d::Zero();
+  }
+}
+
+// The rotation that best maps the unit directions `rest` onto `observed` (Kabsch).
+Quaterniond BestFitRotation(const std::vector<Vector3d>& rest,
+                            const std::vector<Vector3d>& observed) {
+  Matrix3d h = Matrix3d::Zero();
+  for (size_t i = 0; i < rest.size(); ++i) h += rest[i] * observed[i].transpose();
+  Eigen::JacobiSVD<Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Matrix3d u = svd.matrixU(), v = svd.matrixV();
+  Matrix3d correction = Matrix3d::Identity();
+  correction(2, 2) = (v * u.transpose()).determinant() < 0 ? -1.0 : 1.0;
+  return Quaterniond(v * correction * u.transpose()).normalized();
+}
+
+double SmoothStep(double x, double lo, double hi) {
+  const double t = std::clamp((x - lo) / (hi - lo), 0.0, 1.0);
+  return t * t * (3 - 2 * t);
+}
+
+// The direction from `root` in which an upper bone of length l1 must point so that it and a
+// lower bone of length l2 (aimed at `end` from the upper bone's tip) put the middle joint and the
+// end as close as they can to `middle` and `end`: least squares over both joints, by alternating
+// the two directions (each step is that direction's exact optimum; 8 steps converge to well
+// under a millimetre here, and exact input is a fixed point from the first step).
+Vector3d LimbAim(const Vector3d& root, const Vector3d& middle, const Vector3d& end, double l1,
+                 double l2, const Vector3d& fallback) {
+  Vector3d upper = fallback;
+  Vector3d lower = end - middle;
+  lower = lower.norm() >= kMinBoneLength ? Vector3d(lower.normalized()) : upper;
+  for (int step = 0; step < 8; ++step) {
+    const Vector3d sum = (middle - root) + (end - l2 * lower - root);
+    if (sum.norm() < kMinBoneLength) break;
+    upper = sum.normalized();
+    const Vector3d to_end = end - (root + l1 * upper);
+    if (to_end.norm() >= kMinBoneLength) lower = to_end.normalized();
+  }
+  return upper;
+}
+
+// `angle` minus the multiple of 2 pi that brings it into (-pi, pi].
+double WrapAngle(double angle) { return angle - 2 * kPi * std::ceil((angle - kPi) / (2 * kPi)); }
+
+}  // namespace
+
+InverseKinematics::InverseKinematics(const RestSkeleton& skeleton) : skeleton_(skeleton) {}
+
+absl::StatusOr<MotionFrames> InverseKinematics::Convert(absl::Span<const float> joints,
+                                                        int64_t frames) {
+  if (frames < 0 || joints.size() != static_cast<size_t>(frames) * kPoseChannels) {
+    return absl::InvalidArgumentError(absl::StrCat("joints hold ", joints.size(),
+                                                   " values, expected ", frames, " x 24 x 3"));
+  }
+  std::array<std::vector<int>, kNumJoints> children;
+  for (int j = 0; j < kNumJoints; ++j) children[j] = SmplChildren(j);
+
+  MotionFrames out;
+  out.num_frames = frames;
+  out.local_rotations.resize(static_cast<size_t>(frames) * kNumJoints * 4);
+  out.root_positions.resize(static_cast<size_t>(frames) * 3);
+  std::array<std::array<double, 4>, kNumJoints> previous = previous_;
+  std::array<LimbTwistState, kNumJoints> twists = limb_twists_;
+  for (int64_t f = 0; f < frames; ++f) {
+    const float* frame = &joints[f * kPoseChannels];
+    std::array<Vector3d, kNumJoints> p;
+    for (int j = 0; j < kNumJoints; ++j) {
+      p[j] = Vector3d(frame[3 * j], frame[3 * j + 1], frame[3 * j + 2]);
+      if (!p[j].allFinite()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("joints: frame ", frames_converted_ + f, ", joint ", kSmplJointNames[j],
+                         " is not finite"));
+      }
+    }
+    // The observed direction of the bone parent(j) -> j.
+    std::array<Vector3d, kNumJoints> bone;
+    for (int j = 1; j < kNumJoints; ++j) {
+      const Vector3d d = p[j] - p[kSmplParents[j]];
+      if (!(d.norm() >= kMinBoneLength)) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "joints: frame ", frames_converted_ + f, ", the bone ",
+            kSmplJointNames[kSmplParents[j]], " -> ", kSmplJointNames[j], " has zero length (",
+            d.norm(), " m)"));
+      }
+      bone[j] = d / d.norm();
+    }
+
+    // Joints are placed where the skeleton's fixed bones put them (`placed`), and each rotation
+    // aims a bone from its parent's placed position at the observed child: errors of the bone
+    // lengths then stay per bone instead of adding up along the limbs.
+    std::array<Quaterniond, kNumJoints> world;
+    std::array<Vector3d, kNumJoints> placed;
+    placed[0] = p[0];
+    for (int j = 0; j < kNumJoints; ++j) {
+      const Quaterniond base = j == 0 ? Quaterniond::Identity() : world[kSmplParents[j]];
+      const std::vector<int>& kids = children[j];
+      // Where each child should point from here: at its observed position, or along the
+      // observed bone when the placed parent sits on the child.
+      auto aim = [&](int c) -> Vector3d {
+        const Vector3d d = p[c] - placed[j];
+        return d.norm() >= kMinBoneLength ? Vector3d(d.normalized()) : bone[c];
+      };
+      if (kids.empty()) {
+        world[j] = base;
+      } else if (kids.size() > 1) {
+        std::vector<Vector3d> rest, observed;
+        for (int c : kids) {
+          rest.push_back(ToEigen(RestDirection(c)));
+          observed.push_back(aim(c));
+        }
+        world[j] = BestFitRotation(rest, observed);
+      } else {
+        const int c = kids[0];
+        const Vector3d rest = ToEigen(RestDirection(c));
+        const Vector3d normal_rest = LimbPlaneNormal(j);
+        // A limb (hip or shoulder): aim the upper bone so that the fixed-length chain of thigh
+        // and shin (upper arm and forearm) lands the knee and ankle (elbow and wrist) as close as
+        // it can to the observed ones; generated limbs stretch, and this spreads the difference
+        // over both joints instead of leaving it all at the end.
+        const Vector3d target =
+            normal_rest.isZero()
+                ? aim(c)
+                : LimbAim(placed[j], p[c], p[children[c][0]], skeleton_.BoneLength(c),
+                          skeleton_.BoneLength(children[c][0]), aim(c));
+        // Minimal twist: turn the bone from where the parent's rotation puts it.
+        const Quaterniond swing = Quaterniond::FromTwoVectors(base * rest, target) * base;
+        world[j] = swing.normalized();
+        if (!normal_rest.isZero()) {
+          // Twist the limb so that its bend plane (observed) has the rest normal (knees bend
+          // about +x): the bend normal, taken perpendicular to the bone.
+          Vector3d bend = bone[c].cross(bone[children[c][0]]);
+          bend -= bend.dot(target) * target;
+          // A straight limb shows no twist: it keeps the twist it last showed, and the plane
+          // regains its say gradually when the limb bends again.
+          const double trust = std::min(SmoothStep(bend.norm(), kBendIgnored, kBendTrusted),
+                                        twists[j].trust + kTrustPerFrame);
+          double twist = twists[j].angle;
+          if (trust > 0) {
+            const Vector3d minimal =
+                swing * (normal_rest - normal_rest.dot(rest) * rest).normalized();
+            const Vector3d normal = bend.normalized();
+            // The twist that turns the minimal frame's normal onto the observed one.
+            double angle = std::atan2(minimal.cross(normal).dot(target), minimal.dot(normal));
+            const double bend_angle =
+                std::atan2(bone[c].cross(bone[children[c][0]]).norm(),
+                           bone[c].dot(bone[children[c][0]]));
+            if (bend_angle <= kMaxHyperextension &&
+                std::fabs(WrapAngle(angle + kPi - twist)) < std::fabs(WrapAngle(angle - twist))) {
+              angle = WrapAngle(angle + kPi);  // read as bent backwards
+            }
+            twist = WrapAngle(twist + trust * WrapAngle(angle - twist));
+          }
+          twists[j] = {twist, trust};
+          world[j] = (Quaterniond(Eigen::AngleAxisd(twist, target)) * swing).normalized();
+        }
+      }
+      for (int c : kids) placed[c] = placed[j] + world[j] * ToEigen(skeleton_.offsets[c]);
+    }
+
+    for (int j = 0; j < kNumJoints; ++j) {
+      Quaterniond local = j == 0 ? world[0] : world[kSmplParents[j]].conjugate() * world[j];
+      local.normalize();
+      std::array<double, 4> q = {local.x(), local.y(), local.z(), local.w()};
+      const bool first = frames_converted_ + f == 0;
+      const double dot = first ? q[3]  // the first frame: w >= 0
+                               : q[0] * previous[j][0] + q[1] * previous[j][1] +
+                                     q[2] * previous[j][2] + q[3] * previous[j][3];
+      if (dot < 0) {
+        for (double& v : q) v = -v;
+      }
+      previous[j] = q;
+      float* o = &out.local_rotations[(f * kNumJoints + j) * 4];
+      for (int k = 0; k < 4; ++k) o[k] = static_cast<float>(q[k]);
+    }
+    for (int c = 0; c < 3; ++c) out.root_positions[f * 3 + c] = frame[c];
+  }
+  previous_ = previous;
+  limb_twists_ = twists;
+  frames_converted_ += frames;
+  return out;
+}
+
+std::vector<float> ForwardKinematics(const RestSkeleton& skeleton, const MotionFrames& motion) {
+  std::vector<float> joints(static_cast<size_t>(motion.num_frames) * kPoseChannels);
+  for (int64_t f = 0; f < motion.num_frames; ++f) {
+    std::array<Quaterniond, kNumJoints> world;
+    std::array<Vector3d, kNumJoints> p;
+    for (int j = 0; j < kNumJoints; ++j) {
+      const float* q = &motion.local_rotations[(f * kNumJoints + j) * 4];
+      const Quaterniond local = Quaterniond(q[3], q[0], q[1], q[2]).normalized();
+      if (j == 0) {
+        world[0] = local;
+        p[0] = Vector3d(motion.root_positions[f * 3], motion.root_positions[f * 3 + 1],
+                        motion.root_positions[f * 3 + 2]);
+      } else {
+        const int parent = kSmplParents[j];
+        world[j] = world[parent] * local;
+        p[j] = p[parent] + world[parent] * ToEigen(skeleton.offsets[j]);
+      }
+      for (int c = 0; c < 3; ++c) joints[(f * kNumJoints + j) * 3 + c] = static_cast<float>(p[j][c]);
+    }
+  }
+  return joints;
+}
+
+PositionError MeasurePositionError(absl::Span<const float> a, absl::Span<const float> b) {
+  PositionError error;
+  if (a.size() != b.size() || a.empty()) return error;
+  std::vector<double> mm(a.size() / 3);
+  double sum = 0;
+  for (size_t i = 0; i < mm.size(); ++i) {
+    double d2 = 0;
+    for (int c = 0; c < 3; ++c) d2 += std::pow(static_cast<double>(a[3 * i + c]) - b[3 * i + c], 2);
+    mm[i] = 1000.0 * std::sqrt(d2);
+    sum += mm[i];
+  }
+  error.mean_mm = sum / static_cast<double>(mm.size());
+  std::sort(mm.begin(), mm.end());
+  error.p99_mm = mm[std::min(mm.size() - 1, static_cast<size_t>(0.99 * (mm.size() - 1) + 0.5))];
+  error.max_mm = mm.back();
+  return error;
+}
+
+double RotationAngleDegrees(const float* a, const float* b) {
+  // 2 atan2(|a - b|, |a + b|) for the sign that makes them closest: accurate near zero, where
+  // acos of a float dot product is not.
+  double sum = 0, difference = 0, dot = 0;
+  for (int k = 0; k < 4; ++k) dot += static_cast<double>(a[k]) * b[k];
+  const double sign = dot < 0 ? -1.0 : 1.0;
+  for (int k = 0; k < 4; ++k) {
+    sum += std::pow(a[k] + sign * b[k], 2);
+    difference += std::pow(a[k] - sign * b[k], 2);
+  }
+  return RadToDeg(2.0 * std::atan2(std::sqrt(difference), std::sqrt(sum)));
+}
+
+RotationJumps MeasureRotationJumps(const MotionFrames& motion, double pop_degrees) {
+  RotationJumps jumps;
+  for (int64_t f = 1; f < motion.num_frames; ++f) {
+    bool pop = false;
+    for (int j = 0; j < kNumJoints; ++j) {
+      const float* a = &motion.local_rotations[((f - 1) * kNumJoints + j) * 4];
+      const float* b = &motion.local_rotations[(f * kNumJoints + j) * 4];
+      const double degrees = RotationAngleDegrees(a, b);
+      jumps.max_degrees = std::max(jumps.max_degrees, degrees);
+      pop |= degrees > pop_degrees;
+    }
+    jumps.pops += pop;
+  }
+  return jumps;
+}
+
+}  // namespace bailando::motion

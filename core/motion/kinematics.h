@@ -1,0 +1,96 @@
+// Joint positions <-> skeleton rotations on a RestSkeleton (rest_skeleton.h).
+//
+// Convention (the same in every output: BVH, glTF, the stream's MotionChunk.local_rotations):
+//   - a rotation is a unit quaternion stored as (x, y, z, w), an active rotation of vectors;
+//   - the local rotation of joint j is expressed in its parent's frame:
+//       R_world[j] = R_world[parent(j)] * R_local[j],   R_world[root] = R_local[root];
+//   - a joint's rotation turns the rest offsets of its children:
+//       p[child] = p[j] + R_world[j] * offset[child],   p[root] = root_position;
+//   - units are metres, +y up, the rest pose a T-pose facing +z.
+//
+// Inverse kinematics reads each joint's world rotation from its children's positions:
+//   - joints with several children (pelvis, spine3): the rotation that best maps the rest
+//     directions onto the observed ones (Kabsch), twist included;
+//   - hips and shoulders: the bone direction plus the plane of the limb (the knee's or elbow's
+//     bend), so the thigh's and upper arm's twist follow the limb: the twist turns the plane onto
+//     the rest one (knees bend about +x, elbows forwards). The plane is trusted fully for bends
+//     over 20 degrees. A straighter limb (the plane is ignored under 5 degrees) keeps the twist it
+//     last showed, and when it bends again the plane regains its say over at least 10 frames.
+//     Bends up to 25 degrees may be backwards (hyperextension), so there the plane is read with
+//     the sign that keeps the twist continuous. So the twist does not jump, and poses whose limbs
+//     bend forwards by 25 degrees or more are recovered exactly;
+//   - every other joint with one child: the smallest rotation that turns the bone from where its
+//     parent's rotation puts it to where it is (minimal twist: knees and elbows become hinges);
+//   - hands, feet and the head (no children): the parent's rotation (local identity).
+// Quaternion signs continue from frame to frame (no flips). The only state between frames is the
+// previous frame's signs and limb twists, carried by the converter: converting a clip in chunks
+// gives exactly the whole-clip result.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/types/span.h"
+#include "core/motion/rest_skeleton.h"
+
+namespace bailando::motion {
+
+// An animation on a rest skeleton.
+struct MotionFrames {
+  int64_t num_frames = 0;
+  std::vector<float> local_rotations;  // (num_frames, 24, 4): x, y, z, w
+  std::vector<float> root_positions;   // (num_frames, 3): the pelvis, world metres
+};
+
+class InverseKinematics {
+ public:
+  explicit InverseKinematics(const RestSkeleton& skeleton);
+
+  // The next `frames` frames of a stream: (frames, 24, 3) world joint positions, metres, SMPL
+  // order. Fails (INVALID_ARGUMENT, naming the frame and bone) on wrong sizes, non-finite values
+  // and bones shorter than kMinBoneLength; a failed call leaves the stream's state unchanged.
+  absl::StatusOr<MotionFrames> Convert(absl::Span<const float> joints, int64_t frames);
+
+  const RestSkeleton& skeleton() const { return skeleton_; }
+  int64_t frames_converted() const { return frames_converted_; }
+
+ private:
+  RestSkeleton skeleton_;
+  int64_t frames_converted_ = 0;
+  // The previous frame's local rotations (x, y, z, w), for sign continuity.
+  std::array<std::array<double, 4>, kNumJoints> previous_{};
+  // What the hips and shoulders last took from their limb plane: the twist (radians, from the
+  // minimal-twist frame) and how much the plane was trusted (0..1; 1 before the first frame).
+  struct LimbTwistState {
+    double angle = 0;
+    double trust = 1;
+  };
+  std::array<LimbTwistState, kNumJoints> limb_twists_{};
+};
+
+// World joint positions (num_frames, 24, 3), metres, of an animation.
+std::vector<float> ForwardKinematics(const RestSkeleton& skeleton, const MotionFrames& motion);
+
+// Per-joint distance between two joint sequences of the same size, in millimetres.
+struct PositionError {
+  double mean_mm = 0;
+  double p99_mm = 0;
+  double max_mm = 0;
+};
+PositionError MeasurePositionError(absl::Span<const float> a, absl::Span<const float> b);
+
+// The largest rotation (degrees) any joint's local rotation makes between consecutive frames,
+// and how many frames turn some joint by more than `pop_degrees` (a pop: 30 degrees in 1/60 s
+// is 1800 degrees a second, far beyond a dancer's).
+struct RotationJumps {
+  double max_degrees = 0;
+  int64_t pops = 0;
+};
+RotationJumps MeasureRotationJumps(const MotionFrames& motion, double pop_degrees = 30.0);
+
+// The angle (degrees) between two rotations given as (x, y, z, w), whatever their signs.
+double RotationAngleDegrees(const float* a, const float* b);
+
+}  // namespace bailando::motion

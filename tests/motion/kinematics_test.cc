@@ -1,0 +1,312 @@
+// Inverse kinematics inverts forward kinematics, reproduces positions, streams in chunks exactly,
+// keeps quaternion signs continuous, and refuses bad input with the frame and bone named.
+#include "core/motion/kinematics.h"
+
+#include <Eigen/Geometry>
+#include <random>
+
+#include "core/common/smpl_skeleton.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/support/status_matchers.h"
+
+namespace bailando::motion {
+namespace {
+
+using ::bailando::testing::StatusIs;
+using ::testing::HasSubstr;
+using Eigen::AngleAxisd;
+using Eigen::Quaterniond;
+using Eigen::Vector3d;
+
+RestSkeleton TestSkeleton() {
+  std::array<double, kNumJoints> lengths{};
+  for (int j = 1; j < kNumJoints; ++j) {
+    const Vec3d o = SmplRestOffset(j);
+    lengths[j] = std::sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]) * 1.07;
+  }
+  return MakeRestSkeleton(lengths);
+}
+
+Vector3d RestDir(int joint) {
+  const Vec3d d = RestDirection(joint);
+  return {d[0], d[1], d[2]};
+}
+
+Quaterniond RandomRotation(std::mt19937& rng) {
+  std::normal_distribution<double> g;
+  Quaterniond q(g(rng), g(rng), g(rng), g(rng));
+  return q.normalized();
+}
+
+// A rotation about an axis perpendicular to `d` (a swing of a bone pointing along d).
+Quaterniond RandomSwing(std::mt19937& rng, const Vector3d& d, double max_radians) {
+  std::normal_distribution<double> g;
+  Vector3d axis(g(rng), g(rng), g(rng));
+  axis = (axis - axis.dot(d) * d).normalized();
+  std::uniform_real_distribution<double> angle(-max_radians, max_radians);
+  return Quaterniond(AngleAxisd(angle(rng), axis));
+}
+
+// A pose whose every rotation is visible in its joints (the set on which IK is exactly FK's
+// inverse, kinematics.h): any rotation at the pelvis and spine3; at the hips and shoulders a swing
+// of the limb with a twist of up to 55 degrees about it; knees and elbows bent 25..150 degrees
+// about their hinge axis; swings elsewhere; identity at the leaves.
+std::array<Quaterniond, kNumJoints> CanonicalPose(std::mt19937& rng) {
+  std::uniform_real_distribution<double> bend(DegToRad(25), DegToRad(150));
+  std::uniform_real_distribution<double> twist(DegToRad(-55), DegToRad(55));
+  std::array<Quaterniond, kNumJoints> q;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const std::vector<int> children = SmplChildren(j);
+    switch (j) {
+      case kPelvis:
+      case kSpine3:
+        q[j] = RandomRotation(rng);
+        break;
+      case kLeftHip:
+      case kRightHip:
+      case kLeftShoulder:
+      case kRightShoulder: {
+        const Vector3d limb = RestDir(children[0]);
+        q[j] = RandomSwing(rng, limb, DegToRad(100)) * Quaterniond(AngleAxisd(twist(rng), limb));
+        break;
+      }
+      case kLeftKnee:
+      case kRightKnee:
+        q[j] = Quaterniond(AngleAxisd(bend(rng), Vector3d::UnitX()));
+        break;
+      case kLeftElbow:
+        q[j] = Quaterniond(AngleAxisd(bend(rng), -Vector3d::UnitY()));
+        break;
+      case kRightElbow:
+        q[j] = Quaterniond(AngleAxisd(bend(rng), Vector3d::UnitY()));
+        break;
+      default:
+        q[j] = children.empty() ? Quaterniond::Identity()
+                                : RandomSwing(rng, RestDir(children[0]), DegToRad(60));
+    }
+  }
+  return q;
+}
+
+void Append(const std::array<Quaterniond, kNumJoints>& pose, const Vector3d& root,
+            MotionFrames* motion) {
+  for (const Quaterniond& q : pose) {
+    motion->local_rotations.insert(motion->local_rotations.end(),
+                                   {static_cast<float>(q.x()), static_cast<float>(q.y()),
+                                    static_cast<float>(q.z()), static_cast<float>(q.w())});
+  }
+  motion->root_positions.insert(motion->root_positions.end(),
+                                {static_cast<float>(root.x()), static_cast<float>(root.y()),
+                                 static_cast<float>(root.z())});
+  ++motion->num_frames;
+}
+
+// The largest angle (degrees) between corresponding rotations, up to quaternion sign.
+double MaxRotationDifference(const MotionFrames& a, const MotionFrames& b, int joint) {
+  double worst = 0;
+  for (int64_t f = 0; f < a.num_frames; ++f) {
+    worst = std::max(worst, RotationAngleDegrees(&a.local_rotations[(f * kNumJoints + joint) * 4],
+                                                 &b.local_rotations[(f * kNumJoints + joint) * 4]));
+  }
+  return worst;
+}
+
+TEST(KinematicsTest, InverseKinematicsInvertsForwardKinematicsWithTwist) {
+  const RestSkeleton skeleton = TestSkeleton();
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g;
+  MotionFrames motion;
+  for (int f = 0; f < 200; ++f) Append(CanonicalPose(rng), Vector3d(g(rng), g(rng), g(rng)), &motion);
+  const std::vector<float> joints = ForwardKinematics(skeleton, motion);
+  InverseKinematics ik(skeleton);
+  ASSERT_OK_AND_ASSIGN(const MotionFrames recovered, ik.Convert(joints, motion.num_frames));
+  for (int j = 0; j < kNumJoints; ++j) {
+    EXPECT_LT(MaxRotationDifference(motion, recovered, j), 2e-3) << kSmplJointNames[j];
+  }
+  EXPECT_EQ(recovered.root_positions, motion.root_positions);
+  for (size_t i = 0; i < motion.local_rotations.size(); i += 4) {
+    // Up to sign, component by component.
+    const float sign = motion.local_rotations[i] * recovered.local_rotations[i] +
+                                   motion.local_rotations[i + 1] * recovered.local_rotations[i + 1] +
+                                   motion.local_rotations[i + 2] * recovered.local_rotations[i + 2] +
+                                   motion.local_rotations[i + 3] * recovered.local_rotations[i + 3] <
+                               0
+                           ? -1.0f
+                           : 1.0f;
+    for (int k = 0; k < 4; ++k) {
+      ASSERT_NEAR(sign * recovered.local_rotations[i + k], motion.local_rotations[i + k], 1e-5)
+          << "frame " << i / (4 * kNumJoints) << " joint " << (i / 4) % kNumJoints;
+    }
+  }
+}
+
+TEST(KinematicsTest, AnyPoseIsReproducedInPositions) {
+  // Arbitrary rotations everywhere (twist the joints cannot show included): the rotations IK
+  // finds may differ, the positions they give may not.
+  const RestSkeleton skeleton = TestSkeleton();
+  std::mt19937 rng(11);
+  MotionFrames motion;
+  for (int f = 0; f < 100; ++f) {
+    std::array<Quaterniond, kNumJoints> pose;
+    for (Quaterniond& q : pose) q = RandomRotation(rng);
+    Append(pose, Vector3d(0.1 * f, 0.9, -0.05 * f), &motion);
+  }
+  const std::vector<float> joints = ForwardKinematics(skeleton, motion);
+  InverseKinematics ik(skeleton);
+  ASSERT_OK_AND_ASSIGN(const MotionFrames recovered, ik.Convert(joints, motion.num_frames));
+  const PositionError error = MeasurePositionError(ForwardKinematics(skeleton, recovered), joints);
+  EXPECT_LT(error.max_mm, 0.01);
+}
+
+// A dancer-like motion: every joint moving smoothly (about one cycle a second at 60 fps), the
+// pelvis and spine3 turning freely, limbs swinging and twisting, knees and elbows bending from
+// slightly hyperextended (-10 degrees) to 130 degrees and back.
+MotionFrames SmoothMotion(int frames, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g;
+  std::uniform_real_distribution<double> phase(0, 2 * kPi), rate(0.6, 1.4);
+  struct Wave {
+    Vector3d axis;
+    double phase, rate;
+  };
+  std::array<std::array<Wave, 2>, kNumJoints> waves;
+  for (auto& joint : waves) {
+    for (Wave& w : joint) w = {Vector3d(g(rng), g(rng), g(rng)).normalized(), phase(rng), rate(rng)};
+  }
+  MotionFrames motion;
+  for (int f = 0; f < frames; ++f) {
+    const double t = 2 * kPi * f / 60.0;
+    auto wave = [&](int j, int k, double amplitude) {
+      return amplitude * std::sin(waves[j][k].rate * t + waves[j][k].phase);
+    };
+    std::array<Quaterniond, kNumJoints> pose;
+    for (int j = 0; j < kNumJoints; ++j) {
+      const std::vector<int> children = SmplChildren(j);
+      if (children.empty()) {
+        pose[j] = Quaterniond::Identity();
+      } else if (j == kPelvis || j == kSpine3) {
+        pose[j] = AngleAxisd(wave(j, 0, 1.5), waves[j][0].axis) * AngleAxisd(wave(j, 1, 1.0), waves[j][1].axis);
+      } else if (j == kLeftKnee || j == kRightKnee || j == kLeftElbow || j == kRightElbow) {
+        const Vector3d hinge = j == kLeftKnee || j == kRightKnee ? Vector3d(Vector3d::UnitX())
+                               : j == kLeftElbow                 ? Vector3d(-Vector3d::UnitY())
+                                                                 : Vector3d(Vector3d::UnitY());
+        pose[j] = AngleAxisd(DegToRad(60) + wave(j, 0, DegToRad(70)), hinge);
+      } else {
+        const Vector3d limb = RestDir(children[0]);
+        const Vector3d across = (waves[j][0].axis - waves[j][0].axis.dot(limb) * limb).normalized();
+        pose[j] = AngleAxisd(wave(j, 0, DegToRad(60)), across) * AngleAxisd(wave(j, 1, DegToRad(40)), limb);
+      }
+    }
+    Append(pose, Vector3d(0.01 * f, 0, 0), &motion);
+  }
+  return motion;
+}
+
+TEST(KinematicsTest, ChunkedConversionEqualsTheWholeClip) {
+  const RestSkeleton skeleton = TestSkeleton();
+  const MotionFrames motion = SmoothMotion(300, 3);
+  const std::vector<float> joints = ForwardKinematics(skeleton, motion);
+  InverseKinematics whole(skeleton);
+  ASSERT_OK_AND_ASSIGN(const MotionFrames expected, whole.Convert(joints, motion.num_frames));
+  InverseKinematics chunked(skeleton);
+  MotionFrames got;
+  int64_t done = 0;
+  for (int k = 0; done < motion.num_frames; ++k) {
+    const int64_t sizes[] = {1, 8, 7, 64, 13};
+    const int64_t n = std::min<int64_t>(sizes[k % 5], motion.num_frames - done);
+    ASSERT_OK_AND_ASSIGN(const MotionFrames part,
+                         chunked.Convert(absl::MakeConstSpan(joints).subspan(done * kPoseChannels,
+                                                                             n * kPoseChannels),
+                                         n));
+    got.local_rotations.insert(got.local_rotations.end(), part.local_rotations.begin(),
+                               part.local_rotations.end());
+    got.root_positions.insert(got.root_positions.end(), part.root_positions.begin(),
+                              part.root_positions.end());
+    done += n;
+  }
+  ASSERT_EQ(done, motion.num_frames);
+  EXPECT_EQ(got.local_rotations, expected.local_rotations) << "bit for bit";
+  EXPECT_EQ(got.root_positions, expected.root_positions);
+  EXPECT_EQ(chunked.frames_converted(), motion.num_frames);
+}
+
+TEST(KinematicsTest, QuaternionSignsAreContinuousAndThereAreNoPops) {
+  const RestSkeleton skeleton = TestSkeleton();
+  const MotionFrames motion = SmoothMotion(400, 9);
+  InverseKinematics ik(skeleton);
+  ASSERT_OK_AND_ASSIGN(const MotionFrames recovered,
+                       ik.Convert(ForwardKinematics(skeleton, motion), motion.num_frames));
+  for (int64_t f = 1; f < recovered.num_frames; ++f) {
+    for (int j = 0; j < kNumJoints; ++j) {
+      double dot = 0;
+      for (int k = 0; k < 4; ++k) {
+        dot += recovered.local_rotations[((f - 1) * kNumJoints + j) * 4 + k] *
+               recovered.local_rotations[(f * kNumJoints + j) * 4 + k];
+      }
+      ASSERT_GE(dot, 0) << "sign flip at frame " << f << " joint " << kSmplJointNames[j];
+    }
+  }
+  const RotationJumps jumps = MeasureRotationJumps(recovered);
+  EXPECT_EQ(jumps.pops, 0) << "largest jump " << jumps.max_degrees << " degrees";
+  // No faster than the motion itself, give or take the frames where a limb straightens.
+  EXPECT_LT(jumps.max_degrees, MeasureRotationJumps(motion).max_degrees + 5.0);
+  EXPECT_GE(recovered.local_rotations[3], 0) << "the first frame has w >= 0";
+}
+
+TEST(KinematicsTest, StraighteningALimbDoesNotFlipItsTwist) {
+  // A knee bending from +40 degrees through straight to -20 (hyperextension) and back: the limb
+  // plane's normal turns over twice, the hip's twist must stay smooth.
+  const RestSkeleton skeleton = TestSkeleton();
+  MotionFrames motion;
+  std::array<Quaterniond, kNumJoints> pose;
+  for (Quaterniond& q : pose) q = Quaterniond::Identity();
+  for (int f = 0; f <= 240; ++f) {
+    const double knee = DegToRad(f <= 120 ? 40.0 - f * 0.5 : -20.0 + (f - 120) * 0.5);
+    pose[kLeftKnee] = Quaterniond(AngleAxisd(knee, Vector3d::UnitX()));
+    pose[kLeftHip] = Quaterniond(AngleAxisd(0.3, Vector3d::UnitZ()));
+    Append(pose, Vector3d::Zero(), &motion);
+  }
+  InverseKinematics ik(skeleton);
+  ASSERT_OK_AND_ASSIGN(const MotionFrames recovered,
+                       ik.Convert(ForwardKinematics(skeleton, motion), motion.num_frames));
+  const RotationJumps jumps = MeasureRotationJumps(recovered, 5.0);
+  EXPECT_EQ(jumps.pops, 0) << "largest jump " << jumps.max_degrees << " degrees per frame";
+}
+
+TEST(KinematicsTest, EstimatedSkeletonHasTheBoneLengthsOfTheClip) {
+  const RestSkeleton skeleton = TestSkeleton();
+  const MotionFrames motion = SmoothMotion(50, 4);
+  ASSERT_OK_AND_ASSIGN(const RestSkeleton estimated,
+                       EstimateRestSkeleton(ForwardKinematics(skeleton, motion), 50));
+  for (int j = 1; j < kNumJoints; ++j) {
+    EXPECT_NEAR(estimated.BoneLength(j), skeleton.BoneLength(j), 1e-6) << kSmplJointNames[j];
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(estimated.offsets[j][c], skeleton.offsets[j][c], 1e-6);
+  }
+}
+
+TEST(KinematicsTest, BadInputIsRefusedNamingTheFrameAndBone) {
+  const RestSkeleton skeleton = TestSkeleton();
+  const MotionFrames motion = SmoothMotion(3, 2);
+  std::vector<float> joints = ForwardKinematics(skeleton, motion);
+  InverseKinematics ik(skeleton);
+  EXPECT_THAT(ik.Convert(joints, 2), StatusIs(absl::StatusCode::kInvalidArgument,
+                                              HasSubstr("expected 2 x 24 x 3")));
+  std::vector<float> nan = joints;
+  nan[kPoseChannels + 3 * kLeftWrist + 1] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THAT(ik.Convert(nan, 3), StatusIs(absl::StatusCode::kInvalidArgument,
+                                           HasSubstr("frame 1, joint left_wrist is not finite")));
+  std::vector<float> collapsed = joints;
+  for (int c = 0; c < 3; ++c) {
+    collapsed[2 * kPoseChannels + 3 * kLeftKnee + c] = collapsed[2 * kPoseChannels + 3 * kLeftHip + c];
+  }
+  EXPECT_THAT(ik.Convert(collapsed, 3),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("frame 2, the bone left_hip -> left_knee has zero length")));
+  EXPECT_EQ(ik.frames_converted(), 0) << "failed calls leave the stream where it was";
+  EXPECT_THAT(EstimateRestSkeleton(collapsed, 0), StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(EstimateRestSkeleton(nan, 3), StatusIs(absl::StatusCode::kInvalidArgument));
+}
+
+}  // namespace
+}  // namespace bailando::motion
