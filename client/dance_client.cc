@@ -221,6 +221,10 @@ absl::StatusOr<GenerationResult> DanceClient::Collect(GenerateStream& stream) {
                            motion.codes_up().end());
     result.codes_down.insert(result.codes_down.end(), motion.codes_down().begin(),
                              motion.codes_down().end());
+    result.local_rotations.insert(result.local_rotations.end(), motion.local_rotations().begin(),
+                                  motion.local_rotations().end());
+    result.root_positions.insert(result.root_positions.end(), motion.root_positions().begin(),
+                                 motion.root_positions().end());
   };
   callbacks.on_summary = [&](const v1::GenerationSummary& summary) { result.summary = summary; };
   absl::Status status = Consume(stream, callbacks);

@@ -90,6 +90,9 @@ struct GenerationResult {
   v1::StreamHeader header;
   std::vector<float> joints;  // (frames, 24, 3) world positions, metres
   std::vector<int64_t> codes_up, codes_down;
+  // With OutputOptions.rotations: (frames, 24, 4) x, y, z, w and (frames, 3), on
+  // header.skeleton.
+  std::vector<float> local_rotations, root_positions;
   v1::GenerationSummary summary;
   int64_t frames() const { return static_cast<int64_t>(joints.size() / (kNumJoints * 3)); }
 };

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The demo: installs the packages and builds if needed, serves the shipped demo model
 # (models/demo) on a free local port, synthesises a music clip (the project's own synthesiser,
-# fixed seed, a clip the model never saw), streams it through bailando-client, writes the joints
-# and a watchable preview (MP4 with the music via ffmpeg, or an animated GIF without ffmpeg), and
-# stops the server.
+# fixed seed, a clip the model never saw), streams it through bailando-client, writes the joints,
+# the dance as animation files (BVH and glTF, for Blender, game engines, three.js) and a
+# watchable preview (MP4 with the music via ffmpeg, or an animated GIF without ffmpeg), and stops
+# the server.
 #
 # Usage: scripts/demo.sh [OUT_DIR]          (default: out/demo)
 # Environment: BUILD_DIR (default build), MODEL (default models/demo), DEMO_SEED (music, default 2022),
@@ -76,7 +77,8 @@ done
 say "server up on $SERVER (model $MODEL)"
 
 # 3. Stream the music, receive the dance.
-"$BIN/bailando-client" --server "$SERVER" --audio "$MUSIC" --out "$OUT/joints.npy" --codes-out "$OUT/codes.npy"
+"$BIN/bailando-client" --server "$SERVER" --audio "$MUSIC" --out "$OUT/joints.npy" \
+  --out "$OUT/dance.bvh" --out "$OUT/dance.glb" --codes-out "$OUT/codes.npy"
 
 # 4. The preview (render-preview falls back to preview.gif when ffmpeg is missing).
 rm -f "$OUT/preview.mp4" "$OUT/preview.gif"
@@ -90,4 +92,5 @@ trap - EXIT
 say "done in $(( $(date +%s) - START )) s"
 echo "music:   $MUSIC"
 echo "joints:  $OUT/joints.npy  ((T, 24, 3) float32 world positions in metres, 60 fps; codes in $OUT/codes.npy)"
+echo "dance:   $OUT/dance.bvh and $OUT/dance.glb  (skeleton animation; open them in Blender: docs/motion.md)"
 echo "preview: $PREVIEW"

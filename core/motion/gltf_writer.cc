@@ -78,13 +78,21 @@ struct Mesh {
     for (int r = 0; r <= kRings; ++r) rings.push_back({kPi / 2 * r / kRings, a});
     for (int r = 0; r <= kRings; ++r) rings.push_back({kPi / 2 + kPi / 2 * r / kRings, b});
     const int side = JointSide(joint);
-    const float colour[4] = {side > 0 ? 0.25f : side < 0 ? 0.95f : 0.8f,
-                             side > 0 ? 0.5f : side < 0 ? 0.55f : 0.8f,
-                             side > 0 ? 0.95f : side < 0 ? 0.2f : 0.82f, 1.0f};
+    const float colour[4] = {side > 0   ? 0.25f
+                             : side < 0 ? 0.95f
+                                        : 0.8f,
+                             side > 0   ? 0.5f
+                             : side < 0 ? 0.55f
+                                        : 0.8f,
+                             side > 0   ? 0.95f
+                             : side < 0 ? 0.2f
+                                        : 0.82f,
+                             1.0f};
     for (const auto& [angle, centre] : rings) {
       for (int s = 0; s < kSegments; ++s) {
         const double t = 2 * kPi * s / kSegments;
-        const Vector3d n = -std::cos(angle) * axis + std::sin(angle) * (std::cos(t) * u + std::sin(t) * v);
+        const Vector3d n =
+            -std::cos(angle) * axis + std::sin(angle) * (std::cos(t) * u + std::sin(t) * v);
         const Vector3d p = centre + radius * n;
         for (int c = 0; c < 3; ++c) {
           positions.push_back(static_cast<float>(p[c]));
@@ -122,8 +130,8 @@ int AddView(tinygltf::Model& model, const void* bytes, size_t size, int target) 
 }
 
 template <typename T>
-int AddAccessor(tinygltf::Model& model, const std::vector<T>& values, int component_type,
-                int type, int components, int target, bool with_bounds) {
+int AddAccessor(tinygltf::Model& model, const std::vector<T>& values, int component_type, int type,
+                int components, int target, bool with_bounds) {
   tinygltf::Accessor accessor;
   accessor.bufferView = AddView(model, values.data(), values.size() * sizeof(T), target);
   accessor.byteOffset = 0;
@@ -157,7 +165,8 @@ absl::StatusOr<std::string> GlbBytes(const RestSkeleton& skeleton, const MotionF
   for (int j = 0; j < kNumJoints; ++j) {
     tinygltf::Node node;
     node.name = kSmplJointNames[j];
-    if (j > 0) node.translation = {skeleton.offsets[j][0], skeleton.offsets[j][1], skeleton.offsets[j][2]};
+    if (j > 0)
+      node.translation = {skeleton.offsets[j][0], skeleton.offsets[j][1], skeleton.offsets[j][2]};
     node.children = SmplChildren(j);
     model.nodes.push_back(node);
   }
@@ -166,18 +175,31 @@ absl::StatusOr<std::string> GlbBytes(const RestSkeleton& skeleton, const MotionF
   const std::array<Vec3d, kNumJoints> rest = skeleton.RestPositions();
   auto at = [&](int j) { return Vector3d(rest[j][0], rest[j][1], rest[j][2]); };
   Mesh mesh;
-  for (int j = 1; j < kNumJoints; ++j) mesh.AddCapsule(at(kSmplParents[j]), at(j), BoneRadius(j), kSmplParents[j]);
+  for (int j = 1; j < kNumJoints; ++j)
+    mesh.AddCapsule(at(kSmplParents[j]), at(j), BoneRadius(j), kSmplParents[j]);
   const Vector3d head = at(kHead) + Vector3d(0, 0.6 * kHeadRadius, 0);
   mesh.AddCapsule(head, head, kHeadRadius, kHead);
 
   tinygltf::Primitive primitive;
   primitive.mode = TINYGLTF_MODE_TRIANGLES;
-  primitive.attributes["POSITION"] = AddAccessor(model, mesh.positions, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, 3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
-  primitive.attributes["NORMAL"] = AddAccessor(model, mesh.normals, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, 3, TINYGLTF_TARGET_ARRAY_BUFFER, false);
-  primitive.attributes["COLOR_0"] = AddAccessor(model, mesh.colours, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, 4, TINYGLTF_TARGET_ARRAY_BUFFER, false);
-  primitive.attributes["JOINTS_0"] = AddAccessor(model, mesh.joints, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, 4, TINYGLTF_TARGET_ARRAY_BUFFER, false);
-  primitive.attributes["WEIGHTS_0"] = AddAccessor(model, mesh.weights, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, 4, TINYGLTF_TARGET_ARRAY_BUFFER, false);
-  primitive.indices = AddAccessor(model, mesh.indices, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, 1, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER, false);
+  primitive.attributes["POSITION"] =
+      AddAccessor(model, mesh.positions, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, 3,
+                  TINYGLTF_TARGET_ARRAY_BUFFER, true);
+  primitive.attributes["NORMAL"] =
+      AddAccessor(model, mesh.normals, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, 3,
+                  TINYGLTF_TARGET_ARRAY_BUFFER, false);
+  primitive.attributes["COLOR_0"] =
+      AddAccessor(model, mesh.colours, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, 4,
+                  TINYGLTF_TARGET_ARRAY_BUFFER, false);
+  primitive.attributes["JOINTS_0"] =
+      AddAccessor(model, mesh.joints, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, 4,
+                  TINYGLTF_TARGET_ARRAY_BUFFER, false);
+  primitive.attributes["WEIGHTS_0"] =
+      AddAccessor(model, mesh.weights, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, 4,
+                  TINYGLTF_TARGET_ARRAY_BUFFER, false);
+  primitive.indices =
+      AddAccessor(model, mesh.indices, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR,
+                  1, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER, false);
   primitive.material = 0;
   tinygltf::Material material;
   material.name = "figure";
@@ -194,14 +216,28 @@ absl::StatusOr<std::string> GlbBytes(const RestSkeleton& skeleton, const MotionF
   // translation by minus the joint's rest position (column-major 4x4).
   std::vector<float> inverse_bind;
   for (int j = 0; j < kNumJoints; ++j) {
-    const float m[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0,
-                         static_cast<float>(-rest[j][0]), static_cast<float>(-rest[j][1]),
-                         static_cast<float>(-rest[j][2]), 1};
+    const float m[16] = {1,
+                         0,
+                         0,
+                         0,
+                         0,
+                         1,
+                         0,
+                         0,
+                         0,
+                         0,
+                         1,
+                         0,
+                         static_cast<float>(-rest[j][0]),
+                         static_cast<float>(-rest[j][1]),
+                         static_cast<float>(-rest[j][2]),
+                         1};
     inverse_bind.insert(inverse_bind.end(), m, m + 16);
   }
   tinygltf::Skin skin;
   skin.name = "smpl";
-  skin.inverseBindMatrices = AddAccessor(model, inverse_bind, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, 16, 0, false);
+  skin.inverseBindMatrices = AddAccessor(model, inverse_bind, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                         TINYGLTF_TYPE_MAT4, 16, 0, false);
   skin.skeleton = kPelvis;
   for (int j = 0; j < kNumJoints; ++j) skin.joints.push_back(j);
   model.skins.push_back(skin);
@@ -221,13 +257,16 @@ absl::StatusOr<std::string> GlbBytes(const RestSkeleton& skeleton, const MotionF
   if (motion.num_frames > 0) {
     std::vector<float> times(static_cast<size_t>(motion.num_frames));
     for (int64_t f = 0; f < motion.num_frames; ++f) times[f] = static_cast<float>(f / fps);
-    const int input = AddAccessor(model, times, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, 1, 0, true);
+    const int input =
+        AddAccessor(model, times, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, 1, 0, true);
     tinygltf::Animation animation;
     animation.name = "dance";
-    auto add_channel = [&](int node, const char* path, const std::vector<float>& values, int type, int components) {
+    auto add_channel = [&](int node, const char* path, const std::vector<float>& values, int type,
+                           int components) {
       tinygltf::AnimationSampler sampler;
       sampler.input = input;
-      sampler.output = AddAccessor(model, values, TINYGLTF_COMPONENT_TYPE_FLOAT, type, components, 0, false);
+      sampler.output =
+          AddAccessor(model, values, TINYGLTF_COMPONENT_TYPE_FLOAT, type, components, 0, false);
       sampler.interpolation = "LINEAR";
       animation.samplers.push_back(sampler);
       tinygltf::AnimationChannel channel;
@@ -240,7 +279,8 @@ absl::StatusOr<std::string> GlbBytes(const RestSkeleton& skeleton, const MotionF
     std::vector<float> rotations(static_cast<size_t>(motion.num_frames) * 4);
     for (int j = 0; j < kNumJoints; ++j) {
       for (int64_t f = 0; f < motion.num_frames; ++f) {
-        std::memcpy(&rotations[f * 4], &motion.local_rotations[(f * kNumJoints + j) * 4], 4 * sizeof(float));
+        std::memcpy(&rotations[f * 4], &motion.local_rotations[(f * kNumJoints + j) * 4],
+                    4 * sizeof(float));
       }
       add_channel(j, "rotation", rotations, TINYGLTF_TYPE_VEC4, 4);
     }

@@ -95,8 +95,8 @@ InverseKinematics::InverseKinematics(const RestSkeleton& skeleton) : skeleton_(s
 absl::StatusOr<MotionFrames> InverseKinematics::Convert(absl::Span<const float> joints,
                                                         int64_t frames) {
   if (frames < 0 || joints.size() != static_cast<size_t>(frames) * kPoseChannels) {
-    return absl::InvalidArgumentError(absl::StrCat("joints hold ", joints.size(),
-                                                   " values, expected ", frames, " x 24 x 3"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("joints hold ", joints.size(), " values, expected ", frames, " x 24 x 3"));
   }
   std::array<std::vector<int>, kNumJoints> children;
   for (int j = 0; j < kNumJoints; ++j) children[j] = SmplChildren(j);
@@ -113,9 +113,9 @@ absl::StatusOr<MotionFrames> InverseKinematics::Convert(absl::Span<const float> 
     for (int j = 0; j < kNumJoints; ++j) {
       p[j] = Vector3d(frame[3 * j], frame[3 * j + 1], frame[3 * j + 2]);
       if (!p[j].allFinite()) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("joints: frame ", frames_converted_ + f, ", joint ", kSmplJointNames[j],
-                         " is not finite"));
+        return absl::InvalidArgumentError(absl::StrCat("joints: frame ", frames_converted_ + f,
+                                                       ", joint ", kSmplJointNames[j],
+                                                       " is not finite"));
       }
     }
     // The observed direction of the bone parent(j) -> j.
@@ -123,10 +123,10 @@ absl::StatusOr<MotionFrames> InverseKinematics::Convert(absl::Span<const float> 
     for (int j = 1; j < kNumJoints; ++j) {
       const Vector3d d = p[j] - p[kSmplParents[j]];
       if (!(d.norm() >= kMinBoneLength)) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "joints: frame ", frames_converted_ + f, ", the bone ",
-            kSmplJointNames[kSmplParents[j]], " -> ", kSmplJointNames[j], " has zero length (",
-            d.norm(), " m)"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("joints: frame ", frames_converted_ + f, ", the bone ",
+                         kSmplJointNames[kSmplParents[j]], " -> ", kSmplJointNames[j],
+                         " has zero length (", d.norm(), " m)"));
       }
       bone[j] = d / d.norm();
     }
@@ -187,9 +187,8 @@ absl::StatusOr<MotionFrames> InverseKinematics::Convert(absl::Span<const float> 
             const Vector3d normal = bend.normalized();
             // The twist that turns the minimal frame's normal onto the observed one.
             double angle = std::atan2(minimal.cross(normal).dot(target), minimal.dot(normal));
-            const double bend_angle =
-                std::atan2(bone[c].cross(bone[children[c][0]]).norm(),
-                           bone[c].dot(bone[children[c][0]]));
+            const double bend_angle = std::atan2(bone[c].cross(bone[children[c][0]]).norm(),
+                                                 bone[c].dot(bone[children[c][0]]));
             if (bend_angle <= kMaxHyperextension &&
                 std::fabs(WrapAngle(angle + kPi - twist)) < std::fabs(WrapAngle(angle - twist))) {
               angle = WrapAngle(angle + kPi);  // read as bent backwards
@@ -243,7 +242,8 @@ std::vector<float> ForwardKinematics(const RestSkeleton& skeleton, const MotionF
         world[j] = world[parent] * local;
         p[j] = p[parent] + world[parent] * ToEigen(skeleton.offsets[j]);
       }
-      for (int c = 0; c < 3; ++c) joints[(f * kNumJoints + j) * 3 + c] = static_cast<float>(p[j][c]);
+      for (int c = 0; c < 3; ++c)
+        joints[(f * kNumJoints + j) * 3 + c] = static_cast<float>(p[j][c]);
     }
   }
   return joints;
@@ -288,7 +288,11 @@ RotationJumps MeasureRotationJumps(const MotionFrames& motion, double pop_degree
       const float* a = &motion.local_rotations[((f - 1) * kNumJoints + j) * 4];
       const float* b = &motion.local_rotations[(f * kNumJoints + j) * 4];
       const double degrees = RotationAngleDegrees(a, b);
-      jumps.max_degrees = std::max(jumps.max_degrees, degrees);
+      if (degrees > jumps.max_degrees) {
+        jumps.max_degrees = degrees;
+        jumps.worst_frame = f;
+        jumps.worst_joint = j;
+      }
       pop |= degrees > pop_degrees;
     }
     jumps.pops += pop;

@@ -87,6 +87,8 @@ PositionError MeasurePositionError(absl::Span<const float> a, absl::Span<const f
 struct RotationJumps {
   double max_degrees = 0;
   int64_t pops = 0;
+  int64_t worst_frame = 0;  // where the largest turn ends
+  int worst_joint = 0;
 };
 RotationJumps MeasureRotationJumps(const MotionFrames& motion, double pop_degrees = 30.0);
 

@@ -65,9 +65,9 @@ RestSkeleton MakeRestSkeleton(const std::array<double, kNumJoints>& lengths) {
 
 absl::StatusOr<RestSkeleton> EstimateRestSkeleton(absl::Span<const float> joints, int64_t frames) {
   if (frames < 1 || joints.size() != static_cast<size_t>(frames) * kPoseChannels) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("joints hold ", joints.size(), " values, expected frames x 24 x 3 with at "
-                                                    "least one frame"));
+    return absl::InvalidArgumentError(absl::StrCat("joints hold ", joints.size(),
+                                                   " values, expected frames x 24 x 3 with at "
+                                                   "least one frame"));
   }
   std::array<double, kNumJoints> lengths{};
   std::vector<double> samples(static_cast<size_t>(frames));
@@ -91,9 +91,9 @@ absl::StatusOr<RestSkeleton> EstimateRestSkeleton(absl::Span<const float> joints
     std::nth_element(samples.begin(), middle, samples.end());
     lengths[j] = *middle;
     if (!(lengths[j] >= kMinBoneLength)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "joints: the bone ", kSmplJointNames[parent], " -> ", kSmplJointNames[j],
-          " has zero length (median ", lengths[j], " m)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("joints: the bone ", kSmplJointNames[parent], " -> ", kSmplJointNames[j],
+                       " has zero length (median ", lengths[j], " m)"));
     }
   }
   return MakeRestSkeleton(lengths);

@@ -14,6 +14,7 @@
 #include "core/common/npy.h"
 #include "tests/service/fake_dance_model.h"
 #include "tests/service/grpc_test_support.h"
+#include "tests/support/status_matchers.h"
 #include "tests/support/temp_dir.h"
 
 namespace bailando::client {
@@ -75,6 +76,30 @@ TEST_F(ClientCliTest, FeaturesToJointsAndCodes) {
   EXPECT_NE(out_.str().find("240 frames (4.00 s at 60 fps) from 30 codes"), std::string::npos)
       << out_.str();
   EXPECT_NE(out_.str().find("timings:"), std::string::npos);
+}
+
+// Several --out by extension: joints .npy (twice), a BVH and a glTF of the streamed rotations;
+// an unknown extension is refused before anything is sent.
+TEST_F(ClientCliTest, OutputsChosenByExtension) {
+  auto server = TestServer::Start(*env_);
+  ASSERT_NE(server, nullptr);
+  const std::string features = WriteFeatures("music.npy", MakeMusic(20, 2));
+  ASSERT_EQ(
+      Run({"--server", server->address(), "--features", features, "--out", Path("a.npy"), "--out",
+           Path("b.npy"), "--out", Path("d.bvh"), "--out", Path("d.glb"), "--quiet"}),
+      kExitOk)
+      << err_.str();
+  ASSERT_OK_AND_ASSIGN(const NpyArray a, ReadNpy(Path("a.npy")));
+  ASSERT_OK_AND_ASSIGN(const NpyArray b, ReadNpy(Path("b.npy")));
+  EXPECT_EQ(a.data, b.data);
+  ASSERT_OK_AND_ASSIGN(const std::string bvh, ReadFile(Path("d.bvh")));
+  EXPECT_NE(bvh.find("Frames: 160\n"), std::string::npos);
+  ASSERT_OK_AND_ASSIGN(const std::string glb, ReadFile(Path("d.glb")));
+  EXPECT_EQ(glb.substr(0, 4), "glTF");
+  EXPECT_EQ(Run({"--server", server->address(), "--features", features, "--out", Path("d.fbx")}),
+            kExitBadArguments);
+  EXPECT_NE(err_.str().find("unknown dance file type"), std::string::npos) << err_.str();
+  EXPECT_FALSE(Exists(Path("d.fbx")));
 }
 
 TEST_F(ClientCliTest, AudioStreamedAndWholeFile) {

@@ -38,8 +38,11 @@ MotionFrames Motion(int frames) {
   motion.num_frames = frames;
   for (int f = 0; f < frames; ++f) {
     for (int j = 0; j < kNumJoints; ++j) {
-      const Eigen::Quaterniond q(Eigen::AngleAxisd(0.02 * f * (j + 1), Eigen::Vector3d(1, j % 3, 0.5).normalized()));
-      motion.local_rotations.insert(motion.local_rotations.end(), {static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z()), static_cast<float>(q.w())});
+      const Eigen::Quaterniond q(
+          Eigen::AngleAxisd(0.02 * f * (j + 1), Eigen::Vector3d(1, j % 3, 0.5).normalized()));
+      motion.local_rotations.insert(motion.local_rotations.end(),
+                                    {static_cast<float>(q.x()), static_cast<float>(q.y()),
+                                     static_cast<float>(q.z()), static_cast<float>(q.w())});
     }
     motion.root_positions.insert(motion.root_positions.end(), {0.01f * f, 0.9f, -0.02f * f});
   }
@@ -52,15 +55,18 @@ TEST(BvhWriterTest, HierarchyChannelsAndFramesFollowTheSkeleton) {
   const std::string bvh = BvhText(skeleton, motion, 60);
   EXPECT_THAT(bvh, HasSubstr("ROOT pelvis\n{\n  OFFSET 0.000000 0.000000 0.000000\n  CHANNELS 6 "
                              "Xposition Yposition Zposition Zrotation Xrotation Yrotation"));
-  for (int j = 1; j < kNumJoints; ++j) EXPECT_THAT(bvh, HasSubstr(std::string("JOINT ") + kSmplJointNames[j] + "\n"));
+  for (int j = 1; j < kNumJoints; ++j)
+    EXPECT_THAT(bvh, HasSubstr(std::string("JOINT ") + kSmplJointNames[j] + "\n"));
   EXPECT_THAT(bvh, HasSubstr("MOTION\nFrames: 5\nFrame Time: 0.01666667\n"));
   // One motion line per frame: 6 root channels + 3 for each of the 23 other joints.
-  const std::vector<std::string> lines = absl::StrSplit(bvh.substr(bvh.find("Frame Time")), '\n', absl::SkipEmpty());
+  const std::vector<std::string> lines =
+      absl::StrSplit(bvh.substr(bvh.find("Frame Time")), '\n', absl::SkipEmpty());
   ASSERT_EQ(lines.size(), 6u);
   EXPECT_EQ(std::vector<std::string>(absl::StrSplit(lines[1], ' ')).size(), 6u + 3 * 23);
   // Leaves end in an End Site: head, two hands, two feet.
   size_t sites = 0;
-  for (size_t at = bvh.find("End Site"); at != std::string::npos; at = bvh.find("End Site", at + 1)) ++sites;
+  for (size_t at = bvh.find("End Site"); at != std::string::npos; at = bvh.find("End Site", at + 1))
+    ++sites;
   EXPECT_EQ(sites, 5u);
 }
 
@@ -107,9 +113,11 @@ TEST(GltfWriterTest, TinygltfReadsBackTheSkeletonSkinAndAnimation) {
     ASSERT_EQ(input.count, 30u);
     EXPECT_DOUBLE_EQ(input.maxValues[0], static_cast<float>(29 / 60.0));
     const tinygltf::BufferView& view = model.bufferViews[output.bufferView];
-    const float* keys = reinterpret_cast<const float*>(&model.buffers[view.buffer].data[view.byteOffset + output.byteOffset]);
+    const float* keys = reinterpret_cast<const float*>(
+        &model.buffers[view.buffer].data[view.byteOffset + output.byteOffset]);
     for (int f = 0; f < 30; ++f) {
-      for (int k = 0; k < 4; ++k) ASSERT_EQ(keys[f * 4 + k], motion.local_rotations[(f * kNumJoints + 5) * 4 + k]);
+      for (int k = 0; k < 4; ++k)
+        ASSERT_EQ(keys[f * 4 + k], motion.local_rotations[(f * kNumJoints + 5) * 4 + k]);
     }
   }
 }

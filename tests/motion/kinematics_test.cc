@@ -14,10 +14,10 @@ namespace bailando::motion {
 namespace {
 
 using ::bailando::testing::StatusIs;
-using ::testing::HasSubstr;
 using Eigen::AngleAxisd;
 using Eigen::Quaterniond;
 using Eigen::Vector3d;
+using ::testing::HasSubstr;
 
 RestSkeleton TestSkeleton() {
   std::array<double, kNumJoints> lengths{};
@@ -96,9 +96,9 @@ void Append(const std::array<Quaterniond, kNumJoints>& pose, const Vector3d& roo
                                    {static_cast<float>(q.x()), static_cast<float>(q.y()),
                                     static_cast<float>(q.z()), static_cast<float>(q.w())});
   }
-  motion->root_positions.insert(motion->root_positions.end(),
-                                {static_cast<float>(root.x()), static_cast<float>(root.y()),
-                                 static_cast<float>(root.z())});
+  motion->root_positions.insert(
+      motion->root_positions.end(),
+      {static_cast<float>(root.x()), static_cast<float>(root.y()), static_cast<float>(root.z())});
   ++motion->num_frames;
 }
 
@@ -117,7 +117,8 @@ TEST(KinematicsTest, InverseKinematicsInvertsForwardKinematicsWithTwist) {
   std::mt19937 rng(5);
   std::normal_distribution<double> g;
   MotionFrames motion;
-  for (int f = 0; f < 200; ++f) Append(CanonicalPose(rng), Vector3d(g(rng), g(rng), g(rng)), &motion);
+  for (int f = 0; f < 200; ++f)
+    Append(CanonicalPose(rng), Vector3d(g(rng), g(rng), g(rng)), &motion);
   const std::vector<float> joints = ForwardKinematics(skeleton, motion);
   InverseKinematics ik(skeleton);
   ASSERT_OK_AND_ASSIGN(const MotionFrames recovered, ik.Convert(joints, motion.num_frames));
@@ -127,13 +128,14 @@ TEST(KinematicsTest, InverseKinematicsInvertsForwardKinematicsWithTwist) {
   EXPECT_EQ(recovered.root_positions, motion.root_positions);
   for (size_t i = 0; i < motion.local_rotations.size(); i += 4) {
     // Up to sign, component by component.
-    const float sign = motion.local_rotations[i] * recovered.local_rotations[i] +
-                                   motion.local_rotations[i + 1] * recovered.local_rotations[i + 1] +
-                                   motion.local_rotations[i + 2] * recovered.local_rotations[i + 2] +
-                                   motion.local_rotations[i + 3] * recovered.local_rotations[i + 3] <
-                               0
-                           ? -1.0f
-                           : 1.0f;
+    const float sign =
+        motion.local_rotations[i] * recovered.local_rotations[i] +
+                    motion.local_rotations[i + 1] * recovered.local_rotations[i + 1] +
+                    motion.local_rotations[i + 2] * recovered.local_rotations[i + 2] +
+                    motion.local_rotations[i + 3] * recovered.local_rotations[i + 3] <
+                0
+            ? -1.0f
+            : 1.0f;
     for (int k = 0; k < 4; ++k) {
       ASSERT_NEAR(sign * recovered.local_rotations[i + k], motion.local_rotations[i + k], 1e-5)
           << "frame " << i / (4 * kNumJoints) << " joint " << (i / 4) % kNumJoints;
@@ -172,7 +174,8 @@ MotionFrames SmoothMotion(int frames, uint32_t seed) {
   };
   std::array<std::array<Wave, 2>, kNumJoints> waves;
   for (auto& joint : waves) {
-    for (Wave& w : joint) w = {Vector3d(g(rng), g(rng), g(rng)).normalized(), phase(rng), rate(rng)};
+    for (Wave& w : joint)
+      w = {Vector3d(g(rng), g(rng), g(rng)).normalized(), phase(rng), rate(rng)};
   }
   MotionFrames motion;
   for (int f = 0; f < frames; ++f) {
@@ -186,7 +189,8 @@ MotionFrames SmoothMotion(int frames, uint32_t seed) {
       if (children.empty()) {
         pose[j] = Quaterniond::Identity();
       } else if (j == kPelvis || j == kSpine3) {
-        pose[j] = AngleAxisd(wave(j, 0, 1.5), waves[j][0].axis) * AngleAxisd(wave(j, 1, 1.0), waves[j][1].axis);
+        pose[j] = AngleAxisd(wave(j, 0, 1.5), waves[j][0].axis) *
+                  AngleAxisd(wave(j, 1, 1.0), waves[j][1].axis);
       } else if (j == kLeftKnee || j == kRightKnee || j == kLeftElbow || j == kRightElbow) {
         const Vector3d hinge = j == kLeftKnee || j == kRightKnee ? Vector3d(Vector3d::UnitX())
                                : j == kLeftElbow                 ? Vector3d(-Vector3d::UnitY())
@@ -195,7 +199,8 @@ MotionFrames SmoothMotion(int frames, uint32_t seed) {
       } else {
         const Vector3d limb = RestDir(children[0]);
         const Vector3d across = (waves[j][0].axis - waves[j][0].axis.dot(limb) * limb).normalized();
-        pose[j] = AngleAxisd(wave(j, 0, DegToRad(60)), across) * AngleAxisd(wave(j, 1, DegToRad(40)), limb);
+        pose[j] = AngleAxisd(wave(j, 0, DegToRad(60)), across) *
+                  AngleAxisd(wave(j, 1, DegToRad(40)), limb);
       }
     }
     Append(pose, Vector3d(0.01 * f, 0, 0), &motion);
@@ -215,10 +220,10 @@ TEST(KinematicsTest, ChunkedConversionEqualsTheWholeClip) {
   for (int k = 0; done < motion.num_frames; ++k) {
     const int64_t sizes[] = {1, 8, 7, 64, 13};
     const int64_t n = std::min<int64_t>(sizes[k % 5], motion.num_frames - done);
-    ASSERT_OK_AND_ASSIGN(const MotionFrames part,
-                         chunked.Convert(absl::MakeConstSpan(joints).subspan(done * kPoseChannels,
-                                                                             n * kPoseChannels),
-                                         n));
+    ASSERT_OK_AND_ASSIGN(
+        const MotionFrames part,
+        chunked.Convert(
+            absl::MakeConstSpan(joints).subspan(done * kPoseChannels, n * kPoseChannels), n));
     got.local_rotations.insert(got.local_rotations.end(), part.local_rotations.begin(),
                                part.local_rotations.end());
     got.root_positions.insert(got.root_positions.end(), part.root_positions.begin(),
@@ -290,15 +295,16 @@ TEST(KinematicsTest, BadInputIsRefusedNamingTheFrameAndBone) {
   const MotionFrames motion = SmoothMotion(3, 2);
   std::vector<float> joints = ForwardKinematics(skeleton, motion);
   InverseKinematics ik(skeleton);
-  EXPECT_THAT(ik.Convert(joints, 2), StatusIs(absl::StatusCode::kInvalidArgument,
-                                              HasSubstr("expected 2 x 24 x 3")));
+  EXPECT_THAT(ik.Convert(joints, 2),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("expected 2 x 24 x 3")));
   std::vector<float> nan = joints;
   nan[kPoseChannels + 3 * kLeftWrist + 1] = std::numeric_limits<float>::quiet_NaN();
   EXPECT_THAT(ik.Convert(nan, 3), StatusIs(absl::StatusCode::kInvalidArgument,
                                            HasSubstr("frame 1, joint left_wrist is not finite")));
   std::vector<float> collapsed = joints;
   for (int c = 0; c < 3; ++c) {
-    collapsed[2 * kPoseChannels + 3 * kLeftKnee + c] = collapsed[2 * kPoseChannels + 3 * kLeftHip + c];
+    collapsed[2 * kPoseChannels + 3 * kLeftKnee + c] =
+        collapsed[2 * kPoseChannels + 3 * kLeftHip + c];
   }
   EXPECT_THAT(ik.Convert(collapsed, 3),
               StatusIs(absl::StatusCode::kInvalidArgument,

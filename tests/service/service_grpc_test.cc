@@ -9,6 +9,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/npy.h"
+#include "core/common/smpl_skeleton.h"
+#include "core/motion/kinematics.h"
 #include "service/stream_messages.h"
 #include "tests/service/fake_dance_model.h"
 #include "tests/service/grpc_test_support.h"
@@ -697,6 +699,49 @@ TEST(TinyModelServiceTest, StreamReproducesTheReferenceImplementation) {
     EXPECT_EQ(result->codes_up, up.ToInt64().value_or(std::vector<int64_t>{}));
     EXPECT_EQ(result->codes_down, down.ToInt64().value_or(std::vector<int64_t>{}));
     EXPECT_TRUE(JointsNear(result->joints, joints.ToFloat(), 1e-4));
+  }
+}
+
+}  // namespace
+}  // namespace bailando::testing
+
+namespace bailando::testing {
+namespace {
+
+// With OutputOptions.rotations the stream carries, chunk by chunk, exactly what `bailando
+// export --model` makes of the same joints offline (the inverse kinematics continues across
+// chunks), on the skeleton the header and GetModelInfo announce; low-latency chunks too.
+TEST(TinyModelServiceTest, StreamedRotationsEqualTheOfflineExport) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  auto server = TestServer::Start(*env);
+  ASSERT_NE(server, nullptr);
+  const motion::RestSkeleton& skeleton = env->reference->info().rest_skeleton;
+  ASSERT_OK_AND_ASSIGN(const v1::GetModelInfoResponse info, server->client().GetModelInfo());
+  ASSERT_EQ(info.skeleton().rest_offsets_size(), kNumJoints * 3);
+  for (int j = 0; j < kNumJoints; ++j) {
+    EXPECT_EQ(info.skeleton().parents(j), kSmplParents[j]);
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_EQ(info.skeleton().rest_offsets(3 * j + c),
+                static_cast<float>(skeleton.offsets[j][c]));
+    }
+  }
+  for (bool low_latency : {false, true}) {
+    SCOPED_TRACE(low_latency ? "low latency" : "exact");
+    v1::GenerateOptions options;
+    options.mutable_output()->set_rotations(true);
+    if (low_latency) options.set_latency_mode(v1::LATENCY_MODE_LOW);
+    auto stream = server->client().StartGenerate(options, MusicInput::Features(MakeMusic(30, 3)));
+    ASSERT_OK_AND_ASSIGN(const GenerationResult result, server->client().Collect(*stream));
+    const int64_t frames = result.frames();
+    ASSERT_GT(frames, 0);
+    EXPECT_EQ(result.header.skeleton().quaternion_order(), "x,y,z,w");
+    ASSERT_EQ(result.local_rotations.size(), static_cast<size_t>(frames * kNumJoints * 4));
+    motion::InverseKinematics offline(skeleton);
+    ASSERT_OK_AND_ASSIGN(const motion::MotionFrames expected,
+                         offline.Convert(result.joints, frames));
+    EXPECT_EQ(result.local_rotations, expected.local_rotations) << "bit for bit";
+    EXPECT_EQ(result.root_positions, expected.root_positions);
   }
 }
 

@@ -1,9 +1,10 @@
-// `bailando generate`, `init-model` and `model-info` as scripts use them: exit codes and output
-// shapes, on the converted fixture model.
+// `bailando generate`, `export`, `init-model` and `model-info` as scripts use them: exit codes,
+// messages and outputs, on the converted reference model.
 #include <cmath>
 #include <filesystem>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/file_io.h"
 #include "core/common/npy.h"
 #include "gtest/gtest.h"
 #include "tests/model/test_models.h"
@@ -126,6 +127,56 @@ TEST_F(CliTest, InitModelWritesALoadableModel) {
   EXPECT_EQ(
       RunCommand(absl::StrCat(BailandoBinary(), " model-info --model /nonexistent 2>/dev/null")),
       2);
+}
+
+// `export` writes every --out by extension, refuses bad joints and unknown extensions with exit 2
+// and a message naming the problem, and leaves no partial file behind.
+TEST_F(CliTest, ExportWritesBvhAndGlbAndRefusesBadInput) {
+  const std::string dir = *dir_;
+  // A dance from the reference model's greedy decode (the original code's joints).
+  const std::string joints = testing::ReferenceModelPath("greedy_joints.npy");
+  auto run = [&](const std::string& args) {
+    return RunCommand(absl::StrCat(BailandoBinary(), " export ", args, " > ", dir,
+                                   "/export.out 2> ", dir, "/export.err"));
+  };
+  auto err = [&] { return ReadFile(dir + "/export.err").value_or(""); };
+  ASSERT_EQ(run(absl::StrCat("--joints ", joints, " --out ", dir, "/d.bvh --out ", dir,
+                             "/d.glb --model ", *model_)),
+            0)
+      << err();
+  ASSERT_OK_AND_ASSIGN(const std::string bvh, ReadFile(dir + "/d.bvh"));
+  EXPECT_EQ(bvh.rfind("HIERARCHY\nROOT pelvis", 0), 0u);
+  EXPECT_NE(bvh.find("Frames: 520\n"), std::string::npos);
+  ASSERT_OK_AND_ASSIGN(const std::string glb, ReadFile(dir + "/d.glb"));
+  EXPECT_EQ(glb.substr(0, 4), "glTF");
+
+  EXPECT_EQ(run(absl::StrCat("--joints ", joints, " --out ", dir, "/d.fbx")), 2);
+  EXPECT_NE(err().find("unknown dance file type"), std::string::npos) << err();
+  EXPECT_FALSE(testing::PathExists(dir + "/d.fbx"));
+  EXPECT_EQ(run(absl::StrCat("--joints ", dir, "/missing.npy --out ", dir, "/m.bvh")), 2);
+  EXPECT_NE(err().find("missing.npy"), std::string::npos) << err();
+
+  ASSERT_OK_AND_ASSIGN(const NpyArray good, ReadNpy(joints));
+  std::vector<float> values = good.ToFloat();
+  std::vector<float> nan = values;
+  nan[5 * 72 + 3 * 20] = std::nanf("");
+  const std::string nan_path = WriteMusic("nan_joints", nan, {520, 24, 3});
+  EXPECT_EQ(run(absl::StrCat("--joints ", nan_path, " --out ", dir, "/n.bvh")), 2);
+  EXPECT_NE(err().find("row 5, column 60 is not finite"), std::string::npos) << err();
+  EXPECT_FALSE(testing::PathExists(dir + "/n.bvh"));
+  std::vector<float> collapsed = values;
+  for (int c = 0; c < 3; ++c) collapsed[9 * 72 + 3 * 18 + c] = collapsed[9 * 72 + 3 * 16 + c];
+  const std::string collapsed_path = WriteMusic("collapsed_joints", collapsed, {520, 24, 3});
+  EXPECT_EQ(
+      run(absl::StrCat("--joints ", collapsed_path, " --out ", dir, "/c.glb --model ", *model_)),
+      2);
+  EXPECT_NE(err().find("frame 9, the bone left_shoulder -> left_elbow has zero length"),
+            std::string::npos)
+      << err();
+  EXPECT_FALSE(testing::PathExists(dir + "/c.glb"));
+  const std::string flat = WriteMusic("wrong_shape", std::vector<float>(10 * 438), {10, 438});
+  EXPECT_EQ(run(absl::StrCat("--joints ", flat, " --out ", dir, "/w.bvh")), 2);
+  EXPECT_NE(err().find("expected (N, 24, 3)"), std::string::npos) << err();
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <string>
 
+#include "core/common/file_io.h"
 #include "core/common/npy.h"
 #include "tests/support/temp_dir.h"
 
@@ -52,6 +53,11 @@ TEST(Demo, RunsEndToEndOnTheShippedModel) {
   const bool mp4 = fs::exists(out / "preview.mp4") && fs::file_size(out / "preview.mp4") > 10000;
   const bool gif = fs::exists(out / "preview.gif") && fs::file_size(out / "preview.gif") > 10000;
   EXPECT_TRUE(mp4 || gif) << "no preview in " << out;
+  // The animation files: a BVH with one motion line per frame, a binary glTF.
+  const std::string bvh = bailando::ReadFile((out / "dance.bvh").string()).value_or("");
+  EXPECT_NE(bvh.find("Frames: " + std::to_string(frames) + "\n"), std::string::npos);
+  const std::string glb = bailando::ReadFile((out / "dance.glb").string()).value_or("");
+  EXPECT_EQ(glb.substr(0, 4), "glTF");
   fs::remove_all(out);
   fs::remove(out.string() + ".log");
 }

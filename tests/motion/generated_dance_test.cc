@@ -1,0 +1,119 @@
+// The motion library on real generated dances: the demo model's greedy dances to the reference
+// clips (tests/data/audio) through inverse kinematics on the model's rest skeleton. Forward
+// kinematics of the rotations must give back the joints (mean <= 10 mm, 99th percentile <= 30 mm
+// over all joints and frames), and the rotations must not pop (turn over 30 degrees in 1/60 s)
+// where the joints themselves do not: a frame whose rotations pop must have a bone that turns by
+// over 15 degrees in that frame in the joints too (the VQ-VAE decode's last frame does).
+// Prints the figures (docs/motion.md quotes them).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "core/audio/music_features.h"
+#include "core/common/smpl_skeleton.h"
+#include "core/generation/dance_model.h"
+#include "core/motion/kinematics.h"
+#include "gtest/gtest.h"
+#include "tests/support/status_matchers.h"
+#include "tests/support/test_data.h"
+
+namespace bailando::motion {
+namespace {
+
+// The largest turn (degrees) of any bone's direction between frames f - 1 and f of the joints.
+double LargestBoneTurn(const std::vector<float>& joints, int64_t f) {
+  double worst = 0;
+  for (int j = 1; j < kNumJoints; ++j) {
+    double dot = 0, na = 0, nb = 0;
+    for (int c = 0; c < 3; ++c) {
+      const double a = joints[((f - 1) * kNumJoints + j) * 3 + c] -
+                       joints[((f - 1) * kNumJoints + kSmplParents[j]) * 3 + c];
+      const double b =
+          joints[(f * kNumJoints + j) * 3 + c] - joints[(f * kNumJoints + kSmplParents[j]) * 3 + c];
+      dot += a * b, na += a * a, nb += b * b;
+    }
+    worst = std::max(worst, RadToDeg(std::acos(std::clamp(dot / std::sqrt(na * nb), -1.0, 1.0))));
+  }
+  return worst;
+}
+
+// Frames where some local rotation turns by more than 30 degrees although no bone of the joints
+// turns by more than 15: pops the inverse kinematics made.
+int64_t PopsNotInTheJoints(const MotionFrames& motion, const std::vector<float>& joints) {
+  int64_t pops = 0;
+  for (int64_t f = 1; f < motion.num_frames; ++f) {
+    double turn = 0;
+    for (int j = 0; j < kNumJoints; ++j) {
+      turn = std::max(turn, RotationAngleDegrees(&motion.local_rotations[((f - 1) * kNumJoints + j) * 4],
+                                                 &motion.local_rotations[(f * kNumJoints + j) * 4]));
+    }
+    if (turn > 30.0 && LargestBoneTurn(joints, f) <= 15.0) ++pops;
+  }
+  return pops;
+}
+
+void Report(const std::string& name, const PositionError& error, const RotationJumps& jumps,
+            int64_t frames) {
+  std::printf(
+      "motion-quality %-28s frames %5lld  FK(IK(joints)) error mean %5.2f mm  p99 %6.2f mm  max "
+      "%6.2f mm  largest turn %5.1f deg/frame (%s, frame %lld)  pops %lld\n",
+      name.c_str(), static_cast<long long>(frames), error.mean_mm, error.p99_mm, error.max_mm,
+      jumps.max_degrees, kSmplJointNames[jumps.worst_joint],
+      static_cast<long long>(jumps.worst_frame), static_cast<long long>(jumps.pops));
+}
+
+TEST(GeneratedDanceTest, DemoModelDancesRoundTripThroughRotations) {
+  ASSERT_OK_AND_ASSIGN(std::shared_ptr<DanceModel> model,
+                       DanceModel::Load(std::string(BAILANDO_SOURCE_DIR) + "/models/demo"));
+  const RestSkeleton& skeleton = model->info().rest_skeleton;
+  std::vector<float> all_joints, all_fk;
+  int64_t all_pops = 0;
+  for (const char* clip :
+       {"synth120.flac", "media_threat_80s_8s.flac", "clicks_sparse_3840.wav"}) {
+    ASSERT_OK_AND_ASSIGN(const MusicFeatures music,
+                         ExtractFeaturesFromFile(testing::TestDataPath(std::string("audio/") + clip),
+                                                 FeatureProfile::k7_5Fps));
+    const std::vector<float> features(music.features.begin(), music.features.end());
+    ASSERT_OK_AND_ASSIGN(const DanceCodes codes,
+                         model->Generate(features, music.num_frames, SessionOptions{}));
+    ASSERT_OK_AND_ASSIGN(const std::vector<float> joints, model->DecodeJoints(codes));
+    const int64_t frames = static_cast<int64_t>(joints.size()) / kPoseChannels;
+    InverseKinematics ik(skeleton);
+    ASSERT_OK_AND_ASSIGN(const MotionFrames motion, ik.Convert(joints, frames));
+    const std::vector<float> fk = ForwardKinematics(skeleton, motion);
+    const RotationJumps jumps = MeasureRotationJumps(motion);
+    Report(std::string("demo/") + clip, MeasurePositionError(fk, joints), jumps, frames);
+    all_joints.insert(all_joints.end(), joints.begin(), joints.end());
+    all_fk.insert(all_fk.end(), fk.begin(), fk.end());
+    all_pops += PopsNotInTheJoints(motion, joints);
+  }
+  const PositionError error = MeasurePositionError(all_fk, all_joints);
+  Report("demo/all three clips", error, {},
+         static_cast<int64_t>(all_joints.size()) / kPoseChannels);
+  std::printf("motion-quality demo: pops the joints do not have: %lld\n",
+              static_cast<long long>(all_pops));
+  EXPECT_LE(error.mean_mm, 10.0);
+  EXPECT_LE(error.p99_mm, 30.0);
+  EXPECT_EQ(all_pops, 0);
+}
+
+// The original code's decode on random weights (tests/data/bailando-tiny): not a body (its bone
+// lengths vary by tens of percent from frame to frame), so no rigid skeleton can reproduce it;
+// reported, not judged.
+TEST(GeneratedDanceTest, ReferenceDecodeOfRandomWeightsIsReported) {
+  for (const char* name : {"greedy_joints.npy", "greedy_shift15_joints.npy"}) {
+    ASSERT_OK_AND_ASSIGN(const NpyArray array,
+                         testing::ReadTestNpy(std::string("bailando-tiny/") + name));
+    const std::vector<float> joints = array.ToFloat();
+    const int64_t frames = array.shape[0];
+    ASSERT_OK_AND_ASSIGN(const RestSkeleton skeleton, EstimateRestSkeleton(joints, frames));
+    InverseKinematics ik(skeleton);
+    ASSERT_OK_AND_ASSIGN(const MotionFrames motion, ik.Convert(joints, frames));
+    Report(std::string("bailando-tiny/") + name,
+           MeasurePositionError(ForwardKinematics(skeleton, motion), joints),
+           MeasureRotationJumps(motion), frames);
+  }
+}
+
+}  // namespace
+}  // namespace bailando::motion
