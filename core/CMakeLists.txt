@@ -3,6 +3,7 @@
 add_subdirectory(common)      # bailando::common: constants, SMPL skeleton, file I/O, JSON, npy
 add_subdirectory(audio)       # bailando::audio: the music front end
 add_subdirectory(motion)      # bailando::motion: rest skeleton, kinematics, BVH / glTF writers
+add_subdirectory(metrics)     # bailando::metrics: the paper's dance metrics (FID, diversity, BAS)
 add_subdirectory(model)       # bailando::model: LibTorch modules and the GPT step engine
 add_subdirectory(generation)  # bailando::generation: the plain-type facade over the model
 add_subdirectory(render)      # bailando::render: stick-figure previews, GIF and video writers

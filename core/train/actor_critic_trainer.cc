@@ -8,13 +8,13 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/common/status_macros.h"
+#include "core/metrics/beat_align_score.h"
+#include "core/metrics/motion_beats.h"
 #include "core/train/actor_critic_loss.h"
 #include "core/train/adam.h"
-#include "core/train/beat_align_score.h"
 #include "core/train/checkpoint.h"
 #include "core/train/clip_codes.h"
 #include "core/train/greedy_sampler.h"
-#include "core/train/motion_beats.h"
 #include "core/train/reward.h"
 #include "core/train/training_model.h"
 #include "core/train/window_sampler.h"
@@ -55,8 +55,9 @@ Metrics RolloutMetrics(model::SepVQVAERImpl& vqvae, const std::vector<ClipCodes>
     std::vector<float> world = ModelSpaceToWorldJoints(
         absl::Span<const float>(pose.data_ptr<float>(), static_cast<size_t>(pose.numel())), 8 * n,
         root0);
-    BeatAlignResult r = DanceBeatAlignScore(world.data(), 8 * n, inputs[i].beats);
-    const std::vector<double> frame_speed = MeanJointSpeed(world.data(), 8 * n);  // m per frame
+    metrics::BeatAlignResult r = metrics::DanceBeatAlignScore(world.data(), 8 * n, inputs[i].beats);
+    const std::vector<double> frame_speed =
+        metrics::MeanJointSpeed(world.data(), 8 * n);  // m per frame
     double clip_speed = 0;
     for (double v : frame_speed) clip_speed += v;
     speed +=

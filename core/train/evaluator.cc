@@ -8,9 +8,9 @@
 #include "absl/strings/str_format.h"
 #include "core/common/status_macros.h"
 #include "core/generation/dance_model.h"
-#include "core/train/beat_align_score.h"
+#include "core/metrics/beat_align_score.h"
+#include "core/metrics/motion_beats.h"
 #include "core/train/clip_codes.h"
-#include "core/train/motion_beats.h"
 #include "core/train/training_model.h"
 #include "core/train/window_sampler.h"
 #include "nlohmann/json.hpp"
@@ -23,14 +23,14 @@ class RowBuilder {
  public:
   explicit RowBuilder(std::string name) { row_.name = std::move(name); }
   void Add(const float* joints, int64_t frames, const std::vector<float>& beat60) {
-    BeatAlignResult r = DanceBeatAlignScore(joints, frames, beat60);
+    metrics::BeatAlignResult r = metrics::DanceBeatAlignScore(joints, frames, beat60);
     if (r.defined) {
       bas_ += r.score;
       ++row_.clips;
     }
     motion_beats_ += r.motion_beats;
     seconds_ += static_cast<double>(frames) / 60.0;
-    std::vector<double> speed = MeanJointSpeed(joints, frames);
+    std::vector<double> speed = metrics::MeanJointSpeed(joints, frames);
     for (double s : speed) speed_sum_ += s;
     speed_frames_ += static_cast<int64_t>(speed.size());
   }

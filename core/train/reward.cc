@@ -3,7 +3,7 @@
 
 #include <vector>
 
-#include "core/train/motion_beats.h"
+#include "core/metrics/motion_beats.h"
 
 namespace bailando::train {
 namespace {
@@ -36,7 +36,7 @@ torch::Tensor BeatAlignReward(const torch::Tensor& pose, const torch::Tensor& be
   torch::Tensor dance_beats = torch::zeros({b, t});
   auto mark = dance_beats.accessor<float, 2>();
   for (int64_t i = 0; i < b; ++i) {
-    for (int64_t f : MotionBeats(joints[i].data_ptr<float>(), t)) mark[i][f] = 1.0f;
+    for (int64_t f : metrics::MotionBeats(joints[i].data_ptr<float>(), t)) mark[i][f] = 1.0f;
   }
   torch::Tensor music = MaxPoolSteps(beats60.detach().to(torch::kFloat));
   return (music * MaxPoolSteps(dance_beats) - 0.5) * 10.0;

@@ -5,6 +5,6 @@ add_executable(bailando main.cc options.cc ${BAILANDO_COMMAND_SOURCES})
 bailando_target_defaults(bailando)
 target_link_libraries(bailando PRIVATE
   bailando_common bailando_audio bailando_generation bailando_model bailando_render
-  bailando_corpus bailando_train bailando_motion CLI11::CLI11 absl::strings absl::str_format absl::status
+  bailando_corpus bailando_train bailando_motion bailando_metrics CLI11::CLI11 absl::strings absl::str_format absl::status
   absl::statusor)
 install(TARGETS bailando RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)

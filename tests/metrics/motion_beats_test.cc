@@ -1,12 +1,12 @@
 // Motion beats: mean joint speed, scipy's gaussian_filter1d (reflect mode) by hand, strict minima.
-#include "core/train/motion_beats.h"
+#include "core/metrics/motion_beats.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <vector>
 
-namespace bailando::train {
+namespace bailando::metrics {
 namespace {
 
 TEST(MeanJointSpeed, AveragesEuclideanStepsOverJoints) {
@@ -73,4 +73,4 @@ TEST(MotionBeats, FindsTheSpeedMinimaOfAnOscillation) {
 }
 
 }  // namespace
-}  // namespace bailando::train
+}  // namespace bailando::metrics

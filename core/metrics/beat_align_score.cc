@@ -1,12 +1,13 @@
 // Beat Align Score.
-#include "core/train/beat_align_score.h"
+#include "core/metrics/beat_align_score.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "core/train/motion_beats.h"
+#include "core/metrics/motion_beats.h"
 
-namespace bailando::train {
+namespace bailando::metrics {
 
 BeatAlignResult BeatAlignScore(const std::vector<int64_t>& music_beats,
                                const std::vector<int64_t>& motion_beats) {
@@ -38,4 +39,4 @@ BeatAlignResult DanceBeatAlignScore(const float* joints, int64_t frames,
   return BeatAlignScore(music, MotionBeats(joints, frames));
 }
 
-}  // namespace bailando::train
+}  // namespace bailando::metrics

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace bailando::train {
+namespace bailando::metrics {
 
 // joints: (frames, 24, 3) -> (frames - 1): mean over the 24 joints of |p[i+1] - p[i]|
 // (metres/frame).
@@ -26,4 +26,4 @@ inline constexpr double kMotionBeatSigma = 5.0;  // frames at 60 fps
 // Minima of GaussianFilter1d(MeanJointSpeed(joints), 5): frame indices in [1, frames - 3].
 std::vector<int64_t> MotionBeats(const float* joints, int64_t frames);
 
-}  // namespace bailando::train
+}  // namespace bailando::metrics

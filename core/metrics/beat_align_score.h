@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace bailando::train {
+namespace bailando::metrics {
 
 inline constexpr double kBeatAlignSigma = 3.0;  // frames
 
@@ -28,4 +28,4 @@ BeatAlignResult BeatAlignScore(const std::vector<int64_t>& music_beats,
 BeatAlignResult DanceBeatAlignScore(const float* joints, int64_t frames,
                                     const std::vector<float>& beat60);
 
-}  // namespace bailando::train
+}  // namespace bailando::metrics

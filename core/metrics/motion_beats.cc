@@ -1,9 +1,9 @@
 // Kinetic speed, scipy's Gaussian filter and strict local minima.
-#include "core/train/motion_beats.h"
+#include "core/metrics/motion_beats.h"
 
 #include <cmath>
 
-namespace bailando::train {
+namespace bailando::metrics {
 
 std::vector<double> MeanJointSpeed(const float* joints, int64_t frames) {
   std::vector<double> speed(frames > 1 ? frames - 1 : 0, 0.0);
@@ -60,4 +60,4 @@ std::vector<int64_t> MotionBeats(const float* joints, int64_t frames) {
   return StrictLocalMinima(GaussianFilter1d(MeanJointSpeed(joints, frames), kMotionBeatSigma));
 }
 
-}  // namespace bailando::train
+}  // namespace bailando::metrics
