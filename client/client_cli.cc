@@ -58,6 +58,9 @@ struct ClientArgs {
   std::string codes_out;
   std::vector<int64_t> start_codes;
   int shift = 0;
+  double temperature = 0, top_p = 1.0;
+  int top_k = 0;
+  uint64_t seed = 0;
   bool low_latency = false, pace = false, whole_file = false, quiet = false;
   bool health = false, info = false;
   std::string health_service;
@@ -86,6 +89,14 @@ void AddFlags(CLI::App& app, ClientArgs& args) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--shift", args.shift, "cyclic window shift (0 = default sliding window)")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--temperature", args.temperature,
+                 "0 = greedy (the reference's decoding); > 0 samples codes (at most 10)")
+      ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--top-k", args.top_k, "with --temperature: only the k most probable codes")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--top-p", args.top_p, "with --temperature: nucleus mass in (0, 1]");
+  app.add_option("--seed", args.seed,
+                 "with --temperature: the random seed (same seed, same dance)");
   app.add_flag("--low-latency", args.low_latency,
                "emit frames as soon as their code exists (may differ from the offline decode "
                "near chunk edges); default: exact");
@@ -235,6 +246,10 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
     options.set_start_code_down(args.start_codes[1]);
   }
   options.set_shift(args.shift);
+  options.set_temperature(static_cast<float>(args.temperature));
+  options.set_top_k(args.top_k);
+  options.set_top_p(static_cast<float>(args.top_p));
+  options.set_seed(args.seed);
   if (args.low_latency) options.set_latency_mode(v1::LATENCY_MODE_LOW);
 
   std::unique_ptr<GenerateStream> stream;

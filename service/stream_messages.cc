@@ -24,6 +24,11 @@ v1::StreamHeader MakeStreamHeader(const ModelInfo& model, const StreamOptions& o
   header.set_start_code_down(options.session.start_down.value_or(model.default_start_down));
   header.set_shift(options.session.shift);
   header.set_latency_mode(options.low_latency ? v1::LATENCY_MODE_LOW : v1::LATENCY_MODE_EXACT);
+  const SamplingOptions& sampling = options.session.sampling;
+  header.set_temperature(static_cast<float>(sampling.temperature));
+  header.set_top_k(sampling.top_k);
+  header.set_top_p(static_cast<float>(sampling.top_p));
+  header.set_seed(sampling.seed);
   return header;
 }
 

@@ -1,6 +1,7 @@
 // Option resolution and input validation for generation streams.
 #include "service/stream_options.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
@@ -58,6 +59,15 @@ absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& op
     default:
       return absl::InvalidArgumentError(
           absl::StrCat("options.latency_mode = ", options.latency_mode(), " is not a LatencyMode"));
+  }
+  out.session.sampling.temperature = options.temperature();
+  out.session.sampling.top_k = options.top_k();
+  out.session.sampling.top_p = options.top_p() == 0 ? 1.0 : options.top_p();  // 0 = unset
+  out.session.sampling.seed = options.seed();
+  if (absl::Status sampling = ValidateSampling(
+          out.session.sampling, std::min(model.codebook_size_up, model.codebook_size_down));
+      !sampling.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("options.", sampling.message()));
   }
   out.omit_joints = options.output().omit_joints();
   out.omit_codes = options.output().omit_codes();

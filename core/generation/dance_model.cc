@@ -81,8 +81,8 @@ class DanceModelImpl;
 class GenerationSessionImpl final : public GenerationSession {
  public:
   GenerationSessionImpl(const DanceModelImpl* owner, int64_t start_up, int64_t start_down,
-                        int shift)
-      : owner_(owner), shift_(shift) {
+                        int shift, const SamplingOptions& sampling)
+      : owner_(owner), shift_(shift), sampling_(sampling) {
     codes_.up.push_back(start_up);
     codes_.down.push_back(start_down);
   }
@@ -114,6 +114,7 @@ class GenerationSessionImpl final : public GenerationSession {
   const DanceCodes& codes() const override { return codes_; }
 
   const DanceModelImpl* owner() const { return owner_; }
+  const SamplingOptions& sampling() const { return sampling_; }
 
   // The engine input of the next step: music m[w + 1 .. w + t] and codes [w, w + t).
   GptStepInput NextInput(int64_t block_size) const {
@@ -144,6 +145,7 @@ class GenerationSessionImpl final : public GenerationSession {
  private:
   const DanceModelImpl* owner_;
   int shift_;
+  SamplingOptions sampling_;
   std::vector<float> music_;  // (frames kept, 438); frame i here is stream frame music_dropped_ + i
   int64_t music_dropped_ = 0;
   bool end_of_music_ = false;
@@ -208,8 +210,10 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
                                                      info_.block_size - 1,
                                                      "] (0 = the default sliding window)"));
     }
+    RETURN_IF_ERROR(ValidateSampling(options.sampling,
+                                     std::min(info_.codebook_size_up, info_.codebook_size_down)));
     return std::unique_ptr<GenerationSession>(
-        new GenerationSessionImpl(this, up, down, options.shift));
+        new GenerationSessionImpl(this, up, down, options.shift, options.sampling));
   }
 
   absl::Status Step(absl::Span<GenerationSession* const> sessions) const override {
@@ -245,8 +249,21 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
           std::get<1>(torch::topk(torch::softmax(logits.logits_up, -1), 1, -1)).view(-1);
       torch::Tensor down =
           std::get<1>(torch::topk(torch::softmax(logits.logits_down, -1), 1, -1)).view(-1);
+      const torch::Tensor rows_up = logits.logits_up.contiguous();      // (B, V_up)
+      const torch::Tensor rows_down = logits.logits_down.contiguous();  // (B, V_down)
       for (size_t i = 0; i < impls.size(); ++i) {
-        impls[i]->Append(up[i].item<int64_t>(), down[i].item<int64_t>(), info_.block_size);
+        const SamplingOptions& sampling = impls[i]->sampling();
+        int64_t code_up = up[i].item<int64_t>(), code_down = down[i].item<int64_t>();
+        if (sampling.temperature > 0) {
+          const int64_t step = impls[i]->steps_done();
+          const int64_t v_up = rows_up.size(1), v_down = rows_down.size(1);
+          code_up = SampleCode(absl::MakeConstSpan(rows_up.data_ptr<float>() + i * v_up, v_up),
+                               sampling, SamplingUniform(sampling.seed, step, 0));
+          code_down =
+              SampleCode(absl::MakeConstSpan(rows_down.data_ptr<float>() + i * v_down, v_down),
+                         sampling, SamplingUniform(sampling.seed, step, 1));
+        }
+        impls[i]->Append(code_up, code_down, info_.block_size);
       }
     } catch (const c10::Error& e) {
       return absl::InternalError(absl::StrCat("Step: ", e.what_without_backtrace()));

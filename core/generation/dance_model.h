@@ -18,6 +18,7 @@
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
 #include "core/common/constants.h"
+#include "core/generation/sampling.h"
 #include "core/motion/rest_skeleton.h"
 
 namespace bailando {
@@ -58,6 +59,8 @@ struct SessionOptions {
   // reference's cyclic window with shift s (exact key/value reuse within a cycle);
   // s = block_size - 1 is accepted and equals the default window, as in the reference.
   int shift = 0;
+  // Greedy by default (the reference's sampler); seeded sampling otherwise (sampling.h).
+  SamplingOptions sampling;
 };
 
 // One stream's generation state: music received so far, codes generated so far, and the

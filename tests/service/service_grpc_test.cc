@@ -747,3 +747,67 @@ TEST(TinyModelServiceTest, StreamedRotationsEqualTheOfflineExport) {
 
 }  // namespace
 }  // namespace bailando::testing
+
+namespace bailando::testing {
+namespace {
+
+// A sampled dance over gRPC equals the offline generator's with the same options and seed, in
+// both latency modes and while other streams are batched with it; bad sampling options are
+// INVALID_ARGUMENT naming the option.
+TEST(TinyModelServiceTest, SampledStreamsEqualOfflineGeneration) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  auto server = TestServer::Start(*env);
+  ASSERT_NE(server, nullptr);
+  const std::vector<float> music = MakeMusic(40, 11);
+  struct Case {
+    float temperature;
+    int top_k;
+    float top_p;
+    uint64_t seed;
+    bool low_latency;
+  };
+  const std::vector<Case> cases = {{1.0f, 0, 0.9f, 7, false},
+                                   {1.0f, 0, 0.9f, 7, true},
+                                   {0.7f, 12, 0.0f, 123456789012345ull, false},
+                                   {0.0f, 0, 0.0f, 0, true}};
+  std::vector<std::unique_ptr<client::GenerateStream>> streams;
+  for (const Case& c : cases) {
+    v1::GenerateOptions options;
+    options.set_temperature(c.temperature);
+    options.set_top_k(c.top_k);
+    options.set_top_p(c.top_p);
+    options.set_seed(c.seed);
+    if (c.low_latency) options.set_latency_mode(v1::LATENCY_MODE_LOW);
+    streams.push_back(server->client().StartGenerate(options, MusicInput::Features(music)));
+  }
+  for (size_t i = 0; i < cases.size(); ++i) {
+    SCOPED_TRACE(i);
+    ASSERT_OK_AND_ASSIGN(const GenerationResult result, server->client().Collect(*streams[i]));
+    SessionOptions offline;
+    offline.sampling.temperature = cases[i].temperature;
+    offline.sampling.top_k = cases[i].top_k;
+    offline.sampling.top_p = cases[i].top_p == 0 ? 1.0 : cases[i].top_p;
+    offline.sampling.seed = cases[i].seed;
+    ASSERT_OK_AND_ASSIGN(const DanceCodes expected, env->reference->Generate(music, 40, offline));
+    EXPECT_EQ(result.codes_up, expected.up);
+    EXPECT_EQ(result.codes_down, expected.down);
+    EXPECT_EQ(result.header.seed(), cases[i].seed);
+    EXPECT_FLOAT_EQ(result.header.temperature(), cases[i].temperature);
+  }
+  for (const auto& [field, value] :
+       std::vector<std::pair<std::string, float>>{{"temperature", -1.0f}, {"top_p", 1.5f}}) {
+    v1::GenerateOptions bad;
+    if (field == "temperature") bad.set_temperature(value);
+    if (field == "top_p") {
+      bad.set_temperature(1);
+      bad.set_top_p(value);
+    }
+    auto stream = server->client().StartGenerate(bad, MusicInput::Features(music));
+    EXPECT_THAT(server->client().Collect(*stream),
+                StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr(field)));
+  }
+}
+
+}  // namespace
+}  // namespace bailando::testing

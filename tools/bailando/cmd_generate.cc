@@ -30,12 +30,21 @@ class GenerateCommand : public Command {
         ->required();
     app.add_option("--codes-out", codes_path_,
                    "optional output: (2, N) int64 codes, row 0 upper body, row 1 lower body");
+    app.add_option("--temperature", sampling_.temperature,
+                   "0 = greedy (the reference's decoding, default); > 0 samples codes (<= 10)")
+        ->check(CLI::Range(0.0, kMaxTemperature));
+    app.add_option("--top-k", sampling_.top_k, "with --temperature: only the k most probable codes")
+        ->check(CLI::NonNegativeNumber);
+    app.add_option("--top-p", sampling_.top_p, "with --temperature: nucleus mass in (0, 1]");
+    app.add_option("--seed", sampling_.seed,
+                   "with --temperature: the random seed (the same seed gives the same dance)");
     AddThreadsOption(app, &threads_);
   }
 
   absl::Status Run() override {
     SessionOptions options;
     options.shift = shift_;
+    options.sampling = sampling_;
     start_codes_.ApplyTo(&options);
     ASSIGN_OR_RETURN(const FloatRows music,
                      ReadFloatRows(features_path_, {kMusicFeatureDim}, /*min_rows=*/2));
@@ -66,6 +75,7 @@ class GenerateCommand : public Command {
   std::string model_dir_, features_path_, out_path_, codes_path_;
   StartCodesOption start_codes_;
   int shift_ = 0;
+  SamplingOptions sampling_;
   int threads_ = 0;
 };
 
