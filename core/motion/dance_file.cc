@@ -1,6 +1,8 @@
 // Format selection and atomic writing of dance files (see dance_file.h).
 #include "core/motion/dance_file.h"
 
+#include <algorithm>
+
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
@@ -23,10 +25,23 @@ const char* DanceFileFormatName(DanceFileFormat format) {
   return format == DanceFileFormat::kBvh ? "bvh" : "glb";
 }
 
+double FloorHeight(const RestSkeleton& skeleton) {
+  double lowest = 0;
+  for (const Vec3d& p : skeleton.RestPositions()) lowest = std::min(lowest, p[1]);
+  return -lowest;
+}
+
+MotionFrames LiftedToFloor(const RestSkeleton& skeleton, MotionFrames motion) {
+  const float lift = static_cast<float>(FloorHeight(skeleton));
+  for (int64_t f = 0; f < motion.num_frames; ++f) motion.root_positions[f * 3 + 1] += lift;
+  return motion;
+}
+
 absl::StatusOr<std::string> DanceFileBytes(DanceFileFormat format, const RestSkeleton& skeleton,
                                            const MotionFrames& motion, double fps) {
-  if (format == DanceFileFormat::kBvh) return BvhText(skeleton, motion, fps);
-  return GlbBytes(skeleton, motion, fps);
+  const MotionFrames lifted = LiftedToFloor(skeleton, motion);
+  if (format == DanceFileFormat::kBvh) return BvhText(skeleton, lifted, fps);
+  return GlbBytes(skeleton, lifted, fps);
 }
 
 absl::Status WriteDanceFile(const std::string& path, const RestSkeleton& skeleton,

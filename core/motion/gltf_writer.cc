@@ -65,51 +65,61 @@ struct Mesh {
   std::vector<float> weights;                      // (V, 4)
   std::vector<uint32_t> indices;
 
-  // A capsule from a to b (rest positions) bound to `joint`.
+  // A capsule from a to b (rest positions) bound to `joint`; a sphere when a == b. Triangles are
+  // counter-clockwise seen from outside (glTF's front faces), and each pole is one vertex.
   void AddCapsule(const Vector3d& a, const Vector3d& b, double radius, int joint) {
     Vector3d axis = b - a;
     const double length = axis.norm();
-    axis = length > 0 ? Vector3d(axis / length) : Vector3d::UnitY();
+    axis = length > 1e-9 ? Vector3d(axis / length) : Vector3d::UnitY();
     const Vector3d u = axis.unitOrthogonal(), v = axis.cross(u);
-    const uint32_t first = static_cast<uint32_t>(positions.size() / 3);
-    // Rings from the pole at a (-axis) to the pole at b (+axis); the two middle rings are the
-    // cylinder's ends.
-    std::vector<std::pair<double, Vector3d>> rings;  // (angle from -axis, centre)
-    for (int r = 0; r <= kRings; ++r) rings.push_back({kPi / 2 * r / kRings, a});
-    for (int r = 0; r <= kRings; ++r) rings.push_back({kPi / 2 + kPi / 2 * r / kRings, b});
     const int side = JointSide(joint);
-    const float colour[4] = {side > 0   ? 0.25f
-                             : side < 0 ? 0.95f
-                                        : 0.8f,
-                             side > 0   ? 0.5f
-                             : side < 0 ? 0.55f
-                                        : 0.8f,
-                             side > 0   ? 0.95f
-                             : side < 0 ? 0.2f
-                                        : 0.82f,
-                             1.0f};
+    const std::array<float, 4> colour = {side > 0   ? 0.25f
+                                         : side < 0 ? 0.95f
+                                                    : 0.8f,
+                                         side > 0   ? 0.5f
+                                         : side < 0 ? 0.55f
+                                                    : 0.8f,
+                                         side > 0   ? 0.95f
+                                         : side < 0 ? 0.2f
+                                                    : 0.82f,
+                                         1.0f};
+    auto vertex = [&](const Vector3d& centre, const Vector3d& normal) {
+      const Vector3d p = centre + radius * normal;
+      for (int c = 0; c < 3; ++c) {
+        positions.push_back(static_cast<float>(p[c]));
+        normals.push_back(static_cast<float>(normal[c]));
+      }
+      colours.insert(colours.end(), colour.begin(), colour.end());
+      joints.insert(joints.end(), {static_cast<uint8_t>(joint), 0, 0, 0});
+      weights.insert(weights.end(), {1.0f, 0.0f, 0.0f, 0.0f});
+      return static_cast<uint32_t>(positions.size() / 3 - 1);
+    };
+    // Rings between the poles: angle from -axis and centre. The equator ring appears at both
+    // ends of the cylinder, once only for a sphere.
+    std::vector<std::pair<double, Vector3d>> rings;
+    for (int r = 1; r <= kRings; ++r) rings.push_back({kPi / 2 * r / kRings, a});
+    for (int r = length > 1e-9 ? 0 : 1; r < kRings; ++r) {
+      rings.push_back({kPi / 2 + kPi / 2 * r / kRings, b});
+    }
+    const uint32_t bottom = vertex(a, -axis);
+    std::vector<uint32_t> first_of_ring;
     for (const auto& [angle, centre] : rings) {
+      first_of_ring.push_back(static_cast<uint32_t>(positions.size() / 3));
       for (int s = 0; s < kSegments; ++s) {
         const double t = 2 * kPi * s / kSegments;
-        const Vector3d n =
-            -std::cos(angle) * axis + std::sin(angle) * (std::cos(t) * u + std::sin(t) * v);
-        const Vector3d p = centre + radius * n;
-        for (int c = 0; c < 3; ++c) {
-          positions.push_back(static_cast<float>(p[c]));
-          normals.push_back(static_cast<float>(n[c]));
-        }
-        colours.insert(colours.end(), colour, colour + 4);
-        joints.insert(joints.end(), {static_cast<uint8_t>(joint), 0, 0, 0});
-        weights.insert(weights.end(), {1.0f, 0.0f, 0.0f, 0.0f});
+        vertex(centre,
+               -std::cos(angle) * axis + std::sin(angle) * (std::cos(t) * u + std::sin(t) * v));
       }
     }
-    for (size_t r = 0; r + 1 < rings.size(); ++r) {
-      for (int s = 0; s < kSegments; ++s) {
-        const uint32_t i0 = first + static_cast<uint32_t>(r * kSegments + s);
-        const uint32_t i1 = first + static_cast<uint32_t>(r * kSegments + (s + 1) % kSegments);
-        const uint32_t j0 = i0 + kSegments, j1 = i1 + kSegments;
-        indices.insert(indices.end(), {i0, j0, i1, i1, j0, j1});
+    const uint32_t top = vertex(b, axis);
+    auto at = [&](size_t ring, int s) { return first_of_ring[ring] + (s % kSegments); };
+    for (int s = 0; s < kSegments; ++s) {
+      indices.insert(indices.end(), {bottom, at(0, s + 1), at(0, s)});
+      for (size_t r = 0; r + 1 < rings.size(); ++r) {
+        const uint32_t i0 = at(r, s), i1 = at(r, s + 1), j0 = at(r + 1, s), j1 = at(r + 1, s + 1);
+        indices.insert(indices.end(), {i0, i1, j0, i1, j1, j0});
       }
+      indices.insert(indices.end(), {at(rings.size() - 1, s), at(rings.size() - 1, s + 1), top});
     }
   }
 };

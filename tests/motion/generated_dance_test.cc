@@ -44,8 +44,9 @@ int64_t PopsNotInTheJoints(const MotionFrames& motion, const std::vector<float>&
   for (int64_t f = 1; f < motion.num_frames; ++f) {
     double turn = 0;
     for (int j = 0; j < kNumJoints; ++j) {
-      turn = std::max(turn, RotationAngleDegrees(&motion.local_rotations[((f - 1) * kNumJoints + j) * 4],
-                                                 &motion.local_rotations[(f * kNumJoints + j) * 4]));
+      turn = std::max(turn,
+                      RotationAngleDegrees(&motion.local_rotations[((f - 1) * kNumJoints + j) * 4],
+                                           &motion.local_rotations[(f * kNumJoints + j) * 4]));
     }
     if (turn > 30.0 && LargestBoneTurn(joints, f) <= 15.0) ++pops;
   }
@@ -68,11 +69,11 @@ TEST(GeneratedDanceTest, DemoModelDancesRoundTripThroughRotations) {
   const RestSkeleton& skeleton = model->info().rest_skeleton;
   std::vector<float> all_joints, all_fk;
   int64_t all_pops = 0;
-  for (const char* clip :
-       {"synth120.flac", "media_threat_80s_8s.flac", "clicks_sparse_3840.wav"}) {
-    ASSERT_OK_AND_ASSIGN(const MusicFeatures music,
-                         ExtractFeaturesFromFile(testing::TestDataPath(std::string("audio/") + clip),
-                                                 FeatureProfile::k7_5Fps));
+  for (const char* clip : {"synth120.flac", "media_threat_80s_8s.flac", "clicks_sparse_3840.wav"}) {
+    ASSERT_OK_AND_ASSIGN(
+        const MusicFeatures music,
+        ExtractFeaturesFromFile(testing::TestDataPath(std::string("audio/") + clip),
+                                FeatureProfile::k7_5Fps));
     const std::vector<float> features(music.features.begin(), music.features.end());
     ASSERT_OK_AND_ASSIGN(const DanceCodes codes,
                          model->Generate(features, music.num_frames, SessionOptions{}));

@@ -25,8 +25,9 @@ class ExportCommand : public Command {
     app.add_option("--out", outs_, "output file(s): .bvh or .glb, by extension (repeatable)")
         ->required();
     app.add_option("--fk-out", fk_path_,
-                   "also write the joints the rotations give back (forward kinematics), "
-                   "(T, 24, 3) .npy, to compare with the input");
+                   "also write the joints the files' rotations give back (forward kinematics), "
+                   "(T, 24, 3) .npy, as the files place them (lifted to the floor, "
+                   "docs/motion.md)");
     app.add_option("--model", model_dir_,
                    "take the rest skeleton from this model folder (the one the service streams "
                    "rotations on); default: the clip's own median bone lengths");
@@ -56,7 +57,9 @@ class ExportCommand : public Command {
     const std::vector<float> fk = motion::ForwardKinematics(skeleton, *animation);
     const motion::PositionError error = motion::MeasurePositionError(fk, joints.values);
     if (!fk_path_.empty()) {
-      RETURN_IF_ERROR(WriteNpy(fk_path_, MakeNpy(fk, {joints.rows, kNumJoints, 3})));
+      const std::vector<float> placed =
+          motion::ForwardKinematics(skeleton, motion::LiftedToFloor(skeleton, *animation));
+      RETURN_IF_ERROR(WriteNpy(fk_path_, MakeNpy(placed, {joints.rows, kNumJoints, 3})));
     }
     for (size_t i = 0; i < outs_.size(); ++i) {
       RETURN_IF_ERROR(motion::WriteDanceFile(outs_[i], skeleton, *animation, kDanceFps));
