@@ -10,6 +10,13 @@
 #include "core/common/status_macros.h"
 
 namespace bailando::corpus {
+
+bool IsCorpusSplit(const std::string& name) {
+  for (const char* split : kCorpusSplits) {
+    if (name == split) return true;
+  }
+  return false;
+}
 namespace {
 
 using nlohmann::json;
@@ -50,8 +57,8 @@ absl::StatusOr<ClipRecord> ClipFromJson(JsonObjectReader r) {
   RETURN_IF_ERROR(r.Read("has_features", &c.has_features));
   r.Ignore("meter");  // derived from beats_per_bar
   RETURN_IF_ERROR(r.Finish());
-  if (c.split != "train" && c.split != "heldout") {
-    return r.Error("split", absl::StrCat("is '", c.split, "', not train or heldout"));
+  if (!IsCorpusSplit(c.split)) {
+    return r.Error("split", absl::StrCat("is '", c.split, "', not train, validation or heldout"));
   }
   if (c.id.empty() || c.id.find('/') != std::string::npos || c.id[0] == '.') {
     return r.Error("id", absl::StrCat("'", c.id, "' is not a plain folder name"));

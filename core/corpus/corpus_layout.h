@@ -25,9 +25,14 @@ inline constexpr char kBeat60File[] =
     "beat60.npy";  // (T,) float64: column 53 of the 60 fps profile
 inline constexpr char kFeaturesMetadataFile[] = "features.json";
 
+// The splits of a corpus: "train" (the trainers' data), "validation" (model selection) and
+// "heldout" (the test clips, never used for choices). Clip ids are "<split>_<index>".
+inline constexpr const char* kCorpusSplits[] = {"train", "validation", "heldout"};
+bool IsCorpusSplit(const std::string& name);
+
 struct ClipRecord {
   std::string id;     // folder name, e.g. "train_0003"
-  std::string split;  // "train" or "heldout"
+  std::string split;  // one of kCorpusSplits
   uint64_t seed = 0;  // the clip's own seed (derived from the corpus seed, split and index)
   double bpm = 0;
   int beats_per_bar = 4;

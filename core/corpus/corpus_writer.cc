@@ -1,6 +1,7 @@
 // Clip and corpus generation: plan -> audio file + dance.npy + clip.json, features, index.json.
 #include "core/corpus/corpus_writer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -26,9 +27,8 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// Split tags mixed into the clip seeds, so train and held-out seeds never coincide.
-constexpr uint64_t kTrainSeedTag = 1;
-constexpr uint64_t kHeldoutSeedTag = 2;
+// Split tags mixed into the clip seeds (in kCorpusSplits order), so no two splits share a seed.
+constexpr uint64_t kSplitSeedTags[] = {1, 3, 2};  // train, validation, heldout
 
 struct EncodingChoice {
   AudioEncoding encoding;
@@ -178,12 +178,14 @@ absl::StatusOr<ClipRecord> GenerateClip(const ClipSpec& spec, const std::string&
 
 absl::Status ValidateCorpusOptions(const CorpusOptions& options) {
   if (options.out_dir.empty()) return absl::InvalidArgumentError("no output directory given");
-  if (options.num_train_clips < 0 || options.num_heldout_clips < 0 ||
-      options.num_train_clips + options.num_heldout_clips < 1 || options.num_train_clips > 100000 ||
-      options.num_heldout_clips > 100000) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "clip counts (", options.num_train_clips, " train, ", options.num_heldout_clips,
-        " held out) must be >= 0, <= 100000 and not both 0"));
+  const int counts[] = {options.num_train_clips, options.num_validation_clips,
+                        options.num_heldout_clips};
+  if (*std::min_element(std::begin(counts), std::end(counts)) < 0 ||
+      *std::max_element(std::begin(counts), std::end(counts)) > 100000 ||
+      counts[0] + counts[1] + counts[2] < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("clip counts (", counts[0], " train, ", counts[1], " validation, ", counts[2],
+                     " held out) must be >= 0, <= 100000 and not all 0"));
   }
   if (options.threads < 1 || options.threads > 256) {
     return absl::InvalidArgumentError(
@@ -198,21 +200,20 @@ absl::Status ValidateCorpusOptions(const CorpusOptions& options) {
 
 std::vector<ClipSpec> CorpusClipSpecs(const CorpusOptions& options) {
   std::vector<ClipSpec> specs;
-  for (int split = 0; split < 2; ++split) {
-    const bool heldout = split == 1;
-    const int count = heldout ? options.num_heldout_clips : options.num_train_clips;
-    for (int i = 0; i < count; ++i) {
+  const int counts[] = {options.num_train_clips, options.num_validation_clips,
+                        options.num_heldout_clips};
+  for (int split = 0; split < 3; ++split) {
+    const bool train = split == 0;
+    for (int i = 0; i < counts[split]; ++i) {
       ClipSpec spec;
-      spec.split = heldout ? "heldout" : "train";
+      spec.split = kCorpusSplits[split];
       spec.id = absl::StrFormat("%s_%04d", spec.split, i);
       // 53 bits, so that every JSON reader (many parse numbers as doubles) gets the seed exactly.
-      spec.seed = DeriveSeed(options.seed, {heldout ? kHeldoutSeedTag : kTrainSeedTag,
-                                            static_cast<uint64_t>(i)}) >>
-                  11;
+      spec.seed = DeriveSeed(options.seed, {kSplitSeedTags[split], static_cast<uint64_t>(i)}) >> 11;
       spec.plan.min_seconds = options.min_seconds;
       spec.plan.max_seconds = options.max_seconds;
       spec.plan.three_four_probability = options.three_four_probability;
-      spec.plan.bpm_bands = heldout ? HeldoutTempoBands() : TrainTempoBands();
+      spec.plan.bpm_bands = train ? TrainTempoBands() : HeldoutTempoBands();
       spec.encoding = options.encoding;
       specs.push_back(spec);
     }

@@ -17,14 +17,16 @@
 
 namespace bailando::corpus {
 
-// Tempo bands (BPM, [low, high)) of the two splits. They are disjoint, so held-out clips test
-// tempi the training clips never have, inside the same 80-160 BPM range.
+// Tempo bands (BPM, [low, high)) of the splits. Training and held-out bands are disjoint, so
+// held-out clips test tempi the training clips never have, inside the same 80-160 BPM range.
+// Validation clips share the held-out bands (with their own seeds): choices made on them
+// anticipate the test conditions without touching the test clips.
 std::vector<std::pair<double, double>> TrainTempoBands();
 std::vector<std::pair<double, double>> HeldoutTempoBands();
 
 struct ClipSpec {
   std::string id;
-  std::string split;  // "train" or "heldout"
+  std::string split;  // one of kCorpusSplits
   uint64_t seed = 0;
   PlanOptions plan;
   std::optional<AudioEncoding>
@@ -38,6 +40,7 @@ struct CorpusOptions {
   std::string out_dir;
   uint64_t seed = 1;
   int num_train_clips = 40;
+  int num_validation_clips = 0;
   int num_heldout_clips = 4;
   double min_seconds = 20, max_seconds = 40;
   double three_four_probability = 0.25;
@@ -48,8 +51,9 @@ struct CorpusOptions {
 };
 absl::Status ValidateCorpusOptions(const CorpusOptions& options);
 
-// The clip specs GenerateCorpus renders: train_0000.., then heldout_0000.., seeds derived from
-// the corpus seed, the split and the index.
+// The clip specs GenerateCorpus renders: train_0000.., validation_0000.., then heldout_0000..,
+// seeds derived from the corpus seed, the split and the index (a split's clips do not depend on
+// the other splits' counts).
 std::vector<ClipSpec> CorpusClipSpecs(const CorpusOptions& options);
 
 struct ClipTiming {

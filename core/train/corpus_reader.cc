@@ -9,9 +9,9 @@ namespace bailando::train {
 
 absl::StatusOr<std::vector<DanceClip>> ReadCorpusClips(const std::string& corpus_dir,
                                                        const std::string& split) {
-  if (split != "train" && split != "heldout" && split != "all") {
+  if (split != "all" && !corpus::IsCorpusSplit(split)) {
     return absl::InvalidArgumentError(
-        absl::StrCat("corpus split '", split, "': expected train, heldout or all"));
+        absl::StrCat("corpus split '", split, "': expected train, validation, heldout or all"));
   }
   auto index = corpus::ReadCorpusIndex(corpus_dir);
   if (!index.ok()) {

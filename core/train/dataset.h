@@ -19,7 +19,7 @@ struct DataSpec {
   DataFormat format = DataFormat::kCorpus;
   std::string dir;              // corpus directory, or the folder of per-clip JSON files
   std::string music_dir;        // Bailando layout only: the 7.5 fps music folder
-  std::string split = "train";  // corpus only: train | heldout | all
+  std::string split = "train";  // corpus only: train | validation | heldout | all
   int64_t max_clips = 0;        // 0 = all (the first max_clips in name order otherwise)
 };
 

@@ -5,6 +5,7 @@
 #include <sndfile.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <set>
 
@@ -28,6 +29,7 @@ class CorpusWriterTest : public ::testing::Test {
     o.out_dir = (root_ / name).string();
     o.seed = seed;
     o.num_train_clips = 3;
+    o.num_validation_clips = 1;
     o.num_heldout_clips = 2;
     o.min_seconds = 4;
     o.max_seconds = 6;
@@ -52,12 +54,13 @@ TEST_F(CorpusWriterTest, LayoutRoundTripsWithConsistentShapes) {
   ASSERT_EQ(index->joint_names.size(), 24u);
   EXPECT_EQ(index->joint_names[16], "left_shoulder");
   EXPECT_EQ(index->joint_parents[16], 13);
-  ASSERT_EQ(index->clips.size(), 5u);
+  ASSERT_EQ(index->clips.size(), 6u);
   std::set<uint64_t> seeds;
   for (const ClipRecord& clip : index->clips) {
     SCOPED_TRACE(clip.id);
     seeds.insert(clip.seed);
-    EXPECT_EQ(clip.split, clip.id.rfind("train", 0) == 0 ? "train" : "heldout");
+    EXPECT_EQ(clip.split, clip.id.substr(0, clip.id.find('_')));
+    EXPECT_TRUE(IsCorpusSplit(clip.split)) << clip.split;
     const auto& bands = clip.split == "train" ? TrainTempoBands() : HeldoutTempoBands();
     bool in_band = false;
     for (const auto& [lo, hi] : bands) in_band |= clip.bpm >= lo && clip.bpm < hi;
@@ -91,7 +94,7 @@ TEST_F(CorpusWriterTest, LayoutRoundTripsWithConsistentShapes) {
     const bool flac = (info.format & SF_FORMAT_TYPEMASK) == SF_FORMAT_FLAC;
     EXPECT_EQ(flac, clip.audio_encoding.rfind("flac", 0) == 0);
   }
-  EXPECT_EQ(seeds.size(), 5u);
+  EXPECT_EQ(seeds.size(), 6u);
 }
 
 TEST_F(CorpusWriterTest, SameSeedGivesIdenticalBytesOtherSeedDiffers) {
@@ -165,12 +168,37 @@ TEST_F(CorpusWriterTest, RefusesToOverwriteAndRejectsBadOptions) {
   EXPECT_TRUE(fs::exists(o.out_dir + "/notes.txt"));
 
   CorpusOptions bad = Tiny("bad", 1);
-  bad.num_train_clips = bad.num_heldout_clips = 0;
+  bad.num_train_clips = bad.num_validation_clips = bad.num_heldout_clips = 0;
   EXPECT_EQ(GenerateCorpus(bad).status().code(), absl::StatusCode::kInvalidArgument);
   bad = Tiny("bad", 1);
   bad.min_seconds = 0.5;
   EXPECT_EQ(GenerateCorpus(bad).status().code(), absl::StatusCode::kInvalidArgument);
+  bad = Tiny("bad", 1);
+  bad.num_validation_clips = -1;
+  EXPECT_EQ(GenerateCorpus(bad).status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_FALSE(ReadCorpusIndex((root_ / "missing").string()).ok());
+}
+
+TEST(CorpusClipSpecsTest, ASplitsClipsDoNotDependOnTheOtherSplitsCounts) {
+  CorpusOptions few, many;
+  few.num_train_clips = 2;
+  few.num_heldout_clips = 2;
+  many = few;
+  many.num_validation_clips = 3;
+  const std::vector<ClipSpec> a = CorpusClipSpecs(few), b = CorpusClipSpecs(many);
+  ASSERT_EQ(a.size(), 4u);
+  ASSERT_EQ(b.size(), 7u);
+  std::set<uint64_t> seeds;
+  for (const ClipSpec& spec : b) seeds.insert(spec.seed);
+  EXPECT_EQ(seeds.size(), b.size()) << "two clips share a seed";
+  for (const ClipSpec& spec : a) {
+    const auto same = std::find_if(b.begin(), b.end(), [&](const ClipSpec& other) {
+      return other.id == spec.id && other.seed == spec.seed && other.split == spec.split;
+    });
+    EXPECT_NE(same, b.end()) << spec.id;
+  }
+  EXPECT_EQ(b[2].id, "validation_0000");
+  EXPECT_EQ(b[2].plan.bpm_bands, HeldoutTempoBands());
 }
 
 TEST_F(CorpusWriterTest, IndexReaderNamesTheBrokenField) {

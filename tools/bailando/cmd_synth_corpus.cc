@@ -17,9 +17,14 @@ class SynthCorpusCommand : public Command {
  public:
   void AddOptions(CLI::App& app) override {
     app.footer(
-        "  bailando synth-corpus --clips N --seed S --out DIR [--heldout K] [options]\n"
+        "  bailando synth-corpus --clips N --seed S --out DIR [--validation V] [--heldout K] "
+        "[options]\n"
         "  bailando synth-corpus --features-only --out DIR   (add features to a corpus)");
     app.add_option("--clips", options_.num_train_clips, "number of training clips")
+        ->check(CLI::Range(0, 100000))
+        ->capture_default_str();
+    app.add_option("--validation", options_.num_validation_clips,
+                   "number of validation clips (model selection; held-out tempo bands, own seeds)")
         ->check(CLI::Range(0, 100000))
         ->capture_default_str();
     heldout_ = app.add_option("--heldout", options_.num_heldout_clips,
@@ -92,11 +97,11 @@ class SynthCorpusCommand : public Command {
                   clip.audio_encoding, timing.synth_seconds, timing.features_seconds, elapsed());
             }));
     std::cout << absl::StrFormat(
-        "wrote %d clips (%d train, %d held out) to %s in %.1f s (per-clip times summed over "
-        "threads: synth %.1f s, features %.1f s)%s\n",
-        static_cast<int>(index.clips.size()), options_.num_train_clips, options_.num_heldout_clips,
-        options_.out_dir, elapsed(), synth_total, features_total,
-        options_.compute_features ? "" : "; no features");
+        "wrote %d clips (%d train, %d validation, %d held out) to %s in %.1f s (per-clip times "
+        "summed over threads: synth %.1f s, features %.1f s)%s\n",
+        static_cast<int>(index.clips.size()), options_.num_train_clips,
+        options_.num_validation_clips, options_.num_heldout_clips, options_.out_dir, elapsed(),
+        synth_total, features_total, options_.compute_features ? "" : "; no features");
     return absl::OkStatus();
   }
 

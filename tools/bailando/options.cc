@@ -56,8 +56,8 @@ void DataOptions::AddTo(CLI::App& app, const std::string& default_split) {
   app.add_option("--music-dir", music_dir,
                  "bailando format: the folder of 7.5 fps music JSON files "
                  "(aistpp_music_feat_7.5fps)");
-  app.add_option("--split", split, "corpus split: train | heldout | all")
-      ->check(CLI::IsMember({"train", "heldout", "all"}))
+  app.add_option("--split", split, "corpus split: train | validation | heldout | all")
+      ->check(CLI::IsMember({"train", "validation", "heldout", "all"}))
       ->capture_default_str();
   app.add_option("--max-clips", max_clips, "use only the first N clips (0 = all)")
       ->check(CLI::NonNegativeNumber)
