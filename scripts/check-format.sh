@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Fails (exit 1, listing the files) when a tracked C++ file differs from what clang-format makes
+# Fails (exit 1, listing the files) when a C++ file of the work tree differs from what clang-format makes
 # of it with the repository's .clang-format. `scripts/check-format.sh --fix` rewrites them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -8,7 +8,9 @@ if ! command -v "$CLANG_FORMAT" >/dev/null; then
   echo "check-format: $CLANG_FORMAT not found (scripts/install-deps.sh installs clang-format)" >&2
   exit 1
 fi
-mapfile -t files < <(git ls-files '*.cc' '*.h')
+# Tracked and new (not ignored) files; a file deleted in the work tree is skipped.
+mapfile -t files < <(git ls-files --cached --others --exclude-standard '*.cc' '*.h' |
+  sort -u | while read -r f; do [ -f "$f" ] && echo "$f"; done)
 if [ "${1:-}" = "--fix" ]; then
   "$CLANG_FORMAT" -i "${files[@]}"
   exit 0
