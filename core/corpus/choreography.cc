@@ -9,19 +9,28 @@
 namespace bailando::corpus {
 namespace {
 
-// Move weights per energy tier (quiet, medium, loud), in enum order.
+// Move weights per energy tier (quiet, medium, loud), in enum order. Quiet sections favour moves
+// that still travel (sway, step-touch, arm swing) over a bounce with relaxed arms, which at slow
+// tempi barely moves.
 constexpr double kLowerWeights[3][kNumLowerMoves] = {
     // bounce sway step  squat kick lunge turn
-    {3.0, 3.0, 1.0, 0.0, 0.0, 0.0, 0.0},
+    {2.0, 3.0, 2.0, 0.0, 0.0, 0.0, 0.0},
     {2.0, 1.0, 3.0, 0.5, 1.5, 1.0, 0.5},
     {1.0, 0.0, 2.0, 2.0, 2.0, 1.5, 1.5},
 };
 constexpr double kUpperWeights[3][kNumUpperMoves] = {
     // relaxed swing raise clap punch twist roof
-    {3.0, 2.0, 0.0, 1.0, 0.0, 1.0, 0.0},
+    {1.0, 3.0, 0.0, 1.0, 0.0, 1.5, 0.0},
     {0.5, 2.0, 1.5, 2.0, 1.0, 2.0, 0.5},
     {0.0, 1.0, 2.0, 1.0, 2.0, 0.5, 2.0},
 };
+
+// A move's amplitude grows linearly with the music's energy, from this fraction at energy 0 to 1
+// at energy 1. High enough that the dancer keeps dancing in the quietest sections (every 2 s of
+// every clip moves at more than 0.1 m/s, the frozen threshold of core/metrics): a model trained on
+// the corpus should learn to keep moving. (Generator version 1 used 0.35; its quiet intros and
+// breaks froze 2% of the 2 s windows.)
+constexpr double kQuietAmplitude = 0.6;
 
 int EnergyTier(double energy) { return energy < 0.4 ? 0 : (energy < 0.75 ? 1 : 2); }
 
@@ -60,16 +69,21 @@ std::vector<PhrasePlan> PlanPhrases(const SongPlan& plan, int beats_needed, Rand
     for (int m = 0; m < kNumLowerMoves; ++m) lw[m] = kLowerWeights[tier][m] * lower_bias[m];
     for (int m = 0; m < kNumUpperMoves; ++m) uw[m] = kUpperWeights[tier][m] * upper_bias[m];
     if (!phrases.empty()) {
-      // No turn right after a turn; the same pair of moves twice in a row is redrawn (up to 8
-      // times).
+      // No turn right after a turn; the same pair of moves twice in a row, and a still pair in a
+      // quiet section, are redrawn (up to 8 times).
       lw[static_cast<int>(LowerMove::kTurn)] *=
           phrases.back().lower == LowerMove::kTurn ? 0.0 : 1.0;
     }
     for (int attempt = 0; attempt < 8; ++attempt) {
       p.lower = static_cast<LowerMove>(rng.WeightedIndex(lw));
       p.upper = static_cast<UpperMove>(rng.WeightedIndex(uw));
-      if (phrases.empty() || p.lower != phrases.back().lower || p.upper != phrases.back().upper)
-        break;
+      const bool repeat =
+          !phrases.empty() && p.lower == phrases.back().lower && p.upper == phrases.back().upper;
+      // A small bounce with relaxed arms is the one pair that can fall below the frozen
+      // threshold in a quiet section at a slow tempo.
+      const bool too_still =
+          tier == 0 && p.lower == LowerMove::kBounce && p.upper == UpperMove::kRelaxed;
+      if (!repeat && !too_still) break;
     }
     p.mirror = rng.Bernoulli(0.5);
     p.variant = rng.UniformInt(0, 2);
@@ -99,7 +113,8 @@ std::vector<BeatKey> BuildKeys(const SongPlan& plan, const std::vector<PhrasePla
     for (int i = 0; i < p.num_beats; ++i) {
       const int beat = p.first_beat + i;
       const double accent = plan.IsDownbeat(beat) ? 1.15 : 1.0;
-      params.amplitude.push_back(style.amplitude_scale * (0.35 + 0.65 * plan.EnergyAtBeat(beat)) *
+      params.amplitude.push_back(style.amplitude_scale *
+                                 (kQuietAmplitude + (1 - kQuietAmplitude) * plan.EnergyAtBeat(beat)) *
                                  accent);
     }
     double heading_change = 0;

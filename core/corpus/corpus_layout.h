@@ -15,7 +15,7 @@ namespace bailando::corpus {
 
 inline constexpr char kCorpusFormat[] = "bailando-synth-corpus";
 // Bumped whenever the same seed would produce different clips.
-inline constexpr int kGeneratorVersion = 1;
+inline constexpr int kGeneratorVersion = 2;
 
 inline constexpr char kIndexFile[] = "index.json";
 inline constexpr char kDanceFile[] = "dance.npy";         // (T, 24, 3) float32 world metres, 60 fps

@@ -6,6 +6,8 @@
 #include <set>
 
 #include "core/corpus/random.h"
+#include "core/corpus/corpus_writer.h"
+#include "core/metrics/collapse_metrics.h"
 #include "gtest/gtest.h"
 
 namespace bailando::corpus {
@@ -176,7 +178,30 @@ TEST(ChoreographyTest, MovementGrowsWithTheMusicsEnergy) {
   }
   ASSERT_GT(quiet_frames, 0);
   ASSERT_GT(loud_frames, 0);
-  EXPECT_GT(loud / loud_frames, 1.6 * quiet / quiet_frames);
+  // About 1.57x with generator version 2 (version 1: ~2x; quiet sections now keep dancing).
+  EXPECT_GT(loud / loud_frames, 1.4 * quiet / quiet_frames);
+}
+
+TEST(ChoreographyTest, TheDancerKeepsDancingInQuietSections) {
+  // The frozen measure of core/metrics (2 s windows slower than 0.1 m/s) on 100 dances, the
+  // held-out tempo bands included: the corpus teaches a model to keep moving.
+  int64_t windows = 0, frozen = 0;
+  double slowest = 1e9;
+  for (uint64_t i = 0; i < 100; ++i) {
+    PlanOptions options;
+    if (i % 2 == 1) options.bpm_bands = HeldoutTempoBands();
+    auto plan = PlanSong(DeriveSeed(77, {i}), options);
+    ASSERT_TRUE(plan.ok()) << plan.status();
+    auto dance = Choreograph(*plan);
+    ASSERT_TRUE(dance.ok()) << dance.status();
+    const auto counts = metrics::CountFrozenWindows(dance->positions, dance->num_frames);
+    windows += counts.windows;
+    frozen += counts.frozen;
+    for (double v : metrics::WindowMeanSpeeds(dance->positions, dance->num_frames))
+      slowest = std::min(slowest, v);
+  }
+  EXPECT_EQ(frozen, 0) << "of " << windows << " windows";
+  EXPECT_GT(slowest, metrics::kFrozenSpeed);
 }
 
 TEST(ChoreographyTest, EveryMoveAppearsAndPhrasesTileTheBeats) {
