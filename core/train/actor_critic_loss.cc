@@ -29,4 +29,16 @@ torch::Tensor ActorLoss(const torch::Tensor& logits_up, const torch::Tensor& log
   return (ce * td_errors.detach()).mean();
 }
 
+torch::Tensor PolicyKl(const torch::Tensor& logits_up, const torch::Tensor& logits_down,
+                       const torch::Tensor& reference_up, const torch::Tensor& reference_down) {
+  auto kl = [](const torch::Tensor& logits, const torch::Tensor& reference) {
+    TORCH_CHECK(logits.sizes() == reference.sizes(), "PolicyKl: logits ", logits.sizes(),
+                " vs reference ", reference.sizes());
+    torch::Tensor log_p = torch::log_softmax(logits, -1);
+    torch::Tensor log_q = torch::log_softmax(reference.detach(), -1);
+    return (log_p.exp() * (log_p - log_q)).sum(-1).mean();
+  };
+  return 0.5 * (kl(logits_up, reference_up) + kl(logits_down, reference_down));
+}
+
 }  // namespace bailando::train

@@ -39,7 +39,7 @@ struct Window {
 // barely moves has a speed curve full of small local minima, i.e. motion beats near every music
 // beat.
 Metrics RolloutMetrics(model::SepVQVAERImpl& vqvae, const std::vector<ClipCodes>& rollouts,
-                       const std::vector<ClipInput>& inputs, double rate) {
+                       const std::vector<ClipInput>& inputs, const RewardWeights& weights) {
   double reward = 0, bas = 0, speed = 0;
   int64_t bas_clips = 0;
   std::set<int64_t> up_used, down_used;
@@ -50,7 +50,7 @@ Metrics RolloutMetrics(model::SepVQVAERImpl& vqvae, const std::vector<ClipCodes>
     torch::Tensor pose = DecodeCodes(vqvae, up, down).contiguous();  // (1, 8N, 72)
     torch::Tensor beats =
         torch::from_blob(const_cast<float*>(inputs[i].beats.data()), {1, 8 * n}, torch::kFloat);
-    reward += DanceReward(pose, beats, rate).mean().item<double>();
+    reward += DanceReward(pose, beats, weights).mean().item<double>();
     const float root0[3] = {0, 0, 0};
     std::vector<float> world = ModelSpaceToWorldJoints(
         absl::Span<const float>(pose.data_ptr<float>(), static_cast<size_t>(pose.numel())), 8 * n,
@@ -99,6 +99,17 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
           "finetune-ac: ", gpt_dir, " does not match the config: ", copied.status().message()));
     }
   }
+  // The policy fine-tuning starts from, for the KL term (the base is frozen, so its head on the
+  // same base features is that policy).
+  model::CrossCondGPTHead start_policy{nullptr};
+  if (cfg.kl_weight > 0) {
+    start_policy = model::CrossCondGPTHead(config.gpt.head);
+    torch::NoGradGuard no_grad;
+    const auto from = m.gpt->gpt_head->named_parameters();
+    for (auto& item : start_policy->named_parameters()) item.value().copy_(from[item.key()]);
+    for (torch::Tensor& p : Parameters(*start_policy)) p.set_requires_grad(false);
+    start_policy->eval();
+  }
   source = absl::UnknownError("released");
   model::CrossCondGPT2Impl& gpt = *m.gpt;
   model::SepVQVAERImpl& vqvae = *m.vqvae;
@@ -109,7 +120,13 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
   std::vector<ClipInput> inputs;
   std::vector<std::pair<std::string, int64_t>> fingerprint;
   std::vector<Window> windows;
+  double data_speed_sum = 0;  // metres per frame, summed over every frame step of the clips
+  int64_t data_speed_steps = 0;
   for (const DanceClip& clip : clips) {
+    for (double v : metrics::MeanJointSpeed(clip.joints.data(), clip.num_frames)) {
+      data_speed_sum += v;
+      ++data_speed_steps;
+    }
     if (clip.beat60.empty()) {
       return absl::InvalidArgumentError(
           absl::StrCat(clip.name, ": no 60 fps beat column; the reward needs it"));
@@ -131,6 +148,13 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
       windows.push_back({static_cast<int64_t>(inputs.size()), s});
     inputs.push_back(std::move(in));
     fingerprint.emplace_back(clip.name, clip.num_frames);
+  }
+  const double data_speed = data_speed_steps > 0 ? data_speed_sum / data_speed_steps : 0;
+  const RewardWeights weights{cfg.reward_rate, cfg.speed_reward_weight,
+                              cfg.speed_floor * data_speed};
+  if (cfg.speed_reward_weight > 0 && !(data_speed > 0)) {
+    return absl::InvalidArgumentError(
+        "finetune-ac: the training dances do not move; the speed floor needs their pace");
   }
   if (windows.empty()) {
     return absl::InvalidArgumentError(
@@ -197,7 +221,9 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
       windows.size(), " windows of ", length, " codes, ", steps_per_epoch,
       " steps per epoch (batch ", cfg.batch_size, "), ", total, " steps; gamma ", cfg.gamma,
       ", actor/critic ", cfg.actor_iter, "/", cfg.critic_iter, ", reward rate ", cfg.reward_rate,
-      ", critic lr x", cfg.critic_lr_scale, ", rollout temperature ", cfg.rollout_temperature));
+      ", critic lr x", cfg.critic_lr_scale, ", rollout temperature ", cfg.rollout_temperature,
+      ", speed reward ", cfg.speed_reward_weight, " below ", cfg.speed_floor, " x ",
+      absl::StrFormat("%.3f", data_speed * kDanceFps), " m/s, KL weight ", cfg.kl_weight));
 
   auto save = [&](int64_t steps_done) -> absl::Status {
     CheckpointState state = expected;
@@ -232,7 +258,7 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
     const int64_t epoch = step / steps_per_epoch, index = step % steps_per_epoch;
     if (index == 0 || rollouts.empty()) {
       make_rollouts(epoch, cfg.rollout_temperature);
-      Metrics rm = RolloutMetrics(vqvae, rollouts, inputs, cfg.reward_rate);
+      Metrics rm = RolloutMetrics(vqvae, rollouts, inputs, weights);
       std::string line = absl::StrCat("epoch ", epoch,
                                       cfg.rollout_temperature > 0 ? " sampled" : "", " rollouts:");
       for (const auto& [name, value] : rm)
@@ -269,7 +295,7 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
     try {
       torch::Tensor rewards = DanceReward(
           DecodeCodes(vqvae, up.narrow(1, 1, length - 2), down.narrow(1, 1, length - 2)), beats,
-          cfg.reward_rate);  // (B, 28)
+          weights);  // (B, 28)
       torch::Tensor features;
       {
         torch::NoGradGuard no_grad;
@@ -281,7 +307,7 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
       torch::Tensor td = TdErrors(values, rewards, cfg.gamma);       // (B, 28)
       // The policy's logits at s_0..s_27 predict a_t = c_{t+1}. Causal masking makes them equal to
       // the original's separate forward on the 28-step window, so the base features are shared.
-      torch::Tensor actor_loss, actor_ce;
+      torch::Tensor actor_loss, actor_ce, kl;
       if (actor_step) {
         actor_optimizer->zero_grad();
         model::HeadOutput logits = gpt.gpt_head->forward(features);
@@ -289,6 +315,15 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
                       ld = logits.down.narrow(1, 0, block - 1);
         torch::Tensor au = up.narrow(1, 1, block - 1), ad = down.narrow(1, 1, block - 1);
         actor_loss = ActorLoss(lu, ld, au, ad, td);
+        if (cfg.kl_weight > 0) {
+          model::HeadOutput start;
+          {
+            torch::NoGradGuard no_grad;
+            start = start_policy->forward(features);
+          }
+          kl = PolicyKl(lu, ld, start.up.narrow(1, 0, block - 1), start.down.narrow(1, 0, block - 1));
+          actor_loss = actor_loss + cfg.kl_weight * kl;
+        }
         actor_loss.backward();
         actor_optimizer->step();
         torch::NoGradGuard no_grad;
@@ -306,6 +341,7 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
       if (actor_step) {
         metrics.emplace_back("actor_loss", actor_loss.item<double>());
         metrics.emplace_back("actor_ce", actor_ce.item<double>());
+        if (kl.defined()) metrics.emplace_back("kl", kl.item<double>());
       } else {
         metrics.emplace_back("critic_loss", td.pow(2).mean().item<double>());
       }
@@ -331,13 +367,20 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
     const bool stop = run.stop_after > 0 && step >= run.stop_after && step < total;
     if (step % cfg.schedule.checkpoint_every == 0 || step == total || stop)
       RETURN_IF_ERROR(save(step));
+    if (cfg.epoch_snapshots && step % steps_per_epoch == 0) {
+      const std::string dir =
+          absl::StrFormat("%s/epochs/epoch_%02d", run.out_dir, step / steps_per_epoch);
+      RETURN_IF_ERROR(CheckFinite(m));
+      RETURN_IF_ERROR(model::SaveModel(m, dir, run.storage));
+      progress.Note(absl::StrCat("epoch ", step / steps_per_epoch, " policy in ", dir));
+    }
     if (stop) {
       return StoppedAfter(step, samples, acc, progress, std::move(result));
     }
   }
   // The fine-tuned policy's own rollouts, for the log.
   make_rollouts(0, /*temperature=*/0.0);  // greedy, as served
-  Metrics rm = RolloutMetrics(vqvae, rollouts, inputs, cfg.reward_rate);
+  Metrics rm = RolloutMetrics(vqvae, rollouts, inputs, weights);
   std::string line = "final greedy rollouts:";
   for (const auto& [name, value] : rm)
     absl::StrAppend(&line, " ", name, " ", absl::StrFormat("%.4g", value));

@@ -3,6 +3,7 @@
 
 #include <vector>
 
+#include "core/common/constants.h"
 #include "core/metrics/motion_beats.h"
 
 namespace bailando::train {
@@ -61,9 +62,32 @@ torch::Tensor FacingReward(const torch::Tensor& pose) {
   return torch::where(reward >= 0, torch::ones_like(reward), reward);
 }
 
-torch::Tensor DanceReward(const torch::Tensor& pose, const torch::Tensor& beats60, double rate) {
+torch::Tensor StepJointSpeed(const torch::Tensor& pose) {
+  torch::NoGradGuard no_grad;
+  torch::Tensor p = AsJoints(pose);  // (B, T, 24, 3)
+  const int64_t b = p.size(0), t = p.size(1);
+  TORCH_CHECK(t % kRewardFramesPerStep == 0 && t >= 2, "StepJointSpeed: ", t,
+              " frames is not a whole number of steps");
+  torch::Tensor root_velocity = p.select(2, 0).narrow(1, 0, t - 1).unsqueeze(2);  // (B, T-1, 1, 3)
+  torch::Tensor relative = p.narrow(2, 1, kNumJoints - 1);
+  torch::Tensor moved = relative.narrow(1, 1, t - 1) - relative.narrow(1, 0, t - 1) + root_velocity;
+  torch::Tensor speed = torch::cat({root_velocity, moved}, 2).norm(2, -1).mean(2);  // (B, T-1)
+  speed = torch::cat({speed, speed.narrow(1, t - 2, 1)}, 1);                       // (B, T)
+  return speed.view({b, t / kRewardFramesPerStep, kRewardFramesPerStep}).mean(2);
+}
+
+torch::Tensor SpeedFloorReward(const torch::Tensor& pose, double floor_m_per_frame) {
+  TORCH_CHECK(floor_m_per_frame > 0, "SpeedFloorReward: floor must be > 0");
+  return -(1.0 - StepJointSpeed(pose) / floor_m_per_frame).clamp_min(0.0);
+}
+
+torch::Tensor DanceReward(const torch::Tensor& pose, const torch::Tensor& beats60,
+                          const RewardWeights& weights) {
   torch::Tensor reward = BeatAlignReward(pose, beats60);
-  if (rate != 0.0) reward = reward + rate * FacingReward(pose);
+  if (weights.facing != 0.0) reward = reward + weights.facing * FacingReward(pose);
+  if (weights.speed != 0.0) {
+    reward = reward + weights.speed * SpeedFloorReward(pose, weights.speed_floor_m_per_frame);
+  }
   return reward;
 }
 

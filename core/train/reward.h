@@ -9,6 +9,8 @@
 //    when the dot product is >= 0 in all its frames, else the smallest dot product.
 //    (The original signs the lower normal with the upper body's sign, a slip that makes the term
 //    depend on the knee plane's arbitrary orientation; here each normal uses its own sign.)
+//  - speed floor (an addition, weight 0 = off): a penalty for steps slower than a floor, against
+//    the beat reward's degenerate optimum (docs/training.md).
 // Poses are what the VQ-VAE decoder outputs, as the original feeds them: model space, joint 0 =
 // root velocity, joints 1..23 relative to the root.
 #pragma once
@@ -23,7 +25,21 @@ inline constexpr int kRewardFramesPerStep = 8;
 torch::Tensor BeatAlignReward(const torch::Tensor& pose, const torch::Tensor& beats60);
 // pose as above -> (B, S) in [-1, 0) or exactly 1.
 torch::Tensor FacingReward(const torch::Tensor& pose);
-// rate * FacingReward + BeatAlignReward (the facing term is skipped when rate is 0).
-torch::Tensor DanceReward(const torch::Tensor& pose, const torch::Tensor& beats60, double rate);
+// pose as above -> (B, S): the mean world joint speed of each step's 8 frames, metres per frame.
+// World speed from model space: joint 0 moves by the root velocity v[f], joint j >= 1 by
+// v[f] + (p_j[f+1] - p_j[f]); the window's last frame repeats the previous frame's speed.
+torch::Tensor StepJointSpeed(const torch::Tensor& pose);
+// pose as above -> (B, S) in [-1, 0]: -max(0, 1 - StepJointSpeed / floor), floor in metres per
+// frame (> 0): 0 at or above the floor, -1 for a statue.
+torch::Tensor SpeedFloorReward(const torch::Tensor& pose, double floor_m_per_frame);
+
+struct RewardWeights {
+  double facing = 0;  // the original's reward_rate
+  double speed = 0;   // weight of SpeedFloorReward (0 = off, the original)
+  double speed_floor_m_per_frame = 0;
+};
+// BeatAlignReward + facing * FacingReward + speed * SpeedFloorReward (terms of weight 0 skipped).
+torch::Tensor DanceReward(const torch::Tensor& pose, const torch::Tensor& beats60,
+                          const RewardWeights& weights);
 
 }  // namespace bailando::train

@@ -127,6 +127,13 @@ absl::Status TrainingConfig::Validate() const {
     return KeyError("actor_critic.rollout_temperature", "must be in [0, 10]");
   }
   if (ac.reward_rate < 0) return KeyError("actor_critic.reward_rate", "must be >= 0");
+  if (!(ac.speed_reward_weight >= 0)) {
+    return KeyError("actor_critic.speed_reward_weight", "must be >= 0");
+  }
+  if (!(ac.speed_floor > 0 && ac.speed_floor <= 2)) {
+    return KeyError("actor_critic.speed_floor", "must be in (0, 2]");
+  }
+  if (!(ac.kl_weight >= 0)) return KeyError("actor_critic.kl_weight", "must be >= 0");
   if (ac.start_codes != "data" && ac.start_codes != "config") {
     return KeyError("actor_critic.start_codes", "must be \"data\" or \"config\"");
   }
@@ -168,6 +175,10 @@ std::string TrainingConfig::ToJson() const {
   a["critic_lr_scale"] = ac.critic_lr_scale;
   a["rollout_temperature"] = ac.rollout_temperature;
   a["reward_rate"] = ac.reward_rate;
+  a["speed_reward_weight"] = ac.speed_reward_weight;
+  a["speed_floor"] = ac.speed_floor;
+  a["kl_weight"] = ac.kl_weight;
+  a["epoch_snapshots"] = ac.epoch_snapshots;
   a["start_codes"] = ac.start_codes;
   Json root = {{"seed", seed}, {"vqvae", v}, {"gpt", g}, {"actor_critic", a}};
   return root.dump(2);
@@ -229,6 +240,10 @@ absl::StatusOr<TrainingConfig> TrainingConfig::Parse(const std::string& config_j
     RETURN_IF_ERROR(r.ReadOptional("critic_lr_scale", &ac.critic_lr_scale));
     RETURN_IF_ERROR(r.ReadOptional("rollout_temperature", &ac.rollout_temperature));
     RETURN_IF_ERROR(r.ReadOptional("reward_rate", &ac.reward_rate));
+    RETURN_IF_ERROR(r.ReadOptional("speed_reward_weight", &ac.speed_reward_weight));
+    RETURN_IF_ERROR(r.ReadOptional("speed_floor", &ac.speed_floor));
+    RETURN_IF_ERROR(r.ReadOptional("kl_weight", &ac.kl_weight));
+    RETURN_IF_ERROR(r.ReadOptional("epoch_snapshots", &ac.epoch_snapshots));
     RETURN_IF_ERROR(r.ReadOptional("start_codes", &ac.start_codes));
     RETURN_IF_ERROR(r.Finish());
   }

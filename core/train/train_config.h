@@ -77,6 +77,20 @@ struct ActorCriticStageConfig {
   // rollouts let it discover and reinforce choices that land on the beat.
   double rollout_temperature = 0.0;
   double reward_rate = 0.0;  // weight of the facing-consistency term (0 in the original)
+  // Two guards against the reward's degenerate optimum (a dancer that barely moves has motion
+  // beats everywhere), both 0 = off, the original:
+  // - speed_reward_weight w adds -w * max(0, 1 - v / (speed_floor * v_data)) to every step's
+  //   reward, where v is the step's mean joint speed (8 frames) and v_data the training dances'
+  //   mean joint speed: a step slower than that fraction of the data's pace loses up to w;
+  // - kl_weight adds kl_weight * KL(pi || pi_start) to the actor loss, the exact divergence (over
+  //   every code, both halves, mean over the window's states) from the policy fine-tuning started
+  //   from, which keeps the policy near the dances the GPT learnt.
+  double speed_reward_weight = 0.0;
+  double speed_floor = 0.75;
+  double kl_weight = 0.0;
+  // Writes the policy after every epoch to OUT/epochs/epoch_NN (a servable model directory), so
+  // that a schedule can be chosen on validation clips afterwards.
+  bool epoch_snapshots = false;
   std::string start_codes =
       "data";  // rollout start: "data" (the clip's own first codes) or "config"
 };

@@ -57,5 +57,23 @@ TEST(ActorLoss, HandComputedCrossEntropyWeightedByTheDetachedTdError) {
   EXPECT_NEAR(ld.grad()[0][1][0].item<double>(), -0.25 * (2.0 / 3), 1e-6);
 }
 
+TEST(PolicyKl, ExactDivergenceWithGradientsOnlyToThePolicy) {
+  // One state, two codes per half: p = softmax(0, log 3) = (1/4, 3/4) against q = (1/2, 1/2);
+  // KL = 1/4 log(1/2) + 3/4 log(3/2). The down half equals its reference: KL 0.
+  torch::Tensor up = torch::tensor({0.0f, std::log(3.0f)}).view({1, 1, 2}).requires_grad_(true);
+  torch::Tensor down = torch::tensor({1.0f, 2.0f}).view({1, 1, 2}).requires_grad_(true);
+  torch::Tensor ref_up = torch::zeros({1, 1, 2}).requires_grad_(true);
+  torch::Tensor ref_down = torch::tensor({1.0f, 2.0f}).view({1, 1, 2}).requires_grad_(true);
+  torch::Tensor kl = PolicyKl(up, down, ref_up, ref_down);
+  const double expected = 0.5 * (0.25 * std::log(0.5) + 0.75 * std::log(1.5));
+  EXPECT_NEAR(kl.item<double>(), expected, 1e-6);
+  kl.backward();
+  EXPECT_TRUE(up.grad().defined());
+  EXPECT_GT(up.grad().abs().sum().item<double>(), 0);
+  EXPECT_NEAR(down.grad().abs().sum().item<double>(), 0, 1e-7);  // at its minimum
+  EXPECT_FALSE(ref_up.grad().defined());
+  EXPECT_FALSE(ref_down.grad().defined());
+}
+
 }  // namespace
 }  // namespace bailando::train

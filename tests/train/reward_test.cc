@@ -6,6 +6,9 @@
 
 #include <cmath>
 
+#include "core/metrics/motion_beats.h"
+#include "core/train/dance_clip.h"
+
 namespace bailando::train {
 namespace {
 
@@ -83,8 +86,42 @@ TEST(DanceReward, RateWeightsTheFacingTerm) {
   torch::Tensor pose = Stance(-1.0).unsqueeze(0).repeat({8, 1, 1}).unsqueeze(0);
   torch::Tensor beats = torch::zeros({1, 8});
   const float facing = FacingReward(pose)[0][0].item<float>();
-  EXPECT_FLOAT_EQ(DanceReward(pose, beats, 0.0)[0][0].item<float>(), -5.0f);
-  EXPECT_FLOAT_EQ(DanceReward(pose, beats, 2.0)[0][0].item<float>(), -5.0f + 2.0f * facing);
+  EXPECT_FLOAT_EQ(DanceReward(pose, beats, {})[0][0].item<float>(), -5.0f);
+  EXPECT_FLOAT_EQ(DanceReward(pose, beats, {.facing = 2.0})[0][0].item<float>(),
+                  -5.0f + 2.0f * facing);
+}
+
+TEST(StepJointSpeed, EqualsTheWorldJointSpeedOfTheDecodedPose) {
+  torch::manual_seed(3);
+  const int64_t frames = 24;
+  torch::Tensor pose = 0.01 * torch::randn({frames, 72});  // model space: root velocity + offsets
+  const float origin[3] = {0, 0, 0};
+  const std::vector<float> world = ModelSpaceToWorldJoints(
+      absl::Span<const float>(pose.data_ptr<float>(), frames * 72), frames, origin);
+  const std::vector<double> per_frame = metrics::MeanJointSpeed(world.data(), frames);  // T - 1
+  torch::Tensor steps = StepJointSpeed(pose.unsqueeze(0));
+  ASSERT_EQ(steps.sizes(), torch::IntArrayRef({1, 3}));
+  for (int s = 0; s < 3; ++s) {
+    double sum = 0;
+    for (int f = 8 * s; f < 8 * s + 8; ++f) sum += per_frame[std::min<int>(f, frames - 2)];
+    EXPECT_NEAR(steps[0][s].item<double>(), sum / 8, 1e-6) << "step " << s;
+  }
+}
+
+TEST(SpeedFloorReward, PenalisesOnlyStepsBelowTheFloor) {
+  // Step 0 still, step 1 at half the floor, step 2 at twice the floor (every joint moves with
+  // the root: zero offsets, root velocity along x).
+  torch::Tensor pose = torch::zeros({1, 24, 24, 3});
+  const double floor = 0.01;  // metres per frame
+  pose[0].narrow(0, 8, 8).select(1, 0).select(1, 0).fill_(0.5 * floor);
+  pose[0].narrow(0, 16, 8).select(1, 0).select(1, 0).fill_(2.0 * floor);
+  torch::Tensor r = SpeedFloorReward(pose, floor);
+  EXPECT_NEAR(r[0][0].item<double>(), -1.0, 1e-6);
+  EXPECT_NEAR(r[0][1].item<double>(), -0.5, 1e-6);
+  EXPECT_NEAR(r[0][2].item<double>(), 0.0, 1e-6);
+  torch::Tensor beats = torch::zeros({1, 24});
+  torch::Tensor total = DanceReward(pose, beats, {.speed = 2.0, .speed_floor_m_per_frame = floor});
+  EXPECT_NEAR(total[0][1].item<double>(), -5.0 - 1.0, 1e-5);
 }
 
 }  // namespace
