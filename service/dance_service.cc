@@ -67,7 +67,7 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(
     const std::string& audio = request->audio();
     absl::StatusOr<MusicFeatures> features = context_->backend().extract_features(
         absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(audio.data()), audio.size()), profile,
-        context_->audio_limits());
+        context_->audio_limits(), ExtractOptions{.music_beats = true});
     if (!features.ok()) {
       reactor->Finish(ToGrpcStatus(
           absl::Status(features.status().code(),
@@ -86,6 +86,9 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(
     }
     response->set_bpm(features->bpm);
     response->set_tuning(features->tuning);
+    response->mutable_music_beat_times_seconds()->Add(features->music_beats.seconds.begin(),
+                                                      features->music_beats.seconds.end());
+    response->set_music_bpm(features->music_beats.bpm);
     reactor->Finish(grpc::Status::OK);
   };
   const size_t max_pending =

@@ -12,8 +12,8 @@ ModelBackend FacadeBackend() {
     return StreamingDecoder::Create(std::move(model), low_latency);
   };
   backend.extract_features = [](absl::Span<const uint8_t> audio, FeatureProfile profile,
-                                const AudioLimits& limits) {
-    return ExtractFeaturesFromBytes(audio, profile, limits);
+                                const AudioLimits& limits, const ExtractOptions& options) {
+    return ExtractFeaturesFromBytes(audio, profile, limits, options);
   };
   return backend;
 }

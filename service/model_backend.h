@@ -22,7 +22,8 @@ struct ModelBackend {
       std::shared_ptr<const DanceModel> model, bool low_latency)>
       make_decoder;
   std::function<absl::StatusOr<MusicFeatures>(absl::Span<const uint8_t> audio,
-                                              FeatureProfile profile, const AudioLimits& limits)>
+                                              FeatureProfile profile, const AudioLimits& limits,
+                                              const ExtractOptions& options)>
       extract_features;
 };
 

@@ -99,7 +99,7 @@ void ServiceContext::SubmitAudio(std::shared_ptr<StreamSession> session, std::st
       const auto start = std::chrono::steady_clock::now();
       absl::StatusOr<MusicFeatures> features = backend_.extract_features(
           absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(audio.data()), audio.size()),
-          FeatureProfile::k7_5Fps, audio_limits());
+          FeatureProfile::k7_5Fps, audio_limits(), ExtractOptions{.music_beats = true});
       const double seconds =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       if (!features.ok()) {
@@ -114,7 +114,7 @@ void ServiceContext::SubmitAudio(std::shared_ptr<StreamSession> session, std::st
       } else {
         // float64 -> float32: the model reads float32 (as the reference did).
         std::vector<float> frames(features->features.begin(), features->features.end());
-        session->SetAudioFeatures(std::move(frames), features->bpm, seconds);
+        session->SetAudioFeatures(std::move(frames), features->music_beats, seconds);
       }
     }
     Notify(session->id());

@@ -73,7 +73,7 @@ absl::Status StreamSession::AppendFeatures(absl::Span<const float> frames) {
   return absl::OkStatus();
 }
 
-void StreamSession::SetAudioFeatures(std::vector<float> frames, double bpm,
+void StreamSession::SetAudioFeatures(std::vector<float> frames, const MusicBeats& beats,
                                      double featurize_seconds) {
   std::lock_guard<std::mutex> lock(mu_);
   if (ended_) return;
@@ -82,11 +82,12 @@ void StreamSession::SetAudioFeatures(std::vector<float> frames, double bpm,
   *header.mutable_header() = config_.header;
   header.mutable_header()->set_expected_frames(n * config_.frames_per_code);
   EnqueueLocked(std::move(header));
-  AppendBeatTimes(frames, 0, &beat_times_);
+  // The music's own beats (the 7.5 fps beat column is zero for audio, music_features.h).
+  beat_times_ = beats.seconds;
   pending_music_ = std::move(frames);
   music_frames_received_ = n;
   input_ended_ = true;
-  bpm_ = bpm;
+  bpm_ = beats.bpm;
   featurize_seconds_ = featurize_seconds;
   if (metrics_ != nullptr) metrics_->featurize_seconds.Observe(featurize_seconds);
 }

@@ -16,6 +16,7 @@
 #include "absl/time/time.h"
 #include "absl/types/span.h"
 #include "bailando/v1/dance.pb.h"
+#include "core/audio/music_features.h"
 #include "core/generation/dance_model.h"
 #include "core/motion/kinematics.h"
 #include "service/service_metrics.h"
@@ -69,7 +70,9 @@ class StreamSession {
   absl::Status AppendFeatures(absl::Span<const float> frames);
   // Audio input: the whole music (n, 438) from the front end, which ends the input. Sends the
   // header (now that the frame count is known).
-  void SetAudioFeatures(std::vector<float> frames, double bpm, double featurize_seconds);
+  // Audio input: the extracted features (7.5 fps) and the music's beats (the summary's).
+  void SetAudioFeatures(std::vector<float> frames, const MusicBeats& beats,
+                        double featurize_seconds);
   // The client half-closed (feature input: no more frames).
   void EndOfInput();
   // Ends the stream with a non-OK status (bad input, cancellation, featurizer error, shutdown):

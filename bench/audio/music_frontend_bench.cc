@@ -105,11 +105,14 @@ void BM_FrontEnd(benchmark::State& state, FeatureProfile profile, double seconds
 
 // The facade in one call, as the service uses it: decoding from memory overlapped with resampling,
 // then the DSP.
-void BM_ExtractFeaturesFromBytes(benchmark::State& state, FeatureProfile profile, double seconds) {
+void BM_ExtractFeaturesFromBytes(benchmark::State& state, FeatureProfile profile, double seconds,
+                                 bool music_beats = false) {
   const std::string file = bailando::ReadFile(Clip(seconds)).value_or("");
   const std::vector<uint8_t> bytes(file.begin(), file.end());
+  bailando::ExtractOptions options;
+  options.music_beats = music_beats;
   for (auto _ : state) {
-    auto features = bailando::ExtractFeaturesFromBytes(bytes, profile);
+    auto features = bailando::ExtractFeaturesFromBytes(bytes, profile, {}, options);
     if (!features.ok()) state.SkipWithError(std::string(features.status().message()).c_str());
     benchmark::DoNotOptimize(features->features.data());
   }
@@ -179,6 +182,13 @@ BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps7_5_30s, FeatureProfile::k7_5F
     ->MeasureProcessCPUTime()
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps7_5_3min, FeatureProfile::k7_5Fps, 180.0)
+    ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime();
+// The service's audio input: 7.5 fps features plus the music beats (a second resampling to
+// 30720 Hz and the beat part of the 60 fps pipeline).
+BENCHMARK_CAPTURE(BM_ExtractFeaturesFromBytes, fps7_5_30s_music_beats, FeatureProfile::k7_5Fps,
+                  30.0, true)
     ->Unit(benchmark::kMillisecond)
     ->MeasureProcessCPUTime()
     ->UseRealTime();

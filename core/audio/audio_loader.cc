@@ -106,7 +106,50 @@ class ResamplingSink : public DecodeSink {
   absl::Status worker_status_;            // guarded by mu_ (read by Finish after join)
 };
 
+// Forwards the decoded blocks to one ResamplingSink per rate.
+class FanOutSink : public DecodeSink {
+ public:
+  explicit FanOutSink(absl::Span<const double> rates) {
+    for (double rate : rates) sinks_.push_back(std::make_unique<ResamplingSink>(rate));
+  }
+  absl::Status Begin(double sample_rate, int channels, int64_t frames_hint) override {
+    for (auto& sink : sinks_) RETURN_IF_ERROR(sink->Begin(sample_rate, channels, frames_hint));
+    return absl::OkStatus();
+  }
+  absl::Status Block(absl::Span<const float> mono) override {
+    for (auto& sink : sinks_) RETURN_IF_ERROR(sink->Block(mono));
+    return absl::OkStatus();
+  }
+  absl::StatusOr<std::vector<LoadedAudio>> Finish() {
+    std::vector<LoadedAudio> out;
+    for (auto& sink : sinks_) {
+      ASSIGN_OR_RETURN(LoadedAudio loaded, sink->Finish());
+      out.push_back(std::move(loaded));
+    }
+    return out;
+  }
+
+ private:
+  std::vector<std::unique_ptr<ResamplingSink>> sinks_;
+};
+
 }  // namespace
+
+absl::StatusOr<std::vector<LoadedAudio>> LoadMonoFileAtRates(const std::string& path,
+                                                             absl::Span<const double> rates,
+                                                             const AudioLimits& limits) {
+  FanOutSink sink(rates);
+  RETURN_IF_ERROR(DecodeAudioFileTo(path, limits, &sink));
+  return sink.Finish();
+}
+
+absl::StatusOr<std::vector<LoadedAudio>> LoadMonoBytesAtRates(absl::Span<const uint8_t> bytes,
+                                                              absl::Span<const double> rates,
+                                                              const AudioLimits& limits) {
+  FanOutSink sink(rates);
+  RETURN_IF_ERROR(DecodeAudioBytesTo(bytes, limits, &sink));
+  return sink.Finish();
+}
 
 absl::StatusOr<LoadedAudio> LoadMonoFile(const std::string& path, double sample_rate,
                                          const AudioLimits& limits) {

@@ -26,4 +26,13 @@ absl::StatusOr<LoadedAudio> LoadMonoFile(const std::string& path, double sample_
 absl::StatusOr<LoadedAudio> LoadMonoBytes(absl::Span<const uint8_t> bytes, double sample_rate,
                                           const AudioLimits& limits);
 
+// One decode, resampled to each rate (one resampling thread per rate); each signal is
+// bit-identical to LoadMono*(…, rate, …).
+absl::StatusOr<std::vector<LoadedAudio>> LoadMonoFileAtRates(const std::string& path,
+                                                             absl::Span<const double> rates,
+                                                             const AudioLimits& limits);
+absl::StatusOr<std::vector<LoadedAudio>> LoadMonoBytesAtRates(absl::Span<const uint8_t> bytes,
+                                                              absl::Span<const double> rates,
+                                                              const AudioLimits& limits);
+
 }  // namespace bailando::audio

@@ -80,6 +80,27 @@ absl::Status ValidateSignal(absl::Span<const float> signal, FeatureProfile profi
   return absl::OkStatus();
 }
 
+absl::StatusOr<BeatTrack> RunBeatPipeline(absl::Span<const float> signal, FeatureProfile profile,
+                                          int num_threads) {
+  RETURN_IF_ERROR(ValidateSignal(signal, profile));
+  const int threads = num_threads > 0 ? num_threads : DefaultThreadCount();
+  const ProfileParams p = ParamsFor(profile);
+  const Stft stft(p.n_fft, p.hop_length, StftWindow::kHann);
+  Spectrogram magnitude = MagnitudeSpectrogram(signal, stft, threads);
+  HpssResult parts = Hpss(signal, magnitude, stft, p.hpss_kernel, threads);
+  Release(parts.harmonic);
+  ComputeMagnitudeSpectrogram(parts.percussive, stft, threads, &magnitude);
+  Release(parts.percussive);
+  const MelFilterbank onset_bank(p.sr, p.n_fft, p.n_mels, 0.0, kOnsetMelFmax);
+  OnsetStrength onset =
+      ComputeOnsetStrength(magnitude, onset_bank, p.n_fft, p.hop_length, p.onset_lag, threads);
+  Release(magnitude.values);
+  TempoConfig tempo_config;
+  tempo_config.sr = p.sr;
+  tempo_config.hop_length = p.hop_length;
+  return TrackBeats(onset.onset, tempo_config, p.tightness, threads);
+}
+
 absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> signal,
                                                         FeatureProfile profile,
                                                         const PipelineOptions& options) {

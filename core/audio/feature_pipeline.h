@@ -69,6 +69,13 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
                                                         FeatureProfile profile,
                                                         const PipelineOptions& options = {});
 
+// Only the beat tracking of the pipeline (STFT, HPSS, onset strength of the percussive part,
+// beat_track: docs/feature-spec.md sections 7, 9 and 11) on a signal at the profile's rate: the
+// beats equal RunFeaturePipeline's for the same signal, at a fraction of the cost (no mel
+// spectrogram, tuning, CQT or tempogram).
+absl::StatusOr<BeatTrack> RunBeatPipeline(absl::Span<const float> signal, FeatureProfile profile,
+                                          int num_threads = 0);
+
 // Validation alone: InvalidArgument naming the problem, or OK.
 absl::Status ValidateSignal(absl::Span<const float> signal, FeatureProfile profile);
 

@@ -44,13 +44,31 @@ absl::StatusOr<DecodedAudio> DecodeAudioBytes(absl::Span<const uint8_t> bytes,
 absl::StatusOr<std::vector<float>> ResampleLikeEssentia(absl::Span<const float> samples,
                                                         double input_rate, double output_rate);
 
+// The music's beats as a listener hears them: librosa's beat tracker run as the 60 fps profile
+// runs it (30720 Hz, hop 512, docs/feature-spec.md section 11), where onsets exist. The 7.5 fps
+// profile cannot tell: at 3840 Hz its onset envelope, and so its beat column and bpm, are zero
+// (the librosa 0.8.1 quirk the trained weights depend on, docs/music-frontend.md).
+struct MusicBeats {
+  bool tracked = false;         // false: not requested
+  std::vector<double> seconds;  // beat times from the start of the audio
+  double bpm = 0;               // 0 when no onset was found
+};
+
 struct MusicFeatures {
   FeatureProfile profile = FeatureProfile::k7_5Fps;
   int64_t num_frames = 0;            // T = 1 + floor(N / 512)
   std::vector<double> features;      // (T, 438) row-major, float64 as Bailando stores them
   std::vector<int64_t> beat_frames;  // frames where column 53 is 1
-  double bpm = 0;                    // 0 when librosa found no onsets
+  double bpm = 0;                    // the profile's own tempo; 0 when librosa found no onsets
   double tuning = 0;                 // estimated tuning, in fractions of a 36-per-octave bin
+  MusicBeats music_beats;            // with ExtractOptions::music_beats
+};
+
+struct ExtractOptions {
+  // Also track the music's beats (MusicBeats). For the 60 fps profile they are its own beats; for
+  // the 7.5 fps profile the decoded audio is also resampled to 30720 Hz and the beat part of the
+  // 60 fps pipeline runs on it (about a third of that profile's cost). The features do not change.
+  bool music_beats = false;
 };
 
 // The DSP on a mono signal already at ProfileSampleRate(profile). Rejects (InvalidArgument) fewer
@@ -64,9 +82,11 @@ absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal,
 // the DSP uses up to hardware-concurrency threads (at most 8). Safe to call concurrently.
 absl::StatusOr<MusicFeatures> ExtractFeaturesFromFile(const std::string& path,
                                                       FeatureProfile profile,
-                                                      const AudioLimits& limits = {});
+                                                      const AudioLimits& limits = {},
+                                                      const ExtractOptions& options = {});
 absl::StatusOr<MusicFeatures> ExtractFeaturesFromBytes(absl::Span<const uint8_t> bytes,
                                                        FeatureProfile profile,
-                                                       const AudioLimits& limits = {});
+                                                       const AudioLimits& limits = {},
+                                                       const ExtractOptions& options = {});
 
 }  // namespace bailando

@@ -310,5 +310,61 @@ TEST(FrontEndTest, FileAndBytesGiveTheSameFeatures) {
   EXPECT_EQ(ProfileFps(FeatureProfile::k60Fps), 60.0);
 }
 
+TEST(FrontEndTest, MusicBeatsAreLibrosasBeatsAtThe60FpsRate) {
+  // The 7.5 fps profile's beat column is zero; the music beats it reports instead are exactly
+  // librosa's beat_track of the 60 fps profile (the reference data's beat frames / 60), and the
+  // features do not change.
+  int checked = 0;
+  for (const std::string& clip : ReferenceClips()) {
+    absl::StatusOr<ReferenceClip> reference60 = ReferenceClip::Load(FeatureProfile::k60Fps, clip);
+    if (!reference60.ok()) continue;  // no 60 fps reference for this clip
+    SCOPED_TRACE(clip);
+    const std::string path = ReferenceAudioPath(clip);
+    ASSERT_OK_AND_ASSIGN(const MusicFeatures plain,
+                         ExtractFeaturesFromFile(path, FeatureProfile::k7_5Fps));
+    ASSERT_OK_AND_ASSIGN(
+        const MusicFeatures with_beats,
+        ExtractFeaturesFromBytes(ReadBytes(path), FeatureProfile::k7_5Fps, AudioLimits{},
+                                 ExtractOptions{.music_beats = true}));
+    EXPECT_FALSE(plain.music_beats.tracked);
+    EXPECT_TRUE(with_beats.music_beats.tracked);
+    EXPECT_EQ(with_beats.features, plain.features);
+    EXPECT_EQ(with_beats.beat_frames, plain.beat_frames);
+    std::vector<double> expected;
+    for (int64_t f : reference60->meta()["beat_frames"].get<std::vector<int64_t>>()) {
+      expected.push_back(static_cast<double>(f) / 60.0);
+    }
+    EXPECT_EQ(with_beats.music_beats.seconds, expected);
+    EXPECT_EQ(with_beats.music_beats.bpm, reference60->meta()["bpm"].get<double>());
+    ++checked;
+  }
+  EXPECT_GE(checked, 2);
+}
+
+TEST(FrontEndTest, MusicBeatsOfA120BpmClipAreHalfASecondApart) {
+  ASSERT_OK_AND_ASSIGN(const MusicFeatures features,
+                       ExtractFeaturesFromFile(ReferenceAudioPath("synth120"),
+                                               FeatureProfile::k7_5Fps, AudioLimits{},
+                                               ExtractOptions{.music_beats = true}));
+  EXPECT_EQ(features.bpm, 0);  // the 7.5 fps profile's own tempo: no onsets at 3840 Hz
+  EXPECT_NEAR(features.music_beats.bpm, 120, 3);
+  const std::vector<double>& t = features.music_beats.seconds;
+  ASSERT_GE(t.size(), 8u);
+  for (size_t i = 1; i < t.size(); ++i) EXPECT_NEAR(t[i] - t[i - 1], 0.5, 0.05) << "beat " << i;
+}
+
+TEST(LoaderTest, OneDecodeAtSeveralRatesEqualsOneLoadPerRate) {
+  const std::string path = ReferenceAudioPath("synth120");
+  const double rates[] = {3840, 30720};
+  ASSERT_OK_AND_ASSIGN(const std::vector<audio::LoadedAudio> both,
+                       audio::LoadMonoFileAtRates(path, rates, AudioLimits{}));
+  ASSERT_EQ(both.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    ASSERT_OK_AND_ASSIGN(const audio::LoadedAudio one,
+                         audio::LoadMonoFile(path, rates[i], AudioLimits{}));
+    EXPECT_EQ(both[i].signal, one.signal) << rates[i];
+  }
+}
+
 }  // namespace
 }  // namespace bailando

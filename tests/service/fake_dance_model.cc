@@ -209,8 +209,8 @@ absl::StatusOr<StreamingDecoder::Chunk> FakeStreamingDecoder::Push(const DanceCo
 }
 
 absl::StatusOr<MusicFeatures> FakeExtractFeatures(absl::Span<const uint8_t> audio,
-                                                  FeatureProfile profile,
-                                                  const AudioLimits& limits) {
+                                                  FeatureProfile profile, const AudioLimits& limits,
+                                                  const ExtractOptions& options) {
   if (audio.size() < 3 || std::memcmp(audio.data(), "BAD", 3) == 0) {
     return absl::InvalidArgumentError(
         "fake front end: cannot decode the audio (not a known format)");
@@ -234,6 +234,11 @@ absl::StatusOr<MusicFeatures> FakeExtractFeatures(absl::Span<const uint8_t> audi
     if (beat) out.beat_frames.push_back(t);
   }
   out.bpm = 112.5;
+  if (options.music_beats) {  // not the beat column: a beat every 0.5 s, 120 bpm
+    out.music_beats.tracked = true;
+    out.music_beats.bpm = 120;
+    for (double t = 0.25; t < out.num_frames / 7.5; t += 0.5) out.music_beats.seconds.push_back(t);
+  }
   return out;
 }
 

@@ -77,10 +77,11 @@ class FakeStreamingDecoder : public StreamingDecoder {
 };
 
 // Deterministic "front end": one 7.5 fps frame per 64 bytes of input (at least 2 for any input of
-// 128+ bytes); bytes starting with "BAD" are undecodable (INVALID_ARGUMENT).
+// 128+ bytes); bytes starting with "BAD" are undecodable (INVALID_ARGUMENT). Music beats, when
+// asked for, every 0.5 s from 0.25 s at 120 bpm (unlike the beat column: every 4th frame).
 absl::StatusOr<MusicFeatures> FakeExtractFeatures(absl::Span<const uint8_t> audio,
-                                                  FeatureProfile profile,
-                                                  const AudioLimits& limits);
+                                                  FeatureProfile profile, const AudioLimits& limits,
+                                                  const ExtractOptions& options);
 
 // A ModelBackend whose load returns `model` (after `load_gate` opens, if given).
 struct LoadGate {

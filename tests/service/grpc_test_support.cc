@@ -402,10 +402,19 @@ OfflineResult Offline(const ServiceTestEnv& env, const std::vector<float>& music
 std::vector<float> AudioFeaturesOf(const ServiceTestEnv& env, const std::string& audio) {
   absl::StatusOr<MusicFeatures> features = env.backend.extract_features(
       absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(audio.data()), audio.size()),
-      FeatureProfile::k7_5Fps, AudioLimits{});
+      FeatureProfile::k7_5Fps, AudioLimits{}, ExtractOptions{});
   EXPECT_TRUE(features.ok()) << features.status();
   if (!features.ok()) return {};
   return std::vector<float>(features->features.begin(), features->features.end());
+}
+
+MusicBeats AudioMusicBeatsOf(const ServiceTestEnv& env, const std::string& audio) {
+  absl::StatusOr<MusicFeatures> features = env.backend.extract_features(
+      absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(audio.data()), audio.size()),
+      FeatureProfile::k7_5Fps, AudioLimits{}, ExtractOptions{.music_beats = true});
+  EXPECT_TRUE(features.ok()) << features.status();
+  if (!features.ok()) return {};
+  return features->music_beats;
 }
 
 ::testing::AssertionResult JointsNear(const std::vector<float>& actual,

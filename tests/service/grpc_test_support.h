@@ -133,6 +133,8 @@ struct OfflineResult {
 OfflineResult Offline(const ServiceTestEnv& env, const std::vector<float>& music,
                       const SessionOptions& options = {});
 std::vector<float> AudioFeaturesOf(const ServiceTestEnv& env, const std::string& audio);
+// The music beats the backend tracks for that audio (what a stream's summary reports).
+MusicBeats AudioMusicBeatsOf(const ServiceTestEnv& env, const std::string& audio);
 
 // max |a - b| <= tolerance * max(1, max |b|), with a readable failure.
 ::testing::AssertionResult JointsNear(const std::vector<float>& actual,

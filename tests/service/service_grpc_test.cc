@@ -150,9 +150,12 @@ TYPED_TEST(ServiceGrpcTest, AudioStreamAndWholeFileMatchTheOfflineGenerator) {
     EXPECT_TRUE(JointsNear(result->joints, offline.joints, this->tolerance()));
     EXPECT_EQ(result->header.expected_frames(), 8 * Frames(features));
     EXPECT_EQ(result->summary.music_frames(), Frames(features));
+    // Audio input: the music's beats, not the (zero at 7.5 fps) beat column.
+    const MusicBeats beats = AudioMusicBeatsOf(this->env(), this->env().audio);
     EXPECT_EQ(std::vector<double>(result->summary.beat_times_seconds().begin(),
                                   result->summary.beat_times_seconds().end()),
-              BeatTimes(features));
+              beats.seconds);
+    EXPECT_EQ(result->summary.bpm(), beats.bpm);
     EXPECT_GT(result->summary.timings().featurize_seconds(), 0);
   }
 }
@@ -169,6 +172,11 @@ TYPED_TEST(ServiceGrpcTest, ExtractFeaturesReturnsTheFrontEndsFeatures) {
   EXPECT_EQ(response->fps(), 7.5);
   EXPECT_EQ(std::vector<float>(response->features().begin(), response->features().end()), expected);
   EXPECT_EQ(response->beat_times_seconds_size(), response->beat_frames_size());
+  const MusicBeats beats = AudioMusicBeatsOf(this->env(), this->env().audio);
+  EXPECT_EQ(std::vector<double>(response->music_beat_times_seconds().begin(),
+                                response->music_beat_times_seconds().end()),
+            beats.seconds);
+  EXPECT_EQ(response->music_bpm(), beats.bpm);
 }
 
 TYPED_TEST(ServiceGrpcTest, ConcurrentStreamsAreBatchedAndEachEqualsItsResultAlone) {
