@@ -52,20 +52,19 @@ MusicBeats BeatsOf(const std::vector<int64_t>& frames, double bpm, double fps) {
 // The features of `profile` from `signals` (one per requested rate: the profile's, then 30720 Hz
 // when the 7.5 fps profile also tracks the music beats).
 absl::StatusOr<MusicFeatures> FeaturesFromSignals(const std::vector<audio::LoadedAudio>& signals,
-                                                  FeatureProfile profile,
-                                                  const AudioLimits& limits,
+                                                  FeatureProfile profile, const AudioLimits& limits,
                                                   const ExtractOptions& options) {
   if (!options.music_beats || profile == FeatureProfile::k60Fps) {
     ASSIGN_OR_RETURN(MusicFeatures out, ExtractFeatures(signals[0].signal, profile, limits));
-    if (options.music_beats) out.music_beats = BeatsOf(out.beat_frames, out.bpm, ProfileFps(profile));
+    if (options.music_beats)
+      out.music_beats = BeatsOf(out.beat_frames, out.bpm, ProfileFps(profile));
     return out;
   }
   // The beat tracking at 30720 Hz runs beside the 7.5 fps DSP (it costs about 1.7x as much), so
   // an idle machine adds little latency. Each pipeline's result does not depend on its threads.
   absl::StatusOr<audio::BeatTrack> beats = absl::UnknownError("beat tracking did not run");
-  std::thread tracker([&] {
-    beats = audio::RunBeatPipeline(signals[1].signal, FeatureProfile::k60Fps);
-  });
+  std::thread tracker(
+      [&] { beats = audio::RunBeatPipeline(signals[1].signal, FeatureProfile::k60Fps); });
   absl::StatusOr<MusicFeatures> out = ExtractFeatures(signals[0].signal, profile, limits);
   tracker.join();
   RETURN_IF_ERROR(out.status());

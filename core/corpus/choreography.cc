@@ -113,9 +113,9 @@ std::vector<BeatKey> BuildKeys(const SongPlan& plan, const std::vector<PhrasePla
     for (int i = 0; i < p.num_beats; ++i) {
       const int beat = p.first_beat + i;
       const double accent = plan.IsDownbeat(beat) ? 1.15 : 1.0;
-      params.amplitude.push_back(style.amplitude_scale *
-                                 (kQuietAmplitude + (1 - kQuietAmplitude) * plan.EnergyAtBeat(beat)) *
-                                 accent);
+      params.amplitude.push_back(
+          style.amplitude_scale *
+          (kQuietAmplitude + (1 - kQuietAmplitude) * plan.EnergyAtBeat(beat)) * accent);
     }
     double heading_change = 0;
     const std::vector<MoveKey> lower = LowerMoveKeys(p.lower, params, &heading_change);

@@ -25,8 +25,8 @@ torch::Tensor ActorLoss(const torch::Tensor& logits_up, const torch::Tensor& log
                         const torch::Tensor& actions_up, const torch::Tensor& actions_down,
                         const torch::Tensor& td_errors);
 
-// KL(pi || pi_ref) of two policies given as logits (B, S, K) per half: the exact divergence over the
-// K codes, averaged over the B x S states and the two halves. Gradients reach `logits_*` only.
+// KL(pi || pi_ref) of two policies given as logits (B, S, K) per half: the exact divergence over
+// the K codes, averaged over the B x S states and the two halves. Gradients reach `logits_*` only.
 torch::Tensor PolicyKl(const torch::Tensor& logits_up, const torch::Tensor& logits_down,
                        const torch::Tensor& reference_up, const torch::Tensor& reference_down);
 

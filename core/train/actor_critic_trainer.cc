@@ -321,7 +321,8 @@ absl::StatusOr<StageResult> FinetuneActorCritic(const model::ModelConfig& file_c
             torch::NoGradGuard no_grad;
             start = start_policy->forward(features);
           }
-          kl = PolicyKl(lu, ld, start.up.narrow(1, 0, block - 1), start.down.narrow(1, 0, block - 1));
+          kl = PolicyKl(lu, ld, start.up.narrow(1, 0, block - 1),
+                        start.down.narrow(1, 0, block - 1));
           actor_loss = actor_loss + cfg.kl_weight * kl;
         }
         actor_loss.backward();

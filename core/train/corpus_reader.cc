@@ -36,6 +36,7 @@ absl::StatusOr<std::vector<DanceClip>> ReadCorpusClips(const std::string& corpus
     clip.num_music_frames = record.num_music_frames;
     clip.music.assign(data.features.begin(), data.features.end());
     clip.beat60.assign(data.beat60.begin(), data.beat60.end());
+    clip.audio_path = absl::StrCat(corpus::ClipDir(corpus_dir, record), "/", record.audio_file);
     RETURN_IF_ERROR(ValidateClip(clip));
     clips.push_back(std::move(clip));
   }

@@ -20,7 +20,8 @@ struct DanceClip {
   int64_t num_music_frames = 0;  // N at 7.5 fps
   std::vector<float> music;      // (N, 438) features of the 7.5 fps profile
   std::vector<float>
-      beat60;  // (T,) column 53 of the 60 fps profile (1 on music beats); may be empty
+      beat60;              // (T,) column 53 of the 60 fps profile (1 on music beats); may be empty
+  std::string audio_path;  // the clip's audio file when the layout has one (corpus), else empty
 };
 
 // Sizes agree with the frame counts, every value is finite, beat60 is 0/1. Errors name the clip and

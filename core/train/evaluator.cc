@@ -1,15 +1,18 @@
-// Reconstruction error and the Beat Align Score table.
+// The evaluation table: reconstruction error, then Bailando's metrics and the collapse measures
+// of every row against the ground truth.
 #include "core/train/evaluator.h"
 
 #include <cmath>
+#include <filesystem>
 #include <random>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/common/npy.h"
 #include "core/common/status_macros.h"
 #include "core/generation/dance_model.h"
-#include "core/metrics/beat_align_score.h"
 #include "core/metrics/motion_beats.h"
+#include "core/metrics/motion_evaluation.h"
 #include "core/train/clip_codes.h"
 #include "core/train/training_model.h"
 #include "core/train/window_sampler.h"
@@ -18,81 +21,209 @@
 namespace bailando::train {
 namespace {
 
-// Accumulates the BAS row of one kind of dance over clips.
-class RowBuilder {
+namespace fs = std::filesystem;
+
+constexpr uint64_t kRandomCodesTag = 0x52414E44;  // "RAND"
+
+// One run of a row: a dance (world joints, (T, 24, 3)) per clip, and its codes when it has any.
+struct RunDances {
+  std::vector<std::vector<float>> joints;
+  std::vector<ClipCodes> codes;  // empty for the ground truth
+};
+
+// The figures of a row over its runs.
+class RowAccumulator {
  public:
-  explicit RowBuilder(std::string name) { row_.name = std::move(name); }
-  void Add(const float* joints, int64_t frames, const std::vector<float>& beat60) {
-    metrics::BeatAlignResult r = metrics::DanceBeatAlignScore(joints, frames, beat60);
-    if (r.defined) {
-      bas_ += r.score;
-      ++row_.clips;
-    }
-    motion_beats_ += r.motion_beats;
-    seconds_ += static_cast<double>(frames) / 60.0;
-    std::vector<double> speed = metrics::MeanJointSpeed(joints, frames);
-    for (double s : speed) speed_sum_ += s;
-    speed_frames_ += static_cast<int64_t>(speed.size());
+  explicit RowAccumulator(MetricRow row) : row_(std::move(row)) {}
+
+  void AddRun(const metrics::MotionEvaluation& e, double motion_beats_per_second) {
+    fid_k_.push_back(e.fid_k.fid);
+    fid_g_.push_back(e.fid_g.fid);
+    div_k_.push_back(e.generated.div_k);
+    div_g_.push_back(e.generated.div_g);
+    bas_.push_back(e.generated.bas.value_or(NAN));
+    speed_.push_back(e.generated.mean_joint_speed);
+    frozen_.push_back(e.generated.frozen_fraction);
+    beats_.push_back(motion_beats_per_second);
+    distinct_up_.push_back(e.generated.codes_clips > 0 ? e.generated.distinct_up : NAN);
+    distinct_down_.push_back(e.generated.codes_clips > 0 ? e.generated.distinct_down : NAN);
   }
-  BasRow Finish() {
-    row_.bas = row_.clips > 0 ? bas_ / static_cast<double>(row_.clips) : NAN;
-    row_.motion_beats_per_second = seconds_ > 0 ? static_cast<double>(motion_beats_) / seconds_ : 0;
-    row_.mean_speed =
-        speed_frames_ > 0 ? speed_sum_ / static_cast<double>(speed_frames_) * 60.0 : 0;
-    return row_;
+
+  MetricRow Finish() const {
+    MetricRow row = row_;
+    row.fid_k = SpreadOf(fid_k_);
+    row.fid_g = SpreadOf(fid_g_);
+    row.div_k = SpreadOf(div_k_);
+    row.div_g = SpreadOf(div_g_);
+    row.bas = SpreadOf(bas_);
+    row.speed = SpreadOf(speed_);
+    row.frozen_fraction = SpreadOf(frozen_);
+    row.motion_beats_per_second = SpreadOf(beats_);
+    row.distinct_up = SpreadOf(distinct_up_);
+    row.distinct_down = SpreadOf(distinct_down_);
+    return row;
   }
 
  private:
-  BasRow row_;
-  double bas_ = 0, seconds_ = 0, speed_sum_ = 0;
-  int64_t motion_beats_ = 0, speed_frames_ = 0;
+  static Spread SpreadOf(const std::vector<double>& values) {
+    Spread s;
+    s.runs = static_cast<int>(values.size());
+    if (values.empty()) return s;
+    double sum = 0;
+    for (double v : values) sum += v;
+    s.mean = sum / static_cast<double>(values.size());
+    if (values.size() > 1) {
+      double ss = 0;
+      for (double v : values) ss += (v - s.mean) * (v - s.mean);
+      s.sd = std::sqrt(ss / static_cast<double>(values.size() - 1));
+    }
+    return s;
+  }
+
+  MetricRow row_;
+  std::vector<double> fid_k_, fid_g_, div_k_, div_g_, bas_, speed_, frozen_, beats_, distinct_up_,
+      distinct_down_;
 };
+
+// A folder name for a row: lower case letters, digits and '-'.
+std::string Slug(const std::string& name) {
+  std::string out;
+  for (char c : name) {
+    if (std::isalnum(static_cast<unsigned char>(c))) {
+      out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    } else if (!out.empty() && out.back() != '-') {
+      out += '-';
+    }
+  }
+  while (!out.empty() && out.back() == '-') out.pop_back();
+  return out.empty() ? "row" : out;
+}
+
+absl::Status DumpRun(const std::string& dir, const std::vector<DanceClip>& clips,
+                     const RunDances& run) {
+  std::error_code error;
+  fs::create_directories(dir, error);
+  if (error)
+    return absl::UnavailableError(absl::StrCat("cannot create ", dir, ": ", error.message()));
+  for (size_t i = 0; i < clips.size(); ++i) {
+    const int64_t frames = static_cast<int64_t>(run.joints[i].size()) / kPoseChannels;
+    RETURN_IF_ERROR(WriteNpy(absl::StrCat(dir, "/", clips[i].name, ".npy"),
+                             MakeNpy(run.joints[i], {frames, kNumJoints, 3})));
+    if (!run.codes.empty()) {
+      std::vector<int64_t> both = run.codes[i].up;
+      both.insert(both.end(), run.codes[i].down.begin(), run.codes[i].down.end());
+      RETURN_IF_ERROR(WriteNpy(absl::StrCat(dir, "/", clips[i].name, ".codes.npy"),
+                               MakeNpy(both, {2, static_cast<int64_t>(run.codes[i].up.size())})));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status DumpMusic(const std::string& dir, const std::vector<DanceClip>& clips) {
+  std::error_code error;
+  fs::create_directories(dir, error);
+  if (error)
+    return absl::UnavailableError(absl::StrCat("cannot create ", dir, ": ", error.message()));
+  for (const DanceClip& clip : clips) {
+    if (clip.audio_path.empty()) continue;
+    const fs::path link =
+        fs::path(dir) / (clip.name + fs::path(clip.audio_path).extension().string());
+    fs::remove(link, error);
+    fs::create_symlink(fs::absolute(clip.audio_path), link, error);
+    if (error) {
+      return absl::UnavailableError(
+          absl::StrCat("cannot link ", link.string(), ": ", error.message()));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// "mean" or "mean +-sd" with `decimals` decimals; "-" when undefined.
+std::string Cell(const Spread& s, int decimals) {
+  if (std::isnan(s.mean)) return "-";
+  std::string out = absl::StrFormat("%.*f", decimals, s.mean);
+  if (s.runs > 1) absl::StrAppend(&out, absl::StrFormat(" +-%.*f", decimals, s.sd));
+  return out;
+}
+
+nlohmann::json SpreadJson(const Spread& s) {
+  nlohmann::json j;
+  j["mean"] = std::isnan(s.mean) ? nlohmann::json(nullptr) : nlohmann::json(s.mean);
+  j["sd"] = s.sd;
+  j["runs"] = s.runs;
+  return j;
+}
 
 }  // namespace
 
 std::string EvaluationReport::ToText() const {
-  std::string out =
-      absl::StrFormat("held-out clips: %d (%.1f s of music, %d music beats at 60 fps)\n", clips,
-                      seconds_of_music, music_beats);
+  std::string out = absl::StrFormat("%s: %d clips (%.1f s of music, %d music beats at 60 fps)\n",
+                                    split_name, clips, seconds_of_music, music_beats);
   absl::StrAppend(
       &out,
       absl::StrFormat(
           "VQ-VAE reconstruction: %.2f mm (root-relative joints), root velocity %.3f mm/frame, "
           "world positions %.1f mm\n",
           recon_mm, root_velocity_mm, world_mm));
-  absl::StrAppend(&out, absl::StrFormat("%-26s %8s %7s %15s %12s\n", "Beat Align Score", "BAS",
-                                        "clips", "motion beats/s", "speed m/s"));
-  for (const BasRow& r : rows) {
-    absl::StrAppend(&out, absl::StrFormat("%-26s %8.4f %7d %15.2f %12.3f\n", r.name, r.bas, r.clips,
-                                          r.motion_beats_per_second, r.mean_speed));
+  absl::StrAppend(&out, absl::StrFormat("seeded rows: mean +- sd over %d seeds\n", seeds));
+  absl::StrAppend(&out, absl::StrFormat("%-34s %16s %16s %14s %14s %14s %14s %14s %12s %11s\n", "",
+                                        "FID_k", "FID_g", "Div_k", "Div_g", "BAS", "speed m/s",
+                                        "frozen", "beats/s", "codes u/d"));
+  for (const MetricRow& r : rows) {
+    std::string codes =
+        std::isnan(r.distinct_up.mean)
+            ? "-"
+            : absl::StrFormat("%.0f/%.0f", r.distinct_up.mean, r.distinct_down.mean);
+    absl::StrAppend(&out, absl::StrFormat("%-34s %16s %16s %14s %14s %14s %14s %14s %12s %11s\n",
+                                          r.name, Cell(r.fid_k, 2), Cell(r.fid_g, 2),
+                                          Cell(r.div_k, 2), Cell(r.div_g, 2), Cell(r.bas, 4),
+                                          Cell(r.speed, 3), Cell(r.frozen_fraction, 3),
+                                          Cell(r.motion_beats_per_second, 2), codes));
   }
   return out;
 }
 
 std::string EvaluationReport::ToJson() const {
-  nlohmann::json j = {{"clips", clips},
+  nlohmann::json j = {{"split", split_name},
+                      {"clips", clips},
                       {"seconds_of_music", seconds_of_music},
                       {"music_beats", music_beats},
                       {"reconstruction_mm", recon_mm},
                       {"root_velocity_mm_per_frame", root_velocity_mm},
-                      {"world_mm", world_mm}};
-  j["beat_align_score"] = nlohmann::json::array();
-  for (const BasRow& r : rows) {
-    j["beat_align_score"].push_back({{"name", r.name},
-                                     {"bas", r.bas},
-                                     {"clips", r.clips},
-                                     {"motion_beats_per_second", r.motion_beats_per_second},
-                                     {"mean_speed_m_per_s", r.mean_speed}});
+                      {"world_mm", world_mm},
+                      {"seeds", seeds}};
+  j["rows"] = nlohmann::json::array();
+  for (const MetricRow& r : rows) {
+    nlohmann::json row = {{"name", r.name},
+                          {"seeded", r.seeded},
+                          {"fid_k", SpreadJson(r.fid_k)},
+                          {"fid_g", SpreadJson(r.fid_g)},
+                          {"div_k", SpreadJson(r.div_k)},
+                          {"div_g", SpreadJson(r.div_g)},
+                          {"bas", SpreadJson(r.bas)},
+                          {"mean_joint_speed", SpreadJson(r.speed)},
+                          {"frozen_fraction", SpreadJson(r.frozen_fraction)},
+                          {"motion_beats_per_second", SpreadJson(r.motion_beats_per_second)},
+                          {"distinct_codes_up", SpreadJson(r.distinct_up)},
+                          {"distinct_codes_down", SpreadJson(r.distinct_down)}};
+    if (!r.model_dir.empty()) {
+      row["model"] = r.model_dir;
+      row["sampling"] = {{"temperature", r.sampling.temperature},
+                         {"top_k", r.sampling.top_k},
+                         {"top_p", r.sampling.top_p}};
+    }
+    j["rows"].push_back(row);
   }
   return j.dump(2);
 }
 
 absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips,
                                           const EvaluationOptions& options) {
-  if (clips.empty()) return absl::InvalidArgumentError("evaluate: no clips");
+  if (clips.size() < 2) return absl::InvalidArgumentError("evaluate: needs at least 2 clips");
   if (options.start != "data" && options.start != "config") {
     return absl::InvalidArgumentError("evaluate: start must be \"data\" or \"config\"");
   }
+  if (options.seeds < 1) return absl::InvalidArgumentError("evaluate: seeds must be >= 1");
   for (const DanceClip& clip : clips) {
     if (clip.beat60.empty())
       return absl::InvalidArgumentError(absl::StrCat(clip.name, ": no 60 fps beat column"));
@@ -100,16 +231,69 @@ absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips,
   ASSIGN_OR_RETURN(model::BailandoModel memory, LoadTrainingModel(options.vqvae_model));
   EvaluationReport report;
   report.clips = static_cast<int64_t>(clips.size());
+  report.seeds = options.seeds;
 
-  // Reconstruction, and the ground truth / reconstruction / random rows.
-  RowBuilder truth("ground truth"), recon("VQ-VAE reconstruction"), random("random codes");
+  // The measures of one run of dances, against the ground truth's.
+  std::vector<metrics::ClipMeasures> reference;
+  auto measure = [&](const RunDances& run,
+                     std::vector<metrics::ClipMeasures>* out) -> absl::StatusOr<double> {
+    int64_t motion_beats = 0;
+    double seconds = 0;
+    out->clear();
+    for (size_t i = 0; i < clips.size(); ++i) {
+      metrics::MotionClip clip;
+      clip.name = clips[i].name;
+      clip.path = clips[i].name;
+      clip.frames = static_cast<int64_t>(run.joints[i].size()) / kPoseChannels;
+      clip.joints = run.joints[i];
+      if (!run.codes.empty()) {
+        clip.has_codes = true;
+        clip.up_codes = run.codes[i].up;
+        clip.down_codes = run.codes[i].down;
+      }
+      clip.has_music = true;
+      clip.beat60 = clips[i].beat60;
+      ASSIGN_OR_RETURN(metrics::ClipMeasures m, metrics::MeasureClip(clip));
+      out->push_back(std::move(m));
+      motion_beats +=
+          static_cast<int64_t>(metrics::MotionBeats(clip.joints.data(), clip.frames).size());
+      seconds += static_cast<double>(clip.frames) / kDanceFps;
+    }
+    return seconds > 0 ? static_cast<double>(motion_beats) / seconds : 0.0;
+  };
+  std::vector<MetricRow> rows;
+  auto add_row = [&](MetricRow row, const std::vector<RunDances>& runs,
+                     const std::string& dump_name) -> absl::Status {
+    RowAccumulator acc(std::move(row));
+    for (size_t r = 0; r < runs.size(); ++r) {
+      std::vector<metrics::ClipMeasures> measured;
+      ASSIGN_OR_RETURN(const double beats_per_second, measure(runs[r], &measured));
+      ASSIGN_OR_RETURN(const metrics::MotionEvaluation e,
+                       metrics::EvaluateMeasured(measured, reference));
+      acc.AddRun(e, beats_per_second);
+      if (!options.dump_dir.empty()) {
+        std::string dir = absl::StrCat(options.dump_dir, "/", dump_name);
+        if (runs.size() > 1) absl::StrAppend(&dir, "/seed_", r + 1);
+        RETURN_IF_ERROR(DumpRun(dir, clips, runs[r]));
+      }
+    }
+    rows.push_back(acc.Finish());
+    return absl::OkStatus();
+  };
+
+  // Ground truth, reconstruction and random codes.
+  RunDances truth, recon;
+  std::vector<RunDances> random(options.seeds);
   double rel_sum = 0, root_sum = 0, world_sum = 0;
   int64_t rel_count = 0, root_count = 0, world_count = 0;
-  std::mt19937_64 rng(MixSeed(options.seed, 0x52414E44));
+  std::vector<std::mt19937_64> rngs;
+  for (int s = 0; s < options.seeds; ++s) {
+    rngs.emplace_back(MixSeed(static_cast<uint64_t>(s + 1), kRandomCodesTag));
+  }
   std::vector<ClipCodes> data_codes;
   for (const DanceClip& clip : clips) {
     const int64_t t = clip.num_frames;
-    report.seconds_of_music += static_cast<double>(t) / 60.0;
+    report.seconds_of_music += static_cast<double>(t) / kDanceFps;
     for (int64_t f = 0; f + 1 < t; ++f) report.music_beats += clip.beat60[f] != 0.0f;
     ClipCodes codes = EncodeClip(*memory.vqvae, clip);
     const int64_t n = static_cast<int64_t>(codes.up.size());
@@ -123,22 +307,17 @@ absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips,
       for (int j = 0; j < kNumJoints; ++j) {
         double d2 = 0;
         for (int c = 0; c < 3; ++c) {
-          const double d =
-              static_cast<double>(o[f * 72 + 3 * j + c]) - truth_pose[f * 72 + 3 * j + c];
+          const double d = static_cast<double>(o[f * kPoseChannels + 3 * j + c]) -
+                           truth_pose[f * kPoseChannels + 3 * j + c];
           d2 += d * d;
         }
-        if (j == 0) {
-          root_sum += std::sqrt(d2);
-          ++root_count;
-        } else {
-          rel_sum += std::sqrt(d2);
-          ++rel_count;
-        }
+        (j == 0 ? root_sum : rel_sum) += std::sqrt(d2);
+        ++(j == 0 ? root_count : rel_count);
       }
     }
     const float root0[3] = {clip.joints[0], clip.joints[1], clip.joints[2]};
-    std::vector<float> world =
-        ModelSpaceToWorldJoints(absl::Span<const float>(o, static_cast<size_t>(t * 72)), t, root0);
+    std::vector<float> world = ModelSpaceToWorldJoints(
+        absl::Span<const float>(o, static_cast<size_t>(t * kPoseChannels)), t, root0);
     for (int64_t i = 0; i < t * kNumJoints; ++i) {
       double d2 = 0;
       for (int c = 0; c < 3; ++c) {
@@ -148,56 +327,142 @@ absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips,
       world_sum += std::sqrt(d2);
       ++world_count;
     }
-    truth.Add(clip.joints.data(), t, clip.beat60);
-    recon.Add(world.data(), t, clip.beat60);
-    // Uniform random codes of both halves, decoded the same way.
-    std::vector<int64_t> ru(n), rd(n);
-    for (int64_t i = 0; i < n; ++i) {
-      ru[i] = static_cast<int64_t>(rng() % static_cast<uint64_t>(memory.config.up_half.l_bins));
-      rd[i] = static_cast<int64_t>(rng() % static_cast<uint64_t>(memory.config.down_half.l_bins));
+    truth.joints.push_back(clip.joints);
+    truth.codes.push_back(codes);  // the memory's codes of the truth: its distinct codes
+    recon.joints.push_back(std::move(world));
+    recon.codes.push_back(codes);
+    // Uniform random codes of both halves, decoded the same way, one draw per seed.
+    for (int s = 0; s < options.seeds; ++s) {
+      ClipCodes rc;
+      rc.up.resize(n);
+      rc.down.resize(n);
+      for (int64_t i = 0; i < n; ++i) {
+        rc.up[i] =
+            static_cast<int64_t>(rngs[s]() % static_cast<uint64_t>(memory.config.up_half.l_bins));
+        rc.down[i] =
+            static_cast<int64_t>(rngs[s]() % static_cast<uint64_t>(memory.config.down_half.l_bins));
+      }
+      torch::Tensor rp = DecodeCodes(*memory.vqvae, torch::tensor(rc.up, torch::kLong).view({1, n}),
+                                     torch::tensor(rc.down, torch::kLong).view({1, n}))
+                             .contiguous();
+      const float zero[3] = {0, 0, 0};
+      random[s].joints.push_back(ModelSpaceToWorldJoints(
+          absl::Span<const float>(rp.data_ptr<float>(), static_cast<size_t>(t * kPoseChannels)), t,
+          zero));
+      random[s].codes.push_back(std::move(rc));
     }
-    torch::Tensor rp = DecodeCodes(*memory.vqvae, torch::tensor(ru, torch::kLong).view({1, n}),
-                                   torch::tensor(rd, torch::kLong).view({1, n}))
-                           .contiguous();
-    const float zero[3] = {0, 0, 0};
-    std::vector<float> rworld = ModelSpaceToWorldJoints(
-        absl::Span<const float>(rp.data_ptr<float>(), static_cast<size_t>(t * 72)), t, zero);
-    random.Add(rworld.data(), t, clip.beat60);
     data_codes.push_back(std::move(codes));
   }
   report.recon_mm = rel_sum / static_cast<double>(rel_count) * 1000.0;
   report.root_velocity_mm = root_sum / static_cast<double>(root_count) * 1000.0;
   report.world_mm = world_sum / static_cast<double>(world_count) * 1000.0;
-  report.rows = {truth.Finish(), recon.Finish(), random.Finish()};
+  ASSIGN_OR_RETURN(const double truth_beats, measure(truth, &reference));
+  (void)truth_beats;
+  if (!options.dump_dir.empty()) {
+    RETURN_IF_ERROR(DumpRun(options.dump_dir + "/reference", clips, truth));
+    RETURN_IF_ERROR(DumpMusic(options.dump_dir + "/music", clips));
+  }
+  MetricRow row;
+  row.name = "ground truth";
+  RETURN_IF_ERROR(add_row(row, {truth}, "ground-truth"));
+  row.name = "VQ-VAE reconstruction";
+  RETURN_IF_ERROR(add_row(row, {recon}, "reconstruction"));
+  row.name = "random codes";
+  row.seeded = true;
+  RETURN_IF_ERROR(add_row(row, random, "random-codes"));
+  random.clear();
 
   // Generated dances through the serving facade.
-  auto generated_row = [&](const std::string& name,
-                           const std::string& dir) -> absl::StatusOr<BasRow> {
-    ASSIGN_OR_RETURN(std::shared_ptr<DanceModel> dance_model, DanceModel::Load(dir));
-    RowBuilder row(name);
-    for (size_t i = 0; i < clips.size(); ++i) {
-      const DanceClip& clip = clips[i];
-      SessionOptions session;
-      if (options.start == "data") {
-        session.start_up = data_codes[i].up[0];
-        session.start_down = data_codes[i].down[0];
+  for (const GeneratorSpec& g : options.generators) {
+    ASSIGN_OR_RETURN(std::shared_ptr<DanceModel> dance_model, DanceModel::Load(g.model_dir));
+    const bool seeded = g.sampling.temperature > 0;
+    std::vector<RunDances> runs(seeded ? options.seeds : 1);
+    for (size_t r = 0; r < runs.size(); ++r) {
+      for (size_t i = 0; i < clips.size(); ++i) {
+        const DanceClip& clip = clips[i];
+        SessionOptions session;
+        session.sampling = g.sampling;
+        if (seeded) session.sampling.seed = r + 1;
+        if (options.start == "data") {
+          session.start_up = data_codes[i].up[0];
+          session.start_down = data_codes[i].down[0];
+        }
+        ASSIGN_OR_RETURN(DanceCodes codes,
+                         dance_model->Generate(clip.music, clip.num_music_frames, session));
+        ASSIGN_OR_RETURN(std::vector<float> joints, dance_model->DecodeJoints(codes));
+        runs[r].joints.push_back(std::move(joints));
+        runs[r].codes.push_back({codes.up, codes.down});
       }
-      ASSIGN_OR_RETURN(DanceCodes codes,
-                       dance_model->Generate(clip.music, clip.num_music_frames, session));
-      ASSIGN_OR_RETURN(std::vector<float> joints, dance_model->DecodeJoints(codes));
-      row.Add(joints.data(), static_cast<int64_t>(joints.size() / kPoseChannels), clip.beat60);
     }
-    return row.Finish();
-  };
-  if (!options.gpt_model.empty()) {
-    ASSIGN_OR_RETURN(BasRow row, generated_row("GPT (before actor-critic)", options.gpt_model));
-    report.rows.push_back(row);
+    MetricRow generated;
+    generated.name = g.name;
+    generated.model_dir = g.model_dir;
+    generated.sampling = g.sampling;
+    generated.seeded = seeded;
+    RETURN_IF_ERROR(add_row(generated, runs, Slug(g.name)));
   }
-  if (!options.ac_model.empty()) {
-    ASSIGN_OR_RETURN(BasRow row, generated_row("GPT + actor-critic", options.ac_model));
-    report.rows.push_back(row);
-  }
+  report.rows = std::move(rows);
   return report;
+}
+
+absl::StatusOr<Selection> ChooseGenerator(const EvaluationReport& report,
+                                          const SelectionRule& rule) {
+  const MetricRow* truth = nullptr;
+  std::vector<size_t> generators;
+  for (size_t i = 0; i < report.rows.size(); ++i) {
+    if (report.rows[i].name == "ground truth") truth = &report.rows[i];
+    if (!report.rows[i].model_dir.empty()) generators.push_back(i);
+  }
+  if (truth == nullptr || generators.empty()) {
+    return absl::InvalidArgumentError("choose: the report has no ground truth or no generator");
+  }
+  const double truth_speed = truth->speed.mean;
+  auto speed_error = [&](const MetricRow& r) { return std::abs(r.speed.mean / truth_speed - 1.0); };
+  auto acceptable = [&](const MetricRow& r) {
+    return r.frozen_fraction.mean <= rule.max_frozen_fraction &&
+           speed_error(r) <= rule.speed_tolerance;
+  };
+  auto describe = [&](const MetricRow& r) {
+    return absl::StrFormat(
+        "%s: BAS %.4f, FID_k %.2f, FID_g %.2f, frozen %.3f, speed %.3f m/s (%+.0f%%)", r.name,
+        r.bas.mean, r.fid_k.mean, r.fid_g.mean, r.frozen_fraction.mean, r.speed.mean,
+        100 * (r.speed.mean / truth_speed - 1.0));
+  };
+  const MetricRow& baseline = report.rows[generators[0]];
+  Selection best;
+  bool found = false;
+  for (size_t i : generators) {
+    const MetricRow& r = report.rows[i];
+    if (!acceptable(r) || r.bas.mean < baseline.bas.mean || r.fid_k.mean > baseline.fid_k.mean ||
+        r.fid_g.mean > baseline.fid_g.mean) {
+      continue;
+    }
+    if (!found || r.bas.mean > report.rows[best.row].bas.mean) {
+      best.row = i;
+      found = true;
+    }
+  }
+  if (found) {
+    best.reason = absl::StrCat("acceptable, BAS >= and FIDs <= the baseline's, highest BAS: ",
+                               describe(report.rows[best.row]));
+    return best;
+  }
+  if (acceptable(baseline)) {
+    return Selection{generators[0],
+                     absl::StrCat("no generator improves on the baseline: ", describe(baseline))};
+  }
+  best.row = generators[0];
+  for (size_t i : generators) {
+    const MetricRow& r = report.rows[i];
+    const MetricRow& b = report.rows[best.row];
+    if (r.frozen_fraction.mean < b.frozen_fraction.mean ||
+        (r.frozen_fraction.mean == b.frozen_fraction.mean && speed_error(r) < speed_error(b))) {
+      best.row = i;
+    }
+  }
+  best.reason =
+      absl::StrCat("no acceptable generator; least frozen: ", describe(report.rows[best.row]));
+  return best;
 }
 
 }  // namespace bailando::train

@@ -72,7 +72,7 @@ torch::Tensor StepJointSpeed(const torch::Tensor& pose) {
   torch::Tensor relative = p.narrow(2, 1, kNumJoints - 1);
   torch::Tensor moved = relative.narrow(1, 1, t - 1) - relative.narrow(1, 0, t - 1) + root_velocity;
   torch::Tensor speed = torch::cat({root_velocity, moved}, 2).norm(2, -1).mean(2);  // (B, T-1)
-  speed = torch::cat({speed, speed.narrow(1, t - 2, 1)}, 1);                       // (B, T)
+  speed = torch::cat({speed, speed.narrow(1, t - 2, 1)}, 1);                        // (B, T)
   return speed.view({b, t / kRewardFramesPerStep, kRewardFramesPerStep}).mean(2);
 }
 

@@ -342,10 +342,10 @@ TEST(FrontEndTest, MusicBeatsAreLibrosasBeatsAtThe60FpsRate) {
 }
 
 TEST(FrontEndTest, MusicBeatsOfA120BpmClipAreHalfASecondApart) {
-  ASSERT_OK_AND_ASSIGN(const MusicFeatures features,
-                       ExtractFeaturesFromFile(ReferenceAudioPath("synth120"),
-                                               FeatureProfile::k7_5Fps, AudioLimits{},
-                                               ExtractOptions{.music_beats = true}));
+  ASSERT_OK_AND_ASSIGN(
+      const MusicFeatures features,
+      ExtractFeaturesFromFile(ReferenceAudioPath("synth120"), FeatureProfile::k7_5Fps,
+                              AudioLimits{}, ExtractOptions{.music_beats = true}));
   EXPECT_EQ(features.bpm, 0);  // the 7.5 fps profile's own tempo: no onsets at 3840 Hz
   EXPECT_NEAR(features.music_beats.bpm, 120, 3);
   const std::vector<double>& t = features.music_beats.seconds;

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <set>
 
-#include "core/corpus/random.h"
 #include "core/corpus/corpus_writer.h"
+#include "core/corpus/random.h"
 #include "core/metrics/collapse_metrics.h"
 #include "gtest/gtest.h"
 

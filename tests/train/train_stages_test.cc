@@ -302,21 +302,51 @@ TEST_F(TrainStages, SampledRolloutsAreSeededAndExplore) {
 TEST_F(TrainStages, EvaluationReportsEveryRow) {
   EvaluationOptions options;
   options.vqvae_model = vqvae_dir_;
-  options.gpt_model = gpt_dir_;
-  options.ac_model = ac_dir_;
-  auto report = Evaluate(*heldout_, options);
+  options.generators = {{"GPT (before actor-critic)", gpt_dir_, {}},
+                        {"GPT + actor-critic", ac_dir_, {}},
+                        {"sampled", ac_dir_, {.temperature = 1.0, .top_p = 0.9}}};
+  options.seeds = 2;
+  std::vector<DanceClip> clips = *heldout_;
+  clips.push_back(clips[0]);  // the metrics need two clips per set
+  clips.back().name += "_copy";
+  auto report = Evaluate(clips, options);
   ASSERT_TRUE(report.ok()) << report.status();
-  ASSERT_EQ(report->rows.size(), 5u);
+  ASSERT_EQ(report->rows.size(), 6u);
   EXPECT_GT(report->recon_mm, 0.0);
-  for (const BasRow& r : report->rows) {
-    EXPECT_EQ(r.clips, 1) << r.name;
-    EXPECT_GE(r.bas, 0.0);
-    EXPECT_LE(r.bas, 1.0);
+  for (const MetricRow& r : report->rows) {
+    SCOPED_TRACE(r.name);
+    EXPECT_EQ(r.bas.runs, r.seeded ? 2 : 1);
+    EXPECT_GE(r.bas.mean, 0.0);
+    EXPECT_LE(r.bas.mean, 1.0);
+    EXPECT_GE(r.frozen_fraction.mean, 0.0);
+    EXPECT_GT(r.speed.mean, 0.0);
+    EXPECT_FALSE(std::isnan(r.fid_k.mean));
+    EXPECT_FALSE(std::isnan(r.distinct_up.mean));
   }
+  const MetricRow& truth = report->rows[0];
+  EXPECT_NEAR(truth.fid_k.mean, 0.0, 1e-3);  // the reference against itself
   // The synthetic choreography puts its accents on the beats.
-  EXPECT_GT(report->rows[0].bas, 0.5) << report->ToText();
+  EXPECT_GT(truth.bas.mean, 0.5) << report->ToText();
+  EXPECT_TRUE(report->rows[2].seeded);  // random codes: one run per seed, and they differ
+  EXPECT_GT(report->rows[2].fid_k.sd, 0.0);
   EXPECT_NE(report->ToText().find("GPT + actor-critic"), std::string::npos);
-  EXPECT_NE(report->ToJson().find("\"bas\""), std::string::npos);
+  EXPECT_NE(report->ToJson().find("\"frozen_fraction\""), std::string::npos);
+
+  // The selection rule picks one of the greedy generators and says why.
+  EvaluationReport greedy = *report;
+  greedy.rows.pop_back();
+  SelectionRule anything;
+  anything.max_frozen_fraction = 1.0;
+  anything.speed_tolerance = 1e9;
+  auto chosen = ChooseGenerator(greedy, anything);
+  ASSERT_TRUE(chosen.ok()) << chosen.status();
+  EXPECT_TRUE(chosen->row == 3 || chosen->row == 4) << chosen->row;
+  EXPECT_FALSE(chosen->reason.empty());
+  SelectionRule impossible;
+  impossible.speed_tolerance = -1;  // nothing is acceptable: the least frozen generator
+  chosen = ChooseGenerator(greedy, impossible);
+  ASSERT_TRUE(chosen.ok()) << chosen.status();
+  EXPECT_NE(chosen->reason.find("no acceptable"), std::string::npos) << chosen->reason;
 }
 
 TEST_F(TrainStages, BadInputsGiveClearErrors) {
