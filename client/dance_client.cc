@@ -255,6 +255,16 @@ absl::StatusOr<v1::ExtractFeaturesResponse> DanceClient::ExtractFeatures(std::st
   return response;
 }
 
+absl::StatusOr<v1::ExportDanceResponse> DanceClient::ExportDance(
+    const v1::ExportDanceRequest& request, const CallOptions& call) {
+  grpc::ClientContext context;
+  ApplyCallOptions(call, &context);
+  v1::ExportDanceResponse response;
+  grpc::Status status = stub_->ExportDance(&context, request, &response);
+  if (!status.ok()) return FromGrpcStatus(status);
+  return response;
+}
+
 absl::StatusOr<bool> DanceClient::CheckHealth(const std::string& service, const CallOptions& call) {
   grpc::ClientContext context;
   ApplyCallOptions(call, &context);

@@ -4,6 +4,7 @@
 #include <chrono>
 
 #include "absl/strings/str_cat.h"
+#include "service/export_dance.h"
 #include "service/generate_reactor.h"
 #include "service/status_util.h"
 #include "service/stream_messages.h"
@@ -138,6 +139,56 @@ grpc::ServerUnaryReactor* DanceServiceImpl::GetModelInfo(grpc::CallbackServerCon
   limits->set_max_active_streams(config.max_active_streams);
   limits->set_max_queued_streams(config.max_queued_streams);
   reactor->Finish(grpc::Status::OK);
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* DanceServiceImpl::ExportDance(grpc::CallbackServerContext* context,
+                                                        const v1::ExportDanceRequest* request,
+                                                        v1::ExportDanceResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  const ServerConfig& config = context_->config();
+  const auto reject = [&](const absl::Status& status, const char* reason) {
+    context_->metrics().rejections.WithLabel(reason).Increment();
+    reactor->Finish(ToGrpcStatus(status));
+    return reactor;
+  };
+  if (context_->admission().draining()) {
+    return reject(absl::UnavailableError("server is shutting down; retry on another replica"),
+                  "draining");
+  }
+  std::shared_ptr<const DanceModel> model = context_->model();
+  if (model == nullptr) {
+    return reject(absl::FailedPreconditionError(
+                      "the model is still loading; wait until the health service reports SERVING"),
+                  "not_ready");
+  }
+  // The longest dance the server would generate.
+  const int64_t max_frames = config.max_music_frames * kFramesPerCode;
+  absl::Status valid = ValidateExportRequest(*request, model->info(), max_frames);
+  if (!valid.ok()) return reject(valid, "invalid_argument");
+  // Decoding and inverse kinematics are CPU work: the featurizer pool runs them, as it runs
+  // ExtractFeatures, with the same bound on waiting jobs.
+  const auto job = [context, request, response, reactor, model] {
+    if (context->IsCancelled()) {
+      reactor->Finish(ToGrpcStatus(absl::CancelledError("cancelled before the export started")));
+      return;
+    }
+    absl::StatusOr<v1::ExportDanceResponse> exported =
+        bailando::service::ExportDance(*model, *request);
+    if (!exported.ok()) {
+      reactor->Finish(ToGrpcStatus(exported.status()));
+      return;
+    }
+    *response = *std::move(exported);
+    reactor->Finish(grpc::Status::OK);
+  };
+  const size_t max_pending =
+      static_cast<size_t>(config.max_queued_streams + config.featurize_threads);
+  if (!context_->featurizers().TrySubmit(job, max_pending)) {
+    return reject(absl::ResourceExhaustedError(absl::StrCat(
+                      "ExportDance: ", max_pending, " feature or export jobs are already waiting")),
+                  "queue_full");
+  }
   return reactor;
 }
 

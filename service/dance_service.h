@@ -1,5 +1,5 @@
 // The bailando.v1.DanceService callback service: creates a reactor per RPC; the unary RPCs that
-// need the featurizer finish from its pool, never on a gRPC thread.
+// need the featurizer pool (ExtractFeatures, ExportDance) finish from it, never on a gRPC thread.
 #pragma once
 
 #include <grpcpp/grpcpp.h>
@@ -23,6 +23,9 @@ class DanceServiceImpl final : public v1::DanceService::CallbackService {
   grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context,
                                          const v1::GetModelInfoRequest* request,
                                          v1::GetModelInfoResponse* response) override;
+  grpc::ServerUnaryReactor* ExportDance(grpc::CallbackServerContext* context,
+                                        const v1::ExportDanceRequest* request,
+                                        v1::ExportDanceResponse* response) override;
 
  private:
   ServiceContext* const context_;

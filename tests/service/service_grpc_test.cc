@@ -5,11 +5,14 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <limits>
 #include <thread>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "core/common/npy.h"
 #include "core/common/smpl_skeleton.h"
+#include "core/motion/dance_file.h"
 #include "core/motion/kinematics.h"
 #include "service/stream_messages.h"
 #include "tests/service/fake_dance_model.h"
@@ -815,6 +818,123 @@ TEST(TinyModelServiceTest, SampledStreamsEqualOfflineGeneration) {
     EXPECT_THAT(server->client().Collect(*stream),
                 StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr(field)));
   }
+}
+
+}  // namespace
+}  // namespace bailando::testing
+
+namespace bailando::testing {
+namespace {
+
+// ExportDance turns a streamed dance into the file `bailando export --model` writes offline: from
+// the joints (BVH) or from the codes, which the served model decodes (GLB), byte for byte.
+TEST(TinyModelServiceTest, ExportDanceWritesTheOfflineFile) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  auto server = TestServer::Start(*env);
+  ASSERT_NE(server, nullptr);
+  auto stream = server->client().StartGenerate({}, MusicInput::Features(MakeMusic(30, 5)));
+  ASSERT_OK_AND_ASSIGN(const GenerationResult dance, server->client().Collect(*stream));
+  const motion::RestSkeleton& skeleton = env->reference->info().rest_skeleton;
+  const auto offline_file = [&](motion::DanceFileFormat format,
+                                const std::vector<float>& joints) -> std::string {
+    motion::InverseKinematics ik(skeleton);
+    const int64_t frames = static_cast<int64_t>(joints.size()) / kPoseChannels;
+    absl::StatusOr<motion::MotionFrames> animation = ik.Convert(joints, frames);
+    if (!animation.ok()) return "IK failed: " + animation.status().ToString();
+    return motion::DanceFileBytes(format, skeleton, *animation, kDanceFps).value_or("failed");
+  };
+
+  v1::ExportDanceRequest from_joints;
+  from_joints.set_format(v1::DANCE_FILE_FORMAT_BVH);
+  from_joints.mutable_joints()->Assign(dance.joints.begin(), dance.joints.end());
+  ASSERT_OK_AND_ASSIGN(const v1::ExportDanceResponse bvh,
+                       server->client().ExportDance(from_joints));
+  EXPECT_EQ(bvh.format(), v1::DANCE_FILE_FORMAT_BVH);
+  EXPECT_EQ(bvh.num_frames(), dance.frames());
+  EXPECT_EQ(bvh.data(), offline_file(motion::DanceFileFormat::kBvh, dance.joints));
+  EXPECT_TRUE(absl::StartsWith(bvh.data(), "HIERARCHY"));
+  // The tiny model's weights are random, so its bones stretch: the reported error is the offline
+  // forward-kinematics error of the same rotations, not a small number.
+  {
+    motion::InverseKinematics ik(skeleton);
+    ASSERT_OK_AND_ASSIGN(const motion::MotionFrames animation,
+                         ik.Convert(dance.joints, dance.frames()));
+    const motion::PositionError error =
+        motion::MeasurePositionError(motion::ForwardKinematics(skeleton, animation), dance.joints);
+    EXPECT_EQ(bvh.fk_mean_error_mm(), error.mean_mm);
+    EXPECT_EQ(bvh.fk_max_error_mm(), error.max_mm);
+    EXPECT_GT(error.max_mm, 0);
+  }
+
+  v1::ExportDanceRequest from_codes;
+  from_codes.set_format(v1::DANCE_FILE_FORMAT_GLB);
+  from_codes.mutable_codes_up()->Assign(dance.codes_up.begin(), dance.codes_up.end());
+  from_codes.mutable_codes_down()->Assign(dance.codes_down.begin(), dance.codes_down.end());
+  ASSERT_OK_AND_ASSIGN(const v1::ExportDanceResponse glb, server->client().ExportDance(from_codes));
+  ASSERT_OK_AND_ASSIGN(const std::vector<float> decoded,
+                       env->reference->DecodeJoints({dance.codes_up, dance.codes_down}));
+  EXPECT_EQ(glb.num_frames(), dance.frames());
+  EXPECT_EQ(glb.data(), offline_file(motion::DanceFileFormat::kGlb, decoded));
+  EXPECT_TRUE(absl::StartsWith(glb.data(), "glTF"));
+}
+
+// Every malformed request is INVALID_ARGUMENT naming what is wrong, and the server goes on.
+TEST(TinyModelServiceTest, ExportDanceRejectsMalformedRequests) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  auto server = TestServer::Start(*env, [](service::ServerConfig& c) { c.max_music_frames = 10; });
+  ASSERT_NE(server, nullptr);
+  const int64_t codebook = env->reference->info().codebook_size_up;
+  struct Case {
+    std::string name;
+    std::function<void(v1::ExportDanceRequest&)> make;
+    std::string message;
+  };
+  const auto joints = [](int64_t values, float value = 0.1f) {
+    return [values, value](v1::ExportDanceRequest& r) {
+      r.set_format(v1::DANCE_FILE_FORMAT_BVH);
+      for (int64_t i = 0; i < values; ++i) r.add_joints(value);
+    };
+  };
+  const auto codes = [](std::vector<int64_t> up, std::vector<int64_t> down) {
+    return [up, down](v1::ExportDanceRequest& r) {
+      r.set_format(v1::DANCE_FILE_FORMAT_GLB);
+      r.mutable_codes_up()->Assign(up.begin(), up.end());
+      r.mutable_codes_down()->Assign(down.begin(), down.end());
+    };
+  };
+  const std::vector<Case> cases = {
+      {"no format", [](v1::ExportDanceRequest& r) { r.add_joints(0); }, "format = 0"},
+      {"nothing", [](v1::ExportDanceRequest& r) { r.set_format(v1::DANCE_FILE_FORMAT_BVH); },
+       "neither joints nor codes"},
+      {"both",
+       [&](v1::ExportDanceRequest& r) {
+         joints(kPoseChannels)(r);
+         r.add_codes_up(0);
+         r.add_codes_down(0);
+       },
+       "not both"},
+      {"ragged joints", joints(kPoseChannels + 1), "not a multiple of 72"},
+      {"too many frames", joints(81 * kPoseChannels), "81 frames of joints exceed the limit of 80"},
+      {"unequal codes", codes({1, 2}, {1}), "they must be equally long"},
+      {"too many codes", codes(std::vector<int64_t>(11, 0), std::vector<int64_t>(11, 0)),
+       "11 codes exceed the limit of 10"},
+      {"code out of range", codes({0, codebook}, {0, 0}), absl::StrCat("codes_up[1] = ", codebook)},
+      {"negative code", codes({0, 0}, {-1, 0}), "codes_down[0] = -1"},
+      {"non-finite joints", joints(2 * kPoseChannels, std::numeric_limits<float>::quiet_NaN()),
+       "joints"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    v1::ExportDanceRequest request;
+    c.make(request);
+    EXPECT_THAT(server->client().ExportDance(request),
+                StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr(c.message)));
+  }
+  v1::ExportDanceRequest good;
+  codes({1, 2}, {3, 4})(good);
+  EXPECT_OK(server->client().ExportDance(good).status());
 }
 
 }  // namespace
