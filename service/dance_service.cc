@@ -138,6 +138,7 @@ grpc::ServerUnaryReactor* DanceServiceImpl::GetModelInfo(grpc::CallbackServerCon
   limits->set_max_music_frames(config.max_music_frames);
   limits->set_max_active_streams(config.max_active_streams);
   limits->set_max_queued_streams(config.max_queued_streams);
+  limits->set_max_decoded_samples(config.max_decoded_samples);
   reactor->Finish(grpc::Status::OK);
   return reactor;
 }
@@ -173,8 +174,8 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExportDance(grpc::CallbackServerCont
       reactor->Finish(ToGrpcStatus(absl::CancelledError("cancelled before the export started")));
       return;
     }
-    absl::StatusOr<v1::ExportDanceResponse> exported =
-        bailando::service::ExportDance(*model, *request);
+    absl::StatusOr<v1::ExportDanceResponse> exported = StatusFromExceptions(
+        "ExportDance", [&] { return bailando::service::ExportDance(*model, *request); });
     if (!exported.ok()) {
       reactor->Finish(ToGrpcStatus(exported.status()));
       return;

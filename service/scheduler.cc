@@ -2,10 +2,10 @@
 #include "service/scheduler.h"
 
 #include <algorithm>
-#include <exception>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "service/status_util.h"
 
 namespace bailando::service {
 namespace {
@@ -220,11 +220,7 @@ void Scheduler::RunBatch(std::vector<Entry*>& claimed) {
 
 void Scheduler::StepStreams(const std::vector<StreamSession*>& streams) {
   const auto run = [this](absl::Span<GenerationSession* const> batch) -> absl::Status {
-    try {
-      return model_->Step(batch);
-    } catch (const std::exception& e) {  // the facade returns Status; this only guards the worker
-      return absl::InternalError(absl::StrCat("model step threw: ", e.what()));
-    }
+    return StatusFromExceptions("model step", [&] { return model_->Step(batch); });
   };
   std::vector<GenerationSession*> batch;
   std::vector<int64_t> steps_before;

@@ -6,12 +6,37 @@
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/impl/server_builder_option.h>
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "service/logging.h"
+#include "service/status_util.h"
 
 namespace bailando::service {
+namespace {
+
+// Serves gRPC's reflection service on this server or leaves it out. Linking grpc++_reflection
+// registers its plugin for every server of the process (a static initialiser), so turning it
+// off means taking the plugin out of this builder's list.
+class ReflectionOption final : public grpc::ServerBuilderOption {
+ public:
+  explicit ReflectionOption(bool enabled) : enabled_(enabled) {}
+  void UpdateArguments(grpc::ChannelArguments* /*args*/) override {}
+  void UpdatePlugins(std::vector<std::unique_ptr<grpc::ServerBuilderPlugin>>* plugins) override {
+    auto reflection = std::make_unique<grpc::reflection::ProtoServerReflectionPlugin>();
+    const std::string name = reflection->name();
+    plugins->erase(std::remove_if(plugins->begin(), plugins->end(),
+                                  [&](const auto& plugin) { return plugin->name() == name; }),
+                   plugins->end());
+    if (enabled_) plugins->push_back(std::move(reflection));
+  }
+
+ private:
+  const bool enabled_;
+};
+
+}  // namespace
 
 absl::StatusOr<std::unique_ptr<DanceServer>> DanceServer::Start(const ServerConfig& config,
                                                                 ModelBackend backend) {
@@ -22,8 +47,8 @@ absl::StatusOr<std::unique_ptr<DanceServer>> DanceServer::Start(const ServerConf
   server->service_ = std::make_unique<DanceServiceImpl>(server->context_.get());
 
   grpc::EnableDefaultHealthCheckService(true);
-  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
+  builder.SetOption(std::make_unique<ReflectionOption>(config.reflection));
   builder.AddListeningPort(config.listen_address, grpc::InsecureServerCredentials(),
                            &server->port_);
   builder.RegisterService(server->service_.get());
@@ -70,8 +95,8 @@ void DanceServer::LoadModel(ModelBackend backend) {
   const auto start = std::chrono::steady_clock::now();
   LoadOptions options;
   options.intra_op_threads = config_.intra_op_threads;
-  absl::StatusOr<std::shared_ptr<DanceModel>> model =
-      backend.load_model(config_.model_dir, options);
+  absl::StatusOr<std::shared_ptr<DanceModel>> model = StatusFromExceptions(
+      "loading the model", [&] { return backend.load_model(config_.model_dir, options); });
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::lock_guard<std::mutex> lock(mu_);

@@ -35,6 +35,7 @@ absl::Status ServerConfig::Validate() const {
       {"max_message_bytes", max_message_bytes, 1024, int64_t{1} << 30},
       {"max_audio_bytes", max_audio_bytes, 1024, int64_t{1} << 31},
       {"max_music_frames", max_music_frames, 2, int64_t{1} << 24},
+      {"max_decoded_samples", max_decoded_samples, 1000, int64_t{1} << 40},
   };
   for (const IntRange& r : ranges) {
     if (r.value < r.lo || r.value > r.hi) return OutOfRange(r.name, r.value, r.lo, r.hi);
@@ -59,6 +60,7 @@ std::string ServerConfig::ToString() const {
       "listen_address=", listen_address, "\n",                                        //
       "metrics_address=", metrics_address.empty() ? "(off)" : metrics_address, "\n",  //
       "model_dir=", model_dir, "\n",                                                  //
+      "reflection=", reflection ? "true" : "false", "\n",                             //
       "max_batch=", max_batch, "\n",                                                  //
       "max_queue_delay=", absl::FormatDuration(max_queue_delay), "\n",                //
       "model_threads=", model_threads, "\n",                                          //
@@ -72,6 +74,7 @@ std::string ServerConfig::ToString() const {
       "max_message_bytes=", max_message_bytes, "\n",                                  //
       "max_audio_bytes=", max_audio_bytes, "\n",                                      //
       "max_audio_seconds=", max_audio_seconds, "\n",                                  //
+      "max_decoded_samples=", max_decoded_samples, "\n",                              //
       "max_music_frames=", max_music_frames, "\n");
 }
 

@@ -7,6 +7,7 @@
 
 #include "absl/status/status.h"
 #include "absl/time/time.h"
+#include "core/audio/music_features.h"
 
 namespace bailando::service {
 
@@ -14,10 +15,15 @@ struct ServerConfig {
   // Where to listen for gRPC, "host:port" (port 0 = pick a free one).
   std::string listen_address = "0.0.0.0:50051";
   // Prometheus /metrics and /healthz over HTTP, "host:port"; empty = no metrics endpoint.
-  std::string metrics_address = "0.0.0.0:9090";
+  // Loopback by default: the metrics and /healthz are not for the open network. The container
+  // image sets 0.0.0.0:9090 (BAILANDO_METRICS_LISTEN) for the orchestrator's probes and scrapes.
+  std::string metrics_address = "127.0.0.1:9090";
   // Model directory (config.json + weights) as written by tools/convert_bailando_checkpoint.py or
   // `bailando init-model`.
   std::string model_dir;
+  // gRPC server reflection (what grpcurl uses to discover the API without the .proto). Off on a
+  // server whose API should not be listed to anyone who connects.
+  bool reflection = true;
 
   // --- batching worker pool ---
   int max_batch = 8;  // streams per batched model step
@@ -40,7 +46,10 @@ struct ServerConfig {
   int64_t max_message_bytes = 4 << 20;  // one Generate request message
   int64_t max_audio_bytes = 64 << 20;   // one audio input (also GenerateFromAudio's message)
   double max_audio_seconds = 600;       // longer audio is rejected, not truncated
-  int64_t max_music_frames = 4500;      // feature frames per stream (10 minutes at 7.5 fps)
+  // Decoding cost of one audio input: samples before the downmix (rate x channels x seconds);
+  // refused from the header, before decoding (600 s of 48 kHz stereo, about 1 s of CPU).
+  int64_t max_decoded_samples = AudioLimits::kDefaultMaxDecodedSamples;
+  int64_t max_music_frames = 4500;  // feature frames per stream (10 minutes at 7.5 fps)
 
   // OK, or INVALID_ARGUMENT naming the first bad field and its allowed range.
   absl::Status Validate() const;

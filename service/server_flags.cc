@@ -18,6 +18,8 @@ ABSL_FLAG(std::string, listen, kDefaults.listen_address,
 ABSL_FLAG(std::string, metrics_listen, kDefaults.metrics_address,
           "Prometheus /metrics + /healthz HTTP address host:port; empty = off");
 ABSL_FLAG(std::string, model_dir, kDefaults.model_dir, "Model directory (config.json + weights)");
+ABSL_FLAG(bool, reflection, kDefaults.reflection,
+          "Serve gRPC reflection (grpcurl can list and call the API)");
 ABSL_FLAG(int, max_batch, kDefaults.max_batch, "Streams per batched model step");
 ABSL_FLAG(absl::Duration, max_queue_delay, kDefaults.max_queue_delay,
           "How long a step may wait for a fuller batch (e.g. 2ms; 0 = never)");
@@ -38,6 +40,8 @@ ABSL_FLAG(int64_t, max_message_bytes, kDefaults.max_message_bytes,
           "Largest Generate request message");
 ABSL_FLAG(int64_t, max_audio_bytes, kDefaults.max_audio_bytes, "Largest audio input (bytes)");
 ABSL_FLAG(double, max_audio_seconds, kDefaults.max_audio_seconds, "Longest audio input (seconds)");
+ABSL_FLAG(int64_t, max_decoded_samples, kDefaults.max_decoded_samples,
+          "Most decoded samples (rate x channels x seconds) of one audio input");
 ABSL_FLAG(int64_t, max_music_frames, kDefaults.max_music_frames,
           "Most feature frames per stream (7.5 fps)");
 
@@ -47,6 +51,7 @@ const std::vector<std::string>& ServerFlagNames() {
   static const std::vector<std::string> names = {"listen",
                                                  "metrics_listen",
                                                  "model_dir",
+                                                 "reflection",
                                                  "max_batch",
                                                  "max_queue_delay",
                                                  "model_threads",
@@ -60,6 +65,7 @@ const std::vector<std::string>& ServerFlagNames() {
                                                  "max_message_bytes",
                                                  "max_audio_bytes",
                                                  "max_audio_seconds",
+                                                 "max_decoded_samples",
                                                  "max_music_frames"};
   return names;
 }
@@ -102,6 +108,8 @@ ServerConfig ServerConfigFromFlags() {
   config.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
   config.max_audio_bytes = absl::GetFlag(FLAGS_max_audio_bytes);
   config.max_audio_seconds = absl::GetFlag(FLAGS_max_audio_seconds);
+  config.reflection = absl::GetFlag(FLAGS_reflection);
+  config.max_decoded_samples = absl::GetFlag(FLAGS_max_decoded_samples);
   config.max_music_frames = absl::GetFlag(FLAGS_max_music_frames);
   return config;
 }

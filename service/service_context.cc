@@ -5,14 +5,39 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "service/status_util.h"
 #include "service/stream_messages.h"
 #include "service/stream_options.h"
 
 namespace bailando::service {
+namespace {
+
+// The backend with every entry point behind StatusFromExceptions (status_util.h).
+ModelBackend GuardedBackend(ModelBackend backend) {
+  ModelBackend guarded;
+  guarded.load_model = [load = std::move(backend.load_model)](const std::string& dir,
+                                                              const LoadOptions& options) {
+    return StatusFromExceptions("loading the model", [&] { return load(dir, options); });
+  };
+  guarded.make_decoder = [make = std::move(backend.make_decoder)](
+                             std::shared_ptr<const DanceModel> model, bool low_latency) {
+    return StatusFromExceptions("creating the decoder",
+                                [&] { return make(std::move(model), low_latency); });
+  };
+  guarded.extract_features = [extract = std::move(backend.extract_features)](
+                                 absl::Span<const uint8_t> audio, FeatureProfile profile,
+                                 const AudioLimits& limits, const ExtractOptions& options) {
+    return StatusFromExceptions("the music front end",
+                                [&] { return extract(audio, profile, limits, options); });
+  };
+  return guarded;
+}
+
+}  // namespace
 
 ServiceContext::ServiceContext(ServerConfig config, ModelBackend backend)
     : config_(std::move(config)),
-      backend_(std::move(backend)),
+      backend_(GuardedBackend(std::move(backend))),
       admission_(Admission::Limits{config_.max_active_streams, config_.max_queued_streams}),
       featurizers_(config_.featurize_threads) {
   metrics_.SetStreamGauges([this] { return static_cast<double>(admission_.active()); },
@@ -41,6 +66,7 @@ AudioLimits ServiceContext::audio_limits() const {
   AudioLimits limits;
   limits.max_duration_seconds = config_.max_audio_seconds;
   limits.max_input_bytes = config_.max_audio_bytes;
+  limits.max_decoded_samples = config_.max_decoded_samples;
   return limits;
 }
 

@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "service/status_util.h"
 #include "service/stream_messages.h"
 
 namespace bailando::service {
@@ -249,7 +250,8 @@ void StreamSession::AfterStep(int batch_size, double step_seconds) {
 
 absl::Status StreamSession::PushDecoded(bool final) {
   const Clock::time_point start = Clock::now();
-  absl::StatusOr<StreamingDecoder::Chunk> chunk = decoder_->Push(generation_->codes(), final);
+  absl::StatusOr<StreamingDecoder::Chunk> chunk = StatusFromExceptions(
+      "the decoder", [&] { return decoder_->Push(generation_->codes(), final); });
   const Clock::time_point done = Clock::now();
   if (metrics_ != nullptr) metrics_->decode_seconds.Observe(Seconds(done - start));
   if (!chunk.ok()) return chunk.status();

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "absl/strings/str_cat.h"
 
@@ -23,8 +24,15 @@ absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& op
                      ": must be INPUT_KIND_AUDIO (1) or INPUT_KIND_FEATURES (2)"));
   }
   if (!options.model().empty() && options.model() != model.name) {
-    return absl::InvalidArgumentError(absl::StrCat("options.model = '", options.model(),
-                                                   "': this server serves '", model.name, "'"));
+    // The client's string is quoted back only in part: a status message is not an echo service.
+    constexpr size_t kEchoedChars = 64;
+    const std::string& asked = options.model();
+    const std::string shown =
+        asked.size() <= kEchoedChars
+            ? std::string(asked)
+            : absl::StrCat(asked.substr(0, kEchoedChars), "... (", asked.size(), " bytes)");
+    return absl::InvalidArgumentError(
+        absl::StrCat("options.model = '", shown, "': this server serves '", model.name, "'"));
   }
   out.session.start_up =
       options.has_start_code_up() ? options.start_code_up() : model.default_start_up;

@@ -90,6 +90,15 @@ absl::Status ReadAll(SNDFILE* file, const SF_INFO& info, const AudioLimits& limi
         "%s: %.1f s of audio exceeds the %.1f s limit", what,
         static_cast<double>(info.frames) / info.samplerate, limits.max_duration_seconds));
   }
+  // Frames beyond which the decoded samples (all channels) pass max_decoded_samples.
+  const sf_count_t max_frames_by_samples = limits.max_decoded_samples / info.channels;
+  if (frames_known && info.frames > max_frames_by_samples) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s: %d decoded samples (%d Hz x %d channels x %.1f s) exceed the limit of %d "
+        "(max_decoded_samples); refused before decoding",
+        what, static_cast<int64_t>(info.frames) * info.channels, info.samplerate, info.channels,
+        static_cast<double>(info.frames) / info.samplerate, limits.max_decoded_samples));
+  }
   RETURN_IF_ERROR(sink->Begin(info.samplerate, info.channels, frames_known ? info.frames : -1));
 
   constexpr sf_count_t kBlockFrames = 1 << 14;
@@ -102,6 +111,12 @@ absl::Status ReadAll(SNDFILE* file, const SF_INFO& info, const AudioLimits& limi
     if (total + got > max_frames) {
       return absl::InvalidArgumentError(
           absl::StrFormat("%s: audio exceeds the %.1f s limit", what, limits.max_duration_seconds));
+    }
+    if (total + got > max_frames_by_samples) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("%s: the decoded samples (%d Hz x %d channels) passed the limit of %d "
+                          "(max_decoded_samples) while decoding",
+                          what, info.samplerate, info.channels, limits.max_decoded_samples));
     }
     const float* in = block.data();
     for (sf_count_t i = 0; i < got; ++i, in += channels) {

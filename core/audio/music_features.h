@@ -24,6 +24,11 @@ double ProfileFps(FeatureProfile profile);         // 7.5 or 60
 struct AudioLimits {
   double max_duration_seconds = 600.0;  // longer input is rejected, not truncated
   int64_t max_input_bytes = 256 << 20;
+  // Decoding cost: samples before the downmix (rate x channels x seconds). Compressed silence is
+  // tiny, so the byte limit does not bound it; checked from the header before decoding when the
+  // file states its length, and while decoding otherwise. Default: 600 s of 48 kHz stereo.
+  int64_t max_decoded_samples = kDefaultMaxDecodedSamples;
+  static constexpr int64_t kDefaultMaxDecodedSamples = int64_t{600} * 48000 * 2;
 };
 
 // Decoded audio: mono float32 in [-1, 1] (stereo (L+R)/2; more channels averaged), at its own rate.

@@ -154,6 +154,24 @@ TEST(BadInputTest, OverTheDurationLimit) {
   EXPECT_TRUE(DecodeAudioBytes(wav, limits).ok());
 }
 
+// Decoding cost is bounded by samples (rate x channels x seconds), not bytes: compressed silence
+// is tiny. The header's length is checked before any sample is decoded.
+TEST(BadInputTest, OverTheDecodedSampleLimit) {
+  const int channels = 8, rate = 8000;
+  const std::vector<float> x(static_cast<size_t>(channels) * rate, 0.0f);  // 1 s of silence
+  const std::vector<uint8_t> wav = WavBytes(x, channels, rate);
+  AudioLimits limits;
+  limits.max_decoded_samples = channels * rate - 1;
+  ExpectRejected(DecodeAudioBytes(wav, limits).status(),
+                 "64000 decoded samples (8000 Hz x 8 channels x 1.0 s) exceed the limit of 63999 "
+                 "(max_decoded_samples); refused before decoding");
+  ExpectRejected(ExtractFeaturesFromBytes(wav, FeatureProfile::k7_5Fps, limits).status(),
+                 "max_decoded_samples");
+  limits.max_decoded_samples = channels * rate;
+  EXPECT_TRUE(DecodeAudioBytes(wav, limits).ok());
+  EXPECT_EQ(AudioLimits{}.max_decoded_samples, 600 * 48000 * 2);
+}
+
 TEST(BadInputTest, OverTheByteLimit) {
   AudioLimits limits;
   limits.max_input_bytes = 1000;

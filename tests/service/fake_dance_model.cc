@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <new>
+#include <stdexcept>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
@@ -119,6 +121,7 @@ absl::Status FakeDanceModel::Step(absl::Span<GenerationSession* const> sessions)
     if (fake->frame(fake->steps_done() + 1)[1] == kPoisonValue) {
       return absl::InternalError("fake: poisoned music frame");  // nobody advanced
     }
+    if (fake->frame(fake->steps_done() + 1)[1] == kThrowValue) throw std::bad_alloc();
     fakes.push_back(fake);
   }
   if (options_.step_delay.count() > 0) std::this_thread::sleep_for(options_.step_delay);
@@ -211,6 +214,9 @@ absl::StatusOr<StreamingDecoder::Chunk> FakeStreamingDecoder::Push(const DanceCo
 absl::StatusOr<MusicFeatures> FakeExtractFeatures(absl::Span<const uint8_t> audio,
                                                   FeatureProfile profile, const AudioLimits& limits,
                                                   const ExtractOptions& options) {
+  if (audio.size() >= 5 && std::memcmp(audio.data(), "THROW", 5) == 0) {
+    throw std::runtime_error("fake front end: thrown on request");
+  }
   if (audio.size() < 3 || std::memcmp(audio.data(), "BAD", 3) == 0) {
     return absl::InvalidArgumentError(
         "fake front end: cannot decode the audio (not a known format)");

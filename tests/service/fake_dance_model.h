@@ -24,6 +24,10 @@ namespace bailando::testing {
 // Music frames whose column 1 holds this value make the fake's Step fail for that stream
 // (to test that one stream's failure leaves the others alone).
 inline constexpr float kPoisonValue = 12345.0f;
+// ... and this value makes it throw std::bad_alloc instead (to test that an exception on a worker
+// thread fails that stream only). Audio bytes that begin with "THROW" make the fake front end
+// throw std::runtime_error.
+inline constexpr float kThrowValue = 54321.0f;
 
 class FakeDanceModel : public DanceModel {
  public:

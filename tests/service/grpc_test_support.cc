@@ -299,17 +299,26 @@ absl::StatusOr<std::unique_ptr<pb::Message>> ReflectionExchange(
   const auto step = [&](intptr_t expected) {
     return cq.Next(&tag, &ok) && ok && reinterpret_cast<intptr_t>(tag) == expected;
   };
+  // A step that fails ends the call: the server's status then says why (UNIMPLEMENTED when the
+  // server has no reflection service).
+  const auto failed = [&](const char* what) -> absl::Status {
+    grpc::Status status;
+    call->Finish(&status, reinterpret_cast<void*>(9));
+    cq.Next(&tag, &ok);
+    if (status.ok()) return absl::UnavailableError(absl::StrCat("reflection: ", what));
+    return absl::Status(static_cast<absl::StatusCode>(status.error_code()), status.error_message());
+  };
   call->StartCall(reinterpret_cast<void*>(1));
   if (!step(1)) return absl::UnavailableError("reflection: call did not start");
   grpc::Slice slice(serialized);
   grpc::ByteBuffer outgoing(&slice, 1);
   call->Write(outgoing, reinterpret_cast<void*>(2));
-  if (!step(2)) return absl::UnavailableError("reflection: write failed");
+  if (!step(2)) return failed("write failed");
   call->WritesDone(reinterpret_cast<void*>(3));
-  if (!step(3)) return absl::UnavailableError("reflection: writes-done failed");
+  if (!step(3)) return failed("writes-done failed");
   grpc::ByteBuffer incoming;
   call->Read(&incoming, reinterpret_cast<void*>(4));
-  if (!step(4)) return absl::UnavailableError("reflection: no response");
+  if (!step(4)) return failed("no response");
   grpc::Status status;
   call->Finish(&status, reinterpret_cast<void*>(5));
   cq.Next(&tag, &ok);

@@ -42,6 +42,10 @@ TEST(ServerConfigTest, OutOfRangeKnobsAreNamed) {
   EXPECT_NE(c.Validate().message().find("outbox_messages"), std::string::npos);
 }
 
+TEST(ServerConfigTest, MetricsListenOnLoopbackByDefault) {
+  EXPECT_EQ(ServerConfig{}.metrics_address, "127.0.0.1:9090");
+}
+
 TEST(ServerConfigTest, ToStringListsEveryKnob) {
   const std::string text = Valid().ToString();
   for (const char* knob :
@@ -49,7 +53,7 @@ TEST(ServerConfigTest, ToStringListsEveryKnob) {
         "max_queue_delay=2ms", "model_threads=1", "intra_op_threads=0", "featurize_threads=1",
         "min_codes_per_chunk=16", "max_active_streams=32", "max_queued_streams=64",
         "outbox_messages=8", "drain_timeout=30s", "max_message_bytes=", "max_audio_bytes=",
-        "max_audio_seconds=600", "max_music_frames=4500"}) {
+        "max_audio_seconds=600", "max_decoded_samples=57600000", "max_music_frames=4500"}) {
     EXPECT_NE(text.find(knob), std::string::npos) << knob;
   }
 }

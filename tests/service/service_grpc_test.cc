@@ -611,6 +611,14 @@ TYPED_TEST(ServiceGrpcTest, HealthAndReflectionAnswer) {
   EXPECT_NE(files->front().find("DanceService.Generate"), std::string::npos) << files->front();
 }
 
+TYPED_TEST(ServiceGrpcTest, ReflectionCanBeTurnedOff) {
+  auto server = this->Start([](service::ServerConfig& c) { c.reflection = false; });
+  ASSERT_NE(server, nullptr);
+  EXPECT_THAT(ReflectionListServices(server->client().channel()),
+              StatusIs(absl::StatusCode::kUnimplemented));
+  EXPECT_EQ(server->client().CheckHealth(""), absl::StatusOr<bool>(true));
+}
+
 TYPED_TEST(ServiceGrpcTest, NotServingWhileTheModelLoads) {
   auto gate = std::make_shared<LoadGate>();
   service::ModelBackend backend = this->env().backend;
@@ -935,6 +943,69 @@ TEST(TinyModelServiceTest, ExportDanceRejectsMalformedRequests) {
   v1::ExportDanceRequest good;
   codes({1, 2}, {3, 4})(good);
   EXPECT_OK(server->client().ExportDance(good).status());
+}
+
+}  // namespace
+}  // namespace bailando::testing
+
+namespace bailando::testing {
+namespace {
+
+// An exception on a worker or featurizer thread (std::bad_alloc in a model step, an exception in
+// the front end) fails that call only, with INTERNAL: its batch mates finish, and the server
+// goes on serving.
+TEST(FakeModelServiceTest, AnExceptionOnAWorkerThreadFailsOnlyItsStream) {
+  std::shared_ptr<ServiceTestEnv> env = FakeEnvType::Get();
+  auto server = TestServer::Start(*env);
+  ASSERT_NE(server, nullptr);
+  std::vector<float> throwing = MakeMusic(30, 21);
+  throwing[10 * kMusicFeatureDim + 1] = kThrowValue;
+  const std::vector<float> good = MakeMusic(30, 22);
+  auto bad_stream = server->client().StartGenerate({}, MusicInput::Features(throwing));
+  auto good_stream = server->client().StartGenerate({}, MusicInput::Features(good));
+  EXPECT_THAT(server->client().Collect(*bad_stream),
+              StatusIs(absl::StatusCode::kInternal, ::testing::HasSubstr("out of memory")));
+  ASSERT_OK_AND_ASSIGN(const GenerationResult batch_mate, server->client().Collect(*good_stream));
+  EXPECT_EQ(batch_mate.codes_up, Offline(*env, good).codes.up);
+
+  auto throwing_audio = server->client().StartGenerate({}, MusicInput::Audio("THROW" + env->audio));
+  EXPECT_THAT(server->client().Collect(*throwing_audio),
+              StatusIs(absl::StatusCode::kInternal,
+                       ::testing::HasSubstr("the music front end threw: fake front end")));
+  EXPECT_THAT(server->client().ExtractFeatures("THROW" + env->audio, v1::FEATURE_PROFILE_7_5_FPS),
+              StatusIs(absl::StatusCode::kInternal, ::testing::HasSubstr("threw")));
+
+  auto after = server->client().StartGenerate({}, MusicInput::Features(good));
+  ASSERT_OK_AND_ASSIGN(const GenerationResult again, server->client().Collect(*after));
+  EXPECT_EQ(again.codes_up, batch_mate.codes_up);
+  EXPECT_OK(server->client().ExtractFeatures(env->audio, v1::FEATURE_PROFILE_7_5_FPS).status());
+}
+
+}  // namespace
+}  // namespace bailando::testing
+
+namespace bailando::testing {
+namespace {
+
+// The decode cap reaches the real front end through the server: audio whose header announces
+// more samples than --max_decoded_samples is refused before decoding, by stream, by whole file
+// and by ExtractFeatures; GetModelInfo reports the limit.
+TEST(TinyModelServiceTest, AudioOverTheDecodedSampleLimitIsRefused) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  auto server =
+      TestServer::Start(*env, [](service::ServerConfig& c) { c.max_decoded_samples = 1000; });
+  ASSERT_NE(server, nullptr);
+  ASSERT_OK_AND_ASSIGN(const v1::GetModelInfoResponse info, server->client().GetModelInfo());
+  EXPECT_EQ(info.limits().max_decoded_samples(), 1000);
+  const auto refused =
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               ::testing::HasSubstr("(max_decoded_samples); refused before decoding"));
+  auto streamed = server->client().StartGenerate({}, MusicInput::Audio(env->audio));
+  EXPECT_THAT(server->client().Collect(*streamed), refused);
+  auto whole = server->client().StartGenerateFromAudio({}, env->audio);
+  EXPECT_THAT(server->client().Collect(*whole), refused);
+  EXPECT_THAT(server->client().ExtractFeatures(env->audio, v1::FEATURE_PROFILE_7_5_FPS), refused);
 }
 
 }  // namespace
