@@ -31,6 +31,23 @@ void SessionWriterReactor<Base>::AttachSession(std::shared_ptr<StreamSession> se
 }
 
 template <class Base>
+void SessionWriterReactor<Base>::StartWatch(bool expects_input) {
+  watch_ = service_->watchdog().Watch(expects_input, [this](CallLimit limit, absl::Status status) {
+    OnLimitPassed(limit, status);
+  });
+}
+
+template <class Base>
+void SessionWriterReactor<Base>::OnLimitPassed(CallLimit limit, const absl::Status& status) {
+  // On the watchdog's thread; OnDone waits for this to return (WatchedCall::End).
+  service_->metrics().timeouts.WithLabel(CallLimitName(limit)).Increment();
+  FinishWithError(status);
+  // A client that does not read blocks the write, and with it Finish: cancelling the call
+  // completes the write. (The client then sees CANCELLED; the metric says why.)
+  if (limit == CallLimit::kWriteStall) context_->TryCancel();
+}
+
+template <class Base>
 std::shared_ptr<StreamSession> SessionWriterReactor<Base>::session() {
   std::lock_guard<std::mutex> lock(mu_);
   return session_;
@@ -71,6 +88,7 @@ void SessionWriterReactor<Base>::PumpLocked() {
   switch (session_->TakeOutput(&write_buffer_, &final_status, &resume)) {
     case StreamSession::Output::kMessage:
       write_in_flight_ = true;
+      if (watch_ != nullptr) watch_->WriteStarted();
       Base::StartWrite(&write_buffer_);
       break;
     case StreamSession::Output::kFinish:
@@ -93,6 +111,7 @@ template <class Base>
 void SessionWriterReactor<Base>::OnWriteDone(bool ok) {
   std::lock_guard<std::mutex> lock(mu_);
   write_in_flight_ = false;
+  if (watch_ != nullptr) watch_->WriteDone();
   if (!ok && session_ != nullptr && !session_->ended()) {
     // The client is gone (the write side broke): stop generating for it. (OnCancel counts it.)
     session_->Fail(absl::CancelledError("the client disconnected"));
@@ -122,6 +141,7 @@ void SessionWriterReactor<Base>::OnCancel() {
 
 template <class Base>
 void SessionWriterReactor<Base>::OnDone() {
+  if (watch_ != nullptr) watch_->End();  // no time-limit callback runs after this
   std::shared_ptr<StreamSession> session;
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -142,11 +162,39 @@ template class SessionWriterReactor<grpc::ServerWriteReactor<v1::GenerateRespons
 // ---- GenerateReactor ------------------------------------------------------------------------
 
 GenerateReactor::GenerateReactor(ServiceContext* service, grpc::CallbackServerContext* context)
-    : SessionWriterReactor(service), context_(context) {
+    : SessionWriterReactor(service, context) {
+  if (!service->TryAddPendingCall()) {
+    service->metrics().rejections.WithLabel("pending_calls_full").Increment();
+    FinishWithError(absl::ResourceExhaustedError(
+        absl::StrCat(service->config().max_pending_calls,
+                     " calls are already waiting for their options (max_pending_calls)")));
+    return;
+  }
+  pending_ = true;
+  StartWatch(/*expects_input=*/true);
   StartRead(&request_);
 }
 
+void GenerateReactor::LeavePending() {
+  if (!pending_) return;
+  pending_ = false;
+  service_->RemovePendingCall();
+}
+
+void GenerateReactor::OnDone() {
+  LeavePending();
+  SessionWriterReactor::OnDone();  // deletes this
+}
+
 void GenerateReactor::OnReadDone(bool ok) {
+  if (watch_ != nullptr) {
+    if (ok) {
+      watch_->InputArrived(request_.payload_case() == v1::GenerateRequest::kOptions);
+    } else {
+      watch_->InputClosed();
+    }
+  }
+  if (ok && messages_ == 0) LeavePending();  // the first message decides: options or an error
   if (!ok) {
     // A half-close, or the call was cancelled (a cancelled call's read fails too, possibly before
     // OnCancel runs): only a half-close ends the input.
@@ -156,6 +204,7 @@ void GenerateReactor::OnReadDone(bool ok) {
   ++messages_;
   absl::Status handled = HandleMessage();
   if (!handled.ok()) {
+    if (watch_ != nullptr) watch_->InputClosed();
     FinishWithError(handled);  // no further reads: the stream is over
     return;
   }
@@ -248,7 +297,8 @@ void GenerateReactor::HandleEndOfInput() {
 GenerateFromAudioReactor::GenerateFromAudioReactor(ServiceContext* service,
                                                    grpc::CallbackServerContext* context,
                                                    const v1::GenerateFromAudioRequest* request)
-    : SessionWriterReactor(service) {
+    : SessionWriterReactor(service, context) {
+  StartWatch(/*expects_input=*/false);
   const ServerConfig& config = service->config();
   if (request->audio().empty()) {
     FinishWithError(absl::InvalidArgumentError("GenerateFromAudio: the request has no audio data"));

@@ -30,8 +30,12 @@ class SessionWriterReactor : public Base, public OutputSink {
   void OnDone() override;
 
  protected:
-  explicit SessionWriterReactor(ServiceContext* service) : service_(service) {}
+  SessionWriterReactor(ServiceContext* service, grpc::CallbackServerContext* context)
+      : service_(service), context_(context) {}
   ~SessionWriterReactor() override = default;
+
+  // Puts the call under the time limits (CallWatchdog); once, from the constructor.
+  void StartWatch(bool expects_input);
 
   // Adopts the stream's session (unless the RPC already ended, in which case it is failed).
   void AttachSession(std::shared_ptr<StreamSession> session);
@@ -40,9 +44,12 @@ class SessionWriterReactor : public Base, public OutputSink {
   std::shared_ptr<StreamSession> session();
 
   ServiceContext* const service_;
+  grpc::CallbackServerContext* const context_;
+  std::shared_ptr<WatchedCall> watch_;  // set by StartWatch before any callback can run
 
  private:
   void PumpLocked();  // requires mu_
+  void OnLimitPassed(CallLimit limit, const absl::Status& status);
 
   std::mutex mu_;
   std::shared_ptr<StreamSession> session_;
@@ -60,13 +67,15 @@ class GenerateReactor final
  public:
   GenerateReactor(ServiceContext* service, grpc::CallbackServerContext* context);
   void OnReadDone(bool ok) override;
+  void OnDone() override;
 
  private:
   absl::Status HandleMessage();
   void HandleEndOfInput();
+  void LeavePending();  // the call is no longer waiting for its options
 
-  grpc::CallbackServerContext* const context_;
   v1::GenerateRequest request_;
+  bool pending_ = false;  // counted in ServiceContext's pending calls
   int64_t messages_ = 0;
   int64_t frames_received_ = 0;
   std::string audio_;  // audio input collects the whole file (features are global)

@@ -31,6 +31,7 @@ absl::Status ServerConfig::Validate() const {
       {"min_codes_per_chunk", min_codes_per_chunk, 1, 4096},
       {"max_active_streams", max_active_streams, 1, 1 << 20},
       {"max_queued_streams", max_queued_streams, 0, 1 << 20},
+      {"max_pending_calls", max_pending_calls, 1, 1 << 20},
       {"outbox_messages", outbox_messages, 1, 1 << 16},
       {"max_message_bytes", max_message_bytes, 1024, int64_t{1} << 30},
       {"max_audio_bytes", max_audio_bytes, 1024, int64_t{1} << 31},
@@ -52,6 +53,16 @@ absl::Status ServerConfig::Validate() const {
   if (drain_timeout < absl::ZeroDuration()) {
     return absl::InvalidArgumentError("server config: drain_timeout is negative");
   }
+  for (const auto& [name, value] :
+       {std::pair<const char*, absl::Duration>{"options_timeout", options_timeout},
+        {"idle_timeout", idle_timeout},
+        {"max_stream_duration", max_stream_duration},
+        {"write_stall_timeout", write_stall_timeout}}) {
+    if (value < absl::Milliseconds(10) || value > absl::Hours(24)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "server config: ", name, " = ", absl::FormatDuration(value), " is outside [10ms, 24h]"));
+    }
+  }
   return absl::OkStatus();
 }
 
@@ -71,6 +82,11 @@ std::string ServerConfig::ToString() const {
       "max_queued_streams=", max_queued_streams, "\n",                                //
       "outbox_messages=", outbox_messages, "\n",                                      //
       "drain_timeout=", absl::FormatDuration(drain_timeout), "\n",                    //
+      "options_timeout=", absl::FormatDuration(options_timeout), "\n",                //
+      "idle_timeout=", absl::FormatDuration(idle_timeout), "\n",                      //
+      "max_stream_duration=", absl::FormatDuration(max_stream_duration), "\n",        //
+      "write_stall_timeout=", absl::FormatDuration(write_stall_timeout), "\n",        //
+      "max_pending_calls=", max_pending_calls, "\n",                                  //
       "max_message_bytes=", max_message_bytes, "\n",                                  //
       "max_audio_bytes=", max_audio_bytes, "\n",                                      //
       "max_audio_seconds=", max_audio_seconds, "\n",                                  //

@@ -42,6 +42,13 @@ struct ServerConfig {
   int outbox_messages = 8;      // per-stream messages waiting for a slow reader before it pauses
   absl::Duration drain_timeout = absl::Seconds(30);  // SIGTERM: how long in-flight streams may take
 
+  // --- time limits (what one client can hold; docs/service.md "Time limits") ---
+  absl::Duration options_timeout = absl::Seconds(10);  // call start -> its options message
+  absl::Duration idle_timeout = absl::Seconds(30);     // between input messages while input is open
+  absl::Duration max_stream_duration = absl::Minutes(30);  // call start -> its end
+  absl::Duration write_stall_timeout = absl::Seconds(30);  // one response the client does not read
+  int max_pending_calls = 64;  // Generate calls that have not sent their options yet
+
   // --- input validation ---
   int64_t max_message_bytes = 4 << 20;  // one Generate request message
   int64_t max_audio_bytes = 64 << 20;   // one audio input (also GenerateFromAudio's message)

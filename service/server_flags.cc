@@ -34,6 +34,16 @@ ABSL_FLAG(int, max_queued_streams, kDefaults.max_queued_streams,
           "Streams waiting for an active slot; beyond: RESOURCE_EXHAUSTED");
 ABSL_FLAG(int, outbox_messages, kDefaults.outbox_messages,
           "Messages buffered per stream for a slow reader before its generation pauses");
+ABSL_FLAG(absl::Duration, options_timeout, kDefaults.options_timeout,
+          "A Generate call without its options message after this ends (DEADLINE_EXCEEDED)");
+ABSL_FLAG(absl::Duration, idle_timeout, kDefaults.idle_timeout,
+          "A stream whose input is open but silent this long ends (DEADLINE_EXCEEDED)");
+ABSL_FLAG(absl::Duration, max_stream_duration, kDefaults.max_stream_duration,
+          "A stream running longer ends (DEADLINE_EXCEEDED)");
+ABSL_FLAG(absl::Duration, write_stall_timeout, kDefaults.write_stall_timeout,
+          "A stream whose client reads no response this long is cancelled");
+ABSL_FLAG(int, max_pending_calls, kDefaults.max_pending_calls,
+          "Generate calls waiting for their options; beyond: RESOURCE_EXHAUSTED");
 ABSL_FLAG(absl::Duration, drain_timeout, kDefaults.drain_timeout,
           "On SIGTERM/SIGINT: time in-flight streams get to finish");
 ABSL_FLAG(int64_t, max_message_bytes, kDefaults.max_message_bytes,
@@ -62,6 +72,11 @@ const std::vector<std::string>& ServerFlagNames() {
                                                  "max_queued_streams",
                                                  "outbox_messages",
                                                  "drain_timeout",
+                                                 "options_timeout",
+                                                 "idle_timeout",
+                                                 "max_stream_duration",
+                                                 "write_stall_timeout",
+                                                 "max_pending_calls",
                                                  "max_message_bytes",
                                                  "max_audio_bytes",
                                                  "max_audio_seconds",
@@ -105,6 +120,11 @@ ServerConfig ServerConfigFromFlags() {
   config.max_queued_streams = absl::GetFlag(FLAGS_max_queued_streams);
   config.outbox_messages = absl::GetFlag(FLAGS_outbox_messages);
   config.drain_timeout = absl::GetFlag(FLAGS_drain_timeout);
+  config.options_timeout = absl::GetFlag(FLAGS_options_timeout);
+  config.idle_timeout = absl::GetFlag(FLAGS_idle_timeout);
+  config.max_stream_duration = absl::GetFlag(FLAGS_max_stream_duration);
+  config.write_stall_timeout = absl::GetFlag(FLAGS_write_stall_timeout);
+  config.max_pending_calls = absl::GetFlag(FLAGS_max_pending_calls);
   config.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
   config.max_audio_bytes = absl::GetFlag(FLAGS_max_audio_bytes);
   config.max_audio_seconds = absl::GetFlag(FLAGS_max_audio_seconds);

@@ -39,6 +39,8 @@ ServiceContext::ServiceContext(ServerConfig config, ModelBackend backend)
     : config_(std::move(config)),
       backend_(GuardedBackend(std::move(backend))),
       admission_(Admission::Limits{config_.max_active_streams, config_.max_queued_streams}),
+      watchdog_(CallLimits{config_.options_timeout, config_.idle_timeout,
+                           config_.max_stream_duration, config_.write_stall_timeout}),
       featurizers_(config_.featurize_threads) {
   metrics_.SetStreamGauges([this] { return static_cast<double>(admission_.active()); },
                            [this] { return static_cast<double>(admission_.queued()); });
@@ -61,6 +63,16 @@ std::shared_ptr<const DanceModel> ServiceContext::model() const {
   if (!model_loaded()) return nullptr;
   return model_;
 }
+
+bool ServiceContext::TryAddPendingCall() {
+  if (pending_calls_.fetch_add(1) >= config_.max_pending_calls) {
+    pending_calls_.fetch_sub(1);
+    return false;
+  }
+  return true;
+}
+
+void ServiceContext::RemovePendingCall() { pending_calls_.fetch_sub(1); }
 
 AudioLimits ServiceContext::audio_limits() const {
   AudioLimits limits;

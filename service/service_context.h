@@ -11,6 +11,7 @@
 #include "absl/time/time.h"
 #include "bailando/v1/dance.pb.h"
 #include "service/admission.h"
+#include "service/call_watchdog.h"
 #include "service/model_backend.h"
 #include "service/scheduler.h"
 #include "service/server_config.h"
@@ -54,6 +55,11 @@ class ServiceContext {
   Admission& admission() { return admission_; }
   WorkQueue& featurizers() { return featurizers_; }
   AudioLimits audio_limits() const;
+  CallWatchdog& watchdog() { return watchdog_; }
+  // Calls that have not sent their options (max_pending_calls): false when full.
+  bool TryAddPendingCall();
+  void RemovePendingCall();
+  int pending_calls() const { return pending_calls_.load(); }
 
  private:
   const ServerConfig config_;
@@ -61,6 +67,8 @@ class ServiceContext {
   ServiceMetrics metrics_;
   Admission admission_;
   std::atomic<uint64_t> next_stream_id_{1};
+  std::atomic<int> pending_calls_{0};
+  CallWatchdog watchdog_;
 
   std::shared_ptr<DanceModel> model_;  // written once, before scheduler_ is published
   std::unique_ptr<Scheduler> scheduler_owner_;

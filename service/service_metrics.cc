@@ -12,6 +12,11 @@ ServiceMetrics::ServiceMetrics()
           "bailando_rejections_total", "Requests refused before generating, by reason.", "reason")),
       cancellations(registry.AddCounter("bailando_cancellations_total",
                                         "Streams cancelled or disconnected by the client.")),
+      timeouts(registry.AddCounterFamily(
+          "bailando_timeouts_total",
+          "Calls ended by a server time limit (options_timeout, idle_timeout, "
+          "max_stream_duration, write_stall_timeout), by limit.",
+          "limit")),
       frames_generated(registry.AddCounter("bailando_frames_generated_total",
                                            "Dance frames (60 fps) sent to clients.")),
       codes_generated(registry.AddCounter("bailando_codes_generated_total",

@@ -21,6 +21,7 @@ struct ServiceMetrics {
                                     // deadline_exceeded | error
   CounterFamily& rejections;  // label reason: queue_full | draining | not_ready | invalid_argument
   Counter& cancellations;     // client cancelled or disconnected mid-stream
+  CounterFamily& timeouts;    // label limit: options | idle | duration | write_stall
   Counter& frames_generated;  // dance frames handed to gRPC (60 fps)
   Counter& codes_generated;   // model steps (one code pair each)
   Histogram& batch_size;      // streams per batched model step

@@ -1010,3 +1010,118 @@ TEST(TinyModelServiceTest, AudioOverTheDecodedSampleLimitIsRefused) {
 
 }  // namespace
 }  // namespace bailando::testing
+
+namespace bailando::testing {
+namespace {
+
+// The time limits end what a client holds without a deadline of its own, free the slot at once
+// and count the limit in bailando_timeouts_total; with max_active_streams 1 and no queue, the
+// next stream then runs.
+class TimeLimitTest : public ::testing::Test {
+ protected:
+  std::unique_ptr<TestServer> Start(const std::function<void(service::ServerConfig&)>& tweak) {
+    return TestServer::Start(*FakeEnvType::Get(), [&](service::ServerConfig& c) {
+      c.max_active_streams = 1;
+      c.max_queued_streams = 0;
+      tweak(c);
+    });
+  }
+  static int64_t Timeouts(TestServer& server, const std::string& limit) {
+    return static_cast<int64_t>(server.server().context().metrics().timeouts.Snapshot()[limit]);
+  }
+  // A normal stream runs to its end (the slot is free again).
+  static void ExpectTheNextStreamRuns(TestServer& server) {
+    const std::vector<float> music = MakeMusic(20, 77);
+    auto stream = server.client().StartGenerate({}, MusicInput::Features(music));
+    ASSERT_OK_AND_ASSIGN(const GenerationResult result, server.client().Collect(*stream));
+    EXPECT_EQ(result.codes_up, Offline(*FakeEnvType::Get(), music).codes.up);
+  }
+};
+
+TEST_F(TimeLimitTest, ACallWithoutOptionsEndsAfterOptionsTimeout) {
+  auto server =
+      Start([](service::ServerConfig& c) { c.options_timeout = absl::Milliseconds(300); });
+  ASSERT_NE(server, nullptr);
+  ManualStream silent(server->client().channel());
+  const grpc::Status status = silent.Finish();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  EXPECT_NE(status.error_message().find("(options_timeout)"), std::string::npos)
+      << status.error_message();
+  EXPECT_EQ(Timeouts(*server, "options"), 1);
+}
+
+TEST_F(TimeLimitTest, AnOpenSilentInputEndsAfterIdleTimeoutAndFreesItsSlot) {
+  auto server = Start([](service::ServerConfig& c) { c.idle_timeout = absl::Milliseconds(400); });
+  ASSERT_NE(server, nullptr);
+  ManualStream holder(server->client().channel());
+  ASSERT_TRUE(holder.SendOptions(FeatureOptions()));
+  ASSERT_TRUE(holder.SendFeatures(MakeMusic(4, 3)));  // then nothing, and no half-close
+  const grpc::Status status = holder.Finish();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  EXPECT_NE(status.error_message().find("(idle_timeout)"), std::string::npos)
+      << status.error_message();
+  EXPECT_EQ(Timeouts(*server, "idle"), 1);
+  ExpectTheNextStreamRuns(*server);
+}
+
+TEST_F(TimeLimitTest, AStreamThatKeepsSendingEndsAfterMaxStreamDuration) {
+  auto server = Start([](service::ServerConfig& c) {
+    c.max_stream_duration = absl::Milliseconds(600);
+    c.idle_timeout = absl::Seconds(10);
+  });
+  ASSERT_NE(server, nullptr);
+  ManualStream trickle(server->client().channel());
+  ASSERT_TRUE(trickle.SendOptions(FeatureOptions()));
+  const std::vector<float> frame = MakeMusic(1, 5);
+  // One frame every 50 ms: never idle, but never done (stops when the server ends the call).
+  for (int i = 0; i < 200 && trickle.SendFeatures(frame); ++i) std::this_thread::sleep_for(50ms);
+  const grpc::Status status = trickle.Finish();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  EXPECT_NE(status.error_message().find("(max_stream_duration)"), std::string::npos)
+      << status.error_message();
+  EXPECT_EQ(Timeouts(*server, "duration"), 1);
+  ExpectTheNextStreamRuns(*server);
+}
+
+TEST_F(TimeLimitTest, AClientThatDoesNotReadIsCancelledAfterWriteStallTimeout) {
+  auto server = Start([](service::ServerConfig& c) {
+    c.write_stall_timeout = absl::Milliseconds(500);
+    c.outbox_messages = 2;
+  });
+  ASSERT_NE(server, nullptr);
+  ManualStream deaf(server->NewChannel(/*small_receive_window=*/true), absl::InfiniteDuration(),
+                    /*start_reading=*/false);
+  ASSERT_TRUE(deaf.SendOptions(FeatureOptions()));
+  ASSERT_TRUE(deaf.SendFeatures(MakeMusic(600, 6), 50));
+  deaf.CloseInput();
+  ASSERT_TRUE(WaitUntil([&] { return Timeouts(*server, "write_stall") == 1; }, 60s))
+      << "the unread stream was never cancelled";
+  ASSERT_TRUE(WaitUntil([&] { return server->server().context().admission().active() == 0; }));
+  ExpectTheNextStreamRuns(*server);
+  deaf.StartReading();
+  EXPECT_FALSE(deaf.Finish().ok());
+}
+
+TEST_F(TimeLimitTest, CallsWaitingForOptionsAreCounted) {
+  auto server = Start([](service::ServerConfig& c) { c.max_pending_calls = 2; });
+  ASSERT_NE(server, nullptr);
+  ManualStream first(server->client().channel()), second(server->client().channel());
+  ASSERT_TRUE(WaitUntil([&] {
+    return server->server().context().metrics().rejections.Snapshot()["pending_calls_full"] == 0 &&
+           server->server().context().pending_calls() == 2;
+  }));
+  ManualStream third(server->client().channel());
+  const grpc::Status status = third.Finish();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(status.error_message().find("(max_pending_calls)"), std::string::npos)
+      << status.error_message();
+  // Sending the options leaves the count: a new call is accepted again.
+  ASSERT_TRUE(first.SendOptions(FeatureOptions()));
+  ASSERT_TRUE(WaitUntil([&] { return server->server().context().pending_calls() == 1; }));
+  first.Cancel();
+  second.Cancel();
+  ASSERT_TRUE(WaitUntil([&] { return server->server().context().pending_calls() == 0; }));
+}
+
+}  // namespace
+}  // namespace bailando::testing
