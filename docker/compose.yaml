@@ -30,6 +30,10 @@ services:
     # volumes:
     #   - ${BAILANDO_MODELS:-../models}:/models:ro
     stop_grace_period: 30s
+    # The server writes nothing and needs no privilege.
+    read_only: true
+    cap_drop: ["ALL"]
+    security_opt: ["no-new-privileges:true"]
     # gRPC and metrics on the compose network only: clients go through the balancer, and
     # Prometheus scrapes each replica's :9090/metrics by its container name.
     expose:

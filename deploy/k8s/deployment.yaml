@@ -33,6 +33,8 @@ spec:
       # preStop (5 s) + drain (BAILANDO_DRAIN_TIMEOUT, 30 s) + 10 s margin for the final
       # shutdown; the kubelet SIGKILLs at this deadline.
       terminationGracePeriodSeconds: 45
+      # The server never talks to the Kubernetes API: no token in the pod for a compromise to use.
+      automountServiceAccountToken: false
       securityContext:
         runAsNonRoot: true
         runAsUser: 10001  # the image's user

@@ -7,6 +7,7 @@ resources:
   - service.yaml
   - pdb.yaml
   - hpa.yaml
+  - networkpolicy.yaml
 images:
   - name: bailando
     newName: registry.example.com/bailando

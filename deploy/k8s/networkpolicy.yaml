@@ -1,0 +1,28 @@
+# Who may reach the bailando pods: gRPC (50051) from anywhere the Service is exposed to, metrics
+# and /healthz (9090) only from the monitoring namespace (Prometheus, the adapter); the kubelet's
+# probes come from the node and are not subject to NetworkPolicy. No egress at all: the server
+# loads its model from the image (or a volume) and calls nothing.
+apiVersion: networking.k8s.io/v1
+kind: NetworkPolicy
+metadata:
+  name: bailando
+  labels:
+    app.kubernetes.io/name: bailando
+spec:
+  podSelector:
+    matchLabels:
+      app.kubernetes.io/name: bailando
+      app.kubernetes.io/component: server
+  policyTypes: ["Ingress", "Egress"]
+  ingress:
+    - ports:
+        - port: 50051
+          protocol: TCP
+    - from:
+        - namespaceSelector:
+            matchLabels:
+              kubernetes.io/metadata.name: monitoring
+      ports:
+        - port: 9090
+          protocol: TCP
+  egress: []
