@@ -12,6 +12,7 @@ add_library(bailando_service
   call_watchdog.cc
   dance_service.cc
   export_dance.cc
+  memory_budget.cc
   generate_reactor.cc
   logging.cc
   metrics.cc

@@ -59,8 +59,14 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(
       return reject(absl::InvalidArgumentError(absl::StrCat(
           "ExtractFeatures: profile = ", request->profile(), " is not a FeatureProfile")));
   }
+  auto buffered = std::make_shared<MemoryBudget::Share>(&context_->input_budget());
+  if (absl::Status budget = buffered->Add(static_cast<int64_t>(request->audio().size()));
+      !budget.ok()) {
+    context_->metrics().rejections.WithLabel("memory_budget").Increment();
+    return reject(budget);
+  }
   // The request, response and context live until Finish, which only the job calls.
-  const auto job = [this, context, request, response, reactor, profile] {
+  const auto job = [this, context, request, response, reactor, profile, buffered] {
     if (context->IsCancelled()) {
       reactor->Finish(ToGrpcStatus(absl::CancelledError("cancelled before extraction started")));
       return;
@@ -139,6 +145,7 @@ grpc::ServerUnaryReactor* DanceServiceImpl::GetModelInfo(grpc::CallbackServerCon
   limits->set_max_active_streams(config.max_active_streams);
   limits->set_max_queued_streams(config.max_queued_streams);
   limits->set_max_decoded_samples(config.max_decoded_samples);
+  limits->set_max_buffered_bytes(config.max_buffered_bytes);
   reactor->Finish(grpc::Status::OK);
   return reactor;
 }
@@ -167,9 +174,14 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExportDance(grpc::CallbackServerCont
   const int64_t max_frames = config.max_music_frames * kFramesPerCode;
   absl::Status valid = ValidateExportRequest(*request, model->info(), max_frames);
   if (!valid.ok()) return reject(valid, "invalid_argument");
+  auto buffered = std::make_shared<MemoryBudget::Share>(&context_->input_budget());
+  if (absl::Status budget = buffered->Add(static_cast<int64_t>(request->ByteSizeLong()));
+      !budget.ok()) {
+    return reject(budget, "memory_budget");
+  }
   // Decoding and inverse kinematics are CPU work: the featurizer pool runs them, as it runs
   // ExtractFeatures, with the same bound on waiting jobs.
-  const auto job = [context, request, response, reactor, model] {
+  const auto job = [context, request, response, reactor, model, buffered] {
     if (context->IsCancelled()) {
       reactor->Finish(ToGrpcStatus(absl::CancelledError("cancelled before the export started")));
       return;

@@ -219,6 +219,11 @@ absl::Status GenerateReactor::HandleMessage() {
         absl::StrCat("message ", messages_, " is ", bytes, " bytes; the limit is ",
                      config.max_message_bytes, " (max_message_bytes): send smaller chunks"));
   }
+  // The input is kept (audio until it is decoded, frames until the stream ends).
+  if (absl::Status budget = buffered_.Add(static_cast<int64_t>(bytes)); !budget.ok()) {
+    service_->metrics().rejections.WithLabel("memory_budget").Increment();
+    return budget;
+  }
   std::shared_ptr<StreamSession> stream = session();
   switch (request_.payload_case()) {
     case v1::GenerateRequest::kOptions: {
@@ -318,6 +323,13 @@ GenerateFromAudioReactor::GenerateFromAudioReactor(ServiceContext* service,
   }
   std::shared_ptr<StreamSession> stream = *started;
   AttachSession(stream);
+  // Twice: the request, and the featurizer's copy.
+  if (absl::Status budget = buffered_.Add(2 * static_cast<int64_t>(request->audio().size()));
+      !budget.ok()) {
+    service->metrics().rejections.WithLabel("memory_budget").Increment();
+    FinishWithError(budget);
+    return;
+  }
   // A copy: the featurizer may still run after this RPC (and its request) is gone.
   service->SubmitAudio(stream, request->audio());
 }

@@ -31,7 +31,7 @@ class SessionWriterReactor : public Base, public OutputSink {
 
  protected:
   SessionWriterReactor(ServiceContext* service, grpc::CallbackServerContext* context)
-      : service_(service), context_(context) {}
+      : service_(service), context_(context), buffered_(&service->input_budget()) {}
   ~SessionWriterReactor() override = default;
 
   // Puts the call under the time limits (CallWatchdog); once, from the constructor.
@@ -46,6 +46,7 @@ class SessionWriterReactor : public Base, public OutputSink {
   ServiceContext* const service_;
   grpc::CallbackServerContext* const context_;
   std::shared_ptr<WatchedCall> watch_;  // set by StartWatch before any callback can run
+  MemoryBudget::Share buffered_;        // this call's input bytes, released with the reactor
 
  private:
   void PumpLocked();  // requires mu_

@@ -37,6 +37,7 @@ absl::Status ServerConfig::Validate() const {
       {"max_audio_bytes", max_audio_bytes, 1024, int64_t{1} << 31},
       {"max_music_frames", max_music_frames, 2, int64_t{1} << 24},
       {"max_decoded_samples", max_decoded_samples, 1000, int64_t{1} << 40},
+      {"max_buffered_bytes", max_buffered_bytes, int64_t{1} << 20, int64_t{1} << 40},
   };
   for (const IntRange& r : ranges) {
     if (r.value < r.lo || r.value > r.hi) return OutOfRange(r.name, r.value, r.lo, r.hi);
@@ -91,7 +92,8 @@ std::string ServerConfig::ToString() const {
       "max_audio_bytes=", max_audio_bytes, "\n",                                      //
       "max_audio_seconds=", max_audio_seconds, "\n",                                  //
       "max_decoded_samples=", max_decoded_samples, "\n",                              //
-      "max_music_frames=", max_music_frames, "\n");
+      "max_music_frames=", max_music_frames, "\n",                                    //
+      "max_buffered_bytes=", max_buffered_bytes, "\n");
 }
 
 }  // namespace bailando::service

@@ -57,6 +57,11 @@ struct ServerConfig {
   // refused from the header, before decoding (600 s of 48 kHz stereo, about 1 s of CPU).
   int64_t max_decoded_samples = AudioLimits::kDefaultMaxDecodedSamples;
   int64_t max_music_frames = 4500;  // feature frames per stream (10 minutes at 7.5 fps)
+  // Input bytes buffered across all calls (audio, feature frames, whole-file and extraction
+  // requests); beyond, RESOURCE_EXHAUSTED at once. 768 MiB: with the full-size model's measured
+  // peak (1085 MiB, 8 streams) and a long song's featurisation (110 MiB) it fits deploy/k8s's
+  // 2 GiB limit (server_config_test checks the manifest).
+  int64_t max_buffered_bytes = int64_t{768} << 20;
 
   // OK, or INVALID_ARGUMENT naming the first bad field and its allowed range.
   absl::Status Validate() const;

@@ -52,6 +52,8 @@ ABSL_FLAG(int64_t, max_audio_bytes, kDefaults.max_audio_bytes, "Largest audio in
 ABSL_FLAG(double, max_audio_seconds, kDefaults.max_audio_seconds, "Longest audio input (seconds)");
 ABSL_FLAG(int64_t, max_decoded_samples, kDefaults.max_decoded_samples,
           "Most decoded samples (rate x channels x seconds) of one audio input");
+ABSL_FLAG(int64_t, max_buffered_bytes, kDefaults.max_buffered_bytes,
+          "Input bytes buffered across all calls; beyond: RESOURCE_EXHAUSTED");
 ABSL_FLAG(int64_t, max_music_frames, kDefaults.max_music_frames,
           "Most feature frames per stream (7.5 fps)");
 
@@ -81,7 +83,8 @@ const std::vector<std::string>& ServerFlagNames() {
                                                  "max_audio_bytes",
                                                  "max_audio_seconds",
                                                  "max_decoded_samples",
-                                                 "max_music_frames"};
+                                                 "max_music_frames",
+                                                 "max_buffered_bytes"};
   return names;
 }
 
@@ -131,6 +134,7 @@ ServerConfig ServerConfigFromFlags() {
   config.reflection = absl::GetFlag(FLAGS_reflection);
   config.max_decoded_samples = absl::GetFlag(FLAGS_max_decoded_samples);
   config.max_music_frames = absl::GetFlag(FLAGS_max_music_frames);
+  config.max_buffered_bytes = absl::GetFlag(FLAGS_max_buffered_bytes);
   return config;
 }
 

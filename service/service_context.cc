@@ -39,11 +39,15 @@ ServiceContext::ServiceContext(ServerConfig config, ModelBackend backend)
     : config_(std::move(config)),
       backend_(GuardedBackend(std::move(backend))),
       admission_(Admission::Limits{config_.max_active_streams, config_.max_queued_streams}),
+      input_budget_(config_.max_buffered_bytes),
       watchdog_(CallLimits{config_.options_timeout, config_.idle_timeout,
                            config_.max_stream_duration, config_.write_stall_timeout}),
       featurizers_(config_.featurize_threads) {
   metrics_.SetStreamGauges([this] { return static_cast<double>(admission_.active()); },
                            [this] { return static_cast<double>(admission_.queued()); });
+  metrics_.registry.AddGauge("bailando_buffered_input_bytes",
+                             "Input bytes buffered across all calls (max_buffered_bytes).",
+                             [this] { return static_cast<double>(input_budget_.used()); });
 }
 
 ServiceContext::~ServiceContext() { StopGeneration(); }

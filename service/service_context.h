@@ -12,6 +12,7 @@
 #include "bailando/v1/dance.pb.h"
 #include "service/admission.h"
 #include "service/call_watchdog.h"
+#include "service/memory_budget.h"
 #include "service/model_backend.h"
 #include "service/scheduler.h"
 #include "service/server_config.h"
@@ -56,6 +57,7 @@ class ServiceContext {
   WorkQueue& featurizers() { return featurizers_; }
   AudioLimits audio_limits() const;
   CallWatchdog& watchdog() { return watchdog_; }
+  MemoryBudget& input_budget() { return input_budget_; }
   // Calls that have not sent their options (max_pending_calls): false when full.
   bool TryAddPendingCall();
   void RemovePendingCall();
@@ -68,6 +70,7 @@ class ServiceContext {
   Admission admission_;
   std::atomic<uint64_t> next_stream_id_{1};
   std::atomic<int> pending_calls_{0};
+  MemoryBudget input_budget_;
   CallWatchdog watchdog_;
 
   std::shared_ptr<DanceModel> model_;  // written once, before scheduler_ is published

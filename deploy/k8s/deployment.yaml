@@ -68,6 +68,10 @@ spec:
               value: "8"
             - name: BAILANDO_MAX_QUEUED_STREAMS
               value: "32"
+            # Input bytes buffered across all calls (768 MiB): with the measured peak below it
+            # fits the memory limit (tests/service/server_config_test.cc reads this file).
+            - name: BAILANDO_MAX_BUFFERED_BYTES
+              value: "805306368"
             # Another model than the image's demo model (see the volume below):
             # - name: BAILANDO_MODEL_DIR
             #   value: /models/bailando-aistpp
@@ -101,9 +105,9 @@ spec:
                 command: ["sleep", "5"]
           resources:
             # Measured (docker/test.sh, full-size model, f32 weights): peak RSS 1085 MiB with 8
-            # concurrent streams; featurising a 10-minute song adds ~110 MiB; each audio upload
-            # in flight holds its bytes (<= BAILANDO_MAX_AUDIO_BYTES, 64 MiB). Request = the
-            # measured peak plus that margin; limit leaves room for several large uploads.
+            # concurrent streams; featurising a 10-minute song adds ~110 MiB; uploads in flight
+            # hold their bytes, at most BAILANDO_MAX_BUFFERED_BYTES (768 MiB) together. Request =
+            # the measured peak plus a margin; limit = peak + featurisation + the whole budget.
             requests:
               cpu: "2"
               memory: 1536Mi

@@ -10,6 +10,8 @@ bailando_add_test(NAME service_metrics_test SOURCES metrics_test.cc LIBS bailand
 bailando_add_test(NAME service_admission_test SOURCES admission_test.cc LIBS bailando_service)
 bailando_add_test(NAME service_stream_options_test SOURCES stream_options_test.cc LIBS bailando_service)
 bailando_add_test(NAME service_config_test SOURCES server_config_test.cc LIBS bailando_server_flags)
+# It reads deploy/k8s (the memory budget must fit the pod's limit).
+target_compile_definitions(service_config_test PRIVATE BAILANDO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 bailando_add_test(NAME service_scheduler_test SOURCES scheduler_test.cc LIBS bailando_service_testing
                   TIMEOUT 120)
 

@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <fstream>
+#include <regex>
+#include <sstream>
 
 #include "absl/flags/flag.h"
 #include "absl/flags/reflection.h"
@@ -42,6 +45,30 @@ TEST(ServerConfigTest, OutOfRangeKnobsAreNamed) {
   EXPECT_NE(c.Validate().message().find("outbox_messages"), std::string::npos);
 }
 
+// deploy/k8s/deployment.yaml: the pod's memory limit holds the full-size model's measured peak
+// (1085 MiB with 8 streams, docs/deployment.md), a long song's featurisation (110 MiB) and the
+// whole input budget; the manifest's budget is the server's default.
+TEST(ServerConfigTest, TheKubernetesMemoryLimitHoldsTheInputBudget) {
+  const std::string path = std::string(BAILANDO_SOURCE_DIR) + "/deploy/k8s/deployment.yaml";
+  std::ifstream in(path);
+  ASSERT_TRUE(in) << "cannot read " << path;
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string manifest = text.str();
+  std::smatch limit, budget;
+  ASSERT_TRUE(std::regex_search(manifest, limit,
+                                std::regex(R"(limits:\s*\n\s*cpu:[^\n]*\n\s*memory:\s*(\d+)Gi)")))
+      << "no memory limit in Gi under resources.limits in " << path;
+  ASSERT_TRUE(std::regex_search(
+      manifest, budget, std::regex(R"re(BAILANDO_MAX_BUFFERED_BYTES\s*\n\s*value:\s*"(\d+)")re")))
+      << "no BAILANDO_MAX_BUFFERED_BYTES in " << path;
+  const int64_t limit_mib = std::stoll(limit[1]) * 1024;
+  const int64_t budget_bytes = std::stoll(budget[1]);
+  EXPECT_EQ(budget_bytes, ServerConfig{}.max_buffered_bytes);
+  constexpr int64_t kMeasuredPeakMib = 1085, kFeaturizeMib = 110;
+  EXPECT_LE(kMeasuredPeakMib + kFeaturizeMib + (budget_bytes >> 20), limit_mib);
+}
+
 TEST(ServerConfigTest, MetricsListenOnLoopbackByDefault) {
   EXPECT_EQ(ServerConfig{}.metrics_address, "127.0.0.1:9090");
 }
@@ -52,8 +79,9 @@ TEST(ServerConfigTest, ToStringListsEveryKnob) {
        {"listen_address=", "metrics_address=", "model_dir=/models/tiny", "max_batch=8",
         "max_queue_delay=2ms", "model_threads=1", "intra_op_threads=0", "featurize_threads=1",
         "min_codes_per_chunk=16", "max_active_streams=32", "max_queued_streams=64",
-        "outbox_messages=8", "drain_timeout=30s", "max_message_bytes=", "max_audio_bytes=",
-        "max_audio_seconds=600", "max_decoded_samples=57600000", "max_music_frames=4500"}) {
+        "outbox_messages=8", "drain_timeout=30s",
+        "max_message_bytes=", "max_audio_bytes=", "max_audio_seconds=600",
+        "max_decoded_samples=57600000", "max_music_frames=4500", "max_buffered_bytes=805306368"}) {
     EXPECT_NE(text.find(knob), std::string::npos) << knob;
   }
 }

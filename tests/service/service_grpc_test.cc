@@ -1125,3 +1125,51 @@ TEST_F(TimeLimitTest, CallsWaitingForOptionsAreCounted) {
 
 }  // namespace
 }  // namespace bailando::testing
+
+namespace bailando::testing {
+namespace {
+
+// The input budget bounds buffered bytes across calls: a call that would pass it gets
+// RESOURCE_EXHAUSTED at once, the others go on, and the bytes come back when a call ends.
+TEST(FakeModelServiceTest, BufferedInputHasOneBudgetAcrossCalls) {
+  std::shared_ptr<ServiceTestEnv> env = FakeEnvType::Get();
+  auto server = TestServer::Start(*env, [](service::ServerConfig& c) {
+    c.max_buffered_bytes = 1 << 20;
+    c.max_message_bytes = 1 << 20;
+    c.max_audio_seconds = 3600;  // the fake front end makes a frame of every 64 bytes
+  });
+  ASSERT_NE(server, nullptr);
+  service::MemoryBudget& budget = server->server().context().input_budget();
+  const auto refused =
+      StatusIs(absl::StatusCode::kResourceExhausted, ::testing::HasSubstr("(max_buffered_bytes)"));
+  // Streamed audio: 700 KB held by an open stream; a second stream's 700 KB does not fit.
+  const std::string audio = env->audio + std::string(700'000 - env->audio.size(), '\0');
+  v1::GenerateOptions audio_options;
+  audio_options.set_input(v1::INPUT_KIND_AUDIO);
+  ManualStream holder(server->client().channel());
+  ASSERT_TRUE(holder.SendOptions(audio_options));
+  ASSERT_TRUE(holder.SendAudio(audio));
+  ASSERT_TRUE(WaitUntil([&] { return budget.used() >= 700'000; }));
+  auto second = server->client().StartGenerate({}, MusicInput::Audio(audio));
+  EXPECT_THAT(server->client().Collect(*second), refused);
+  // A whole file counts twice (the request and the featurizer's copy): 2 x 200 KB do not fit.
+  auto whole = server->client().StartGenerateFromAudio({}, audio.substr(0, 200'000));
+  EXPECT_THAT(server->client().Collect(*whole), refused);
+  EXPECT_THAT(
+      server->client().ExtractFeatures(audio.substr(0, 400'000), v1::FEATURE_PROFILE_7_5_FPS),
+      refused);
+  EXPECT_EQ(server->server().context().metrics().rejections.Snapshot()["memory_budget"], 3);
+  // The holder leaves; its bytes come back and the refused requests fit.
+  holder.Cancel();
+  holder.Finish();
+  ASSERT_TRUE(WaitUntil([&] { return budget.used() == 0; }));
+  auto again = server->client().StartGenerateFromAudio({}, env->audio);
+  EXPECT_OK(server->client().Collect(*again).status());
+  EXPECT_OK(server->client()
+                .ExtractFeatures(audio.substr(0, 400'000), v1::FEATURE_PROFILE_7_5_FPS)
+                .status());
+  ASSERT_TRUE(WaitUntil([&] { return budget.used() == 0; }));
+}
+
+}  // namespace
+}  // namespace bailando::testing
