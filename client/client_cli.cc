@@ -65,6 +65,8 @@ struct ClientArgs {
   bool health = false, info = false;
   std::string health_service;
   double deadline_seconds = 0;
+  ChannelSecurity security;
+  std::string token_file;  // a file holding the bearer token (not the token: argv is visible)
 };
 
 // Declares every flag on `app`, bound to `args`.
@@ -113,6 +115,20 @@ void AddFlags(CLI::App& app, ClientArgs& args) {
   app.add_option("--health-service", args.health_service, "service name for --health")
       ->needs(health);
   app.add_flag("--info", args.info, "print the served model's information")->excludes(health);
+  CLI::Option* tls = app.add_flag("--tls", args.security.tls, "connect with TLS");
+  app.add_option("--ca", args.security.ca_file,
+                 "with --tls: PEM CA to check the server against (default: the system's roots)")
+      ->needs(tls);
+  CLI::Option* cert =
+      app.add_option("--cert", args.security.cert_file, "with --tls: PEM client certificate (mTLS)")
+          ->needs(tls);
+  CLI::Option* key =
+      app.add_option("--key", args.security.key_file, "with --tls: PEM key of --cert")->needs(tls);
+  cert->needs(key);
+  key->needs(cert);
+  app.add_option("--token-file", args.token_file,
+                 "a file whose first line is the bearer token ($BAILANDO_TOKEN_FILE)")
+      ->envname("BAILANDO_TOKEN_FILE");
 }
 
 absl::StatusOr<std::vector<float>> ReadFeatures(const std::string& path) {
@@ -385,7 +401,16 @@ int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, st
   }
   CallOptions call;
   if (args.deadline_seconds > 0) call.deadline = absl::Seconds(args.deadline_seconds);
-  std::unique_ptr<DanceClient> client = DanceClient::Connect(args.server);
+  if (!args.token_file.empty()) {
+    absl::StatusOr<std::string> token = ReadFile(args.token_file, 64 << 10);
+    if (!token.ok()) return Fail(err, kExitBadArguments, token.status().ToString());
+    call.bearer_token = std::string(
+        absl::StripAsciiWhitespace(absl::string_view(*token).substr(0, token->find('\n'))));
+  }
+  absl::StatusOr<std::unique_ptr<DanceClient>> connected =
+      DanceClient::Connect(args.server, args.security);
+  if (!connected.ok()) return Fail(err, kExitBadArguments, connected.status().ToString());
+  std::unique_ptr<DanceClient> client = *std::move(connected);
   if (args.health) {
     if (args.deadline_seconds == 0) call.deadline = absl::Seconds(5);
     absl::StatusOr<bool> serving = client->CheckHealth(args.health_service, call);

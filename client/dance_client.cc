@@ -5,12 +5,17 @@
 #include <chrono>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/file_io.h"
+#include "core/common/status_macros.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 
 namespace bailando::client {
 namespace {
 
 void ApplyCallOptions(const CallOptions& call, grpc::ClientContext* context) {
+  if (!call.bearer_token.empty()) {
+    context->AddMetadata("authorization", absl::StrCat("Bearer ", call.bearer_token));
+  }
   if (call.deadline < absl::Hours(24 * 365)) {
     context->set_deadline(std::chrono::system_clock::now() +
                           std::chrono::duration_cast<std::chrono::system_clock::duration>(
@@ -122,11 +127,33 @@ void GenerateStream::SendInput(v1::GenerateOptions options, MusicInput input, Se
 // ---- DanceClient ----------------------------------------------------------------------------
 
 std::unique_ptr<DanceClient> DanceClient::Connect(const std::string& address) {
+  return *Connect(address, ChannelSecurity{});  // plaintext reads no file: it cannot fail
+}
+
+absl::StatusOr<std::unique_ptr<DanceClient>> DanceClient::Connect(const std::string& address,
+                                                                  const ChannelSecurity& security) {
   grpc::ChannelArguments arguments;
   arguments.SetMaxReceiveMessageSize(-1);  // feature responses of long files are large
   arguments.SetMaxSendMessageSize(-1);
-  return std::make_unique<DanceClient>(
-      grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), arguments));
+  std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
+  if (security.tls) {
+    constexpr int64_t kMaxPemBytes = 1 << 20;
+    grpc::SslCredentialsOptions options;
+    if (!security.ca_file.empty()) {
+      ASSIGN_OR_RETURN(options.pem_root_certs, ReadFile(security.ca_file, kMaxPemBytes));
+    }
+    if (security.cert_file.empty() != security.key_file.empty()) {
+      return absl::InvalidArgumentError("a client certificate needs both --cert and --key");
+    }
+    if (!security.cert_file.empty()) {
+      ASSIGN_OR_RETURN(options.pem_cert_chain, ReadFile(security.cert_file, kMaxPemBytes));
+      ASSIGN_OR_RETURN(options.pem_private_key, ReadFile(security.key_file, kMaxPemBytes));
+    }
+    credentials = grpc::SslCredentials(options);
+  } else if (!security.ca_file.empty() || !security.cert_file.empty()) {
+    return absl::InvalidArgumentError("--ca, --cert and --key need --tls");
+  }
+  return std::make_unique<DanceClient>(grpc::CreateCustomChannel(address, credentials, arguments));
 }
 
 DanceClient::DanceClient(std::shared_ptr<grpc::Channel> channel)

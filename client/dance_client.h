@@ -50,6 +50,18 @@ struct SendOptions {
 
 struct CallOptions {
   absl::Duration deadline = absl::InfiniteDuration();  // from the call's start
+  // Sent as `authorization: Bearer <token>` when not empty (servers with --auth_tokens_file).
+  std::string bearer_token;
+};
+
+// How the channel is secured. Plaintext by default; with `tls`, the server's certificate is
+// checked against `ca_file` (PEM; empty = the system's roots), and `cert_file` + `key_file`
+// present a client certificate (mTLS).
+struct ChannelSecurity {
+  bool tls = false;
+  std::string ca_file;
+  std::string cert_file;
+  std::string key_file;
 };
 
 // One running Generate / GenerateFromAudio call. Read() until it returns false, then Finish().
@@ -107,6 +119,9 @@ class DanceClient {
  public:
   // An insecure channel to "host:port" that accepts large messages (feature responses).
   static std::unique_ptr<DanceClient> Connect(const std::string& address);
+  // The same, secured as `security` says; INVALID_ARGUMENT / NOT_FOUND naming an unreadable file.
+  static absl::StatusOr<std::unique_ptr<DanceClient>> Connect(const std::string& address,
+                                                              const ChannelSecurity& security);
   explicit DanceClient(std::shared_ptr<grpc::Channel> channel);
 
   // Generate (bidirectional): sends `options` (input kind set from `input`), then the input, then

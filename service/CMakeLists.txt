@@ -9,6 +9,7 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 
 add_library(bailando_service
   admission.cc
+  auth.cc
   call_watchdog.cc
   dance_service.cc
   export_dance.cc

@@ -27,6 +27,10 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(
     grpc::CallbackServerContext* context, const v1::ExtractFeaturesRequest* request,
     v1::ExtractFeaturesResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  if (absl::Status auth = context_->Authenticate(*context); !auth.ok()) {
+    reactor->Finish(ToGrpcStatus(auth));
+    return reactor;
+  }
   const ServerConfig& config = context_->config();
   const auto reject = [&](const absl::Status& status) {
     reactor->Finish(ToGrpcStatus(status));
@@ -112,6 +116,10 @@ grpc::ServerUnaryReactor* DanceServiceImpl::GetModelInfo(grpc::CallbackServerCon
                                                          const v1::GetModelInfoRequest* /*request*/,
                                                          v1::GetModelInfoResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  if (absl::Status auth = context_->Authenticate(*context); !auth.ok()) {
+    reactor->Finish(ToGrpcStatus(auth));
+    return reactor;
+  }
   std::shared_ptr<const DanceModel> model = context_->model();
   if (model == nullptr) {
     reactor->Finish(ToGrpcStatus(absl::FailedPreconditionError(
@@ -154,6 +162,10 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExportDance(grpc::CallbackServerCont
                                                         const v1::ExportDanceRequest* request,
                                                         v1::ExportDanceResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  if (absl::Status auth = context_->Authenticate(*context); !auth.ok()) {
+    reactor->Finish(ToGrpcStatus(auth));
+    return reactor;
+  }
   const ServerConfig& config = context_->config();
   const auto reject = [&](const absl::Status& status, const char* reason) {
     context_->metrics().rejections.WithLabel(reason).Increment();

@@ -163,6 +163,10 @@ template class SessionWriterReactor<grpc::ServerWriteReactor<v1::GenerateRespons
 
 GenerateReactor::GenerateReactor(ServiceContext* service, grpc::CallbackServerContext* context)
     : SessionWriterReactor(service, context) {
+  if (absl::Status auth = service->Authenticate(*context); !auth.ok()) {
+    FinishWithError(auth);  // before it costs anything
+    return;
+  }
   if (!service->TryAddPendingCall()) {
     service->metrics().rejections.WithLabel("pending_calls_full").Increment();
     FinishWithError(absl::ResourceExhaustedError(
@@ -303,6 +307,10 @@ GenerateFromAudioReactor::GenerateFromAudioReactor(ServiceContext* service,
                                                    grpc::CallbackServerContext* context,
                                                    const v1::GenerateFromAudioRequest* request)
     : SessionWriterReactor(service, context) {
+  if (absl::Status auth = service->Authenticate(*context); !auth.ok()) {
+    FinishWithError(auth);
+    return;
+  }
   StartWatch(/*expects_input=*/false);
   const ServerConfig& config = service->config();
   if (request->audio().empty()) {

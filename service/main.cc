@@ -1,6 +1,7 @@
 // bailando-server: serves Bailando dance generation over gRPC. Flags (or BAILANDO_* environment
-// variables) configure it; SIGTERM/SIGINT drain it and it exits 0. Exit 1: the model failed to
-// load or an address could not be bound; exit 2: bad flags.
+// variables) configure it; SIGTERM/SIGINT drain it and it exits 0; SIGHUP re-reads
+// --auth_tokens_file. Exit 1: the model failed to load or an address could not be bound; exit 2:
+// bad flags.
 #include <signal.h>
 
 #include <cerrno>
@@ -33,6 +34,7 @@ int main(int argc, char** argv) {
   sigemptyset(&signals);
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   absl::SetProgramUsageMessage(
@@ -70,6 +72,16 @@ int main(int argc, char** argv) {
   while (true) {
     timespec tick{0, 200 * 1000 * 1000};
     const int signal = sigtimedwait(&signals, nullptr, &tick);
+    if (signal == SIGHUP) {
+      const absl::Status reloaded = (*server)->ReloadTokens();
+      if (reloaded.ok()) {
+        LogInfo("SIGHUP: auth tokens reloaded");
+      } else {
+        LogError(absl::StrCat("SIGHUP: auth tokens not reloaded (the old ones stay): ",
+                              reloaded.ToString()));
+      }
+      continue;
+    }
     if (signal == SIGTERM || signal == SIGINT) {
       LogInfo(absl::StrCat("received ", signal == SIGTERM ? "SIGTERM" : "SIGINT", "; draining"));
       (*server)->Drain();

@@ -10,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
+#include "core/common/file_io.h"
 #include "service/logging.h"
 #include "service/status_util.h"
 
@@ -36,6 +37,29 @@ class ReflectionOption final : public grpc::ServerBuilderOption {
   const bool enabled_;
 };
 
+// Plaintext, or TLS (mTLS with a client CA) from the config's PEM files.
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> ServerCredentialsFor(
+    const ServerConfig& config) {
+  if (config.tls_cert_file.empty()) return grpc::InsecureServerCredentials();
+  constexpr int64_t kMaxPemBytes = 1 << 20;
+  grpc::SslServerCredentialsOptions options;
+  grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
+  absl::StatusOr<std::string> cert = ReadFile(config.tls_cert_file, kMaxPemBytes);
+  if (!cert.ok()) return cert.status();
+  absl::StatusOr<std::string> key = ReadFile(config.tls_key_file, kMaxPemBytes);
+  if (!key.ok()) return key.status();
+  pair.cert_chain = *std::move(cert);
+  pair.private_key = *std::move(key);
+  options.pem_key_cert_pairs.push_back(std::move(pair));
+  if (!config.tls_client_ca_file.empty()) {
+    absl::StatusOr<std::string> ca = ReadFile(config.tls_client_ca_file, kMaxPemBytes);
+    if (!ca.ok()) return ca.status();
+    options.pem_root_certs = *std::move(ca);
+    options.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+  }
+  return grpc::SslServerCredentials(options);
+}
+
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<DanceServer>> DanceServer::Start(const ServerConfig& config,
@@ -45,12 +69,18 @@ absl::StatusOr<std::unique_ptr<DanceServer>> DanceServer::Start(const ServerConf
   std::unique_ptr<DanceServer> server(new DanceServer(config));
   server->context_ = std::make_unique<ServiceContext>(config, backend);
   server->service_ = std::make_unique<DanceServiceImpl>(server->context_.get());
+  if (!config.auth_tokens_file.empty()) {
+    absl::Status tokens = server->context_->auth().Load(config.auth_tokens_file);
+    if (!tokens.ok()) return tokens;
+  }
+  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
+      ServerCredentialsFor(config);
+  if (!credentials.ok()) return credentials.status();
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::ServerBuilder builder;
   builder.SetOption(std::make_unique<ReflectionOption>(config.reflection));
-  builder.AddListeningPort(config.listen_address, grpc::InsecureServerCredentials(),
-                           &server->port_);
+  builder.AddListeningPort(config.listen_address, *credentials, &server->port_);
   builder.RegisterService(server->service_.get());
   // gRPC's own hard cap sits above ours, so that oversize input gets our INVALID_ARGUMENT with a
   // message instead of a bare RESOURCE_EXHAUSTED.
@@ -159,8 +189,11 @@ void DanceServer::Shutdown() {
     if (shut_down_) return;
     shut_down_ = true;
   }
-  SetHealth(false);
-  server_->Shutdown(std::chrono::system_clock::now());  // cancels what is still running
+  // A Start() that failed (bad TLS or token files, an address it cannot bind) has no server.
+  if (server_ != nullptr) {
+    SetHealth(false);
+    server_->Shutdown(std::chrono::system_clock::now());  // cancels what is still running
+  }
   context_->StopGeneration();
   if (metrics_http_ != nullptr) metrics_http_->Stop();
   if (loader_.joinable()) loader_.join();

@@ -45,6 +45,8 @@ class DanceServer {
   void Shutdown();
 
   ServiceContext& context() { return *context_; }
+  // Re-reads --auth_tokens_file (SIGHUP); on error the tokens in use stay.
+  absl::Status ReloadTokens() { return context_->auth().Reload(); }
 
  private:
   explicit DanceServer(const ServerConfig& config) : config_(config) {}

@@ -51,6 +51,14 @@ absl::Status ServerConfig::Validate() const {
         absl::StrCat("server config: max_queue_delay = ", absl::FormatDuration(max_queue_delay),
                      " is outside [0, 10s]"));
   }
+  if (tls_cert_file.empty() != tls_key_file.empty()) {
+    return absl::InvalidArgumentError(
+        "server config: tls_cert_file and tls_key_file come together (one is missing)");
+  }
+  if (!tls_client_ca_file.empty() && tls_cert_file.empty()) {
+    return absl::InvalidArgumentError(
+        "server config: tls_client_ca_file (mTLS) needs tls_cert_file and tls_key_file");
+  }
   if (drain_timeout < absl::ZeroDuration()) {
     return absl::InvalidArgumentError("server config: drain_timeout is negative");
   }
@@ -72,27 +80,32 @@ std::string ServerConfig::ToString() const {
       "listen_address=", listen_address, "\n",                                        //
       "metrics_address=", metrics_address.empty() ? "(off)" : metrics_address, "\n",  //
       "model_dir=", model_dir, "\n",                                                  //
-      "reflection=", reflection ? "true" : "false", "\n",                             //
-      "max_batch=", max_batch, "\n",                                                  //
-      "max_queue_delay=", absl::FormatDuration(max_queue_delay), "\n",                //
-      "model_threads=", model_threads, "\n",                                          //
-      "intra_op_threads=", intra_op_threads, "\n",                                    //
-      "featurize_threads=", featurize_threads, "\n",                                  //
-      "min_codes_per_chunk=", min_codes_per_chunk, "\n",                              //
-      "max_active_streams=", max_active_streams, "\n",                                //
-      "max_queued_streams=", max_queued_streams, "\n",                                //
-      "outbox_messages=", outbox_messages, "\n",                                      //
-      "drain_timeout=", absl::FormatDuration(drain_timeout), "\n",                    //
-      "options_timeout=", absl::FormatDuration(options_timeout), "\n",                //
-      "idle_timeout=", absl::FormatDuration(idle_timeout), "\n",                      //
-      "max_stream_duration=", absl::FormatDuration(max_stream_duration), "\n",        //
-      "write_stall_timeout=", absl::FormatDuration(write_stall_timeout), "\n",        //
-      "max_pending_calls=", max_pending_calls, "\n",                                  //
-      "max_message_bytes=", max_message_bytes, "\n",                                  //
-      "max_audio_bytes=", max_audio_bytes, "\n",                                      //
-      "max_audio_seconds=", max_audio_seconds, "\n",                                  //
-      "max_decoded_samples=", max_decoded_samples, "\n",                              //
-      "max_music_frames=", max_music_frames, "\n",                                    //
+      "tls_cert_file=", tls_cert_file.empty() ? "(plaintext)" : tls_cert_file, "\n",  //
+      "tls_key_file=", tls_key_file, "\n",                                            //
+      "tls_client_ca_file=", tls_client_ca_file.empty() ? "(no mTLS)" : tls_client_ca_file,
+      "\n",                                                                                  //
+      "auth_tokens_file=", auth_tokens_file.empty() ? "(no auth)" : auth_tokens_file, "\n",  //
+      "reflection=", reflection ? "true" : "false", "\n",                                    //
+      "max_batch=", max_batch, "\n",                                                         //
+      "max_queue_delay=", absl::FormatDuration(max_queue_delay), "\n",                       //
+      "model_threads=", model_threads, "\n",                                                 //
+      "intra_op_threads=", intra_op_threads, "\n",                                           //
+      "featurize_threads=", featurize_threads, "\n",                                         //
+      "min_codes_per_chunk=", min_codes_per_chunk, "\n",                                     //
+      "max_active_streams=", max_active_streams, "\n",                                       //
+      "max_queued_streams=", max_queued_streams, "\n",                                       //
+      "outbox_messages=", outbox_messages, "\n",                                             //
+      "drain_timeout=", absl::FormatDuration(drain_timeout), "\n",                           //
+      "options_timeout=", absl::FormatDuration(options_timeout), "\n",                       //
+      "idle_timeout=", absl::FormatDuration(idle_timeout), "\n",                             //
+      "max_stream_duration=", absl::FormatDuration(max_stream_duration), "\n",               //
+      "write_stall_timeout=", absl::FormatDuration(write_stall_timeout), "\n",               //
+      "max_pending_calls=", max_pending_calls, "\n",                                         //
+      "max_message_bytes=", max_message_bytes, "\n",                                         //
+      "max_audio_bytes=", max_audio_bytes, "\n",                                             //
+      "max_audio_seconds=", max_audio_seconds, "\n",                                         //
+      "max_decoded_samples=", max_decoded_samples, "\n",                                     //
+      "max_music_frames=", max_music_frames, "\n",                                           //
       "max_buffered_bytes=", max_buffered_bytes, "\n");
 }
 

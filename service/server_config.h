@@ -21,6 +21,14 @@ struct ServerConfig {
   // Model directory (config.json + weights) as written by tools/convert_bailando_checkpoint.py or
   // `bailando init-model`.
   std::string model_dir;
+  // TLS (PEM files): a certificate chain and its key serve TLS instead of plaintext; with a client
+  // CA, clients must present a certificate it signed (mTLS). All empty = plaintext (behind a mesh
+  // or on a private network).
+  std::string tls_cert_file;
+  std::string tls_key_file;
+  std::string tls_client_ca_file;
+  // Bearer tokens, one per line (service/auth.h); empty = no authentication. Re-read on SIGHUP.
+  std::string auth_tokens_file;
   // gRPC server reflection (what grpcurl uses to discover the API without the .proto). Off on a
   // server whose API should not be listed to anyone who connects.
   bool reflection = true;

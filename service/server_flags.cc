@@ -18,6 +18,13 @@ ABSL_FLAG(std::string, listen, kDefaults.listen_address,
 ABSL_FLAG(std::string, metrics_listen, kDefaults.metrics_address,
           "Prometheus /metrics + /healthz HTTP address host:port; empty = off");
 ABSL_FLAG(std::string, model_dir, kDefaults.model_dir, "Model directory (config.json + weights)");
+ABSL_FLAG(std::string, tls_cert_file, kDefaults.tls_cert_file,
+          "PEM certificate chain: serve TLS (with --tls_key_file)");
+ABSL_FLAG(std::string, tls_key_file, kDefaults.tls_key_file, "PEM private key of --tls_cert_file");
+ABSL_FLAG(std::string, tls_client_ca_file, kDefaults.tls_client_ca_file,
+          "PEM CA: require client certificates it signed (mTLS)");
+ABSL_FLAG(std::string, auth_tokens_file, kDefaults.auth_tokens_file,
+          "Bearer tokens, one per line (re-read on SIGHUP); empty = no authentication");
 ABSL_FLAG(bool, reflection, kDefaults.reflection,
           "Serve gRPC reflection (grpcurl can list and call the API)");
 ABSL_FLAG(int, max_batch, kDefaults.max_batch, "Streams per batched model step");
@@ -63,6 +70,10 @@ const std::vector<std::string>& ServerFlagNames() {
   static const std::vector<std::string> names = {"listen",
                                                  "metrics_listen",
                                                  "model_dir",
+                                                 "tls_cert_file",
+                                                 "tls_key_file",
+                                                 "tls_client_ca_file",
+                                                 "auth_tokens_file",
                                                  "reflection",
                                                  "max_batch",
                                                  "max_queue_delay",
@@ -132,6 +143,10 @@ ServerConfig ServerConfigFromFlags() {
   config.max_audio_bytes = absl::GetFlag(FLAGS_max_audio_bytes);
   config.max_audio_seconds = absl::GetFlag(FLAGS_max_audio_seconds);
   config.reflection = absl::GetFlag(FLAGS_reflection);
+  config.tls_cert_file = absl::GetFlag(FLAGS_tls_cert_file);
+  config.tls_key_file = absl::GetFlag(FLAGS_tls_key_file);
+  config.tls_client_ca_file = absl::GetFlag(FLAGS_tls_client_ca_file);
+  config.auth_tokens_file = absl::GetFlag(FLAGS_auth_tokens_file);
   config.max_decoded_samples = absl::GetFlag(FLAGS_max_decoded_samples);
   config.max_music_frames = absl::GetFlag(FLAGS_max_music_frames);
   config.max_buffered_bytes = absl::GetFlag(FLAGS_max_buffered_bytes);

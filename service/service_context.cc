@@ -68,6 +68,12 @@ std::shared_ptr<const DanceModel> ServiceContext::model() const {
   return model_;
 }
 
+absl::Status ServiceContext::Authenticate(const grpc::CallbackServerContext& context) {
+  absl::Status status = auth_.Check(context);
+  if (!status.ok()) metrics_.rejections.WithLabel("unauthenticated").Increment();
+  return status;
+}
+
 bool ServiceContext::TryAddPendingCall() {
   if (pending_calls_.fetch_add(1) >= config_.max_pending_calls) {
     pending_calls_.fetch_sub(1);

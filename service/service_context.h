@@ -11,6 +11,7 @@
 #include "absl/time/time.h"
 #include "bailando/v1/dance.pb.h"
 #include "service/admission.h"
+#include "service/auth.h"
 #include "service/call_watchdog.h"
 #include "service/memory_budget.h"
 #include "service/model_backend.h"
@@ -57,6 +58,9 @@ class ServiceContext {
   WorkQueue& featurizers() { return featurizers_; }
   AudioLimits audio_limits() const;
   CallWatchdog& watchdog() { return watchdog_; }
+  TokenAuthenticator& auth() { return auth_; }
+  // auth().Check(), counting a refusal in bailando_rejections_total{reason="unauthenticated"}.
+  absl::Status Authenticate(const grpc::CallbackServerContext& context);
   MemoryBudget& input_budget() { return input_budget_; }
   // Calls that have not sent their options (max_pending_calls): false when full.
   bool TryAddPendingCall();
@@ -71,6 +75,7 @@ class ServiceContext {
   std::atomic<uint64_t> next_stream_id_{1};
   std::atomic<int> pending_calls_{0};
   MemoryBudget input_budget_;
+  TokenAuthenticator auth_;
   CallWatchdog watchdog_;
 
   std::shared_ptr<DanceModel> model_;  // written once, before scheduler_ is published

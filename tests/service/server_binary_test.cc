@@ -17,6 +17,7 @@
 #include "tests/service/fake_dance_model.h"
 #include "tests/service/grpc_test_support.h"
 #include "tests/support/temp_dir.h"
+#include "tests/support/test_data.h"
 
 namespace bailando::testing {
 namespace {
@@ -104,6 +105,50 @@ TEST_F(ServerBinaryTest, EnvironmentConfiguredServerServesAndDrainsOnSigterm) {
   EXPECT_EQ(WaitExit(pid, std::chrono::seconds(30)), 0) << ReadText(log);
   EXPECT_NE(ReadText(log).find("drained: every stream finished"), std::string::npos)
       << ReadText(log);
+}
+
+// TLS and bearer tokens from the command-line tools: the client's --tls --ca and --token-file
+// reach a server started with BAILANDO_TLS_* and BAILANDO_AUTH_TOKENS_FILE; SIGHUP rotates the
+// tokens; a refused token exits with the client's "rejected" code and health stays open.
+TEST_F(ServerBinaryTest, TlsAndTokensFromTheCommandLineRotateOnSighup) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  const std::string log = dir_ + "/server.log", tokens = dir_ + "/tokens";
+  ASSERT_TRUE(WriteFileAtomically(tokens, "old-token-0123456789\n").ok());
+  ASSERT_TRUE(WriteFileAtomically(dir_ + "/old", "old-token-0123456789\n").ok());
+  ASSERT_TRUE(WriteFileAtomically(dir_ + "/new", "new-token-0123456789\n").ok());
+  const pid_t pid = SpawnServer(
+      {"BAILANDO_MODEL_DIR=" + env->model_dir, "BAILANDO_LISTEN=127.0.0.1:0",
+       "BAILANDO_METRICS_LISTEN=", "BAILANDO_TLS_CERT_FILE=" + TestDataPath("tls/server.pem"),
+       "BAILANDO_TLS_KEY_FILE=" + TestDataPath("tls/server.key"),
+       "BAILANDO_AUTH_TOKENS_FILE=" + tokens},
+      log);
+  ASSERT_GT(pid, 0);
+  std::string port;
+  ASSERT_TRUE(WaitUntil([&] {
+    std::smatch match;
+    const std::string text = ReadText(log);
+    if (!std::regex_search(text, match, std::regex("listening on port ([0-9]+)"))) return false;
+    port = match[1];
+    return true;
+  })) << ReadText(log);
+  const std::string client = absl::StrCat(kClient, " --quiet --server localhost:", port,
+                                          " --tls --ca ", TestDataPath("tls/ca.pem"));
+  ASSERT_TRUE(WaitUntil([&] { return Shell(client + " --health") == 0; })) << ReadText(log);
+  EXPECT_EQ(Shell(client + " --info --token-file " + dir_ + "/old > /dev/null"), 0);
+  EXPECT_NE(Shell(client + " --info > /dev/null 2>&1"), 0) << "no token";
+  EXPECT_NE(Shell(absl::StrCat(kClient, " --quiet --server localhost:", port, " --health")), 0)
+      << "plaintext to a TLS server";
+
+  ASSERT_TRUE(WriteFileAtomically(tokens, "new-token-0123456789\n").ok());
+  ASSERT_EQ(kill(pid, SIGHUP), 0);
+  ASSERT_TRUE(WaitUntil([&] {
+    return ReadText(log).find("SIGHUP: auth tokens reloaded") != std::string::npos;
+  })) << ReadText(log);
+  EXPECT_NE(Shell(client + " --info --token-file " + dir_ + "/old > /dev/null 2>&1"), 0);
+  EXPECT_EQ(Shell(client + " --info --token-file " + dir_ + "/new > /dev/null"), 0);
+  ASSERT_EQ(kill(pid, SIGTERM), 0);
+  EXPECT_EQ(WaitExit(pid, std::chrono::seconds(30)), 0) << ReadText(log);
 }
 
 TEST_F(ServerBinaryTest, BadConfigurationExits2AndAnUnloadableModelExits1) {

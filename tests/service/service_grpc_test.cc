@@ -10,6 +10,7 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "core/common/file_io.h"
 #include "core/common/npy.h"
 #include "core/common/smpl_skeleton.h"
 #include "core/motion/dance_file.h"
@@ -18,6 +19,7 @@
 #include "tests/service/fake_dance_model.h"
 #include "tests/service/grpc_test_support.h"
 #include "tests/support/status_matchers.h"
+#include "tests/support/temp_dir.h"
 #include "tests/support/test_data.h"
 
 namespace bailando::testing {
@@ -1169,6 +1171,149 @@ TEST(FakeModelServiceTest, BufferedInputHasOneBudgetAcrossCalls) {
                 .ExtractFeatures(audio.substr(0, 400'000), v1::FEATURE_PROFILE_7_5_FPS)
                 .status());
   ASSERT_TRUE(WaitUntil([&] { return budget.used() == 0; }));
+}
+
+}  // namespace
+}  // namespace bailando::testing
+
+namespace bailando::testing {
+namespace {
+
+// TLS, mTLS and bearer tokens (tests/data/tls: a test CA and certificates for localhost).
+class SecureServiceTest : public ::testing::Test {
+ protected:
+  static std::string Tls(const std::string& file) { return TestDataPath("tls/" + file); }
+  static std::unique_ptr<client::DanceClient> Client(TestServer& server,
+                                                     const client::ChannelSecurity& security) {
+    absl::StatusOr<std::unique_ptr<client::DanceClient>> c =
+        client::DanceClient::Connect(absl::StrCat("localhost:", server.server().port()), security);
+    EXPECT_OK(c.status());
+    return c.ok() ? *std::move(c) : nullptr;
+  }
+  static client::ChannelSecurity TrustingTheTestCa() {
+    client::ChannelSecurity security;
+    security.tls = true;
+    security.ca_file = Tls("ca.pem");
+    return security;
+  }
+  static client::CallOptions Quick() {
+    client::CallOptions call;
+    call.deadline = absl::Seconds(10);
+    return call;
+  }
+};
+
+TEST_F(SecureServiceTest, ATlsServerSpeaksOnlyTls) {
+  auto server = TestServer::Start(*FakeEnvType::Get(), [](service::ServerConfig& c) {
+    c.tls_cert_file = Tls("server.pem");
+    c.tls_key_file = Tls("server.key");
+  });
+  ASSERT_NE(server, nullptr);
+  auto secure = Client(*server, TrustingTheTestCa());
+  ASSERT_NE(secure, nullptr);
+  EXPECT_OK(secure->GetModelInfo(Quick()).status());
+  const std::vector<float> music = MakeMusic(20, 31);
+  auto stream = secure->StartGenerate({}, MusicInput::Features(music), {}, Quick());
+  ASSERT_OK_AND_ASSIGN(const GenerationResult result, secure->Collect(*stream));
+  EXPECT_EQ(result.codes_up, Offline(*FakeEnvType::Get(), music).codes.up);
+  // Plaintext, or TLS without trusting the test CA, does not get through.
+  auto plain = Client(*server, {});
+  EXPECT_THAT(plain->GetModelInfo(Quick()), StatusIs(absl::StatusCode::kUnavailable));
+  client::ChannelSecurity system_roots;
+  system_roots.tls = true;
+  EXPECT_THAT(Client(*server, system_roots)->GetModelInfo(Quick()),
+              StatusIs(absl::StatusCode::kUnavailable));
+}
+
+TEST_F(SecureServiceTest, MutualTlsNeedsAClientCertificateFromTheCa) {
+  auto server = TestServer::Start(*FakeEnvType::Get(), [](service::ServerConfig& c) {
+    c.tls_cert_file = Tls("server.pem");
+    c.tls_key_file = Tls("server.key");
+    c.tls_client_ca_file = Tls("ca.pem");
+  });
+  ASSERT_NE(server, nullptr);
+  EXPECT_THAT(Client(*server, TrustingTheTestCa())->GetModelInfo(Quick()),
+              StatusIs(absl::StatusCode::kUnavailable));
+  client::ChannelSecurity with_cert = TrustingTheTestCa();
+  with_cert.cert_file = Tls("client.pem");
+  with_cert.key_file = Tls("client.key");
+  EXPECT_OK(Client(*server, with_cert)->GetModelInfo(Quick()).status());
+  // The server's own certificate is for serverAuth only, and the server does not accept it.
+  client::ChannelSecurity wrong_cert = TrustingTheTestCa();
+  wrong_cert.cert_file = Tls("server.pem");
+  wrong_cert.key_file = Tls("server.key");
+  EXPECT_THAT(Client(*server, wrong_cert)->GetModelInfo(Quick()),
+              StatusIs(absl::StatusCode::kUnavailable));
+}
+
+TEST_F(SecureServiceTest, BearerTokensGuardEveryRpcButHealthAndRotateOnReload) {
+  TempDir dir("auth-tokens");
+  const std::string tokens = dir.File("tokens");
+  const std::string first = "first-token-0123456789", second = "second-token-abcdefghij";
+  ASSERT_OK(WriteFileAtomically(tokens, "# the test's tokens\n\n" + first + "\n"));
+  auto server = TestServer::Start(*FakeEnvType::Get(),
+                                  [&](service::ServerConfig& c) { c.auth_tokens_file = tokens; });
+  ASSERT_NE(server, nullptr);
+  client::DanceClient& c = server->client();
+  client::CallOptions none = Quick(), wrong = Quick(), good = Quick();
+  wrong.bearer_token = "not-the-token-at-all-000";
+  good.bearer_token = first;
+  const std::vector<float> music = MakeMusic(20, 32);
+  v1::ExportDanceRequest export_request;
+  export_request.set_format(v1::DANCE_FILE_FORMAT_BVH);
+  export_request.mutable_joints()->Resize(kPoseChannels, 0.1f);
+  for (const client::CallOptions* call : {&none, &wrong}) {
+    const auto refused = StatusIs(absl::StatusCode::kUnauthenticated);
+    EXPECT_THAT(c.GetModelInfo(*call), refused);
+    EXPECT_THAT(c.ExtractFeatures(FakeEnvType::Get()->audio, v1::FEATURE_PROFILE_7_5_FPS, *call),
+                refused);
+    EXPECT_THAT(c.ExportDance(export_request, *call), refused);
+    auto stream = c.StartGenerate({}, MusicInput::Features(music), {}, *call);
+    EXPECT_THAT(c.Collect(*stream), refused);
+    auto whole = c.StartGenerateFromAudio({}, FakeEnvType::Get()->audio, *call);
+    EXPECT_THAT(c.Collect(*whole), refused);
+  }
+  service::ServiceContext& context = server->server().context();
+  EXPECT_EQ(context.metrics().rejections.Snapshot()["unauthenticated"], 10);
+  EXPECT_EQ(context.metrics().streams_started.value(), 0) << "a refused call costs no slot";
+  EXPECT_EQ(context.pending_calls(), 0);
+  EXPECT_EQ(c.CheckHealth("", none), absl::StatusOr<bool>(true)) << "health stays open";
+
+  EXPECT_OK(c.GetModelInfo(good).status());
+  auto stream = c.StartGenerate({}, MusicInput::Features(music), {}, good);
+  EXPECT_OK(c.Collect(*stream).status());
+
+  // Rotation: the file now holds only the second token.
+  ASSERT_OK(WriteFileAtomically(tokens, second + "\n"));
+  ASSERT_OK(server->server().ReloadTokens());
+  EXPECT_THAT(c.GetModelInfo(good), StatusIs(absl::StatusCode::kUnauthenticated));
+  good.bearer_token = second;
+  EXPECT_OK(c.GetModelInfo(good).status());
+  // A broken file is refused and the tokens in use stay.
+  ASSERT_OK(WriteFileAtomically(tokens, "short\n"));
+  EXPECT_THAT(server->server().ReloadTokens(),
+              StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("line 1")));
+  EXPECT_OK(c.GetModelInfo(good).status());
+}
+
+TEST_F(SecureServiceTest, BadSettingsStopTheStartCleanly) {
+  TempDir dir("auth-bad");
+  service::ServerConfig config;
+  config.listen_address = "127.0.0.1:0";
+  config.metrics_address = "";
+  config.model_dir = "unused";
+  config.auth_tokens_file = dir.File("missing");
+  EXPECT_THAT(service::DanceServer::Start(config, FakeEnvType::Get()->backend),
+              StatusIs(absl::StatusCode::kNotFound, ::testing::HasSubstr("missing")));
+  config.auth_tokens_file = "";
+  config.tls_cert_file = Tls("server.pem");
+  EXPECT_THAT(service::DanceServer::Start(config, FakeEnvType::Get()->backend),
+              StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("tls_key_file")));
+  // An address that cannot be bound fails the start cleanly too (no server to shut down).
+  config.tls_cert_file = "";
+  config.listen_address = "256.0.0.1:1";
+  EXPECT_THAT(service::DanceServer::Start(config, FakeEnvType::Get()->backend),
+              StatusIs(absl::StatusCode::kUnavailable, ::testing::HasSubstr("256.0.0.1:1")));
 }
 
 }  // namespace
