@@ -133,7 +133,9 @@ std::unique_ptr<DanceClient> DanceClient::Connect(const std::string& address) {
 absl::StatusOr<std::unique_ptr<DanceClient>> DanceClient::Connect(const std::string& address,
                                                                   const ChannelSecurity& security) {
   grpc::ChannelArguments arguments;
-  arguments.SetMaxReceiveMessageSize(-1);  // feature responses of long files are large
+  // Feature responses of long files are large (60 fps: ~105 KB per second of audio; the server
+  // keeps them under 1.5 GiB); a cap all the same, so that a bad server cannot exhaust memory.
+  arguments.SetMaxReceiveMessageSize(1536 << 20);
   arguments.SetMaxSendMessageSize(-1);
   std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
   if (security.tls) {

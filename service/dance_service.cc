@@ -76,9 +76,21 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(
       return;
     }
     const std::string& audio = request->audio();
+    // A cancelled call (a disconnect, the drain's final Shutdown) or a passed deadline stops the
+    // extraction at its next stage instead of holding the featurizer thread.
+    const absl::Time deadline = absl::FromChrono(context->deadline());
+    ExtractOptions options{.music_beats = true, .keep_going = [context, deadline] {
+                             if (context->IsCancelled()) {
+                               return absl::CancelledError("the call was cancelled");
+                             }
+                             if (absl::Now() > deadline) {
+                               return absl::DeadlineExceededError("the client's deadline passed");
+                             }
+                             return absl::OkStatus();
+                           }};
     absl::StatusOr<MusicFeatures> features = context_->backend().extract_features(
         absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(audio.data()), audio.size()), profile,
-        context_->audio_limits(), ExtractOptions{.music_beats = true});
+        context_->audio_limits(), options);
     if (!features.ok()) {
       reactor->Finish(ToGrpcStatus(
           absl::Status(features.status().code(),

@@ -46,6 +46,16 @@ absl::Status ServerConfig::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat(
         "server config: max_audio_seconds = ", max_audio_seconds, " is outside (0, 86400]"));
   }
+  // The largest response: ExtractFeatures of the longest audio at 60 fps, (T, 438) float32 plus
+  // beats, must stay under protobuf's 2 GiB message limit (with room for the rest).
+  constexpr double kFeatureBytesPerSecond60 = 60.0 * 438 * 4;
+  constexpr double kMaxResponseBytes = 1.5 * (int64_t{1} << 30);
+  if (max_audio_seconds * kFeatureBytesPerSecond60 > kMaxResponseBytes) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "server config: max_audio_seconds = ", max_audio_seconds,
+        " would let a 60 fps ExtractFeatures response pass protobuf's 2 GiB limit (at most ",
+        static_cast<int64_t>(kMaxResponseBytes / kFeatureBytesPerSecond60), " s)"));
+  }
   if (max_queue_delay < absl::ZeroDuration() || max_queue_delay > absl::Seconds(10)) {
     return absl::InvalidArgumentError(
         absl::StrCat("server config: max_queue_delay = ", absl::FormatDuration(max_queue_delay),

@@ -145,9 +145,19 @@ void ServiceContext::SubmitAudio(std::shared_ptr<StreamSession> session, std::st
   featurizers_.Submit([this, session = std::move(session), audio = std::move(audio)] {
     if (!session->ended()) {
       const auto start = std::chrono::steady_clock::now();
+      // A stream that ended meanwhile (cancelled, timed out, the server stopping) or passed its
+      // deadline stops the extraction at its next stage.
+      ExtractOptions options{.music_beats = true, .keep_going = [&session] {
+                               if (session->ended())
+                                 return absl::CancelledError("the stream ended");
+                               if (absl::Now() > session->deadline()) {
+                                 return absl::DeadlineExceededError("the client's deadline passed");
+                               }
+                               return absl::OkStatus();
+                             }};
       absl::StatusOr<MusicFeatures> features = backend_.extract_features(
           absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(audio.data()), audio.size()),
-          FeatureProfile::k7_5Fps, audio_limits(), ExtractOptions{.music_beats = true});
+          FeatureProfile::k7_5Fps, audio_limits(), options);
       const double seconds =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       if (!features.ok()) {

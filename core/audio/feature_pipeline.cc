@@ -107,6 +107,9 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
   RETURN_IF_ERROR(ValidateSignal(signal, profile));
   const int threads = options.num_threads > 0 ? options.num_threads : DefaultThreadCount();
   const bool keep = options.keep_intermediates;
+  const auto keep_going = [&options] {
+    return options.keep_going ? options.keep_going() : absl::OkStatus();
+  };
 
   FeatureIntermediates r;
   r.profile = profile;
@@ -125,12 +128,14 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
   r.mfcc = Mfcc(r.melspe_db, p.n_mels, T, p.n_mfcc);
   r.mfcc_delta = DeltaWidth3(r.mfcc, p.n_mfcc, T);
   if (!keep) Release(r.melspe_db);
+  RETURN_IF_ERROR(keep_going());
 
   // effects.hpss (docs/feature-spec.md section 7), sharing the STFT magnitude with the mel
   // spectrogram.
   HpssResult parts = Hpss(signal, magnitude, stft, p.hpss_kernel, threads);
   r.harmonic = std::move(parts.harmonic);
   r.percussive = std::move(parts.percussive);
+  RETURN_IF_ERROR(keep_going());
 
   // chroma_cqt(harmonic, tuning=None) (docs/feature-spec.md section 8), first its tuning estimate.
   // `magnitude` is reused for each STFT.
@@ -142,6 +147,7 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
     tuning_config.bins_per_octave = p.bins_per_octave;
     r.tuning = EstimateTuning(magnitude, tuning_config, threads);
   }
+  RETURN_IF_ERROR(keep_going());
   // onset_strength(percussive, aggregate=median) (docs/feature-spec.md section 9), before the CQT
   // so that the magnitude buffer and the percussive part are gone when the CQT allocates its octave
   // signals.
@@ -155,6 +161,7 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
     r.onset_env = std::move(onset.onset);
     if (keep) r.onset_melspec_db = std::move(onset.mel_db);
   }
+  RETURN_IF_ERROR(keep_going());
   // The CQT with the estimated tuning, and the chroma folding.
   CqtConfig cqt_config;
   cqt_config.sr = p.sr;
@@ -167,6 +174,7 @@ absl::StatusOr<FeatureIntermediates> RunFeaturePipeline(absl::Span<const float> 
   r.cqt_n_bins = cqt.n_bins;
   r.chroma_cqt = ChromaFromCqt(cqt.values, cqt.n_bins, T, p.bins_per_octave, p.n_chroma);
   if (keep) r.cqt_mag = std::move(cqt.values);
+  RETURN_IF_ERROR(keep_going());
 
   // tempogram, beat_track (docs/feature-spec.md sections 10-11).
   TempoConfig tempo_config;

@@ -4,6 +4,8 @@
 // tools/; the service uses music_features.h.
 #pragma once
 
+#include <functional>
+
 #include <cstdint>
 #include <vector>
 
@@ -62,6 +64,9 @@ struct FeatureIntermediates {
 struct PipelineOptions {
   int num_threads = 0;             // 0: DefaultThreadCount()
   bool keep_intermediates = true;  // false: free each intermediate once used (features only)
+  // Asked between the stages (STFT + mel, HPSS, tuning, onsets, CQT, beats): a status other than
+  // OK stops the pipeline and is returned (a cancelled call, a passed deadline). Null: never asked.
+  std::function<absl::Status()> keep_going;
 };
 
 // Checks the signal (length, finiteness, amplitude) and runs the pipeline.

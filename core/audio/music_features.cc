@@ -17,8 +17,24 @@ double ProfileFps(FeatureProfile profile) {
   return p.sr / p.hop_length;
 }
 
+namespace {
+
+absl::StatusOr<MusicFeatures> ExtractWithOptions(absl::Span<const float> signal,
+                                                 FeatureProfile profile, const AudioLimits& limits,
+                                                 const ExtractOptions& extract);
+
+}  // namespace
+
 absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal,
                                               FeatureProfile profile, const AudioLimits& limits) {
+  return ExtractWithOptions(signal, profile, limits, ExtractOptions{});
+}
+
+namespace {
+
+absl::StatusOr<MusicFeatures> ExtractWithOptions(absl::Span<const float> signal,
+                                                 FeatureProfile profile, const AudioLimits& limits,
+                                                 const ExtractOptions& extract) {
   const double sr = ProfileSampleRate(profile);
   if (static_cast<double>(signal.size()) > limits.max_duration_seconds * sr) {
     return absl::InvalidArgumentError(absl::StrFormat("%.1f s of audio exceeds the %.1f s limit",
@@ -27,6 +43,7 @@ absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal,
   }
   audio::PipelineOptions options;
   options.keep_intermediates = false;
+  options.keep_going = extract.keep_going;
   ASSIGN_OR_RETURN(audio::FeatureIntermediates r,
                    audio::RunFeaturePipeline(signal, profile, options));
   MusicFeatures out;
@@ -38,8 +55,6 @@ absl::StatusOr<MusicFeatures> ExtractFeatures(absl::Span<const float> signal,
   out.tuning = r.tuning;
   return out;
 }
-
-namespace {
 
 MusicBeats BeatsOf(const std::vector<int64_t>& frames, double bpm, double fps) {
   MusicBeats beats;
@@ -54,8 +69,10 @@ MusicBeats BeatsOf(const std::vector<int64_t>& frames, double bpm, double fps) {
 absl::StatusOr<MusicFeatures> FeaturesFromSignals(const std::vector<audio::LoadedAudio>& signals,
                                                   FeatureProfile profile, const AudioLimits& limits,
                                                   const ExtractOptions& options) {
+  if (options.keep_going) RETURN_IF_ERROR(options.keep_going());  // after decoding
   if (!options.music_beats || profile == FeatureProfile::k60Fps) {
-    ASSIGN_OR_RETURN(MusicFeatures out, ExtractFeatures(signals[0].signal, profile, limits));
+    ASSIGN_OR_RETURN(MusicFeatures out,
+                     ExtractWithOptions(signals[0].signal, profile, limits, options));
     if (options.music_beats)
       out.music_beats = BeatsOf(out.beat_frames, out.bpm, ProfileFps(profile));
     return out;
@@ -65,7 +82,8 @@ absl::StatusOr<MusicFeatures> FeaturesFromSignals(const std::vector<audio::Loade
   absl::StatusOr<audio::BeatTrack> beats = absl::UnknownError("beat tracking did not run");
   std::thread tracker(
       [&] { beats = audio::RunBeatPipeline(signals[1].signal, FeatureProfile::k60Fps); });
-  absl::StatusOr<MusicFeatures> out = ExtractFeatures(signals[0].signal, profile, limits);
+  absl::StatusOr<MusicFeatures> out =
+      ExtractWithOptions(signals[0].signal, profile, limits, options);
   tracker.join();
   RETURN_IF_ERROR(out.status());
   RETURN_IF_ERROR(beats.status());

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -74,6 +75,10 @@ struct ExtractOptions {
   // the 7.5 fps profile the decoded audio is also resampled to 30720 Hz and the beat part of the
   // 60 fps pipeline runs on it (about a third of that profile's cost). The features do not change.
   bool music_beats = false;
+  // Asked after decoding and between the DSP stages (PipelineOptions::keep_going): a status other
+  // than OK stops the extraction and is returned. The service stops the work of a cancelled call,
+  // or one whose deadline passed, there. Null: never asked.
+  std::function<absl::Status()> keep_going;
 };
 
 // The DSP on a mono signal already at ProfileSampleRate(profile). Rejects (InvalidArgument) fewer

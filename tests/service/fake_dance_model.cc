@@ -214,6 +214,15 @@ absl::StatusOr<StreamingDecoder::Chunk> FakeStreamingDecoder::Push(const DanceCo
 absl::StatusOr<MusicFeatures> FakeExtractFeatures(absl::Span<const uint8_t> audio,
                                                   FeatureProfile profile, const AudioLimits& limits,
                                                   const ExtractOptions& options) {
+  if (audio.size() >= 4 && std::memcmp(audio.data(), "SLOW", 4) == 0) {
+    for (int i = 0; i < 1200; ++i) {
+      if (options.keep_going) {
+        absl::Status going = options.keep_going();
+        if (!going.ok()) return going;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
   if (audio.size() >= 5 && std::memcmp(audio.data(), "THROW", 5) == 0) {
     throw std::runtime_error("fake front end: thrown on request");
   }

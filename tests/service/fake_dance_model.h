@@ -26,7 +26,8 @@ namespace bailando::testing {
 inline constexpr float kPoisonValue = 12345.0f;
 // ... and this value makes it throw std::bad_alloc instead (to test that an exception on a worker
 // thread fails that stream only). Audio bytes that begin with "THROW" make the fake front end
-// throw std::runtime_error.
+// throw std::runtime_error; "SLOW" makes it take a minute, asking options.keep_going every
+// 50 ms (to test that a cancelled extraction stops).
 inline constexpr float kThrowValue = 54321.0f;
 
 class FakeDanceModel : public DanceModel {

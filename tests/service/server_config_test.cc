@@ -69,6 +69,15 @@ TEST(ServerConfigTest, TheKubernetesMemoryLimitHoldsTheInputBudget) {
   EXPECT_LE(kMeasuredPeakMib + kFeaturizeMib + (budget_bytes >> 20), limit_mib);
 }
 
+TEST(ServerConfigTest, TheLongestAudioKeepsResponsesUnderProtobufsLimit) {
+  ServerConfig c;
+  c.model_dir = "/models/tiny";
+  c.max_audio_seconds = 20000;
+  EXPECT_NE(c.Validate().message().find("2 GiB"), std::string::npos) << c.Validate();
+  c.max_audio_seconds = 3 * 3600;
+  EXPECT_TRUE(c.Validate().ok()) << c.Validate();
+}
+
 TEST(ServerConfigTest, MetricsListenOnLoopbackByDefault) {
   EXPECT_EQ(ServerConfig{}.metrics_address, "127.0.0.1:9090");
 }

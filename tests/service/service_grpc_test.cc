@@ -1318,3 +1318,48 @@ TEST_F(SecureServiceTest, BadSettingsStopTheStartCleanly) {
 
 }  // namespace
 }  // namespace bailando::testing
+
+namespace bailando::testing {
+namespace {
+
+// A long extraction stops when its call is cancelled or its deadline passes (the fake front end
+// takes a minute on "SLOW" audio, asking ExtractOptions::keep_going on the way): the single
+// featurizer thread is free again for the next call, and a drain ends within its timeout.
+TEST(FakeModelServiceTest, ALongExtractionStopsWhenItsCallEnds) {
+  std::shared_ptr<ServiceTestEnv> env = FakeEnvType::Get();
+  auto server = TestServer::Start(*env, [](service::ServerConfig& c) {
+    c.featurize_threads = 1;
+    c.drain_timeout = absl::Seconds(1);
+  });
+  ASSERT_NE(server, nullptr);
+  client::CallOptions short_deadline, next;
+  short_deadline.deadline = absl::Milliseconds(300);
+  next.deadline = absl::Seconds(20);
+  EXPECT_THAT(server->client().ExtractFeatures("SLOW" + env->audio, v1::FEATURE_PROFILE_7_5_FPS,
+                                               short_deadline),
+              StatusIs(absl::StatusCode::kDeadlineExceeded));
+  EXPECT_OK(
+      server->client().ExtractFeatures(env->audio, v1::FEATURE_PROFILE_7_5_FPS, next).status());
+  // A stream's audio too: its cancel stops the extraction.
+  auto slow_stream = server->client().StartGenerateFromAudio({}, "SLOW" + env->audio);
+  ASSERT_TRUE(WaitUntil([&] { return server->server().context().admission().active() == 1; }));
+  slow_stream->Cancel();
+  EXPECT_FALSE(server->client().Collect(*slow_stream).ok());
+  EXPECT_OK(
+      server->client().ExtractFeatures(env->audio, v1::FEATURE_PROFILE_7_5_FPS, next).status());
+
+  // Drain with an extraction running and no client deadline: the final shutdown cancels it.
+  std::thread stuck([&] {
+    EXPECT_FALSE(
+        server->client().ExtractFeatures("SLOW" + env->audio, v1::FEATURE_PROFILE_7_5_FPS).ok());
+  });
+  std::this_thread::sleep_for(200ms);
+  const auto start = std::chrono::steady_clock::now();
+  server->server().Drain();
+  server.reset();  // joins the featurizer thread
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 20s) << "the minute-long extraction ran on";
+  stuck.join();
+}
+
+}  // namespace
+}  // namespace bailando::testing
