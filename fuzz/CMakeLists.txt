@@ -1,6 +1,6 @@
-# libFuzzer targets for the music front end (clang only): `audio_features_fuzzer` and its seed
-# corpus generator. Two ways in:
-#  - standalone (what scripts/fuzz-audio.sh does): cmake -S fuzz -B build-fuzz
+# libFuzzer targets (clang only): the music front end's `audio_features_fuzzer`, the containers'
+# `npy_fuzzer` and `safetensors_fuzzer`, and their seed corpus generators. Two ways in:
+#  - standalone (what scripts/fuzz-audio.sh and scripts/fuzz-containers.sh do): cmake -S fuzz -B build-fuzz
 #    -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang; builds only core/common + core/audio,
 #    no LibTorch or gRPC, so it configures and compiles in about a minute;
 #  - inside the main tree with -DBAILANDO_BUILD_FUZZERS=ON and clang as the compiler.
@@ -59,3 +59,19 @@ target_link_libraries(audio_features_fuzzer PRIVATE bailando_audio)
 add_executable(audio_fuzz_seed_corpus make_seed_corpus.cc)
 target_include_directories(audio_fuzz_seed_corpus PRIVATE ${BAILANDO_ROOT})
 target_link_libraries(audio_fuzz_seed_corpus PRIVATE bailando_common PkgConfig::SNDFILE)
+
+# The containers read from user files: .npy (core/common) and safetensors (core/model's reader,
+# compiled in directly: it needs no LibTorch).
+foreach(format npy safetensors)
+  add_executable(${format}_fuzzer container_fuzzers.cc ${BAILANDO_ROOT}/core/model/safetensors.cc)
+  target_include_directories(${format}_fuzzer PRIVATE ${BAILANDO_ROOT})
+  target_compile_options(${format}_fuzzer PRIVATE -fsanitize=fuzzer ${BAILANDO_FUZZ_SANITIZE})
+  target_link_options(${format}_fuzzer PRIVATE -fsanitize=fuzzer ${BAILANDO_FUZZ_SANITIZE})
+  target_link_libraries(${format}_fuzzer PRIVATE bailando_common nlohmann_json::nlohmann_json)
+endforeach()
+target_compile_definitions(npy_fuzzer PRIVATE BAILANDO_FUZZ_NPY)
+
+add_executable(container_seed_corpus container_seed_corpus.cc
+               ${BAILANDO_ROOT}/core/model/safetensors.cc)
+target_include_directories(container_seed_corpus PRIVATE ${BAILANDO_ROOT})
+target_link_libraries(container_seed_corpus PRIVATE bailando_common nlohmann_json::nlohmann_json)

@@ -22,4 +22,4 @@ add_test(NAME audio_fuzz_smoke COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz-audio.
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(audio_fuzz_smoke PROPERTIES
   ENVIRONMENT "FUZZ_BUILD_DIR=${PROJECT_BINARY_DIR}/fuzz-clang;FUZZ_FRESH_CORPUS=1"
-  LABELS "slow;fuzz" TIMEOUT 900)
+  LABELS "slow;fuzz" TIMEOUT 900 RESOURCE_LOCK fuzz-clang)
