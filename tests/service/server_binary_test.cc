@@ -59,6 +59,19 @@ int WaitExit(pid_t pid, std::chrono::seconds timeout) {
   return -1;
 }
 
+// The gRPC port the server logs once it listens ("" if it does not within WaitUntil's time).
+std::string WaitForPort(const std::string& log) {
+  std::string port;
+  WaitUntil([&] {
+    std::smatch match;
+    const std::string text = ReadText(log);
+    if (!std::regex_search(text, match, std::regex("listening on port ([0-9]+)"))) return false;
+    port = match[1];
+    return true;
+  });
+  return port;
+}
+
 class ServerBinaryTest : public ::testing::Test {
  protected:
   TempDir temp_{"server-binary"};
@@ -74,14 +87,8 @@ TEST_F(ServerBinaryTest, EnvironmentConfiguredServerServesAndDrainsOnSigterm) {
        "BAILANDO_METRICS_LISTEN=", "BAILANDO_MAX_BATCH=3", "BAILANDO_DRAIN_TIMEOUT=20s"},
       log);
   ASSERT_GT(pid, 0);
-  std::string port;
-  ASSERT_TRUE(WaitUntil([&] {
-    std::smatch match;
-    const std::string text = ReadText(log);
-    if (!std::regex_search(text, match, std::regex("listening on port ([0-9]+)"))) return false;
-    port = match[1];
-    return true;
-  })) << ReadText(log);
+  const std::string port = WaitForPort(log);
+  ASSERT_FALSE(port.empty()) << ReadText(log);
   const std::string address = "127.0.0.1:" + port;
   EXPECT_NE(ReadText(log).find("max_batch=3"),
             std::string::npos);  // the env var, in the logged config
@@ -124,14 +131,8 @@ TEST_F(ServerBinaryTest, TlsAndTokensFromTheCommandLineRotateOnSighup) {
        "BAILANDO_AUTH_TOKENS_FILE=" + tokens},
       log);
   ASSERT_GT(pid, 0);
-  std::string port;
-  ASSERT_TRUE(WaitUntil([&] {
-    std::smatch match;
-    const std::string text = ReadText(log);
-    if (!std::regex_search(text, match, std::regex("listening on port ([0-9]+)"))) return false;
-    port = match[1];
-    return true;
-  })) << ReadText(log);
+  const std::string port = WaitForPort(log);
+  ASSERT_FALSE(port.empty()) << ReadText(log);
   const std::string client = absl::StrCat(kClient, " --quiet --server localhost:", port,
                                           " --tls --ca ", TestDataPath("tls/ca.pem"));
   ASSERT_TRUE(WaitUntil([&] { return Shell(client + " --health") == 0; })) << ReadText(log);

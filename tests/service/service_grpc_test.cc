@@ -723,12 +723,6 @@ TEST(TinyModelServiceTest, StreamReproducesTheReferenceImplementation) {
   }
 }
 
-}  // namespace
-}  // namespace bailando::testing
-
-namespace bailando::testing {
-namespace {
-
 // With OutputOptions.rotations the stream carries, chunk by chunk, exactly what `bailando
 // export --model` makes of the same joints offline (the inverse kinematics continues across
 // chunks), on the skeleton the header and GetModelInfo announce; low-latency chunks too.
@@ -765,12 +759,6 @@ TEST(TinyModelServiceTest, StreamedRotationsEqualTheOfflineExport) {
     EXPECT_EQ(result.root_positions, expected.root_positions);
   }
 }
-
-}  // namespace
-}  // namespace bailando::testing
-
-namespace bailando::testing {
-namespace {
 
 // A sampled dance over gRPC equals the offline generator's with the same options and seed, in
 // both latency modes and while other streams are batched with it; bad sampling options are
@@ -829,12 +817,6 @@ TEST(TinyModelServiceTest, SampledStreamsEqualOfflineGeneration) {
                 StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr(field)));
   }
 }
-
-}  // namespace
-}  // namespace bailando::testing
-
-namespace bailando::testing {
-namespace {
 
 // ExportDance turns a streamed dance into the file `bailando export --model` writes offline: from
 // the joints (BVH) or from the codes, which the served model decodes (GLB), byte for byte.
@@ -947,12 +929,6 @@ TEST(TinyModelServiceTest, ExportDanceRejectsMalformedRequests) {
   EXPECT_OK(server->client().ExportDance(good).status());
 }
 
-}  // namespace
-}  // namespace bailando::testing
-
-namespace bailando::testing {
-namespace {
-
 // An exception on a worker or featurizer thread (std::bad_alloc in a model step, an exception in
 // the front end) fails that call only, with INTERNAL: its batch mates finish, and the server
 // goes on serving.
@@ -983,12 +959,6 @@ TEST(FakeModelServiceTest, AnExceptionOnAWorkerThreadFailsOnlyItsStream) {
   EXPECT_OK(server->client().ExtractFeatures(env->audio, v1::FEATURE_PROFILE_7_5_FPS).status());
 }
 
-}  // namespace
-}  // namespace bailando::testing
-
-namespace bailando::testing {
-namespace {
-
 // The decode cap reaches the real front end through the server: audio whose header announces
 // more samples than --max_decoded_samples is refused before decoding, by stream, by whole file
 // and by ExtractFeatures; GetModelInfo reports the limit.
@@ -1009,12 +979,6 @@ TEST(TinyModelServiceTest, AudioOverTheDecodedSampleLimitIsRefused) {
   EXPECT_THAT(server->client().Collect(*whole), refused);
   EXPECT_THAT(server->client().ExtractFeatures(env->audio, v1::FEATURE_PROFILE_7_5_FPS), refused);
 }
-
-}  // namespace
-}  // namespace bailando::testing
-
-namespace bailando::testing {
-namespace {
 
 // The time limits end what a client holds without a deadline of its own, free the slot at once
 // and count the limit in bailando_timeouts_total; with max_active_streams 1 and no queue, the
@@ -1125,12 +1089,6 @@ TEST_F(TimeLimitTest, CallsWaitingForOptionsAreCounted) {
   ASSERT_TRUE(WaitUntil([&] { return server->server().context().pending_calls() == 0; }));
 }
 
-}  // namespace
-}  // namespace bailando::testing
-
-namespace bailando::testing {
-namespace {
-
 // The input budget bounds buffered bytes across calls: a call that would pass it gets
 // RESOURCE_EXHAUSTED at once, the others go on, and the bytes come back when a call ends.
 TEST(FakeModelServiceTest, BufferedInputHasOneBudgetAcrossCalls) {
@@ -1172,12 +1130,6 @@ TEST(FakeModelServiceTest, BufferedInputHasOneBudgetAcrossCalls) {
                 .status());
   ASSERT_TRUE(WaitUntil([&] { return budget.used() == 0; }));
 }
-
-}  // namespace
-}  // namespace bailando::testing
-
-namespace bailando::testing {
-namespace {
 
 // TLS, mTLS and bearer tokens (tests/data/tls: a test CA and certificates for localhost).
 class SecureServiceTest : public ::testing::Test {
@@ -1315,12 +1267,6 @@ TEST_F(SecureServiceTest, BadSettingsStopTheStartCleanly) {
   EXPECT_THAT(service::DanceServer::Start(config, FakeEnvType::Get()->backend),
               StatusIs(absl::StatusCode::kUnavailable, ::testing::HasSubstr("256.0.0.1:1")));
 }
-
-}  // namespace
-}  // namespace bailando::testing
-
-namespace bailando::testing {
-namespace {
 
 // A long extraction stops when its call is cancelled or its deadline passes (the fake front end
 // takes a minute on "SLOW" audio, asking ExtractOptions::keep_going on the way): the single
