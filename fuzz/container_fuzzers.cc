@@ -22,7 +22,7 @@ void FuzzOne(const uint8_t* data, size_t size) {
 }
 #else
 void FuzzOne(const uint8_t* data, size_t size) {
-  absl::StatusOr<std::shared_ptr<bailando::model::SafetensorsFile>> file =
+  absl::StatusOr<std::shared_ptr<bailando::model::SafetensorsFile> > file =
       bailando::model::SafetensorsFile::FromBytes(std::vector<uint8_t>(data, data + size), "fuzz");
   if (!file.ok()) return;
   uint64_t sum = 0;  // touch every validated byte range

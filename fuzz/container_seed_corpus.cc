@@ -21,11 +21,11 @@ int main(int argc, char** argv) {
   ok &= bailando::WriteNpy(npy_dir + "/f32_2x3.npy",
                            bailando::MakeNpy(absl::MakeConstSpan(floats), {2, 3}))
             .ok();
-  ok &= bailando::WriteNpy(npy_dir + "/i64_4.npy", bailando::MakeNpy(absl::MakeConstSpan(ints), {4}))
-            .ok();
+  ok &=
+      bailando::WriteNpy(npy_dir + "/i64_4.npy", bailando::MakeNpy(absl::MakeConstSpan(ints), {4}))
+          .ok();
   const auto bytes_of = [](const auto& v) {
-    return absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(v.data()),
-                               v.size() * sizeof(v[0]));
+    return absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(v.data()), v.size() * sizeof(v[0]));
   };
   ok &= bailando::model::WriteSafetensors(
             st_dir + "/two.safetensors",

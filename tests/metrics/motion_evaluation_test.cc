@@ -58,6 +58,12 @@ TEST(ReadMotionDir, ReadsJointsAndCodesSortedByName) {
   ASSERT_TRUE(clips[1].has_codes);
   EXPECT_EQ(clips[1].up_codes, (std::vector<int64_t>{1, 2, 2}));
   EXPECT_EQ(clips[1].down_codes, (std::vector<int64_t>{5, 5, 5}));
+  // The client's layout, (N, 2) columns up / down, reads the same.
+  ASSERT_OK(
+      WriteNpy(dir.File("b.codes.npy"), MakeNpy(std::vector<int64_t>{1, 5, 2, 5, 2, 5}, {3, 2})));
+  ASSERT_OK_AND_ASSIGN(const std::vector<MotionClip> columns, ReadMotionDir(dir.path()));
+  EXPECT_EQ(columns[1].up_codes, (std::vector<int64_t>{1, 2, 2}));
+  EXPECT_EQ(columns[1].down_codes, (std::vector<int64_t>{5, 5, 5}));
 }
 
 TEST(ReadMotionDir, BadInputIsAnError) {
@@ -86,8 +92,8 @@ TEST(ReadMotionDir, BadInputIsAnError) {
   TempDir codes("metrics-codes");
   WriteClip(codes.File("x.npy"), Wave(30, 0.2), {30, 24, 3});
   ASSERT_OK(WriteNpy(codes.File("x.codes.npy"), MakeNpy(std::vector<int64_t>{1, 2, 3}, {3})));
-  EXPECT_THAT(ReadMotionDir(codes.path()),
-              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("(2, N)")));
+  EXPECT_THAT(ReadMotionDir(codes.path()), StatusIs(absl::StatusCode::kInvalidArgument,
+                                                    HasSubstr("(2, N) (rows up, down) or (N, 2)")));
   ASSERT_OK(WriteNpy(codes.File("x.codes.npy"), MakeNpy(std::vector<int64_t>{1, -2}, {2, 1})));
   EXPECT_THAT(ReadMotionDir(codes.path()),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("negative")));
