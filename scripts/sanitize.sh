@@ -23,6 +23,6 @@ cmake --build "$DIR" -j"$(nproc)" --target "${TARGETS[@]}" > "$DIR/build.log" 2>
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:halt_on_error=1}
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/sanitizers/lsan.supp:print_suppressions=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
-export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1}
+export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/tests/sanitizers/tsan.supp}
 regex=$(IFS='|'; echo "^(${TARGETS[*]})\$")
 ctest --test-dir "$DIR" -R "$regex" --output-on-failure -j"$(nproc)"

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/common/cpu_dispatch.h"
 #include "core/common/parallel_for.h"
 
 namespace bailando::audio {
@@ -35,10 +36,9 @@ double Sinc(double x) {
 // Outputs [t0, t1) from the padded even/odd streams (see Decimate). Cloned for AVX, where the
 // float -> double -> float accumulation runs four lanes wide; the arithmetic is the same IEEE
 // operations either way.
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-__attribute__((target_clones("avx", "default")))
-#endif
-void DecimateRange(const double* taps, const float* e, const float* o, int64_t t0, int64_t t1, float* y) {
+BAILANDO_TARGET_CLONES("avx", "default")
+void DecimateRange(const double* taps, const float* e, const float* o, int64_t t0, int64_t t1,
+                   float* y) {
   constexpr int kBlock = 8;
   for (int64_t tb = t0; tb < t1; tb += kBlock) {
     const int lanes = static_cast<int>(std::min<int64_t>(kBlock, t1 - tb));

@@ -7,6 +7,7 @@
 
 #include "core/audio/padding.h"
 #include "core/audio/window.h"
+#include "core/common/cpu_dispatch.h"
 #include "core/common/parallel_for.h"
 
 namespace bailando::audio {
@@ -55,9 +56,7 @@ float Complex64Magnitude(const Complex& z) {
 
 // std::fma is one instruction on FMA hardware and a libm call elsewhere; the clone keeps the
 // common case fast, and both compute the same correctly rounded fused result.
-#if defined(__x86_64__) && (defined(__clang__) || defined(__GNUC__))
-__attribute__((target_clones("fma", "default")))
-#endif
+BAILANDO_TARGET_CLONES("fma", "default")
 void Complex64Magnitudes(const Complex* z, int n, float* out) {
   for (int k = 0; k < n; ++k) {
     out[k] = NumpyComplex64Abs(static_cast<float>(z[k].real()), static_cast<float>(z[k].imag()));
