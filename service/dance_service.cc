@@ -69,8 +69,11 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(
     context_->metrics().rejections.WithLabel("memory_budget").Increment();
     return reject(budget);
   }
-  // The request, response and context live until Finish, which only the job calls.
-  const auto job = [this, context, request, response, reactor, profile, buffered] {
+  // The request, response and context live until Finish, which only the job calls. The job holds
+  // the ServiceContext, not `this`: the featurizer pool belongs to the context and is joined when
+  // the context goes, after this service object (found by ThreadSanitizer).
+  ServiceContext* const service = context_;
+  const auto job = [service, context, request, response, reactor, profile, buffered] {
     if (context->IsCancelled()) {
       reactor->Finish(ToGrpcStatus(absl::CancelledError("cancelled before extraction started")));
       return;
@@ -88,9 +91,9 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(
                              }
                              return absl::OkStatus();
                            }};
-    absl::StatusOr<MusicFeatures> features = context_->backend().extract_features(
+    absl::StatusOr<MusicFeatures> features = service->backend().extract_features(
         absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(audio.data()), audio.size()), profile,
-        context_->audio_limits(), options);
+        service->audio_limits(), options);
     if (!features.ok()) {
       reactor->Finish(ToGrpcStatus(
           absl::Status(features.status().code(),
