@@ -4,14 +4,16 @@
 
 #include <cmath>
 
+#include "core/common/seed_mix.h"
+
 namespace bailando::corpus {
 namespace {
 
-uint64_t SplitMix64(uint64_t& state) {
-  uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
+// The SplitMix64 stream: the output for `state`, then the state advances.
+uint64_t NextSplitMix64(uint64_t& state) {
+  const uint64_t out = SplitMix64(state);
+  state += 0x9E3779B97F4A7C15ull;
+  return out;
 }
 
 uint64_t RotateLeft(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
@@ -20,17 +22,17 @@ uint64_t RotateLeft(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
 
 uint64_t DeriveSeed(uint64_t seed, std::initializer_list<uint64_t> tags) {
   uint64_t state = seed;
-  uint64_t mixed = SplitMix64(state);
+  uint64_t mixed = NextSplitMix64(state);
   for (uint64_t tag : tags) {
     state ^= tag + 0x632BE59BD9B4E019ull + (mixed << 6) + (mixed >> 2);
-    mixed = SplitMix64(state);
+    mixed = NextSplitMix64(state);
   }
   return mixed;
 }
 
 Random::Random(uint64_t seed) {
   uint64_t s = seed;
-  for (uint64_t& word : state_) word = SplitMix64(s);
+  for (uint64_t& word : state_) word = NextSplitMix64(s);
 }
 
 uint64_t Random::NextU64() {

@@ -7,18 +7,9 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/seed_mix.h"
 
 namespace bailando {
-namespace {
-
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
-}  // namespace
 
 absl::Status ValidateSampling(const SamplingOptions& options, int64_t codebook_size) {
   if (!(options.temperature >= 0 && options.temperature <= kMaxTemperature)) {
@@ -42,8 +33,7 @@ absl::Status ValidateSampling(const SamplingOptions& options, int64_t codebook_s
 }
 
 double SamplingUniform(uint64_t seed, int64_t step, int half) {
-  const uint64_t bits = SplitMix64(SplitMix64(SplitMix64(seed) ^ static_cast<uint64_t>(step)) ^
-                                   static_cast<uint64_t>(half + 1));
+  const uint64_t bits = MixSeed(seed, static_cast<uint64_t>(step), static_cast<uint64_t>(half + 1));
   return static_cast<double>(bits >> 11) * 0x1.0p-53;
 }
 

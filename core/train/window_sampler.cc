@@ -6,20 +6,6 @@
 #include <random>
 
 namespace bailando::train {
-namespace {
-
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
-}  // namespace
-
-uint64_t MixSeed(uint64_t seed, uint64_t a, uint64_t b) {
-  return SplitMix64(SplitMix64(SplitMix64(seed) ^ a) ^ b);
-}
 
 WindowSampler::WindowSampler(int64_t num_windows, int64_t batch_size, uint64_t seed)
     : num_windows_(num_windows),

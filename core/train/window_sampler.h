@@ -6,10 +6,11 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/common/seed_mix.h"
+
 namespace bailando::train {
 
-// splitmix64-based mixing of a seed with counters; also seeds LibTorch per step.
-uint64_t MixSeed(uint64_t seed, uint64_t a, uint64_t b = 0);
+// MixSeed (core/common/seed_mix.h) seeds the epochs' permutations and LibTorch per step.
 
 class WindowSampler {
  public:
