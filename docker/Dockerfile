@@ -33,9 +33,11 @@ COPY proto/ proto/
 COPY service/ service/
 COPY client/ client/
 COPY tools/ tools/
-# The project's own build script; tests, benchmarks and fuzzers are not part of the image.
+# The project's own build script; tests, benchmarks and fuzzers are not part of the image. Nor is
+# the web viewer yet (web/ needs node_modules/three, which this stage does not install).
 RUN BUILD_DIR=/src/build scripts/build.sh \
-      -DBAILANDO_BUILD_TESTS=OFF -DBAILANDO_BUILD_BENCHMARKS=OFF -DBAILANDO_BUILD_FUZZERS=OFF
+      -DBAILANDO_BUILD_TESTS=OFF -DBAILANDO_BUILD_BENCHMARKS=OFF -DBAILANDO_BUILD_FUZZERS=OFF \
+      -DBAILANDO_BUILD_WEB=OFF
 # The install rules put the binaries (stripped) and the docs under one prefix; the image takes
 # that tree as it is. (The install step reads these files, so they come after the compile.)
 COPY README.md LICENSE ./

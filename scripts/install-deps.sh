@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package the build, tests, tools and demo need, and the npm packages of
-# the root package.json (npm ci, into node_modules/) for the interop tests.
+# the root package.json (npm ci, into node_modules/) for the interop tests and the web viewer.
 # Idempotent: when everything is present it prints nothing and exits 0.
 set -euo pipefail
 
@@ -28,6 +28,8 @@ PACKAGES=(
   # interop tests (tests/motion/interop, docs/motion-interop.md): Blender imports the BVH, glTF
   # and FBX files (tools/blender); Node.js runs the glTF validator
   blender nodejs
+  # the web viewer's browser test (tests/web): Debian's Chromium, driven by npm puppeteer-core
+  chromium
 )
 
 missing=()

@@ -1,0 +1,18 @@
+# tests/web/: the web viewer (web/) in Debian's Chromium through npm puppeteer-core: the test
+# starts bailando-server with its HTTP gateway on the tiny fixture model (converted with
+# BAILANDO_PYTHON), plays synth120.flac and checks frames, canvas, downloads and errors
+# (viewer_test.mjs). ctest cannot build targets: build bailando-server first (it depends on
+# bailando-web, the page's copy). Screenshots: <build>/tests/web/web_viewer_test/*.png.
+# Missing chromium, node or node_modules fail the test (scripts/install-deps.sh installs them).
+find_program(BAILANDO_NODE node)
+if(NOT BAILANDO_NODE)
+  set(BAILANDO_NODE node)  # the test then fails with "not found", never skips
+endif()
+if(TARGET bailando-web)
+  add_test(NAME web_viewer_test
+    COMMAND ${BAILANDO_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_test.mjs
+      --server $<TARGET_FILE:bailando-server> --python ${BAILANDO_PYTHON}
+      --out ${CMAKE_CURRENT_BINARY_DIR}/web_viewer_test
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(web_viewer_test PROPERTIES LABELS web TIMEOUT 300)
+endif()

@@ -1,0 +1,478 @@
+// The web viewer in a real browser: starts bailando-server (HTTP gateway on a free port) on the
+// tiny fixture model, opens the page in Debian's Chromium (puppeteer-core, headless), uploads
+// tests/data/audio/synth120.flac and checks: the dance starts at the first chunk, every frame
+// arrives (frames received = the summary's), the canvas is not blank, the pose and the picture
+// change while it plays, the .glb/.bvh/.npy downloads are well-formed, an API error is shown,
+// Tab reaches every control; the same on a phone-sized viewport. Screenshots go to --out.
+// Missing chromium, node_modules or the server binary is a failure, never a skip.
+//
+//   node tests/web/viewer_test.mjs --server build/bin/bailando-server --out DIR
+//        [--python /usr/bin/python3] [--model DIR (default: convert tests/data/bailando-tiny)]
+//        [--url http://host:port/ (a running server instead)] [--chromium /usr/bin/chromium]
+// Run from the repository root.
+import { spawn, spawnSync } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+import { setTimeout as sleep } from 'node:timers/promises';
+
+const NAME = 'web_viewer_test';
+const args = parseArgs(process.argv.slice(2));
+const outDir = path.resolve(args.out || 'web_viewer_test.out');
+const chromiumPath = args.chromium || '/usr/bin/chromium';
+const python = args.python || '/usr/bin/python3';
+const audioPath = path.resolve('tests/data/audio/synth120.flac');
+let failures = 0;
+let server = null;
+let browser = null;
+
+function parseArgs(list) {
+  const out = {};
+  for (let i = 0; i < list.length; ++i) {
+    const m = /^--([a-z_-]+)(?:=(.*))?$/.exec(list[i]);
+    if (!m) throw new Error(`unexpected argument ${list[i]}`);
+    out[m[1]] = m[2] !== undefined ? m[2] : list[++i];
+  }
+  return out;
+}
+
+function log(text) {
+  console.log(`${NAME}: ${text}`);
+}
+
+function check(ok, text) {
+  if (ok) {
+    log(`ok: ${text}`);
+  } else {
+    failures += 1;
+    console.error(`${NAME}: FAIL: ${text}`);
+  }
+  return ok;
+}
+
+function fatal(text) {
+  console.error(`${NAME}: FAIL: ${text}`);
+  cleanup().finally(() => process.exit(1));
+}
+
+async function cleanup() {
+  if (browser) await browser.close().catch(() => {});
+  browser = null;
+  if (server && server.exitCode === null) {
+    server.kill('SIGTERM');
+    const exited = await Promise.race([
+      new Promise((resolve) => server.once('exit', () => resolve(true))), sleep(15000, false)]);
+    if (!exited) server.kill('SIGKILL');
+  }
+  server = null;
+}
+
+// ---- The server ---------------------------------------------------------------------------
+
+function convertTinyModel() {
+  const dir = path.join(outDir, 'bailando-tiny');
+  const data = 'tests/data/bailando-tiny';
+  // The reference sampler's start codes (tests/model/test_models.cc does the same).
+  const result = spawnSync(python, [
+    'tools/convert_bailando_checkpoint.py', '--vqvae', `${data}/vqvae.pt`, '--gpt',
+    `${data}/gpt.pt`, '--config', `${data}/config.yaml`, '--start-codes', '19,25', '--out', dir,
+  ], { encoding: 'utf8' });
+  if (result.status !== 0) {
+    fatal(`converting the tiny model failed (${python}):\n${result.stdout}\n${result.stderr}`);
+    return null;
+  }
+  return dir;
+}
+
+async function startServer(binary, modelDir) {
+  if (!fs.existsSync(binary)) {
+    fatal(`${binary} does not exist: build it (cmake --build <dir> --target bailando-server)`);
+    return null;
+  }
+  const logPath = path.join(outDir, 'server.log');
+  const logFile = fs.openSync(logPath, 'w');
+  server = spawn(binary, [
+    `--model_dir=${modelDir}`, '--listen=127.0.0.1:0', '--metrics_listen=',
+    '--http_address=127.0.0.1:0',
+  ], { stdio: ['ignore', logFile, logFile] });
+  const deadline = Date.now() + 120000;
+  while (Date.now() < deadline) {
+    const text = fs.readFileSync(logPath, 'utf8');
+    const m = /HTTP gateway listening on port (\d+)/.exec(text);
+    if (m) {
+      log(`server log: ${logPath}`);
+      return `http://127.0.0.1:${m[1]}/`;
+    }
+    if (server.exitCode !== null) break;
+    await sleep(100);
+  }
+  fatal(`the server did not log its HTTP port (exit ${server.exitCode}); its log:\n` +
+        fs.readFileSync(logPath, 'utf8'));
+  return null;
+}
+
+async function waitForModel(base) {
+  const deadline = Date.now() + 120000;
+  let last = '';
+  while (Date.now() < deadline) {
+    try {
+      const response = await fetch(new URL('v1/model', base));
+      if (response.ok) return response.json();
+      last = `HTTP ${response.status}: ${await response.text()}`;
+    } catch (e) {
+      last = e.message;
+    }
+    await sleep(250);
+  }
+  fatal(`GET v1/model never answered 200 (${last})`);
+  return null;
+}
+
+// ---- Pages ----------------------------------------------------------------------------------
+
+async function launch() {
+  if (!fs.existsSync(chromiumPath)) {
+    fatal(`${chromiumPath} missing: install Debian's chromium (scripts/install-deps.sh does)`);
+  }
+  let puppeteer;
+  try {
+    puppeteer = (await import('puppeteer-core')).default;
+  } catch (e) {
+    fatal(`puppeteer-core missing: run 'npm ci' at the repository root (${e.message})`);
+  }
+  return puppeteer.launch({
+    executablePath: chromiumPath,
+    headless: true,
+    args: [
+      '--no-sandbox', '--autoplay-policy=no-user-gesture-required',
+      // WebGL without a GPU: ANGLE on SwiftShader.
+      '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist',
+    ],
+  });
+}
+
+async function openPage(base, viewport) {
+  const page = await browser.newPage();
+  await page.setViewport(viewport);
+  const problems = [];
+  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+  page.on('console', (m) => {
+    if (m.type() === 'error') problems.push(`console error: ${m.text()}`);
+  });
+  page.on('requestfailed', (r) => {
+    // Aborted streams are the page's own doing (a stop or an error line).
+    if (!r.url().includes('/v1/generate')) problems.push(`request failed: ${r.url()}`);
+  });
+  await page.goto(base, { waitUntil: 'load' });
+  await page.waitForFunction(() => window.bailandoViewer !== undefined, { timeout: 20000 });
+  return { page, problems };
+}
+
+const hook = (page) => page.evaluate(() => {
+  const v = window.bailandoViewer;
+  return {
+    state: v.state, error: v.error, framesReceived: v.framesReceived,
+    expectedFrames: v.expectedFrames, summaryFrames: v.summaryFrames,
+    currentFrame: v.currentFrame, renderedTime: v.renderedTime, audioTime: v.audioTime,
+    playing: v.playing,
+    playRequestedAtFrames: v.playRequestedAtFrames, beats: v.beats, codes: v.codes,
+    pose: v.renderedPose(),
+  };
+});
+
+async function generate(page) {
+  const input = await page.$('#audio-file');
+  await input.uploadFile(audioPath);
+  await page.waitForFunction(() => !document.getElementById('generate').disabled);
+  await page.click('#generate');
+  await page.waitForFunction(
+    () => ['done', 'error', 'stopped'].includes(window.bailandoViewer.state),
+    { timeout: 180000, polling: 100 });
+  return hook(page);
+}
+
+// The canvas as Chromium composited it (an element screenshot, decoded by the page's own 2D
+// canvas: no PNG decoder here): its distinct colours and a 96 x 64 RGB thumbnail to compare.
+async function canvasPixels(page) {
+  const canvas = await page.$('#scene');
+  const png = await canvas.screenshot({ encoding: 'base64' });
+  return page.evaluate(async (data) => {
+    const image = new Image();
+    image.src = `data:image/png;base64,${data}`;
+    await image.decode();
+    const c = document.createElement('canvas');
+    c.width = image.width;
+    c.height = image.height;
+    const g = c.getContext('2d', { willReadFrequently: true });
+    g.drawImage(image, 0, 0);
+    const pixels = g.getImageData(0, 0, c.width, c.height).data;
+    const colours = new Set();
+    for (let i = 0; i < pixels.length; i += 4) {
+      colours.add((pixels[i] << 16) | (pixels[i + 1] << 8) | pixels[i + 2]);
+    }
+    const thumb = document.createElement('canvas');
+    thumb.width = 96;
+    thumb.height = 64;
+    const t = thumb.getContext('2d', { willReadFrequently: true });
+    t.drawImage(image, 0, 0, 96, 64);
+    const small = t.getImageData(0, 0, 96, 64).data;
+    const rgb = [];
+    for (let i = 0; i < small.length; i += 4) rgb.push(small[i], small[i + 1], small[i + 2]);
+    return { width: c.width, height: c.height, colours: colours.size, rgb };
+  }, png);
+}
+
+// Thumbnail cells whose colour differs noticeably.
+function changedCells(a, b) {
+  let changed = 0;
+  for (let i = 0; i < a.rgb.length; i += 3) {
+    const d = Math.abs(a.rgb[i] - b.rgb[i]) + Math.abs(a.rgb[i + 1] - b.rgb[i + 1]) +
+              Math.abs(a.rgb[i + 2] - b.rgb[i + 2]);
+    if (d > 24) changed += 1;
+  }
+  return changed;
+}
+
+// Largest distance of a joint between two poses, relative to the pelvis (the whole figure
+// drifting is no pose change).
+function poseChange(a, b) {
+  let most = 0;
+  for (let j = 1; j < 24; ++j) {
+    let d2 = 0;
+    for (let k = 0; k < 3; ++k) {
+      const d = (a[3 * j + k] - a[k]) - (b[3 * j + k] - b[k]);
+      d2 += d * d;
+    }
+    most = Math.max(most, Math.sqrt(d2));
+  }
+  return most;
+}
+
+// ---- Downloads ------------------------------------------------------------------------------
+
+async function download(page, session, button, dir, suffix) {
+  const before = new Set(fs.readdirSync(dir));
+  await page.click(button);
+  const deadline = Date.now() + 60000;
+  while (Date.now() < deadline) {
+    const done = fs.readdirSync(dir).filter(
+      (f) => !before.has(f) && f.endsWith(suffix) && !f.endsWith('.crdownload'));
+    if (done.length > 0) {
+      await sleep(200);  // let Chromium finish the rename
+      return path.join(dir, done[0]);
+    }
+    await sleep(100);
+  }
+  const shown = await page.$eval('#error', (e) => (e.hidden ? '' : e.textContent));
+  check(false, `no ${suffix} download within 60 s${shown ? ` (page error: ${shown})` : ''}`);
+  return null;
+}
+
+function checkGlb(file) {
+  const bytes = fs.readFileSync(file);
+  check(bytes.length > 20 && bytes.toString('latin1', 0, 4) === 'glTF' &&
+        bytes.readUInt32LE(4) === 2 && bytes.readUInt32LE(8) === bytes.length,
+        `.glb download ${path.basename(file)}: glTF 2 magic, length field = ${bytes.length} bytes`);
+}
+
+function checkBvh(file, frames) {
+  const text = fs.readFileSync(file, 'utf8');
+  const m = /\nFrames:\s*(\d+)/.exec(text);
+  check(text.startsWith('HIERARCHY') && text.includes('\nMOTION') && m && Number(m[1]) === frames,
+        `.bvh download ${path.basename(file)}: HIERARCHY, MOTION, Frames: ${m ? m[1] : '?'} ` +
+        `(want ${frames}), ${text.length} bytes`);
+}
+
+function checkNpy(file, frames, firstPose) {
+  const bytes = fs.readFileSync(file);
+  const magic = bytes.subarray(0, 8).equals(Buffer.from([0x93, 0x4e, 0x55, 0x4d, 0x50, 0x59, 1, 0]));
+  const headerLength = bytes.readUInt16LE(8);
+  const header = bytes.toString('latin1', 10, 10 + headerLength);
+  const want = `'shape': (${frames}, 24, 3)`;
+  check(magic && (10 + headerLength) % 64 === 0 && header.endsWith('\n') &&
+        header.includes("'descr': '<f4'") && header.includes("'fortran_order': False") &&
+        header.includes(want) && bytes.length === 10 + headerLength + frames * 72 * 4,
+        `.npy download ${path.basename(file)}: v1 header ${JSON.stringify(header.trim())}, ` +
+        `${bytes.length} bytes`);
+  // numpy itself reads it back, and frame 0 is what the page drew at frame 0.
+  const script = 'import sys, numpy as np\n' +
+                 'a = np.load(sys.argv[1])\n' +
+                 'print(a.shape, a.dtype, " ".join("%.6g" % v for v in a[0].ravel()))';
+  const result = spawnSync(python, ['-c', script, file], { encoding: 'utf8' });
+  const [shape, dtype] = [`(${frames}, 24, 3)`, 'float32'];
+  const ok = result.status === 0 && result.stdout.startsWith(`${shape} ${dtype}`);
+  check(ok, `numpy.load reads the .npy as ${shape} ${dtype}` +
+        (ok ? '' : `: ${result.stdout}${result.stderr}`));
+  if (ok && firstPose) {
+    const values = result.stdout.trim().split(/\s+/).slice(4).map(Number);
+    const most = Math.max(...values.map((v, i) => Math.abs(v - firstPose[i])));
+    check(most <= 1e-5 * Math.max(1, ...firstPose.map(Math.abs)),
+          `.npy frame 0 = the pose the page drew at frame 0 (max difference ${most})`);
+  }
+}
+
+// ---- The test -------------------------------------------------------------------------------
+
+async function desktop(base, summaryOut) {
+  const { page, problems } = await openPage(base, { width: 1366, height: 900 });
+  const downloads = path.join(outDir, 'downloads');
+  fs.rmSync(downloads, { recursive: true, force: true });
+  fs.mkdirSync(downloads, { recursive: true });
+  const session = await browser.target().createCDPSession();
+  await session.send('Browser.setDownloadBehavior', { behavior: 'allow', downloadPath: downloads });
+
+  // Tab from the top reaches every control, in a sensible order.
+  const order = [];
+  for (let i = 0; i < 30; ++i) {
+    await page.keyboard.press('Tab');
+    order.push(await page.evaluate(() => document.activeElement.id || document.activeElement.tagName));
+  }
+  const wanted = ['audio-file', 'latency-mode', 'shift', 'start-code-up', 'start-code-down',
+                  'temperature', 'top-k', 'top-p', 'seed', 'scene', 'follow'];
+  const missing = wanted.filter((id) => !order.includes(id));
+  check(missing.length === 0, `Tab reaches ${wanted.join(', ')}` +
+        (missing.length ? `; not reached: ${missing.join(', ')} (order: ${order.join(' ')})` : ''));
+
+  const t0 = Date.now();
+  const result = await generate(page);
+  log(`stream: state ${result.state}, ${result.framesReceived} frames received, expected ` +
+      `${result.expectedFrames}, summary ${result.summaryFrames}, ${result.codes} codes, ` +
+      `${result.beats} beats, playback asked for at ${result.playRequestedAtFrames} frames, ` +
+      `${((Date.now() - t0) / 1000).toFixed(2)} s`);
+  if (!check(result.state === 'done', `the stream ends with its summary (error: ${result.error})`)) {
+    return page;
+  }
+  check(result.summaryFrames > 0 && result.framesReceived === result.summaryFrames,
+        `frames received (${result.framesReceived}) = the summary's frames (${result.summaryFrames})`);
+  check(result.expectedFrames === result.summaryFrames,
+        `the header's expected frames (${result.expectedFrames}) = the summary's`);
+  check(result.playRequestedAtFrames > 0 && result.playRequestedAtFrames < result.summaryFrames,
+        `playback started at the first chunk (${result.playRequestedAtFrames} of ` +
+        `${result.summaryFrames} frames there)`);
+  check(result.beats > 0, `the summary's beats are on the timeline (${result.beats})`);
+  summaryOut.frames = result.summaryFrames;
+
+  // The music plays (from frame 0) and the skeleton follows it.
+  await page.evaluate(() => {
+    const audio = document.getElementById('audio');
+    audio.currentTime = 0;
+    return audio.play();
+  });
+  await page.waitForFunction(() => window.bailandoViewer.currentFrame >= 60, { timeout: 20000 })
+    .catch(() => {});
+  const a = await hook(page);
+  await sleep(500);
+  const b = await hook(page);
+  check(b.playing && b.currentFrame > a.currentFrame && a.currentFrame >= 60,
+        `playing with the music: frame ${a.currentFrame} at ${a.audioTime.toFixed(2)} s, then ` +
+        `${b.currentFrame} at ${b.audioTime.toFixed(2)} s`);
+  check(b.currentFrame === Math.min(Math.floor(b.renderedTime * 60), b.framesReceived - 1),
+        `the frame drawn = floor(audio time x 60) (${b.currentFrame} at ` +
+        `${b.renderedTime.toFixed(3)} s)`);
+  const change = poseChange(a.pose, b.pose);
+  check(change > 0.01, `the pose changes between frames ${a.currentFrame} and ${b.currentFrame} ` +
+        `(a joint moves ${change.toFixed(3)} m relative to the pelvis)`);
+
+  // Two stills (paused at 1 s and at the middle): the canvas is not blank, and the picture
+  // changes with the pose. (A screenshot takes long in a software renderer: pausing keeps the
+  // frame put.)
+  const still = async (seconds) => {
+    await page.evaluate((t) => {
+      const audio = document.getElementById('audio');
+      audio.pause();
+      audio.currentTime = t;
+    }, seconds);
+    const frame = Math.min(Math.floor(seconds * 60), result.summaryFrames - 1);
+    await page.waitForFunction((f) => window.bailandoViewer.currentFrame === f, { timeout: 10000 },
+                               frame);
+    await sleep(600);  // the camera's follow easing settles
+    return { pose: (await hook(page)).pose, pixels: await canvasPixels(page), frame };
+  };
+  const first = await still(1);
+  const second = await still(result.summaryFrames / 120 + 0.3);
+  check(first.pixels.colours > 1 && second.pixels.colours > 1,
+        `the canvas is not blank (${first.pixels.width}x${first.pixels.height}, ` +
+        `${first.pixels.colours} and ${second.pixels.colours} colours)`);
+  const stillChange = poseChange(first.pose, second.pose);
+  const changed = changedCells(first.pixels, second.pixels);
+  check(stillChange > 0.01 && changed >= 10,
+        `frames ${first.frame} and ${second.frame} differ: a joint moves ` +
+        `${stillChange.toFixed(3)} m, ${changed} of 96 x 64 thumbnail cells change`);
+
+  const shot = path.join(outDir, 'web-viewer.png');
+  await page.screenshot({ path: shot });
+  log(`screenshot: ${shot}`);
+
+  // Downloads, while paused at frame 0 so the .npy's first frame can be compared.
+  await page.evaluate(() => {
+    const audio = document.getElementById('audio');
+    audio.pause();
+    audio.currentTime = 0;
+  });
+  await page.waitForFunction(() => window.bailandoViewer.currentFrame === 0, { timeout: 5000 });
+  await sleep(100);
+  const firstPose = (await hook(page)).pose;
+  const glb = await download(page, session, '#download-glb', downloads, '.glb');
+  if (glb) checkGlb(glb);
+  const bvh = await download(page, session, '#download-bvh', downloads, '.bvh');
+  if (bvh) checkBvh(bvh, result.summaryFrames);
+  const npy = await download(page, session, '#download-npy', downloads, '.npy');
+  if (npy) checkNpy(npy, result.summaryFrames, firstPose);
+
+  check(problems.length === 0, `no page errors${problems.length ? `: ${problems.join('; ')}` : ''}`);
+
+  // An API error reaches the person: a shift outside the model's window. (Chromium logs the
+  // 400 on the console: expected here.)
+  await page.$eval('#shift', (e) => { e.value = '100000'; });
+  await page.click('#generate');
+  await page.waitForFunction(() => window.bailandoViewer.state === 'error', { timeout: 30000 })
+    .catch(() => {});
+  const shown = await page.$eval('#error', (e) => (e.hidden ? '' : e.textContent));
+  check(/INVALID_ARGUMENT/.test(shown), `an invalid shift shows the API's error: "${shown}"`);
+  await page.$eval('#shift', (e) => { e.value = '0'; });
+  return page;
+}
+
+async function phone(base) {
+  const { page, problems } = await openPage(base, {
+    width: 390, height: 844, deviceScaleFactor: 2, isMobile: true, hasTouch: true,
+  });
+  const result = await generate(page);
+  check(result.state === 'done' && result.framesReceived === result.summaryFrames,
+        `phone viewport: ${result.framesReceived} of ${result.summaryFrames} frames (${result.state})`);
+  const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+  check(overflow <= 0, `phone viewport: no horizontal scrolling (overflow ${overflow} px)`);
+  await page.evaluate(() => window.scrollTo(0, 0));
+  await sleep(300);
+  const shot = path.join(outDir, 'web-viewer-phone.png');
+  await page.screenshot({ path: shot, fullPage: true });
+  log(`screenshot: ${shot}`);
+  check(problems.length === 0, `phone: no page errors${problems.length ? `: ${problems.join('; ')}` : ''}`);
+}
+
+async function main() {
+  fs.mkdirSync(outDir, { recursive: true });
+  let base = args.url;
+  if (!base) {
+    const modelDir = args.model ? path.resolve(args.model) : convertTinyModel();
+    if (!modelDir) return;
+    log(`model: ${modelDir}`);
+    base = await startServer(path.resolve(args.server || 'build/bin/bailando-server'), modelDir);
+    if (!base) return;
+  }
+  const info = await waitForModel(base);
+  if (!info) return;
+  log(`page: ${base} (model ${info.name})`);
+  browser = await launch();
+  log(`browser: ${await browser.version()}`);
+  const summary = {};
+  await desktop(base, summary);
+  await phone(base);
+  await cleanup();
+  if (failures > 0) {
+    console.error(`${NAME}: ${failures} check(s) failed`);
+    process.exit(1);
+  }
+  log('all checks passed');
+}
+
+main().catch((e) => fatal(e.stack || String(e)));
