@@ -1,5 +1,8 @@
 # libFuzzer targets (clang only): the music front end's `audio_features_fuzzer`, the containers'
-# `npy_fuzzer` and `safetensors_fuzzer`, and their seed corpus generators. Two ways in:
+# `npy_fuzzer` and `safetensors_fuzzer`, and their seed corpus generators; in the main tree also
+# the Generate request stream's `request_stream_fuzzer` (it needs gRPC and the service; the gcc
+# build runs the same file with its standalone driver: tests/service, request_stream_fuzz). Two
+# ways in:
 #  - standalone (what scripts/fuzz-audio.sh and scripts/fuzz-containers.sh do): cmake -S fuzz -B build-fuzz
 #    -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang; builds only core/common + core/audio,
 #    no LibTorch or gRPC, so it configures and compiles in about a minute;
@@ -75,3 +78,19 @@ add_executable(container_seed_corpus container_seed_corpus.cc
                ${BAILANDO_ROOT}/core/model/safetensors.cc)
 target_include_directories(container_seed_corpus PRIVATE ${BAILANDO_ROOT})
 target_link_libraries(container_seed_corpus PRIVATE bailando_common nlohmann_json::nlohmann_json)
+
+# The Generate RPC's request stream against an in-process server (request_stream_fuzzer.cc; seeds:
+# `request_stream_fuzz --write-seeds DIR` from a normal build). Main tree only: the standalone
+# project has no gRPC. The test double is compiled in (tests/ is added after fuzz/).
+if(TARGET bailando_service)
+  target_compile_options(bailando_service PRIVATE -fsanitize=fuzzer-no-link)
+  if(NOT BAILANDO_SANITIZE)
+    target_compile_options(bailando_service PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  endif()
+  add_executable(request_stream_fuzzer request_stream_fuzzer.cc
+                 ${BAILANDO_ROOT}/tests/service/fake_dance_model.cc)
+  target_include_directories(request_stream_fuzzer PRIVATE ${BAILANDO_ROOT})
+  target_compile_options(request_stream_fuzzer PRIVATE -fsanitize=fuzzer ${BAILANDO_FUZZ_SANITIZE})
+  target_link_options(request_stream_fuzzer PRIVATE -fsanitize=fuzzer ${BAILANDO_FUZZ_SANITIZE})
+  target_link_libraries(request_stream_fuzzer PRIVATE bailando_service bailando_audio)
+endif()

@@ -16,13 +16,13 @@ if [ ! -f "$DIR/build.ninja" ]; then
   cmake -S . -B "$DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DBAILANDO_SANITIZE="$SANITIZERS" >/dev/null
 fi
+# The tests that carry the label `sanitize` in such a build (tests/CMakeLists.txt).
 TARGETS=(service_grpc_test service_scheduler_test service_admission_test service_metrics_test
-         service_stream_options_test service_config_test client_cli_test)
+         service_stream_options_test service_config_test client_cli_test request_stream_fuzz)
 cmake --build "$DIR" -j"$(nproc)" --target "${TARGETS[@]}" > "$DIR/build.log" 2>&1 ||
   { tail -30 "$DIR/build.log" >&2; echo "sanitize: build failed ($DIR/build.log)" >&2; exit 1; }
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:halt_on_error=1}
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/sanitizers/lsan.supp:print_suppressions=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/tests/sanitizers/tsan.supp}
-regex=$(IFS='|'; echo "^(${TARGETS[*]})\$")
-ctest --test-dir "$DIR" -R "$regex" --output-on-failure -j"$(nproc)"
+ctest --test-dir "$DIR" -L sanitize --output-on-failure -j"$(nproc)"

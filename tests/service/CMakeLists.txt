@@ -31,3 +31,19 @@ bailando_add_test(NAME service_grpc_test SOURCES service_grpc_test.cc LIBS baila
 bailando_add_test(NAME service_binary_test SOURCES server_binary_test.cc
                   LIBS bailando_service_grpc_testing TIMEOUT 300)
 add_dependencies(service_binary_test bailando-server bailando-client)
+
+# The Generate request stream fuzz target (fuzz/request_stream_fuzzer.cc) with its standalone
+# driver, for any compiler: the deterministic seed corpus, then mutated seeds and random inputs
+# for 20 s against an in-process server (the test double behind the real audio front end); it
+# aborts on a violated invariant. With clang and -DBAILANDO_BUILD_FUZZERS=ON, fuzz/CMakeLists.txt
+# builds the same file as the libFuzzer target request_stream_fuzzer.
+add_executable(request_stream_fuzz ${PROJECT_SOURCE_DIR}/fuzz/request_stream_fuzzer.cc)
+bailando_target_defaults(request_stream_fuzz)
+target_compile_definitions(request_stream_fuzz PRIVATE BAILANDO_FUZZ_STANDALONE_MAIN)
+target_link_libraries(request_stream_fuzz PRIVATE bailando_service_testing bailando_audio)
+set_target_properties(request_stream_fuzz PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+add_test(NAME request_stream_fuzz_smoke COMMAND request_stream_fuzz --seconds 20)
+set_tests_properties(request_stream_fuzz_smoke PROPERTIES LABELS "fuzz" TIMEOUT 300)
+if(BAILANDO_SANITIZE AND request_stream_fuzz_smoke IN_LIST BAILANDO_SANITIZE_TESTS)
+  set_property(TEST request_stream_fuzz_smoke APPEND PROPERTY LABELS sanitize)
+endif()
