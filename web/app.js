@@ -153,9 +153,9 @@ scene.background = new THREE.Color(0x151821);
 scene.fog = new THREE.Fog(0x151821, 9, 24);
 
 const camera = new THREE.PerspectiveCamera(45, 1, 0.05, 100);
-camera.position.set(1.9, 1.55, 2.9);
 const controls = new OrbitControls(camera, ui.canvas);
 controls.target.set(0, 0.95, 0);
+camera.position.set(1.9, 1.55, 2.9);
 controls.enableDamping = true;
 controls.minDistance = 0.8;
 controls.maxDistance = 15;
@@ -289,12 +289,54 @@ function restPose(skeleton) {
 }
 
 // Lift the figure so that the lowest joint of the first chunk touches the floor (the root starts
-// at the origin, so the feet are below y = 0).
+// at the origin, so the feet are below y = 0), and frame it: a person (about 1 m from the pelvis
+// to a hand) gets the default view; a figure far larger (a model with random weights, other
+// units) moves the camera back by as much, so it is still in view.
+const DEFAULT_VIEW = new THREE.Vector3(1.9, 0.6, 2.9);  // camera - target
+const DEFAULT_TARGET_HEIGHT = 0.95;
+let viewScale = 1;
 function standOnFloor(frames, count) {
   let lowest = Infinity;
-  for (let i = 1; i < count * FLOATS_PER_FRAME; i += 3) lowest = Math.min(lowest, frames[i]);
+  let highest = -Infinity;
+  let reach = 0;
+  for (let f = 0; f < count; ++f) {
+    const o = f * FLOATS_PER_FRAME;
+    for (let j = 0; j < JOINTS; ++j) {
+      const x = frames[o + 3 * j] - frames[o];
+      const y = frames[o + 3 * j + 1];
+      const z = frames[o + 3 * j + 2] - frames[o + 2];
+      lowest = Math.min(lowest, y);
+      highest = Math.max(highest, y);
+      reach = Math.max(reach, Math.hypot(x, y - frames[o + 1], z));
+    }
+  }
+  if (!Number.isFinite(lowest)) return;
   // The ankle and foot joints sit a few centimetres above the sole.
-  dancer.position.y = Number.isFinite(lowest) ? -lowest + 0.03 : 0;
+  dancer.position.y = -lowest + 0.03;
+  const scale = reach > 2 ? reach : 1;
+  if (scale === viewScale) return;
+  viewScale = scale;
+  controls.target.set(frames[0], DEFAULT_TARGET_HEIGHT * (scale > 1 ? (highest - lowest) / 1.7 : 1),
+                      frames[2]);
+  camera.position.copy(controls.target).addScaledVector(DEFAULT_VIEW, scale);
+  camera.far = 100 * scale;
+  camera.updateProjectionMatrix();
+  controls.maxDistance = 15 * scale;
+  scene.fog.near = 9 * scale;
+  scene.fog.far = 24 * scale;
+  floor.scale.setScalar(scale);
+  const c = sun.shadow.camera;
+  Object.assign(c, { left: -3 * scale, right: 3 * scale, top: 3 * scale, bottom: -3 * scale,
+                     near: 0.5 * scale, far: 20 * scale });
+  c.updateProjectionMatrix();
+}
+
+// Whether the pelvis is inside the camera's view (for the test hook).
+const projected = new THREE.Vector3();
+function pelvisInView() {
+  if (!figure) return false;
+  figure.joints[0].getWorldPosition(projected).project(camera);
+  return Math.abs(projected.x) < 1 && Math.abs(projected.y) < 1 && projected.z < 1;
 }
 
 function resize() {
@@ -352,20 +394,29 @@ function tick(now) {
     updateTimeline(time);
     if (ui.follow.checked) {
       // Keep the pelvis in view: move the orbit's target and the camera together.
-      const pelvis = figure.joints[0].position;
-      followTarget.set(pelvis.x, controls.target.y, pelvis.z);
-      const step = followTarget.sub(controls.target).multiplyScalar(Math.min(1, dt * 3));
+      // Height only when the pelvis leaves a band around the target (jumps do not bob the view);
+      // faster when the dancer gets far from the target.
+      const pelvis = figure.joints[0].getWorldPosition(projected);
+      const band = 0.6 * viewScale;
+      followTarget.set(pelvis.x, THREE.MathUtils.clamp(controls.target.y, pelvis.y - band,
+                                                       pelvis.y + band), pelvis.z);
+      const far = followTarget.distanceTo(controls.target) > 2 * viewScale;
+      const step = followTarget.sub(controls.target).multiplyScalar(Math.min(1, dt * (far ? 10 : 3)));
       controls.target.add(step);
       camera.position.add(step);
     }
     beatRing.position.x = figure.joints[0].position.x;
     beatRing.position.z = figure.joints[0].position.z;
-    sun.position.set(controls.target.x + 3, 6, controls.target.z + 4);
+    sun.position.set(controls.target.x + 3 * viewScale, 6 * viewScale,
+                     controls.target.z + 4 * viewScale);
     sun.target.position.set(controls.target.x, 0, controls.target.z);
+    // The floor goes along, by whole tiles: the grid stays put in the world, the edge never comes.
+    floor.position.x = Math.round(controls.target.x / viewScale) * viewScale;
+    floor.position.z = Math.round(controls.target.z / viewScale) * viewScale;
   }
   beatGlow = Math.max(0, beatGlow - dt * 4);
   beatRing.material.opacity = 0.85 * beatGlow;
-  beatRing.scale.setScalar(1 + 0.25 * (1 - beatGlow));
+  beatRing.scale.setScalar(viewScale * (1 + 0.25 * (1 - beatGlow)));
   controls.update();
   renderer.render(scene, camera);
   requestAnimationFrame(tick);
@@ -855,6 +906,7 @@ window.bailandoViewer = Object.freeze({
   get currentFrame() { return currentFrame; },
   get renderedTime() { return renderedTime; },
   get renderedFrames() { return renderedFrames; },
+  get dancerInView() { return pelvisInView(); },
   get audioTime() { return clock.time(); },
   get playing() { return clock.playing(); },
   get playRequestedAtFrames() { return run.playRequestedAtFrames; },
