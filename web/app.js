@@ -70,6 +70,7 @@ const run = {
   firstChunkAt: 0,
   playRequestedAtFrames: -1,
   stalled: false,  // the music was paused by us, waiting for frames
+  stalls: 0,
   beats: [],
 };
 let currentFrame = 0;
@@ -365,6 +366,7 @@ function tick(now) {
     if (streaming() && clock.playing() && wanted >= run.framesReceived) {
       clock.pause();  // the generator is behind the music
       run.stalled = true;
+      run.stalls += 1;
       setStatus('Waiting for the generator…');
     }
     if (run.stalled && (!streaming() || run.framesReceived - wanted >= RESUME_AHEAD_FRAMES)) {
@@ -512,7 +514,7 @@ function resetRun() {
   Object.assign(run, {
     state: 'connecting', error: null, header: null, summary: null, framesReceived: 0,
     expectedFrames: 0, summaryFrames: 0, codesUp: [], codesDown: [], startedAt: performance.now(),
-    firstChunkAt: 0, playRequestedAtFrames: -1, stalled: false, beats: [],
+    firstChunkAt: 0, playRequestedAtFrames: -1, stalled: false, stalls: 0, beats: [],
   });
   currentFrame = 0;
   renderedTime = 0;
@@ -911,6 +913,16 @@ window.bailandoViewer = Object.freeze({
   get playing() { return clock.playing(); },
   get playRequestedAtFrames() { return run.playRequestedAtFrames; },
   get beats() { return run.beats.length; },
+  get stalls() { return run.stalls; },
+  // The effective options the stream's header reports.
+  get header() {
+    const h = run.header || {};
+    return {
+      shift: h.shift || 0, latencyMode: h.latencyMode || 'LATENCY_MODE_UNSPECIFIED',
+      startCodeUp: h.startCodeUp || '0', startCodeDown: h.startCodeDown || '0',
+      temperature: h.temperature || 0, topK: h.topK || 0, topP: h.topP || 0, seed: h.seed || '0',
+    };
+  },
   get codes() { return run.codesUp.length; },
   renderedPose() { return Array.from(renderedPose); },
 });

@@ -455,13 +455,57 @@ async function desktop(base, summaryOut) {
   return page;
 }
 
+// A phone: options set in the form reach the server (the header's effective options), and a
+// stream slower than the music (throttled network) pauses the music until frames arrive.
 async function phone(base) {
   const { page, problems } = await openPage(base, {
     width: 390, height: 844, deviceScaleFactor: 2, isMobile: true, hasTouch: true,
   });
+  await page.select('#latency-mode', 'LATENCY_MODE_LOW');
+  const fill = async (selector, value) => {
+    await page.$eval(selector, (e) => { e.value = ''; });
+    await page.type(selector, value);
+  };
+  await fill('#shift', '4');
+  await fill('#start-code-up', '3');
+  await fill('#start-code-down', '5');
+  await fill('#temperature', '0.8');
+  await fill('#top-k', '10');
+  await fill('#top-p', '0.9');
+  await fill('#seed', '7');
+  // About 20 KB/s: the stream (~0.7 KB a frame) arrives at about half the music's speed.
+  const cdp = await page.createCDPSession();
+  await cdp.send('Network.enable');
+  await cdp.send('Network.emulateNetworkConditions',
+                 { offline: false, latency: 0, downloadThroughput: 20000, uploadThroughput: -1 });
+  const t0 = Date.now();
   const result = await generate(page);
+  await cdp.send('Network.emulateNetworkConditions',
+                 { offline: false, latency: 0, downloadThroughput: -1, uploadThroughput: -1 });
+  const seconds = (Date.now() - t0) / 1000;
   check(result.state === 'done' && result.framesReceived === result.summaryFrames,
-        `phone viewport: ${result.framesReceived} of ${result.summaryFrames} frames (${result.state})`);
+        `phone viewport: ${result.framesReceived} of ${result.summaryFrames} frames ` +
+        `(${result.state}${result.error ? `: ${result.error}` : ''}) in ${seconds.toFixed(1)} s`);
+  const header = await page.evaluate(() => window.bailandoViewer.header);
+  const want = { shift: 4, latencyMode: 'LATENCY_MODE_LOW', startCodeUp: '3', startCodeDown: '5',
+                 temperature: 0.8, topK: 10, topP: 0.9, seed: '7' };
+  const wrong = Object.keys(want).filter((k) => (typeof want[k] === 'number'
+    ? Math.abs(Number(header[k]) - want[k]) > 1e-6 : String(header[k]) !== want[k]));
+  check(wrong.length === 0, `the form's options reach the server: header ${JSON.stringify(header)}`);
+  const stalls = await page.evaluate(() => window.bailandoViewer.stalls);
+  check(stalls > 0 && seconds > result.summaryFrames / 60,
+        `a stream slower than the music (${seconds.toFixed(1)} s for ` +
+        `${(result.summaryFrames / 60).toFixed(1)} s of dance) paused the music ${stalls} time(s)`);
+  await page.waitForFunction(() => {
+    const audio = document.getElementById('audio');
+    return !audio.paused || audio.ended;
+  }, { timeout: 10000 }).catch(() => {});
+  const audioState = await page.evaluate(() => {
+    const audio = document.getElementById('audio');
+    return { paused: audio.paused, ended: audio.ended, time: audio.currentTime };
+  });
+  check(!audioState.paused || audioState.ended,
+        `the music resumed once frames arrived (${JSON.stringify(audioState)})`);
   const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
   check(overflow <= 0, `phone viewport: no horizontal scrolling (overflow ${overflow} px)`);
   await page.evaluate(() => window.scrollTo(0, 0));
