@@ -422,6 +422,8 @@ async function desktop(base, summaryOut) {
         `${stillChange.toFixed(3)} m, ${changed} of 96 x 64 thumbnail cells change`);
 
   const shot = path.join(outDir, 'web-viewer.png');
+  await page.evaluate(() => window.scrollTo(0, 0));  // Tab scrolled the page
+  await sleep(300);
   await page.screenshot({ path: shot });
   log(`screenshot: ${shot}`);
 
