@@ -774,7 +774,7 @@ async function exportDance(format, button) {
     showError(`Export to .${format}: ${e.message}`);
   } finally {
     button.textContent = label;
-    button.disabled = false;
+    button.disabled = streaming() || run.framesReceived === 0;
   }
 }
 

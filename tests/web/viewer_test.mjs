@@ -454,6 +454,26 @@ async function desktop(base, summaryOut) {
   const shown = await page.$eval('#error', (e) => (e.hidden ? '' : e.textContent));
   check(/INVALID_ARGUMENT/.test(shown), `an invalid shift shows the API's error: "${shown}"`);
   await page.$eval('#shift', (e) => { e.value = '0'; });
+
+  // Stop in the middle of a (throttled) stream: the page keeps what arrived and offers it.
+  const cdp = await page.createCDPSession();
+  await cdp.send('Network.enable');
+  await cdp.send('Network.emulateNetworkConditions',
+                 { offline: false, latency: 0, downloadThroughput: 20000, uploadThroughput: -1 });
+  await page.click('#generate');
+  await page.waitForFunction(() => window.bailandoViewer.framesReceived >= 16, { timeout: 60000 });
+  await page.focus('#stop');  // the keyboard way
+  await page.keyboard.press('Enter');
+  await page.waitForFunction(() => window.bailandoViewer.state !== 'streaming', { timeout: 10000 })
+    .catch(() => {});
+  const stopped = await hook(page);
+  await cdp.send('Network.emulateNetworkConditions',
+                 { offline: false, latency: 0, downloadThroughput: -1, uploadThroughput: -1 });
+  const npyEnabled = await page.$eval('#download-npy', (e) => !e.disabled);
+  check(stopped.state === 'stopped' && stopped.framesReceived > 0 &&
+        stopped.framesReceived < result.summaryFrames && npyEnabled,
+        `Stop (keyboard) mid-stream: state ${stopped.state} after ${stopped.framesReceived} ` +
+        `frames, downloads ${npyEnabled ? 'offered' : 'not offered'}`);
   return page;
 }
 
