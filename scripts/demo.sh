@@ -6,13 +6,21 @@
 # watchable preview (MP4 with the music via ffmpeg, or an animated GIF without ffmpeg), and stops
 # the server.
 #
-# Usage: scripts/demo.sh [OUT_DIR]          (default: out/demo)
+# Usage: scripts/demo.sh [--web] [OUT_DIR]          (default: out/demo)
+#   --web: serve the web page too (HTTP on 127.0.0.1:$DEMO_WEB_PORT), print its URL and keep the
+#          server running until Ctrl-C, instead of the client run and the preview.
 # Environment: BUILD_DIR (default build), MODEL (default models/demo), DEMO_SEED (music, default 2022),
-#              DEMO_SECONDS (clip length, default 20).
+#              DEMO_SECONDS (clip length, default 20), DEMO_WEB_PORT (default 8080).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
+WEB=0
+if [ "${1:-}" = "--web" ]; then
+  WEB=1
+  shift
+fi
 OUT=${1:-out/demo}
+DEMO_WEB_PORT=${DEMO_WEB_PORT:-8080}
 BUILD_DIR=${BUILD_DIR:-build}
 MODEL=${MODEL:-models/demo}
 DEMO_SEED=${DEMO_SEED:-2022}
@@ -49,7 +57,10 @@ MUSIC="$OUT/music${MUSIC##*/music}"
 
 # 2. The server on a port the kernel picks (--listen 127.0.0.1:0), no metrics endpoint.
 SERVER_LOG="$OUT/server.log"
-"$BIN/bailando-server" --listen 127.0.0.1:0 --metrics_listen= --model_dir "$ROOT/$MODEL" > "$SERVER_LOG" 2>&1 &
+HTTP_FLAGS=()
+if [ "$WEB" = 1 ]; then HTTP_FLAGS=(--http_listen "127.0.0.1:$DEMO_WEB_PORT"); fi
+"$BIN/bailando-server" --listen 127.0.0.1:0 --metrics_listen= "${HTTP_FLAGS[@]}" \
+  --model_dir "$ROOT/$MODEL" > "$SERVER_LOG" 2>&1 &
 SERVER_PID=$!
 stop_server() {
   if kill -0 "$SERVER_PID" 2>/dev/null; then
@@ -75,6 +86,15 @@ for i in $(seq 1 600); do
   sleep 0.1
 done
 say "server up on $SERVER (model $MODEL)"
+
+if [ "$WEB" = 1 ]; then
+  grep -q "web page from" "$SERVER_LOG" ||
+    { say "the server serves no web page:"; grep "HTTP gateway" "$SERVER_LOG" >&2; exit 1; }
+  echo "web page: http://127.0.0.1:$DEMO_WEB_PORT/  (choose or drop a music file, e.g. $MUSIC)"
+  echo "stop with Ctrl-C"
+  wait "$SERVER_PID"
+  exit 0
+fi
 
 # 3. Stream the music, receive the dance.
 "$BIN/bailando-client" --server "$SERVER" --audio "$MUSIC" --out "$OUT/joints.npy" \

@@ -15,6 +15,7 @@ add_library(bailando_service
   export_dance.cc
   memory_budget.cc
   generate_reactor.cc
+  http_gateway.cc
   logging.cc
   metrics.cc
   metrics_http.cc
@@ -35,7 +36,7 @@ target_link_libraries(bailando_service
   PUBLIC bailando_proto bailando_common bailando_motion bailando_sampling gRPC::grpc++ gRPC::grpc++_reflection
          absl::status absl::statusor absl::strings absl::str_format absl::time absl::span
          Threads::Threads
-  PRIVATE PkgConfig::HTTPLIB)
+  PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 
 add_library(bailando_server_flags server_flags.cc)
 bailando_target_defaults(bailando_server_flags)

@@ -67,6 +67,12 @@ int main(int argc, char** argv) {
                            ? absl::StrCat(", metrics on port ", (*server)->metrics_port())
                            : std::string(", no metrics endpoint"),
                        "; loading the model (health NOT_SERVING until loaded)"));
+  if (const HttpGateway* http = (*server)->http_gateway(); http != nullptr) {
+    LogInfo(absl::StrCat("HTTP gateway listening on port ", http->port(),
+                         http->serves_page()
+                             ? absl::StrCat(", web page from ", http->web_root())
+                             : absl::StrCat(", no web page (", http->web_root(), " is missing)")));
+  }
 
   bool model_known = false;
   while (true) {

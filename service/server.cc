@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
+#include <system_error>
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
@@ -60,6 +62,35 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> ServerCredentialsFor(
   return grpc::SslServerCredentials(options);
 }
 
+// share/bailando/web beside the running binary's directory: bin/../share/bailando/web, where the
+// build tree and `cmake --install` both put the page.
+std::string DefaultWebRoot() {
+  std::error_code error;
+  const std::filesystem::path binary = std::filesystem::read_symlink("/proc/self/exe", error);
+  if (error) return "";
+  return (binary.parent_path().parent_path() / "share" / "bailando" / "web").string();
+}
+
+HttpGatewayOptions GatewayOptionsFor(const ServerConfig& config) {
+  HttpGatewayOptions options;
+  options.listen_address = config.http_address;
+  options.web_root = config.web_root.empty() ? DefaultWebRoot() : config.web_root;
+  options.cors_origin = config.http_cors_origin;
+  options.tls_cert_file = config.tls_cert_file;
+  options.tls_key_file = config.tls_key_file;
+  options.tls_client_ca_file = config.tls_client_ca_file;
+  options.threads = config.http_threads;
+  // An export request's JSON joints run to about 12 bytes per float: room for the longest dance.
+  options.max_body_bytes = std::max(config.max_audio_bytes, config.max_message_bytes) + (1 << 20);
+  options.audio_chunk_bytes = std::min<int64_t>(1 << 20, config.max_message_bytes / 2);
+  const auto whole_seconds = [](absl::Duration d) {
+    return static_cast<int>(std::max<int64_t>(1, absl::ToInt64Seconds(d)));
+  };
+  options.read_timeout_seconds = whole_seconds(config.idle_timeout);
+  options.write_timeout_seconds = whole_seconds(config.write_stall_timeout);
+  return options;
+}
+
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<DanceServer>> DanceServer::Start(const ServerConfig& config,
@@ -105,6 +136,21 @@ absl::StatusOr<std::unique_ptr<DanceServer>> DanceServer::Start(const ServerConf
                                  [self] { return self->serving(); });
     if (!http.ok()) return http.status();
     server->metrics_http_ = *std::move(http);
+  }
+  if (!config.http_address.empty()) {
+    // The gateway's calls take the in-process channel into the same service: auth, admission,
+    // limits and metrics are the gRPC path's. No receive cap: the service bounds its responses.
+    grpc::ChannelArguments arguments;
+    arguments.SetMaxReceiveMessageSize(-1);
+    const HttpGatewayOptions options = GatewayOptionsFor(config);
+    if (!config.web_root.empty() && !std::filesystem::is_directory(config.web_root)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("web_root: '", config.web_root, "' is not a directory"));
+    }
+    absl::StatusOr<std::unique_ptr<HttpGateway>> gateway =
+        HttpGateway::Start(options, server->server_->InProcessChannel(arguments));
+    if (!gateway.ok()) return gateway.status();
+    server->http_gateway_ = *std::move(gateway);
   }
   server->loader_ = std::thread([self, backend = std::move(backend)] { self->LoadModel(backend); });
   return server;
@@ -194,6 +240,8 @@ void DanceServer::Shutdown() {
     SetHealth(false);
     server_->Shutdown(std::chrono::system_clock::now());  // cancels what is still running
   }
+  // The gateway's streams ended with the calls the gRPC server just cancelled.
+  if (http_gateway_ != nullptr) http_gateway_->Stop();
   context_->StopGeneration();
   if (metrics_http_ != nullptr) metrics_http_->Stop();
   if (loader_.joinable()) loader_.join();

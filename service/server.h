@@ -1,5 +1,6 @@
 // The bailando gRPC server: DanceService + grpc.health.v1 + reflection on one port, metrics on
-// another, the model loaded in the background (health NOT_SERVING until then), graceful drain.
+// another, the HTTP/JSON gateway and web page on a third (optional), the model loaded in the
+// background (health NOT_SERVING until then), graceful drain.
 #pragma once
 
 #include <condition_variable>
@@ -13,6 +14,7 @@
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "service/dance_service.h"
+#include "service/http_gateway.h"
 #include "service/metrics_http.h"
 #include "service/model_backend.h"
 #include "service/server_config.h"
@@ -32,6 +34,8 @@ class DanceServer {
 
   int port() const { return port_; }  // the bound gRPC port
   int metrics_port() const;           // 0 without a metrics endpoint
+  // The HTTP/JSON gateway and web page; null without --http_listen.
+  const HttpGateway* http_gateway() const { return http_gateway_.get(); }
   // OK once the model is loaded, the load error if it failed, DEADLINE_EXCEEDED on timeout.
   absl::Status WaitForModel(absl::Duration timeout);
   // Model loaded, not draining.
@@ -58,6 +62,7 @@ class DanceServer {
   std::unique_ptr<DanceServiceImpl> service_;
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<MetricsHttpServer> metrics_http_;
+  std::unique_ptr<HttpGateway> http_gateway_;
   int port_ = 0;
 
   mutable std::mutex mu_;

@@ -32,6 +32,7 @@ absl::Status ServerConfig::Validate() const {
       {"max_active_streams", max_active_streams, 1, 1 << 20},
       {"max_queued_streams", max_queued_streams, 0, 1 << 20},
       {"max_pending_calls", max_pending_calls, 1, 1 << 20},
+      {"http_threads", http_threads, 1, 4096},
       {"outbox_messages", outbox_messages, 1, 1 << 16},
       {"max_message_bytes", max_message_bytes, 1024, int64_t{1} << 30},
       {"max_audio_bytes", max_audio_bytes, 1024, int64_t{1} << 31},
@@ -86,12 +87,16 @@ absl::Status ServerConfig::Validate() const {
 }
 
 std::string ServerConfig::ToString() const {
-  return absl::StrCat(                                                                //
-      "listen_address=", listen_address, "\n",                                        //
-      "metrics_address=", metrics_address.empty() ? "(off)" : metrics_address, "\n",  //
-      "model_dir=", model_dir, "\n",                                                  //
-      "tls_cert_file=", tls_cert_file.empty() ? "(plaintext)" : tls_cert_file, "\n",  //
-      "tls_key_file=", tls_key_file, "\n",                                            //
+  return absl::StrCat(                                                                    //
+      "listen_address=", listen_address, "\n",                                            //
+      "metrics_address=", metrics_address.empty() ? "(off)" : metrics_address, "\n",      //
+      "http_address=", http_address.empty() ? "(off)" : http_address, "\n",               //
+      "web_root=", web_root.empty() ? "(beside the binary)" : web_root, "\n",             //
+      "http_cors_origin=", http_cors_origin.empty() ? "(none)" : http_cors_origin, "\n",  //
+      "http_threads=", http_threads, "\n",                                                //
+      "model_dir=", model_dir, "\n",                                                      //
+      "tls_cert_file=", tls_cert_file.empty() ? "(plaintext)" : tls_cert_file, "\n",      //
+      "tls_key_file=", tls_key_file, "\n",                                                //
       "tls_client_ca_file=", tls_client_ca_file.empty() ? "(no mTLS)" : tls_client_ca_file,
       "\n",                                                                                  //
       "auth_tokens_file=", auth_tokens_file.empty() ? "(no auth)" : auth_tokens_file, "\n",  //

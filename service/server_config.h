@@ -18,6 +18,15 @@ struct ServerConfig {
   // Loopback by default: the metrics and /healthz are not for the open network. The container
   // image sets 0.0.0.0:9090 (BAILANDO_METRICS_LISTEN) for the orchestrator's probes and scrapes.
   std::string metrics_address = "127.0.0.1:9090";
+  // The HTTP/JSON gateway and the web page (service/http_gateway.h), "host:port"; empty = off.
+  std::string http_address;
+  // The page's files; empty = share/bailando/web beside the binary's directory (bin/../share/...),
+  // where the build tree and `cmake --install` both put them.
+  std::string web_root;
+  // Access-Control-Allow-Origin of the HTTP API (a page served from another origin); empty = none.
+  std::string http_cors_origin;
+  // HTTP requests served at once (each streaming generation holds one until it ends).
+  int http_threads = 16;
   // Model directory (config.json + weights) as written by tools/convert_bailando_checkpoint.py or
   // `bailando init-model`.
   std::string model_dir;

@@ -17,6 +17,14 @@ ABSL_FLAG(std::string, listen, kDefaults.listen_address,
           "gRPC listen address host:port (port 0 = any)");
 ABSL_FLAG(std::string, metrics_listen, kDefaults.metrics_address,
           "Prometheus /metrics + /healthz HTTP address host:port; empty = off");
+ABSL_FLAG(std::string, http_listen, kDefaults.http_address,
+          "HTTP/JSON API + web page address host:port (port 0 = any); empty = off");
+ABSL_FLAG(std::string, web_root, kDefaults.web_root,
+          "The web page's files; empty = share/bailando/web beside the binary");
+ABSL_FLAG(std::string, http_cors_origin, kDefaults.http_cors_origin,
+          "Access-Control-Allow-Origin of the HTTP API; empty = no CORS");
+ABSL_FLAG(int, http_threads, kDefaults.http_threads,
+          "HTTP requests served at once (a streaming generation holds one)");
 ABSL_FLAG(std::string, model_dir, kDefaults.model_dir, "Model directory (config.json + weights)");
 ABSL_FLAG(std::string, tls_cert_file, kDefaults.tls_cert_file,
           "PEM certificate chain: serve TLS (with --tls_key_file)");
@@ -69,6 +77,10 @@ namespace bailando::service {
 const std::vector<std::string>& ServerFlagNames() {
   static const std::vector<std::string> names = {"listen",
                                                  "metrics_listen",
+                                                 "http_listen",
+                                                 "web_root",
+                                                 "http_cors_origin",
+                                                 "http_threads",
                                                  "model_dir",
                                                  "tls_cert_file",
                                                  "tls_key_file",
@@ -123,6 +135,10 @@ ServerConfig ServerConfigFromFlags() {
   ServerConfig config;
   config.listen_address = absl::GetFlag(FLAGS_listen);
   config.metrics_address = absl::GetFlag(FLAGS_metrics_listen);
+  config.http_address = absl::GetFlag(FLAGS_http_listen);
+  config.web_root = absl::GetFlag(FLAGS_web_root);
+  config.http_cors_origin = absl::GetFlag(FLAGS_http_cors_origin);
+  config.http_threads = absl::GetFlag(FLAGS_http_threads);
   config.model_dir = absl::GetFlag(FLAGS_model_dir);
   config.max_batch = absl::GetFlag(FLAGS_max_batch);
   config.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);

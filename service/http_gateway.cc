@@ -1,0 +1,565 @@
+// The HTTP/JSON gateway (cpp-httplib on its own threads) over the in-process gRPC channel.
+#include "service/http_gateway.h"
+
+#include <httplib.h>
+
+#include <algorithm>
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/util/json_util.h>
+#include <nlohmann/json.hpp>
+
+#include "absl/status/status.h"
+#include "absl/strings/ascii.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "bailando/v1/dance.grpc.pb.h"
+#include "service/metrics_http.h"
+
+namespace bailando::service {
+namespace {
+
+using google::protobuf::Descriptor;
+using google::protobuf::FieldDescriptor;
+
+constexpr char kJson[] = "application/json";
+constexpr char kNdjson[] = "application/x-ndjson";
+
+// ---- status and JSON ----------------------------------------------------------------------
+
+std::string CodeName(grpc::StatusCode code) {
+  return absl::StatusCodeToString(static_cast<absl::StatusCode>(code));
+}
+
+std::string ErrorJson(grpc::StatusCode code, const std::string& message) {
+  nlohmann::json body = {{"error", {{"code", CodeName(code)}, {"message", message}}}};
+  return body.dump();
+}
+
+void SetError(httplib::Response& response, grpc::StatusCode code, const std::string& message) {
+  response.status = HttpStatusFor(code);
+  response.set_content(ErrorJson(code, message), kJson);
+}
+
+void SetError(httplib::Response& response, const grpc::Status& status) {
+  SetError(response, status.error_code(), status.error_message());
+}
+
+// Protobuf's JSON mapping: lowerCamelCase names, int64 as strings, defaults omitted.
+std::string ToJson(const google::protobuf::Message& message) {
+  google::protobuf::util::JsonPrintOptions options;
+  options.add_whitespace = false;
+  std::string json;
+  const auto status = google::protobuf::util::MessageToJsonString(message, &json, options);
+  // Printing a well-formed message cannot fail (no Any fields here); keep the stream valid anyway.
+  if (!status.ok()) return ErrorJson(grpc::StatusCode::INTERNAL, "response not printable");
+  return json;
+}
+
+absl::Status FromJson(const std::string& json, google::protobuf::Message* message,
+                      const std::string& what) {
+  google::protobuf::util::JsonParseOptions options;
+  options.ignore_unknown_fields = false;  // a misspelt field is an error, not a silent default
+  const auto status = google::protobuf::util::JsonStringToMessage(json, message, options);
+  if (status.ok()) return absl::OkStatus();
+  return absl::InvalidArgumentError(absl::StrCat(what, ": ", std::string(status.message())));
+}
+
+// ---- calls ----------------------------------------------------------------------------------
+
+// The caller's credentials travel with the call: the service checks them as for gRPC clients.
+void ForwardCredentials(const httplib::Request& request, grpc::ClientContext* context) {
+  if (request.has_header("Authorization")) {
+    context->AddMetadata("authorization", request.get_header_value("Authorization"));
+  }
+}
+
+// A Generate call from an HTTP request. The destructor ends a call the HTTP side abandoned
+// (client gone, write failed): cancel, drain, Finish, so that the server frees the slot at once.
+class GenerateCall {
+ public:
+  GenerateCall(v1::DanceService::Stub& stub, const httplib::Request& request) {
+    ForwardCredentials(request, &context_);
+    stream_ = stub.Generate(&context_);
+  }
+  ~GenerateCall() {
+    if (finished_) return;
+    context_.TryCancel();
+    v1::GenerateResponse ignored;
+    while (stream_->Read(&ignored)) {
+    }
+    stream_->Finish();
+  }
+  bool Write(const v1::GenerateRequest& message) { return stream_->Write(message); }
+  bool WritesDone() { return stream_->WritesDone(); }
+  bool Read(v1::GenerateResponse* message) { return stream_->Read(message); }
+  void Cancel() { context_.TryCancel(); }
+  // After Read returned false: the call's status.
+  grpc::Status Finish() {
+    finished_ = true;
+    return stream_->Finish();
+  }
+
+ private:
+  grpc::ClientContext context_;  // outlives stream_
+  std::unique_ptr<grpc::ClientReaderWriter<v1::GenerateRequest, v1::GenerateResponse>> stream_;
+  bool finished_ = false;
+};
+
+// Reads the whole body (for unary requests) into `out`, within `limit` bytes.
+bool ReadBody(const httplib::ContentReader& content_reader, int64_t limit, std::string* out) {
+  bool too_large = false;
+  const bool read = content_reader([&](const char* data, size_t length) {
+    if (static_cast<int64_t>(out->size() + length) > limit) {
+      too_large = true;
+      return false;
+    }
+    out->append(data, length);
+    return true;
+  });
+  return read && !too_large;
+}
+
+class Routes {
+ public:
+  Routes(const HttpGatewayOptions& options, std::shared_ptr<grpc::Channel> channel)
+      : options_(options), channel_(channel), stub_(v1::DanceService::NewStub(channel)) {}
+
+  void Register(httplib::Server& http) {
+    http.Get("/v1/model", [this](const httplib::Request& request, httplib::Response& response) {
+      GetModel(request, response);
+    });
+    http.Post("/v1/generate", [this](const httplib::Request& request, httplib::Response& response,
+                                     const httplib::ContentReader& reader) {
+      Generate(request, response, reader);
+    });
+    http.Post("/v1/features", [this](const httplib::Request& request, httplib::Response& response,
+                                     const httplib::ContentReader& reader) {
+      Features(request, response, reader);
+    });
+    http.Post("/v1/export",
+              [this](const httplib::Request& request, httplib::Response& response,
+                     const httplib::ContentReader& reader) { Export(request, response, reader); });
+  }
+
+ private:
+  // A body the gateway cannot take: multipart forms (send the file itself) or over the limit
+  // by its declared length. Sets the error and returns false.
+  bool AcceptBody(const httplib::Request& request, httplib::Response& response) {
+    if (request.is_multipart_form_data()) {
+      SetError(response, grpc::StatusCode::INVALID_ARGUMENT,
+               "send the file itself as the request body, not a multipart form");
+      response.set_header("Connection", "close");
+      return false;
+    }
+    int64_t declared = 0;
+    if (request.has_header("Content-Length") &&
+        absl::SimpleAtoi(request.get_header_value("Content-Length"), &declared) &&
+        declared > options_.max_body_bytes) {
+      SetError(response, grpc::StatusCode::INVALID_ARGUMENT,
+               absl::StrCat("the body has ", declared, " bytes; the limit is ",
+                            options_.max_body_bytes));
+      response.status = 413;
+      response.set_header("Connection", "close");
+      return false;
+    }
+    return true;
+  }
+
+  void GetModel(const httplib::Request& request, httplib::Response& response) {
+    grpc::ClientContext context;
+    ForwardCredentials(request, &context);
+    v1::GetModelInfoResponse info;
+    const grpc::Status status = stub_->GetModelInfo(&context, v1::GetModelInfoRequest(), &info);
+    if (!status.ok()) return SetError(response, status);
+    response.set_content(ToJson(info), kJson);
+  }
+
+  void Generate(const httplib::Request& request, httplib::Response& response,
+                const httplib::ContentReader& reader) {
+    if (!AcceptBody(request, response)) return;
+    absl::StatusOr<v1::GenerateOptions> options = GenerateOptionsFromQuery(request.params);
+    if (options.ok() && options->input() != v1::INPUT_KIND_UNSPECIFIED) {
+      options = absl::InvalidArgumentError("input: the body is the audio file; do not set input");
+    }
+    if (!options.ok()) {
+      // The body is not read: the connection cannot carry another request.
+      response.set_header("Connection", "close");
+      return SetError(response, grpc::StatusCode::INVALID_ARGUMENT,
+                      std::string(options.status().message()));
+    }
+    options->set_input(v1::INPUT_KIND_AUDIO);
+
+    auto call = std::make_shared<GenerateCall>(*stub_, request);
+    v1::GenerateRequest message;
+    *message.mutable_options() = *options;
+    bool open = call->Write(message);
+    // The body goes on in chunks as it arrives: the service buffers (and budgets) it, not us.
+    std::string chunk;
+    int64_t body_bytes = 0;
+    const auto send_chunk = [&] {
+      message.mutable_audio()->set_data(std::move(chunk));
+      chunk.clear();
+      return call->Write(message);
+    };
+    const bool body_read = open && reader([&](const char* data, size_t length) {
+                             body_bytes += static_cast<int64_t>(length);
+                             if (body_bytes > options_.max_body_bytes) return false;
+                             chunk.append(data, length);
+                             if (static_cast<int64_t>(chunk.size()) < options_.audio_chunk_bytes)
+                               return true;
+                             open = send_chunk();
+                             return open;
+                           });
+    if (open && body_read && !chunk.empty()) open = send_chunk();
+    if (open && body_read) open = call->WritesDone();
+    if (!body_read || !open) response.set_header("Connection", "close");
+    if (open && !body_read) {
+      // The body broke off or passed the limit: the server never sees a complete file.
+      call->Cancel();
+      return SetError(
+          response, grpc::StatusCode::INVALID_ARGUMENT,
+          body_bytes > options_.max_body_bytes
+              ? absl::StrCat("the body passes the limit of ", options_.max_body_bytes, " bytes")
+              : std::string("the request body ended early"));
+    }
+
+    // Until the first message the HTTP status is open: an early error is a plain error reply.
+    v1::GenerateResponse first;
+    if (!call->Read(&first)) return SetError(response, call->Finish());
+    response.status = 200;
+    response.set_header("Cache-Control", "no-store");
+    response.set_header("X-Content-Type-Options", "nosniff");
+    std::optional<v1::GenerateResponse> pending = std::move(first);
+    response.set_chunked_content_provider(
+        kNdjson,
+        [call, pending](size_t /*offset*/, httplib::DataSink& sink) mutable {
+          v1::GenerateResponse next;
+          std::string line;
+          if (pending.has_value()) {
+            line = ToJson(*pending);
+            pending.reset();
+          } else if (call->Read(&next)) {
+            line = ToJson(next);
+          } else {
+            // The stream is over. After an error the status is the last line (the HTTP status
+            // was sent with the header).
+            const grpc::Status status = call->Finish();
+            if (!status.ok()) {
+              const std::string error =
+                  ErrorJson(status.error_code(), status.error_message()) + "\n";
+              sink.write(error.data(), error.size());
+            }
+            sink.done();
+            return true;
+          }
+          line += '\n';
+          if (!sink.write(line.data(), line.size())) {
+            call->Cancel();  // the client is gone: free the slot now
+            return false;
+          }
+          return true;
+        },
+        [call](bool success) {
+          if (!success) call->Cancel();
+        });
+  }
+
+  void Features(const httplib::Request& request, httplib::Response& response,
+                const httplib::ContentReader& reader) {
+    if (!AcceptBody(request, response)) return;
+    v1::ExtractFeaturesRequest features_request;
+    const std::string profile = request.get_param_value("profile");
+    if (!profile.empty()) {
+      const auto* profiles = v1::FeatureProfile_descriptor();
+      const auto* value = profiles->FindValueByName(profile);
+      if (value == nullptr) {
+        response.set_header("Connection", "close");
+        return SetError(response, grpc::StatusCode::INVALID_ARGUMENT,
+                        absl::StrCat("profile: '", profile.substr(0, 64),
+                                     "' is not FEATURE_PROFILE_7_5_FPS or FEATURE_PROFILE_60_FPS"));
+      }
+      features_request.set_profile(static_cast<v1::FeatureProfile>(value->number()));
+    }
+    if (!ReadBody(reader, options_.max_body_bytes, features_request.mutable_audio())) {
+      response.set_header("Connection", "close");
+      return SetError(response, grpc::StatusCode::INVALID_ARGUMENT,
+                      absl::StrCat("the body ended early or passes the limit of ",
+                                   options_.max_body_bytes, " bytes"));
+    }
+    grpc::ClientContext context;
+    ForwardCredentials(request, &context);
+    v1::ExtractFeaturesResponse features;
+    const grpc::Status status = stub_->ExtractFeatures(&context, features_request, &features);
+    if (!status.ok()) return SetError(response, status);
+    response.set_content(ToJson(features), kJson);
+  }
+
+  void Export(const httplib::Request& request, httplib::Response& response,
+              const httplib::ContentReader& reader) {
+    if (!AcceptBody(request, response)) return;
+    std::string body;
+    if (!ReadBody(reader, options_.max_body_bytes, &body)) {
+      response.set_header("Connection", "close");
+      return SetError(response, grpc::StatusCode::INVALID_ARGUMENT,
+                      absl::StrCat("the body ended early or passes the limit of ",
+                                   options_.max_body_bytes, " bytes"));
+    }
+    v1::ExportDanceRequest export_request;
+    absl::Status parsed = FromJson(body.empty() ? "{}" : body, &export_request, "body");
+    body.clear();
+    const std::string format = absl::AsciiStrToLower(request.get_param_value("format"));
+    if (format == "bvh") {
+      export_request.set_format(v1::DANCE_FILE_FORMAT_BVH);
+    } else if (format == "glb") {
+      export_request.set_format(v1::DANCE_FILE_FORMAT_GLB);
+    } else if (!format.empty() && parsed.ok()) {
+      parsed = absl::InvalidArgumentError(
+          absl::StrCat("format: '", format.substr(0, 64), "' is not bvh or glb"));
+    }
+    if (!parsed.ok()) {
+      return SetError(response, grpc::StatusCode::INVALID_ARGUMENT, std::string(parsed.message()));
+    }
+    grpc::ClientContext context;
+    ForwardCredentials(request, &context);
+    v1::ExportDanceResponse exported;
+    const grpc::Status status = stub_->ExportDance(&context, export_request, &exported);
+    if (!status.ok()) return SetError(response, status);
+    const bool glb = exported.format() == v1::DANCE_FILE_FORMAT_GLB;
+    response.set_header("Content-Disposition", glb ? "attachment; filename=\"dance.glb\""
+                                                   : "attachment; filename=\"dance.bvh\"");
+    response.set_header("X-Bailando-Frames", absl::StrCat(exported.num_frames()));
+    response.set_header("X-Bailando-Fk-Mean-Error-Mm", absl::StrCat(exported.fk_mean_error_mm()));
+    response.set_header("X-Bailando-Fk-Max-Error-Mm", absl::StrCat(exported.fk_max_error_mm()));
+    response.set_content(std::move(*exported.mutable_data()),
+                         glb ? "model/gltf-binary" : "application/octet-stream");
+  }
+
+  const HttpGatewayOptions options_;
+  const std::shared_ptr<grpc::Channel> channel_;
+  const std::unique_ptr<v1::DanceService::Stub> stub_;
+};
+
+// ---- query parameters -> JSON ------------------------------------------------------------
+
+const FieldDescriptor* FindField(const Descriptor* message, const std::string& name) {
+  const FieldDescriptor* field = message->FindFieldByName(name);
+  return field != nullptr ? field : message->FindFieldByCamelcaseName(name);
+}
+
+// One query value as the JSON value protobuf's parser takes for `field` (numbers may be quoted;
+// booleans may not; enum names stay strings).
+absl::StatusOr<nlohmann::json> ScalarJson(const FieldDescriptor* field, const std::string& text) {
+  switch (field->cpp_type()) {
+    case FieldDescriptor::CPPTYPE_BOOL:
+      if (text == "true" || text == "1") return nlohmann::json(true);
+      if (text == "false" || text == "0") return nlohmann::json(false);
+      return absl::InvalidArgumentError("expected true or false");
+    case FieldDescriptor::CPPTYPE_ENUM: {
+      int number = 0;
+      if (absl::SimpleAtoi(text, &number)) return nlohmann::json(number);
+      return nlohmann::json(text);
+    }
+    case FieldDescriptor::CPPTYPE_MESSAGE:
+      return absl::InvalidArgumentError("is a message: set its fields (name.field=value)");
+    default:
+      return nlohmann::json(text);  // numbers and strings: the parser checks and converts
+  }
+}
+
+std::string ClientCaSuffix(const HttpGatewayOptions& options) {
+  return options.tls_client_ca_file.empty()
+             ? ""
+             : absl::StrCat(" (client CA ", options.tls_client_ca_file, ")");
+}
+
+}  // namespace
+
+int HttpStatusFor(grpc::StatusCode code) {
+  switch (code) {
+    case grpc::StatusCode::OK:
+      return 200;
+    case grpc::StatusCode::INVALID_ARGUMENT:
+    case grpc::StatusCode::FAILED_PRECONDITION:
+    case grpc::StatusCode::OUT_OF_RANGE:
+      return 400;
+    case grpc::StatusCode::UNAUTHENTICATED:
+      return 401;
+    case grpc::StatusCode::PERMISSION_DENIED:
+      return 403;
+    case grpc::StatusCode::NOT_FOUND:
+      return 404;
+    case grpc::StatusCode::RESOURCE_EXHAUSTED:
+      return 429;
+    case grpc::StatusCode::CANCELLED:
+      return 499;  // the client closed the request (nginx's convention)
+    case grpc::StatusCode::UNIMPLEMENTED:
+      return 501;
+    case grpc::StatusCode::UNAVAILABLE:
+      return 503;
+    case grpc::StatusCode::DEADLINE_EXCEEDED:
+      return 504;
+    default:
+      return 500;
+  }
+}
+
+absl::StatusOr<v1::GenerateOptions> GenerateOptionsFromQuery(
+    const std::multimap<std::string, std::string>& params) {
+  nlohmann::json root = nlohmann::json::object();
+  if (auto whole = params.find("options"); whole != params.end()) {
+    root = nlohmann::json::parse(whole->second, nullptr, /*allow_exceptions=*/false);
+    if (!root.is_object()) {
+      return absl::InvalidArgumentError("options: not a JSON object (GenerateOptions' fields)");
+    }
+  }
+  for (const auto& [name, value] : params) {
+    if (name == "options") continue;
+    const std::string shown = name.substr(0, 64);
+    const Descriptor* message = v1::GenerateOptions::descriptor();
+    nlohmann::json* node = &root;
+    const std::vector<std::string> path = absl::StrSplit(name, '.');
+    for (size_t i = 0; i < path.size(); ++i) {
+      const FieldDescriptor* field = message == nullptr ? nullptr : FindField(message, path[i]);
+      if (field == nullptr) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("'", shown, "' is not a GenerateOptions field"));
+      }
+      const std::string key = field->json_name();
+      if (i + 1 < path.size()) {  // descend into a message field
+        if (field->cpp_type() != FieldDescriptor::CPPTYPE_MESSAGE || field->is_repeated()) {
+          return absl::InvalidArgumentError(
+              absl::StrCat("'", shown, "': ", path[i], " has no fields"));
+        }
+        if (!(*node)[key].is_object()) (*node)[key] = nlohmann::json::object();
+        node = &(*node)[key];
+        message = field->message_type();
+        continue;
+      }
+      if (field->is_repeated()) {
+        nlohmann::json list = nlohmann::json::array();
+        for (absl::string_view item : absl::StrSplit(value, ',', absl::SkipEmpty())) {
+          absl::StatusOr<nlohmann::json> element = ScalarJson(field, std::string(item));
+          if (!element.ok()) {
+            return absl::InvalidArgumentError(
+                absl::StrCat("'", shown, "': ", element.status().message()));
+          }
+          list.push_back(*std::move(element));
+        }
+        (*node)[key] = std::move(list);
+      } else {
+        absl::StatusOr<nlohmann::json> scalar = ScalarJson(field, value);
+        if (!scalar.ok()) {
+          return absl::InvalidArgumentError(
+              absl::StrCat("'", shown, "': ", scalar.status().message()));
+        }
+        (*node)[key] = *std::move(scalar);
+      }
+    }
+  }
+  v1::GenerateOptions options;
+  absl::Status parsed = FromJson(root.dump(), &options, "options");
+  if (!parsed.ok()) return parsed;
+  return options;
+}
+
+absl::StatusOr<std::unique_ptr<HttpGateway>> HttpGateway::Start(
+    const HttpGatewayOptions& options, std::shared_ptr<grpc::Channel> channel) {
+  std::string host;
+  int port = 0;
+  absl::Status split = SplitHostPort(options.listen_address, &host, &port);
+  if (!split.ok())
+    return absl::InvalidArgumentError(absl::StrCat("http_listen: ", split.message()));
+
+  std::unique_ptr<HttpGateway> gateway(new HttpGateway());
+  if (options.tls_cert_file.empty()) {
+    gateway->http_ = std::make_unique<httplib::Server>();
+  } else {
+    const std::string& ca = options.tls_client_ca_file;
+    gateway->http_ = std::make_unique<httplib::SSLServer>(options.tls_cert_file.c_str(),
+                                                          options.tls_key_file.c_str(),
+                                                          ca.empty() ? nullptr : ca.c_str());
+  }
+  httplib::Server& http = *gateway->http_;
+  if (!http.is_valid()) {
+    return absl::InvalidArgumentError(absl::StrCat("HTTP gateway: cannot use the TLS files ",
+                                                   options.tls_cert_file, " and ",
+                                                   options.tls_key_file, ClientCaSuffix(options)));
+  }
+  const int threads = std::max(1, options.threads);
+  http.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
+  http.set_payload_max_length(static_cast<size_t>(options.max_body_bytes));
+  http.set_read_timeout(options.read_timeout_seconds, 0);
+  http.set_write_timeout(options.write_timeout_seconds, 0);
+  http.set_keep_alive_timeout(5);
+
+  gateway->web_root_ = options.web_root;
+  if (!options.web_root.empty()) {
+    const httplib::Headers headers = {{"X-Content-Type-Options", "nosniff"},
+                                      {"Cache-Control", "no-cache"}};
+    gateway->serves_page_ = http.set_mount_point("/", options.web_root, headers);
+  }
+  auto routes = std::make_shared<Routes>(options, std::move(channel));
+  routes->Register(http);
+
+  const std::string cors_origin = options.cors_origin;
+  if (!cors_origin.empty()) {
+    http.Options(R"(/v1/.*)", [](const httplib::Request&, httplib::Response& response) {
+      response.status = 204;
+      response.set_header("Access-Control-Allow-Methods", "GET, POST, OPTIONS");
+      response.set_header("Access-Control-Allow-Headers", "Authorization, Content-Type");
+      response.set_header("Access-Control-Max-Age", "600");
+    });
+  }
+  http.set_post_routing_handler(
+      [cors_origin, routes](const httplib::Request& request, httplib::Response& response) {
+        if (cors_origin.empty() || request.path.rfind("/v1/", 0) != 0) return;
+        response.set_header("Access-Control-Allow-Origin", cors_origin);
+        response.set_header("Vary", "Origin");
+        response.set_header("Access-Control-Expose-Headers",
+                            "X-Bailando-Frames, X-Bailando-Fk-Mean-Error-Mm, "
+                            "X-Bailando-Fk-Max-Error-Mm, Content-Disposition");
+      });
+  // httplib's own refusals (no route, a body over the limit, ...) get the API's error shape.
+  http.set_error_handler([](const httplib::Request& request, httplib::Response& response) {
+    if (!response.body.empty()) return;
+    const grpc::StatusCode code = response.status == 404   ? grpc::StatusCode::NOT_FOUND
+                                  : response.status == 413 ? grpc::StatusCode::INVALID_ARGUMENT
+                                  : response.status < 500  ? grpc::StatusCode::INVALID_ARGUMENT
+                                                           : grpc::StatusCode::INTERNAL;
+    response.set_content(
+        ErrorJson(code, absl::StrCat("HTTP ", response.status, " for ", request.method, " ",
+                                     request.path.substr(0, 128))),
+        kJson);
+  });
+  http.set_exception_handler(
+      [](const httplib::Request&, httplib::Response& response, std::exception_ptr) {
+        SetError(response, grpc::StatusCode::INTERNAL, "the gateway failed on this request");
+      });
+
+  if (port == 0) {
+    gateway->port_ = http.bind_to_any_port(host.c_str());
+  } else {
+    gateway->port_ = http.bind_to_port(host.c_str(), port) ? port : -1;
+  }
+  if (gateway->port_ <= 0) {
+    return absl::UnavailableError(
+        absl::StrCat("HTTP gateway: cannot listen on ", options.listen_address));
+  }
+  gateway->routes_ = std::move(routes);
+  gateway->thread_ = std::thread([&http] { http.listen_after_bind(); });
+  return gateway;
+}
+
+HttpGateway::~HttpGateway() { Stop(); }
+
+void HttpGateway::Stop() {
+  if (http_ != nullptr) http_->stop();
+  if (thread_.joinable()) thread_.join();
+}
+
+}  // namespace bailando::service
