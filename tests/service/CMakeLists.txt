@@ -27,6 +27,10 @@ target_compile_definitions(bailando_service_grpc_testing PRIVATE
 bailando_add_test(NAME service_grpc_test SOURCES service_grpc_test.cc LIBS bailando_service_grpc_testing
                   TIMEOUT 300)
 
+# The HTTP/JSON gateway over plain HTTP (the same service behind it).
+bailando_add_test(NAME service_http_gateway_test SOURCES http_gateway_test.cc
+                  LIBS bailando_service_grpc_testing PkgConfig::HTTPLIB TIMEOUT 300)
+
 # The binaries themselves (environment configuration, SIGTERM drain, exit codes).
 bailando_add_test(NAME service_binary_test SOURCES server_binary_test.cc
                   LIBS bailando_service_grpc_testing TIMEOUT 300)
