@@ -1,4 +1,4 @@
-# web/: the browser viewer bailando-server serves at / (--http_address; --web_root overrides where
+# web/: the browser viewer bailando-server serves at / (--http_listen; --web_root overrides where
 # the files are). The page and the three.js files it imports (the npm package pinned by
 # package-lock.json, installed into node_modules by scripts/install-deps.sh's `npm ci`) are copied
 # into <build>/share/bailando/web, the server's default web root in a build tree
