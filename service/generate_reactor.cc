@@ -9,6 +9,22 @@
 #include "service/stream_options.h"
 
 namespace bailando::service {
+namespace {
+
+// Whether a call the client ended early ended by its deadline. gRPC cancels a call at its
+// deadline, usually through the client's own timer, whose cancellation reaches the server as an
+// ordinary one (RST_STREAM, the same as a client's cancel) and ahead of the server's copy of the
+// deadline: that copy starts when the call's headers are parsed, so it trails the client's by
+// the headers' delay. A cancellation seen at most 250 ms before that copy (or after it) counts as
+// the deadline; a longer delay (a loaded server) makes it count as a cancellation, which no
+// window can rule out without mistaking real cancellations for deadlines. gRPC reports a
+// cancelled call twice, in either order: OnCancel, and a write in flight that fails. Both ask
+// this, so the order does not decide the result (it did: a failed write always said cancelled).
+bool EndedByDeadline(const StreamSession& session) {
+  return absl::Now() >= session.deadline() - absl::Milliseconds(250);
+}
+
+}  // namespace
 
 // ---- SessionWriterReactor -------------------------------------------------------------------
 
@@ -114,7 +130,9 @@ void SessionWriterReactor<Base>::OnWriteDone(bool ok) {
   if (watch_ != nullptr) watch_->WriteDone();
   if (!ok && session_ != nullptr && !session_->ended()) {
     // The client is gone (the write side broke): stop generating for it. (OnCancel counts it.)
-    session_->Fail(absl::CancelledError("the client disconnected"));
+    session_->Fail(EndedByDeadline(*session_)
+                       ? absl::DeadlineExceededError("the client's deadline passed")
+                       : absl::CancelledError("the client disconnected"));
     service_->Notify(session_->id());
   }
   PumpLocked();
@@ -125,10 +143,8 @@ void SessionWriterReactor<Base>::OnCancel() {
   std::lock_guard<std::mutex> lock(mu_);
   cancelled_ = true;
   if (session_ != nullptr && !finished_) {
-    // A call is also cancelled when its deadline passes, usually by the client's own timer, which
-    // runs slightly ahead of the server's copy of the deadline (that one starts when the headers
-    // arrive): a cancellation that close to the deadline is counted as the deadline.
-    if (absl::Now() >= session_->deadline() - absl::Milliseconds(250)) {
+    // A call is also cancelled when its deadline passes (EndedByDeadline).
+    if (EndedByDeadline(*session_)) {
       session_->Fail(absl::DeadlineExceededError("the client's deadline passed"));
     } else {
       service_->metrics().cancellations.Increment();

@@ -5,7 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <limits>
+#include <map>
+#include <string>
 #include <thread>
 
 #include "absl/strings/match.h"
@@ -482,9 +485,23 @@ TYPED_TEST(ServiceGrpcTest, DeadlinesAreHonouredWhileGeneratingAndWhileQueued) {
   });
   ASSERT_NE(server, nullptr);
   service::Admission& admission = server->server().context().admission();
+  // The client sees DEADLINE_EXCEEDED from its own timer. The server counts the stream as
+  // deadline_exceeded when the client's cancellation reaches it at most 250 ms before its own
+  // copy of the deadline (generate_reactor.cc, EndedByDeadline), which trails the client's by the
+  // delay of the call's headers, itself less than the time until the stream was admitted. So a
+  // stream admitted within 200 ms must count as deadline_exceeded; on a loaded machine (or a
+  // sanitizer build) a later one may count as cancelled instead.
+  int admitted_promptly = 0;
+  auto admitted_within_200ms = [](std::chrono::steady_clock::time_point start) {
+    return std::chrono::steady_clock::now() - start < 200ms;
+  };
   {
+    const auto start = std::chrono::steady_clock::now();
     ManualStream generating(server->client().channel(), absl::Milliseconds(400));
     ASSERT_TRUE(generating.SendOptions(FeatureOptions()));
+    if (WaitUntil([&] { return admission.active() == 1; }, 200ms) && admitted_within_200ms(start)) {
+      ++admitted_promptly;
+    }
     ASSERT_TRUE(generating.SendFeatures(MakeMusic(5, 1)));
     EXPECT_EQ(generating.Finish().error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
   }
@@ -497,9 +514,11 @@ TYPED_TEST(ServiceGrpcTest, DeadlinesAreHonouredWhileGeneratingAndWhileQueued) {
       holder.SendFeatures(std::vector<float>(music.begin(), music.begin() + 3 * kMusicFeatureDim)));
   ASSERT_TRUE(WaitUntil([&] { return admission.active() == 1; }));
   {
+    const auto start = std::chrono::steady_clock::now();
     ManualStream queued(server->client().channel(), absl::Milliseconds(400));
     ASSERT_TRUE(queued.SendOptions(FeatureOptions()));
     ASSERT_TRUE(WaitUntil([&] { return admission.queued() == 1; }));
+    if (admitted_within_200ms(start)) ++admitted_promptly;
     EXPECT_EQ(queued.Finish().error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
   }
   EXPECT_TRUE(WaitUntil([&] { return admission.queued() == 0; }));
@@ -508,10 +527,13 @@ TYPED_TEST(ServiceGrpcTest, DeadlinesAreHonouredWhileGeneratingAndWhileQueued) {
   holder.CloseInput();
   ASSERT_TRUE(holder.Finish().ok());
   EXPECT_EQ(holder.result().codes_up, Offline(this->env(), music).codes.up);
+  std::map<std::string, uint64_t> finished;
   EXPECT_TRUE(WaitUntil([&] {
-    return server->server().context().metrics().streams_finished.Snapshot()["deadline_exceeded"] ==
-           2;
+    finished = server->server().context().metrics().streams_finished.Snapshot();
+    return finished["deadline_exceeded"] + finished["cancelled"] == 2;
   }));
+  EXPECT_GE(finished["deadline_exceeded"], static_cast<uint64_t>(admitted_promptly))
+      << admitted_promptly << " of the 2 streams were admitted within 200 ms";
 }
 
 TYPED_TEST(ServiceGrpcTest, ASlowReaderPausesItsOwnStreamAndDoesNotStallOthers) {
