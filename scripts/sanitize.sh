@@ -18,7 +18,8 @@ if [ ! -f "$DIR/build.ninja" ]; then
 fi
 # The tests that carry the label `sanitize` in such a build (tests/CMakeLists.txt).
 TARGETS=(service_grpc_test service_scheduler_test service_admission_test service_metrics_test
-         service_stream_options_test service_config_test client_cli_test request_stream_fuzz)
+         service_stream_options_test service_config_test service_http_gateway_test client_cli_test
+         request_stream_fuzz)
 cmake --build "$DIR" -j"$(nproc)" --target "${TARGETS[@]}" > "$DIR/build.log" 2>&1 ||
   { tail -30 "$DIR/build.log" >&2; echo "sanitize: build failed ($DIR/build.log)" >&2; exit 1; }
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:halt_on_error=1}
