@@ -1,16 +1,20 @@
 // Model core benchmarks on the full-size AIST++ configuration (configs/cc_motion_gpt.json) with
 // seeded random weights: GPT step latency (default window at 28 steps of context, shift 15 over
 // whole cycles, the cached first 28 steps), batched steps of B sessions, VQ-VAE decode per code,
-// and dance-seconds generated per wall-second, each with 1 and 2 intra-op threads.
+// and dance-seconds generated per wall-second, each with 1 and 2 intra-op threads. First, loading:
+// time and peak memory of model::LoadModel and DanceModel::Load against reading the file's bytes.
 //
 // The model directory is $BAILANDO_BENCH_MODEL, or <build>/bench-data/cc_motion_gpt-seed1,
 // created on first use (init-model, seed 1; about 600 MB).
 #include <benchmark/benchmark.h>
+#include <fcntl.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -31,11 +35,8 @@ std::string ModelDir() {
   return std::string(BAILANDO_BINARY_DIR) + "/bench-data/cc_motion_gpt-seed1";
 }
 
-std::shared_ptr<DanceModel> Model(int threads) {
-  static std::mutex mutex;
-  static std::map<int, std::shared_ptr<DanceModel>> models;
-  std::lock_guard<std::mutex> lock(mutex);
-  if (auto it = models.find(threads); it != models.end()) return it->second;
+// The benchmark model directory, created on first use.
+std::string EnsureModelDir() {
   const std::string dir = ModelDir();
   if (!std::filesystem::exists(dir + "/weights.safetensors")) {
     std::cerr << "creating " << dir << " (full-size random model, seed 1)\n";
@@ -47,6 +48,15 @@ std::shared_ptr<DanceModel> Model(int threads) {
       std::exit(1);
     }
   }
+  return dir;
+}
+
+std::shared_ptr<DanceModel> Model(int threads) {
+  static std::mutex mutex;
+  static std::map<int, std::shared_ptr<DanceModel>> models;
+  std::lock_guard<std::mutex> lock(mutex);
+  if (auto it = models.find(threads); it != models.end()) return it->second;
+  const std::string dir = EnsureModelDir();
   bailando::LoadOptions options;
   options.intra_op_threads = threads;
   auto model = DanceModel::Load(dir, options);
@@ -84,6 +94,89 @@ void StepOrDie(const DanceModel& model, absl::Span<GenerationSession* const> ses
   if (absl::Status s = model.Step(sessions); !s.ok()) {
     std::cerr << s << "\n";
     std::exit(1);
+  }
+}
+
+// A /proc/self/status field in MB (VmRSS, VmHWM), or -1.
+double ProcStatusMb(const std::string& field) {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(field + ":", 0) == 0) return std::atof(line.c_str() + field.size() + 1) / 1024.0;
+  }
+  return -1;
+}
+
+// Resets the peak RSS (VmHWM) to the current RSS (Linux's clear_refs "5"); false if refused.
+bool ResetPeakRss() {
+  std::ofstream out("/proc/self/clear_refs");
+  out << "5";
+  out.flush();
+  return static_cast<bool>(out);
+}
+
+// Seconds to read the whole file with read() into a small reused buffer (the page cache's copy
+// out, the floor for anything that reads every byte), best of 3 after a warm-up read.
+double ReadFileSeconds(const std::string& path) {
+  std::vector<char> buffer(8 << 20);
+  double best = 1e9;
+  for (int round = 0; round < 4; ++round) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) std::exit(1);
+    auto t0 = std::chrono::steady_clock::now();
+    while (::read(fd, buffer.data(), buffer.size()) > 0) {
+    }
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ::close(fd);
+    if (round > 0) best = std::min(best, seconds);
+  }
+  return best;
+}
+
+// Loading the full-size model: mode 0 = model::LoadModel (config, modules, validated weights),
+// mode 1 = DanceModel::Load (that plus the step engine and the rest skeleton: what the server and
+// the CLI do). Counters: load_s (mean wall seconds per load), read_s (reading the weights file's
+// bytes, same run), load_vs_read, weights_mb (file size), base_rss_mb (process RSS before the
+// loads), peak_rss_mb (process peak RSS during them, as /usr/bin/time would report for a process
+// that only loads), peak_vs_weights = peak_rss_mb / weights_mb, and load_rss_mb = peak - base.
+// Run these first (they are registered first): peak_rss_mb is reset per benchmark through
+// /proc/self/clear_refs, but models other benchmarks cached stay resident.
+void BM_ModelLoad(benchmark::State& state) {
+  const bool facade = state.range(0) == 1;
+  const std::string dir = EnsureModelDir();
+  const std::string weights = dir + "/weights.safetensors";
+  const double weights_mb = static_cast<double>(std::filesystem::file_size(weights)) / (1 << 20);
+  const double read_s = ReadFileSeconds(weights);
+  const double base_rss_mb = ProcStatusMb("VmRSS");
+  const bool reset = ResetPeakRss();
+  double seconds = 0;
+  int64_t loads = 0;
+  for (auto _ : state) {
+    auto t0 = std::chrono::steady_clock::now();
+    if (facade) {
+      auto model = DanceModel::Load(dir);
+      if (!model.ok()) std::exit(1);
+      benchmark::DoNotOptimize(model->get());
+    } else {
+      auto model = bailando::model::LoadModel(dir);
+      if (!model.ok()) std::exit(1);
+      benchmark::DoNotOptimize(model->gpt.get());
+    }
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++loads;
+  }
+  const double peak_rss_mb = ProcStatusMb("VmHWM");
+  const double load_s = seconds / static_cast<double>(loads);
+  state.counters["load_s"] = load_s;
+  state.counters["read_s"] = read_s;
+  state.counters["load_vs_read"] = load_s / read_s;
+  state.counters["weights_mb"] = weights_mb;
+  state.counters["base_rss_mb"] = base_rss_mb;
+  if (reset) {
+    state.counters["peak_rss_mb"] = peak_rss_mb;
+    state.counters["peak_vs_weights"] = peak_rss_mb / weights_mb;
+    state.counters["load_rss_mb"] = peak_rss_mb - base_rss_mb;
   }
 }
 
@@ -308,6 +401,13 @@ void BM_QkvProjection(benchmark::State& state) {
       benchmark::Counter(2.0 * rows * 2304 * 768, benchmark::Counter::kIsIterationInvariantRate);
   at::set_num_threads(previous);
 }
+BENCHMARK(BM_ModelLoad)
+    ->ArgName("dance_model")
+    ->Arg(0)
+    ->Arg(1)
+    ->Iterations(3)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_QkvProjection)
     ->ArgNames({"threads", "skinny", "rows"})
     ->ArgsProduct({{1, 2}, {0, 1}, {3, 12, 24, 48, 84}})

@@ -8,6 +8,7 @@ add_library(bailando_model
   safetensors.cc
   pose.cc
   vqvae.cc
+  layers.cc
   gpt.cc
   model_io.cc
   skinny_gemm.cc

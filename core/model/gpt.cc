@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "core/model/layers.h"
+
 namespace bailando::model {
 namespace {
 
@@ -21,12 +23,12 @@ CausalCrossConditionalSelfAttentionImpl::CausalCrossConditionalSelfAttentionImpl
     const GptPartConfig& config)
     : n_head(config.n_head) {
   const int64_t c = config.n_embd;
-  key = register_module("key", nn::Linear(c, c));
-  query = register_module("query", nn::Linear(c, c));
-  value = register_module("value", nn::Linear(c, c));
+  key = register_module("key", MakeLinear(nn::LinearOptions(c, c)));
+  query = register_module("query", MakeLinear(nn::LinearOptions(c, c)));
+  value = register_module("value", MakeLinear(nn::LinearOptions(c, c)));
   attn_drop = register_module("attn_drop", nn::Dropout(config.attn_pdrop));
   resid_drop = register_module("resid_drop", nn::Dropout(config.resid_pdrop));
-  proj = register_module("proj", nn::Linear(c, c));
+  proj = register_module("proj", MakeLinear(nn::LinearOptions(c, c)));
   mask = register_buffer("mask", torch::tril(torch::ones({config.block_size, config.block_size}))
                                      .view({1, 1, config.block_size, config.block_size}));
 }
@@ -52,9 +54,9 @@ BlockImpl::BlockImpl(const GptPartConfig& config) {
   ln1 = register_module("ln1", nn::LayerNorm(nn::LayerNormOptions({c})));
   ln2 = register_module("ln2", nn::LayerNorm(nn::LayerNormOptions({c})));
   attn = register_module("attn", CausalCrossConditionalSelfAttention(config));
-  mlp =
-      register_module("mlp", nn::Sequential(nn::Linear(c, 4 * c), nn::GELU(), nn::Linear(4 * c, c),
-                                            nn::Dropout(config.resid_pdrop)));
+  mlp = register_module("mlp", nn::Sequential(MakeLinear(nn::LinearOptions(c, 4 * c)), nn::GELU(),
+                                              MakeLinear(nn::LinearOptions(4 * c, c)),
+                                              nn::Dropout(config.resid_pdrop)));
 }
 
 torch::Tensor BlockImpl::forward(const torch::Tensor& x) {
@@ -65,10 +67,12 @@ torch::Tensor BlockImpl::forward(const torch::Tensor& x) {
 CrossCondGPTBaseImpl::CrossCondGPTBaseImpl(const GptPartConfig& config)
     : block_size(config.block_size) {
   const int64_t c = config.n_embd;
-  tok_emb_up = register_module("tok_emb_up", nn::Embedding(config.vocab_size_up, c));
-  tok_emb_down = register_module("tok_emb_down", nn::Embedding(config.vocab_size_down, c));
+  tok_emb_up =
+      register_module("tok_emb_up", MakeEmbedding(nn::EmbeddingOptions(config.vocab_size_up, c)));
+  tok_emb_down = register_module("tok_emb_down",
+                                 MakeEmbedding(nn::EmbeddingOptions(config.vocab_size_down, c)));
   pos_emb = register_parameter("pos_emb", torch::zeros({1, 3 * config.block_size, c}));
-  cond_emb = register_module("cond_emb", nn::Linear(config.n_music, c));
+  cond_emb = register_module("cond_emb", MakeLinear(nn::LinearOptions(config.n_music, c)));
   drop = register_module("drop", nn::Dropout(config.embd_pdrop));
   blocks = register_module("blocks", MakeBlocks(config));
 }
@@ -92,9 +96,9 @@ CrossCondGPTHeadImpl::CrossCondGPTHeadImpl(const GptPartConfig& config) {
   blocks = register_module("blocks", MakeBlocks(config));
   ln_f = register_module("ln_f", nn::LayerNorm(nn::LayerNormOptions({c})));
   head_up = register_module("head_up",
-                            nn::Linear(nn::LinearOptions(c, config.vocab_size_up).bias(false)));
+                            MakeLinear(nn::LinearOptions(c, config.vocab_size_up).bias(false)));
   head_down = register_module("head_down",
-                              nn::Linear(nn::LinearOptions(c, config.vocab_size_down).bias(false)));
+                              MakeLinear(nn::LinearOptions(c, config.vocab_size_down).bias(false)));
 }
 
 HeadOutput CrossCondGPTHeadImpl::forward(const torch::Tensor& x) {

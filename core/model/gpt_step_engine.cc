@@ -47,6 +47,26 @@ torch::Tensor LongTensor(const std::vector<int64_t>& values) {
       .clone();
 }
 
+// `parts` stacked along dim 0: a view when they already lie back to back in one buffer, in this
+// order (LoadModel loads them so), else a copy.
+torch::Tensor Stacked(const std::vector<torch::Tensor>& parts) {
+  const torch::Tensor& first = parts[0];
+  bool adjacent = first.dim() > 0 && first.size(0) > 0;
+  const int64_t row_elements = adjacent ? first.numel() / first.size(0) : 0;
+  int64_t rows = 0;
+  for (const torch::Tensor& part : parts) {
+    adjacent = adjacent && part.is_contiguous() && part.dim() == first.dim() &&
+               part.dtype() == first.dtype() && part.sizes().slice(1) == first.sizes().slice(1) &&
+               part.storage().unsafeGetStorageImpl() == first.storage().unsafeGetStorageImpl() &&
+               part.storage_offset() == first.storage_offset() + rows * row_elements;
+    rows += part.size(0);
+  }
+  if (!adjacent) return torch::cat(parts, 0).contiguous();
+  std::vector<int64_t> sizes = first.sizes().vec();
+  sizes[0] = rows;
+  return first.as_strided(sizes, first.strides(), first.storage_offset());
+}
+
 torch::Tensor LayerNorm(const torch::Tensor& x, const torch::Tensor& weight,
                         const torch::Tensor& bias) {
   return torch::layer_norm(x, {x.size(1)}, weight, bias, 1e-5);
@@ -230,10 +250,8 @@ absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGP
       layer.ln1_bias = block->ln1->bias;
       layer.ln2_weight = block->ln2->weight;
       layer.ln2_bias = block->ln2->bias;
-      layer.kvq_weight =
-          torch::cat({attn.key->weight, attn.value->weight, attn.query->weight}, 0).contiguous();
-      layer.kvq_bias =
-          torch::cat({attn.key->bias, attn.value->bias, attn.query->bias}, 0).contiguous();
+      layer.kvq_weight = Stacked({attn.key->weight, attn.value->weight, attn.query->weight});
+      layer.kvq_bias = Stacked({attn.key->bias, attn.value->bias, attn.query->bias});
       // One copy of the weights: the module's parameters become views of the fused tensors.
       attn.key->weight.set_data(layer.kvq_weight.narrow(0, 0, c));
       attn.value->weight.set_data(layer.kvq_weight.narrow(0, c, c));
@@ -260,8 +278,7 @@ absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGP
     engine->cond_bias_ = base.cond_emb->bias;
     engine->ln_f_weight_ = head.ln_f->weight;
     engine->ln_f_bias_ = head.ln_f->bias;
-    engine->heads_weight_ =
-        torch::cat({head.head_up->weight, head.head_down->weight}, 0).contiguous();
+    engine->heads_weight_ = Stacked({head.head_up->weight, head.head_down->weight});
     head.head_up->weight.set_data(engine->heads_weight_.narrow(0, 0, engine->vocab_up_));
     head.head_down->weight.set_data(
         engine->heads_weight_.narrow(0, engine->vocab_up_, engine->vocab_down_));

@@ -73,7 +73,8 @@ class GptStepEngine {
  public:
   // Shares the module (eval mode). Its key/value/query weights (and head_up/head_down) are
   // rebound to views of fused tensors (values unchanged), so later in-place updates of the
-  // module's parameters are seen by the engine; replacing them (set_data) is not.
+  // module's parameters are seen by the engine; replacing them (set_data) is not. Parts that
+  // already lie back to back in one buffer (as LoadModel places them) are used without a copy.
   static absl::StatusOr<std::unique_ptr<GptStepEngine>> Create(CrossCondGPT2 gpt);
 
   // Tokens Step() will feed through the layers for `input` (3 or 3 * context).

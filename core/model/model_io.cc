@@ -5,11 +5,13 @@
 #include <filesystem>
 #include <mutex>
 #include <set>
+#include <unordered_map>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "core/common/file_io.h"
 #include "core/common/status_macros.h"
+#include "core/model/layers.h"
 
 namespace bailando::model {
 namespace {
@@ -78,6 +80,61 @@ absl::StatusOr<torch::Tensor> EntryAsFloat(const std::shared_ptr<const Safetenso
   return tensor;
 }
 
+// No NaN or Inf among a contiguous float32 tensor's elements (exponent bits all ones), in one
+// pass that the compiler vectorises (blocks of 16 words, no early exit inside a block).
+bool AllFinite(const torch::Tensor& tensor) {
+  using Word = uint32_t __attribute__((may_alias));
+  const Word* bits = static_cast<const Word*>(tensor.data_ptr());
+  const int64_t n = tensor.numel();
+  constexpr uint32_t kExponent = 0x7f800000u;
+  constexpr int64_t kBlock = 16;
+  uint32_t non_finite = 0;
+  int64_t i = 0;
+  for (; i + kBlock <= n; i += kBlock) {
+    for (int64_t j = 0; j < kBlock; ++j) {
+      non_finite |= static_cast<uint32_t>((bits[i + j] & kExponent) == kExponent);
+    }
+  }
+  for (; i < n; ++i) non_finite |= static_cast<uint32_t>((bits[i] & kExponent) == kExponent);
+  return non_finite == 0;
+}
+
+// The parameters GptStepEngine::Create uses stacked along dim 0 (key, value, query weights and
+// biases of every attention; head_up, head_down weights of every head), each group as the rows of
+// one buffer, keyed by parameter. Loading into these slots makes the engine's stacking a view
+// instead of a second copy of ~90 MB (full size).
+std::unordered_map<const c10::TensorImpl*, torch::Tensor> StackedSlots(
+    const CrossCondGPT2Impl& gpt) {
+  std::vector<std::vector<torch::Tensor>> groups;
+  for (const auto& module : gpt.modules(/*include_self=*/false)) {
+    if (const auto* attn = module->as<CausalCrossConditionalSelfAttention>()) {
+      groups.push_back({attn->key->weight, attn->value->weight, attn->query->weight});
+      groups.push_back({attn->key->bias, attn->value->bias, attn->query->bias});
+    } else if (const auto* head = module->as<CrossCondGPTHead>()) {
+      groups.push_back({head->head_up->weight, head->head_down->weight});
+    }
+  }
+  std::unordered_map<const c10::TensorImpl*, torch::Tensor> slots;
+  for (const auto& group : groups) {
+    std::vector<int64_t> shape = group[0].sizes().vec();
+    shape[0] = 0;
+    bool stackable = true;
+    for (const torch::Tensor& t : group) {
+      stackable = stackable && t.defined() && t.dim() == group[0].dim() &&
+                  t.sizes().slice(1) == group[0].sizes().slice(1);
+      if (stackable) shape[0] += t.size(0);
+    }
+    if (!stackable) continue;
+    torch::Tensor stacked = torch::empty(shape);  // untouched until each part is loaded into it
+    int64_t row = 0;
+    for (const torch::Tensor& t : group) {
+      slots[t.unsafeGetTensorImpl()] = stacked.narrow(0, row, t.size(0));
+      row += t.size(0);
+    }
+  }
+  return slots;
+}
+
 std::mutex& InitMutex() {
   static std::mutex mutex;
   return mutex;
@@ -143,13 +200,24 @@ absl::StatusOr<BailandoModel> LoadModel(const std::string& dir) {
     return absl::Status(config.status().code(),
                         absl::StrCat(config_path, ": ", config.status().message()));
   }
-  ASSIGN_OR_RETURN(BailandoModel model, BuildModel(*config));
+  absl::StatusOr<BailandoModel> built;
+  {
+    // Every stored tensor is overwritten below: skip LibTorch's random initialisation (most of a
+    // load's time before). The lock keeps InitModel's seeded draws out while the scope saves and
+    // restores the global generator.
+    std::lock_guard<std::mutex> lock(InitMutex());
+    UninitializedParametersScope uninitialized;
+    built = BuildModel(*config);
+  }
+  ASSIGN_OR_RETURN(BailandoModel model, std::move(built));
   model.config_json = config_text;
   ASSIGN_OR_RETURN(std::shared_ptr<SafetensorsFile> weights, SafetensorsFile::Open(weights_path));
 
   torch::NoGradGuard no_grad;
   std::set<std::string> used;
   try {
+    const auto slots = StackedSlots(*model.gpt);
+    weights->Prefault();  // every byte is read below (validation)
     for (auto& [name, target] : StoredTensors(model)) {
       const SafetensorsEntry* entry = weights->Find(name);
       if (entry == nullptr) {
@@ -163,12 +231,20 @@ absl::StatusOr<BailandoModel> LoadModel(const std::string& dir) {
                          ", the config needs ", ShapeString(target.sizes())));
       }
       ASSIGN_OR_RETURN(torch::Tensor value, EntryAsFloat(weights, *entry));
-      if (!torch::isfinite(value).all().item<bool>()) {
+      if (!AllFinite(value)) {
         return absl::InvalidArgumentError(absl::StrCat(weights_path, ": tensor '", name,
                                                        "' (file byte ", entry->offset,
                                                        ") contains NaN or Inf"));
       }
+      bool maps_file = value.data_ptr() == static_cast<const void*>(weights->data(*entry));
+      if (auto slot = slots.find(target.unsafeGetTensorImpl()); slot != slots.end()) {
+        slot->second.copy_(value);
+        value = slot->second;
+        maps_file = false;
+      }
       target.set_data(value);
+      // Copied (stacked, widened or realigned): the file's pages of it are not needed resident.
+      if (!maps_file) weights->Release(*entry);
       used.insert(name);
     }
     std::set<std::string> masks;

@@ -52,8 +52,13 @@ absl::StatusOr<BailandoModel> BuildModel(const ModelConfig& config);
 absl::StatusOr<BailandoModel> InitModel(const ModelConfig& config, uint64_t seed);
 
 // Loads `dir`/config.json and `dir`/weights.safetensors. F32 tensors are used in place from the
-// mapping when 4-byte aligned (copied otherwise); F16 / BF16 are widened to F32. Every missing,
-// unexpected, mis-shaped, wrongly typed or non-finite tensor is an error naming it.
+// mapping when 4-byte aligned (copied otherwise); F16 / BF16 are widened to F32. The tensors the
+// GPT step engine stacks (attention key / value / query, head_up / head_down) are copied once into
+// stacked buffers instead, so that the engine uses them as they are. The modules are built without
+// random initialisation (every parameter is overwritten; the global generator is not touched), and
+// the file's pages of copied tensors are released, so that a load costs about one copy of the
+// weights in time and memory. Every missing, unexpected, mis-shaped, wrongly typed or non-finite
+// tensor is an error naming it.
 absl::StatusOr<BailandoModel> LoadModel(const std::string& dir);
 
 // Writes config.json (config.ToJson()) and weights.safetensors (StoredTensors in `storage`:

@@ -248,6 +248,22 @@ absl::Status SafetensorsFile::Parse() {
   return absl::OkStatus();
 }
 
+void SafetensorsFile::Prefault() const {
+  // Read-only population: private pages stay shared with the page cache until written. Kernels
+  // before 5.14 reject the advice (EINVAL); the pages then fault in on first access as usual.
+  if (mapping_ != nullptr) madvise(mapping_, size_, MADV_POPULATE_READ);
+}
+
+void SafetensorsFile::Release(const SafetensorsEntry& entry) const {
+  if (mapping_ == nullptr) return;
+  const uint64_t page = static_cast<uint64_t>(sysconf(_SC_PAGESIZE));
+  const uint64_t begin = (entry.offset + page - 1) / page * page;
+  const uint64_t end = (entry.offset + entry.byte_size) / page * page;
+  if (end <= begin) return;
+  // Advice only: if the kernel refuses, the pages simply stay resident.
+  madvise(static_cast<uint8_t*>(mapping_) + begin, end - begin, MADV_DONTNEED);
+}
+
 const SafetensorsEntry* SafetensorsFile::Find(const std::string& name) const {
   auto it = index_.find(name);
   return it == index_.end() ? nullptr : &entries_[it->second];

@@ -52,6 +52,14 @@ class SafetensorsFile {
   // Start of an entry's bytes (aligned to the entry's element size only if the file is).
   const uint8_t* data(const SafetensorsEntry& entry) const { return base_ + entry.offset; }
   uint64_t file_size() const { return size_; }
+  // Maps every page of an Open'ed file now, in one call (MADV_POPULATE_READ), instead of one
+  // page fault per few pages on first access; for readers about to read every byte. Advice only.
+  void Prefault() const;
+  // Drops the memory pages that lie wholly inside `entry`'s bytes (Open'ed files only; no-op for
+  // in-memory ones). Reading them again re-reads the file, so data() stays valid; for a loader
+  // that copied or widened the entry and keeps no view of it, so that the bytes are not resident
+  // twice. Only for entries nobody has modified in place: a modified page reverts to the file.
+  void Release(const SafetensorsEntry& entry) const;
 
  private:
   SafetensorsFile() = default;

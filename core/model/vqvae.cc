@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/model/layers.h"
+
 namespace bailando::model {
 namespace {
 
@@ -12,7 +14,7 @@ namespace nn = torch::nn;
 
 nn::Conv1d Conv(int64_t in, int64_t out, int64_t kernel, int64_t stride, int64_t padding,
                 int64_t dilation = 1) {
-  return nn::Conv1d(
+  return MakeConv1d(
       nn::Conv1dOptions(in, out, kernel).stride(stride).padding(padding).dilation(dilation));
 }
 
@@ -86,7 +88,7 @@ DecoderConvBlockImpl::DecoderConvBlockImpl(int64_t input_emb_width, int64_t outp
     model->push_back(TensorSequential(
         Resnet1D(o.width, o.depth, o.m_conv, o.dilation_growth_rate, o.dilation_cycle,
                  o.reverse_decoder_dilation),
-        nn::ConvTranspose1d(nn::ConvTranspose1dOptions(o.width, out_channels, filter)
+        MakeConvTranspose1d(nn::ConvTranspose1dOptions(o.width, out_channels, filter)
                                 .stride(stride_t)
                                 .padding(pad))));
   }

@@ -11,6 +11,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "core/generation/dance_model.h"
+#include "core/model/gpt_step_engine.h"
 #include "core/model/model_io.h"
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
@@ -267,6 +268,30 @@ TEST_F(ModelFilesTest, MisalignedFloat32DataIsCopied) {
   ASSERT_EQ(ta.size(), tb.size());
   for (size_t i = 0; i < ta.size(); ++i)
     EXPECT_TRUE(torch::equal(ta[i].second, tb[i].second)) << ta[i].first;
+}
+
+TEST_F(ModelFilesTest, LoadLeavesTheGlobalGeneratorAlone) {
+  // The modules are built without random initialisation (and the few draws of the stand-in
+  // layers are undone), so loading does not move the generator InitModel and training seed.
+  torch::manual_seed(7);
+  const torch::Tensor expected = torch::rand({4});
+  torch::manual_seed(7);
+  ASSERT_TRUE(LoadModel(*dir_).ok());
+  EXPECT_TRUE(torch::equal(torch::rand({4}), expected));
+}
+
+TEST_F(ModelFilesTest, LoadedKeyValueQueryAreStackedForTheEngine) {
+  // LoadModel places each attention's key, value and query weights back to back, so that the
+  // step engine uses them without a second copy.
+  auto model = LoadModel(*dir_);
+  ASSERT_TRUE(model.ok()) << model.status();
+  auto& attn = *model->gpt->gpt_base->blocks[0]->as<Block>()->attn;
+  const float* key = attn.key->weight.data_ptr<float>();
+  EXPECT_EQ(attn.value->weight.data_ptr<float>(), key + attn.key->weight.numel());
+  EXPECT_EQ(attn.query->weight.data_ptr<float>(), key + 2 * attn.key->weight.numel());
+  auto engine = GptStepEngine::Create(model->gpt);
+  ASSERT_TRUE(engine.ok()) << engine.status();
+  EXPECT_EQ(attn.key->weight.data_ptr<float>(), key);  // rebound to the same memory, not a copy
 }
 
 TEST_F(ModelFilesTest, InitModelIsDeterministicPerSeed) {
