@@ -150,18 +150,49 @@ void Scheduler::WorkerLoop() {
         break;
       }
       const Clock::time_point now = Clock::now();
-      while (!ready_.empty() && static_cast<int>(claimed.size()) < config_.max_batch) {
-        Entry* entry = ready_.front();
-        ready_.pop_front();
+      ClaimBatchLocked(&claimed);
+      for (Entry* entry : claimed) {
         entry->state = State::kRunning;
         entry->notified_while_running = false;
         ready_waits.push_back(Seconds(now - entry->ready_since));
-        claimed.push_back(entry);
       }
     }
     for (size_t i = 0; i < claimed.size(); ++i) claimed[i]->session->AddReadyWait(ready_waits[i]);
     RunBatch(claimed);
   }
+}
+
+void Scheduler::ClaimBatchLocked(std::vector<Entry*>* claimed) {
+  const size_t max_batch = static_cast<size_t>(config_.max_batch);
+  const bool priority = config_.first_frame_batch > 0 &&
+                        std::any_of(ready_.begin(), ready_.end(),
+                                    [](const Entry* e) { return !e->first_frames_sent; });
+  if (!priority) {
+    while (!ready_.empty() && claimed->size() < max_batch) {
+      claimed->push_back(ready_.front());
+      ready_.pop_front();
+    }
+    return;
+  }
+  // The streams still waiting for their first frames, oldest first; then the longest-waiting
+  // others up to first_frame_batch. Everything else keeps its place in the queue.
+  const size_t top_up = std::min(static_cast<size_t>(config_.first_frame_batch), max_batch);
+  std::vector<bool> take(ready_.size(), false);
+  for (size_t i = 0; i < ready_.size() && claimed->size() < max_batch; ++i) {
+    if (ready_[i]->first_frames_sent) continue;
+    take[i] = true;
+    claimed->push_back(ready_[i]);
+  }
+  for (size_t i = 0; i < ready_.size() && claimed->size() < top_up; ++i) {
+    if (take[i]) continue;
+    take[i] = true;
+    claimed->push_back(ready_[i]);
+  }
+  std::deque<Entry*> rest;
+  for (size_t i = 0; i < ready_.size(); ++i) {
+    if (!take[i]) rest.push_back(ready_[i]);
+  }
+  ready_.swap(rest);
 }
 
 void Scheduler::RunBatch(std::vector<Entry*>& claimed) {
@@ -191,6 +222,7 @@ void Scheduler::RunBatch(std::vector<Entry*>& claimed) {
     for (size_t i = 0; i < claimed.size(); ++i) {
       Entry& entry = *claimed[i];
       StreamSession& session = *sessions[i];
+      entry.first_frames_sent = entry.first_frames_sent || session.first_frames_sent();
       if (session.ended()) {
         entries_.erase(session.id());
         ++slots_freed;

@@ -2,6 +2,9 @@
 // `max_batch` streams that have a step ready (oldest first, one step per stream), run one
 // batched DanceModel::Step without holding any lock, decode the new codes into each stream's
 // outbox, and put the streams back at the end of the queue. Streams join and leave between steps.
+// Streams that have not yet sent their first motion frames go first, in small batches (see
+// SchedulerConfig::first_frame_batch), so a new stream's time to first frame does not grow with
+// the number of streams already running.
 #pragma once
 
 #include <chrono>
@@ -29,6 +32,12 @@ struct SchedulerConfig {
   // became ready) for more, but only while other streams could become ready meanwhile.
   absl::Duration max_queue_delay = absl::Milliseconds(2);
   int model_threads = 1;
+  // First-frame priority: while a stream that has not yet sent motion frames is ready, a worker's
+  // step runs only such streams (oldest first, up to max_batch), topped up with the longest-waiting
+  // other streams to this many; the others wait meanwhile (each still gets a turn in the top-up).
+  // A newcomer's first frames (25 steps in exact mode, 1 in low-latency mode) then cost small
+  // batched steps instead of full ones. 0 = off: every ready stream in turn, oldest first.
+  int first_frame_batch = 2;
 };
 
 class Scheduler {
@@ -70,6 +79,7 @@ class Scheduler {
     bool notified_while_running = false;
     bool awaits_streamed_input = false;  // idle, but a feature frame may arrive any moment
     bool paused = false;                 // idle because the outbox is full
+    bool first_frames_sent = false;      // some motion frames are in its outbox (or sent)
     Clock::time_point ready_since{};
   };
 
@@ -77,6 +87,8 @@ class Scheduler {
   // With mu_ held: whether the oldest ready stream should wait for a fuller batch, and until when.
   bool ShouldWaitForFullerBatch(Clock::time_point now, Clock::time_point* until) const;
   void EnqueueLocked(Entry& entry, Clock::time_point now);
+  // With mu_ held: moves the next batch's entries from ready_ into `claimed`.
+  void ClaimBatchLocked(std::vector<Entry*>* claimed);
   void RunBatch(std::vector<Entry*>& claimed);
   void StepStreams(const std::vector<StreamSession*>& streams);
 

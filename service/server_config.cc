@@ -26,6 +26,7 @@ absl::Status ServerConfig::Validate() const {
   const IntRange ranges[] = {
       {"max_batch", max_batch, 1, 1024},
       {"model_threads", model_threads, 1, 256},
+      {"first_frame_batch", first_frame_batch, 0, 1024},
       {"intra_op_threads", intra_op_threads, 0, 1024},
       {"featurize_threads", featurize_threads, 1, 256},
       {"min_codes_per_chunk", min_codes_per_chunk, 1, 4096},
@@ -104,6 +105,7 @@ std::string ServerConfig::ToString() const {
       "max_batch=", max_batch, "\n",                                                         //
       "max_queue_delay=", absl::FormatDuration(max_queue_delay), "\n",                       //
       "model_threads=", model_threads, "\n",                                                 //
+      "first_frame_batch=", first_frame_batch, "\n",                                         //
       "intra_op_threads=", intra_op_threads, "\n",                                           //
       "featurize_threads=", featurize_threads, "\n",                                         //
       "min_codes_per_chunk=", min_codes_per_chunk, "\n",                                     //

@@ -47,6 +47,9 @@ struct ServerConfig {
   absl::Duration max_queue_delay =
       absl::Milliseconds(2);  // how long a step may wait for a fuller batch
   int model_threads = 1;      // workers, each running its own batched steps
+  // First-frame priority (SchedulerConfig::first_frame_batch): streams before their first motion
+  // frames step first, in batches topped up to this many; 0 = off (every stream in turn).
+  int first_frame_batch = 2;
   int intra_op_threads = 0;   // LibTorch threads per forward pass (0 = LibTorch's default)
   int featurize_threads = 1;  // audio decode + features (never on gRPC threads)
   // Streaming decode: after a stream's first motion chunk (sent as soon as possible), the decoder

@@ -39,6 +39,9 @@ ABSL_FLAG(int, max_batch, kDefaults.max_batch, "Streams per batched model step")
 ABSL_FLAG(absl::Duration, max_queue_delay, kDefaults.max_queue_delay,
           "How long a step may wait for a fuller batch (e.g. 2ms; 0 = never)");
 ABSL_FLAG(int, model_threads, kDefaults.model_threads, "Worker threads running batched steps");
+ABSL_FLAG(int, first_frame_batch, kDefaults.first_frame_batch,
+          "Streams before their first frames step first, in batches topped up to this many "
+          "(0 = off)");
 ABSL_FLAG(int, intra_op_threads, kDefaults.intra_op_threads,
           "LibTorch threads per forward pass (0 = LibTorch default)");
 ABSL_FLAG(int, featurize_threads, kDefaults.featurize_threads, "Audio decode + feature threads");
@@ -90,6 +93,7 @@ const std::vector<std::string>& ServerFlagNames() {
                                                  "max_batch",
                                                  "max_queue_delay",
                                                  "model_threads",
+                                                 "first_frame_batch",
                                                  "intra_op_threads",
                                                  "featurize_threads",
                                                  "min_codes_per_chunk",
@@ -143,6 +147,7 @@ ServerConfig ServerConfigFromFlags() {
   config.max_batch = absl::GetFlag(FLAGS_max_batch);
   config.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
   config.model_threads = absl::GetFlag(FLAGS_model_threads);
+  config.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
   config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
   config.featurize_threads = absl::GetFlag(FLAGS_featurize_threads);
   config.min_codes_per_chunk = absl::GetFlag(FLAGS_min_codes_per_chunk);

@@ -337,6 +337,11 @@ bool StreamSession::AwaitsStreamedInput() const {
   return config_.options.input == v1::INPUT_KIND_FEATURES && !input_ended_ && !ended_;
 }
 
+bool StreamSession::first_frames_sent() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return time_to_first_frame_.has_value();
+}
+
 void StreamSession::MarkActivated() {
   std::lock_guard<std::mutex> lock(mu_);
   queue_wait_seconds_ = SecondsSinceStart(Clock::now());

@@ -113,6 +113,8 @@ class StreamSession {
   bool Runnable() const;
   // Feature input still open: a frame may arrive at any moment (batch-fill heuristic).
   bool AwaitsStreamedInput() const;
+  // Some motion frames are in the outbox (or were taken): the stream's first frames are out.
+  bool first_frames_sent() const;
   void MarkActivated();               // got an active slot (ends the queue wait)
   void AddReadyWait(double seconds);  // time spent ready but waiting for a batch
 

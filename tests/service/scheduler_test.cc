@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <thread>
 
@@ -204,6 +205,76 @@ TEST(SchedulerTest, StreamsTakeTurnsWhenMoreAreReadyThanFitInABatch) {
     EXPECT_TRUE(o->status().ok());
   }
   for (int b : h.model->batch_sizes()) EXPECT_LE(b, 2);
+}
+
+// Records the model's stream-steps so far (FakeDanceModel::steps_run) when the first motion
+// chunk arrives. With one worker the sink runs on it between steps, so the count is exact.
+class FirstChunkProbe : public StreamCollector {
+ public:
+  FirstChunkProbe(std::shared_ptr<StreamSession> session, Scheduler* scheduler,
+                  const FakeDanceModel* model)
+      : StreamCollector(std::move(session), scheduler), model_(model) {}
+  void OnOutputReady() override {
+    StreamCollector::OnOutputReady();
+    if (steps_at_first_chunk_ < 0 && chunks() > 0) steps_at_first_chunk_ = model_->steps_run();
+  }
+  int64_t steps_at_first_chunk() const { return steps_at_first_chunk_.load(); }
+
+ private:
+  const FakeDanceModel* const model_;
+  std::atomic<int64_t> steps_at_first_chunk_{-1};
+};
+
+// A stream that arrives while 7 others are generating: the model work done before its first
+// frames, in stream-steps, with first_frame_batch = `first_frame_batch`.
+int64_t WorkBeforeANewcomersFirstFrames(int first_frame_batch, DanceCodes* newcomer_codes,
+                                        DanceCodes* newcomer_offline) {
+  SchedulerConfig config;
+  config.max_batch = 8;
+  config.first_frame_batch = first_frame_batch;
+  FakeDanceModel::Options model_options;
+  model_options.step_delay = 300us;
+  model_options.decode_context_codes = 6;  // exact mode: first frames after 6 steps
+  Harness h(config, {}, model_options);
+  std::vector<std::shared_ptr<StreamSession>> steady;
+  std::vector<std::unique_ptr<StreamCollector>> outs;
+  for (int i = 0; i < 7; ++i) {
+    steady.push_back(h.NewStream());
+    outs.push_back(std::make_unique<StreamCollector>(steady.back(), &h.scheduler));
+    EXPECT_TRUE(h.scheduler.Submit(steady.back()).ok());
+    h.Feed(*steady.back(), MakeMusic(900, 40 + i));
+    h.End(*steady.back());
+  }
+  for (auto& o : outs) EXPECT_TRUE(o->WaitForChunks(2));
+  auto newcomer = h.NewStream();
+  FirstChunkProbe probe(newcomer, &h.scheduler, h.model.get());
+  const std::vector<float> music = MakeMusic(40, 99);
+  EXPECT_TRUE(h.scheduler.Submit(newcomer).ok());
+  const int64_t steps_at_submit = h.model->steps_run();
+  h.Feed(*newcomer, music);
+  h.End(*newcomer);
+  EXPECT_TRUE(probe.WaitDone());
+  EXPECT_TRUE(probe.status().ok()) << probe.status();
+  for (auto& o : outs) EXPECT_FALSE(o->done()) << "the steady streams ended too early";
+  *newcomer_codes = probe.codes();
+  *newcomer_offline = h.Offline(music);
+  h.scheduler.Stop();
+  return probe.steps_at_first_chunk() - steps_at_submit;
+}
+
+TEST(SchedulerTest, ANewStreamsFirstFramesDoNotWaitForFullBatches) {
+  // The newcomer needs 6 steps. With first-frame priority they run in batches of 2 (itself and
+  // one of the others), after at most the one full batch that was running when it arrived.
+  DanceCodes codes, offline;
+  const int64_t work = WorkBeforeANewcomersFirstFrames(2, &codes, &offline);
+  EXPECT_GT(work, 0);
+  EXPECT_LE(work, 6 * 2 + 8);
+  EXPECT_EQ(codes.up, offline.up);  // its batch mates changed; its codes did not
+  EXPECT_EQ(codes.down, offline.down);
+  // Without the priority every one of its steps is a full batch of 8.
+  const int64_t old_work = WorkBeforeANewcomersFirstFrames(0, &codes, &offline);
+  EXPECT_GE(old_work, 6 * 8);
+  EXPECT_EQ(codes.up, offline.up);
 }
 
 TEST(SchedulerTest, SlowReaderPausesOnlyItsOwnStream) {

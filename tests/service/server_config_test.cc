@@ -41,6 +41,9 @@ TEST(ServerConfigTest, OutOfRangeKnobsAreNamed) {
   c.max_audio_seconds = 0;
   EXPECT_NE(c.Validate().message().find("max_audio_seconds"), std::string::npos);
   c = Valid();
+  c.first_frame_batch = -1;
+  EXPECT_NE(c.Validate().message().find("first_frame_batch"), std::string::npos);
+  c = Valid();
   c.outbox_messages = 0;
   EXPECT_NE(c.Validate().message().find("outbox_messages"), std::string::npos);
 }
@@ -84,13 +87,16 @@ TEST(ServerConfigTest, MetricsListenOnLoopbackByDefault) {
 
 TEST(ServerConfigTest, ToStringListsEveryKnob) {
   const std::string text = Valid().ToString();
-  for (const char* knob :
-       {"listen_address=", "metrics_address=", "model_dir=/models/tiny", "max_batch=8",
-        "max_queue_delay=2ms", "model_threads=1", "intra_op_threads=0", "featurize_threads=1",
-        "min_codes_per_chunk=16", "max_active_streams=32", "max_queued_streams=64",
-        "outbox_messages=8", "drain_timeout=30s",
-        "max_message_bytes=", "max_audio_bytes=", "max_audio_seconds=600",
-        "max_decoded_samples=57600000", "max_music_frames=4500", "max_buffered_bytes=805306368"}) {
+  for (const char* knob : {"listen_address=",        "metrics_address=",
+                           "model_dir=/models/tiny", "max_batch=8",
+                           "max_queue_delay=2ms",    "model_threads=1",
+                           "first_frame_batch=2",    "intra_op_threads=0",
+                           "featurize_threads=1",    "min_codes_per_chunk=16",
+                           "max_active_streams=32",  "max_queued_streams=64",
+                           "outbox_messages=8",      "drain_timeout=30s",
+                           "max_message_bytes=",     "max_audio_bytes=",
+                           "max_audio_seconds=600",  "max_decoded_samples=57600000",
+                           "max_music_frames=4500",  "max_buffered_bytes=805306368"}) {
     EXPECT_NE(text.find(knob), std::string::npos) << knob;
   }
 }
