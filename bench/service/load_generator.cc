@@ -3,9 +3,14 @@
 // running one (--server + --metrics), and reports aggregate dance-seconds per wall-second, client
 // time to first frame (p50/p95), model step latency and batch size from the server's metrics, and
 // the gain of batching over running the same streams one after another (same run, same model).
+// --join measures instead the time to first frame of a stream that starts while the others are
+// already generating (what a newcomer sees on a busy server). --capacity prints the real-time
+// capacity: the most concurrent streams that each get >= 1 dance-second per wall-second.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -46,6 +51,18 @@ ABSL_FLAG(int, intra_op_threads, 0, "In-process server: intra_op_threads");
 ABSL_FLAG(absl::Duration, max_queue_delay, absl::Milliseconds(2),
           "In-process server: max_queue_delay");
 ABSL_FLAG(int, min_codes_per_chunk, 16, "In-process server: min_codes_per_chunk");
+ABSL_FLAG(int, first_frame_batch, bailando::service::ServerConfig{}.first_frame_batch,
+          "In-process server: first_frame_batch (0 = no first-frame priority)");
+ABSL_FLAG(bool, join, false,
+          "Per level N: N-1 streams generate back to back while --join_probes streams start one "
+          "after another among them; reports the probes' time to first frame and the aggregate "
+          "rate meanwhile");
+ABSL_FLAG(int, join_probes, 4, "--join: probe streams per level");
+ABSL_FLAG(bool, capacity, false,
+          "Search the most concurrent streams that each get >= 1 dance-s per wall-s (doubling, "
+          "then bisection) and print it");
+ABSL_FLAG(double, capacity_seconds, 20, "--capacity: wall seconds per probe");
+ABSL_FLAG(int, capacity_max, 32, "--capacity: largest concurrency tried");
 
 namespace {
 
@@ -91,8 +108,11 @@ struct StreamResult {
   int64_t frames = 0;
 };
 
+// `on_chunk` (optional) sees each motion chunk's frame count; returning false cancels the stream
+// (which then counts as ok).
 StreamResult RunStream(DanceClient& client, const std::vector<float>& music, bool low_latency,
-                       Clock::time_point t0) {
+                       Clock::time_point t0,
+                       const std::function<bool(int64_t frames)>& on_chunk = nullptr) {
   StreamResult r;
   r.start = Seconds(Clock::now() - t0);
   bailando::v1::GenerateOptions options;
@@ -100,15 +120,21 @@ StreamResult RunStream(DanceClient& client, const std::vector<float>& music, boo
   options.set_shift(absl::GetFlag(FLAGS_shift));
   auto stream = client.StartGenerate(options, MusicInput::Features(music));
   bailando::v1::GenerateResponse response;
+  bool cancelled = false;
   while (stream->Read(&response)) {
     if (!response.has_motion()) continue;
     if (r.first_frame < 0) r.first_frame = Seconds(Clock::now() - t0) - r.start;
     r.frames += response.motion().num_frames();
+    if (on_chunk && !on_chunk(response.motion().num_frames())) {
+      cancelled = true;
+      stream->Cancel();
+      break;
+    }
   }
   absl::Status status = stream->Finish();
   r.end = Seconds(Clock::now() - t0);
-  r.ok = status.ok();
-  if (!status.ok()) r.error = status.ToString();
+  r.ok = status.ok() || cancelled;
+  if (!r.ok) r.error = status.ToString();
   return r;
 }
 
@@ -207,6 +233,180 @@ RoundStats RunRound(DanceClient& client, int streams, int frames, bool concurren
   return stats;
 }
 
+// --join, one level: `level - 1` background streams run back to back; once each has sent frames,
+// `probes` streams start one after another among them.
+struct JoinStats {
+  std::vector<double> ttff;  // the probes'
+  double rate = 0;           // all streams' dance-s per wall-s while the probes ran
+  int failures = 0;
+};
+
+JoinStats RunJoin(DanceClient& client, int level, int frames, int probes, bool low_latency,
+                  uint32_t seed) {
+  std::atomic<bool> stop{false};
+  std::atomic<int64_t> frames_received{0};
+  std::atomic<int> warm{0};
+  std::atomic<int> failures{0};
+  const Clock::time_point t0 = Clock::now();
+  std::vector<std::thread> background;
+  for (int i = 0; i < level - 1; ++i) {
+    background.emplace_back([&, i] {
+      bool first = true;
+      for (uint32_t k = 0; !stop.load(); ++k) {
+        const std::vector<float> music =
+            SyntheticMusic(frames, seed + 7919u * static_cast<uint32_t>(i + 1) + k);
+        StreamResult r = RunStream(client, music, low_latency, t0, [&](int64_t n) {
+          frames_received += n;
+          if (first) {
+            first = false;
+            ++warm;
+          }
+          return !stop.load();
+        });
+        if (!r.ok) {
+          ++failures;
+          std::cerr << "stream failed: " << r.error << "\n";
+          if (first) ++warm;
+          first = false;
+        }
+      }
+    });
+  }
+  while (warm.load() < level - 1) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  JoinStats stats;
+  const Clock::time_point start = Clock::now();
+  const int64_t frames_at_start = frames_received.load();
+  for (int p = 0; p < probes; ++p) {
+    StreamResult r = RunStream(client, SyntheticMusic(frames, seed + static_cast<uint32_t>(p)),
+                               low_latency, t0, [&](int64_t n) {
+                                 frames_received += n;
+                                 return true;
+                               });
+    if (!r.ok) {
+      ++failures;
+      std::cerr << "stream failed: " << r.error << "\n";
+      continue;
+    }
+    stats.ttff.push_back(r.first_frame);
+  }
+  const double wall = Seconds(Clock::now() - start);
+  stats.rate = static_cast<double>(frames_received.load() - frames_at_start) / kDanceFps / wall;
+  stop = true;
+  for (auto& t : background) t.join();
+  stats.failures = failures.load();
+  return stats;
+}
+
+// --capacity, one probe: `n` streams start together and are read for `seconds`. A stream's rate is
+// the dance it delivered after its first chunk, per wall second between its first and last chunk
+// (chunk to chunk, so the chunking does not bias it).
+struct CapacityProbe {
+  double min_rate = 0, mean_rate = 0, aggregate = 0;
+  int failures = 0;
+  bool pass() const { return failures == 0 && min_rate >= 1.0; }
+};
+
+CapacityProbe RunCapacityProbe(DanceClient& client, int n, double seconds, bool low_latency,
+                               uint32_t seed) {
+  // Enough music that no stream runs out within the probe even at 4x real time.
+  const int frames = std::min(4500, static_cast<int>(seconds * 7.5 * 4) + 60);
+  std::vector<double> rates(static_cast<size_t>(n), 0);
+  std::vector<int64_t> delivered(static_cast<size_t>(n), 0);
+  std::atomic<int> failures{0};
+  const Clock::time_point t0 = Clock::now();
+  const Clock::time_point until =
+      t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+  std::vector<std::thread> threads;
+  for (int i = 0; i < n; ++i) {
+    threads.emplace_back([&, i] {
+      int64_t total = 0, first_chunk_frames = 0;
+      Clock::time_point first_at{}, last_at{};
+      int chunks = 0;
+      StreamResult r = RunStream(client, SyntheticMusic(frames, seed + static_cast<uint32_t>(i)),
+                                 low_latency, t0, [&](int64_t f) {
+                                   const Clock::time_point now = Clock::now();
+                                   if (now > until) return false;
+                                   total += f;
+                                   if (chunks++ == 0) {
+                                     first_chunk_frames = f;
+                                     first_at = now;
+                                   }
+                                   last_at = now;
+                                   return true;
+                                 });
+      if (!r.ok) {
+        ++failures;
+        std::cerr << "stream failed: " << r.error << "\n";
+        return;
+      }
+      delivered[i] = total;
+      if (chunks >= 2) {
+        rates[i] = static_cast<double>(total - first_chunk_frames) / kDanceFps /
+                   Seconds(last_at - first_at);
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  CapacityProbe probe;
+  probe.failures = failures.load();
+  probe.min_rate = *std::min_element(rates.begin(), rates.end());
+  double sum = 0;
+  int64_t frames_total = 0;
+  for (int i = 0; i < n; ++i) {
+    sum += rates[i];
+    frames_total += delivered[i];
+  }
+  probe.mean_rate = sum / n;
+  probe.aggregate = static_cast<double>(frames_total) / kDanceFps / seconds;
+  return probe;
+}
+
+// Doubling from 1 until a probe fails, then bisection between the last pass and the first fail.
+int RunCapacitySearch(DanceClient& client, bool low_latency) {
+  const double seconds = absl::GetFlag(FLAGS_capacity_seconds);
+  const int max_n = absl::GetFlag(FLAGS_capacity_max);
+  std::cout << absl::StrFormat(
+      "real-time capacity search: each probe runs N streams for %.0f s; a stream passes with >= 1 "
+      "dance-s per wall-s\n(after its first chunk, chunk to chunk)\n\n",
+      seconds);
+  std::cout << absl::StrFormat("%-7s | %-22s | %-22s | %s\n", "streams", "per-stream min / mean",
+                               "aggregate dance-s/wall-s", "result");
+  std::map<int, bool> tried;
+  const auto probe = [&](int n) {
+    const CapacityProbe p =
+        RunCapacityProbe(client, n, seconds, low_latency, 5000u + 31u * static_cast<uint32_t>(n));
+    std::cout << absl::StrFormat("%-7d | %8.2f / %-11.2f | %-24.2f | %s%s\n", n, p.min_rate,
+                                 p.mean_rate, p.aggregate, p.pass() ? "pass" : "FAIL",
+                                 p.failures > 0 ? absl::StrCat(" (", p.failures, " failed)") : "");
+    std::cout.flush();
+    tried[n] = p.pass();
+    return p.pass();
+  };
+  int lo = 0, hi = -1;  // largest pass, smallest fail
+  for (int n = 1; n <= max_n; n *= 2) {
+    if (probe(n)) {
+      lo = n;
+    } else {
+      hi = n;
+      break;
+    }
+  }
+  if (hi > 0) {
+    while (hi - lo > 1) {
+      const int mid = (lo + hi) / 2;
+      if (probe(mid)) {
+        lo = mid;
+      } else {
+        hi = mid;
+      }
+    }
+  }
+  std::cout << absl::StrFormat("\nreal-time capacity: %d stream%s%s (shift %d, %s mode)\n", lo,
+                               lo == 1 ? "" : "s", hi < 0 ? " or more (--capacity_max)" : "",
+                               absl::GetFlag(FLAGS_shift), low_latency ? "low-latency" : "exact");
+  return lo;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -246,6 +446,7 @@ int main(int argc, char** argv) {
     config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
     config.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
     config.min_codes_per_chunk = absl::GetFlag(FLAGS_min_codes_per_chunk);
+    config.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
     auto started =
         bailando::service::DanceServer::Start(config, bailando::service::FacadeBackend());
     if (!started.ok()) {
@@ -284,6 +485,59 @@ int main(int argc, char** argv) {
 
   // Warm-up: first-touch allocations and LibTorch's lazy initialisation.
   RunRound(*client, 1, std::min(frames, 40), true, absl::GetFlag(FLAGS_low_latency), 999);
+
+  if (absl::GetFlag(FLAGS_capacity)) {
+    RunCapacitySearch(*client, absl::GetFlag(FLAGS_low_latency));
+    if (server != nullptr) server->Shutdown();
+    return 0;
+  }
+  if (absl::GetFlag(FLAGS_join)) {
+    std::cout << absl::StrFormat(
+        "join: per level N, N-1 streams run back to back and %d probe streams start one after "
+        "another among them\n\n",
+        absl::GetFlag(FLAGS_join_probes));
+    std::cout << absl::StrFormat("%-7s | %-19s | %-24s | %-15s | %s\n", "streams",
+                                 "probe TTFF p50/p95", "aggregate dance-s/wall-s",
+                                 "step ms p50/p95", "batch mean");
+    bool join_failed = false;
+    for (int level : levels) {
+      const ServerHistograms before =
+          metrics_port > 0 ? Scrape(metrics_host, metrics_port) : ServerHistograms{};
+      std::vector<double> ttff;
+      double rate = 0;
+      for (int round = 0; round < absl::GetFlag(FLAGS_repeats); ++round) {
+        JoinStats j = RunJoin(*client, level, frames, absl::GetFlag(FLAGS_join_probes),
+                              absl::GetFlag(FLAGS_low_latency),
+                              1000u * static_cast<uint32_t>(level) + 17u * round);
+        join_failed = join_failed || j.failures > 0;
+        ttff.insert(ttff.end(), j.ttff.begin(), j.ttff.end());
+        rate += j.rate / absl::GetFlag(FLAGS_repeats);
+      }
+      const ServerHistograms after =
+          metrics_port > 0 ? Scrape(metrics_host, metrics_port) : ServerHistograms{};
+      double step50 = 0, step95 = 0, batch = 0;
+      if (after.by_name.count("bailando_step_seconds") &&
+          before.by_name.count("bailando_step_seconds")) {
+        const auto d = Delta(after.by_name.at("bailando_step_seconds"),
+                             before.by_name.at("bailando_step_seconds"));
+        const auto db = Delta(after.by_name.at("bailando_batch_size"),
+                              before.by_name.at("bailando_batch_size"));
+        if (d.count > 0) {
+          step50 = 1000 * d.Quantile(0.5);
+          step95 = 1000 * d.Quantile(0.95);
+        }
+        if (db.count > 0) batch = db.sum / static_cast<double>(db.count);
+      }
+      std::cout << absl::StrFormat("%-7d | %7.2f / %-9.2f | %-24.2f | %6.0f / %-6.0f | %.2f\n",
+                                   level, Percentile(ttff, 0.5), Percentile(ttff, 0.95), rate,
+                                   step50, step95, batch);
+      std::cout.flush();
+    }
+    std::cout << "\nTTFF: client-side, call start to first motion chunk, of the probe streams "
+                 "only.\n";
+    if (server != nullptr) server->Shutdown();
+    return join_failed ? 1 : 0;
+  }
 
   std::cout << absl::StrFormat(
       "%-7s | %-22s | %-22s | %-6s | %-15s | %-6s | %-15s | %-15s | %-5s | %s\n", "streams",
