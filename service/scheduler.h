@@ -36,8 +36,10 @@ struct SchedulerConfig {
   // step runs only such streams (oldest first, up to max_batch), topped up with the longest-waiting
   // other streams to this many; the others wait meanwhile (each still gets a turn in the top-up).
   // A newcomer's first frames (25 steps in exact mode, 1 in low-latency mode) then cost small
-  // batched steps instead of full ones. 0 = off: every ready stream in turn, oldest first.
-  int first_frame_batch = 2;
+  // batched steps instead of full ones. 1 (the default) runs newcomers by themselves: a partner
+  // adds its own cost to each of their steps, and 2 measured worse (docs/service.md). 0 = off:
+  // every ready stream in turn, oldest first.
+  int first_frame_batch = 1;
 };
 
 class Scheduler {

@@ -49,7 +49,7 @@ struct ServerConfig {
   int model_threads = 1;      // workers, each running its own batched steps
   // First-frame priority (SchedulerConfig::first_frame_batch): streams before their first motion
   // frames step first, in batches topped up to this many; 0 = off (every stream in turn).
-  int first_frame_batch = 2;
+  int first_frame_batch = 1;
   int intra_op_threads = 0;   // LibTorch threads per forward pass (0 = LibTorch's default)
   int featurize_threads = 1;  // audio decode + features (never on gRPC threads)
   // Streaming decode: after a stream's first motion chunk (sent as soon as possible), the decoder

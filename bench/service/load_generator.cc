@@ -302,6 +302,7 @@ JoinStats RunJoin(DanceClient& client, int level, int frames, int probes, bool l
 // (chunk to chunk, so the chunking does not bias it).
 struct CapacityProbe {
   double min_rate = 0, mean_rate = 0, aggregate = 0;
+  double cpu_per_dance_second = 0;  // this process's CPU (load-independent, unlike the rates)
   int failures = 0;
   bool pass() const { return failures == 0 && min_rate >= 1.0; }
 };
@@ -313,6 +314,7 @@ CapacityProbe RunCapacityProbe(DanceClient& client, int n, double seconds, bool 
   std::vector<double> rates(static_cast<size_t>(n), 0);
   std::vector<int64_t> delivered(static_cast<size_t>(n), 0);
   std::atomic<int> failures{0};
+  const double cpu0 = ProcessCpuSeconds();
   const Clock::time_point t0 = Clock::now();
   const Clock::time_point until =
       t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
@@ -358,6 +360,10 @@ CapacityProbe RunCapacityProbe(DanceClient& client, int n, double seconds, bool 
   }
   probe.mean_rate = sum / n;
   probe.aggregate = static_cast<double>(frames_total) / kDanceFps / seconds;
+  if (frames_total > 0) {
+    probe.cpu_per_dance_second =
+        (ProcessCpuSeconds() - cpu0) / (static_cast<double>(frames_total) / kDanceFps);
+  }
   return probe;
 }
 
@@ -369,14 +375,16 @@ int RunCapacitySearch(DanceClient& client, bool low_latency) {
       "real-time capacity search: each probe runs N streams for %.0f s; a stream passes with >= 1 "
       "dance-s per wall-s\n(after its first chunk, chunk to chunk)\n\n",
       seconds);
-  std::cout << absl::StrFormat("%-7s | %-22s | %-22s | %s\n", "streams", "per-stream min / mean",
-                               "aggregate dance-s/wall-s", "result");
+  std::cout << absl::StrFormat("%-7s | %-22s | %-24s | %-13s | %s\n", "streams",
+                               "per-stream min / mean", "aggregate dance-s/wall-s", "CPU-s/dance-s",
+                               "result");
   std::map<int, bool> tried;
   const auto probe = [&](int n) {
     const CapacityProbe p =
         RunCapacityProbe(client, n, seconds, low_latency, 5000u + 31u * static_cast<uint32_t>(n));
-    std::cout << absl::StrFormat("%-7d | %8.2f / %-11.2f | %-24.2f | %s%s\n", n, p.min_rate,
-                                 p.mean_rate, p.aggregate, p.pass() ? "pass" : "FAIL",
+    std::cout << absl::StrFormat("%-7d | %8.2f / %-11.2f | %-24.2f | %-13.3f | %s%s\n", n,
+                                 p.min_rate, p.mean_rate, p.aggregate, p.cpu_per_dance_second,
+                                 p.pass() ? "pass" : "FAIL",
                                  p.failures > 0 ? absl::StrCat(" (", p.failures, " failed)") : "");
     std::cout.flush();
     tried[n] = p.pass();

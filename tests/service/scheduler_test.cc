@@ -263,9 +263,15 @@ int64_t WorkBeforeANewcomersFirstFrames(int first_frame_batch, DanceCodes* newco
 }
 
 TEST(SchedulerTest, ANewStreamsFirstFramesDoNotWaitForFullBatches) {
-  // The newcomer needs 6 steps. With first-frame priority they run in batches of 2 (itself and
-  // one of the others), after at most the one full batch that was running when it arrived.
+  // The newcomer needs 6 steps. With first-frame priority (the default 1) they run by themselves,
+  // after at most the one full batch that was running when it arrived.
   DanceCodes codes, offline;
+  const int64_t alone_work = WorkBeforeANewcomersFirstFrames(1, &codes, &offline);
+  EXPECT_GT(alone_work, 0);
+  EXPECT_LE(alone_work, 6 * 1 + 8);
+  EXPECT_EQ(codes.up, offline.up);
+  // With first_frame_batch 2 they run in batches of 2 (itself and
+  // one of the others), after at most the one full batch that was running when it arrived.
   const int64_t work = WorkBeforeANewcomersFirstFrames(2, &codes, &offline);
   EXPECT_GT(work, 0);
   EXPECT_LE(work, 6 * 2 + 8);

@@ -90,7 +90,7 @@ TEST(ServerConfigTest, ToStringListsEveryKnob) {
   for (const char* knob : {"listen_address=",        "metrics_address=",
                            "model_dir=/models/tiny", "max_batch=8",
                            "max_queue_delay=2ms",    "model_threads=1",
-                           "first_frame_batch=2",    "intra_op_threads=0",
+                           "first_frame_batch=1",    "intra_op_threads=0",
                            "featurize_threads=1",    "min_codes_per_chunk=16",
                            "max_active_streams=32",  "max_queued_streams=64",
                            "outbox_messages=8",      "drain_timeout=30s",
