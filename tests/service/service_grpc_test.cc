@@ -1017,8 +1017,12 @@ class TimeLimitTest : public ::testing::Test {
   static int64_t Timeouts(TestServer& server, const std::string& limit) {
     return static_cast<int64_t>(server.server().context().metrics().timeouts.Snapshot()[limit]);
   }
-  // A normal stream runs to its end (the slot is free again).
+  // A normal stream runs to its end (the slot is free again). The worker that sees the stream
+  // ended releases its slot, which can come just after the client has read the final status:
+  // wait for that first (a slot that is never released fails here).
   static void ExpectTheNextStreamRuns(TestServer& server) {
+    ASSERT_TRUE(WaitUntil([&] { return server.server().context().admission().active() == 0; },
+                          std::chrono::milliseconds(5000)));
     const std::vector<float> music = MakeMusic(20, 77);
     auto stream = server.client().StartGenerate({}, MusicInput::Features(music));
     ASSERT_OK_AND_ASSIGN(const GenerationResult result, server.client().Collect(*stream));
