@@ -127,7 +127,7 @@ bool ReadBody(const httplib::ContentReader& content_reader, int64_t limit, std::
 class Routes {
  public:
   Routes(const HttpGatewayOptions& options, std::shared_ptr<grpc::Channel> channel)
-      : options_(options), channel_(channel), stub_(v1::DanceService::NewStub(channel)) {}
+      : options_(options), stub_(v1::DanceService::NewStub(channel)) {}
 
   void Register(httplib::Server& http) {
     http.Get("/v1/model", [this](const httplib::Request& request, httplib::Response& response) {
@@ -340,7 +340,6 @@ class Routes {
   }
 
   const HttpGatewayOptions options_;
-  const std::shared_ptr<grpc::Channel> channel_;
   const std::unique_ptr<v1::DanceService::Stub> stub_;
 };
 
@@ -541,11 +540,7 @@ absl::StatusOr<std::unique_ptr<HttpGateway>> HttpGateway::Start(
         SetError(response, grpc::StatusCode::INTERNAL, "the gateway failed on this request");
       });
 
-  if (port == 0) {
-    gateway->port_ = http.bind_to_any_port(host.c_str());
-  } else {
-    gateway->port_ = http.bind_to_port(host.c_str(), port) ? port : -1;
-  }
+  gateway->port_ = BindHttpServer(http, host, port);
   if (gateway->port_ <= 0) {
     return absl::UnavailableError(
         absl::StrCat("HTTP gateway: cannot listen on ", options.listen_address));

@@ -24,6 +24,11 @@ absl::Status SplitHostPort(const std::string& address, std::string* host, int* p
   return absl::OkStatus();
 }
 
+int BindHttpServer(httplib::Server& http, const std::string& host, int port) {
+  if (port == 0) return http.bind_to_any_port(host.c_str());
+  return http.bind_to_port(host.c_str(), port) ? port : -1;
+}
+
 absl::StatusOr<std::unique_ptr<MetricsHttpServer>> MetricsHttpServer::Start(
     const std::string& address, const MetricsRegistry* registry, std::function<bool()> serving) {
   std::string host;
@@ -43,11 +48,7 @@ absl::StatusOr<std::unique_ptr<MetricsHttpServer>> MetricsHttpServer::Start(
     response.status = ok ? 200 : 503;
     response.set_content(ok ? "ok\n" : "not serving\n", "text/plain");
   });
-  if (port == 0) {
-    server->port_ = http.bind_to_any_port(host.c_str());
-  } else {
-    server->port_ = http.bind_to_port(host.c_str(), port) ? port : -1;
-  }
+  server->port_ = BindHttpServer(http, host, port);
   if (server->port_ <= 0) {
     return absl::UnavailableError(absl::StrCat("metrics endpoint: cannot listen on ", address));
   }

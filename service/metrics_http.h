@@ -37,4 +37,7 @@ class MetricsHttpServer {
 // Splits "host:port" (IPv6 hosts in brackets) into its parts.
 absl::Status SplitHostPort(const std::string& address, std::string* host, int* port);
 
+// Binds `http` to host:port (port 0 = any free port): the bound port, or -1.
+int BindHttpServer(httplib::Server& http, const std::string& host, int port);
+
 }  // namespace bailando::service
