@@ -526,10 +526,9 @@ absl::StatusOr<std::unique_ptr<HttpGateway>> HttpGateway::Start(
   // httplib's own refusals (no route, a body over the limit, ...) get the API's error shape.
   http.set_error_handler([](const httplib::Request& request, httplib::Response& response) {
     if (!response.body.empty()) return;
-    const grpc::StatusCode code = response.status == 404   ? grpc::StatusCode::NOT_FOUND
-                                  : response.status == 413 ? grpc::StatusCode::INVALID_ARGUMENT
-                                  : response.status < 500  ? grpc::StatusCode::INVALID_ARGUMENT
-                                                           : grpc::StatusCode::INTERNAL;
+    const grpc::StatusCode code = response.status == 404  ? grpc::StatusCode::NOT_FOUND
+                                  : response.status < 500 ? grpc::StatusCode::INVALID_ARGUMENT
+                                                          : grpc::StatusCode::INTERNAL;
     response.set_content(
         ErrorJson(code, absl::StrCat("HTTP ", response.status, " for ", request.method, " ",
                                      request.path.substr(0, 128))),
