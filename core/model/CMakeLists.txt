@@ -11,6 +11,7 @@ add_library(bailando_model
   layers.cc
   gpt.cc
   model_io.cc
+  precision.cc
   skinny_gemm.cc
   gpt_step_engine.cc
 )
@@ -21,5 +22,5 @@ target_link_libraries(bailando_model PUBLIC
   OpenMP::OpenMP_CXX)
 bailando_use_torch(bailando_model PUBLIC)
 # These translation units do not use LibTorch; skipping its precompiled header keeps them quick.
-set_source_files_properties(model_config.cc safetensors.cc pose.cc skinny_gemm.cc
+set_source_files_properties(model_config.cc safetensors.cc pose.cc precision.cc skinny_gemm.cc
   PROPERTIES SKIP_PRECOMPILE_HEADERS ON)

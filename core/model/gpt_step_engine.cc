@@ -222,11 +222,17 @@ torch::Tensor GptStepEngine::Linear(const torch::Tensor& x, const RowSplit& spli
   return out;
 }
 
-absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGPT2 gpt) {
+absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGPT2 gpt,
+                                                                     Precision precision) {
   if (!gpt) return absl::InvalidArgumentError("GptStepEngine: null module");
+  if (precision != Precision::kFp32) {
+    return absl::UnimplementedError(
+        absl::StrCat("GptStepEngine: precision ", PrecisionName(precision), " is not built yet"));
+  }
   std::unique_ptr<GptStepEngine> engine(new GptStepEngine());
   const GptConfig& config = gpt->config();
   engine->gpt_ = gpt;
+  engine->precision_ = precision;
   engine->block_size_ = config.block_size;
   engine->n_embd_ = config.base.n_embd;
   engine->n_head_ = config.base.n_head;

@@ -27,6 +27,7 @@
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
 #include "core/model/gpt.h"
+#include "core/model/precision.h"
 
 namespace bailando::model {
 
@@ -75,7 +76,10 @@ class GptStepEngine {
   // rebound to views of fused tensors (values unchanged), so later in-place updates of the
   // module's parameters are seen by the engine; replacing them (set_data) is not. Parts that
   // already lie back to back in one buffer (as LoadModel places them) are used without a copy.
-  static absl::StatusOr<std::unique_ptr<GptStepEngine>> Create(CrossCondGPT2 gpt);
+  // `precision` is the linear layers' arithmetic (precision.h); pass ResolvePrecision's
+  // `effective` choice: a precision this CPU cannot run is INVALID_ARGUMENT here.
+  static absl::StatusOr<std::unique_ptr<GptStepEngine>> Create(
+      CrossCondGPT2 gpt, Precision precision = Precision::kFp32);
 
   // Tokens Step() will feed through the layers for `input` (3 or 3 * context).
   int64_t NewTokens(const GptStepInput& input) const;
@@ -84,6 +88,7 @@ class GptStepEngine {
   // caller's intra-op thread setting (at::get_num_threads()). Enables InferenceMode itself.
   absl::StatusOr<GptStepOutput> Step(absl::Span<const GptStepInput> inputs) const;
 
+  Precision precision() const { return precision_; }
   int64_t block_size() const { return block_size_; }
   int64_t n_music() const { return n_music_; }
   int64_t num_layers() const { return static_cast<int64_t>(layers_.size()); }
@@ -110,6 +115,7 @@ class GptStepEngine {
   torch::Tensor cond_weight_, cond_bias_, ln_f_weight_, ln_f_bias_;
   torch::Tensor heads_weight_;  // (vocab_up + vocab_down, C): rows [head_up | head_down]
   torch::Tensor blocked_;       // (3 * block, 3 * block) bool: key slot after the query's time
+  Precision precision_ = Precision::kFp32;
   bool all_skinny_ =
       false;  // every token through the skinny kernel (AVX-512), else BLAS for windows
   int64_t block_size_ = 0, n_embd_ = 0, n_head_ = 0, n_music_ = 0, vocab_up_ = 0, vocab_down_ = 0;
