@@ -13,6 +13,7 @@ add_library(bailando_model
   model_io.cc
   precision.cc
   skinny_gemm.cc
+  low_precision_gemm.cc
   gpt_step_engine.cc
 )
 add_library(bailando::model ALIAS bailando_model)
@@ -23,4 +24,8 @@ target_link_libraries(bailando_model PUBLIC
 bailando_use_torch(bailando_model PUBLIC)
 # These translation units do not use LibTorch; skipping its precompiled header keeps them quick.
 set_source_files_properties(model_config.cc safetensors.cc pose.cc precision.cc skinny_gemm.cc
+  low_precision_gemm.cc
   PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+# The packed kernels' results must not depend on which register block computes an output: no
+# compiler-formed fused multiply-adds there (the explicit ones are the same everywhere).
+set_source_files_properties(low_precision_gemm.cc PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -207,17 +207,46 @@ struct GptStepEngine::Plan {
   RowSplit main;  // rows [0, blas_rows): recomputing streams; then the incremental streams' tokens
 };
 
+GptStepEngine::LinearWeights GptStepEngine::LinearWeights::Rows(int64_t begin,
+                                                                int64_t count) const {
+  LinearWeights part;
+  part.weight = weight.narrow(0, begin, count);
+  if (bias.defined()) part.bias = bias.narrow(0, begin, count);
+  if (!packed.empty()) part.packed = packed.Rows(begin, count);
+  return part;
+}
+
 torch::Tensor GptStepEngine::Linear(const torch::Tensor& x, const RowSplit& split,
-                                    const torch::Tensor& weight, const torch::Tensor& bias,
-                                    bool gelu) const {
-  torch::Tensor out = torch::empty({split.total(), weight.size(0)});
+                                    const LinearWeights& weights, bool gelu) const {
+  const int64_t rows = split.total(), columns = weights.weight.size(0);
+  torch::Tensor out = torch::empty({rows, columns});
+  if (precision_ != Precision::kFp32) {
+    // Every row alike (no BLAS layout here): convert the inputs once, then the column chunks.
+    const torch::Tensor input = x.contiguous();
+    const PackedActivations packed_x =
+        PackActivations(input.data_ptr<float>(), input.size(1), rows, input.size(1),
+                        weights.packed.padded_k, precision_);
+    const float* bias = weights.bias.defined() ? weights.bias.data_ptr<float>() : nullptr;
+    float* y = out.data_ptr<float>();
+    ForColumnChunks(columns, rows, [&](int64_t c0, int64_t c1) {
+      if (!gelu) {
+        PackedGemm(packed_x, weights.packed, bias, c0, c1, y, columns);
+        return;
+      }
+      torch::Tensor target = torch::empty({rows, c1 - c0});
+      PackedGemm(packed_x, weights.packed.Rows(c0, c1 - c0), bias ? bias + c0 : nullptr, 0, c1 - c0,
+                 target.data_ptr<float>(), c1 - c0);
+      GeluInto(target, out.narrow(1, c0, c1 - c0));
+    });
+    return out;
+  }
   if (split.blas_rows > 0) {
-    RowStableLinearInto(x.narrow(0, 0, split.blas_rows), weight, bias, gelu,
+    RowStableLinearInto(x.narrow(0, 0, split.blas_rows), weights.weight, weights.bias, gelu,
                         out.narrow(0, 0, split.blas_rows));
   }
   if (split.skinny_rows > 0) {
-    SkinnyLinearInto(x.narrow(0, split.blas_rows, split.skinny_rows), weight, bias, gelu,
-                     out.narrow(0, split.blas_rows, split.skinny_rows));
+    SkinnyLinearInto(x.narrow(0, split.blas_rows, split.skinny_rows), weights.weight, weights.bias,
+                     gelu, out.narrow(0, split.blas_rows, split.skinny_rows));
   }
   return out;
 }
@@ -225,9 +254,9 @@ torch::Tensor GptStepEngine::Linear(const torch::Tensor& x, const RowSplit& spli
 absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGPT2 gpt,
                                                                      Precision precision) {
   if (!gpt) return absl::InvalidArgumentError("GptStepEngine: null module");
-  if (precision != Precision::kFp32) {
-    return absl::UnimplementedError(
-        absl::StrCat("GptStepEngine: precision ", PrecisionName(precision), " is not built yet"));
+  if (precision == Precision::kBf16 && !CpuHasBf16()) {
+    return absl::InvalidArgumentError(
+        "GptStepEngine: bf16 needs AVX512-BF16, which this CPU lacks (ResolvePrecision falls back)");
   }
   std::unique_ptr<GptStepEngine> engine(new GptStepEngine());
   const GptConfig& config = gpt->config();
@@ -239,7 +268,7 @@ absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGP
   engine->n_music_ = config.base.n_music;
   engine->vocab_up_ = config.head.vocab_size_up;
   engine->vocab_down_ = config.head.vocab_size_down;
-  engine->all_skinny_ = std::string(SkinnyGemmIsa()) == "avx512";
+  engine->all_skinny_ = precision != Precision::kFp32 || std::string(SkinnyGemmIsa()) == "avx512";
   if (config.head.n_head != config.base.n_head) {
     return absl::InvalidArgumentError("GptStepEngine: base and head must have the same n_head");
   }
@@ -256,23 +285,20 @@ absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGP
       layer.ln1_bias = block->ln1->bias;
       layer.ln2_weight = block->ln2->weight;
       layer.ln2_bias = block->ln2->bias;
-      layer.kvq_weight = Stacked({attn.key->weight, attn.value->weight, attn.query->weight});
-      layer.kvq_bias = Stacked({attn.key->bias, attn.value->bias, attn.query->bias});
+      layer.kvq.weight = Stacked({attn.key->weight, attn.value->weight, attn.query->weight});
+      layer.kvq.bias = Stacked({attn.key->bias, attn.value->bias, attn.query->bias});
       // One copy of the weights: the module's parameters become views of the fused tensors.
-      attn.key->weight.set_data(layer.kvq_weight.narrow(0, 0, c));
-      attn.value->weight.set_data(layer.kvq_weight.narrow(0, c, c));
-      attn.query->weight.set_data(layer.kvq_weight.narrow(0, 2 * c, c));
-      attn.key->bias.set_data(layer.kvq_bias.narrow(0, 0, c));
-      attn.value->bias.set_data(layer.kvq_bias.narrow(0, c, c));
-      attn.query->bias.set_data(layer.kvq_bias.narrow(0, 2 * c, c));
-      layer.proj_weight = attn.proj->weight;
-      layer.proj_bias = attn.proj->bias;
+      attn.key->weight.set_data(layer.kvq.weight.narrow(0, 0, c));
+      attn.value->weight.set_data(layer.kvq.weight.narrow(0, c, c));
+      attn.query->weight.set_data(layer.kvq.weight.narrow(0, 2 * c, c));
+      attn.key->bias.set_data(layer.kvq.bias.narrow(0, 0, c));
+      attn.value->bias.set_data(layer.kvq.bias.narrow(0, c, c));
+      attn.query->bias.set_data(layer.kvq.bias.narrow(0, 2 * c, c));
+      layer.proj = {attn.proj->weight, attn.proj->bias, {}};
       auto* fc1 = block->mlp[0]->as<torch::nn::Linear>();
       auto* fc2 = block->mlp[2]->as<torch::nn::Linear>();
-      layer.fc1_weight = fc1->weight;
-      layer.fc1_bias = fc1->bias;
-      layer.fc2_weight = fc2->weight;
-      layer.fc2_bias = fc2->bias;
+      layer.fc1 = {fc1->weight, fc1->bias, {}};
+      layer.fc2 = {fc2->weight, fc2->bias, {}};
       engine->layers_.push_back(layer);
     }
     auto& base = *gpt->gpt_base;
@@ -280,14 +306,14 @@ absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGP
     engine->tok_emb_up_ = base.tok_emb_up->weight;
     engine->tok_emb_down_ = base.tok_emb_down->weight;
     engine->pos_emb_ = base.pos_emb.view({3 * engine->block_size_, c});
-    engine->cond_weight_ = base.cond_emb->weight;
-    engine->cond_bias_ = base.cond_emb->bias;
+    engine->cond_ = {base.cond_emb->weight, base.cond_emb->bias, {}};
     engine->ln_f_weight_ = head.ln_f->weight;
     engine->ln_f_bias_ = head.ln_f->bias;
-    engine->heads_weight_ = Stacked({head.head_up->weight, head.head_down->weight});
-    head.head_up->weight.set_data(engine->heads_weight_.narrow(0, 0, engine->vocab_up_));
+    engine->heads_.weight = Stacked({head.head_up->weight, head.head_down->weight});
+    head.head_up->weight.set_data(engine->heads_.weight.narrow(0, 0, engine->vocab_up_));
     head.head_down->weight.set_data(
-        engine->heads_weight_.narrow(0, engine->vocab_up_, engine->vocab_down_));
+        engine->heads_.weight.narrow(0, engine->vocab_up_, engine->vocab_down_));
+    if (precision != Precision::kFp32) engine->PackWeights();
     const int64_t slots = 3 * engine->block_size_;
     torch::Tensor slot_time = torch::arange(slots, torch::kLong).div(3, "floor");
     engine->blocked_ = slot_time.view({1, slots}) > slot_time.view({slots, 1});
@@ -295,6 +321,21 @@ absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGP
     return absl::InternalError(absl::StrCat("GptStepEngine: ", e.what_without_backtrace()));
   }
   return engine;
+}
+
+void GptStepEngine::PackWeights() {
+  std::vector<LinearWeights*> all = {&cond_, &heads_};
+  for (Layer& layer : layers_) {
+    for (LinearWeights* w : {&layer.kvq, &layer.proj, &layer.fc1, &layer.fc2}) all.push_back(w);
+  }
+  // One linear layer per task: packing the full-size model's 85 M weights takes a while.
+  at::parallel_for(0, static_cast<int64_t>(all.size()), 1, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      const torch::Tensor weight = all[i]->weight.contiguous();
+      all[i]->packed =
+          PackedWeights::Pack(weight.data_ptr<float>(), weight.size(0), weight.size(1), precision_);
+    }
+  });
 }
 
 bool GptStepEngine::ReusesCache(const GptStepInput& input) const {
@@ -464,7 +505,7 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
         }
       }
     }
-    torch::Tensor cond = Linear(music, music_split, cond_weight_, cond_bias_, /*gelu=*/false);
+    torch::Tensor cond = Linear(music, music_split, cond_, /*gelu=*/false);
     torch::Tensor x = torch::zeros(
         {plan.main.total(), c});  // (rows, C) residual stream; padding rows stay finite
     x.index_copy_(0, LongTensor(music_dst),
@@ -484,8 +525,7 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
     const int64_t last_layer = num_layers() - 1;
     for (int64_t l = 0; l < last_layer; ++l) {
       const Layer& w = layers_[l];
-      torch::Tensor kvq = Linear(LayerNorm(x, w.ln1_weight, w.ln1_bias), plan.main, w.kvq_weight,
-                                 w.kvq_bias, false);
+      torch::Tensor kvq = Linear(LayerNorm(x, w.ln1_weight, w.ln1_bias), plan.main, w.kvq, false);
       for (int64_t s = 0; s < streams; ++s) {
         torch::Tensor rows = kvq.index_select(0, stream_rows[s]);  // (rows, 3C)
         kv_rows[s] = rows.narrow(1, 0, 2 * c);
@@ -495,18 +535,16 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
       Attention(plan, l, kv_rows, q_rows, /*queries_are_new_tokens=*/true, &attn_out);
       torch::Tensor y = torch::zeros({plan.main.total(), c});
       for (int64_t s = 0; s < streams; ++s) y.index_copy_(0, stream_rows[s], attn_out[s]);
-      x.add_(Linear(y, plan.main, w.proj_weight, w.proj_bias, false));
-      torch::Tensor hidden =
-          Linear(LayerNorm(x, w.ln2_weight, w.ln2_bias), plan.main, w.fc1_weight, w.fc1_bias, true);
-      x.add_(Linear(hidden, plan.main, w.fc2_weight, w.fc2_bias, false));
+      x.add_(Linear(y, plan.main, w.proj, false));
+      torch::Tensor hidden = Linear(LayerNorm(x, w.ln2_weight, w.ln2_bias), plan.main, w.fc1, true);
+      x.add_(Linear(hidden, plan.main, w.fc2, false));
     }
 
     // Last layer: keys/values for every new token (later steps attend to them), everything else
     // only for the last time's up and down tokens, whose outputs feed the heads.
     const Layer& w = layers_[last_layer];
     torch::Tensor h = LayerNorm(x, w.ln1_weight, w.ln1_bias);
-    torch::Tensor kv = Linear(h, plan.main, w.kvq_weight.narrow(0, 0, 2 * c),
-                              w.kvq_bias.narrow(0, 0, 2 * c), false);
+    torch::Tensor kv = Linear(h, plan.main, w.kvq.Rows(0, 2 * c), false);
     std::vector<int64_t>
         query_src;  // query row 2s = stream s's last up token, 2s + 1 its last down token
     for (const Plan::Stream& st : plan.streams) {
@@ -516,8 +554,7 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
     }
     torch::Tensor src = LongTensor(query_src);
     torch::Tensor xq = x.index_select(0, src);  // (2S, C)
-    torch::Tensor q = Linear(h.index_select(0, src), query_split, w.kvq_weight.narrow(0, 2 * c, c),
-                             w.kvq_bias.narrow(0, 2 * c, c), false);
+    torch::Tensor q = Linear(h.index_select(0, src), query_split, w.kvq.Rows(2 * c, c), false);
     for (int64_t s = 0; s < streams; ++s) {
       kv_rows[s] = kv.index_select(0, stream_rows[s]);
       q_rows[s] = q.narrow(0, 2 * s, 2);
@@ -525,12 +562,12 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
     }
     Attention(plan, last_layer, kv_rows, q_rows, /*queries_are_new_tokens=*/false, &attn_out);
     torch::Tensor yq = torch::cat(attn_out, 0);  // (2S, C)
-    xq.add_(Linear(yq, query_split, w.proj_weight, w.proj_bias, false));
-    torch::Tensor hidden = Linear(LayerNorm(xq, w.ln2_weight, w.ln2_bias), query_split,
-                                  w.fc1_weight, w.fc1_bias, true);
-    xq.add_(Linear(hidden, query_split, w.fc2_weight, w.fc2_bias, false));
+    xq.add_(Linear(yq, query_split, w.proj, false));
+    torch::Tensor hidden =
+        Linear(LayerNorm(xq, w.ln2_weight, w.ln2_bias), query_split, w.fc1, true);
+    xq.add_(Linear(hidden, query_split, w.fc2, false));
     torch::Tensor logits =
-        Linear(LayerNorm(xq, ln_f_weight_, ln_f_bias_), query_split, heads_weight_, {}, false);
+        Linear(LayerNorm(xq, ln_f_weight_, ln_f_bias_), query_split, heads_, false);
     GptStepOutput out;
     torch::Tensor per_stream = logits.view({streams, 2, vocab_up_ + vocab_down_});
     out.logits_up = per_stream.select(1, 0).narrow(1, 0, vocab_up_).contiguous();

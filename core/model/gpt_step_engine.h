@@ -9,6 +9,11 @@
 // kernel is the AVX-512 one (faster than OpenBLAS's Haswell kernels at every size here), else
 // through OpenBLAS.
 //
+// Precision (precision.h): in fp32 (the default) the above holds and logits equal the reference.
+// In bf16 and int8 every linear layer (attention projections, MLP, music embedding, heads) runs
+// the packed kernels of low_precision_gemm.h on every token instead; batch independence holds
+// there too.
+//
 // Exactness: a stream's logits do not depend on which other streams share the batch, nor on the
 // intra-op thread count (bit for bit; tests/model/gpt_step_engine_test.cc). OpenBLAS's sgemm
 // rounds a row differently depending on where the row sits in its kernel tiles, so the engine
@@ -27,6 +32,7 @@
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
 #include "core/model/gpt.h"
+#include "core/model/low_precision_gemm.h"
 #include "core/model/precision.h"
 
 namespace bailando::model {
@@ -94,17 +100,25 @@ class GptStepEngine {
   int64_t num_layers() const { return static_cast<int64_t>(layers_.size()); }
 
  private:
+  // One linear layer: float32 weight (N, K) and bias (N) or undefined, and for bf16 / int8 the
+  // same weights packed.
+  struct LinearWeights {
+    torch::Tensor weight, bias;
+    PackedWeights packed;
+    LinearWeights Rows(int64_t begin, int64_t count) const;  // output features [begin, +count)
+  };
   struct Layer {
     torch::Tensor ln1_weight, ln1_bias, ln2_weight, ln2_bias;
-    torch::Tensor kvq_weight, kvq_bias;  // (3C, C), (3C): rows [key | value | query]
-    torch::Tensor proj_weight, proj_bias, fc1_weight, fc1_bias, fc2_weight, fc2_bias;
+    LinearWeights kvq;  // (3C, C), (3C): rows [key | value | query]
+    LinearWeights proj, fc1, fc2;
   };
   struct Plan;  // per-Step bookkeeping (gpt_step_engine.cc)
 
   GptStepEngine() = default;
+  void PackWeights();  // fills every LinearWeights::packed for precision_
   bool ReusesCache(const GptStepInput& input) const;
-  torch::Tensor Linear(const torch::Tensor& x, const RowSplit& split, const torch::Tensor& weight,
-                       const torch::Tensor& bias, bool gelu) const;
+  torch::Tensor Linear(const torch::Tensor& x, const RowSplit& split, const LinearWeights& weights,
+                       bool gelu) const;
   void Attention(const Plan& plan, int64_t layer, const std::vector<torch::Tensor>& kv_rows,
                  const std::vector<torch::Tensor>& q_rows, bool queries_are_new_tokens,
                  std::vector<torch::Tensor>* out) const;
@@ -112,12 +126,14 @@ class GptStepEngine {
   CrossCondGPT2 gpt_{nullptr};
   std::vector<Layer> layers_;
   torch::Tensor tok_emb_up_, tok_emb_down_, pos_emb_;  // pos_emb_ (3 * block, C)
-  torch::Tensor cond_weight_, cond_bias_, ln_f_weight_, ln_f_bias_;
-  torch::Tensor heads_weight_;  // (vocab_up + vocab_down, C): rows [head_up | head_down]
-  torch::Tensor blocked_;       // (3 * block, 3 * block) bool: key slot after the query's time
+  LinearWeights cond_;                                 // music embedding (C, n_music)
+  LinearWeights heads_;  // (vocab_up + vocab_down, C), no bias: rows [head_up | head_down]
+  torch::Tensor ln_f_weight_, ln_f_bias_;
+  torch::Tensor blocked_;  // (3 * block, 3 * block) bool: key slot after the query's time
   Precision precision_ = Precision::kFp32;
-  bool all_skinny_ =
-      false;  // every token through the skinny kernel (AVX-512), else BLAS for windows
+  // Every token through one row-independent kernel (fp32 AVX-512 skinny, or the packed bf16 /
+  // int8 kernels), else BLAS for recomputed windows.
+  bool all_skinny_ = false;
   int64_t block_size_ = 0, n_embd_ = 0, n_head_ = 0, n_music_ = 0, vocab_up_ = 0, vocab_down_ = 0;
 };
 

@@ -16,6 +16,8 @@ bailando_add_test(NAME model_parity_test SOURCES model_parity_test.cc
   LIBS bailando_generation bailando_model bailando_model_testing)
 bailando_use_torch(model_parity_test)
 
+bailando_add_test(NAME low_precision_gemm_test SOURCES low_precision_gemm_test.cc LIBS bailando_model)
+
 bailando_add_test(NAME gpt_step_engine_test SOURCES gpt_step_engine_test.cc LIBS bailando_model)
 bailando_use_torch(gpt_step_engine_test)
 # The same suite on the AVX2 path (recomputed windows through the row-stable OpenBLAS layout),

@@ -73,7 +73,12 @@ Stream MakeStream(int seed, int shift, int64_t steps, int64_t vocab) {
 
 class GptStepEngineTest : public ::testing::Test {
  protected:
+  virtual Precision precision() const { return Precision::kFp32; }
+
   void SetUp() override {
+    if (precision() == Precision::kBf16 && !CpuHasBf16()) {
+      GTEST_SKIP() << "this CPU has no AVX512-BF16; bf16 falls back to fp32 (precision_test)";
+    }
     auto config = TinyConfig();
     ASSERT_TRUE(config.ok()) << config.status();
     auto model = InitModel(*config, 7);
@@ -82,9 +87,10 @@ class GptStepEngineTest : public ::testing::Test {
     // Random pos_emb (init leaves it zero) so that a wrong position anywhere shows up.
     torch::NoGradGuard no_grad;
     model_.gpt->gpt_base->pos_emb.normal_(0.0, 0.5);
-    auto engine = GptStepEngine::Create(model_.gpt);
+    auto engine = GptStepEngine::Create(model_.gpt, precision());
     ASSERT_TRUE(engine.ok()) << engine.status();
     engine_ = std::move(*engine);
+    ASSERT_EQ(engine_->precision(), precision());
   }
 
   // Runs each stream alone for `steps` steps.
@@ -102,7 +108,14 @@ class GptStepEngineTest : public ::testing::Test {
   std::unique_ptr<GptStepEngine> engine_;
 };
 
-TEST_F(GptStepEngineTest, StreamResultsDoNotDependOnBatchCompanions) {
+// The batch and thread guarantees, for every precision.
+class EnginePrecisionTest : public GptStepEngineTest,
+                            public ::testing::WithParamInterface<Precision> {
+ protected:
+  Precision precision() const override { return GetParam(); }
+};
+
+TEST_P(EnginePrecisionTest, StreamResultsDoNotDependOnBatchCompanions) {
   for (int threads : {1, 2}) {
     ThreadCount thread_count(threads);
     // 46 steps: past the first 28 (window start 0) and through a whole shift-15 cycle.
@@ -150,7 +163,7 @@ TEST_F(GptStepEngineTest, StreamResultsDoNotDependOnBatchCompanions) {
   }
 }
 
-TEST_F(GptStepEngineTest, ResultsDoNotDependOnTheThreadCount) {
+TEST_P(EnginePrecisionTest, ResultsDoNotDependOnTheThreadCount) {
   std::vector<Stream> runs[2];
   for (int t = 0; t < 2; ++t) {
     ThreadCount thread_count(t + 1);
@@ -165,6 +178,55 @@ TEST_F(GptStepEngineTest, ResultsDoNotDependOnTheThreadCount) {
     }
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Precisions, EnginePrecisionTest,
+                         ::testing::Values(Precision::kFp32, Precision::kBf16, Precision::kInt8),
+                         [](const ::testing::TestParamInfo<Precision>& info) {
+                           return std::string(PrecisionName(info.param));
+                         });
+
+// bf16 and int8 logits against fp32's on the same (teacher-forced) windows: the codes fp32
+// chose, so that one different argmax does not send the sequences apart.
+class LowPrecisionEngineTest : public EnginePrecisionTest {};
+
+TEST_P(LowPrecisionEngineTest, LogitsStayCloseToFp32OnTheSameContexts) {
+  auto fp32_engine = GptStepEngine::Create(model_.gpt, Precision::kFp32);
+  ASSERT_TRUE(fp32_engine.ok());
+  int64_t steps = 0, agreements = 0;
+  double max_error = 0, max_logit = 0;
+  for (int shift : {0, 15}) {
+    Stream reference = MakeStream(21 + shift, shift, 50, 64);
+    for (int64_t k = 0; k < 50; ++k) {
+      GptStepInput in = reference.Next(true);
+      GptStreamCache cache;
+      GptStepInput low = in;
+      low.cache = &cache;  // a fresh cache: the window is recomputed from fp32's codes
+      low.reuse_cache = false;
+      auto out = engine_->Step({low});
+      auto expected = (*fp32_engine)->Step({in});
+      ASSERT_TRUE(out.ok() && expected.ok());
+      for (const auto& [a, b] : {std::pair{out->logits_up, expected->logits_up},
+                                 std::pair{out->logits_down, expected->logits_down}}) {
+        max_error = std::max(max_error, (a - b).abs().max().item<double>());
+        max_logit = std::max(max_logit, b.abs().max().item<double>());
+        agreements += a.argmax().item<int64_t>() == b.argmax().item<int64_t>();
+        ++steps;
+      }
+      reference.Take(*expected, 0);
+    }
+  }
+  RecordProperty("max_logit_error", std::to_string(max_error));
+  RecordProperty("top1_agreement", std::to_string(static_cast<double>(agreements) / steps));
+  EXPECT_LT(max_error, (precision() == Precision::kBf16 ? 0.02 : 0.05) * max_logit)
+      << PrecisionName(precision()) << ": max |logit| " << max_logit;
+  EXPECT_GE(agreements, steps * 9 / 10) << agreements << " of " << steps << " argmaxes agree";
+}
+
+INSTANTIATE_TEST_SUITE_P(Precisions, LowPrecisionEngineTest,
+                         ::testing::Values(Precision::kBf16, Precision::kInt8),
+                         [](const ::testing::TestParamInfo<Precision>& info) {
+                           return std::string(PrecisionName(info.param));
+                         });
 
 TEST_F(GptStepEngineTest, CachedStepsMatchRecomputedWindowsAndThePlainForward) {
   std::vector<Stream> cached = {MakeStream(9, 15, 70, 64), MakeStream(10, 3, 70, 64),
@@ -197,6 +259,22 @@ TEST_F(GptStepEngineTest, CachedStepsMatchRecomputedWindowsAndThePlainForward) {
   torch::Tensor expected =
       torch::cat({plain.up[0][last.context - 1], plain.down[0][last.context - 1]});
   EXPECT_LT((expected - s.logits.back()).abs().max().item<double>(), 1e-5);
+}
+
+TEST(GptStepEnginePrecisionTest, Bf16WithoutCpuSupportIsRefused) {
+  auto config = TinyConfig();
+  ASSERT_TRUE(config.ok());
+  auto model = InitModel(*config, 7);
+  ASSERT_TRUE(model.ok());
+  setenv("BAILANDO_CPU_NO_BF16", "1", 1);
+  auto engine = GptStepEngine::Create(model->gpt, Precision::kBf16);
+  const PrecisionChoice choice = ResolvePrecision(Precision::kBf16);
+  unsetenv("BAILANDO_CPU_NO_BF16");
+  ASSERT_FALSE(engine.ok());
+  EXPECT_EQ(engine.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(choice.effective, Precision::kFp32);
+  EXPECT_NE(choice.fallback_reason.find("AVX512-BF16"), std::string::npos)
+      << choice.fallback_reason;
 }
 
 TEST_F(GptStepEngineTest, RejectsBadInputsWithoutTouchingCaches) {
