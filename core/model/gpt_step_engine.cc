@@ -220,12 +220,12 @@ torch::Tensor GptStepEngine::Linear(const torch::Tensor& x, const RowSplit& spli
                                     const LinearWeights& weights, bool gelu) const {
   const int64_t rows = split.total(), columns = weights.weight.size(0);
   torch::Tensor out = torch::empty({rows, columns});
-  if (precision_ != Precision::kFp32) {
+  if (!weights.packed.empty()) {
     // Every row alike (no BLAS layout here): convert the inputs once, then the column chunks.
     const torch::Tensor input = x.contiguous();
     const PackedActivations packed_x =
         PackActivations(input.data_ptr<float>(), input.size(1), rows, input.size(1),
-                        weights.packed.padded_k, precision_);
+                        weights.packed.padded_k, weights.packed.precision);
     const float* bias = weights.bias.defined() ? weights.bias.data_ptr<float>() : nullptr;
     float* y = out.data_ptr<float>();
     ForColumnChunks(columns, rows, [&](int64_t c0, int64_t c1) {
@@ -324,7 +324,12 @@ absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGP
 }
 
 void GptStepEngine::PackWeights() {
-  std::vector<LinearWeights*> all = {&cond_, &heads_};
+  // int8 leaves the music embedding in fp32: a music frame's 438 features mix scales from
+  // hundreds (MFCC) down to hundredths (chroma, onset strength), and one int8 scale per row
+  // rounds the small ones away (measured: that layer alone cost 1 point of top-1 agreement on
+  // the demo model, docs/performance.md). It is a 438 x C product for one token in three.
+  std::vector<LinearWeights*> all = {&heads_};
+  if (precision_ != Precision::kInt8) all.push_back(&cond_);
   for (Layer& layer : layers_) {
     for (LinearWeights* w : {&layer.kvq, &layer.proj, &layer.fc1, &layer.fc2}) all.push_back(w);
   }

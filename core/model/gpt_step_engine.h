@@ -10,9 +10,9 @@
 // through OpenBLAS.
 //
 // Precision (precision.h): in fp32 (the default) the above holds and logits equal the reference.
-// In bf16 and int8 every linear layer (attention projections, MLP, music embedding, heads) runs
-// the packed kernels of low_precision_gemm.h on every token instead; batch independence holds
-// there too.
+// In bf16 and int8 the linear layers (attention projections, MLP, heads, and in bf16 the music
+// embedding; int8 keeps that one in fp32, see PackWeights) run the packed kernels of
+// low_precision_gemm.h on every token instead; batch independence holds there too.
 //
 // Exactness: a stream's logits do not depend on which other streams share the batch, nor on the
 // intra-op thread count (bit for bit; tests/model/gpt_step_engine_test.cc). OpenBLAS's sgemm

@@ -28,8 +28,8 @@ constexpr int kBlockRows = 4;
 constexpr int kBlockOutputs = 6;  // 4 x 6 accumulators + 6 weight registers + 1 input fit in 32
 // Outputs per column block: the block's weights stay in L2 while every row group reads them.
 constexpr int64_t kColumnBlock = 48;
-constexpr int32_t kZeroPoint = 128;  // uint8 input = int8 value + 128 (vpdpbusd multiplies u8 x s8)
-constexpr float kInt8Max = 127.0f;   // symmetric range [-127, 127]
+constexpr float kInt8Max = 127.0f;   // weights: symmetric range [-127, 127]
+constexpr float kUint8Max = 255.0f;  // inputs: [0, 255] (vpdpbusd multiplies u8 x s8)
 
 // An array of `count` T on a 64-byte boundary, zero-filled, with `free` as its deleter.
 template <typename T>
@@ -52,7 +52,8 @@ uint16_t ToBf16(float value) {
   return static_cast<uint16_t>(bits >> 16);
 }
 
-// Symmetric int8 quantisation of one row: the scale, and the multiplier values are scaled by.
+// Symmetric int8 quantisation of one weight row: the scale, and the multiplier values are scaled
+// by.
 struct RowScale {
   float scale;       // value ~ scale * q
   float multiplier;  // q = round(value * multiplier)
@@ -64,6 +65,27 @@ RowScale ScaleFor(float max_abs) {
 int32_t Quantise(float value, float multiplier) {
   const float q = std::nearbyint(value * multiplier);  // round to nearest even, as cvtps2dq
   return static_cast<int32_t>(std::clamp(q, -kInt8Max, kInt8Max));
+}
+
+// Asymmetric uint8 quantisation of one input row over [min(x, 0), max(x, 0)] (so that zero is
+// exact): q = round(x * multiplier) + zero_point in [0, 255], x ~ scale * (q - zero_point). The
+// whole 256 levels cover the row's own range: the GELU outputs the MLP's second layer reads
+// (>= -0.17) get twice the resolution a symmetric scale would give them.
+struct InputQuantisation {
+  float scale;
+  float multiplier;
+  int32_t zero_point;
+};
+InputQuantisation InputQuantisationFor(float min_value, float max_value) {
+  const float low = std::min(min_value, 0.0f), high = std::max(max_value, 0.0f);
+  if (high - low == 0.0f) return {0.0f, 0.0f, 0};
+  const float multiplier = kUint8Max / (high - low);
+  const float zero_point = std::clamp(std::nearbyint(-low * multiplier), 0.0f, kUint8Max);
+  return {(high - low) / kUint8Max, multiplier, static_cast<int32_t>(zero_point)};
+}
+uint8_t QuantiseInput(float value, const InputQuantisation& q) {
+  const float level = std::nearbyint(value * q.multiplier) + static_cast<float>(q.zero_point);
+  return static_cast<uint8_t>(std::clamp(level, 0.0f, kUint8Max));
 }
 
 // ---- bf16 ----
@@ -105,47 +127,57 @@ __attribute__((target("avx512f,avx512bw,avx512bf16"))) inline void BlockBf16(
 
 // ---- int8 ----
 
-void ConvertRowInt8Portable(const float* x, int64_t k, uint8_t* out, float* scale) {
-  float max_abs = 0.0f;
-  for (int64_t i = 0; i < k; ++i) max_abs = std::max(max_abs, std::fabs(x[i]));
-  const RowScale s = ScaleFor(max_abs);
-  for (int64_t i = 0; i < k; ++i)
-    out[i] = static_cast<uint8_t>(Quantise(x[i], s.multiplier) + kZeroPoint);
-  *scale = s.scale;
+void ConvertRowInt8Portable(const float* x, int64_t k, uint8_t* out, float* scale,
+                            int32_t* zero_point) {
+  float min_value = 0.0f, max_value = 0.0f;
+  for (int64_t i = 0; i < k; ++i) {
+    min_value = std::min(min_value, x[i]);
+    max_value = std::max(max_value, x[i]);
+  }
+  const InputQuantisation q = InputQuantisationFor(min_value, max_value);
+  for (int64_t i = 0; i < k; ++i) out[i] = QuantiseInput(x[i], q);
+  *scale = q.scale;
+  *zero_point = q.zero_point;
 }
 
 __attribute__((target("avx512f,avx512bw"))) void ConvertRowInt8Avx512(const float* x, int64_t k,
-                                                                      uint8_t* out, float* scale) {
+                                                                      uint8_t* out, float* scale,
+                                                                      int32_t* zero_point) {
   constexpr int64_t kLanes = 16;
   const int64_t k16 = k / kLanes * kLanes;
-  __m512 max_v = _mm512_setzero_ps();
+  __m512 min_v = _mm512_setzero_ps(), max_v = _mm512_setzero_ps();
   for (int64_t i = 0; i < k16; i += kLanes) {
-    max_v = _mm512_max_ps(max_v, _mm512_abs_ps(_mm512_loadu_ps(x + i)));
+    const __m512 v = _mm512_loadu_ps(x + i);
+    min_v = _mm512_min_ps(min_v, v);
+    max_v = _mm512_max_ps(max_v, v);
   }
-  float max_abs = _mm512_reduce_max_ps(max_v);  // a maximum is exact in any order
-  for (int64_t i = k16; i < k; ++i) max_abs = std::max(max_abs, std::fabs(x[i]));
-  const RowScale s = ScaleFor(max_abs);
-  const __m512 multiplier = _mm512_set1_ps(s.multiplier);
-  const __m512i low = _mm512_set1_epi32(-static_cast<int32_t>(kInt8Max));
-  const __m512i high = _mm512_set1_epi32(static_cast<int32_t>(kInt8Max));
-  const __m512i zero_point = _mm512_set1_epi32(kZeroPoint);
+  // A minimum or maximum is exact in any order: the same as the portable loop's.
+  float min_value = _mm512_reduce_min_ps(min_v), max_value = _mm512_reduce_max_ps(max_v);
+  for (int64_t i = k16; i < k; ++i) {
+    min_value = std::min(min_value, x[i]);
+    max_value = std::max(max_value, x[i]);
+  }
+  const InputQuantisation q = InputQuantisationFor(min_value, max_value);
+  const __m512 multiplier = _mm512_set1_ps(q.multiplier);
+  const __m512i zero = _mm512_setzero_si512();
+  const __m512i top = _mm512_set1_epi32(static_cast<int32_t>(kUint8Max));
+  const __m512i offset = _mm512_set1_epi32(q.zero_point);
   for (int64_t i = 0; i < k16; i += kLanes) {
     // cvtps2dq rounds to nearest even (the default MXCSR mode), as std::nearbyint does.
-    __m512i q = _mm512_cvtps_epi32(_mm512_mul_ps(_mm512_loadu_ps(x + i), multiplier));
-    q = _mm512_add_epi32(_mm512_min_epi32(_mm512_max_epi32(q, low), high), zero_point);
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + i), _mm512_cvtepi32_epi8(q));
+    __m512i level = _mm512_cvtps_epi32(_mm512_mul_ps(_mm512_loadu_ps(x + i), multiplier));
+    level = _mm512_min_epi32(_mm512_max_epi32(_mm512_add_epi32(level, offset), zero), top);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + i), _mm512_cvtepi32_epi8(level));
   }
-  for (int64_t i = k16; i < k; ++i) {
-    out[i] = static_cast<uint8_t>(Quantise(x[i], s.multiplier) + kZeroPoint);
-  }
-  *scale = s.scale;
+  for (int64_t i = k16; i < k; ++i) out[i] = QuantiseInput(x[i], q);
+  *scale = q.scale;
+  *zero_point = q.zero_point;
 }
 
-// The int32 dot product of an input row (uint8, zero point 128) and a weight row, made exact
-// again by removing the zero point's share: sum (q_x + 128) q_w - 128 sum q_w = sum q_x q_w.
-inline float DequantisedInt8(int32_t dot_with_zero_point, int32_t column_sum, float input_scale,
-                             float weight_scale, const float* bias, int64_t n) {
-  const int32_t dot = dot_with_zero_point - kZeroPoint * column_sum;
+// The int32 dot product of an input row (uint8 with its zero point z) and a weight row, made
+// exact again by removing the zero point's share: sum q_x q_w - z sum q_w = sum (q_x - z) q_w.
+inline float DequantisedInt8(int32_t dot_with_zero_point, int32_t zero_point, int32_t column_sum,
+                             float input_scale, float weight_scale, const float* bias, int64_t n) {
+  const int32_t dot = dot_with_zero_point - zero_point * column_sum;
   // One explicit fused multiply-add, the same in every kernel and every register block.
   return std::fma(static_cast<float>(dot), input_scale * weight_scale,
                   bias != nullptr ? bias[n] : 0.0f);
@@ -153,8 +185,9 @@ inline float DequantisedInt8(int32_t dot_with_zero_point, int32_t column_sum, fl
 
 template <int R, int O>
 __attribute__((target("avx512f,avx512bw,avx512vnni"))) inline void BlockInt8(
-    const uint8_t* x, const float* x_scale, const int8_t* w, const float* w_scale,
-    const int32_t* column_sum, int64_t kp, const float* bias, int64_t n0, float* y, int64_t ldy) {
+    const uint8_t* x, const float* x_scale, const int32_t* x_zero, const int8_t* w,
+    const float* w_scale, const int32_t* column_sum, int64_t kp, const float* bias, int64_t n0,
+    float* y, int64_t ldy) {
   __m512i acc[R][O];
   for (int r = 0; r < R; ++r) {
     for (int o = 0; o < O; ++o) acc[r][o] = _mm512_setzero_si512();
@@ -170,22 +203,23 @@ __attribute__((target("avx512f,avx512bw,avx512vnni"))) inline void BlockInt8(
   for (int r = 0; r < R; ++r) {
     for (int o = 0; o < O; ++o) {
       const int64_t n = n0 + o;
-      y[r * ldy + n] = DequantisedInt8(_mm512_reduce_add_epi32(acc[r][o]), column_sum[n],
+      y[r * ldy + n] = DequantisedInt8(_mm512_reduce_add_epi32(acc[r][o]), x_zero[r], column_sum[n],
                                        x_scale[r], w_scale[n], bias, n);
     }
   }
 }
 
-void PortableInt8(const uint8_t* x, const float* x_scale, int64_t rows, const int8_t* w,
-                  const float* w_scale, const int32_t* column_sum, int64_t kp, const float* bias,
-                  int64_t n_begin, int64_t n_end, float* y, int64_t ldy) {
+void PortableInt8(const uint8_t* x, const float* x_scale, const int32_t* x_zero, int64_t rows,
+                  const int8_t* w, const float* w_scale, const int32_t* column_sum, int64_t kp,
+                  const float* bias, int64_t n_begin, int64_t n_end, float* y, int64_t ldy) {
   for (int64_t r = 0; r < rows; ++r) {
     for (int64_t n = n_begin; n < n_end; ++n) {
       int32_t dot = 0;
       for (int64_t i = 0; i < kp; ++i) {
         dot += static_cast<int32_t>(x[r * kp + i]) * static_cast<int32_t>(w[n * kp + i]);
       }
-      y[r * ldy + n] = DequantisedInt8(dot, column_sum[n], x_scale[r], w_scale[n], bias, n);
+      y[r * ldy + n] =
+          DequantisedInt8(dot, x_zero[r], column_sum[n], x_scale[r], w_scale[n], bias, n);
     }
   }
 }
@@ -250,9 +284,9 @@ struct Int8Kernel {
     const int64_t kp = op.w->padded_k;
     const auto* x = static_cast<const uint8_t*>(op.x->values.get()) + r * kp;
     const auto* w = static_cast<const int8_t*>(op.w->values.get()) + op.w->first_row * kp;
-    BlockInt8<R, O>(x, op.x->scales.get() + r, w, op.w->scales.get() + op.w->first_row,
-                    op.w->column_sums.get() + op.w->first_row, kp, op.bias, n0, op.y + r * op.ldy,
-                    op.ldy);
+    BlockInt8<R, O>(x, op.x->scales.get() + r, op.x->zero_points.get() + r, w,
+                    op.w->scales.get() + op.w->first_row, op.w->column_sums.get() + op.w->first_row,
+                    kp, op.bias, n0, op.y + r * op.ldy, op.ldy);
   }
 };
 
@@ -328,16 +362,18 @@ PackedActivations PackActivations(const float* x, int64_t ldx, int64_t rows, int
   } else if (precision == Precision::kInt8) {
     std::shared_ptr<uint8_t> values = AlignedArray<uint8_t>(rows * padded_k);
     packed.scales = AlignedArray<float>(rows);
+    packed.zero_points = AlignedArray<int32_t>(rows);
     const bool avx512 = __builtin_cpu_supports("avx512bw");
     for (int64_t r = 0; r < rows; ++r) {
       uint8_t* out = values.get() + r * padded_k;
       if (avx512) {
-        ConvertRowInt8Avx512(x + r * ldx, k, out, packed.scales.get() + r);
+        ConvertRowInt8Avx512(x + r * ldx, k, out, packed.scales.get() + r,
+                             packed.zero_points.get() + r);
       } else {
-        ConvertRowInt8Portable(x + r * ldx, k, out, packed.scales.get() + r);
+        ConvertRowInt8Portable(x + r * ldx, k, out, packed.scales.get() + r,
+                               packed.zero_points.get() + r);
       }
-      // Padding meets zero weights; any value works, the zero point keeps it tidy.
-      std::memset(out + k, kZeroPoint, padded_k - k);
+      // The padding (left 0) meets zero weights.
     }
     packed.values = values;
   }
@@ -353,8 +389,8 @@ void PackedGemm(const PackedActivations& x, const PackedWeights& w, const float*
     ForBlocks<Int8Kernel>(x.rows, n_begin, n_end, op);
   } else {
     const int64_t kp = w.padded_k;
-    PortableInt8(static_cast<const uint8_t*>(x.values.get()), x.scales.get(), x.rows,
-                 static_cast<const int8_t*>(w.values.get()) + w.first_row * kp,
+    PortableInt8(static_cast<const uint8_t*>(x.values.get()), x.scales.get(), x.zero_points.get(),
+                 x.rows, static_cast<const int8_t*>(w.values.get()) + w.first_row * kp,
                  w.scales.get() + w.first_row, w.column_sums.get() + w.first_row, kp, bias, n_begin,
                  n_end, y, ldy);
   }

@@ -7,9 +7,10 @@
 //         accumulated in float32 by vdpbf16ps in 16 lanes over K, the lanes summed in a fixed
 //         tree. Needs AVX512-BF16 (CpuHasBf16()).
 //   int8: weight row n quantised symmetrically to int8 with its own scale (max |w_n| / 127);
-//         each input row quantised symmetrically with its own scale (max |x_r| / 127), stored
-//         as uint8 with zero point 128 for vpdpbusd; products summed exactly in int32, so the
-//         VNNI kernel and the portable loop give the same bits. y = scale_x * scale_w * dot + b.
+//         each input row quantised to uint8 over its own range [min(x_r, 0), max(x_r, 0)]
+//         (scale and zero point per row: dynamic quantisation, per token) for vpdpbusd; products
+//         summed exactly in int32, so the VNNI kernel and the portable loop give the same bits.
+//         y = scale_x * scale_w * (dot - zero_point * sum_k q_w) + b.
 //
 // Each output element depends only on its own input row and weight row, never on the other rows
 // of the call, their number, or how columns are split: the engine's batch guarantee holds.
@@ -50,8 +51,9 @@ struct PackedWeights {
 struct PackedActivations {
   Precision precision = Precision::kFp32;
   int64_t rows = 0, padded_k = 0;
-  std::shared_ptr<void> values;   // (rows, padded_k) bf16 bits, or uint8 (int8 value + 128)
-  std::shared_ptr<float> scales;  // int8: (rows) scale of each input row
+  std::shared_ptr<void> values;          // (rows, padded_k) bf16 bits, or uint8 levels
+  std::shared_ptr<float> scales;         // int8: (rows) scale of each input row
+  std::shared_ptr<int32_t> zero_points;  // int8: (rows) the level that stands for 0
 };
 
 // x (rows, k) float32 with row stride ldx, for weights of this precision and padded depth.
