@@ -16,18 +16,24 @@
 #include <cstdlib>
 #include <cstring>
 #include <new>
+#include <stdexcept>
 #include <type_traits>
 
 namespace bailando::model {
 namespace {
 
 constexpr int64_t kAlignment = 64;  // bytes: one cache line, one 512-bit load
-constexpr int64_t kBf16Chunk = 32;  // bf16 values per 512-bit register
-constexpr int64_t kInt8Chunk = 64;  // int8 values per 512-bit register
+// Weights are stored in panels of kPanel outputs: for each group of kGroup consecutive k (2 bf16
+// or 4 int8 values = one 32-bit lane), the 16 outputs' groups side by side (64 bytes). One
+// vdpbf16ps / vpdpbusd then adds a broadcast input group times 16 outputs' weights, each lane
+// accumulating one output over k in order: no horizontal sums, and an output's arithmetic is the
+// same whichever block computes it.
+constexpr int64_t kPanel = 16;
+constexpr int64_t kBf16Group = 2;
+constexpr int64_t kInt8Group = 4;
+// 4 rows x 4 panels = 16 accumulators (6 rows measured 2x slower for int8).
 constexpr int kBlockRows = 4;
-constexpr int kBlockOutputs = 6;  // 4 x 6 accumulators + 6 weight registers + 1 input fit in 32
-// Outputs per column block: the block's weights stay in L2 while every row group reads them.
-constexpr int64_t kColumnBlock = 48;
+constexpr int kBlockPanels = 4;      // 64 outputs: 4 x 768 x 16 x 2 bytes (bf16) stay in L2
 constexpr float kInt8Max = 127.0f;   // weights: symmetric range [-127, 127]
 constexpr float kUint8Max = 255.0f;  // inputs: [0, 255] (vpdpbusd multiplies u8 x s8)
 
@@ -93,36 +99,13 @@ uint8_t QuantiseInput(float value, const InputQuantisation& q) {
 __attribute__((target("avx512f,avx512bw,avx512bf16"))) void ConvertRowBf16(const float* x,
                                                                            int64_t k,
                                                                            uint16_t* out) {
+  constexpr int64_t kConverted = 32;  // floats per vcvtne2ps2bf16
   int64_t i = 0;
-  for (; i + kBf16Chunk <= k; i += kBf16Chunk) {
+  for (; i + kConverted <= k; i += kConverted) {
     const __m512bh v = _mm512_cvtne2ps_pbh(_mm512_loadu_ps(x + i + 16), _mm512_loadu_ps(x + i));
     _mm512_storeu_si512(out + i, (__m512i)v);
   }
   for (; i < k; ++i) out[i] = ToBf16(x[i]);
-}
-
-template <int R, int O>
-__attribute__((target("avx512f,avx512bw,avx512bf16"))) inline void BlockBf16(
-    const uint16_t* x, const uint16_t* w, int64_t kp, const float* bias, int64_t n0, float* y,
-    int64_t ldy) {
-  __m512 acc[R][O];
-  for (int r = 0; r < R; ++r) {
-    for (int o = 0; o < O; ++o) acc[r][o] = _mm512_setzero_ps();
-  }
-  for (int64_t i = 0; i < kp; i += kBf16Chunk) {
-    __m512bh wv[O];
-    for (int o = 0; o < O; ++o) wv[o] = (__m512bh)_mm512_load_si512(w + (n0 + o) * kp + i);
-    for (int r = 0; r < R; ++r) {
-      const __m512bh xv = (__m512bh)_mm512_load_si512(x + r * kp + i);
-      for (int o = 0; o < O; ++o) acc[r][o] = _mm512_dpbf16_ps(acc[r][o], xv, wv[o]);
-    }
-  }
-  for (int r = 0; r < R; ++r) {
-    for (int o = 0; o < O; ++o) {
-      const float sum = _mm512_reduce_add_ps(acc[r][o]);
-      y[r * ldy + n0 + o] = bias != nullptr ? sum + bias[n0 + o] : sum;
-    }
-  }
 }
 
 // ---- int8 ----
@@ -173,128 +156,152 @@ __attribute__((target("avx512f,avx512bw"))) void ConvertRowInt8Avx512(const floa
   *zero_point = q.zero_point;
 }
 
-// The int32 dot product of an input row (uint8 with its zero point z) and a weight row, made
-// exact again by removing the zero point's share: sum q_x q_w - z sum q_w = sum (q_x - z) q_w.
-inline float DequantisedInt8(int32_t dot_with_zero_point, int32_t zero_point, int32_t column_sum,
-                             float input_scale, float weight_scale, const float* bias, int64_t n) {
-  const int32_t dot = dot_with_zero_point - zero_point * column_sum;
-  // One explicit fused multiply-add, the same in every kernel and every register block.
-  return std::fma(static_cast<float>(dot), input_scale * weight_scale,
-                  bias != nullptr ? bias[n] : 0.0f);
+// Input group g of row r as one 32-bit lane value, for broadcasting.
+inline int32_t InputGroup(const void* row, int64_t byte_offset) {
+  int32_t bits;
+  std::memcpy(&bits, static_cast<const uint8_t*>(row) + byte_offset, sizeof(bits));
+  return bits;
 }
 
-template <int R, int O>
-__attribute__((target("avx512f,avx512bw,avx512vnni"))) inline void BlockInt8(
-    const uint8_t* x, const float* x_scale, const int32_t* x_zero, const int8_t* w,
-    const float* w_scale, const int32_t* column_sum, int64_t kp, const float* bias, int64_t n0,
-    float* y, int64_t ldy) {
-  __m512i acc[R][O];
-  for (int r = 0; r < R; ++r) {
-    for (int o = 0; o < O; ++o) acc[r][o] = _mm512_setzero_si512();
-  }
-  for (int64_t i = 0; i < kp; i += kInt8Chunk) {
-    __m512i wv[O];
-    for (int o = 0; o < O; ++o) wv[o] = _mm512_load_si512(w + (n0 + o) * kp + i);
-    for (int r = 0; r < R; ++r) {
-      const __m512i xv = _mm512_load_si512(x + r * kp + i);
-      for (int o = 0; o < O; ++o) acc[r][o] = _mm512_dpbusd_epi32(acc[r][o], xv, wv[o]);
-    }
-  }
-  for (int r = 0; r < R; ++r) {
-    for (int o = 0; o < O; ++o) {
-      const int64_t n = n0 + o;
-      y[r * ldy + n] = DequantisedInt8(_mm512_reduce_add_epi32(acc[r][o]), x_zero[r], column_sum[n],
-                                       x_scale[r], w_scale[n], bias, n);
-    }
-  }
-}
-
-void PortableInt8(const uint8_t* x, const float* x_scale, const int32_t* x_zero, int64_t rows,
-                  const int8_t* w, const float* w_scale, const int32_t* column_sum, int64_t kp,
-                  const float* bias, int64_t n_begin, int64_t n_end, float* y, int64_t ldy) {
-  for (int64_t r = 0; r < rows; ++r) {
-    for (int64_t n = n_begin; n < n_end; ++n) {
-      int32_t dot = 0;
-      for (int64_t i = 0; i < kp; ++i) {
-        dot += static_cast<int32_t>(x[r * kp + i]) * static_cast<int32_t>(w[n * kp + i]);
-      }
-      y[r * ldy + n] =
-          DequantisedInt8(dot, x_zero[r], column_sum[n], x_scale[r], w_scale[n], bias, n);
-    }
-  }
-}
-
-// Runs block<R, O>(row offset, n0) over [n_begin, n_end) x rows: column blocks outermost so a
-// block's weights are read from memory once, then groups of 4 rows, then 6 / 2 / 1 outputs.
-template <template <int, int> class Kernel, typename... Args>
-void ForBlocks(int64_t rows, int64_t n_begin, int64_t n_end, const Args&... args) {
-  for (int64_t nb = n_begin; nb < n_end; nb += kColumnBlock) {
-    const int64_t ne = std::min(nb + kColumnBlock, n_end);
-    for (int64_t r = 0; r < rows; r += kBlockRows) {
-      const int64_t rc = std::min<int64_t>(kBlockRows, rows - r);
-      auto group = [&](auto rows_tag) {
-        constexpr int RC = decltype(rows_tag)::value;
-        int64_t n = nb;
-        for (; n + kBlockOutputs <= ne; n += kBlockOutputs) {
-          Kernel<RC, kBlockOutputs>::Run(r, n, args...);
-        }
-        for (; n + 2 <= ne; n += 2) Kernel<RC, 2>::Run(r, n, args...);
-        for (; n < ne; ++n) Kernel<RC, 1>::Run(r, n, args...);
-      };
-      switch (rc) {
-        case 4:
-          group(std::integral_constant<int, 4>());
-          break;
-        case 3:
-          group(std::integral_constant<int, 3>());
-          break;
-        case 2:
-          group(std::integral_constant<int, 2>());
-          break;
-        default:
-          group(std::integral_constant<int, 1>());
-          break;
-      }
-    }
-  }
-}
-
-// The operands of one PackedGemm call, as the block kernels want them.
-struct GemmOperands {
-  const PackedActivations* x;
-  const PackedWeights* w;
-  const float* bias;
-  float* y;
+// What a block kernel needs: inputs, the weights' first panel, outputs.
+struct BlockArgs {
+  const uint8_t* x;       // row 0 of the block
+  int64_t x_row_bytes;    // padded_k * value size
+  const uint8_t* w;       // the block's first panel
+  int64_t panel_bytes;    // padded_k * kPanel * value size
+  int64_t groups;         // padded_k / group
+  const float* bias;      // indexed by the block's output 0.., or null
+  const float* x_scale;   // int8: per block row
+  const int32_t* x_zero;  // int8: per block row
+  const float* w_scale;   // int8: per block output
+  const int32_t* w_sum;   // int8: per block output
+  float* y;               // output (row 0, output 0) of the block
   int64_t ldy;
+  int64_t outputs;  // valid outputs in the block (the last panel may be partial)
 };
 
-template <int R, int O>
-struct Bf16Kernel {
-  static void Run(int64_t r, int64_t n0, const GemmOperands& op) {
-    const int64_t kp = op.w->padded_k;
-    const auto* x = static_cast<const uint16_t*>(op.x->values.get()) + r * kp;
-    const auto* w = static_cast<const uint16_t*>(op.w->values.get()) + op.w->first_row * kp;
-    BlockBf16<R, O>(x, w, kp, op.bias, n0, op.y + r * op.ldy, op.ldy);
-  }
-};
+inline __mmask16 PanelMask(int64_t outputs, int p) {
+  const int64_t valid = std::clamp<int64_t>(outputs - p * kPanel, 0, kPanel);
+  return static_cast<__mmask16>((1u << valid) - 1u);
+}
 
-template <int R, int O>
-struct Int8Kernel {
-  static void Run(int64_t r, int64_t n0, const GemmOperands& op) {
-    const int64_t kp = op.w->padded_k;
-    const auto* x = static_cast<const uint8_t*>(op.x->values.get()) + r * kp;
-    const auto* w = static_cast<const int8_t*>(op.w->values.get()) + op.w->first_row * kp;
-    BlockInt8<R, O>(x, op.x->scales.get() + r, op.x->zero_points.get() + r, w,
-                    op.w->scales.get() + op.w->first_row, op.w->column_sums.get() + op.w->first_row,
-                    kp, op.bias, n0, op.y + r * op.ldy, op.ldy);
+template <int R, int P>
+__attribute__((target("avx512f,avx512bw,avx512bf16"))) void BlockBf16(const BlockArgs& a) {
+  __m512 acc[R][P];
+  for (int r = 0; r < R; ++r) {
+    for (int p = 0; p < P; ++p) acc[r][p] = _mm512_setzero_ps();
   }
+  for (int64_t g = 0; g < a.groups; ++g) {
+    __m512bh wv[P];
+    for (int p = 0; p < P; ++p) {
+      wv[p] = (__m512bh)_mm512_load_si512(a.w + p * a.panel_bytes + g * kAlignment);
+    }
+    for (int r = 0; r < R; ++r) {
+      const __m512bh xv = (__m512bh)_mm512_set1_epi32(InputGroup(a.x + r * a.x_row_bytes, g * 4));
+      for (int p = 0; p < P; ++p) acc[r][p] = _mm512_dpbf16_ps(acc[r][p], xv, wv[p]);
+    }
+  }
+  for (int p = 0; p < P; ++p) {
+    const __mmask16 mask = PanelMask(a.outputs, p);
+    const __m512 bias =
+        a.bias != nullptr ? _mm512_maskz_loadu_ps(mask, a.bias + p * kPanel) : _mm512_setzero_ps();
+    for (int r = 0; r < R; ++r) {
+      const __m512 v = a.bias != nullptr ? _mm512_add_ps(acc[r][p], bias) : acc[r][p];
+      _mm512_mask_storeu_ps(a.y + r * a.ldy + p * kPanel, mask, v);
+    }
+  }
+}
+
+// y = float(dot - z * sum_k q_w) * (scale_x * scale_w) + b with one rounding for the last step:
+// the same operations, element by element, as PortableInt8's.
+template <int R, int P>
+__attribute__((target("avx512f,avx512bw,avx512vnni"))) void BlockInt8(const BlockArgs& a) {
+  __m512i acc[R][P];
+  for (int r = 0; r < R; ++r) {
+    for (int p = 0; p < P; ++p) acc[r][p] = _mm512_setzero_si512();
+  }
+  for (int64_t g = 0; g < a.groups; ++g) {
+    __m512i wv[P];
+    for (int p = 0; p < P; ++p) wv[p] = _mm512_load_si512(a.w + p * a.panel_bytes + g * kAlignment);
+    for (int r = 0; r < R; ++r) {
+      const __m512i xv = _mm512_set1_epi32(InputGroup(a.x + r * a.x_row_bytes, g * 4));
+      for (int p = 0; p < P; ++p) acc[r][p] = _mm512_dpbusd_epi32(acc[r][p], xv, wv[p]);
+    }
+  }
+  for (int p = 0; p < P; ++p) {
+    const __mmask16 mask = PanelMask(a.outputs, p);
+    const __m512 bias =
+        a.bias != nullptr ? _mm512_maskz_loadu_ps(mask, a.bias + p * kPanel) : _mm512_setzero_ps();
+    const __m512 w_scale = _mm512_maskz_loadu_ps(mask, a.w_scale + p * kPanel);
+    const __m512i w_sum = _mm512_maskz_loadu_epi32(mask, a.w_sum + p * kPanel);
+    for (int r = 0; r < R; ++r) {
+      const __m512i dot =
+          _mm512_sub_epi32(acc[r][p], _mm512_mullo_epi32(_mm512_set1_epi32(a.x_zero[r]), w_sum));
+      const __m512 scale = _mm512_mul_ps(_mm512_set1_ps(a.x_scale[r]), w_scale);
+      _mm512_mask_storeu_ps(a.y + r * a.ldy + p * kPanel, mask,
+                            _mm512_fmadd_ps(_mm512_cvtepi32_ps(dot), scale, bias));
+    }
+  }
+}
+
+// The int8 product without VNNI: exact int32 sums, then BlockInt8's epilogue in scalar form.
+void PortableInt8(const BlockArgs& a, int64_t rows) {
+  for (int64_t r = 0; r < rows; ++r) {
+    const uint8_t* x = a.x + r * a.x_row_bytes;
+    for (int64_t n = 0; n < a.outputs; ++n) {
+      const int8_t* panel = reinterpret_cast<const int8_t*>(a.w + (n / kPanel) * a.panel_bytes);
+      const int64_t lane = n % kPanel;
+      int32_t dot = 0;
+      for (int64_t g = 0; g < a.groups; ++g) {
+        for (int64_t j = 0; j < kInt8Group; ++j) {
+          dot += static_cast<int32_t>(x[g * kInt8Group + j]) *
+                 static_cast<int32_t>(panel[(g * kPanel + lane) * kInt8Group + j]);
+        }
+      }
+      dot -= a.x_zero[r] * a.w_sum[n];
+      a.y[r * a.ldy + n] = std::fma(static_cast<float>(dot), a.x_scale[r] * a.w_scale[n],
+                                    a.bias != nullptr ? a.bias[n] : 0.0f);
+    }
+  }
+}
+
+// Calls Block<R, P>(args) for R = rows (1..kBlockRows), P = panels (1..kBlockPanels).
+template <template <int, int> class Block, int R = kBlockRows>
+void DispatchRows(int rows, int panels, const BlockArgs& args) {
+  if constexpr (R > 0) {
+    if (rows == R) {
+      switch (panels) {
+        case 4:
+          Block<R, 4>::Run(args);
+          return;
+        case 3:
+          Block<R, 3>::Run(args);
+          return;
+        case 2:
+          Block<R, 2>::Run(args);
+          return;
+        default:
+          Block<R, 1>::Run(args);
+          return;
+      }
+    }
+    DispatchRows<Block, R - 1>(rows, panels, args);
+  }
+}
+template <int R, int P>
+struct Bf16Block {
+  static void Run(const BlockArgs& a) { BlockBf16<R, P>(a); }
+};
+template <int R, int P>
+struct Int8Block {
+  static void Run(const BlockArgs& a) { BlockInt8<R, P>(a); }
 };
 
 }  // namespace
 
 int64_t PaddedDepth(int64_t k, Precision precision) {
-  const int64_t chunk = precision == Precision::kInt8 ? kInt8Chunk : kBf16Chunk;
-  return (k + chunk - 1) / chunk * chunk;
+  const int64_t group = precision == Precision::kInt8 ? kInt8Group : kBf16Group;
+  return (k + group - 1) / group * group;
 }
 
 const char* Int8GemmKernel() { return CpuHasVnni() ? "avx512-vnni" : "portable"; }
@@ -305,17 +312,23 @@ PackedWeights PackedWeights::Pack(const float* weight, int64_t n, int64_t k, Pre
   packed.n = n;
   packed.k = k;
   packed.padded_k = PaddedDepth(k, precision);
-  const int64_t kp = packed.padded_k;
+  const int64_t kp = packed.padded_k, padded_n = (n + kPanel - 1) / kPanel * kPanel;
+  // Element (row, i) of the weights goes to panel row / 16, group i / G, lane row % 16, slot i % G.
+  auto slot = [&](int64_t row, int64_t i, int64_t group) {
+    return (row / kPanel) * kp * kPanel + ((i / group) * kPanel + row % kPanel) * group + i % group;
+  };
   if (precision == Precision::kBf16) {
-    std::shared_ptr<uint16_t> values = AlignedArray<uint16_t>(n * kp);
+    std::shared_ptr<uint16_t> values = AlignedArray<uint16_t>(padded_n * kp);
     for (int64_t row = 0; row < n; ++row) {
-      for (int64_t i = 0; i < k; ++i) values.get()[row * kp + i] = ToBf16(weight[row * k + i]);
+      for (int64_t i = 0; i < k; ++i) {
+        values.get()[slot(row, i, kBf16Group)] = ToBf16(weight[row * k + i]);
+      }
     }
     packed.values = values;
   } else if (precision == Precision::kInt8) {
-    std::shared_ptr<int8_t> values = AlignedArray<int8_t>(n * kp);
-    packed.scales = AlignedArray<float>(n);
-    packed.column_sums = AlignedArray<int32_t>(n);
+    std::shared_ptr<int8_t> values = AlignedArray<int8_t>(padded_n * kp);
+    packed.scales = AlignedArray<float>(padded_n);
+    packed.column_sums = AlignedArray<int32_t>(padded_n);
     for (int64_t row = 0; row < n; ++row) {
       const float* w = weight + row * k;
       float max_abs = 0.0f;
@@ -324,7 +337,7 @@ PackedWeights PackedWeights::Pack(const float* weight, int64_t n, int64_t k, Pre
       int32_t sum = 0;
       for (int64_t i = 0; i < k; ++i) {
         const int32_t q = Quantise(w[i], s.multiplier);
-        values.get()[row * kp + i] = static_cast<int8_t>(q);
+        values.get()[slot(row, i, kInt8Group)] = static_cast<int8_t>(q);
         sum += q;
       }
       packed.scales.get()[row] = s.scale;
@@ -336,6 +349,7 @@ PackedWeights PackedWeights::Pack(const float* weight, int64_t n, int64_t k, Pre
 }
 
 PackedWeights PackedWeights::Rows(int64_t begin, int64_t count) const {
+  if (begin % kPanel != 0) throw std::invalid_argument("PackedWeights::Rows: begin % 16 != 0");
   PackedWeights part = *this;
   part.first_row = first_row + begin;
   part.n = count;
@@ -346,7 +360,7 @@ int64_t PackedWeights::bytes() const {
   const int64_t value_bytes = precision == Precision::kBf16 ? 2 : 1;
   const int64_t per_row = padded_k * value_bytes +
                           (precision == Precision::kInt8 ? sizeof(float) + sizeof(int32_t) : 0);
-  return n * per_row;
+  return (n + kPanel - 1) / kPanel * kPanel * per_row;
 }
 
 PackedActivations PackActivations(const float* x, int64_t ldx, int64_t rows, int64_t k,
@@ -365,7 +379,7 @@ PackedActivations PackActivations(const float* x, int64_t ldx, int64_t rows, int
     packed.zero_points = AlignedArray<int32_t>(rows);
     const bool avx512 = __builtin_cpu_supports("avx512bw");
     for (int64_t r = 0; r < rows; ++r) {
-      uint8_t* out = values.get() + r * padded_k;
+      uint8_t* out = values.get() + r * padded_k;  // the padding (left 0) meets zero weights
       if (avx512) {
         ConvertRowInt8Avx512(x + r * ldx, k, out, packed.scales.get() + r,
                              packed.zero_points.get() + r);
@@ -373,7 +387,6 @@ PackedActivations PackActivations(const float* x, int64_t ldx, int64_t rows, int
         ConvertRowInt8Portable(x + r * ldx, k, out, packed.scales.get() + r,
                                packed.zero_points.get() + r);
       }
-      // The padding (left 0) meets zero weights.
     }
     packed.values = values;
   }
@@ -382,17 +395,49 @@ PackedActivations PackActivations(const float* x, int64_t ldx, int64_t rows, int
 
 void PackedGemm(const PackedActivations& x, const PackedWeights& w, const float* bias,
                 int64_t n_begin, int64_t n_end, float* y, int64_t ldy) {
-  const GemmOperands op{&x, &w, bias, y, ldy};
-  if (w.precision == Precision::kBf16) {
-    ForBlocks<Bf16Kernel>(x.rows, n_begin, n_end, op);
-  } else if (CpuHasVnni()) {
-    ForBlocks<Int8Kernel>(x.rows, n_begin, n_end, op);
-  } else {
-    const int64_t kp = w.padded_k;
-    PortableInt8(static_cast<const uint8_t*>(x.values.get()), x.scales.get(), x.zero_points.get(),
-                 x.rows, static_cast<const int8_t*>(w.values.get()) + w.first_row * kp,
-                 w.scales.get() + w.first_row, w.column_sums.get() + w.first_row, kp, bias, n_begin,
-                 n_end, y, ldy);
+  if (n_begin >= n_end) return;
+  if (n_begin % kPanel != 0) throw std::invalid_argument("PackedGemm: n_begin % 16 != 0");
+  const bool int8 = w.precision == Precision::kInt8;
+  const int64_t value_bytes = int8 ? 1 : 2;
+  const int64_t group = int8 ? kInt8Group : kBf16Group;
+  const int64_t panel_bytes = w.padded_k * kPanel * value_bytes;
+  BlockArgs a{};
+  a.x_row_bytes = w.padded_k * value_bytes;
+  a.panel_bytes = panel_bytes;
+  a.groups = w.padded_k / group;
+  a.ldy = ldy;
+  auto at_block = [&](int64_t r, int64_t n0, int64_t outputs) {
+    const int64_t absolute = w.first_row + n0;
+    a.x = static_cast<const uint8_t*>(x.values.get()) + r * a.x_row_bytes;
+    a.w = static_cast<const uint8_t*>(w.values.get()) + (absolute / kPanel) * panel_bytes;
+    a.bias = bias != nullptr ? bias + n0 : nullptr;
+    if (int8) {
+      a.x_scale = x.scales.get() + r;
+      a.x_zero = x.zero_points.get() + r;
+      a.w_scale = w.scales.get() + absolute;
+      a.w_sum = w.column_sums.get() + absolute;
+    }
+    a.y = y + r * ldy + n0;
+    a.outputs = outputs;
+  };
+  if (int8 && !CpuHasVnni()) {
+    at_block(0, n_begin, n_end - n_begin);
+    PortableInt8(a, x.rows);
+    return;
+  }
+  const int64_t block_outputs = kBlockPanels * kPanel;
+  for (int64_t n0 = n_begin; n0 < n_end; n0 += block_outputs) {
+    const int64_t outputs = std::min(block_outputs, n_end - n0);
+    const int panels = static_cast<int>((outputs + kPanel - 1) / kPanel);
+    for (int64_t r = 0; r < x.rows; r += kBlockRows) {
+      const int rows = static_cast<int>(std::min<int64_t>(kBlockRows, x.rows - r));
+      at_block(r, n0, outputs);
+      if (int8) {
+        DispatchRows<Int8Block>(rows, panels, a);
+      } else {
+        DispatchRows<Bf16Block>(rows, panels, a);
+      }
+    }
   }
 }
 

@@ -61,6 +61,8 @@ PackedActivations PackActivations(const float* x, int64_t ldx, int64_t rows, int
                                   int64_t padded_k, Precision precision);
 
 // y[r, n] (row stride ldy) for n in [n_begin, n_end) of w, plus bias[n] when bias is not null.
+// n_begin must be a multiple of 16 (weights are packed in panels of 16 outputs), as must Rows()'
+// begin.
 void PackedGemm(const PackedActivations& x, const PackedWeights& w, const float* bias,
                 int64_t n_begin, int64_t n_end, float* y, int64_t ldy);
 

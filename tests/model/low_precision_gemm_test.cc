@@ -67,21 +67,22 @@ TEST(LowPrecisionGemmTest, RowsAreIndependentOfTheirCompanionsAndTheColumnSplit)
       const PackedWeights w = PackedWeights::Pack(p.w.data(), n, k, precision);
       const std::vector<float> all = Multiply(p, w, p.x.data(), p.rows, n);
       for (int64_t row : {int64_t{0}, int64_t{5}, int64_t{36}}) {
-        // The row alone, with the columns split at an odd place.
-        const std::vector<float> alone = Multiply(p, w, p.x.data() + row * k, 1, n / 3 + 1);
+        // The row alone, with the columns split elsewhere (splits fall on 16-output panels).
+        const std::vector<float> alone =
+            Multiply(p, w, p.x.data() + row * k, 1, std::min<int64_t>(n, 16 * (n / 48 + 1)));
         ASSERT_EQ(std::memcmp(alone.data(), all.data() + row * n, n * sizeof(float)), 0)
             << PrecisionName(precision) << " " << n << "x" << k << " row " << row;
       }
-      // Output features [7, n) as their own weights equal those columns of the whole.
-      if (n > 7) {
-        const PackedWeights part = w.Rows(7, n - 7);
+      // Output features [16, n) as their own weights equal those columns of the whole.
+      if (n > 16) {
+        const PackedWeights part = w.Rows(16, n - 16);
         const PackedActivations a = PackActivations(p.x.data(), k, 2, k, w.padded_k, precision);
-        std::vector<float> y(2 * (n - 7));
-        PackedGemm(a, part, p.bias.data() + 7, 0, n - 7, y.data(), n - 7);
+        std::vector<float> y(2 * (n - 16));
+        PackedGemm(a, part, p.bias.data() + 16, 0, n - 16, y.data(), n - 16);
         for (int64_t r = 0; r < 2; ++r) {
-          ASSERT_EQ(
-              std::memcmp(y.data() + r * (n - 7), all.data() + r * n + 7, (n - 7) * sizeof(float)),
-              0);
+          ASSERT_EQ(std::memcmp(y.data() + r * (n - 16), all.data() + r * n + 16,
+                                (n - 16) * sizeof(float)),
+                    0);
         }
       }
     }
@@ -93,7 +94,7 @@ TEST(LowPrecisionGemmTest, Bf16IsFloat32AccumulationOfRoundedOperands) {
   for (const auto& [n, k] : kShapes) {
     Problem p = MakeProblem(9, n, k, 3);
     const PackedWeights w = PackedWeights::Pack(p.w.data(), n, k, Precision::kBf16);
-    EXPECT_EQ(w.padded_k % 32, 0);
+    EXPECT_EQ(w.padded_k % 2, 0);
     const std::vector<float> y = Multiply(p, w, p.x.data(), p.rows, n);
     for (int64_t r = 0; r < p.rows; ++r) {
       for (int64_t c = 0; c < n; ++c) {
@@ -116,7 +117,7 @@ TEST(LowPrecisionGemmTest, Int8ErrorStaysWithinTheQuantisationBound) {
   for (const auto& [n, k] : kShapes) {
     Problem p = MakeProblem(9, n, k, 4);
     const PackedWeights w = PackedWeights::Pack(p.w.data(), n, k, Precision::kInt8);
-    EXPECT_EQ(w.padded_k % 64, 0);
+    EXPECT_EQ(w.padded_k % 4, 0);
     const std::vector<float> y = Multiply(p, w, p.x.data(), p.rows, n);
     for (int64_t r = 0; r < p.rows; ++r) {
       float x_max = 0;
