@@ -1,5 +1,6 @@
 # bailando_generation: the facade service/ and tools/ use (DanceModel, GenerationSession,
-# StreamingDecoder). Its header dance_model.h has no LibTorch; the implementation binds the model.
+# StreamingDecoder). Its header dance_model.h has no LibTorch (only the plain precision.h); the
+# implementation binds the model.
 # bailando_sampling: the code choice rules (validation, seeded draws), plain C++, which the
 # service also needs to validate a stream's options without linking the model.
 add_library(bailando_sampling sampling.cc)
@@ -14,7 +15,8 @@ add_library(bailando_generation
 add_library(bailando::generation ALIAS bailando_generation)
 bailando_target_defaults(bailando_generation)
 target_link_libraries(bailando_generation
-  PUBLIC bailando_common bailando_motion bailando_sampling absl::status absl::statusor absl::span
+  PUBLIC bailando_common bailando_motion bailando_sampling bailando_precision absl::status
+         absl::statusor absl::span
   PRIVATE bailando_model absl::strings)
 bailando_use_torch(bailando_generation PRIVATE)
 # The streaming decoder does not use LibTorch; skipping its precompiled header keeps it quick.

@@ -167,8 +167,11 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
     std::shared_ptr<DanceModelImpl> impl(new DanceModelImpl());
     impl->options_ = options;
     ASSIGN_OR_RETURN(impl->model_, model::LoadModel(dir));
-    ASSIGN_OR_RETURN(impl->engine_, model::GptStepEngine::Create(impl->model_.gpt));
     const model::ModelConfig& config = impl->model_.config;
+    const model::PrecisionChoice precision = model::ResolvePrecision(
+        options.precision.value_or(config.precision.value_or(model::Precision::kFp32)));
+    ASSIGN_OR_RETURN(impl->engine_,
+                     model::GptStepEngine::Create(impl->model_.gpt, precision.effective));
     if (config.gpt.n_music != kMusicFeatureDim) {
       return absl::InvalidArgumentError(
           absl::StrCat(dir, ": the model expects ", config.gpt.n_music,
@@ -185,6 +188,8 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
     info.default_start_down = config.default_start_down;
     info.num_parameters = impl->model_.num_parameters();
     info.has_critic = impl->model_.gpt->has_critic();
+    info.precision = precision.effective;
+    info.precision_fallback_reason = precision.fallback_reason;
     impl->decode_context_ = std::max(model::DecoderContextCodes(config.up_half),
                                      model::DecoderContextCodes(config.down_half));
     info.rest_skeleton = impl->MedianSkeleton();

@@ -19,6 +19,7 @@
 #include "absl/types/span.h"
 #include "core/common/constants.h"
 #include "core/generation/sampling.h"
+#include "core/model/precision.h"
 #include "core/motion/rest_skeleton.h"
 
 namespace bailando {
@@ -45,11 +46,18 @@ struct ModelInfo {
   // T-pose with this model's bone lengths, the medians over the decode of a fixed code sequence,
   // so that it is the same on every load and known before a stream's first frame.
   motion::RestSkeleton rest_skeleton;
+  // The arithmetic the GPT's linear layers run (core/model/precision.h): what LoadOptions or the
+  // model config asked for, unless this CPU cannot (bf16 without AVX512-BF16 runs fp32), and then
+  // why not (empty when it runs what was asked). The facade does not log; callers print it.
+  model::Precision precision = model::Precision::kFp32;
+  std::string precision_fallback_reason;
 };
 
 struct LoadOptions {
   // Intra-op threads LibTorch may use for one forward pass (0 = leave LibTorch's setting alone).
   int intra_op_threads = 0;
+  // The GPT's linear-layer arithmetic; unset = the model config's "precision", else fp32.
+  std::optional<model::Precision> precision;
 };
 
 struct SessionOptions {

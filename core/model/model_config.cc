@@ -262,6 +262,7 @@ std::string ModelConfig::ToJson() const {
   generate["n_music"] = gpt.n_music;
   generate["n_music_emb"] = gpt.n_music_emb;
   j["structure_generate"] = generate;
+  if (precision) j["precision"] = PrecisionName(*precision);
   return j.dump(2) + "\n";
 }
 
@@ -273,7 +274,8 @@ std::string ModelConfig::ToString() const {
                       down_half.width, "), ", up_half.frames_per_code(), " frames/code; ", gpt.name,
                       " ", gpt.base.n_layer, "+", gpt.head.n_layer, " layers x ", gpt.base.n_embd,
                       "/", gpt.base.n_head, " heads, block ", gpt.block_size, critic,
-                      "; start codes ", default_start_up, ",", default_start_down);
+                      "; start codes ", default_start_up, ",", default_start_down,
+                      precision ? absl::StrCat("; precision ", PrecisionName(*precision)) : "");
 }
 
 absl::StatusOr<ModelConfig> ModelConfig::Parse(const std::string& json_text) {
@@ -322,6 +324,15 @@ absl::StatusOr<ModelConfig> ModelConfig::Parse(const std::string& json_text) {
   c.gpt.n_music_emb = c.gpt.base.n_embd;
   RETURN_IF_ERROR(generate.ReadOptional("n_music_emb", &c.gpt.n_music_emb));
   RETURN_IF_ERROR(generate.Finish());
+  std::optional<std::string> precision;
+  RETURN_IF_ERROR(top.ReadOptional("precision", &precision));
+  if (precision) {
+    absl::StatusOr<Precision> parsed = ParsePrecision(*precision);
+    if (!parsed.ok()) {
+      return KeyError("precision", absl::StrCat("is invalid (", parsed.status().message(), ")"));
+    }
+    c.precision = *parsed;
+  }
   top.Ignore("training");  // the training stages' options (core/train/train_config.h)
   RETURN_IF_ERROR(top.Finish());
   RETURN_IF_ERROR(c.Validate());

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "core/model/precision.h"
 
 namespace bailando::model {
 
@@ -72,6 +73,9 @@ struct ModelConfig {
   VqvaeConfig down_half;
   int joint_channel = 3;
   GptConfig gpt;
+  // "precision": the GPT's linear-layer arithmetic this model runs by default (precision.h);
+  // unset = fp32. LoadOptions.precision (--precision) overrides it.
+  std::optional<Precision> precision;
 
   // Checks every cross-field constraint (widths divisible by heads, vocabularies equal to the
   // codebooks, start codes inside them, ...). Parse() calls it.

@@ -170,12 +170,17 @@ std::string EvaluationReport::ToText() const {
                                         "FID_k", "FID_g", "Div_k", "Div_g", "BAS", "speed m/s",
                                         "frozen", "beats/s", "codes u/d"));
   for (const MetricRow& r : rows) {
+    // A generator that did not run fp32 (the reference's arithmetic) says so after its name.
+    const std::string name =
+        r.model_dir.empty() || r.precision == model::Precision::kFp32
+            ? r.name
+            : absl::StrCat(r.name, " [", model::PrecisionName(r.precision), "]");
     std::string codes =
         std::isnan(r.distinct_up.mean)
             ? "-"
             : absl::StrFormat("%.0f/%.0f", r.distinct_up.mean, r.distinct_down.mean);
     absl::StrAppend(&out, absl::StrFormat("%-34s %16s %16s %14s %14s %14s %14s %14s %12s %11s\n",
-                                          r.name, Cell(r.fid_k, 2), Cell(r.fid_g, 2),
+                                          name, Cell(r.fid_k, 2), Cell(r.fid_g, 2),
                                           Cell(r.div_k, 2), Cell(r.div_g, 2), Cell(r.bas, 4),
                                           Cell(r.speed, 3), Cell(r.frozen_fraction, 3),
                                           Cell(r.motion_beats_per_second, 2), codes));
@@ -211,6 +216,10 @@ std::string EvaluationReport::ToJson() const {
       row["sampling"] = {{"temperature", r.sampling.temperature},
                          {"top_k", r.sampling.top_k},
                          {"top_p", r.sampling.top_p}};
+      row["precision"] = model::PrecisionName(r.precision);
+      if (!r.precision_fallback_reason.empty()) {
+        row["precision_fallback_reason"] = r.precision_fallback_reason;
+      }
     }
     j["rows"].push_back(row);
   }
@@ -374,7 +383,9 @@ absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips,
 
   // Generated dances through the serving facade.
   for (const GeneratorSpec& g : options.generators) {
-    ASSIGN_OR_RETURN(std::shared_ptr<DanceModel> dance_model, DanceModel::Load(g.model_dir));
+    LoadOptions load;
+    load.precision = options.precision;
+    ASSIGN_OR_RETURN(std::shared_ptr<DanceModel> dance_model, DanceModel::Load(g.model_dir, load));
     const bool seeded = g.sampling.temperature > 0;
     std::vector<RunDances> runs(seeded ? options.seeds : 1);
     for (size_t r = 0; r < runs.size(); ++r) {
@@ -399,6 +410,8 @@ absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips,
     generated.model_dir = g.model_dir;
     generated.sampling = g.sampling;
     generated.seeded = seeded;
+    generated.precision = dance_model->info().precision;
+    generated.precision_fallback_reason = dance_model->info().precision_fallback_reason;
     RETURN_IF_ERROR(add_row(generated, runs, Slug(g.name)));
   }
   report.rows = std::move(rows);

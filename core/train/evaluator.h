@@ -10,11 +10,13 @@
 
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
 #include "core/generation/sampling.h"
+#include "core/model/precision.h"
 #include "core/train/dance_clip.h"
 
 namespace bailando::train {
@@ -34,6 +36,8 @@ struct EvaluationOptions {
   // "config" (the model's default start codes, as the service without start codes).
   std::string start = "data";
   int seeds = 3;  // runs of the seeded rows: random codes and sampled generators
+  // The generators' GPT arithmetic (LoadOptions.precision): unset = each model config's default.
+  std::optional<model::Precision> precision;
   // When set, every run's dances go to DIR/<row>/[seed_N/]<clip>.npy (+ .codes.npy), the ground
   // truth to DIR/reference/ and links to the clips' audio to DIR/music/, so that
   // `bailando evaluate-motion --generated DIR/<row> --reference DIR/reference --music DIR/music`
@@ -60,6 +64,10 @@ struct MetricRow {
   Spread frozen_fraction;             // share of 2 s windows slower than 0.1 m/s
   Spread motion_beats_per_second;
   Spread distinct_up, distinct_down;  // codes used per clip (rows with codes)
+  // Generators only: the precision the GPT ran (ModelInfo.precision) and, when that is not the
+  // one asked for, why (ModelInfo.precision_fallback_reason).
+  model::Precision precision = model::Precision::kFp32;
+  std::string precision_fallback_reason;
 };
 
 struct EvaluationReport {

@@ -1,13 +1,19 @@
 // The LibTorch-free facade the service uses: sessions, batched steps (batch and thread
-// independence, concurrent callers), input validation, and the streaming decoder.
+// independence, concurrent callers), input validation, the precision choice (LoadOptions, the
+// model config's default, the bf16 fallback), and the streaming decoder.
 #include "core/generation/dance_model.h"
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <optional>
 #include <random>
 #include <thread>
 
 #include "absl/strings/match.h"
+#include "core/common/file_io.h"
+#include "core/model/precision.h"
 #include "gtest/gtest.h"
 #include "tests/model/test_models.h"
 #include "tests/support/status_matchers.h"
@@ -134,6 +140,175 @@ TEST(DanceModelTest, RejectsBadInput) {
   LoadOptions bad_threads;
   bad_threads.intra_op_threads = -1;
   EXPECT_FALSE(DanceModel::Load(testing::TinyRandomModel(3), bad_threads).ok());
+}
+
+// Codes of a stream generated alone with Generate().
+DanceCodes Alone(const DanceModel& model, const std::vector<float>& music,
+                 const SessionOptions& options);
+
+using model::Precision;
+
+// Sets an environment variable for one scope (CpuHasBf16 reads BAILANDO_CPU_NO_BF16 on every
+// call, so a test can hide the CPU's bf16 instructions before a load).
+class ScopedEnv {
+ public:
+  ScopedEnv(const char* name, const char* value) : name_(name) {
+    if (const char* old = std::getenv(name)) old_ = old;
+    setenv(name, value, 1);
+  }
+  ~ScopedEnv() {
+    if (old_) {
+      setenv(name_, old_->c_str(), 1);
+    } else {
+      unsetenv(name_);
+    }
+  }
+  ScopedEnv(const ScopedEnv&) = delete;
+  ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+ private:
+  const char* name_;
+  std::optional<std::string> old_;
+};
+
+// A copy of the tiny random model (seed 3) in `dir` whose config.json has `"precision": value`.
+std::string TinyModelWithConfigPrecision(const testing::TempDir& dir, const std::string& value) {
+  const std::string source = testing::TinyRandomModel(3);
+  const std::string out = dir.File("model");
+  std::filesystem::copy(source, out, std::filesystem::copy_options::recursive);
+  absl::StatusOr<std::string> config = ReadFile(out + "/config.json");
+  EXPECT_TRUE(config.ok()) << config.status();
+  if (!config.ok()) return out;
+  std::string text = *config;
+  const size_t brace = text.find('{');
+  EXPECT_NE(brace, std::string::npos);
+  text.insert(brace + 1, absl::StrCat("\n  \"precision\": \"", value, "\","));
+  EXPECT_TRUE(WriteFileAtomically(out + "/config.json", text).ok());
+  return out;
+}
+
+absl::StatusOr<std::shared_ptr<DanceModel>> LoadWith(const std::string& dir,
+                                                     std::optional<Precision> precision) {
+  LoadOptions options;
+  options.precision = precision;
+  return DanceModel::Load(dir, options);
+}
+
+TEST(DanceModelPrecisionTest, Fp32IsTheDefault) {
+  auto model = LoadTiny();
+  ASSERT_NE(model, nullptr);
+  EXPECT_EQ(model->info().precision, Precision::kFp32);
+  EXPECT_EQ(model->info().precision_fallback_reason, "");
+  ASSERT_OK_AND_ASSIGN(auto explicit_fp32, LoadWith(testing::TinyRandomModel(3), Precision::kFp32));
+  EXPECT_EQ(explicit_fp32->info().precision, Precision::kFp32);
+  const std::vector<float> music = RandomMusic(21, 40);
+  const DanceCodes codes = Alone(*explicit_fp32, music, {});
+  EXPECT_EQ(codes.up, Alone(*model, music, {}).up);
+  EXPECT_EQ(codes.down, Alone(*model, music, {}).down);
+}
+
+// bf16 on a CPU without AVX512-BF16 (hidden here) runs fp32, says why, and gives fp32's codes.
+TEST(DanceModelPrecisionTest, Bf16WithoutCpuSupportFallsBackToFp32) {
+  ScopedEnv no_bf16("BAILANDO_CPU_NO_BF16", "1");
+  ASSERT_FALSE(model::CpuHasBf16());
+  auto fp32 = LoadTiny();
+  ASSERT_NE(fp32, nullptr);
+  ASSERT_OK_AND_ASSIGN(auto bf16, LoadWith(testing::TinyRandomModel(3), Precision::kBf16));
+  EXPECT_EQ(bf16->info().precision, Precision::kFp32);
+  EXPECT_TRUE(absl::StrContains(bf16->info().precision_fallback_reason, "bf16"))
+      << bf16->info().precision_fallback_reason;
+  const std::vector<float> music = RandomMusic(22, 45);
+  const DanceCodes expected = Alone(*fp32, music, {});
+  const DanceCodes got = Alone(*bf16, music, {});
+  EXPECT_EQ(got.up, expected.up);
+  EXPECT_EQ(got.down, expected.down);
+}
+
+// The config's "precision" applies when LoadOptions leave it unset, and LoadOptions override it.
+TEST(DanceModelPrecisionTest, TheConfigDefaultAppliesUnlessLoadOptionsSayOtherwise) {
+  ScopedEnv no_bf16("BAILANDO_CPU_NO_BF16", "1");
+  testing::TempDir dir("config-precision");
+  const std::string model_dir = TinyModelWithConfigPrecision(dir, "bf16");
+  ASSERT_OK_AND_ASSIGN(auto by_config, LoadWith(model_dir, std::nullopt));
+  // The fallback's reason shows that bf16 (the config's) was asked for.
+  EXPECT_EQ(by_config->info().precision, Precision::kFp32);
+  EXPECT_TRUE(absl::StrContains(by_config->info().precision_fallback_reason, "bf16"))
+      << by_config->info().precision_fallback_reason;
+  ASSERT_OK_AND_ASSIGN(auto overridden, LoadWith(model_dir, Precision::kFp32));
+  EXPECT_EQ(overridden->info().precision, Precision::kFp32);
+  EXPECT_EQ(overridden->info().precision_fallback_reason, "");
+  EXPECT_TRUE(absl::StrContains(overridden->info().config_json, "\"precision\": \"bf16\""));
+}
+
+TEST(DanceModelPrecisionTest, ABadConfigPrecisionIsInvalidArgumentNamingIt) {
+  testing::TempDir dir("bad-config-precision");
+  const std::string model_dir = TinyModelWithConfigPrecision(dir, "fp16");
+  absl::StatusOr<std::shared_ptr<DanceModel>> model = LoadWith(model_dir, Precision::kFp32);
+  EXPECT_EQ(model.status().code(), absl::StatusCode::kInvalidArgument) << model.status();
+  EXPECT_TRUE(absl::StrContains(model.status().message(), "'precision'")) << model.status();
+  EXPECT_TRUE(absl::StrContains(model.status().message(), "fp16")) << model.status();
+}
+
+// int8 runs on every CPU (VNNI or the portable loop): it is what runs, generation works, and a
+// stream's codes do not depend on its batch mates.
+TEST(DanceModelPrecisionTest, Int8RunsAndKeepsTheBatchGuarantee) {
+  ASSERT_OK_AND_ASSIGN(auto int8, LoadWith(testing::TinyRandomModel(3), Precision::kInt8));
+  EXPECT_EQ(int8->info().precision, Precision::kInt8);
+  EXPECT_EQ(int8->info().precision_fallback_reason, "");
+  const std::vector<std::vector<float>> music = {RandomMusic(23, 50), RandomMusic(24, 36),
+                                                 RandomMusic(25, 44)};
+  std::vector<DanceCodes> alone;
+  for (const auto& m : music) {
+    alone.push_back(Alone(*int8, m, {}));
+    ASSERT_EQ(alone.back().up.size(), m.size() / kMusicFeatureDim);
+    for (int64_t code : alone.back().up) {
+      EXPECT_GE(code, 0);
+      EXPECT_LT(code, int8->info().codebook_size_up);
+    }
+  }
+  std::vector<std::unique_ptr<GenerationSession>> sessions;
+  for (const auto& m : music) {
+    ASSERT_OK_AND_ASSIGN(auto session, int8->NewSession({}));
+    ASSERT_OK(session->AppendMusic(m));
+    session->EndOfMusic();
+    sessions.push_back(std::move(session));
+  }
+  for (;;) {
+    std::vector<GenerationSession*> ready;
+    for (auto& s : sessions) {
+      if (s->StepReady()) ready.push_back(s.get());
+    }
+    if (ready.empty()) break;
+    ASSERT_OK(int8->Step(ready));
+  }
+  for (size_t i = 0; i < music.size(); ++i) {
+    EXPECT_EQ(sessions[i]->codes().up, alone[i].up) << "stream " << i;
+    EXPECT_EQ(sessions[i]->codes().down, alone[i].down) << "stream " << i;
+  }
+
+  // The config's default gives the same engine.
+  testing::TempDir dir("config-int8");
+  ASSERT_OK_AND_ASSIGN(auto by_config,
+                       LoadWith(TinyModelWithConfigPrecision(dir, "int8"), std::nullopt));
+  EXPECT_EQ(by_config->info().precision, Precision::kInt8);
+  EXPECT_EQ(Alone(*by_config, music[0], {}).up, alone[0].up);
+}
+
+// bf16 where the CPU has it (this test's branch depends on the machine; both assert).
+TEST(DanceModelPrecisionTest, Bf16RunsWhereTheCpuHasIt) {
+  ScopedEnv visible("BAILANDO_CPU_NO_BF16", "0");
+  ASSERT_OK_AND_ASSIGN(auto bf16, LoadWith(testing::TinyRandomModel(3), Precision::kBf16));
+  if (!model::CpuHasBf16()) {
+    EXPECT_EQ(bf16->info().precision, Precision::kFp32);
+    EXPECT_FALSE(bf16->info().precision_fallback_reason.empty());
+    return;
+  }
+  EXPECT_EQ(bf16->info().precision, Precision::kBf16);
+  EXPECT_EQ(bf16->info().precision_fallback_reason, "");
+  const std::vector<float> music = RandomMusic(26, 40);
+  const DanceCodes codes = Alone(*bf16, music, {});
+  EXPECT_EQ(codes.up.size(), 40u);
+  EXPECT_EQ(Alone(*bf16, music, {}).up, codes.up) << "deterministic";
 }
 
 // Codes of a stream generated alone with Generate().

@@ -62,6 +62,45 @@ TEST(ModelConfigTest, ToJsonRoundTrips) {
   EXPECT_NE(config->ToString().find("CrossCondGPT2AC"), std::string::npos);
 }
 
+// "precision": optional; written back only when set; a name that is no precision is an error
+// naming the key and the value.
+TEST(ModelConfigTest, PrecisionIsAnOptionalDefault) {
+  const std::string tiny = ReadFile(Source("tests/model/data/tiny_config.json"));
+  auto plain = ModelConfig::Parse(tiny);
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  EXPECT_FALSE(plain->precision.has_value());
+  EXPECT_FALSE(absl::StrContains(plain->ToJson(), "precision"));
+  EXPECT_FALSE(absl::StrContains(plain->ToString(), "precision"));
+
+  nlohmann::json j = nlohmann::json::parse(tiny);
+  j["precision"] = "int8";
+  auto int8 = ModelConfig::Parse(j.dump());
+  ASSERT_TRUE(int8.ok()) << int8.status();
+  ASSERT_TRUE(int8->precision.has_value());
+  EXPECT_EQ(*int8->precision, Precision::kInt8);
+  EXPECT_TRUE(absl::StrContains(int8->ToJson(), "\"precision\": \"int8\"")) << int8->ToJson();
+  EXPECT_TRUE(absl::StrContains(int8->ToString(), "precision int8")) << int8->ToString();
+  auto again = ModelConfig::Parse(int8->ToJson());
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->precision, std::optional<Precision>(Precision::kInt8));
+
+  for (const char* name : {"fp32", "bf16"}) {
+    j["precision"] = name;
+    auto parsed = ModelConfig::Parse(j.dump());
+    ASSERT_TRUE(parsed.ok()) << parsed.status();
+    EXPECT_STREQ(PrecisionName(*parsed->precision), name);
+  }
+  j["precision"] = "fp16";
+  auto bad = ModelConfig::Parse(j.dump());
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(absl::StrContains(bad.status().message(), "'precision'")) << bad.status();
+  EXPECT_TRUE(absl::StrContains(bad.status().message(), "fp16")) << bad.status();
+  j["precision"] = 8;
+  bad = ModelConfig::Parse(j.dump());
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(absl::StrContains(bad.status().message(), "'precision'")) << bad.status();
+}
+
 // Applies `edit` to the tiny config's JSON and expects a parse error mentioning `fragment`.
 void ExpectError(const std::function<void(nlohmann::json&)>& edit, const std::string& fragment) {
   nlohmann::json j = nlohmann::json::parse(ReadFile(Source("tests/model/data/tiny_config.json")));

@@ -1,5 +1,5 @@
 // `bailando generate`, `export`, `init-model` and `model-info` as scripts use them: exit codes,
-// messages and outputs, on the converted reference model.
+// messages and outputs (also per --precision), on the converted reference model.
 #include <cmath>
 #include <filesystem>
 
@@ -106,6 +106,51 @@ TEST_F(CliTest, BadInputExitsWith2) {
             2);
   EXPECT_FALSE(std::filesystem::exists(*dir_ + "/never.npy"));
   EXPECT_EQ(Generate("--features " + good + out), 0);
+}
+
+// --precision on `generate` and `model-info`: a bad name exits 2 naming it; bf16 on a CPU without
+// it (hidden with BAILANDO_CPU_NO_BF16) runs fp32 with the reason on stderr and fp32's codes;
+// int8 runs; model-info prints the precision that runs.
+TEST_F(CliTest, PrecisionOptionPicksTheArithmeticAndReportsAFallback) {
+  const std::string dir = *dir_;
+  const std::string music = WriteMusic("precision", std::vector<float>(30 * 438, 0.25f), {30, 438});
+  auto generate = [&](const std::string& env, const std::string& args, const std::string& codes) {
+    return RunCommand(absl::StrCat(env, " ", BailandoBinary(), " generate --model ", *model_,
+                                   " --features ", music, " --out ", dir, "/p.npy --codes-out ",
+                                   dir, "/", codes, " ", args, " 2> ", dir, "/precision.err"));
+  };
+  auto err = [&] { return ReadFile(dir + "/precision.err").value_or(""); };
+  auto codes = [&](const std::string& name) {
+    absl::StatusOr<NpyArray> npy = ReadNpy(dir + "/" + name);
+    return npy.ok() ? *npy->ToInt64() : std::vector<int64_t>{};
+  };
+  ASSERT_EQ(generate("", "", "fp32.npy"), 0) << err();
+  EXPECT_NE(err().find("(precision fp32)"), std::string::npos) << err();
+
+  EXPECT_EQ(generate("", "--precision fp16", "never.npy"), 2);
+  EXPECT_NE(err().find("fp16"), std::string::npos) << err();
+  EXPECT_NE(err().find("--precision"), std::string::npos) << err();
+
+  ASSERT_EQ(generate("BAILANDO_CPU_NO_BF16=1", "--precision bf16", "bf16.npy"), 0) << err();
+  EXPECT_NE(err().find("precision: bf16 requested"), std::string::npos) << err();
+  EXPECT_NE(err().find("(precision fp32)"), std::string::npos) << err();
+  EXPECT_EQ(codes("bf16.npy"), codes("fp32.npy")) << "the fallback is fp32";
+
+  auto model_info = [&](const std::string& env, const std::string& args) {
+    RunCommand(absl::StrCat(env, " ", BailandoBinary(), " model-info --model ", *model_, " ", args,
+                            " > ", dir, "/info.out 2> ", dir, "/info.err"));
+    return ReadFile(dir + "/info.out").value_or("") + ReadFile(dir + "/info.err").value_or("");
+  };
+  EXPECT_NE(model_info("", "").find("precision: fp32\n"), std::string::npos);
+  const std::string fallback = model_info("BAILANDO_CPU_NO_BF16=1", "--precision bf16");
+  EXPECT_NE(fallback.find("precision: fp32\n"), std::string::npos) << fallback;
+  EXPECT_NE(fallback.find("precision: bf16 requested"), std::string::npos) << fallback;
+
+  const std::string int8 = model_info("", "--precision int8");
+  EXPECT_NE(int8.find("precision: int8\n"), std::string::npos) << int8;
+  ASSERT_EQ(generate("", "--precision int8", "int8.npy"), 0) << err();
+  EXPECT_NE(err().find("(precision int8)"), std::string::npos) << err();
+  EXPECT_EQ(codes("int8.npy").size(), 60u);
 }
 
 TEST_F(CliTest, InitModelWritesALoadableModel) {

@@ -1,9 +1,10 @@
 // Short runs of the three training stages on a tiny corpus with a tiny model: the losses fall, the
 // outputs are model directories the serving facade loads, a run stopped and resumed equals an
-// uninterrupted one bit for bit, rollouts equal the serving generator, evaluation runs, and bad
-// inputs give clear errors.
+// uninterrupted one bit for bit, rollouts equal the serving generator, evaluation runs (also per
+// precision), and bad inputs give clear errors.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -347,6 +348,44 @@ TEST_F(TrainStages, EvaluationReportsEveryRow) {
   chosen = ChooseGenerator(greedy, impossible);
   ASSERT_TRUE(chosen.ok()) << chosen.status();
   EXPECT_NE(chosen->reason.find("no acceptable"), std::string::npos) << chosen->reason;
+}
+
+// --precision of `bailando evaluate`: the generators run the asked precision (bf16 on a CPU
+// without it, hidden here, runs fp32 with the reason: the same figures as fp32), the rows say
+// which, and int8 runs.
+TEST_F(TrainStages, EvaluationRunsTheGeneratorsAtTheAskedPrecision) {
+  EvaluationOptions options;
+  options.vqvae_model = vqvae_dir_;
+  options.generators = {{"GPT", gpt_dir_, {}}};
+  std::vector<DanceClip> clips = *heldout_;
+  clips.push_back(clips[0]);  // the metrics need two clips per set
+  clips.back().name += "_copy";
+  auto fp32 = Evaluate(clips, options);
+  ASSERT_TRUE(fp32.ok()) << fp32.status();
+  const MetricRow& fp32_row = fp32->rows.back();
+  EXPECT_EQ(fp32_row.precision, model::Precision::kFp32);
+  EXPECT_EQ(fp32_row.precision_fallback_reason, "");
+  EXPECT_NE(fp32->ToJson().find("\"precision\": \"fp32\""), std::string::npos);
+
+  setenv("BAILANDO_CPU_NO_BF16", "1", 1);
+  options.precision = model::Precision::kBf16;
+  auto fallback = Evaluate(clips, options);
+  unsetenv("BAILANDO_CPU_NO_BF16");
+  ASSERT_TRUE(fallback.ok()) << fallback.status();
+  const MetricRow& fallback_row = fallback->rows.back();
+  EXPECT_EQ(fallback_row.precision, model::Precision::kFp32);
+  EXPECT_NE(fallback_row.precision_fallback_reason.find("bf16"), std::string::npos);
+  EXPECT_EQ(fallback_row.fid_k.mean, fp32_row.fid_k.mean);
+  EXPECT_EQ(fallback_row.bas.mean, fp32_row.bas.mean);
+  EXPECT_NE(fallback->ToJson().find("\"precision_fallback_reason\""), std::string::npos);
+
+  options.precision = model::Precision::kInt8;
+  auto int8 = Evaluate(clips, options);
+  ASSERT_TRUE(int8.ok()) << int8.status();
+  EXPECT_EQ(int8->rows.back().precision, model::Precision::kInt8);
+  EXPECT_NE(int8->ToText().find("GPT [int8]"), std::string::npos) << int8->ToText();
+  EXPECT_NE(int8->ToJson().find("\"precision\": \"int8\""), std::string::npos);
+  EXPECT_FALSE(std::isnan(int8->rows.back().fid_k.mean));
 }
 
 TEST_F(TrainStages, BadInputsGiveClearErrors) {

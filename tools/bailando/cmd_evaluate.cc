@@ -76,6 +76,7 @@ class EvaluateCommand : public Command {
         ->check(CLI::IsMember({"data", "config"}))
         ->capture_default_str();
     AddThreadsOption(app, &threads_);
+    precision_.AddTo(app);
     app.add_option("--json", json_path_, "also write the figures as JSON to this file");
     app.add_option("--dump", options_.dump_dir,
                    "write every row's dances (and the reference and music) here, for "
@@ -104,7 +105,13 @@ class EvaluateCommand : public Command {
     options_.generators.insert(options_.generators.end(), sampled.begin(), sampled.end());
     ASSIGN_OR_RETURN(const train::DataSpec spec, data_.Spec());
     ASSIGN_OR_RETURN(const std::vector<train::DanceClip> clips, LoadClipsForStage(spec, 2));
+    options_.precision = precision_.Value();
     ASSIGN_OR_RETURN(train::EvaluationReport report, train::Evaluate(clips, options_));
+    for (const train::MetricRow& row : report.rows) {
+      if (!row.precision_fallback_reason.empty()) {
+        std::cerr << row.name << ": precision: " << row.precision_fallback_reason << "\n";
+      }
+    }
     report.split_name = absl::StrCat(spec.dir, " (", spec.split, ")");
     std::cout << report.ToText();
     if (!json_path_.empty())
@@ -130,6 +137,7 @@ class EvaluateCommand : public Command {
   std::string gpt_, ac_;
   std::vector<std::string> models_, sampled_;
   int threads_ = 0;
+  PrecisionOption precision_;
   std::string json_path_, choose_path_;
 };
 

@@ -39,6 +39,7 @@ class GenerateCommand : public Command {
     app.add_option("--seed", sampling_.seed,
                    "with --temperature: the random seed (the same seed gives the same dance)");
     AddThreadsOption(app, &threads_);
+    precision_.AddTo(app);
   }
 
   absl::Status Run() override {
@@ -50,7 +51,9 @@ class GenerateCommand : public Command {
                      ReadFloatRows(features_path_, {kMusicFeatureDim}, /*min_rows=*/2));
     LoadOptions load_options;
     load_options.intra_op_threads = threads_;
+    load_options.precision = precision_.Value();
     ASSIGN_OR_RETURN(std::shared_ptr<DanceModel> model, DanceModel::Load(model_dir_, load_options));
+    ReportPrecisionFallback(model->info());
 
     const auto start = std::chrono::steady_clock::now();
     ASSIGN_OR_RETURN(const DanceCodes codes, model->Generate(music.values, music.rows, options));
@@ -67,7 +70,8 @@ class GenerateCommand : public Command {
       RETURN_IF_ERROR(WriteNpy(codes_path_, MakeNpy(both, {2, n})));
     }
     std::cerr << "generated " << n << " codes -> " << frames << " frames (" << frames / kDanceFps
-              << " s of dance) in " << seconds << " s\n";
+              << " s of dance) in " << seconds << " s (precision "
+              << model::PrecisionName(model->info().precision) << ")\n";
     return absl::OkStatus();
   }
 
@@ -77,6 +81,7 @@ class GenerateCommand : public Command {
   int shift_ = 0;
   SamplingOptions sampling_;
   int threads_ = 0;
+  PrecisionOption precision_;
 };
 
 BAILANDO_REGISTER_COMMAND(GenerateCommand, "generate",

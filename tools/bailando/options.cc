@@ -31,6 +31,30 @@ CLI::Option* AddThreadsOption(CLI::App& app, int* threads) {
       ->capture_default_str();
 }
 
+void PrecisionOption::AddTo(CLI::App& app) {
+  app.add_option("--precision", name,
+                 "GPT linear-layer arithmetic: fp32 (exact, the reference's numbers), bf16 (CPUs "
+                 "with AVX512-BF16, else fp32) or int8 (default: the model config's "
+                 "\"precision\", else fp32)")
+      ->check(CLI::Validator(
+          [](std::string& value) {
+            const absl::StatusOr<model::Precision> parsed = model::ParsePrecision(value);
+            return parsed.ok() ? std::string() : std::string(parsed.status().message());
+          },
+          "fp32|bf16|int8"));
+}
+
+std::optional<model::Precision> PrecisionOption::Value() const {
+  if (name.empty()) return std::nullopt;
+  return model::ParsePrecision(name).value();
+}
+
+void ReportPrecisionFallback(const ModelInfo& info) {
+  if (!info.precision_fallback_reason.empty()) {
+    std::cerr << "precision: " << info.precision_fallback_reason << "\n";
+  }
+}
+
 CLI::Option* AddStorageOption(CLI::App& app, const std::string& name, std::string* storage) {
   return app
       .add_option(name, *storage, "weight storage: f32, f16 or bf16 (widened to f32 on load)")

@@ -1,8 +1,9 @@
-// Option groups several `bailando` sub-commands share: start codes, thread counts, weight
-// storage, and the data and run flags of the training stages.
+// Option groups several `bailando` sub-commands share: start codes, thread counts, precision,
+// weight storage, and the data and run flags of the training stages.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,7 @@
 #include "absl/status/statusor.h"
 #include "core/generation/dance_model.h"
 #include "core/model/model_config.h"
+#include "core/model/precision.h"
 #include "core/model/safetensors.h"
 #include "core/train/dataset.h"
 #include "core/train/run_options.h"
@@ -27,6 +29,17 @@ struct StartCodesOption {
 
 // --threads N: LibTorch intra-op threads, 0 = LibTorch's default (all cores).
 CLI::Option* AddThreadsOption(CLI::App& app, int* threads);
+
+// --precision fp32 | bf16 | int8: the GPT's linear-layer arithmetic (core/model/precision.h);
+// default: the model config's "precision", else fp32.
+struct PrecisionOption {
+  std::string name;  // "" = the model config's default
+  void AddTo(CLI::App& app);
+  std::optional<model::Precision> Value() const;  // after the option's own check
+};
+// On stderr when the model runs another precision than asked (bf16 without CPU support), e.g.
+// "precision: bf16 requested but this CPU has no AVX512-BF16 instructions: running fp32".
+void ReportPrecisionFallback(const ModelInfo& info);
 
 // --storage / --dtype f32 | f16 | bf16.
 CLI::Option* AddStorageOption(CLI::App& app, const std::string& name, std::string* storage);
