@@ -217,8 +217,8 @@ int PrintInfo(DanceClient& client, const CallOptions& call, std::ostream& out, s
   if (!info.ok()) return FailRemote(err, info.status());
   out << absl::StrFormat(
       "model %s (%lld parameters%s), codebooks %lld/%lld, block size %lld, default start codes "
-      "%lld,%lld, exact-mode lookahead %lld codes\nserver %s; limits: %lld active + %lld queued "
-      "streams, %.0f s audio, %lld music frames\n",
+      "%lld,%lld, exact-mode lookahead %lld codes\nserver %s; precision %s%s; limits: %lld "
+      "active + %lld queued streams, %.0f s audio, %lld music frames\n",
       info->name(), static_cast<long long>(info->num_parameters()),
       info->has_critic() ? ", actor-critic" : "", static_cast<long long>(info->codebook_size_up()),
       static_cast<long long>(info->codebook_size_down()),
@@ -226,6 +226,10 @@ int PrintInfo(DanceClient& client, const CallOptions& call, std::ostream& out, s
       static_cast<long long>(info->default_start_code_up()),
       static_cast<long long>(info->default_start_code_down()),
       static_cast<long long>(info->decode_context_codes()), info->server_version(),
+      info->precision().empty() ? "not reported (an older server)" : info->precision(),
+      info->precision_fallback_reason().empty()
+          ? ""
+          : absl::StrCat(" (", info->precision_fallback_reason(), ")"),
       static_cast<long long>(info->limits().max_active_streams()),
       static_cast<long long>(info->limits().max_queued_streams()),
       info->limits().max_audio_seconds(),

@@ -33,7 +33,7 @@ add_library(bailando_service
 add_library(bailando::service ALIAS bailando_service)
 bailando_target_defaults(bailando_service)
 target_link_libraries(bailando_service
-  PUBLIC bailando_proto bailando_common bailando_motion bailando_sampling gRPC::grpc++ gRPC::grpc++_reflection
+  PUBLIC bailando_proto bailando_common bailando_motion bailando_sampling bailando_precision gRPC::grpc++ gRPC::grpc++_reflection
          absl::status absl::statusor absl::strings absl::str_format absl::time absl::span
          Threads::Threads
   PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)

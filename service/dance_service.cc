@@ -4,6 +4,7 @@
 #include <chrono>
 
 #include "absl/strings/str_cat.h"
+#include "core/model/precision.h"
 #include "service/export_dance.h"
 #include "service/generate_reactor.h"
 #include "service/status_util.h"
@@ -159,6 +160,8 @@ grpc::ServerUnaryReactor* DanceServiceImpl::GetModelInfo(grpc::CallbackServerCon
   response->set_fps(kDanceFps);
   for (const char* name : kSmplJointNames) response->add_joint_names(name);
   FillSkeleton(info.rest_skeleton, response->mutable_skeleton());
+  response->set_precision(bailando::model::PrecisionName(info.precision));
+  response->set_precision_fallback_reason(info.precision_fallback_reason);
   const ServerConfig& config = context_->config();
   v1::ServerLimits* limits = response->mutable_limits();
   limits->set_max_message_bytes(config.max_message_bytes);

@@ -13,6 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "core/common/file_io.h"
+#include "core/model/precision.h"
 #include "service/logging.h"
 #include "service/status_util.h"
 
@@ -171,6 +172,9 @@ void DanceServer::LoadModel(ModelBackend backend) {
   const auto start = std::chrono::steady_clock::now();
   LoadOptions options;
   options.intra_op_threads = config_.intra_op_threads;
+  if (!config_.precision.empty()) {
+    options.precision = bailando::model::ParsePrecision(config_.precision).value();  // Validate()d
+  }
   absl::StatusOr<std::shared_ptr<DanceModel>> model = StatusFromExceptions(
       "loading the model", [&] { return backend.load_model(config_.model_dir, options); });
   const double seconds =
@@ -185,6 +189,11 @@ void DanceServer::LoadModel(ModelBackend backend) {
     const ModelInfo& info = context_->model()->info();
     LogInfo(absl::StrCat("model '", info.name, "' loaded from ", config_.model_dir, " in ", seconds,
                          " s (", info.num_parameters, " parameters)"));
+    // The reason reads "bf16 requested but ...: running fp32".
+    LogInfo(absl::StrCat("precision: ", bailando::model::PrecisionName(info.precision),
+                         info.precision_fallback_reason.empty()
+                             ? ""
+                             : absl::StrCat(" (", info.precision_fallback_reason, ")")));
     load_status_ = absl::OkStatus();
     if (!draining_ && !shut_down_) SetHealth(true);
   }

@@ -3,6 +3,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/model/precision.h"
 
 namespace bailando::service {
 namespace {
@@ -58,6 +59,12 @@ absl::Status ServerConfig::Validate() const {
         " would let a 60 fps ExtractFeatures response pass protobuf's 2 GiB limit (at most ",
         static_cast<int64_t>(kMaxResponseBytes / kFeatureBytesPerSecond60), " s)"));
   }
+  if (!precision.empty()) {
+    if (absl::StatusOr<model::Precision> parsed = model::ParsePrecision(precision); !parsed.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("server config: precision: ", parsed.status().message()));
+    }
+  }
   if (max_queue_delay < absl::ZeroDuration() || max_queue_delay > absl::Seconds(10)) {
     return absl::InvalidArgumentError(
         absl::StrCat("server config: max_queue_delay = ", absl::FormatDuration(max_queue_delay),
@@ -107,6 +114,7 @@ std::string ServerConfig::ToString() const {
       "model_threads=", model_threads, "\n",                                                 //
       "first_frame_batch=", first_frame_batch, "\n",                                         //
       "intra_op_threads=", intra_op_threads, "\n",                                           //
+      "precision=", precision.empty() ? "(model config's, else fp32)" : precision, "\n",     //
       "featurize_threads=", featurize_threads, "\n",                                         //
       "min_codes_per_chunk=", min_codes_per_chunk, "\n",                                     //
       "max_active_streams=", max_active_streams, "\n",                                       //

@@ -50,7 +50,10 @@ struct ServerConfig {
   // First-frame priority (SchedulerConfig::first_frame_batch): streams before their first motion
   // frames step first, in batches topped up to this many; 0 = off (every stream in turn).
   int first_frame_batch = 1;
-  int intra_op_threads = 0;   // LibTorch threads per forward pass (0 = LibTorch's default)
+  int intra_op_threads = 0;  // LibTorch threads per forward pass (0 = LibTorch's default)
+  // The GPT's linear-layer arithmetic, fp32 | bf16 | int8 (core/model/precision.h); empty = the
+  // model config's "precision", else fp32. bf16 on a CPU without AVX512-BF16 runs fp32 (logged).
+  std::string precision;
   int featurize_threads = 1;  // audio decode + features (never on gRPC threads)
   // Streaming decode: after a stream's first motion chunk (sent as soon as possible), the decoder
   // runs when this many new codes are ready (1 code = 8 frames). See docs/service.md.

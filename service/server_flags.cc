@@ -44,6 +44,9 @@ ABSL_FLAG(int, first_frame_batch, kDefaults.first_frame_batch,
           "(0 = off)");
 ABSL_FLAG(int, intra_op_threads, kDefaults.intra_op_threads,
           "LibTorch threads per forward pass (0 = LibTorch default)");
+ABSL_FLAG(std::string, precision, kDefaults.precision,
+          "GPT linear-layer arithmetic: fp32 | bf16 | int8; empty = the model config's "
+          "\"precision\", else fp32 (bf16 without CPU support runs fp32)");
 ABSL_FLAG(int, featurize_threads, kDefaults.featurize_threads, "Audio decode + feature threads");
 ABSL_FLAG(int, min_codes_per_chunk, kDefaults.min_codes_per_chunk,
           "Streaming decode: new codes per motion chunk after the first (1 code = 8 frames)");
@@ -95,6 +98,7 @@ const std::vector<std::string>& ServerFlagNames() {
                                                  "model_threads",
                                                  "first_frame_batch",
                                                  "intra_op_threads",
+                                                 "precision",
                                                  "featurize_threads",
                                                  "min_codes_per_chunk",
                                                  "max_active_streams",
@@ -149,6 +153,7 @@ ServerConfig ServerConfigFromFlags() {
   config.model_threads = absl::GetFlag(FLAGS_model_threads);
   config.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
   config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
+  config.precision = absl::GetFlag(FLAGS_precision);
   config.featurize_threads = absl::GetFlag(FLAGS_featurize_threads);
   config.min_codes_per_chunk = absl::GetFlag(FLAGS_min_codes_per_chunk);
   config.max_active_streams = absl::GetFlag(FLAGS_max_active_streams);

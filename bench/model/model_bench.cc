@@ -6,6 +6,11 @@
 //
 // The model directory is $BAILANDO_BENCH_MODEL, or <build>/bench-data/cc_motion_gpt-seed1,
 // created on first use (init-model, seed 1; about 600 MB).
+//
+// --precision fp32 | bf16 | int8 (besides Google Benchmark's own flags): the GPT arithmetic of
+// every benchmark that loads the model through DanceModel (all but BM_QkvProjection, a float32
+// kernel benchmark); default: the model config's, else fp32. The header's context lists the
+// precision that runs (and why, when bf16 falls back to fp32 on this CPU).
 #include <benchmark/benchmark.h>
 #include <fcntl.h>
 #include <unistd.h>
@@ -18,17 +23,41 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <random>
 
 #include "core/generation/dance_model.h"
 #include "core/model/gpt_step_engine.h"
+#include "core/model/model_config.h"
 #include "core/model/model_io.h"
+#include "core/model/precision.h"
 
 namespace {
 
 using bailando::DanceModel;
 using bailando::GenerationSession;
 using bailando::kMusicFeatureDim;
+
+// --precision, and the precision the header reports (main() sets both before any benchmark
+// runs); every DanceModel load checks that it runs the reported one.
+std::optional<bailando::model::Precision> g_precision;
+bailando::model::Precision g_reported_precision = bailando::model::Precision::kFp32;
+
+void CheckReportedPrecision(const DanceModel& model) {
+  if (model.info().precision != g_reported_precision) {
+    std::cerr << "the model runs " << bailando::model::PrecisionName(model.info().precision)
+              << ", the header says " << bailando::model::PrecisionName(g_reported_precision)
+              << "\n";
+    std::exit(1);
+  }
+}
+
+bailando::LoadOptions BenchLoadOptions(int threads) {
+  bailando::LoadOptions options;
+  options.intra_op_threads = threads;
+  options.precision = g_precision;
+  return options;
+}
 
 std::string ModelDir() {
   if (const char* env = std::getenv("BAILANDO_BENCH_MODEL")) return env;
@@ -57,13 +86,12 @@ std::shared_ptr<DanceModel> Model(int threads) {
   std::lock_guard<std::mutex> lock(mutex);
   if (auto it = models.find(threads); it != models.end()) return it->second;
   const std::string dir = EnsureModelDir();
-  bailando::LoadOptions options;
-  options.intra_op_threads = threads;
-  auto model = DanceModel::Load(dir, options);
+  auto model = DanceModel::Load(dir, BenchLoadOptions(threads));
   if (!model.ok()) {
     std::cerr << model.status() << "\n";
     std::exit(1);
   }
+  CheckReportedPrecision(**model);
   return models[threads] = *model;
 }
 
@@ -155,8 +183,9 @@ void BM_ModelLoad(benchmark::State& state) {
   for (auto _ : state) {
     auto t0 = std::chrono::steady_clock::now();
     if (facade) {
-      auto model = DanceModel::Load(dir);
+      auto model = DanceModel::Load(dir, BenchLoadOptions(0));
       if (!model.ok()) std::exit(1);
+      CheckReportedPrecision(**model);
       benchmark::DoNotOptimize(model->get());
     } else {
       auto model = bailando::model::LoadModel(dir);
@@ -461,6 +490,56 @@ BENCHMARK(BM_DanceSecondsPerWallSecond)
     ->UseRealTime()
     ->MinTime(5);
 
+// Takes --precision NAME / --precision=NAME out of argv (Google Benchmark refuses flags it does
+// not know). False, with a message, for a bad or missing name.
+bool TakePrecisionFlag(int* argc, char** argv) {
+  int out = 1;
+  for (int i = 1; i < *argc; ++i) {
+    const std::string arg = argv[i];
+    std::string value;
+    if (arg == "--precision") {
+      if (i + 1 == *argc) {
+        std::cerr << "--precision needs a value (fp32, bf16 or int8)\n";
+        return false;
+      }
+      value = argv[++i];
+    } else if (arg.rfind("--precision=", 0) == 0) {
+      value = arg.substr(std::string("--precision=").size());
+    } else {
+      argv[out++] = argv[i];
+      continue;
+    }
+    auto parsed = bailando::model::ParsePrecision(value);
+    if (!parsed.ok()) {
+      std::cerr << "--precision: " << parsed.status().message() << "\n";
+      return false;
+    }
+    g_precision = *parsed;
+  }
+  *argc = out;
+  return true;
+}
+
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  if (!TakePrecisionFlag(&argc, argv)) return 2;
+  // What DanceModel::Load will resolve: the flag, else the benchmark model's config default.
+  std::optional<bailando::model::Precision> requested = g_precision;
+  if (!requested) {
+    auto config = bailando::model::ModelConfig::ReadFile(ModelDir() + "/config.json");
+    if (config.ok()) requested = config->precision;
+  }
+  const bailando::model::PrecisionChoice choice =
+      bailando::model::ResolvePrecision(requested.value_or(bailando::model::Precision::kFp32));
+  g_reported_precision = choice.effective;
+  benchmark::AddCustomContext("precision", bailando::model::PrecisionName(choice.effective));
+  if (!choice.fallback_reason.empty()) {
+    benchmark::AddCustomContext("precision_fallback", choice.fallback_reason);
+  }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -48,6 +48,9 @@ ABSL_FLAG(bool, skip_serial, false, "Do not run the serial baseline");
 ABSL_FLAG(int, max_batch, 8, "In-process server: max_batch");
 ABSL_FLAG(int, model_threads, 1, "In-process server: model_threads");
 ABSL_FLAG(int, intra_op_threads, 0, "In-process server: intra_op_threads");
+ABSL_FLAG(std::string, precision, "",
+          "In-process server: precision, fp32 | bf16 | int8 (empty = the model config's, else "
+          "fp32)");
 ABSL_FLAG(absl::Duration, max_queue_delay, absl::Milliseconds(2),
           "In-process server: max_queue_delay");
 ABSL_FLAG(int, min_codes_per_chunk, 16, "In-process server: min_codes_per_chunk");
@@ -452,6 +455,7 @@ int main(int argc, char** argv) {
     config.max_batch = absl::GetFlag(FLAGS_max_batch);
     config.model_threads = absl::GetFlag(FLAGS_model_threads);
     config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
+    config.precision = absl::GetFlag(FLAGS_precision);
     config.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
     config.min_codes_per_chunk = absl::GetFlag(FLAGS_min_codes_per_chunk);
     config.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
@@ -484,11 +488,15 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::cout << absl::StrFormat(
-      "model %s: %lld parameters, exact-mode lookahead %lld codes; %d music frames "
-      "(%.1f s of dance) per stream, %s mode, shift %d\n\n",
+      "model %s: %lld parameters, exact-mode lookahead %lld codes, precision %s%s; %d music "
+      "frames (%.1f s of dance) per stream, %s mode, shift %d\n\n",
       info->name(), static_cast<long long>(info->num_parameters()),
-      static_cast<long long>(info->decode_context_codes()), frames,
-      frames * kFramesPerCode / kDanceFps,
+      static_cast<long long>(info->decode_context_codes()),
+      info->precision().empty() ? "not reported" : info->precision(),
+      info->precision_fallback_reason().empty()
+          ? ""
+          : absl::StrCat(" (", info->precision_fallback_reason(), ")"),
+      frames, frames * kFramesPerCode / kDanceFps,
       absl::GetFlag(FLAGS_low_latency) ? "low-latency" : "exact", absl::GetFlag(FLAGS_shift));
 
   // Warm-up: first-touch allocations and LibTorch's lazy initialisation.

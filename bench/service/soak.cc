@@ -30,6 +30,7 @@
 #include "absl/strings/str_format.h"
 #include "client/dance_client.h"
 #include "core/common/constants.h"
+#include "core/model/precision.h"
 #include "service/facade_backend.h"
 #include "service/server.h"
 
@@ -40,6 +41,9 @@ ABSL_FLAG(int, music_frames, 40, "Music frames of a normal stream (7.5 fps)");
 ABSL_FLAG(double, warmup_fraction, 0.2, "Share of the run before the RSS baseline is taken");
 ABSL_FLAG(double, max_rss_growth, 0.05, "Largest allowed RSS growth after warm-up (fraction)");
 ABSL_FLAG(uint32_t, seed, 1, "Seed of the scenario mix");
+ABSL_FLAG(std::string, precision, "",
+          "GPT precision of the server and the offline reference, fp32 | bf16 | int8 (empty = "
+          "the model config's, else fp32)");
 
 namespace bailando {
 namespace {
@@ -98,15 +102,31 @@ struct Tally {
 
 int Run() {
   const std::string model_dir = absl::GetFlag(FLAGS_model_dir);
-  absl::StatusOr<std::shared_ptr<DanceModel>> offline = DanceModel::Load(model_dir, {});
+  // The offline reference runs the server's precision: good streams must match it exactly.
+  LoadOptions offline_options;
+  if (const std::string precision = absl::GetFlag(FLAGS_precision); !precision.empty()) {
+    absl::StatusOr<model::Precision> parsed = model::ParsePrecision(precision);
+    if (!parsed.ok()) {
+      std::fprintf(stderr, "soak: --precision: %s\n", parsed.status().ToString().c_str());
+      return 2;
+    }
+    offline_options.precision = *parsed;
+  }
+  absl::StatusOr<std::shared_ptr<DanceModel>> offline =
+      DanceModel::Load(model_dir, offline_options);
   if (!offline.ok()) {
     std::fprintf(stderr, "soak: %s\n", offline.status().ToString().c_str());
     return 1;
+  }
+  const ModelInfo& offline_info = (*offline)->info();
+  if (!offline_info.precision_fallback_reason.empty()) {
+    std::fprintf(stderr, "soak: precision: %s\n", offline_info.precision_fallback_reason.c_str());
   }
   service::ServerConfig config;
   config.listen_address = "127.0.0.1:0";
   config.metrics_address = "";
   config.model_dir = model_dir;
+  config.precision = absl::GetFlag(FLAGS_precision);
   config.idle_timeout = absl::Seconds(1);  // the idle scenario ends quickly
   config.write_stall_timeout = absl::Seconds(2);
   config.max_message_bytes = 256 << 10;  // the oversize scenario sends more
@@ -250,8 +270,9 @@ int Run() {
   const uint64_t started = context.metrics().streams_started.value();
   const double growth = rss_baseline > 0 ? rss_peak_after / rss_baseline - 1 : 0;
 
-  std::printf("soak: %d streams by %d clients in %.0f s (%s)\n", streams.load(),
-              absl::GetFlag(FLAGS_clients), wall, model_dir.c_str());
+  std::printf("soak: %d streams by %d clients in %.0f s (%s, precision %s)\n", streams.load(),
+              absl::GetFlag(FLAGS_clients), wall, model_dir.c_str(),
+              model::PrecisionName(offline_info.precision));
   for (const auto& [scenario, codes] : tally.outcomes) {
     std::string line;
     for (const auto& [code, n] : codes) absl::StrAppend(&line, " ", code, "=", n);

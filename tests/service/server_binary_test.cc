@@ -59,6 +59,24 @@ int WaitExit(pid_t pid, std::chrono::seconds timeout) {
   return -1;
 }
 
+// Kills and reaps a spawned server when a failed assertion leaves the scope before the test
+// stopped it (a live server would hold ctest's output pipe until the test's timeout).
+class ServerGuard {
+ public:
+  explicit ServerGuard(pid_t pid) : pid_(pid) {}
+  ~ServerGuard() {
+    if (pid_ <= 0) return;
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+  }
+  ServerGuard(const ServerGuard&) = delete;
+  ServerGuard& operator=(const ServerGuard&) = delete;
+  void Release() { pid_ = 0; }
+
+ private:
+  pid_t pid_;
+};
+
 // The gRPC port the server logs once it listens ("" if it does not within WaitUntil's time).
 std::string WaitForPort(const std::string& log) {
   std::string port;
@@ -152,6 +170,49 @@ TEST_F(ServerBinaryTest, TlsAndTokensFromTheCommandLineRotateOnSighup) {
   EXPECT_EQ(WaitExit(pid, std::chrono::seconds(30)), 0) << ReadText(log);
 }
 
+// BAILANDO_PRECISION: the server logs the precision it runs (and, when bf16 falls back on a CPU
+// without it, why), GetModelInfo reports it, and the client's --info prints it.
+TEST_F(ServerBinaryTest, PrecisionFromTheEnvironmentIsLoggedAndReported) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  struct Case {
+    std::vector<std::string> env;
+    std::string log_line;  // what the server logs
+    std::string info;      // what `bailando-client --info` prints
+  };
+  const Case cases[] = {
+      {{}, "precision: fp32\n", "precision fp32;"},
+      // bf16 hidden: fp32 runs, and the reason says that bf16 was asked for.
+      {{"BAILANDO_PRECISION=bf16", "BAILANDO_CPU_NO_BF16=1"},
+       "precision: fp32 (bf16 requested",
+       "precision fp32 (bf16 requested"},
+      {{"BAILANDO_PRECISION=int8"}, "precision: int8\n", "precision int8;"},
+  };
+  for (size_t i = 0; i < std::size(cases); ++i) {
+    const Case& c = cases[i];
+    SCOPED_TRACE(c.log_line);
+    // A log per server: WaitForPort must not read the previous server's port.
+    const std::string log = absl::StrCat(dir_, "/precision", i, ".log");
+    const std::string info = absl::StrCat(dir_, "/info", i, ".txt");
+    std::vector<std::string> vars = {"BAILANDO_MODEL_DIR=" + env->model_dir,
+                                     "BAILANDO_LISTEN=127.0.0.1:0", "BAILANDO_METRICS_LISTEN="};
+    vars.insert(vars.end(), c.env.begin(), c.env.end());
+    const pid_t pid = SpawnServer(vars, log);
+    ASSERT_GT(pid, 0);
+    ServerGuard guard(pid);
+    const std::string port = WaitForPort(log);
+    ASSERT_FALSE(port.empty()) << ReadText(log);
+    const std::string client = absl::StrCat(kClient, " --quiet --server 127.0.0.1:", port);
+    ASSERT_TRUE(WaitUntil([&] { return Shell(client + " --health") == 0; })) << ReadText(log);
+    EXPECT_NE(ReadText(log).find(c.log_line), std::string::npos) << ReadText(log);
+    EXPECT_EQ(Shell(client + " --info > " + info), 0);
+    EXPECT_NE(ReadText(info).find(c.info), std::string::npos) << ReadText(info);
+    ASSERT_EQ(kill(pid, SIGTERM), 0);
+    EXPECT_EQ(WaitExit(pid, std::chrono::seconds(30)), 0) << ReadText(log);
+    guard.Release();  // WaitExit reaped it
+  }
+}
+
 TEST_F(ServerBinaryTest, BadConfigurationExits2AndAnUnloadableModelExits1) {
   const std::string log = dir_ + "/bad.log";
   EXPECT_EQ(WaitExit(SpawnServer({"BAILANDO_MODEL_DIR=/nowhere", "BAILANDO_MAX_BATCH=0"}, log),
@@ -160,6 +221,10 @@ TEST_F(ServerBinaryTest, BadConfigurationExits2AndAnUnloadableModelExits1) {
   EXPECT_NE(ReadText(log).find("max_batch = 0"), std::string::npos) << ReadText(log);
   EXPECT_EQ(WaitExit(SpawnServer({"BAILANDO_MAX_BATCH=lots"}, log), std::chrono::seconds(30)), 2);
   EXPECT_NE(ReadText(log).find("BAILANDO_MAX_BATCH='lots'"), std::string::npos) << ReadText(log);
+  EXPECT_EQ(WaitExit(SpawnServer({"BAILANDO_MODEL_DIR=/nowhere", "BAILANDO_PRECISION=fp16"}, log),
+                     std::chrono::seconds(30)),
+            2);
+  EXPECT_NE(ReadText(log).find("precision \"fp16\""), std::string::npos) << ReadText(log);
   EXPECT_EQ(WaitExit(SpawnServer({"BAILANDO_MODEL_DIR=" + dir_ + "/no-model",
                                   "BAILANDO_LISTEN=127.0.0.1:0", "BAILANDO_METRICS_LISTEN="},
                                  log),

@@ -72,6 +72,21 @@ TEST(ServerConfigTest, TheKubernetesMemoryLimitHoldsTheInputBudget) {
   EXPECT_LE(kMeasuredPeakMib + kFeaturizeMib + (budget_bytes >> 20), limit_mib);
 }
 
+TEST(ServerConfigTest, PrecisionIsAPrecisionNameOrEmpty) {
+  ServerConfig c = Valid();
+  EXPECT_EQ(c.precision, "") << "the model config's default, else fp32";
+  for (const char* name : {"fp32", "bf16", "int8"}) {
+    c.precision = name;
+    EXPECT_TRUE(c.Validate().ok()) << name << ": " << c.Validate();
+    EXPECT_NE(c.ToString().find(std::string("precision=") + name + "\n"), std::string::npos);
+  }
+  c.precision = "fp16";
+  const absl::Status bad = c.Validate();
+  EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.message().find("precision"), std::string::npos) << bad;
+  EXPECT_NE(bad.message().find("fp16"), std::string::npos) << bad;
+}
+
 TEST(ServerConfigTest, TheLongestAudioKeepsResponsesUnderProtobufsLimit) {
   ServerConfig c;
   c.model_dir = "/models/tiny";
@@ -99,6 +114,7 @@ TEST(ServerConfigTest, ToStringListsEveryKnob) {
                            "max_music_frames=4500",  "max_buffered_bytes=805306368"}) {
     EXPECT_NE(text.find(knob), std::string::npos) << knob;
   }
+  EXPECT_NE(text.find("precision=(model config's, else fp32)\n"), std::string::npos) << text;
 }
 
 TEST(ServerFlagsTest, EveryFlagHasAnEnvironmentVariable) {
@@ -114,8 +130,10 @@ TEST(ServerFlagsTest, EnvironmentSetsFlags) {
   setenv("BAILANDO_MAX_QUEUE_DELAY", "5ms", 1);
   setenv("BAILANDO_MODEL_DIR", "/m", 1);
   setenv("BAILANDO_METRICS_LISTEN", "", 1);
+  setenv("BAILANDO_PRECISION", "int8", 1);
   ASSERT_TRUE(ApplyEnvironmentToFlags().ok());
   const ServerConfig config = ServerConfigFromFlags();
+  EXPECT_EQ(config.precision, "int8");
   EXPECT_EQ(config.max_batch, 16);
   EXPECT_EQ(config.max_queue_delay, absl::Milliseconds(5));
   EXPECT_EQ(config.model_dir, "/m");
@@ -125,7 +143,7 @@ TEST(ServerFlagsTest, EnvironmentSetsFlags) {
   EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(bad.message().find("BAILANDO_MAX_BATCH='many'"), std::string::npos) << bad;
   for (const char* v : {"BAILANDO_MAX_BATCH", "BAILANDO_MAX_QUEUE_DELAY", "BAILANDO_MODEL_DIR",
-                        "BAILANDO_METRICS_LISTEN"}) {
+                        "BAILANDO_METRICS_LISTEN", "BAILANDO_PRECISION"}) {
     unsetenv(v);
   }
 }

@@ -16,6 +16,7 @@
 #include "core/common/file_io.h"
 #include "core/common/npy.h"
 #include "core/common/smpl_skeleton.h"
+#include "core/model/precision.h"
 #include "core/motion/dance_file.h"
 #include "core/motion/kinematics.h"
 #include "service/stream_messages.h"
@@ -680,6 +681,9 @@ TYPED_TEST(ServiceGrpcTest, GetModelInfoDescribesTheModelAndLimits) {
   EXPECT_EQ(info->joint_names_size(), 24);
   EXPECT_EQ(info->limits().max_active_streams(), 32);
   EXPECT_FALSE(info->server_version().empty());
+  EXPECT_EQ(info->precision(), "fp32");  // the default
+  EXPECT_EQ(info->precision(), model::PrecisionName(expected.precision));
+  EXPECT_EQ(info->precision_fallback_reason(), "");
 }
 
 TYPED_TEST(ServiceGrpcTest, MetricsEndpointReportsStreams) {
