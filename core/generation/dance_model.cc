@@ -13,6 +13,7 @@
 #include "core/common/smpl_skeleton.h"
 #include "core/common/status_macros.h"
 #include "core/generation/pose_decoder.h"
+#include "core/generation/window_plan.h"
 #include "core/model/gpt_step_engine.h"
 #include "core/model/model_io.h"
 #include "core/model/pose.h"
@@ -22,24 +23,6 @@ namespace bailando {
 namespace {
 
 using model::GptStepInput;
-
-// The reference sampler's window for step k (0-based; models/cross_cond_gpt2.py sample()):
-// with L = block_size - 1, steps k < L see codes [0, k]; later steps see the last
-// s + (k - L - 1) mod (L - s + 1) codes, s = shift (L when shift is 0, i.e. None).
-struct Window {
-  int64_t start;
-  int64_t context;
-};
-Window PlanWindow(int64_t step, int64_t block_size, int shift) {
-  const int64_t span = block_size - 1;
-  if (step < span) return {0, step + 1};
-  const int64_t s = shift == 0 ? span : std::min<int64_t>(shift, span);
-  const int64_t period = span - s + 1;
-  int64_t phase = (step - span - 1) % period;
-  if (phase < 0) phase += period;
-  const int64_t context = s + phase;
-  return {step + 1 - context, context};
-}
 
 // Sets the calling thread's OpenMP thread count (what ATen and OpenBLAS use for work this thread
 // starts) for the scope. at::set_num_threads() is not used: it also rebuilds a process-wide

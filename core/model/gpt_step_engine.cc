@@ -327,7 +327,7 @@ void GptStepEngine::PackWeights() {
   // int8 leaves the music embedding in fp32: a music frame's 438 features mix scales from
   // hundreds (MFCC) down to hundredths (chroma, onset strength), and one int8 scale per row
   // rounds the small ones away (measured: that layer alone cost 1 point of top-1 agreement on
-  // the demo model, docs/performance.md). It is a 438 x C product for one token in three.
+  // the demo model, docs/precision.md). It is a 438 x C product for one token in three.
   std::vector<LinearWeights*> all = {&heads_};
   if (precision_ != Precision::kInt8) all.push_back(&cond_);
   for (Layer& layer : layers_) {
