@@ -256,7 +256,8 @@ absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGP
   if (!gpt) return absl::InvalidArgumentError("GptStepEngine: null module");
   if (precision == Precision::kBf16 && !CpuHasBf16()) {
     return absl::InvalidArgumentError(
-        "GptStepEngine: bf16 needs AVX512-BF16, which this CPU lacks (ResolvePrecision falls back)");
+        "GptStepEngine: bf16 needs AVX512-BF16, which this CPU lacks (ResolvePrecision falls "
+        "back)");
   }
   std::unique_ptr<GptStepEngine> engine(new GptStepEngine());
   const GptConfig& config = gpt->config();
