@@ -31,6 +31,8 @@ constexpr int64_t kAlignment = 64;  // bytes: one cache line, one 512-bit load
 constexpr int64_t kPanel = 16;
 constexpr int64_t kBf16Group = 2;
 constexpr int64_t kInt8Group = 4;
+constexpr int64_t kGroupBytes = 4;  // one 32-bit lane: a group of either kind
+constexpr int64_t kPanelGroupBytes = kPanel * kGroupBytes;  // one group of a panel: 64 bytes
 // 4 rows x 4 panels = 16 accumulators (6 rows measured 2x slower for int8).
 constexpr int kBlockRows = 4;
 constexpr int kBlockPanels = 4;      // 64 outputs: 4 x 768 x 16 x 2 bytes (bf16) stay in L2
@@ -194,10 +196,11 @@ __attribute__((target("avx512f,avx512bw,avx512bf16"))) void BlockBf16(const Bloc
   for (int64_t g = 0; g < a.groups; ++g) {
     __m512bh wv[P];
     for (int p = 0; p < P; ++p) {
-      wv[p] = (__m512bh)_mm512_load_si512(a.w + p * a.panel_bytes + g * kAlignment);
+      wv[p] = (__m512bh)_mm512_load_si512(a.w + p * a.panel_bytes + g * kPanelGroupBytes);
     }
     for (int r = 0; r < R; ++r) {
-      const __m512bh xv = (__m512bh)_mm512_set1_epi32(InputGroup(a.x + r * a.x_row_bytes, g * 4));
+      const __m512bh xv =
+          (__m512bh)_mm512_set1_epi32(InputGroup(a.x + r * a.x_row_bytes, g * kGroupBytes));
       for (int p = 0; p < P; ++p) acc[r][p] = _mm512_dpbf16_ps(acc[r][p], xv, wv[p]);
     }
   }
@@ -222,9 +225,10 @@ __attribute__((target("avx512f,avx512bw,avx512vnni"))) void BlockInt8(const Bloc
   }
   for (int64_t g = 0; g < a.groups; ++g) {
     __m512i wv[P];
-    for (int p = 0; p < P; ++p) wv[p] = _mm512_load_si512(a.w + p * a.panel_bytes + g * kAlignment);
+    for (int p = 0; p < P; ++p)
+      wv[p] = _mm512_load_si512(a.w + p * a.panel_bytes + g * kPanelGroupBytes);
     for (int r = 0; r < R; ++r) {
-      const __m512i xv = _mm512_set1_epi32(InputGroup(a.x + r * a.x_row_bytes, g * 4));
+      const __m512i xv = _mm512_set1_epi32(InputGroup(a.x + r * a.x_row_bytes, g * kGroupBytes));
       for (int p = 0; p < P; ++p) acc[r][p] = _mm512_dpbusd_epi32(acc[r][p], xv, wv[p]);
     }
   }
