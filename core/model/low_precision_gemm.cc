@@ -301,12 +301,13 @@ struct Int8Block {
   static void Run(const BlockArgs& a) { BlockInt8<R, P>(a); }
 };
 
-}  // namespace
-
+// K padded to a whole group (2 bf16 or 4 int8 values); padding weights are 0.
 int64_t PaddedDepth(int64_t k, Precision precision) {
   const int64_t group = precision == Precision::kInt8 ? kInt8Group : kBf16Group;
   return (k + group - 1) / group * group;
 }
+
+}  // namespace
 
 const char* Int8GemmKernel() { return CpuHasVnni() ? "avx512-vnni" : "portable"; }
 
@@ -360,17 +361,9 @@ PackedWeights PackedWeights::Rows(int64_t begin, int64_t count) const {
   return part;
 }
 
-int64_t PackedWeights::bytes() const {
-  const int64_t value_bytes = precision == Precision::kBf16 ? 2 : 1;
-  const int64_t per_row = padded_k * value_bytes +
-                          (precision == Precision::kInt8 ? sizeof(float) + sizeof(int32_t) : 0);
-  return (n + kPanel - 1) / kPanel * kPanel * per_row;
-}
-
 PackedActivations PackActivations(const float* x, int64_t ldx, int64_t rows, int64_t k,
                                   int64_t padded_k, Precision precision) {
   PackedActivations packed;
-  packed.precision = precision;
   packed.rows = rows;
   packed.padded_k = padded_k;
   if (precision == Precision::kBf16) {

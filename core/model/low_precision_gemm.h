@@ -24,9 +24,6 @@
 
 namespace bailando::model {
 
-// K padded to the kernels' chunk (32 bf16 or 64 int8 values): padding weights are 0.
-int64_t PaddedDepth(int64_t k, Precision precision);
-
 // One linear layer's weights (n outputs x k inputs), packed for bf16 or int8. Copies share the
 // storage.
 struct PackedWeights {
@@ -37,7 +34,6 @@ struct PackedWeights {
   PackedWeights Rows(int64_t begin, int64_t count) const;
 
   bool empty() const { return n == 0; }
-  int64_t bytes() const;  // storage of these n rows
 
   Precision precision = Precision::kFp32;
   int64_t n = 0, k = 0, padded_k = 0;
@@ -49,7 +45,6 @@ struct PackedWeights {
 
 // The rows of one call's input, converted for the weights' precision.
 struct PackedActivations {
-  Precision precision = Precision::kFp32;
   int64_t rows = 0, padded_k = 0;
   std::shared_ptr<void> values;          // (rows, padded_k) bf16 bits, or uint8 levels
   std::shared_ptr<float> scales;         // int8: (rows) scale of each input row
