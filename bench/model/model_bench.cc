@@ -166,10 +166,13 @@ double ReadFileSeconds(const std::string& path) {
 // mode 1 = DanceModel::Load (that plus the step engine and the rest skeleton: what the server and
 // the CLI do). Counters: load_s (mean wall seconds per load), read_s (reading the weights file's
 // bytes, same run), load_vs_read, weights_mb (file size), base_rss_mb (process RSS before the
-// loads), peak_rss_mb (process peak RSS during them, as /usr/bin/time would report for a process
-// that only loads), peak_vs_weights = peak_rss_mb / weights_mb, and load_rss_mb = peak - base.
-// Run these first (they are registered first): peak_rss_mb is reset per benchmark through
-// /proc/self/clear_refs, but models other benchmarks cached stay resident.
+// first load), load_rss_mb (the largest rise of the RSS peak during one load above the RSS just
+// before it: the load's own memory), load_rss_vs_weights = load_rss_mb / weights_mb, peak_rss_mb
+// (process peak during the first load, as /usr/bin/time would report for a process that only
+// loads, LibTorch's own ~150 MB included; later loads start above it, as the allocator keeps
+// some freed memory) and peak_vs_weights. The peak is reset before each load through
+// /proc/self/clear_refs; run these first (they are registered first): models other benchmarks
+// cached would stay resident.
 void BM_ModelLoad(benchmark::State& state) {
   const bool facade = state.range(0) == 1;
   const std::string dir = EnsureModelDir();
@@ -177,10 +180,12 @@ void BM_ModelLoad(benchmark::State& state) {
   const double weights_mb = static_cast<double>(std::filesystem::file_size(weights)) / (1 << 20);
   const double read_s = ReadFileSeconds(weights);
   const double base_rss_mb = ProcStatusMb("VmRSS");
-  const bool reset = ResetPeakRss();
-  double seconds = 0;
+  bool reset = true;
+  double seconds = 0, load_rss_mb = 0, peak_rss_mb = 0;
   int64_t loads = 0;
   for (auto _ : state) {
+    const double before_mb = ProcStatusMb("VmRSS");
+    reset = reset && ResetPeakRss();
     auto t0 = std::chrono::steady_clock::now();
     if (facade) {
       auto model = DanceModel::Load(dir, BenchLoadOptions(0));
@@ -193,9 +198,10 @@ void BM_ModelLoad(benchmark::State& state) {
       benchmark::DoNotOptimize(model->gpt.get());
     }
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    ++loads;
+    const double peak_mb = ProcStatusMb("VmHWM");  // the peak outlives the freed model
+    load_rss_mb = std::max(load_rss_mb, peak_mb - before_mb);
+    if (loads++ == 0) peak_rss_mb = peak_mb;
   }
-  const double peak_rss_mb = ProcStatusMb("VmHWM");
   const double load_s = seconds / static_cast<double>(loads);
   state.counters["load_s"] = load_s;
   state.counters["read_s"] = read_s;
@@ -203,9 +209,10 @@ void BM_ModelLoad(benchmark::State& state) {
   state.counters["weights_mb"] = weights_mb;
   state.counters["base_rss_mb"] = base_rss_mb;
   if (reset) {
+    state.counters["load_rss_mb"] = load_rss_mb;
+    state.counters["load_rss_vs_weights"] = load_rss_mb / weights_mb;
     state.counters["peak_rss_mb"] = peak_rss_mb;
     state.counters["peak_vs_weights"] = peak_rss_mb / weights_mb;
-    state.counters["load_rss_mb"] = peak_rss_mb - base_rss_mb;
   }
 }
 

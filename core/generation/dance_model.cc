@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
 #include <set>
 
 #include "absl/strings/str_cat.h"
@@ -153,8 +154,6 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
     const model::ModelConfig& config = impl->model_.config;
     const model::PrecisionChoice precision = model::ResolvePrecision(
         options.precision.value_or(config.precision.value_or(model::Precision::kFp32)));
-    ASSIGN_OR_RETURN(impl->engine_,
-                     model::GptStepEngine::Create(impl->model_.gpt, precision.effective));
     if (config.gpt.n_music != kMusicFeatureDim) {
       return absl::InvalidArgumentError(
           absl::StrCat(dir, ": the model expects ", config.gpt.n_music,
@@ -175,7 +174,21 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
     info.precision_fallback_reason = precision.fallback_reason;
     impl->decode_context_ = std::max(model::DecoderContextCodes(config.up_half),
                                      model::DecoderContextCodes(config.down_half));
-    info.rest_skeleton = impl->MedianSkeleton();
+    // The rest skeleton needs only the VQ-VAE: estimated (0.1 s at full size) while the GPT's
+    // layers pack. The future's destructor waits for it on every return path.
+    std::future<motion::RestSkeleton> skeleton =
+        std::async(std::launch::async, [raw = impl.get()] { return raw->MedianSkeleton(); });
+    // Serving reads only the packed copies of bf16 / int8 layers: their float32 pages (340 MB at
+    // full size) are dropped as each layer is packed. No-op outside the file mapping.
+    model::GptStepEngine::WeightPackedCallback release;
+    if (const auto& file = impl->model_.weights_file) {
+      release = [file](const torch::Tensor& weight) {
+        file->Release(weight.data_ptr(), weight.nbytes());
+      };
+    }
+    ASSIGN_OR_RETURN(impl->engine_,
+                     model::GptStepEngine::Create(impl->model_.gpt, precision.effective, release));
+    info.rest_skeleton = skeleton.get();
     return impl;
   }
 

@@ -4,10 +4,14 @@
 #include <ATen/Parallel.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <limits>
+#include <mutex>
 #include <set>
 #include <string>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "core/model/skinny_gemm.h"
@@ -251,8 +255,8 @@ torch::Tensor GptStepEngine::Linear(const torch::Tensor& x, const RowSplit& spli
   return out;
 }
 
-absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGPT2 gpt,
-                                                                     Precision precision) {
+absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(
+    CrossCondGPT2 gpt, Precision precision, const WeightPackedCallback& on_packed) {
   if (!gpt) return absl::InvalidArgumentError("GptStepEngine: null module");
   if (precision == Precision::kBf16 && !CpuHasBf16()) {
     return absl::InvalidArgumentError(
@@ -314,7 +318,7 @@ absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGP
     head.head_up->weight.set_data(engine->heads_.weight.narrow(0, 0, engine->vocab_up_));
     head.head_down->weight.set_data(
         engine->heads_.weight.narrow(0, engine->vocab_up_, engine->vocab_down_));
-    if (precision != Precision::kFp32) engine->PackWeights();
+    if (precision != Precision::kFp32) engine->PackWeights(on_packed);
     const int64_t slots = 3 * engine->block_size_;
     torch::Tensor slot_time = torch::arange(slots, torch::kLong).div(3, "floor");
     engine->blocked_ = slot_time.view({1, slots}) > slot_time.view({slots, 1});
@@ -324,24 +328,48 @@ absl::StatusOr<std::unique_ptr<GptStepEngine>> GptStepEngine::Create(CrossCondGP
   return engine;
 }
 
-void GptStepEngine::PackWeights() {
+std::vector<GptStepEngine::LinearWeights*> GptStepEngine::PackedLayers() {
+  std::vector<LinearWeights*> all;
+  if (precision_ == Precision::kFp32) return all;
   // int8 leaves the music embedding in fp32: a music frame's 438 features mix scales from
   // hundreds (MFCC) down to hundredths (chroma, onset strength), and one int8 scale per row
   // rounds the small ones away (measured: that layer alone cost 1 point of top-1 agreement on
   // the demo model, docs/precision.md). It is a 438 x C product for one token in three.
-  std::vector<LinearWeights*> all = {&heads_};
+  all.push_back(&heads_);
   if (precision_ != Precision::kInt8) all.push_back(&cond_);
   for (Layer& layer : layers_) {
     for (LinearWeights* w : {&layer.kvq, &layer.proj, &layer.fc1, &layer.fc2}) all.push_back(w);
   }
-  // One linear layer per task: packing the full-size model's 85 M weights takes a while.
-  at::parallel_for(0, static_cast<int64_t>(all.size()), 1, [&](int64_t begin, int64_t end) {
-    for (int64_t i = begin; i < end; ++i) {
-      const torch::Tensor weight = all[i]->weight.contiguous();
-      all[i]->packed =
-          PackedWeights::Pack(weight.data_ptr<float>(), weight.size(0), weight.size(1), precision_);
+  return all;
+}
+
+void GptStepEngine::PackWeights(const WeightPackedCallback& on_packed) {
+  const std::vector<LinearWeights*> all = PackedLayers();
+  // One linear layer per task on every core (a one-off part of loading, whatever the intra-op
+  // setting of the loading thread): the full-size model has 85 M weights to pack.
+  std::atomic<size_t> next{0};
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  auto work = [&] {
+    for (size_t i = next++; i < all.size(); i = next++) {
+      try {
+        const torch::Tensor weight = all[i]->weight.contiguous();
+        all[i]->packed = PackedWeights::Pack(weight.data_ptr<float>(), weight.size(0),
+                                             weight.size(1), precision_);
+        if (on_packed) on_packed(all[i]->weight);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+      }
     }
-  });
+  };
+  const size_t threads =
+      std::min<size_t>(all.size(), std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (size_t t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& thread : pool) thread.join();
+  if (failure) std::rethrow_exception(failure);
 }
 
 bool GptStepEngine::ReusesCache(const GptStepInput& input) const {

@@ -26,6 +26,7 @@
 #include <torch/torch.h>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -84,8 +85,14 @@ class GptStepEngine {
   // already lie back to back in one buffer (as LoadModel places them) are used without a copy.
   // `precision` is the linear layers' arithmetic (precision.h); pass ResolvePrecision's
   // `effective` choice: a precision this CPU cannot run is INVALID_ARGUMENT here.
+  // `on_packed` (bf16 / int8) is called once per packed layer with its float32 weight (N, K),
+  // from a packing thread, as soon as the packed copy exists: the engine reads only the shape of
+  // that weight afterwards, so a loader whose weights are a file mapping may drop its pages
+  // (SafetensorsFile::Release: reading them again re-reads the file) while the next layers pack.
+  using WeightPackedCallback = std::function<void(const torch::Tensor& weight)>;
   static absl::StatusOr<std::unique_ptr<GptStepEngine>> Create(
-      CrossCondGPT2 gpt, Precision precision = Precision::kFp32);
+      CrossCondGPT2 gpt, Precision precision = Precision::kFp32,
+      const WeightPackedCallback& on_packed = {});
 
   // Tokens Step() will feed through the layers for `input` (3 or 3 * context).
   int64_t NewTokens(const GptStepInput& input) const;
@@ -115,7 +122,10 @@ class GptStepEngine {
   struct Plan;  // per-Step bookkeeping (gpt_step_engine.cc)
 
   GptStepEngine() = default;
-  void PackWeights();  // fills every LinearWeights::packed for precision_
+  std::vector<LinearWeights*> PackedLayers();  // the linear layers that run packed at precision_
+  // Fills every LinearWeights::packed for precision_, on all cores; calls on_packed (if set) with
+  // each layer's float32 weight once its packed copy exists.
+  void PackWeights(const WeightPackedCallback& on_packed);
   bool ReusesCache(const GptStepInput& input) const;
   torch::Tensor Linear(const torch::Tensor& x, const RowSplit& split, const LinearWeights& weights,
                        bool gelu) const;

@@ -71,7 +71,12 @@ RowScale ScaleFor(float max_abs) {
   return {max_abs / kInt8Max, kInt8Max / max_abs};
 }
 int32_t Quantise(float value, float multiplier) {
-  const float q = std::nearbyint(value * multiplier);  // round to nearest even, as cvtps2dq
+  // Round to nearest even, as cvtps2dq and std::nearbyint: adding 1.5 * 2^23 leaves no fraction
+  // bits for |x| < 2^22 (here |x| <= 127), and subtracting it back is exact. Inline, unlike the
+  // library call. Needs -ffp-contract=off (set for this file): a fused multiply-add would round
+  // once instead of twice.
+  constexpr float kRoundingShift = 12582912.0f;  // 1.5 * 2^23
+  const float q = (value * multiplier + kRoundingShift) - kRoundingShift;
   return static_cast<int32_t>(std::clamp(q, -kInt8Max, kInt8Max));
 }
 
@@ -317,37 +322,47 @@ PackedWeights PackedWeights::Pack(const float* weight, int64_t n, int64_t k, Pre
   packed.n = n;
   packed.k = k;
   packed.padded_k = PaddedDepth(k, precision);
-  const int64_t kp = packed.padded_k, padded_n = (n + kPanel - 1) / kPanel * kPanel;
-  // Element (row, i) of the weights goes to panel row / 16, group i / G, lane row % 16, slot i % G.
-  auto slot = [&](int64_t row, int64_t i, int64_t group) {
-    return (row / kPanel) * kp * kPanel + ((i / group) * kPanel + row % kPanel) * group + i % group;
-  };
-  if (precision == Precision::kBf16) {
-    std::shared_ptr<uint16_t> values = AlignedArray<uint16_t>(padded_n * kp);
-    for (int64_t row = 0; row < n; ++row) {
-      for (int64_t i = 0; i < k; ++i) {
-        values.get()[slot(row, i, kBf16Group)] = ToBf16(weight[row * k + i]);
+  const int64_t kp = packed.padded_k, panels = (n + kPanel - 1) / kPanel;
+  // Panel-major: element (row, i) goes to panel row / 16, group i / G, lane row % 16, slot i % G,
+  // so the output is written in order (each element once, the padding left 0) while 16 weight
+  // rows are read side by side.
+  auto fill = [&](auto* out, int64_t group, auto convert) {
+    for (int64_t panel = 0; panel < panels; ++panel) {
+      const int64_t lanes = std::min(kPanel, n - panel * kPanel);
+      for (int64_t i0 = 0; i0 < k; i0 += group) {
+        const int64_t slots = std::min(group, k - i0);
+        for (int64_t lane = 0; lane < lanes; ++lane) {
+          const int64_t row = panel * kPanel + lane;
+          const float* w = weight + row * k + i0;
+          auto* o = out + (panel * kp + i0) * kPanel + lane * group;
+          for (int64_t slot = 0; slot < slots; ++slot) o[slot] = convert(row, w[slot]);
+        }
       }
     }
+  };
+  if (precision == Precision::kBf16) {
+    std::shared_ptr<uint16_t> values = AlignedArray<uint16_t>(panels * kPanel * kp);
+    fill(values.get(), kBf16Group, [](int64_t, float v) { return ToBf16(v); });
     packed.values = values;
   } else if (precision == Precision::kInt8) {
-    std::shared_ptr<int8_t> values = AlignedArray<int8_t>(padded_n * kp);
-    packed.scales = AlignedArray<float>(padded_n);
-    packed.column_sums = AlignedArray<int32_t>(padded_n);
+    std::shared_ptr<int8_t> values = AlignedArray<int8_t>(panels * kPanel * kp);
+    packed.scales = AlignedArray<float>(panels * kPanel);
+    packed.column_sums = AlignedArray<int32_t>(panels * kPanel);
+    std::vector<float> multiplier(static_cast<size_t>(n));
     for (int64_t row = 0; row < n; ++row) {
       const float* w = weight + row * k;
       float max_abs = 0.0f;
       for (int64_t i = 0; i < k; ++i) max_abs = std::max(max_abs, std::fabs(w[i]));
       const RowScale s = ScaleFor(max_abs);
-      int32_t sum = 0;
-      for (int64_t i = 0; i < k; ++i) {
-        const int32_t q = Quantise(w[i], s.multiplier);
-        values.get()[slot(row, i, kInt8Group)] = static_cast<int8_t>(q);
-        sum += q;
-      }
       packed.scales.get()[row] = s.scale;
-      packed.column_sums.get()[row] = sum;
+      multiplier[static_cast<size_t>(row)] = s.multiplier;
     }
+    int32_t* sums = packed.column_sums.get();
+    fill(values.get(), kInt8Group, [&](int64_t row, float v) {
+      const int32_t q = Quantise(v, multiplier[static_cast<size_t>(row)]);
+      sums[row] += q;
+      return static_cast<int8_t>(q);
+    });
     packed.values = values;
   }
   return packed;

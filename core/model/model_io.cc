@@ -45,11 +45,37 @@ std::string ShapeString(c10::IntArrayRef sizes) {
   return s + "]";
 }
 
-// A float32 view (or widened copy) of a validated safetensors entry.
-absl::StatusOr<torch::Tensor> EntryAsFloat(const std::shared_ptr<const SafetensorsFile>& file,
+// True when an entry is used in place from the mapping: F32 at a 4-byte aligned address.
+bool MapsInPlace(const SafetensorsFile& file, const SafetensorsEntry& entry) {
+  return entry.dtype == TensorDtype::kF32 &&
+         reinterpret_cast<uintptr_t>(file.data(entry)) % sizeof(float) == 0;
+}
+
+// The whole file as one float32 tensor (file_size / 4 elements from byte 0) whose deleter keeps
+// the mapping alive. Every in-place entry is a view of this one storage, so that entries lying
+// back to back in the file are back to back in the storage too: GptStepEngine's Stacked() then
+// uses a stack group as one view instead of a copy.
+torch::Tensor MappedFloats(const std::shared_ptr<const SafetensorsFile>& file) {
+  if (file->entries().empty()) return {};
+  const SafetensorsEntry& any = file->entries().front();
+  auto* base = const_cast<uint8_t*>(file->data(any) - any.offset);
+  return torch::from_blob(
+      base, {static_cast<int64_t>(file->file_size() / sizeof(float))}, [keep = file](void*) {},
+      torch::TensorOptions().dtype(torch::kFloat));
+}
+
+// A float32 view (or widened copy) of a validated safetensors entry; `mapped` is
+// MappedFloats(file).
+absl::StatusOr<torch::Tensor> EntryAsFloat(const SafetensorsFile& file, const torch::Tensor& mapped,
                                            const SafetensorsEntry& entry) {
-  void* data = const_cast<uint8_t*>(file->data(entry));
-  const auto address = reinterpret_cast<uintptr_t>(data);
+  if (MapsInPlace(file, entry) && mapped.defined()) {
+    // Zero-copy: a view at the entry's offset (the base is page-aligned, or new[]-aligned).
+    std::vector<int64_t> strides(entry.shape.size(), 1);
+    for (size_t d = strides.size(); d-- > 1;) strides[d - 1] = strides[d] * entry.shape[d];
+    return mapped.as_strided(entry.shape, strides,
+                             static_cast<int64_t>(entry.offset / sizeof(float)));
+  }
+  void* data = const_cast<uint8_t*>(file.data(entry));
   torch::ScalarType stored;
   switch (entry.dtype) {
     case TensorDtype::kF32:
@@ -62,24 +88,15 @@ absl::StatusOr<torch::Tensor> EntryAsFloat(const std::shared_ptr<const Safetenso
       stored = torch::kBFloat16;
       break;
     default:
-      return absl::InvalidArgumentError(absl::StrCat(file->origin(), ": tensor '", entry.name,
+      return absl::InvalidArgumentError(absl::StrCat(file.origin(), ": tensor '", entry.name,
                                                      "' has dtype ", TensorDtypeName(entry.dtype),
                                                      "; weights must be F32, F16 or BF16"));
   }
-  const size_t element = TensorDtypeSize(entry.dtype);
-  torch::Tensor tensor;
-  if (address % element == 0) {
-    // Zero-copy: the deleter holds the mapping until the last tensor using it is gone.
-    tensor = torch::from_blob(
-        data, entry.shape, [keep = file](void*) {}, torch::TensorOptions().dtype(stored));
-  } else {
-    tensor = torch::empty(entry.shape, torch::TensorOptions().dtype(stored));
-    std::memcpy(tensor.data_ptr(), data, entry.byte_size);
-  }
+  torch::Tensor tensor = torch::empty(entry.shape, torch::TensorOptions().dtype(stored));
+  std::memcpy(tensor.data_ptr(), data, entry.byte_size);
   if (stored != torch::kFloat) tensor = tensor.to(torch::kFloat);
   return tensor;
 }
-
 // No NaN or Inf among a contiguous float32 tensor's elements (exponent bits all ones), in one
 // pass that the compiler vectorises (blocks of 16 words, no early exit inside a block).
 bool AllFinite(const torch::Tensor& tensor) {
@@ -99,12 +116,10 @@ bool AllFinite(const torch::Tensor& tensor) {
   return non_finite == 0;
 }
 
-// The parameters GptStepEngine::Create uses stacked along dim 0 (key, value, query weights and
-// biases of every attention; head_up, head_down weights of every head), each group as the rows of
-// one buffer, keyed by parameter. Loading into these slots makes the engine's stacking a view
-// instead of a second copy of ~90 MB (full size).
-std::unordered_map<const c10::TensorImpl*, torch::Tensor> StackedSlots(
-    const CrossCondGPT2Impl& gpt) {
+// The parameter groups GptStepEngine::Create stacks along dim 0, in its order: key, value, query
+// weights and biases of every attention; head_up, head_down weights of every head. Only groups
+// whose members share their trailing shape.
+std::vector<std::vector<torch::Tensor>> StackGroups(const CrossCondGPT2Impl& gpt) {
   std::vector<std::vector<torch::Tensor>> groups;
   for (const auto& module : gpt.modules(/*include_self=*/false)) {
     if (const auto* attn = module->as<CausalCrossConditionalSelfAttention>()) {
@@ -114,17 +129,40 @@ std::unordered_map<const c10::TensorImpl*, torch::Tensor> StackedSlots(
       groups.push_back({head->head_up->weight, head->head_down->weight});
     }
   }
+  std::vector<std::vector<torch::Tensor>> stackable;
+  for (auto& group : groups) {
+    bool ok = true;
+    for (const torch::Tensor& t : group) {
+      ok = ok && t.defined() && t.dim() == group[0].dim() &&
+           t.sizes().slice(1) == group[0].sizes().slice(1);
+    }
+    if (ok) stackable.push_back(std::move(group));
+  }
+  return stackable;
+}
+
+// True when a stack group's entries are used in place and lie back to back in the file, in the
+// group's order (as SaveModel writes them): they then load as one view of the mapping.
+bool BackToBack(const SafetensorsFile& file, const std::vector<const SafetensorsEntry*>& entries) {
+  for (size_t i = 0; i < entries.size(); ++i) {
+    if (entries[i] == nullptr || !MapsInPlace(file, *entries[i])) return false;
+    if (i > 0 && entries[i - 1]->offset + entries[i - 1]->byte_size != entries[i]->offset) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// One buffer per stack group (rows of its members, in order), keyed by member: loading a group
+// that is not back to back in the file into these slots makes the engine's stacking a view
+// instead of a second copy.
+std::unordered_map<const c10::TensorImpl*, torch::Tensor> StackedSlots(
+    const std::vector<std::vector<torch::Tensor>>& groups) {
   std::unordered_map<const c10::TensorImpl*, torch::Tensor> slots;
   for (const auto& group : groups) {
     std::vector<int64_t> shape = group[0].sizes().vec();
     shape[0] = 0;
-    bool stackable = true;
-    for (const torch::Tensor& t : group) {
-      stackable = stackable && t.defined() && t.dim() == group[0].dim() &&
-                  t.sizes().slice(1) == group[0].sizes().slice(1);
-      if (stackable) shape[0] += t.size(0);
-    }
-    if (!stackable) continue;
+    for (const torch::Tensor& t : group) shape[0] += t.size(0);
     torch::Tensor stacked = torch::empty(shape);  // untouched until each part is loaded into it
     int64_t row = 0;
     for (const torch::Tensor& t : group) {
@@ -133,6 +171,41 @@ std::unordered_map<const c10::TensorImpl*, torch::Tensor> StackedSlots(
     }
   }
   return slots;
+}
+
+// StoredTensors in the order SaveModel writes them: each stack group's members back to back, in
+// the group's order, where its first member stands (the loader maps such a group as one view).
+std::vector<std::pair<std::string, torch::Tensor>> InFileOrder(const BailandoModel& model) {
+  const std::vector<std::pair<std::string, torch::Tensor>> stored = StoredTensors(model);
+  std::unordered_map<const c10::TensorImpl*, size_t> position;
+  for (size_t i = 0; i < stored.size(); ++i) position[stored[i].second.unsafeGetTensorImpl()] = i;
+  const std::vector<std::vector<torch::Tensor>> groups = StackGroups(*model.gpt);
+  std::unordered_map<size_t, const std::vector<torch::Tensor>*> group_at;  // by first member
+  for (const auto& group : groups) {
+    bool all_stored = true;
+    for (const torch::Tensor& t : group)
+      all_stored = all_stored && position.count(t.unsafeGetTensorImpl());
+    if (!all_stored) continue;
+    size_t first = stored.size();
+    for (const torch::Tensor& t : group) first = std::min(first, position[t.unsafeGetTensorImpl()]);
+    group_at[first] = &group;
+  }
+  std::vector<bool> placed(stored.size(), false);
+  std::vector<std::pair<std::string, torch::Tensor>> out;
+  for (size_t i = 0; i < stored.size(); ++i) {
+    if (auto it = group_at.find(i); it != group_at.end()) {
+      for (const torch::Tensor& t : *it->second) {
+        const size_t j = position[t.unsafeGetTensorImpl()];
+        out.push_back(stored[j]);
+        placed[j] = true;
+      }
+    }
+    if (!placed[i]) {
+      out.push_back(stored[i]);
+      placed[i] = true;
+    }
+  }
+  return out;
 }
 
 std::mutex& InitMutex() {
@@ -216,9 +289,21 @@ absl::StatusOr<BailandoModel> LoadModel(const std::string& dir) {
   torch::NoGradGuard no_grad;
   std::set<std::string> used;
   try {
-    const auto slots = StackedSlots(*model.gpt);
+    const std::vector<std::pair<std::string, torch::Tensor>> stored = StoredTensors(model);
+    std::unordered_map<const c10::TensorImpl*, const SafetensorsEntry*> entry_of;
+    for (const auto& [name, target] : stored) {
+      entry_of[target.unsafeGetTensorImpl()] = weights->Find(name);
+    }
+    std::vector<std::vector<torch::Tensor>> copied_groups;
+    for (auto& group : StackGroups(*model.gpt)) {
+      std::vector<const SafetensorsEntry*> entries;
+      for (const torch::Tensor& t : group) entries.push_back(entry_of[t.unsafeGetTensorImpl()]);
+      if (!BackToBack(*weights, entries)) copied_groups.push_back(std::move(group));
+    }
+    const auto slots = StackedSlots(copied_groups);
+    const torch::Tensor mapped = MappedFloats(weights);
     weights->Prefault();  // every byte is read below (validation)
-    for (auto& [name, target] : StoredTensors(model)) {
+    for (const auto& [name, target] : stored) {
       const SafetensorsEntry* entry = weights->Find(name);
       if (entry == nullptr) {
         return absl::InvalidArgumentError(absl::StrCat(weights_path, ": missing tensor '", name,
@@ -230,7 +315,7 @@ absl::StatusOr<BailandoModel> LoadModel(const std::string& dir) {
             absl::StrCat(weights_path, ": tensor '", name, "' has shape ", entry->ShapeString(),
                          ", the config needs ", ShapeString(target.sizes())));
       }
-      ASSIGN_OR_RETURN(torch::Tensor value, EntryAsFloat(weights, *entry));
+      ASSIGN_OR_RETURN(torch::Tensor value, EntryAsFloat(*weights, mapped, *entry));
       if (!AllFinite(value)) {
         return absl::InvalidArgumentError(absl::StrCat(weights_path, ": tensor '", name,
                                                        "' (file byte ", entry->offset,
@@ -260,7 +345,7 @@ absl::StatusOr<BailandoModel> LoadModel(const std::string& dir) {
       }
       // Optional: masks written by other tools must be the causal mask the model rebuilds.
       const int64_t block = model.config.gpt.block_size;
-      ASSIGN_OR_RETURN(torch::Tensor mask, EntryAsFloat(weights, entry));
+      ASSIGN_OR_RETURN(torch::Tensor mask, EntryAsFloat(*weights, mapped, entry));
       torch::Tensor expected = torch::tril(torch::ones({block, block})).view({1, 1, block, block});
       if (mask.sizes() != expected.sizes() || !torch::equal(mask, expected)) {
         return absl::InvalidArgumentError(absl::StrCat(weights_path, ": tensor '", entry.name,
@@ -300,7 +385,7 @@ absl::Status SaveModel(const BailandoModel& model, const std::string& dir, Tenso
   std::vector<SafetensorsTensor> tensors;
   try {
     torch::NoGradGuard no_grad;
-    for (const auto& [name, tensor] : StoredTensors(model)) {
+    for (const auto& [name, tensor] : InFileOrder(model)) {
       torch::Tensor stored = tensor.detach().to(torch::kCPU).to(dtype).contiguous();
       if (!torch::isfinite(stored.to(torch::kFloat)).all().item<bool>()) {
         return absl::InvalidArgumentError(absl::StrCat(

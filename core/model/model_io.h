@@ -52,17 +52,20 @@ absl::StatusOr<BailandoModel> BuildModel(const ModelConfig& config);
 absl::StatusOr<BailandoModel> InitModel(const ModelConfig& config, uint64_t seed);
 
 // Loads `dir`/config.json and `dir`/weights.safetensors. F32 tensors are used in place from the
-// mapping when 4-byte aligned (copied otherwise); F16 / BF16 are widened to F32. The tensors the
-// GPT step engine stacks (attention key / value / query, head_up / head_down) are copied once into
-// stacked buffers instead, so that the engine uses them as they are. The modules are built without
-// random initialisation (every parameter is overwritten; the global generator is not touched), and
-// the file's pages of copied tensors are released, so that a load costs about one copy of the
-// weights in time and memory. Every missing, unexpected, mis-shaped, wrongly typed or non-finite
-// tensor is an error naming it.
+// mapping when 4-byte aligned (copied otherwise), all as views of one storage over the file;
+// F16 / BF16 are widened to F32. The tensors the GPT step engine stacks (attention key / value /
+// query, head_up / head_down) are then views too when they lie back to back in the file (as
+// SaveModel writes them), else copied once into stacked buffers: either way the engine uses
+// them as they are. The modules are built without random initialisation (every parameter is
+// overwritten; the global generator is not touched), and the file's pages of copied tensors are
+// released, so that a load costs about one pass over the weights in time and one copy in memory.
+// Every missing, unexpected, mis-shaped, wrongly typed or non-finite tensor is an error naming
+// it.
 absl::StatusOr<BailandoModel> LoadModel(const std::string& dir);
 
 // Writes config.json (config.ToJson()) and weights.safetensors (StoredTensors in `storage`:
-// kF32, kF16 or kBF16) into `dir`, creating it if needed.
+// kF32, kF16 or kBF16, each stack group's members back to back) into `dir`, creating it if
+// needed.
 absl::Status SaveModel(const BailandoModel& model, const std::string& dir,
                        TensorDtype storage = TensorDtype::kF32);
 

@@ -255,10 +255,17 @@ void SafetensorsFile::Prefault() const {
 }
 
 void SafetensorsFile::Release(const SafetensorsEntry& entry) const {
+  Release(base_ + entry.offset, entry.byte_size);
+}
+
+void SafetensorsFile::Release(const void* data, uint64_t bytes) const {
   if (mapping_ == nullptr) return;
+  const auto* first = static_cast<const uint8_t*>(data);
+  if (first < base_ || first + bytes > base_ + size_) return;
+  const uint64_t offset = static_cast<uint64_t>(first - base_);
   const uint64_t page = static_cast<uint64_t>(sysconf(_SC_PAGESIZE));
-  const uint64_t begin = (entry.offset + page - 1) / page * page;
-  const uint64_t end = (entry.offset + entry.byte_size) / page * page;
+  const uint64_t begin = (offset + page - 1) / page * page;
+  const uint64_t end = (offset + bytes) / page * page;
   if (end <= begin) return;
   // Advice only: if the kernel refuses, the pages simply stay resident.
   madvise(static_cast<uint8_t*>(mapping_) + begin, end - begin, MADV_DONTNEED);
@@ -297,10 +304,10 @@ absl::Status WriteSafetensors(const std::string& path,
     }
     order.push_back(&t);
   }
-  std::sort(order.begin(), order.end(), [](const SafetensorsTensor* a, const SafetensorsTensor* b) {
-    size_t sa = TensorDtypeSize(a->dtype), sb = TensorDtypeSize(b->dtype);
-    return sa != sb ? sa > sb : a->name < b->name;
-  });
+  std::stable_sort(order.begin(), order.end(),
+                   [](const SafetensorsTensor* a, const SafetensorsTensor* b) {
+                     return TensorDtypeSize(a->dtype) > TensorDtypeSize(b->dtype);
+                   });
   Json header = Json::object();
   if (!metadata.empty()) header["__metadata__"] = metadata;
   uint64_t offset = 0;

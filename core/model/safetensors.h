@@ -60,6 +60,10 @@ class SafetensorsFile {
   // that copied or widened the entry and keeps no view of it, so that the bytes are not resident
   // twice. Only for entries nobody has modified in place: a modified page reverts to the file.
   void Release(const SafetensorsEntry& entry) const;
+  // The same for the pages wholly inside [data, data + bytes) (no-op outside the mapping): for a
+  // consumer that converted a tensor viewing the mapping and no longer reads it (the step
+  // engine's packed layers).
+  void Release(const void* data, uint64_t bytes) const;
 
  private:
   SafetensorsFile() = default;
@@ -84,8 +88,9 @@ struct SafetensorsTensor {
 };
 
 // Writes a safetensors file (atomically: temporary file + rename). Tensors are laid out by
-// decreasing element size, then name, and the header is padded to 8 bytes, so every tensor is
-// aligned to its element size.
+// decreasing element size, in the given order within a size (callers choose which tensors lie
+// back to back), and the header is padded to 8 bytes, so every tensor is aligned to its element
+// size.
 absl::Status WriteSafetensors(const std::string& path,
                               const std::vector<SafetensorsTensor>& tensors,
                               const std::map<std::string, std::string>& metadata);

@@ -7,6 +7,7 @@
 #include <torch/torch.h>
 
 #include <filesystem>
+#include <mutex>
 #include <random>
 #include <set>
 
@@ -220,6 +221,36 @@ TEST_P(LowPrecisionEngineTest, LogitsStayCloseToFp32OnTheSameContexts) {
   EXPECT_LT(max_error, (precision() == Precision::kBf16 ? 0.02 : 0.05) * max_logit)
       << PrecisionName(precision()) << ": max |logit| " << max_logit;
   EXPECT_GE(agreements, steps * 9 / 10) << agreements << " of " << steps << " argmaxes agree";
+}
+
+TEST_P(EnginePrecisionTest, ReportsEachPackedLayerOnceWithItsFloatWeight) {
+  // The loader drops the float32 pages of what on_packed reports: it must be exactly the layers
+  // that run packed (a layer reported but still read in float32 would re-read the file on every
+  // step; one not reported keeps its pages resident).
+  std::mutex mutex;
+  std::multiset<const void*> reported;
+  auto engine = GptStepEngine::Create(model_.gpt, precision(), [&](const torch::Tensor& weight) {
+    std::lock_guard<std::mutex> lock(mutex);
+    EXPECT_EQ(weight.dim(), 2);
+    reported.insert(weight.data_ptr());
+  });
+  ASSERT_TRUE(engine.ok()) << engine.status();
+  const int64_t layers = (*engine)->num_layers();
+  // Per block key/value/query (one stacked layer), proj, fc1, fc2; the stacked heads; the music
+  // embedding except in int8 (kept fp32 there).
+  const size_t expected = precision() == Precision::kFp32   ? 0
+                          : precision() == Precision::kInt8 ? 4 * layers + 1
+                                                            : 4 * layers + 2;
+  EXPECT_EQ(reported.size(), expected);
+  EXPECT_EQ(std::set<const void*>(reported.begin(), reported.end()).size(), reported.size())
+      << "a layer was reported twice";
+  auto& attn = *model_.gpt->gpt_base->blocks[0]->as<Block>()->attn;
+  auto& fc1 = *model_.gpt->gpt_head->blocks[0]->as<Block>()->mlp[0]->as<torch::nn::Linear>();
+  const bool packed = precision() != Precision::kFp32;
+  EXPECT_EQ(reported.count(attn.key->weight.data_ptr()), packed ? 1u : 0u);
+  EXPECT_EQ(reported.count(fc1.weight.data_ptr()), packed ? 1u : 0u);
+  EXPECT_EQ(reported.count(model_.gpt->gpt_base->cond_emb->weight.data_ptr()),
+            precision() == Precision::kBf16 ? 1u : 0u);
 }
 
 INSTANTIATE_TEST_SUITE_P(Precisions, LowPrecisionEngineTest,

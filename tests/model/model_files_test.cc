@@ -3,6 +3,7 @@
 // give errors naming the tensor or byte offset, never a crash.
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -292,6 +293,47 @@ TEST_F(ModelFilesTest, LoadedKeyValueQueryAreStackedForTheEngine) {
   auto engine = GptStepEngine::Create(model->gpt);
   ASSERT_TRUE(engine.ok()) << engine.status();
   EXPECT_EQ(attn.key->weight.data_ptr<float>(), key);  // rebound to the same memory, not a copy
+}
+
+TEST_F(ModelFilesTest, SavedStackGroupsLoadInPlaceFromTheMapping) {
+  // SaveModel writes key, value, query (and head_up, head_down) back to back, so that they load
+  // as views of the file mapping: no copy, no second buffer.
+  auto model = LoadModel(*dir_);
+  ASSERT_TRUE(model.ok()) << model.status();
+  const SafetensorsFile& file = *model->weights_file;
+  auto& attn = *model->gpt->gpt_head->blocks[1]->as<Block>()->attn;
+  for (const auto& [name, tensor] :
+       {std::pair{"gpt_head.blocks.1.attn.key.weight", attn.key->weight},
+        std::pair{"gpt_head.blocks.1.attn.value.bias", attn.value->bias},
+        std::pair{"gpt_head.head_down.weight", model->gpt->gpt_head->head_down->weight}}) {
+    const SafetensorsEntry* entry = file.Find(name);
+    ASSERT_NE(entry, nullptr) << name;
+    EXPECT_EQ(tensor.data_ptr(), static_cast<const void*>(file.data(*entry))) << name;
+  }
+}
+
+TEST_F(ModelFilesTest, InterleavedStackGroupsAreCopiedIntoStackedBuffers) {
+  // Files from other writers (here: sorted by name, as this writer did before) interleave the
+  // groups' members; they load as well, with each group copied once into one buffer.
+  auto tensors = Tensors();
+  std::sort(tensors.begin(), tensors.end(),
+            [](const EditableTensor& a, const EditableTensor& b) { return a.name < b.name; });
+  const std::string dir = Variant("interleaved", tensors);
+  auto a = LoadModel(dir);
+  auto b = LoadModel(*dir_);
+  ASSERT_TRUE(a.ok() && b.ok()) << a.status();
+  auto& attn = *a->gpt->gpt_base->blocks[0]->as<Block>()->attn;
+  const float* key = attn.key->weight.data_ptr<float>();
+  EXPECT_EQ(attn.value->weight.data_ptr<float>(), key + attn.key->weight.numel());
+  EXPECT_EQ(attn.query->weight.data_ptr<float>(), key + 2 * attn.key->weight.numel());
+  const SafetensorsEntry* entry = a->weights_file->Find("gpt_base.blocks.0.attn.key.weight");
+  ASSERT_NE(entry, nullptr);
+  EXPECT_NE(static_cast<const void*>(key), static_cast<const void*>(a->weights_file->data(*entry)));
+  auto ta = StoredTensors(*a), tb = StoredTensors(*b);
+  ASSERT_EQ(ta.size(), tb.size());
+  for (size_t i = 0; i < ta.size(); ++i) {
+    EXPECT_TRUE(torch::equal(ta[i].second, tb[i].second)) << ta[i].first;
+  }
 }
 
 TEST_F(ModelFilesTest, InitModelIsDeterministicPerSeed) {

@@ -186,6 +186,9 @@ TEST(SafetensorsTest, WritesAndReadsBackAlignedTensors) {
   EXPECT_EQ(h->dtype, TensorDtype::kF16);
   EXPECT_EQ(std::memcmp((*file)->data(*h), half.data(), half.size()), 0);
   EXPECT_EQ((*file)->Find("empty")->byte_size, 0u);
+  // Larger elements first; within a size, the caller's order (a.weight before empty).
+  EXPECT_LT(e->offset, h->offset);
+  EXPECT_EQ((*file)->Find("empty")->offset, e->offset + e->byte_size);
   EXPECT_EQ((*file)->Find("missing"), nullptr);
   std::remove(path.c_str());
 
@@ -194,6 +197,28 @@ TEST(SafetensorsTest, WritesAndReadsBackAlignedTensors) {
   EXPECT_FALSE(WriteSafetensors(
                    path, {{"x", TensorDtype::kF32, {6}, a}, {"x", TensorDtype::kF32, {6}, a}}, {})
                    .ok());
+}
+
+TEST(SafetensorsTest, ReleasedPagesReadBackFromTheFile) {
+  // Release drops resident pages of a range; reading it again re-reads the file, so the bytes
+  // are unchanged. A range outside the mapping is ignored.
+  const std::string path =
+      std::string(BAILANDO_BINARY_DIR) + "/test-tmp-safetensors-release.safetensors";
+  std::vector<float> values(3 * 4096);
+  for (size_t i = 0; i < values.size(); ++i) values[i] = static_cast<float>(i) * 0.5f;
+  const std::vector<uint8_t> bytes = Bytes(values);
+  ASSERT_TRUE(WriteSafetensors(path, {{"w", TensorDtype::kF32, {3, 4096}, bytes}}, {}).ok());
+  auto file = SafetensorsFile::Open(path);
+  ASSERT_TRUE(file.ok()) << file.status();
+  const SafetensorsEntry& entry = *(*file)->Find("w");
+  const uint8_t* data = (*file)->data(entry);
+  ASSERT_EQ(std::memcmp(data, bytes.data(), bytes.size()), 0);
+  (*file)->Release(data + 1000, entry.byte_size - 1000);
+  (*file)->Release(entry);
+  EXPECT_EQ(std::memcmp(data, bytes.data(), bytes.size()), 0);
+  (*file)->Release(bytes.data(), bytes.size());  // not in the mapping: no effect, no crash
+  EXPECT_EQ(std::memcmp(data, bytes.data(), bytes.size()), 0);
+  std::remove(path.c_str());
 }
 
 TEST(SafetensorsTest, RejectsMalformedContainers) {
