@@ -1,7 +1,11 @@
 // Continuous batching over DanceModel::Step.
 #include "service/scheduler.h"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -14,12 +18,28 @@ double Seconds(std::chrono::steady_clock::duration d) {
   return std::chrono::duration<double>(d).count();
 }
 
+// Raises the calling thread's nice value by `increment` (Linux: nice is per thread, and threads
+// it creates later inherit it). Best effort: raising nice needs no privilege, and a refusal only
+// leaves the priority as it was.
+void LowerCallingThreadPriority(int increment) {
+  const id_t thread = static_cast<id_t>(gettid());
+  errno = 0;
+  const int nice = getpriority(PRIO_PROCESS, thread);
+  if (errno != 0) return;
+  setpriority(PRIO_PROCESS, thread, std::min(nice + increment, 19));
+}
+
 }  // namespace
 
 Scheduler::Scheduler(std::shared_ptr<const DanceModel> model, SchedulerConfig config,
                      Admission* admission, ServiceMetrics* metrics)
     : model_(std::move(model)), config_(config), admission_(admission), metrics_(metrics) {
-  for (int i = 0; i < config_.model_threads; ++i) workers_.emplace_back([this] { WorkerLoop(); });
+  for (int i = 0; i < config_.model_threads; ++i) {
+    workers_.emplace_back([this] { WorkerLoop(/*express=*/false); });
+  }
+  for (int i = 0; i < config_.first_frame_workers; ++i) {
+    workers_.emplace_back([this] { WorkerLoop(/*express=*/true); });
+  }
 }
 
 Scheduler::~Scheduler() { Stop(); }
@@ -44,7 +64,7 @@ absl::Status Scheduler::Submit(std::shared_ptr<StreamSession> session) {
   if (*placement == Admission::Placement::kActive) {
     entry.session->MarkActivated();
     EnqueueLocked(entry, Clock::now());
-    cv_.notify_one();
+    cv_.notify_all();  // express workers wait for newcomers only: wake every worker
   } else {
     entry.state = State::kWaitingForSlot;
   }
@@ -66,7 +86,7 @@ void Scheduler::Notify(uint64_t stream_id) {
       break;
     case State::kIdle:
       EnqueueLocked(entry, Clock::now());
-      cv_.notify_one();
+      cv_.notify_all();  // express workers wait for newcomers only: wake every worker
       break;
     case State::kQueued:
       break;
@@ -130,7 +150,16 @@ bool Scheduler::ShouldWaitForFullerBatch(Clock::time_point now, Clock::time_poin
   return false;
 }
 
-void Scheduler::WorkerLoop() {
+bool Scheduler::NewcomerReadyLocked() const {
+  return std::any_of(ready_.begin(), ready_.end(),
+                     [](const Entry* e) { return !e->first_frames_sent; });
+}
+
+void Scheduler::WorkerLoop(bool express) {
+  // An express worker's steps run beside the regular workers' batched steps: one intra-op
+  // thread, so that they do not add a whole second team of threads spinning for the cores.
+  if (express) model_->LimitCallingThreadIntraOpThreads(1);
+  if (!express && config_.worker_nice > 0) LowerCallingThreadPriority(config_.worker_nice);
   while (true) {
     std::vector<Entry*> claimed;
     std::vector<double> ready_waits;
@@ -138,8 +167,17 @@ void Scheduler::WorkerLoop() {
       std::unique_lock<std::mutex> lock(mu_);
       while (true) {
         if (stopping_) return;
-        if (ready_.empty()) {
+        if (express) {
+          // Only while every regular worker is busy: an idle one takes the newcomer itself
+          // (first-frame priority), with all its intra-op threads.
+          if (NewcomerReadyLocked() && idle_workers_ == 0) break;  // never waits for more
           cv_.wait(lock);
+          continue;
+        }
+        if (ready_.empty()) {
+          ++idle_workers_;
+          cv_.wait(lock);
+          --idle_workers_;
           continue;
         }
         Clock::time_point until;
@@ -150,7 +188,13 @@ void Scheduler::WorkerLoop() {
         break;
       }
       const Clock::time_point now = Clock::now();
-      ClaimBatchLocked(&claimed);
+      if (express) {
+        ClaimNewcomersLocked(&claimed);
+      } else {
+        ClaimBatchLocked(&claimed);
+        // This worker is busy now: a newcomer it left in the queue is the express worker's.
+        if (config_.first_frame_workers > 0 && NewcomerReadyLocked()) cv_.notify_all();
+      }
       for (Entry* entry : claimed) {
         entry->state = State::kRunning;
         entry->notified_while_running = false;
@@ -162,13 +206,33 @@ void Scheduler::WorkerLoop() {
   }
 }
 
+void Scheduler::ClaimNewcomersLocked(std::vector<Entry*>* claimed) {
+  const size_t max_batch = static_cast<size_t>(config_.max_batch);
+  std::deque<Entry*> rest;
+  for (Entry* entry : ready_) {
+    if (!entry->first_frames_sent && claimed->size() < max_batch) {
+      claimed->push_back(entry);
+    } else {
+      rest.push_back(entry);
+    }
+  }
+  ready_.swap(rest);
+}
+
 void Scheduler::ClaimBatchLocked(std::vector<Entry*>* claimed) {
   const size_t max_batch = static_cast<size_t>(config_.max_batch);
-  const bool priority = config_.first_frame_batch > 0 &&
-                        std::any_of(ready_.begin(), ready_.end(),
-                                    [](const Entry* e) { return !e->first_frames_sent; });
+  const bool priority = config_.first_frame_batch > 0 && NewcomerReadyLocked();
   if (!priority) {
-    while (!ready_.empty() && claimed->size() < max_batch) {
+    // At most this worker's share of the streams that are ready or being stepped, split evenly
+    // over the regular workers: when a batched step costs about the sum of its streams (the
+    // default window recomputes every stream's whole window), one worker taking every stream
+    // would leave the other cores idle. With one worker, or more streams than
+    // workers x max_batch, this is max_batch as before.
+    size_t active = ready_.size();
+    for (const auto& [id, entry] : entries_) active += entry.state == State::kRunning ? 1 : 0;
+    const size_t workers = static_cast<size_t>(config_.model_threads);
+    const size_t share = std::min(max_batch, (active + workers - 1) / workers);
+    while (!ready_.empty() && claimed->size() < share) {
       claimed->push_back(ready_.front());
       ready_.pop_front();
     }

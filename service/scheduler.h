@@ -1,10 +1,12 @@
 // The batching worker pool (continuous batching): `model_threads` workers each take up to
-// `max_batch` streams that have a step ready (oldest first, one step per stream), run one
+// `max_batch` streams that have a step ready (oldest first, one step per stream; at most an even
+// share of the streams ready or running, so that several workers all get some), run one
 // batched DanceModel::Step without holding any lock, decode the new codes into each stream's
 // outbox, and put the streams back at the end of the queue. Streams join and leave between steps.
 // Streams that have not yet sent their first motion frames go first, in small batches (see
 // SchedulerConfig::first_frame_batch), so a new stream's time to first frame does not grow with
-// the number of streams already running.
+// the number of streams already running; `first_frame_workers` extra workers take only such
+// streams, so a newcomer does not wait for the batch already running.
 #pragma once
 
 #include <chrono>
@@ -40,6 +42,18 @@ struct SchedulerConfig {
   // adds its own cost to each of their steps, and 2 measured worse (docs/service.md). 0 = off:
   // every ready stream in turn, oldest first.
   int first_frame_batch = 1;
+  // Express workers, besides the model_threads: each takes only streams before their first
+  // frames (oldest first, up to max_batch, never waiting for a fuller batch) while every regular
+  // worker is busy, and sleeps otherwise; its steps use one intra-op thread
+  // (DanceModel::LimitCallingThreadIntraOpThreads). A
+  // newcomer's first step then starts at once instead of after the batched step already running (up
+  // to tens of milliseconds at 8 streams); the cores are shared meanwhile. 0 = none.
+  int first_frame_workers = 1;
+  // The regular workers (and the intra-op threads they start) raise their nice value by this
+  // much, per thread (Linux): when every core is busy, the express workers, gRPC and featurizer
+  // threads run first, and a newcomer's one step does not wait behind the batch, which takes the
+  // cores back as soon as they are free. 0 = the same priority as the rest of the process.
+  int worker_nice = 10;
 };
 
 class Scheduler {
@@ -85,12 +99,17 @@ class Scheduler {
     Clock::time_point ready_since{};
   };
 
-  void WorkerLoop();
+  // A worker; `express`: takes only streams before their first frames (first_frame_workers).
+  void WorkerLoop(bool express);
+  // With mu_ held: whether a ready stream has not yet sent its first frames.
+  bool NewcomerReadyLocked() const;
   // With mu_ held: whether the oldest ready stream should wait for a fuller batch, and until when.
   bool ShouldWaitForFullerBatch(Clock::time_point now, Clock::time_point* until) const;
   void EnqueueLocked(Entry& entry, Clock::time_point now);
   // With mu_ held: moves the next batch's entries from ready_ into `claimed`.
   void ClaimBatchLocked(std::vector<Entry*>* claimed);
+  // With mu_ held: moves the oldest ready newcomers (up to max_batch) into `claimed`.
+  void ClaimNewcomersLocked(std::vector<Entry*>* claimed);
   void RunBatch(std::vector<Entry*>& claimed);
   void StepStreams(const std::vector<StreamSession*>& streams);
 
@@ -104,6 +123,9 @@ class Scheduler {
   std::unordered_map<uint64_t, Entry> entries_;  // node-based: Entry addresses are stable
   std::deque<Entry*> ready_;
   bool stopping_ = false;
+  // Regular workers waiting on an empty queue (an express worker defers to them; one waiting for
+  // a fuller batch has work, and counts as busy).
+  int idle_workers_ = 0;
   std::vector<std::thread> workers_;
 };
 

@@ -28,6 +28,8 @@ absl::Status ServerConfig::Validate() const {
       {"max_batch", max_batch, 1, 1024},
       {"model_threads", model_threads, 1, 256},
       {"first_frame_batch", first_frame_batch, 0, 1024},
+      {"first_frame_workers", first_frame_workers, 0, 256},
+      {"worker_nice", worker_nice, 0, 19},
       {"intra_op_threads", intra_op_threads, 0, 1024},
       {"featurize_threads", featurize_threads, 1, 256},
       {"min_codes_per_chunk", min_codes_per_chunk, 1, 4096},
@@ -113,6 +115,8 @@ std::string ServerConfig::ToString() const {
       "max_queue_delay=", absl::FormatDuration(max_queue_delay), "\n",                       //
       "model_threads=", model_threads, "\n",                                                 //
       "first_frame_batch=", first_frame_batch, "\n",                                         //
+      "first_frame_workers=", first_frame_workers, "\n",                                     //
+      "worker_nice=", worker_nice, "\n",                                                     //
       "intra_op_threads=", intra_op_threads, "\n",                                           //
       "precision=", precision.empty() ? "(model config's, else fp32)" : precision, "\n",     //
       "featurize_threads=", featurize_threads, "\n",                                         //

@@ -50,6 +50,11 @@ struct ServerConfig {
   // First-frame priority (SchedulerConfig::first_frame_batch): streams before their first motion
   // frames step first, in batches topped up to this many; 0 = off (every stream in turn).
   int first_frame_batch = 1;
+  // Express workers that take only streams before their first frames, besides model_threads
+  // (SchedulerConfig::first_frame_workers); 0 = none.
+  int first_frame_workers = 1;
+  // Nice increment of the regular workers' threads (SchedulerConfig::worker_nice); 0 = none.
+  int worker_nice = 10;
   int intra_op_threads = 0;  // LibTorch threads per forward pass (0 = LibTorch's default)
   // The GPT's linear-layer arithmetic, fp32 | bf16 | int8 (core/model/precision.h); empty = the
   // model config's "precision", else fp32. bf16 on a CPU without AVX512-BF16 runs fp32 (logged).

@@ -42,6 +42,12 @@ ABSL_FLAG(int, model_threads, kDefaults.model_threads, "Worker threads running b
 ABSL_FLAG(int, first_frame_batch, kDefaults.first_frame_batch,
           "Streams before their first frames step first, in batches topped up to this many "
           "(0 = off)");
+ABSL_FLAG(int, first_frame_workers, kDefaults.first_frame_workers,
+          "Extra workers that step only streams before their first frames, so that a newcomer "
+          "does not wait for the running batch (0 = none)");
+ABSL_FLAG(int, worker_nice, kDefaults.worker_nice,
+          "Nice increment of the batching workers' threads, so that express workers, gRPC and "
+          "featurizer threads get a busy machine's cores first (0 = none)");
 ABSL_FLAG(int, intra_op_threads, kDefaults.intra_op_threads,
           "LibTorch threads per forward pass (0 = LibTorch default)");
 ABSL_FLAG(std::string, precision, kDefaults.precision,
@@ -97,6 +103,8 @@ const std::vector<std::string>& ServerFlagNames() {
                                                  "max_queue_delay",
                                                  "model_threads",
                                                  "first_frame_batch",
+                                                 "first_frame_workers",
+                                                 "worker_nice",
                                                  "intra_op_threads",
                                                  "precision",
                                                  "featurize_threads",
@@ -152,6 +160,8 @@ ServerConfig ServerConfigFromFlags() {
   config.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
   config.model_threads = absl::GetFlag(FLAGS_model_threads);
   config.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
+  config.first_frame_workers = absl::GetFlag(FLAGS_first_frame_workers);
+  config.worker_nice = absl::GetFlag(FLAGS_worker_nice);
   config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
   config.precision = absl::GetFlag(FLAGS_precision);
   config.featurize_threads = absl::GetFlag(FLAGS_featurize_threads);

@@ -56,6 +56,10 @@ ABSL_FLAG(absl::Duration, max_queue_delay, absl::Milliseconds(2),
 ABSL_FLAG(int, min_codes_per_chunk, 16, "In-process server: min_codes_per_chunk");
 ABSL_FLAG(int, first_frame_batch, bailando::service::ServerConfig{}.first_frame_batch,
           "In-process server: first_frame_batch (0 = no first-frame priority)");
+ABSL_FLAG(int, first_frame_workers, bailando::service::ServerConfig{}.first_frame_workers,
+          "In-process server: express workers for streams before their first frames (0 = none)");
+ABSL_FLAG(int, worker_nice, bailando::service::ServerConfig{}.worker_nice,
+          "In-process server: nice increment of the batching workers' threads (0 = none)");
 ABSL_FLAG(bool, join, false,
           "Per level N: N-1 streams generate back to back while --join_probes streams start one "
           "after another among them; reports the probes' time to first frame and the aggregate "
@@ -459,6 +463,8 @@ int main(int argc, char** argv) {
     config.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
     config.min_codes_per_chunk = absl::GetFlag(FLAGS_min_codes_per_chunk);
     config.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
+    config.first_frame_workers = absl::GetFlag(FLAGS_first_frame_workers);
+    config.worker_nice = absl::GetFlag(FLAGS_worker_nice);
     auto started =
         bailando::service::DanceServer::Start(config, bailando::service::FacadeBackend());
     if (!started.ok()) {
@@ -544,7 +550,7 @@ int main(int argc, char** argv) {
         }
         if (db.count > 0) batch = db.sum / static_cast<double>(db.count);
       }
-      std::cout << absl::StrFormat("%-7d | %7.2f / %-9.2f | %-24.2f | %6.0f / %-6.0f | %.2f\n",
+      std::cout << absl::StrFormat("%-7d | %7.3f / %-9.3f | %-24.2f | %6.0f / %-6.0f | %.2f\n",
                                    level, Percentile(ttff, 0.5), Percentile(ttff, 0.95), rate,
                                    step50, step95, batch);
       std::cout.flush();

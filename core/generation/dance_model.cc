@@ -300,6 +300,12 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
   }
 
   int64_t decode_context_codes() const override { return decode_context_; }
+
+  void LimitCallingThreadIntraOpThreads(int threads) const override {
+    if (options_.intra_op_threads > 0 || threads <= 0) return;  // every call sets its own count
+    at::get_num_threads();  // ATen's one-time per-thread init first, which would override us
+    omp_set_num_threads(threads);
+  }
   const model::GptStepEngine& engine() const { return *engine_; }
 
   absl::StatusOr<std::vector<float>> DecodeModelSpace(

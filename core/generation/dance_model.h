@@ -120,6 +120,12 @@ class DanceModel {
   // Codes of context the decoder needs on each side of a code for its frames to equal the
   // offline decode (the decoder's receptive field, in codes).
   virtual int64_t decode_context_codes() const = 0;
+
+  // Caps the LibTorch intra-op threads of this model's work on the calling thread from now on,
+  // unless LoadOptions.intra_op_threads fixes a count for every call: for a thread that runs
+  // beside the other workers (the service's express worker), so that their threads together do
+  // not outnumber the cores. The default does nothing.
+  virtual void LimitCallingThreadIntraOpThreads(int /*threads*/) const {}
 };
 
 // Turns a growing code sequence into world-joint frames incrementally.

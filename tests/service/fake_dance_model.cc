@@ -124,6 +124,7 @@ absl::Status FakeDanceModel::Step(absl::Span<GenerationSession* const> sessions)
     if (fake->frame(fake->steps_done() + 1)[1] == kThrowValue) throw std::bad_alloc();
     fakes.push_back(fake);
   }
+  if (options_.before_step) options_.before_step(sessions);
   if (options_.step_delay.count() > 0) std::this_thread::sleep_for(options_.step_delay);
   for (FakeSession* fake : fakes) fake->Advance();
   steps_run_ += static_cast<int64_t>(fakes.size());

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -35,6 +36,8 @@ class FakeDanceModel : public DanceModel {
   struct Options {
     std::chrono::microseconds step_delay{0};  // sleep per batched Step (emulates compute)
     int64_t decode_context_codes = 2;
+    // Called at the start of every valid batched Step with its sessions (tests hold a step here).
+    std::function<void(absl::Span<GenerationSession* const>)> before_step;
   };
   explicit FakeDanceModel(Options options);
   FakeDanceModel() : FakeDanceModel(Options{}) {}

@@ -3,9 +3,14 @@
 #include "service/scheduler.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <mutex>
 #include <thread>
 
 #include "absl/time/clock.h"
@@ -226,12 +231,14 @@ class FirstChunkProbe : public StreamCollector {
 };
 
 // A stream that arrives while 7 others are generating: the model work done before its first
-// frames, in stream-steps, with first_frame_batch = `first_frame_batch`.
+// frames, in stream-steps, with first_frame_batch = `first_frame_batch` and no express worker
+// (which would step the newcomer while the others' batches go on).
 int64_t WorkBeforeANewcomersFirstFrames(int first_frame_batch, DanceCodes* newcomer_codes,
                                         DanceCodes* newcomer_offline) {
   SchedulerConfig config;
   config.max_batch = 8;
   config.first_frame_batch = first_frame_batch;
+  config.first_frame_workers = 0;
   FakeDanceModel::Options model_options;
   model_options.step_delay = 300us;
   model_options.decode_context_codes = 6;  // exact mode: first frames after 6 steps
@@ -281,6 +288,96 @@ TEST(SchedulerTest, ANewStreamsFirstFramesDoNotWaitForFullBatches) {
   const int64_t old_work = WorkBeforeANewcomersFirstFrames(0, &codes, &offline);
   EXPECT_GE(old_work, 6 * 8);
   EXPECT_EQ(codes.up, offline.up);
+}
+
+int ThreadNice() { return getpriority(PRIO_PROCESS, static_cast<id_t>(gettid())); }
+
+struct HeldBatchResult {
+  bool first_frames_while_held = false;  // the newcomer's first frames came before the release
+  int steady_nice = 0;                   // nice of the thread that ran the held steady batch
+  int newcomer_nice = 0;                 // nice of the thread that ran the newcomer's first step
+};
+
+// Holds the only regular worker inside a batched step of the steady streams (released after
+// the newcomer's first frames, or after 1 s) and watches the newcomer.
+HeldBatchResult FirstFramesArriveWhileTheRunningBatchIsHeld(int first_frame_workers) {
+  std::mutex mutex;
+  std::condition_variable released_cv;
+  bool released = false, holding = false, newcomer_stepped = false;
+  HeldBatchResult result;
+  std::atomic<GenerationSession*> newcomer_generation{nullptr};
+  FakeDanceModel::Options model_options;
+  model_options.before_step = [&](absl::Span<GenerationSession* const> batch) {
+    if (std::find(batch.begin(), batch.end(), newcomer_generation.load()) != batch.end()) {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (!newcomer_stepped) result.newcomer_nice = ThreadNice();
+      newcomer_stepped = true;
+      return;
+    }
+    std::unique_lock<std::mutex> lock(mutex);
+    if (released || newcomer_generation.load() == nullptr) return;
+    holding = true;
+    result.steady_nice = ThreadNice();
+    released_cv.notify_all();
+    released_cv.wait_for(lock, 1s, [&] { return released; });
+  };
+  SchedulerConfig config;
+  config.first_frame_workers = first_frame_workers;
+  Harness h(config, {}, model_options);
+  std::vector<std::shared_ptr<StreamSession>> steady;
+  std::vector<std::unique_ptr<StreamCollector>> outs;
+  // The steady streams get their music in two parts, so that they cannot finish (or run out of
+  // steps) before the hold is armed: their first frames come from the first part.
+  for (int i = 0; i < 3; ++i) {
+    steady.push_back(h.NewStream());
+    outs.push_back(std::make_unique<StreamCollector>(steady.back(), &h.scheduler));
+    EXPECT_TRUE(h.scheduler.Submit(steady.back()).ok());
+    h.Feed(*steady.back(), MakeMusic(20, 60 + i));
+  }
+  for (auto& o : outs) EXPECT_TRUE(o->WaitForChunks(2));
+  auto newcomer = h.NewStream();
+  FirstChunkProbe probe(newcomer, &h.scheduler, h.model.get());
+  const std::vector<float> music = MakeMusic(20, 98);
+  newcomer_generation = newcomer->generation();
+  for (int i = 0; i < 3; ++i) {
+    h.Feed(*steady[i], MakeMusic(20, 70 + i));
+    h.End(*steady[i]);
+  }
+  {
+    // The regular worker's next steady step is held from here on.
+    std::unique_lock<std::mutex> lock(mutex);
+    EXPECT_TRUE(released_cv.wait_for(lock, 10s, [&] { return holding; }));
+  }
+  EXPECT_TRUE(h.scheduler.Submit(newcomer).ok());
+  h.Feed(*newcomer, music);
+  h.End(*newcomer);
+  result.first_frames_while_held = probe.WaitForChunks(1, 1s) && [&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    return !released;
+  }();
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    released = true;
+  }
+  released_cv.notify_all();
+  EXPECT_TRUE(probe.WaitDone());
+  EXPECT_TRUE(probe.status().ok()) << probe.status();
+  EXPECT_EQ(probe.codes().up, h.Offline(music).up);
+  h.scheduler.Stop();
+  return result;
+}
+
+TEST(SchedulerTest, ExpressWorkerStepsANewcomerWhileTheBatchRuns) {
+  // The default express worker takes the newcomer at once: its first frames do not wait for the
+  // steady streams' step already running. Without it they can only come after that step.
+  const HeldBatchResult express = FirstFramesArriveWhileTheRunningBatchIsHeld(1);
+  EXPECT_TRUE(express.first_frames_while_held);
+  EXPECT_FALSE(FirstFramesArriveWhileTheRunningBatchIsHeld(0).first_frames_while_held);
+  // The regular worker runs at the lower priority (worker_nice, default 10), the express one at
+  // the process's own.
+  const int base = ThreadNice();
+  EXPECT_EQ(express.steady_nice, std::min(base + SchedulerConfig{}.worker_nice, 19));
+  EXPECT_EQ(express.newcomer_nice, base);
 }
 
 TEST(SchedulerTest, SlowReaderPausesOnlyItsOwnStream) {
@@ -500,6 +597,7 @@ TEST(SchedulerTest, QueueDelayLetsAStreamWaitForAnotherStreamsFrame) {
   SchedulerConfig config;
   config.max_batch = 2;
   config.max_queue_delay = absl::Milliseconds(300);
+  config.first_frame_workers = 0;  // both are newcomers: an express worker would not wait
   Harness h(config);
   auto a = h.NewStream();
   auto b = h.NewStream();
@@ -516,6 +614,37 @@ TEST(SchedulerTest, QueueDelayLetsAStreamWaitForAnotherStreamsFrame) {
   h.Feed(*b, MakeMusic(1, 3));
   EXPECT_TRUE(WaitFor([&] { return h.model->steps_run() == 2; }));
   EXPECT_EQ(h.model->batch_sizes(), std::vector<int>{2});
+}
+
+TEST(SchedulerTest, WorkersShareTheStreamsEvenly) {
+  // Two workers, four streams past their first frames: each batch is at most half of them, so
+  // that both workers (both cores) are busy instead of one taking every stream.
+  SchedulerConfig config;
+  config.model_threads = 2;
+  FakeDanceModel::Options model_options;
+  model_options.step_delay = 2ms;
+  Harness h(config, {}, model_options);
+  std::vector<std::shared_ptr<StreamSession>> streams;
+  std::vector<std::unique_ptr<StreamCollector>> outs;
+  for (int i = 0; i < 4; ++i) {
+    streams.push_back(h.NewStream());
+    outs.push_back(std::make_unique<StreamCollector>(streams.back(), &h.scheduler));
+    ASSERT_TRUE(h.scheduler.Submit(streams.back()).ok());
+    h.Feed(*streams.back(), MakeMusic(10, 80 + i));
+  }
+  for (auto& o : outs) ASSERT_TRUE(o->WaitForChunks(1));
+  ASSERT_TRUE(WaitFor([&] { return h.scheduler.stats().idle == 4; }));  // all out of music
+  const size_t mark = h.model->batch_sizes().size();
+  for (int i = 0; i < 4; ++i) {
+    h.Feed(*streams[i], MakeMusic(30, 90 + i));
+    h.End(*streams[i]);
+  }
+  for (auto& o : outs) ASSERT_TRUE(o->WaitDone());
+  const std::vector<int> sizes = h.model->batch_sizes();
+  ASSERT_GT(sizes.size(), mark);
+  int largest = 0;
+  for (size_t i = mark; i < sizes.size(); ++i) largest = std::max(largest, sizes[i]);
+  EXPECT_EQ(largest, 2) << "batches after the first frames should hold 2 of the 4 streams";
 }
 
 TEST(SchedulerTest, QueueDelayDoesNotSlowDownALoneStream) {
