@@ -189,7 +189,7 @@ void Scheduler::WorkerLoop(bool express) {
       }
       const Clock::time_point now = Clock::now();
       if (express) {
-        ClaimNewcomersLocked(&claimed);
+        ClaimNewcomersLocked(/*top_up=*/0, &claimed);
       } else {
         ClaimBatchLocked(&claimed);
         // This worker is busy now: a newcomer it left in the queue is the express worker's.
@@ -206,15 +206,25 @@ void Scheduler::WorkerLoop(bool express) {
   }
 }
 
-void Scheduler::ClaimNewcomersLocked(std::vector<Entry*>* claimed) {
+void Scheduler::ClaimNewcomersLocked(size_t top_up, std::vector<Entry*>* claimed) {
+  // The streams still waiting for their first frames, oldest first; then the longest-waiting
+  // others up to top_up. Everything else keeps its place in the queue.
   const size_t max_batch = static_cast<size_t>(config_.max_batch);
+  top_up = std::min(top_up, max_batch);
+  std::vector<bool> take(ready_.size(), false);
+  for (size_t i = 0; i < ready_.size() && claimed->size() < max_batch; ++i) {
+    if (ready_[i]->first_frames_sent) continue;
+    take[i] = true;
+    claimed->push_back(ready_[i]);
+  }
+  for (size_t i = 0; i < ready_.size() && claimed->size() < top_up; ++i) {
+    if (take[i]) continue;
+    take[i] = true;
+    claimed->push_back(ready_[i]);
+  }
   std::deque<Entry*> rest;
-  for (Entry* entry : ready_) {
-    if (!entry->first_frames_sent && claimed->size() < max_batch) {
-      claimed->push_back(entry);
-    } else {
-      rest.push_back(entry);
-    }
+  for (size_t i = 0; i < ready_.size(); ++i) {
+    if (!take[i]) rest.push_back(ready_[i]);
   }
   ready_.swap(rest);
 }
@@ -238,25 +248,7 @@ void Scheduler::ClaimBatchLocked(std::vector<Entry*>* claimed) {
     }
     return;
   }
-  // The streams still waiting for their first frames, oldest first; then the longest-waiting
-  // others up to first_frame_batch. Everything else keeps its place in the queue.
-  const size_t top_up = std::min(static_cast<size_t>(config_.first_frame_batch), max_batch);
-  std::vector<bool> take(ready_.size(), false);
-  for (size_t i = 0; i < ready_.size() && claimed->size() < max_batch; ++i) {
-    if (ready_[i]->first_frames_sent) continue;
-    take[i] = true;
-    claimed->push_back(ready_[i]);
-  }
-  for (size_t i = 0; i < ready_.size() && claimed->size() < top_up; ++i) {
-    if (take[i]) continue;
-    take[i] = true;
-    claimed->push_back(ready_[i]);
-  }
-  std::deque<Entry*> rest;
-  for (size_t i = 0; i < ready_.size(); ++i) {
-    if (!take[i]) rest.push_back(ready_[i]);
-  }
-  ready_.swap(rest);
+  ClaimNewcomersLocked(static_cast<size_t>(config_.first_frame_batch), claimed);
 }
 
 void Scheduler::RunBatch(std::vector<Entry*>& claimed) {

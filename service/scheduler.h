@@ -108,8 +108,9 @@ class Scheduler {
   void EnqueueLocked(Entry& entry, Clock::time_point now);
   // With mu_ held: moves the next batch's entries from ready_ into `claimed`.
   void ClaimBatchLocked(std::vector<Entry*>* claimed);
-  // With mu_ held: moves the oldest ready newcomers (up to max_batch) into `claimed`.
-  void ClaimNewcomersLocked(std::vector<Entry*>* claimed);
+  // With mu_ held: moves the ready newcomers (oldest first, up to max_batch), then the
+  // longest-waiting other streams up to `top_up` in all, into `claimed`.
+  void ClaimNewcomersLocked(size_t top_up, std::vector<Entry*>* claimed);
   void RunBatch(std::vector<Entry*>& claimed);
   void StepStreams(const std::vector<StreamSession*>& streams);
 

@@ -25,19 +25,25 @@ namespace {
 
 using model::GptStepInput;
 
-// Sets the calling thread's OpenMP thread count (what ATen and OpenBLAS use for work this thread
-// starts) for the scope. at::set_num_threads() is not used: it also rebuilds a process-wide
-// pthreadpool on every call and sets the default for threads that start later.
+// The calling thread's OpenMP thread count (what ATen and OpenBLAS use for work this thread
+// starts), after ATen's one-time per-thread initialisation, which would otherwise override it
+// on the thread's first ATen call. Returns the count before.
+int SetCallingThreadOmpThreads(int threads) {
+  at::get_num_threads();
+  const int previous = omp_get_max_threads();
+  if (previous != threads) omp_set_num_threads(threads);
+  return previous;
+}
+
+// Sets the calling thread's OpenMP thread count for the scope. at::set_num_threads() is not used:
+// it also rebuilds a process-wide pthreadpool on every call and sets the default for threads that
+// start later.
 class ScopedIntraOpThreads {
  public:
   explicit ScopedIntraOpThreads(int threads) {
     if (threads <= 0) return;
-    at::get_num_threads();  // runs ATen's one-time per-thread init first, which would override us
-    previous_ = omp_get_max_threads();
-    if (previous_ != threads) {
-      omp_set_num_threads(threads);
-      changed_ = true;
-    }
+    previous_ = SetCallingThreadOmpThreads(threads);
+    changed_ = previous_ != threads;
   }
   ~ScopedIntraOpThreads() {
     if (changed_) omp_set_num_threads(previous_);
@@ -303,8 +309,7 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
 
   void LimitCallingThreadIntraOpThreads(int threads) const override {
     if (options_.intra_op_threads > 0 || threads <= 0) return;  // every call sets its own count
-    at::get_num_threads();  // ATen's one-time per-thread init first, which would override us
-    omp_set_num_threads(threads);
+    SetCallingThreadOmpThreads(threads);
   }
   const model::GptStepEngine& engine() const { return *engine_; }
 

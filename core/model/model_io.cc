@@ -45,10 +45,11 @@ std::string ShapeString(c10::IntArrayRef sizes) {
   return s + "]";
 }
 
-// True when an entry is used in place from the mapping: F32 at a 4-byte aligned address.
+// True when an entry is used in place from the mapping: F32 at a 4-byte aligned address, and
+// at a whole float from byte 0 (MappedFloats' views count in floats from there).
 bool MapsInPlace(const SafetensorsFile& file, const SafetensorsEntry& entry) {
-  return entry.dtype == TensorDtype::kF32 &&
-         reinterpret_cast<uintptr_t>(file.data(entry)) % sizeof(float) == 0;
+  return entry.dtype == TensorDtype::kF32 && entry.offset % sizeof(float) == 0 &&
+         reinterpret_cast<uintptr_t>(file.bytes()) % sizeof(float) == 0;
 }
 
 // The whole file as one float32 tensor (file_size / 4 elements from byte 0) whose deleter keeps
@@ -56,11 +57,9 @@ bool MapsInPlace(const SafetensorsFile& file, const SafetensorsEntry& entry) {
 // back to back in the file are back to back in the storage too: GptStepEngine's Stacked() then
 // uses a stack group as one view instead of a copy.
 torch::Tensor MappedFloats(const std::shared_ptr<const SafetensorsFile>& file) {
-  if (file->entries().empty()) return {};
-  const SafetensorsEntry& any = file->entries().front();
-  auto* base = const_cast<uint8_t*>(file->data(any) - any.offset);
   return torch::from_blob(
-      base, {static_cast<int64_t>(file->file_size() / sizeof(float))}, [keep = file](void*) {},
+      const_cast<uint8_t*>(file->bytes()),
+      {static_cast<int64_t>(file->file_size() / sizeof(float))}, [keep = file](void*) {},
       torch::TensorOptions().dtype(torch::kFloat));
 }
 
@@ -68,8 +67,8 @@ torch::Tensor MappedFloats(const std::shared_ptr<const SafetensorsFile>& file) {
 // MappedFloats(file).
 absl::StatusOr<torch::Tensor> EntryAsFloat(const SafetensorsFile& file, const torch::Tensor& mapped,
                                            const SafetensorsEntry& entry) {
-  if (MapsInPlace(file, entry) && mapped.defined()) {
-    // Zero-copy: a view at the entry's offset (the base is page-aligned, or new[]-aligned).
+  if (MapsInPlace(file, entry)) {
+    // Zero-copy: a view at the entry's offset, in floats from byte 0.
     std::vector<int64_t> strides(entry.shape.size(), 1);
     for (size_t d = strides.size(); d-- > 1;) strides[d - 1] = strides[d] * entry.shape[d];
     return mapped.as_strided(entry.shape, strides,

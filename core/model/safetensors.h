@@ -52,6 +52,7 @@ class SafetensorsFile {
   // Start of an entry's bytes (aligned to the entry's element size only if the file is).
   const uint8_t* data(const SafetensorsEntry& entry) const { return base_ + entry.offset; }
   uint64_t file_size() const { return size_; }
+  const uint8_t* bytes() const { return base_; }  // byte 0 of the file (page-aligned if mapped)
   // Maps every page of an Open'ed file now, in one call (MADV_POPULATE_READ), instead of one
   // page fault per few pages on first access; for readers about to read every byte. Advice only.
   void Prefault() const;

@@ -142,11 +142,6 @@ std::vector<uint8_t> Bytes(const std::vector<float>& v) {
   return b;
 }
 
-std::vector<uint8_t> FileBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::vector<uint8_t>(std::istreambuf_iterator<char>(in), {});
-}
-
 // A safetensors file from a header object and data bytes, as an attacker would write one.
 std::vector<uint8_t> RawFile(const nlohmann::json& header, size_t data_bytes) {
   std::string text = header.dump();
