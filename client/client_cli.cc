@@ -1,10 +1,14 @@
-// bailando-client: argument parsing (CLI11), input loading, streaming to .npy, summary, exit
-// codes (client/exit_codes.h).
+// bailando-client: argument parsing (CLI11), input loading (files, live PCM from a decoded file or
+// from stdin), streaming to .npy, summary and live latency, exit codes (client/exit_codes.h).
 #include "client/client_cli.h"
+
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
+#include <optional>
 
 #include "CLI/CLI.hpp"
 #include "absl/strings/ascii.h"
@@ -14,6 +18,8 @@
 #include "absl/strings/str_join.h"
 #include "client/dance_client.h"
 #include "client/exit_codes.h"
+#include "core/audio/live_features.h"
+#include "core/audio/music_features.h"
 #include "core/common/constants.h"
 #include "core/common/file_io.h"
 #include "core/common/npy.h"
@@ -54,6 +60,11 @@ constexpr char kExitCodesHelp[] =
 struct ClientArgs {
   std::string server = "localhost:50051";
   std::string audio, features;
+  std::string live;                     // a file decoded here and sent as live PCM
+  std::string pcm;                      // raw PCM from this path ("-" = stdin)
+  int pcm_rate = -1, pcm_channels = 2;  // -1: not given
+  std::string pcm_format = "s16le";
+  double pace = -1;               // multiples of real time; -1 = not given (the input's default)
   std::vector<std::string> outs;  // .npy joints, .bvh / .glb animation
   std::string codes_out;
   std::vector<int64_t> start_codes;
@@ -61,7 +72,7 @@ struct ClientArgs {
   double temperature = 0, top_p = 1.0;
   int top_k = 0;
   uint64_t seed = 0;
-  bool low_latency = false, pace = false, whole_file = false, quiet = false;
+  bool low_latency = false, whole_file = false, quiet = false;
   bool health = false, info = false;
   std::string health_service;
   double deadline_seconds = 0;
@@ -79,7 +90,29 @@ void AddFlags(CLI::App& app, ClientArgs& args) {
   CLI::Option* features =
       app.add_option("--features", args.features,
                      "music features (N, 438) float32/float64 .npy at 7.5 fps, streamed by frames");
-  audio->excludes(features);
+  CLI::Option* live = app.add_option(
+      "--live", args.live,
+      "an audio file decoded here and streamed as live PCM (mono float32 at its rate) at "
+      "real-time pace (--pace to change); prints the dance's latency at the end");
+  CLI::Option* pcm = app.add_option(
+      "--pcm", args.pcm,
+      "raw interleaved PCM from this path, '-' = stdin (arecord -f S16_LE -r 48000 -c 2 | "
+      "bailando-client --pcm - --pcm-rate 48000 ...), sent as it arrives until it ends (Ctrl-C "
+      "ends the input and keeps the dance); needs --pcm-rate");
+  app.add_option("--pcm-rate", args.pcm_rate, "with --pcm: sample rate in Hz (8000 - 192000)")
+      ->needs(pcm);
+  app.add_option("--pcm-channels", args.pcm_channels,
+                 "with --pcm: interleaved channels (1 - 8), averaged to mono by the server")
+      ->needs(pcm)
+      ->capture_default_str();
+  app.add_option("--pcm-format", args.pcm_format,
+                 "with --pcm: sample encoding, s16le (signed 16-bit) or f32le (float32)")
+      ->needs(pcm)
+      ->check(CLI::IsMember({"s16le", "f32le"}))
+      ->capture_default_str();
+  audio->excludes(features)->excludes(live)->excludes(pcm);
+  features->excludes(live)->excludes(pcm);
+  live->excludes(pcm);
   app.add_option("--out", args.outs,
                  "output file, by extension (repeat for several): .npy joints (8N, 24, 3) float32 "
                  "world positions in metres, written as they arrive; .bvh or .glb animation on "
@@ -104,8 +137,14 @@ void AddFlags(CLI::App& app, ClientArgs& args) {
                "near chunk edges); default: exact");
   app.add_option("--deadline", args.deadline_seconds, "give up after S seconds (exit 6)")
       ->check(CLI::PositiveNumber);
-  app.add_flag("--pace", args.pace, "send feature frames at 7.5 fps, as a live source would")
-      ->needs(features);
+  app.add_option("--pace", args.pace,
+                 "send the input at X times real time (--pace alone: 1 = as a live source would; "
+                 "0 = as fast as possible). --features: default as fast as possible, --pace "
+                 "sends 7.5 X frames per second; --live: default 1; --pcm: default 0 (as it "
+                 "arrives)")
+      ->expected(0, 1)
+      ->default_str("1")
+      ->check(CLI::Range(0.0, 1000.0));
   app.add_flag("--whole-file", args.whole_file,
                "send the audio in one GenerateFromAudio request instead of a stream")
       ->needs(audio);
@@ -237,10 +276,79 @@ int PrintInfo(DanceClient& client, const CallOptions& call, std::ostream& out, s
   return kExitOk;
 }
 
-int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& call,
+// The PcmFormat --pcm-* describe; INVALID_ARGUMENT naming the flag (the server would refuse the
+// same values, naming its field).
+absl::StatusOr<v1::PcmFormat> PcmFormatFromArgs(const ClientArgs& args) {
+  if (args.pcm_rate == -1) {
+    return absl::InvalidArgumentError("--pcm needs --pcm-rate (the sample rate in Hz)");
+  }
+  if (args.pcm_rate < kMinPcmSampleRateHz || args.pcm_rate > kMaxPcmSampleRateHz) {
+    return absl::InvalidArgumentError(absl::StrCat("--pcm-rate ", args.pcm_rate, " is outside [",
+                                                   kMinPcmSampleRateHz, ", ", kMaxPcmSampleRateHz,
+                                                   "] Hz"));
+  }
+  if (args.pcm_channels < 1 || args.pcm_channels > kMaxPcmChannels) {
+    return absl::InvalidArgumentError(absl::StrCat("--pcm-channels ", args.pcm_channels,
+                                                   " is outside [1, ", kMaxPcmChannels, "]"));
+  }
+  v1::PcmFormat format;
+  format.set_sample_rate_hz(args.pcm_rate);
+  format.set_channels(args.pcm_channels);
+  format.set_encoding(args.pcm_format == "f32le" ? v1::PCM_ENCODING_F32LE : v1::PCM_ENCODING_S16LE);
+  return format;
+}
+
+// --live: the whole file decoded to mono at its own rate. Longer than the offline limit (a live
+// stream may last hours on the server); the decoded samples are held in memory.
+absl::StatusOr<MusicInput> DecodeLiveFile(const std::string& path) {
+  AudioLimits limits;
+  limits.max_duration_seconds = 2 * 3600.0;
+  limits.max_input_bytes = int64_t{2} << 30;
+  limits.max_decoded_samples = int64_t{2 * 3600} * 192000 * 2;
+  ASSIGN_OR_RETURN(DecodedAudio decoded, DecodeAudioFile(path, limits));
+  const int rate = static_cast<int>(std::lround(decoded.sample_rate));
+  if (rate < kMinPcmSampleRateHz || rate > kMaxPcmSampleRateHz) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        path, ": sample rate ", decoded.sample_rate, " Hz is outside what a live stream takes [",
+        kMinPcmSampleRateHz, ", ", kMaxPcmSampleRateHz, "] Hz"));
+  }
+  if (decoded.samples.empty()) return absl::InvalidArgumentError(absl::StrCat(path, " is empty"));
+  return MusicInput::PcmSamples(std::move(decoded.samples), rate);
+}
+
+void PrintLatency(std::ostream& out, const GenerateStream& stream, const v1::StreamHeader& header) {
+  const LatencyPercentiles p = SummarizeLatencies(stream.frame_latency_seconds());
+  out << absl::StrFormat(
+      "live latency (frame arrival - sending of its music sample, %lld frames): p50 %.3f s, p95 "
+      "%.3f s, p99 %.3f s, max %.3f s; front-end delay %.3f s\n",
+      static_cast<long long>(p.count), p.p50, p.p95, p.p99, p.max, header.feature_delay_seconds());
+  const int64_t ahead =
+      stream.pcm_send_log() != nullptr ? stream.pcm_send_log()->frames_ahead_of_music() : 0;
+  if (ahead > 0) {
+    out << absl::StrFormat(
+        "warning: %lld frames arrived before their music was sent (counted as 0 s)\n",
+        static_cast<long long>(ahead));
+  }
+}
+
+int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& call, const CliIo& io,
              std::ostream& out, std::ostream& err, bool err_is_tty) {
-  if (args.audio.empty() == args.features.empty()) {
-    return Fail(err, kExitBadArguments, "give exactly one of --audio and --features (see --help)");
+  const int inputs =
+      !args.audio.empty() + !args.features.empty() + !args.live.empty() + !args.pcm.empty();
+  if (inputs != 1) {
+    return Fail(err, kExitBadArguments,
+                "give exactly one of --audio, --features, --live and --pcm (see --help)");
+  }
+  if (args.pace >= 0 && !args.audio.empty()) {
+    return Fail(err, kExitBadArguments,
+                "--pace applies to --features, --live and --pcm (an --audio file is sent as fast "
+                "as possible)");
+  }
+  std::optional<v1::PcmFormat> pcm_format;
+  if (!args.pcm.empty()) {
+    absl::StatusOr<v1::PcmFormat> format = PcmFormatFromArgs(args);
+    if (!format.ok()) return FailLocal(err, format.status());
+    pcm_format = *format;
   }
   if (args.outs.empty()) {
     return Fail(err, kExitBadArguments, "--out is required (joints.npy, dance.bvh or dance.glb)");
@@ -273,6 +381,7 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
   if (args.low_latency) options.set_latency_mode(v1::LATENCY_MODE_LOW);
 
   std::unique_ptr<GenerateStream> stream;
+  const bool live = !args.live.empty() || !args.pcm.empty();
   if (!args.audio.empty()) {
     absl::StatusOr<std::string> audio = ReadFile(args.audio);
     if (!audio.ok()) return FailLocal(err, audio.status());
@@ -280,11 +389,33 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
     stream = args.whole_file
                  ? client.StartGenerateFromAudio(options, *std::move(audio), call)
                  : client.StartGenerate(options, MusicInput::Audio(*std::move(audio)), {}, call);
+  } else if (live) {
+    SendOptions send;
+    send.stop_input = io.stop_input;
+    MusicInput input;
+    if (!args.live.empty()) {
+      absl::StatusOr<MusicInput> decoded = DecodeLiveFile(args.live);
+      if (!decoded.ok()) return FailLocal(err, decoded.status());
+      input = *std::move(decoded);
+      send.pcm_pace = args.pace >= 0 ? args.pace : 1.0;
+    } else {
+      std::shared_ptr<PcmByteSource> source;
+      if (args.pcm == "-" && io.stdin_fd != STDIN_FILENO) {
+        source = PcmSourceFromFd(io.stdin_fd);
+      } else {
+        absl::StatusOr<std::unique_ptr<PcmByteSource>> opened = OpenPcmSource(args.pcm);
+        if (!opened.ok()) return FailLocal(err, opened.status());
+        source = *std::move(opened);
+      }
+      input = MusicInput::PcmStream(std::move(source), *pcm_format);
+      send.pcm_pace = args.pace >= 0 ? args.pace : 0.0;
+    }
+    stream = client.StartGenerate(options, std::move(input), send, call);
   } else {
     absl::StatusOr<std::vector<float>> features = ReadFeatures(args.features);
     if (!features.ok()) return FailLocal(err, features.status());
     SendOptions send;
-    if (args.pace) send.pace_fps = kMusicFps;
+    if (args.pace > 0) send.pace_fps = kMusicFps * args.pace;
     stream = client.StartGenerate(options, MusicInput::Features(*std::move(features)), send, call);
   }
 
@@ -304,7 +435,9 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
   absl::Status write_error;
   v1::GenerationSummary summary;
   GenerateCallbacks callbacks;
+  v1::StreamHeader stream_header;
   callbacks.on_header = [&](const v1::StreamHeader& header) {
+    stream_header = header;
     expected_frames = header.expected_frames();
     const auto& offsets = header.skeleton().rest_offsets();
     if (offsets.size() == kNumJoints * 3) {
@@ -353,6 +486,9 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
   const absl::Status status = client.Consume(*stream, callbacks);
   progress.Done();
   if (!write_error.ok()) return Fail(err, kExitFailure, std::string(write_error.message()));
+  if (absl::Status input_error = stream->send_error(); !input_error.ok()) {
+    return FailLocal(err, input_error);
+  }
   if (!status.ok()) return FailRemote(err, status);
   for (NpyStreamWriter& writer : joints) {
     if (absl::Status closed = writer.Close(); !closed.ok()) return FailLocal(err, closed);
@@ -371,7 +507,10 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
       return FailLocal(err, written);
     }
   }
-  if (!args.quiet) PrintSummary(out, summary, absl::StrJoin(args.outs, ", "));
+  if (!args.quiet) {
+    PrintSummary(out, summary, absl::StrJoin(args.outs, ", "));
+    if (live) PrintLatency(out, *stream, stream_header);
+  }
   return kExitOk;
 }
 
@@ -388,6 +527,11 @@ std::string ClientUsage() {
 
 int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, std::ostream& err,
                  bool err_is_tty) {
+  return RunClientCli(arg_list, out, err, err_is_tty, CliIo{});
+}
+
+int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, std::ostream& err,
+                 bool err_is_tty, const CliIo& io) {
   ClientArgs args;
   CLI::App app("bailando-client: streams music to bailando-server and writes the dance.",
                "bailando-client");
@@ -423,7 +567,7 @@ int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, st
     return *serving ? kExitOk : kExitFailure;
   }
   if (args.info) return PrintInfo(*client, call, out, err);
-  return Generate(args, *client, call, out, err, err_is_tty);
+  return Generate(args, *client, call, io, out, err, err_is_tty);
 }
 
 }  // namespace bailando::client

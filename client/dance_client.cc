@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstring>
 
 #include "absl/strings/str_cat.h"
 #include "core/common/file_io.h"
@@ -44,6 +45,63 @@ MusicInput MusicInput::Features(std::vector<float> frames) {
   return input;
 }
 
+MusicInput MusicInput::PcmSamples(std::vector<float> mono, int sample_rate_hz) {
+  MusicInput input;
+  input.kind = Kind::kPcm;
+  input.pcm_format.set_sample_rate_hz(sample_rate_hz);
+  input.pcm_format.set_channels(1);
+  input.pcm_format.set_encoding(v1::PCM_ENCODING_F32LE);
+  input.pcm_samples = std::move(mono);
+  return input;
+}
+
+MusicInput MusicInput::PcmBytes(std::string bytes, const v1::PcmFormat& format) {
+  MusicInput input;
+  input.kind = Kind::kPcm;
+  input.pcm_format = format;
+  input.pcm_bytes = std::move(bytes);
+  return input;
+}
+
+MusicInput MusicInput::PcmStream(std::shared_ptr<PcmByteSource> source,
+                                 const v1::PcmFormat& format) {
+  MusicInput input;
+  input.kind = Kind::kPcm;
+  input.pcm_format = format;
+  input.pcm_source = std::move(source);
+  return input;
+}
+
+int PcmBytesPerFrame(const v1::PcmFormat& format) {
+  switch (format.encoding()) {
+    case v1::PCM_ENCODING_S16LE:
+      return 2 * format.channels();
+    case v1::PCM_ENCODING_F32LE:
+      return 4 * format.channels();
+    default:
+      return 0;
+  }
+}
+
+namespace {
+
+// Appends mono float samples as float32 little-endian bytes.
+void AppendF32Le(const float* samples, size_t count, std::string* out) {
+  const size_t at = out->size();
+  out->resize(at + 4 * count);
+  char* p = out->data() + at;
+  for (size_t i = 0; i < count; ++i, p += 4) {
+    uint32_t bits = 0;
+    std::memcpy(&bits, &samples[i], 4);
+    p[0] = static_cast<char>(bits & 0xff);
+    p[1] = static_cast<char>((bits >> 8) & 0xff);
+    p[2] = static_cast<char>((bits >> 16) & 0xff);
+    p[3] = static_cast<char>(bits >> 24);
+  }
+}
+
+}  // namespace
+
 // ---- GenerateStream -------------------------------------------------------------------------
 
 GenerateStream::~GenerateStream() {
@@ -52,6 +110,11 @@ GenerateStream::~GenerateStream() {
 
 bool GenerateStream::Read(v1::GenerateResponse* response) {
   const bool ok = bidi_ ? bidi_->Read(response) : reader_->Read(response);
+  if (ok && pcm_log_ != nullptr && response->has_motion()) {
+    pcm_log_->AppendFrameLatencies(response->motion().first_frame(),
+                                   response->motion().num_frames(), LatencyClock::now(),
+                                   &frame_latencies_);
+  }
   if (!ok) {
     std::lock_guard<std::mutex> lock(mu_);
     reads_done_ = true;
@@ -66,6 +129,11 @@ void GenerateStream::Cancel() {
   }
   cancel_cv_.notify_all();
   context_.TryCancel();
+}
+
+absl::Status GenerateStream::send_error() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return send_error_;
 }
 
 absl::Status GenerateStream::Finish() {
@@ -85,7 +153,8 @@ absl::Status GenerateStream::Finish() {
   const grpc::Status status = bidi_ ? bidi_->Finish() : reader_->Finish();
   std::lock_guard<std::mutex> lock(mu_);
   finished_ = true;
-  status_ = FromGrpcStatus(status);
+  // A failed input (the PCM source) cancelled the call: that is the cause to report.
+  status_ = send_error_.ok() ? FromGrpcStatus(status) : send_error_;
   return status_;
 }
 
@@ -100,6 +169,8 @@ void GenerateStream::SendInput(v1::GenerateOptions options, MusicInput input, Se
       request.mutable_audio()->set_data(input.audio.substr(offset, chunk));
       if (!bidi_->Write(request)) return;
     }
+  } else if (input.kind == MusicInput::Kind::kPcm) {
+    if (!SendPcm(input, send)) return;
   } else {
     const int64_t frames = input.num_frames();
     const int64_t per_message = std::max(1, send.frames_per_message);
@@ -122,6 +193,85 @@ void GenerateStream::SendInput(v1::GenerateOptions options, MusicInput input, Se
     }
   }
   bidi_->WritesDone();
+}
+
+bool GenerateStream::WaitUntil(std::chrono::steady_clock::time_point due,
+                               const std::atomic<bool>* stop) {
+  std::unique_lock<std::mutex> lock(mu_);
+  for (;;) {
+    if (cancelled_) return false;
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= due || (stop != nullptr && stop->load())) return true;
+    // Slices of at most 50 ms: `stop` is set by a signal handler, which cannot notify.
+    cancel_cv_.wait_until(lock, std::min(due, now + std::chrono::milliseconds(50)));
+  }
+}
+
+bool GenerateStream::SendPcm(MusicInput& input, const SendOptions& send) {
+  const v1::PcmFormat& format = input.pcm_format;
+  const int64_t bytes_per_frame = std::max(1, PcmBytesPerFrame(format));
+  const int rate = std::max(1, format.sample_rate_hz());
+  const int64_t chunk_frames =
+      std::max<int64_t>(1, static_cast<int64_t>(rate * std::max(0.0, send.pcm_chunk_seconds)));
+  const size_t chunk_bytes = static_cast<size_t>(chunk_frames * bytes_per_frame);
+  const double pace = std::max(0.0, send.pcm_pace);
+  const auto stopped = [&] { return send.stop_input != nullptr && send.stop_input->load(); };
+  const auto start = std::chrono::steady_clock::now();
+  int64_t bytes_sent = 0;
+  size_t next_sample = 0;  // pcm_samples
+  v1::GenerateRequest request;
+  std::string chunk;
+  for (;;) {
+    if (stopped()) break;
+    chunk.clear();
+    if (input.pcm_source != nullptr) {
+      chunk.resize(chunk_bytes);
+      size_t n = 0;
+      bool end = false;
+      while (n == 0 && !end) {
+        absl::StatusOr<size_t> read =
+            input.pcm_source->Read(chunk.data(), chunk.size(), absl::Milliseconds(50), &end);
+        if (!read.ok()) {
+          {
+            std::lock_guard<std::mutex> lock(mu_);
+            send_error_ = read.status();
+          }
+          Cancel();
+          return false;
+        }
+        n = *read;
+        if (n == 0 && !end) {
+          if (stopped()) end = true;
+          std::lock_guard<std::mutex> lock(mu_);
+          if (cancelled_) return false;
+        }
+      }
+      chunk.resize(n);
+    } else if (!input.pcm_bytes.empty()) {
+      const size_t at = std::min(input.pcm_bytes.size(), static_cast<size_t>(bytes_sent));
+      chunk = input.pcm_bytes.substr(at, chunk_bytes);
+    } else {
+      const size_t n = std::min<size_t>(chunk_frames, input.pcm_samples.size() - next_sample);
+      AppendF32Le(input.pcm_samples.data() + next_sample, n, &chunk);
+      next_sample += n;
+    }
+    if (chunk.empty()) break;  // the input ended
+    const int64_t end_sample = (bytes_sent + static_cast<int64_t>(chunk.size())) / bytes_per_frame;
+    if (pace > 0) {
+      // The chunk's last sample exists `end_sample / rate` seconds into the music.
+      const auto due = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                   std::chrono::duration<double>(end_sample / (rate * pace)));
+      if (!WaitUntil(due, send.stop_input)) return false;
+      if (stopped()) break;
+    }
+    request.Clear();
+    request.mutable_audio()->set_data(chunk);
+    pcm_log_->RecordSent(end_sample, LatencyClock::now());
+    if (!bidi_->Write(request)) return false;
+    bytes_sent += static_cast<int64_t>(chunk.size());
+  }
+  pcm_log_->MarkEnded();
+  return true;
 }
 
 // ---- DanceClient ----------------------------------------------------------------------------
@@ -169,6 +319,10 @@ std::unique_ptr<GenerateStream> DanceClient::StartGenerate(v1::GenerateOptions o
   ApplyCallOptions(call, &stream->context_);
   if (input.kind == MusicInput::Kind::kAudio) {
     options.set_input(v1::INPUT_KIND_AUDIO);
+  } else if (input.kind == MusicInput::Kind::kPcm) {
+    options.set_input(v1::INPUT_KIND_PCM);
+    *options.mutable_pcm() = input.pcm_format;
+    stream->pcm_log_ = std::make_shared<PcmSendLog>(input.pcm_format.sample_rate_hz());
   } else {
     options.set_input(v1::INPUT_KIND_FEATURES);
     if (send.declare_frame_count && options.music_frames() == 0)
@@ -258,6 +412,7 @@ absl::StatusOr<GenerationResult> DanceClient::Collect(GenerateStream& stream) {
   callbacks.on_summary = [&](const v1::GenerationSummary& summary) { result.summary = summary; };
   absl::Status status = Consume(stream, callbacks);
   if (!status.ok()) return status;
+  result.frame_latency_seconds = stream.frame_latency_seconds();
   return result;
 }
 

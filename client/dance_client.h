@@ -1,9 +1,11 @@
-// Client library for the bailando.v1 DanceService: stream music (audio file bytes or 438-d
-// feature frames) and receive the dance while it is generated, either message by message
-// (GenerateStream::Read, an iterator) or through callbacks (DanceClient::Generate).
+// Client library for the bailando.v1 DanceService: stream music (audio file bytes, 438-d feature
+// frames, or raw PCM from a live source) and receive the dance while it is generated, either
+// message by message (GenerateStream::Read, an iterator) or through callbacks
+// (DanceClient::Consume). Live (PCM) streams also report each frame's latency.
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -19,6 +21,8 @@
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "bailando/v1/dance.grpc.pb.h"
+#include "client/live_latency.h"
+#include "client/pcm_source.h"
 #include "core/common/constants.h"
 
 namespace bailando::client {
@@ -28,15 +32,30 @@ absl::Status FromGrpcStatus(const grpc::Status& status);
 
 // The music of one request.
 struct MusicInput {
-  enum class Kind { kAudio, kFeatures };
+  enum class Kind { kAudio, kFeatures, kPcm };
   Kind kind = Kind::kFeatures;
   std::string audio;            // the bytes of one audio file (kAudio)
   std::vector<float> features;  // (frames, 438) row-major (kFeatures)
+  // kPcm (INPUT_KIND_PCM, a live stream): the samples' layout, and exactly one of: mono samples
+  // in memory (sent as f32le, one channel), raw bytes in memory, or a source read as it arrives.
+  v1::PcmFormat pcm_format;
+  std::vector<float> pcm_samples;
+  std::string pcm_bytes;
+  std::shared_ptr<PcmByteSource> pcm_source;
 
   static MusicInput Audio(std::string bytes);
   static MusicInput Features(std::vector<float> frames);
+  // Mono float samples in [-1, 1] at `sample_rate_hz` (e.g. a file decoded by DecodeAudioFile).
+  static MusicInput PcmSamples(std::vector<float> mono, int sample_rate_hz);
+  // Raw interleaved samples as `format` says.
+  static MusicInput PcmBytes(std::string bytes, const v1::PcmFormat& format);
+  // Raw interleaved samples read from `source` while the stream runs, until it ends.
+  static MusicInput PcmStream(std::shared_ptr<PcmByteSource> source, const v1::PcmFormat& format);
   int64_t num_frames() const { return static_cast<int64_t>(features.size() / kMusicFeatureDim); }
 };
+
+// Bytes per sample frame (all channels) of `format`; 0 when its encoding is unset.
+int PcmBytesPerFrame(const v1::PcmFormat& format);
 
 // How the input is sent.
 struct SendOptions {
@@ -46,6 +65,15 @@ struct SendOptions {
   double pace_fps = 0;
   // Feature input: declare the frame count in the options (the header then knows the length).
   bool declare_frame_count = true;
+  // PCM input: the pace in multiples of real time (1 = as the music plays, k = k times faster,
+  // 0 = as fast as possible), in chunks of about `pcm_chunk_seconds` of music. A chunk is sent
+  // once its last sample exists at that pace (a source read as it arrives is also sent no
+  // earlier than it arrives).
+  double pcm_pace = 1.0;
+  double pcm_chunk_seconds = 0.02;
+  // PCM input: when set and true, the input ends at the next chunk (half-close), as if the
+  // source had ended: the server then flushes the dance and sends the summary (Ctrl-C in the CLI).
+  const std::atomic<bool>* stop_input = nullptr;
 };
 
 struct CallOptions {
@@ -80,21 +108,38 @@ class GenerateStream {
   // reached the end.
   absl::Status Finish();
 
+  // PCM input: the latency of every motion frame read so far, in order: its arrival (when Read()
+  // returned its chunk) minus the sending of the sample at its music time (PcmSendLog). Empty for
+  // other inputs. For the thread that calls Read().
+  const std::vector<double>& frame_latency_seconds() const { return frame_latencies_; }
+  // PCM input: when each sample was sent (null for other inputs).
+  const PcmSendLog* pcm_send_log() const { return pcm_log_.get(); }
+  // A failure of the input side (reading the PCM source): the call was cancelled because of it,
+  // and Finish() returns this status.
+  absl::Status send_error() const;
+
  private:
   friend class DanceClient;
   GenerateStream() = default;
   void SendInput(v1::GenerateOptions options, MusicInput input, SendOptions send);
+  // Sends PCM chunks at the pace; false when the call ended (or was cancelled) meanwhile.
+  bool SendPcm(MusicInput& input, const SendOptions& send);
+  // Waits until `due`; false when cancelled meanwhile. Wakes early to look at `stop`.
+  bool WaitUntil(std::chrono::steady_clock::time_point due, const std::atomic<bool>* stop);
 
   grpc::ClientContext context_;
   std::unique_ptr<grpc::ClientReaderWriter<v1::GenerateRequest, v1::GenerateResponse>> bidi_;
   std::unique_ptr<grpc::ClientReader<v1::GenerateResponse>> reader_;
   std::thread sender_;
-  std::mutex mu_;
+  mutable std::mutex mu_;
   std::condition_variable cancel_cv_;  // wakes a pacing sender
   bool cancelled_ = false;
   bool reads_done_ = false;
   bool finished_ = false;
   absl::Status status_;
+  absl::Status send_error_;              // guarded by mu_
+  std::shared_ptr<PcmSendLog> pcm_log_;  // PCM input
+  std::vector<double> frame_latencies_;  // PCM input, filled by Read()
 };
 
 // Everything a finished generation returned.
@@ -106,6 +151,8 @@ struct GenerationResult {
   // header.skeleton.
   std::vector<float> local_rotations, root_positions;
   v1::GenerationSummary summary;
+  // PCM input: one latency per frame, seconds (GenerateStream::frame_latency_seconds).
+  std::vector<double> frame_latency_seconds;
   int64_t frames() const { return static_cast<int64_t>(joints.size() / (kNumJoints * 3)); }
 };
 
@@ -124,8 +171,8 @@ class DanceClient {
                                                               const ChannelSecurity& security);
   explicit DanceClient(std::shared_ptr<grpc::Channel> channel);
 
-  // Generate (bidirectional): sends `options` (input kind set from `input`), then the input, then
-  // half-closes.
+  // Generate (bidirectional): sends `options` (input kind set from `input`; for PCM also
+  // options.pcm from the input's format), then the input, then half-closes.
   std::unique_ptr<GenerateStream> StartGenerate(v1::GenerateOptions options, MusicInput input,
                                                 const SendOptions& send = {},
                                                 const CallOptions& call = {});
