@@ -17,6 +17,8 @@ const char* CallLimitName(CallLimit limit) {
       return "idle";
     case CallLimit::kDuration:
       return "duration";
+    case CallLimit::kLiveDuration:
+      return "live_duration";
     case CallLimit::kWriteStall:
       return "write_stall";
   }
@@ -39,6 +41,10 @@ absl::Status ExpiryStatus(CallLimit limit, const CallLimits& limits) {
       return absl::DeadlineExceededError(
           absl::StrCat("the stream ran longer than ",
                        absl::FormatDuration(limits.max_stream_duration), " (max_stream_duration)"));
+    case CallLimit::kLiveDuration:
+      return absl::DeadlineExceededError(
+          absl::StrCat("the live stream ran longer than ",
+                       absl::FormatDuration(limits.max_live_duration), " (max_live_duration)"));
     case CallLimit::kWriteStall:
       return absl::DeadlineExceededError(
           absl::StrCat("the client read no response for ",
@@ -58,6 +64,11 @@ void WatchedCall::InputArrived(bool options) {
 void WatchedCall::InputClosed() {
   std::lock_guard<std::mutex> lock(mu_);
   input_open_ = false;
+}
+
+void WatchedCall::MarkLive() {
+  std::lock_guard<std::mutex> lock(mu_);
+  live_ = true;
 }
 
 void WatchedCall::WriteStarted() {
@@ -86,7 +97,11 @@ std::optional<CallLimit> WatchedCall::ExpiredLocked(absl::Time now,
   if (options_seen_ && input_open_ && now - last_input_ > limits.idle_timeout) {
     return CallLimit::kIdle;
   }
-  if (now - started_ > limits.max_stream_duration) return CallLimit::kDuration;
+  if (live_) {
+    if (now - started_ > limits.max_live_duration) return CallLimit::kLiveDuration;
+  } else if (now - started_ > limits.max_stream_duration) {
+    return CallLimit::kDuration;
+  }
   return std::nullopt;
 }
 
@@ -113,7 +128,7 @@ std::shared_ptr<WatchedCall> CallWatchdog::Watch(
 void CallWatchdog::Run() {
   const absl::Duration shortest =
       std::min({limits_.options_timeout, limits_.idle_timeout, limits_.max_stream_duration,
-                limits_.write_stall_timeout});
+                limits_.max_live_duration, limits_.write_stall_timeout});
   const absl::Duration tick =
       std::clamp(shortest / 4, absl::Milliseconds(10), absl::Milliseconds(250));
   std::unique_lock<std::mutex> lock(mu_);

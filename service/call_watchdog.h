@@ -1,7 +1,8 @@
 // The time limits of the generation RPCs (docs/service.md, "Time limits"): a call that has not
 // sent its options, a stream whose input stays open without a message, a stream that runs too
-// long, and a write the client does not read. Deadlines only bound what a client asks for; these
-// bound what a client can hold: without them, a few connections keep every slot forever.
+// long (a live one: its own, longer limit), and a write the client does not read. Deadlines only
+// bound what a client asks for; these bound what a client can hold: without them, a few connections
+// keep every slot forever.
 //
 // One thread checks every watched call each tick (limits / 4, at most 250 ms); an expired call
 // gets one callback, on that thread, and is then no longer watched.
@@ -21,13 +22,15 @@
 namespace bailando::service {
 
 // Which limit a call passed (also the label of bailando_timeouts_total).
-enum class CallLimit { kOptions, kIdle, kDuration, kWriteStall };
-const char* CallLimitName(CallLimit limit);  // "options", "idle", "duration", "write_stall"
+enum class CallLimit { kOptions, kIdle, kDuration, kLiveDuration, kWriteStall };
+// "options", "idle", "duration", "live_duration", "write_stall"
+const char* CallLimitName(CallLimit limit);
 
 struct CallLimits {
   absl::Duration options_timeout;      // from the call's start to its options message
   absl::Duration idle_timeout;         // between input messages while the input is open
   absl::Duration max_stream_duration;  // from the call's start to its end
+  absl::Duration max_live_duration;    // the same for a live (PCM) stream, instead
   absl::Duration write_stall_timeout;  // one response message waiting for the client to read
 };
 
@@ -36,6 +39,7 @@ class WatchedCall {
  public:
   void InputArrived(bool options);  // a request message (options = it carried the options)
   void InputClosed();               // half-close: no more input expected
+  void MarkLive();                  // its options made it a live (PCM) stream
   void WriteStarted();
   void WriteDone();
   // The call is over: no callback starts after this returns, and a running one has returned
@@ -60,6 +64,7 @@ class WatchedCall {
   absl::Time last_input_;
   bool options_seen_;
   bool input_open_;
+  bool live_ = false;
   std::optional<absl::Time> write_since_;
   bool ended_ = false;
   std::optional<std::thread::id> firing_on_;  // the watchdog thread while it runs the callback

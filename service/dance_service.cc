@@ -172,6 +172,7 @@ grpc::ServerUnaryReactor* DanceServiceImpl::GetModelInfo(grpc::CallbackServerCon
   limits->set_max_queued_streams(config.max_queued_streams);
   limits->set_max_decoded_samples(config.max_decoded_samples);
   limits->set_max_buffered_bytes(config.max_buffered_bytes);
+  limits->set_max_live_seconds(absl::ToDoubleSeconds(config.max_live_duration));
   reactor->Finish(grpc::Status::OK);
   return reactor;
 }

@@ -15,6 +15,10 @@ ModelBackend FacadeBackend() {
                                 const AudioLimits& limits, const ExtractOptions& options) {
     return ExtractFeaturesFromBytes(audio, profile, limits, options);
   };
+  backend.validate_pcm_format = [](const PcmFormat& format) { return ValidatePcmFormat(format); };
+  backend.make_live_extractor = [](const PcmFormat& format, const LiveFeatureOptions& options) {
+    return LiveFeatureExtractor::Create(format, options);
+  };
   return backend;
 }
 

@@ -1,7 +1,9 @@
 // Generation reactors: input handling and the one-write-at-a-time output pump.
 #include "service/generate_reactor.h"
 
+#include <chrono>
 #include <utility>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
@@ -22,6 +24,12 @@ namespace {
 // this, so the order does not decide the result (it did: a failed write always said cancelled).
 bool EndedByDeadline(const StreamSession& session) {
   return absl::Now() >= session.deadline() - absl::Milliseconds(250);
+}
+
+const std::string& InputName(v1::InputKind kind) { return v1::InputKind_Name(kind); }
+
+double SecondsSince(StreamSession::Clock::time_point start) {
+  return std::chrono::duration<double>(StreamSession::Clock::now() - start).count();
 }
 
 }  // namespace
@@ -239,7 +247,8 @@ absl::Status GenerateReactor::HandleMessage() {
         absl::StrCat("message ", messages_, " is ", bytes, " bytes; the limit is ",
                      config.max_message_bytes, " (max_message_bytes): send smaller chunks"));
   }
-  // The input is kept (audio until it is decoded, frames until the stream ends).
+  // The input is kept (audio until it is decoded, frames until the stream ends), except raw PCM,
+  // which is counted while the front end reads it (HandlePcm).
   if (absl::Status budget = buffered_.Add(static_cast<int64_t>(bytes)); !budget.ok()) {
     service_->metrics().rejections.WithLabel("memory_budget").Increment();
     return budget;
@@ -253,8 +262,10 @@ absl::Status GenerateReactor::HandleMessage() {
       }
       const absl::Time deadline = absl::FromChrono(context_->deadline());
       absl::StatusOr<std::shared_ptr<StreamSession>> started =
-          service_->StartStream(request_.options(), /*audio_rpc=*/false, deadline, this);
+          service_->StartStream(request_.options(), /*audio_rpc=*/false, deadline, this, &live_);
       if (!started.ok()) return started.status();
+      // A live stream's whole-call limit is max_live_duration (the watchdog learns it now).
+      if (live_ != nullptr && watch_ != nullptr) watch_->MarkLive();
       AttachSession(*started);
       return absl::OkStatus();
     }
@@ -262,9 +273,11 @@ absl::Status GenerateReactor::HandleMessage() {
       if (stream == nullptr) {
         return absl::InvalidArgumentError("the first message must carry the options (got audio)");
       }
+      if (stream->options().live()) return HandlePcm(*stream, static_cast<int64_t>(bytes));
       if (stream->options().input != v1::INPUT_KIND_AUDIO) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "message ", messages_, " is audio, but options.input is INPUT_KIND_FEATURES"));
+        return absl::InvalidArgumentError(absl::StrCat("message ", messages_,
+                                                       " is audio, but options.input is ",
+                                                       InputName(stream->options().input)));
       }
       const std::string& data = request_.audio().data();
       if (static_cast<int64_t>(audio_.size() + data.size()) > config.max_audio_bytes) {
@@ -281,7 +294,9 @@ absl::Status GenerateReactor::HandleMessage() {
       }
       if (stream->options().input != v1::INPUT_KIND_FEATURES) {
         return absl::InvalidArgumentError(absl::StrCat(
-            "message ", messages_, " is feature frames, but options.input is INPUT_KIND_AUDIO"));
+            "message ", messages_, " is feature frames, but options.input is ",
+            InputName(stream->options().input),
+            stream->options().live() ? " (send the samples in AudioChunk messages)" : ""));
       }
       const auto& values = request_.features().values();
       absl::Span<const float> frames(values.data(), static_cast<size_t>(values.size()));
@@ -298,10 +313,89 @@ absl::Status GenerateReactor::HandleMessage() {
   return absl::InvalidArgumentError(absl::StrCat("message ", messages_, " has no payload"));
 }
 
+absl::Status GenerateReactor::HandlePcm(StreamSession& stream, int64_t message_bytes) {
+  const StreamSession::Clock::time_point arrived = StreamSession::Clock::now();
+  const std::string& data = request_.audio().data();
+  std::vector<float> frames;
+  std::vector<double> beats;
+  absl::Status pushed = StatusFromExceptions("the live front end", [&] {
+    absl::Status status = live_->PushBytes(
+        absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(data.data()), data.size()), &frames);
+    if (status.ok()) beats = live_->TakeNewBeats();
+    return status;
+  });
+  const double seconds = SecondsSince(arrived);
+  // The chunk is read: the front end keeps at most a partial sample of it (AppendLive counts it).
+  buffered_.Release(message_bytes);
+  if (!pushed.ok()) {
+    return absl::Status(pushed.code(),
+                        absl::StrCat("message ", messages_, " (PCM input): ", pushed.message()));
+  }
+  return AppendLive(stream, frames, std::move(beats), arrived, seconds);
+}
+
+absl::Status GenerateReactor::FinishPcm(StreamSession& stream) {
+  const StreamSession::Clock::time_point start = StreamSession::Clock::now();
+  std::vector<float> frames;
+  std::vector<double> beats;
+  absl::Status finished = StatusFromExceptions("the live front end", [&] {
+    absl::Status status = live_->Finish(&frames);
+    if (status.ok()) beats = live_->TakeNewBeats();
+    return status;
+  });
+  const double seconds = SecondsSince(start);
+  if (!finished.ok()) {
+    // Too few samples is the client's input, as too few feature frames is (INVALID_ARGUMENT).
+    const absl::StatusCode code = finished.code() == absl::StatusCode::kFailedPrecondition
+                                      ? absl::StatusCode::kInvalidArgument
+                                      : finished.code();
+    return absl::Status(code, absl::StrCat("PCM input: ", finished.message()));
+  }
+  return AppendLive(stream, frames, std::move(beats), start, seconds);
+}
+
+absl::Status GenerateReactor::AppendLive(StreamSession& stream, const std::vector<float>& frames,
+                                         std::vector<double> beats,
+                                         StreamSession::Clock::time_point arrived,
+                                         double featurize_seconds) {
+  StreamSession::LiveInput input;
+  input.frames = frames;
+  input.beats = std::move(beats);
+  input.bpm = live_->bpm();
+  input.samples_received = live_->samples_received();
+  input.arrived = arrived;
+  input.featurize_seconds = featurize_seconds;
+  if (absl::Status appended = stream.AppendLiveInput(input); !appended.ok()) return appended;
+  service_->Notify(stream.id());
+  // What live input keeps (bytes): the partial sample, and the frames the workers have not taken
+  // (read now; taken frames are counted until the next chunk re-counts).
+  const int64_t held = static_cast<int64_t>(live_->pending_bytes()) + stream.pending_music_bytes();
+  if (held > live_held_bytes_) {
+    if (absl::Status budget = buffered_.Add(held - live_held_bytes_); !budget.ok()) {
+      service_->metrics().rejections.WithLabel("memory_budget").Increment();
+      return budget;
+    }
+  } else {
+    buffered_.Release(live_held_bytes_ - held);
+  }
+  live_held_bytes_ = held;
+  return absl::OkStatus();
+}
+
 void GenerateReactor::HandleEndOfInput() {
   std::shared_ptr<StreamSession> stream = session();
   if (stream == nullptr) {
     FinishWithError(absl::InvalidArgumentError("the stream ended before its options message"));
+    return;
+  }
+  if (stream->options().live()) {
+    if (absl::Status finished = FinishPcm(*stream); !finished.ok()) {
+      FinishWithError(finished);
+      return;
+    }
+    live_.reset();  // its windows are no longer needed
+    stream->EndOfInput();
+    service_->Notify(stream->id());
     return;
   }
   if (stream->options().input == v1::INPUT_KIND_AUDIO) {

@@ -61,7 +61,7 @@ class SessionWriterReactor : public Base, public OutputSink {
   bool cancelled_ = false;
 };
 
-// Generate: options, then audio chunks or feature frames, then half-close.
+// Generate: options, then audio chunks (a file, or raw PCM) or feature frames, then half-close.
 class GenerateReactor final
     : public SessionWriterReactor<
           grpc::ServerBidiReactor<v1::GenerateRequest, v1::GenerateResponse>> {
@@ -74,12 +74,24 @@ class GenerateReactor final
   absl::Status HandleMessage();
   void HandleEndOfInput();
   void LeavePending();  // the call is no longer waiting for its options
+  // INPUT_KIND_PCM: one AudioChunk through the live front end (its `message_bytes` were counted
+  // in the input budget on arrival and are released here), and the half-close.
+  absl::Status HandlePcm(StreamSession& stream, int64_t message_bytes);
+  absl::Status FinishPcm(StreamSession& stream);
+  // Hands what the front end made (frames, new beats) to the session and re-counts what stays
+  // buffered: the front end's partial sample and the frames no worker has taken yet.
+  absl::Status AppendLive(StreamSession& stream, const std::vector<float>& frames,
+                          std::vector<double> beats, StreamSession::Clock::time_point arrived,
+                          double featurize_seconds);
 
   v1::GenerateRequest request_;
   bool pending_ = false;  // counted in ServiceContext's pending calls
   int64_t messages_ = 0;
   int64_t frames_received_ = 0;
   std::string audio_;  // audio input collects the whole file (features are global)
+  // PCM input: featurised as it arrives (created with the stream, from its options).
+  std::unique_ptr<LiveFeatureExtractor> live_;
+  int64_t live_held_bytes_ = 0;  // counted in buffered_ for what live input keeps
 };
 
 // GenerateFromAudio: one request with the whole file.

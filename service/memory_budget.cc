@@ -1,12 +1,21 @@
 // The buffered-input memory budget (see memory_budget.h).
 #include "service/memory_budget.h"
 
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
 
 namespace bailando::service {
 
 MemoryBudget::Share::~Share() {
   if (bytes_ > 0) budget_->used_.fetch_sub(bytes_);
+}
+
+void MemoryBudget::Share::Release(int64_t bytes) {
+  const int64_t released = std::min(std::max<int64_t>(bytes, 0), bytes_);
+  if (released == 0) return;
+  bytes_ -= released;
+  budget_->used_.fetch_sub(released);
 }
 
 absl::Status MemoryBudget::Share::Add(int64_t bytes) {

@@ -18,7 +18,8 @@ class MemoryBudget {
   int64_t used() const { return used_.load(); }
   int64_t limit() const { return limit_; }
 
-  // One call's share: grows with what the call buffers, released as a whole when destroyed.
+  // One call's share: grows with what the call buffers, released as a whole when destroyed (or
+  // in part, for input the call no longer holds: a live stream's processed PCM).
   class Share {
    public:
     explicit Share(MemoryBudget* budget) : budget_(budget) {}
@@ -28,6 +29,8 @@ class MemoryBudget {
     // RESOURCE_EXHAUSTED (naming max_buffered_bytes) when the budget cannot take `bytes` more;
     // then nothing is added.
     absl::Status Add(int64_t bytes);
+    // Gives back min(bytes, this share's bytes): what the call has let go of.
+    void Release(int64_t bytes);
     int64_t bytes() const { return bytes_; }
 
    private:

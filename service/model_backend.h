@@ -9,6 +9,7 @@
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "core/audio/live_features.h"
 #include "core/audio/music_features.h"
 #include "core/generation/dance_model.h"
 
@@ -25,6 +26,12 @@ struct ModelBackend {
                                               FeatureProfile profile, const AudioLimits& limits,
                                               const ExtractOptions& options)>
       extract_features;
+  // The live front end (INPUT_KIND_PCM, live_features.h): the format check the options go
+  // through (ValidatePcmFormat) and a stream's extractor. Both empty: PCM streams are refused.
+  std::function<absl::Status(const PcmFormat& format)> validate_pcm_format;
+  std::function<absl::StatusOr<std::unique_ptr<LiveFeatureExtractor>>(
+      const PcmFormat& format, const LiveFeatureOptions& options)>
+      make_live_extractor;
 };
 
 }  // namespace bailando::service

@@ -93,6 +93,13 @@ absl::Status ServerConfig::Validate() const {
           "server config: ", name, " = ", absl::FormatDuration(value), " is outside [10ms, 24h]"));
     }
   }
+  // A live source (a DJ set, a radio stream) may run for days; a week bounds what one client
+  // holds a slot for.
+  if (max_live_duration < absl::Milliseconds(10) || max_live_duration > absl::Hours(7 * 24)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("server config: max_live_duration = ", absl::FormatDuration(max_live_duration),
+                     " is outside [10ms, 168h]"));
+  }
   return absl::OkStatus();
 }
 
@@ -128,6 +135,7 @@ std::string ServerConfig::ToString() const {
       "options_timeout=", absl::FormatDuration(options_timeout), "\n",                       //
       "idle_timeout=", absl::FormatDuration(idle_timeout), "\n",                             //
       "max_stream_duration=", absl::FormatDuration(max_stream_duration), "\n",               //
+      "max_live_duration=", absl::FormatDuration(max_live_duration), "\n",                   //
       "write_stall_timeout=", absl::FormatDuration(write_stall_timeout), "\n",               //
       "max_pending_calls=", max_pending_calls, "\n",                                         //
       "max_message_bytes=", max_message_bytes, "\n",                                         //

@@ -74,6 +74,9 @@ struct ServerConfig {
   absl::Duration options_timeout = absl::Seconds(10);  // call start -> its options message
   absl::Duration idle_timeout = absl::Seconds(30);     // between input messages while input is open
   absl::Duration max_stream_duration = absl::Minutes(30);  // call start -> its end
+  // A live (PCM) stream's whole-call limit instead of max_stream_duration; also its music:
+  // at most this x 7.5 music frames, however fast the samples come.
+  absl::Duration max_live_duration = absl::Hours(4);
   absl::Duration write_stall_timeout = absl::Seconds(30);  // one response the client does not read
   int max_pending_calls = 64;  // Generate calls that have not sent their options yet
 

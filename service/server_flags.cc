@@ -67,6 +67,9 @@ ABSL_FLAG(absl::Duration, idle_timeout, kDefaults.idle_timeout,
           "A stream whose input is open but silent this long ends (DEADLINE_EXCEEDED)");
 ABSL_FLAG(absl::Duration, max_stream_duration, kDefaults.max_stream_duration,
           "A stream running longer ends (DEADLINE_EXCEEDED)");
+ABSL_FLAG(absl::Duration, max_live_duration, kDefaults.max_live_duration,
+          "A live (PCM) stream running longer ends (DEADLINE_EXCEEDED), instead of "
+          "max_stream_duration; also its music: at most this much");
 ABSL_FLAG(absl::Duration, write_stall_timeout, kDefaults.write_stall_timeout,
           "A stream whose client reads no response this long is cancelled");
 ABSL_FLAG(int, max_pending_calls, kDefaults.max_pending_calls,
@@ -116,6 +119,7 @@ const std::vector<std::string>& ServerFlagNames() {
                                                  "options_timeout",
                                                  "idle_timeout",
                                                  "max_stream_duration",
+                                                 "max_live_duration",
                                                  "write_stall_timeout",
                                                  "max_pending_calls",
                                                  "max_message_bytes",
@@ -173,6 +177,7 @@ ServerConfig ServerConfigFromFlags() {
   config.options_timeout = absl::GetFlag(FLAGS_options_timeout);
   config.idle_timeout = absl::GetFlag(FLAGS_idle_timeout);
   config.max_stream_duration = absl::GetFlag(FLAGS_max_stream_duration);
+  config.max_live_duration = absl::GetFlag(FLAGS_max_live_duration);
   config.write_stall_timeout = absl::GetFlag(FLAGS_write_stall_timeout);
   config.max_pending_calls = absl::GetFlag(FLAGS_max_pending_calls);
   config.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);

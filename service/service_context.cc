@@ -30,6 +30,18 @@ ModelBackend GuardedBackend(ModelBackend backend) {
     return StatusFromExceptions("the music front end",
                                 [&] { return extract(audio, profile, limits, options); });
   };
+  if (backend.validate_pcm_format) {
+    guarded.validate_pcm_format =
+        [validate = std::move(backend.validate_pcm_format)](const PcmFormat& format) {
+          return StatusFromExceptions("the live front end", [&] { return validate(format); });
+        };
+  }
+  if (backend.make_live_extractor) {
+    guarded.make_live_extractor = [make = std::move(backend.make_live_extractor)](
+                                      const PcmFormat& format, const LiveFeatureOptions& options) {
+      return StatusFromExceptions("the live front end", [&] { return make(format, options); });
+    };
+  }
   return guarded;
 }
 
@@ -41,7 +53,8 @@ ServiceContext::ServiceContext(ServerConfig config, ModelBackend backend)
       admission_(Admission::Limits{config_.max_active_streams, config_.max_queued_streams}),
       input_budget_(config_.max_buffered_bytes),
       watchdog_(CallLimits{config_.options_timeout, config_.idle_timeout,
-                           config_.max_stream_duration, config_.write_stall_timeout}),
+                           config_.max_stream_duration, config_.max_live_duration,
+                           config_.write_stall_timeout}),
       featurizers_(config_.featurize_threads) {
   metrics_.SetStreamGauges([this] { return static_cast<double>(admission_.active()); },
                            [this] { return static_cast<double>(admission_.queued()); });
@@ -96,7 +109,8 @@ AudioLimits ServiceContext::audio_limits() const {
 }
 
 absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
-    const v1::GenerateOptions& options, bool audio_rpc, absl::Time deadline, OutputSink* sink) {
+    const v1::GenerateOptions& options, bool audio_rpc, absl::Time deadline, OutputSink* sink,
+    std::unique_ptr<LiveFeatureExtractor>* live) {
   Scheduler* scheduler = scheduler_.load(std::memory_order_acquire);
   if (scheduler == nullptr) {
     metrics_.rejections.WithLabel("not_ready").Increment();
@@ -108,11 +122,24 @@ absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
     return absl::UnavailableError("server is shutting down; retry on another replica");
   }
   const ModelInfo& info = model_->info();
-  absl::StatusOr<StreamOptions> resolved =
-      ResolveStreamOptions(options, info, config_.max_music_frames, audio_rpc);
+  absl::StatusOr<StreamOptions> resolved = ResolveStreamOptions(
+      options, info, config_.max_music_frames, audio_rpc, backend_.validate_pcm_format);
   if (!resolved.ok()) {
-    metrics_.rejections.WithLabel("invalid_argument").Increment();
+    if (resolved.status().code() == absl::StatusCode::kInvalidArgument) {
+      metrics_.rejections.WithLabel("invalid_argument").Increment();
+    }
     return resolved.status();
+  }
+  // A live stream's front end, before it takes a slot: its delay goes into the header.
+  std::unique_ptr<LiveFeatureExtractor> extractor;
+  if (resolved->live()) {
+    if (live == nullptr || !backend_.make_live_extractor) {
+      return absl::UnimplementedError("INPUT_KIND_PCM: this server has no live front end");
+    }
+    absl::StatusOr<std::unique_ptr<LiveFeatureExtractor>> made =
+        backend_.make_live_extractor(resolved->pcm, LiveFeatureOptions{.music_beats = true});
+    if (!made.ok()) return made.status();
+    extractor = *std::move(made);
   }
   absl::StatusOr<std::unique_ptr<GenerationSession>> generation =
       model_->NewSession(resolved->session);
@@ -131,6 +158,12 @@ absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
   session_config.min_codes_per_chunk = config_.min_codes_per_chunk;
   session_config.outbox_capacity = config_.outbox_messages;
   session_config.max_music_frames = config_.max_music_frames;
+  if (extractor != nullptr) {
+    session_config.header.set_feature_delay_seconds(extractor->feature_delay_seconds());
+    // Music time, not wall time: a client may send faster than real time (a file at speed).
+    session_config.max_music_frames =
+        static_cast<int64_t>(absl::ToDoubleSeconds(config_.max_live_duration) * kMusicFps);
+  }
   session_config.deadline = deadline;
   session_config.skeleton = info.rest_skeleton;
   auto session = std::make_shared<StreamSession>(std::move(session_config), *std::move(generation),
@@ -141,6 +174,7 @@ absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
     session->DetachSink();
     return submitted;
   }
+  if (live != nullptr) *live = std::move(extractor);
   return session;
 }
 

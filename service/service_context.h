@@ -39,9 +39,11 @@ class ServiceContext {
 
   // Options -> an admitted stream whose output goes to `sink`. INVALID_ARGUMENT (bad options),
   // FAILED_PRECONDITION (model loading), RESOURCE_EXHAUSTED (full), UNAVAILABLE (draining).
-  absl::StatusOr<std::shared_ptr<StreamSession>> StartStream(const v1::GenerateOptions& options,
-                                                             bool audio_rpc, absl::Time deadline,
-                                                             OutputSink* sink);
+  // A live (PCM) stream also gets its front end in `*live` (which must then not be null); its
+  // header (sent at once) carries the front end's delay.
+  absl::StatusOr<std::shared_ptr<StreamSession>> StartStream(
+      const v1::GenerateOptions& options, bool audio_rpc, absl::Time deadline, OutputSink* sink,
+      std::unique_ptr<LiveFeatureExtractor>* live = nullptr);
   // The audio input is complete: decode + featurise on the featurizer pool, then generate.
   void SubmitAudio(std::shared_ptr<StreamSession> session, std::string audio);
   // Forwards to the scheduler (no-op before the model is loaded).

@@ -15,7 +15,7 @@ ServiceMetrics::ServiceMetrics()
       timeouts(registry.AddCounterFamily(
           "bailando_timeouts_total",
           "Calls ended by a server time limit (options_timeout, idle_timeout, "
-          "max_stream_duration, write_stall_timeout), by limit.",
+          "max_stream_duration, max_live_duration, write_stall_timeout), by limit.",
           "limit")),
       frames_generated(registry.AddCounter("bailando_frames_generated_total",
                                            "Dance frames (60 fps) sent to clients.")),
@@ -36,9 +36,24 @@ ServiceMetrics::ServiceMetrics()
       queue_wait_seconds(registry.AddHistogram("bailando_queue_wait_seconds",
                                                "Time a stream waited for an active slot.",
                                                ExponentialBuckets(0.001, 2, 16))),
-      featurize_seconds(registry.AddHistogram("bailando_featurize_seconds",
-                                              "Audio decode + feature extraction time.",
-                                              ExponentialBuckets(0.01, 2, 12))) {}
+      featurize_seconds(registry.AddHistogram(
+          "bailando_featurize_seconds",
+          "Audio decode + feature extraction time (a live stream's: its total).",
+          ExponentialBuckets(0.01, 2, 12))),
+      live_feature_delay_seconds(registry.AddHistogram(
+          "bailando_live_feature_delay_seconds",
+          "The live front end's fixed delay (seconds of music), one observation per live stream.",
+          {0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.75, 1})),
+      // 10 ms .. 22 s: low-latency mode's fraction of a second up to exact mode's lookahead
+      // (3.3 s of music) on a loaded server.
+      live_frame_latency_seconds(registry.AddHistogram(
+          "bailando_live_frame_latency_seconds",
+          "Live streams, per motion chunk: arrival of the sample at its first frame's music time "
+          "to the chunk queued for sending.",
+          ExponentialBuckets(0.01, 1.5, 20))) {
+  registry.AddGauge("bailando_live_streams", "Live (PCM) streams admitted and not ended.",
+                    [this] { return static_cast<double>(live_streams.load()); });
+}
 
 void ServiceMetrics::SetStreamGauges(std::function<double()> active,
                                      std::function<double()> queued) {

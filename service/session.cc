@@ -1,6 +1,8 @@
 // A generation stream's state machine: input buffering, stepping hooks, outbox.
 #include "service/session.h"
 
+#include <algorithm>
+#include <cmath>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -31,6 +33,12 @@ double Seconds(StreamSession::Clock::duration d) {
   return std::chrono::duration<double>(d).count();
 }
 
+// The arrival record of a live stream whose frames are not sent (a paused reader) grows by one
+// entry per chunk; past this many (16 bytes each) the newest chunk is merged into the previous
+// entry, whose earlier arrival time then stands for both (latencies of those frames read high,
+// never low).
+constexpr size_t kMaxSampleArrivals = 4096;
+
 }  // namespace
 
 StreamSession::StreamSession(Config config, std::unique_ptr<GenerationSession> generation,
@@ -40,11 +48,21 @@ StreamSession::StreamSession(Config config, std::unique_ptr<GenerationSession> g
       generation_(std::move(generation)),
       decoder_(std::move(decoder)) {
   if (config_.options.rotations) rotations_.emplace(config_.skeleton);
-  if (config_.options.input == v1::INPUT_KIND_FEATURES) {
+  if (config_.options.input == v1::INPUT_KIND_FEATURES || config_.options.live()) {
     v1::GenerateResponse header;
     *header.mutable_header() = config_.header;
     outbox_.push_back(std::move(header));
   }
+  if (config_.options.live() && metrics_ != nullptr) {
+    live_counted_ = true;
+    metrics_->live_streams.fetch_add(1);
+    metrics_->live_feature_delay_seconds.Observe(config_.header.feature_delay_seconds());
+  }
+}
+
+StreamSession::~StreamSession() {
+  std::lock_guard<std::mutex> lock(mu_);
+  EndLiveStreamLocked();  // a session dropped without an end (its start failed)
 }
 
 double StreamSession::SecondsSinceStart(Clock::time_point t) const {
@@ -56,22 +74,54 @@ double StreamSession::SecondsSinceStart(Clock::time_point t) const {
 absl::Status StreamSession::AppendFeatures(absl::Span<const float> frames) {
   std::lock_guard<std::mutex> lock(mu_);
   if (ended_) return absl::OkStatus();  // the stream's outcome is already decided
+  return AppendFramesLocked(frames, /*beat_column=*/true);
+}
+
+absl::Status StreamSession::AppendFramesLocked(absl::Span<const float> frames, bool beat_column) {
   const int64_t n = static_cast<int64_t>(frames.size() / kMusicFeatureDim);
   if (music_frames_received_ + n > config_.max_music_frames) {
+    const double seconds = static_cast<double>(config_.max_music_frames) / kMusicFps;
     return absl::InvalidArgumentError(
-        absl::StrCat("the stream sent more than ", config_.max_music_frames,
-                     " music frames (the server's max_music_frames limit, ",
-                     static_cast<double>(config_.max_music_frames) / kMusicFps, " s at 7.5 fps)"));
+        config_.options.live()
+            ? absl::StrCat("the live stream's music passed ", config_.max_music_frames, " frames (",
+                           seconds, " s at 7.5 fps: the server's max_live_duration)")
+            : absl::StrCat("the stream sent more than ", config_.max_music_frames,
+                           " music frames (the server's max_music_frames limit, ", seconds,
+                           " s at 7.5 fps)"));
   }
   const int64_t declared = config_.options.declared_music_frames;
   if (declared > 0 && music_frames_received_ + n > declared) {
     return absl::InvalidArgumentError(absl::StrCat("the stream sent more music frames than the ",
                                                    declared, " declared in options.music_frames"));
   }
-  AppendBeatTimes(frames, music_frames_received_, &beat_times_);
+  if (beat_column) AppendBeatTimes(frames, music_frames_received_, &beat_times_);
   pending_music_.insert(pending_music_.end(), frames.begin(), frames.end());
   music_frames_received_ += n;
   return absl::OkStatus();
+}
+
+absl::Status StreamSession::AppendLiveInput(const LiveInput& input) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (ended_) return absl::OkStatus();
+  featurize_seconds_ += input.featurize_seconds;
+  const int64_t received = arrivals_.empty() ? 0 : arrivals_.back().end_sample;
+  if (input.samples_received > received) {
+    if (arrivals_.size() >= kMaxSampleArrivals) {
+      arrivals_.back().end_sample = input.samples_received;
+    } else {
+      arrivals_.push_back({input.samples_received, input.arrived});
+    }
+  }
+  // The online beats, not the beat column: they are what the summary reports for PCM input.
+  beat_times_.insert(beat_times_.end(), input.beats.begin(), input.beats.end());
+  unsent_beats_.insert(unsent_beats_.end(), input.beats.begin(), input.beats.end());
+  bpm_ = input.bpm;
+  return AppendFramesLocked(input.frames, /*beat_column=*/false);
+}
+
+int64_t StreamSession::pending_music_bytes() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return static_cast<int64_t>(pending_music_.size() * sizeof(float));
 }
 
 void StreamSession::SetAudioFeatures(std::vector<float> frames, const MusicBeats& beats,
@@ -122,7 +172,17 @@ void StreamSession::EndWithStatusLocked(const absl::Status& status) {
     outbox_.clear();
     pending_music_.clear();
   }
+  arrivals_.clear();
+  EndLiveStreamLocked();
   if (metrics_ != nullptr) metrics_->streams_finished.WithLabel(ResultLabel(status)).Increment();
+}
+
+void StreamSession::EndLiveStreamLocked() {
+  if (!live_counted_) return;
+  live_counted_ = false;
+  metrics_->live_streams.fetch_sub(1);
+  // Audio files observe the histogram once per file; a live stream once, with its total.
+  metrics_->featurize_seconds.Observe(featurize_seconds_);
 }
 
 void StreamSession::EnqueueLocked(v1::GenerateResponse message) {
@@ -283,8 +343,37 @@ absl::Status StreamSession::PushDecoded(bool final) {
     time_to_first_frame_ = SecondsSinceStart(done);
     if (metrics_ != nullptr) metrics_->time_to_first_frame_seconds.Observe(*time_to_first_frame_);
   }
+  if (config_.options.live()) CompleteLiveChunkLocked(message.mutable_motion(), done);
   EnqueueLocked(std::move(message));
   return absl::OkStatus();
+}
+
+void StreamSession::CompleteLiveChunkLocked(v1::MotionChunk* chunk, Clock::time_point queued) {
+  chunk->mutable_beat_times_seconds()->Add(unsent_beats_.begin(), unsent_beats_.end());
+  unsent_beats_.clear();
+  if (arrivals_.empty()) return;
+  // Dance frame f belongs to the music f / 60 s after the first sample: sample floor(f * rate /
+  // 60) of the input (per channel).
+  const double rate = config_.options.pcm.sample_rate_hz;
+  auto sample_of = [rate](int64_t frame) {
+    return static_cast<int64_t>(std::floor(static_cast<double>(frame) * rate / kDanceFps));
+  };
+  const int64_t sample = sample_of(chunk->first_frame());
+  // The first chunk that brought that sample; a sample past the input's end (the last frames,
+  // computed with the front end's end padding) counts from the last chunk.
+  auto holder = std::upper_bound(
+      arrivals_.begin(), arrivals_.end(), sample,
+      [](int64_t s, const SampleArrival& arrival) { return s < arrival.end_sample; });
+  const Clock::time_point arrived = holder != arrivals_.end() ? holder->at : arrivals_.back().at;
+  if (metrics_ != nullptr) {
+    metrics_->live_frame_latency_seconds.Observe(std::max(0.0, Seconds(queued - arrived)));
+  }
+  // Later chunks start at or after the next frame: keep the entry holding its sample, and the
+  // last entry (the input's end).
+  const int64_t next_sample = sample_of(chunk->first_frame() + chunk->num_frames());
+  while (arrivals_.size() > 1 && arrivals_.front().end_sample <= next_sample) {
+    arrivals_.pop_front();
+  }
 }
 
 void StreamSession::Finish() {
@@ -334,7 +423,8 @@ bool StreamSession::Runnable() const {
 
 bool StreamSession::AwaitsStreamedInput() const {
   std::lock_guard<std::mutex> lock(mu_);
-  return config_.options.input == v1::INPUT_KIND_FEATURES && !input_ended_ && !ended_;
+  return (config_.options.input == v1::INPUT_KIND_FEATURES || config_.options.live()) &&
+         !input_ended_ && !ended_;
 }
 
 bool StreamSession::first_frames_sent() const {

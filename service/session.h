@@ -39,7 +39,8 @@ class StreamSession {
   struct Config {
     uint64_t id = 0;
     StreamOptions options;
-    // Sent first: at once for feature input, once the frame count is known for audio input.
+    // Sent first: at once for feature and PCM input, once the frame count is known for audio
+    // input.
     v1::StreamHeader header;
     int64_t frames_per_code = 8;
     // The decoder's lookahead (DanceModel::decode_context_codes): in exact mode a code can be
@@ -49,8 +50,9 @@ class StreamSession {
     // new codes can be decoded: each run decodes its codes plus the context on both sides, so
     // larger chunks cost less per frame and arrive less often. The stream's end flushes the rest.
     int64_t min_codes_per_chunk = 1;
-    int outbox_capacity = 8;          // messages; at capacity the stream is not stepped
-    int64_t max_music_frames = 4500;  // per stream
+    int outbox_capacity = 8;  // messages; at capacity the stream is not stepped
+    // Per stream: max_music_frames, or for a live (PCM) stream max_live_duration x 7.5.
+    int64_t max_music_frames = 4500;
     absl::Time deadline = absl::InfiniteFuture();
     // The skeleton of rotation outputs (options.rotations): the model's rest skeleton.
     motion::RestSkeleton skeleton;
@@ -59,6 +61,7 @@ class StreamSession {
   // `metrics` may be null (unit tests).
   StreamSession(Config config, std::unique_ptr<GenerationSession> generation,
                 std::unique_ptr<StreamingDecoder> decoder, ServiceMetrics* metrics);
+  ~StreamSession();
 
   uint64_t id() const { return config_.id; }
   const StreamOptions& options() const { return config_.options; }
@@ -73,7 +76,22 @@ class StreamSession {
   // Audio input: the extracted features (7.5 fps) and the music's beats (the summary's).
   void SetAudioFeatures(std::vector<float> frames, const MusicBeats& beats,
                         double featurize_seconds);
-  // The client half-closed (feature input: no more frames).
+  // Live (PCM) input: what the front end made of one AudioChunk (or of the half-close).
+  struct LiveInput {
+    absl::Span<const float> frames;  // (n, 438), n >= 0: the frames that became complete
+    std::vector<double> beats;     // committed since the last chunk, seconds from the first sample
+    double bpm = 0;                // the online tempo estimate so far
+    int64_t samples_received = 0;  // per channel, at the input rate, after this chunk
+    Clock::time_point arrived;     // when the chunk reached the server
+    double featurize_seconds = 0;  // spent in the front end on it
+  };
+  // Appends the frames (INVALID_ARGUMENT past max_music_frames, naming max_live_duration), queues
+  // the beats for the next motion chunk and the summary, and records when the samples arrived
+  // (for bailando_live_frame_latency_seconds).
+  absl::Status AppendLiveInput(const LiveInput& input);
+  // Bytes of music frames that arrived and no worker has taken yet (float32).
+  int64_t pending_music_bytes() const;
+  // The client half-closed (feature and PCM input: no more frames).
   void EndOfInput();
   // Ends the stream with a non-OK status (bad input, cancellation, featurizer error, shutdown):
   // pending output is dropped. No effect once the stream has ended.
@@ -111,7 +129,7 @@ class StreamSession {
   // Whether the stream can make progress if scheduled again now (a step or the final flush is
   // due, or input has arrived that Prepare has not seen).
   bool Runnable() const;
-  // Feature input still open: a frame may arrive at any moment (batch-fill heuristic).
+  // Feature or PCM input still open: a frame may arrive at any moment (batch-fill heuristic).
   bool AwaitsStreamedInput() const;
   // Some motion frames are in the outbox (or were taken): the stream's first frames are out.
   bool first_frames_sent() const;
@@ -123,6 +141,13 @@ class StreamSession {
   void EnqueueLocked(v1::GenerateResponse message);      // requires mu_
   absl::Status PushDecoded(bool final);                  // worker only
   double SecondsSinceStart(Clock::time_point t) const;
+  // Requires mu_: appends (n, 438) frames within the frame limit; `beat_column`: the summary's
+  // beats are the frames whose beat column is set (feature input).
+  absl::Status AppendFramesLocked(absl::Span<const float> frames, bool beat_column);
+  // Requires mu_, live streams: puts the beats since the last chunk into `chunk`, observes the
+  // latency of its first frame and forgets the arrivals no later frame needs.
+  void CompleteLiveChunkLocked(v1::MotionChunk* chunk, Clock::time_point queued);
+  void EndLiveStreamLocked();  // requires mu_: the live gauge and the featurize histogram, once
 
   const Config config_;
   ServiceMetrics* const metrics_;
@@ -153,6 +178,18 @@ class StreamSession {
   bool waiting_for_output_ = false;
   bool ended_ = false;
   absl::Status final_status_;  // valid once ended_
+
+  // Live (PCM) streams. One entry per received chunk that added samples: the stream's sample count
+  // after it and when it arrived. Entries wholly before the next unsent frame's sample are dropped
+  // as chunks are queued, so the record spans only the music between the last sent frame and
+  // the newest sample (bounded further by kMaxSampleArrivals).
+  struct SampleArrival {
+    int64_t end_sample = 0;  // samples (per channel) received up to and including this chunk
+    Clock::time_point at;
+  };
+  std::deque<SampleArrival> arrivals_;
+  std::vector<double> unsent_beats_;  // committed since the last motion chunk
+  bool live_counted_ = false;         // counted in ServiceMetrics::live_streams
 
   std::mutex sink_mu_;  // ordered before any reactor lock, which is ordered before mu_
   OutputSink* sink_ = nullptr;

@@ -29,6 +29,9 @@ v1::StreamHeader MakeStreamHeader(const ModelInfo& model, const StreamOptions& o
   header.set_top_k(sampling.top_k);
   header.set_top_p(static_cast<float>(sampling.top_p));
   header.set_seed(sampling.seed);
+  // A live stream runs until the client half-closes (expected_frames stays 0); the caller adds
+  // the front end's delay.
+  header.set_live(options.live());
   return header;
 }
 

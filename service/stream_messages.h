@@ -14,6 +14,7 @@
 
 namespace bailando::service {
 
+// live = true for PCM input; feature_delay_seconds is left to the caller (the front end knows it).
 v1::StreamHeader MakeStreamHeader(const ModelInfo& model, const StreamOptions& options,
                                   int64_t expected_frames);
 

@@ -8,20 +8,65 @@
 #include "absl/strings/str_cat.h"
 
 namespace bailando::service {
+namespace {
+
+// options.pcm -> the front end's PcmFormat: the encoding must be set (the proto's 0 is "unset");
+// the rate and channel ranges are the front end's own check.
+absl::StatusOr<PcmFormat> ResolvePcmFormat(const v1::PcmFormat& pcm,
+                                           const PcmFormatValidator& validate_pcm) {
+  PcmFormat format;
+  format.sample_rate_hz = pcm.sample_rate_hz();
+  format.channels = pcm.channels();
+  switch (pcm.encoding()) {
+    case v1::PCM_ENCODING_S16LE:
+      format.encoding = PcmEncoding::kS16Le;
+      break;
+    case v1::PCM_ENCODING_F32LE:
+      format.encoding = PcmEncoding::kF32Le;
+      break;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("options.pcm.encoding = ", pcm.encoding(),
+                       ": must be PCM_ENCODING_S16LE (1) or PCM_ENCODING_F32LE (2)"));
+  }
+  if (!validate_pcm) {
+    return absl::UnimplementedError("INPUT_KIND_PCM: this server has no live front end");
+  }
+  if (absl::Status valid = validate_pcm(format); !valid.ok()) {
+    return absl::Status(valid.code(), absl::StrCat("options.", valid.message()));
+  }
+  return format;
+}
+
+}  // namespace
 
 absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& options,
                                                    const ModelInfo& model, int64_t max_music_frames,
-                                                   bool audio_rpc) {
+                                                   bool audio_rpc,
+                                                   const PcmFormatValidator& validate_pcm) {
   StreamOptions out;
   if (audio_rpc) {
-    out.input = v1::INPUT_KIND_AUDIO;
+    out.input = v1::INPUT_KIND_AUDIO;  // a whole file, whatever options.input says
   } else if (options.input() == v1::INPUT_KIND_AUDIO ||
-             options.input() == v1::INPUT_KIND_FEATURES) {
+             options.input() == v1::INPUT_KIND_FEATURES || options.input() == v1::INPUT_KIND_PCM) {
     out.input = options.input();
   } else {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "options.input = ", options.input(),
+        ": must be INPUT_KIND_AUDIO (1), INPUT_KIND_FEATURES (2) or INPUT_KIND_PCM (3)"));
+  }
+  if (out.input == v1::INPUT_KIND_PCM) {
+    if (!options.has_pcm()) {
+      return absl::InvalidArgumentError(
+          "options.pcm is required with INPUT_KIND_PCM (sample_rate_hz, channels, encoding)");
+    }
+    absl::StatusOr<PcmFormat> format = ResolvePcmFormat(options.pcm(), validate_pcm);
+    if (!format.ok()) return format.status();
+    out.pcm = *format;
+  } else if (options.has_pcm()) {
     return absl::InvalidArgumentError(
-        absl::StrCat("options.input = ", options.input(),
-                     ": must be INPUT_KIND_AUDIO (1) or INPUT_KIND_FEATURES (2)"));
+        absl::StrCat("options.pcm is for INPUT_KIND_PCM only (this stream's input is ",
+                     v1::InputKind_Name(out.input), ")"));
   }
   if (!options.model().empty() && options.model() != model.name) {
     // The client's string is quoted back only in part: a status message is not an echo service.
@@ -83,7 +128,11 @@ absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& op
   if (options.music_frames() != 0) {
     if (out.input != v1::INPUT_KIND_FEATURES) {
       return absl::InvalidArgumentError(
-          "options.music_frames is for feature input only (audio's length is known once decoded)");
+          out.input == v1::INPUT_KIND_PCM
+              ? "options.music_frames is for feature input only (a live stream's length is not "
+                "known: it runs until the client half-closes)"
+              : "options.music_frames is for feature input only (audio's length is known once "
+                "decoded)");
     }
     if (options.music_frames() < 2 || options.music_frames() > max_music_frames) {
       return absl::InvalidArgumentError(

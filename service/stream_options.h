@@ -3,11 +3,13 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
 #include "bailando/v1/dance.pb.h"
+#include "core/audio/live_features.h"
 #include "core/generation/dance_model.h"
 
 namespace bailando::service {
@@ -20,13 +22,22 @@ struct StreamOptions {
   bool omit_codes = false;
   bool rotations = false;             // also send local rotations + root positions (core/motion)
   int64_t declared_music_frames = 0;  // 0 = not declared
+  PcmFormat pcm;                      // INPUT_KIND_PCM only: the layout of the samples
+  bool live() const { return input == v1::INPUT_KIND_PCM; }
 };
 
+// The live front end's format check (ValidatePcmFormat, live_features.h: InvalidArgument naming
+// "pcm.<field>"), injected so that this library does not link the DSP (service/model_backend.h).
+using PcmFormatValidator = std::function<absl::Status(const PcmFormat& format)>;
+
 // INVALID_ARGUMENT naming the field, its value and the allowed range. `audio_rpc`: the request
-// came through GenerateFromAudio (input kind implied).
+// came through GenerateFromAudio (input kind implied: audio). INPUT_KIND_PCM needs options.pcm,
+// checked by `validate_pcm` (UNIMPLEMENTED when the server has no live front end, i.e. it is
+// empty).
 absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& options,
                                                    const ModelInfo& model, int64_t max_music_frames,
-                                                   bool audio_rpc);
+                                                   bool audio_rpc,
+                                                   const PcmFormatValidator& validate_pcm);
 
 // Checks one FeatureFrames message: a non-zero multiple of kMusicFeatureDim finite floats.
 // `message_index` and `first_frame` (the stream's frame index of its first row) only make the

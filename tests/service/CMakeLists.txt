@@ -4,11 +4,15 @@
 # folder).
 add_library(bailando_service_testing STATIC fake_dance_model.cc)
 bailando_target_defaults(bailando_service_testing)
-target_link_libraries(bailando_service_testing PUBLIC bailando_service)
+# The real live (PCM) front end behind the fake model (fake_dance_model.h, FakeBackend).
+target_link_libraries(bailando_service_testing PUBLIC bailando_service bailando_audio)
 
 bailando_add_test(NAME service_metrics_test SOURCES metrics_test.cc LIBS bailando_service)
 bailando_add_test(NAME service_admission_test SOURCES admission_test.cc LIBS bailando_service)
-bailando_add_test(NAME service_stream_options_test SOURCES stream_options_test.cc LIBS bailando_service)
+# PcmFormat goes through the live front end's own check (ValidatePcmFormat, bailando_audio).
+bailando_add_test(NAME service_stream_options_test SOURCES stream_options_test.cc
+                  LIBS bailando_service bailando_audio)
+bailando_add_test(NAME service_memory_budget_test SOURCES memory_budget_test.cc LIBS bailando_service)
 bailando_add_test(NAME service_config_test SOURCES server_config_test.cc LIBS bailando_server_flags)
 # It reads deploy/k8s (the memory budget must fit the pod's limit).
 target_compile_definitions(service_config_test PRIVATE BAILANDO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -26,6 +30,10 @@ target_compile_definitions(bailando_service_grpc_testing PRIVATE
   BAILANDO_SOURCE_DIR="${PROJECT_SOURCE_DIR}" BAILANDO_PYTHON="${BAILANDO_PYTHON}")
 bailando_add_test(NAME service_grpc_test SOURCES service_grpc_test.cc LIBS bailando_service_grpc_testing
                   TIMEOUT 300)
+# Live (PCM) input end to end: format checks, chunking, the tiny model's codes against the offline
+# run of the live front end, the limits, cancellation, the live metrics.
+bailando_add_test(NAME service_live_test SOURCES service_live_test.cc
+                  LIBS bailando_service_grpc_testing bailando_audio TIMEOUT 300)
 
 # The HTTP/JSON gateway over plain HTTP (the same service behind it).
 bailando_add_test(NAME service_http_gateway_test SOURCES http_gateway_test.cc

@@ -285,6 +285,10 @@ service::ModelBackend FakeBackend(std::shared_ptr<FakeDanceModel> model,
     return std::make_unique<FakeStreamingDecoder>(fake, low_latency);
   };
   backend.extract_features = FakeExtractFeatures;
+  backend.validate_pcm_format = [](const PcmFormat& format) { return ValidatePcmFormat(format); };
+  backend.make_live_extractor = [](const PcmFormat& format, const LiveFeatureOptions& options) {
+    return LiveFeatureExtractor::Create(format, options);
+  };
   return backend;
 }
 

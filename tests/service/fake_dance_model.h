@@ -91,7 +91,9 @@ absl::StatusOr<MusicFeatures> FakeExtractFeatures(absl::Span<const uint8_t> audi
                                                   FeatureProfile profile, const AudioLimits& limits,
                                                   const ExtractOptions& options);
 
-// A ModelBackend whose load returns `model` (after `load_gate` opens, if given).
+// A ModelBackend whose load returns `model` (after `load_gate` opens, if given). Its live (PCM)
+// front end is the real one (core/audio/live_features.h): PCM is samples, which a double could
+// only featurise by doing the same work, and the real one is deterministic and cheap.
 struct LoadGate {
   std::mutex mu;
   std::condition_variable cv;

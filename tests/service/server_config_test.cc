@@ -72,6 +72,21 @@ TEST(ServerConfigTest, TheKubernetesMemoryLimitHoldsTheInputBudget) {
   EXPECT_LE(kMeasuredPeakMib + kFeaturizeMib + (budget_bytes >> 20), limit_mib);
 }
 
+TEST(ServerConfigTest, MaxLiveDurationIsLongAndBounded) {
+  ServerConfig c = Valid();
+  EXPECT_EQ(c.max_live_duration, absl::Hours(4));
+  EXPECT_NE(c.ToString().find("max_live_duration=4h\n"), std::string::npos) << c.ToString();
+  c.max_live_duration = absl::Hours(7 * 24);  // longer than the other limits' 24 h
+  EXPECT_TRUE(c.Validate().ok()) << c.Validate();
+  for (const absl::Duration bad :
+       {absl::Milliseconds(9), absl::Hours(7 * 24 + 1), absl::ZeroDuration()}) {
+    c.max_live_duration = bad;
+    const absl::Status status = c.Validate();
+    EXPECT_EQ(status.code(), absl::StatusCode::kInvalidArgument) << absl::FormatDuration(bad);
+    EXPECT_NE(status.message().find("max_live_duration"), std::string::npos) << status;
+  }
+}
+
 TEST(ServerConfigTest, PrecisionIsAPrecisionNameOrEmpty) {
   ServerConfig c = Valid();
   EXPECT_EQ(c.precision, "") << "the model config's default, else fp32";
@@ -132,8 +147,10 @@ TEST(ServerFlagsTest, EnvironmentSetsFlags) {
   setenv("BAILANDO_MODEL_DIR", "/m", 1);
   setenv("BAILANDO_METRICS_LISTEN", "", 1);
   setenv("BAILANDO_PRECISION", "int8", 1);
+  setenv("BAILANDO_MAX_LIVE_DURATION", "90m", 1);
   ASSERT_TRUE(ApplyEnvironmentToFlags().ok());
   const ServerConfig config = ServerConfigFromFlags();
+  EXPECT_EQ(config.max_live_duration, absl::Minutes(90));
   EXPECT_EQ(config.precision, "int8");
   EXPECT_EQ(config.max_batch, 16);
   EXPECT_EQ(config.max_queue_delay, absl::Milliseconds(5));
@@ -143,8 +160,9 @@ TEST(ServerFlagsTest, EnvironmentSetsFlags) {
   const absl::Status bad = ApplyEnvironmentToFlags();
   EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(bad.message().find("BAILANDO_MAX_BATCH='many'"), std::string::npos) << bad;
-  for (const char* v : {"BAILANDO_MAX_BATCH", "BAILANDO_MAX_QUEUE_DELAY", "BAILANDO_MODEL_DIR",
-                        "BAILANDO_METRICS_LISTEN", "BAILANDO_PRECISION"}) {
+  for (const char* v :
+       {"BAILANDO_MAX_BATCH", "BAILANDO_MAX_QUEUE_DELAY", "BAILANDO_MODEL_DIR",
+        "BAILANDO_METRICS_LISTEN", "BAILANDO_PRECISION", "BAILANDO_MAX_LIVE_DURATION"}) {
     unsetenv(v);
   }
 }

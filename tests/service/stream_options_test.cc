@@ -1,5 +1,5 @@
 // Option resolution and feature-frame validation: defaults, and a precise INVALID_ARGUMENT for
-// every bad field.
+// every bad field (PcmFormat through the live front end's own check, ValidatePcmFormat).
 #include "service/stream_options.h"
 
 #include <gtest/gtest.h>
@@ -31,13 +31,14 @@ v1::GenerateOptions FeatureOptions() {
 void ExpectInvalid(const v1::GenerateOptions& options, const std::string& mentions,
                    bool audio_rpc = false) {
   const absl::StatusOr<StreamOptions> resolved =
-      ResolveStreamOptions(options, TinyInfo(), 100, audio_rpc);
+      ResolveStreamOptions(options, TinyInfo(), 100, audio_rpc, ValidatePcmFormat);
   ASSERT_EQ(resolved.status().code(), absl::StatusCode::kInvalidArgument) << mentions;
   EXPECT_NE(resolved.status().message().find(mentions), std::string::npos) << resolved.status();
 }
 
 TEST(StreamOptionsTest, DefaultsComeFromTheModel) {
-  const StreamOptions resolved = *ResolveStreamOptions(FeatureOptions(), TinyInfo(), 100, false);
+  const StreamOptions resolved =
+      *ResolveStreamOptions(FeatureOptions(), TinyInfo(), 100, false, ValidatePcmFormat);
   EXPECT_EQ(resolved.input, v1::INPUT_KIND_FEATURES);
   EXPECT_EQ(resolved.session.start_up, 42);
   EXPECT_EQ(resolved.session.start_down, 12);
@@ -55,7 +56,8 @@ TEST(StreamOptionsTest, ExplicitValuesAreKept) {
   options.set_latency_mode(v1::LATENCY_MODE_LOW);
   options.set_music_frames(100);
   options.mutable_output()->set_omit_codes(true);
-  const StreamOptions resolved = *ResolveStreamOptions(options, TinyInfo(), 100, false);
+  const StreamOptions resolved =
+      *ResolveStreamOptions(options, TinyInfo(), 100, false, ValidatePcmFormat);
   EXPECT_EQ(resolved.session.start_up, 0);
   EXPECT_EQ(resolved.session.start_down, 31);
   EXPECT_EQ(resolved.session.shift, 28);
@@ -65,12 +67,88 @@ TEST(StreamOptionsTest, ExplicitValuesAreKept) {
 }
 
 TEST(StreamOptionsTest, GenerateFromAudioImpliesAudioInput) {
-  EXPECT_EQ(ResolveStreamOptions(v1::GenerateOptions(), TinyInfo(), 100, true)->input,
+  EXPECT_EQ(
+      ResolveStreamOptions(v1::GenerateOptions(), TinyInfo(), 100, true, ValidatePcmFormat)->input,
+      v1::INPUT_KIND_AUDIO);
+  // Also when the options say PCM: the request is a whole file.
+  v1::GenerateOptions pcm;
+  pcm.set_input(v1::INPUT_KIND_PCM);
+  EXPECT_EQ(ResolveStreamOptions(pcm, TinyInfo(), 100, true, ValidatePcmFormat)->input,
             v1::INPUT_KIND_AUDIO);
 }
 
+v1::GenerateOptions PcmOptions(int rate, int channels, v1::PcmEncoding encoding) {
+  v1::GenerateOptions options;
+  options.set_input(v1::INPUT_KIND_PCM);
+  options.mutable_pcm()->set_sample_rate_hz(rate);
+  options.mutable_pcm()->set_channels(channels);
+  options.mutable_pcm()->set_encoding(encoding);
+  return options;
+}
+
+TEST(StreamOptionsTest, PcmInputCarriesItsFormat) {
+  const absl::StatusOr<StreamOptions> f32 = ResolveStreamOptions(
+      PcmOptions(44100, 2, v1::PCM_ENCODING_F32LE), TinyInfo(), 100, false, ValidatePcmFormat);
+  ASSERT_TRUE(f32.ok()) << f32.status();
+  EXPECT_EQ(f32->input, v1::INPUT_KIND_PCM);
+  EXPECT_TRUE(f32->live());
+  EXPECT_EQ(f32->pcm.sample_rate_hz, 44100);
+  EXPECT_EQ(f32->pcm.channels, 2);
+  EXPECT_EQ(f32->pcm.encoding, PcmEncoding::kF32Le);
+  EXPECT_EQ(f32->declared_music_frames, 0);
+  // The ends of the ranges are allowed.
+  for (const auto& [rate, channels] : {std::pair{8000, 1}, std::pair{192000, 8}}) {
+    const absl::StatusOr<StreamOptions> s16 =
+        ResolveStreamOptions(PcmOptions(rate, channels, v1::PCM_ENCODING_S16LE), TinyInfo(), 100,
+                             false, ValidatePcmFormat);
+    ASSERT_TRUE(s16.ok()) << rate << " Hz, " << channels << " channels: " << s16.status();
+    EXPECT_EQ(s16->pcm.encoding, PcmEncoding::kS16Le);
+    EXPECT_EQ(s16->pcm.sample_rate_hz, rate);
+    EXPECT_EQ(s16->pcm.channels, channels);
+  }
+  EXPECT_FALSE(
+      ResolveStreamOptions(FeatureOptions(), TinyInfo(), 100, false, ValidatePcmFormat)->live());
+}
+
+TEST(StreamOptionsTest, EveryBadPcmFieldIsNamed) {
+  v1::GenerateOptions o = PcmOptions(48000, 2, v1::PCM_ENCODING_S16LE);
+  o.clear_pcm();
+  ExpectInvalid(o, "options.pcm is required with INPUT_KIND_PCM");
+  ExpectInvalid(PcmOptions(7999, 2, v1::PCM_ENCODING_S16LE), "options.pcm.sample_rate_hz");
+  ExpectInvalid(PcmOptions(192001, 2, v1::PCM_ENCODING_S16LE), "options.pcm.sample_rate_hz");
+  ExpectInvalid(PcmOptions(0, 2, v1::PCM_ENCODING_S16LE), "options.pcm.sample_rate_hz");
+  ExpectInvalid(PcmOptions(48000, 0, v1::PCM_ENCODING_S16LE), "options.pcm.channels");
+  ExpectInvalid(PcmOptions(48000, 9, v1::PCM_ENCODING_F32LE), "options.pcm.channels");
+  ExpectInvalid(PcmOptions(48000, 2, v1::PCM_ENCODING_UNSPECIFIED),
+                "options.pcm.encoding = 0: must be PCM_ENCODING_S16LE (1) or PCM_ENCODING_F32LE");
+  ExpectInvalid(PcmOptions(48000, 2, static_cast<v1::PcmEncoding>(9)), "options.pcm.encoding = 9");
+  // A format for another input kind is a mistake, not something to ignore.
+  o = FeatureOptions();
+  *o.mutable_pcm() = PcmOptions(48000, 2, v1::PCM_ENCODING_S16LE).pcm();
+  ExpectInvalid(o,
+                "options.pcm is for INPUT_KIND_PCM only (this stream's input is "
+                "INPUT_KIND_FEATURES)");
+  o.set_input(v1::INPUT_KIND_AUDIO);
+  ExpectInvalid(o, "options.pcm is for INPUT_KIND_PCM only");
+  o = PcmOptions(48000, 2, v1::PCM_ENCODING_S16LE);
+  o.set_music_frames(10);
+  ExpectInvalid(o, "options.music_frames is for feature input only (a live stream");
+}
+
+TEST(StreamOptionsTest, PcmNeedsALiveFrontEnd) {
+  const absl::StatusOr<StreamOptions> resolved =
+      ResolveStreamOptions(PcmOptions(48000, 2, v1::PCM_ENCODING_S16LE), TinyInfo(), 100, false,
+                           /*validate_pcm=*/{});
+  EXPECT_EQ(resolved.status().code(), absl::StatusCode::kUnimplemented) << resolved.status();
+}
+
 TEST(StreamOptionsTest, EveryBadFieldIsNamed) {
-  ExpectInvalid(v1::GenerateOptions(), "options.input");
+  ExpectInvalid(v1::GenerateOptions(),
+                "options.input = 0: must be INPUT_KIND_AUDIO (1), INPUT_KIND_FEATURES (2) or "
+                "INPUT_KIND_PCM (3)");
+  v1::GenerateOptions unknown;
+  unknown.set_input(static_cast<v1::InputKind>(4));
+  ExpectInvalid(unknown, "options.input = 4");
   v1::GenerateOptions o = FeatureOptions();
   o.set_model("other");
   ExpectInvalid(o, "options.model = 'other'");
