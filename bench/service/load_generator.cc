@@ -6,10 +6,15 @@
 // --join measures instead the time to first frame of a stream that starts while the others are
 // already generating (what a newcomer sees on a busy server). --capacity prints the real-time
 // capacity: the most concurrent streams that each get >= 1 dance-second per wall-second.
+// --live sends raw PCM (INPUT_KIND_PCM) at real-time pace instead and reports, for every dance
+// frame, latency = its arrival minus the sending of the sample at its music time (p50/p95/p99 per
+// concurrency level); with --capacity, the most live streams that each keep p95 <= 0.5 s.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <functional>
 #include <iostream>
 #include <map>
@@ -29,7 +34,11 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "client/dance_client.h"
+#include "client/live_latency.h"
+#include "core/audio/music_features.h"
 #include "core/common/constants.h"
+#include "core/corpus/music_synth.h"
+#include "core/corpus/song_plan.h"
 #include "service/facade_backend.h"
 #include "service/metrics.h"
 #include "service/server.h"
@@ -39,7 +48,8 @@ ABSL_FLAG(std::string, server, "",
           "host:port of a running bailando-server instead of an in-process one");
 ABSL_FLAG(std::string, metrics, "",
           "host:port of that server's metrics endpoint (for step latency)");
-ABSL_FLAG(std::string, concurrency, "1,2,4,8", "Concurrent stream counts to measure");
+ABSL_FLAG(std::string, concurrency, "",
+          "Concurrent stream counts to measure (empty: 1,2,4,8; with --live 1,4,8,16)");
 ABSL_FLAG(int, music_frames, 120, "Music frames per stream (7.5 fps; 120 = 16 s of dance)");
 ABSL_FLAG(int, repeats, 1, "Rounds per concurrency level (more samples for the percentiles)");
 ABSL_FLAG(bool, low_latency, false, "Request LATENCY_MODE_LOW");
@@ -70,6 +80,21 @@ ABSL_FLAG(bool, capacity, false,
           "then bisection) and print it");
 ABSL_FLAG(double, capacity_seconds, 20, "--capacity: wall seconds per probe");
 ABSL_FLAG(int, capacity_max, 32, "--capacity: largest concurrency tried");
+ABSL_FLAG(bool, live, false,
+          "Live streams: raw PCM (s16le stereo 48 kHz, or --audio's samples) sent at --live_pace; "
+          "reports every dance frame's latency (arrival - sending of its music sample) per level "
+          "(--concurrency, default 1,4,8,16 here); with --capacity the most streams that each keep "
+          "p95 <= --live_p95_target");
+ABSL_FLAG(
+    std::string, audio, "",
+    "--live: an audio file to stream (decoded here, sent as mono f32le at its rate); default: "
+    "a clip of the project's synthesiser");
+ABSL_FLAG(double, live_seconds, 20,
+          "--live: seconds of music per stream (the synthesised clip's "
+          "length, or the file cut to this)");
+ABSL_FLAG(double, live_pace, 1.0,
+          "--live: pace in multiples of real time (1 = as the music plays)");
+ABSL_FLAG(double, live_p95_target, 0.5, "--live --capacity: a stream passes with p95 <= this (s)");
 
 namespace {
 
@@ -422,14 +447,256 @@ int RunCapacitySearch(DanceClient& client, bool low_latency) {
   return lo;
 }
 
+// ---- --live ----------------------------------------------------------------------------------
+
+// The music every live stream sends: raw PCM bytes and their format.
+struct LiveMusic {
+  bailando::v1::PcmFormat format;
+  std::string bytes;
+  double seconds = 0;
+};
+
+void AppendS16Le(float v, std::string* out) {
+  const float clamped = std::max(-1.0f, std::min(1.0f, v));
+  const auto s = static_cast<int16_t>(std::lround(clamped * 32767.0f));
+  out->push_back(static_cast<char>(s & 0xff));
+  out->push_back(static_cast<char>((s >> 8) & 0xff));
+}
+
+void AppendF32Le(float v, std::string* out) {
+  uint32_t bits = 0;
+  std::memcpy(&bits, &v, 4);
+  for (int b = 0; b < 4; ++b) out->push_back(static_cast<char>((bits >> (8 * b)) & 0xff));
+}
+
+// --audio's samples (mono f32le at the file's rate), or a clip of the corpus synthesiser rendered
+// at 48 kHz stereo and sent as s16le (what `arecord -f S16_LE -r 48000 -c 2` gives); at most
+// `seconds` long.
+absl::StatusOr<LiveMusic> LoadLiveMusic(const std::string& audio_path, double seconds) {
+  LiveMusic music;
+  if (!audio_path.empty()) {
+    bailando::AudioLimits limits;
+    limits.max_duration_seconds = 3600;
+    limits.max_decoded_samples = int64_t{3600} * 192000 * 2;
+    absl::StatusOr<bailando::DecodedAudio> decoded = bailando::DecodeAudioFile(audio_path, limits);
+    if (!decoded.ok()) return decoded.status();
+    const int rate = static_cast<int>(std::lround(decoded->sample_rate));
+    const size_t n = std::min(decoded->samples.size(), static_cast<size_t>(seconds * rate));
+    music.format.set_sample_rate_hz(rate);
+    music.format.set_channels(1);
+    music.format.set_encoding(bailando::v1::PCM_ENCODING_F32LE);
+    music.bytes.reserve(4 * n);
+    for (size_t i = 0; i < n; ++i) AppendF32Le(decoded->samples[i], &music.bytes);
+    music.seconds = static_cast<double>(n) / rate;
+    return music;
+  }
+  bailando::corpus::PlanOptions options;
+  options.min_seconds = options.max_seconds = seconds;
+  absl::StatusOr<bailando::corpus::SongPlan> plan = bailando::corpus::PlanSong(2022, options);
+  if (!plan.ok()) return plan.status();
+  constexpr int kRate = 48000;
+  absl::StatusOr<bailando::corpus::RenderedMusic> rendered =
+      bailando::corpus::RenderMusic(*plan, kRate);
+  if (!rendered.ok()) return rendered.status();
+  music.format.set_sample_rate_hz(kRate);
+  music.format.set_channels(2);
+  music.format.set_encoding(bailando::v1::PCM_ENCODING_S16LE);
+  music.bytes.reserve(2 * rendered->interleaved.size());
+  for (float v : rendered->interleaved) AppendS16Le(v, &music.bytes);
+  music.seconds = static_cast<double>(rendered->frames()) / kRate;
+  return music;
+}
+
+struct LiveStreamResult {
+  bool ok = false;
+  std::string error;
+  std::vector<double> latencies;  // seconds, one per dance frame
+  int64_t ahead = 0;              // frames that arrived before their music was sent
+  double feature_delay = 0;       // the header's
+};
+
+LiveStreamResult RunLiveStream(DanceClient& client, const LiveMusic& music, bool low_latency,
+                               double pace) {
+  LiveStreamResult r;
+  bailando::v1::GenerateOptions options;
+  if (low_latency) options.set_latency_mode(bailando::v1::LATENCY_MODE_LOW);
+  options.set_shift(absl::GetFlag(FLAGS_shift));
+  bailando::client::SendOptions send;
+  send.pcm_pace = pace;
+  bailando::client::CallOptions call;
+  // Bounded: the music at the pace, plus a minute for the queue and the flush.
+  call.deadline = absl::Seconds((pace > 0 ? music.seconds / pace : music.seconds) + 60);
+  auto stream =
+      client.StartGenerate(options, MusicInput::PcmBytes(music.bytes, music.format), send, call);
+  bailando::v1::GenerateResponse response;
+  while (stream->Read(&response)) {
+    if (response.has_header()) r.feature_delay = response.header().feature_delay_seconds();
+  }
+  const absl::Status status = stream->Finish();
+  r.ok = status.ok();
+  if (!r.ok) r.error = status.ToString();
+  r.latencies = stream->frame_latency_seconds();
+  if (stream->pcm_send_log() != nullptr) r.ahead = stream->pcm_send_log()->frames_ahead_of_music();
+  return r;
+}
+
+// One level: `n` live streams start together.
+struct LiveLevel {
+  std::vector<double> latencies;  // every frame of every stream
+  std::vector<double> stream_p95;
+  int failures = 0;
+  int64_t ahead = 0;
+  double feature_delay = 0;
+  double wall = 0;
+  double worst_p95() const {
+    return stream_p95.empty() ? 0 : *std::max_element(stream_p95.begin(), stream_p95.end());
+  }
+};
+
+LiveLevel RunLiveLevel(DanceClient& client, const LiveMusic& music, int n, bool low_latency,
+                       double pace) {
+  std::vector<LiveStreamResult> results(static_cast<size_t>(n));
+  const Clock::time_point t0 = Clock::now();
+  std::vector<std::thread> threads;
+  for (int i = 0; i < n; ++i) {
+    threads.emplace_back([&, i] { results[i] = RunLiveStream(client, music, low_latency, pace); });
+  }
+  for (auto& t : threads) t.join();
+  LiveLevel level;
+  level.wall = Seconds(Clock::now() - t0);
+  for (const LiveStreamResult& r : results) {
+    level.ahead += r.ahead;
+    if (!r.ok) {
+      ++level.failures;
+      std::cerr << "live stream failed: " << r.error << "\n";
+      continue;
+    }
+    level.feature_delay = r.feature_delay;
+    level.stream_p95.push_back(bailando::client::Percentile(r.latencies, 0.95));
+    level.latencies.insert(level.latencies.end(), r.latencies.begin(), r.latencies.end());
+  }
+  return level;
+}
+
+void PrintLiveHeader() {
+  std::cout << absl::StrFormat("%-7s | %-8s | %-27s | %-17s | %-7s | %s\n", "streams", "frames",
+                               "latency p50 / p95 / p99 s", "worst stream p95", "max s", "result");
+}
+
+bool PrintLiveLevel(int n, const LiveLevel& level, double target, bool judge) {
+  const bailando::client::LatencyPercentiles p =
+      bailando::client::SummarizeLatencies(level.latencies);
+  const bool pass = level.failures == 0 && level.ahead == 0 && level.worst_p95() <= target;
+  std::string result = judge ? (pass ? "pass" : "FAIL") : "";
+  if (level.failures > 0) absl::StrAppend(&result, " (", level.failures, " failed)");
+  if (level.ahead > 0) absl::StrAppend(&result, " (", level.ahead, " frames ahead of the music!)");
+  std::cout << absl::StrFormat("%-7d | %-8lld | %7.3f / %7.3f / %7.3f | %-17.3f | %-7.3f | %s\n", n,
+                               static_cast<long long>(p.count), p.p50, p.p95, p.p99,
+                               level.worst_p95(), p.max, result);
+  std::cout.flush();
+  return pass;
+}
+
+int RunLive(DanceClient& client, const std::vector<int>& levels, bool low_latency) {
+  const double pace = absl::GetFlag(FLAGS_live_pace);
+  const double target = absl::GetFlag(FLAGS_live_p95_target);
+  const bool capacity = absl::GetFlag(FLAGS_capacity);
+  const double seconds =
+      capacity ? absl::GetFlag(FLAGS_capacity_seconds) : absl::GetFlag(FLAGS_live_seconds);
+  if (!(seconds >= 1 && seconds <= 600) || !(pace >= 0)) {
+    std::cerr << "--live: the music must last 1-600 s (--live_seconds / --capacity_seconds) and "
+                 "--live_pace must be >= 0\n";
+    return 2;
+  }
+  absl::StatusOr<LiveMusic> music = LoadLiveMusic(absl::GetFlag(FLAGS_audio), seconds);
+  if (!music.ok()) {
+    std::cerr << "--live music: " << music.status() << "\n";
+    return 2;
+  }
+  std::cout << absl::StrFormat(
+      "live: %.1f s of %s PCM (%d Hz, %d channel%s) per stream at %.2fx real time, %s mode, "
+      "shift %d\nlatency of a frame = its arrival - the sending of the sample at its music time "
+      "(frame f: f / 60 s)\n\n",
+      music->seconds, absl::GetFlag(FLAGS_audio).empty() ? "synthesised" : "file",
+      music->format.sample_rate_hz(), music->format.channels(),
+      music->format.channels() == 1 ? "" : "s", pace, low_latency ? "low-latency" : "exact",
+      absl::GetFlag(FLAGS_shift));
+  // Warm-up: the live front end's and the model's first-touch costs, as fast as possible.
+  {
+    LiveMusic warm = *music;
+    const int64_t bytes_per_second =
+        static_cast<int64_t>(warm.format.sample_rate_hz()) * warm.format.channels() *
+        (warm.format.encoding() == bailando::v1::PCM_ENCODING_S16LE ? 2 : 4);
+    warm.bytes.resize(std::min<size_t>(warm.bytes.size(), 3 * bytes_per_second));
+    warm.seconds = std::min(warm.seconds, 3.0);
+    RunLiveStream(client, warm, low_latency, 0);
+  }
+  double feature_delay = 0;
+  if (!capacity) {
+    PrintLiveHeader();
+    bool failed = false;
+    for (int n : levels) {
+      const LiveLevel level = RunLiveLevel(client, *music, n, low_latency, pace);
+      PrintLiveLevel(n, level, target, /*judge=*/false);
+      failed = failed || level.failures > 0 || level.ahead > 0;
+      if (level.feature_delay > 0) feature_delay = level.feature_delay;
+    }
+    std::cout << absl::StrFormat(
+        "\nfront-end delay (header feature_delay_seconds): %.3f s. \"worst stream p95\": the "
+        "largest "
+        "of the streams' own p95.\n",
+        feature_delay);
+    return failed ? 1 : 0;
+  }
+  std::cout << absl::StrFormat(
+      "live capacity search: each probe runs N live streams of %.0f s; it passes when every "
+      "stream's p95 <= %.2f s\n\n",
+      seconds, target);
+  PrintLiveHeader();
+  const int max_n = absl::GetFlag(FLAGS_capacity_max);
+  const auto probe = [&](int n) {
+    const LiveLevel level = RunLiveLevel(client, *music, n, low_latency, pace);
+    if (level.feature_delay > 0) feature_delay = level.feature_delay;
+    return PrintLiveLevel(n, level, target, /*judge=*/true);
+  };
+  int lo = 0, hi = -1;  // largest pass, smallest fail
+  for (int n = 1; n <= max_n; n *= 2) {
+    if (probe(n)) {
+      lo = n;
+    } else {
+      hi = n;
+      break;
+    }
+  }
+  if (hi > 0) {
+    while (hi - lo > 1) {
+      const int mid = (lo + hi) / 2;
+      if (probe(mid)) {
+        lo = mid;
+      } else {
+        hi = mid;
+      }
+    }
+  }
+  std::cout << absl::StrFormat(
+      "\nlive capacity: %d stream%s%s (every stream p95 <= %.2f s; shift %d, %s mode, %.2fx real "
+      "time); front-end delay %.3f s\n",
+      lo, lo == 1 ? "" : "s", hi < 0 ? " or more (--capacity_max)" : "", target,
+      absl::GetFlag(FLAGS_shift), low_latency ? "low-latency" : "exact", pace, feature_delay);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   absl::SetProgramUsageMessage(
-      "bailando-loadgen --model_dir DIR [--concurrency 1,2,4,8] [--music_frames 120]");
+      "bailando-loadgen --model_dir DIR [--concurrency 1,2,4,8] [--music_frames 120] | --live "
+      "[--capacity]");
   absl::ParseCommandLine(argc, argv);
   std::vector<int> levels;
-  for (absl::string_view part : absl::StrSplit(absl::GetFlag(FLAGS_concurrency), ',')) {
+  std::string concurrency = absl::GetFlag(FLAGS_concurrency);
+  if (concurrency.empty()) concurrency = absl::GetFlag(FLAGS_live) ? "1,4,8,16" : "1,2,4,8";
+  for (absl::string_view part : absl::StrSplit(concurrency, ',')) {
     int n = 0;
     if (!absl::SimpleAtoi(part, &n) || n < 1) {
       std::cerr << "--concurrency: bad value '" << part << "'\n";
@@ -507,6 +774,12 @@ int main(int argc, char** argv) {
 
   // Warm-up: first-touch allocations and LibTorch's lazy initialisation.
   RunRound(*client, 1, std::min(frames, 40), true, absl::GetFlag(FLAGS_low_latency), 999);
+
+  if (absl::GetFlag(FLAGS_live)) {
+    const int code = RunLive(*client, levels, absl::GetFlag(FLAGS_low_latency));
+    if (server != nullptr) server->Shutdown();
+    return code;
+  }
 
   if (absl::GetFlag(FLAGS_capacity)) {
     RunCapacitySearch(*client, absl::GetFlag(FLAGS_low_latency));
