@@ -315,6 +315,10 @@ absl::Status GenerateReactor::HandleMessage() {
 
 absl::Status GenerateReactor::HandlePcm(StreamSession& stream, int64_t message_bytes) {
   const StreamSession::Clock::time_point arrived = StreamSession::Clock::now();
+  if (stream.ended()) {  // a limit or a failure ended it: the outcome is decided, skip the DSP
+    buffered_.Release(message_bytes);
+    return absl::OkStatus();
+  }
   const std::string& data = request_.audio().data();
   std::vector<float> frames;
   std::vector<double> beats;
