@@ -6,17 +6,26 @@
 # watchable preview (MP4 with the music via ffmpeg, or an animated GIF without ffmpeg), and stops
 # the server.
 #
-# Usage: scripts/demo.sh [--web] [OUT_DIR]          (default: out/demo)
+# Usage: scripts/demo.sh [--web | --live] [OUT_DIR]          (default: out/demo)
 #   --web: serve the web page too (HTTP on 127.0.0.1:$DEMO_WEB_PORT), print its URL and keep the
 #          server running until Ctrl-C, instead of the client run and the preview.
+#   --live: stream the clip as a live source instead (bailando-client --live: its raw samples at
+#          real-time pace, the dance coming back while the music plays, low-latency mode unless
+#          DEMO_LIVE_FLAGS says otherwise), then print the dance's latency (p50/p95/p99 of frame
+#          arrival minus the sending of the frame's music sample) with the usual outputs.
 # Environment: BUILD_DIR (default build), MODEL (default models/demo), DEMO_SEED (music, default 2022),
-#              DEMO_SECONDS (clip length, default 20), DEMO_WEB_PORT (default 8080).
+#              DEMO_SECONDS (clip length, default 20), DEMO_WEB_PORT (default 8080),
+#              DEMO_LIVE_FLAGS (--live: extra client flags, default --low-latency).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
 WEB=0
+LIVE=0
 if [ "${1:-}" = "--web" ]; then
   WEB=1
+  shift
+elif [ "${1:-}" = "--live" ]; then
+  LIVE=1
   shift
 fi
 OUT=${1:-out/demo}
@@ -57,9 +66,12 @@ MUSIC="$OUT/music${MUSIC##*/music}"
 
 # 2. The server on a port the kernel picks (--listen 127.0.0.1:0), no metrics endpoint.
 SERVER_LOG="$OUT/server.log"
-HTTP_FLAGS=()
-if [ "$WEB" = 1 ]; then HTTP_FLAGS=(--http_listen "127.0.0.1:$DEMO_WEB_PORT"); fi
-"$BIN/bailando-server" --listen 127.0.0.1:0 --metrics_listen= "${HTTP_FLAGS[@]}" \
+SERVER_FLAGS=()
+if [ "$WEB" = 1 ]; then SERVER_FLAGS=(--http_listen "127.0.0.1:$DEMO_WEB_PORT"); fi
+# Live: every code's frames as soon as they exist (the default gathers 16 codes, 2.1 s of dance,
+# per chunk after the first, which a live listener would wait for).
+if [ "$LIVE" = 1 ]; then SERVER_FLAGS+=(--min_codes_per_chunk 1); fi
+"$BIN/bailando-server" --listen 127.0.0.1:0 --metrics_listen= "${SERVER_FLAGS[@]}" \
   --model_dir "$ROOT/$MODEL" > "$SERVER_LOG" 2>&1 &
 SERVER_PID=$!
 stop_server() {
@@ -97,8 +109,20 @@ if [ "$WEB" = 1 ]; then
 fi
 
 # 3. Stream the music, receive the dance.
-"$BIN/bailando-client" --server "$SERVER" --audio "$MUSIC" --out "$OUT/joints.npy" \
-  --out "$OUT/dance.bvh" --out "$OUT/dance.glb" --codes-out "$OUT/codes.npy"
+LATENCY=""
+if [ "$LIVE" = 1 ]; then
+  # As a live source: the decoded samples at real-time pace; the dance streams back meanwhile.
+  say "streaming the clip live (real time, ${DEMO_SECONDS}s)"
+  read -r -a LIVE_FLAGS <<<"${DEMO_LIVE_FLAGS---low-latency}"
+  "$BIN/bailando-client" --server "$SERVER" --live "$MUSIC" "${LIVE_FLAGS[@]}" \
+    --out "$OUT/joints.npy" --out "$OUT/dance.bvh" --out "$OUT/dance.glb" \
+    --codes-out "$OUT/codes.npy" | tee "$OUT/client.log"
+  LATENCY=$(grep '^live latency' "$OUT/client.log" || true)
+  [ -n "$LATENCY" ] || { say "the client printed no latency"; exit 1; }
+else
+  "$BIN/bailando-client" --server "$SERVER" --audio "$MUSIC" --out "$OUT/joints.npy" \
+    --out "$OUT/dance.bvh" --out "$OUT/dance.glb" --codes-out "$OUT/codes.npy"
+fi
 
 # 4. The preview (render-preview falls back to preview.gif when ffmpeg is missing).
 rm -f "$OUT/preview.mp4" "$OUT/preview.gif"
@@ -114,3 +138,4 @@ echo "music:   $MUSIC"
 echo "joints:  $OUT/joints.npy  ((T, 24, 3) float32 world positions in metres, 60 fps; codes in $OUT/codes.npy)"
 echo "dance:   $OUT/dance.bvh and $OUT/dance.glb  (skeleton animation; open them in Blender: docs/motion.md)"
 echo "preview: $PREVIEW"
+if [ -n "$LATENCY" ]; then echo "latency: ${LATENCY#live latency }"; fi

@@ -1,13 +1,16 @@
 // The README's demo command end to end on the shipped model: scripts/demo.sh builds nothing (the
 // binaries of this build directory are used), serves models/demo, streams a synthesised clip,
-// and must leave a joints file that dances and a preview.
+// and must leave a joints file that dances and a preview; `scripts/demo.sh --live` streams it as
+// a live source at real-time pace and prints the latency.
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <regex>
 #include <string>
 
 #include "core/common/file_io.h"
@@ -60,6 +63,36 @@ TEST(Demo, RunsEndToEndOnTheShippedModel) {
   EXPECT_EQ(glb.substr(0, 4), "glTF");
   fs::remove_all(out);
   fs::remove(out.string() + ".log");
+}
+
+TEST(Demo, LiveStreamsAtRealTimeAndPrintsTheLatency) {
+  bailando::testing::TempDir temp("demo-live");
+  const fs::path out = temp.File("demo");
+  const std::string log = out.string() + ".log";
+  const std::string command = std::string("cd '") + BAILANDO_SOURCE_DIR + "' && BUILD_DIR='" +
+                              BAILANDO_BINARY_DIR + "' DEMO_SECONDS=8 scripts/demo.sh --live '" +
+                              out.string() + "' > '" + log + "' 2>&1";
+  const auto start = std::chrono::steady_clock::now();
+  const int status = std::system(command.c_str());
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
+      << "scripts/demo.sh --live failed; its output is in " << log;
+  // Real time: the 8 s clip cannot have been sent faster.
+  EXPECT_GE(std::chrono::steady_clock::now() - start, std::chrono::seconds(8));
+  auto joints = bailando::ReadNpy((out / "joints.npy").string());
+  ASSERT_TRUE(joints.ok()) << joints.status();
+  EXPECT_GE(joints->shape[0], 60 * 7);
+  const std::string text = bailando::ReadFile(log).value_or("");
+  std::smatch match;
+  ASSERT_TRUE(std::regex_search(
+      text, match,
+      std::regex("latency: \\(frame arrival - sending of its music sample, ([0-9]+) frames\\): "
+                 "p50 ([0-9.]+) s, p95 ([0-9.]+) s, p99 ([0-9.]+) s")))
+      << text;
+  EXPECT_EQ(std::stoll(match[1]), joints->shape[0]);
+  EXPECT_LE(std::stod(match[2]), std::stod(match[3]));
+  EXPECT_LE(std::stod(match[3]), std::stod(match[4]));
+  fs::remove_all(out);
+  fs::remove(log);
 }
 
 }  // namespace
