@@ -13,3 +13,13 @@ add_executable(bailando-soak soak.cc)
 bailando_target_defaults(bailando-soak)
 target_link_libraries(bailando-soak PRIVATE bailando_service_facade bailando_client
                       absl::flags absl::flags_parse absl::flags_usage)
+
+# The live mode's smoke test on the shipped demo model: 3 s of synthesised PCM per stream at twice
+# real time, one and two streams; fails when a stream fails, a frame arrives ahead of its music
+# (exit 1) or the two-stream row reports no frames.
+if(BAILANDO_BUILD_TESTS)
+  add_test(NAME loadgen_live_smoke
+           COMMAND bash -c "set -o pipefail; '$<TARGET_FILE:bailando-loadgen>' --model_dir models/demo --live --low_latency --live_seconds 3 --live_pace 2 --concurrency 1,2 --min_codes_per_chunk 1 | tee /dev/stderr | grep -E '^2 +[|] +[1-9][0-9]* +[|]' > /dev/null"
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(loadgen_live_smoke PROPERTIES LABELS "slow" TIMEOUT 300)
+endif()

@@ -555,5 +555,55 @@ TEST_F(LiveCliTest, LiveFileAgainstTheRealServer) {
   EXPECT_EQ(text.find("warning"), std::string::npos) << text;
 }
 
+// `--pcm -` on the real server: s16le stereo from a pipe, in odd splits; then non-finite f32
+// samples, which the server refuses (exit 3).
+TEST_F(LiveCliTest, PcmFromStdinAgainstTheRealServer) {
+  std::shared_ptr<bailando::testing::ServiceTestEnv> env = bailando::testing::MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  auto server = bailando::testing::TestServer::Start(*env);
+  ASSERT_NE(server, nullptr);
+  const int rate = 16000;
+  std::string pcm;
+  for (int i = 0; i < rate * 3; ++i) {  // 3 s: a tone with a click every 0.5 s, both channels
+    const double v = 0.3 * std::sin(2 * M_PI * 330.0 * i / rate) + (i % (rate / 2) < 80 ? 0.6 : 0);
+    const auto s = static_cast<int16_t>(v * 32767);
+    for (int channel = 0; channel < 2; ++channel) {
+      pcm += static_cast<char>(s & 0xff);
+      pcm += static_cast<char>((s >> 8) & 0xff);
+    }
+  }
+  int fds[2];
+  ASSERT_EQ(pipe(fds), 0);
+  std::thread writer = WriteInPieces(fds[1], pcm, milliseconds(0));
+  CliIo io;
+  io.stdin_fd = fds[0];
+  const int code = Run({"--server", server->address(), "--pcm", "-", "--pcm-rate", "16000",
+                        "--pcm-channels", "2", "--pcm-format", "s16le", "--low-latency", "--out",
+                        Path("j.npy"), "--codes-out", Path("c.npy")},
+                       io);
+  writer.join();
+  close(fds[0]);
+  ASSERT_EQ(code, kExitOk) << err_.str();
+  ASSERT_OK_AND_ASSIGN(const NpyArray codes, ReadNpy(Path("c.npy")));
+  EXPECT_GE(codes.shape[0], 20);  // 3 s at 7.5 fps: about 22 music frames
+  EXPECT_NE(out_.str().find("live latency"), std::string::npos) << out_.str();
+
+  const float nan = std::nanf("");
+  std::string bad = F32Le(std::vector<float>(8000, 0.1f));  // 32 KB: fits in the pipe
+  bad += F32Le({nan});
+  ASSERT_EQ(pipe(fds), 0);
+  writer = WriteInPieces(fds[1], bad, milliseconds(0));
+  io.stdin_fd = fds[0];
+  EXPECT_EQ(Run({"--server", server->address(), "--pcm", "-", "--pcm-rate", "16000",
+                 "--pcm-channels", "1", "--pcm-format", "f32le", "--out", Path("k.npy")},
+                io),
+            kExitRejected)
+      << err_.str();
+  writer.join();
+  close(fds[0]);
+  EXPECT_NE(err_.str().find("INVALID_ARGUMENT"), std::string::npos) << err_.str();
+  EXPECT_FALSE(bailando::testing::PathExists(Path("k.npy")));
+}
+
 }  // namespace
 }  // namespace bailando::client
