@@ -11,11 +11,19 @@ add_library(bailando_audio
   feature_pipeline.cc
   fft.cc
   hpss.cc
+  live_features.cc
+  live_spectra.cc
   median_filter.cc
   mel_filterbank.cc
   mfcc.cc
   music_features.cc
   onset.cc
+  online_beat_tracker.cc
+  online_cqt.cc
+  online_hpss.cc
+  online_onset.cc
+  online_signal.cc
+  online_tuning.cc
   power_to_db.cc
   resampler.cc
   resampy_halfband.cc

@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/audio/audio_decoder.h"
+#include "core/audio/downmix.h"
 #include "core/audio/music_features.h"
 #include "core/common/status_macros.h"
 
@@ -120,16 +121,7 @@ absl::Status ReadAll(SNDFILE* file, const SF_INFO& info, const AudioLimits& limi
     }
     const float* in = block.data();
     for (sf_count_t i = 0; i < got; ++i, in += channels) {
-      float v;
-      if (channels == 1) {
-        v = in[0];
-      } else if (channels == 2) {
-        v = (in[0] + in[1]) * 0.5f;
-      } else {
-        double sum = 0.0;
-        for (int c = 0; c < channels; ++c) sum += in[c];
-        v = static_cast<float>(sum / channels);
-      }
+      const float v = audio::DownmixFrame(in, channels);
       if (!std::isfinite(v)) {
         return absl::InvalidArgumentError(
             absl::StrFormat("%s: sample %d (%.3f s) is not finite", what, total + i,

@@ -34,11 +34,7 @@ std::vector<float> NormalizeOnsets(absl::Span<const float> onset) {
 std::vector<double> LocalScore(absl::Span<const float> onset, int64_t period) {
   const std::vector<float> z = NormalizeOnsets(onset);
   const int64_t n = static_cast<int64_t>(z.size());
-  std::vector<double> g(2 * period + 1);
-  for (int64_t j = -period; j <= period; ++j) {
-    const double x = static_cast<double>(j) * 32.0 / static_cast<double>(period);
-    g[j + period] = std::exp(-0.5 * (x * x));
-  }
+  const std::vector<double> g = BeatLocalScoreKernel(period);
   std::vector<double> ls(n, 0.0);
   for (int64_t t = 0; t < n; ++t) {
     double acc = 0.0;
@@ -68,12 +64,34 @@ double Median(std::vector<double> v) {
 
 }  // namespace
 
-TempoEstimate EstimateTempo(absl::Span<const float> onset, const TempoConfig& config,
-                            int num_threads) {
-  TempoEstimate est;
+std::vector<double> BeatLocalScoreKernel(int64_t period) {
+  std::vector<double> g(2 * period + 1);
+  for (int64_t j = -period; j <= period; ++j) {
+    const double x = static_cast<double>(j) * 32.0 / static_cast<double>(period);
+    g[j + period] = std::exp(-0.5 * (x * x));
+  }
+  return g;
+}
+
+std::vector<double> BeatTransitionWeights(int64_t period, double tightness) {
+  const int64_t d_first = BeatFirstOffset(period);
+  const int64_t d_last = -static_cast<int64_t>(std::nearbyint(period / 2.0));
+  std::vector<double> weight;
+  for (int64_t d = d_first; d <= d_last; ++d) {
+    const double r = std::log(static_cast<double>(-d) / period);
+    weight.push_back(-tightness * r * r);
+  }
+  return weight;
+}
+
+int64_t TempoWindowFrames(const TempoConfig& config) {
   // time_to_frames(ac_size): samples = int(ac_size * sr), frames = samples // hop.
-  const int64_t win = static_cast<int64_t>(config.ac_size_seconds * config.sr) / config.hop_length;
-  est.mean_autocorrelation = MeanTempogram(onset, static_cast<int>(win), num_threads);
+  return static_cast<int64_t>(config.ac_size_seconds * config.sr) / config.hop_length;
+}
+
+double TempoFromAutocorrelation(absl::Span<const double> mean_autocorrelation,
+                                const TempoConfig& config) {
+  const int64_t win = static_cast<int64_t>(mean_autocorrelation.size());
   int64_t best = -1;
   double best_score = -std::numeric_limits<double>::infinity();
   bool below_max = false;  // lags before the first BPM < max_tempo get a -inf prior
@@ -82,13 +100,21 @@ TempoEstimate EstimateTempo(absl::Span<const float> onset, const TempoConfig& co
     below_max = below_max || bpm < config.max_tempo;
     if (!below_max) continue;
     const double prior = (std::log2(bpm) - std::log2(config.start_bpm)) / config.std_bpm;
-    const double score = std::log1p(1e6 * est.mean_autocorrelation[l]) + -0.5 * (prior * prior);
+    const double score = std::log1p(1e6 * mean_autocorrelation[l]) + -0.5 * (prior * prior);
     if (score > best_score) {
       best_score = score;
       best = l;
     }
   }
-  est.bpm = best > 0 ? 60.0 * config.sr / (config.hop_length * static_cast<double>(best)) : 0.0;
+  return best > 0 ? 60.0 * config.sr / (config.hop_length * static_cast<double>(best)) : 0.0;
+}
+
+TempoEstimate EstimateTempo(absl::Span<const float> onset, const TempoConfig& config,
+                            int num_threads) {
+  TempoEstimate est;
+  est.mean_autocorrelation =
+      MeanTempogram(onset, static_cast<int>(TempoWindowFrames(config)), num_threads);
+  est.bpm = TempoFromAutocorrelation(est.mean_autocorrelation, config);
   return est;
 }
 
@@ -111,13 +137,8 @@ BeatTrack TrackBeats(absl::Span<const float> onset, const TempoConfig& config, d
   const double ls_max = *std::max_element(ls.begin(), ls.end());
 
   // Predecessor offsets d = -2p .. -rint(p/2) with weight -tightness ln^2(-d/p).
-  const int64_t d_first = -2 * p;
-  const int64_t d_last = -static_cast<int64_t>(std::nearbyint(p / 2.0));
-  std::vector<double> weight;
-  for (int64_t d = d_first; d <= d_last; ++d) {
-    const double r = std::log(static_cast<double>(-d) / p);
-    weight.push_back(-tightness * r * r);
-  }
+  const int64_t d_first = BeatFirstOffset(p);
+  const std::vector<double> weight = BeatTransitionWeights(p, tightness);
   out.cumulative_score.assign(n, 0.0);
   out.backlink.assign(n, 0);
   bool first_beat = true;

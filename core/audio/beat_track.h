@@ -43,6 +43,19 @@ struct BeatTrack {
   std::vector<double> mean_autocorrelation;  // tempo's, when it ran
 };
 
+// The tempo's autocorrelation window, in frames: floor(floor(ac_size * sr) / hop).
+int64_t TempoWindowFrames(const TempoConfig& config);
+// EstimateTempo's choice from a mean autocorrelation (TempoWindowFrames values): the bpm of the
+// best-scoring lag, 0 when none qualifies.
+double TempoFromAutocorrelation(absl::Span<const double> mean_autocorrelation,
+                                const TempoConfig& config);
+// The beat DP's pieces for a beat period in frames: the local score's Gaussian
+// exp(-0.5 (32 j / period)^2) for j = -period .. period, and the transition weights
+// -tightness ln^2(-d / period) for predecessor offsets d = -2 period .. -rint(period / 2).
+std::vector<double> BeatLocalScoreKernel(int64_t period);
+std::vector<double> BeatTransitionWeights(int64_t period, double tightness);
+inline int64_t BeatFirstOffset(int64_t period) { return -2 * period; }
+
 // The whole beat_track(onset_envelope=onset) with bpm estimated by EstimateTempo.
 BeatTrack TrackBeats(absl::Span<const float> onset, const TempoConfig& config, double tightness,
                      int num_threads);

@@ -13,21 +13,6 @@ namespace {
 
 constexpr int64_t kBlockFrames = 128;  // frames per median block: amortises the window sorts
 
-// librosa.util.softmask(X, X_ref, power=2, split_zeros=True) in float32:
-// (X/Z)^2 / ((X/Z)^2 + (X_ref/Z)^2) with Z = max(X, X_ref), and 0.5 where Z < FLT_MIN.
-inline void SoftMasks(float h, float p, float* mask_h, float* mask_p) {
-  const float z = std::max(h, p);
-  if (z < FLT_MIN) {
-    *mask_h = *mask_p = 0.5f;
-    return;
-  }
-  float a = h / z, b = p / z;
-  a *= a;
-  b *= b;
-  *mask_h = a / (a + b);
-  *mask_p = b / (b + a);
-}
-
 // The part of one chunk's overlap-add that lands in the next chunk's samples: the complete,
 // in-order float32 prefix of those samples' sums (no earlier frame reaches them).
 struct Spill {

@@ -66,7 +66,7 @@ class LiveFeatureExtractor {
   // FailedPrecondition when fewer than kMinSignalSamples samples (at 3840 Hz) ever arrived.
   virtual absl::Status Finish(std::vector<float>* frames) = 0;
 
-  virtual int64_t frames_emitted() const = 0;  // 7.5 fps feature frames so far
+  virtual int64_t frames_emitted() const = 0;    // 7.5 fps feature frames so far
   virtual int64_t samples_received() const = 0;  // per channel, at the input rate
   // Bytes of an incomplete sample frame kept from the last push (< bytes_per_frame).
   virtual size_t pending_bytes() const = 0;

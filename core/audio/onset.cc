@@ -8,6 +8,16 @@
 
 namespace bailando::audio {
 
+float Float32Median(std::vector<float>* values) {
+  std::vector<float>& v = *values;
+  const size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  const float upper = v[mid];
+  if (v.size() % 2 == 1) return upper;
+  const float lower = *std::max_element(v.begin(), v.begin() + mid);
+  return (lower + upper) / 2.0f;
+}
+
 OnsetStrength ComputeOnsetStrength(const Spectrogram& magnitude, const MelFilterbank& bank,
                                    int n_fft, int hop_length, int lag, int num_threads) {
   const int64_t num_frames = magnitude.num_frames;
@@ -36,15 +46,7 @@ OnsetStrength ComputeOnsetStrength(const Spectrogram& magnitude, const MelFilter
         const float* row = out.mel_db.data() + static_cast<size_t>(m) * num_frames;
         flux[m] = std::max(0.0f, row[cur] - row[cur - lag]);
       }
-      // np.median: the middle value, or the float32 mean of the two middle values.
-      const size_t mid = flux.size() / 2;
-      std::nth_element(flux.begin(), flux.begin() + mid, flux.end());
-      float median = flux[mid];
-      if (flux.size() % 2 == 0) {
-        const float lower = *std::max_element(flux.begin(), flux.begin() + mid);
-        median = (lower + median) / 2.0f;
-      }
-      out.onset[t] = median;
+      out.onset[t] = Float32Median(&flux);
     }
   });
   return out;

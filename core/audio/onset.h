@@ -12,6 +12,10 @@ namespace bailando::audio {
 
 inline constexpr double kOnsetMelFmax = 11025.0;  // librosa < 0.9's default; do not "fix" it
 
+// np.median of float32 values: the middle value, or the float32 mean of the two middle values.
+// Reorders *values.
+float Float32Median(std::vector<float>* values);
+
 struct OnsetStrength {
   std::vector<float> onset;   // (T,) float32
   std::vector<float> mel_db;  // (n_mels, T) float32: the dB mel spectrogram before the flux

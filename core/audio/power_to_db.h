@@ -16,4 +16,10 @@ enum class DbReference {
 void PowerToDbInPlace(absl::Span<float> values, DbReference ref, double amin = 1e-10,
                       double top_db = 80.0);
 
+// The same on part of an array (one frame of a live stream) given the largest power of the whole
+// array, `max_power` (the running maximum, for a live stream): both the reference (kMax) and the
+// top_db floor derive from it, so with the true maximum the values equal PowerToDbInPlace's.
+void PowerToDbWithMaxInPlace(absl::Span<float> values, DbReference ref, float max_power,
+                             double amin = 1e-10, double top_db = 80.0);
+
 }  // namespace bailando::audio

@@ -20,7 +20,11 @@ double EssentiaResampleRatio(double input_rate, double output_rate) {
 }
 
 absl::StatusOr<std::unique_ptr<EssentiaResampler>> EssentiaResampler::Create(double input_rate,
-                                                                             double output_rate) {
+                                                                             double output_rate,
+                                                                             long chunk_frames) {
+  if (chunk_frames < 1) {
+    return absl::InvalidArgumentError(absl::StrCat("resampler chunk of ", chunk_frames, " frames"));
+  }
   if (!(input_rate > 0) || !(output_rate > 0) || !std::isfinite(input_rate) ||
       !std::isfinite(output_rate)) {
     return absl::InvalidArgumentError(absl::StrCat("resampling needs positive sample rates, got ",
@@ -28,7 +32,7 @@ absl::StatusOr<std::unique_ptr<EssentiaResampler>> EssentiaResampler::Create(dou
   }
   const double ratio = EssentiaResampleRatio(input_rate, output_rate);
   if (ratio == 1.0)
-    return std::unique_ptr<EssentiaResampler>(new EssentiaResampler(ratio, nullptr));
+    return std::unique_ptr<EssentiaResampler>(new EssentiaResampler(ratio, nullptr, chunk_frames));
   if (!src_is_valid_ratio(ratio)) {
     return absl::InvalidArgumentError(absl::StrCat("resampling ratio ", ratio, " (", input_rate,
                                                    " -> ", output_rate,
@@ -37,19 +41,20 @@ absl::StatusOr<std::unique_ptr<EssentiaResampler>> EssentiaResampler::Create(dou
   int error = 0;
   SrcStateHandle state(src_new(SRC_SINC_MEDIUM_QUALITY, 1, &error));
   if (!state) return absl::InternalError(absl::StrCat("src_new: ", src_strerror(error)));
-  return std::unique_ptr<EssentiaResampler>(new EssentiaResampler(ratio, std::move(state)));
+  return std::unique_ptr<EssentiaResampler>(
+      new EssentiaResampler(ratio, std::move(state), chunk_frames));
 }
 
-EssentiaResampler::EssentiaResampler(double ratio, SrcStateHandle state)
-    : ratio_(ratio), state_(std::move(state)) {}
+EssentiaResampler::EssentiaResampler(double ratio, SrcStateHandle state, long chunk_frames)
+    : ratio_(ratio), chunk_(chunk_frames), state_(std::move(state)) {}
 
 absl::StatusOr<long> EssentiaResampler::Process(const float* input, long input_frames,
                                                 bool end_of_input) {
-  // Output room as essentia acquires it: ratio * 4096 + 100 per chunk; at the end
+  // Output room as essentia acquires it: ratio * chunk + 100 per chunk; at the end
   // ratio * available + 100 + (int) delay.
   const long output_frames =
       end_of_input ? static_cast<long>(ratio_ * input_frames + 100 + static_cast<int>(delay_))
-                   : static_cast<long>(ratio_ * kEssentiaResampleChunk) + 100;
+                   : static_cast<long>(ratio_ * chunk_) + 100;
   buffer_.resize(static_cast<size_t>(output_frames));
   SRC_DATA data{};
   data.data_in = input;
@@ -83,13 +88,11 @@ absl::Status EssentiaResampler::Push(absl::Span<const float> samples) {
   size_t pos = 0;
   // Input left over from earlier pushes is topped up to a full chunk first.
   while (Pending() > 0) {
-    const size_t take =
-        std::min(static_cast<size_t>(kEssentiaResampleChunk - Pending()), samples.size() - pos);
+    const size_t take = std::min(static_cast<size_t>(chunk_ - Pending()), samples.size() - pos);
     pending_.insert(pending_.end(), samples.begin() + pos, samples.begin() + pos + take);
     pos += take;
-    if (Pending() < kEssentiaResampleChunk) return absl::OkStatus();  // wait for more input
-    ASSIGN_OR_RETURN(const long used,
-                     Process(pending_.data() + consumed_, kEssentiaResampleChunk, false));
+    if (Pending() < chunk_) return absl::OkStatus();  // wait for more input
+    ASSIGN_OR_RETURN(const long used, Process(pending_.data() + consumed_, chunk_, false));
     consumed_ += static_cast<size_t>(used);
     if (Pending() == 0) {
       pending_.clear();
@@ -97,13 +100,18 @@ absl::Status EssentiaResampler::Push(absl::Span<const float> samples) {
     }
   }
   // Then full chunks straight from the caller's buffer, and the tail is kept.
-  while (samples.size() - pos >= static_cast<size_t>(kEssentiaResampleChunk)) {
-    ASSIGN_OR_RETURN(const long used, Process(samples.data() + pos, kEssentiaResampleChunk, false));
+  while (samples.size() - pos >= static_cast<size_t>(chunk_)) {
+    ASSIGN_OR_RETURN(const long used, Process(samples.data() + pos, chunk_, false));
     pos += static_cast<size_t>(used);
   }
   pending_.assign(samples.begin() + pos, samples.end());
   consumed_ = 0;
   return absl::OkStatus();
+}
+
+void EssentiaResampler::TakeOutput(std::vector<float>* out) {
+  out->insert(out->end(), out_.begin(), out_.end());
+  out_.clear();
 }
 
 absl::StatusOr<std::vector<float>> EssentiaResampler::Finish() {

@@ -24,32 +24,39 @@ using SrcStateHandle = std::unique_ptr<SRC_STATE_tag, SrcStateDeleter>;
 
 // essentia streaming Resample's preferred input chunk.
 inline constexpr long kEssentiaResampleChunk = 4096;
+// The live front end's chunk: 256 input frames (5.3 ms at 48 kHz) of waiting at most.
+inline constexpr long kLiveResampleChunk = 256;
 
 // float(output_rate) / float(input_rate), widened to double (essentia's `Real factor`).
 double EssentiaResampleRatio(double input_rate, double output_rate);
 
 // Feed input in any pieces; the libsamplerate calls (and so the output, bit for bit) are the same
-// as for the whole signal at once.
+// as for the whole signal at once. `chunk_frames` is the input of one src_process call: essentia's
+// 4096 for files; a live stream uses a shorter chunk (kLiveResampleChunk) so that samples do not
+// wait long for their chunk to fill, which changes the output by rounding only.
 class EssentiaResampler {
  public:
-  static absl::StatusOr<std::unique_ptr<EssentiaResampler>> Create(double input_rate,
-                                                                   double output_rate);
+  static absl::StatusOr<std::unique_ptr<EssentiaResampler>> Create(
+      double input_rate, double output_rate, long chunk_frames = kEssentiaResampleChunk);
 
   // Reserves the output for this many input frames (a hint; output grows as needed).
   void ReserveOutput(int64_t input_frames);
-  // Appends input and runs every complete 4096-sample chunk through libsamplerate.
+  // Appends input and runs every complete chunk through libsamplerate.
   absl::Status Push(absl::Span<const float> samples);
+  // Moves the output produced so far to the end of *out (a live stream drains it after each push).
+  void TakeOutput(std::vector<float>* out);
   // End of stream: the remaining partial chunk with end_of_input (none when the total length was a
   // multiple of 4096: essentia never flushes then). Returns the whole output.
   absl::StatusOr<std::vector<float>> Finish();
 
  private:
-  EssentiaResampler(double ratio, SrcStateHandle state);
+  EssentiaResampler(double ratio, SrcStateHandle state, long chunk_frames);
   // One essentia process() call on input[0, input_frames); returns the frames consumed.
   absl::StatusOr<long> Process(const float* input, long input_frames, bool end_of_input);
   long Pending() const { return static_cast<long>(pending_.size() - consumed_); }
 
   double ratio_;
+  long chunk_;
   SrcStateHandle state_;        // null when the rates are equal (essentia copies)
   std::vector<float> pending_;  // input not yet consumed, from consumed_
   size_t consumed_ = 0;

@@ -8,8 +8,27 @@
 #include <vector>
 
 #include "absl/types/span.h"
+#include "core/audio/fft.h"
 
 namespace bailando::audio {
+
+// One tempogram column: the Hann-windowed excerpt's linear autocorrelation (lags 0 ..
+// win_length - 1), divided by its largest |value| unless that is < DBL_MIN. The offline tempogram
+// takes excerpts centred on each frame; the live front end takes the trailing one.
+class AutocorrelationColumn {
+ public:
+  explicit AutocorrelationColumn(int win_length);
+  int win_length() const { return win_length_; }
+  // excerpt: win_length values; out: win_length values.
+  void Compute(const float* excerpt, double* out);
+
+ private:
+  int win_length_;
+  std::vector<double> window_;
+  RealFft fft_;
+  std::vector<double> frame_, acf_;  // frame_[win_length:] stays 0
+  std::vector<Complex> spectrum_, work_;
+};
 
 // onset: (T,) float32. Column t is the linear autocorrelation (lags 0 .. win_length - 1) of the
 // Hann-windowed onset excerpt centred on t (win_length / 2 linear-ramp padding to 0 on each side),

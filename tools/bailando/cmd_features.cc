@@ -11,6 +11,7 @@
 #include "core/audio/audio_loader.h"
 #include "core/audio/cqt.h"
 #include "core/audio/feature_pipeline.h"
+#include "core/audio/live_features.h"
 #include "core/audio/music_features.h"
 #include "core/audio/resampler.h"
 #include "core/common/constants.h"
@@ -152,9 +153,14 @@ class FeaturesCommand : public Command {
     app.add_option("--max-seconds", limits_.max_duration_seconds, "reject longer input")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
+    app.add_flag("--online", online_,
+                 "the live front end: exactly what a live (PCM) stream of the file computes, "
+                 "frame by frame with a fixed delay (7.5 fps; docs/music-frontend.md, "
+                 "\"Live input\")");
   }
 
   absl::Status Run() override {
+    if (online_) return RunOnline();
     const FeatureProfile profile = fps_ == "60" ? FeatureProfile::k60Fps : FeatureProfile::k7_5Fps;
     const auto start = std::chrono::steady_clock::now();
     ASSIGN_OR_RETURN(const Source source, LoadSource(input_, profile, limits_));
@@ -180,6 +186,26 @@ class FeaturesCommand : public Command {
   }
 
  private:
+  absl::Status RunOnline() {
+    if (fps_ != "7.5" || !dump_dir_.empty() || absl::EndsWith(input_, ".npy")) {
+      return absl::InvalidArgumentError(
+          "--online takes an audio file and writes the 7.5 fps features only (no --fps 60, "
+          "--dump or .npy signal)");
+    }
+    const auto start = std::chrono::steady_clock::now();
+    ASSIGN_OR_RETURN(const MusicFeatures result, ExtractLiveFeaturesFromFile(input_, limits_));
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    RETURN_IF_ERROR(WriteNpy(out_, MakeNpy(absl::MakeConstSpan(result.features),
+                                           {result.num_frames, kMusicFeatureDim})));
+    std::cout << absl::StrFormat(
+        "%s: %d frames at 7.5 fps (online), music bpm %.2f, %d music beats (%.3f s) -> %s\n",
+        input_, result.num_frames, result.music_beats.bpm, result.music_beats.seconds.size(),
+        seconds, out_);
+    return absl::OkStatus();
+  }
+
+  bool online_ = false;
   std::string input_, out_, dump_dir_;
   std::string fps_ = "7.5";
   int threads_ = 0;
