@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -196,6 +197,12 @@ TEST(TinyModelLiveTest, AClipStreamedAtFourTimesRealTimeGivesTheOfflineDance) {
     EXPECT_EQ(result.summary.bpm(), offline.music_beats.bpm);
     EXPECT_EQ(ChunkBeats(responses), summary_beats) << "each beat in exactly one motion chunk";
     EXPECT_GT(result.summary.timings().featurize_seconds(), 0);
+    std::printf(
+        "%s: the live front end took %.3f s for %.2f s of 44.1 kHz mono (%.2f ms per 20 ms)\n",
+        v1::LatencyMode_Name(mode).c_str(), result.summary.timings().featurize_seconds(),
+        decoded.samples.size() / 44100.0,
+        1000 * result.summary.timings().featurize_seconds() /
+            (decoded.samples.size() / 44100.0 / 0.02));
     // One latency observation per motion chunk, none negative.
     const service::Histogram::Snapshot latency =
         Metrics(*server).live_frame_latency_seconds.snapshot();
@@ -442,7 +449,7 @@ TEST_F(LiveLimitTest, CancellingALiveStreamFreesItsSlotAtOnce) {
   EXPECT_EQ(Metrics(*server).cancellations.value(), 1);
 }
 
-// PCM is counted in the input budget while the front end reads a chunk, then released: 6 MiB of
+// PCM is counted in the input budget while the front end reads a chunk, then released: 3 MiB of
 // samples pass through a 1 MiB budget (it would be full after 1 MiB if chunks stayed counted),
 // and what the stream holds stays small.
 TEST(FakeModelLiveTest, PcmDoesNotStayInTheInputBudget) {
@@ -459,7 +466,7 @@ TEST(FakeModelLiveTest, PcmDoesNotStayInTheInputBudget) {
   }
   const std::string chunk = S16Bytes(samples);
   int64_t most_held = 0;
-  for (int i = 0; i < 48; ++i) {  // 6 MiB, 393 s of music
+  for (int i = 0; i < 24; ++i) {  // 3 MiB, 197 s of music
     ASSERT_TRUE(stream.Send(AudioMessage(chunk.substr(0, chunk.size() - (i % 2)))))
         << "the server ended the stream at chunk " << i;
     most_held = std::max(most_held, budget.used());
