@@ -483,15 +483,15 @@ class LiveFeatureExtractorImpl final : public LiveFeatureExtractor {
 double MeasureDelaySeconds(int rate) {
   const ProfileParams p = audio::ParamsFor(FeatureProfile::k7_5Fps);
   absl::StatusOr<std::unique_ptr<audio::EssentiaResampler>> resampler =
-      audio::EssentiaResampler::Create(rate, p.sr, audio::kLiveResampleChunk);
+      audio::EssentiaResampler::Create(rate, p.sr, audio::LiveResampleChunk(rate));
   if (!resampler.ok()) return 0.0;
-  const std::vector<float> zeros(audio::kLiveResampleChunk, 0.0f);
+  const std::vector<float> zeros(audio::LiveResampleChunk(rate), 0.0f);
   std::vector<float> out;
   int64_t pushed = 0, produced = 0, next_frame = 0;
   double worst = 0.0;
   while (pushed < int64_t{4} * rate) {
     if (!(*resampler)->Push(zeros).ok()) return 0.0;
-    pushed += audio::kLiveResampleChunk;
+    pushed += static_cast<int64_t>(zeros.size());
     out.clear();
     (*resampler)->TakeOutput(&out);
     produced += static_cast<int64_t>(out.size());
@@ -536,14 +536,14 @@ absl::StatusOr<std::unique_ptr<LiveFeatureExtractor>> LiveFeatureExtractor::Crea
     const PcmFormat& format, const LiveFeatureOptions& options) {
   RETURN_IF_ERROR(ValidatePcmFormat(format));
   ASSIGN_OR_RETURN(std::unique_ptr<audio::EssentiaResampler> to_features,
-                   audio::EssentiaResampler::Create(format.sample_rate_hz,
-                                                    ProfileSampleRate(FeatureProfile::k7_5Fps),
-                                                    audio::kLiveResampleChunk));
+                   audio::EssentiaResampler::Create(
+                       format.sample_rate_hz, ProfileSampleRate(FeatureProfile::k7_5Fps),
+                       audio::LiveResampleChunk(format.sample_rate_hz)));
   std::unique_ptr<audio::EssentiaResampler> to_beats;
   if (options.music_beats) {
     ASSIGN_OR_RETURN(to_beats, audio::EssentiaResampler::Create(
                                    format.sample_rate_hz, ProfileSampleRate(FeatureProfile::k60Fps),
-                                   audio::kLiveResampleChunk));
+                                   audio::LiveResampleChunk(format.sample_rate_hz)));
   }
   auto extractor = std::make_unique<LiveFeatureExtractorImpl>(
       format, options, std::move(to_features), std::move(to_beats));

@@ -42,7 +42,22 @@ void OnlineBeatTracker::UpdateTempo(float onset) {
     period_ = period;
     kernel_ = period > 0 ? BeatLocalScoreKernel(period) : std::vector<double>();
     weights_ = period > 0 ? BeatTransitionWeights(period, tightness_) : std::vector<double>();
+    Rescore();
   }
+}
+
+void OnlineBeatTracker::Rescore() {
+  // The uncommitted frames are scored again with the new period (their predecessors before the
+  // last commit keep their scores); before any commit, from the oldest frame kept.
+  const int64_t end = next_scored_;
+  int64_t from = std::max<int64_t>(0, end - kHistoryFrames + 2 * period_ + 1);
+  if (last_committed_ >= 0) {
+    from = std::max(from, last_committed_ + 1);
+  } else {
+    first_beat_ = true;
+    max_local_score_ = 0;
+  }
+  for (int64_t i = from; i < end; ++i) ScoreFrame(i, frames_ - 1);
 }
 
 void OnlineBeatTracker::Push(float onset, std::vector<int64_t>* committed) {
@@ -59,7 +74,12 @@ void OnlineBeatTracker::Push(float onset, std::vector<int64_t>* committed) {
   while (next_scored_ + period_ / 8 <= t) {
     const int64_t i = next_scored_;
     ScoreFrame(i, t);
-    if (period_ > 0 && i >= period_) CommitPath(BestRecentFrame(i), i - period_, committed);
+    // Until the tempo window has half filled (its Hann window weighs the newest onsets least),
+    // the period is a guess: beats wait, and the first commit takes the path back to the start.
+    const int64_t warmup = static_cast<int64_t>(recent_onsets_.size()) / 2;
+    if (period_ > 0 && i >= std::max(period_, warmup)) {
+      CommitPath(BestRecentFrame(i), i - period_, committed);
+    }
   }
 }
 

@@ -5,8 +5,10 @@
 //  - onsets are normalised by their running standard deviation, not the song's;
 //  - the local score's Gaussian (sigma = period / 32 frames) is cut at period / 8 frames, where it
 //    is below e^-8, so a frame's score needs only that many later frames;
+//  - when the period changes, the uncommitted frames' scores are computed again with it;
 //  - beats are committed with a fixed lag of one beat period: each frame the DP backtracks from
-//    its best frame of the last period, and path beats at least a period old are final.
+//    its best frame of the last period, and path beats at least a period old are final (none in
+//    the first half tempo window, 4 s, while the tempo is still a guess).
 // Memory: rings of kHistoryFrames scores; it never grows with the stream.
 #pragma once
 
@@ -40,6 +42,7 @@ class OnlineBeatTracker {
  private:
   static size_t Slot(int64_t frame) { return static_cast<size_t>(frame % kHistoryFrames); }
   void UpdateTempo(float onset);
+  void Rescore();  // after a period change
   // Frame i's local score from the normalised onsets up to frame `last`, then the DP there.
   void ScoreFrame(int64_t i, int64_t last);
   int64_t BestRecentFrame(int64_t i) const;  // the best path end among the last period's frames

@@ -5,6 +5,7 @@
 // music_features.h; the incremental form lets decoding and resampling overlap.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -24,15 +25,18 @@ using SrcStateHandle = std::unique_ptr<SRC_STATE_tag, SrcStateDeleter>;
 
 // essentia streaming Resample's preferred input chunk.
 inline constexpr long kEssentiaResampleChunk = 4096;
-// The live front end's chunk: 256 input frames (5.3 ms at 48 kHz) of waiting at most.
-inline constexpr long kLiveResampleChunk = 256;
+// The live front end's chunk: 5 ms of input (240 frames at 48 kHz), the longest a sample waits for
+// its chunk to fill.
+inline long LiveResampleChunk(double input_rate) {
+  return std::max(16L, static_cast<long>(input_rate / 200));
+}
 
 // float(output_rate) / float(input_rate), widened to double (essentia's `Real factor`).
 double EssentiaResampleRatio(double input_rate, double output_rate);
 
 // Feed input in any pieces; the libsamplerate calls (and so the output, bit for bit) are the same
 // as for the whole signal at once. `chunk_frames` is the input of one src_process call: essentia's
-// 4096 for files; a live stream uses a shorter chunk (kLiveResampleChunk) so that samples do not
+// 4096 for files; a live stream uses a shorter chunk (LiveResampleChunk) so that samples do not
 // wait long for their chunk to fill, which changes the output by rounding only.
 class EssentiaResampler {
  public:

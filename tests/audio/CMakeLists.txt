@@ -23,3 +23,6 @@ add_test(NAME audio_fuzz_smoke COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz-audio.
 set_tests_properties(audio_fuzz_smoke PROPERTIES
   ENVIRONMENT "FUZZ_BUILD_DIR=${PROJECT_BINARY_DIR}/fuzz-clang;FUZZ_FRESH_CORPUS=1"
   LABELS "slow;fuzz" TIMEOUT 900 RESOURCE_LOCK fuzz-clang)
+
+bailando_add_test(NAME audio_live_features_test SOURCES live_features_test.cc
+  LIBS bailando_audio_testing LABELS quick)
