@@ -22,7 +22,7 @@ namespace bailando::audio {
 
 class OnlineBeatTracker {
  public:
-  static constexpr double kTempoTimeConstantSeconds = 10.0;
+  static constexpr double kTempoTimeConstantSeconds = 30.0;
   static constexpr int64_t kHistoryFrames = 4096;
 
   OnlineBeatTracker(const TempoConfig& config, double tightness);
