@@ -545,7 +545,7 @@ absl::StatusOr<std::unique_ptr<HttpGateway>> HttpGateway::Start(
         absl::StrCat("HTTP gateway: cannot listen on ", options.listen_address));
   }
   gateway->routes_ = std::move(routes);
-  gateway->thread_ = std::thread([&http] { http.listen_after_bind(); });
+  gateway->thread_ = ListenInBackground(http);
   return gateway;
 }
 

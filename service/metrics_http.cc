@@ -3,6 +3,8 @@
 
 #include <httplib.h>
 
+#include <chrono>
+
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 
@@ -29,6 +31,17 @@ int BindHttpServer(httplib::Server& http, const std::string& host, int port) {
   return http.bind_to_port(host.c_str(), port) ? port : -1;
 }
 
+std::thread ListenInBackground(httplib::Server& http) {
+  std::thread thread([&http] { http.listen_after_bind(); });
+  // is_running() turns true as the listener starts; it cannot fail on a bound socket, so the
+  // bound only guards against a listener that returned at once.
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (!http.is_running() && std::chrono::steady_clock::now() < give_up) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return thread;
+}
+
 absl::StatusOr<std::unique_ptr<MetricsHttpServer>> MetricsHttpServer::Start(
     const std::string& address, const MetricsRegistry* registry, std::function<bool()> serving) {
   std::string host;
@@ -52,7 +65,7 @@ absl::StatusOr<std::unique_ptr<MetricsHttpServer>> MetricsHttpServer::Start(
   if (server->port_ <= 0) {
     return absl::UnavailableError(absl::StrCat("metrics endpoint: cannot listen on ", address));
   }
-  server->thread_ = std::thread([&http] { http.listen_after_bind(); });
+  server->thread_ = ListenInBackground(http);
   return server;
 }
 

@@ -40,4 +40,9 @@ absl::Status SplitHostPort(const std::string& address, std::string* host, int* p
 // Binds `http` to host:port (port 0 = any free port): the bound port, or -1.
 int BindHttpServer(httplib::Server& http, const std::string& host, int port);
 
+// Serves the bound `http` on a new thread and returns once it is accepting (or after 5 s):
+// cpp-httplib's stop() does nothing until the listener runs, and a stop() that came earlier
+// left the thread in accept() and its join hanging (a short-lived server's shutdown did).
+std::thread ListenInBackground(httplib::Server& http);
+
 }  // namespace bailando::service
