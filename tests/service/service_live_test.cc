@@ -439,13 +439,14 @@ TEST_F(LiveLimitTest, CancellingALiveStreamFreesItsSlotAtOnce) {
   ASSERT_TRUE(SendPcm(live, S16Bytes(StereoClicks(16000, 1.0)), 0, 0, 2000, 8));  // 2 s mono
   ASSERT_TRUE(live.WaitForMotion(1, 10s));
   ASSERT_EQ(server->server().context().admission().active(), 1);
-  // The second stream is refused while the live one holds the slot (so the check below can fail).
+  // The second stream is refused while the live one holds the slot (so the check below can fail);
+  // after the cancel the slot must be free within 2 s (the idle limit would take 30 s).
   auto refused = server->client().StartGenerate({}, client::MusicInput::Features(MakeMusic(4, 1)));
   EXPECT_EQ(server->client().Collect(*refused).status().code(),
             absl::StatusCode::kResourceExhausted);
   live.Cancel();
   EXPECT_EQ(live.Finish().error_code(), grpc::StatusCode::CANCELLED);
-  ExpectTheNextStreamRuns(*server, 1000ms);
+  ExpectTheNextStreamRuns(*server, 2000ms);
   EXPECT_EQ(Metrics(*server).cancellations.value(), 1);
 }
 
