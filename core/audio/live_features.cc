@@ -59,6 +59,7 @@ class FeatureChain {
         spectra_(p_.n_fft, p_.hop_length, std::max(cqt_.past(), p_.n_fft / 2),
                  kFeatureHarmonicFrames, p_.hpss_kernel),
         mel_bank_(p_.sr, p_.n_fft, p_.n_mels, 0.0, p_.sr / 2),
+        mfcc_basis_(audio::MfccBasis(p_.n_mels, p_.n_mfcc)),
         onset_(p_.sr, p_.n_fft, p_.hop_length, p_.n_mels, p_.onset_lag),
         tempogram_(p_.tempogram_win),
         recent_onsets_(p_.tempogram_win, 0.0f),
@@ -185,7 +186,9 @@ class FeatureChain {
     }
     audio::PowerToDbWithMaxInPlace(absl::MakeSpan(mel_), audio::DbReference::kMax,
                                    std::max(mel_max_power_, 0.0f));
-    return audio::Mfcc(mel_, p_.n_mels, 1, p_.n_mfcc);
+    std::vector<float> mfcc(p_.n_mfcc);
+    audio::MfccFrame(mel_.data(), mfcc_basis_, p_.n_mels, p_.n_mfcc, mfcc.data());
+    return mfcc;
   }
 
   // |STFT| of frame t + 1; partial: only its samples up to frame t's window end, the rest zero,
@@ -222,6 +225,7 @@ class FeatureChain {
   audio::OnlineConstantQ cqt_;
   LiveSpectra spectra_;
   const audio::MelFilterbank mel_bank_;
+  const std::vector<double> mfcc_basis_;  // (n_mfcc, n_mels)
   audio::OnlineOnset onset_;
   audio::AutocorrelationColumn tempogram_;
   std::vector<float> recent_onsets_;  // (tempogram_win,) oldest first, zeros before the start

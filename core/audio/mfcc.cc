@@ -6,8 +6,7 @@
 
 namespace bailando::audio {
 
-std::vector<float> Mfcc(absl::Span<const float> mel_db, int n_mels, int64_t num_frames,
-                        int n_mfcc) {
+std::vector<double> MfccBasis(int n_mels, int n_mfcc) {
   std::vector<double> basis(static_cast<size_t>(n_mfcc) * n_mels);  // (n_mfcc, n_mels)
   for (int q = 0; q < n_mfcc; ++q) {
     const double scale = std::sqrt((q == 0 ? 1.0 : 2.0) / n_mels);
@@ -15,6 +14,21 @@ std::vector<float> Mfcc(absl::Span<const float> mel_db, int n_mels, int64_t num_
       basis[q * n_mels + m] = scale * std::cos(M_PI * q * (2 * m + 1) / (2.0 * n_mels));
     }
   }
+  return basis;
+}
+
+void MfccFrame(const float* mel_db, const std::vector<double>& basis, int n_mels, int n_mfcc,
+               float* out) {
+  for (int q = 0; q < n_mfcc; ++q) {
+    double acc = 0.0;
+    for (int m = 0; m < n_mels; ++m) acc += basis[q * n_mels + m] * mel_db[m];
+    out[q] = static_cast<float>(acc);
+  }
+}
+
+std::vector<float> Mfcc(absl::Span<const float> mel_db, int n_mels, int64_t num_frames,
+                        int n_mfcc) {
+  const std::vector<double> basis = MfccBasis(n_mels, n_mfcc);
   std::vector<double> acc(num_frames);
   std::vector<float> out(static_cast<size_t>(n_mfcc) * num_frames);
   for (int q = 0; q < n_mfcc; ++q) {

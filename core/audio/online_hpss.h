@@ -22,8 +22,11 @@ class OnlineHpss {
  private:
   const int num_bins_, harmonic_frames_, percussive_bins_;
   std::vector<float> history_;  // (harmonic_frames, num_bins) ring of past magnitudes
+  // (num_bins, harmonic_frames): each bin's values of the frames at hand, kept sorted, so that a
+  // new frame costs one removal and one insertion per bin instead of a selection.
+  std::vector<float> sorted_;
   int64_t frames_ = 0;
-  std::vector<float> column_, harmonic_, percussive_;
+  std::vector<float> harmonic_, percussive_;
 };
 
 }  // namespace bailando::audio
