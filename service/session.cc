@@ -119,6 +119,11 @@ absl::Status StreamSession::AppendLiveInput(const LiveInput& input) {
   return AppendFramesLocked(input.frames, /*beat_column=*/false);
 }
 
+size_t StreamSession::sample_arrivals_kept() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return arrivals_.size();
+}
+
 int64_t StreamSession::pending_music_bytes() const {
   std::lock_guard<std::mutex> lock(mu_);
   return static_cast<int64_t>(pending_music_.size() * sizeof(float));

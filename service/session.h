@@ -91,6 +91,8 @@ class StreamSession {
   absl::Status AppendLiveInput(const LiveInput& input);
   // Bytes of music frames that arrived and no worker has taken yet (float32).
   int64_t pending_music_bytes() const;
+  // Entries of the live stream's record of sample arrivals (bounded; tests check it).
+  size_t sample_arrivals_kept() const;
   // The client half-closed (feature and PCM input: no more frames).
   void EndOfInput();
   // Ends the stream with a non-OK status (bad input, cancellation, featurizer error, shutdown):

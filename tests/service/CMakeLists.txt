@@ -18,6 +18,8 @@ bailando_add_test(NAME service_config_test SOURCES server_config_test.cc LIBS ba
 target_compile_definitions(service_config_test PRIVATE BAILANDO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 bailando_add_test(NAME service_scheduler_test SOURCES scheduler_test.cc LIBS bailando_service_testing
                   TIMEOUT 120)
+bailando_add_test(NAME service_live_session_test SOURCES live_session_test.cc
+                  LIBS bailando_service_testing)
 
 # In-process gRPC tests, on the test double and on the real model.
 add_library(bailando_service_grpc_testing STATIC grpc_test_support.cc)
