@@ -70,7 +70,6 @@ SERVER_FLAGS=()
 if [ "$WEB" = 1 ]; then SERVER_FLAGS=(--http_listen "127.0.0.1:$DEMO_WEB_PORT"); fi
 # Live: every code's frames as soon as they exist (the default gathers 16 codes, 2.1 s of dance,
 # per chunk after the first, which a live listener would wait for).
-if [ "$LIVE" = 1 ]; then SERVER_FLAGS+=(--min_codes_per_chunk 1); fi
 "$BIN/bailando-server" --listen 127.0.0.1:0 --metrics_listen= "${SERVER_FLAGS[@]}" \
   --model_dir "$ROOT/$MODEL" > "$SERVER_LOG" 2>&1 &
 SERVER_PID=$!
