@@ -399,6 +399,29 @@ CapacityProbe RunCapacityProbe(DanceClient& client, int n, double seconds, bool 
   return probe;
 }
 
+// The largest stream count that passes `probe`: doubling from 1 until a failure (or past max_n),
+// then bisection between the last pass and the first failure. smallest_fail < 0: none failed.
+struct CapacitySearch {
+  int largest_pass = 0;
+  int smallest_fail = -1;
+};
+CapacitySearch SearchCapacity(int max_n, const std::function<bool(int)>& probe) {
+  CapacitySearch r;
+  for (int n = 1; n <= max_n; n *= 2) {
+    if (probe(n)) {
+      r.largest_pass = n;
+    } else {
+      r.smallest_fail = n;
+      break;
+    }
+  }
+  while (r.smallest_fail > 0 && r.smallest_fail - r.largest_pass > 1) {
+    const int mid = (r.largest_pass + r.smallest_fail) / 2;
+    (probe(mid) ? r.largest_pass : r.smallest_fail) = mid;
+  }
+  return r;
+}
+
 // Doubling from 1 until a probe fails, then bisection between the last pass and the first fail.
 int RunCapacitySearch(DanceClient& client, bool low_latency) {
   const double seconds = absl::GetFlag(FLAGS_capacity_seconds);
@@ -422,25 +445,8 @@ int RunCapacitySearch(DanceClient& client, bool low_latency) {
     tried[n] = p.pass();
     return p.pass();
   };
-  int lo = 0, hi = -1;  // largest pass, smallest fail
-  for (int n = 1; n <= max_n; n *= 2) {
-    if (probe(n)) {
-      lo = n;
-    } else {
-      hi = n;
-      break;
-    }
-  }
-  if (hi > 0) {
-    while (hi - lo > 1) {
-      const int mid = (lo + hi) / 2;
-      if (probe(mid)) {
-        lo = mid;
-      } else {
-        hi = mid;
-      }
-    }
-  }
+  const CapacitySearch found = SearchCapacity(max_n, probe);
+  const int lo = found.largest_pass, hi = found.smallest_fail;
   std::cout << absl::StrFormat("\nreal-time capacity: %d stream%s%s (shift %d, %s mode)\n", lo,
                                lo == 1 ? "" : "s", hi < 0 ? " or more (--capacity_max)" : "",
                                absl::GetFlag(FLAGS_shift), low_latency ? "low-latency" : "exact");
@@ -659,25 +665,8 @@ int RunLive(DanceClient& client, const std::vector<int>& levels, bool low_latenc
     if (level.feature_delay > 0) feature_delay = level.feature_delay;
     return PrintLiveLevel(n, level, target, /*judge=*/true);
   };
-  int lo = 0, hi = -1;  // largest pass, smallest fail
-  for (int n = 1; n <= max_n; n *= 2) {
-    if (probe(n)) {
-      lo = n;
-    } else {
-      hi = n;
-      break;
-    }
-  }
-  if (hi > 0) {
-    while (hi - lo > 1) {
-      const int mid = (lo + hi) / 2;
-      if (probe(mid)) {
-        lo = mid;
-      } else {
-        hi = mid;
-      }
-    }
-  }
+  const CapacitySearch found = SearchCapacity(max_n, probe);
+  const int lo = found.largest_pass, hi = found.smallest_fail;
   std::cout << absl::StrFormat(
       "\nlive capacity: %d stream%s%s (every stream p95 <= %.2f s; shift %d, %s mode, %.2fx real "
       "time); front-end delay %.3f s\n",
