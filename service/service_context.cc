@@ -155,10 +155,7 @@ absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
       MakeStreamHeader(info, *resolved, resolved->declared_music_frames * info.frames_per_code);
   session_config.frames_per_code = info.frames_per_code;
   session_config.decode_context_codes = model_->decode_context_codes();
-  // A live stream's frames are wanted as the music plays: every code's frames go out as soon as
-  // they can (larger chunks only amortise the decoder for streams that are not listened to live).
-  session_config.min_codes_per_chunk =
-      resolved->input == v1::INPUT_KIND_PCM ? 1 : config_.min_codes_per_chunk;
+  session_config.min_codes_per_chunk = config_.min_codes_per_chunk;
   session_config.outbox_capacity = config_.outbox_messages;
   session_config.max_music_frames = config_.max_music_frames;
   if (extractor != nullptr) {

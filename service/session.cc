@@ -307,7 +307,13 @@ void StreamSession::AfterStep(int batch_size, double step_seconds) {
       config_.options.low_latency ? codes : codes - config_.decode_context_codes;
   const int64_t pending = decodable - decoder_->frames_emitted() / config_.frames_per_code;
   const bool first_chunk = decoder_->frames_emitted() == 0;
-  if (pending <= 0 || (!first_chunk && pending < config_.min_codes_per_chunk)) return;
+  if (pending <= 0) return;
+  // After the first chunk, the decoder waits for min_codes_per_chunk codes: fewer, larger runs.
+  // A live stream waits only while it is behind the music (more music is there to step): once
+  // it has caught up, its frames are for now and go out at once; when it falls behind (a loaded
+  // server), its codes are gathered into larger runs, which is what lets it catch up.
+  const bool gather = !config_.options.live() || MusicWaiting();
+  if (!first_chunk && gather && pending < config_.min_codes_per_chunk) return;
   absl::Status pushed = PushDecoded(/*final=*/false);
   if (!pushed.ok())
     Fail(absl::InternalError(absl::StrCat("streaming decode failed: ", pushed.message())));
@@ -417,6 +423,12 @@ void StreamSession::Finish() {
   timings->set_mean_batch_size(steps_ > 0 ? static_cast<double>(batch_size_sum_) / steps_ : 0);
   EnqueueLocked(std::move(message));
   EndWithStatusLocked(absl::OkStatus());
+}
+
+bool StreamSession::MusicWaiting() const {
+  if (generation_->StepReady()) return true;
+  std::lock_guard<std::mutex> lock(mu_);
+  return !pending_music_.empty();
 }
 
 bool StreamSession::Runnable() const {

@@ -49,6 +49,7 @@ class StreamSession {
     // After the first motion chunk (sent as early as possible), the decoder runs once this many
     // new codes can be decoded: each run decodes its codes plus the context on both sides, so
     // larger chunks cost less per frame and arrive less often. The stream's end flushes the rest.
+    // A live stream gathers codes only while it is behind the music (AfterStep).
     int64_t min_codes_per_chunk = 1;
     int outbox_capacity = 8;  // messages; at capacity the stream is not stepped
     // Per stream: max_music_frames, or for a live (PCM) stream max_live_duration x 7.5.
@@ -142,6 +143,7 @@ class StreamSession {
   void EndWithStatusLocked(const absl::Status& status);  // requires mu_
   void EnqueueLocked(v1::GenerateResponse message);      // requires mu_
   absl::Status PushDecoded(bool final);                  // worker only
+  bool MusicWaiting() const;  // music has arrived for a further step (worker only)
   double SecondsSinceStart(Clock::time_point t) const;
   // Requires mu_: appends (n, 438) frames within the frame limit; `beat_column`: the summary's
   // beats are the frames whose beat column is set (feature input).

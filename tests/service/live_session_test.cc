@@ -27,7 +27,7 @@ constexpr int kRate = 8000;  // Hz: a music frame is 1066.7 samples, a dance fra
 int64_t EndOfChunk(int k) { return (static_cast<int64_t>(k) + 1) * kRate * 2 / 15; }
 
 struct LiveSession {
-  explicit LiveSession(bool low_latency) {
+  explicit LiveSession(bool low_latency, int64_t min_codes_per_chunk = 1) {
     StreamOptions options;
     options.input = v1::INPUT_KIND_PCM;
     options.pcm.sample_rate_hz = kRate;
@@ -41,7 +41,7 @@ struct LiveSession {
     config.header = MakeStreamHeader(model->info(), options, 0);
     config.header.set_feature_delay_seconds(0.25);
     config.decode_context_codes = model->decode_context_codes();
-    config.min_codes_per_chunk = 1;
+    config.min_codes_per_chunk = min_codes_per_chunk;
     config.outbox_capacity = 100000;
     config.max_music_frames = 100000;
     session = std::make_unique<StreamSession>(
@@ -139,6 +139,42 @@ TEST(LiveSessionTest, LatencyCountsFromTheChunkThatBroughtTheFirstFramesSample) 
     EXPECT_EQ(live.metrics.featurize_seconds.snapshot().count, 1u) << "once, with the total";
     EXPECT_EQ(live.metrics.live_feature_delay_seconds.snapshot().sum, 0.25);
   }
+}
+
+// A live stream that keeps up with the music sends each code's frames at once, whatever
+// min_codes_per_chunk says; one that is behind (more music waiting than it has stepped) gathers up
+// to min_codes_per_chunk codes per decoder run, as other inputs always do, and so catches up.
+TEST(LiveSessionTest, CodesAreGatheredOnlyWhileTheStreamIsBehind) {
+  constexpr int64_t kGather = 6;
+  LiveSession live(/*low_latency=*/true, kGather);
+  live.Take();
+  const Clock::time_point now = Clock::now();
+  // Caught up: one music frame arrives, the worker steps it, the next arrives.
+  std::vector<int32_t> sizes;
+  for (int k = 0; k < 8; ++k) {
+    ASSERT_TRUE(live.Push(k, now).ok());
+    live.Run();
+    for (const v1::GenerateResponse& r : live.Take()) {
+      if (r.has_motion()) sizes.push_back(r.motion().num_frames());
+    }
+  }
+  ASSERT_FALSE(sizes.empty());
+  for (size_t i = 1; i < sizes.size(); ++i) EXPECT_EQ(sizes[i], 8) << "chunk " << i;
+  // Behind: 20 music frames arrive before the worker runs; it steps them one by one with music
+  // waiting, so the codes go out in runs of kGather (the last run once it has caught up).
+  for (int k = 8; k < 28; ++k) ASSERT_TRUE(live.Push(k, now).ok());
+  live.Run();
+  std::vector<int32_t> behind;
+  for (const v1::GenerateResponse& r : live.Take()) {
+    if (r.has_motion()) behind.push_back(r.motion().num_frames());
+  }
+  ASSERT_GE(behind.size(), 3u);
+  for (size_t i = 0; i + 1 < behind.size(); ++i) EXPECT_EQ(behind[i], 8 * kGather) << i;
+  EXPECT_LE(behind.back(), 8 * kGather);
+  int64_t frames = 0;
+  for (int32_t n : behind) frames += n;
+  EXPECT_EQ(frames, 8 * 20) << "every code of the backlog, once caught up";
+  live.session->Fail(absl::CancelledError("the test is done"));
 }
 
 // A reader that takes nothing pauses nothing here (the outbox is large), but a stream whose
