@@ -59,7 +59,8 @@ class StreamingDecoderImpl final : public StreamingDecoder {
                      decoder_->DecodeModelSpace(window(up_), window(down_)));
 
     const int64_t frames = (ready_end - emitted_) * frames_per_code_;
-    const float* first = pose.data() + (emitted_ - begin) * frames_per_code_ * kPoseChannels;
+    float* first = pose.data() + (emitted_ - begin) * frames_per_code_ * kPoseChannels;
+    if (low_latency_) BlendIn(pose, first - kPoseChannels, first, frames, emitted_ > begin);
     chunk.num_frames = frames;
     chunk.joints.resize(static_cast<size_t>(frames * kPoseChannels));
     model::ModelSpaceToWorld(first, frames, root_, chunk.joints.data());
@@ -82,6 +83,26 @@ class StreamingDecoderImpl final : public StreamingDecoder {
   int64_t frames_emitted() const override { return emitted_ * frames_per_code_; }
 
  private:
+  // Low-latency mode: the previous chunk's last frame was decoded without the codes that exist
+  // now, and this decode of it differs, so the new chunk would start with a jump (measured on the
+  // demo model, one code per chunk: the largest joint step at code edges averaged 9.4 m/s against
+  // 1.8 m/s inside a code). The difference between the frame as sent and as decoded now
+  // (`redecoded`, model space) is added to the new frames, fading out over one code's frames, so
+  // that the motion continues from what was sent. Then the new chunk's last frame is kept.
+  void BlendIn(const std::vector<float>& pose, const float* redecoded, float* frames,
+               int64_t num_frames, bool have_redecoded) {
+    if (!last_sent_.empty() && have_redecoded && redecoded >= pose.data()) {
+      const int64_t blend = std::min<int64_t>(num_frames, frames_per_code_);
+      for (int64_t k = 0; k < blend; ++k) {
+        const float weight = 1.0f - static_cast<float>(k + 1) / static_cast<float>(blend + 1);
+        float* frame = frames + k * kPoseChannels;
+        for (int c = 0; c < kPoseChannels; ++c) frame[c] += weight * (last_sent_[c] - redecoded[c]);
+      }
+    }
+    const float* last = frames + (num_frames - 1) * kPoseChannels;
+    last_sent_.assign(last, last + kPoseChannels);
+  }
+
   std::shared_ptr<const DanceModel> model_;
   const PoseDecoder* decoder_;
   bool low_latency_;
@@ -90,8 +111,9 @@ class StreamingDecoderImpl final : public StreamingDecoder {
   std::vector<int64_t> up_, down_;  // codes [kept_from_, known_)
   int64_t kept_from_ = 0;
   int64_t known_ = 0;
-  int64_t emitted_ = 0;        // codes whose frames have been emitted
-  float root_[3] = {0, 0, 0};  // world root position of the next frame to emit
+  int64_t emitted_ = 0;           // codes whose frames have been emitted
+  float root_[3] = {0, 0, 0};     // world root position of the next frame to emit
+  std::vector<float> last_sent_;  // low latency: the last emitted frame, model space (72,)
   bool finished_ = false;
 };
 

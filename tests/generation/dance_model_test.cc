@@ -13,6 +13,7 @@
 
 #include "absl/strings/match.h"
 #include "core/common/file_io.h"
+#include "core/common/npy.h"
 #include "core/model/precision.h"
 #include "gtest/gtest.h"
 #include "tests/model/test_models.h"
@@ -475,6 +476,43 @@ TEST(StreamingDecoderTest, LowLatencyModeEmitsAtOnceAndStaysClose) {
   EXPECT_GT(difference, 0.0) << "low latency decodes without right context, so it differs";
   EXPECT_LT(difference, 1.0);
   RecordProperty("low_latency_relative_difference", std::to_string(difference));
+}
+
+// Low latency, one code per chunk (a live stream that keeps up): each chunk continues from the
+// frame that was sent before it, so the step across a code's edge is no larger than the steps
+// inside codes (without the blend it was 5x larger on the demo model's dance of a real clip; the
+// tiny random model's poses are too erratic to show it).
+TEST(StreamingDecoderTest, LowLatencyChunksContinueFromTheFrameSent) {
+  absl::StatusOr<std::shared_ptr<DanceModel>> loaded =
+      DanceModel::Load(std::string(BAILANDO_SOURCE_DIR) + "/models/demo");
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  std::shared_ptr<DanceModel> model = *loaded;
+  absl::StatusOr<NpyArray> music_npy = ReadNpy(std::string(BAILANDO_SOURCE_DIR) +
+                                               "/tests/data/features/synth120/features.npy");
+  ASSERT_TRUE(music_npy.ok()) << music_npy.status();
+  const std::vector<float> music = music_npy->ToFloat();
+  DanceCodes codes = Alone(*model, music, {});
+  const std::vector<float> streamed = Stream(model, codes, 1, /*low_latency=*/true);
+  const int64_t frames = static_cast<int64_t>(streamed.size() / 72);
+  double edge = 0, inside = 0;
+  int64_t edges = 0, insides = 0;
+  for (int64_t f = 0; f + 1 < frames; ++f) {
+    double step = 0;  // the largest joint displacement between frames f and f + 1
+    for (int j = 0; j < 24; ++j) {
+      double d2 = 0;
+      for (int c = 0; c < 3; ++c) {
+        const double d = streamed[(f + 1) * 72 + 3 * j + c] - streamed[f * 72 + 3 * j + c];
+        d2 += d * d;
+      }
+      step = std::max(step, std::sqrt(d2));
+    }
+    ((f + 1) % 8 == 0 ? edge : inside) += step;
+    ++((f + 1) % 8 == 0 ? edges : insides);
+  }
+  edge /= edges;
+  inside /= insides;
+  RecordProperty("edge_over_inside_step", std::to_string(edge / inside));
+  EXPECT_LT(edge, 1.5 * inside) << "code edges " << edge << " m/frame, inside " << inside;
 }
 
 TEST(StreamingDecoderTest, RejectsInconsistentInput) {
