@@ -487,8 +487,8 @@ TEST(StreamingDecoderTest, LowLatencyChunksContinueFromTheFrameSent) {
       DanceModel::Load(std::string(BAILANDO_SOURCE_DIR) + "/models/demo");
   ASSERT_TRUE(loaded.ok()) << loaded.status();
   std::shared_ptr<DanceModel> model = *loaded;
-  absl::StatusOr<NpyArray> music_npy = ReadNpy(std::string(BAILANDO_SOURCE_DIR) +
-                                               "/tests/data/features/synth120/features.npy");
+  absl::StatusOr<NpyArray> music_npy =
+      ReadNpy(std::string(BAILANDO_SOURCE_DIR) + "/tests/data/features/synth120/features.npy");
   ASSERT_TRUE(music_npy.ok()) << music_npy.status();
   const std::vector<float> music = music_npy->ToFloat();
   DanceCodes codes = Alone(*model, music, {});
