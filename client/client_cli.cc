@@ -35,9 +35,9 @@ int RemoteExitCode(const absl::Status& status) {
       return kExitOk;
     case absl::StatusCode::kInvalidArgument:
     case absl::StatusCode::kOutOfRange:
+    case absl::StatusCode::kFailedPrecondition:
       return kExitRejected;
     case absl::StatusCode::kUnavailable:
-    case absl::StatusCode::kFailedPrecondition:
       return kExitUnavailable;
     case absl::StatusCode::kResourceExhausted:
       return kExitOverloaded;
@@ -54,7 +54,7 @@ namespace {
 
 constexpr char kExitCodesHelp[] =
     "Exit codes: 0 ok, 1 failure (or not SERVING), 2 bad arguments or input file, 3 rejected by\n"
-    "the server (INVALID_ARGUMENT), 4 unavailable / loading / draining, 5 overloaded\n"
+    "the server (INVALID_ARGUMENT), 4 unavailable (unreachable, loading, draining), 5 overloaded\n"
     "(RESOURCE_EXHAUSTED), 6 deadline exceeded, 7 cancelled.";
 
 struct ClientArgs {

@@ -13,9 +13,9 @@ inline constexpr int kExitOk = bailando::kExitOk;
 inline constexpr int kExitFailure = bailando::kExitFailure;
 // Bad flags, or an unreadable / malformed local input file.
 inline constexpr int kExitBadArguments = bailando::kExitBadInput;
-// The server rejected the input or options (INVALID_ARGUMENT, OUT_OF_RANGE).
+// The server rejected the input or options (INVALID_ARGUMENT, OUT_OF_RANGE, FAILED_PRECONDITION).
 inline constexpr int kExitRejected = 3;
-// Unreachable, draining (UNAVAILABLE) or still loading (FAILED_PRECONDITION).
+// UNAVAILABLE: unreachable, still loading or draining (retry later).
 inline constexpr int kExitUnavailable = 4;
 inline constexpr int kExitOverloaded = 5;  // RESOURCE_EXHAUSTED: at capacity, retry later
 inline constexpr int kExitDeadline = 6;    // DEADLINE_EXCEEDED (--deadline)

@@ -138,8 +138,7 @@ grpc::ServerUnaryReactor* DanceServiceImpl::GetModelInfo(grpc::CallbackServerCon
   }
   std::shared_ptr<const DanceModel> model = context_->model();
   if (model == nullptr) {
-    reactor->Finish(ToGrpcStatus(absl::FailedPreconditionError(
-        "the model is still loading; wait until the health service reports SERVING")));
+    reactor->Finish(ToGrpcStatus(ServiceContext::ModelLoadingStatus()));
     return reactor;
   }
   const ModelInfo& info = model->info();
@@ -197,9 +196,7 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExportDance(grpc::CallbackServerCont
   }
   std::shared_ptr<const DanceModel> model = context_->model();
   if (model == nullptr) {
-    return reject(absl::FailedPreconditionError(
-                      "the model is still loading; wait until the health service reports SERVING"),
-                  "not_ready");
+    return reject(ServiceContext::ModelLoadingStatus(), "not_ready");
   }
   // The longest dance the server would generate.
   const int64_t max_frames = config.max_music_frames * kFramesPerCode;

@@ -28,6 +28,8 @@ using google::protobuf::FieldDescriptor;
 
 constexpr char kJson[] = "application/json";
 constexpr char kNdjson[] = "application/x-ndjson";
+// A 503 (loading, draining) tells the client when to try again.
+constexpr char kRetryAfterSeconds[] = "1";
 
 // ---- status and JSON ----------------------------------------------------------------------
 
@@ -37,12 +39,23 @@ std::string CodeName(grpc::StatusCode code) {
 
 std::string ErrorJson(grpc::StatusCode code, const std::string& message) {
   nlohmann::json body = {{"error", {{"code", CodeName(code)}, {"message", message}}}};
-  return body.dump();
+  // The message may quote the caller's bytes (a parse error): invalid UTF-8 is replaced, not
+  // thrown on.
+  return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 void SetError(httplib::Response& response, grpc::StatusCode code, const std::string& message) {
   response.status = HttpStatusFor(code);
+  if (response.status == 503) response.set_header("Retry-After", kRetryAfterSeconds);
   response.set_content(ErrorJson(code, message), kJson);
+}
+
+// A body over the gateway's limit: 413, and the connection is not reused (the rest of the body
+// is not read).
+void SetTooLarge(httplib::Response& response, const std::string& message) {
+  SetError(response, grpc::StatusCode::INVALID_ARGUMENT, message);
+  response.status = 413;
+  response.set_header("Connection", "close");
 }
 
 void SetError(httplib::Response& response, const grpc::Status& status) {
@@ -110,18 +123,27 @@ class GenerateCall {
   bool finished_ = false;
 };
 
-// Reads the whole body (for unary requests) into `out`, within `limit` bytes.
-bool ReadBody(const httplib::ContentReader& content_reader, int64_t limit, std::string* out) {
+enum class BodyRead { kOk, kEndedEarly, kTooLarge };
+
+// Reads the whole body (for unary requests) into `out`, within `limit` bytes. A body over the
+// limit is read on (and dropped) up to `drain_limit` bytes, so that the client, which sends its
+// whole body before it reads the answer, gets the 413 instead of a reset connection.
+BodyRead ReadBody(const httplib::ContentReader& content_reader, int64_t limit, int64_t drain_limit,
+                  std::string* out) {
   bool too_large = false;
+  int64_t seen = 0;
   const bool read = content_reader([&](const char* data, size_t length) {
-    if (static_cast<int64_t>(out->size() + length) > limit) {
+    seen += static_cast<int64_t>(length);
+    if (seen > limit) {
       too_large = true;
-      return false;
+      out->clear();
+      return seen <= drain_limit;
     }
     out->append(data, length);
     return true;
   });
-  return read && !too_large;
+  if (too_large) return BodyRead::kTooLarge;
+  return read ? BodyRead::kOk : BodyRead::kEndedEarly;
 }
 
 class Routes {
@@ -130,6 +152,17 @@ class Routes {
       : options_(options), stub_(v1::DanceService::NewStub(channel)) {}
 
   void Register(httplib::Server& http) {
+    // Probes, without a token: 200 while the server is serving (model loaded, not draining), else
+    // 503 with Retry-After (the metrics port's /healthz answers the same).
+    const auto probe = [this](const httplib::Request&, httplib::Response& response) {
+      const bool serving = options_.serving ? options_.serving() : true;
+      response.status = serving ? 200 : 503;
+      response.set_header("Cache-Control", "no-store");
+      if (!serving) response.set_header("Retry-After", kRetryAfterSeconds);
+      response.set_content(serving ? "ok\n" : "not serving\n", "text/plain; charset=utf-8");
+    };
+    http.Get("/healthz", probe);
+    http.Get("/readyz", probe);
     http.Get("/v1/model", [this](const httplib::Request& request, httplib::Response& response) {
       GetModel(request, response);
     });
@@ -149,7 +182,10 @@ class Routes {
  private:
   // A body the gateway cannot take: multipart forms (send the file itself) or over the limit
   // by its declared length. Sets the error and returns false.
+  // (A declared length over a route's smaller audio limit is read on and refused with 413 by the
+  // route, so that the client gets the answer rather than a reset connection.)
   bool AcceptBody(const httplib::Request& request, httplib::Response& response) {
+    const int64_t limit = options_.max_body_bytes;
     if (request.is_multipart_form_data()) {
       SetError(response, grpc::StatusCode::INVALID_ARGUMENT,
                "send the file itself as the request body, not a multipart form");
@@ -159,15 +195,28 @@ class Routes {
     int64_t declared = 0;
     if (request.has_header("Content-Length") &&
         absl::SimpleAtoi(request.get_header_value("Content-Length"), &declared) &&
-        declared > options_.max_body_bytes) {
-      SetError(response, grpc::StatusCode::INVALID_ARGUMENT,
-               absl::StrCat("the body has ", declared, " bytes; the limit is ",
-                            options_.max_body_bytes));
-      response.status = 413;
-      response.set_header("Connection", "close");
+        declared > limit) {
+      SetTooLarge(response,
+                  absl::StrCat("the body has ", declared, " bytes; the limit is ", limit));
       return false;
     }
     return true;
+  }
+
+  int64_t audio_limit() const {
+    return options_.max_audio_bytes > 0 ? options_.max_audio_bytes : options_.max_body_bytes;
+  }
+
+  // After ReadBody: false (with the error set) unless the whole body was read.
+  bool BodyAccepted(BodyRead read, int64_t limit, httplib::Response& response) {
+    if (read == BodyRead::kOk) return true;
+    if (read == BodyRead::kTooLarge) {
+      SetTooLarge(response, absl::StrCat("the body passes the limit of ", limit, " bytes"));
+    } else {
+      response.set_header("Connection", "close");
+      SetError(response, grpc::StatusCode::INVALID_ARGUMENT, "the request body ended early");
+    }
+    return false;
   }
 
   void GetModel(const httplib::Request& request, httplib::Response& response) {
@@ -181,6 +230,7 @@ class Routes {
 
   void Generate(const httplib::Request& request, httplib::Response& response,
                 const httplib::ContentReader& reader) {
+    const int64_t limit = audio_limit();
     if (!AcceptBody(request, response)) return;
     absl::StatusOr<v1::GenerateOptions> options = GenerateOptionsFromQuery(request.params);
     if (options.ok() && options->input() != v1::INPUT_KIND_UNSPECIFIED) {
@@ -206,26 +256,30 @@ class Routes {
       chunk.clear();
       return call->Write(message);
     };
-    const bool body_read = open && reader([&](const char* data, size_t length) {
-                             body_bytes += static_cast<int64_t>(length);
-                             if (body_bytes > options_.max_body_bytes) return false;
-                             chunk.append(data, length);
-                             if (static_cast<int64_t>(chunk.size()) < options_.audio_chunk_bytes)
-                               return true;
-                             open = send_chunk();
-                             return open;
-                           });
+    // Past the limit the rest is read and dropped (up to max_body_bytes; see ReadBody).
+    bool body_read = open && reader([&](const char* data, size_t length) {
+                       body_bytes += static_cast<int64_t>(length);
+                       if (body_bytes > limit) {
+                         return body_bytes <= options_.max_body_bytes;
+                       }
+                       chunk.append(data, length);
+                       if (static_cast<int64_t>(chunk.size()) < options_.audio_chunk_bytes)
+                         return true;
+                       open = send_chunk();
+                       return open;
+                     });
+    body_read = body_read && body_bytes <= limit;
     if (open && body_read && !chunk.empty()) open = send_chunk();
     if (open && body_read) open = call->WritesDone();
     if (!body_read || !open) response.set_header("Connection", "close");
     if (open && !body_read) {
       // The body broke off or passed the limit: the server never sees a complete file.
       call->Cancel();
-      return SetError(
-          response, grpc::StatusCode::INVALID_ARGUMENT,
-          body_bytes > options_.max_body_bytes
-              ? absl::StrCat("the body passes the limit of ", options_.max_body_bytes, " bytes")
-              : std::string("the request body ended early"));
+      if (body_bytes > limit) {
+        return SetTooLarge(response,
+                           absl::StrCat("the body passes the limit of ", limit, " bytes"));
+      }
+      return SetError(response, grpc::StatusCode::INVALID_ARGUMENT, "the request body ended early");
     }
 
     // Until the first message the HTTP status is open: an early error is a plain error reply.
@@ -271,6 +325,7 @@ class Routes {
 
   void Features(const httplib::Request& request, httplib::Response& response,
                 const httplib::ContentReader& reader) {
+    const int64_t limit = audio_limit();
     if (!AcceptBody(request, response)) return;
     v1::ExtractFeaturesRequest features_request;
     const std::string profile = request.get_param_value("profile");
@@ -285,11 +340,10 @@ class Routes {
       }
       features_request.set_profile(static_cast<v1::FeatureProfile>(value->number()));
     }
-    if (!ReadBody(reader, options_.max_body_bytes, features_request.mutable_audio())) {
-      response.set_header("Connection", "close");
-      return SetError(response, grpc::StatusCode::INVALID_ARGUMENT,
-                      absl::StrCat("the body ended early or passes the limit of ",
-                                   options_.max_body_bytes, " bytes"));
+    if (!BodyAccepted(
+            ReadBody(reader, limit, options_.max_body_bytes, features_request.mutable_audio()),
+            limit, response)) {
+      return;
     }
     grpc::ClientContext context;
     ForwardCredentials(request, &context);
@@ -301,16 +355,13 @@ class Routes {
 
   void Export(const httplib::Request& request, httplib::Response& response,
               const httplib::ContentReader& reader) {
+    const int64_t limit = options_.max_body_bytes;
     if (!AcceptBody(request, response)) return;
     std::string body;
-    if (!ReadBody(reader, options_.max_body_bytes, &body)) {
-      response.set_header("Connection", "close");
-      return SetError(response, grpc::StatusCode::INVALID_ARGUMENT,
-                      absl::StrCat("the body ended early or passes the limit of ",
-                                   options_.max_body_bytes, " bytes"));
-    }
+    if (!BodyAccepted(ReadBody(reader, limit, limit, &body), limit, response)) return;
     v1::ExportDanceRequest export_request;
-    absl::Status parsed = FromJson(body.empty() ? "{}" : body, &export_request, "body");
+    absl::Status parsed = FromJson(body.empty() ? "{}" : body, &export_request,
+                                   "body: not an ExportDanceRequest as JSON");
     body.clear();
     const std::string format = absl::AsciiStrToLower(request.get_param_value("format"));
     if (format == "bvh") {
@@ -336,7 +387,7 @@ class Routes {
     response.set_header("X-Bailando-Fk-Mean-Error-Mm", absl::StrCat(exported.fk_mean_error_mm()));
     response.set_header("X-Bailando-Fk-Max-Error-Mm", absl::StrCat(exported.fk_max_error_mm()));
     response.set_content(std::move(*exported.mutable_data()),
-                         glb ? "model/gltf-binary" : "application/octet-stream");
+                         glb ? "model/gltf-binary" : "text/plain; charset=utf-8");
   }
 
   const HttpGatewayOptions options_;
@@ -461,7 +512,8 @@ absl::StatusOr<v1::GenerateOptions> GenerateOptionsFromQuery(
     }
   }
   v1::GenerateOptions options;
-  absl::Status parsed = FromJson(root.dump(), &options, "options");
+  absl::Status parsed = FromJson(
+      root.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), &options, "options");
   if (!parsed.ok()) return parsed;
   return options;
 }

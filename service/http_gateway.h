@@ -9,11 +9,14 @@
 //                                        GenerateResponse per line as it is generated
 //   POST /v1/features?profile=...        audio file body -> ExtractFeaturesResponse as JSON
 //   POST /v1/export?format=bvh|glb       ExportDanceRequest as JSON -> the file
+//   GET  /healthz, /readyz               200 while serving, 503 + Retry-After otherwise
 //   GET  /, /app.js, ...                 the web page (web_root)
-// Errors: {"error": {"code": "INVALID_ARGUMENT", "message": "..."}} with the matching HTTP status.
+// Errors: {"error": {"code": "INVALID_ARGUMENT", "message": "..."}} with the matching HTTP status
+// (503 with Retry-After; a body over max_body_bytes 413).
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -46,6 +49,9 @@ struct HttpGatewayOptions {
   int threads = 16;
   // Largest request body: the audio limit plus room for an export request's JSON.
   int64_t max_body_bytes = 64 << 20;
+  // Largest audio body (/v1/generate, /v1/features): the service's max_audio_bytes, so that an
+  // audio file over it is a 413 however it is sent. 0 = max_body_bytes.
+  int64_t max_audio_bytes = 0;
   // A generation's audio body goes on to the service in messages of this size as it arrives
   // (below the service's max_message_bytes).
   int64_t audio_chunk_bytes = 1 << 20;
@@ -53,6 +59,9 @@ struct HttpGatewayOptions {
   // stops sending its body, or stops reading the dance; the latter cancels the generation).
   int read_timeout_seconds = 30;
   int write_timeout_seconds = 30;
+  // Whether the server is serving (model loaded, not draining), for /healthz and /readyz; unset =
+  // always.
+  std::function<bool()> serving;
 };
 
 class HttpGateway {

@@ -83,6 +83,7 @@ HttpGatewayOptions GatewayOptionsFor(const ServerConfig& config) {
   options.threads = config.http_threads;
   // An export request's JSON joints run to about 12 bytes per float: room for the longest dance.
   options.max_body_bytes = std::max(config.max_audio_bytes, config.max_message_bytes) + (1 << 20);
+  options.max_audio_bytes = config.max_audio_bytes;
   options.audio_chunk_bytes = std::min<int64_t>(1 << 20, config.max_message_bytes / 2);
   const auto whole_seconds = [](absl::Duration d) {
     return static_cast<int>(std::max<int64_t>(1, absl::ToInt64Seconds(d)));
@@ -143,7 +144,8 @@ absl::StatusOr<std::unique_ptr<DanceServer>> DanceServer::Start(const ServerConf
     // limits and metrics are the gRPC path's. No receive cap: the service bounds its responses.
     grpc::ChannelArguments arguments;
     arguments.SetMaxReceiveMessageSize(-1);
-    const HttpGatewayOptions options = GatewayOptionsFor(config);
+    HttpGatewayOptions options = GatewayOptionsFor(config);
+    options.serving = [self] { return self->serving(); };
     if (!config.web_root.empty() && !std::filesystem::is_directory(config.web_root)) {
       return absl::InvalidArgumentError(
           absl::StrCat("web_root: '", config.web_root, "' is not a directory"));

@@ -108,14 +108,19 @@ AudioLimits ServiceContext::audio_limits() const {
   return limits;
 }
 
+absl::Status ServiceContext::ModelLoadingStatus() {
+  return absl::UnavailableError(
+      "the model is still loading; retry in a few seconds (the health service reports SERVING "
+      "once it is loaded)");
+}
+
 absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
     const v1::GenerateOptions& options, bool audio_rpc, absl::Time deadline, OutputSink* sink,
     std::unique_ptr<LiveFeatureExtractor>* live) {
   Scheduler* scheduler = scheduler_.load(std::memory_order_acquire);
   if (scheduler == nullptr) {
     metrics_.rejections.WithLabel("not_ready").Increment();
-    return absl::FailedPreconditionError(
-        "the model is still loading; wait until the health service reports SERVING");
+    return ModelLoadingStatus();
   }
   if (admission_.draining()) {
     metrics_.rejections.WithLabel("draining").Increment();

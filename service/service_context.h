@@ -30,15 +30,19 @@ class ServiceContext {
   ServiceContext(const ServiceContext&) = delete;
   ServiceContext& operator=(const ServiceContext&) = delete;
 
+  // What a call that needs the model gets while it loads: UNAVAILABLE ("retry soon"; the HTTP
+  // gateway answers 503 with Retry-After), saying to retry.
+  static absl::Status ModelLoadingStatus();
+
   // Installs the loaded model and starts the scheduler; once only. Until then streams get
-  // FAILED_PRECONDITION.
+  // ModelLoadingStatus().
   void SetModel(std::shared_ptr<DanceModel> model);
   // Null while loading.
   std::shared_ptr<const DanceModel> model() const;
   bool model_loaded() const { return scheduler_.load(std::memory_order_acquire) != nullptr; }
 
   // Options -> an admitted stream whose output goes to `sink`. INVALID_ARGUMENT (bad options),
-  // FAILED_PRECONDITION (model loading), RESOURCE_EXHAUSTED (full), UNAVAILABLE (draining).
+  // UNAVAILABLE (model loading, draining), RESOURCE_EXHAUSTED (full).
   // A live (PCM) stream also gets its front end in `*live` (which must then not be null); its
   // header (sent at once) carries the front end's delay.
   absl::StatusOr<std::shared_ptr<StreamSession>> StartStream(

@@ -151,6 +151,21 @@ TEST_F(ClientCliTest, ServerRejectionExitsWith3AndLeavesNoOutput) {
   EXPECT_FALSE(Exists(Path("j.npy.partial")));
 }
 
+// Every final status has its exit code: "retry later" (UNAVAILABLE: unreachable, loading,
+// draining) is 4; FAILED_PRECONDITION is a rejection, not "retry".
+TEST(RemoteExitCodeTest, EachStatusHasItsExitCode) {
+  EXPECT_EQ(RemoteExitCode(absl::OkStatus()), kExitOk);
+  EXPECT_EQ(RemoteExitCode(absl::InvalidArgumentError("")), kExitRejected);
+  EXPECT_EQ(RemoteExitCode(absl::OutOfRangeError("")), kExitRejected);
+  EXPECT_EQ(RemoteExitCode(absl::FailedPreconditionError("")), kExitRejected);
+  EXPECT_EQ(RemoteExitCode(absl::UnavailableError("the model is still loading")), kExitUnavailable);
+  EXPECT_EQ(RemoteExitCode(absl::ResourceExhaustedError("")), kExitOverloaded);
+  EXPECT_EQ(RemoteExitCode(absl::DeadlineExceededError("")), kExitDeadline);
+  EXPECT_EQ(RemoteExitCode(absl::CancelledError("")), kExitCancelled);
+  EXPECT_EQ(RemoteExitCode(absl::InternalError("")), kExitFailure);
+  EXPECT_EQ(RemoteExitCode(absl::UnknownError("")), kExitFailure);
+}
+
 TEST_F(ClientCliTest, UnreachableServerExitsWith4) {
   int port = 0;
   {

@@ -139,14 +139,31 @@ TEST(GenerateOptionsFromQueryTest, NamesTheParameterItCannotTake) {
   }
 }
 
-TEST(HttpStatusForTest, MapsTheServiceCodes) {
-  EXPECT_EQ(service::HttpStatusFor(grpc::StatusCode::INVALID_ARGUMENT), 400);
-  EXPECT_EQ(service::HttpStatusFor(grpc::StatusCode::FAILED_PRECONDITION), 400);
-  EXPECT_EQ(service::HttpStatusFor(grpc::StatusCode::UNAUTHENTICATED), 401);
-  EXPECT_EQ(service::HttpStatusFor(grpc::StatusCode::RESOURCE_EXHAUSTED), 429);
-  EXPECT_EQ(service::HttpStatusFor(grpc::StatusCode::UNAVAILABLE), 503);
-  EXPECT_EQ(service::HttpStatusFor(grpc::StatusCode::DEADLINE_EXCEEDED), 504);
-  EXPECT_EQ(service::HttpStatusFor(grpc::StatusCode::INTERNAL), 500);
+TEST(HttpStatusForTest, MapsEveryGrpcCode) {
+  using grpc::StatusCode;
+  const std::vector<std::pair<StatusCode, int>> expected = {
+      {StatusCode::OK, 200},
+      {StatusCode::CANCELLED, 499},
+      {StatusCode::UNKNOWN, 500},
+      {StatusCode::INVALID_ARGUMENT, 400},
+      {StatusCode::DEADLINE_EXCEEDED, 504},
+      {StatusCode::NOT_FOUND, 404},
+      {StatusCode::ALREADY_EXISTS, 500},
+      {StatusCode::PERMISSION_DENIED, 403},
+      {StatusCode::RESOURCE_EXHAUSTED, 429},
+      {StatusCode::FAILED_PRECONDITION, 400},
+      {StatusCode::ABORTED, 500},
+      {StatusCode::OUT_OF_RANGE, 400},
+      {StatusCode::UNIMPLEMENTED, 501},
+      {StatusCode::INTERNAL, 500},
+      {StatusCode::UNAVAILABLE, 503},
+      {StatusCode::DATA_LOSS, 500},
+      {StatusCode::UNAUTHENTICATED, 401},
+  };
+  ASSERT_EQ(expected.size(), 17u);  // every code gRPC defines
+  for (const auto& [code, status] : expected) {
+    EXPECT_EQ(service::HttpStatusFor(code), status) << "gRPC code " << static_cast<int>(code);
+  }
 }
 
 class HttpGatewayTest : public ::testing::TestWithParam<std::string> {
@@ -271,6 +288,8 @@ TEST_P(HttpGatewayTest, ModelFeaturesAndExportMatchGrpc) {
     grpc::ClientContext context;
     ASSERT_TRUE(server->stub().ExportDance(&context, request, &expected).ok());
     EXPECT_EQ(file->body, expected.data()) << format;
+    EXPECT_EQ(file->get_header_value("Content-Type"),
+              format == "bvh" ? "text/plain; charset=utf-8" : "model/gltf-binary");
     EXPECT_EQ(file->get_header_value("X-Bailando-Frames"), absl::StrCat(expected.num_frames()));
   }
 }
@@ -303,16 +322,54 @@ TEST(HttpGatewayErrorTest, EachFailureHasItsStatusAndCode) {
   ASSERT_TRUE(model);
   EXPECT_EQ(model->status, 200) << model->body;
 
-  // 400: options the service refuses, a parameter that is no option, audio over the limit (the
-  // service refuses it while the body is being forwarded), a form instead of the file.
+  // 400: options the service refuses, a parameter that is no option, a form instead of the file,
+  // bodies that are not what the route reads (never a 500).
   expect(http.Post("/v1/generate?shift=9999", auth, env->audio, "audio/flac"), 400,
          "INVALID_ARGUMENT");
   expect(http.Post("/v1/generate?shfit=1", auth, env->audio, "audio/flac"), 400,
          "INVALID_ARGUMENT");
   expect(http.Post("/v1/generate?input=INPUT_KIND_FEATURES", auth, env->audio, "audio/flac"), 400,
          "INVALID_ARGUMENT");
-  expect(http.Post("/v1/generate", auth, std::string(64 * 200, 'a'), "audio/flac"), 400,
+  expect(http.Post("/v1/export?format=bvh", auth, "not json", "application/json"), 400,
          "INVALID_ARGUMENT");
+  expect(http.Post("/v1/export?format=bvh", auth, "\x01\xff{", "application/octet-stream"), 400,
+         "INVALID_ARGUMENT");
+  expect(http.Post("/v1/export?format=bvh", auth, "[1, 2]", "application/json"), 400,
+         "INVALID_ARGUMENT");
+  expect(http.Post("/v1/export?format=bvh", auth, "{\"codesUp\": \"x\"}", "application/json"), 400,
+         "INVALID_ARGUMENT");
+  expect(http.Post("/v1/generate?options=%5B", auth, env->audio, "audio/flac"), 400,
+         "INVALID_ARGUMENT");
+  expect(http.Post("/v1/features?profile=NOPE", auth, env->audio, "audio/flac"), 400,
+         "INVALID_ARGUMENT");
+  httplib::Result not_json = http.Post("/v1/export", auth, "not json", "application/json");
+  ASSERT_TRUE(not_json);
+  EXPECT_NE(not_json->body.find("not an ExportDanceRequest as JSON"), std::string::npos)
+      << not_json->body;
+  expect(http.Get("/v1/generate?seed=%FF%FE"), 404, "NOT_FOUND");  // no GET route
+  expect(http.Post("/v1/generate?seed=%FF%FE", auth, env->audio, "audio/flac"), 400,
+         "INVALID_ARGUMENT");
+
+  // 413: audio over the limit, by its declared length or as it streams (chunked, no length).
+  const std::string too_long(64 * 200, 'a');
+  expect(http.Post("/v1/generate", auth, too_long, "audio/flac"), 413, "INVALID_ARGUMENT");
+  expect(http.Post("/v1/features", auth, too_long, "audio/flac"), 413, "INVALID_ARGUMENT");
+  const auto chunked = [&](const std::string& path) {
+    httplib::Client streaming("127.0.0.1", HttpPort(*server));
+    return streaming.Post(
+        path, auth,
+        [&](size_t offset, httplib::DataSink& sink) {
+          if (offset >= too_long.size()) {
+            sink.done();
+            return true;
+          }
+          return sink.write(too_long.data() + offset,
+                            std::min<size_t>(1000, too_long.size() - offset));
+        },
+        "audio/flac");
+  };
+  expect(chunked("/v1/generate"), 413, "INVALID_ARGUMENT");
+  expect(chunked("/v1/features"), 413, "INVALID_ARGUMENT");
   httplib::MultipartFormDataItems form = {{"audio", env->audio, "a.flac", "audio/flac"}};
   expect(http.Post("/v1/generate", auth, form), 400, "INVALID_ARGUMENT");
   expect(http.Post("/v1/export?format=gif", auth, "{}", "application/json"), 400,
@@ -336,7 +393,7 @@ TEST(HttpGatewayErrorTest, AFullOrDrainingServerSays429Or503) {
   });
   httplib::Client http("127.0.0.1", HttpPort(*server));
   const httplib::Headers auth;
-  const auto expect = [&](httplib::Result result, int status, const std::string& code) {
+  const auto expect = [&](const httplib::Result& result, int status, const std::string& code) {
     ASSERT_TRUE(result) << httplib::to_string(result.error());
     EXPECT_EQ(result->status, status) << result->body;
     EXPECT_EQ(ErrorCode(result->body), code) << result->body;
@@ -354,7 +411,57 @@ TEST(HttpGatewayErrorTest, AFullOrDrainingServerSays429Or503) {
 
   // The server is draining.
   server->server().context().admission().StartDraining();
-  expect(http.Post("/v1/generate", auth, env->audio, "audio/flac"), 503, "UNAVAILABLE");
+  httplib::Result draining = http.Post("/v1/generate", auth, env->audio, "audio/flac");
+  expect(draining, 503, "UNAVAILABLE");
+  EXPECT_EQ(draining->get_header_value("Retry-After"), "1");
+}
+
+// While the model loads every route that needs it is a 503 with Retry-After (UNAVAILABLE:
+// retry soon), and the probes say not serving; once it is loaded they answer 200.
+TEST(HttpGatewayErrorTest, WhileTheModelLoadsEveryRouteSays503WithRetryAfter) {
+  std::shared_ptr<ServiceTestEnv> env = MakeFakeEnv();
+  auto gate = std::make_shared<LoadGate>();
+  service::ModelBackend backend = env->backend;
+  backend.load_model = [inner = env->backend.load_model, gate](const std::string& dir,
+                                                               const LoadOptions& options) {
+    gate->Wait();
+    return inner(dir, options);
+  };
+  auto server = TestServer::Start(
+      *env, [](service::ServerConfig& c) { c.http_address = "127.0.0.1:0"; }, &backend,
+      /*wait_for_model=*/false);
+  ASSERT_NE(server, nullptr);
+  httplib::Client http("127.0.0.1", HttpPort(*server));
+  const auto expect_loading = [&](const httplib::Result& result) {
+    ASSERT_TRUE(result) << httplib::to_string(result.error());
+    EXPECT_EQ(result->status, 503) << result->body;
+    EXPECT_EQ(ErrorCode(result->body), "UNAVAILABLE") << result->body;
+    EXPECT_NE(result->body.find("retry"), std::string::npos) << result->body;
+    EXPECT_EQ(result->get_header_value("Retry-After"), "1");
+  };
+  expect_loading(http.Get("/v1/model"));
+  expect_loading(http.Post("/v1/generate", env->audio, "audio/flac"));
+  expect_loading(http.Post("/v1/export?format=bvh", "{\"codesUp\":[1],\"codesDown\":[1]}",
+                           "application/json"));
+  for (const char* probe : {"/healthz", "/readyz"}) {
+    httplib::Result result = http.Get(probe);
+    ASSERT_TRUE(result);
+    EXPECT_EQ(result->status, 503) << probe;
+    EXPECT_EQ(result->get_header_value("Retry-After"), "1") << probe;
+  }
+
+  gate->Open();
+  ASSERT_TRUE(server->server().WaitForModel(absl::Seconds(60)).ok());
+  httplib::Result model = http.Get("/v1/model");
+  ASSERT_TRUE(model);
+  EXPECT_EQ(model->status, 200) << model->body;
+  for (const char* probe : {"/healthz", "/readyz"}) {
+    httplib::Result result = http.Get(probe);
+    ASSERT_TRUE(result);
+    EXPECT_EQ(result->status, 200) << probe;
+    EXPECT_EQ(result->body, "ok\n") << probe;
+    EXPECT_FALSE(result->has_header("Retry-After")) << probe;
+  }
 }
 
 // A client that goes away mid-stream cancels its generation: the slot is free long before the

@@ -658,9 +658,11 @@ TYPED_TEST(ServiceGrpcTest, NotServingWhileTheModelLoads) {
   EXPECT_EQ(HttpGet(server->server().metrics_port(), "/healthz").first, 503);
   auto stream = server->client().StartGenerate({}, MusicInput::Features(MakeMusic(4, 1)));
   absl::Status loading = server->client().Collect(*stream).status();
-  EXPECT_EQ(loading.code(), absl::StatusCode::kFailedPrecondition) << loading;
+  // "Retry soon": UNAVAILABLE, as for a draining server, with a message that says so.
+  EXPECT_EQ(loading.code(), absl::StatusCode::kUnavailable) << loading;
   EXPECT_NE(loading.message().find("still loading"), std::string::npos);
-  EXPECT_EQ(server->client().GetModelInfo().status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(loading.message().find("retry"), std::string::npos) << loading;
+  EXPECT_EQ(server->client().GetModelInfo().status().code(), absl::StatusCode::kUnavailable);
   gate->Open();
   ASSERT_TRUE(server->server().WaitForModel(absl::Seconds(120)).ok());
   EXPECT_EQ(server->client().CheckHealth(), absl::StatusOr<bool>(true));
