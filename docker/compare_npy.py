@@ -2,9 +2,10 @@
 """Compares two .npy arrays for docker/test.sh (Debian's python3 + python3-numpy).
 
   compare_npy.py exact EXPECTED ACTUAL          same shape, identical values
-  compare_npy.py codes OFFLINE CLIENT           identical codes; OFFLINE as `bailando generate
-                                                 --codes-out` writes them, (2, N) rows up/down,
-                                                 CLIENT as `bailando-client --codes-out`, (N, 2)
+  compare_npy.py codes OFFLINE CLIENT           identical codes, both (N, 2), columns up/down, as
+                                                 `bailando generate --codes-out` and
+                                                 `bailando-client --codes-out` write them
+                                                 (docs/motion.md, "Files"); (2, N) is refused
   compare_npy.py close EXPECTED ACTUAL REL_TOL  same shape, max |a - e| <= REL_TOL * max |e|
                                                  (joints: the reference data's agreement criterion)
 Prints one line with the shapes and the largest difference. Exit 0 equal, 1 different, 2 bad use.
@@ -15,6 +16,16 @@ import sys
 import numpy as np
 
 
+def codes_layout_problem(codes):
+    """None if `codes` is (N, 2) codes, else what is wrong (naming the other layout)."""
+    if codes.ndim == 2 and codes.shape[1] == 2:
+        return None
+    if codes.ndim == 2 and codes.shape[0] == 2:
+        return (f"codes.npy is (2, N) {codes.shape}: this tool reads (N, 2), one row per code, "
+                f"columns up and down (docs/motion.md, \"Files\")")
+    return f"codes have shape {codes.shape}, expected (N, 2): columns up and down"
+
+
 def main(argv):
     if len(argv) < 4 or argv[1] not in ("exact", "codes", "close") or (argv[1] == "close") != (len(argv) == 5):
         sys.stderr.write(__doc__)
@@ -23,10 +34,12 @@ def main(argv):
     expected = np.load(expected_path)
     actual = np.load(actual_path)
     if mode == "codes":
-        if expected.ndim != 2 or expected.shape[0] != 2:
-            print(f"offline codes have shape {expected.shape}, expected (2, N)")
-            return 1
-        expected, mode = expected.T, "exact"
+        for path, codes in ((expected_path, expected), (actual_path, actual)):
+            problem = codes_layout_problem(codes)
+            if problem is not None:
+                print(f"{path}: {problem}")
+                return 1
+        mode = "exact"
     if expected.shape != actual.shape:
         print(f"shape differs: expected {expected.shape}, got {actual.shape}")
         return 1

@@ -66,11 +66,17 @@ TEST_F(CliTest, GenerateWritesJointsAndCodes) {
   auto c = ReadNpy(codes);
   ASSERT_TRUE(c.ok());
   EXPECT_EQ(c->dtype, NpyDtype::kInt64);
-  EXPECT_EQ(c->shape, (std::vector<int64_t>{2, 65}));
+  // (N, 2), columns up and down: the layout bailando-client writes (docs/motion.md, "codes.npy").
+  EXPECT_EQ(c->shape, (std::vector<int64_t>{65, 2}));
+  const auto column = [](const std::vector<int64_t>& both, int which) {
+    std::vector<int64_t> out;
+    for (size_t i = which; i < both.size(); i += 2) out.push_back(both[i]);
+    return out;
+  };
   std::vector<int64_t> got = *c->ToInt64();
   std::vector<int64_t> expected_up =
       *ReadNpy(testing::ReferenceModelPath("greedy_codes_up.npy"))->ToInt64();
-  EXPECT_EQ(std::vector<int64_t>(got.begin(), got.begin() + 65), expected_up);
+  EXPECT_EQ(column(got, 0), expected_up);
 
   const std::string shifted = *dir_ + "/codes15.npy";
   ASSERT_EQ(Generate(absl::StrCat("--features ", features, " --shift 15 --start-codes 19,25 --out ",
@@ -79,7 +85,7 @@ TEST_F(CliTest, GenerateWritesJointsAndCodes) {
   got = *ReadNpy(shifted)->ToInt64();
   std::vector<int64_t> expected15 =
       *ReadNpy(testing::ReferenceModelPath("greedy_shift15_codes_down.npy"))->ToInt64();
-  EXPECT_EQ(std::vector<int64_t>(got.begin() + 65, got.end()), expected15);
+  EXPECT_EQ(column(got, 1), expected15);
 }
 
 TEST_F(CliTest, BadInputExitsWith2) {

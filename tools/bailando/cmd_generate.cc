@@ -29,7 +29,8 @@ class GenerateCommand : public Command {
                    "output: (8N, 24, 3) float32 world joint positions (60 frames/s)")
         ->required();
     app.add_option("--codes-out", codes_path_,
-                   "optional output: (2, N) int64 codes, row 0 upper body, row 1 lower body");
+                   "optional output: (N, 2) int64 codes, one row per code, columns (up, down) "
+                   "(docs/motion.md, \"codes.npy\")");
     app.add_option("--temperature", sampling_.temperature,
                    "0 = greedy (the reference's decoding, default); > 0 samples codes (<= 10)")
         ->check(CLI::Range(0.0, kMaxTemperature));
@@ -65,9 +66,14 @@ class GenerateCommand : public Command {
     const int64_t frames = n * model->info().frames_per_code;
     RETURN_IF_ERROR(WriteNpy(out_path_, MakeNpy(joints, {frames, kNumJoints, 3})));
     if (!codes_path_.empty()) {
-      std::vector<int64_t> both(codes.up);
-      both.insert(both.end(), codes.down.begin(), codes.down.end());
-      RETURN_IF_ERROR(WriteNpy(codes_path_, MakeNpy(both, {2, n})));
+      // (N, 2): code i's up and down side by side, as bailando-client writes them.
+      std::vector<int64_t> both;
+      both.reserve(2 * codes.up.size());
+      for (size_t i = 0; i < codes.up.size(); ++i) {
+        both.push_back(codes.up[i]);
+        both.push_back(codes.down[i]);
+      }
+      RETURN_IF_ERROR(WriteNpy(codes_path_, MakeNpy(both, {n, 2})));
     }
     std::cerr << "generated " << n << " codes -> " << frames << " frames (" << frames / kDanceFps
               << " s of dance) in " << seconds << " s (precision "
