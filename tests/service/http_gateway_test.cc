@@ -342,6 +342,11 @@ TEST(HttpGatewayErrorTest, EachFailureHasItsStatusAndCode) {
          "INVALID_ARGUMENT");
   expect(http.Post("/v1/features?profile=NOPE", auth, env->audio, "audio/flac"), 400,
          "INVALID_ARGUMENT");
+  expect(http.Post("/v1/export?format=bvh", auth, "", "application/json"), 400,
+         "INVALID_ARGUMENT");  // neither joints nor codes
+  expect(http.Post("/v1/generate", auth, "BAD audio", "audio/flac"), 400, "INVALID_ARGUMENT");
+  expect(http.Post("/v1/generate", auth, "", "audio/flac"), 400, "INVALID_ARGUMENT");
+  expect(http.Post("/v1/features", auth, "BAD audio", "audio/flac"), 400, "INVALID_ARGUMENT");
   httplib::Result not_json = http.Post("/v1/export", auth, "not json", "application/json");
   ASSERT_TRUE(not_json);
   EXPECT_NE(not_json->body.find("not an ExportDanceRequest as JSON"), std::string::npos)
