@@ -13,10 +13,12 @@
 #          real-time pace, the dance coming back while the music plays, low-latency mode unless
 #          DEMO_LIVE_FLAGS says otherwise), then print the dance's latency (p50/p95/p99 of frame
 #          arrival minus the sending of the frame's music sample) with the usual outputs.
-# Environment: BUILD_DIR (default build), MODEL (default models/demo), DEMO_SEED (music, default 2022),
+# Environment: BUILD_DIR (default build), MODEL (default models/demo; absolute, or relative
+#              to the current directory or else to the repository), DEMO_SEED (music, default 2022),
 #              DEMO_SECONDS (clip length, default 20), DEMO_WEB_PORT (default 8080),
 #              DEMO_LIVE_FLAGS (--live: extra client flags, default --low-latency).
 set -euo pipefail
+CALLER_DIR=$(pwd)
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
 WEB=0
@@ -32,6 +34,10 @@ OUT=${1:-out/demo}
 DEMO_WEB_PORT=${DEMO_WEB_PORT:-8080}
 BUILD_DIR=${BUILD_DIR:-build}
 MODEL=${MODEL:-models/demo}
+case "$MODEL" in
+  /*) ;;                                                     # absolute: as given
+  *) if [ -d "$CALLER_DIR/$MODEL" ]; then MODEL="$CALLER_DIR/$MODEL"; else MODEL="$ROOT/$MODEL"; fi ;;
+esac
 DEMO_SEED=${DEMO_SEED:-2022}
 DEMO_SECONDS=${DEMO_SECONDS:-20}
 BIN=$BUILD_DIR/bin
@@ -71,7 +77,7 @@ if [ "$WEB" = 1 ]; then SERVER_FLAGS=(--http_listen "127.0.0.1:$DEMO_WEB_PORT");
 # Live: every code's frames as soon as they exist (the default gathers 16 codes, 2.1 s of dance,
 # per chunk after the first, which a live listener would wait for).
 "$BIN/bailando-server" --listen 127.0.0.1:0 --metrics_listen= "${SERVER_FLAGS[@]}" \
-  --model_dir "$ROOT/$MODEL" > "$SERVER_LOG" 2>&1 &
+  --model_dir "$MODEL" > "$SERVER_LOG" 2>&1 &
 SERVER_PID=$!
 stop_server() {
   if kill -0 "$SERVER_PID" 2>/dev/null; then
