@@ -54,18 +54,24 @@ spec:
           env:
             - name: BAILANDO_DRAIN_TIMEOUT
               value: 30s
-            # LibTorch would start one thread per node core, not per core of the CPU limit.
+            # Two model workers of one thread each on the 2-CPU limit: on 2 cores they hold more
+            # streams than one worker of two threads (README, "Real-time capacity"). Set the
+            # threads explicitly: LibTorch would start one per node core, not per core of the limit.
+            - name: BAILANDO_MODEL_THREADS
+              value: "2"
             - name: BAILANDO_INTRA_OP_THREADS
-              value: "2"
+              value: "1"
             - name: OMP_NUM_THREADS
-              value: "2"
+              value: "1"
             - name: BAILANDO_MAX_BATCH
               value: "8"
             # Streams generating at once; beyond, they queue (bailando_queued_streams, the HPA's
-            # signal). One full batch here; set it to the pod's real-time capacity as measured by
-            # the load generator (docs/service.md) so that a queue means "add pods".
+            # signal). Set it to the pod's real-time capacity as measured by the load generator
+            # (docs/service.md) so that a queue means "add pods": 6 is the full-size model's with
+            # the default window, int8 and the two workers above (README, "Real-time capacity";
+            # fp32 holds 1, bf16 2, shift 15 more: measure the model and precision you serve).
             - name: BAILANDO_MAX_ACTIVE_STREAMS
-              value: "8"
+              value: "6"
             - name: BAILANDO_MAX_QUEUED_STREAMS
               value: "32"
             # Input bytes buffered across all calls (768 MiB): with the measured peak below it
@@ -75,8 +81,9 @@ spec:
             # Another model than the image's demo model (see the volume below):
             # - name: BAILANDO_MODEL_DIR
             #   value: /models/bailando-aistpp
-          # Loading the model takes ~10 s for the full-size model (measured in the container);
-          # allow up to 5 min on a cold node before liveness takes over.
+          # Loading the full-size model takes 0.33 s (fp32) to 0.47 s (int8) once its file is read
+          # (`model_bench --benchmark_filter=ModelLoad`, README "Loading"); allow up to 5 min on a
+          # cold node (pulling the image, reading the weights from disk) before liveness takes over.
           startupProbe:
             grpc:
               port: 50051
