@@ -136,7 +136,7 @@ int RunFiles(const std::vector<std::string>& files, const std::string& model_dir
   limits.max_decoded_samples = int64_t{3600} * 48000 * 2;
   std::printf("%-28s %6s | %-9s %9s %9s %7s | %7s | %s\n", "file", "frames", "group", "max err",
               "rmse", "corr", "beat F",
-              model ? "BAS off/live, speed off/live m/s, frozen live" : "");
+              model ? "BAS off/live, speed off/live m/s, frozen off/live" : "");
   for (const std::string& file : files) {
     ExtractOptions offline_options;
     offline_options.music_beats = true;
@@ -161,8 +161,9 @@ int RunFiles(const std::vector<std::string>& files, const std::string& model_dir
         std::cerr << file << ": " << (off.ok() ? live.status() : off.status()) << "\n";
         return 1;
       }
-      dance = absl::StrFormat("%.4f / %.4f (%+.4f), %.3f / %.3f, %.2f", off->bas, live->bas,
-                              live->bas - off->bas, off->speed, live->speed, live->frozen);
+      dance =
+          absl::StrFormat("%.4f / %.4f (%+.4f), %.3f / %.3f, %.2f / %.2f", off->bas, live->bas,
+                          live->bas - off->bas, off->speed, live->speed, off->frozen, live->frozen);
     }
     std::string name = file.substr(file.find_last_of('/') + 1);
     if (name.size() > 28) name = name.substr(0, 28);
