@@ -1,6 +1,6 @@
 // Minimal Prometheus metrics: counters, gauges, histograms, a registry, and the text exposition
-// format 0.0.4 (there is no prometheus-cpp package on Debian 12). Thread-safe; cheap enough to
-// update on every model step.
+// format 0.0.4, written by hand (prometheus-cpp, in Debian 12 as prometheus-cpp-dev 1.0.1, is not
+// used). Thread-safe; cheap enough to update on every model step.
 #pragma once
 
 #include <atomic>

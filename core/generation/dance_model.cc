@@ -311,7 +311,6 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
     if (options_.intra_op_threads > 0 || threads <= 0) return;  // every call sets its own count
     SetCallingThreadOmpThreads(threads);
   }
-  const model::GptStepEngine& engine() const { return *engine_; }
 
   absl::StatusOr<std::vector<float>> DecodeModelSpace(
       absl::Span<const int64_t> up, absl::Span<const int64_t> down) const override {

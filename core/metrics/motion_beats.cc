@@ -3,21 +3,23 @@
 
 #include <cmath>
 
+#include "core/common/constants.h"
+
 namespace bailando::metrics {
 
 std::vector<double> MeanJointSpeed(const float* joints, int64_t frames) {
   std::vector<double> speed(frames > 1 ? frames - 1 : 0, 0.0);
   for (int64_t f = 0; f + 1 < frames; ++f) {
-    const float* a = joints + f * 72;
-    const float* b = a + 72;
+    const float* a = joints + f * kPoseChannels;
+    const float* b = a + kPoseChannels;
     double sum = 0;
-    for (int j = 0; j < 24; ++j) {
+    for (int j = 0; j < kNumJoints; ++j) {
       const double dx = static_cast<double>(b[3 * j]) - a[3 * j];
       const double dy = static_cast<double>(b[3 * j + 1]) - a[3 * j + 1];
       const double dz = static_cast<double>(b[3 * j + 2]) - a[3 * j + 2];
       sum += std::sqrt(dx * dx + dy * dy + dz * dz);
     }
-    speed[f] = sum / 24.0;
+    speed[f] = sum / kNumJoints;
   }
   return speed;
 }

@@ -21,8 +21,8 @@ absl::Status CheckPositions(absl::Span<const float> positions, int64_t frames, i
         absl::StrCat(what, " need at least ", min_frames, " frames, got ", frames));
   }
   if (static_cast<int64_t>(positions.size()) != frames * kPoseChannels) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(what, ": ", positions.size(), " values for ", frames, " frames of 24 x 3"));
+    return absl::InvalidArgumentError(absl::StrCat(what, ": ", positions.size(), " values for ",
+                                                   frames, " frames of ", kNumJoints, " x 3"));
   }
   return absl::OkStatus();
 }

@@ -9,12 +9,13 @@
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "core/common/constants.h"
 
 namespace bailando::metrics {
 
 // calc_and_save_feats keeps the first 1200 frames (20 s at 60 fps) of every clip.
 inline constexpr int64_t kFeatureFrames = 1200;
-inline constexpr int kKineticFeatureDim = 72;    // 24 joints x 3
+inline constexpr int kKineticFeatureDim = kPoseChannels;  // 24 joints x 3
 inline constexpr int kGeometricFeatureDim = 32;  // boolean pose features, averaged over frames
 // The fewest frames with finite kinetic features (the acceleration window needs three frames).
 inline constexpr int64_t kMinFeatureFrames = 3;

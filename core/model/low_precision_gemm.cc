@@ -35,7 +35,7 @@ constexpr int64_t kGroupBytes = 4;  // one 32-bit lane: a group of either kind
 constexpr int64_t kPanelGroupBytes = kPanel * kGroupBytes;  // one group of a panel: 64 bytes
 // 4 rows x 4 panels = 16 accumulators (6 rows measured 2x slower for int8).
 constexpr int kBlockRows = 4;
-constexpr int kBlockPanels = 4;      // 64 outputs: 4 x 768 x 16 x 2 bytes (bf16) stay in L2
+constexpr int kBlockPanels = 4;      // 64 outputs; at k = 768 their bf16 panels (96 KiB) stay in L2
 constexpr float kInt8Max = 127.0f;   // weights: symmetric range [-127, 127]
 constexpr float kUint8Max = 255.0f;  // inputs: [0, 255] (vpdpbusd multiplies u8 x s8)
 

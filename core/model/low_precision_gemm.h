@@ -3,9 +3,9 @@
 // once (PackActivations) and then multiplied column chunk by column chunk, possibly on several
 // threads (PackedGemm).
 //
-//   bf16: weights and inputs rounded to bfloat16 (round to nearest even), pairs of products
-//         accumulated in float32 by vdpbf16ps in 16 lanes over K, the lanes summed in a fixed
-//         tree. Needs AVX512-BF16 (CpuHasBf16()).
+//   bf16: weights and inputs rounded to bfloat16 (round to nearest even); vdpbf16ps adds
+//         pairs of products to float32 accumulators, one lane per output, over k in order (no
+//         horizontal sums). Needs AVX512-BF16 (CpuHasBf16()).
 //   int8: weight row n quantised symmetrically to int8 with its own scale (max |w_n| / 127);
 //         each input row quantised to uint8 over its own range [min(x_r, 0), max(x_r, 0)]
 //         (scale and zero point per row: dynamic quantisation, per token) for vpdpbusd; products
@@ -37,8 +37,10 @@ struct PackedWeights {
 
   Precision precision = Precision::kFp32;
   int64_t n = 0, k = 0, padded_k = 0;
-  int64_t first_row = 0;                 // Rows(): offset into the shared arrays
-  std::shared_ptr<void> values;          // (rows, padded_k) uint16 bf16 bits, or int8
+  int64_t first_row = 0;  // Rows(): offset into the shared arrays
+  // Panel-major (low_precision_gemm.cc): per panel of 16 outputs (n rounded up to 16, the extra
+  // outputs 0), per group of k (2 bf16 or 4 int8 values), the 16 outputs' groups side by side.
+  std::shared_ptr<void> values;          // uint16 bf16 bits, or int8
   std::shared_ptr<float> scales;         // int8: (rows) scale of each weight row
   std::shared_ptr<int32_t> column_sums;  // int8: (rows) sum over k of the row's int8 weights
 };

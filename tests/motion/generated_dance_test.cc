@@ -99,9 +99,11 @@ TEST(GeneratedDanceTest, DemoModelDancesRoundTripThroughRotations) {
 }
 
 // The original code's decode on random weights (tests/data/bailando-tiny): not a body (its bone
-// lengths vary by tens of percent from frame to frame), so no rigid skeleton can reproduce it;
-// reported, not judged.
-TEST(GeneratedDanceTest, ReferenceDecodeOfRandomWeightsIsReported) {
+// lengths vary by tens of percent from frame to frame), so no rigid skeleton can reproduce it.
+// The inverse kinematics must still give one unit quaternion per joint and frame, and the
+// forward kinematics of those must miss the joints by what a non-body costs (docs/motion.md: a
+// mean of about 0.7 m; over 0.1 m here, far above the demo model's 10 mm bound).
+TEST(GeneratedDanceTest, ReferenceDecodeOfRandomWeightsGivesRotationsButNoRigidFit) {
   for (const char* name : {"greedy_joints.npy", "greedy_shift15_joints.npy"}) {
     ASSERT_OK_AND_ASSIGN(const NpyArray array,
                          testing::ReadTestNpy(std::string("bailando-tiny/") + name));
@@ -110,9 +112,19 @@ TEST(GeneratedDanceTest, ReferenceDecodeOfRandomWeightsIsReported) {
     ASSERT_OK_AND_ASSIGN(const RestSkeleton skeleton, EstimateRestSkeleton(joints, frames));
     InverseKinematics ik(skeleton);
     ASSERT_OK_AND_ASSIGN(const MotionFrames motion, ik.Convert(joints, frames));
-    Report(std::string("bailando-tiny/") + name,
-           MeasurePositionError(ForwardKinematics(skeleton, motion), joints),
-           MeasureRotationJumps(motion), frames);
+    ASSERT_EQ(motion.num_frames, frames) << name;
+    ASSERT_EQ(static_cast<int64_t>(motion.local_rotations.size()), frames * kNumJoints * 4) << name;
+    for (size_t q = 0; q < motion.local_rotations.size(); q += 4) {
+      double norm = 0;
+      for (int c = 0; c < 4; ++c)
+        norm += motion.local_rotations[q + c] * motion.local_rotations[q + c];
+      ASSERT_NEAR(norm, 1.0, 1e-3) << name << ": quaternion " << q / 4 << " is not a rotation";
+    }
+    const PositionError error = MeasurePositionError(ForwardKinematics(skeleton, motion), joints);
+    Report(std::string("bailando-tiny/") + name, error, MeasureRotationJumps(motion), frames);
+    ASSERT_TRUE(std::isfinite(error.mean_mm) && std::isfinite(error.max_mm)) << name;
+    EXPECT_GT(error.mean_mm, 100.0)
+        << name << ": a rigid skeleton follows a decode that is not a body";
   }
 }
 
