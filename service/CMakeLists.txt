@@ -36,7 +36,7 @@ target_link_libraries(bailando_service
   PUBLIC bailando_proto bailando_common bailando_motion bailando_sampling bailando_precision gRPC::grpc++ gRPC::grpc++_reflection
          absl::status absl::statusor absl::strings absl::str_format absl::time absl::span
          Threads::Threads
-  PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+  PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::Crypto)
 
 add_library(bailando_server_flags server_flags.cc)
 bailando_target_defaults(bailando_server_flags)

@@ -1,6 +1,8 @@
 // Bearer tokens (see auth.h).
 #include "service/auth.h"
 
+#include <openssl/crypto.h>
+
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
@@ -19,13 +21,11 @@ bool IsTokenChar(char c) {
          absl::string_view("._~+/=-").find(c) != absl::string_view::npos;
 }
 
-// Equal strings, in time that depends on the lengths only (no early exit on the first
-// difference, which would let a client find a token byte by byte).
+// Equal strings, in time that depends on the lengths only (OpenSSL's CRYPTO_memcmp: no early exit
+// on the first difference, which would let a client find a token byte by byte).
 bool ConstantTimeEquals(absl::string_view a, absl::string_view b) {
   if (a.size() != b.size()) return false;
-  unsigned char diff = 0;
-  for (size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i]);
-  return diff == 0;
+  return a.empty() || CRYPTO_memcmp(a.data(), b.data(), a.size()) == 0;
 }
 
 }  // namespace
