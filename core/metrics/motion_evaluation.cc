@@ -29,14 +29,16 @@ absl::Status ReadCodes(const std::string& path, MotionClip* clip) {
     return absl::InvalidArgumentError(
         absl::StrCat(path, ": dtype ", NpyDtypeName(array.dtype), ", expected integer codes"));
   }
-  // Two layouts are written: (2, N) rows up / down (`bailando generate --codes-out`) and (N, 2)
-  // columns up / down (`bailando-client --codes-out`, the demo's codes.npy). (2, 2) reads as rows.
-  const bool rows = array.shape.size() == 2 && array.shape[0] == 2 && array.shape[1] >= 1;
+  // One layout (docs/motion.md, "Files"): (N, 2), one row per code, columns up and down. A
+  // (2, N) array with N != 2 is the old `bailando generate` layout: say so rather than misread it.
   const bool columns = array.shape.size() == 2 && array.shape[1] == 2 && array.shape[0] >= 1;
-  if (!rows && !columns) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(path, ": shape ", array.ShapeString(),
-                     ", expected (2, N) (rows up, down) or (N, 2) (columns up, down) codes"));
+  if (!columns) {
+    const bool old_rows = array.shape.size() == 2 && array.shape[0] == 2;
+    return absl::InvalidArgumentError(absl::StrCat(
+        path, ": shape ", array.ShapeString(),
+        old_rows ? " is (2, N), rows up and down; codes.npy is (N, 2), one row per code, columns "
+                   "up and down (docs/motion.md, \"Files\")"
+                 : ", expected (N, 2) codes: one row per code, columns up and down"));
   }
   ASSIGN_OR_RETURN(const std::vector<int64_t> codes, array.ToInt64());
   if (*std::min_element(codes.begin(), codes.end()) < 0) {
@@ -45,15 +47,9 @@ absl::Status ReadCodes(const std::string& path, MotionClip* clip) {
   clip->has_codes = true;
   clip->up_codes.clear();
   clip->down_codes.clear();
-  if (rows) {
-    const int64_t n = array.shape[1];
-    clip->up_codes.assign(codes.begin(), codes.begin() + n);
-    clip->down_codes.assign(codes.begin() + n, codes.end());
-  } else {
-    for (size_t i = 0; i + 1 < codes.size(); i += 2) {
-      clip->up_codes.push_back(codes[i]);
-      clip->down_codes.push_back(codes[i + 1]);
-    }
+  for (size_t i = 0; i + 1 < codes.size(); i += 2) {
+    clip->up_codes.push_back(codes[i]);
+    clip->down_codes.push_back(codes[i + 1]);
   }
   return absl::OkStatus();
 }

@@ -117,8 +117,9 @@ TEST_F(EvaluateMotionCli, ScoresBeatsFromFeaturesAndFromAudioAndCountsCodes) {
   fs::copy_file(TestDataPath("audio/synth120.flac"), music + "/a.flac");
   WriteCut("jitter_600", 400, generated + "/b.npy");
   WriteMusicFeatures(400, 30, music + "/b.npy");
+  // (N, 2): up, down per row; up 3, 3, 4, 9 and down 9, 9, 9, 1.
   ASSERT_OK(WriteNpy(generated + "/a.codes.npy",
-                     MakeNpy(std::vector<int64_t>{3, 3, 4, 9, 9, 9, 9, 1}, {2, 4})));
+                     MakeNpy(std::vector<int64_t>{3, 9, 3, 9, 4, 9, 9, 1}, {4, 2})));
   ASSERT_EQ(Run(Args(generated, "--music " + music)), 0) << Stderr();
   const nlohmann::json j = Json();
   ASSERT_TRUE(j.contains("bas"));

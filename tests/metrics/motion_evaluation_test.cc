@@ -47,8 +47,9 @@ TEST(ReadMotionDir, ReadsJointsAndCodesSortedByName) {
   TempDir dir("metrics-read");
   WriteClip(dir.File("b.npy"), Wave(30, 0.5), {30, 24, 3});
   WriteClip(dir.File("a.npy"), Wave(40, 0.1), {40, 72});  // the flat layout too
-  const std::vector<int64_t> codes = {1, 2, 2, 5, 5, 5};
-  ASSERT_OK(WriteNpy(dir.File("b.codes.npy"), MakeNpy(codes, {2, 3})));
+  // codes.npy is (N, 2): one row per code, columns up and down.
+  ASSERT_OK(
+      WriteNpy(dir.File("b.codes.npy"), MakeNpy(std::vector<int64_t>{1, 5, 2, 5, 2, 5}, {3, 2})));
   ASSERT_OK_AND_ASSIGN(const std::vector<MotionClip> clips, ReadMotionDir(dir.path()));
   ASSERT_EQ(clips.size(), 2u);
   EXPECT_EQ(clips[0].name, "a");
@@ -58,12 +59,11 @@ TEST(ReadMotionDir, ReadsJointsAndCodesSortedByName) {
   ASSERT_TRUE(clips[1].has_codes);
   EXPECT_EQ(clips[1].up_codes, (std::vector<int64_t>{1, 2, 2}));
   EXPECT_EQ(clips[1].down_codes, (std::vector<int64_t>{5, 5, 5}));
-  // The client's layout, (N, 2) columns up / down, reads the same.
+  // The old (2, N) layout (rows up, down) is refused with a message that names the layouts.
   ASSERT_OK(
-      WriteNpy(dir.File("b.codes.npy"), MakeNpy(std::vector<int64_t>{1, 5, 2, 5, 2, 5}, {3, 2})));
-  ASSERT_OK_AND_ASSIGN(const std::vector<MotionClip> columns, ReadMotionDir(dir.path()));
-  EXPECT_EQ(columns[1].up_codes, (std::vector<int64_t>{1, 2, 2}));
-  EXPECT_EQ(columns[1].down_codes, (std::vector<int64_t>{5, 5, 5}));
+      WriteNpy(dir.File("b.codes.npy"), MakeNpy(std::vector<int64_t>{1, 2, 2, 5, 5, 5}, {2, 3})));
+  EXPECT_THAT(ReadMotionDir(dir.path()),
+              StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("is (2, N)")));
 }
 
 TEST(ReadMotionDir, BadInputIsAnError) {
@@ -92,9 +92,9 @@ TEST(ReadMotionDir, BadInputIsAnError) {
   TempDir codes("metrics-codes");
   WriteClip(codes.File("x.npy"), Wave(30, 0.2), {30, 24, 3});
   ASSERT_OK(WriteNpy(codes.File("x.codes.npy"), MakeNpy(std::vector<int64_t>{1, 2, 3}, {3})));
-  EXPECT_THAT(ReadMotionDir(codes.path()), StatusIs(absl::StatusCode::kInvalidArgument,
-                                                    HasSubstr("(2, N) (rows up, down) or (N, 2)")));
-  ASSERT_OK(WriteNpy(codes.File("x.codes.npy"), MakeNpy(std::vector<int64_t>{1, -2}, {2, 1})));
+  EXPECT_THAT(ReadMotionDir(codes.path()),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("expected (N, 2) codes")));
+  ASSERT_OK(WriteNpy(codes.File("x.codes.npy"), MakeNpy(std::vector<int64_t>{1, -2}, {1, 2})));
   EXPECT_THAT(ReadMotionDir(codes.path()),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("negative")));
   ASSERT_OK(WriteNpy(codes.File("x.codes.npy"), MakeNpy(std::vector<float>{1, 2}, {2, 1})));
