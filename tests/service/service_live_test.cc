@@ -22,6 +22,7 @@
 #include "service/memory_budget.h"
 #include "tests/service/fake_dance_model.h"
 #include "tests/service/grpc_test_support.h"
+#include "tests/service/pcm_options.h"
 #include "tests/support/status_matchers.h"
 #include "tests/support/test_data.h"
 
@@ -29,15 +30,7 @@ namespace bailando::testing {
 namespace {
 
 using namespace std::chrono_literals;
-
-v1::GenerateOptions PcmOptions(int rate, int channels, v1::PcmEncoding encoding) {
-  v1::GenerateOptions options;
-  options.set_input(v1::INPUT_KIND_PCM);
-  options.mutable_pcm()->set_sample_rate_hz(rate);
-  options.mutable_pcm()->set_channels(channels);
-  options.mutable_pcm()->set_encoding(encoding);
-  return options;
-}
+using service::PcmOptions;
 
 // float32 little-endian bytes (this machine is little-endian, as the wire format).
 std::string F32Bytes(const std::vector<float>& samples) {

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <limits>
 
+#include "tests/service/pcm_options.h"
+
 namespace bailando::service {
 namespace {
 
@@ -75,15 +77,6 @@ TEST(StreamOptionsTest, GenerateFromAudioImpliesAudioInput) {
   pcm.set_input(v1::INPUT_KIND_PCM);
   EXPECT_EQ(ResolveStreamOptions(pcm, TinyInfo(), 100, true, ValidatePcmFormat)->input,
             v1::INPUT_KIND_AUDIO);
-}
-
-v1::GenerateOptions PcmOptions(int rate, int channels, v1::PcmEncoding encoding) {
-  v1::GenerateOptions options;
-  options.set_input(v1::INPUT_KIND_PCM);
-  options.mutable_pcm()->set_sample_rate_hz(rate);
-  options.mutable_pcm()->set_channels(channels);
-  options.mutable_pcm()->set_encoding(encoding);
-  return options;
 }
 
 TEST(StreamOptionsTest, PcmInputCarriesItsFormat) {
