@@ -77,7 +77,6 @@ class FeatureChain {
   void End() { spectra_.End(); }
   int64_t num_samples() const { return spectra_.signal().size(); }
   int64_t frames_done() const { return spectra_.frames_done(); }
-  bool any_onset() const { return beats_.bpm() > 0; }
   double bpm() const { return beats_.bpm(); }
 
   // Appends every frame that is ready, kMusicFeatureDim floats each.
@@ -352,15 +351,17 @@ class PcmUnpacker {
 
 class LiveFeatureExtractorImpl final : public LiveFeatureExtractor {
  public:
-  LiveFeatureExtractorImpl(const PcmFormat& format, const LiveFeatureOptions& options,
+  // to_beats: null without the music beats (LiveFeatureOptions::music_beats).
+  LiveFeatureExtractorImpl(const PcmFormat& format,
                            std::unique_ptr<audio::EssentiaResampler> to_features,
                            std::unique_ptr<audio::EssentiaResampler> to_beats)
       : format_(format),
-        options_(options),
         unpacker_(format),
         to_features_(std::move(to_features)),
         to_beats_(std::move(to_beats)),
-        delay_seconds_(LiveFeatureDelaySeconds(format.sample_rate_hz)) {}
+        delay_seconds_(LiveFeatureDelaySeconds(format.sample_rate_hz)) {
+    if (to_beats_ != nullptr) beat_chain_ = std::make_unique<BeatChain>();
+  }
 
   absl::Status PushBytes(absl::Span<const uint8_t> bytes, std::vector<float>* frames) override {
     RETURN_IF_ERROR(CheckUsable());
@@ -425,8 +426,6 @@ class LiveFeatureExtractorImpl final : public LiveFeatureExtractor {
   double bpm() const override { return beat_chain_ ? beat_chain_->bpm() : features_.bpm(); }
   double feature_delay_seconds() const override { return delay_seconds_; }
 
-  void EnableBeats() { beat_chain_ = std::make_unique<BeatChain>(); }
-
  private:
   absl::Status CheckUsable() const {
     if (broken_) return absl::FailedPreconditionError("the live front end failed earlier");
@@ -466,7 +465,6 @@ class LiveFeatureExtractorImpl final : public LiveFeatureExtractor {
   }
 
   const PcmFormat format_;
-  const LiveFeatureOptions options_;
   PcmUnpacker unpacker_;
   std::unique_ptr<audio::EssentiaResampler> to_features_, to_beats_;
   FeatureChain features_;
@@ -549,9 +547,8 @@ absl::StatusOr<std::unique_ptr<LiveFeatureExtractor>> LiveFeatureExtractor::Crea
                                    format.sample_rate_hz, ProfileSampleRate(FeatureProfile::k60Fps),
                                    audio::LiveResampleChunk(format.sample_rate_hz)));
   }
-  auto extractor = std::make_unique<LiveFeatureExtractorImpl>(
-      format, options, std::move(to_features), std::move(to_beats));
-  if (options.music_beats) extractor->EnableBeats();
+  auto extractor = std::make_unique<LiveFeatureExtractorImpl>(format, std::move(to_features),
+                                                              std::move(to_beats));
   return std::unique_ptr<LiveFeatureExtractor>(std::move(extractor));
 }
 
