@@ -530,6 +530,13 @@ bool TakePrecisionFlag(int* argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    // Google Benchmark's --help lists only its own flags: name ours first.
+    if (std::string(argv[i]) == "--help") {
+      std::cout << "model_bench [--precision=fp32|bf16|int8] (the GPT's precision; default: the "
+                   "benchmark model's config)\n";
+    }
+  }
   if (!TakePrecisionFlag(&argc, argv)) return 2;
   // What DanceModel::Load will resolve: the flag, else the benchmark model's config default.
   std::optional<bailando::model::Precision> requested = g_precision;
