@@ -11,10 +11,12 @@
 #include "absl/strings/str_cat.h"
 #include "core/common/constants.h"
 #include "core/common/npy.h"
+#include "core/common/smpl_skeleton.h"
 #include "core/common/status_macros.h"
 #include "core/metrics/beat_align_score.h"
 #include "core/metrics/collapse_metrics.h"
 #include "core/metrics/motion_features.h"
+#include "core/metrics/plausibility.h"
 #include "nlohmann/json.hpp"
 
 namespace bailando::metrics {
@@ -58,6 +60,62 @@ double Mean(double sum, int64_t count) {
   return count > 0 ? sum / static_cast<double>(count) : 0.0;
 }
 
+// A mean that is undefined over nothing.
+struct OptionalMean {
+  double sum = 0;
+  int64_t count = 0;
+  void Add(const std::optional<double>& v) {
+    if (!v.has_value()) return;
+    sum += *v;
+    ++count;
+  }
+  std::optional<double> Get() const {
+    if (count == 0) return std::nullopt;
+    return sum / static_cast<double>(count);
+  }
+};
+
+PlausibilitySummary SummarisePlausibility(const std::vector<ClipMeasures>& clips) {
+  PlausibilitySummary out;
+  OptionalMean left, right, pfc;
+  double bone_cv = 0;
+  for (const ClipMeasures& m : clips) {
+    const Plausibility& p = m.report.plausibility;
+    left.Add(p.skating.left);
+    right.Add(p.skating.right);
+    pfc.Add(p.pfc);
+    if (p.penetration.max_mm > out.ground_penetration_mm) {  // the clip stays "" when none sinks
+      out.ground_penetration_mm = p.penetration.max_mm;
+      out.ground_penetration_clip = m.report.name;
+    }
+    out.penetration_frames += p.penetration.frames_beyond;
+    out.frames += m.report.frames;
+    bone_cv += p.bones.mean_cv;
+    out.bone_length_cv_max = std::max(out.bone_length_cv_max, p.bones.max_cv);
+    if (!p.turn.has_value()) {
+      ++out.rotation_refused_clips;
+      continue;
+    }
+    out.rotation_pops += p.turn->pops;
+    if (!out.max_rotation_turn_deg.has_value() ||
+        p.turn->max_degrees > *out.max_rotation_turn_deg) {
+      out.max_rotation_turn_deg = p.turn->max_degrees;
+      out.max_rotation_turn_clip = m.report.name;
+    }
+  }
+  out.foot_skating_left = left.Get();
+  out.foot_skating_right = right.Get();
+  if (out.foot_skating_left.has_value() && out.foot_skating_right.has_value()) {
+    out.foot_skating_ratio = (*out.foot_skating_left + *out.foot_skating_right) / 2;
+  } else {
+    out.foot_skating_ratio =
+        out.foot_skating_left.has_value() ? out.foot_skating_left : out.foot_skating_right;
+  }
+  out.pfc = pfc.Get();
+  out.bone_length_cv = Mean(bone_cv, static_cast<int64_t>(clips.size()));
+  return out;
+}
+
 // The set's report and features from its clips' measures.
 struct SetFeatures {
   SetReport report;
@@ -96,6 +154,7 @@ SetFeatures CollectSet(const std::vector<ClipMeasures>& clips) {
   r.distinct_up = Mean(up, r.codes_clips);
   r.distinct_down = Mean(down, r.codes_clips);
   if (r.bas_clips > 0) r.bas = bas / static_cast<double>(r.bas_clips);
+  r.plausibility = SummarisePlausibility(clips);
   return out;
 }
 
@@ -126,6 +185,53 @@ absl::Status CompareFeatures(const std::vector<std::vector<float>>& generated,
 
 nlohmann::json OptionalNumber(const std::optional<double>& v) {
   return v.has_value() ? nlohmann::json(*v) : nlohmann::json(nullptr);
+}
+
+// A set's plausibility keys, each name + suffix ("" for the generated set, "_reference").
+void AddPlausibility(const PlausibilitySummary& p, const std::string& suffix, nlohmann::json* j) {
+  auto key = [&suffix](const char* name) { return std::string(name) + suffix; };
+  (*j)[key("foot_skating_ratio")] = OptionalNumber(p.foot_skating_ratio);
+  (*j)[key("foot_skating_ratio_left")] = OptionalNumber(p.foot_skating_left);
+  (*j)[key("foot_skating_ratio_right")] = OptionalNumber(p.foot_skating_right);
+  (*j)[key("pfc")] = OptionalNumber(p.pfc);
+  (*j)[key("ground_penetration_mm")] = p.ground_penetration_mm;
+  (*j)[key("ground_penetration_clip")] = p.ground_penetration_clip;
+  (*j)[key("ground_penetration_frames")] = p.penetration_frames;
+  (*j)[key("bone_length_cv")] = p.bone_length_cv;
+  (*j)[key("bone_length_cv_max")] = p.bone_length_cv_max;
+  (*j)[key("max_rotation_turn_deg")] = OptionalNumber(p.max_rotation_turn_deg);
+  (*j)[key("max_rotation_turn_clip")] = p.max_rotation_turn_clip;
+  (*j)[key("rotation_pops")] = p.rotation_pops;
+  (*j)[key("rotation_refused_clips")] = p.rotation_refused_clips;
+}
+
+// One clip's plausibility keys (docs/metrics.md, "metrics.json").
+void AddClipPlausibility(const Plausibility& p, nlohmann::json* j) {
+  (*j)["floor_height"] = p.floor_height;
+  (*j)["foot_skating_ratio"] = OptionalNumber(p.skating.ratio);
+  (*j)["foot_skating_ratio_left"] = OptionalNumber(p.skating.left);
+  (*j)["foot_skating_ratio_right"] = OptionalNumber(p.skating.right);
+  (*j)["foot_contact_frames_left"] = p.skating.left_contacts;
+  (*j)["foot_contact_frames_right"] = p.skating.right_contacts;
+  (*j)["pfc"] = OptionalNumber(p.pfc);
+  (*j)["ground_penetration_mm"] = p.penetration.max_mm;
+  if (p.penetration.max_mm > 0) {
+    (*j)["ground_penetration_joint"] = kSmplJointNames[p.penetration.joint];
+    (*j)["ground_penetration_frame"] = p.penetration.frame;
+  }
+  (*j)["ground_penetration_frames"] = p.penetration.frames_beyond;
+  (*j)["bone_length_cv"] = p.bones.mean_cv;
+  (*j)["bone_length_cv_max"] = p.bones.max_cv;
+  (*j)["bone_length_cv_max_bone"] = kSmplJointNames[p.bones.max_bone];
+  if (p.turn.has_value()) {
+    (*j)["max_rotation_turn_deg"] = p.turn->max_degrees;
+    (*j)["max_rotation_turn_joint"] = kSmplJointNames[p.turn->joint];
+    (*j)["max_rotation_turn_frame"] = p.turn->frame;
+    (*j)["rotation_pops"] = p.turn->pops;
+  } else {
+    (*j)["max_rotation_turn_deg"] = nullptr;
+    (*j)["rotation_error"] = p.turn_error;
+  }
 }
 
 }  // namespace
@@ -182,7 +288,7 @@ absl::StatusOr<std::vector<MotionClip>> ReadMotionDir(const std::string& dir) {
   return clips;
 }
 
-absl::StatusOr<ClipMeasures> MeasureClip(const MotionClip& clip) {
+absl::StatusOr<ClipMeasures> MeasureClip(const MotionClip& clip, const MeasureOptions& options) {
   absl::StatusOr<MotionFeatures> features = ExtractMotionFeatures(clip.joints, clip.frames);
   if (!features.ok()) {
     return absl::Status(features.status().code(),
@@ -211,6 +317,7 @@ absl::StatusOr<ClipMeasures> MeasureClip(const MotionClip& clip) {
     const BeatAlignResult b = DanceBeatAlignScore(clip.joints.data(), clip.frames, clip.beat60);
     if (b.defined) c.bas = b.score;
   }
+  c.plausibility = MeasurePlausibility(clip.joints, clip.frames, options.floor_height);
   return m;
 }
 
@@ -299,10 +406,18 @@ std::string MotionEvaluationJson(const MotionEvaluation& e) {
   j["fid_g_eps_fallback"] = e.fid_g.eps_fallback;
   j["reference_constant_columns_k"] = e.reference_constant_k;
   j["reference_constant_columns_g"] = e.reference_constant_g;
+  AddPlausibility(g.plausibility, "", &j);
+  AddPlausibility(r.plausibility, "_reference", &j);
   j["settings"] = {{"fps", kDanceFps},
                    {"feature_frames", kFeatureFrames},
                    {"frozen_window_frames", kFrozenWindowFrames},
-                   {"frozen_speed_mps", kFrozenSpeed}};
+                   {"frozen_speed_mps", kFrozenSpeed},
+                   {"plausibility_frame_step", kReferenceFrameStep},
+                   {"lodge_ankle_contact_m", kLodgeAnkleContactHeight},
+                   {"lodge_toe_contact_m", kLodgeToeContactHeight},
+                   {"lodge_slide_step_m", kLodgeSlideStep},
+                   {"penetration_tolerance_mm", kPenetrationToleranceMm},
+                   {"rotation_pop_deg", kRotationPopDegrees}};
   nlohmann::json clips = nlohmann::json::array();
   for (const ClipReport& c : g.per_clip) {
     nlohmann::json cj = {{"name", c.name},
@@ -315,6 +430,7 @@ std::string MotionEvaluationJson(const MotionEvaluation& e) {
       cj["distinct_codes_down"] = *c.distinct_down;
     }
     if (g.music_clips > 0) cj["bas"] = OptionalNumber(c.bas);
+    AddClipPlausibility(c.plausibility, &cj);
     clips.push_back(std::move(cj));
   }
   j["clips"] = std::move(clips);

@@ -1,7 +1,8 @@
 // Evaluation of a folder of generated dances against a folder of reference dances: Bailando's
-// FID_k, FID_g, Div_k, Div_g (utils/metrics_new.py), the Beat Align Score, and the collapse
-// measures (frozen windows, joint speed, distinct codes). What `bailando evaluate-motion` runs;
-// docs/metrics.md defines every number of its JSON.
+// FID_k, FID_g, Div_k, Div_g (utils/metrics_new.py), the Beat Align Score, the collapse
+// measures (frozen windows, joint speed, distinct codes) and the plausibility measures (foot
+// skating, PFC, ground penetration, bone stretch, rotation turns; plausibility.h). What `bailando
+// evaluate-motion` runs; docs/metrics.md defines every number of its JSON.
 #pragma once
 
 #include <cstdint>
@@ -11,6 +12,7 @@
 
 #include "absl/status/statusor.h"
 #include "core/metrics/feature_distance.h"
+#include "core/metrics/plausibility.h"
 
 namespace bailando::metrics {
 
@@ -47,6 +49,7 @@ struct ClipReport {
   std::optional<int64_t> distinct_up, distinct_down;
   bool has_music = false;
   std::optional<double> bas;  // when the clip has music with a beat in it
+  Plausibility plausibility;
 };
 
 // What the evaluation keeps of one clip: its report, its features, its speed sum. A folder is
@@ -58,7 +61,31 @@ struct ClipMeasures {
   double speed_sum = 0;                   // m/s summed over the clip's frame steps
   int64_t speed_steps = 0;
 };
-absl::StatusOr<ClipMeasures> MeasureClip(const MotionClip& clip);
+struct MeasureOptions {
+  // The floor (y, metres, in the joints' frame) for the foot skating and the ground penetration;
+  // nullopt: Lodge's floor under frame 0's toes (LodgeFloorHeight), clip by clip.
+  std::optional<double> floor_height;
+};
+absl::StatusOr<ClipMeasures> MeasureClip(const MotionClip& clip,
+                                         const MeasureOptions& options = {});
+
+// The plausibility measures of a set (docs/metrics.md, "Plausibility").
+struct PlausibilitySummary {
+  // Lodge's set figure: (mean over clips of the left ratio + mean of the right) / 2, each mean
+  // over the clips where that foot touches the floor; nullopt when no clip has a contact.
+  std::optional<double> foot_skating_ratio, foot_skating_left, foot_skating_right;
+  std::optional<double> pfc;         // EDGE's: the mean over clips of the clip's loss x 10000
+  double ground_penetration_mm = 0;  // the deepest over the clips
+  std::string ground_penetration_clip;
+  int64_t penetration_frames = 0;  // frames with a joint deeper than kPenetrationToleranceMm
+  int64_t frames = 0;              // frames of the set
+  double bone_length_cv = 0;       // the mean over clips of the clip's mean over bones
+  double bone_length_cv_max = 0;   // the worst bone of any clip
+  std::optional<double> max_rotation_turn_deg;  // the largest over the clips the IK accepted
+  std::string max_rotation_turn_clip;
+  int64_t rotation_pops = 0;           // frames with a turn over kRotationPopDegrees, summed
+  int64_t rotation_refused_clips = 0;  // clips the inverse kinematics refused
+};
 
 struct SetReport {
   int64_t clips = 0;
@@ -71,6 +98,7 @@ struct SetReport {
   int64_t music_clips = 0;                    // clips with music
   int64_t bas_clips = 0;                      // of which have a music beat (BAS defined)
   std::optional<double> bas;                  // mean over those clips
+  PlausibilitySummary plausibility;
   std::vector<ClipReport> per_clip;
 };
 

@@ -1,9 +1,12 @@
-// `bailando evaluate-motion`: Bailando's dance metrics (FID_k, FID_g, Div_k, Div_g, BAS) and the
-// collapse measures of a folder of generated dances against a folder of reference dances
+// `bailando evaluate-motion`: Bailando's dance metrics (FID_k, FID_g, Div_k, Div_g, BAS), the
+// collapse measures and the plausibility measures (foot skating, PFC, ground penetration, bone
+// stretch, rotation turns) of a folder of generated dances against a folder of reference dances
 // (core/metrics/motion_evaluation.h, docs/metrics.md).
 #include <array>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <system_error>
 
 #include "absl/strings/str_cat.h"
@@ -79,10 +82,20 @@ class EvaluateMotionCommand : public Command {
     app.add_option("--music", music_dir_,
                    "folder of the music of the generated dances, for the Beat Align Score: "
                    "<base>.npy (T, 438) 60 fps features or <base>.{wav,flac,ogg,opus,mp3}");
+    floor_option_ = app.add_option(
+        "--floor-height", floor_height_,
+        "floor height (y, metres, in the joints' frame) for the foot skating and the "
+        "ground penetration; default: Lodge's, under each clip's first-frame toes");
     app.add_option("--out", out_path_, "metrics JSON to write (docs/metrics.md)")->required();
   }
 
   absl::Status Run() override {
+    if (floor_option_->count() > 0) {
+      if (!std::isfinite(floor_height_)) {
+        return absl::InvalidArgumentError("--floor-height must be a finite height in metres");
+      }
+      options_.floor_height = floor_height_;
+    }
     ASSIGN_OR_RETURN(const std::vector<std::string> generated_paths,
                      metrics::ListMotionDir(generated_dir_));
     ASSIGN_OR_RETURN(const std::vector<std::string> reference_paths,
@@ -122,6 +135,7 @@ class EvaluateMotionCommand : public Command {
       std::cout << absl::StrFormat("%-22s %5.1f / %5.1f\n", "distinct codes up/down", g.distinct_up,
                                    g.distinct_down);
     }
+    PrintPlausibility(g.plausibility, r.plausibility);
     if (e.fid_k.eps_fallback || e.fid_g.eps_fallback) {
       std::cerr << "evaluate-motion: a covariance product was singular; the FID used the "
                    "original's 1e-5 diagonal offset\n";
@@ -152,13 +166,38 @@ class EvaluateMotionCommand : public Command {
                                                          clip.name, ".wav/.flac/.ogg/.opus/.mp3)"));
         }
       }
-      ASSIGN_OR_RETURN(metrics::ClipMeasures m, metrics::MeasureClip(clip));
+      ASSIGN_OR_RETURN(metrics::ClipMeasures m, metrics::MeasureClip(clip, options_));
       out.push_back(std::move(m));
     }
     return out;
   }
 
+  static void PrintPlausibility(const metrics::PlausibilitySummary& g,
+                                const metrics::PlausibilitySummary& r) {
+    auto row = [](const char* name, const std::optional<double>& a,
+                  const std::optional<double>& b) {
+      auto cell = [](const std::optional<double>& v) {
+        return v.has_value() ? absl::StrFormat(" %12.6g", *v) : absl::StrFormat(" %12s", "-");
+      };
+      std::cout << absl::StrFormat("%-22s", name) << cell(a) << cell(b) << "\n";
+    };
+    row("foot skating ratio", g.foot_skating_ratio, r.foot_skating_ratio);
+    row("PFC", g.pfc, r.pfc);
+    row("ground penetration mm", g.ground_penetration_mm, r.ground_penetration_mm);
+    row("bone length CV", g.bone_length_cv, r.bone_length_cv);
+    row("max rotation turn deg", g.max_rotation_turn_deg, r.max_rotation_turn_deg);
+    if (g.rotation_refused_clips > 0 || r.rotation_refused_clips > 0) {
+      std::cerr << absl::StrFormat(
+          "evaluate-motion: the inverse kinematics refused %d generated and %d reference clips "
+          "(no rotation turn for them; metrics.json \"rotation_error\" says why)\n",
+          g.rotation_refused_clips, r.rotation_refused_clips);
+    }
+  }
+
   std::string generated_dir_, reference_dir_, music_dir_, out_path_;
+  double floor_height_ = 0;
+  CLI::Option* floor_option_ = nullptr;
+  metrics::MeasureOptions options_;
 };
 
 BAILANDO_REGISTER_COMMAND(EvaluateMotionCommand, "evaluate-motion",
