@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/status_macros.h"
 #include "core/model/skinny_gemm.h"
 
 namespace bailando::model {
@@ -204,11 +205,13 @@ struct GptStepEngine::Plan {
     bool skinny;         // its tokens go through the skinny kernel (else the BLAS group)
     int64_t first_time;  // window time of the first new token (0 = recompute)
     int64_t context;
-    int64_t rows;                    // new tokens = 3 * (context - first_time)
-    std::vector<int64_t> positions;  // row of each new token (token order: time-major)
+    int64_t rows;                          // new tokens = 3 * (context - first_time)
+    std::vector<int64_t> positions;        // row of each new token (token order: time-major)
+    std::vector<int64_t> music_positions;  // row of each new time step's music input
   };
   std::vector<Stream> streams;
-  RowSplit main;  // rows [0, blas_rows): recomputing streams; then the incremental streams' tokens
+  RowSplit main;   // rows [0, blas_rows): recomputing streams; then the incremental streams' tokens
+  RowSplit music;  // the music inputs' rows, one per new time step, in the same two groups
 };
 
 GptStepEngine::LinearWeights GptStepEngine::LinearWeights::Rows(int64_t begin,
@@ -433,16 +436,9 @@ void GptStepEngine::Attention(const Plan& plan, int64_t layer,
   }
 }
 
-absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput> inputs) const {
-  c10::InferenceMode inference_mode;
-  const int64_t c = n_embd_, heads = n_head_, hd = c / heads;
-  const int64_t streams = static_cast<int64_t>(inputs.size());
-  if (streams == 0)
-    return GptStepOutput{torch::empty({0, vocab_up_}), torch::empty({0, vocab_down_})};
-
-  // Validate before touching any cache.
+absl::Status GptStepEngine::ValidateInputs(absl::Span<const GptStepInput> inputs) const {
   std::set<const GptStreamCache*> caches;
-  for (int64_t s = 0; s < streams; ++s) {
+  for (size_t s = 0; s < inputs.size(); ++s) {
     const GptStepInput& in = inputs[s];
     auto bad = [&](const std::string& what) {
       return absl::InvalidArgumentError(absl::StrCat("GptStepEngine::Step: input ", s, ": ", what));
@@ -467,148 +463,185 @@ absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput>
       }
     }
   }
+  return absl::OkStatus();
+}
+
+// Token j of a stream's new tokens is (time first_time + j / 3, stream j % 3). With the AVX-512
+// skinny kernel every token goes through it (it beats sgemm at every row count here). Otherwise
+// streams that recompute their window put their tokens in the row-stable BLAS group (a padded
+// tile layout) and streams with one new time step their 3 tokens in the skinny group. Which group
+// a token is in depends only on its own stream, so results do not depend on the batch.
+GptStepEngine::Plan GptStepEngine::PlanRows(absl::Span<const GptStepInput> inputs) const {
+  Plan plan;
+  std::vector<uint8_t> blas_classes, blas_music_classes;
+  int64_t skinny_rows = 0;
+  for (const GptStepInput& in : inputs) {
+    Plan::Stream st;
+    st.cache = in.cache;
+    st.context = in.context;
+    st.incremental = ReusesCache(in);
+    st.first_time = st.incremental ? in.context - 1 : 0;
+    st.rows = 3 * (in.context - st.first_time);
+    st.skinny = st.incremental || all_skinny_;
+    if (st.skinny) {
+      skinny_rows += st.rows;
+    } else {
+      for (int64_t j = 0; j < st.rows; ++j) {
+        const int64_t slot = 3 * st.first_time + j;
+        blas_classes.push_back(SlotClass(slot));
+        if (j % 3 == 0) blas_music_classes.push_back(SlotClass(slot));
+      }
+    }
+    plan.streams.push_back(std::move(st));
+  }
+  const RowLayout blas_layout = PlanRowLayout(blas_classes);
+  const RowLayout music_layout = PlanRowLayout(blas_music_classes);
+  plan.main = {blas_layout.rows, skinny_rows};
+  plan.music = {music_layout.rows, skinny_rows / 3};
+  int64_t blas_row = 0, blas_music_row = 0, skinny_row = 0;
+  for (Plan::Stream& st : plan.streams) {
+    for (int64_t j = 0; j < st.rows; ++j) {
+      st.positions.push_back(st.skinny ? plan.main.blas_rows + skinny_row++
+                                       : blas_layout.position[blas_row++]);
+    }
+    for (int64_t j = 0; j < st.rows; j += 3) {
+      st.music_positions.push_back(st.skinny ? plan.music.blas_rows +
+                                                   (st.positions[j] - plan.main.blas_rows) / 3
+                                             : music_layout.position[blas_music_row++]);
+    }
+  }
+  return plan;
+}
+
+void GptStepEngine::EnsureCache(GptStreamCache* cache) const {
+  if (!cache->keys.empty()) return;
+  const int64_t hd = n_embd_ / n_head_;
+  for (int64_t l = 0; l < num_layers(); ++l) {
+    cache->keys.push_back(torch::zeros({n_head_, 3 * block_size_, hd}));
+    cache->values.push_back(torch::zeros({n_head_, 3 * block_size_, hd}));
+  }
+}
+
+// cond_emb(music) for token stream 0, the code tables for 1 and 2, plus pos_emb, each new token
+// at its planned row.
+torch::Tensor GptStepEngine::Embed(const Plan& plan, absl::Span<const GptStepInput> inputs) const {
+  torch::Tensor music = torch::zeros({plan.music.total(), n_music_});
+  std::vector<int64_t> music_src, music_dst, music_pos, up_dst, up_pos, up_code, down_dst, down_pos,
+      down_code;
+  for (size_t s = 0; s < inputs.size(); ++s) {
+    const Plan::Stream& st = plan.streams[s];
+    const GptStepInput& in = inputs[s];
+    for (int64_t time = st.first_time; time < st.context; ++time) {
+      const int64_t j = 3 * (time - st.first_time);
+      const int64_t mpos = st.music_positions[j / 3];
+      std::memcpy(music[mpos].data_ptr<float>(), in.music + time * n_music_,
+                  sizeof(float) * n_music_);
+      music_src.push_back(mpos);
+      music_dst.push_back(st.positions[j]);
+      music_pos.push_back(time);
+      up_dst.push_back(st.positions[j + 1]);
+      up_pos.push_back(block_size_ + time);
+      up_code.push_back(in.codes_up[time]);
+      down_dst.push_back(st.positions[j + 2]);
+      down_pos.push_back(2 * block_size_ + time);
+      down_code.push_back(in.codes_down[time]);
+    }
+  }
+  torch::Tensor cond = Linear(music, plan.music, cond_, /*gelu=*/false);
+  // (rows, C) residual stream; padding rows stay finite
+  torch::Tensor x = torch::zeros({plan.main.total(), n_embd_});
+  x.index_copy_(0, LongTensor(music_dst),
+                cond.index_select(0, LongTensor(music_src)) +
+                    pos_emb_.index_select(0, LongTensor(music_pos)));
+  x.index_copy_(0, LongTensor(up_dst),
+                tok_emb_up_.index_select(0, LongTensor(up_code)) +
+                    pos_emb_.index_select(0, LongTensor(up_pos)));
+  x.index_copy_(0, LongTensor(down_dst),
+                tok_emb_down_.index_select(0, LongTensor(down_code)) +
+                    pos_emb_.index_select(0, LongTensor(down_pos)));
+  return x;
+}
+
+// One transformer block over every new token: x (rows, C) in place.
+void GptStepEngine::FullLayer(const Plan& plan, int64_t l,
+                              const std::vector<torch::Tensor>& stream_rows,
+                              torch::Tensor& x) const {
+  const int64_t c = n_embd_, streams = static_cast<int64_t>(plan.streams.size());
+  const Layer& w = layers_[l];
+  std::vector<torch::Tensor> kv_rows(streams), q_rows(streams), attn_out(streams);
+  torch::Tensor kvq = Linear(LayerNorm(x, w.ln1_weight, w.ln1_bias), plan.main, w.kvq, false);
+  for (int64_t s = 0; s < streams; ++s) {
+    torch::Tensor rows = kvq.index_select(0, stream_rows[s]);  // (rows, 3C)
+    kv_rows[s] = rows.narrow(1, 0, 2 * c);
+    q_rows[s] = rows.narrow(1, 2 * c, c);
+    attn_out[s] = torch::empty({plan.streams[s].rows, c});
+  }
+  Attention(plan, l, kv_rows, q_rows, /*queries_are_new_tokens=*/true, &attn_out);
+  torch::Tensor y = torch::zeros({plan.main.total(), c});
+  for (int64_t s = 0; s < streams; ++s) y.index_copy_(0, stream_rows[s], attn_out[s]);
+  x.add_(Linear(y, plan.main, w.proj, false));
+  torch::Tensor hidden = Linear(LayerNorm(x, w.ln2_weight, w.ln2_bias), plan.main, w.fc1, true);
+  x.add_(Linear(hidden, plan.main, w.fc2, false));
+}
+
+// The last block: keys/values for every new token (later steps attend to them), everything else
+// only for the last time's up and down tokens, whose outputs feed the heads. Returns the logits
+// (2S, vocab_up + vocab_down): row 2s is stream s's up token, 2s + 1 its down token.
+torch::Tensor GptStepEngine::LastLayerLogits(const Plan& plan,
+                                             const std::vector<torch::Tensor>& stream_rows,
+                                             const torch::Tensor& x) const {
+  const int64_t c = n_embd_, streams = static_cast<int64_t>(plan.streams.size());
+  const int64_t last_layer = num_layers() - 1;
+  const RowSplit query_split{0, 2 * streams};  // all skinny
+  const Layer& w = layers_[last_layer];
+  torch::Tensor h = LayerNorm(x, w.ln1_weight, w.ln1_bias);
+  torch::Tensor kv = Linear(h, plan.main, w.kvq.Rows(0, 2 * c), false);
+  std::vector<int64_t> query_src;
+  for (const Plan::Stream& st : plan.streams) {
+    const int64_t j_up = 3 * (st.context - 1 - st.first_time) + 1;
+    query_src.push_back(st.positions[j_up]);
+    query_src.push_back(st.positions[j_up + 1]);
+  }
+  torch::Tensor src = LongTensor(query_src);
+  torch::Tensor xq = x.index_select(0, src);  // (2S, C)
+  torch::Tensor q = Linear(h.index_select(0, src), query_split, w.kvq.Rows(2 * c, c), false);
+  std::vector<torch::Tensor> kv_rows(streams), q_rows(streams), attn_out(streams);
+  for (int64_t s = 0; s < streams; ++s) {
+    kv_rows[s] = kv.index_select(0, stream_rows[s]);
+    q_rows[s] = q.narrow(0, 2 * s, 2);
+    attn_out[s] = torch::empty({2, c});
+  }
+  Attention(plan, last_layer, kv_rows, q_rows, /*queries_are_new_tokens=*/false, &attn_out);
+  torch::Tensor yq = torch::cat(attn_out, 0);  // (2S, C)
+  xq.add_(Linear(yq, query_split, w.proj, false));
+  torch::Tensor hidden = Linear(LayerNorm(xq, w.ln2_weight, w.ln2_bias), query_split, w.fc1, true);
+  xq.add_(Linear(hidden, query_split, w.fc2, false));
+  return Linear(LayerNorm(xq, ln_f_weight_, ln_f_bias_), query_split, heads_, false);
+}
+
+absl::StatusOr<GptStepOutput> GptStepEngine::Step(absl::Span<const GptStepInput> inputs) const {
+  c10::InferenceMode inference_mode;
+  const int64_t streams = static_cast<int64_t>(inputs.size());
+  if (streams == 0)
+    return GptStepOutput{torch::empty({0, vocab_up_}), torch::empty({0, vocab_down_})};
+  RETURN_IF_ERROR(ValidateInputs(inputs));  // before touching any cache
 
   try {
-    // Plan rows: token j of a stream's new tokens is (time first_time + j / 3, stream j % 3).
-    // With the AVX-512 skinny kernel every token goes through it (it beats sgemm at every row
-    // count here). Otherwise streams that recompute their window put their tokens in the
-    // row-stable BLAS group (a padded tile layout) and streams with one new time step their 3
-    // tokens in the skinny group. Which group a token is in depends only on its own stream, so
-    // results do not depend on the batch.
-    Plan plan;
-    std::vector<uint8_t> blas_classes, blas_music_classes;
-    int64_t skinny_rows = 0;
-    for (const GptStepInput& in : inputs) {
-      Plan::Stream st;
-      st.cache = in.cache;
-      st.context = in.context;
-      st.incremental = ReusesCache(in);
-      st.first_time = st.incremental ? in.context - 1 : 0;
-      st.rows = 3 * (in.context - st.first_time);
-      st.skinny = st.incremental || all_skinny_;
-      if (st.skinny) {
-        skinny_rows += st.rows;
-      } else {
-        for (int64_t j = 0; j < st.rows; ++j) {
-          const int64_t slot = 3 * st.first_time + j;
-          blas_classes.push_back(SlotClass(slot));
-          if (j % 3 == 0) blas_music_classes.push_back(SlotClass(slot));
-        }
-      }
-      plan.streams.push_back(std::move(st));
-    }
-    const RowLayout blas_layout = PlanRowLayout(blas_classes);
-    const RowLayout music_layout = PlanRowLayout(blas_music_classes);
-    plan.main = {blas_layout.rows, skinny_rows};
-    const RowSplit music_split{music_layout.rows, skinny_rows / 3};
-    const RowSplit query_split{0, 2 * streams};  // the last layer's queries: all skinny
-
-    // Embeddings: cond_emb(music) for stream 0, token tables for 1 and 2, plus pos_emb.
-    torch::Tensor music = torch::zeros({music_split.total(), n_music_});
-    std::vector<int64_t> music_src, music_dst, music_pos, up_dst, up_pos, up_code, down_dst,
-        down_pos, down_code;
-    int64_t blas_row = 0, blas_music_row = 0, skinny_row = 0;
-    for (int64_t s = 0; s < streams; ++s) {
-      Plan::Stream& st = plan.streams[s];
-      const GptStepInput& in = inputs[s];
-      for (int64_t j = 0; j < st.rows; ++j) {
-        st.positions.push_back(st.skinny ? plan.main.blas_rows + skinny_row++
-                                         : blas_layout.position[blas_row++]);
-      }
-      for (int64_t time = st.first_time; time < st.context; ++time) {
-        const int64_t j = 3 * (time - st.first_time);
-        const int64_t mpos =
-            st.skinny ? music_split.blas_rows + (st.positions[j] - plan.main.blas_rows) / 3
-                      : music_layout.position[blas_music_row++];
-        std::memcpy(music[mpos].data_ptr<float>(), in.music + time * n_music_,
-                    sizeof(float) * n_music_);
-        music_src.push_back(mpos);
-        music_dst.push_back(st.positions[j]);
-        music_pos.push_back(time);
-        up_dst.push_back(st.positions[j + 1]);
-        up_pos.push_back(block_size_ + time);
-        up_code.push_back(in.codes_up[time]);
-        down_dst.push_back(st.positions[j + 2]);
-        down_pos.push_back(2 * block_size_ + time);
-        down_code.push_back(in.codes_down[time]);
-      }
-      if (st.cache->keys.empty()) {
-        for (int64_t l = 0; l < num_layers(); ++l) {
-          st.cache->keys.push_back(torch::zeros({heads, 3 * block_size_, hd}));
-          st.cache->values.push_back(torch::zeros({heads, 3 * block_size_, hd}));
-        }
-      }
-    }
-    torch::Tensor cond = Linear(music, music_split, cond_, /*gelu=*/false);
-    torch::Tensor x = torch::zeros(
-        {plan.main.total(), c});  // (rows, C) residual stream; padding rows stay finite
-    x.index_copy_(0, LongTensor(music_dst),
-                  cond.index_select(0, LongTensor(music_src)) +
-                      pos_emb_.index_select(0, LongTensor(music_pos)));
-    x.index_copy_(0, LongTensor(up_dst),
-                  tok_emb_up_.index_select(0, LongTensor(up_code)) +
-                      pos_emb_.index_select(0, LongTensor(up_pos)));
-    x.index_copy_(0, LongTensor(down_dst),
-                  tok_emb_down_.index_select(0, LongTensor(down_code)) +
-                      pos_emb_.index_select(0, LongTensor(down_pos)));
-
+    const Plan plan = PlanRows(inputs);
+    for (const GptStepInput& in : inputs) EnsureCache(in.cache);
+    torch::Tensor x = Embed(plan, inputs);
     std::vector<torch::Tensor> stream_rows(streams);  // main-layout rows of each stream (long)
     for (int64_t s = 0; s < streams; ++s) stream_rows[s] = LongTensor(plan.streams[s].positions);
-    std::vector<torch::Tensor> kv_rows(streams), q_rows(streams), attn_out(streams);
+    for (int64_t l = 0; l + 1 < num_layers(); ++l) FullLayer(plan, l, stream_rows, x);
+    torch::Tensor logits = LastLayerLogits(plan, stream_rows, x);
 
-    const int64_t last_layer = num_layers() - 1;
-    for (int64_t l = 0; l < last_layer; ++l) {
-      const Layer& w = layers_[l];
-      torch::Tensor kvq = Linear(LayerNorm(x, w.ln1_weight, w.ln1_bias), plan.main, w.kvq, false);
-      for (int64_t s = 0; s < streams; ++s) {
-        torch::Tensor rows = kvq.index_select(0, stream_rows[s]);  // (rows, 3C)
-        kv_rows[s] = rows.narrow(1, 0, 2 * c);
-        q_rows[s] = rows.narrow(1, 2 * c, c);
-        attn_out[s] = torch::empty({plan.streams[s].rows, c});
-      }
-      Attention(plan, l, kv_rows, q_rows, /*queries_are_new_tokens=*/true, &attn_out);
-      torch::Tensor y = torch::zeros({plan.main.total(), c});
-      for (int64_t s = 0; s < streams; ++s) y.index_copy_(0, stream_rows[s], attn_out[s]);
-      x.add_(Linear(y, plan.main, w.proj, false));
-      torch::Tensor hidden = Linear(LayerNorm(x, w.ln2_weight, w.ln2_bias), plan.main, w.fc1, true);
-      x.add_(Linear(hidden, plan.main, w.fc2, false));
-    }
-
-    // Last layer: keys/values for every new token (later steps attend to them), everything else
-    // only for the last time's up and down tokens, whose outputs feed the heads.
-    const Layer& w = layers_[last_layer];
-    torch::Tensor h = LayerNorm(x, w.ln1_weight, w.ln1_bias);
-    torch::Tensor kv = Linear(h, plan.main, w.kvq.Rows(0, 2 * c), false);
-    std::vector<int64_t>
-        query_src;  // query row 2s = stream s's last up token, 2s + 1 its last down token
-    for (const Plan::Stream& st : plan.streams) {
-      const int64_t j_up = 3 * (st.context - 1 - st.first_time) + 1;
-      query_src.push_back(st.positions[j_up]);
-      query_src.push_back(st.positions[j_up + 1]);
-    }
-    torch::Tensor src = LongTensor(query_src);
-    torch::Tensor xq = x.index_select(0, src);  // (2S, C)
-    torch::Tensor q = Linear(h.index_select(0, src), query_split, w.kvq.Rows(2 * c, c), false);
-    for (int64_t s = 0; s < streams; ++s) {
-      kv_rows[s] = kv.index_select(0, stream_rows[s]);
-      q_rows[s] = q.narrow(0, 2 * s, 2);
-      attn_out[s] = torch::empty({2, c});
-    }
-    Attention(plan, last_layer, kv_rows, q_rows, /*queries_are_new_tokens=*/false, &attn_out);
-    torch::Tensor yq = torch::cat(attn_out, 0);  // (2S, C)
-    xq.add_(Linear(yq, query_split, w.proj, false));
-    torch::Tensor hidden =
-        Linear(LayerNorm(xq, w.ln2_weight, w.ln2_bias), query_split, w.fc1, true);
-    xq.add_(Linear(hidden, query_split, w.fc2, false));
-    torch::Tensor logits =
-        Linear(LayerNorm(xq, ln_f_weight_, ln_f_bias_), query_split, heads_, false);
     GptStepOutput out;
     torch::Tensor per_stream = logits.view({streams, 2, vocab_up_ + vocab_down_});
     out.logits_up = per_stream.select(1, 0).narrow(1, 0, vocab_up_).contiguous();
     out.logits_down = per_stream.select(1, 1).narrow(1, vocab_up_, vocab_down_).contiguous();
-    for (int64_t s = 0; s < streams; ++s) {
-      inputs[s].cache->window_start = inputs[s].window_start;
-      inputs[s].cache->cached_steps = inputs[s].context;
+    for (const GptStepInput& in : inputs) {
+      in.cache->window_start = in.window_start;
+      in.cache->cached_steps = in.context;
     }
     return out;
   } catch (const c10::Error& e) {

@@ -132,6 +132,15 @@ class GptStepEngine {
   void Attention(const Plan& plan, int64_t layer, const std::vector<torch::Tensor>& kv_rows,
                  const std::vector<torch::Tensor>& q_rows, bool queries_are_new_tokens,
                  std::vector<torch::Tensor>* out) const;
+  // The steps of Step(), in order.
+  absl::Status ValidateInputs(absl::Span<const GptStepInput> inputs) const;
+  Plan PlanRows(absl::Span<const GptStepInput> inputs) const;
+  void EnsureCache(GptStreamCache* cache) const;  // allocates the key/value caches once
+  torch::Tensor Embed(const Plan& plan, absl::Span<const GptStepInput> inputs) const;
+  void FullLayer(const Plan& plan, int64_t layer, const std::vector<torch::Tensor>& stream_rows,
+                 torch::Tensor& x) const;
+  torch::Tensor LastLayerLogits(const Plan& plan, const std::vector<torch::Tensor>& stream_rows,
+                                const torch::Tensor& x) const;
 
   CrossCondGPT2 gpt_{nullptr};
   std::vector<Layer> layers_;
