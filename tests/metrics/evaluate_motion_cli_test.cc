@@ -106,6 +106,38 @@ TEST_F(EvaluateMotionCli, WritesTheMetricsTheOriginalComputes) {
   EXPECT_GE(j.at("frozen_fraction").get<double>(), 0.0);
   EXPECT_LE(j.at("frozen_fraction").get<double>(), 1.0);
   EXPECT_GT(j.at("mean_joint_speed_reference").get<double>(), 0.05);
+
+  // The plausibility measures: the set figures of Lodge's and EDGE's code on this folder, the
+  // others present for both sets and per clip.
+  ASSERT_OK_AND_ASSIGN(const nlohmann::json plausibility,
+                       testing::ReadTestJson("metrics/plausibility_expected.json"));
+  const nlohmann::json& cli = plausibility.at("cli");
+  EXPECT_LE(RelativeError(j.at("foot_skating_ratio").get<double>(),
+                          cli.at("lodge_foot_skating_ratio").get<double>()),
+            kReferenceTolerance);
+  EXPECT_LE(RelativeError(j.at("pfc").get<double>(), cli.at("edge_pfc").get<double>()),
+            kReferenceTolerance);
+  for (const char* key : {"foot_skating_ratio", "pfc", "ground_penetration_mm", "bone_length_cv",
+                          "max_rotation_turn_deg"}) {
+    EXPECT_TRUE(j.at(key).is_number()) << key;
+    EXPECT_TRUE(j.at(std::string(key) + "_reference").is_number()) << key;
+    EXPECT_TRUE(j.at("clips")[0].at(key).is_number()) << key;
+  }
+  // jitter_600 (5 mm jitter) sinks 11.8 mm under its first frame's toes: the deepest clip.
+  EXPECT_EQ(j.at("ground_penetration_clip"), "jitter_600");
+  EXPECT_NEAR(j.at("ground_penetration_mm").get<double>(),
+              plausibility.at("clips").at("jitter_600").at("ground_penetration_mm").get<double>(),
+              1e-6);
+}
+
+TEST_F(EvaluateMotionCli, FloorHeightReplacesLodgesFloor) {
+  // A floor 0.1 m above the corpus's: every clip's feet are then under it by about 0.1 m.
+  ASSERT_EQ(Run(Args(generated_, "--floor-height 0.1")), 0) << Stderr();
+  const nlohmann::json j = Json();
+  EXPECT_EQ(j.at("clips")[0].at("floor_height"), 0.1);
+  EXPECT_GT(j.at("ground_penetration_mm").get<double>(), 90.0);
+  EXPECT_EQ(Run(Args(generated_, "--floor-height nan")), 2);
+  EXPECT_NE(Stderr().find("--floor-height"), std::string::npos) << Stderr();
 }
 
 TEST_F(EvaluateMotionCli, ScoresBeatsFromFeaturesAndFromAudioAndCountsCodes) {
