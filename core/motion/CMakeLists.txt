@@ -6,8 +6,10 @@ find_package(TinyGLTF CONFIG REQUIRED)
 add_library(bailando_motion
   bvh_writer.cc
   dance_file.cc
+  foot_contacts.cc
   gltf_writer.cc
   kinematics.cc
+  motion_cleanup.cc
   rest_skeleton.cc
 )
 add_library(bailando::motion ALIAS bailando_motion)

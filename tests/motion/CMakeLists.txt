@@ -2,6 +2,7 @@
 find_package(Eigen3 3.3 CONFIG REQUIRED)
 find_package(TinyGLTF CONFIG REQUIRED)
 bailando_add_test(NAME motion_test SOURCES kinematics_test.cc dance_file_test.cc
+  motion_cleanup_test.cc
   LIBS bailando_motion Eigen3::Eigen TinyGLTF::TinyGLTF)
 bailando_add_test(NAME motion_generated_dance_test SOURCES generated_dance_test.cc
   LIBS bailando_motion bailando_generation bailando_audio)
