@@ -15,6 +15,8 @@ PACKAGES=(
   libsndfile1-dev libsamplerate0-dev
   # configs, metrics endpoint, command lines, hashing in tests
   nlohmann-json3-dev libcpp-httplib-dev libcli11-dev libssl-dev
+  # the HTTP gateway's live WebSocket (GET /v1/live): websocketpp's header-only protocol core
+  libwebsocketpp-dev
   # FFTs of the music front end; GIF previews
   libfftw3-dev libgif-dev
   # dances as skeleton animation (core/motion): rotations, glTF writing

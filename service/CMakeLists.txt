@@ -6,6 +6,9 @@ find_package(Threads REQUIRED)
 # Debian's cpp-httplib is a compiled library; its pkg-config flags (OpenSSL/zlib/brotli support)
 # must match the header's view of its classes.
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
+# The gateway's live WebSocket (/v1/live): websocketpp's header-only protocol core
+# (libwebsocketpp-dev), without its Boost.Asio transport (service/live_socket.cc).
+find_package(websocketpp CONFIG REQUIRED)
 
 add_library(bailando_service
   admission.cc
@@ -14,8 +17,11 @@ add_library(bailando_service
   dance_service.cc
   export_dance.cc
   memory_budget.cc
+  gateway_connections.cc
+  gateway_json.cc
   generate_reactor.cc
   http_gateway.cc
+  live_socket.cc
   logging.cc
   metrics.cc
   metrics_http.cc
@@ -36,7 +42,8 @@ target_link_libraries(bailando_service
   PUBLIC bailando_proto bailando_common bailando_motion bailando_sampling bailando_precision gRPC::grpc++ gRPC::grpc++_reflection
          absl::status absl::statusor absl::strings absl::str_format absl::time absl::span
          Threads::Threads
-  PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::Crypto)
+  PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto
+          websocketpp::websocketpp)
 
 add_library(bailando_server_flags server_flags.cc)
 bailando_target_defaults(bailando_server_flags)

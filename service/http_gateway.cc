@@ -9,7 +9,6 @@
 #include <vector>
 
 #include <google/protobuf/descriptor.h>
-#include <google/protobuf/util/json_util.h>
 #include <nlohmann/json.hpp>
 
 #include "absl/status/status.h"
@@ -18,6 +17,9 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "bailando/v1/dance.grpc.pb.h"
+#include "service/gateway_connections.h"
+#include "service/gateway_json.h"
+#include "service/live_socket.h"
 #include "service/metrics_http.h"
 
 namespace bailando::service {
@@ -28,21 +30,12 @@ using google::protobuf::FieldDescriptor;
 
 constexpr char kJson[] = "application/json";
 constexpr char kNdjson[] = "application/x-ndjson";
+// The live WebSocket (service/live_socket.h).
+constexpr char kLivePath[] = "/v1/live";
 // A 503 (loading, draining) tells the client when to try again.
 constexpr char kRetryAfterSeconds[] = "1";
 
 // ---- status and JSON ----------------------------------------------------------------------
-
-std::string CodeName(grpc::StatusCode code) {
-  return absl::StatusCodeToString(static_cast<absl::StatusCode>(code));
-}
-
-std::string ErrorJson(grpc::StatusCode code, const std::string& message) {
-  nlohmann::json body = {{"error", {{"code", CodeName(code)}, {"message", message}}}};
-  // The message may quote the caller's bytes (a parse error): invalid UTF-8 is replaced, not
-  // thrown on.
-  return body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
-}
 
 void SetError(httplib::Response& response, grpc::StatusCode code, const std::string& message) {
   response.status = HttpStatusFor(code);
@@ -60,26 +53,6 @@ void SetTooLarge(httplib::Response& response, const std::string& message) {
 
 void SetError(httplib::Response& response, const grpc::Status& status) {
   SetError(response, status.error_code(), status.error_message());
-}
-
-// Protobuf's JSON mapping: lowerCamelCase names, int64 as strings, defaults omitted.
-std::string ToJson(const google::protobuf::Message& message) {
-  google::protobuf::util::JsonPrintOptions options;
-  options.add_whitespace = false;
-  std::string json;
-  const auto status = google::protobuf::util::MessageToJsonString(message, &json, options);
-  // Printing a well-formed message cannot fail (no Any fields here); keep the stream valid anyway.
-  if (!status.ok()) return ErrorJson(grpc::StatusCode::INTERNAL, "response not printable");
-  return json;
-}
-
-absl::Status FromJson(const std::string& json, google::protobuf::Message* message,
-                      const std::string& what) {
-  google::protobuf::util::JsonParseOptions options;
-  options.ignore_unknown_fields = false;  // a misspelt field is an error, not a silent default
-  const auto status = google::protobuf::util::JsonStringToMessage(json, message, options);
-  if (status.ok()) return absl::OkStatus();
-  return absl::InvalidArgumentError(absl::StrCat(what, ": ", std::string(status.message())));
 }
 
 // ---- calls ----------------------------------------------------------------------------------
@@ -165,6 +138,14 @@ class Routes {
     http.Get("/readyz", probe);
     http.Get("/v1/model", [this](const httplib::Request& request, httplib::Response& response) {
       GetModel(request, response);
+    });
+    // The live socket's path without an upgrade (a plain GET): 426, saying what it is.
+    http.Get(kLivePath, [](const httplib::Request&, httplib::Response& response) {
+      SetError(response, grpc::StatusCode::INVALID_ARGUMENT,
+               "GET /v1/live is a WebSocket: connect with Upgrade: websocket");
+      response.status = 426;
+      response.set_header("Upgrade", "websocket");
+      response.set_header("Connection", "Upgrade");
     });
     http.Post("/v1/generate", [this](const httplib::Request& request, httplib::Response& response,
                                      const httplib::ContentReader& reader) {
@@ -429,35 +410,6 @@ std::string ClientCaSuffix(const HttpGatewayOptions& options) {
 
 }  // namespace
 
-int HttpStatusFor(grpc::StatusCode code) {
-  switch (code) {
-    case grpc::StatusCode::OK:
-      return 200;
-    case grpc::StatusCode::INVALID_ARGUMENT:
-    case grpc::StatusCode::FAILED_PRECONDITION:
-    case grpc::StatusCode::OUT_OF_RANGE:
-      return 400;
-    case grpc::StatusCode::UNAUTHENTICATED:
-      return 401;
-    case grpc::StatusCode::PERMISSION_DENIED:
-      return 403;
-    case grpc::StatusCode::NOT_FOUND:
-      return 404;
-    case grpc::StatusCode::RESOURCE_EXHAUSTED:
-      return 429;
-    case grpc::StatusCode::CANCELLED:
-      return 499;  // the client closed the request (nginx's convention)
-    case grpc::StatusCode::UNIMPLEMENTED:
-      return 501;
-    case grpc::StatusCode::UNAVAILABLE:
-      return 503;
-    case grpc::StatusCode::DEADLINE_EXCEEDED:
-      return 504;
-    default:
-      return 500;
-  }
-}
-
 absl::StatusOr<v1::GenerateOptions> GenerateOptionsFromQuery(
     const std::multimap<std::string, std::string>& params) {
   nlohmann::json root = nlohmann::json::object();
@@ -527,26 +479,16 @@ absl::StatusOr<std::unique_ptr<HttpGateway>> HttpGateway::Start(
     return absl::InvalidArgumentError(absl::StrCat("http_listen: ", split.message()));
 
   std::unique_ptr<HttpGateway> gateway(new HttpGateway());
-  if (options.tls_cert_file.empty()) {
-    gateway->http_ = std::make_unique<httplib::Server>();
-  } else {
-    const std::string& ca = options.tls_client_ca_file;
-    gateway->http_ = std::make_unique<httplib::SSLServer>(options.tls_cert_file.c_str(),
-                                                          options.tls_key_file.c_str(),
-                                                          ca.empty() ? nullptr : ca.c_str());
-  }
-  httplib::Server& http = *gateway->http_;
+  const bool tls = !options.tls_cert_file.empty();
+  gateway->processor_ = MakeHttpRequestProcessor(options.tls_cert_file, options.tls_key_file,
+                                                 options.tls_client_ca_file);
+  httplib::Server& http = gateway->processor_->server();
   if (!http.is_valid()) {
     return absl::InvalidArgumentError(absl::StrCat("HTTP gateway: cannot use the TLS files ",
                                                    options.tls_cert_file, " and ",
                                                    options.tls_key_file, ClientCaSuffix(options)));
   }
-  const int threads = std::max(1, options.threads);
-  http.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   http.set_payload_max_length(static_cast<size_t>(options.max_body_bytes));
-  http.set_read_timeout(options.read_timeout_seconds, 0);
-  http.set_write_timeout(options.write_timeout_seconds, 0);
-  http.set_keep_alive_timeout(5);
 
   gateway->web_root_ = options.web_root;
   if (!options.web_root.empty()) {
@@ -554,6 +496,11 @@ absl::StatusOr<std::unique_ptr<HttpGateway>> HttpGateway::Start(
                                       {"Cache-Control", "no-cache"}};
     gateway->serves_page_ = http.set_mount_point("/", options.web_root, headers);
   }
+  LiveSocketOptions live_options;
+  live_options.max_message_bytes = options.audio_chunk_bytes;
+  live_options.cors_origin = options.cors_origin;
+  live_options.tls = tls;
+  gateway->live_ = std::make_unique<LiveSockets>(live_options, channel);
   auto routes = std::make_shared<Routes>(options, std::move(channel));
   routes->Register(http);
 
@@ -597,15 +544,24 @@ absl::StatusOr<std::unique_ptr<HttpGateway>> HttpGateway::Start(
         absl::StrCat("HTTP gateway: cannot listen on ", options.listen_address));
   }
   gateway->routes_ = std::move(routes);
-  gateway->thread_ = ListenInBackground(http);
+
+  ConnectionOptions connection_options;
+  connection_options.threads = options.threads;
+  connection_options.read_timeout_seconds = options.read_timeout_seconds;
+  connection_options.write_timeout_seconds = options.write_timeout_seconds;
+  LiveSockets* live = gateway->live_.get();
+  absl::StatusOr<std::unique_ptr<GatewayConnections>> connections = GatewayConnections::Start(
+      gateway->processor_.get(), tls, connection_options,
+      UpgradeRoute{kLivePath, [live](httplib::Stream& stream) { live->Serve(stream); }});
+  if (!connections.ok()) return connections.status();
+  gateway->connections_ = *std::move(connections);
   return gateway;
 }
 
 HttpGateway::~HttpGateway() { Stop(); }
 
 void HttpGateway::Stop() {
-  if (http_ != nullptr) http_->stop();
-  if (thread_.joinable()) thread_.join();
+  if (connections_ != nullptr) connections_->Stop();
 }
 
 }  // namespace bailando::service

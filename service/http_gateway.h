@@ -9,6 +9,8 @@
 //                                        GenerateResponse per line as it is generated
 //   POST /v1/features?profile=...        audio file body -> ExtractFeaturesResponse as JSON
 //   POST /v1/export?format=bvh|glb       ExportDanceRequest as JSON -> the file
+//   GET  /v1/live                        a WebSocket carrying one live (PCM) Generate call
+//                                        (service/live_socket.h)
 //   GET  /healthz, /readyz               200 while serving, 503 + Retry-After otherwise
 //   GET  /, /app.js, ...                 the web page (web_root)
 // Errors: {"error": {"code": "INVALID_ARGUMENT", "message": "..."}} with the matching HTTP status
@@ -20,18 +22,18 @@
 #include <map>
 #include <memory>
 #include <string>
-#include <thread>
 
 #include <grpcpp/grpcpp.h>
 
 #include "absl/status/statusor.h"
 #include "bailando/v1/dance.pb.h"
-
-namespace httplib {
-class Server;
-}
+#include "service/gateway_json.h"  // HttpStatusFor
 
 namespace bailando::service {
+
+class GatewayConnections;
+class HttpRequestProcessor;
+class LiveSockets;
 
 struct HttpGatewayOptions {
   std::string listen_address;  // "host:port" (port 0 = any free port)
@@ -44,8 +46,8 @@ struct HttpGatewayOptions {
   std::string web_root;
   // Access-Control-Allow-Origin for the API; empty = no CORS headers (same-origin only).
   std::string cors_origin;
-  // Requests served at once. A generation holds its thread while it streams, so this bounds the
-  // HTTP streams; later connections wait in the accept queue.
+  // Connections served at once. A generation (or a live socket) holds its thread while it
+  // streams, so this bounds the HTTP streams; later connections wait in the accept queue.
   int threads = 16;
   // Largest request body: the audio limit plus room for an export request's JSON.
   int64_t max_body_bytes = 64 << 20;
@@ -53,7 +55,7 @@ struct HttpGatewayOptions {
   // audio file over it is a 413 however it is sent. 0 = max_body_bytes.
   int64_t max_audio_bytes = 0;
   // A generation's audio body goes on to the service in messages of this size as it arrives
-  // (below the service's max_message_bytes).
+  // (below the service's max_message_bytes); also the largest message up the live socket.
   int64_t audio_chunk_bytes = 1 << 20;
   // A socket read or write that makes no progress this long ends the connection (a client that
   // stops sending its body, or stops reading the dance; the latter cancels the generation).
@@ -85,18 +87,15 @@ class HttpGateway {
  private:
   HttpGateway() = default;
 
-  std::shared_ptr<void> routes_;  // the handlers' state, alive as long as the server
-  std::unique_ptr<httplib::Server> http_;
-  std::thread thread_;
+  // Destroyed in reverse: the connections (whose threads use the rest) first.
+  std::unique_ptr<HttpRequestProcessor> processor_;  // httplib's routes and request handling
+  std::shared_ptr<void> routes_;                     // the handlers' state
+  std::unique_ptr<LiveSockets> live_;
+  std::unique_ptr<GatewayConnections> connections_;
   int port_ = 0;
   bool serves_page_ = false;
   std::string web_root_;
 };
-
-// The HTTP status of a gRPC status code: INVALID_ARGUMENT / FAILED_PRECONDITION / OUT_OF_RANGE
-// 400, UNAUTHENTICATED 401, PERMISSION_DENIED 403, NOT_FOUND 404, RESOURCE_EXHAUSTED 429,
-// CANCELLED 499, UNIMPLEMENTED 501, UNAVAILABLE 503, DEADLINE_EXCEEDED 504, others 500.
-int HttpStatusFor(grpc::StatusCode code);
 
 // GenerateOptions from query parameters named like its fields (proto or JSON names, nested
 // fields with a dot: output.rotations=true; enums by name or number; repeated fields comma-
