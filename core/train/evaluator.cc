@@ -226,8 +226,10 @@ std::string EvaluationReport::ToJson() const {
   return j.dump(2);
 }
 
-absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips,
-                                          const EvaluationOptions& options) {
+namespace {
+
+absl::Status ValidateEvaluation(const std::vector<DanceClip>& clips,
+                                const EvaluationOptions& options) {
   if (clips.size() < 2) return absl::InvalidArgumentError("evaluate: needs at least 2 clips");
   if (options.start != "data" && options.start != "config") {
     return absl::InvalidArgumentError("evaluate: start must be \"data\" or \"config\"");
@@ -237,184 +239,243 @@ absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips,
     if (clip.beat60.empty())
       return absl::InvalidArgumentError(absl::StrCat(clip.name, ": no 60 fps beat column"));
   }
-  ASSIGN_OR_RETURN(model::BailandoModel memory, LoadTrainingModel(options.vqvae_model));
-  EvaluationReport report;
-  report.clips = static_cast<int64_t>(clips.size());
-  report.seeds = options.seeds;
+  return absl::OkStatus();
+}
 
-  // The measures of one run of dances, against the ground truth's.
-  std::vector<metrics::ClipMeasures> reference;
-  auto measure = [&](const RunDances& run,
-                     std::vector<metrics::ClipMeasures>* out) -> absl::StatusOr<double> {
-    int64_t motion_beats = 0;
-    double seconds = 0;
-    out->clear();
-    for (size_t i = 0; i < clips.size(); ++i) {
-      metrics::MotionClip clip;
-      clip.name = clips[i].name;
-      clip.path = clips[i].name;
-      clip.frames = static_cast<int64_t>(run.joints[i].size()) / kPoseChannels;
-      clip.joints = run.joints[i];
-      if (!run.codes.empty()) {
-        clip.has_codes = true;
-        clip.up_codes = run.codes[i].up;
-        clip.down_codes = run.codes[i].down;
-      }
-      clip.has_music = true;
-      clip.beat60 = clips[i].beat60;
-      ASSIGN_OR_RETURN(metrics::ClipMeasures m, metrics::MeasureClip(clip));
-      out->push_back(std::move(m));
-      motion_beats +=
-          static_cast<int64_t>(metrics::MotionBeats(clip.joints.data(), clip.frames).size());
-      seconds += static_cast<double>(clip.frames) / kDanceFps;
+// The measures of one run of dances (one per clip) into *out; returns its motion beats per second.
+absl::StatusOr<double> MeasureRun(const std::vector<DanceClip>& clips, const RunDances& run,
+                                  std::vector<metrics::ClipMeasures>* out) {
+  int64_t motion_beats = 0;
+  double seconds = 0;
+  out->clear();
+  for (size_t i = 0; i < clips.size(); ++i) {
+    metrics::MotionClip clip;
+    clip.name = clips[i].name;
+    clip.path = clips[i].name;
+    clip.frames = static_cast<int64_t>(run.joints[i].size()) / kPoseChannels;
+    clip.joints = run.joints[i];
+    if (!run.codes.empty()) {
+      clip.has_codes = true;
+      clip.up_codes = run.codes[i].up;
+      clip.down_codes = run.codes[i].down;
     }
-    return seconds > 0 ? static_cast<double>(motion_beats) / seconds : 0.0;
-  };
-  std::vector<MetricRow> rows;
-  auto add_row = [&](MetricRow row, const std::vector<RunDances>& runs,
-                     const std::string& dump_name) -> absl::Status {
-    RowAccumulator acc(std::move(row));
-    for (size_t r = 0; r < runs.size(); ++r) {
-      std::vector<metrics::ClipMeasures> measured;
-      ASSIGN_OR_RETURN(const double beats_per_second, measure(runs[r], &measured));
-      ASSIGN_OR_RETURN(const metrics::MotionEvaluation e,
-                       metrics::EvaluateMeasured(measured, reference));
-      acc.AddRun(e, beats_per_second);
-      if (!options.dump_dir.empty()) {
-        std::string dir = absl::StrCat(options.dump_dir, "/", dump_name);
-        if (runs.size() > 1) absl::StrAppend(&dir, "/seed_", r + 1);
-        RETURN_IF_ERROR(DumpRun(dir, clips, runs[r]));
-      }
-    }
-    rows.push_back(acc.Finish());
-    return absl::OkStatus();
-  };
+    clip.has_music = true;
+    clip.beat60 = clips[i].beat60;
+    ASSIGN_OR_RETURN(metrics::ClipMeasures m, metrics::MeasureClip(clip));
+    out->push_back(std::move(m));
+    motion_beats +=
+        static_cast<int64_t>(metrics::MotionBeats(clip.joints.data(), clip.frames).size());
+    seconds += static_cast<double>(clip.frames) / kDanceFps;
+  }
+  return seconds > 0 ? static_cast<double>(motion_beats) / seconds : 0.0;
+}
 
-  // Ground truth, reconstruction and random codes.
+// Mean Euclidean distance of corresponding 3-vectors, accumulated over calls.
+struct MeanDistance {
+  double sum = 0;
+  int64_t count = 0;
+  void Add(const float* a, const float* b) {
+    double d2 = 0;
+    for (int c = 0; c < 3; ++c) {
+      const double d = static_cast<double>(a[c]) - b[c];
+      d2 += d * d;
+    }
+    sum += std::sqrt(d2);
+    ++count;
+  }
+  double Millimetres() const { return sum / static_cast<double>(count) * 1000.0; }
+};
+
+// The rows that need no generator: the ground truth, the memory's reconstruction of it, and
+// uniform random codes decoded the same way (one draw per seed); with the reconstruction errors.
+struct Baselines {
   RunDances truth, recon;
-  std::vector<RunDances> random(options.seeds);
-  double rel_sum = 0, root_sum = 0, world_sum = 0;
-  int64_t rel_count = 0, root_count = 0, world_count = 0;
+  std::vector<RunDances> random;       // one per seed
+  std::vector<ClipCodes> data_codes;   // the memory's codes of each clip's ground truth
+  MeanDistance relative, root, world;  // root-relative joints, root velocity, world positions
+};
+
+ClipCodes RandomCodes(int64_t n, const model::ModelConfig& config, std::mt19937_64& rng) {
+  ClipCodes codes;
+  codes.up.resize(n);
+  codes.down.resize(n);
+  for (int64_t i = 0; i < n; ++i) {
+    codes.up[i] = static_cast<int64_t>(rng() % static_cast<uint64_t>(config.up_half.l_bins));
+    codes.down[i] = static_cast<int64_t>(rng() % static_cast<uint64_t>(config.down_half.l_bins));
+  }
+  return codes;
+}
+
+// (1, 8N, 72) model-space poses of N codes.
+torch::Tensor DecodeClipCodes(model::SepVQVAERImpl& vqvae, const ClipCodes& codes) {
+  const int64_t n = static_cast<int64_t>(codes.up.size());
+  return DecodeCodes(vqvae, torch::tensor(codes.up, torch::kLong).view({1, n}),
+                     torch::tensor(codes.down, torch::kLong).view({1, n}))
+      .contiguous();
+}
+
+Baselines MakeBaselines(const std::vector<DanceClip>& clips, model::BailandoModel& memory,
+                        int seeds) {
+  Baselines b;
+  b.random.resize(seeds);
   std::vector<std::mt19937_64> rngs;
-  for (int s = 0; s < options.seeds; ++s) {
+  for (int s = 0; s < seeds; ++s) {
     rngs.emplace_back(MixSeed(static_cast<uint64_t>(s + 1), kRandomCodesTag));
   }
-  std::vector<ClipCodes> data_codes;
   for (const DanceClip& clip : clips) {
     const int64_t t = clip.num_frames;
-    report.seconds_of_music += static_cast<double>(t) / kDanceFps;
-    for (int64_t f = 0; f + 1 < t; ++f) report.music_beats += clip.beat60[f] != 0.0f;
     ClipCodes codes = EncodeClip(*memory.vqvae, clip);
-    const int64_t n = static_cast<int64_t>(codes.up.size());
-    torch::Tensor out =
-        DecodeCodes(*memory.vqvae, torch::tensor(codes.up, torch::kLong).view({1, n}),
-                    torch::tensor(codes.down, torch::kLong).view({1, n}))
-            .contiguous();  // (1, 8N, 72) model space
+    torch::Tensor out = DecodeClipCodes(*memory.vqvae, codes);
     const std::vector<float> truth_pose = WorldToModelSpace(clip.joints, t);
     const float* o = out.data_ptr<float>();
     for (int64_t f = 0; f < t; ++f) {
       for (int j = 0; j < kNumJoints; ++j) {
-        double d2 = 0;
-        for (int c = 0; c < 3; ++c) {
-          const double d = static_cast<double>(o[f * kPoseChannels + 3 * j + c]) -
-                           truth_pose[f * kPoseChannels + 3 * j + c];
-          d2 += d * d;
-        }
-        (j == 0 ? root_sum : rel_sum) += std::sqrt(d2);
-        ++(j == 0 ? root_count : rel_count);
+        const int64_t at = f * kPoseChannels + 3 * j;
+        (j == 0 ? b.root : b.relative).Add(o + at, truth_pose.data() + at);
       }
     }
     const float root0[3] = {clip.joints[0], clip.joints[1], clip.joints[2]};
     std::vector<float> world = ModelSpaceToWorldJoints(
         absl::Span<const float>(o, static_cast<size_t>(t * kPoseChannels)), t, root0);
     for (int64_t i = 0; i < t * kNumJoints; ++i) {
-      double d2 = 0;
-      for (int c = 0; c < 3; ++c) {
-        const double d = static_cast<double>(world[3 * i + c]) - clip.joints[3 * i + c];
-        d2 += d * d;
-      }
-      world_sum += std::sqrt(d2);
-      ++world_count;
+      b.world.Add(world.data() + 3 * i, clip.joints.data() + 3 * i);
     }
-    truth.joints.push_back(clip.joints);
-    truth.codes.push_back(codes);  // the memory's codes of the truth: its distinct codes
-    recon.joints.push_back(std::move(world));
-    recon.codes.push_back(codes);
-    // Uniform random codes of both halves, decoded the same way, one draw per seed.
-    for (int s = 0; s < options.seeds; ++s) {
-      ClipCodes rc;
-      rc.up.resize(n);
-      rc.down.resize(n);
-      for (int64_t i = 0; i < n; ++i) {
-        rc.up[i] =
-            static_cast<int64_t>(rngs[s]() % static_cast<uint64_t>(memory.config.up_half.l_bins));
-        rc.down[i] =
-            static_cast<int64_t>(rngs[s]() % static_cast<uint64_t>(memory.config.down_half.l_bins));
-      }
-      torch::Tensor rp = DecodeCodes(*memory.vqvae, torch::tensor(rc.up, torch::kLong).view({1, n}),
-                                     torch::tensor(rc.down, torch::kLong).view({1, n}))
-                             .contiguous();
+    b.truth.joints.push_back(clip.joints);
+    b.truth.codes.push_back(codes);  // the memory's codes of the truth: its distinct codes
+    b.recon.joints.push_back(std::move(world));
+    b.recon.codes.push_back(codes);
+    const int64_t n = static_cast<int64_t>(codes.up.size());
+    for (int s = 0; s < seeds; ++s) {
+      ClipCodes random = RandomCodes(n, memory.config, rngs[s]);
+      torch::Tensor poses = DecodeClipCodes(*memory.vqvae, random);
       const float zero[3] = {0, 0, 0};
-      random[s].joints.push_back(ModelSpaceToWorldJoints(
-          absl::Span<const float>(rp.data_ptr<float>(), static_cast<size_t>(t * kPoseChannels)), t,
-          zero));
-      random[s].codes.push_back(std::move(rc));
+      b.random[s].joints.push_back(ModelSpaceToWorldJoints(
+          absl::Span<const float>(poses.data_ptr<float>(), static_cast<size_t>(t * kPoseChannels)),
+          t, zero));
+      b.random[s].codes.push_back(std::move(random));
     }
-    data_codes.push_back(std::move(codes));
+    b.data_codes.push_back(std::move(codes));
   }
-  report.recon_mm = rel_sum / static_cast<double>(rel_count) * 1000.0;
-  report.root_velocity_mm = root_sum / static_cast<double>(root_count) * 1000.0;
-  report.world_mm = world_sum / static_cast<double>(world_count) * 1000.0;
-  ASSIGN_OR_RETURN(const double truth_beats, measure(truth, &reference));
-  (void)truth_beats;
+  return b;
+}
+
+// The dances of one generator: one run, or one per seed when it samples.
+absl::StatusOr<std::vector<RunDances>> GenerateRuns(const GeneratorSpec& g, DanceModel& dance_model,
+                                                    const std::vector<DanceClip>& clips,
+                                                    const std::vector<ClipCodes>& data_codes,
+                                                    const EvaluationOptions& options) {
+  const bool seeded = g.sampling.temperature > 0;
+  std::vector<RunDances> runs(seeded ? options.seeds : 1);
+  for (size_t r = 0; r < runs.size(); ++r) {
+    for (size_t i = 0; i < clips.size(); ++i) {
+      const DanceClip& clip = clips[i];
+      SessionOptions session;
+      session.sampling = g.sampling;
+      if (seeded) session.sampling.seed = r + 1;
+      if (options.start == "data") {
+        session.start_up = data_codes[i].up[0];
+        session.start_down = data_codes[i].down[0];
+      }
+      ASSIGN_OR_RETURN(DanceCodes codes,
+                       dance_model.Generate(clip.music, clip.num_music_frames, session));
+      ASSIGN_OR_RETURN(std::vector<float> joints, dance_model.DecodeJoints(codes));
+      runs[r].joints.push_back(std::move(joints));
+      runs[r].codes.push_back({codes.up, codes.down});
+    }
+  }
+  return runs;
+}
+
+// Scores runs of dances against the ground truth's measures into rows of the table (and dumps
+// them when asked).
+class RowScorer {
+ public:
+  RowScorer(const std::vector<DanceClip>& clips, const EvaluationOptions& options)
+      : clips_(clips), options_(options) {}
+
+  absl::Status SetReference(const RunDances& truth) {
+    return MeasureRun(clips_, truth, &reference_).status();
+  }
+
+  absl::Status AddRow(MetricRow row, const std::vector<RunDances>& runs,
+                      const std::string& dump_name) {
+    RowAccumulator acc(std::move(row));
+    for (size_t r = 0; r < runs.size(); ++r) {
+      std::vector<metrics::ClipMeasures> measured;
+      ASSIGN_OR_RETURN(const double beats_per_second, MeasureRun(clips_, runs[r], &measured));
+      ASSIGN_OR_RETURN(const metrics::MotionEvaluation e,
+                       metrics::EvaluateMeasured(measured, reference_));
+      acc.AddRun(e, beats_per_second);
+      if (!options_.dump_dir.empty()) {
+        std::string dir = absl::StrCat(options_.dump_dir, "/", dump_name);
+        if (runs.size() > 1) absl::StrAppend(&dir, "/seed_", r + 1);
+        RETURN_IF_ERROR(DumpRun(dir, clips_, runs[r]));
+      }
+    }
+    rows_.push_back(acc.Finish());
+    return absl::OkStatus();
+  }
+
+  std::vector<MetricRow> TakeRows() { return std::move(rows_); }
+
+ private:
+  const std::vector<DanceClip>& clips_;
+  const EvaluationOptions& options_;
+  std::vector<metrics::ClipMeasures> reference_;
+  std::vector<MetricRow> rows_;
+};
+
+}  // namespace
+
+absl::StatusOr<EvaluationReport> Evaluate(const std::vector<DanceClip>& clips,
+                                          const EvaluationOptions& options) {
+  RETURN_IF_ERROR(ValidateEvaluation(clips, options));
+  ASSIGN_OR_RETURN(model::BailandoModel memory, LoadTrainingModel(options.vqvae_model));
+  EvaluationReport report;
+  report.clips = static_cast<int64_t>(clips.size());
+  report.seeds = options.seeds;
+  for (const DanceClip& clip : clips) {
+    report.seconds_of_music += static_cast<double>(clip.num_frames) / kDanceFps;
+    for (int64_t f = 0; f + 1 < clip.num_frames; ++f) report.music_beats += clip.beat60[f] != 0.0f;
+  }
+
+  Baselines baselines = MakeBaselines(clips, memory, options.seeds);
+  report.recon_mm = baselines.relative.Millimetres();
+  report.root_velocity_mm = baselines.root.Millimetres();
+  report.world_mm = baselines.world.Millimetres();
+  RowScorer scorer(clips, options);
+  RETURN_IF_ERROR(scorer.SetReference(baselines.truth));
   if (!options.dump_dir.empty()) {
-    RETURN_IF_ERROR(DumpRun(options.dump_dir + "/reference", clips, truth));
+    RETURN_IF_ERROR(DumpRun(options.dump_dir + "/reference", clips, baselines.truth));
     RETURN_IF_ERROR(DumpMusic(options.dump_dir + "/music", clips));
   }
   MetricRow row;
   row.name = "ground truth";
-  RETURN_IF_ERROR(add_row(row, {truth}, "ground-truth"));
+  RETURN_IF_ERROR(scorer.AddRow(row, {baselines.truth}, "ground-truth"));
   row.name = "VQ-VAE reconstruction";
-  RETURN_IF_ERROR(add_row(row, {recon}, "reconstruction"));
+  RETURN_IF_ERROR(scorer.AddRow(row, {baselines.recon}, "reconstruction"));
   row.name = "random codes";
   row.seeded = true;
-  RETURN_IF_ERROR(add_row(row, random, "random-codes"));
-  random.clear();
+  RETURN_IF_ERROR(scorer.AddRow(row, baselines.random, "random-codes"));
+  baselines.random.clear();
 
   // Generated dances through the serving facade.
   for (const GeneratorSpec& g : options.generators) {
     LoadOptions load;
     load.precision = options.precision;
     ASSIGN_OR_RETURN(std::shared_ptr<DanceModel> dance_model, DanceModel::Load(g.model_dir, load));
-    const bool seeded = g.sampling.temperature > 0;
-    std::vector<RunDances> runs(seeded ? options.seeds : 1);
-    for (size_t r = 0; r < runs.size(); ++r) {
-      for (size_t i = 0; i < clips.size(); ++i) {
-        const DanceClip& clip = clips[i];
-        SessionOptions session;
-        session.sampling = g.sampling;
-        if (seeded) session.sampling.seed = r + 1;
-        if (options.start == "data") {
-          session.start_up = data_codes[i].up[0];
-          session.start_down = data_codes[i].down[0];
-        }
-        ASSIGN_OR_RETURN(DanceCodes codes,
-                         dance_model->Generate(clip.music, clip.num_music_frames, session));
-        ASSIGN_OR_RETURN(std::vector<float> joints, dance_model->DecodeJoints(codes));
-        runs[r].joints.push_back(std::move(joints));
-        runs[r].codes.push_back({codes.up, codes.down});
-      }
-    }
+    ASSIGN_OR_RETURN(std::vector<RunDances> runs,
+                     GenerateRuns(g, *dance_model, clips, baselines.data_codes, options));
     MetricRow generated;
     generated.name = g.name;
     generated.model_dir = g.model_dir;
     generated.sampling = g.sampling;
-    generated.seeded = seeded;
+    generated.seeded = g.sampling.temperature > 0;
     generated.precision = dance_model->info().precision;
     generated.precision_fallback_reason = dance_model->info().precision_fallback_reason;
-    RETURN_IF_ERROR(add_row(generated, runs, Slug(g.name)));
+    RETURN_IF_ERROR(scorer.AddRow(generated, runs, Slug(g.name)));
   }
-  report.rows = std::move(rows);
+  report.rows = scorer.TakeRows();
   return report;
 }
 
