@@ -1,4 +1,6 @@
-# tests/web/: the web viewer (web/) in Debian's Chromium through npm puppeteer-core: the test
+# tests/web/: the live WebSocket (GET /v1/live) from Node against the real server on models/demo
+# (live_socket_test.mjs: a take, the token, each bad input and its close code, the slot, TLS), and
+# the web viewer (web/) in Debian's Chromium through npm puppeteer-core: the test
 # starts bailando-server with its HTTP gateway on the tiny fixture model (converted with
 # BAILANDO_PYTHON), plays synth120.flac and checks frames, canvas, downloads and errors
 # (viewer_test.mjs). ctest cannot build targets: build bailando-server first (it depends on
@@ -16,3 +18,8 @@ if(TARGET bailando-web)
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(web_viewer_test PROPERTIES LABELS web TIMEOUT 300)
 endif()
+add_test(NAME web_live_socket_test
+  COMMAND ${BAILANDO_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/live_socket_test.mjs
+    --server $<TARGET_FILE:bailando-server> --out ${CMAKE_CURRENT_BINARY_DIR}/web_live_socket_test
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(web_live_socket_test PROPERTIES LABELS web TIMEOUT 120)
