@@ -26,6 +26,7 @@
 #include "core/common/npy_stream_writer.h"
 #include "core/common/status_macros.h"
 #include "core/motion/dance_file.h"
+#include "core/motion/foot_contacts.h"
 
 namespace bailando::client {
 
@@ -52,6 +53,12 @@ int RemoteExitCode(const absl::Status& status) {
 
 namespace {
 
+v1::MotionCleanup CleanupToProto(const std::string& name) {
+  if (name == "rigid") return v1::MOTION_CLEANUP_RIGID;
+  if (name == "foot-lock") return v1::MOTION_CLEANUP_FOOT_LOCK;
+  return v1::MOTION_CLEANUP_NONE;  // "none" (CLI11 checked the name)
+}
+
 constexpr char kExitCodesHelp[] =
     "Exit codes: 0 ok, 1 failure (or not SERVING), 2 bad arguments or input file, 3 rejected by\n"
     "the server (INVALID_ARGUMENT), 4 unavailable (unreachable, loading, draining), 5 overloaded\n"
@@ -67,6 +74,8 @@ struct ClientArgs {
   double pace = -1;               // multiples of real time; -1 = not given (the input's default)
   std::vector<std::string> outs;  // .npy joints, .bvh / .glb animation
   std::string codes_out;
+  std::string cleanup = "none";   // --cleanup: none, rigid, foot-lock
+  std::string foot_contacts_out;  // (T, 4) uint8 .npy
   std::vector<int64_t> start_codes;
   int shift = 0;
   double temperature = 0, top_p = 1.0;
@@ -118,6 +127,16 @@ void AddFlags(CLI::App& app, ClientArgs& args) {
                  "world positions in metres, written as they arrive; .bvh or .glb animation on "
                  "the model's skeleton (docs/motion.md)");
   app.add_option("--codes-out", args.codes_out, "codes (N, 2) int64 .npy, columns (up, down)");
+  app.add_option("--cleanup", args.cleanup,
+                 "what the server does to the joints before sending them (docs/motion.md, "
+                 "\"Cleanup\"): none (as generated), rigid (fixed bone lengths: joints = forward "
+                 "kinematics of the rotations), foot-lock (rigid, feet pinned while in contact, no "
+                 "joint under the floor)")
+      ->check(CLI::IsMember({"none", "rigid", "foot-lock"}))
+      ->capture_default_str();
+  app.add_option("--foot-contacts-out", args.foot_contacts_out,
+                 "foot contacts (T, 4) uint8 .npy: left ankle, right ankle, left toe, right toe, "
+                 "1 = in contact (docs/motion.md, \"Foot contacts\")");
   app.add_option("--start-codes", args.start_codes, "start codes U,D (default: the model's)")
       ->delimiter(',')
       ->expected(2)
@@ -369,6 +388,8 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
   }
   v1::GenerateOptions options;
   if (!dance_outs.empty()) options.mutable_output()->set_rotations(true);
+  options.mutable_output()->set_cleanup(CleanupToProto(args.cleanup));
+  if (!args.foot_contacts_out.empty()) options.mutable_output()->set_foot_contacts(true);
   if (args.start_codes.size() == 2) {
     options.set_start_code_up(args.start_codes[0]);
     options.set_start_code_down(args.start_codes[1]);
@@ -431,7 +452,8 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
   motion::MotionFrames animation;
   ProgressBar progress(err, err_is_tty && !args.quiet);
   int64_t expected_frames = 0;
-  std::vector<int64_t> codes;  // (N, 2) interleaved up, down
+  std::vector<int64_t> codes;          // (N, 2) interleaved up, down
+  std::vector<uint8_t> foot_contacts;  // (T, 4)
   absl::Status write_error;
   v1::GenerationSummary summary;
   GenerateCallbacks callbacks;
@@ -473,6 +495,17 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
         animation.num_frames += motion.num_frames();
       }
     }
+    if (!args.foot_contacts_out.empty() && write_error.ok()) {
+      if (motion.foot_contacts_size() != motion.num_frames() * motion::kNumFootContacts) {
+        write_error = absl::DataLossError(
+            absl::StrCat("the server sent ", motion.foot_contacts_size(), " foot contacts for ",
+                         motion.num_frames(), " frames"));
+        stream->Cancel();
+      } else {
+        foot_contacts.insert(foot_contacts.end(), motion.foot_contacts().begin(),
+                             motion.foot_contacts().end());
+      }
+    }
     for (int i = 0; i < motion.codes_up_size() && i < motion.codes_down_size(); ++i) {
       codes.push_back(motion.codes_up(i));
       codes.push_back(motion.codes_down(i));
@@ -504,6 +537,16 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
     if (absl::Status written =
             WriteNpy(args.codes_out, MakeNpy(absl::MakeConstSpan(codes), {n, 2}));
         !written.ok()) {
+      return FailLocal(err, written);
+    }
+  }
+  if (!args.foot_contacts_out.empty()) {
+    NpyArray array;
+    array.dtype = NpyDtype::kUInt8;
+    array.shape = {static_cast<int64_t>(foot_contacts.size() / motion::kNumFootContacts),
+                   motion::kNumFootContacts};
+    array.data = std::move(foot_contacts);
+    if (absl::Status written = WriteNpy(args.foot_contacts_out, array); !written.ok()) {
       return FailLocal(err, written);
     }
   }

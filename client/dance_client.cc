@@ -408,6 +408,8 @@ absl::StatusOr<GenerationResult> DanceClient::Collect(GenerateStream& stream) {
                                   motion.local_rotations().end());
     result.root_positions.insert(result.root_positions.end(), motion.root_positions().begin(),
                                  motion.root_positions().end());
+    result.foot_contacts.insert(result.foot_contacts.end(), motion.foot_contacts().begin(),
+                                motion.foot_contacts().end());
   };
   callbacks.on_summary = [&](const v1::GenerationSummary& summary) { result.summary = summary; };
   absl::Status status = Consume(stream, callbacks);

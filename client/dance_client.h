@@ -150,6 +150,9 @@ struct GenerationResult {
   // With OutputOptions.rotations: (frames, 24, 4) x, y, z, w and (frames, 3), on
   // header.skeleton.
   std::vector<float> local_rotations, root_positions;
+  // With OutputOptions.foot_contacts: (frames, 4) 0 / 1, left ankle, right ankle, left toe,
+  // right toe.
+  std::vector<int32_t> foot_contacts;
   v1::GenerationSummary summary;
   // PCM input: one latency per frame, seconds (GenerateStream::frame_latency_seconds).
   std::vector<double> frame_latency_seconds;

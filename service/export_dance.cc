@@ -8,6 +8,8 @@
 #include "core/common/constants.h"
 #include "core/motion/dance_file.h"
 #include "core/motion/kinematics.h"
+#include "core/motion/motion_cleanup.h"
+#include "service/stream_options.h"
 
 namespace bailando::service {
 namespace {
@@ -35,6 +37,10 @@ absl::Status ValidateExportRequest(const v1::ExportDanceRequest& request, const 
       request.format() != v1::DANCE_FILE_FORMAT_GLB) {
     return Invalid(absl::StrCat("format = ", request.format(),
                                 " is not DANCE_FILE_FORMAT_BVH or DANCE_FILE_FORMAT_GLB"));
+  }
+  if (absl::Status cleanup = CleanupFromProto(request.cleanup(), "cleanup").status();
+      !cleanup.ok()) {
+    return Invalid(std::string(cleanup.message()));
   }
   const bool has_joints = !request.joints().empty();
   const bool has_codes = !request.codes_up().empty() || !request.codes_down().empty();
@@ -87,12 +93,18 @@ absl::StatusOr<v1::ExportDanceResponse> ExportDance(const DanceModel& model,
   }
   const int64_t frames = static_cast<int64_t>(joints.size()) / kPoseChannels;
   const motion::RestSkeleton& skeleton = model.info().rest_skeleton;
-  motion::InverseKinematics ik(skeleton);
-  absl::StatusOr<motion::MotionFrames> animation = ik.Convert(joints, frames);
-  if (!animation.ok()) {
-    return absl::Status(animation.status().code(),
-                        absl::StrCat("ExportDance: joints: ", animation.status().message()));
+  motion::MotionCleaner::Outputs outputs;
+  outputs.rotations = true;
+  motion::MotionCleaner cleaner(skeleton, CleanupFromProto(request.cleanup(), "cleanup").value(),
+                                outputs, kDanceFps);
+  absl::StatusOr<motion::CleanedMotion> cleaned = cleaner.Convert(joints, frames);
+  if (!cleaned.ok()) {
+    return absl::Status(cleaned.status().code(),
+                        absl::StrCat("ExportDance: joints: ", cleaned.status().message()));
   }
+  // The file's rotations, and the joints they are measured against (the cleaned ones).
+  const motion::MotionFrames* animation = &*cleaned->rotations;
+  joints = std::move(cleaned->joints);
   const motion::DanceFileFormat format = request.format() == v1::DANCE_FILE_FORMAT_BVH
                                              ? motion::DanceFileFormat::kBvh
                                              : motion::DanceFileFormat::kGlb;

@@ -47,7 +47,14 @@ StreamSession::StreamSession(Config config, std::unique_ptr<GenerationSession> g
       metrics_(metrics),
       generation_(std::move(generation)),
       decoder_(std::move(decoder)) {
-  if (config_.options.rotations) rotations_.emplace(config_.skeleton);
+  const StreamOptions& options = config_.options;
+  if (options.rotations || options.foot_contacts ||
+      options.cleanup != motion::MotionCleanup::kNone) {
+    motion::MotionCleaner::Outputs outputs;
+    outputs.rotations = options.rotations;
+    outputs.foot_contacts = options.foot_contacts;
+    cleaner_.emplace(config_.skeleton, options.cleanup, outputs, kDanceFps);
+  }
   if (config_.options.input == v1::INPUT_KIND_FEATURES || config_.options.live()) {
     v1::GenerateResponse header;
     *header.mutable_header() = config_.header;
@@ -334,19 +341,19 @@ absl::Status StreamSession::PushDecoded(bool final) {
                                             chunk->joints.size(), " joint values (expected ",
                                             expected_joints, ")"));
   }
-  std::optional<motion::MotionFrames> rotations;
-  if (rotations_) {
-    absl::StatusOr<motion::MotionFrames> converted =
-        rotations_->Convert(chunk->joints, chunk->num_frames);
+  std::optional<motion::CleanedMotion> cleaned;
+  if (cleaner_) {
+    absl::StatusOr<motion::CleanedMotion> converted =
+        cleaner_->Convert(chunk->joints, chunk->num_frames);
     if (!converted.ok()) {
       return absl::Status(converted.status().code(),
                           absl::StrCat("rotations: ", converted.status().message()));
     }
-    rotations = *std::move(converted);
+    cleaned = *std::move(converted);
   }
   v1::GenerateResponse message;
-  FillMotionChunk(*chunk, config_.options, config_.frames_per_code,
-                  rotations ? &*rotations : nullptr, message.mutable_motion());
+  FillMotionChunk(*chunk, config_.options, config_.frames_per_code, cleaned ? &*cleaned : nullptr,
+                  message.mutable_motion());
   last_frames_at_ = done;
   std::lock_guard<std::mutex> lock(mu_);
   if (ended_) return absl::OkStatus();

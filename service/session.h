@@ -160,7 +160,9 @@ class StreamSession {
   // Worker-owned (the claiming worker only).
   std::unique_ptr<GenerationSession> generation_;
   std::unique_ptr<StreamingDecoder> decoder_;
-  std::optional<motion::InverseKinematics> rotations_;  // with OutputOptions.rotations
+  // With OutputOptions.rotations, foot_contacts or a cleanup: the stream's cleanup, IK and
+  // contacts (their state runs across chunks).
+  std::optional<motion::MotionCleaner> cleaner_;
   bool end_of_music_sent_ = false;
   bool flushed_ = false;
   int64_t steps_ = 0;

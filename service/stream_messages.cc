@@ -24,6 +24,7 @@ v1::StreamHeader MakeStreamHeader(const ModelInfo& model, const StreamOptions& o
   header.set_start_code_down(options.session.start_down.value_or(model.default_start_down));
   header.set_shift(options.session.shift);
   header.set_latency_mode(options.low_latency ? v1::LATENCY_MODE_LOW : v1::LATENCY_MODE_EXACT);
+  header.set_cleanup(CleanupToProto(options.cleanup));
   const SamplingOptions& sampling = options.session.sampling;
   header.set_temperature(static_cast<float>(sampling.temperature));
   header.set_top_k(sampling.top_k);
@@ -50,23 +51,28 @@ void FillSkeleton(const motion::RestSkeleton& skeleton, v1::Skeleton* out) {
 }
 
 void FillMotionChunk(const StreamingDecoder::Chunk& chunk, const StreamOptions& options,
-                     int64_t frames_per_code, const motion::MotionFrames* rotations,
+                     int64_t frames_per_code, const motion::CleanedMotion* cleaned,
                      v1::MotionChunk* out) {
   out->set_first_frame(chunk.first_frame);
   out->set_num_frames(static_cast<int32_t>(chunk.num_frames));
   out->set_first_code(frames_per_code > 0 ? chunk.first_frame / frames_per_code : 0);
   if (!options.omit_joints) {
-    out->mutable_joints()->Add(chunk.joints.begin(), chunk.joints.end());
+    const std::vector<float>& joints = cleaned != nullptr ? cleaned->joints : chunk.joints;
+    out->mutable_joints()->Add(joints.begin(), joints.end());
   }
   if (!options.omit_codes) {
     out->mutable_codes_up()->Add(chunk.codes.up.begin(), chunk.codes.up.end());
     out->mutable_codes_down()->Add(chunk.codes.down.begin(), chunk.codes.down.end());
   }
-  if (rotations != nullptr) {
-    out->mutable_local_rotations()->Add(rotations->local_rotations.begin(),
-                                        rotations->local_rotations.end());
-    out->mutable_root_positions()->Add(rotations->root_positions.begin(),
-                                       rotations->root_positions.end());
+  if (cleaned != nullptr && cleaned->rotations) {
+    const motion::MotionFrames& rotations = *cleaned->rotations;
+    out->mutable_local_rotations()->Add(rotations.local_rotations.begin(),
+                                        rotations.local_rotations.end());
+    out->mutable_root_positions()->Add(rotations.root_positions.begin(),
+                                       rotations.root_positions.end());
+  }
+  if (cleaned != nullptr) {
+    out->mutable_foot_contacts()->Add(cleaned->foot_contacts.begin(), cleaned->foot_contacts.end());
   }
 }
 

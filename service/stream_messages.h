@@ -21,10 +21,11 @@ v1::StreamHeader MakeStreamHeader(const ModelInfo& model, const StreamOptions& o
 // The rest skeleton of a model's rotation outputs, as the API sends it.
 void FillSkeleton(const motion::RestSkeleton& skeleton, v1::Skeleton* out);
 
-// Fills `out` from a decoder chunk, leaving out joints or codes as the options ask; `rotations`
-// (the chunk's frames through inverse kinematics) is added when not null.
+// Fills `out` from a decoder chunk, leaving out joints or codes as the options ask. `cleaned`
+// (the chunk's frames through the stream's motion::MotionCleaner), when not null, replaces the
+// chunk's joints and adds the rotations and foot contacts it holds.
 void FillMotionChunk(const StreamingDecoder::Chunk& chunk, const StreamOptions& options,
-                     int64_t frames_per_code, const motion::MotionFrames* rotations,
+                     int64_t frames_per_code, const motion::CleanedMotion* cleaned,
                      v1::MotionChunk* out);
 
 // Appends the times (seconds) of the frames of `frames` ((n, 438), starting at stream frame

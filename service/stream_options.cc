@@ -6,6 +6,7 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/status_macros.h"
 
 namespace bailando::service {
 namespace {
@@ -125,6 +126,9 @@ absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& op
   out.omit_joints = options.output().omit_joints();
   out.omit_codes = options.output().omit_codes();
   out.rotations = options.output().rotations();
+  ASSIGN_OR_RETURN(out.cleanup,
+                   CleanupFromProto(options.output().cleanup(), "options.output.cleanup"));
+  out.foot_contacts = options.output().foot_contacts();
   if (options.music_frames() != 0) {
     if (out.input != v1::INPUT_KIND_FEATURES) {
       return absl::InvalidArgumentError(
@@ -142,6 +146,34 @@ absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& op
   }
   out.declared_music_frames = options.music_frames();
   return out;
+}
+
+absl::StatusOr<motion::MotionCleanup> CleanupFromProto(int value, const char* field) {
+  switch (value) {
+    case v1::MOTION_CLEANUP_UNSPECIFIED:
+    case v1::MOTION_CLEANUP_NONE:
+      return motion::MotionCleanup::kNone;
+    case v1::MOTION_CLEANUP_RIGID:
+      return motion::MotionCleanup::kRigid;
+    case v1::MOTION_CLEANUP_FOOT_LOCK:
+      return motion::MotionCleanup::kFootLock;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat(field, " = ", value,
+                       " is not a MotionCleanup (MOTION_CLEANUP_NONE, _RIGID or _FOOT_LOCK)"));
+  }
+}
+
+v1::MotionCleanup CleanupToProto(motion::MotionCleanup cleanup) {
+  switch (cleanup) {
+    case motion::MotionCleanup::kNone:
+      return v1::MOTION_CLEANUP_NONE;
+    case motion::MotionCleanup::kRigid:
+      return v1::MOTION_CLEANUP_RIGID;
+    case motion::MotionCleanup::kFootLock:
+      return v1::MOTION_CLEANUP_FOOT_LOCK;
+  }
+  return v1::MOTION_CLEANUP_NONE;
 }
 
 absl::Status ValidateFeatureFrames(absl::Span<const float> values, int64_t message_index,

@@ -11,6 +11,7 @@
 #include "bailando/v1/dance.pb.h"
 #include "core/audio/live_features.h"
 #include "core/generation/dance_model.h"
+#include "core/motion/motion_cleanup.h"
 
 namespace bailando::service {
 
@@ -20,9 +21,11 @@ struct StreamOptions {
   bool low_latency = false;
   bool omit_joints = false;
   bool omit_codes = false;
-  bool rotations = false;             // also send local rotations + root positions (core/motion)
-  int64_t declared_music_frames = 0;  // 0 = not declared
-  PcmFormat pcm;                      // INPUT_KIND_PCM only: the layout of the samples
+  bool rotations = false;  // also send local rotations + root positions (core/motion)
+  motion::MotionCleanup cleanup = motion::MotionCleanup::kNone;  // output.cleanup
+  bool foot_contacts = false;                                    // also send foot contacts
+  int64_t declared_music_frames = 0;                             // 0 = not declared
+  PcmFormat pcm;  // INPUT_KIND_PCM only: the layout of the samples
   bool live() const { return input == v1::INPUT_KIND_PCM; }
 };
 
@@ -38,6 +41,11 @@ absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& op
                                                    const ModelInfo& model, int64_t max_music_frames,
                                                    bool audio_rpc,
                                                    const PcmFormatValidator& validate_pcm);
+
+// A MotionCleanup from the API (UNSPECIFIED = NONE); INVALID_ARGUMENT naming `field` (e.g.
+// "options.output.cleanup") for a value the enum does not have.
+absl::StatusOr<motion::MotionCleanup> CleanupFromProto(int value, const char* field);
+v1::MotionCleanup CleanupToProto(motion::MotionCleanup cleanup);
 
 // Checks one FeatureFrames message: a non-zero multiple of kMusicFeatureDim finite floats.
 // `message_index` and `first_frame` (the stream's frame index of its first row) only make the

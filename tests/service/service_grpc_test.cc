@@ -19,7 +19,9 @@
 #include "core/model/precision.h"
 #include "core/motion/dance_file.h"
 #include "core/motion/kinematics.h"
+#include "core/motion/motion_cleanup.h"
 #include "service/stream_messages.h"
+#include "service/stream_options.h"
 #include "tests/service/fake_dance_model.h"
 #include "tests/service/grpc_test_support.h"
 #include "tests/support/status_matchers.h"
@@ -190,8 +192,8 @@ TYPED_TEST(ServiceGrpcTest, ExtractFeaturesReturnsTheFrontEndsFeatures) {
 
 TYPED_TEST(ServiceGrpcTest, ConcurrentStreamsAreBatchedAndEachEqualsItsResultAlone) {
   auto server = this->Start([](service::ServerConfig& c) {
-    c.max_batch = 8;
-    c.max_queue_delay = absl::Milliseconds(5);
+    c.scheduler.max_batch = 8;
+    c.scheduler.max_queue_delay = absl::Milliseconds(5);
   });
   ASSERT_NE(server, nullptr);
   constexpr int kStreams = 8;
@@ -785,6 +787,111 @@ TEST(TinyModelServiceTest, StreamedRotationsEqualTheOfflineExport) {
                          offline.Convert(result.joints, frames));
     EXPECT_EQ(result.local_rotations, expected.local_rotations) << "bit for bit";
     EXPECT_EQ(result.root_positions, expected.root_positions);
+  }
+}
+
+// OutputOptions.cleanup and foot_contacts: the stream carries, chunk by chunk, exactly what the
+// offline cleaner (`bailando generate/export --cleanup`) makes of the whole dance's generated
+// joints, in both latency modes; the header says which cleanup served. A cleanup the enum does not
+// have is INVALID_ARGUMENT naming the field, for Generate and ExportDance.
+TEST(TinyModelServiceTest, StreamedCleanupEqualsTheOfflineCleaner) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  auto server = TestServer::Start(*env);
+  ASSERT_NE(server, nullptr);
+  const motion::RestSkeleton& skeleton = env->reference->info().rest_skeleton;
+  const std::vector<float> music = MakeMusic(40, 9);
+  for (bool low_latency : {false, true}) {
+    SCOPED_TRACE(low_latency ? "low latency" : "exact");
+    v1::GenerateOptions plain;
+    if (low_latency) plain.set_latency_mode(v1::LATENCY_MODE_LOW);
+    auto raw_stream = server->client().StartGenerate(plain, MusicInput::Features(music));
+    ASSERT_OK_AND_ASSIGN(const GenerationResult raw, server->client().Collect(*raw_stream));
+    EXPECT_EQ(raw.header.cleanup(), v1::MOTION_CLEANUP_NONE);
+    EXPECT_TRUE(raw.foot_contacts.empty());
+    for (v1::MotionCleanup cleanup :
+         {v1::MOTION_CLEANUP_NONE, v1::MOTION_CLEANUP_RIGID, v1::MOTION_CLEANUP_FOOT_LOCK}) {
+      SCOPED_TRACE(v1::MotionCleanup_Name(cleanup));
+      v1::GenerateOptions options = plain;
+      options.mutable_output()->set_cleanup(cleanup);
+      options.mutable_output()->set_rotations(true);
+      options.mutable_output()->set_foot_contacts(true);
+      auto stream = server->client().StartGenerate(options, MusicInput::Features(music));
+      ASSERT_OK_AND_ASSIGN(const GenerationResult result, server->client().Collect(*stream));
+      EXPECT_EQ(result.header.cleanup(), cleanup);
+      ASSERT_EQ(result.frames(), raw.frames());
+      motion::MotionCleaner::Outputs outputs;
+      outputs.rotations = true;
+      outputs.foot_contacts = true;
+      motion::MotionCleaner offline(skeleton, service::CleanupFromProto(cleanup, "cleanup").value(),
+                                    outputs, kDanceFps);
+      ASSERT_OK_AND_ASSIGN(const motion::CleanedMotion expected,
+                           offline.Convert(raw.joints, raw.frames()));
+      EXPECT_EQ(result.joints, expected.joints) << "bit for bit";
+      EXPECT_EQ(result.local_rotations, expected.rotations->local_rotations);
+      EXPECT_EQ(result.root_positions, expected.rotations->root_positions);
+      EXPECT_EQ(result.foot_contacts,
+                std::vector<int32_t>(expected.foot_contacts.begin(), expected.foot_contacts.end()));
+      ASSERT_EQ(result.foot_contacts.size(), static_cast<size_t>(result.frames() * 4));
+      if (cleanup != v1::MOTION_CLEANUP_NONE) {
+        // The tiny model's random weights stretch the bones; the cleaned joints do not.
+        EXPECT_NE(result.joints, raw.joints);
+        motion::MotionFrames rotations;
+        rotations.num_frames = result.frames();
+        rotations.local_rotations = result.local_rotations;
+        rotations.root_positions = result.root_positions;
+        EXPECT_LT(motion::MeasurePositionError(motion::ForwardKinematics(skeleton, rotations),
+                                               result.joints)
+                      .max_mm,
+                  1e-3);
+      } else {
+        EXPECT_EQ(result.joints, raw.joints);
+      }
+    }
+  }
+  v1::GenerateOptions bad;
+  bad.mutable_output()->set_cleanup(static_cast<v1::MotionCleanup>(9));
+  auto stream = server->client().StartGenerate(bad, MusicInput::Features(music));
+  EXPECT_THAT(server->client().Collect(*stream),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       ::testing::HasSubstr("options.output.cleanup = 9")));
+  v1::ExportDanceRequest bad_export;
+  bad_export.set_format(v1::DANCE_FILE_FORMAT_BVH);
+  bad_export.set_cleanup(static_cast<v1::MotionCleanup>(9));
+  bad_export.mutable_codes_up()->Add(1);
+  bad_export.mutable_codes_down()->Add(1);
+  EXPECT_THAT(server->client().ExportDance(bad_export),
+              StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("cleanup = 9")));
+}
+
+// ExportDance with a cleanup writes the file of the cleaned joints, and reports their forward
+// kinematics error, which RIGID makes 0.
+TEST(TinyModelServiceTest, ExportDanceAppliesTheCleanup) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  auto server = TestServer::Start(*env);
+  ASSERT_NE(server, nullptr);
+  auto stream = server->client().StartGenerate({}, MusicInput::Features(MakeMusic(30, 5)));
+  ASSERT_OK_AND_ASSIGN(const GenerationResult dance, server->client().Collect(*stream));
+  const motion::RestSkeleton& skeleton = env->reference->info().rest_skeleton;
+  for (v1::MotionCleanup cleanup : {v1::MOTION_CLEANUP_RIGID, v1::MOTION_CLEANUP_FOOT_LOCK}) {
+    SCOPED_TRACE(v1::MotionCleanup_Name(cleanup));
+    v1::ExportDanceRequest request;
+    request.set_format(v1::DANCE_FILE_FORMAT_BVH);
+    request.set_cleanup(cleanup);
+    request.mutable_joints()->Assign(dance.joints.begin(), dance.joints.end());
+    ASSERT_OK_AND_ASSIGN(const v1::ExportDanceResponse response,
+                         server->client().ExportDance(request));
+    motion::MotionCleaner::Outputs outputs;
+    outputs.rotations = true;
+    motion::MotionCleaner offline(skeleton, service::CleanupFromProto(cleanup, "cleanup").value(),
+                                  outputs, kDanceFps);
+    ASSERT_OK_AND_ASSIGN(const motion::CleanedMotion cleaned,
+                         offline.Convert(dance.joints, dance.frames()));
+    EXPECT_EQ(response.data(), motion::DanceFileBytes(motion::DanceFileFormat::kBvh, skeleton,
+                                                      *cleaned.rotations, kDanceFps)
+                                   .value_or("failed"));
+    EXPECT_LT(response.fk_max_error_mm(), 1e-3);
   }
 }
 

@@ -47,6 +47,25 @@ TEST(StreamOptionsTest, DefaultsComeFromTheModel) {
   EXPECT_EQ(resolved.session.shift, 0);
   EXPECT_FALSE(resolved.low_latency);
   EXPECT_EQ(resolved.declared_music_frames, 0);
+  EXPECT_EQ(resolved.cleanup, motion::MotionCleanup::kNone);  // UNSPECIFIED = NONE
+  EXPECT_FALSE(resolved.foot_contacts);
+}
+
+TEST(StreamOptionsTest, CleanupAndFootContactsAreRead) {
+  for (const auto& [proto, cleanup] :
+       std::vector<std::pair<v1::MotionCleanup, motion::MotionCleanup>>{
+           {v1::MOTION_CLEANUP_NONE, motion::MotionCleanup::kNone},
+           {v1::MOTION_CLEANUP_RIGID, motion::MotionCleanup::kRigid},
+           {v1::MOTION_CLEANUP_FOOT_LOCK, motion::MotionCleanup::kFootLock}}) {
+    v1::GenerateOptions o = FeatureOptions();
+    o.mutable_output()->set_cleanup(proto);
+    o.mutable_output()->set_foot_contacts(true);
+    const StreamOptions resolved =
+        *ResolveStreamOptions(o, TinyInfo(), 100, false, ValidatePcmFormat);
+    EXPECT_EQ(resolved.cleanup, cleanup);
+    EXPECT_TRUE(resolved.foot_contacts);
+    EXPECT_EQ(CleanupToProto(cleanup), proto);
+  }
 }
 
 TEST(StreamOptionsTest, ExplicitValuesAreKept) {
@@ -159,6 +178,9 @@ TEST(StreamOptionsTest, EveryBadFieldIsNamed) {
   o = FeatureOptions();
   o.set_latency_mode(static_cast<v1::LatencyMode>(7));
   ExpectInvalid(o, "options.latency_mode = 7");
+  o = FeatureOptions();
+  o.mutable_output()->set_cleanup(static_cast<v1::MotionCleanup>(4));
+  ExpectInvalid(o, "options.output.cleanup = 4 is not a MotionCleanup");
   o = FeatureOptions();
   o.set_music_frames(101);
   ExpectInvalid(o, "options.music_frames = 101 is outside [2, 100]");

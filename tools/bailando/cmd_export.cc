@@ -11,6 +11,7 @@
 #include "core/motion/dance_file.h"
 #include "core/motion/kinematics.h"
 #include "tools/bailando/command.h"
+#include "tools/bailando/options.h"
 
 namespace bailando::cli {
 namespace {
@@ -31,6 +32,7 @@ class ExportCommand : public Command {
     app.add_option("--model", model_dir_,
                    "take the rest skeleton from this model folder (the one the service streams "
                    "rotations on); default: the clip's own median bone lengths");
+    cleanup_.AddTo(app);
   }
 
   absl::Status Run() override {
@@ -48,14 +50,24 @@ class ExportCommand : public Command {
     } else {
       ASSIGN_OR_RETURN(skeleton, motion::EstimateRestSkeleton(joints.values, joints.rows));
     }
-    motion::InverseKinematics ik(skeleton);
-    absl::StatusOr<motion::MotionFrames> animation = ik.Convert(joints.values, joints.rows);
-    if (!animation.ok()) {
-      return absl::Status(animation.status().code(),
-                          absl::StrCat(joints_path_, ": ", animation.status().message()));
+    motion::MotionCleaner::Outputs outputs;
+    outputs.rotations = true;
+    outputs.foot_contacts = !cleanup_.contacts_path.empty();
+    motion::MotionCleaner cleaner(skeleton, cleanup_.Value(), outputs, kDanceFps);
+    absl::StatusOr<motion::CleanedMotion> cleaned = cleaner.Convert(joints.values, joints.rows);
+    if (!cleaned.ok()) {
+      return absl::Status(cleaned.status().code(),
+                          absl::StrCat(joints_path_, ": ", cleaned.status().message()));
     }
+    const motion::MotionFrames* animation = &*cleaned->rotations;
+    // The files' rotations against the joints they stand for: the cleaned ones (the input's with
+    // --cleanup none).
     const std::vector<float> fk = motion::ForwardKinematics(skeleton, *animation);
-    const motion::PositionError error = motion::MeasurePositionError(fk, joints.values);
+    const motion::PositionError error = motion::MeasurePositionError(fk, cleaned->joints);
+    if (!cleanup_.contacts_path.empty()) {
+      RETURN_IF_ERROR(
+          WriteFootContacts(cleanup_.contacts_path, cleaned->foot_contacts, joints.rows));
+    }
     if (!fk_path_.empty()) {
       const std::vector<float> placed =
           motion::ForwardKinematics(skeleton, motion::LiftedToFloor(skeleton, *animation));
@@ -68,15 +80,23 @@ class ExportCommand : public Command {
                                    kDanceFps);
     }
     std::cerr << absl::StrFormat(
-        "export: forward kinematics of the rotations vs the joints: mean %.2f mm, p99 %.2f mm, "
-        "max %.2f mm\n",
-        error.mean_mm, error.p99_mm, error.max_mm);
+        "export: forward kinematics of the rotations vs the joints (cleanup %s): mean %.2f mm, "
+        "p99 %.2f mm, max %.2f mm\n",
+        cleanup_.name, error.mean_mm, error.p99_mm, error.max_mm);
+    if (cleanup_.Value() != motion::MotionCleanup::kNone) {
+      const motion::PositionError moved =
+          motion::MeasurePositionError(cleaned->joints, joints.values);
+      std::cerr << absl::StrFormat(
+          "export: the cleanup moved the joints by mean %.2f mm, p99 %.2f mm, max %.2f mm\n",
+          moved.mean_mm, moved.p99_mm, moved.max_mm);
+    }
     return absl::OkStatus();
   }
 
  private:
   std::string joints_path_, model_dir_, fk_path_;
   std::vector<std::string> outs_;
+  CleanupOptions cleanup_;
 };
 
 BAILANDO_REGISTER_COMMAND(ExportCommand, "export",

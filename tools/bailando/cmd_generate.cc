@@ -41,6 +41,7 @@ class GenerateCommand : public Command {
                    "with --temperature: the random seed (the same seed gives the same dance)");
     AddThreadsOption(app, &threads_);
     precision_.AddTo(app);
+    cleanup_.AddTo(app);
   }
 
   absl::Status Run() override {
@@ -58,12 +59,21 @@ class GenerateCommand : public Command {
 
     const auto start = std::chrono::steady_clock::now();
     ASSIGN_OR_RETURN(const DanceCodes codes, model->Generate(music.values, music.rows, options));
-    ASSIGN_OR_RETURN(const std::vector<float> joints, model->DecodeJoints(codes));
+    ASSIGN_OR_RETURN(std::vector<float> joints, model->DecodeJoints(codes));
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
     const int64_t n = static_cast<int64_t>(codes.up.size());
     const int64_t frames = n * model->info().frames_per_code;
+    motion::MotionCleaner::Outputs outputs;
+    outputs.foot_contacts = !cleanup_.contacts_path.empty();
+    motion::MotionCleaner cleaner(model->info().rest_skeleton, cleanup_.Value(), outputs,
+                                  kDanceFps);
+    ASSIGN_OR_RETURN(motion::CleanedMotion cleaned, cleaner.Convert(joints, frames));
+    joints = std::move(cleaned.joints);
+    if (!cleanup_.contacts_path.empty()) {
+      RETURN_IF_ERROR(WriteFootContacts(cleanup_.contacts_path, cleaned.foot_contacts, frames));
+    }
     RETURN_IF_ERROR(WriteNpy(out_path_, MakeNpy(joints, {frames, kNumJoints, 3})));
     if (!codes_path_.empty()) {
       // (N, 2): code i's up and down side by side, as bailando-client writes them.
@@ -88,6 +98,7 @@ class GenerateCommand : public Command {
   SamplingOptions sampling_;
   int threads_ = 0;
   PrecisionOption precision_;
+  CleanupOptions cleanup_;
 };
 
 BAILANDO_REGISTER_COMMAND(GenerateCommand, "generate",

@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/constants.h"
+#include "core/common/npy.h"
 #include "core/common/status_macros.h"
 #include "core/train/progress.h"
 
@@ -47,6 +48,32 @@ void PrecisionOption::AddTo(CLI::App& app) {
 std::optional<model::Precision> PrecisionOption::Value() const {
   if (name.empty()) return std::nullopt;
   return model::ParsePrecision(name).value();
+}
+
+void CleanupOptions::AddTo(CLI::App& app) {
+  app.add_option("--cleanup", name,
+                 "what is done to the joints before they are written (docs/motion.md, "
+                 "\"Cleanup\"): none (as generated), rigid (forward kinematics on the model's "
+                 "fixed skeleton), foot-lock (rigid, feet pinned while in contact, no joint under "
+                 "the floor)")
+      ->check(CLI::IsMember({"none", "rigid", "foot-lock"}))
+      ->capture_default_str();
+  app.add_option("--foot-contacts-out", contacts_path,
+                 "also write the foot contacts, (T, 4) uint8 .npy: left ankle, right ankle, left "
+                 "toe, right toe, 1 = in contact (docs/motion.md, \"Foot contacts\")");
+}
+
+motion::MotionCleanup CleanupOptions::Value() const {
+  return motion::MotionCleanupFromName(name).value();
+}
+
+absl::Status WriteFootContacts(const std::string& path, const std::vector<uint8_t>& contacts,
+                               int64_t frames) {
+  NpyArray array;
+  array.dtype = NpyDtype::kUInt8;
+  array.shape = {frames, motion::kNumFootContacts};
+  array.data = contacts;
+  return WriteNpy(path, array);
 }
 
 void ReportPrecisionFallback(const ModelInfo& info) {

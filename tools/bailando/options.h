@@ -14,6 +14,7 @@
 #include "core/model/model_config.h"
 #include "core/model/precision.h"
 #include "core/model/safetensors.h"
+#include "core/motion/motion_cleanup.h"
 #include "core/train/dataset.h"
 #include "core/train/run_options.h"
 #include "core/train/train_config.h"
@@ -40,6 +41,19 @@ struct PrecisionOption {
 // On stderr when the model runs another precision than asked (bf16 without CPU support), e.g.
 // "precision: bf16 requested but this CPU has no AVX512-BF16 instructions: running fp32".
 void ReportPrecisionFallback(const ModelInfo& info);
+
+// --cleanup none | rigid | foot-lock (core/motion/motion_cleanup.h) and --foot-contacts-out
+// (generate and export).
+struct CleanupOptions {
+  std::string name = "none";
+  std::string contacts_path;  // "" = no foot contacts file
+  void AddTo(CLI::App& app);
+  motion::MotionCleanup Value() const;  // after the option's own check
+};
+// The foot contacts sidecar: (frames, 4) uint8 .npy, columns left ankle, right ankle, left toe,
+// right toe (motion::kFootContactJoints), 1 = in contact (docs/motion.md, "Foot contacts").
+absl::Status WriteFootContacts(const std::string& path, const std::vector<uint8_t>& contacts,
+                               int64_t frames);
 
 // --storage / --dtype f32 | f16 | bf16.
 CLI::Option* AddStorageOption(CLI::App& app, const std::string& name, std::string* storage);
