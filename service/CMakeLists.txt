@@ -26,6 +26,7 @@ add_library(bailando_service
   metrics.cc
   metrics_http.cc
   scheduler.cc
+  scheduler_config.cc
   server.cc
   server_config.cc
   service_context.cc

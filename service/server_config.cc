@@ -20,16 +20,12 @@ absl::Status ServerConfig::Validate() const {
     return absl::InvalidArgumentError("server config: listen_address is empty");
   if (model_dir.empty())
     return absl::InvalidArgumentError("server config: model_dir is empty (--model_dir)");
+  if (absl::Status status = scheduler.Validate(); !status.ok()) return status;
   struct IntRange {
     const char* name;
     int64_t value, lo, hi;
   };
   const IntRange ranges[] = {
-      {"max_batch", max_batch, 1, 1024},
-      {"model_threads", model_threads, 1, 256},
-      {"first_frame_batch", first_frame_batch, 0, 1024},
-      {"first_frame_workers", first_frame_workers, 0, 256},
-      {"worker_nice", worker_nice, 0, 19},
       {"intra_op_threads", intra_op_threads, 0, 1024},
       {"featurize_threads", featurize_threads, 1, 256},
       {"min_codes_per_chunk", min_codes_per_chunk, 1, 4096},
@@ -66,11 +62,6 @@ absl::Status ServerConfig::Validate() const {
       return absl::InvalidArgumentError(
           absl::StrCat("server config: precision: ", parsed.status().message()));
     }
-  }
-  if (max_queue_delay < absl::ZeroDuration() || max_queue_delay > absl::Seconds(10)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("server config: max_queue_delay = ", absl::FormatDuration(max_queue_delay),
-                     " is outside [0, 10s]"));
   }
   if (tls_cert_file.empty() != tls_key_file.empty()) {
     return absl::InvalidArgumentError(
@@ -118,12 +109,7 @@ std::string ServerConfig::ToString() const {
       "\n",                                                                                  //
       "auth_tokens_file=", auth_tokens_file.empty() ? "(no auth)" : auth_tokens_file, "\n",  //
       "reflection=", reflection ? "true" : "false", "\n",                                    //
-      "max_batch=", max_batch, "\n",                                                         //
-      "max_queue_delay=", absl::FormatDuration(max_queue_delay), "\n",                       //
-      "model_threads=", model_threads, "\n",                                                 //
-      "first_frame_batch=", first_frame_batch, "\n",                                         //
-      "first_frame_workers=", first_frame_workers, "\n",                                     //
-      "worker_nice=", worker_nice, "\n",                                                     //
+      scheduler.ToString(),                                                                  //
       "intra_op_threads=", intra_op_threads, "\n",                                           //
       "precision=", precision.empty() ? "(model config's, else fp32)" : precision, "\n",     //
       "featurize_threads=", featurize_threads, "\n",                                         //

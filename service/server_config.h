@@ -8,6 +8,7 @@
 #include "absl/status/status.h"
 #include "absl/time/time.h"
 #include "core/audio/music_features.h"
+#include "service/scheduler_config.h"
 
 namespace bailando::service {
 
@@ -43,18 +44,8 @@ struct ServerConfig {
   bool reflection = true;
 
   // --- batching worker pool ---
-  int max_batch = 8;  // streams per batched model step
-  absl::Duration max_queue_delay =
-      absl::Milliseconds(2);  // how long a step may wait for a fuller batch
-  int model_threads = 1;      // workers, each running its own batched steps
-  // First-frame priority (SchedulerConfig::first_frame_batch): streams before their first motion
-  // frames step first, in batches topped up to this many; 0 = off (every stream in turn).
-  int first_frame_batch = 1;
-  // Express workers that take only streams before their first frames, besides model_threads
-  // (SchedulerConfig::first_frame_workers); 0 = none.
-  int first_frame_workers = 1;
-  // Nice increment of the regular workers' threads (SchedulerConfig::worker_nice); 0 = none.
-  int worker_nice = 10;
+  // Batch size, queue delay, workers, first-frame priority, nice (service/scheduler_config.h).
+  SchedulerConfig scheduler;
   int intra_op_threads = 0;  // LibTorch threads per forward pass (0 = LibTorch's default)
   // The GPT's linear-layer arithmetic, fp32 | bf16 | int8 (core/model/precision.h); empty = the
   // model config's "precision", else fp32. bf16 on a CPU without AVX512-BF16 runs fp32 (logged).

@@ -35,17 +35,18 @@ ABSL_FLAG(std::string, auth_tokens_file, kDefaults.auth_tokens_file,
           "Bearer tokens, one per line (re-read on SIGHUP); empty = no authentication");
 ABSL_FLAG(bool, reflection, kDefaults.reflection,
           "Serve gRPC reflection (grpcurl can list and call the API)");
-ABSL_FLAG(int, max_batch, kDefaults.max_batch, "Streams per batched model step");
-ABSL_FLAG(absl::Duration, max_queue_delay, kDefaults.max_queue_delay,
+ABSL_FLAG(int, max_batch, kDefaults.scheduler.max_batch, "Streams per batched model step");
+ABSL_FLAG(absl::Duration, max_queue_delay, kDefaults.scheduler.max_queue_delay,
           "How long a step may wait for a fuller batch (e.g. 2ms; 0 = never)");
-ABSL_FLAG(int, model_threads, kDefaults.model_threads, "Worker threads running batched steps");
-ABSL_FLAG(int, first_frame_batch, kDefaults.first_frame_batch,
+ABSL_FLAG(int, model_threads, kDefaults.scheduler.model_threads,
+          "Worker threads running batched steps");
+ABSL_FLAG(int, first_frame_batch, kDefaults.scheduler.first_frame_batch,
           "Streams before their first frames step first, in batches topped up to this many "
           "(0 = off)");
-ABSL_FLAG(int, first_frame_workers, kDefaults.first_frame_workers,
+ABSL_FLAG(int, first_frame_workers, kDefaults.scheduler.first_frame_workers,
           "Extra workers that step only streams before their first frames, so that a newcomer "
           "does not wait for the running batch (0 = none)");
-ABSL_FLAG(int, worker_nice, kDefaults.worker_nice,
+ABSL_FLAG(int, worker_nice, kDefaults.scheduler.worker_nice,
           "Nice increment of the batching workers' threads, so that express workers, gRPC and "
           "featurizer threads get a busy machine's cores first (0 = none)");
 ABSL_FLAG(int, intra_op_threads, kDefaults.intra_op_threads,
@@ -160,12 +161,12 @@ ServerConfig ServerConfigFromFlags() {
   config.http_cors_origin = absl::GetFlag(FLAGS_http_cors_origin);
   config.http_threads = absl::GetFlag(FLAGS_http_threads);
   config.model_dir = absl::GetFlag(FLAGS_model_dir);
-  config.max_batch = absl::GetFlag(FLAGS_max_batch);
-  config.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
-  config.model_threads = absl::GetFlag(FLAGS_model_threads);
-  config.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
-  config.first_frame_workers = absl::GetFlag(FLAGS_first_frame_workers);
-  config.worker_nice = absl::GetFlag(FLAGS_worker_nice);
+  config.scheduler.max_batch = absl::GetFlag(FLAGS_max_batch);
+  config.scheduler.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
+  config.scheduler.model_threads = absl::GetFlag(FLAGS_model_threads);
+  config.scheduler.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
+  config.scheduler.first_frame_workers = absl::GetFlag(FLAGS_first_frame_workers);
+  config.scheduler.worker_nice = absl::GetFlag(FLAGS_worker_nice);
   config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
   config.precision = absl::GetFlag(FLAGS_precision);
   config.featurize_threads = absl::GetFlag(FLAGS_featurize_threads);

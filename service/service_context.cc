@@ -68,14 +68,7 @@ ServiceContext::~ServiceContext() { StopGeneration(); }
 void ServiceContext::SetModel(std::shared_ptr<DanceModel> model) {
   if (scheduler_owner_ != nullptr) return;
   model_ = std::move(model);
-  SchedulerConfig scheduler_config;
-  scheduler_config.max_batch = config_.max_batch;
-  scheduler_config.max_queue_delay = config_.max_queue_delay;
-  scheduler_config.model_threads = config_.model_threads;
-  scheduler_config.first_frame_batch = config_.first_frame_batch;
-  scheduler_config.first_frame_workers = config_.first_frame_workers;
-  scheduler_config.worker_nice = config_.worker_nice;
-  scheduler_owner_ = std::make_unique<Scheduler>(model_, scheduler_config, &admission_, &metrics_);
+  scheduler_owner_ = std::make_unique<Scheduler>(model_, config_.scheduler, &admission_, &metrics_);
   scheduler_.store(scheduler_owner_.get(), std::memory_order_release);
 }
 

@@ -64,11 +64,11 @@ ABSL_FLAG(std::string, precision, "",
 ABSL_FLAG(absl::Duration, max_queue_delay, absl::Milliseconds(2),
           "In-process server: max_queue_delay");
 ABSL_FLAG(int, min_codes_per_chunk, 16, "In-process server: min_codes_per_chunk");
-ABSL_FLAG(int, first_frame_batch, bailando::service::ServerConfig{}.first_frame_batch,
+ABSL_FLAG(int, first_frame_batch, bailando::service::ServerConfig{}.scheduler.first_frame_batch,
           "In-process server: first_frame_batch (0 = no first-frame priority)");
-ABSL_FLAG(int, first_frame_workers, bailando::service::ServerConfig{}.first_frame_workers,
+ABSL_FLAG(int, first_frame_workers, bailando::service::ServerConfig{}.scheduler.first_frame_workers,
           "In-process server: express workers for streams before their first frames (0 = none)");
-ABSL_FLAG(int, worker_nice, bailando::service::ServerConfig{}.worker_nice,
+ABSL_FLAG(int, worker_nice, bailando::service::ServerConfig{}.scheduler.worker_nice,
           "In-process server: nice increment of the batching workers' threads (0 = none)");
 ABSL_FLAG(bool, join, false,
           "Per level N: N-1 streams generate back to back while --join_probes streams start one "
@@ -712,15 +712,15 @@ int main(int argc, char** argv) {
     config.listen_address = "127.0.0.1:0";
     config.metrics_address = "127.0.0.1:0";
     config.model_dir = absl::GetFlag(FLAGS_model_dir);
-    config.max_batch = absl::GetFlag(FLAGS_max_batch);
-    config.model_threads = absl::GetFlag(FLAGS_model_threads);
+    config.scheduler.max_batch = absl::GetFlag(FLAGS_max_batch);
+    config.scheduler.model_threads = absl::GetFlag(FLAGS_model_threads);
     config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
     config.precision = absl::GetFlag(FLAGS_precision);
-    config.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
+    config.scheduler.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
     config.min_codes_per_chunk = absl::GetFlag(FLAGS_min_codes_per_chunk);
-    config.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
-    config.first_frame_workers = absl::GetFlag(FLAGS_first_frame_workers);
-    config.worker_nice = absl::GetFlag(FLAGS_worker_nice);
+    config.scheduler.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
+    config.scheduler.first_frame_workers = absl::GetFlag(FLAGS_first_frame_workers);
+    config.scheduler.worker_nice = absl::GetFlag(FLAGS_worker_nice);
     auto started =
         bailando::service::DanceServer::Start(config, bailando::service::FacadeBackend());
     if (!started.ok()) {

@@ -29,19 +29,19 @@ TEST(ServerConfigTest, DefaultsWithAModelDirAreValid) {
 
 TEST(ServerConfigTest, OutOfRangeKnobsAreNamed) {
   ServerConfig c = Valid();
-  c.max_batch = 0;
+  c.scheduler.max_batch = 0;
   EXPECT_NE(c.Validate().message().find("max_batch = 0"), std::string::npos);
   c = Valid();
-  c.model_threads = 0;
+  c.scheduler.model_threads = 0;
   EXPECT_NE(c.Validate().message().find("model_threads"), std::string::npos);
   c = Valid();
-  c.max_queue_delay = absl::Milliseconds(-1);
+  c.scheduler.max_queue_delay = absl::Milliseconds(-1);
   EXPECT_NE(c.Validate().message().find("max_queue_delay"), std::string::npos);
   c = Valid();
   c.max_audio_seconds = 0;
   EXPECT_NE(c.Validate().message().find("max_audio_seconds"), std::string::npos);
   c = Valid();
-  c.first_frame_batch = -1;
+  c.scheduler.first_frame_batch = -1;
   EXPECT_NE(c.Validate().message().find("first_frame_batch"), std::string::npos);
   c = Valid();
   c.outbox_messages = 0;
@@ -152,8 +152,8 @@ TEST(ServerFlagsTest, EnvironmentSetsFlags) {
   const ServerConfig config = ServerConfigFromFlags();
   EXPECT_EQ(config.max_live_duration, absl::Minutes(90));
   EXPECT_EQ(config.precision, "int8");
-  EXPECT_EQ(config.max_batch, 16);
-  EXPECT_EQ(config.max_queue_delay, absl::Milliseconds(5));
+  EXPECT_EQ(config.scheduler.max_batch, 16);
+  EXPECT_EQ(config.scheduler.max_queue_delay, absl::Milliseconds(5));
   EXPECT_EQ(config.model_dir, "/m");
   EXPECT_EQ(config.metrics_address, "");
   setenv("BAILANDO_MAX_BATCH", "many", 1);

@@ -192,8 +192,8 @@ TYPED_TEST(ServiceGrpcTest, ExtractFeaturesReturnsTheFrontEndsFeatures) {
 
 TYPED_TEST(ServiceGrpcTest, ConcurrentStreamsAreBatchedAndEachEqualsItsResultAlone) {
   auto server = this->Start([](service::ServerConfig& c) {
-    c.max_batch = 8;
-    c.max_queue_delay = absl::Milliseconds(5);
+    c.scheduler.max_batch = 8;
+    c.scheduler.max_queue_delay = absl::Milliseconds(5);
   });
   ASSERT_NE(server, nullptr);
   constexpr int kStreams = 8;
