@@ -104,6 +104,7 @@ using bailando::kFramesPerCode;
 using bailando::kMusicFeatureDim;
 using bailando::client::DanceClient;
 using bailando::client::MusicInput;
+using bailando::client::Percentile;
 using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
@@ -215,14 +216,55 @@ bailando::service::Histogram::Snapshot Delta(const bailando::service::Histogram:
   return d;
 }
 
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const double rank = q * static_cast<double>(v.size() - 1);
-  const size_t lo = static_cast<size_t>(rank);
-  const size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (v[hi] - v[lo]) * (rank - static_cast<double>(lo));
-}
+// Where the server's /metrics are (port 0: nowhere, every scrape is empty).
+struct MetricsEndpoint {
+  std::string host = "127.0.0.1";
+  int port = 0;
+  ServerHistograms Scrape() const { return port > 0 ? ::Scrape(host, port) : ServerHistograms{}; }
+};
+
+// What the server's histograms say of the steps between two scrapes (empty snapshots when the
+// metrics are not there).
+struct StepWindow {
+  bailando::service::Histogram::Snapshot steps{}, batches{}, decodes{};
+  static StepWindow Between(const ServerHistograms& before, const ServerHistograms& after) {
+    StepWindow w;
+    for (const char* name :
+         {"bailando_step_seconds", "bailando_batch_size", "bailando_decode_seconds"}) {
+      if (!after.by_name.count(name) || !before.by_name.count(name)) return w;
+    }
+    w.steps = Delta(after.by_name.at("bailando_step_seconds"),
+                    before.by_name.at("bailando_step_seconds"));
+    w.batches =
+        Delta(after.by_name.at("bailando_batch_size"), before.by_name.at("bailando_batch_size"));
+    w.decodes = Delta(after.by_name.at("bailando_decode_seconds"),
+                      before.by_name.at("bailando_decode_seconds"));
+    return w;
+  }
+  void Add(const StepWindow& other) {  // a later round of the same level
+    if (steps.count == 0 && steps.cumulative_counts.empty()) {
+      *this = other;
+      return;
+    }
+    for (size_t i = 0;
+         i < steps.cumulative_counts.size() && i < other.steps.cumulative_counts.size(); ++i) {
+      steps.cumulative_counts[i] += other.steps.cumulative_counts[i];
+    }
+    steps.sum += other.steps.sum;
+    steps.count += other.steps.count;
+    batches.sum += other.batches.sum;
+    batches.count += other.batches.count;
+    decodes.sum += other.decodes.sum;
+    decodes.count += other.decodes.count;
+  }
+  double step_ms(double q) const { return steps.count > 0 ? 1000 * steps.Quantile(q) : 0; }
+  double mean_batch() const {
+    return batches.count > 0 ? batches.sum / static_cast<double>(batches.count) : 0;
+  }
+  double mean_decode_ms() const {
+    return decodes.count > 0 ? 1000 * decodes.sum / static_cast<double>(decodes.count) : 0;
+  }
+};
 
 struct RoundStats {
   double wall = 0;
@@ -578,7 +620,7 @@ LiveLevel RunLiveLevel(DanceClient& client, const LiveMusic& music, int n, bool 
       continue;
     }
     level.feature_delay = r.feature_delay;
-    level.stream_p95.push_back(bailando::client::Percentile(r.latencies, 0.95));
+    level.stream_p95.push_back(Percentile(r.latencies, 0.95));
     level.latencies.insert(level.latencies.end(), r.latencies.begin(), r.latencies.end());
   }
   return level;
@@ -675,13 +717,8 @@ int RunLive(DanceClient& client, const std::vector<int>& levels, bool low_latenc
   return 0;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  absl::SetProgramUsageMessage(
-      "bailando-loadgen --model_dir DIR [--concurrency 1,2,4,8] [--music_frames 120] | --live "
-      "[--capacity]");
-  absl::ParseCommandLine(argc, argv);
+// --concurrency as stream counts (its default depends on --live); empty on a bad value.
+std::vector<int> ParseLevels() {
   std::vector<int> levels;
   std::string concurrency = absl::GetFlag(FLAGS_concurrency);
   if (concurrency.empty()) concurrency = absl::GetFlag(FLAGS_live) ? "1,4,8,16" : "1,2,4,8";
@@ -689,140 +726,128 @@ int main(int argc, char** argv) {
     int n = 0;
     if (!absl::SimpleAtoi(part, &n) || n < 1) {
       std::cerr << "--concurrency: bad value '" << part << "'\n";
-      return 2;
+      return {};
     }
     levels.push_back(n);
   }
-  const int frames = absl::GetFlag(FLAGS_music_frames);
-  if (frames < 2) {
-    std::cerr << "--music_frames must be >= 2\n";
-    return 2;
-  }
+  return levels;
+}
 
-  std::unique_ptr<bailando::service::DanceServer> server;
-  std::string address = absl::GetFlag(FLAGS_server);
-  std::string metrics_host = "127.0.0.1";
-  int metrics_port = 0;
-  if (address.empty()) {
+// The server under load: --server, or one started here on --model_dir with the flags' settings.
+struct Target {
+  std::unique_ptr<bailando::service::DanceServer> server;  // null for --server
+  std::string address;
+  MetricsEndpoint metrics;
+  ~Target() {
+    if (server != nullptr) server->Shutdown();
+  }
+};
+
+absl::Status StartInProcessServer(Target* target) {
+  bailando::service::ServerConfig config;
+  config.listen_address = "127.0.0.1:0";
+  config.metrics_address = "127.0.0.1:0";
+  config.model_dir = absl::GetFlag(FLAGS_model_dir);
+  config.scheduler.max_batch = absl::GetFlag(FLAGS_max_batch);
+  config.scheduler.model_threads = absl::GetFlag(FLAGS_model_threads);
+  config.scheduler.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
+  config.scheduler.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
+  config.scheduler.first_frame_workers = absl::GetFlag(FLAGS_first_frame_workers);
+  config.scheduler.worker_nice = absl::GetFlag(FLAGS_worker_nice);
+  config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
+  config.precision = absl::GetFlag(FLAGS_precision);
+  config.min_codes_per_chunk = absl::GetFlag(FLAGS_min_codes_per_chunk);
+  auto started = bailando::service::DanceServer::Start(config, bailando::service::FacadeBackend());
+  if (!started.ok()) return started.status();
+  target->server = *std::move(started);
+  if (absl::Status loaded = target->server->WaitForModel(absl::Minutes(10)); !loaded.ok()) {
+    return loaded;
+  }
+  target->address = absl::StrCat("127.0.0.1:", target->server->port());
+  target->metrics.port = target->server->metrics_port();
+  std::cout << "in-process server:\n" << config.ToString();
+  return absl::OkStatus();
+}
+
+absl::Status ConnectTarget(Target* target) {
+  target->address = absl::GetFlag(FLAGS_server);
+  if (target->address.empty()) {
     if (absl::GetFlag(FLAGS_model_dir).empty()) {
-      std::cerr << "give --model_dir (in-process server) or --server\n";
-      return 2;
+      return absl::InvalidArgumentError("give --model_dir (in-process server) or --server");
     }
-    bailando::service::ServerConfig config;
-    config.listen_address = "127.0.0.1:0";
-    config.metrics_address = "127.0.0.1:0";
-    config.model_dir = absl::GetFlag(FLAGS_model_dir);
-    config.scheduler.max_batch = absl::GetFlag(FLAGS_max_batch);
-    config.scheduler.model_threads = absl::GetFlag(FLAGS_model_threads);
-    config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
-    config.precision = absl::GetFlag(FLAGS_precision);
-    config.scheduler.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
-    config.min_codes_per_chunk = absl::GetFlag(FLAGS_min_codes_per_chunk);
-    config.scheduler.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
-    config.scheduler.first_frame_workers = absl::GetFlag(FLAGS_first_frame_workers);
-    config.scheduler.worker_nice = absl::GetFlag(FLAGS_worker_nice);
-    auto started =
-        bailando::service::DanceServer::Start(config, bailando::service::FacadeBackend());
-    if (!started.ok()) {
-      std::cerr << started.status() << "\n";
-      return 1;
-    }
-    server = *std::move(started);
-    absl::Status loaded = server->WaitForModel(absl::Minutes(10));
-    if (!loaded.ok()) {
-      std::cerr << loaded << "\n";
-      return 1;
-    }
-    address = absl::StrCat("127.0.0.1:", server->port());
-    metrics_port = server->metrics_port();
-    std::cout << "in-process server:\n" << config.ToString();
-  } else if (!absl::GetFlag(FLAGS_metrics).empty()) {
+    return StartInProcessServer(target);
+  }
+  if (!absl::GetFlag(FLAGS_metrics).empty()) {
     std::vector<std::string> hp = absl::StrSplit(absl::GetFlag(FLAGS_metrics), ':');
     if (hp.size() == 2) {
-      metrics_host = hp[0];
-      absl::SimpleAtoi(hp[1], &metrics_port);
+      target->metrics.host = hp[0];
+      absl::SimpleAtoi(hp[1], &target->metrics.port);
     }
   }
-  std::unique_ptr<DanceClient> client = DanceClient::Connect(address);
-  auto info = client->GetModelInfo();
-  if (!info.ok()) {
-    std::cerr << "GetModelInfo: " << info.status() << "\n";
-    return 1;
-  }
+  return absl::OkStatus();
+}
+
+void PrintModel(const bailando::v1::GetModelInfoResponse& info, int frames) {
   std::cout << absl::StrFormat(
       "model %s: %lld parameters, exact-mode lookahead %lld codes, precision %s%s; %d music "
       "frames (%.1f s of dance) per stream, %s mode, shift %d\n\n",
-      info->name(), static_cast<long long>(info->num_parameters()),
-      static_cast<long long>(info->decode_context_codes()),
-      info->precision().empty() ? "not reported" : info->precision(),
-      info->precision_fallback_reason().empty()
+      info.name(), static_cast<long long>(info.num_parameters()),
+      static_cast<long long>(info.decode_context_codes()),
+      info.precision().empty() ? "not reported" : info.precision(),
+      info.precision_fallback_reason().empty()
           ? ""
-          : absl::StrCat(" (", info->precision_fallback_reason(), ")"),
+          : absl::StrCat(" (", info.precision_fallback_reason(), ")"),
       frames, frames * kFramesPerCode / kDanceFps,
       absl::GetFlag(FLAGS_low_latency) ? "low-latency" : "exact", absl::GetFlag(FLAGS_shift));
+}
 
-  // Warm-up: first-touch allocations and LibTorch's lazy initialisation.
-  RunRound(*client, 1, std::min(frames, 40), true, absl::GetFlag(FLAGS_low_latency), 999);
-
-  if (absl::GetFlag(FLAGS_live)) {
-    const int code = RunLive(*client, levels, absl::GetFlag(FLAGS_low_latency));
-    if (server != nullptr) server->Shutdown();
-    return code;
-  }
-
-  if (absl::GetFlag(FLAGS_capacity)) {
-    RunCapacitySearch(*client, absl::GetFlag(FLAGS_low_latency));
-    if (server != nullptr) server->Shutdown();
-    return 0;
-  }
-  if (absl::GetFlag(FLAGS_join)) {
-    std::cout << absl::StrFormat(
-        "join: per level N, N-1 streams run back to back and %d probe streams start one after "
-        "another among them\n\n",
-        absl::GetFlag(FLAGS_join_probes));
-    std::cout << absl::StrFormat("%-7s | %-19s | %-24s | %-15s | %s\n", "streams",
-                                 "probe TTFF p50/p95", "aggregate dance-s/wall-s",
-                                 "step ms p50/p95", "batch mean");
-    bool join_failed = false;
-    for (int level : levels) {
-      const ServerHistograms before =
-          metrics_port > 0 ? Scrape(metrics_host, metrics_port) : ServerHistograms{};
-      std::vector<double> ttff;
-      double rate = 0;
-      for (int round = 0; round < absl::GetFlag(FLAGS_repeats); ++round) {
-        JoinStats j = RunJoin(*client, level, frames, absl::GetFlag(FLAGS_join_probes),
-                              absl::GetFlag(FLAGS_low_latency),
-                              1000u * static_cast<uint32_t>(level) + 17u * round);
-        join_failed = join_failed || j.failures > 0;
-        ttff.insert(ttff.end(), j.ttff.begin(), j.ttff.end());
-        rate += j.rate / absl::GetFlag(FLAGS_repeats);
-      }
-      const ServerHistograms after =
-          metrics_port > 0 ? Scrape(metrics_host, metrics_port) : ServerHistograms{};
-      double step50 = 0, step95 = 0, batch = 0;
-      if (after.by_name.count("bailando_step_seconds") &&
-          before.by_name.count("bailando_step_seconds")) {
-        const auto d = Delta(after.by_name.at("bailando_step_seconds"),
-                             before.by_name.at("bailando_step_seconds"));
-        const auto db = Delta(after.by_name.at("bailando_batch_size"),
-                              before.by_name.at("bailando_batch_size"));
-        if (d.count > 0) {
-          step50 = 1000 * d.Quantile(0.5);
-          step95 = 1000 * d.Quantile(0.95);
-        }
-        if (db.count > 0) batch = db.sum / static_cast<double>(db.count);
-      }
-      std::cout << absl::StrFormat("%-7d | %7.3f / %-9.3f | %-24.2f | %6.0f / %-6.0f | %.2f\n",
-                                   level, Percentile(ttff, 0.5), Percentile(ttff, 0.95), rate,
-                                   step50, step95, batch);
-      std::cout.flush();
+// --join: per level N, N-1 streams back to back while probe streams start among them.
+int RunJoinLevels(DanceClient& client, const std::vector<int>& levels, int frames,
+                  const MetricsEndpoint& metrics) {
+  const int repeats = absl::GetFlag(FLAGS_repeats);
+  std::cout << absl::StrFormat(
+      "join: per level N, N-1 streams run back to back and %d probe streams start one after "
+      "another among them\n\n",
+      absl::GetFlag(FLAGS_join_probes));
+  std::cout << absl::StrFormat("%-7s | %-19s | %-24s | %-15s | %s\n", "streams",
+                               "probe TTFF p50/p95", "aggregate dance-s/wall-s", "step ms p50/p95",
+                               "batch mean");
+  bool failed = false;
+  for (int level : levels) {
+    const ServerHistograms before = metrics.Scrape();
+    std::vector<double> ttff;
+    double rate = 0;
+    for (int round = 0; round < repeats; ++round) {
+      JoinStats j = RunJoin(client, level, frames, absl::GetFlag(FLAGS_join_probes),
+                            absl::GetFlag(FLAGS_low_latency),
+                            1000u * static_cast<uint32_t>(level) + 17u * round);
+      failed = failed || j.failures > 0;
+      ttff.insert(ttff.end(), j.ttff.begin(), j.ttff.end());
+      rate += j.rate / repeats;
     }
-    std::cout << "\nTTFF: client-side, call start to first motion chunk, of the probe streams "
-                 "only.\n";
-    if (server != nullptr) server->Shutdown();
-    return join_failed ? 1 : 0;
+    const StepWindow window = StepWindow::Between(before, metrics.Scrape());
+    std::cout << absl::StrFormat("%-7d | %7.3f / %-9.3f | %-24.2f | %6.0f / %-6.0f | %.2f\n", level,
+                                 Percentile(ttff, 0.5), Percentile(ttff, 0.95), rate,
+                                 window.step_ms(0.5), window.step_ms(0.95), window.mean_batch());
+    std::cout.flush();
   }
+  std::cout << "\nTTFF: client-side, call start to first motion chunk, of the probe streams "
+               "only.\n";
+  return failed ? 1 : 0;
+}
 
+void AddRound(const RoundStats& round, RoundStats* total) {
+  total->wall += round.wall;
+  total->cpu += round.cpu;
+  total->dance_seconds += round.dance_seconds;
+  total->failures += round.failures;
+  total->ttff.insert(total->ttff.end(), round.ttff.begin(), round.ttff.end());
+}
+
+// The default table: per level, the streams batched (concurrent) against one after another.
+int RunThroughputLevels(DanceClient& client, const std::vector<int>& levels, int frames,
+                        const MetricsEndpoint& metrics) {
+  const bool low_latency = absl::GetFlag(FLAGS_low_latency);
   std::cout << absl::StrFormat(
       "%-7s | %-22s | %-22s | %-6s | %-15s | %-6s | %-15s | %-15s | %-5s | %s\n", "streams",
       "batched dance-s/wall-s", "serial dance-s/wall-s", "gain", "CPU-s/dance-s", "gain",
@@ -833,52 +858,16 @@ int main(int argc, char** argv) {
   bool failed = false;
   for (int level : levels) {
     RoundStats batched, serial;
-    std::vector<double> ttff;
-    bailando::service::Histogram::Snapshot steps{}, batches{}, decodes{};
+    StepWindow window;
     for (int round = 0; round < absl::GetFlag(FLAGS_repeats); ++round) {
       const uint32_t seed =
           1000u * static_cast<uint32_t>(level) + 17u * static_cast<uint32_t>(round);
       if (!absl::GetFlag(FLAGS_skip_serial)) {
-        RoundStats s =
-            RunRound(*client, level, frames, false, absl::GetFlag(FLAGS_low_latency), seed);
-        serial.wall += s.wall;
-        serial.cpu += s.cpu;
-        serial.dance_seconds += s.dance_seconds;
-        serial.failures += s.failures;
+        AddRound(RunRound(client, level, frames, false, low_latency, seed), &serial);
       }
-      const ServerHistograms before =
-          metrics_port > 0 ? Scrape(metrics_host, metrics_port) : ServerHistograms{};
-      RoundStats b = RunRound(*client, level, frames, true, absl::GetFlag(FLAGS_low_latency), seed);
-      const ServerHistograms after =
-          metrics_port > 0 ? Scrape(metrics_host, metrics_port) : ServerHistograms{};
-      batched.wall += b.wall;
-      batched.cpu += b.cpu;
-      batched.dance_seconds += b.dance_seconds;
-      batched.failures += b.failures;
-      ttff.insert(ttff.end(), b.ttff.begin(), b.ttff.end());
-      if (after.by_name.count("bailando_step_seconds") &&
-          before.by_name.count("bailando_step_seconds")) {
-        const auto d = Delta(after.by_name.at("bailando_step_seconds"),
-                             before.by_name.at("bailando_step_seconds"));
-        const auto db = Delta(after.by_name.at("bailando_batch_size"),
-                              before.by_name.at("bailando_batch_size"));
-        const auto dd = Delta(after.by_name.at("bailando_decode_seconds"),
-                              before.by_name.at("bailando_decode_seconds"));
-        if (round == 0) {
-          steps = d;
-          batches = db;
-          decodes = dd;
-        } else {
-          decodes.sum += dd.sum;
-          decodes.count += dd.count;
-          for (size_t i = 0; i < steps.cumulative_counts.size(); ++i)
-            steps.cumulative_counts[i] += d.cumulative_counts[i];
-          steps.sum += d.sum;
-          steps.count += d.count;
-          batches.sum += db.sum;
-          batches.count += db.count;
-        }
-      }
+      const ServerHistograms before = metrics.Scrape();
+      AddRound(RunRound(client, level, frames, true, low_latency, seed), &batched);
+      window.Add(StepWindow::Between(before, metrics.Scrape()));
     }
     failed = failed || batched.failures > 0 || serial.failures > 0;
     const double batched_rate = batched.dance_seconds / batched.wall;
@@ -892,11 +881,8 @@ int main(int argc, char** argv) {
         level, batched_rate, batched.wall, serial_rate, serial.wall,
         serial_rate > 0 ? absl::StrFormat("%.2fx", batched_rate / serial_rate) : "-", batched_cpu,
         serial_cpu, serial_cpu > 0 ? absl::StrFormat("%.2fx", serial_cpu / batched_cpu) : "-",
-        Percentile(ttff, 0.5), Percentile(ttff, 0.95),
-        steps.count > 0 ? 1000 * steps.Quantile(0.5) : 0,
-        steps.count > 0 ? 1000 * steps.Quantile(0.95) : 0,
-        batches.count > 0 ? batches.sum / static_cast<double>(batches.count) : 0,
-        decodes.count > 0 ? 1000 * decodes.sum / static_cast<double>(decodes.count) : 0);
+        Percentile(batched.ttff, 0.5), Percentile(batched.ttff, 0.95), window.step_ms(0.5),
+        window.step_ms(0.95), window.mean_batch(), window.mean_decode_ms());
   }
   std::cout << "\ndance-s/wall-s: seconds of 60 fps dance delivered per wall-clock second, all "
                "streams together.\n"
@@ -906,6 +892,43 @@ int main(int argc, char** argv) {
                "TTFF: client-side, call start to first motion chunk. Step latency: server "
                "histogram (bucket\n"
                "interpolation), one batched DanceModel::Step.\n";
-  if (server != nullptr) server->Shutdown();
   return failed ? 1 : 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  absl::SetProgramUsageMessage(
+      "bailando-loadgen --model_dir DIR [--concurrency 1,2,4,8] [--music_frames 120] | --live "
+      "[--capacity]");
+  absl::ParseCommandLine(argc, argv);
+  const std::vector<int> levels = ParseLevels();
+  if (levels.empty()) return 2;
+  const int frames = absl::GetFlag(FLAGS_music_frames);
+  if (frames < 2) {
+    std::cerr << "--music_frames must be >= 2\n";
+    return 2;
+  }
+  Target target;
+  if (absl::Status status = ConnectTarget(&target); !status.ok()) {
+    std::cerr << status << "\n";
+    return status.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
+  }
+  std::unique_ptr<DanceClient> client = DanceClient::Connect(target.address);
+  auto info = client->GetModelInfo();
+  if (!info.ok()) {
+    std::cerr << "GetModelInfo: " << info.status() << "\n";
+    return 1;
+  }
+  PrintModel(*info, frames);
+
+  // Warm-up: first-touch allocations and LibTorch's lazy initialisation.
+  RunRound(*client, 1, std::min(frames, 40), true, absl::GetFlag(FLAGS_low_latency), 999);
+  if (absl::GetFlag(FLAGS_live)) return RunLive(*client, levels, absl::GetFlag(FLAGS_low_latency));
+  if (absl::GetFlag(FLAGS_capacity)) {
+    RunCapacitySearch(*client, absl::GetFlag(FLAGS_low_latency));
+    return 0;
+  }
+  if (absl::GetFlag(FLAGS_join)) return RunJoinLevels(*client, levels, frames, target.metrics);
+  return RunThroughputLevels(*client, levels, frames, target.metrics);
 }
