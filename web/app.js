@@ -1,23 +1,35 @@
-// The web viewer: streams POST v1/generate (NDJSON, one GenerateResponse a line) and plays the
-// dance with the music while it arrives. The <audio> element is the clock: frame =
-// floor(currentTime * 60), clamped to the frames received; when the generator falls behind, the
-// music pauses until frames are buffered again.
-import * as THREE from 'three';
-import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+// The web viewer's page: the form, the current take and the playback loop. A file is sent to POST
+// v1/generate and danced while the rest arrives, with the <audio> element as the clock (the music
+// pauses when the generator falls behind). A live take (the microphone, or a file the page plays)
+// streams PCM over the v1/live WebSocket as it sounds; the dancer follows the music by the
+// stream's measured delay. Modules: scene.js (3D and the figure), clock.js, protocol.js (both
+// transports), capture.js (+ pcm-worklet.js), dance.js (a take), downloads.js.
+import { FileClock, LiveClock } from './clock.js';
+import { PcmCapture } from './capture.js';
+import { FPS, FLOATS_PER_FRAME, JOINTS, StreamError, Take } from './dance.js';
+import { saveExport, saveNpy } from './downloads.js';
+import {
+  authHeaders, describeError, errorFromResponse, HttpError, LiveSocket, streamGenerate,
+} from './protocol.js';
+import * as stage from './scene.js';
 
-const FPS = 60;
-const JOINTS = 24;
-const FLOATS_PER_FRAME = JOINTS * 3;
 // After a stall, the music resumes once this many frames (0.5 s) are buffered ahead of it.
 const RESUME_AHEAD_FRAMES = 30;
+// A live take's dancer runs this much behind its first chunk's delay, so that later chunks,
+// which may come a little later, are there in time.
+const LIVE_DELAY_MARGIN_SECONDS = 0.15;
 
 const $ = (id) => document.getElementById(id);
 const ui = {
   form: $('controls'),
+  source: $('source'),
+  delayPlaybackRow: $('delay-playback-row'),
+  delayPlayback: $('delay-playback'),
   file: $('audio-file'),
   fileName: $('file-name'),
   dropZone: $('drop-zone'),
   latency: $('latency-mode'),
+  cleanup: $('cleanup'),
   shift: $('shift'),
   startUp: $('start-code-up'),
   startDown: $('start-code-down'),
@@ -31,7 +43,6 @@ const ui = {
   error: $('error'),
   modelInfo: $('model-info'),
   viewport: $('viewport'),
-  canvas: $('scene'),
   status: $('status'),
   frameLabel: $('frame-label'),
   beatFlash: $('beat-flash'),
@@ -40,6 +51,7 @@ const ui = {
   progress: $('progress'),
   progressLabel: $('progress-label'),
   speedLabel: $('speed-label'),
+  liveDelay: $('live-delay'),
   timelineReceived: $('timeline-received'),
   timelineBeats: $('timeline-beats'),
   timelineHead: $('timeline-head'),
@@ -49,657 +61,423 @@ const ui = {
   npy: $('download-npy'),
 };
 
-// ---- The current run ----------------------------------------------------------------------
+// ---- The current take ---------------------------------------------------------------------
 
 let file = null;
 let audioUrl = null;
 let modelInfo = null;
-const run = {
-  state: 'idle',  // idle | connecting | streaming | done | stopped | error
-  error: null,
-  header: null,
-  summary: null,
-  frames: new Float32Array(0),  // (capacity, 24, 3) metres, +y up
-  framesReceived: 0,
-  expectedFrames: 0,
-  summaryFrames: 0,
-  codesUp: [],
-  codesDown: [],
-  abort: null,
-  startedAt: 0,
-  firstChunkAt: 0,
+let take = new Take();
+take.state = 'idle';
+// How it is being played: the file's clock, or a live take's capture, socket and clock.
+const fileClock = new FileClock(ui.audio, {
+  onMuted: () => setStatus('The browser muted the music: unmute it in the player below.'),
+});
+let live = null;  // {capture, socket, clock, musicEnded}
+let abort = null;  // the NDJSON request's AbortController
+const playback = {
+  currentFrame: 0,
+  renderedTime: 0,  // the clock's time currentFrame was chosen at
+  renderedFrames: 0,
   playRequestedAtFrames: -1,
   stalled: false,  // the music was paused by us, waiting for frames
   stalls: 0,
-  beats: [],
+  lastBeatTime: 0,
+  beatFlashes: 0,
 };
-let currentFrame = 0;
-let renderedTime = 0;  // the clock's time currentFrame was chosen at
-let renderedFrames = 0;
-const renderedPose = new Float32Array(FLOATS_PER_FRAME);
 
-function streaming() {
-  return run.state === 'connecting' || run.state === 'streaming';
+function clock() {
+  return live ? live.clock : fileClock;
 }
 
-// ---- The clock: the audio element, or wall time when the browser cannot play the file -------
-
-const clock = {
-  useAudio: true,
-  wallOffset: 0,
-  wallStart: 0,
-  wallRunning: false,
-  time() {
-    if (this.useAudio) return ui.audio.currentTime;
-    return this.wallRunning ? this.wallOffset + (performance.now() - this.wallStart) / 1000
-                            : this.wallOffset;
-  },
-  playing() {
-    return this.useAudio ? !ui.audio.paused && !ui.audio.ended : this.wallRunning;
-  },
-  play() {
-    if (!this.useAudio) {
-      if (!this.wallRunning) {
-        this.wallStart = performance.now();
-        this.wallRunning = true;
-      }
-      return;
-    }
-    ui.audio.play().catch((e) => {
-      if (e.name !== 'NotAllowedError') return;
-      // No autoplay with sound before the page had a user gesture: play muted rather than not at all.
-      ui.audio.muted = true;
-      ui.audio.play().catch(() => {});
-      setStatus('The browser muted the music: unmute it in the player below.');
-    });
-  },
-  pause() {
-    if (!this.useAudio) {
-      this.wallOffset = this.time();
-      this.wallRunning = false;
-      return;
-    }
-    ui.audio.pause();
-  },
-  reset() {
-    this.wallOffset = 0;
-    this.wallRunning = false;
-    if (this.useAudio) {
-      ui.audio.pause();
-      ui.audio.currentTime = 0;
-    }
-  },
-};
-
 ui.audio.addEventListener('error', () => {
-  if (!ui.audio.getAttribute('src')) return;
-  const wasPlaying = clock.wallRunning;
-  clock.useAudio = false;
-  if (streaming() || run.framesReceived > 0) {
-    clock.wallOffset = 0;
-    if (!wasPlaying && run.framesReceived > 0) clock.play();
-  }
+  if (!ui.audio.getAttribute('src') || live) return;
+  fileClock.fallBackToWallTime(take.framesReceived > 0);
   setStatus('This browser cannot play the file, so the dance plays without music.');
 });
 
-// ---- 3D scene -----------------------------------------------------------------------------
-
-const renderer = new THREE.WebGLRenderer({ canvas: ui.canvas, antialias: true });
-renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
-renderer.shadowMap.enabled = true;
-renderer.shadowMap.type = THREE.PCFShadowMap;
-
-const scene = new THREE.Scene();
-scene.background = new THREE.Color(0x151821);
-scene.fog = new THREE.Fog(0x151821, 9, 24);
-
-const camera = new THREE.PerspectiveCamera(45, 1, 0.05, 100);
-const controls = new OrbitControls(camera, ui.canvas);
-controls.target.set(0, 0.95, 0);
-camera.position.set(1.9, 1.55, 2.9);
-controls.enableDamping = true;
-controls.minDistance = 0.8;
-controls.maxDistance = 15;
-controls.maxPolarAngle = Math.PI * 0.495;  // stay above the floor
-controls.listenToKeyEvents(ui.canvas);      // arrows pan; shift/ctrl + arrows orbit
-ui.canvas.tabIndex = 0;
-
-scene.add(new THREE.HemisphereLight(0xdfe8ff, 0x30281f, 1.6));
-const sun = new THREE.DirectionalLight(0xffffff, 2.2);
-sun.position.set(3, 6, 4);
-sun.castShadow = true;
-sun.shadow.mapSize.set(1024, 1024);
-Object.assign(sun.shadow.camera, { left: -3, right: 3, top: 3, bottom: -3, near: 0.5, far: 20 });
-scene.add(sun, sun.target);
-
-// The floor with a grid of 1 m squares (0.5 m fine lines), drawn into its texture: line
-// primitives that cross the near plane are clipped badly by some software renderers.
-function gridTexture() {
-  const size = 256;
-  const c = document.createElement('canvas');
-  c.width = c.height = size;
-  const g = c.getContext('2d');
-  g.fillStyle = '#20242e';
-  g.fillRect(0, 0, size, size);
-  g.strokeStyle = '#2f3544';
-  g.lineWidth = 2;
-  g.beginPath();
-  g.moveTo(size / 2, 0);
-  g.lineTo(size / 2, size);
-  g.moveTo(0, size / 2);
-  g.lineTo(size, size / 2);
-  g.stroke();
-  g.strokeStyle = '#4a5368';
-  g.lineWidth = 4;
-  g.strokeRect(0, 0, size, size);
-  const texture = new THREE.CanvasTexture(c);
-  texture.colorSpace = THREE.SRGBColorSpace;
-  texture.wrapS = texture.wrapT = THREE.RepeatWrapping;
-  texture.repeat.set(FLOOR_METRES, FLOOR_METRES);
-  texture.anisotropy = renderer.capabilities.getMaxAnisotropy();
-  return texture;
-}
-const FLOOR_METRES = 60;
-const floor = new THREE.Mesh(
-  new THREE.PlaneGeometry(FLOOR_METRES, FLOOR_METRES),
-  new THREE.MeshStandardMaterial({ map: gridTexture(), roughness: 0.95, metalness: 0 }));
-floor.rotation.x = -Math.PI / 2;
-floor.receiveShadow = true;
-scene.add(floor);
-
-// A ring on the floor under the dancer that lights up on the music's beats.
-const beatRing = new THREE.Mesh(
-  new THREE.RingGeometry(0.55, 0.62, 64),
-  new THREE.MeshBasicMaterial({ color: 0xffd166, transparent: true, opacity: 0, depthWrite: false }));
-beatRing.rotation.x = -Math.PI / 2;
-beatRing.position.y = 0.004;
-scene.add(beatRing);
-
-// The figure: a sphere per joint, a cylinder per bone; left side warm, right side cool.
-const dancer = new THREE.Group();  // lifted so that the dance's lowest point stands on the floor
-scene.add(dancer);
-const SIDE_COLOURS = { left: 0xff9f43, right: 0x4cc9f0, mid: 0xe9ecf5 };
-function sideOf(name) {
-  if (name.startsWith('left')) return 'left';
-  if (name.startsWith('right')) return 'right';
-  return 'mid';
-}
-const materials = Object.fromEntries(Object.entries(SIDE_COLOURS).map(
-  ([side, colour]) => [side, new THREE.MeshStandardMaterial({ color: colour, roughness: 0.45 })]));
-const jointGeometry = new THREE.SphereGeometry(0.034, 16, 12);
-const headGeometry = new THREE.SphereGeometry(0.095, 24, 16);
-const boneGeometry = new THREE.CylinderGeometry(0.022, 0.022, 1, 12);
-boneGeometry.translate(0, 0.5, 0);  // spans y in [0, 1]: scaled to the bone's length
-let figure = null;  // {parents, joints: Mesh[], bones: (Mesh|null)[]}
-
-function buildFigure(parents, names) {
-  if (figure) dancer.clear();
-  const joints = [];
-  const bones = [];
-  for (let j = 0; j < parents.length; ++j) {
-    const side = sideOf(names[j] || '');
-    const sphere = new THREE.Mesh(names[j] === 'head' ? headGeometry : jointGeometry, materials[side]);
-    sphere.castShadow = true;
-    dancer.add(sphere);
-    joints.push(sphere);
-    if (parents[j] < 0) {
-      bones.push(null);
-      continue;
-    }
-    const bone = new THREE.Mesh(boneGeometry, materials[side]);
-    bone.castShadow = true;
-    dancer.add(bone);
-    bones.push(bone);
-  }
-  figure = { parents, joints, bones };
-}
-
-const UP = new THREE.Vector3(0, 1, 0);
-const tmpA = new THREE.Vector3();
-const tmpB = new THREE.Vector3();
-const tmpDir = new THREE.Vector3();
-function posePositions(pose) {
-  if (!figure) return;
-  const { parents, joints, bones } = figure;
-  for (let j = 0; j < joints.length; ++j) {
-    joints[j].position.set(pose[3 * j], pose[3 * j + 1], pose[3 * j + 2]);
-  }
-  for (let j = 0; j < bones.length; ++j) {
-    const bone = bones[j];
-    if (!bone) continue;
-    tmpA.copy(joints[parents[j]].position);
-    tmpB.copy(joints[j].position);
-    tmpDir.subVectors(tmpB, tmpA);
-    const length = tmpDir.length();
-    bone.position.copy(tmpA);
-    if (length > 1e-6) bone.quaternion.setFromUnitVectors(UP, tmpDir.divideScalar(length));
-    bone.scale.set(1, Math.max(length, 1e-6), 1);
-  }
-  renderedPose.set(pose.subarray ? pose.subarray(0, FLOATS_PER_FRAME) : pose);
-}
-
-// The rest pose (T-pose) from a skeleton's parents and offsets: what stands there before a dance.
-function restPose(skeleton) {
-  const offsets = skeleton.restOffsets;
-  const pose = new Float32Array(FLOATS_PER_FRAME);
-  for (let j = 0; j < skeleton.parents.length; ++j) {
-    const p = skeleton.parents[j];
-    for (let k = 0; k < 3; ++k) pose[3 * j + k] = (p >= 0 ? pose[3 * p + k] : 0) + offsets[3 * j + k];
-  }
-  return pose;
-}
-
-// Lift the figure so that the lowest joint of the first chunk touches the floor (the root starts
-// at the origin, so the feet are below y = 0), and frame it: a person (about 1 m from the pelvis
-// to a hand) gets the default view; a figure far larger (a model with random weights, other
-// units) moves the camera back by as much, so it is still in view.
-const DEFAULT_VIEW = new THREE.Vector3(1.9, 0.6, 2.9);  // camera - target
-const DEFAULT_TARGET_HEIGHT = 0.95;
-let viewScale = 1;
-function standOnFloor(frames, count) {
-  let lowest = Infinity;
-  let highest = -Infinity;
-  let reach = 0;
-  for (let f = 0; f < count; ++f) {
-    const o = f * FLOATS_PER_FRAME;
-    for (let j = 0; j < JOINTS; ++j) {
-      const x = frames[o + 3 * j] - frames[o];
-      const y = frames[o + 3 * j + 1];
-      const z = frames[o + 3 * j + 2] - frames[o + 2];
-      lowest = Math.min(lowest, y);
-      highest = Math.max(highest, y);
-      reach = Math.max(reach, Math.hypot(x, y - frames[o + 1], z));
-    }
-  }
-  if (!Number.isFinite(lowest)) return;
-  // The ankle and foot joints sit a few centimetres above the sole.
-  dancer.position.y = -lowest + 0.03;
-  const scale = reach > 2 ? reach : 1;
-  if (scale === viewScale) return;
-  viewScale = scale;
-  controls.target.set(frames[0], DEFAULT_TARGET_HEIGHT * (scale > 1 ? (highest - lowest) / 1.7 : 1),
-                      frames[2]);
-  camera.position.copy(controls.target).addScaledVector(DEFAULT_VIEW, scale);
-  camera.far = 100 * scale;
-  camera.updateProjectionMatrix();
-  controls.maxDistance = 15 * scale;
-  scene.fog.near = 9 * scale;
-  scene.fog.far = 24 * scale;
-  floor.scale.setScalar(scale);
-  const c = sun.shadow.camera;
-  Object.assign(c, { left: -3 * scale, right: 3 * scale, top: 3 * scale, bottom: -3 * scale,
-                     near: 0.5 * scale, far: 20 * scale });
-  c.updateProjectionMatrix();
-}
-
-// Whether the pelvis is inside the camera's view (for the test hook).
-const projected = new THREE.Vector3();
-function pelvisInView() {
-  if (!figure) return false;
-  figure.joints[0].getWorldPosition(projected).project(camera);
-  return Math.abs(projected.x) < 1 && Math.abs(projected.y) < 1 && projected.z < 1;
-}
-
-function resize() {
-  const { clientWidth: w, clientHeight: h } = ui.viewport;
-  if (w === 0 || h === 0) return;
-  renderer.setSize(w, h, false);
-  camera.aspect = w / h;
-  camera.updateProjectionMatrix();
-}
-new ResizeObserver(resize).observe(ui.viewport);
-resize();
-
 // ---- Playback -----------------------------------------------------------------------------
 
-let lastBeatTime = 0;
-let beatGlow = 0;
 let lastTick = performance.now();
-const followTarget = new THREE.Vector3();
 
 function tick(now) {
   const dt = Math.min(Math.max((now - lastTick) / 1000, 0), 0.1);
   lastTick = now;
-  if (run.framesReceived > 0 && figure) {
-    const time = clock.time();
+  const dancing = take.framesReceived > 0 && stage.hasFigure();
+  if (dancing) {
+    const time = clock().time();
     const wanted = Math.max(0, Math.floor(time * FPS));
-    if (streaming() && clock.playing() && wanted >= run.framesReceived) {
-      clock.pause();  // the generator is behind the music
-      run.stalled = true;
-      run.stalls += 1;
-      setStatus('Waiting for the generator…');
-    }
-    if (run.stalled && (!streaming() || run.framesReceived - wanted >= RESUME_AHEAD_FRAMES)) {
-      run.stalled = false;
-      clock.play();
-      setStatus(streaming() ? 'Dancing while the rest is generated…' : statusAfterRun());
-    }
-    currentFrame = Math.min(wanted, run.framesReceived - 1);
-    renderedTime = time;
-    const pose = run.frames.subarray(currentFrame * FLOATS_PER_FRAME,
-                                     (currentFrame + 1) * FLOATS_PER_FRAME);
-    posePositions(pose);
-    renderedFrames += 1;
-    ui.frameLabel.textContent = `frame ${currentFrame} · ${time.toFixed(2)} s`;
-    // Beats passed since the last tick (not when jumping: a seek is no beat).
-    if (time > lastBeatTime && time - lastBeatTime < 0.5) {
-      for (const beat of run.beats) {
-        if (beat > lastBeatTime && beat <= time) {
-          beatGlow = 1;
-          ui.beatFlash.classList.remove('on');
-          void ui.beatFlash.offsetWidth;  // restart the CSS animation
-          ui.beatFlash.classList.add('on');
-        }
+    if (live) {
+      // Live music does not wait: a frame not there yet is a stall; the dancer holds the last.
+      if (take.streaming() && live.clock.playing() && wanted >= take.framesReceived) {
+        if (!playback.stalled) playback.stalls += 1;
+        playback.stalled = true;
+      } else {
+        playback.stalled = false;
+      }
+    } else {
+      if (take.streaming() && fileClock.playing() && wanted >= take.framesReceived) {
+        fileClock.pause();  // the generator is behind the music
+        playback.stalled = true;
+        playback.stalls += 1;
+        setStatus('Waiting for the generator…');
+      }
+      if (playback.stalled &&
+          (!take.streaming() || take.framesReceived - wanted >= RESUME_AHEAD_FRAMES)) {
+        playback.stalled = false;
+        fileClock.play();
+        setStatus(take.streaming() ? 'Dancing while the rest is generated…' : statusAfterTake());
       }
     }
-    lastBeatTime = time;
+    playback.currentFrame = Math.min(wanted, take.framesReceived - 1);
+    playback.renderedTime = time;
+    stage.showPose(take.pose(playback.currentFrame));
+    playback.renderedFrames += 1;
+    ui.frameLabel.textContent = `frame ${playback.currentFrame} · ${time.toFixed(2)} s`;
+    flashPassedBeats(time);
     updateTimeline(time);
-    if (ui.follow.checked) {
-      // Keep the pelvis in view: move the orbit's target and the camera together.
-      // Height only when the pelvis leaves a band around the target (jumps do not bob the view);
-      // faster when the dancer gets far from the target.
-      const pelvis = figure.joints[0].getWorldPosition(projected);
-      const band = 0.6 * viewScale;
-      followTarget.set(pelvis.x, THREE.MathUtils.clamp(controls.target.y, pelvis.y - band,
-                                                       pelvis.y + band), pelvis.z);
-      const far = followTarget.distanceTo(controls.target) > 2 * viewScale;
-      const step = followTarget.sub(controls.target).multiplyScalar(Math.min(1, dt * (far ? 10 : 3)));
-      controls.target.add(step);
-      camera.position.add(step);
-    }
-    beatRing.position.x = figure.joints[0].position.x;
-    beatRing.position.z = figure.joints[0].position.z;
-    sun.position.set(controls.target.x + 3 * viewScale, 6 * viewScale,
-                     controls.target.z + 4 * viewScale);
-    sun.target.position.set(controls.target.x, 0, controls.target.z);
-    // The floor goes along, by whole tiles: the grid stays put in the world, the edge never comes.
-    floor.position.x = Math.round(controls.target.x / viewScale) * viewScale;
-    floor.position.z = Math.round(controls.target.z / viewScale) * viewScale;
   }
-  beatGlow = Math.max(0, beatGlow - dt * 4);
-  beatRing.material.opacity = 0.85 * beatGlow;
-  beatRing.scale.setScalar(viewScale * (1 + 0.25 * (1 - beatGlow)));
-  controls.update();
-  renderer.render(scene, camera);
+  stage.render(dt, { followDancer: dancing && ui.follow.checked });
   requestAnimationFrame(tick);
 }
 requestAnimationFrame(tick);
 
+// Beats passed since the last tick (not when jumping: a seek is no beat); live, also the beats
+// predicted from the committed ones (which come a period late).
+function flashPassedBeats(time) {
+  const last = playback.lastBeatTime;
+  if (time > last && time - last < 0.5) {
+    for (const beat of [...take.beats.slice(-8), ...take.predictedBeats()]) {
+      if (beat > last && beat <= time) {
+        playback.beatFlashes += 1;
+        stage.flashBeatRing();
+        ui.beatFlash.classList.remove('on');
+        void ui.beatFlash.offsetWidth;  // restart the CSS animation
+        ui.beatFlash.classList.add('on');
+      }
+    }
+  }
+  playback.lastBeatTime = time;
+}
+
 function totalFrames() {
-  return run.summaryFrames || run.expectedFrames || run.framesReceived || 1;
+  return take.summaryFrames || take.expectedFrames || take.framesReceived || 1;
 }
 
 function updateTimeline(time) {
-  const total = totalFrames();
-  ui.timelineHead.style.left = `${Math.min(100, (100 * time * FPS) / total)}%`;
+  ui.timelineHead.style.left = `${Math.min(100, (100 * time * FPS) / totalFrames())}%`;
 }
 
 function updateProgress() {
-  const total = run.summaryFrames || run.expectedFrames;
+  const total = take.summaryFrames || take.expectedFrames;
   ui.progressLabel.textContent = total
-    ? `Frames received: ${run.framesReceived} / ${total}`
-    : `Frames received: ${run.framesReceived}`;
+    ? `Frames received: ${take.framesReceived} / ${total}`
+    : `Frames received: ${take.framesReceived}`;
   ui.progress.max = total || 1;
-  ui.progress.value = total ? run.framesReceived : 0;
-  ui.timelineReceived.style.width = `${Math.min(100, (100 * run.framesReceived) / totalFrames())}%`;
-  if (run.framesReceived > 0 && run.startedAt) {
-    const seconds = (performance.now() - run.startedAt) / 1000;
-    const speed = run.framesReceived / FPS / seconds;
+  ui.progress.value = total ? take.framesReceived : 0;
+  ui.timelineReceived.style.width = `${Math.min(100, (100 * take.framesReceived) / totalFrames())}%`;
+  if (take.framesReceived > 0 && !take.live) {
+    const seconds = (performance.now() - take.startedAt) / 1000;
+    const speed = take.framesReceived / FPS / seconds;
     ui.speedLabel.textContent = `${speed.toFixed(1)}× real time (as received here)`;
   }
+  if (take.live) showLiveDelay();
+}
+
+// The measured delay: from the moment a chunk's first frame's music was captured to the moment
+// the chunk arrived.
+function showLiveDelay() {
+  const stats = take.delayStats();
+  ui.liveDelay.hidden = false;
+  if (!stats) {
+    ui.liveDelay.textContent = 'Live delay: waiting for the first frames…';
+    return;
+  }
+  const s = (x) => `${x.toFixed(2)} s`;
+  const behind = live && live.clock.delay !== null ? `; the dancer is ${s(live.clock.delay)} behind the music` : '';
+  ui.liveDelay.textContent =
+    `Live delay ${s(stats.latest)} (median ${s(stats.median)}, max ${s(stats.max)})${behind}`;
 }
 
 function drawBeats() {
   ui.timelineBeats.replaceChildren();
   const total = totalFrames();
-  for (const beat of run.beats) {
+  for (const beat of take.beats) {
     const mark = document.createElement('span');
     mark.style.left = `${Math.min(100, (100 * beat * FPS) / total)}%`;
     ui.timelineBeats.append(mark);
   }
 }
 
-// ---- Streaming ----------------------------------------------------------------------------
+// ---- Options ------------------------------------------------------------------------------
 
-function optionsQuery() {
-  const params = new URLSearchParams();
+// GenerateOptions from the form, as JSON (field names of the JSON mapping).
+function formOptions() {
+  const options = {};
   const number = (input, name, label) => {
     if (input.validity.badInput) throw new Error(`${label}: not a number`);
     const value = input.value.trim();
-    if (value !== '' && Number(value) !== 0) params.set(name, value);
+    if (value !== '' && Number(value) !== 0) options[name] = Number(value);
   };
   number(ui.shift, 'shift', 'Window shift');
-  if (ui.latency.value) params.set('latency_mode', ui.latency.value);
+  if (ui.latency.value) options.latencyMode = ui.latency.value;
+  if (ui.cleanup.value) options.output = { cleanup: ui.cleanup.value };
   // Start codes: empty = the model's; 0 is a valid code, so it is sent.
-  for (const [input, name, label] of [[ui.startUp, 'start_code_up', 'Start code, upper body'],
-                                      [ui.startDown, 'start_code_down', 'Start code, lower body']]) {
+  for (const [input, name, label] of [[ui.startUp, 'startCodeUp', 'Start code, upper body'],
+                                      [ui.startDown, 'startCodeDown', 'Start code, lower body']]) {
     if (input.validity.badInput) throw new Error(`${label}: not a number`);
-    if (input.value.trim() !== '') params.set(name, input.value.trim());
+    if (input.value.trim() !== '') options[name] = input.value.trim();
   }
   number(ui.temperature, 'temperature', 'Temperature');
-  number(ui.topK, 'top_k', 'Top-k');
-  number(ui.topP, 'top_p', 'Top-p');
+  number(ui.topK, 'topK', 'Top-k');
+  number(ui.topP, 'topP', 'Top-p');
   const seed = ui.seed.value.trim();
-  if (seed !== '') params.set('seed', seed);
-  return params;
+  if (seed !== '') options.seed = seed;
+  return options;
 }
 
-function authHeaders() {
-  const token = ui.token.value.trim();
-  return token ? { Authorization: `Bearer ${token}` } : {};
-}
-
-// The API's error body {"error": {"code", "message"}} as one line for people.
-async function errorFromResponse(response) {
-  let text = '';
-  try {
-    text = await response.text();
-    const body = JSON.parse(text);
-    if (body && body.error) return describeError(body.error, response.status);
-  } catch (e) {
-    // not JSON: show the text
+// The same options as v1/generate's query parameters.
+function optionsQuery(options) {
+  const params = new URLSearchParams();
+  for (const [name, value] of Object.entries(options)) {
+    if (name === 'output') {
+      for (const [field, v] of Object.entries(value)) params.set(`output.${field}`, String(v));
+    } else {
+      params.set(name, String(value));
+    }
   }
-  return `HTTP ${response.status} ${response.statusText}${text ? `: ${text.slice(0, 300)}` : ''}`;
+  return params.toString();
 }
 
-function describeError(error, status) {
-  const code = error.code || 'ERROR';
-  let text = `${code}: ${error.message || 'no message'}`;
-  if (status === 401 || code === 'UNAUTHENTICATED') text += ' (set the bearer token under “Server access”)';
-  if (status === 429 || code === 'RESOURCE_EXHAUSTED') text += ' (the server is busy: try again in a moment)';
-  return text;
+function token() {
+  return ui.token.value.trim();
 }
 
-function resetRun() {
-  Object.assign(run, {
-    state: 'connecting', error: null, header: null, summary: null, framesReceived: 0,
-    expectedFrames: 0, summaryFrames: 0, codesUp: [], codesDown: [], startedAt: performance.now(),
-    firstChunkAt: 0, playRequestedAtFrames: -1, stalled: false, stalls: 0, beats: [],
+function liveSource() {
+  return ui.source.value !== 'file';
+}
+
+// ---- A take -------------------------------------------------------------------------------
+
+function startTake(isLive) {
+  if (!isLive) live = null;
+  take = new Take({ live: isLive });
+  Object.assign(playback, {
+    currentFrame: 0, renderedTime: 0, playRequestedAtFrames: -1, stalled: false, stalls: 0,
+    lastBeatTime: 0, beatFlashes: 0,
   });
-  currentFrame = 0;
-  renderedTime = 0;
-  lastBeatTime = 0;
   drawBeats();
   updateProgress();
   ui.speedLabel.textContent = '';
+  ui.liveDelay.hidden = !isLive;
   ui.timings.replaceChildren(row('Frames', '–'));
   setDownloads(false);
   hideError();
 }
 
 async function generate() {
-  if (!file || streaming()) return;
-  let params;
+  if (take.streaming()) return;
+  if (liveSource()) return startLive();
+  if (!file) return;
+  let options;
   try {
-    params = optionsQuery();
+    options = formOptions();
   } catch (e) {
     showError(e.message);
     return;
   }
-  resetRun();
+  startTake(false);
   // The music plays from the same file the server dances to.
   if (audioUrl) URL.revokeObjectURL(audioUrl);
   audioUrl = URL.createObjectURL(file);
-  clock.useAudio = true;
+  fileClock.useAudio = true;
   ui.audio.muted = false;
   ui.audio.src = audioUrl;
-  clock.reset();
+  fileClock.reset();
   const controller = new AbortController();
-  run.abort = controller;
+  abort = controller;
   setBusy(true);
   setStatus('Sending the music…');
   try {
-    const query = params.toString();
-    const response = await fetch(`v1/generate${query ? `?${query}` : ''}`, {
-      method: 'POST',
-      body: file,
-      headers: { 'Content-Type': file.type || 'application/octet-stream', ...authHeaders() },
-      signal: controller.signal,
-    });
-    if (!response.ok) {
-      fail(await errorFromResponse(response));
-      return;
-    }
-    setStatus('Extracting the music’s features…');
-    const reader = response.body.pipeThrough(new TextDecoderStream()).getReader();
-    let buffer = '';
-    for (;;) {
-      const { value, done } = await reader.read();
-      if (done) break;
-      buffer += value;
-      let start = 0;
-      let newline;
-      while ((newline = buffer.indexOf('\n', start)) >= 0) {
-        const line = buffer.slice(start, newline).trim();
-        start = newline + 1;
-        if (line) handleMessage(JSON.parse(line));
-        if (run.state === 'error' || run.state === 'stopped') {
+    await streamGenerate({
+      file, query: optionsQuery(options), token: token(), signal: controller.signal,
+      onMessage: (message) => {
+        if (take.state === 'connecting') setStatus('Extracting the music’s features…');
+        onMessage(message);
+        if (take.state === 'error' || take.state === 'stopped') {
           controller.abort();  // ends the call: the server cancels the generation
-          return;
+          return false;
         }
-      }
-      buffer = buffer.slice(start);
-    }
-    if (buffer.trim()) handleMessage(JSON.parse(buffer));
-    if (streaming()) fail('The stream ended before its summary (connection lost?).');
+        return true;
+      },
+    });
+    if (take.streaming()) fail('The stream ended before its summary (connection lost?).');
   } catch (e) {
-    if (run.state === 'stopped' || run.state === 'done') return;
-    if (e.name === 'AbortError') return;
-    fail(e instanceof SyntaxError ? `Bad line from the server: ${e.message}`
-                                  : `Could not reach the server: ${e.message}`);
+    if (take.state === 'stopped' || take.state === 'done' || e.name === 'AbortError') return;
+    if (e instanceof HttpError) {
+      fail(e.message);
+    } else {
+      fail(e instanceof SyntaxError ? `Bad line from the server: ${e.message}`
+                                    : `Could not reach the server: ${e.message}`);
+    }
   } finally {
-    run.abort = null;
+    abort = null;
     setBusy(false);
   }
 }
 
-function handleMessage(message) {
-  if (message.error) {
-    fail(describeError(message.error));
-  } else if (message.header) {
-    onHeader(message.header);
-  } else if (message.motion) {
-    onMotion(message.motion);
-  } else if (message.summary) {
-    onSummary(message.summary);
+// A live take: the capture starts, then the socket; PCM goes up as it is captured.
+async function startLive() {
+  const source = ui.source.value === 'microphone' ? 'microphone' : file;
+  if (!source) return;
+  let options;
+  try {
+    options = formOptions();
+  } catch (e) {
+    showError(e.message);
+    return;
   }
+  startTake(true);
+  ui.audio.removeAttribute('src');
+  ui.audio.load();
+  setBusy(true);
+  setStatus(source === 'microphone' ? 'Asking for the microphone…' : 'Starting the music…');
+  const session = { musicEnded: false, capture: null, socket: null, clock: null, pending: [] };
+  live = session;
+  try {
+    session.capture = await PcmCapture.start({
+      source,
+      delayPlayback: source !== 'microphone' && ui.delayPlayback.checked,
+      onPcm: (pcm) => {
+        if (session.musicEnded) return;
+        if (session.socket && session.socket.open()) {
+          session.socket.send(pcm);
+        } else {
+          session.pending.push(pcm);  // captured before the socket opened
+        }
+      },
+      onEnded: () => {
+        session.musicEnded = true;
+        if (session.socket) session.socket.end();
+        setStatus('The music ended: the last frames are coming…');
+      },
+    });
+  } catch (e) {
+    live = null;
+    setBusy(false);
+    fail(`The ${source === 'microphone' ? 'microphone' : 'music'} could not start: ${e.message}`);
+    return;
+  }
+  if (take.state !== 'connecting') {  // stopped while the capture started
+    session.capture.stop();
+    return;
+  }
+  session.clock = new LiveClock(session.capture);
+  options.pcm = {
+    sampleRateHz: session.capture.sampleRate, channels: 1, encoding: 'PCM_ENCODING_S16LE',
+  };
+  session.socket = new LiveSocket({
+    options,
+    token: token(),
+    onOpen: () => {
+      for (const pcm of session.pending.splice(0)) session.socket.send(pcm);
+      if (session.musicEnded) session.socket.end();
+      setStatus(source === 'microphone' ? 'Listening: the dancer follows the microphone…'
+                                        : 'Streaming the music as it plays…');
+    },
+    onMessage: (message) => onMessage(message),
+    onClose: (code, reason) => onLiveClosed(session, code, reason),
+  });
 }
 
-function onHeader(header) {
-  run.header = header;
-  run.expectedFrames = Number(header.expectedFrames || 0);
-  const skeleton = header.skeleton || (modelInfo && modelInfo.skeleton);
-  const parents = skeleton && skeleton.parents;
-  if (!parents || parents.length !== JOINTS) {
-    fail(`The stream's header has no 24-joint skeleton (parents: ${parents ? parents.length : 'none'}).`);
-    return;
+function onLiveClosed(session, code, reason) {
+  if (live !== session) return;
+  if (take.streaming()) {
+    fail(code === 1000 ? 'The live stream ended before its summary.'
+                       : `The live socket closed (code ${code}${reason ? ` ${reason}` : ''}).`);
   }
-  buildFigure(parents, header.jointNames || skeleton.jointNames || []);
-  run.frames = new Float32Array(Math.max(run.expectedFrames, 8 * 60) * FLOATS_PER_FRAME);
-  run.state = 'streaming';
-  updateProgress();
+  endLive();
 }
 
-function onMotion(motion) {
-  if (!run.header) {
-    fail('A motion chunk came before the header.');
+// After a live take: the capture and the socket end; the dancer keeps the last frame it drew (its
+// clock stops with the capture). After the summary a file heard delayed plays out its delay.
+function endLive({ afterSummary = false } = {}) {
+  if (!live) return;
+  const { capture, socket, clock: liveClock } = live;
+  if (socket) socket.close();
+  if (capture) {
+    const tail = afterSummary && liveClock && ui.source.value === 'file-live' ? liveClock.delay || 0 : 0;
+    setTimeout(() => capture.stop(), tail * 1000);
+  }
+  setBusy(false);
+}
+
+// One GenerateResponse from either transport.
+function onMessage(message) {
+  if (take.state === 'error' || take.state === 'stopped') return;
+  let kind;
+  try {
+    kind = take.handle(message, live ? live.capture.musicTime() : 0);
+  } catch (e) {
+    fail(e instanceof StreamError ? describeError(e.code, e.message) : e.message);
     return;
   }
-  const first = Number(motion.firstFrame || 0);
-  const count = Number(motion.numFrames || 0);
-  const joints = motion.joints || [];
-  if (first !== run.framesReceived) {
-    fail(`Frames out of order: expected frame ${run.framesReceived}, got ${first}.`);
-    return;
-  }
-  if (joints.length !== count * FLOATS_PER_FRAME) {
-    fail(`A motion chunk of ${count} frames has ${joints.length} joint values (want ${count * FLOATS_PER_FRAME}).`);
-    return;
-  }
-  const needed = (first + count) * FLOATS_PER_FRAME;
-  if (needed > run.frames.length) {
-    const grown = new Float32Array(Math.max(needed, run.frames.length * 2));
-    grown.set(run.frames.subarray(0, run.framesReceived * FLOATS_PER_FRAME));
-    run.frames = grown;
-  }
-  run.frames.set(joints, first * FLOATS_PER_FRAME);
-  run.framesReceived += count;
-  for (const code of motion.codesUp || []) run.codesUp.push(code);
-  for (const code of motion.codesDown || []) run.codesDown.push(code);
-  if (first === 0 && count > 0) {
-    // The first chunk: the dance starts now, with the music from frame 0.
-    run.firstChunkAt = performance.now();
-    standOnFloor(run.frames, count);
-    run.playRequestedAtFrames = run.framesReceived;
-    clock.play();
-    setStatus('Dancing while the rest is generated…');
+  if (kind === 'header') {
+    const skeleton = take.header.skeleton;
+    stage.buildFigure(skeleton.parents, take.header.jointNames || skeleton.jointNames || []);
+  } else if (kind === 'first-motion') {
+    const count = take.framesReceived;
+    stage.standOnFloor(take.frames, count);
+    playback.playRequestedAtFrames = count;
+    if (live) {
+      // The dancer runs behind the music by the first chunk's delay and a margin; a file heard
+      // through the same delay agrees with it.
+      live.clock.delay = take.delays[0] + LIVE_DELAY_MARGIN_SECONDS;
+      live.capture.setPlaybackDelay(live.clock.delay);
+      setStatus('Dancing to the music as it plays…');
+    } else {
+      fileClock.play();  // the dance starts now, with the music from frame 0
+      setStatus('Dancing while the rest is generated…');
+    }
     if (window.matchMedia('(max-width: 900px)').matches) {
       ui.viewport.scrollIntoView({ behavior: 'smooth', block: 'start' });
     }
+  } else if (kind === 'summary') {
+    drawBeats();
+    showSummary(take.summary);
+    setDownloads(take.framesReceived > 0);
+    if (live) endLive({ afterSummary: true });
+    if (!playback.stalled) setStatus(statusAfterTake());
   }
   updateProgress();
 }
 
-function onSummary(summary) {
-  run.summary = summary;
-  run.summaryFrames = Number(summary.frames || 0);
-  run.beats = (summary.beatTimesSeconds || []).map(Number).sort((a, b) => a - b);
-  if (run.summaryFrames !== run.framesReceived) {
-    fail(`The summary says ${run.summaryFrames} frames, but ${run.framesReceived} arrived.`);
-    return;
+function statusAfterTake() {
+  if (take.state === 'done') {
+    const replay = take.live ? '' : ' Replay with the player below.';
+    return `Done: ${take.summaryFrames} frames (${(take.summaryFrames / FPS).toFixed(1)} s).${replay}`;
   }
-  run.state = 'done';
-  updateProgress();
-  drawBeats();
-  showSummary(summary);
-  setDownloads(run.framesReceived > 0);
-  if (!run.stalled) setStatus(statusAfterRun());
-}
-
-function statusAfterRun() {
-  if (run.state === 'done') {
-    return `Done: ${run.summaryFrames} frames (${(run.summaryFrames / FPS).toFixed(1)} s). Replay with the player below.`;
-  }
-  if (run.state === 'stopped') return `Stopped after ${run.framesReceived} frames.`;
+  if (take.state === 'stopped') return `Stopped after ${take.framesReceived} frames.`;
   return '';
 }
 
 function stop() {
-  if (!streaming()) return;
-  run.state = 'stopped';
-  if (run.abort) run.abort.abort();
-  setDownloads(run.framesReceived > 0);
-  setStatus(statusAfterRun());
+  if (!take.streaming()) return;
+  take.state = 'stopped';
+  if (abort) abort.abort();
+  if (live) endLive();  // closing the socket ends the call: the server frees its slot at once
+  setDownloads(take.framesReceived > 0);
+  setStatus(statusAfterTake());
 }
 
 function fail(message) {
-  run.state = 'error';
-  run.error = message;
-  if (run.abort) run.abort.abort();
+  take.state = 'error';
+  take.error = message;
+  if (abort) abort.abort();
+  if (live) endLive();
   showError(message);
-  setStatus(run.framesReceived > 0 ? `Stopped by an error after ${run.framesReceived} frames.`
-                                   : 'No dance: see the error.');
-  setDownloads(run.framesReceived > 0 && run.codesUp.length === run.codesDown.length);
+  setStatus(take.framesReceived > 0 ? `Stopped by an error after ${take.framesReceived} frames.`
+                                    : 'No dance: see the error.');
+  setDownloads(take.exportable());
 }
 
 // ---- Summary and downloads ----------------------------------------------------------------
@@ -717,16 +495,22 @@ function row(name, value) {
 function showSummary(summary) {
   const t = summary.timings || {};
   const s = (x) => `${Number(x || 0).toFixed(3)} s`;
-  ui.timings.replaceChildren(
+  const rows = [
     row('Frames', `${summary.frames} (${(Number(summary.frames) / FPS).toFixed(1)} s at 60 fps)`),
     row('Codes', `${summary.codes || 0} per body half`),
-    row('Tempo', summary.bpm ? `${Number(summary.bpm).toFixed(1)} BPM, ${run.beats.length} beats` : `${run.beats.length} beats`),
+    row('Tempo', summary.bpm ? `${Number(summary.bpm).toFixed(1)} BPM, ${take.beats.length} beats` : `${take.beats.length} beats`),
     row('Features', s(t.featurizeSeconds)),
     row('First frame after', s(t.timeToFirstFrameSeconds)),
     row('Generation', s(t.generationSeconds)),
     row('Total', s(t.totalSeconds)),
     row('Queue wait', s(t.queueWaitSeconds)),
-    row('Model steps', `${t.steps || 0}, mean batch ${Number(t.meanBatchSize || 0).toFixed(2)}`));
+    row('Model steps', `${t.steps || 0}, mean batch ${Number(t.meanBatchSize || 0).toFixed(2)}`),
+  ];
+  const delay = take.delayStats();
+  if (delay) {
+    rows.push(row('Live delay', `median ${delay.median.toFixed(2)} s, max ${delay.max.toFixed(2)} s`));
+  }
+  ui.timings.replaceChildren(...rows);
 }
 
 function setDownloads(enabled) {
@@ -734,19 +518,9 @@ function setDownloads(enabled) {
 }
 
 function baseName() {
+  if (take.live && ui.source.value === 'microphone') return 'microphone-bailando';
   const name = file ? file.name.replace(/\.[^.]+$/, '') : 'dance';
   return `${name || 'dance'}-bailando`;
-}
-
-function save(blob, name) {
-  const url = URL.createObjectURL(blob);
-  const link = document.createElement('a');
-  link.href = url;
-  link.download = name;
-  document.body.append(link);
-  link.click();
-  link.remove();
-  setTimeout(() => URL.revokeObjectURL(url), 10000);
 }
 
 async function exportDance(format, button) {
@@ -755,51 +529,18 @@ async function exportDance(format, button) {
   button.textContent = 'Exporting…';
   hideError();
   try {
-    // The codes give the offline decode (what a later GenerateFromAudio call gives); a stream
-    // without codes sends its joints.
-    const body = run.codesUp.length > 0 && run.codesUp.length === run.codesDown.length
-      ? { codesUp: run.codesUp, codesDown: run.codesDown }
-      : { joints: Array.from(run.frames.subarray(0, run.framesReceived * FLOATS_PER_FRAME)) };
-    const response = await fetch(`v1/export?format=${format}`, {
-      method: 'POST',
-      headers: { 'Content-Type': 'application/json', ...authHeaders() },
-      body: JSON.stringify(body),
-    });
-    if (!response.ok) {
-      showError(`Export to .${format}: ${await errorFromResponse(response)}`);
-      return;
-    }
-    save(await response.blob(), `${baseName()}.${format}`);
+    await saveExport(format, take, token(), baseName());
   } catch (e) {
     showError(`Export to .${format}: ${e.message}`);
   } finally {
     button.textContent = label;
-    button.disabled = streaming() || run.framesReceived === 0;
+    button.disabled = take.streaming() || take.framesReceived === 0;
   }
-}
-
-// NPY format 1.0: magic, version, a little-endian uint16 header length, a Python dict literal
-// padded with spaces to a multiple of 64 bytes (newline last), then the data, C order.
-function npyBlob(values, shape) {
-  const dict = `{'descr': '<f4', 'fortran_order': False, 'shape': (${shape.join(', ')}), }`;
-  const unpadded = 10 + dict.length + 1;
-  const header = `${dict}${' '.repeat((64 - (unpadded % 64)) % 64)}\n`;
-  const bytes = new Uint8Array(10 + header.length + values.length * 4);
-  bytes.set([0x93, 0x4e, 0x55, 0x4d, 0x50, 0x59, 1, 0]);  // \x93NUMPY 1.0
-  const view = new DataView(bytes.buffer);
-  view.setUint16(8, header.length, true);
-  for (let i = 0; i < header.length; ++i) bytes[10 + i] = header.charCodeAt(i);
-  const offset = 10 + header.length;
-  for (let i = 0; i < values.length; ++i) view.setFloat32(offset + 4 * i, values[i], true);
-  return new Blob([bytes], { type: 'application/octet-stream' });
 }
 
 ui.glb.addEventListener('click', () => exportDance('glb', ui.glb));
 ui.bvh.addEventListener('click', () => exportDance('bvh', ui.bvh));
-ui.npy.addEventListener('click', () => {
-  const n = run.framesReceived;
-  save(npyBlob(run.frames.subarray(0, n * FLOATS_PER_FRAME), [n, JOINTS, 3]), `${baseName()}.npy`);
-});
+ui.npy.addEventListener('click', () => saveNpy(take, baseName()));
 
 // ---- Page state ---------------------------------------------------------------------------
 
@@ -817,22 +558,40 @@ function hideError() {
   ui.error.textContent = '';
 }
 
+function ready() {
+  return ui.source.value === 'microphone' || file !== null;
+}
+
 function setBusy(busy) {
-  ui.generate.disabled = busy || !file;
+  ui.generate.disabled = busy || !ready();
   ui.stop.disabled = !busy;
   ui.file.disabled = busy;
+  ui.source.disabled = busy;
+}
+
+// The button and the hints follow the source.
+function showSource() {
+  const isLive = liveSource();
+  ui.generate.textContent = isLive ? 'Start live' : 'Generate and play';
+  ui.delayPlaybackRow.hidden = ui.source.value !== 'file-live';
+  ui.dropZone.hidden = ui.source.value === 'microphone';
+  if (!take.streaming()) ui.generate.disabled = !ready();
+  if (!take.streaming() && take.state === 'idle') {
+    setStatus(ready() ? `Press “${ui.generate.textContent}”.` : 'Choose a music file to start.');
+  }
 }
 
 function chooseFile(chosen) {
   if (!chosen) return;
-  if (streaming()) return;
+  if (take.streaming()) return;
   file = chosen;
   const kb = (chosen.size / 1024).toFixed(0);
   ui.fileName.textContent = `${kb} KB, ready`;
   ui.generate.disabled = false;
-  setStatus('Press “Generate and play”.');
+  setStatus(`Press “${ui.generate.textContent}”.`);
 }
 
+ui.source.addEventListener('change', showSource);
 ui.file.addEventListener('change', () => chooseFile(ui.file.files[0]));
 ui.form.addEventListener('submit', (event) => {
   event.preventDefault();
@@ -855,14 +614,14 @@ window.addEventListener('drop', (event) => {
   event.preventDefault();
   ui.dropZone.classList.remove('dragging');
   const dropped = event.dataTransfer && event.dataTransfer.files[0];
-  if (!dropped || streaming()) return;
+  if (!dropped || take.streaming()) return;
   ui.file.files = event.dataTransfer.files;  // the input shows the dropped file's name
   chooseFile(dropped);
 });
 
 async function loadModelInfo() {
   try {
-    const response = await fetch('v1/model', { headers: authHeaders() });
+    const response = await fetch('v1/model', { headers: authHeaders(token()) });
     if (!response.ok) {
       ui.modelInfo.textContent = `Model info: ${await errorFromResponse(response)}`;
       return;
@@ -887,42 +646,53 @@ async function loadModelInfo() {
   const block = Number(modelInfo.blockSize || 0);
   if (block) ui.shift.max = String(block - 1);
   const skeleton = modelInfo.skeleton;
-  if (!figure && skeleton && skeleton.parents && skeleton.restOffsets &&
+  if (!stage.hasFigure() && skeleton && skeleton.parents && skeleton.restOffsets &&
       skeleton.parents.length === JOINTS && skeleton.restOffsets.length === FLOATS_PER_FRAME) {
-    buildFigure(skeleton.parents, skeleton.jointNames || []);
-    const pose = restPose(skeleton);
-    posePositions(pose);
-    standOnFloor(pose, 1);
+    stage.buildFigure(skeleton.parents, skeleton.jointNames || []);
+    const pose = stage.restPose(skeleton);
+    stage.showPose(pose);
+    stage.standOnFloor(pose, 1);
   }
 }
 
+showSource();
 loadModelInfo();
 
 // Read-only state for tests and the curious (tests/web).
 window.bailandoViewer = Object.freeze({
-  get state() { return run.state; },
-  get error() { return run.error; },
-  get framesReceived() { return run.framesReceived; },
-  get expectedFrames() { return run.expectedFrames; },
-  get summaryFrames() { return run.summaryFrames; },
-  get currentFrame() { return currentFrame; },
-  get renderedTime() { return renderedTime; },
-  get renderedFrames() { return renderedFrames; },
-  get dancerInView() { return pelvisInView(); },
-  get audioTime() { return clock.time(); },
-  get playing() { return clock.playing(); },
-  get playRequestedAtFrames() { return run.playRequestedAtFrames; },
-  get beats() { return run.beats.length; },
-  get stalls() { return run.stalls; },
+  get state() { return take.state; },
+  get error() { return take.error; },
+  get live() { return take.live; },
+  get framesReceived() { return take.framesReceived; },
+  get expectedFrames() { return take.expectedFrames; },
+  get summaryFrames() { return take.summaryFrames; },
+  get currentFrame() { return playback.currentFrame; },
+  get renderedTime() { return playback.renderedTime; },
+  get renderedFrames() { return playback.renderedFrames; },
+  get dancerInView() { return stage.pelvisInView(); },
+  get audioTime() { return clock().time(); },
+  get playing() { return clock().playing(); },
+  get playRequestedAtFrames() { return playback.playRequestedAtFrames; },
+  get beats() { return take.beats.length; },
+  get beatTimes() { return [...take.beats]; },
+  get beatFlashes() { return playback.beatFlashes; },
+  get stalls() { return playback.stalls; },
+  // Live takes: the measured delay ({latest, median, max} seconds), how far the dancer runs
+  // behind the music, and the music time captured so far.
+  get liveDelay() { return take.delayStats(); },
+  get playbackDelay() { return live && live.clock ? live.clock.delay : null; },
+  get musicTime() { return live && live.capture ? live.capture.musicTime() : 0; },
   // The effective options the stream's header reports.
   get header() {
-    const h = run.header || {};
+    const h = take.header || {};
     return {
       shift: h.shift || 0, latencyMode: h.latencyMode || 'LATENCY_MODE_UNSPECIFIED',
       startCodeUp: h.startCodeUp || '0', startCodeDown: h.startCodeDown || '0',
       temperature: h.temperature || 0, topK: h.topK || 0, topP: h.topP || 0, seed: h.seed || '0',
+      live: Boolean(h.live), featureDelaySeconds: h.featureDelaySeconds || 0,
+      cleanup: h.cleanup || 'MOTION_CLEANUP_UNSPECIFIED',
     };
   },
-  get codes() { return run.codesUp.length; },
-  renderedPose() { return Array.from(renderedPose); },
+  get codes() { return take.codesUp.length; },
+  renderedPose() { return stage.shownPoseArray(); },
 });

@@ -10,181 +10,15 @@
 //        [--python /usr/bin/python3] [--model DIR (default: convert tests/data/bailando-tiny)]
 //        [--url http://host:port/ (a running server instead)] [--chromium /usr/bin/chromium]
 // Run from the repository root.
-import { spawn, spawnSync } from 'node:child_process';
+import { spawnSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
-import { setTimeout as sleep } from 'node:timers/promises';
 
-const NAME = 'web_viewer_test';
-const args = parseArgs(process.argv.slice(2));
-const outDir = path.resolve(args.out || 'web_viewer_test.out');
-const chromiumPath = args.chromium || '/usr/bin/chromium';
-const python = args.python || '/usr/bin/python3';
+import { createHarness, hook, parseArgs, poseChange, sleep } from './harness.mjs';
+
+const h = createHarness('web_viewer_test', parseArgs(process.argv.slice(2)));
+const { check, log, outDir, python } = h;
 const audioPath = path.resolve('tests/data/audio/synth120.flac');
-let failures = 0;
-const pageProblems = [];  // of every page, for a failure's report
-let server = null;
-let browser = null;
-
-function parseArgs(list) {
-  const out = {};
-  for (let i = 0; i < list.length; ++i) {
-    const m = /^--([a-z_-]+)(?:=(.*))?$/.exec(list[i]);
-    if (!m) throw new Error(`unexpected argument ${list[i]}`);
-    out[m[1]] = m[2] !== undefined ? m[2] : list[++i];
-  }
-  return out;
-}
-
-function log(text) {
-  console.log(`${NAME}: ${text}`);
-}
-
-function check(ok, text) {
-  if (ok) {
-    log(`ok: ${text}`);
-  } else {
-    failures += 1;
-    console.error(`${NAME}: FAIL: ${text}`);
-  }
-  return ok;
-}
-
-function fatal(text) {
-  console.error(`${NAME}: FAIL: ${text}`);
-  if (pageProblems.length) console.error(`${NAME}: the pages reported: ${pageProblems.join('; ')}`);
-  cleanup().finally(() => process.exit(1));
-}
-
-async function cleanup() {
-  if (browser) await browser.close().catch(() => {});
-  browser = null;
-  if (server && server.exitCode === null) {
-    server.kill('SIGTERM');
-    const exited = await Promise.race([
-      new Promise((resolve) => server.once('exit', () => resolve(true))), sleep(15000, false)]);
-    if (!exited) server.kill('SIGKILL');
-  }
-  server = null;
-}
-
-// ---- The server ---------------------------------------------------------------------------
-
-function convertTinyModel() {
-  const dir = path.join(outDir, 'bailando-tiny');
-  const data = 'tests/data/bailando-tiny';
-  // The reference sampler's start codes (tests/model/test_models.cc does the same).
-  const result = spawnSync(python, [
-    'tools/convert_bailando_checkpoint.py', '--vqvae', `${data}/vqvae.pt`, '--gpt',
-    `${data}/gpt.pt`, '--config', `${data}/config.yaml`, '--start-codes', '19,25', '--out', dir,
-  ], { encoding: 'utf8' });
-  if (result.status !== 0) {
-    fatal(`converting the tiny model failed (${python}):\n${result.stdout}\n${result.stderr}`);
-    return null;
-  }
-  return dir;
-}
-
-async function startServer(binary, modelDir) {
-  if (!fs.existsSync(binary)) {
-    fatal(`${binary} does not exist: build it (cmake --build <dir> --target bailando-server)`);
-    return null;
-  }
-  const logPath = path.join(outDir, 'server.log');
-  const logFile = fs.openSync(logPath, 'w');
-  server = spawn(binary, [
-    `--model_dir=${modelDir}`, '--listen=127.0.0.1:0', '--metrics_listen=',
-    '--http_listen=127.0.0.1:0',
-  ], { stdio: ['ignore', logFile, logFile] });
-  const deadline = Date.now() + 120000;
-  while (Date.now() < deadline) {
-    const text = fs.readFileSync(logPath, 'utf8');
-    const m = /HTTP gateway listening on port (\d+)/.exec(text);
-    if (m) {
-      log(`server log: ${logPath}`);
-      return `http://127.0.0.1:${m[1]}/`;
-    }
-    if (server.exitCode !== null) break;
-    await sleep(100);
-  }
-  fatal(`the server did not log its HTTP port (exit ${server.exitCode}); its log:\n` +
-        fs.readFileSync(logPath, 'utf8'));
-  return null;
-}
-
-async function waitForModel(base) {
-  const deadline = Date.now() + 120000;
-  let last = '';
-  while (Date.now() < deadline) {
-    try {
-      const response = await fetch(new URL('v1/model', base));
-      if (response.ok) return response.json();
-      last = `HTTP ${response.status}: ${await response.text()}`;
-    } catch (e) {
-      last = e.message;
-    }
-    await sleep(250);
-  }
-  fatal(`GET v1/model never answered 200 (${last})`);
-  return null;
-}
-
-// ---- Pages ----------------------------------------------------------------------------------
-
-async function launch() {
-  if (!fs.existsSync(chromiumPath)) {
-    fatal(`${chromiumPath} missing: install Debian's chromium (scripts/install-deps.sh does)`);
-  }
-  let puppeteer;
-  try {
-    puppeteer = (await import('puppeteer-core')).default;
-  } catch (e) {
-    fatal(`puppeteer-core missing: run 'npm ci' at the repository root (${e.message})`);
-  }
-  return puppeteer.launch({
-    executablePath: chromiumPath,
-    headless: true,
-    args: [
-      '--no-sandbox', '--autoplay-policy=no-user-gesture-required',
-      // WebGL without a GPU: ANGLE on SwiftShader.
-      '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist',
-    ],
-  });
-}
-
-async function openPage(base, viewport) {
-  const page = await browser.newPage();
-  await page.setViewport(viewport);
-  const problems = [];
-  problems.push = (...items) => {
-    pageProblems.push(...items);
-    return Array.prototype.push.apply(problems, items);
-  };
-  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
-  page.on('console', (m) => {
-    if (m.type() === 'error') problems.push(`console error: ${m.text()}`);
-  });
-  page.on('requestfailed', (r) => {
-    // Aborted streams are the page's own doing (a stop or an error line).
-    if (!r.url().includes('/v1/generate')) problems.push(`request failed: ${r.url()}`);
-  });
-  await page.goto(base, { waitUntil: 'load' });
-  await page.waitForFunction(() => window.bailandoViewer !== undefined, { timeout: 20000 });
-  return { page, problems };
-}
-
-const hook = (page) => page.evaluate(() => {
-  const v = window.bailandoViewer;
-  return {
-    state: v.state, error: v.error, framesReceived: v.framesReceived,
-    expectedFrames: v.expectedFrames, summaryFrames: v.summaryFrames,
-    currentFrame: v.currentFrame, renderedTime: v.renderedTime, audioTime: v.audioTime,
-    playing: v.playing,
-    playRequestedAtFrames: v.playRequestedAtFrames, beats: v.beats, codes: v.codes,
-    inView: v.dancerInView,
-    pose: v.renderedPose(),
-  };
-});
 
 async function generate(page) {
   const input = await page.$('#audio-file');
@@ -237,21 +71,6 @@ function changedCells(a, b) {
     if (d > 24) changed += 1;
   }
   return changed;
-}
-
-// Largest distance of a joint between two poses, relative to the pelvis (the whole figure
-// drifting is no pose change).
-function poseChange(a, b) {
-  let most = 0;
-  for (let j = 1; j < 24; ++j) {
-    let d2 = 0;
-    for (let k = 0; k < 3; ++k) {
-      const d = (a[3 * j + k] - a[k]) - (b[3 * j + k] - b[k]);
-      d2 += d * d;
-    }
-    most = Math.max(most, Math.sqrt(d2));
-  }
-  return most;
 }
 
 // ---- Downloads ------------------------------------------------------------------------------
@@ -320,11 +139,11 @@ function checkNpy(file, frames, firstPose) {
 // ---- The test -------------------------------------------------------------------------------
 
 async function desktop(base, summaryOut) {
-  const { page, problems } = await openPage(base, { width: 1366, height: 900 });
+  const { page, problems } = await h.openPage(base, { width: 1366, height: 900 });
   const downloads = path.join(outDir, 'downloads');
   fs.rmSync(downloads, { recursive: true, force: true });
   fs.mkdirSync(downloads, { recursive: true });
-  const session = await browser.target().createCDPSession();
+  const session = await h.browser.target().createCDPSession();
   await session.send('Browser.setDownloadBehavior', { behavior: 'allow', downloadPath: downloads });
 
   // Tab from the top reaches every control, in a sensible order.
@@ -480,7 +299,7 @@ async function desktop(base, summaryOut) {
 // A phone: options set in the form reach the server (the header's effective options), and a
 // stream slower than the music (throttled network) pauses the music until frames arrive.
 async function phone(base) {
-  const { page, problems } = await openPage(base, {
+  const { page, problems } = await h.openPage(base, {
     width: 390, height: 844, deviceScaleFactor: 2, isMobile: true, hasTouch: true,
   });
   await page.select('#latency-mode', 'LATENCY_MODE_LOW');
@@ -539,29 +358,21 @@ async function phone(base) {
 }
 
 async function main() {
-  fs.mkdirSync(outDir, { recursive: true });
-  let base = args.url;
+  let base = h.args.url;
   if (!base) {
-    const modelDir = args.model ? path.resolve(args.model) : convertTinyModel();
-    if (!modelDir) return;
+    const modelDir = h.args.model ? path.resolve(h.args.model) : h.convertTinyModel();
     log(`model: ${modelDir}`);
-    base = await startServer(path.resolve(args.server || 'build/bin/bailando-server'), modelDir);
-    if (!base) return;
+    const server = await h.startServer(path.resolve(h.args.server || 'build/bin/bailando-server'),
+                                       modelDir);
+    base = server.base;
   }
-  const info = await waitForModel(base);
-  if (!info) return;
+  const info = await (await fetch(new URL('v1/model', base))).json();
   log(`page: ${base} (model ${info.name})`);
-  browser = await launch();
-  log(`browser: ${await browser.version()}`);
+  await h.launch();
   const summary = {};
   await desktop(base, summary);
   await phone(base);
-  await cleanup();
-  if (failures > 0) {
-    console.error(`${NAME}: ${failures} check(s) failed`);
-    process.exit(1);
-  }
-  log('all checks passed');
+  await h.finish();
 }
 
-main().catch((e) => fatal(e.stack || String(e)));
+main().catch((e) => h.fatal(e.stack || String(e)));
