@@ -5,6 +5,7 @@ find_package(Eigen3 3.3 CONFIG REQUIRED)
 find_package(TinyGLTF CONFIG REQUIRED)
 add_library(bailando_motion
   bvh_writer.cc
+  continuity.cc
   dance_file.cc
   foot_contacts.cc
   gltf_writer.cc

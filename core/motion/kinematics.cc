@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/smpl_skeleton.h"
+#include "core/motion/continuity.h"
 
 namespace bailando::motion {
 namespace {
@@ -28,6 +29,22 @@ constexpr double kTrustPerFrame = 0.1;
 // normal is read with either sign, whichever keeps the twist closest to what it was; larger
 // bends are read as bends forwards.
 const double kMaxHyperextension = DegToRad(25.0);
+// The best-fit rotation of the joints with several children (pelvis, spine3) is ill-defined
+// when their children lie nearly on one line (the generated hips slide towards the middle and
+// even cross): its gap (the second singular value plus the signed third, per child: how much
+// worse the next-best rotation fits) falls towards zero, and the fit could swing by up to 180
+// degrees between frames whose joints barely move. Under kGapTrusted the previous frame's
+// rotation is added as a prior, with full weight kPriorWeight (per child) under kGapIgnored and
+// a smoothstep between: well-posed frames are fitted exactly, degenerate ones stay where they were.
+// The rest pose's gap is 0.27 at the pelvis and 0.17 at spine3 (the demo skeleton).
+constexpr double kGapIgnored = 0.02;
+constexpr double kGapTrusted = 0.08;
+constexpr double kPriorWeight = 0.5;
+// The last resort against pops (continuity.h): a local rotation turns from the previous frame
+// by at most its allowance (AllowedTurnDegrees of the bones it is read from) less this margin
+// (slerp towards the fitted one), so that it never pops further than the joints jump; the margin
+// keeps float rounding of the output from crossing the allowance.
+constexpr double kGuardMarginDegrees = 0.5;
 
 Vector3d ToEigen(const Vec3d& v) { return {v[0], v[1], v[2]}; }
 
@@ -48,21 +65,48 @@ Vector3d LimbPlaneNormal(int joint) {
   }
 }
 
-// The rotation that best maps the unit directions `rest` onto `observed` (Kabsch).
-Quaterniond BestFitRotation(const std::vector<Vector3d>& rest,
-                            const std::vector<Vector3d>& observed) {
-  Matrix3d h = Matrix3d::Zero();
-  for (size_t i = 0; i < rest.size(); ++i) h += rest[i] * observed[i].transpose();
-  Eigen::JacobiSVD<Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Matrix3d u = svd.matrixU(), v = svd.matrixV();
-  Matrix3d correction = Matrix3d::Identity();
-  correction(2, 2) = (v * u.transpose()).determinant() < 0 ? -1.0 : 1.0;
-  return Quaterniond(v * correction * u.transpose()).normalized();
-}
-
 double SmoothStep(double x, double lo, double hi) {
   const double t = std::clamp((x - lo) / (hi - lo), 0.0, 1.0);
   return t * t * (3 - 2 * t);
+}
+
+// The rotation R maximising trace(R^T h^T) (Kabsch, SVD; h = sum rest_i observed_i^T plus any
+// prior), and its gap: sigma_2 + sign * sigma_3, where sign corrects a reflection.
+struct Fit {
+  Quaterniond rotation;
+  double gap = 0;
+};
+Fit KabschFit(const Matrix3d& h) {
+  Eigen::JacobiSVD<Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Matrix3d u = svd.matrixU(), v = svd.matrixV();
+  const double sign = (v * u.transpose()).determinant() < 0 ? -1.0 : 1.0;
+  Matrix3d correction = Matrix3d::Identity();
+  correction(2, 2) = sign;
+  return {Quaterniond(v * correction * u.transpose()).normalized(),
+          svd.singularValues()[1] + sign * svd.singularValues()[2]};
+}
+
+// The rotation that best maps the unit directions `rest` onto `observed` (Kabsch); near a
+// degenerate fit (kGapTrusted), pulled towards `previous` (null on a stream's first frame).
+Quaterniond BestFitRotation(const std::vector<Vector3d>& rest,
+                            const std::vector<Vector3d>& observed, const Quaterniond* previous) {
+  Matrix3d h = Matrix3d::Zero();
+  for (size_t i = 0; i < rest.size(); ++i) h += rest[i] * observed[i].transpose();
+  const Fit fit = KabschFit(h);
+  const double n = static_cast<double>(rest.size());
+  const double weight = 1.0 - SmoothStep(fit.gap / n, kGapIgnored, kGapTrusted);
+  if (previous == nullptr || weight == 0) return fit.rotation;
+  // trace(R^T P) is largest at R = P: the prior is the previous rotation's matrix, transposed as
+  // h is (h = sum rest observed^T, so R = P maximises trace(R h) when h = P^T).
+  h += n * kPriorWeight * weight * previous->toRotationMatrix().transpose();
+  return KabschFit(h).rotation;
+}
+
+// `to` turned back towards `from` so that the two differ by at most `max_degrees`.
+Quaterniond LimitTurn(const Quaterniond& from, const Quaterniond& to, double max_degrees) {
+  const double degrees = RadToDeg(from.angularDistance(to));
+  if (degrees <= max_degrees) return to;
+  return from.slerp(max_degrees / degrees, to).normalized();
 }
 
 // The direction from `root` in which an upper bone of length l1 must point so that it and a
@@ -105,7 +149,13 @@ absl::StatusOr<MotionFrames> InverseKinematics::Convert(absl::Span<const float> 
   out.num_frames = frames;
   out.local_rotations.resize(static_cast<size_t>(frames) * kNumJoints * 4);
   out.root_positions.resize(static_cast<size_t>(frames) * 3);
+  // The bones each joint's local rotation is read from (continuity.h).
+  std::array<std::vector<int>, kNumJoints> read;
+  for (int j = 0; j < kNumJoints; ++j) read[j] = BonesDecidingLocalRotation(j);
+
   std::array<std::array<double, 4>, kNumJoints> previous = previous_;
+  std::array<std::array<double, 4>, kNumJoints> previous_world = previous_world_;
+  std::array<std::array<double, 3>, kNumJoints> previous_bones = previous_bones_;
   std::array<LimbTwistState, kNumJoints> twists = limb_twists_;
   for (int64_t f = 0; f < frames; ++f) {
     const float* frame = &joints[f * kPoseChannels];
@@ -129,6 +179,13 @@ absl::StatusOr<MotionFrames> InverseKinematics::Convert(absl::Span<const float> 
                          " has zero length (", d.norm(), " m)"));
       }
       bone[j] = d / d.norm();
+    }
+    const bool first = frames_converted_ + f == 0;
+    // How far each bone turned since the previous frame (degrees; 0 on the first frame).
+    std::array<double, kNumJoints> bone_turn{};
+    for (int j = 1; j < kNumJoints && !first; ++j) {
+      const Vector3d before(previous_bones[j][0], previous_bones[j][1], previous_bones[j][2]);
+      bone_turn[j] = RadToDeg(std::atan2(before.cross(bone[j]).norm(), before.dot(bone[j])));
     }
 
     // Joints are placed where the skeleton's fixed bones put them (`placed`), and each rotation
@@ -154,7 +211,9 @@ absl::StatusOr<MotionFrames> InverseKinematics::Convert(absl::Span<const float> 
           rest.push_back(ToEigen(RestDirection(c)));
           observed.push_back(aim(c));
         }
-        world[j] = BestFitRotation(rest, observed);
+        const std::array<double, 4>& w = previous_world[j];
+        const Quaterniond prior(w[3], w[0], w[1], w[2]);
+        world[j] = BestFitRotation(rest, observed, first ? nullptr : &prior);
       } else {
         const int c = kids[0];
         const Vector3d rest = ToEigen(RestDirection(c));
@@ -199,14 +258,26 @@ absl::StatusOr<MotionFrames> InverseKinematics::Convert(absl::Span<const float> 
           world[j] = (Quaterniond(Eigen::AngleAxisd(twist, target)) * swing).normalized();
         }
       }
+      // The guard: where the joints do not jump, the local rotation does not pop either.
+      double observed_turn = 0;
+      for (int c : read[j]) observed_turn = std::max(observed_turn, bone_turn[c]);
+      if (!first) {
+        const std::array<double, 4>& q = previous[j];
+        const Quaterniond limited =
+            LimitTurn(Quaterniond(q[3], q[0], q[1], q[2]), base.conjugate() * world[j],
+                      AllowedTurnDegrees(observed_turn) - kGuardMarginDegrees);
+        world[j] = (base * limited).normalized();
+      }
+      previous_world[j] = {world[j].x(), world[j].y(), world[j].z(), world[j].w()};
       for (int c : kids) placed[c] = placed[j] + world[j] * ToEigen(skeleton_.offsets[c]);
     }
+    for (int j = 1; j < kNumJoints; ++j)
+      previous_bones[j] = {bone[j].x(), bone[j].y(), bone[j].z()};
 
     for (int j = 0; j < kNumJoints; ++j) {
       Quaterniond local = j == 0 ? world[0] : world[kSmplParents[j]].conjugate() * world[j];
       local.normalize();
       std::array<double, 4> q = {local.x(), local.y(), local.z(), local.w()};
-      const bool first = frames_converted_ + f == 0;
       const double dot = first ? q[3]  // the first frame: w >= 0
                                : q[0] * previous[j][0] + q[1] * previous[j][1] +
                                      q[2] * previous[j][2] + q[3] * previous[j][3];
@@ -220,6 +291,8 @@ absl::StatusOr<MotionFrames> InverseKinematics::Convert(absl::Span<const float> 
     for (int c = 0; c < 3; ++c) out.root_positions[f * 3 + c] = frame[c];
   }
   previous_ = previous;
+  previous_world_ = previous_world;
+  previous_bones_ = previous_bones;
   limb_twists_ = twists;
   frames_converted_ += frames;
   return out;
@@ -268,8 +341,9 @@ PositionError MeasurePositionError(absl::Span<const float> a, absl::Span<const f
 }
 
 double RotationAngleDegrees(const float* a, const float* b) {
-  // 2 atan2(|a - b|, |a + b|) for the sign that makes them closest: accurate near zero, where
-  // acos of a float dot product is not.
+  // The quaternions, as 4-vectors, are phi = 2 atan2(|a - b|, |a + b|) apart (for the sign that
+  // makes them closest; accurate near zero, where acos of a float dot product is not), and the
+  // rotations they stand for differ by twice that: 4 atan2(|a - b|, |a + b|).
   double sum = 0, difference = 0, dot = 0;
   for (int k = 0; k < 4; ++k) dot += static_cast<double>(a[k]) * b[k];
   const double sign = dot < 0 ? -1.0 : 1.0;
@@ -277,7 +351,7 @@ double RotationAngleDegrees(const float* a, const float* b) {
     sum += std::pow(a[k] + sign * b[k], 2);
     difference += std::pow(a[k] - sign * b[k], 2);
   }
-  return RadToDeg(2.0 * std::atan2(std::sqrt(difference), std::sqrt(sum)));
+  return RadToDeg(4.0 * std::atan2(std::sqrt(difference), std::sqrt(sum)));
 }
 
 RotationJumps MeasureRotationJumps(const MotionFrames& motion, double pop_degrees) {

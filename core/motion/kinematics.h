@@ -59,8 +59,12 @@ class InverseKinematics {
  private:
   RestSkeleton skeleton_;
   int64_t frames_converted_ = 0;
-  // The previous frame's local rotations (x, y, z, w), for sign continuity.
+  // The previous frame's local rotations (x, y, z, w), for sign continuity and the guard against
+  // pops; its world rotations, the prior of a degenerate best fit; its observed unit bone
+  // directions (by child joint), to tell whether the joints jumped.
   std::array<std::array<double, 4>, kNumJoints> previous_{};
+  std::array<std::array<double, 4>, kNumJoints> previous_world_{};
+  std::array<std::array<double, 3>, kNumJoints> previous_bones_{};
   // What the hips and shoulders last took from their limb plane: the twist (radians, from the
   // minimal-twist frame) and how much the plane was trusted (0..1; 1 before the first frame).
   struct LimbTwistState {
@@ -81,16 +85,20 @@ struct PositionError {
 };
 PositionError MeasurePositionError(absl::Span<const float> a, absl::Span<const float> b);
 
+// A pop: a local rotation turning by more than this between consecutive frames (30 degrees in
+// 1/60 s is 1800 degrees a second, far beyond a dancer's). continuity.h tells pops the joints
+// explain from those the inverse kinematics would make.
+inline constexpr double kPopDegrees = 30.0;
+
 // The largest rotation (degrees) any joint's local rotation makes between consecutive frames,
-// and how many frames turn some joint by more than `pop_degrees` (a pop: 30 degrees in 1/60 s
-// is 1800 degrees a second, far beyond a dancer's).
+// and how many frames turn some joint by more than `pop_degrees`.
 struct RotationJumps {
   double max_degrees = 0;
   int64_t pops = 0;
   int64_t worst_frame = 0;  // where the largest turn ends
   int worst_joint = 0;
 };
-RotationJumps MeasureRotationJumps(const MotionFrames& motion, double pop_degrees = 30.0);
+RotationJumps MeasureRotationJumps(const MotionFrames& motion, double pop_degrees = kPopDegrees);
 
 // The angle (degrees) between two rotations given as (x, y, z, w), whatever their signs.
 double RotationAngleDegrees(const float* a, const float* b);

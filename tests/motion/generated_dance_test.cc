@@ -12,6 +12,7 @@
 #include "core/audio/music_features.h"
 #include "core/common/smpl_skeleton.h"
 #include "core/generation/dance_model.h"
+#include "core/motion/continuity.h"
 #include "core/motion/kinematics.h"
 #include "gtest/gtest.h"
 #include "tests/support/status_matchers.h"
@@ -96,6 +97,50 @@ TEST(GeneratedDanceTest, DemoModelDancesRoundTripThroughRotations) {
   EXPECT_LE(error.mean_mm, 10.0);
   EXPECT_LE(error.p99_mm, 30.0);
   EXPECT_EQ(all_pops, 0);
+}
+
+// Windows of the demo model's dances to real songs the project did not tune to, where the
+// previous inverse kinematics popped (tests/data/motion_pops/README.md: the songs, modes and
+// command): converted whole and in chunks, no local rotation may turn further than the joints
+// allow (continuity.h), and the forward kinematics must stay close to the joints.
+TEST(GeneratedDanceTest, StoredPopsOfRealSongsAreGone) {
+  for (const char* name : {"awakening_exact_spine3.npy", "awakening_live_spine3.npy",
+                           "introzik_sampled3_wrist.npy", "mainzik_sampled2_pelvis.npy"}) {
+    ASSERT_OK_AND_ASSIGN(const NpyArray array,
+                         testing::ReadTestNpy(std::string("motion_pops/") + name));
+    const std::vector<float> joints = array.ToFloat();
+    const int64_t frames = array.shape[0];
+    ASSERT_OK_AND_ASSIGN(const RestSkeleton skeleton, EstimateRestSkeleton(joints, frames));
+    InverseKinematics whole(skeleton);
+    ASSERT_OK_AND_ASSIGN(const MotionFrames motion, whole.Convert(joints, frames));
+    const std::array<JointContinuity, kNumJoints> continuity = MeasureContinuity(motion, joints);
+    for (int j = 0; j < kNumJoints; ++j) {
+      EXPECT_EQ(continuity[j].frames_beyond_allowance, 0)
+          << name << ": " << kSmplJointNames[j] << " turns " << continuity[j].max_turn_degrees
+          << " degrees at frame " << continuity[j].max_turn_frame << " (its bones turned "
+          << continuity[j].bone_turn_at_max << ")";
+    }
+    const PositionError error = MeasurePositionError(ForwardKinematics(skeleton, motion), joints);
+    Report(std::string("motion_pops/") + name, error, MeasureRotationJumps(motion), frames);
+    // These are the worst windows of those dances (the generated body folds, its hips cross):
+    // where a rotation would have popped it now follows at the allowed rate, and the joints run
+    // ahead of it for a few frames (docs/motion.md, "Continuity": the windows' p99 is 70-171 mm).
+    // The bound catches a converter that stops following the joints at all.
+    EXPECT_LE(error.p99_mm, 250.0) << name;
+    // Streaming carries what continuity needs: chunks of 8 frames (a live stream's) give the
+    // whole-clip result bit for bit.
+    InverseKinematics chunked(skeleton);
+    std::vector<float> streamed;
+    for (int64_t f = 0; f < frames; f += 8) {
+      const int64_t n = std::min<int64_t>(8, frames - f);
+      ASSERT_OK_AND_ASSIGN(
+          const MotionFrames part,
+          chunked.Convert(absl::MakeConstSpan(joints).subspan(f * kPoseChannels, n * kPoseChannels),
+                          n));
+      streamed.insert(streamed.end(), part.local_rotations.begin(), part.local_rotations.end());
+    }
+    EXPECT_EQ(streamed, motion.local_rotations) << name;
+  }
 }
 
 // The original code's decode on random weights (tests/data/bailando-tiny): not a body (its bone
