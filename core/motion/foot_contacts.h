@@ -5,8 +5,11 @@
 // (10, L_Foot), right toe (11, R_Foot). A point is in contact while it is
 //   - low: its height above the ground, less its own height in the rest pose (an ankle stands
 //     higher than a toe), is under kContactHeightOn (it leaves contact above kContactHeightOff);
-//   - still: its speed since the previous frame is under kContactSpeedOn (leaves above
-//     kContactSpeedOff).
+//   - slow: its speed since the previous frame is under kContactSpeedOn (leaves above
+//     kContactSpeedOff). Deliberately loose: a generated foot on the floor is rarely still, it
+//     skates (the demo model's planted feet slide at 0.5-0.9 m/s, which Lodge's metric counts as
+//     sliding from 0.3 m/s); those are the contacts FOOT_LOCK exists to pin. What the speed test
+//     excludes is a foot passing low through a fast step or kick.
 // The two thresholds of each test (hysteresis) keep a foot that hovers near a threshold from
 // flickering in and out of contact.
 //

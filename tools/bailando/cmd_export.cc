@@ -52,7 +52,7 @@ class ExportCommand : public Command {
     }
     motion::MotionCleaner::Outputs outputs;
     outputs.rotations = true;
-    outputs.foot_contacts = !cleanup_.contacts_path.empty();
+    outputs.foot_contacts = true;  // for ReportCleanup
     motion::MotionCleaner cleaner(skeleton, cleanup_.Value(), outputs, kDanceFps);
     absl::StatusOr<motion::CleanedMotion> cleaned = cleaner.Convert(joints.values, joints.rows);
     if (!cleaned.ok()) {
@@ -83,13 +83,7 @@ class ExportCommand : public Command {
         "export: forward kinematics of the rotations vs the joints (cleanup %s): mean %.2f mm, "
         "p99 %.2f mm, max %.2f mm\n",
         cleanup_.name, error.mean_mm, error.p99_mm, error.max_mm);
-    if (cleanup_.Value() != motion::MotionCleanup::kNone) {
-      const motion::PositionError moved =
-          motion::MeasurePositionError(cleaned->joints, joints.values);
-      std::cerr << absl::StrFormat(
-          "export: the cleanup moved the joints by mean %.2f mm, p99 %.2f mm, max %.2f mm\n",
-          moved.mean_mm, moved.p99_mm, moved.max_mm);
-    }
+    ReportCleanup(cleanup_.Value(), joints.values, *cleaned);
     return absl::OkStatus();
   }
 

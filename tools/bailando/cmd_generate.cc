@@ -66,10 +66,11 @@ class GenerateCommand : public Command {
     const int64_t n = static_cast<int64_t>(codes.up.size());
     const int64_t frames = n * model->info().frames_per_code;
     motion::MotionCleaner::Outputs outputs;
-    outputs.foot_contacts = !cleanup_.contacts_path.empty();
+    outputs.foot_contacts = true;  // for ReportCleanup
     motion::MotionCleaner cleaner(model->info().rest_skeleton, cleanup_.Value(), outputs,
                                   kDanceFps);
     ASSIGN_OR_RETURN(motion::CleanedMotion cleaned, cleaner.Convert(joints, frames));
+    ReportCleanup(cleanup_.Value(), joints, cleaned);
     joints = std::move(cleaned.joints);
     if (!cleanup_.contacts_path.empty()) {
       RETURN_IF_ERROR(WriteFootContacts(cleanup_.contacts_path, cleaned.foot_contacts, frames));

@@ -1,9 +1,12 @@
 // Shared option groups of the `bailando` sub-commands.
 #include "tools/bailando/options.h"
 
+#include <algorithm>
+#include <cmath>
 #include <iostream>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "core/common/constants.h"
 #include "core/common/npy.h"
 #include "core/common/status_macros.h"
@@ -74,6 +77,38 @@ absl::Status WriteFootContacts(const std::string& path, const std::vector<uint8_
   array.shape = {frames, motion::kNumFootContacts};
   array.data = contacts;
   return WriteNpy(path, array);
+}
+
+void ReportCleanup(motion::MotionCleanup cleanup, absl::Span<const float> raw,
+                   const motion::CleanedMotion& cleaned) {
+  if (cleanup == motion::MotionCleanup::kNone) return;
+  double sum = 0, max = 0, free_sum = 0;
+  int64_t free_frames = 0;
+  for (int64_t f = 0; f < cleaned.num_frames; ++f) {
+    bool contact = false;
+    for (int c = 0; c < motion::kNumFootContacts; ++c) {
+      contact |= cleaned.foot_contacts[f * motion::kNumFootContacts + c] != 0;
+    }
+    free_frames += contact ? 0 : 1;
+    for (int j = 0; j < kNumJoints; ++j) {
+      double d2 = 0;
+      for (int c = 0; c < 3; ++c) {
+        const double d =
+            cleaned.joints[(f * kNumJoints + j) * 3 + c] - raw[(f * kNumJoints + j) * 3 + c];
+        d2 += d * d;
+      }
+      const double mm = 1000 * std::sqrt(d2);
+      sum += mm;
+      max = std::max(max, mm);
+      if (!contact) free_sum += mm;
+    }
+  }
+  const double joints = static_cast<double>(kNumJoints);
+  std::cerr << absl::StrFormat(
+      "cleanup %s: the joints moved by mean %.2f mm, max %.2f mm; in the %d frames without a foot "
+      "contact by mean %.2f mm\n",
+      motion::MotionCleanupName(cleanup), sum / (joints * std::max<int64_t>(1, cleaned.num_frames)),
+      max, free_frames, free_frames > 0 ? free_sum / (joints * free_frames) : 0.0);
 }
 
 void ReportPrecisionFallback(const ModelInfo& info) {

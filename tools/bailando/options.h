@@ -54,6 +54,11 @@ struct CleanupOptions {
 // right toe (motion::kFootContactJoints), 1 = in contact (docs/motion.md, "Foot contacts").
 absl::Status WriteFootContacts(const std::string& path, const std::vector<uint8_t>& contacts,
                                int64_t frames);
+// On stderr, what a cleanup did to `raw` ((frames, 24, 3)): how far the joints moved (mean, max)
+// over all frames and over the frames without any foot contact (cleaned.foot_contacts, which
+// must be filled), in millimetres; nothing for kNone.
+void ReportCleanup(motion::MotionCleanup cleanup, absl::Span<const float> raw,
+                   const motion::CleanedMotion& cleaned);
 
 // --storage / --dtype f32 | f16 | bf16.
 CLI::Option* AddStorageOption(CLI::App& app, const std::string& name, std::string* storage);
