@@ -2,7 +2,6 @@
 find_package(benchmark CONFIG REQUIRED)
 add_subdirectory(audio)
 add_subdirectory(cleanup)
-add_subdirectory(cleanup)
 add_subdirectory(model)
 add_subdirectory(motion)
 add_subdirectory(service)
