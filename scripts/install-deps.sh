@@ -15,6 +15,8 @@ PACKAGES=(
   libsndfile1-dev libsamplerate0-dev
   # configs, metrics endpoint, command lines, hashing in tests
   nlohmann-json3-dev libcpp-httplib-dev libcli11-dev libssl-dev
+  # the /metrics text exposition (prometheus-cpp core)
+  prometheus-cpp-dev
   # the HTTP gateway's live WebSocket (GET /v1/live): websocketpp's header-only protocol core
   libwebsocketpp-dev
   # FFTs of the music front end; GIF previews

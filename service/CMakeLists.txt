@@ -9,6 +9,8 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 # The gateway's live WebSocket (/v1/live): websocketpp's header-only protocol core
 # (libwebsocketpp-dev), without its Boost.Asio transport (service/live_socket.cc).
 find_package(websocketpp CONFIG REQUIRED)
+# The /metrics text exposition (service/metrics.cc): prometheus-cpp's core (prometheus-cpp-dev).
+find_package(prometheus-cpp CONFIG REQUIRED)
 
 add_library(bailando_service
   admission.cc
@@ -44,6 +46,7 @@ target_link_libraries(bailando_service
          absl::status absl::statusor absl::strings absl::str_format absl::time absl::span
          Threads::Threads
   PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json OpenSSL::SSL OpenSSL::Crypto
+          prometheus-cpp::core
           websocketpp::websocketpp)
 
 add_library(bailando_server_flags server_flags.cc)

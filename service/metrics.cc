@@ -1,14 +1,14 @@
 // Prometheus primitives and text exposition.
 #include "service/metrics.h"
 
+#include <prometheus/client_metric.h>
+#include <prometheus/metric_family.h>
+#include <prometheus/text_serializer.h>
+
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <limits>
-
-#include "absl/strings/str_cat.h"
-#include "absl/strings/str_replace.h"
 
 namespace bailando::service {
 
@@ -83,20 +83,6 @@ std::vector<double> ExponentialBuckets(double lo, double factor, int count) {
   return bounds;
 }
 
-std::string FormatMetricValue(double value) {
-  if (std::isnan(value)) return "NaN";
-  if (std::isinf(value)) return value > 0 ? "+Inf" : "-Inf";
-  if (value == std::floor(value) && std::fabs(value) < 1e15) {
-    return absl::StrCat(static_cast<int64_t>(value));
-  }
-  char buffer[32];
-  for (int precision = 6; precision <= 17; ++precision) {  // shortest form that round-trips
-    std::snprintf(buffer, sizeof(buffer), "%.*g", precision, value);
-    if (std::strtod(buffer, nullptr) == value) break;
-  }
-  return buffer;
-}
-
 struct MetricsRegistry::Entry {
   enum class Kind { kCounter, kCounterFamily, kHistogram, kGauge } kind;
   std::string name;
@@ -123,28 +109,26 @@ bool ValidMetricName(const std::string& name) {
   return true;
 }
 
-// Label values escape backslash, double quote and newline; HELP text escapes backslash and newline.
-std::string EscapeLabelValue(const std::string& v) {
-  return absl::StrReplaceAll(v, {{"\\", "\\\\"}, {"\"", "\\\""}, {"\n", "\\n"}});
-}
-std::string EscapeHelp(const std::string& v) {
-  return absl::StrReplaceAll(v, {{"\\", "\\\\"}, {"\n", "\\n"}});
-}
-
 }  // namespace
 
-void MetricsRegistry::CheckNewName(const std::string& name) const {
+void MetricsRegistry::CheckNew(const std::string& name, const std::string& help) const {
   bool ok = ValidMetricName(name);
   for (const auto& e : entries_) ok = ok && e->name != name;
   if (!ok) {
     std::cerr << "MetricsRegistry: invalid or duplicate metric name '" << name << "'\n";
     std::abort();
   }
+  // prometheus-cpp 1.0.1 writes HELP as given, unescaped.
+  if (help.find_first_of("\\\n") != std::string::npos) {
+    std::cerr << "MetricsRegistry: the help text of '" << name
+              << "' must be one line without backslashes\n";
+    std::abort();
+  }
 }
 
 Counter& MetricsRegistry::AddCounter(const std::string& name, const std::string& help) {
   std::lock_guard<std::mutex> lock(mu_);
-  CheckNewName(name);
+  CheckNew(name, help);
   auto e = std::make_unique<Entry>();
   e->kind = Entry::Kind::kCounter;
   e->name = name;
@@ -158,7 +142,7 @@ Counter& MetricsRegistry::AddCounter(const std::string& name, const std::string&
 CounterFamily& MetricsRegistry::AddCounterFamily(const std::string& name, const std::string& help,
                                                  const std::string& label_name) {
   std::lock_guard<std::mutex> lock(mu_);
-  CheckNewName(name);
+  CheckNew(name, help);
   auto e = std::make_unique<Entry>();
   e->kind = Entry::Kind::kCounterFamily;
   e->name = name;
@@ -172,7 +156,7 @@ CounterFamily& MetricsRegistry::AddCounterFamily(const std::string& name, const 
 Histogram& MetricsRegistry::AddHistogram(const std::string& name, const std::string& help,
                                          std::vector<double> upper_bounds) {
   std::lock_guard<std::mutex> lock(mu_);
-  CheckNewName(name);
+  CheckNew(name, help);
   auto e = std::make_unique<Entry>();
   e->kind = Entry::Kind::kHistogram;
   e->name = name;
@@ -186,7 +170,7 @@ Histogram& MetricsRegistry::AddHistogram(const std::string& name, const std::str
 void MetricsRegistry::AddGauge(const std::string& name, const std::string& help,
                                std::function<double()> read) {
   std::lock_guard<std::mutex> lock(mu_);
-  CheckNewName(name);
+  CheckNew(name, help);
   auto e = std::make_unique<Entry>();
   e->kind = Entry::Kind::kGauge;
   e->name = name;
@@ -195,43 +179,68 @@ void MetricsRegistry::AddGauge(const std::string& name, const std::string& help,
   entries_.push_back(std::move(e));
 }
 
+namespace {
+
+prometheus::ClientMetric Sample(double value, prometheus::MetricType type) {
+  prometheus::ClientMetric metric;
+  if (type == prometheus::MetricType::Counter) {
+    metric.counter.value = value;
+  } else {
+    metric.gauge.value = value;
+  }
+  return metric;
+}
+
+prometheus::ClientMetric HistogramSample(const Histogram::Snapshot& s) {
+  prometheus::ClientMetric metric;
+  metric.histogram.sample_count = s.count;
+  metric.histogram.sample_sum = s.sum;
+  for (size_t i = 0; i < s.cumulative_counts.size(); ++i) {
+    const double bound =
+        i < s.upper_bounds.size() ? s.upper_bounds[i] : std::numeric_limits<double>::infinity();
+    metric.histogram.bucket.push_back({s.cumulative_counts[i], bound});
+  }
+  return metric;
+}
+
+}  // namespace
+
+// The metrics as prometheus-cpp's data model, written by its TextSerializer (format 0.0.4:
+// escaping, number formatting and layout are the library's).
 std::string MetricsRegistry::RenderText() const {
   std::lock_guard<std::mutex> lock(mu_);
-  std::string out;
+  std::vector<prometheus::MetricFamily> families;
   for (const auto& e : entries_) {
-    const char* type = "gauge";
-    if (e->kind == Entry::Kind::kCounter || e->kind == Entry::Kind::kCounterFamily)
-      type = "counter";
-    if (e->kind == Entry::Kind::kHistogram) type = "histogram";
-    absl::StrAppend(&out, "# HELP ", e->name, " ", EscapeHelp(e->help), "\n# TYPE ", e->name, " ",
-                    type, "\n");
+    prometheus::MetricFamily family;
+    family.name = e->name;
+    family.help = e->help;
     switch (e->kind) {
       case Entry::Kind::kCounter:
-        absl::StrAppend(&out, e->name, " ", e->counter->value(), "\n");
+        family.type = prometheus::MetricType::Counter;
+        family.metric.push_back(
+            Sample(static_cast<double>(e->counter->value()), prometheus::MetricType::Counter));
         break;
       case Entry::Kind::kCounterFamily:
+        family.type = prometheus::MetricType::Counter;
         for (const auto& [label, value] : e->family->Snapshot()) {
-          absl::StrAppend(&out, e->name, "{", e->family->label_name(), "=\"",
-                          EscapeLabelValue(label), "\"} ", value, "\n");
+          prometheus::ClientMetric metric =
+              Sample(static_cast<double>(value), prometheus::MetricType::Counter);
+          metric.label.push_back({e->family->label_name(), label});
+          family.metric.push_back(std::move(metric));
         }
         break;
       case Entry::Kind::kGauge:
-        absl::StrAppend(&out, e->name, " ", FormatMetricValue(e->gauge()), "\n");
+        family.type = prometheus::MetricType::Gauge;
+        family.metric.push_back(Sample(e->gauge(), prometheus::MetricType::Gauge));
         break;
-      case Entry::Kind::kHistogram: {
-        const Histogram::Snapshot s = e->histogram->snapshot();
-        for (size_t i = 0; i < s.cumulative_counts.size(); ++i) {
-          const std::string le =
-              i < s.upper_bounds.size() ? FormatMetricValue(s.upper_bounds[i]) : "+Inf";
-          absl::StrAppend(&out, e->name, "_bucket{le=\"", le, "\"} ", s.cumulative_counts[i], "\n");
-        }
-        absl::StrAppend(&out, e->name, "_sum ", FormatMetricValue(s.sum), "\n", e->name, "_count ",
-                        s.count, "\n");
+      case Entry::Kind::kHistogram:
+        family.type = prometheus::MetricType::Histogram;
+        family.metric.push_back(HistogramSample(e->histogram->snapshot()));
         break;
-      }
     }
+    families.push_back(std::move(family));
   }
-  return out;
+  return prometheus::TextSerializer().Serialize(families);
 }
 
 }  // namespace bailando::service

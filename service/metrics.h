@@ -1,6 +1,8 @@
-// Minimal Prometheus metrics: counters, gauges, histograms, a registry, and the text exposition
-// format 0.0.4, written by hand (prometheus-cpp, in Debian 12 as prometheus-cpp-dev 1.0.1, is not
-// used). Thread-safe; cheap enough to update on every model step.
+// Prometheus metrics: counters, gauges read at scrape time, histograms with the quantile estimate
+// the load generator and tests use, and a registry whose text exposition (format 0.0.4) is
+// prometheus-cpp's (Debian's prometheus-cpp-dev: its data model and TextSerializer). The
+// primitives stay here because they are lock-free (counters) or one short lock (histograms) on
+// every model step, and because gauges are callbacks into their owners. Thread-safe.
 #pragma once
 
 #include <atomic>
@@ -75,8 +77,8 @@ class MetricsRegistry {
   MetricsRegistry(const MetricsRegistry&) = delete;
   MetricsRegistry& operator=(const MetricsRegistry&) = delete;
 
-  // Names must match [a-zA-Z_:][a-zA-Z0-9_:]* and be unique (checked; violations abort at
-  // registration, which happens at start-up only).
+  // Names must match [a-zA-Z_:][a-zA-Z0-9_:]* and be unique, help texts must be one line without
+  // backslashes (checked; violations abort at registration, which happens at start-up only).
   Counter& AddCounter(const std::string& name, const std::string& help);
   CounterFamily& AddCounterFamily(const std::string& name, const std::string& help,
                                   const std::string& label_name);
@@ -89,14 +91,10 @@ class MetricsRegistry {
 
  private:
   struct Entry;
-  void CheckNewName(const std::string& name) const;
+  void CheckNew(const std::string& name, const std::string& help) const;
 
   mutable std::mutex mu_;
   std::vector<std::unique_ptr<Entry>> entries_;
 };
-
-// Prometheus number format: integers without a fraction, "+Inf"/"-Inf"/"NaN", otherwise the
-// shortest round-trip decimal.
-std::string FormatMetricValue(double value);
 
 }  // namespace bailando::service

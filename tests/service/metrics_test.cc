@@ -1,4 +1,5 @@
-// Prometheus primitives: counting, bucketing, quantiles and the exact text format.
+// Prometheus primitives: counting, bucketing, quantiles, and the exact text prometheus-cpp
+// writes for them.
 #include "service/metrics.h"
 
 #include <gtest/gtest.h>
@@ -48,7 +49,7 @@ TEST(MetricsTest, RendersTheTextExpositionFormat) {
       registry.AddCounterFamily("rejections_total", "Rejected \"x\".", "reason");
   by_reason.WithLabel("queue_full").Increment();
   by_reason.WithLabel("a\"b").Increment(2);
-  registry.AddGauge("active", "Active.\nNow.", [] { return 2.5; });
+  registry.AddGauge("active", "Active now.", [] { return 2.5; });
   Histogram& h = registry.AddHistogram("latency_seconds", "Latency.", {0.005, 0.1});
   h.Observe(0.0009765625);  // binary fractions: the sum is exact
   h.Observe(0.0625);
@@ -61,24 +62,19 @@ TEST(MetricsTest, RendersTheTextExpositionFormat) {
             "# TYPE rejections_total counter\n"
             "rejections_total{reason=\"a\\\"b\"} 2\n"
             "rejections_total{reason=\"queue_full\"} 1\n"
-            "# HELP active Active.\\nNow.\n"
+            "# HELP active Active now.\n"
             "# TYPE active gauge\n"
             "active 2.5\n"
             "# HELP latency_seconds Latency.\n"
             "# TYPE latency_seconds histogram\n"
+            "latency_seconds_count 3\n"
+            "latency_seconds_sum 0.5634765625\n"
             "latency_seconds_bucket{le=\"0.005\"} 1\n"
             "latency_seconds_bucket{le=\"0.1\"} 2\n"
-            "latency_seconds_bucket{le=\"+Inf\"} 3\n"
-            "latency_seconds_sum 0.5634765625\n"
-            "latency_seconds_count 3\n");
+            "latency_seconds_bucket{le=\"+Inf\"} 3\n");
 }
 
-TEST(MetricsTest, FormatsValuesShortestRoundTrip) {
-  EXPECT_EQ(FormatMetricValue(3), "3");
-  EXPECT_EQ(FormatMetricValue(0.1), "0.1");
-  EXPECT_EQ(FormatMetricValue(1.0 / 3), "0.3333333333333333");
-  EXPECT_EQ(FormatMetricValue(INFINITY), "+Inf");
-  EXPECT_EQ(FormatMetricValue(NAN), "NaN");
+TEST(MetricsTest, ExponentialBucketsMultiply) {
   EXPECT_EQ(ExponentialBuckets(0.5, 2, 3), (std::vector<double>{0.5, 1, 2}));
 }
 
@@ -87,6 +83,8 @@ TEST(MetricsDeathTest, DuplicateOrInvalidNamesAbort) {
   registry.AddCounter("x_total", "x");
   EXPECT_DEATH(registry.AddCounter("x_total", "again"), "duplicate");
   EXPECT_DEATH(registry.AddCounter("9bad", "bad"), "invalid");
+  // prometheus-cpp 1.0.1 writes HELP text as given: a newline would end the line early.
+  EXPECT_DEATH(registry.AddCounter("y_total", "two\nlines"), "one line");
 }
 
 }  // namespace
