@@ -17,5 +17,5 @@ add_library(bailando_metrics
 add_library(bailando::metrics ALIAS bailando_metrics)
 bailando_target_defaults(bailando_metrics)
 target_link_libraries(bailando_metrics
-  PUBLIC bailando_common absl::status absl::statusor absl::span
-  PRIVATE bailando_motion Eigen3::Eigen absl::strings nlohmann_json::nlohmann_json)
+  PUBLIC bailando_common bailando_motion absl::status absl::statusor absl::span
+  PRIVATE Eigen3::Eigen absl::strings nlohmann_json::nlohmann_json)

@@ -208,6 +208,7 @@ void AddPlausibility(const PlausibilitySummary& p, const std::string& suffix, nl
 // One clip's plausibility keys (docs/metrics.md, "metrics.json").
 void AddClipPlausibility(const Plausibility& p, nlohmann::json* j) {
   (*j)["floor_height"] = p.floor_height;
+  if (p.floor_window_seconds > 0) (*j)["floor_window_s"] = p.floor_window_seconds;
   (*j)["foot_skating_ratio"] = OptionalNumber(p.skating.ratio);
   (*j)["foot_skating_ratio_left"] = OptionalNumber(p.skating.left);
   (*j)["foot_skating_ratio_right"] = OptionalNumber(p.skating.right);
@@ -288,7 +289,8 @@ absl::StatusOr<std::vector<MotionClip>> ReadMotionDir(const std::string& dir) {
   return clips;
 }
 
-absl::StatusOr<ClipMeasures> MeasureClip(const MotionClip& clip, const MeasureOptions& options) {
+absl::StatusOr<ClipMeasures> MeasureClip(const MotionClip& clip,
+                                         const PlausibilityOptions& options) {
   absl::StatusOr<MotionFeatures> features = ExtractMotionFeatures(clip.joints, clip.frames);
   if (!features.ok()) {
     return absl::Status(features.status().code(),
@@ -317,7 +319,7 @@ absl::StatusOr<ClipMeasures> MeasureClip(const MotionClip& clip, const MeasureOp
     const BeatAlignResult b = DanceBeatAlignScore(clip.joints.data(), clip.frames, clip.beat60);
     if (b.defined) c.bas = b.score;
   }
-  c.plausibility = MeasurePlausibility(clip.joints, clip.frames, options.floor_height);
+  c.plausibility = MeasurePlausibility(clip.joints, clip.frames, options);
   return m;
 }
 

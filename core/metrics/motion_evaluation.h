@@ -61,13 +61,9 @@ struct ClipMeasures {
   double speed_sum = 0;                   // m/s summed over the clip's frame steps
   int64_t speed_steps = 0;
 };
-struct MeasureOptions {
-  // The floor (y, metres, in the joints' frame) for the foot skating and the ground penetration;
-  // nullopt: Lodge's floor under frame 0's toes (LodgeFloorHeight), clip by clip.
-  std::optional<double> floor_height;
-};
+// `options`: the floor and skeleton of the plausibility measures (plausibility.h).
 absl::StatusOr<ClipMeasures> MeasureClip(const MotionClip& clip,
-                                         const MeasureOptions& options = {});
+                                         const PlausibilityOptions& options = {});
 
 // The plausibility measures of a set (docs/metrics.md, "Plausibility").
 struct PlausibilitySummary {

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <deque>
 #include <utility>
 #include <vector>
 
@@ -78,11 +79,12 @@ double LodgeFloorHeight(absl::Span<const float> joints) {
   return std::min(left, right);
 }
 
-FootSkating FootSkatingRatio(absl::Span<const float> joints, int64_t frames, double floor_height) {
-  const float floor = static_cast<float>(floor_height);
+FootSkating FootSkatingRatio(absl::Span<const float> joints, int64_t frames,
+                             absl::Span<const float> floor_per_frame) {
   const int64_t n = ReferenceFrames(frames);
   FootSkating out;
   for (int64_t s = 0; s < n; ++s) {
+    const float floor = floor_per_frame[s * kReferenceFrameStep];
     // Lodge's velocity of the last frame is 0: it never slides.
     const bool has_next = s + 1 < n;
     if (InContact(joints, s, kLeftFootJoints, floor)) {
@@ -104,6 +106,27 @@ FootSkating FootSkatingRatio(absl::Span<const float> joints, int64_t frames, dou
     out.ratio = out.right;
   }
   return out;
+}
+
+std::vector<float> TrackingFloor(absl::Span<const float> joints, int64_t frames,
+                                 int64_t half_window) {
+  std::vector<float> lowest(frames), floor(frames);
+  for (int64_t f = 0; f < frames; ++f) {
+    lowest[f] = std::min(At(joints, f, kLeftFoot, 1), At(joints, f, kRightFoot, 1));
+  }
+  // Sliding minimum over [f - half_window, f + half_window]: a deque of frames whose lowest toes
+  // increase from front to back (each frame enters and leaves once).
+  std::deque<int64_t> window;
+  int64_t next = 0;  // the next frame to enter
+  for (int64_t f = 0; f < frames; ++f) {
+    for (; next < frames && next <= f + half_window; ++next) {
+      while (!window.empty() && lowest[window.back()] >= lowest[next]) window.pop_back();
+      window.push_back(next);
+    }
+    while (window.front() < f - half_window) window.pop_front();
+    floor[f] = lowest[window.front()];
+  }
+  return floor;
 }
 
 std::optional<double> PhysicalFootContactLoss(absl::Span<const float> joints, int64_t frames) {
@@ -191,9 +214,15 @@ BoneLengthVariation MeasureBoneLengthVariation(absl::Span<const float> joints, i
   return out;
 }
 
-absl::StatusOr<RotationTurn> MeasureRotationTurn(absl::Span<const float> joints, int64_t frames) {
-  absl::StatusOr<motion::RestSkeleton> skeleton = motion::EstimateRestSkeleton(joints, frames);
-  if (!skeleton.ok()) return skeleton.status();
+absl::StatusOr<RotationTurn> MeasureRotationTurn(absl::Span<const float> joints, int64_t frames,
+                                                 const motion::RestSkeleton* skeleton) {
+  motion::RestSkeleton own;
+  if (skeleton == nullptr) {
+    absl::StatusOr<motion::RestSkeleton> estimated = motion::EstimateRestSkeleton(joints, frames);
+    if (!estimated.ok()) return estimated.status();
+    own = *estimated;
+    skeleton = &own;
+  }
   motion::InverseKinematics ik(*skeleton);
   absl::StatusOr<motion::MotionFrames> rotations = ik.Convert(joints, frames);
   if (!rotations.ok()) return rotations.status();
@@ -207,15 +236,21 @@ absl::StatusOr<RotationTurn> MeasureRotationTurn(absl::Span<const float> joints,
 }
 
 Plausibility MeasurePlausibility(absl::Span<const float> joints, int64_t frames,
-                                 std::optional<double> floor_height) {
+                                 const PlausibilityOptions& options) {
   Plausibility out;
-  out.floor_height = floor_height.has_value() ? *floor_height : LodgeFloorHeight(joints);
-  out.skating = FootSkatingRatio(joints, frames, out.floor_height);
+  out.floor_height = options.floor_height.value_or(LodgeFloorHeight(joints));
+  out.floor_window_seconds = options.floor_window_seconds;
+  const std::vector<float> floor =
+      out.floor_window_seconds > 0
+          ? TrackingFloor(joints, frames, std::llround(out.floor_window_seconds * kDanceFps / 2))
+          : std::vector<float>(frames, static_cast<float>(out.floor_height));
+  out.skating = FootSkatingRatio(joints, frames, floor);
   const std::optional<double> loss = PhysicalFootContactLoss(joints, frames);
   if (loss.has_value()) out.pfc = *loss * kPfcScale;
   out.penetration = MeasureGroundPenetration(joints, frames, out.floor_height);
   out.bones = MeasureBoneLengthVariation(joints, frames);
-  absl::StatusOr<RotationTurn> turn = MeasureRotationTurn(joints, frames);
+  absl::StatusOr<RotationTurn> turn = MeasureRotationTurn(
+      joints, frames, options.skeleton.has_value() ? &*options.skeleton : nullptr);
   if (turn.ok()) {
     out.turn = *turn;
   } else {

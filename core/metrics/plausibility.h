@@ -18,9 +18,11 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "core/motion/rest_skeleton.h"
 
 namespace bailando::metrics {
 
@@ -50,9 +52,10 @@ inline constexpr double kRotationPopDegrees = 30.0;
 // The floor height (y, metres) Lodge's code puts under a clip: from frame 0's toes (above).
 double LodgeFloorHeight(absl::Span<const float> joints);
 
-// Lodge's calc_foot_skating_ratio per foot, on frames 0, 2, 4, ... with the floor at
-// `floor_height`: the share of contact frames in which the foot slides. nullopt for a foot that
-// is never in contact (Lodge divides 0 by 0).
+// Lodge's calc_foot_skating_ratio per foot, on frames 0, 2, 4, ... with the floor of each 60 fps
+// frame in `floor` ((frames,), y in metres: Lodge's is one height, LodgeFloorHeight, for every
+// frame): the share of contact frames in which the foot slides. nullopt for a foot that is never
+// in contact (Lodge divides 0 by 0).
 struct FootSkating {
   int64_t left_contacts = 0, right_contacts = 0;  // 30 fps frames in contact
   int64_t left_slides = 0, right_slides = 0;      // of which slide
@@ -60,7 +63,15 @@ struct FootSkating {
   // The clip's ratio: the mean of the defined sides (nullopt when neither is).
   std::optional<double> ratio;
 };
-FootSkating FootSkatingRatio(absl::Span<const float> joints, int64_t frames, double floor_height);
+FootSkating FootSkatingRatio(absl::Span<const float> joints, int64_t frames,
+                             absl::Span<const float> floor);
+
+// A floor that follows the dancer (not Lodge's): at each 60 fps frame, the lowest toe (SMPL 10,
+// 11) over the frames at most `half_window` frames before or after it ((frames,), metres). For
+// dances whose root drifts vertically (the demo model rises by about 1 cm/s), on which a fixed
+// floor finds contacts only in the first seconds.
+std::vector<float> TrackingFloor(absl::Span<const float> joints, int64_t frames,
+                                 int64_t half_window);
 
 // EDGE's Physical Foot Contact loss of one clip (calc_physical_score's foot_loss, before the
 // x 10000), on frames 0, 2, 4, ...: the mean over 30 fps frames s = 0..S-3 of
@@ -90,8 +101,10 @@ struct BoneLengthVariation {
 BoneLengthVariation MeasureBoneLengthVariation(absl::Span<const float> joints, int64_t frames);
 
 // The largest turn of any joint's local rotation between consecutive frames (degrees), with the
-// rotations from the project's inverse kinematics (core/motion/kinematics.h) on the clip's own
-// median-length skeleton (motion::EstimateRestSkeleton), as `bailando export` without --model.
+// rotations from the project's inverse kinematics (core/motion/kinematics.h) on `skeleton` (a
+// model's: what the service streams and `bailando export --model` writes), or when it is null on
+// the clip's own median-length skeleton (motion::EstimateRestSkeleton), as `bailando export`
+// without --model.
 struct RotationTurn {
   double max_degrees = 0;
   int joint = 0;      // SMPL index
@@ -99,12 +112,23 @@ struct RotationTurn {
   int64_t pops = 0;   // frames in which some joint turns more than kRotationPopDegrees
 };
 // INVALID_ARGUMENT when the inverse kinematics refuses the clip (a bone shorter than 0.1 mm).
-absl::StatusOr<RotationTurn> MeasureRotationTurn(absl::Span<const float> joints, int64_t frames);
+absl::StatusOr<RotationTurn> MeasureRotationTurn(absl::Span<const float> joints, int64_t frames,
+                                                 const motion::RestSkeleton* skeleton = nullptr);
 
-// Everything above for one clip. `floor_height` (metres) replaces Lodge's frame-0 floor for the
-// skating and the penetration when given.
+// What the measures may be told instead of what they assume.
+struct PlausibilityOptions {
+  // The floor (y, metres, in the joints' frame) for the skating and the penetration; nullopt:
+  // Lodge's floor under frame 0's toes (LodgeFloorHeight), clip by clip.
+  std::optional<double> floor_height;
+  // > 0: the skating's floor is TrackingFloor over a window of this many seconds (centred;
+  // the penetration keeps the fixed floor above).
+  double floor_window_seconds = 0;
+  // The skeleton for the rotation turn; nullopt: the clip's own (MeasureRotationTurn).
+  std::optional<motion::RestSkeleton> skeleton;
+};
 struct Plausibility {
-  double floor_height = 0;  // the floor used, metres
+  double floor_height = 0;          // the fixed floor used, metres
+  double floor_window_seconds = 0;  // > 0: the skating used a tracking floor
   FootSkating skating;
   std::optional<double> pfc;  // the clip's loss x kPfcScale
   GroundPenetration penetration;
@@ -112,7 +136,8 @@ struct Plausibility {
   std::optional<RotationTurn> turn;  // nullopt when the inverse kinematics refused the clip
   std::string turn_error;            // then why
 };
+// Everything above for one clip.
 Plausibility MeasurePlausibility(absl::Span<const float> joints, int64_t frames,
-                                 std::optional<double> floor_height = std::nullopt);
+                                 const PlausibilityOptions& options = {});
 
 }  // namespace bailando::metrics

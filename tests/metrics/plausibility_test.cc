@@ -129,11 +129,15 @@ void Drift(std::vector<float>* joints, int joint, int axis, double step_per_fram
   }
 }
 
+std::vector<float> Floor(int64_t frames, float height) {
+  return std::vector<float>(frames, height);
+}
+
 TEST(FootSkating, CountsContactFramesThatSlideAsLodgeDoes) {
   constexpr int64_t kFrames = 61;  // 31 frames at 30 fps
   std::vector<float> joints = StandingFrames(kFrames);
   ASSERT_EQ(LodgeFloorHeight(joints), 0.0);
-  FootSkating s = FootSkatingRatio(joints, kFrames, 0.0);
+  FootSkating s = FootSkatingRatio(joints, kFrames, Floor(kFrames, 0.0f));
   EXPECT_EQ(s.left_contacts, 31);
   EXPECT_EQ(s.right_contacts, 31);
   EXPECT_EQ(s.ratio, 0.0);
@@ -141,7 +145,7 @@ TEST(FootSkating, CountsContactFramesThatSlideAsLodgeDoes) {
   // The left toe slides 0.024 m in x a 30 fps frame: |mean(dx, dz)| = 0.012 > 0.01. Every contact
   // frame but the last (whose velocity Lodge sets to 0) slides.
   Drift(&joints, kLeftFoot, 0, 0.012);
-  s = FootSkatingRatio(joints, kFrames, 0.0);
+  s = FootSkatingRatio(joints, kFrames, Floor(kFrames, 0.0f));
   EXPECT_EQ(s.left_slides, 30);
   EXPECT_DOUBLE_EQ(*s.left, 30.0 / 31.0);
   EXPECT_EQ(*s.right, 0.0);
@@ -151,23 +155,51 @@ TEST(FootSkating, CountsContactFramesThatSlideAsLodgeDoes) {
   // components, so a horizontal speed of 0.54 m/s along x goes unnoticed).
   joints = StandingFrames(kFrames);
   Drift(&joints, kLeftAnkle, 0, 0.009);
-  EXPECT_EQ(FootSkatingRatio(joints, kFrames, 0.0).left_slides, 0);
+  EXPECT_EQ(FootSkatingRatio(joints, kFrames, Floor(kFrames, 0.0f)).left_slides, 0);
   // Lodge's quirk: equal and opposite x and z steps average to 0, whatever their size.
   joints = StandingFrames(kFrames);
   Drift(&joints, kRightAnkle, 0, 0.05);
   Drift(&joints, kRightAnkle, 2, -0.05);
-  EXPECT_EQ(FootSkatingRatio(joints, kFrames, 0.0).right_slides, 0);
+  EXPECT_EQ(FootSkatingRatio(joints, kFrames, Floor(kFrames, 0.0f)).right_slides, 0);
 
   // A foot lifted above the contact heights has no contact frame: its ratio is undefined and the
   // clip's ratio is the other foot's.
   joints = StandingFrames(kFrames);
   Drift(&joints, kRightAnkle, 2, 0.02);  // slides
   for (int64_t f = 0; f < kFrames; ++f) joints[(f * kNumJoints + kLeftAnkle) * 3 + 1] = 0.081f;
-  s = FootSkatingRatio(joints, kFrames, 0.0);
+  s = FootSkatingRatio(joints, kFrames, Floor(kFrames, 0.0f));
   EXPECT_FALSE(s.left.has_value());
   EXPECT_DOUBLE_EQ(*s.ratio, 30.0 / 31.0);
   // The floor raised by 0.03 m puts the lifted ankle back in contact.
-  EXPECT_EQ(FootSkatingRatio(joints, kFrames, 0.03).left_contacts, 31);
+  EXPECT_EQ(FootSkatingRatio(joints, kFrames, Floor(kFrames, 0.03f)).left_contacts, 31);
+}
+
+TEST(FootSkating, ATrackingFloorFollowsADriftingDancer) {
+  // The whole dancer rises 0.9 cm/s (the demo model's order) for 10 s; the left toe slides.
+  constexpr int64_t kFrames = 601;  // 301 frames at 30 fps
+  constexpr double kRise = 0.009 / kDanceFps;
+  std::vector<float> joints = StandingFrames(kFrames);
+  for (int j = 0; j < kNumJoints; ++j) Drift(&joints, j, 1, kRise);
+  Drift(&joints, kLeftFoot, 0, 0.012);
+  // Lodge's floor stays at frame 0's toes: the ankles (0.06 m up at frame 0) leave its 0.08 m
+  // band after 2.2 s, 60 fps frame 133: contacts at 30 fps frames 0..66 only.
+  const FootSkating fixed = FootSkatingRatio(joints, kFrames, Floor(kFrames, 0.0f));
+  EXPECT_EQ(fixed.right_contacts, 67);
+  EXPECT_EQ(fixed.left_slides, 67);
+  // The tracking floor (1 s either side) lags the toes by at most 30 frames of rise (0.27 cm):
+  // every frame is a contact, every one but the last slides on the left.
+  const std::vector<float> floor = TrackingFloor(joints, kFrames, 30);
+  EXPECT_EQ(floor[0], 0.0f);
+  EXPECT_NEAR(floor[300], 270 * kRise, 1e-6);  // frame 270's toe
+  EXPECT_NEAR(floor[600], 570 * kRise, 1e-6);
+  const FootSkating tracked = FootSkatingRatio(joints, kFrames, floor);
+  EXPECT_EQ(tracked.right_contacts, 301);
+  EXPECT_EQ(tracked.left_slides, 300);
+  EXPECT_EQ(*tracked.right, 0.0);
+  // MeasurePlausibility with a 2 s window: the same floor.
+  PlausibilityOptions options;
+  options.floor_window_seconds = 2.0;
+  EXPECT_EQ(MeasurePlausibility(joints, kFrames, options).skating.left_slides, 300);
 }
 
 TEST(FootSkating, LodgesFloorIsTheFirstFramesToes) {
@@ -288,6 +320,11 @@ TEST(RotationTurn, FindsTheJointAndFrameOfAKnownTurn) {
   EXPECT_EQ(turn.joint, kLeftKnee);
   EXPECT_EQ(turn.frame, 10);
   EXPECT_EQ(turn.pops, 1);
+  // The same on the skeleton given (what evaluate-motion --model does).
+  ASSERT_OK_AND_ASSIGN(const RotationTurn given, MeasureRotationTurn(joints, kFrames, &skeleton));
+  EXPECT_NEAR(given.max_degrees, 45.0, 0.01);
+  EXPECT_EQ(given.joint, kLeftKnee);
+  EXPECT_EQ(given.frame, 10);
   // All joints on one point: the inverse kinematics refuses the clip, and the clip's other
   // measures are still made.
   const std::vector<float> point(3 * kPoseChannels, 0.5f);

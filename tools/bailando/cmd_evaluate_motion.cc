@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <optional>
 #include <system_error>
 
@@ -16,6 +17,7 @@
 #include "core/common/file_io.h"
 #include "core/common/npy.h"
 #include "core/common/status_macros.h"
+#include "core/generation/dance_model.h"
 #include "core/metrics/motion_evaluation.h"
 #include "tools/bailando/command.h"
 
@@ -86,6 +88,12 @@ class EvaluateMotionCommand : public Command {
         "--floor-height", floor_height_,
         "floor height (y, metres, in the joints' frame) for the foot skating and the "
         "ground penetration; default: Lodge's, under each clip's first-frame toes");
+    app.add_option("--floor-window", floor_window_,
+                   "seconds > 0: the foot skating's floor follows the dancer, the lowest toe over "
+                   "a centred window this long (for dances that drift up or down; not Lodge's)");
+    app.add_option("--model", model_dir_,
+                   "take the rest skeleton for the rotation turns from this model folder (what "
+                   "the service streams); default: each clip's median bone lengths");
     app.add_option("--out", out_path_, "metrics JSON to write (docs/metrics.md)")->required();
   }
 
@@ -95,6 +103,14 @@ class EvaluateMotionCommand : public Command {
         return absl::InvalidArgumentError("--floor-height must be a finite height in metres");
       }
       options_.floor_height = floor_height_;
+    }
+    if (!std::isfinite(floor_window_) || floor_window_ < 0) {
+      return absl::InvalidArgumentError("--floor-window must be a number of seconds >= 0");
+    }
+    options_.floor_window_seconds = floor_window_;
+    if (!model_dir_.empty()) {
+      ASSIGN_OR_RETURN(const std::shared_ptr<DanceModel> model, DanceModel::Load(model_dir_));
+      options_.skeleton = model->info().rest_skeleton;
     }
     ASSIGN_OR_RETURN(const std::vector<std::string> generated_paths,
                      metrics::ListMotionDir(generated_dir_));
@@ -194,10 +210,11 @@ class EvaluateMotionCommand : public Command {
     }
   }
 
-  std::string generated_dir_, reference_dir_, music_dir_, out_path_;
+  std::string generated_dir_, reference_dir_, music_dir_, model_dir_, out_path_;
   double floor_height_ = 0;
+  double floor_window_ = 0;
   CLI::Option* floor_option_ = nullptr;
-  metrics::MeasureOptions options_;
+  metrics::PlausibilityOptions options_;
 };
 
 BAILANDO_REGISTER_COMMAND(EvaluateMotionCommand, "evaluate-motion",
