@@ -141,11 +141,12 @@ function tick(now) {
 }
 requestAnimationFrame(tick);
 
-// Beats passed since the last tick (not when jumping: a seek is no beat); live, also the beats
-// predicted from the committed ones (which come a period late).
+// Beats passed since the last tick (not when jumping in a file: a seek is no beat; a live clock
+// never jumps, however slowly the page draws); live, also the beats predicted from the committed
+// ones (which come a period late).
 function flashPassedBeats(time) {
   const last = playback.lastBeatTime;
-  if (time > last && time - last < 0.5) {
+  if (time > last && (live || time - last < 0.5)) {
     for (const beat of [...take.beats.slice(-8), ...take.predictedBeats()]) {
       if (beat > last && beat <= time) {
         playback.beatFlashes += 1;
@@ -269,6 +270,7 @@ function startTake(isLive) {
   updateProgress();
   ui.speedLabel.textContent = '';
   ui.liveDelay.hidden = !isLive;
+  ui.audio.hidden = isLive;  // a live take's music is not in the player
   ui.timings.replaceChildren(row('Frames', '–'));
   setDownloads(false);
   hideError();
@@ -682,6 +684,7 @@ window.bailandoViewer = Object.freeze({
   get liveDelay() { return take.delayStats(); },
   get playbackDelay() { return live && live.clock ? live.clock.delay : null; },
   get musicTime() { return live && live.capture ? live.capture.musicTime() : 0; },
+  get heardDelay() { return live && live.capture ? live.capture.heardDelay() : 0; },
   // The effective options the stream's header reports.
   get header() {
     const h = take.header || {};

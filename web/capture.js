@@ -24,9 +24,19 @@ export class PcmCapture {
       processorOptions: { chunkSeconds: CHUNK_SECONDS },
     });
     this.samples = 0;
+    this.startTime = null;  // the context's time of the first sample sent
+    const isFile = source !== 'microphone';
     this.worklet.port.onmessage = (event) => {
-      this.samples += event.data.byteLength / 2;
-      onPcm(event.data);
+      const { pcm, endFrame, silent } = event.data;
+      const n = pcm.byteLength / 2;
+      if (this.startTime === null) {
+        // A file's music starts with its first sound: the silence the graph makes before the
+        // element plays is not sent.
+        if (isFile && silent) return;
+        this.startTime = (endFrame - n) / this.context.sampleRate;
+      }
+      this.samples += n;
+      onPcm(pcm);
     };
     // The worklet's own output is silence; connected, so that the graph runs it.
     const mute = new GainNode(this.context, { gain: 0 });
@@ -48,7 +58,6 @@ export class PcmCapture {
     }
     this.input.connect(this.worklet);
     await this.context.resume();
-    this.startTime = this.context.currentTime;
     if (this.element) await this.element.play();
   }
 
@@ -56,11 +65,17 @@ export class PcmCapture {
     return this.context.sampleRate;
   }
 
-  // Seconds of music captured so far, by the audio clock (smooth; the chunks lag it by up to
-  // 20 ms).
+  // Seconds of music since its first sample was captured, by the audio clock (smooth; the
+  // chunks lag it by up to 20 ms).
   musicTime() {
     if (!this.context) return this.stoppedAt || 0;
+    if (this.startTime === null) return 0;
     return Math.max(0, this.context.currentTime - this.startTime);
+  }
+
+  // How late the music is heard (a file heard through the delay; 0 otherwise).
+  heardDelay() {
+    return this.delay ? this.delay.delayTime.value : 0;
   }
 
   // Seconds of music handed over as PCM.

@@ -17,6 +17,15 @@ if(TARGET bailando-web)
       --out ${CMAKE_CURRENT_BINARY_DIR}/web_viewer_test
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(web_viewer_test PROPERTIES LABELS web TIMEOUT 300)
+  # The page's Live source: Chromium's fake microphone playing a test clip (converted to WAV by
+  # ffmpeg at test time), a file played live, Stop and the slot, the token (live_test.mjs).
+  # Screenshot: <build>/tests/web/web_live_test/web-viewer-live.png.
+  add_test(NAME web_live_test
+    COMMAND ${BAILANDO_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/live_test.mjs
+      --server $<TARGET_FILE:bailando-server> --python ${BAILANDO_PYTHON}
+      --out ${CMAKE_CURRENT_BINARY_DIR}/web_live_test
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(web_live_test PROPERTIES LABELS web TIMEOUT 300)
 endif()
 add_test(NAME web_live_socket_test
   COMMAND ${BAILANDO_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/live_socket_test.mjs

@@ -188,6 +188,78 @@ export function createHarness(name, args) {
     return { page, problems };
   };
 
+  // ---- Downloads ----------------------------------------------------------------------------
+
+  // An empty folder the browser saves downloads into.
+  h.allowDownloads = async (dir) => {
+    fs.rmSync(dir, { recursive: true, force: true });
+    fs.mkdirSync(dir, { recursive: true });
+    const session = await h.browser.target().createCDPSession();
+    await session.send('Browser.setDownloadBehavior', { behavior: 'allow', downloadPath: dir });
+  };
+
+  // Clicks `button` and waits for the new file ending in `suffix` in `dir`.
+  h.download = async (page, button, dir, suffix) => {
+    const before = new Set(fs.readdirSync(dir));
+    await page.click(button);
+    const deadline = Date.now() + 60000;
+    while (Date.now() < deadline) {
+      const done = fs.readdirSync(dir).filter(
+        (f) => !before.has(f) && f.endsWith(suffix) && !f.endsWith('.crdownload'));
+      if (done.length > 0) {
+        await sleep(200);  // let Chromium finish the rename
+        return path.join(dir, done[0]);
+      }
+      await sleep(100);
+    }
+    const shown = await page.$eval('#error', (e) => (e.hidden ? '' : e.textContent));
+    h.check(false, `no ${suffix} download within 60 s${shown ? ` (page error: ${shown})` : ''}`);
+    return null;
+  };
+
+  h.checkGlb = (file) => {
+    const bytes = fs.readFileSync(file);
+    h.check(bytes.length > 20 && bytes.toString('latin1', 0, 4) === 'glTF' &&
+            bytes.readUInt32LE(4) === 2 && bytes.readUInt32LE(8) === bytes.length,
+            `.glb download ${path.basename(file)}: glTF 2 magic, length field = ${bytes.length} bytes`);
+  };
+
+  h.checkBvh = (file, frames) => {
+    const text = fs.readFileSync(file, 'utf8');
+    const m = /\nFrames:\s*(\d+)/.exec(text);
+    h.check(text.startsWith('HIERARCHY') && text.includes('\nMOTION') && m && Number(m[1]) === frames,
+            `.bvh download ${path.basename(file)}: HIERARCHY, MOTION, Frames: ${m ? m[1] : '?'} ` +
+            `(want ${frames}), ${text.length} bytes`);
+  };
+
+  h.checkNpy = (file, frames, firstPose) => {
+    const bytes = fs.readFileSync(file);
+    const magic = bytes.subarray(0, 8).equals(Buffer.from([0x93, 0x4e, 0x55, 0x4d, 0x50, 0x59, 1, 0]));
+    const headerLength = bytes.readUInt16LE(8);
+    const header = bytes.toString('latin1', 10, 10 + headerLength);
+    const want = `'shape': (${frames}, 24, 3)`;
+    h.check(magic && (10 + headerLength) % 64 === 0 && header.endsWith('\n') &&
+            header.includes("'descr': '<f4'") && header.includes("'fortran_order': False") &&
+            header.includes(want) && bytes.length === 10 + headerLength + frames * 72 * 4,
+            `.npy download ${path.basename(file)}: v1 header ${JSON.stringify(header.trim())}, ` +
+            `${bytes.length} bytes`);
+    // numpy itself reads it back, and frame 0 is what the page drew at frame 0.
+    const script = 'import sys, numpy as np\n' +
+                   'a = np.load(sys.argv[1])\n' +
+                   'print(a.shape, a.dtype, " ".join("%.6g" % v for v in a[0].ravel()))';
+    const result = spawnSync(h.python, ['-c', script, file], { encoding: 'utf8' });
+    const [shape, dtype] = [`(${frames}, 24, 3)`, 'float32'];
+    const ok = result.status === 0 && result.stdout.startsWith(`${shape} ${dtype}`);
+    h.check(ok, `numpy.load reads the .npy as ${shape} ${dtype}` +
+            (ok ? '' : `: ${result.stdout}${result.stderr}`));
+    if (ok && firstPose) {
+      const values = result.stdout.trim().split(/\s+/).slice(4).map(Number);
+      const most = Math.max(...values.map((v, i) => Math.abs(v - firstPose[i])));
+      h.check(most <= 1e-5 * Math.max(1, ...firstPose.map(Math.abs)),
+            `.npy frame 0 = the pose the page drew at frame 0 (max difference ${most})`);
+    }
+  };
+
   return h;
 }
 

@@ -10,14 +10,12 @@
 //        [--python /usr/bin/python3] [--model DIR (default: convert tests/data/bailando-tiny)]
 //        [--url http://host:port/ (a running server instead)] [--chromium /usr/bin/chromium]
 // Run from the repository root.
-import { spawnSync } from 'node:child_process';
-import fs from 'node:fs';
 import path from 'node:path';
 
 import { createHarness, hook, parseArgs, poseChange, sleep } from './harness.mjs';
 
 const h = createHarness('web_viewer_test', parseArgs(process.argv.slice(2)));
-const { check, log, outDir, python } = h;
+const { check, log, outDir } = h;
 const audioPath = path.resolve('tests/data/audio/synth120.flac');
 
 async function generate(page) {
@@ -75,76 +73,12 @@ function changedCells(a, b) {
 
 // ---- Downloads ------------------------------------------------------------------------------
 
-async function download(page, session, button, dir, suffix) {
-  const before = new Set(fs.readdirSync(dir));
-  await page.click(button);
-  const deadline = Date.now() + 60000;
-  while (Date.now() < deadline) {
-    const done = fs.readdirSync(dir).filter(
-      (f) => !before.has(f) && f.endsWith(suffix) && !f.endsWith('.crdownload'));
-    if (done.length > 0) {
-      await sleep(200);  // let Chromium finish the rename
-      return path.join(dir, done[0]);
-    }
-    await sleep(100);
-  }
-  const shown = await page.$eval('#error', (e) => (e.hidden ? '' : e.textContent));
-  check(false, `no ${suffix} download within 60 s${shown ? ` (page error: ${shown})` : ''}`);
-  return null;
-}
-
-function checkGlb(file) {
-  const bytes = fs.readFileSync(file);
-  check(bytes.length > 20 && bytes.toString('latin1', 0, 4) === 'glTF' &&
-        bytes.readUInt32LE(4) === 2 && bytes.readUInt32LE(8) === bytes.length,
-        `.glb download ${path.basename(file)}: glTF 2 magic, length field = ${bytes.length} bytes`);
-}
-
-function checkBvh(file, frames) {
-  const text = fs.readFileSync(file, 'utf8');
-  const m = /\nFrames:\s*(\d+)/.exec(text);
-  check(text.startsWith('HIERARCHY') && text.includes('\nMOTION') && m && Number(m[1]) === frames,
-        `.bvh download ${path.basename(file)}: HIERARCHY, MOTION, Frames: ${m ? m[1] : '?'} ` +
-        `(want ${frames}), ${text.length} bytes`);
-}
-
-function checkNpy(file, frames, firstPose) {
-  const bytes = fs.readFileSync(file);
-  const magic = bytes.subarray(0, 8).equals(Buffer.from([0x93, 0x4e, 0x55, 0x4d, 0x50, 0x59, 1, 0]));
-  const headerLength = bytes.readUInt16LE(8);
-  const header = bytes.toString('latin1', 10, 10 + headerLength);
-  const want = `'shape': (${frames}, 24, 3)`;
-  check(magic && (10 + headerLength) % 64 === 0 && header.endsWith('\n') &&
-        header.includes("'descr': '<f4'") && header.includes("'fortran_order': False") &&
-        header.includes(want) && bytes.length === 10 + headerLength + frames * 72 * 4,
-        `.npy download ${path.basename(file)}: v1 header ${JSON.stringify(header.trim())}, ` +
-        `${bytes.length} bytes`);
-  // numpy itself reads it back, and frame 0 is what the page drew at frame 0.
-  const script = 'import sys, numpy as np\n' +
-                 'a = np.load(sys.argv[1])\n' +
-                 'print(a.shape, a.dtype, " ".join("%.6g" % v for v in a[0].ravel()))';
-  const result = spawnSync(python, ['-c', script, file], { encoding: 'utf8' });
-  const [shape, dtype] = [`(${frames}, 24, 3)`, 'float32'];
-  const ok = result.status === 0 && result.stdout.startsWith(`${shape} ${dtype}`);
-  check(ok, `numpy.load reads the .npy as ${shape} ${dtype}` +
-        (ok ? '' : `: ${result.stdout}${result.stderr}`));
-  if (ok && firstPose) {
-    const values = result.stdout.trim().split(/\s+/).slice(4).map(Number);
-    const most = Math.max(...values.map((v, i) => Math.abs(v - firstPose[i])));
-    check(most <= 1e-5 * Math.max(1, ...firstPose.map(Math.abs)),
-          `.npy frame 0 = the pose the page drew at frame 0 (max difference ${most})`);
-  }
-}
-
 // ---- The test -------------------------------------------------------------------------------
 
 async function desktop(base, summaryOut) {
   const { page, problems } = await h.openPage(base, { width: 1366, height: 900 });
   const downloads = path.join(outDir, 'downloads');
-  fs.rmSync(downloads, { recursive: true, force: true });
-  fs.mkdirSync(downloads, { recursive: true });
-  const session = await h.browser.target().createCDPSession();
-  await session.send('Browser.setDownloadBehavior', { behavior: 'allow', downloadPath: downloads });
+  await h.allowDownloads(downloads);
 
   // Tab from the top reaches every control, in a sensible order.
   const order = [];
@@ -255,12 +189,12 @@ async function desktop(base, summaryOut) {
   await page.waitForFunction(() => window.bailandoViewer.currentFrame === 0, { timeout: 5000 });
   await sleep(100);
   const firstPose = (await hook(page)).pose;
-  const glb = await download(page, session, '#download-glb', downloads, '.glb');
-  if (glb) checkGlb(glb);
-  const bvh = await download(page, session, '#download-bvh', downloads, '.bvh');
-  if (bvh) checkBvh(bvh, result.summaryFrames);
-  const npy = await download(page, session, '#download-npy', downloads, '.npy');
-  if (npy) checkNpy(npy, result.summaryFrames, firstPose);
+  const glb = await h.download(page, '#download-glb', downloads, '.glb');
+  if (glb) h.checkGlb(glb);
+  const bvh = await h.download(page, '#download-bvh', downloads, '.bvh');
+  if (bvh) h.checkBvh(bvh, result.summaryFrames);
+  const npy = await h.download(page, '#download-npy', downloads, '.npy');
+  if (npy) h.checkNpy(npy, result.summaryFrames, firstPose);
 
   check(problems.length === 0, `no page errors${problems.length ? `: ${problems.join('; ')}` : ''}`);
 
