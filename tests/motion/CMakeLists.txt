@@ -5,7 +5,7 @@ bailando_add_test(NAME motion_test SOURCES kinematics_test.cc dance_file_test.cc
   motion_cleanup_test.cc
   LIBS bailando_motion Eigen3::Eigen TinyGLTF::TinyGLTF)
 bailando_add_test(NAME motion_generated_dance_test SOURCES generated_dance_test.cc
-  LIBS bailando_motion bailando_generation bailando_audio)
+  LIBS bailando_motion bailando_generation bailando_audio bailando_corpus)
 
 # Interop (tests/motion/interop, docs/motion-interop.md): the exported files as other tools read
 # them. Each exports a demo-model dance with the bailando binary; building that binary first is up

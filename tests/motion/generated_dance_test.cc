@@ -9,8 +9,12 @@
 #include <cmath>
 #include <cstdio>
 
+#include "absl/strings/str_cat.h"
 #include "core/audio/music_features.h"
 #include "core/common/smpl_skeleton.h"
+#include "core/common/status_macros.h"
+#include "core/corpus/music_synth.h"
+#include "core/corpus/song_plan.h"
 #include "core/generation/dance_model.h"
 #include "core/motion/continuity.h"
 #include "core/motion/kinematics.h"
@@ -124,7 +128,8 @@ TEST(GeneratedDanceTest, StoredPopsOfRealSongsAreGone) {
     Report(std::string("motion_pops/") + name, error, MeasureRotationJumps(motion), frames);
     // These are the worst windows of those dances (the generated body folds, its hips cross):
     // where a rotation would have popped it now follows at the allowed rate, and the joints run
-    // ahead of it for a few frames (docs/motion.md, "Continuity": the windows' p99 is 70-171 mm).
+    // ahead of it for a few frames (docs/motion.md, "Continuity": the windows' p99 is 70-171 mm,
+    // 57-171 mm before the continuity rules).
     // The bound catches a converter that stops following the joints at all.
     EXPECT_LE(error.p99_mm, 250.0) << name;
     // Streaming carries what continuity needs: chunks of 8 frames (a live stream's) give the
@@ -141,6 +146,90 @@ TEST(GeneratedDanceTest, StoredPopsOfRealSongsAreGone) {
     }
     EXPECT_EQ(streamed, motion.local_rotations) << name;
   }
+}
+
+// Synthesised music (core/corpus) with many seeds, 8 s each, in the two modes where the previous
+// converter popped most (bench/motion/ik_continuity: 1239 and 1307 frames over six real songs):
+// a sampled dance (temperature 1, the song's seed) and a live stream's (low-latency decode, one
+// code per chunk, each chunk converted as the service converts it). No rotation may turn further
+// than the joints allow, and the streamed conversion must stay close to the joints.
+TEST(GeneratedDanceTest, SynthesisedSongsInSampledAndLiveModesDoNotPop) {
+  ASSERT_OK_AND_ASSIGN(std::shared_ptr<DanceModel> model,
+                       DanceModel::Load(std::string(BAILANDO_SOURCE_DIR) + "/models/demo"));
+  const RestSkeleton& skeleton = model->info().rest_skeleton;
+  constexpr int kSeeds = 8;
+  constexpr int kRate = 22050;
+  int64_t broken = 0;
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    corpus::PlanOptions plan_options;
+    plan_options.min_seconds = plan_options.max_seconds = 8;
+    ASSERT_OK_AND_ASSIGN(const corpus::SongPlan plan, corpus::PlanSong(seed, plan_options));
+    ASSERT_OK_AND_ASSIGN(const corpus::RenderedMusic music, corpus::RenderMusic(plan, kRate));
+    std::vector<float> mono(music.frames());
+    for (int64_t i = 0; i < music.frames(); ++i)
+      mono[i] = 0.5f * (music.interleaved[2 * i] + music.interleaved[2 * i + 1]);
+    ASSERT_OK_AND_ASSIGN(
+        const std::vector<float> signal,
+        ResampleLikeEssentia(mono, kRate, ProfileSampleRate(FeatureProfile::k7_5Fps)));
+    ASSERT_OK_AND_ASSIGN(const MusicFeatures features,
+                         ExtractFeatures(signal, FeatureProfile::k7_5Fps));
+    const std::vector<float> feature_values(features.features.begin(), features.features.end());
+    for (const bool live : {false, true}) {
+      SessionOptions options;
+      if (!live) {
+        options.sampling.temperature = 1.0;
+        options.sampling.seed = static_cast<uint64_t>(seed);
+      }
+      ASSERT_OK_AND_ASSIGN(const DanceCodes codes,
+                           model->Generate(feature_values, features.num_frames, options));
+      std::vector<float> joints;
+      MotionFrames motion;
+      InverseKinematics ik(skeleton);
+      auto convert = [&](const std::vector<float>& chunk) -> absl::Status {
+        const int64_t n = static_cast<int64_t>(chunk.size()) / kPoseChannels;
+        ASSIGN_OR_RETURN(const MotionFrames part, ik.Convert(chunk, n));
+        joints.insert(joints.end(), chunk.begin(), chunk.end());
+        motion.local_rotations.insert(motion.local_rotations.end(), part.local_rotations.begin(),
+                                      part.local_rotations.end());
+        motion.root_positions.insert(motion.root_positions.end(), part.root_positions.begin(),
+                                     part.root_positions.end());
+        motion.num_frames += n;
+        return absl::OkStatus();
+      };
+      if (live) {
+        ASSERT_OK_AND_ASSIGN(std::unique_ptr<StreamingDecoder> decoder,
+                             StreamingDecoder::Create(model, /*low_latency=*/true));
+        const int64_t n = static_cast<int64_t>(codes.up.size());
+        for (int64_t known = 2; known <= n; ++known) {
+          const DanceCodes prefix{{codes.up.begin(), codes.up.begin() + known},
+                                  {codes.down.begin(), codes.down.begin() + known}};
+          ASSERT_OK_AND_ASSIGN(const StreamingDecoder::Chunk chunk,
+                               decoder->Push(prefix, /*final=*/known == n));
+          if (chunk.num_frames > 0) ASSERT_OK(convert(chunk.joints));
+        }
+      } else {
+        ASSERT_OK_AND_ASSIGN(const std::vector<float> decoded, model->DecodeJoints(codes));
+        ASSERT_OK(convert(decoded));
+      }
+      const std::array<JointContinuity, kNumJoints> continuity = MeasureContinuity(motion, joints);
+      for (int j = 0; j < kNumJoints; ++j) {
+        broken += continuity[j].frames_beyond_allowance;
+        EXPECT_EQ(continuity[j].frames_beyond_allowance, 0)
+            << "seed " << seed << (live ? " live" : " sampled") << ": " << kSmplJointNames[j]
+            << " turns " << continuity[j].max_turn_degrees << " degrees at frame "
+            << continuity[j].max_turn_frame << " (its bones turned "
+            << continuity[j].bone_turn_at_max << ")";
+      }
+      const PositionError error = MeasurePositionError(ForwardKinematics(skeleton, motion), joints);
+      Report(absl::StrCat("synth seed ", seed, live ? " live" : " sampled"), error,
+             MeasureRotationJumps(motion), motion.num_frames);
+      // The converter before the continuity rules had p99 up to 66 mm here (seed 4, sampled);
+      // where the guard holds a rotation back the joints run ahead for a few frames.
+      EXPECT_LE(error.p99_mm, 70.0) << "seed " << seed << (live ? " live" : " sampled");
+    }
+  }
+  std::printf("motion-quality synthesised songs: frames beyond the allowance %lld\n",
+              static_cast<long long>(broken));
 }
 
 // The original code's decode on random weights (tests/data/bailando-tiny): not a body (its bone
