@@ -86,7 +86,7 @@ async function desktop(base, summaryOut) {
     await page.keyboard.press('Tab');
     order.push(await page.evaluate(() => document.activeElement.id || document.activeElement.tagName));
   }
-  const wanted = ['audio-file', 'latency-mode', 'shift', 'start-code-up', 'start-code-down',
+  const wanted = ['source', 'audio-file', 'latency-mode', 'cleanup', 'shift', 'start-code-up', 'start-code-down',
                   'temperature', 'top-k', 'top-p', 'seed', 'scene', 'follow'];
   const missing = wanted.filter((id) => !order.includes(id));
   check(missing.length === 0, `Tab reaches ${wanted.join(', ')}` +
@@ -230,13 +230,15 @@ async function desktop(base, summaryOut) {
   return page;
 }
 
-// A phone: options set in the form reach the server (the header's effective options), and a
-// stream slower than the music (throttled network) pauses the music until frames arrive.
+// A phone: options set in the form (the cleanup too) reach the server (the header's effective
+// options), and a stream slower than the music (throttled network) pauses the music until frames
+// arrive.
 async function phone(base) {
   const { page, problems } = await h.openPage(base, {
     width: 390, height: 844, deviceScaleFactor: 2, isMobile: true, hasTouch: true,
   });
   await page.select('#latency-mode', 'LATENCY_MODE_LOW');
+  await page.select('#cleanup', 'MOTION_CLEANUP_RIGID');
   const fill = async (selector, value) => {
     await page.$eval(selector, (e) => { e.value = ''; });
     await page.type(selector, value);
@@ -263,7 +265,7 @@ async function phone(base) {
         `(${result.state}${result.error ? `: ${result.error}` : ''}) in ${seconds.toFixed(1)} s`);
   const header = await page.evaluate(() => window.bailandoViewer.header);
   const want = { shift: 4, latencyMode: 'LATENCY_MODE_LOW', startCodeUp: '3', startCodeDown: '5',
-                 temperature: 0.8, topK: 10, topP: 0.9, seed: '7' };
+                 temperature: 0.8, topK: 10, topP: 0.9, seed: '7', cleanup: 'MOTION_CLEANUP_RIGID' };
   const wrong = Object.keys(want).filter((k) => (typeof want[k] === 'number'
     ? Math.abs(Number(header[k]) - want[k]) > 1e-6 : String(header[k]) !== want[k]));
   check(wrong.length === 0, `the form's options reach the server: header ${JSON.stringify(header)}`);
