@@ -332,11 +332,10 @@ void GatewayConnections::Serve(int fd) {
   bool clean = true;
   for (int served = 0; served < options_.keep_alive_max_requests && !stopping_; ++served) {
     // The first request may take the read timeout to come; a kept-alive connection waits for
-    // the next one less long, and not at all once the gateway stops.
-    if (served > 0 && !stream.HasBuffered() &&
-        !WaitFor(fd, POLLIN, options_.keep_alive_timeout_seconds, stop_fd_)) {
-      break;
-    }
+    // the next one less long; neither waits once the gateway stops.
+    const int wait =
+        served == 0 ? options_.read_timeout_seconds : options_.keep_alive_timeout_seconds;
+    if (!stream.HasBuffered() && !WaitFor(fd, POLLIN, wait, stop_fd_)) break;
     std::optional<std::string_view> head = stream.PeekHead();
     if (!head.has_value()) break;
     const RequestHead parsed = ParseHead(*head);

@@ -6,9 +6,16 @@
 #include <gtest/gtest.h>
 #include <httplib.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <atomic>
+#include <chrono>
 #include <fstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <google/protobuf/util/json_util.h>
@@ -564,6 +571,67 @@ TEST(HttpGatewayPageTest, ServesTheWebRootAndNothingOutsideIt) {
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(bad.status().message().find("web_root"), std::string::npos);
+}
+
+// A plain TCP connection to the gateway (for what httplib's client does not do).
+int ConnectTo(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address), 0);
+  return fd;
+}
+
+std::string ReadAll(int fd) {
+  std::string text;
+  char buffer[4096];
+  ssize_t n;
+  while ((n = ::recv(fd, buffer, sizeof buffer, 0)) > 0)
+    text.append(buffer, static_cast<size_t>(n));
+  return text;
+}
+
+// The gateway's own connection handling (service/gateway_connections.cc): keep-alive past its
+// request limit, a request head that comes in pieces, the live path without an upgrade, and a
+// connection that never sends a request does not hold up the shutdown.
+TEST(HttpGatewayConnectionTest, KeepAliveHeadsInPiecesThePlainLivePathAndAPromptStop) {
+  std::shared_ptr<ServiceTestEnv> env = MakeFakeEnv();
+  auto server = StartWithGateway(*env);
+  const int port = HttpPort(*server);
+  httplib::Client http("127.0.0.1", port);
+  http.set_keep_alive(true);
+  for (int i = 0; i < 7; ++i) {  // more than the 5 requests a connection serves
+    httplib::Result probe = http.Get("/healthz");
+    ASSERT_TRUE(probe) << "request " << i;
+    EXPECT_EQ(probe->status, 200);
+  }
+
+  const int pieces = ConnectTo(port);
+  const std::string head = "GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
+  ASSERT_EQ(::send(pieces, head.data(), 9, 0), 9);
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_EQ(::send(pieces, head.data() + 9, head.size() - 9, 0),
+            static_cast<ssize_t>(head.size() - 9));
+  const std::string answer = ReadAll(pieces);
+  ::close(pieces);
+  EXPECT_EQ(answer.rfind("HTTP/1.1 200", 0), 0u) << answer.substr(0, 200);
+
+  httplib::Result live = http.Get("/v1/live");
+  ASSERT_TRUE(live);
+  EXPECT_EQ(live->status, 426);
+  EXPECT_EQ(live->get_header_value("Upgrade"), "websocket");
+  EXPECT_EQ(ErrorCode(live->body), "INVALID_ARGUMENT");
+
+  const int idle = ConnectTo(port);  // never sends a request (the read timeout is 30 s)
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const auto start = std::chrono::steady_clock::now();
+  server.reset();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ::close(idle);
+  EXPECT_LT(seconds, 5.0) << "the shutdown waited for an idle connection";
 }
 
 // With the gRPC port's TLS files the gateway speaks HTTPS, with the same certificate.
