@@ -17,6 +17,10 @@ export class PcmCapture {
   }
 
   async open(source, onPcm, onEnded, delayPlayback) {
+    if (!window.isSecureContext) {
+      // AudioWorklet and getUserMedia exist only there (a browser rule).
+      throw new Error('live music needs the page on localhost or over HTTPS');
+    }
     this.context = new AudioContext({ latencyHint: 'interactive' });
     await this.context.audioWorklet.addModule(new URL('./pcm-worklet.js', import.meta.url));
     this.worklet = new AudioWorkletNode(this.context, 'pcm-capture', {
