@@ -22,9 +22,12 @@
 //   - every other joint with one child: the smallest rotation that turns the bone from where its
 //     parent's rotation puts it to where it is (minimal twist: knees and elbows become hinges);
 //   - hands, feet and the head (no children): the parent's rotation (local identity).
-// Quaternion signs continue from frame to frame (no flips). The only state between frames is the
-// previous frame's signs and limb twists, carried by the converter: converting a clip in chunks
-// gives exactly the whole-clip result.
+// Continuity (continuity.h, docs/motion.md "Continuity"): quaternion signs continue from frame to
+// frame (no flips); a degenerate best fit (children nearly collinear) leans on the previous
+// frame's rotation; and no local rotation turns further than the joints allow (a guard limits it).
+// The state between frames (the previous frame's local and world rotations, bone directions and
+// limb twists) is carried by the converter: converting a clip in chunks gives exactly the
+// whole-clip result.
 #pragma once
 
 #include <array>
