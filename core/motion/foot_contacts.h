@@ -5,11 +5,12 @@
 // (10, L_Foot), right toe (11, R_Foot). A point is in contact while it is
 //   - low: its height above the ground, less its own height in the rest pose (an ankle stands
 //     higher than a toe), is under kContactHeightOn (it leaves contact above kContactHeightOff);
-//   - slow: its speed since the previous frame is under kContactSpeedOn (leaves above
+//   - not fast: its speed since the previous frame is under kContactSpeedOn (leaves above
 //     kContactSpeedOff). Deliberately loose: a generated foot on the floor is rarely still, it
 //     skates (the demo model's planted feet slide at 0.5-0.9 m/s, which Lodge's metric counts as
-//     sliding from 0.3 m/s); those are the contacts FOOT_LOCK exists to pin. What the speed test
-//     excludes is a foot passing low through a fast step or kick.
+//     sliding from 0.3 m/s) and lands while still moving at 2-3 m/s; those are the contacts
+//     FOOT_LOCK exists to pin. What the speed test excludes is a foot sweeping low through a fast
+//     step or kick.
 // The two thresholds of each test (hysteresis) keep a foot that hovers near a threshold from
 // flickering in and out of contact.
 //
@@ -41,8 +42,8 @@ inline constexpr std::array<int, kNumFootContacts> kFootContactJoints = {7, 8, 1
 // Thresholds (metres above the ground, after the point's rest height; metres per second).
 inline constexpr double kContactHeightOn = 0.05;
 inline constexpr double kContactHeightOff = 0.07;
-inline constexpr double kContactSpeedOn = 1.0;
-inline constexpr double kContactSpeedOff = 1.4;
+inline constexpr double kContactSpeedOn = 3.0;
+inline constexpr double kContactSpeedOff = 4.0;
 // 2 s at 60 fps: long enough to span a jump or a raised leg, short enough to follow root drift.
 inline constexpr int kGroundWindowFrames = 120;
 

@@ -36,8 +36,9 @@ enum class MotionCleanup { kNone, kRigid, kFootLock };
 absl::StatusOr<MotionCleanup> MotionCleanupFromName(std::string_view name);
 const char* MotionCleanupName(MotionCleanup cleanup);
 
-// How a pin blends in after touch-down and out after lift-off: 6 frames = 0.1 s at 60 fps.
-inline constexpr int kLockBlendFrames = 6;
+// How a pin blends in after touch-down and out after lift-off: 3 frames = 0.05 s at 60 fps
+// (smoothstep; longer blends let a landing foot slide on while the pin takes hold).
+inline constexpr int kLockBlendFrames = 3;
 // A pin is released (and blends out) once the generated ankle has moved this far from it
 // horizontally, metres: the dance has clearly stepped on, and a leg held back further would
 // stretch or snap when released.

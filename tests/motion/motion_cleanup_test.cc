@@ -55,9 +55,9 @@ Vec3d Knee(const Vec3d& hip, const Vec3d& ankle, double thigh, double shin) {
 // A walk on `skeleton` along +z, rigid bones: in step k (frames [k, k + 1) x kStepFrames) foot
 // k % 2 (0 = left) stands planted at z = k x kStepLength, sliding forwards by `stance_slide`
 // metres per frame (skating, as generated dances do), while the other swings from the plant
-// before to the next one along an arc kSwingHeight high. The pelvis moves at constant speed,
-// `sink` metres lower every frame (a root that drifts down). The upper body and the feet keep
-// their rest orientation. (frames, 24, 3).
+// before to the next one along an arc kSwingHeight high, eased in and out. The pelvis moves at
+// constant speed, `sink` metres lower every frame (a root that drifts down). The upper body and the
+// feet keep their rest orientation. (frames, 24, 3).
 std::vector<float> Walk(const RestSkeleton& skeleton, int64_t frames, double stance_slide = 0,
                         double sink = 0) {
   const std::array<Vec3d, kNumJoints> rest = skeleton.RestPositions();
@@ -79,7 +79,8 @@ std::vector<float> Walk(const RestSkeleton& skeleton, int64_t frames, double sta
       if (stance) {
         ankle[2] = step * kStepLength + stance_slide * (f % kStepFrames);
       } else {
-        ankle[2] = (step - 1 + 2 * s) * kStepLength;
+        // Eased: the foot leaves and lands with no horizontal speed, as a foot does.
+        ankle[2] = (step - 1 + 2 * s * s * (3 - 2 * s)) * kStepLength;
         ankle[1] += kSwingHeight * std::sin(M_PI * s);
       }
       const Vec3d& hip = p[kHips[leg]];
@@ -232,32 +233,22 @@ TEST(MotionCleanupTest, FootLockHoldsFeetStillWhileInContact) {
   const CleanedMotion locked = Clean(skeleton, MotionCleanup::kFootLock, joints, kFrames);
   const int kAnkles[2] = {7, 8}, kToes[2] = {10, 11};
   int64_t checked = 0;
-  for (int leg = 0; leg < 2; ++leg) {
-    // Runs of frames where the leg is in contact; from the frame the pin has fully blended in.
-    for (int64_t f = 0; f < kFrames;) {
-      auto contact = [&](int64_t g) {
-        return locked.foot_contacts[g * 4 + leg] || locked.foot_contacts[g * 4 + 2 + leg];
-      };
-      if (!contact(f)) {
-        ++f;
-        continue;
+  // Each stance (step k, foot k % 2): the foot has been pinned since it came low before landing,
+  // and it skates 0.08 m during the stance, within kMaxPinDrift.
+  for (int64_t step = 1; step * kStepFrames < kFrames; ++step) {
+    const int leg = static_cast<int>(step % 2);
+    const int64_t first = step * kStepFrames, last = first + kStepFrames - 1;
+    for (int64_t g = first; g <= last; ++g) {
+      ASSERT_TRUE(locked.foot_contacts[g * 4 + leg] || locked.foot_contacts[g * 4 + 2 + leg])
+          << "frame " << g;
+      for (int j : {kAnkles[leg], kToes[leg]}) {
+        EXPECT_LT(Horizontal(locked.joints, g, j, first), 1e-4)
+            << "leg " << leg << " joint " << j << " frame " << g;
+        ++checked;
       }
-      int64_t end = f;
-      while (end < kFrames && contact(end)) ++end;
-      const int64_t settled = f + kLockBlendFrames - 1;
-      for (int64_t g = settled; g < end; ++g) {
-        for (int j : {kAnkles[leg], kToes[leg]}) {
-          EXPECT_LT(Horizontal(locked.joints, g, j, settled), 1e-4)
-              << "leg " << leg << " joint " << j << " frame " << g;
-          ++checked;
-        }
-        // The raw foot did move: the test would fail without the lock.
-        if (g == end - 1 && end - settled > 10) {
-          EXPECT_GT(Horizontal(rigid.joints, g, kAnkles[leg], settled), 0.015);
-        }
-      }
-      f = end;
     }
+    // The raw foot did move: the test would fail without the lock.
+    EXPECT_GT(Horizontal(rigid.joints, last, kAnkles[leg], first), 0.07);
   }
   EXPECT_GT(checked, 300);
 }
