@@ -1,6 +1,6 @@
 # Bailando serving stack: music-driven 3D dance generation (CVPR 2022) in C++/LibTorch, served over gRPC.
 cmake_minimum_required(VERSION 3.25)
-project(bailando VERSION 0.1.0 LANGUAGES CXX C)
+project(bailando VERSION 0.2.0 LANGUAGES CXX C)
 
 option(BAILANDO_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(BAILANDO_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)

@@ -27,6 +27,7 @@
 #include "core/common/status_macros.h"
 #include "core/motion/dance_file.h"
 #include "core/motion/foot_contacts.h"
+#include "proto/bad_request.h"
 
 namespace bailando::client {
 
@@ -80,7 +81,7 @@ struct ClientArgs {
   int shift = 0;
   double temperature = 0, top_p = 1.0;
   int top_k = 0;
-  uint64_t seed = 0;
+  std::optional<uint64_t> seed;  // unset: the server draws one (reported with the dance)
   bool low_latency = false, whole_file = false, quiet = false;
   bool health = false, info = false;
   std::string health_service;
@@ -243,6 +244,10 @@ int FailLocal(std::ostream& err, const absl::Status& status) {
 
 // The server's (or the channel's) final status.
 int FailRemote(std::ostream& err, const absl::Status& status) {
+  // The server's google.rpc.BadRequest: which fields to fix, one line each.
+  for (const rpc::FieldViolation& violation : rpc::FieldViolations(status)) {
+    err << "bailando-client: bad field: " << violation.field << "\n";
+  }
   return Fail(err, RemoteExitCode(status),
               absl::StrCat(absl::StatusCodeToString(status.code()), ": ", status.message()));
 }
@@ -397,8 +402,8 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
   options.set_shift(args.shift);
   options.set_temperature(static_cast<float>(args.temperature));
   options.set_top_k(args.top_k);
-  options.set_top_p(static_cast<float>(args.top_p));
-  options.set_seed(args.seed);
+  if (args.top_p != 1.0) options.set_top_p(static_cast<float>(args.top_p));
+  if (args.seed) options.set_seed(*args.seed);
   if (args.low_latency) options.set_latency_mode(v1::LATENCY_MODE_LOW);
 
   std::unique_ptr<GenerateStream> stream;
@@ -552,6 +557,9 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
   }
   if (!args.quiet) {
     PrintSummary(out, summary, absl::StrJoin(args.outs, ", "));
+    if (stream_header.temperature() > 0) {  // the seed that gives this dance again (--seed)
+      out << "seed: " << stream_header.seed() << "\n";
+    }
     if (live) PrintLatency(out, *stream, stream_header);
   }
   return kExitOk;

@@ -9,6 +9,7 @@
 #include "core/common/file_io.h"
 #include "core/common/status_macros.h"
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "proto/bad_request.h"
 
 namespace bailando::client {
 namespace {
@@ -28,7 +29,8 @@ void ApplyCallOptions(const CallOptions& call, grpc::ClientContext* context) {
 
 absl::Status FromGrpcStatus(const grpc::Status& status) {
   if (status.ok()) return absl::OkStatus();
-  return absl::Status(static_cast<absl::StatusCode>(status.error_code()), status.error_message());
+  // The details' google.rpc.BadRequest (a wrong field) comes back as rpc::FieldViolations.
+  return rpc::StatusFromGrpc(status.error_code(), status.error_message(), status.error_details());
 }
 
 MusicInput MusicInput::Audio(std::string bytes) {

@@ -50,6 +50,7 @@
 #include "core/audio/music_features.h"
 #include "core/common/seed_mix.h"
 #include "service/server.h"
+#include "service/stream_options.h"
 #include "tests/service/fake_dance_model.h"
 
 #ifdef BAILANDO_FUZZ_STANDALONE_MAIN
@@ -500,34 +501,16 @@ struct Expectation {
   std::string why;           // the first invalid thing, for the report
 };
 
+// Whether the server must accept these options: the service's own rules (ResolveStreamOptions)
+// on the test double's model, so that a rule lives in one place. The fuzzer sends no PCM: a PCM
+// input kind is refused here as the double's server refuses it (no live front end).
 bool OptionsValid(const v1::GenerateOptions& o, std::string* why) {
-  auto bad = [why](const char* what) {
-    *why = what;
-    return false;
-  };
-  if (o.input() != v1::INPUT_KIND_AUDIO && o.input() != v1::INPUT_KIND_FEATURES) {
-    return bad("input kind");
-  }
-  if (!o.model().empty() && o.model() != "fake-test-double") return bad("model");
-  if (o.has_start_code_up() && (o.start_code_up() < 0 || o.start_code_up() >= 64)) {
-    return bad("start_code_up");
-  }
-  if (o.has_start_code_down() && (o.start_code_down() < 0 || o.start_code_down() >= 64)) {
-    return bad("start_code_down");
-  }
-  if (o.shift() < 0 || o.shift() > 28) return bad("shift");  // block size 29
-  if (o.latency_mode() < 0 || o.latency_mode() > 2) return bad("latency_mode");
-  if (!(o.temperature() >= 0 && o.temperature() <= 10)) return bad("temperature");
-  if (o.top_k() < 0 || o.top_k() > 64) return bad("top_k");
-  if (!(o.top_p() >= 0 && o.top_p() <= 1)) return bad("top_p");
-  if (o.temperature() == 0 && (o.top_k() != 0 || (o.top_p() != 0 && o.top_p() != 1))) {
-    return bad("top_k/top_p without a temperature");
-  }
-  if (o.music_frames() != 0) {
-    if (o.input() != v1::INPUT_KIND_FEATURES) return bad("music_frames with audio input");
-    if (o.music_frames() < 2 || o.music_frames() > kMaxMusicFrames) return bad("music_frames");
-  }
-  return true;
+  static const bailando::testing::FakeDanceModel model;  // the served double's dimensions
+  const absl::StatusOr<bailando::service::StreamOptions> resolved =
+      bailando::service::ResolveStreamOptions(o, model.info(), kMaxMusicFrames, /*audio_rpc=*/false,
+                                              /*validate_pcm=*/{});
+  if (!resolved.ok()) *why = std::string(resolved.status().message());
+  return resolved.ok();
 }
 
 bool FeaturesValid(const v1::FeatureFrames& f) {
@@ -550,7 +533,7 @@ Expectation Expect(const Call& call) {
   };
   if (!call.has_options) invalid("no options message first");
   std::string why;
-  if (call.has_options && !OptionsValid(call.options, &why)) invalid("options." + why);
+  if (call.has_options && !OptionsValid(call.options, &why)) invalid(why);
   const bool audio = call.has_options && call.options.input() == v1::INPUT_KIND_AUDIO;
   std::string audio_bytes;
   bool first = true;

@@ -23,8 +23,14 @@ function(bailando_grpc_proto import_dir rel_path)
 endfunction()
 
 bailando_grpc_proto(${CMAKE_CURRENT_SOURCE_DIR} bailando/v1/dance.proto)
+# The error details of INVALID_ARGUMENT (google.rpc.Status holding a google.rpc.BadRequest),
+# declared as googleapis publishes them (Debian has no googleapis protos).
+bailando_grpc_proto(${CMAKE_CURRENT_SOURCE_DIR} google/rpc/status.proto)
+bailando_grpc_proto(${CMAKE_CURRENT_SOURCE_DIR} google/rpc/error_details.proto)
 bailando_grpc_proto(${BAILANDO_GRPC_PROTO_DIR} grpc/health/v1/health.proto)
 
-add_library(bailando_proto ${_generated_sources})
-target_link_libraries(bailando_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
-target_include_directories(bailando_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+# bad_request.cc: the one hand-written file here, the BadRequest details both sides share.
+add_library(bailando_proto ${_generated_sources} bad_request.cc)
+target_link_libraries(bailando_proto PUBLIC protobuf::libprotobuf gRPC::grpc++ absl::status
+                      absl::cord)
+target_include_directories(bailando_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR} ${PROJECT_SOURCE_DIR})

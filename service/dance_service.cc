@@ -12,7 +12,7 @@
 
 namespace bailando::service {
 
-const char* ServerVersion() { return "bailando-server 0.1.0 (bailando.v1)"; }
+const char* ServerVersion() { return "bailando-server 0.2.0 (bailando.v1)"; }
 
 grpc::ServerBidiReactor<v1::GenerateRequest, v1::GenerateResponse>* DanceServiceImpl::Generate(
     grpc::CallbackServerContext* context) {

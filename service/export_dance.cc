@@ -9,21 +9,23 @@
 #include "core/motion/dance_file.h"
 #include "core/motion/kinematics.h"
 #include "core/motion/motion_cleanup.h"
+#include "proto/bad_request.h"
 #include "service/stream_options.h"
 
 namespace bailando::service {
 namespace {
 
-absl::Status Invalid(const std::string& message) {
-  return absl::InvalidArgumentError(absl::StrCat("ExportDance: ", message));
+// INVALID_ARGUMENT naming the request's `field` (also as a google.rpc.BadRequest).
+absl::Status Invalid(const char* field, const std::string& message) {
+  return rpc::InvalidFieldError(field, absl::StrCat("ExportDance: ", message));
 }
 
-absl::Status CheckCodes(const google::protobuf::RepeatedField<int64_t>& codes, const char* field,
+absl::Status CheckCodes(const google::protobuf::RepeatedField<int32_t>& codes, const char* field,
                         int64_t codebook_size) {
   for (int i = 0; i < codes.size(); ++i) {
     if (codes[i] < 0 || codes[i] >= codebook_size) {
-      return Invalid(
-          absl::StrCat(field, "[", i, "] = ", codes[i], " is outside [0, ", codebook_size, ")"));
+      return Invalid(field, absl::StrCat(field, "[", i, "] = ", codes[i], " is outside [0, ",
+                                         codebook_size, ")"));
     }
   }
   return absl::OkStatus();
@@ -35,39 +37,41 @@ absl::Status ValidateExportRequest(const v1::ExportDanceRequest& request, const 
                                    int64_t max_frames) {
   if (request.format() != v1::DANCE_FILE_FORMAT_BVH &&
       request.format() != v1::DANCE_FILE_FORMAT_GLB) {
-    return Invalid(absl::StrCat("format = ", request.format(),
+    return Invalid("format",
+                   absl::StrCat("format = ", request.format(),
                                 " is not DANCE_FILE_FORMAT_BVH or DANCE_FILE_FORMAT_GLB"));
   }
   if (absl::Status cleanup = CleanupFromProto(request.cleanup(), "cleanup").status();
       !cleanup.ok()) {
-    return Invalid(std::string(cleanup.message()));
+    return Invalid("cleanup", std::string(cleanup.message()));
   }
   const bool has_joints = !request.joints().empty();
   const bool has_codes = !request.codes_up().empty() || !request.codes_down().empty();
   if (has_joints == has_codes) {
-    return Invalid(has_joints ? "send joints or codes, not both"
-                              : "the request has neither joints nor codes");
+    return Invalid("joints", has_joints ? "send joints or codes, not both"
+                                        : "the request has neither joints nor codes");
   }
   if (has_joints) {
     const int64_t values = request.joints_size();
     if (values % kPoseChannels != 0) {
-      return Invalid(absl::StrCat("joints has ", values, " floats, not a multiple of ",
-                                  kPoseChannels, " (frames x 24 joints x 3)"));
+      return Invalid("joints", absl::StrCat("joints has ", values, " floats, not a multiple of ",
+                                            kPoseChannels, " (frames x 24 joints x 3)"));
     }
     const int64_t frames = values / kPoseChannels;
     if (frames > max_frames) {
-      return Invalid(absl::StrCat(frames, " frames of joints exceed the limit of ", max_frames,
-                                  " (8 x max_music_frames)"));
+      return Invalid("joints", absl::StrCat(frames, " frames of joints exceed the limit of ",
+                                            max_frames, " (8 x max_music_frames)"));
     }
     return absl::OkStatus();
   }
   if (request.codes_up_size() != request.codes_down_size()) {
-    return Invalid(absl::StrCat("codes_up has ", request.codes_up_size(), " codes, codes_down ",
+    return Invalid("codes_down",
+                   absl::StrCat("codes_up has ", request.codes_up_size(), " codes, codes_down ",
                                 request.codes_down_size(), "; they must be equally long"));
   }
   if (request.codes_up_size() > max_frames / kFramesPerCode) {
-    return Invalid(absl::StrCat(request.codes_up_size(), " codes exceed the limit of ",
-                                max_frames / kFramesPerCode, " (max_music_frames)"));
+    return Invalid("codes_up", absl::StrCat(request.codes_up_size(), " codes exceed the limit of ",
+                                            max_frames / kFramesPerCode, " (max_music_frames)"));
   }
   absl::Status up = CheckCodes(request.codes_up(), "codes_up", model.codebook_size_up);
   if (!up.ok()) return up;

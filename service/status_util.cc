@@ -3,6 +3,8 @@
 
 #include <string>
 
+#include "proto/bad_request.h"
+
 namespace bailando::service {
 
 grpc::Status ToGrpcStatus(const absl::Status& status) {
@@ -12,7 +14,9 @@ grpc::Status ToGrpcStatus(const absl::Status& status) {
       code > static_cast<int>(grpc::StatusCode::UNAUTHENTICATED)) {
     return grpc::Status(grpc::StatusCode::UNKNOWN, std::string(status.message()));
   }
-  return grpc::Status(static_cast<grpc::StatusCode>(code), std::string(status.message()));
+  // A wrong field's google.rpc.BadRequest travels as the standard error details.
+  return grpc::Status(static_cast<grpc::StatusCode>(code), std::string(status.message()),
+                      rpc::GrpcErrorDetails(status));
 }
 
 }  // namespace bailando::service

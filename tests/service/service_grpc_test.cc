@@ -20,6 +20,7 @@
 #include "core/motion/dance_file.h"
 #include "core/motion/kinematics.h"
 #include "core/motion/motion_cleanup.h"
+#include "proto/bad_request.h"
 #include "service/stream_messages.h"
 #include "service/stream_options.h"
 #include "tests/service/fake_dance_model.h"
@@ -920,7 +921,7 @@ TEST(TinyModelServiceTest, SampledStreamsEqualOfflineGeneration) {
     v1::GenerateOptions options;
     options.set_temperature(c.temperature);
     options.set_top_k(c.top_k);
-    options.set_top_p(c.top_p);
+    if (c.top_p != 0) options.set_top_p(c.top_p);  // 0 here: left unset (= 1)
     options.set_seed(c.seed);
     if (c.low_latency) options.set_latency_mode(v1::LATENCY_MODE_LOW);
     streams.push_back(server->client().StartGenerate(options, MusicInput::Features(music)));
@@ -939,8 +940,8 @@ TEST(TinyModelServiceTest, SampledStreamsEqualOfflineGeneration) {
     EXPECT_EQ(result.header.seed(), cases[i].seed);
     EXPECT_FLOAT_EQ(result.header.temperature(), cases[i].temperature);
   }
-  for (const auto& [field, value] :
-       std::vector<std::pair<std::string, float>>{{"temperature", -1.0f}, {"top_p", 1.5f}}) {
+  for (const auto& [field, value] : std::vector<std::pair<std::string, float>>{
+           {"temperature", -1.0f}, {"top_p", 1.5f}, {"top_p", 0.0f}}) {  // set 0 is not unset
     v1::GenerateOptions bad;
     if (field == "temperature") bad.set_temperature(value);
     if (field == "top_p") {
@@ -951,6 +952,74 @@ TEST(TinyModelServiceTest, SampledStreamsEqualOfflineGeneration) {
     EXPECT_THAT(server->client().Collect(*stream),
                 StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr(field)));
   }
+}
+
+// A wrong field comes back with its path as a google.rpc.BadRequest in the error details, for
+// stream options and ExportDance requests alike.
+TEST(TinyModelServiceTest, AWrongFieldIsNamedInTheErrorDetails) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  auto server = TestServer::Start(*env);
+  ASSERT_NE(server, nullptr);
+  v1::GenerateOptions options;
+  options.set_shift(100000);
+  auto stream = server->client().StartGenerate(options, MusicInput::Features(MakeMusic(20, 3)));
+  const absl::Status status = server->client().Collect(*stream).status();
+  ASSERT_EQ(status.code(), absl::StatusCode::kInvalidArgument) << status;
+  std::vector<rpc::FieldViolation> violations = rpc::FieldViolations(status);
+  ASSERT_EQ(violations.size(), 1u) << status;
+  EXPECT_EQ(violations[0].field, "options.shift");
+  EXPECT_THAT(violations[0].description, ::testing::HasSubstr("options.shift = 100000"));
+
+  v1::GenerateOptions sampled;
+  sampled.set_temperature(1);
+  sampled.set_top_p(0);  // set to 0 is refused; unset would be 1
+  stream = server->client().StartGenerate(sampled, MusicInput::Features(MakeMusic(20, 3)));
+  violations = rpc::FieldViolations(server->client().Collect(*stream).status());
+  ASSERT_EQ(violations.size(), 1u);
+  EXPECT_EQ(violations[0].field, "options.top_p");
+
+  v1::ExportDanceRequest request;
+  request.set_format(v1::DANCE_FILE_FORMAT_BVH);
+  request.add_codes_up(0);
+  request.add_codes_down(1 << 20);  // outside the codebook
+  const absl::StatusOr<v1::ExportDanceResponse> exported = server->client().ExportDance(request);
+  ASSERT_EQ(exported.status().code(), absl::StatusCode::kInvalidArgument) << exported.status();
+  violations = rpc::FieldViolations(exported.status());
+  ASSERT_EQ(violations.size(), 1u);
+  EXPECT_EQ(violations[0].field, "codes_down");
+}
+
+// A sampled stream without a seed gets one drawn by the server, reported in the header: asking
+// again with that seed gives the same dance, and two unseeded streams get different seeds.
+TEST(TinyModelServiceTest, AnUnsetSeedIsDrawnAndReported) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  auto server = TestServer::Start(*env);
+  ASSERT_NE(server, nullptr);
+  const std::vector<float> music = MakeMusic(40, 12);
+  v1::GenerateOptions unseeded;
+  unseeded.set_temperature(1);
+  std::vector<GenerationResult> results;
+  for (int i = 0; i < 2; ++i) {
+    auto stream = server->client().StartGenerate(unseeded, MusicInput::Features(music));
+    ASSERT_OK_AND_ASSIGN(GenerationResult result, server->client().Collect(*stream));
+    results.push_back(std::move(result));
+  }
+  EXPECT_NE(results[0].header.seed(), results[1].header.seed());
+  v1::GenerateOptions again = unseeded;
+  again.set_seed(results[0].header.seed());
+  auto stream = server->client().StartGenerate(again, MusicInput::Features(music));
+  ASSERT_OK_AND_ASSIGN(const GenerationResult repeated, server->client().Collect(*stream));
+  EXPECT_EQ(repeated.codes_up, results[0].codes_up);
+  EXPECT_EQ(repeated.codes_down, results[0].codes_down);
+  EXPECT_EQ(repeated.header.seed(), results[0].header.seed());
+  // Seed 0 is a seed like any other, not "unset".
+  v1::GenerateOptions zero = unseeded;
+  zero.set_seed(0);
+  auto zero_stream = server->client().StartGenerate(zero, MusicInput::Features(music));
+  ASSERT_OK_AND_ASSIGN(const GenerationResult seeded_zero, server->client().Collect(*zero_stream));
+  EXPECT_EQ(seeded_zero.header.seed(), 0u);
 }
 
 // ExportDance turns a streamed dance into the file `bailando export --model` writes offline: from
