@@ -187,6 +187,7 @@ GroundPenetration MeasureGroundPenetration(absl::Span<const float> joints, int64
 BoneLengthVariation MeasureBoneLengthVariation(absl::Span<const float> joints, int64_t frames) {
   BoneLengthVariation out;
   const std::vector<std::pair<int, int>> bones = SmplBones();
+  out.max_bone = bones.front().second;  // what a rigid clip names
   std::vector<double> lengths(frames);
   for (const auto& [parent, child] : bones) {
     double sum = 0;
@@ -238,6 +239,10 @@ absl::StatusOr<RotationTurn> MeasureRotationTurn(absl::Span<const float> joints,
 Plausibility MeasurePlausibility(absl::Span<const float> joints, int64_t frames,
                                  const PlausibilityOptions& options) {
   Plausibility out;
+  if (frames < 1) {  // nothing to measure (the clip readers require 3 frames)
+    out.turn_error = "no frames";
+    return out;
+  }
   out.floor_height = options.floor_height.value_or(LodgeFloorHeight(joints));
   out.floor_window_seconds = options.floor_window_seconds;
   const std::vector<float> floor =

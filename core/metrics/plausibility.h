@@ -4,7 +4,7 @@
 // reference code: docs/metrics.md ("Plausibility").
 //
 // Input everywhere: joints (frames, 24, 3) float32 world positions in metres, SMPL joint order,
-// +y up (x and z horizontal), 60 fps: the project's convention (docs/motion.md).
+// +y up (x and z horizontal), 60 fps: the project's convention (docs/motion.md); frames >= 1.
 //
 // Conversions to the reference code's conventions, made here explicitly:
 //   - Lodge (metric/foot_skating.py) and EDGE (eval/eval_pfc.py) both work on 30 fps motion
