@@ -35,8 +35,9 @@ const double kMaxHyperextension = DegToRad(25.0);
 // worse the next-best rotation fits) falls towards zero, and the fit could swing by up to 180
 // degrees between frames whose joints barely move. Under kGapTrusted the previous frame's
 // rotation is added as a prior, with full weight kPriorWeight (per child) under kGapIgnored and
-// a smoothstep between: well-posed frames are fitted exactly, degenerate ones stay where they were.
-// The rest pose's gap is 0.27 at the pelvis and 0.17 at spine3 (the demo skeleton).
+// a smoothstep between: well-posed frames are fitted exactly, degenerate ones lean on the previous
+// frame (and the guard below bounds what is left). The rest pose's gap is 0.26 at the pelvis and
+// 0.18 at spine3 (unit rest directions: bone lengths do not enter).
 constexpr double kGapIgnored = 0.02;
 constexpr double kGapTrusted = 0.08;
 constexpr double kPriorWeight = 0.5;
