@@ -102,6 +102,30 @@ TEST_F(ClientCliTest, OutputsChosenByExtension) {
   EXPECT_FALSE(Exists(Path("d.fbx")));
 }
 
+// --cleanup asks the server for cleaned joints (here rigid: not the raw joints, which are not a
+// rigid body) and --foot-contacts-out writes the streamed contacts, (frames, 4) uint8 0 / 1; an
+// unknown cleanup is a bad argument.
+TEST_F(ClientCliTest, CleanupAndFootContacts) {
+  auto server = TestServer::Start(*env_);
+  ASSERT_NE(server, nullptr);
+  const std::vector<float> music = MakeMusic(20, 4);
+  const std::string features = WriteFeatures("music.npy", music);
+  ASSERT_EQ(Run({"--server", server->address(), "--features", features, "--out", Path("j.npy"),
+                 "--cleanup", "rigid", "--foot-contacts-out", Path("contacts.npy"), "--quiet"}),
+            kExitOk)
+      << err_.str();
+  ASSERT_OK_AND_ASSIGN(const NpyArray joints, ReadNpy(Path("j.npy")));
+  EXPECT_NE(joints.ToFloat(), bailando::testing::Offline(*env_, music).joints);
+  ASSERT_OK_AND_ASSIGN(const NpyArray contacts, ReadNpy(Path("contacts.npy")));
+  EXPECT_EQ(contacts.dtype, NpyDtype::kUInt8);
+  EXPECT_EQ(contacts.shape, (std::vector<int64_t>{160, 4}));
+  for (uint8_t c : contacts.data) EXPECT_LE(c, 1);
+  EXPECT_EQ(Run({"--server", server->address(), "--features", features, "--out", Path("k.npy"),
+                 "--cleanup", "tidy"}),
+            kExitBadArguments);
+  EXPECT_FALSE(Exists(Path("k.npy")));
+}
+
 TEST_F(ClientCliTest, AudioStreamedAndWholeFile) {
   auto server = TestServer::Start(*env_);
   ASSERT_NE(server, nullptr);
