@@ -27,7 +27,6 @@ export class PcmCapture {
       numberOfOutputs: 1,
       processorOptions: { chunkSeconds: CHUNK_SECONDS },
     });
-    this.samples = 0;
     this.startTime = null;  // the context's time of the first sample sent
     const isFile = source !== 'microphone';
     this.worklet.port.onmessage = (event) => {
@@ -39,7 +38,6 @@ export class PcmCapture {
         if (isFile && silent) return;
         this.startTime = (endFrame - n) / this.context.sampleRate;
       }
-      this.samples += n;
       onPcm(pcm);
     };
     // The worklet's own output is silence; connected, so that the graph runs it.
@@ -82,19 +80,9 @@ export class PcmCapture {
     return this.delay ? this.delay.delayTime.value : 0;
   }
 
-  // Seconds of music handed over as PCM.
-  sentSeconds() {
-    return this.samples / this.context.sampleRate;
-  }
-
   // A file's music is heard `seconds` after it is sent (set once: a change would jump).
   setPlaybackDelay(seconds) {
     if (this.delay) this.delay.delayTime.value = Math.min(seconds, MAX_PLAYBACK_DELAY_SECONDS);
-  }
-
-  // Whether a file is playing (false once it ended).
-  fileEnded() {
-    return Boolean(this.element && this.element.ended);
   }
 
   // Ends the capture (and a file's playback); musicTime() stays where it was.

@@ -21,9 +21,8 @@ export class Take {
     this.codesDown = [];
     this.beats = [];  // seconds of music, sorted
     this.startedAt = performance.now();
-    this.firstChunkAt = 0;
-    // Live takes: each motion chunk's delay, seconds from the moment its first frame's music was
-    // sent to the moment the chunk arrived.
+    // Live takes: each motion chunk's delay, seconds from the capture of its first frame's music
+    // to the chunk's arrival.
     this.delays = [];
   }
 
@@ -32,12 +31,12 @@ export class Take {
   }
 
   // Takes one message. Returns what it was ('header', 'first-motion', 'motion', 'summary') or
-  // throws an Error saying what is wrong with the stream. `sentSeconds`: for a live take, how
-  // much music had been sent when the message arrived.
-  handle(message, sentSeconds = 0) {
+  // throws an Error saying what is wrong with the stream. `musicSeconds`: for a live take, how
+  // much music had been captured when the message arrived.
+  handle(message, musicSeconds = 0) {
     if (message.error) throw new StreamError(message.error);
     if (message.header) return this.onHeader(message.header);
-    if (message.motion) return this.onMotion(message.motion, sentSeconds);
+    if (message.motion) return this.onMotion(message.motion, musicSeconds);
     if (message.summary) return this.onSummary(message.summary);
     return 'other';
   }
@@ -54,7 +53,7 @@ export class Take {
     return 'header';
   }
 
-  onMotion(motion, sentSeconds) {
+  onMotion(motion, musicSeconds) {
     if (!this.header) throw new Error('A motion chunk came before the header.');
     const first = Number(motion.firstFrame || 0);
     const count = Number(motion.numFrames || 0);
@@ -76,11 +75,8 @@ export class Take {
     for (const code of motion.codesUp || []) this.codesUp.push(code);
     for (const code of motion.codesDown || []) this.codesDown.push(code);
     for (const beat of motion.beatTimesSeconds || []) this.beats.push(Number(beat));
-    if (this.live && count > 0) this.delays.push(sentSeconds - first / FPS);
-    if (first === 0 && count > 0) {
-      this.firstChunkAt = performance.now();
-      return 'first-motion';
-    }
+    if (this.live && count > 0) this.delays.push(musicSeconds - first / FPS);
+    if (first === 0 && count > 0) return 'first-motion';
     return 'motion';
   }
 

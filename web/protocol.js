@@ -93,11 +93,6 @@ export class LiveSocket {
     return this.ws.readyState === WebSocket.OPEN;
   }
 
-  // Bytes queued but not yet sent (a slow connection).
-  buffered() {
-    return this.ws.bufferedAmount;
-  }
-
   // PCM samples (an ArrayBuffer of whole samples in the options' format).
   send(pcm) {
     if (this.open()) this.ws.send(pcm);
