@@ -1,0 +1,229 @@
+#!/usr/bin/python3
+# The measured table of docs/motion.md ("Cleanup: measured"): the demo model's dances of held-out
+# corpus clips and of real songs, generated with --cleanup none, rigid and foot-lock, compared by
+# `bailando evaluate-motion`'s plausibility measures (foot skating with Lodge's floor and with
+# --floor-window 2, penetration under Lodge's floor and under the files' floor) and Beat Align
+# Score, and by how far the foot lock moved the joints outside contact (the root's lift aside);
+# RIGID's forward-kinematics error (bailando export of its joints); a sampled dance (temperature 1) exported with each cleanup and read
+# back by Blender (tests/motion/interop/blender_check.py); the cost per frame (cleanup_bench).
+# Run from the repository root with Debian's python3 (numpy) after building bailando and
+# cleanup_bench:
+#   /usr/bin/python3 tools/measure_cleanup.py --out out/cleanup SONG...
+# Songs are any audio files (the table used five from Debian's wesnoth-1.16-music and
+# singularity-music packages). Prints one Markdown row per dance and a summary.
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+
+CLEANUPS = ['none', 'rigid', 'foot-lock']
+
+
+def run(cmd, log=None):
+    result = subprocess.run(cmd, capture_output=True, text=True)
+    if result.returncode != 0:
+        sys.exit('failed (exit %d): %s\n%s' % (result.returncode, ' '.join(cmd),
+                                                result.stderr[-3000:]))
+    return result.stderr
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument('--out', required=True)
+    parser.add_argument('--bailando', default='build/bin/bailando')
+    parser.add_argument('--bench', default='build/bin/cleanup_bench')
+    parser.add_argument('--model', default='models/demo')
+    parser.add_argument('--corpus-clips', type=int, default=3)
+    parser.add_argument('--corpus-seed', type=int, default=22)
+    parser.add_argument('--blender', default=shutil.which('blender'))
+    parser.add_argument('songs', nargs='*')
+    args = parser.parse_args()
+    out = args.out
+    os.makedirs(os.path.join(out, 'music'), exist_ok=True)
+    os.makedirs(os.path.join(out, 'features'), exist_ok=True)
+    b = args.bailando
+
+    # Music: held-out corpus clips (features and audio from synth-corpus) and the songs.
+    corpus = os.path.join(out, 'corpus')
+    if not os.path.isdir(corpus):
+        run([b, 'synth-corpus', '--clips', '0', '--heldout', str(args.corpus_clips), '--seed',
+             str(args.corpus_seed), '--out', corpus])
+    clips = []  # (name, features, audio)
+    for name in sorted(os.listdir(corpus)):
+        d = os.path.join(corpus, name)
+        if os.path.isdir(d):
+            clips.append((name, os.path.join(d, 'features.npy'), os.path.join(d, 'music.flac')))
+    for song in args.songs:
+        name = re.sub(r'[^A-Za-z0-9]+', '_', os.path.splitext(os.path.basename(song))[0]).strip('_')
+        features = os.path.join(out, 'features', name + '.npy')
+        if not os.path.exists(features):
+            run([b, 'features', song, '--out', features])
+        clips.append((name, features, song))
+
+    # Dances: greedy with each cleanup, and their foot contacts.
+    for cleanup in CLEANUPS:
+        os.makedirs(os.path.join(out, cleanup), exist_ok=True)
+    for name, features, audio in clips:
+        # The music for the Beat Align Score, as 60 fps features (extracted once, not per run).
+        music60 = os.path.join(out, 'music', name + '.npy')
+        if not os.path.exists(music60):
+            run([b, 'features', '--fps', '60', audio, '--out', music60])
+        for cleanup in CLEANUPS:
+            if os.path.exists(os.path.join(out, cleanup + '-contacts', name + '.npy')):
+                continue
+            run([b, 'generate', '--model', args.model, '--features', features, '--out',
+                 os.path.join(out, cleanup, name + '.npy'), '--cleanup', cleanup,
+                 '--foot-contacts-out', os.path.join(out, cleanup, name + '.contacts')])
+    # evaluate-motion wants every .npy of the folder to be a dance: the contacts sidecars were
+    # written without the extension; rename them into a sibling folder.
+    for cleanup in CLEANUPS:
+        cdir = os.path.join(out, cleanup + '-contacts')
+        os.makedirs(cdir, exist_ok=True)
+        for name, _, _ in clips:
+            src = os.path.join(out, cleanup, name + '.contacts')
+            if os.path.exists(src):
+                os.replace(src, os.path.join(cdir, name + '.npy'))
+
+    floor = None
+    metrics = {}
+    for cleanup in ('none', 'foot-lock'):  # RIGID's own figure is its FK error, below
+        for floor_name, extra in (('lodge', []), ('window', ['--floor-window', '2']),
+                                  ('rest', None)):
+            if extra is None:
+                # The files' floor: minus the rest pose's pelvis height (export --fk-out lifts by
+                # it; frame 0's pelvis of a RIGID dance is at the root position).
+                if floor is None:
+                    first = os.path.join(out, 'rigid', clips[0][0] + '.npy')
+                    fk = os.path.join(out, 'fk.npy')
+                    run([b, 'export', '--model', args.model, '--joints', first, '--out',
+                         os.path.join(out, 'first.bvh'), '--fk-out', fk])
+                    floor = -(float(np.load(fk)[0, 0, 1]) - float(np.load(first)[0, 0, 1]))
+                extra = ['--floor-height', '%.6f' % floor]
+            path = os.path.join(out, 'metrics-%s-%s.json' % (cleanup, floor_name))
+            if not os.path.exists(path):
+                    run([b, 'evaluate-motion', '--generated', os.path.join(out, cleanup),
+                     '--reference', os.path.join(out, cleanup), '--music',
+                     os.path.join(out, 'music'), '--out', path] + extra)
+            with open(path) as f:
+                metrics[(cleanup, floor_name)] = {c['name']: c for c in json.load(f)['clips']}
+
+    def clip_metric(cleanup, floor_name, name, key):
+        return metrics[(cleanup, floor_name)][name].get(key)
+
+    print('floor (the files\', rest pose): y = %.4f m' % floor)
+    print('| dance | frames | skating raw / foot-lock (Lodge\'s floor) | skating raw / foot-lock '
+          '(--floor-window 2) | penetration raw / foot-lock (mm, rest floor) | foot-lock under Lodge\'s '
+          'floor (mm) | root raised (max mm) | pose change outside contact (mean mm, frames) | '
+          'swinging leg change (mean mm, leg-frames) | BAS raw / foot-lock | RIGID FK error (max mm) |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|')
+    totals = {'lodge_raw': [], 'lodge_lock': [], 'moving_raw': [], 'moving_lock': [],
+              'change': [], 'bas': [], 'leg': []}
+    fmt = lambda v, p='%.3f': ('-' if v is None else p % v)
+    for name, _, _ in clips:
+        raw_j = np.load(os.path.join(out, 'none', name + '.npy')).astype(np.float64)
+        rigid_j = np.load(os.path.join(out, 'rigid', name + '.npy')).astype(np.float64)
+        lock_j = np.load(os.path.join(out, 'foot-lock', name + '.npy')).astype(np.float64)
+        contacts = np.load(os.path.join(out, 'foot-lock-contacts', name + '.npy')).astype(bool)
+        mg_raw = clip_metric('none', 'window', name, 'foot_skating_ratio')
+        mg_lock = clip_metric('foot-lock', 'window', name, 'foot_skating_ratio')
+        lift = lock_j[:, 0, 1] - rigid_j[:, 0, 1]
+        free = ~contacts.any(axis=1)
+        pose_change = np.linalg.norm(lock_j - (raw_j + lift[:, None, None] * np.array([0, 1, 0])),
+                                     axis=-1)
+        change = pose_change[free].mean() * 1000 if free.any() else None
+        lodge_raw = clip_metric('none', 'lodge', name, 'foot_skating_ratio')
+        lodge_lock = clip_metric('foot-lock', 'lodge', name, 'foot_skating_ratio')
+        pen_raw = clip_metric('none', 'rest', name, 'ground_penetration_mm')
+        pen_lock = clip_metric('foot-lock', 'rest', name, 'ground_penetration_mm')
+        pen_lock_lodge = clip_metric('foot-lock', 'lodge', name, 'ground_penetration_mm')
+        bas_raw = clip_metric('none', 'lodge', name, 'bas')
+        bas_lock = clip_metric('foot-lock', 'lodge', name, 'bas')
+        # RIGID's rotations against its joints, as `bailando export --cleanup rigid` reports them.
+        fk_log = run([b, 'export', '--model', args.model, '--joints',
+                      os.path.join(out, 'none', name + '.npy'), '--cleanup', 'rigid', '--out',
+                      os.path.join(out, 'rigid', name + '.bvh')])
+        fk_max = float(re.search(r'\(cleanup rigid\): .*max ([0-9.]+) mm', fk_log).group(1))
+        # Each leg in the frames where it has no contact (swinging): how far the lock moved its
+        # knee, ankle and toe (the root's lift aside): what a pin's blend-out leaves.
+        leg_sum, leg_frames = 0.0, 0
+        for leg_joints, cols in (((4, 7, 10), (0, 2)), ((5, 8, 11), (1, 3))):
+            swing = ~contacts[:, list(cols)].any(axis=1)
+            leg_sum += pose_change[swing][:, list(leg_joints)].mean(axis=1).sum()
+            leg_frames += int(swing.sum())
+        leg_change = 1000 * leg_sum / leg_frames if leg_frames else None
+        if leg_change is not None:
+            totals['leg'].append(leg_change)
+        for key, value in (('lodge_raw', lodge_raw), ('lodge_lock', lodge_lock),
+                           ('moving_raw', mg_raw), ('moving_lock', mg_lock), ('change', change)):
+            if value is not None:
+                totals[key].append(value)
+        if bas_raw is not None and bas_lock is not None:
+            totals['bas'].append(abs(bas_lock - bas_raw))
+        print('| %s | %d | %s / %s | %s / %s | %s / %s | %s | %.0f | %s (%d) | %s (%d) | %s / %s '
+              '| %.4f |' % (
+            name, raw_j.shape[0], fmt(lodge_raw), fmt(lodge_lock), fmt(mg_raw), fmt(mg_lock),
+            fmt(pen_raw, '%.1f'), fmt(pen_lock, '%.1f'), fmt(pen_lock_lodge, '%.1f'),
+            lift.max() * 1000, fmt(change, '%.1f'), free.sum(), fmt(leg_change, '%.1f'),
+            leg_frames, fmt(bas_raw, '%.4f'),
+            fmt(bas_lock, '%.4f'), fk_max))
+    mean = lambda k: float(np.mean(totals[k])) if totals[k] else float('nan')
+    print('means: skating (Lodge) raw %.3f, foot-lock %.3f (%.0f %% of raw); skating (tracking '
+          'floor) raw %.3f, foot-lock %.3f (%.0f %% of raw); pose change outside contact %.1f mm; '
+          'swinging leg change %.1f mm; |BAS change| max %.4f' % (
+              mean('lodge_raw'), mean('lodge_lock'), 100 * mean('lodge_lock') / mean('lodge_raw'),
+              mean('moving_raw'), mean('moving_lock'),
+              100 * mean('moving_lock') / mean('moving_raw'), mean('change'), mean('leg'),
+              max(totals['bas']) if totals['bas'] else float('nan')))
+
+    # A sampled dance (temperature 1) exported as GLB and read back by Blender, against the joints
+    # generate wrote with the same cleanup (lifted to the files' floor).
+    if args.blender and clips:
+        name, features, _ = clips[-1]
+        frames = None
+        raw_path = os.path.join(out, 'sampled-none.npy')
+        for cleanup in ('none', 'rigid'):
+            # The joints generate sends with this cleanup, and the file export makes of the raw
+            # joints with the same cleanup (as a client exporting what it streamed would).
+            joints_path = os.path.join(out, 'sampled-%s.npy' % cleanup)
+            run([b, 'generate', '--model', args.model, '--features', features, '--out',
+                 joints_path, '--cleanup', cleanup, '--temperature', '1', '--seed', '1'])
+            glb = os.path.join(out, 'sampled-%s.glb' % cleanup)
+            fk = os.path.join(out, 'sampled-%s.fk.npy' % cleanup)
+            run([b, 'export', '--model', args.model, '--joints', raw_path, '--cleanup', cleanup,
+                 '--out', glb, '--fk-out', fk])
+            joints = np.load(joints_path).astype(np.float64)
+            lift = float(np.load(fk)[0, 0, 1]) - joints[0, 0, 1]
+            if frames is None:
+                frames = list(range(0, joints.shape[0], 10))
+            bones = os.path.join(out, 'sampled-%s.bones.json' % cleanup)
+            run([args.blender, '-b', '--factory-startup', '--python',
+                 os.path.abspath('tests/motion/interop/blender_check.py'), '--', '--in', glb,
+                 '--out', bones, '--frames', ','.join(str(f) for f in frames)])
+            with open(bones) as f:
+                report = json.load(f)
+            errors = []
+            for sample in report['samples']:
+                f = sample['frame']
+                got = np.array(sample['positions'], dtype=np.float64)
+                want = joints[f] + np.array([0, lift, 0])
+                errors.extend(np.linalg.norm(got - want, axis=-1) * 1000)
+            errors = np.array(errors)
+            print('sampled dance (%s, temperature 1, seed 1), --cleanup %s, GLB read back by '
+                  'Blender at %d frames: mean %.2f mm, p99 %.2f mm, max %.2f mm' % (
+                      name, cleanup, len(frames), errors.mean(), np.percentile(errors, 99),
+                      errors.max()))
+
+    # The cost per frame, on the first song's (or clip's) raw dance.
+    if os.access(args.bench, os.X_OK) and clips:
+        sys.stdout.flush()
+        subprocess.run([args.bench, '--model', args.model, '--joints',
+                        os.path.join(out, 'none', clips[-1][0] + '.npy')])
+
+
+if __name__ == '__main__':
+    main()
