@@ -194,7 +194,7 @@ class DanceClient {
   absl::StatusOr<v1::ExtractFeaturesResponse> ExtractFeatures(std::string audio,
                                                               v1::FeatureProfile profile,
                                                               const CallOptions& call = {});
-  // ExportDance: the dance (request.joints or request.codes_*) as a .bvh or .glb file.
+  // ExportDance: the dance (request.joints or request.codes) as a .bvh or .glb file.
   absl::StatusOr<v1::ExportDanceResponse> ExportDance(const v1::ExportDanceRequest& request,
                                                       const CallOptions& call = {});
   // grpc.health.v1 Check of `service` ("" = the server as a whole): true iff SERVING.

@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/constants.h"
+#include "core/common/status_macros.h"
 #include "core/motion/dance_file.h"
 #include "core/motion/kinematics.h"
 #include "core/motion/motion_cleanup.h"
@@ -45,48 +46,52 @@ absl::Status ValidateExportRequest(const v1::ExportDanceRequest& request, const 
       !cleanup.ok()) {
     return Invalid("cleanup", std::string(cleanup.message()));
   }
-  const bool has_joints = !request.joints().empty();
-  const bool has_codes = !request.codes_up().empty() || !request.codes_down().empty();
-  if (has_joints == has_codes) {
-    return Invalid("joints", has_joints ? "send joints or codes, not both"
-                                        : "the request has neither joints nor codes");
-  }
-  if (has_joints) {
-    const int64_t values = request.joints_size();
-    if (values % kPoseChannels != 0) {
-      return Invalid("joints", absl::StrCat("joints has ", values, " floats, not a multiple of ",
-                                            kPoseChannels, " (frames x 24 joints x 3)"));
+  switch (request.dance_case()) {
+    case v1::ExportDanceRequest::kJoints: {
+      const int64_t values = request.joints().values_size();
+      if (values == 0 || values % kPoseChannels != 0) {
+        return Invalid("joints.values",
+                       absl::StrCat("joints has ", values, " floats, not a positive multiple of ",
+                                    kPoseChannels, " (frames x 24 joints x 3)"));
+      }
+      const int64_t frames = values / kPoseChannels;
+      if (frames > max_frames) {
+        return Invalid("joints.values",
+                       absl::StrCat(frames, " frames of joints exceed the limit of ", max_frames,
+                                    " (8 x max_music_frames)"));
+      }
+      return absl::OkStatus();
     }
-    const int64_t frames = values / kPoseChannels;
-    if (frames > max_frames) {
-      return Invalid("joints", absl::StrCat(frames, " frames of joints exceed the limit of ",
-                                            max_frames, " (8 x max_music_frames)"));
+    case v1::ExportDanceRequest::kCodes: {
+      const v1::DanceCodes& codes = request.codes();
+      if (codes.up_size() == 0 || codes.up_size() != codes.down_size()) {
+        return Invalid("codes.down", absl::StrCat("codes.up has ", codes.up_size(),
+                                                  " codes, codes.down ", codes.down_size(),
+                                                  "; they must be equally long and not empty"));
+      }
+      if (codes.up_size() > max_frames / kFramesPerCode) {
+        return Invalid("codes.up",
+                       absl::StrCat(codes.up_size(), " codes exceed the limit of ",
+                                    max_frames / kFramesPerCode, " (max_music_frames)"));
+      }
+      RETURN_IF_ERROR(CheckCodes(codes.up(), "codes.up", model.codebook_size_up));
+      return CheckCodes(codes.down(), "codes.down", model.codebook_size_down);
     }
-    return absl::OkStatus();
+    case v1::ExportDanceRequest::DANCE_NOT_SET:
+      break;
   }
-  if (request.codes_up_size() != request.codes_down_size()) {
-    return Invalid("codes_down",
-                   absl::StrCat("codes_up has ", request.codes_up_size(), " codes, codes_down ",
-                                request.codes_down_size(), "; they must be equally long"));
-  }
-  if (request.codes_up_size() > max_frames / kFramesPerCode) {
-    return Invalid("codes_up", absl::StrCat(request.codes_up_size(), " codes exceed the limit of ",
-                                            max_frames / kFramesPerCode, " (max_music_frames)"));
-  }
-  absl::Status up = CheckCodes(request.codes_up(), "codes_up", model.codebook_size_up);
-  if (!up.ok()) return up;
-  return CheckCodes(request.codes_down(), "codes_down", model.codebook_size_down);
+  return Invalid("dance", "the request has neither joints nor codes (the `dance` oneof)");
 }
 
 absl::StatusOr<v1::ExportDanceResponse> ExportDance(const DanceModel& model,
                                                     const v1::ExportDanceRequest& request) {
   std::vector<float> joints;  // (frames, 24, 3) world positions, metres
-  if (!request.joints().empty()) {
-    joints.assign(request.joints().begin(), request.joints().end());
+  if (request.has_joints()) {
+    joints.assign(request.joints().values().begin(), request.joints().values().end());
   } else {
     DanceCodes codes;
-    codes.up.assign(request.codes_up().begin(), request.codes_up().end());
-    codes.down.assign(request.codes_down().begin(), request.codes_down().end());
+    codes.up.assign(request.codes().up().begin(), request.codes().up().end());
+    codes.down.assign(request.codes().down().begin(), request.codes().down().end());
     absl::StatusOr<std::vector<float>> decoded = model.DecodeJoints(codes);
     if (!decoded.ok()) {
       return absl::Status(

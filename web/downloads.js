@@ -40,8 +40,8 @@ export async function saveExport(format, take, token, baseName) {
   // The codes give the offline decode (what a later GenerateFromAudio call gives); a stream
   // without codes sends its joints.
   const body = take.codesUp.length > 0 && take.codesUp.length === take.codesDown.length
-    ? { codesUp: take.codesUp, codesDown: take.codesDown }
-    : { joints: Array.from(take.frames.subarray(0, take.framesReceived * FLOATS_PER_FRAME)) };
+    ? { codes: { up: take.codesUp, down: take.codesDown } }
+    : { joints: { values: Array.from(take.frames.subarray(0, take.framesReceived * FLOATS_PER_FRAME)) } };
   const response = await fetch(`v1/export?format=${format}`, {
     method: 'POST',
     headers: { 'Content-Type': 'application/json', ...authHeaders(token) },

@@ -273,13 +273,13 @@ TEST_P(HttpGatewayTest, ModelFeaturesAndExportMatchGrpc) {
 
   if (env->name != "tiny") return;  // the test double has no rest skeleton to export
   const client::GenerationResult dance = GrpcResult(*server, env->audio, {});
-  std::string codes_json = "{\"codesUp\":[";
+  std::string codes_json = "{\"codes\":{\"up\":[";
   for (size_t i = 0; i < dance.codes_up.size(); ++i)
     absl::StrAppend(&codes_json, i ? "," : "", dance.codes_up[i]);
-  codes_json += "],\"codesDown\":[";
+  codes_json += "],\"down\":[";
   for (size_t i = 0; i < dance.codes_down.size(); ++i)
     absl::StrAppend(&codes_json, i ? "," : "", dance.codes_down[i]);
-  codes_json += "]}";
+  codes_json += "]}}";
   for (const auto& [format, kind] :
        {std::pair<std::string, v1::DanceFileFormat>{"glb", v1::DANCE_FILE_FORMAT_GLB},
         {"bvh", v1::DANCE_FILE_FORMAT_BVH}}) {
@@ -289,8 +289,8 @@ TEST_P(HttpGatewayTest, ModelFeaturesAndExportMatchGrpc) {
     ASSERT_EQ(file->status, 200) << file->body.substr(0, 300);
     v1::ExportDanceRequest request;
     request.set_format(kind);
-    request.mutable_codes_up()->Add(dance.codes_up.begin(), dance.codes_up.end());
-    request.mutable_codes_down()->Add(dance.codes_down.begin(), dance.codes_down.end());
+    request.mutable_codes()->mutable_up()->Add(dance.codes_up.begin(), dance.codes_up.end());
+    request.mutable_codes()->mutable_down()->Add(dance.codes_down.begin(), dance.codes_down.end());
     v1::ExportDanceResponse expected;
     grpc::ClientContext context;
     ASSERT_TRUE(server->stub().ExportDance(&context, request, &expected).ok());
@@ -343,7 +343,7 @@ TEST(HttpGatewayErrorTest, EachFailureHasItsStatusAndCode) {
          "INVALID_ARGUMENT");
   expect(http.Post("/v1/export?format=bvh", auth, "[1, 2]", "application/json"), 400,
          "INVALID_ARGUMENT");
-  expect(http.Post("/v1/export?format=bvh", auth, "{\"codesUp\": \"x\"}", "application/json"), 400,
+  expect(http.Post("/v1/export?format=bvh", auth, "{\"codes\": \"x\"}", "application/json"), 400,
          "INVALID_ARGUMENT");
   expect(http.Post("/v1/generate?options=%5B", auth, env->audio, "audio/flac"), 400,
          "INVALID_ARGUMENT");
@@ -453,7 +453,7 @@ TEST(HttpGatewayErrorTest, WhileTheModelLoadsEveryRouteSays503WithRetryAfter) {
   };
   expect_loading(http.Get("/v1/model"));
   expect_loading(http.Post("/v1/generate", env->audio, "audio/flac"));
-  expect_loading(http.Post("/v1/export?format=bvh", "{\"codesUp\":[1],\"codesDown\":[1]}",
+  expect_loading(http.Post("/v1/export?format=bvh", "{\"codes\":{\"up\":[1],\"down\":[1]}}",
                            "application/json"));
   for (const char* probe : {"/healthz", "/readyz"}) {
     httplib::Result result = http.Get(probe);

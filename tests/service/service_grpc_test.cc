@@ -859,8 +859,8 @@ TEST(TinyModelServiceTest, StreamedCleanupEqualsTheOfflineCleaner) {
   v1::ExportDanceRequest bad_export;
   bad_export.set_format(v1::DANCE_FILE_FORMAT_BVH);
   bad_export.set_cleanup(static_cast<v1::MotionCleanup>(9));
-  bad_export.mutable_codes_up()->Add(1);
-  bad_export.mutable_codes_down()->Add(1);
+  bad_export.mutable_codes()->add_up(1);
+  bad_export.mutable_codes()->add_down(1);
   EXPECT_THAT(server->client().ExportDance(bad_export),
               StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("cleanup = 9")));
 }
@@ -880,7 +880,7 @@ TEST(TinyModelServiceTest, ExportDanceAppliesTheCleanup) {
     v1::ExportDanceRequest request;
     request.set_format(v1::DANCE_FILE_FORMAT_BVH);
     request.set_cleanup(cleanup);
-    request.mutable_joints()->Assign(dance.joints.begin(), dance.joints.end());
+    request.mutable_joints()->mutable_values()->Assign(dance.joints.begin(), dance.joints.end());
     ASSERT_OK_AND_ASSIGN(const v1::ExportDanceResponse response,
                          server->client().ExportDance(request));
     motion::MotionCleaner::Outputs outputs;
@@ -981,13 +981,13 @@ TEST(TinyModelServiceTest, AWrongFieldIsNamedInTheErrorDetails) {
 
   v1::ExportDanceRequest request;
   request.set_format(v1::DANCE_FILE_FORMAT_BVH);
-  request.add_codes_up(0);
-  request.add_codes_down(1 << 20);  // outside the codebook
+  request.mutable_codes()->add_up(0);
+  request.mutable_codes()->add_down(1 << 20);  // outside the codebook
   const absl::StatusOr<v1::ExportDanceResponse> exported = server->client().ExportDance(request);
   ASSERT_EQ(exported.status().code(), absl::StatusCode::kInvalidArgument) << exported.status();
   violations = rpc::FieldViolations(exported.status());
   ASSERT_EQ(violations.size(), 1u);
-  EXPECT_EQ(violations[0].field, "codes_down");
+  EXPECT_EQ(violations[0].field, "codes.down");
 }
 
 // A sampled stream without a seed gets one drawn by the server, reported in the header: asking
@@ -1043,7 +1043,7 @@ TEST(TinyModelServiceTest, ExportDanceWritesTheOfflineFile) {
 
   v1::ExportDanceRequest from_joints;
   from_joints.set_format(v1::DANCE_FILE_FORMAT_BVH);
-  from_joints.mutable_joints()->Assign(dance.joints.begin(), dance.joints.end());
+  from_joints.mutable_joints()->mutable_values()->Assign(dance.joints.begin(), dance.joints.end());
   ASSERT_OK_AND_ASSIGN(const v1::ExportDanceResponse bvh,
                        server->client().ExportDance(from_joints));
   EXPECT_EQ(bvh.format(), v1::DANCE_FILE_FORMAT_BVH);
@@ -1065,8 +1065,9 @@ TEST(TinyModelServiceTest, ExportDanceWritesTheOfflineFile) {
 
   v1::ExportDanceRequest from_codes;
   from_codes.set_format(v1::DANCE_FILE_FORMAT_GLB);
-  from_codes.mutable_codes_up()->Assign(dance.codes_up.begin(), dance.codes_up.end());
-  from_codes.mutable_codes_down()->Assign(dance.codes_down.begin(), dance.codes_down.end());
+  from_codes.mutable_codes()->mutable_up()->Assign(dance.codes_up.begin(), dance.codes_up.end());
+  from_codes.mutable_codes()->mutable_down()->Assign(dance.codes_down.begin(),
+                                                     dance.codes_down.end());
   ASSERT_OK_AND_ASSIGN(const v1::ExportDanceResponse glb, server->client().ExportDance(from_codes));
   ASSERT_OK_AND_ASSIGN(const std::vector<float> decoded,
                        env->reference->DecodeJoints({dance.codes_up, dance.codes_down}));
@@ -1090,34 +1091,31 @@ TEST(TinyModelServiceTest, ExportDanceRejectsMalformedRequests) {
   const auto joints = [](int64_t values, float value = 0.1f) {
     return [values, value](v1::ExportDanceRequest& r) {
       r.set_format(v1::DANCE_FILE_FORMAT_BVH);
-      for (int64_t i = 0; i < values; ++i) r.add_joints(value);
+      v1::DanceJoints* set = r.mutable_joints();  // set, even when empty
+      for (int64_t i = 0; i < values; ++i) set->add_values(value);
     };
   };
   const auto codes = [](std::vector<int64_t> up, std::vector<int64_t> down) {
     return [up, down](v1::ExportDanceRequest& r) {
       r.set_format(v1::DANCE_FILE_FORMAT_GLB);
-      r.mutable_codes_up()->Assign(up.begin(), up.end());
-      r.mutable_codes_down()->Assign(down.begin(), down.end());
+      r.mutable_codes()->mutable_up()->Assign(up.begin(), up.end());
+      r.mutable_codes()->mutable_down()->Assign(down.begin(), down.end());
     };
   };
   const std::vector<Case> cases = {
-      {"no format", [](v1::ExportDanceRequest& r) { r.add_joints(0); }, "format = 0"},
+      {"no format", [](v1::ExportDanceRequest& r) { r.mutable_joints()->add_values(0); },
+       "format = 0"},
       {"nothing", [](v1::ExportDanceRequest& r) { r.set_format(v1::DANCE_FILE_FORMAT_BVH); },
        "neither joints nor codes"},
-      {"both",
-       [&](v1::ExportDanceRequest& r) {
-         joints(kPoseChannels)(r);
-         r.add_codes_up(0);
-         r.add_codes_down(0);
-       },
-       "not both"},
-      {"ragged joints", joints(kPoseChannels + 1), "not a multiple of 72"},
+      {"empty joints", joints(0), "joints has 0 floats"},
+      {"empty codes", codes({}, {}), "not empty"},
+      {"ragged joints", joints(kPoseChannels + 1), "not a positive multiple of 72"},
       {"too many frames", joints(81 * kPoseChannels), "81 frames of joints exceed the limit of 80"},
       {"unequal codes", codes({1, 2}, {1}), "they must be equally long"},
       {"too many codes", codes(std::vector<int64_t>(11, 0), std::vector<int64_t>(11, 0)),
        "11 codes exceed the limit of 10"},
-      {"code out of range", codes({0, codebook}, {0, 0}), absl::StrCat("codes_up[1] = ", codebook)},
-      {"negative code", codes({0, 0}, {-1, 0}), "codes_down[0] = -1"},
+      {"code out of range", codes({0, codebook}, {0, 0}), absl::StrCat("codes.up[1] = ", codebook)},
+      {"negative code", codes({0, 0}, {-1, 0}), "codes.down[0] = -1"},
       {"non-finite joints", joints(2 * kPoseChannels, std::numeric_limits<float>::quiet_NaN()),
        "joints"},
   };
@@ -1421,7 +1419,7 @@ TEST_F(SecureServiceTest, BearerTokensGuardEveryRpcButHealthAndRotateOnReload) {
   const std::vector<float> music = MakeMusic(20, 32);
   v1::ExportDanceRequest export_request;
   export_request.set_format(v1::DANCE_FILE_FORMAT_BVH);
-  export_request.mutable_joints()->Resize(kPoseChannels, 0.1f);
+  export_request.mutable_joints()->mutable_values()->Resize(kPoseChannels, 0.1f);
   for (const client::CallOptions* call : {&none, &wrong}) {
     const auto refused = StatusIs(absl::StatusCode::kUnauthenticated);
     EXPECT_THAT(c.GetModelInfo(*call), refused);
