@@ -102,30 +102,24 @@ absl::StatusOr<v1::ExportDanceResponse> ExportDance(const DanceModel& model,
   }
   const int64_t frames = static_cast<int64_t>(joints.size()) / kPoseChannels;
   const motion::RestSkeleton& skeleton = model.info().rest_skeleton;
-  motion::MotionCleaner::Outputs outputs;
-  outputs.rotations = true;
-  motion::MotionCleaner cleaner(skeleton, CleanupFromProto(request.cleanup(), "cleanup").value(),
-                                outputs, kDanceFps);
-  absl::StatusOr<motion::CleanedMotion> cleaned = cleaner.Convert(joints, frames);
-  if (!cleaned.ok()) {
-    return absl::Status(cleaned.status().code(),
-                        absl::StrCat("ExportDance: joints: ", cleaned.status().message()));
+  absl::StatusOr<motion::DanceAnimation> animation = motion::AnimateJoints(
+      skeleton, CleanupFromProto(request.cleanup(), "cleanup").value(), joints, frames, kDanceFps,
+      /*foot_contacts=*/false);
+  if (!animation.ok()) {
+    return absl::Status(animation.status().code(),
+                        absl::StrCat("ExportDance: joints: ", animation.status().message()));
   }
-  // The file's rotations, and the joints they are measured against (the cleaned ones).
-  const motion::MotionFrames* animation = &*cleaned->rotations;
-  joints = std::move(cleaned->joints);
   const motion::DanceFileFormat format = request.format() == v1::DANCE_FILE_FORMAT_BVH
                                              ? motion::DanceFileFormat::kBvh
                                              : motion::DanceFileFormat::kGlb;
   absl::StatusOr<std::string> bytes =
-      motion::DanceFileBytes(format, skeleton, *animation, kDanceFps);
+      motion::DanceFileBytes(format, skeleton, animation->rotations(), kDanceFps);
   if (!bytes.ok()) {
     return absl::Status(
         bytes.status().code(),
         absl::StrCat("ExportDance: writing the file failed: ", bytes.status().message()));
   }
-  const motion::PositionError error =
-      motion::MeasurePositionError(motion::ForwardKinematics(skeleton, *animation), joints);
+  const motion::PositionError& error = animation->fk_error;
   v1::ExportDanceResponse response;
   response.set_format(request.format());
   response.set_data(*std::move(bytes));

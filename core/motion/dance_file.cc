@@ -51,4 +51,20 @@ absl::Status WriteDanceFile(const std::string& path, const RestSkeleton& skeleto
   return WriteFileAtomically(path, bytes);
 }
 
+absl::StatusOr<DanceAnimation> AnimateJoints(const RestSkeleton& skeleton, MotionCleanup cleanup,
+                                             absl::Span<const float> joints, int64_t frames,
+                                             double fps, bool foot_contacts) {
+  MotionCleaner::Outputs outputs;
+  outputs.rotations = true;
+  outputs.foot_contacts = foot_contacts;
+  MotionCleaner cleaner(skeleton, cleanup, outputs, fps);
+  absl::StatusOr<CleanedMotion> cleaned = cleaner.Convert(joints, frames);
+  if (!cleaned.ok()) return cleaned.status();
+  DanceAnimation animation;
+  animation.cleaned = *std::move(cleaned);
+  animation.fk_error = MeasurePositionError(ForwardKinematics(skeleton, animation.rotations()),
+                                            animation.cleaned.joints);
+  return animation;
+}
+
 }  // namespace bailando::motion

@@ -9,7 +9,9 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/types/span.h"
 #include "core/motion/kinematics.h"
+#include "core/motion/motion_cleanup.h"
 
 namespace bailando::motion {
 
@@ -30,5 +32,18 @@ absl::StatusOr<std::string> DanceFileBytes(DanceFileFormat format, const RestSke
 
 absl::Status WriteDanceFile(const std::string& path, const RestSkeleton& skeleton,
                             const MotionFrames& motion, double fps);
+
+// A dance made ready for its files, the one pipeline under `bailando export` and the ExportDance
+// RPC: the joints cleaned as asked (motion_cleanup.h), their rotations on `skeleton`, and how far
+// forward kinematics of those rotations lands from the cleaned joints.
+struct DanceAnimation {
+  CleanedMotion cleaned;   // cleaned.rotations is always set
+  PositionError fk_error;  // FK(cleaned.rotations) vs cleaned.joints, before the lift to the floor
+  const MotionFrames& rotations() const { return *cleaned.rotations; }
+};
+// joints: (frames, 24, 3) world metres at `fps`. With `foot_contacts`, cleaned.foot_contacts too.
+absl::StatusOr<DanceAnimation> AnimateJoints(const RestSkeleton& skeleton, MotionCleanup cleanup,
+                                             absl::Span<const float> joints, int64_t frames,
+                                             double fps, bool foot_contacts);
 
 }  // namespace bailando::motion

@@ -50,20 +50,18 @@ class ExportCommand : public Command {
     } else {
       ASSIGN_OR_RETURN(skeleton, motion::EstimateRestSkeleton(joints.values, joints.rows));
     }
-    motion::MotionCleaner::Outputs outputs;
-    outputs.rotations = true;
-    outputs.foot_contacts = true;  // for ReportCleanup
-    motion::MotionCleaner cleaner(skeleton, cleanup_.Value(), outputs, kDanceFps);
-    absl::StatusOr<motion::CleanedMotion> cleaned = cleaner.Convert(joints.values, joints.rows);
-    if (!cleaned.ok()) {
-      return absl::Status(cleaned.status().code(),
-                          absl::StrCat(joints_path_, ": ", cleaned.status().message()));
+    absl::StatusOr<motion::DanceAnimation> animated =
+        motion::AnimateJoints(skeleton, cleanup_.Value(), joints.values, joints.rows, kDanceFps,
+                              /*foot_contacts=*/true);  // for ReportCleanup
+    if (!animated.ok()) {
+      return absl::Status(animated.status().code(),
+                          absl::StrCat(joints_path_, ": ", animated.status().message()));
     }
-    const motion::MotionFrames* animation = &*cleaned->rotations;
+    const motion::CleanedMotion* cleaned = &animated->cleaned;
+    const motion::MotionFrames* animation = &animated->rotations();
     // The files' rotations against the joints they stand for: the cleaned ones (the input's with
     // --cleanup none).
-    const std::vector<float> fk = motion::ForwardKinematics(skeleton, *animation);
-    const motion::PositionError error = motion::MeasurePositionError(fk, cleaned->joints);
+    const motion::PositionError& error = animated->fk_error;
     if (!cleanup_.contacts_path.empty()) {
       RETURN_IF_ERROR(
           WriteFootContacts(cleanup_.contacts_path, cleaned->foot_contacts, joints.rows));
