@@ -162,16 +162,8 @@ int AddAccessor(tinygltf::Model& model, const std::vector<T>& values, int compon
   return static_cast<int>(model.accessors.size()) - 1;
 }
 
-}  // namespace
-
-absl::StatusOr<std::string> GlbBytes(const RestSkeleton& skeleton, const MotionFrames& motion,
-                                     double fps) {
-  tinygltf::Model model;
-  model.asset.version = "2.0";
-  model.asset.generator = "bailando-serve";
-  model.buffers.resize(1);
-
-  // Joint nodes 0..23 (node index = SMPL joint index), then the figure's node.
+// Joint nodes 0..23 (node index = SMPL joint index), each at its rest offset from its parent.
+void AddJointNodes(tinygltf::Model& model, const RestSkeleton& skeleton) {
   for (int j = 0; j < kNumJoints; ++j) {
     tinygltf::Node node;
     node.name = kSmplJointNames[j];
@@ -180,9 +172,11 @@ absl::StatusOr<std::string> GlbBytes(const RestSkeleton& skeleton, const MotionF
     node.children = SmplChildren(j);
     model.nodes.push_back(node);
   }
+}
 
-  // The figure in the rest pose, each part bound to the joint whose rotation moves it.
-  const std::array<Vec3d, kNumJoints> rest = skeleton.RestPositions();
+// Mesh 0 and material 0: the figure in the rest pose, each part bound to the joint whose rotation
+// moves it.
+void AddFigureMesh(tinygltf::Model& model, const std::array<Vec3d, kNumJoints>& rest) {
   auto at = [&](int j) { return Vector3d(rest[j][0], rest[j][1], rest[j][2]); };
   Mesh mesh;
   for (int j = 1; j < kNumJoints; ++j)
@@ -221,27 +215,15 @@ absl::StatusOr<std::string> GlbBytes(const RestSkeleton& skeleton, const MotionF
   gltf_mesh.name = "figure";
   gltf_mesh.primitives.push_back(primitive);
   model.meshes.push_back(gltf_mesh);
+}
 
-  // The skin: bind pose = rest pose with identity rotations, so each inverse bind matrix is a
-  // translation by minus the joint's rest position (column-major 4x4).
+// Skin 0 over the joint nodes. Bind pose = rest pose with identity rotations, so each inverse
+// bind matrix is a translation by minus the joint's rest position (column-major 4x4).
+void AddSkin(tinygltf::Model& model, const std::array<Vec3d, kNumJoints>& rest) {
   std::vector<float> inverse_bind;
   for (int j = 0; j < kNumJoints; ++j) {
-    const float m[16] = {1,
-                         0,
-                         0,
-                         0,
-                         0,
-                         1,
-                         0,
-                         0,
-                         0,
-                         0,
-                         1,
-                         0,
-                         static_cast<float>(-rest[j][0]),
-                         static_cast<float>(-rest[j][1]),
-                         static_cast<float>(-rest[j][2]),
-                         1};
+    float m[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    for (int c = 0; c < 3; ++c) m[12 + c] = static_cast<float>(-rest[j][c]);
     inverse_bind.insert(inverse_bind.end(), m, m + 16);
   }
   tinygltf::Skin skin;
@@ -251,51 +233,70 @@ absl::StatusOr<std::string> GlbBytes(const RestSkeleton& skeleton, const MotionF
   skin.skeleton = kPelvis;
   for (int j = 0; j < kNumJoints; ++j) skin.joints.push_back(j);
   model.skins.push_back(skin);
+}
 
+// The figure's node (after the joints) and scene 0 holding the pelvis and it.
+void AddFigureNodeAndScene(tinygltf::Model& model) {
   tinygltf::Node figure;
   figure.name = "figure";
   figure.mesh = 0;
   figure.skin = 0;
   model.nodes.push_back(figure);
-
   tinygltf::Scene scene;
   scene.name = "dance";
   scene.nodes = {kPelvis, kNumJoints};
   model.scenes.push_back(scene);
   model.defaultScene = 0;
+}
 
-  if (motion.num_frames > 0) {
-    std::vector<float> times(static_cast<size_t>(motion.num_frames));
-    for (int64_t f = 0; f < motion.num_frames; ++f) times[f] = static_cast<float>(f / fps);
-    const int input =
-        AddAccessor(model, times, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, 1, 0, true);
-    tinygltf::Animation animation;
-    animation.name = "dance";
-    auto add_channel = [&](int node, const char* path, const std::vector<float>& values, int type,
-                           int components) {
-      tinygltf::AnimationSampler sampler;
-      sampler.input = input;
-      sampler.output =
-          AddAccessor(model, values, TINYGLTF_COMPONENT_TYPE_FLOAT, type, components, 0, false);
-      sampler.interpolation = "LINEAR";
-      animation.samplers.push_back(sampler);
-      tinygltf::AnimationChannel channel;
-      channel.sampler = static_cast<int>(animation.samplers.size()) - 1;
-      channel.target_node = node;
-      channel.target_path = path;
-      animation.channels.push_back(channel);
-    };
-    add_channel(kPelvis, "translation", motion.root_positions, TINYGLTF_TYPE_VEC3, 3);
-    std::vector<float> rotations(static_cast<size_t>(motion.num_frames) * 4);
-    for (int j = 0; j < kNumJoints; ++j) {
-      for (int64_t f = 0; f < motion.num_frames; ++f) {
-        std::memcpy(&rotations[f * 4], &motion.local_rotations[(f * kNumJoints + j) * 4],
-                    4 * sizeof(float));
-      }
-      add_channel(j, "rotation", rotations, TINYGLTF_TYPE_VEC4, 4);
+// Animation 0: the root's translation and every joint's rotation, one key per frame, linear.
+void AddAnimation(tinygltf::Model& model, const MotionFrames& motion, double fps) {
+  std::vector<float> times(static_cast<size_t>(motion.num_frames));
+  for (int64_t f = 0; f < motion.num_frames; ++f) times[f] = static_cast<float>(f / fps);
+  const int input =
+      AddAccessor(model, times, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, 1, 0, true);
+  tinygltf::Animation animation;
+  animation.name = "dance";
+  auto add_channel = [&](int node, const char* path, const std::vector<float>& values, int type,
+                         int components) {
+    tinygltf::AnimationSampler sampler;
+    sampler.input = input;
+    sampler.output =
+        AddAccessor(model, values, TINYGLTF_COMPONENT_TYPE_FLOAT, type, components, 0, false);
+    sampler.interpolation = "LINEAR";
+    animation.samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = static_cast<int>(animation.samplers.size()) - 1;
+    channel.target_node = node;
+    channel.target_path = path;
+    animation.channels.push_back(channel);
+  };
+  add_channel(kPelvis, "translation", motion.root_positions, TINYGLTF_TYPE_VEC3, 3);
+  std::vector<float> rotations(static_cast<size_t>(motion.num_frames) * 4);
+  for (int j = 0; j < kNumJoints; ++j) {
+    for (int64_t f = 0; f < motion.num_frames; ++f) {
+      std::memcpy(&rotations[f * 4], &motion.local_rotations[(f * kNumJoints + j) * 4],
+                  4 * sizeof(float));
     }
-    model.animations.push_back(animation);
+    add_channel(j, "rotation", rotations, TINYGLTF_TYPE_VEC4, 4);
   }
+  model.animations.push_back(animation);
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> GlbBytes(const RestSkeleton& skeleton, const MotionFrames& motion,
+                                     double fps) {
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = "bailando-serve";
+  model.buffers.resize(1);
+  const std::array<Vec3d, kNumJoints> rest = skeleton.RestPositions();
+  AddJointNodes(model, skeleton);
+  AddFigureMesh(model, rest);
+  AddSkin(model, rest);
+  AddFigureNodeAndScene(model);
+  if (motion.num_frames > 0) AddAnimation(model, motion, fps);
   model.buffers[0].data.resize((model.buffers[0].data.size() + 3) / 4 * 4, 0);
 
   tinygltf::TinyGLTF writer;
