@@ -27,6 +27,7 @@
 #include "core/common/status_macros.h"
 #include "core/motion/dance_file.h"
 #include "core/motion/foot_contacts.h"
+#include "core/motion/motion_cleanup.h"
 #include "proto/bad_request.h"
 
 namespace bailando::client {
@@ -54,10 +55,17 @@ int RemoteExitCode(const absl::Status& status) {
 
 namespace {
 
+// A --cleanup name (CLI11 checked it against motion::MotionCleanupNames) as the API's enum.
 v1::MotionCleanup CleanupToProto(const std::string& name) {
-  if (name == "rigid") return v1::MOTION_CLEANUP_RIGID;
-  if (name == "foot-lock") return v1::MOTION_CLEANUP_FOOT_LOCK;
-  return v1::MOTION_CLEANUP_NONE;  // "none" (CLI11 checked the name)
+  switch (motion::MotionCleanupFromName(name).value()) {
+    case motion::MotionCleanup::kRigid:
+      return v1::MOTION_CLEANUP_RIGID;
+    case motion::MotionCleanup::kFootLock:
+      return v1::MOTION_CLEANUP_FOOT_LOCK;
+    case motion::MotionCleanup::kNone:
+      break;
+  }
+  return v1::MOTION_CLEANUP_NONE;
 }
 
 constexpr char kExitCodesHelp[] =
@@ -133,7 +141,7 @@ void AddFlags(CLI::App& app, ClientArgs& args) {
                  "\"Cleanup\"): none (as generated), rigid (fixed bone lengths: joints = forward "
                  "kinematics of the rotations), foot-lock (rigid, feet pinned while in contact, no "
                  "joint under the floor)")
-      ->check(CLI::IsMember({"none", "rigid", "foot-lock"}))
+      ->check(CLI::IsMember(motion::MotionCleanupNames()))
       ->capture_default_str();
   app.add_option("--foot-contacts-out", args.foot_contacts_out,
                  "foot contacts (T, 4) uint8 .npy: left ankle, right ankle, left toe, right toe, "

@@ -85,6 +85,12 @@ const char* MotionCleanupName(MotionCleanup cleanup) {
   return "none";
 }
 
+std::vector<std::string> MotionCleanupNames() {
+  std::vector<std::string> names;
+  for (MotionCleanup cleanup : kMotionCleanups) names.push_back(MotionCleanupName(cleanup));
+  return names;
+}
+
 MotionCleaner::MotionCleaner(const RestSkeleton& skeleton, MotionCleanup cleanup, Outputs outputs,
                              double fps)
     : skeleton_(skeleton),

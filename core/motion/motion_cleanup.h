@@ -31,10 +31,15 @@ namespace bailando::motion {
 
 enum class MotionCleanup { kNone, kRigid, kFootLock };
 
+// Every option, in the enum's order.
+inline constexpr std::array<MotionCleanup, 3> kMotionCleanups = {
+    MotionCleanup::kNone, MotionCleanup::kRigid, MotionCleanup::kFootLock};
+
 // "none", "rigid", "foot-lock" (the command lines' spelling) and back; INVALID_ARGUMENT naming
 // the accepted names otherwise.
 absl::StatusOr<MotionCleanup> MotionCleanupFromName(std::string_view name);
 const char* MotionCleanupName(MotionCleanup cleanup);
+std::vector<std::string> MotionCleanupNames();  // of kMotionCleanups, in order
 
 // How a pin blends in after touch-down and out after lift-off: 3 frames = 0.05 s at 60 fps
 // (smoothstep; longer blends let a landing foot slide on while the pin takes hold).
@@ -60,7 +65,8 @@ class MotionCleaner {
   MotionCleaner(const RestSkeleton& skeleton, MotionCleanup cleanup, Outputs outputs, double fps);
 
   // The next `frames` frames of a stream, (frames, 24, 3) generated world positions, metres.
-  // Fails as InverseKinematics::Convert does (INVALID_ARGUMENT naming the frame and bone).
+  // Fails as InverseKinematics::Convert does (INVALID_ARGUMENT naming the frame and bone), before
+  // any state changes; what follows that first check cannot fail on the joints it accepted.
   absl::StatusOr<CleanedMotion> Convert(absl::Span<const float> joints, int64_t frames);
 
   MotionCleanup cleanup() const { return cleanup_; }

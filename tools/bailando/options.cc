@@ -59,7 +59,7 @@ void CleanupOptions::AddTo(CLI::App& app) {
                  "\"Cleanup\"): none (as generated), rigid (forward kinematics on the model's "
                  "fixed skeleton), foot-lock (rigid, feet pinned while in contact, no joint under "
                  "the floor)")
-      ->check(CLI::IsMember({"none", "rigid", "foot-lock"}))
+      ->check(CLI::IsMember(motion::MotionCleanupNames()))
       ->capture_default_str();
   app.add_option("--foot-contacts-out", contacts_path,
                  "also write the foot contacts, (T, 4) uint8 .npy: left ankle, right ankle, left "
