@@ -143,6 +143,12 @@ absl::StatusOr<CleanedMotion> MotionCleaner::Convert(absl::Span<const float> joi
   } else if (static_cast<int64_t>(joints.size()) != frames * kPoseChannels) {
     return absl::InvalidArgumentError(
         absl::StrCat("cleanup: ", joints.size(), " joint values for ", frames, " frames"));
+  } else if (const auto bad = std::find_if(joints.begin(), joints.end(),
+                                           [](float v) { return !std::isfinite(v); });
+             bad != joints.end()) {
+    // Without the IK's checks the contacts would carry a NaN into their state.
+    return absl::InvalidArgumentError(absl::StrCat(
+        "cleanup: frame ", (bad - joints.begin()) / kPoseChannels, " has a non-finite value"));
   }
   if (cleanup_ == MotionCleanup::kNone) {
     out.joints.assign(joints.begin(), joints.end());

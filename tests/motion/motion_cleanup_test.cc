@@ -305,6 +305,12 @@ TEST(MotionCleanupTest, NamesAndBadInput) {
   EXPECT_THAT(cleaner.Convert(joints, 3), StatusIs(absl::StatusCode::kInvalidArgument));
   joints[5] = std::nanf("");
   EXPECT_THAT(cleaner.Convert(joints, 2), StatusIs(absl::StatusCode::kInvalidArgument));
+  // NONE with contacts only runs no IK: it checks the values itself.
+  MotionCleaner::Outputs contacts_only;
+  contacts_only.foot_contacts = true;
+  MotionCleaner none(skeleton, MotionCleanup::kNone, contacts_only, kFps);
+  EXPECT_THAT(none.Convert(joints, 2),
+              StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("frame 0")));
 }
 
 }  // namespace
