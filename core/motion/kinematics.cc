@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/smpl_skeleton.h"
+#include "core/common/status_macros.h"
 #include "core/motion/continuity.h"
 
 namespace bailando::motion {
@@ -137,164 +138,199 @@ double WrapAngle(double angle) { return angle - 2 * kPi * std::ceil((angle - kPi
 
 InverseKinematics::InverseKinematics(const RestSkeleton& skeleton) : skeleton_(skeleton) {}
 
+namespace {
+
+// One frame as observed: joint positions and the unit direction of each bone parent(j) -> j.
+struct ObservedFrame {
+  std::array<Vector3d, kNumJoints> p;
+  std::array<Vector3d, kNumJoints> bone;  // by child joint; bone[0] unused
+};
+
+// INVALID_ARGUMENT naming frame `index` and the joint or bone for a non-finite value or a bone
+// shorter than kMinBoneLength.
+absl::StatusOr<ObservedFrame> ReadFrame(const float* frame, int64_t index) {
+  ObservedFrame o;
+  for (int j = 0; j < kNumJoints; ++j) {
+    o.p[j] = Vector3d(frame[3 * j], frame[3 * j + 1], frame[3 * j + 2]);
+    if (!o.p[j].allFinite()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("joints: frame ", index, ", joint ", kSmplJointNames[j], " is not finite"));
+    }
+  }
+  for (int j = 1; j < kNumJoints; ++j) {
+    const Vector3d d = o.p[j] - o.p[kSmplParents[j]];
+    if (!(d.norm() >= kMinBoneLength)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("joints: frame ", index, ", the bone ", kSmplJointNames[kSmplParents[j]],
+                       " -> ", kSmplJointNames[j], " has zero length (", d.norm(), " m)"));
+    }
+    o.bone[j] = d / d.norm();
+  }
+  return o;
+}
+
+// How far each bone turned since the previous frame (degrees; 0 on the stream's first frame).
+std::array<double, kNumJoints> BoneTurns(
+    const ObservedFrame& o, const std::array<std::array<double, 3>, kNumJoints>& before,
+    bool first) {
+  std::array<double, kNumJoints> turn{};
+  for (int j = 1; j < kNumJoints && !first; ++j) {
+    const Vector3d b(before[j][0], before[j][1], before[j][2]);
+    turn[j] = RadToDeg(std::atan2(b.cross(o.bone[j]).norm(), b.dot(o.bone[j])));
+  }
+  return turn;
+}
+
+// The twist about `target` (the limb's upper bone) that gives the observed bend plane of a hip or
+// shoulder the rest normal (knees bend about +x), from the minimal-twist `swing`. A straight limb
+// shows no twist: it keeps the twist it last showed (`angle`), and the plane regains its say
+// gradually (`trust`) when the limb bends again. Both are updated.
+Quaterniond TwistLimb(const Quaterniond& swing, const Vector3d& rest, const Vector3d& target,
+                      const Vector3d& normal_rest, const Vector3d& upper, const Vector3d& lower,
+                      double& angle, double& trust) {
+  // The bend normal, taken perpendicular to the bone.
+  Vector3d bend = upper.cross(lower);
+  bend -= bend.dot(target) * target;
+  trust = std::min(SmoothStep(bend.norm(), kBendIgnored, kBendTrusted), trust + kTrustPerFrame);
+  if (trust > 0) {
+    const Vector3d minimal = swing * (normal_rest - normal_rest.dot(rest) * rest).normalized();
+    const Vector3d normal = bend.normalized();
+    // The twist that turns the minimal frame's normal onto the observed one.
+    double observed = std::atan2(minimal.cross(normal).dot(target), minimal.dot(normal));
+    const double bend_angle = std::atan2(upper.cross(lower).norm(), upper.dot(lower));
+    if (bend_angle <= kMaxHyperextension &&
+        std::fabs(WrapAngle(observed + kPi - angle)) < std::fabs(WrapAngle(observed - angle))) {
+      observed = WrapAngle(observed + kPi);  // read as bent backwards
+    }
+    angle = WrapAngle(angle + trust * WrapAngle(observed - angle));
+  }
+  return (Quaterniond(Eigen::AngleAxisd(angle, target)) * swing).normalized();
+}
+
+// Writes frame f's local rotations (x, y, z, w) from its world rotations, each in the hemisphere
+// of the previous frame's (the first frame: w >= 0), and remembers them in `previous`.
+void WriteLocalRotations(const std::array<Quaterniond, kNumJoints>& world, bool first,
+                         std::array<std::array<double, 4>, kNumJoints>& previous, float* out) {
+  for (int j = 0; j < kNumJoints; ++j) {
+    Quaterniond local = j == 0 ? world[0] : world[kSmplParents[j]].conjugate() * world[j];
+    local.normalize();
+    std::array<double, 4> q = {local.x(), local.y(), local.z(), local.w()};
+    const double dot = first ? q[3]
+                             : q[0] * previous[j][0] + q[1] * previous[j][1] +
+                                   q[2] * previous[j][2] + q[3] * previous[j][3];
+    if (dot < 0) {
+      for (double& v : q) v = -v;
+    }
+    previous[j] = q;
+    for (int k = 0; k < 4; ++k) out[j * 4 + k] = static_cast<float>(q[k]);
+  }
+}
+
+// Joints are placed where the skeleton's fixed bones put them (`placed`), and each rotation aims a
+// bone from its parent's placed position at the observed child: errors of the bone lengths then
+// stay per bone instead of adding up along the limbs. Root first, parents before children.
+std::array<Quaterniond, kNumJoints> SolveWorldRotations(
+    const RestSkeleton& skeleton, const ObservedFrame& o,
+    const std::array<double, kNumJoints>& bone_turn, bool first,
+    InverseKinematics::FrameState& state) {
+  static const std::array<std::vector<int>, kNumJoints> children = [] {
+    std::array<std::vector<int>, kNumJoints> c;
+    for (int j = 0; j < kNumJoints; ++j) c[j] = SmplChildren(j);
+    return c;
+  }();
+  // The bones each joint's local rotation is read from (continuity.h).
+  static const std::array<std::vector<int>, kNumJoints> read = [] {
+    std::array<std::vector<int>, kNumJoints> r;
+    for (int j = 0; j < kNumJoints; ++j) r[j] = BonesDecidingLocalRotation(j);
+    return r;
+  }();
+  std::array<Quaterniond, kNumJoints> world;
+  std::array<Vector3d, kNumJoints> placed;
+  placed[0] = o.p[0];
+  for (int j = 0; j < kNumJoints; ++j) {
+    const Quaterniond base = j == 0 ? Quaterniond::Identity() : world[kSmplParents[j]];
+    const std::vector<int>& kids = children[j];
+    // Where each child should point from here: at its observed position, or along the observed
+    // bone when the placed parent sits on the child.
+    auto aim = [&](int c) -> Vector3d {
+      const Vector3d d = o.p[c] - placed[j];
+      return d.norm() >= kMinBoneLength ? Vector3d(d.normalized()) : o.bone[c];
+    };
+    if (kids.empty()) {
+      world[j] = base;
+    } else if (kids.size() > 1) {
+      std::vector<Vector3d> rest, observed;
+      for (int c : kids) {
+        rest.push_back(ToEigen(RestDirection(c)));
+        observed.push_back(aim(c));
+      }
+      const std::array<double, 4>& w = state.world[j];
+      const Quaterniond prior(w[3], w[0], w[1], w[2]);
+      world[j] = BestFitRotation(rest, observed, first ? nullptr : &prior);
+    } else {
+      const int c = kids[0];
+      const Vector3d rest = ToEigen(RestDirection(c));
+      const Vector3d normal_rest = LimbPlaneNormal(j);
+      // A limb (hip or shoulder): aim the upper bone so that the fixed-length chain of thigh and
+      // shin (upper arm and forearm) lands the knee and ankle (elbow and wrist) as close as it
+      // can to the observed ones; generated limbs stretch, and this spreads the difference over
+      // both joints instead of leaving it all at the end.
+      const Vector3d target =
+          normal_rest.isZero()
+              ? aim(c)
+              : LimbAim(placed[j], o.p[c], o.p[children[c][0]], skeleton.BoneLength(c),
+                        skeleton.BoneLength(children[c][0]), aim(c));
+      // Minimal twist: turn the bone from where the parent's rotation puts it.
+      const Quaterniond swing = Quaterniond::FromTwoVectors(base * rest, target) * base;
+      world[j] = swing.normalized();
+      if (!normal_rest.isZero()) {
+        world[j] = TwistLimb(swing, rest, target, normal_rest, o.bone[c], o.bone[children[c][0]],
+                             state.twist_angle[j], state.twist_trust[j]);
+      }
+    }
+    // The guard: where the joints do not jump, the local rotation does not pop either.
+    double observed_turn = 0;
+    for (int c : read[j]) observed_turn = std::max(observed_turn, bone_turn[c]);
+    if (!first) {
+      const std::array<double, 4>& q = state.local[j];
+      const Quaterniond limited =
+          LimitTurn(Quaterniond(q[3], q[0], q[1], q[2]), base.conjugate() * world[j],
+                    AllowedTurnDegrees(observed_turn) - kGuardMarginDegrees);
+      world[j] = (base * limited).normalized();
+    }
+    state.world[j] = {world[j].x(), world[j].y(), world[j].z(), world[j].w()};
+    for (int c : kids) placed[c] = placed[j] + world[j] * ToEigen(skeleton.offsets[c]);
+  }
+  return world;
+}
+
+}  // namespace
+
 absl::StatusOr<MotionFrames> InverseKinematics::Convert(absl::Span<const float> joints,
                                                         int64_t frames) {
   if (frames < 0 || joints.size() != static_cast<size_t>(frames) * kPoseChannels) {
     return absl::InvalidArgumentError(
         absl::StrCat("joints hold ", joints.size(), " values, expected ", frames, " x 24 x 3"));
   }
-  std::array<std::vector<int>, kNumJoints> children;
-  for (int j = 0; j < kNumJoints; ++j) children[j] = SmplChildren(j);
-
   MotionFrames out;
   out.num_frames = frames;
   out.local_rotations.resize(static_cast<size_t>(frames) * kNumJoints * 4);
   out.root_positions.resize(static_cast<size_t>(frames) * 3);
-  // The bones each joint's local rotation is read from (continuity.h).
-  std::array<std::vector<int>, kNumJoints> read;
-  for (int j = 0; j < kNumJoints; ++j) read[j] = BonesDecidingLocalRotation(j);
-
-  std::array<std::array<double, 4>, kNumJoints> previous = previous_;
-  std::array<std::array<double, 4>, kNumJoints> previous_world = previous_world_;
-  std::array<std::array<double, 3>, kNumJoints> previous_bones = previous_bones_;
-  std::array<LimbTwistState, kNumJoints> twists = limb_twists_;
+  FrameState state = state_;
   for (int64_t f = 0; f < frames; ++f) {
     const float* frame = &joints[f * kPoseChannels];
-    std::array<Vector3d, kNumJoints> p;
-    for (int j = 0; j < kNumJoints; ++j) {
-      p[j] = Vector3d(frame[3 * j], frame[3 * j + 1], frame[3 * j + 2]);
-      if (!p[j].allFinite()) {
-        return absl::InvalidArgumentError(absl::StrCat("joints: frame ", frames_converted_ + f,
-                                                       ", joint ", kSmplJointNames[j],
-                                                       " is not finite"));
-      }
-    }
-    // The observed direction of the bone parent(j) -> j.
-    std::array<Vector3d, kNumJoints> bone;
-    for (int j = 1; j < kNumJoints; ++j) {
-      const Vector3d d = p[j] - p[kSmplParents[j]];
-      if (!(d.norm() >= kMinBoneLength)) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("joints: frame ", frames_converted_ + f, ", the bone ",
-                         kSmplJointNames[kSmplParents[j]], " -> ", kSmplJointNames[j],
-                         " has zero length (", d.norm(), " m)"));
-      }
-      bone[j] = d / d.norm();
-    }
+    ASSIGN_OR_RETURN(const ObservedFrame observed, ReadFrame(frame, frames_converted_ + f));
     const bool first = frames_converted_ + f == 0;
-    // How far each bone turned since the previous frame (degrees; 0 on the first frame).
-    std::array<double, kNumJoints> bone_turn{};
-    for (int j = 1; j < kNumJoints && !first; ++j) {
-      const Vector3d before(previous_bones[j][0], previous_bones[j][1], previous_bones[j][2]);
-      bone_turn[j] = RadToDeg(std::atan2(before.cross(bone[j]).norm(), before.dot(bone[j])));
+    const std::array<double, kNumJoints> bone_turn = BoneTurns(observed, state.bones, first);
+    const std::array<Quaterniond, kNumJoints> world =
+        SolveWorldRotations(skeleton_, observed, bone_turn, first, state);
+    for (int j = 1; j < kNumJoints; ++j) {
+      state.bones[j] = {observed.bone[j].x(), observed.bone[j].y(), observed.bone[j].z()};
     }
-
-    // Joints are placed where the skeleton's fixed bones put them (`placed`), and each rotation
-    // aims a bone from its parent's placed position at the observed child: errors of the bone
-    // lengths then stay per bone instead of adding up along the limbs.
-    std::array<Quaterniond, kNumJoints> world;
-    std::array<Vector3d, kNumJoints> placed;
-    placed[0] = p[0];
-    for (int j = 0; j < kNumJoints; ++j) {
-      const Quaterniond base = j == 0 ? Quaterniond::Identity() : world[kSmplParents[j]];
-      const std::vector<int>& kids = children[j];
-      // Where each child should point from here: at its observed position, or along the
-      // observed bone when the placed parent sits on the child.
-      auto aim = [&](int c) -> Vector3d {
-        const Vector3d d = p[c] - placed[j];
-        return d.norm() >= kMinBoneLength ? Vector3d(d.normalized()) : bone[c];
-      };
-      if (kids.empty()) {
-        world[j] = base;
-      } else if (kids.size() > 1) {
-        std::vector<Vector3d> rest, observed;
-        for (int c : kids) {
-          rest.push_back(ToEigen(RestDirection(c)));
-          observed.push_back(aim(c));
-        }
-        const std::array<double, 4>& w = previous_world[j];
-        const Quaterniond prior(w[3], w[0], w[1], w[2]);
-        world[j] = BestFitRotation(rest, observed, first ? nullptr : &prior);
-      } else {
-        const int c = kids[0];
-        const Vector3d rest = ToEigen(RestDirection(c));
-        const Vector3d normal_rest = LimbPlaneNormal(j);
-        // A limb (hip or shoulder): aim the upper bone so that the fixed-length chain of thigh
-        // and shin (upper arm and forearm) lands the knee and ankle (elbow and wrist) as close as
-        // it can to the observed ones; generated limbs stretch, and this spreads the difference
-        // over both joints instead of leaving it all at the end.
-        const Vector3d target =
-            normal_rest.isZero()
-                ? aim(c)
-                : LimbAim(placed[j], p[c], p[children[c][0]], skeleton_.BoneLength(c),
-                          skeleton_.BoneLength(children[c][0]), aim(c));
-        // Minimal twist: turn the bone from where the parent's rotation puts it.
-        const Quaterniond swing = Quaterniond::FromTwoVectors(base * rest, target) * base;
-        world[j] = swing.normalized();
-        if (!normal_rest.isZero()) {
-          // Twist the limb so that its bend plane (observed) has the rest normal (knees bend
-          // about +x): the bend normal, taken perpendicular to the bone.
-          Vector3d bend = bone[c].cross(bone[children[c][0]]);
-          bend -= bend.dot(target) * target;
-          // A straight limb shows no twist: it keeps the twist it last showed, and the plane
-          // regains its say gradually when the limb bends again.
-          const double trust = std::min(SmoothStep(bend.norm(), kBendIgnored, kBendTrusted),
-                                        twists[j].trust + kTrustPerFrame);
-          double twist = twists[j].angle;
-          if (trust > 0) {
-            const Vector3d minimal =
-                swing * (normal_rest - normal_rest.dot(rest) * rest).normalized();
-            const Vector3d normal = bend.normalized();
-            // The twist that turns the minimal frame's normal onto the observed one.
-            double angle = std::atan2(minimal.cross(normal).dot(target), minimal.dot(normal));
-            const double bend_angle = std::atan2(bone[c].cross(bone[children[c][0]]).norm(),
-                                                 bone[c].dot(bone[children[c][0]]));
-            if (bend_angle <= kMaxHyperextension &&
-                std::fabs(WrapAngle(angle + kPi - twist)) < std::fabs(WrapAngle(angle - twist))) {
-              angle = WrapAngle(angle + kPi);  // read as bent backwards
-            }
-            twist = WrapAngle(twist + trust * WrapAngle(angle - twist));
-          }
-          twists[j] = {twist, trust};
-          world[j] = (Quaterniond(Eigen::AngleAxisd(twist, target)) * swing).normalized();
-        }
-      }
-      // The guard: where the joints do not jump, the local rotation does not pop either.
-      double observed_turn = 0;
-      for (int c : read[j]) observed_turn = std::max(observed_turn, bone_turn[c]);
-      if (!first) {
-        const std::array<double, 4>& q = previous[j];
-        const Quaterniond limited =
-            LimitTurn(Quaterniond(q[3], q[0], q[1], q[2]), base.conjugate() * world[j],
-                      AllowedTurnDegrees(observed_turn) - kGuardMarginDegrees);
-        world[j] = (base * limited).normalized();
-      }
-      previous_world[j] = {world[j].x(), world[j].y(), world[j].z(), world[j].w()};
-      for (int c : kids) placed[c] = placed[j] + world[j] * ToEigen(skeleton_.offsets[c]);
-    }
-    for (int j = 1; j < kNumJoints; ++j)
-      previous_bones[j] = {bone[j].x(), bone[j].y(), bone[j].z()};
-
-    for (int j = 0; j < kNumJoints; ++j) {
-      Quaterniond local = j == 0 ? world[0] : world[kSmplParents[j]].conjugate() * world[j];
-      local.normalize();
-      std::array<double, 4> q = {local.x(), local.y(), local.z(), local.w()};
-      const double dot = first ? q[3]  // the first frame: w >= 0
-                               : q[0] * previous[j][0] + q[1] * previous[j][1] +
-                                     q[2] * previous[j][2] + q[3] * previous[j][3];
-      if (dot < 0) {
-        for (double& v : q) v = -v;
-      }
-      previous[j] = q;
-      float* o = &out.local_rotations[(f * kNumJoints + j) * 4];
-      for (int k = 0; k < 4; ++k) o[k] = static_cast<float>(q[k]);
-    }
+    WriteLocalRotations(world, first, state.local, &out.local_rotations[f * kNumJoints * 4]);
     for (int c = 0; c < 3; ++c) out.root_positions[f * 3 + c] = frame[c];
   }
-  previous_ = previous;
-  previous_world_ = previous_world;
-  previous_bones_ = previous_bones;
-  limb_twists_ = twists;
+  state_ = state;
   frames_converted_ += frames;
   return out;
 }

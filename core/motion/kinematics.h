@@ -59,22 +59,32 @@ class InverseKinematics {
   const RestSkeleton& skeleton() const { return skeleton_; }
   int64_t frames_converted() const { return frames_converted_; }
 
+  // What one frame hands to the next. Convert works on a copy, so that a failed call leaves the
+  // stream's state unchanged.
+  struct FrameState {
+    // The previous frame's local rotations (x, y, z, w), for sign continuity and the guard
+    // against pops; its world rotations, the prior of a degenerate best fit; its observed unit
+    // bone directions (by child joint), to tell whether the joints jumped.
+    std::array<std::array<double, 4>, kNumJoints> local{};
+    std::array<std::array<double, 4>, kNumJoints> world{};
+    std::array<std::array<double, 3>, kNumJoints> bones{};
+    // What the hips and shoulders last took from their limb plane: the twist (radians, from the
+    // minimal-twist frame) and how much the plane was trusted (0..1; 1 before the first frame).
+    std::array<double, kNumJoints> twist_angle{};
+    std::array<double, kNumJoints> twist_trust = Filled(1.0);
+
+   private:
+    static std::array<double, kNumJoints> Filled(double v) {
+      std::array<double, kNumJoints> a;
+      a.fill(v);
+      return a;
+    }
+  };
+
  private:
   RestSkeleton skeleton_;
   int64_t frames_converted_ = 0;
-  // The previous frame's local rotations (x, y, z, w), for sign continuity and the guard against
-  // pops; its world rotations, the prior of a degenerate best fit; its observed unit bone
-  // directions (by child joint), to tell whether the joints jumped.
-  std::array<std::array<double, 4>, kNumJoints> previous_{};
-  std::array<std::array<double, 4>, kNumJoints> previous_world_{};
-  std::array<std::array<double, 3>, kNumJoints> previous_bones_{};
-  // What the hips and shoulders last took from their limb plane: the twist (radians, from the
-  // minimal-twist frame) and how much the plane was trusted (0..1; 1 before the first frame).
-  struct LimbTwistState {
-    double angle = 0;
-    double trust = 1;
-  };
-  std::array<LimbTwistState, kNumJoints> limb_twists_{};
+  FrameState state_;
 };
 
 // World joint positions (num_frames, 24, 3), metres, of an animation.
