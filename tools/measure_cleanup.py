@@ -41,6 +41,15 @@ def main():
     parser.add_argument('--corpus-clips', type=int, default=3)
     parser.add_argument('--corpus-seed', type=int, default=22)
     parser.add_argument('--blender', default=shutil.which('blender'))
+    # Another generation mode for the table's dances, e.g. --generate-args='--shift 15' or
+    # --generate-args='--temperature 1 --seed 2' (default: greedy, the sliding window).
+    parser.add_argument('--generate-args', default='')
+    # Generate through a running bailando-server instead (serving --model), so that streamed
+    # modes are measured: --server localhost:50051 --generate-args=--low-latency.
+    parser.add_argument('--server', default='')
+    parser.add_argument('--client', default='build/bin/bailando-client')
+    parser.add_argument('--skip-extras', action='store_true',
+                        help='only the per-dance table (no Blender read-back, no cost bench)')
     parser.add_argument('songs', nargs='*')
     args = parser.parse_args()
     out = args.out
@@ -76,9 +85,14 @@ def main():
         for cleanup in CLEANUPS:
             if os.path.exists(os.path.join(out, cleanup + '-contacts', name + '.npy')):
                 continue
-            run([b, 'generate', '--model', args.model, '--features', features, '--out',
-                 os.path.join(out, cleanup, name + '.npy'), '--cleanup', cleanup,
-                 '--foot-contacts-out', os.path.join(out, cleanup, name + '.contacts')])
+            outputs = ['--out', os.path.join(out, cleanup, name + '.npy'), '--cleanup', cleanup,
+                       '--foot-contacts-out', os.path.join(out, cleanup, name + '.contacts')]
+            if args.server:  # the stream's own cleanup, chunk by chunk (e.g. --low-latency)
+                run([args.client, '--server', args.server, '--features', features, '--quiet'] +
+                    outputs + args.generate_args.split())
+            else:
+                run([b, 'generate', '--model', args.model, '--features', features] + outputs +
+                    args.generate_args.split())
     # evaluate-motion wants every .npy of the folder to be a dance: the contacts sidecars were
     # written without the extension; rename them into a sibling folder.
     for cleanup in CLEANUPS:
@@ -182,7 +196,7 @@ def main():
 
     # A sampled dance (temperature 1) exported as GLB and read back by Blender, against the joints
     # generate wrote with the same cleanup (lifted to the files' floor).
-    if args.blender and clips:
+    if args.blender and clips and not args.skip_extras:
         name, features, _ = clips[-1]
         frames = None
         raw_path = os.path.join(out, 'sampled-none.npy')
@@ -219,7 +233,7 @@ def main():
                       errors.max()))
 
     # The cost per frame, on the first song's (or clip's) raw dance.
-    if os.access(args.bench, os.X_OK) and clips:
+    if os.access(args.bench, os.X_OK) and clips and not args.skip_extras:
         sys.stdout.flush()
         subprocess.run([args.bench, '--model', args.model, '--joints',
                         os.path.join(out, 'none', clips[-1][0] + '.npy')])
