@@ -49,8 +49,8 @@
 #include "bailando/v1/dance.grpc.pb.h"
 #include "core/audio/music_features.h"
 #include "core/common/seed_mix.h"
+#include "service/rpc/stream_options.h"
 #include "service/server.h"
-#include "service/stream_options.h"
 #include "tests/service/fake_dance_model.h"
 
 #ifdef BAILANDO_FUZZ_STANDALONE_MAIN

@@ -7,37 +7,45 @@ find_package(Threads REQUIRED)
 # must match the header's view of its classes.
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 # The gateway's live WebSocket (/v1/live): websocketpp's header-only protocol core
-# (libwebsocketpp-dev), without its Boost.Asio transport (service/live_socket.cc).
+# (libwebsocketpp-dev), without its Boost.Asio transport (service/http/live_socket.cc).
 find_package(websocketpp CONFIG REQUIRED)
-# The /metrics text exposition (service/metrics.cc): prometheus-cpp's core (prometheus-cpp-dev).
+# The /metrics text exposition (service/observability/metrics.cc): prometheus-cpp's core
+# (prometheus-cpp-dev).
 find_package(prometheus-cpp CONFIG REQUIRED)
 
 add_library(bailando_service
-  admission.cc
-  auth.cc
-  call_watchdog.cc
-  dance_service.cc
-  export_dance.cc
-  memory_budget.cc
-  gateway_connections.cc
-  gateway_json.cc
-  generate_reactor.cc
-  http_gateway.cc
-  live_socket.cc
-  logging.cc
-  metrics.cc
-  metrics_http.cc
-  scheduler.cc
-  scheduler_config.cc
+  # the server's assembly and the state its parts share
   server.cc
-  server_config.cc
   service_context.cc
-  service_metrics.cc
-  session.cc
-  status_util.cc
-  stream_messages.cc
-  stream_options.cc
-  work_queue.cc
+  # rpc/: the gRPC calls: DanceService, the Generate reactor, auth, time limits, request options
+  # and validation, the messages sent, absl -> gRPC statuses
+  rpc/auth.cc
+  rpc/call_watchdog.cc
+  rpc/dance_service.cc
+  rpc/export_dance.cc
+  rpc/generate_reactor.cc
+  rpc/status_util.cc
+  rpc/stream_messages.cc
+  rpc/stream_options.cc
+  # scheduling/: admission, the input budget, the batching worker pool and the streams' sessions
+  scheduling/admission.cc
+  scheduling/memory_budget.cc
+  scheduling/scheduler.cc
+  scheduling/scheduler_config.cc
+  scheduling/session.cc
+  scheduling/work_queue.cc
+  # http/: the HTTP/JSON gateway, its connections and live WebSocket, the /metrics endpoint
+  http/gateway_connections.cc
+  http/gateway_json.cc
+  http/http_gateway.cc
+  http/live_socket.cc
+  http/metrics_http.cc
+  # config/: the effective configuration (its flags are bailando_server_flags, below)
+  config/server_config.cc
+  # observability/: Prometheus metrics and the log
+  observability/logging.cc
+  observability/metrics.cc
+  observability/service_metrics.cc
 )
 add_library(bailando::service ALIAS bailando_service)
 bailando_target_defaults(bailando_service)
@@ -49,7 +57,7 @@ target_link_libraries(bailando_service
           prometheus-cpp::core
           websocketpp::websocketpp)
 
-add_library(bailando_server_flags server_flags.cc)
+add_library(bailando_server_flags config/server_flags.cc)
 bailando_target_defaults(bailando_server_flags)
 target_link_libraries(bailando_server_flags PUBLIC bailando_service absl::flags absl::flags_parse)
 

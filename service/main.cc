@@ -13,10 +13,10 @@
 #include "absl/flags/usage.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
+#include "service/config/server_flags.h"
 #include "service/facade_backend.h"
-#include "service/logging.h"
+#include "service/observability/logging.h"
 #include "service/server.h"
-#include "service/server_flags.h"
 
 namespace {
 

@@ -14,8 +14,8 @@
 #include "absl/time/clock.h"
 #include "core/common/file_io.h"
 #include "core/model/precision.h"
-#include "service/logging.h"
-#include "service/status_util.h"
+#include "service/observability/logging.h"
+#include "service/rpc/status_util.h"
 
 namespace bailando::service {
 namespace {

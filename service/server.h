@@ -13,11 +13,11 @@
 
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
-#include "service/dance_service.h"
-#include "service/http_gateway.h"
-#include "service/metrics_http.h"
+#include "service/config/server_config.h"
+#include "service/http/http_gateway.h"
+#include "service/http/metrics_http.h"
 #include "service/model_backend.h"
-#include "service/server_config.h"
+#include "service/rpc/dance_service.h"
 #include "service/service_context.h"
 
 namespace bailando::service {

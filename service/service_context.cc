@@ -5,9 +5,9 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
-#include "service/status_util.h"
-#include "service/stream_messages.h"
-#include "service/stream_options.h"
+#include "service/rpc/status_util.h"
+#include "service/rpc/stream_messages.h"
+#include "service/rpc/stream_options.h"
 
 namespace bailando::service {
 namespace {

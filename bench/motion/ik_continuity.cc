@@ -9,8 +9,8 @@
 // window), sampled (temperature 1, seeds 1..--seeds), low-latency (StreamingDecoder in low-latency
 // mode pushed as the service pushes a non-live stream: after the first step, then every
 // --chunk-codes codes) and live (low latency, one code per chunk, as a live stream that keeps up).
-// The rotations are converted chunk by chunk as service/session.cc does (InverseKinematics on
-// each decoder chunk in turn).
+// The rotations are converted chunk by chunk as service/scheduling/session.cc does
+// (InverseKinematics on each decoder chunk in turn).
 //
 //   ik_continuity --model models/demo [--seconds 60] [--synth 8] [--modes exact,live] FILE...
 #include <algorithm>

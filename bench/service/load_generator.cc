@@ -40,7 +40,7 @@
 #include "core/corpus/music_synth.h"
 #include "core/corpus/song_plan.h"
 #include "service/facade_backend.h"
-#include "service/metrics.h"
+#include "service/observability/metrics.h"
 #include "service/server.h"
 
 ABSL_FLAG(std::string, model_dir, "", "Model directory to serve in-process (or use --server)");

@@ -1,5 +1,5 @@
 // Admission control: slots, the bounded FIFO, withdrawal, draining, idleness.
-#include "service/admission.h"
+#include "service/scheduling/admission.h"
 
 #include <gtest/gtest.h>
 

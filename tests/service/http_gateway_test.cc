@@ -1,7 +1,7 @@
 // The HTTP/JSON gateway over plain HTTP (cpp-httplib's client): the same codes and joints as
 // gRPC for the same input, each error status, a disconnect that frees the slot, the query
 // parameter mapping, CORS and the static page.
-#include "service/http_gateway.h"
+#include "service/http/http_gateway.h"
 
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -593,7 +593,7 @@ std::string ReadAll(int fd) {
   return text;
 }
 
-// The gateway's own connection handling (service/gateway_connections.cc): keep-alive past its
+// The gateway's own connection handling (service/http/gateway_connections.cc): keep-alive past its
 // request limit, a request head that comes in pieces, the live path without an upgrade, and a
 // connection that never sends a request does not hold up the shutdown.
 TEST(HttpGatewayConnectionTest, KeepAliveHeadsInPiecesThePlainLivePathAndAPromptStop) {

@@ -9,9 +9,9 @@
 #include <vector>
 
 #include "absl/time/clock.h"
-#include "service/service_metrics.h"
-#include "service/session.h"
-#include "service/stream_messages.h"
+#include "service/observability/service_metrics.h"
+#include "service/rpc/stream_messages.h"
+#include "service/scheduling/session.h"
 #include "tests/service/fake_dance_model.h"
 
 namespace bailando::service {

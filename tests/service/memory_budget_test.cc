@@ -1,7 +1,7 @@
 // The input memory budget: shares add up across calls, a share that would pass the limit is
 // refused without adding, and a share gives back what its call let go of (Release) or all of it
 // when destroyed.
-#include "service/memory_budget.h"
+#include "service/scheduling/memory_budget.h"
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
 // Prometheus primitives: counting, bucketing, quantiles, and the exact text prometheus-cpp
 // writes for them.
-#include "service/metrics.h"
+#include "service/observability/metrics.h"
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
 // Batching scheduler + stream sessions against the facade TEST DOUBLE: results independent of
 // batching, limits, fairness, backpressure, cancellation, deadlines, failure isolation.
-#include "service/scheduler.h"
+#include "service/scheduling/scheduler.h"
 
 #include <gtest/gtest.h>
 #include <sys/resource.h>
@@ -14,7 +14,7 @@
 #include <thread>
 
 #include "absl/time/clock.h"
-#include "service/stream_messages.h"
+#include "service/rpc/stream_messages.h"
 #include "tests/service/fake_dance_model.h"
 #include "tests/service/stream_collector.h"
 

@@ -1,5 +1,5 @@
 // Server configuration: validation ranges, printing, flags and their BAILANDO_* environment twins.
-#include "service/server_config.h"
+#include "service/config/server_config.h"
 
 #include <gtest/gtest.h>
 
@@ -10,8 +10,8 @@
 
 #include "absl/flags/flag.h"
 #include "absl/flags/reflection.h"
-#include "service/server_flags.h"
-#include "service/status_util.h"
+#include "service/config/server_flags.h"
+#include "service/rpc/status_util.h"
 
 namespace bailando::service {
 namespace {

@@ -19,7 +19,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/audio/live_features.h"
 #include "core/audio/music_features.h"
-#include "service/memory_budget.h"
+#include "service/scheduling/memory_budget.h"
 #include "tests/service/fake_dance_model.h"
 #include "tests/service/grpc_test_support.h"
 #include "tests/service/pcm_options.h"

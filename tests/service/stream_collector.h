@@ -11,8 +11,8 @@
 #include "absl/status/status.h"
 #include "bailando/v1/dance.pb.h"
 #include "core/generation/dance_model.h"
-#include "service/scheduler.h"
-#include "service/session.h"
+#include "service/scheduling/scheduler.h"
+#include "service/scheduling/session.h"
 
 namespace bailando::testing {
 

@@ -1,6 +1,6 @@
 // Option resolution and feature-frame validation: defaults, and a precise INVALID_ARGUMENT for
 // every bad field (PcmFormat through the live front end's own check, ValidatePcmFormat).
-#include "service/stream_options.h"
+#include "service/rpc/stream_options.h"
 
 #include <gtest/gtest.h>
 
