@@ -170,7 +170,11 @@ async function fileLive(page) {
                              { timeout: 60000, polling: 100 });
   const s = await state(page);
   const beats = await page.evaluate(() => window.bailandoViewer.beatTimes);
-  const intervals = beats.slice(1).map((t, i) => t - beats[i]);
+  // The tempo is judged from the second beat on: the first is where the tracker first hears an
+  // onset, which depends on when the page's capture began within the file's first attack (0.05 s
+  // and 0.10 s in runs here, the later ones at 0.53, 1.03, ...), not on the music's tempo.
+  const steady = beats.slice(1);
+  const intervals = steady.slice(1).map((t, i) => t - steady[i]);
   const offBeat = Math.max(...intervals.map((d) => Math.abs(d - 0.5)));
   log(`file played live: ${s.summaryFrames} frames, delay ${JSON.stringify(s.liveDelay)}, ` +
       `heard ${s.playbackDelay?.toFixed(2)} s late, beats ${beats.map((t) => t.toFixed(2)).join(' ')}`);
@@ -183,9 +187,9 @@ async function fileLive(page) {
   check(seconds > 6.04 - 0.2 && seconds < 6.04 + 0.4,
         `file played live: the whole file arrived (${seconds.toFixed(2)} s of dance for the ` +
         '6.04 s file)');
-  check(beats.length >= 3 && offBeat < 0.05,
+  check(steady.length >= 3 && offBeat < 0.05,
         `file played live: its beats are the music's 120 BPM (${beats.length} beats, intervals ` +
-        `within ${(offBeat * 1000).toFixed(0)} ms of 0.5 s)`);
+        `from the second on within ${(offBeat * 1000).toFixed(0)} ms of 0.5 s)`);
   const downloads = path.join(outDir, 'downloads-file-live');
   await h.allowDownloads(downloads);
   const bvh = await h.download(page, '#download-bvh', downloads, '.bvh');
