@@ -34,9 +34,11 @@ add_library(bailando_service
   scheduling/scheduler_config.cc
   scheduling/session.cc
   scheduling/work_queue.cc
-  # http/: the HTTP/JSON gateway, its connections and live WebSocket, the /metrics endpoint
+  # http/: the HTTP/JSON gateway, its connections and live WebSocket, the /metrics endpoint, the
+  # probes both serve
   http/gateway_connections.cc
   http/gateway_json.cc
+  http/health_probes.cc
   http/http_gateway.cc
   http/live_socket.cc
   http/metrics_http.cc

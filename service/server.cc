@@ -133,9 +133,8 @@ absl::StatusOr<std::unique_ptr<DanceServer>> DanceServer::Start(const ServerConf
   DanceServer* self = server.get();
   server->context_->metrics().SetServingGauge([self] { return self->serving() ? 1.0 : 0.0; });
   if (!config.metrics_address.empty()) {
-    absl::StatusOr<std::unique_ptr<MetricsHttpServer>> http =
-        MetricsHttpServer::Start(config.metrics_address, &server->context_->metrics().registry,
-                                 [self] { return self->serving(); });
+    absl::StatusOr<std::unique_ptr<MetricsHttpServer>> http = MetricsHttpServer::Start(
+        config.metrics_address, &server->context_->metrics().registry, server->Probes());
     if (!http.ok()) return http.status();
     server->metrics_http_ = *std::move(http);
   }
@@ -145,7 +144,7 @@ absl::StatusOr<std::unique_ptr<DanceServer>> DanceServer::Start(const ServerConf
     grpc::ChannelArguments arguments;
     arguments.SetMaxReceiveMessageSize(-1);
     HttpGatewayOptions options = GatewayOptionsFor(config);
-    options.serving = [self] { return self->serving(); };
+    options.probes = server->Probes();
     if (!config.web_root.empty() && !std::filesystem::is_directory(config.web_root)) {
       return absl::InvalidArgumentError(
           absl::StrCat("web_root: '", config.web_root, "' is not a directory"));
@@ -212,9 +211,27 @@ absl::Status DanceServer::WaitForModel(absl::Duration timeout) {
   return *load_status_;
 }
 
-bool DanceServer::serving() const {
+std::string DanceServer::NotReadyReason() const {
   std::lock_guard<std::mutex> lock(mu_);
-  return load_status_.has_value() && load_status_->ok() && !draining_ && !shut_down_;
+  if (shut_down_) return "the server has stopped";
+  if (draining_) return "draining: the server is shutting down; new streams go to other replicas";
+  if (context_->model_loaded()) return "";
+  if (load_status_.has_value() && !load_status_->ok()) {
+    return absl::StrCat("no model could be loaded: ", load_status_->message());
+  }
+  return "the model is still loading";
+}
+
+HealthProbes DanceServer::Probes() {
+  HealthProbes probes;
+  probes.not_ready_reason = [this] { return NotReadyReason(); };
+  // The locks every stream takes: admission's and the scheduler's (a worker holds the latter only
+  // between steps). A deadlock there hangs /livez, and the prober's timeout fails it.
+  probes.check_alive = [this] {
+    context_->admission().active();
+    context_->scheduler_stats();
+  };
+  return probes;
 }
 
 bool DanceServer::Drain() {

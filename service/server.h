@@ -7,6 +7,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <string>
 #include <thread>
 
 #include <grpcpp/grpcpp.h>
@@ -38,8 +39,11 @@ class DanceServer {
   const HttpGateway* http_gateway() const { return http_gateway_.get(); }
   // OK once the model is loaded, the load error if it failed, DEADLINE_EXCEEDED on timeout.
   absl::Status WaitForModel(absl::Duration timeout);
-  // Model loaded, not draining.
-  bool serving() const;
+  // Ready: a model is loaded (ServiceContext::model_loaded) and the server is not draining.
+  bool serving() const { return NotReadyReason().empty(); }
+  // Why no stream can start now (loading, the load failed, draining, stopped); empty = ready.
+  // /readyz says it; gRPC health is NOT_SERVING for the same reasons.
+  std::string NotReadyReason() const;
 
   // Graceful stop: health NOT_SERVING, new streams UNAVAILABLE, in-flight streams get up to
   // drain_timeout to finish (and their clients to read them), then Shutdown(). True if every
@@ -55,6 +59,8 @@ class DanceServer {
  private:
   explicit DanceServer(const ServerConfig& config) : config_(config) {}
   void SetHealth(bool serving);
+  // What /livez, /readyz and /healthz answer on the metrics and gateway ports.
+  HealthProbes Probes();
   void LoadModel(ModelBackend backend);
 
   const ServerConfig config_;

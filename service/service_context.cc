@@ -50,7 +50,8 @@ ModelBackend GuardedBackend(ModelBackend backend) {
 ServiceContext::ServiceContext(ServerConfig config, ModelBackend backend)
     : config_(std::move(config)),
       backend_(GuardedBackend(std::move(backend))),
-      admission_(Admission::Limits{config_.max_active_streams, config_.max_queued_streams}),
+      admission_(Admission::Limits{config_.max_active_streams, config_.max_queued_streams,
+                                   config_.max_streams_per_token}),
       input_budget_(config_.max_buffered_bytes),
       watchdog_(CallLimits{config_.options_timeout, config_.idle_timeout,
                            config_.max_stream_duration, config_.max_live_duration,
@@ -108,8 +109,8 @@ absl::Status ServiceContext::ModelLoadingStatus() {
 }
 
 absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
-    const v1::GenerateOptions& options, bool audio_rpc, absl::Time deadline, OutputSink* sink,
-    std::unique_ptr<LiveFeatureExtractor>* live) {
+    const v1::GenerateOptions& options, bool audio_rpc, absl::Time deadline,
+    const std::string& client, OutputSink* sink, std::unique_ptr<LiveFeatureExtractor>* live) {
   Scheduler* scheduler = scheduler_.load(std::memory_order_acquire);
   if (scheduler == nullptr) {
     metrics_.rejections.WithLabel("not_ready").Increment();
@@ -148,6 +149,7 @@ absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
 
   StreamSession::Config session_config;
   session_config.id = next_stream_id_.fetch_add(1);
+  session_config.client = client;
   session_config.options = *resolved;
   session_config.header =
       MakeStreamHeader(info, *resolved, resolved->declared_music_frames * info.frames_per_code);

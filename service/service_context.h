@@ -41,12 +41,14 @@ class ServiceContext {
   std::shared_ptr<const DanceModel> model() const;
   bool model_loaded() const { return scheduler_.load(std::memory_order_acquire) != nullptr; }
 
-  // Options -> an admitted stream whose output goes to `sink`. INVALID_ARGUMENT (bad options),
-  // UNAVAILABLE (model loading, draining), RESOURCE_EXHAUSTED (full).
+  // Options -> an admitted stream of `client` (ClientKey(): the per-token limit) whose output
+  // goes to `sink`. INVALID_ARGUMENT (bad options), UNAVAILABLE (model loading, draining),
+  // RESOURCE_EXHAUSTED (full, or the client at max_streams_per_token).
   // A live (PCM) stream also gets its front end in `*live` (which must then not be null); its
   // header (sent at once) carries the front end's delay.
   absl::StatusOr<std::shared_ptr<StreamSession>> StartStream(
-      const v1::GenerateOptions& options, bool audio_rpc, absl::Time deadline, OutputSink* sink,
+      const v1::GenerateOptions& options, bool audio_rpc, absl::Time deadline,
+      const std::string& client, OutputSink* sink,
       std::unique_ptr<LiveFeatureExtractor>* live = nullptr);
   // The audio input is complete: decode + featurise on the featurizer pool, then generate.
   void SubmitAudio(std::shared_ptr<StreamSession> session, std::string audio);
@@ -72,6 +74,10 @@ class ServiceContext {
   bool TryAddPendingCall();
   void RemovePendingCall();
   int pending_calls() const { return pending_calls_.load(); }
+  // Whose call it is (auth().ClientKey()): its bearer token, or the anonymous client.
+  std::string ClientKey(const grpc::CallbackServerContext& context) const {
+    return auth_.ClientKey(context);
+  }
 
  private:
   const ServerConfig config_;

@@ -31,6 +31,7 @@ absl::Status ServerConfig::Validate() const {
       {"min_codes_per_chunk", min_codes_per_chunk, 1, 4096},
       {"max_active_streams", max_active_streams, 1, 1 << 20},
       {"max_queued_streams", max_queued_streams, 0, 1 << 20},
+      {"max_streams_per_token", max_streams_per_token, 0, 1 << 20},
       {"max_pending_calls", max_pending_calls, 1, 1 << 20},
       {"http_threads", http_threads, 1, 4096},
       {"outbox_messages", outbox_messages, 1, 1 << 16},
@@ -116,6 +117,7 @@ std::string ServerConfig::ToString() const {
       "min_codes_per_chunk=", min_codes_per_chunk, "\n",                                     //
       "max_active_streams=", max_active_streams, "\n",                                       //
       "max_queued_streams=", max_queued_streams, "\n",                                       //
+      "max_streams_per_token=", max_streams_per_token, "\n",                                 //
       "outbox_messages=", outbox_messages, "\n",                                             //
       "drain_timeout=", absl::FormatDuration(drain_timeout), "\n",                           //
       "options_timeout=", absl::FormatDuration(options_timeout), "\n",                       //

@@ -61,6 +61,11 @@ struct ServerConfig {
   int max_queued_streams = 64;  // streams waiting for an active slot; beyond: RESOURCE_EXHAUSTED
   int outbox_messages = 8;      // per-stream messages waiting for a slow reader before it pauses
   absl::Duration drain_timeout = absl::Seconds(30);  // SIGTERM: how long in-flight streams may take
+  // Streams (active + queued) one bearer token may hold; beyond: RESOURCE_EXHAUSTED. Without
+  // auth_tokens_file every stream is the one anonymous client's. 0 = no limit. 32, the default
+  // max_active_streams: one token alone can still use every slot, but never the queue as well,
+  // so another token's stream always finds a place and takes a freed slot in turn (Admission).
+  int max_streams_per_token = 32;
 
   // --- time limits (what one client can hold; docs/service.md "Time limits") ---
   absl::Duration options_timeout = absl::Seconds(10);  // call start -> its options message

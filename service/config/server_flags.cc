@@ -60,6 +60,9 @@ ABSL_FLAG(int, min_codes_per_chunk, kDefaults.min_codes_per_chunk,
 ABSL_FLAG(int, max_active_streams, kDefaults.max_active_streams, "Streams generating at once");
 ABSL_FLAG(int, max_queued_streams, kDefaults.max_queued_streams,
           "Streams waiting for an active slot; beyond: RESOURCE_EXHAUSTED");
+ABSL_FLAG(int, max_streams_per_token, kDefaults.max_streams_per_token,
+          "Streams (active + queued) one bearer token may hold; beyond: RESOURCE_EXHAUSTED. "
+          "Without --auth_tokens_file all streams share one anonymous limit. 0 = no limit");
 ABSL_FLAG(int, outbox_messages, kDefaults.outbox_messages,
           "Messages buffered per stream for a slow reader before its generation pauses");
 ABSL_FLAG(absl::Duration, options_timeout, kDefaults.options_timeout,
@@ -115,6 +118,7 @@ const std::vector<std::string>& ServerFlagNames() {
                                                  "min_codes_per_chunk",
                                                  "max_active_streams",
                                                  "max_queued_streams",
+                                                 "max_streams_per_token",
                                                  "outbox_messages",
                                                  "drain_timeout",
                                                  "options_timeout",
@@ -173,6 +177,7 @@ ServerConfig ServerConfigFromFlags() {
   config.min_codes_per_chunk = absl::GetFlag(FLAGS_min_codes_per_chunk);
   config.max_active_streams = absl::GetFlag(FLAGS_max_active_streams);
   config.max_queued_streams = absl::GetFlag(FLAGS_max_queued_streams);
+  config.max_streams_per_token = absl::GetFlag(FLAGS_max_streams_per_token);
   config.outbox_messages = absl::GetFlag(FLAGS_outbox_messages);
   config.drain_timeout = absl::GetFlag(FLAGS_drain_timeout);
   config.options_timeout = absl::GetFlag(FLAGS_options_timeout);

@@ -32,13 +32,12 @@ constexpr char kJson[] = "application/json";
 constexpr char kNdjson[] = "application/x-ndjson";
 // The live WebSocket (service/http/live_socket.h).
 constexpr char kLivePath[] = "/v1/live";
-// A 503 (loading, draining) tells the client when to try again.
-constexpr char kRetryAfterSeconds[] = "1";
 
 // ---- status and JSON ----------------------------------------------------------------------
 
 void SetError(httplib::Response& response, grpc::StatusCode code, const std::string& message) {
   response.status = HttpStatusFor(code);
+  // A 503 (loading, draining) tells the client when to try again (health_probes.h).
   if (response.status == 503) response.set_header("Retry-After", kRetryAfterSeconds);
   response.set_content(ErrorJson(code, message), kJson);
 }
@@ -125,17 +124,8 @@ class Routes {
       : options_(options), stub_(v1::DanceService::NewStub(channel)) {}
 
   void Register(httplib::Server& http) {
-    // Probes, without a token: 200 while the server is serving (model loaded, not draining), else
-    // 503 with Retry-After (the metrics port's /healthz answers the same).
-    const auto probe = [this](const httplib::Request&, httplib::Response& response) {
-      const bool serving = options_.serving ? options_.serving() : true;
-      response.status = serving ? 200 : 503;
-      response.set_header("Cache-Control", "no-store");
-      if (!serving) response.set_header("Retry-After", kRetryAfterSeconds);
-      response.set_content(serving ? "ok\n" : "not serving\n", "text/plain; charset=utf-8");
-    };
-    http.Get("/healthz", probe);
-    http.Get("/readyz", probe);
+    // Probes, without a token: the metrics port's answers (health_probes.h).
+    RegisterHealthProbes(options_.probes, http);
     http.Get("/v1/model", [this](const httplib::Request& request, httplib::Response& response) {
       GetModel(request, response);
     });

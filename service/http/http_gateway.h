@@ -11,14 +11,13 @@
 //   POST /v1/export?format=bvh|glb       ExportDanceRequest as JSON -> the file
 //   GET  /v1/live                        a WebSocket carrying one live (PCM) Generate call
 //                                        (service/http/live_socket.h)
-//   GET  /healthz, /readyz               200 while serving, 503 + Retry-After otherwise
+//   GET  /livez, /readyz, /healthz       the probes of the metrics port (health_probes.h)
 //   GET  /, /app.js, ...                 the web page (web_root)
 // Errors: {"error": {"code": "INVALID_ARGUMENT", "message": "..."}} with the matching HTTP status
 // (503 with Retry-After; a body over max_body_bytes 413).
 #pragma once
 
 #include <cstdint>
-#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -29,6 +28,7 @@
 #include "bailando/v1/dance.pb.h"
 #include "service/http/gateway_json.h"  // HttpStatusFor
 
+#include "service/http/health_probes.h"
 namespace bailando::service {
 
 class GatewayConnections;
@@ -61,9 +61,8 @@ struct HttpGatewayOptions {
   // stops sending its body, or stops reading the dance; the latter cancels the generation).
   int read_timeout_seconds = 30;
   int write_timeout_seconds = 30;
-  // Whether the server is serving (model loaded, not draining), for /healthz and /readyz; unset =
-  // always.
-  std::function<bool()> serving;
+  // /livez, /readyz and /healthz: the same answers as the metrics port's.
+  HealthProbes probes;
 };
 
 class HttpGateway {

@@ -1,4 +1,4 @@
-// cpp-httplib endpoint for /metrics and /healthz.
+// cpp-httplib endpoint for /metrics and the probes.
 #include "service/http/metrics_http.h"
 
 #include <httplib.h>
@@ -43,7 +43,7 @@ std::thread ListenInBackground(httplib::Server& http) {
 }
 
 absl::StatusOr<std::unique_ptr<MetricsHttpServer>> MetricsHttpServer::Start(
-    const std::string& address, const MetricsRegistry* registry, std::function<bool()> serving) {
+    const std::string& address, const MetricsRegistry* registry, const HealthProbes& probes) {
   std::string host;
   int port = 0;
   absl::Status split = SplitHostPort(address, &host, &port);
@@ -56,11 +56,7 @@ absl::StatusOr<std::unique_ptr<MetricsHttpServer>> MetricsHttpServer::Start(
   http.Get("/metrics", [registry](const httplib::Request&, httplib::Response& response) {
     response.set_content(registry->RenderText(), "text/plain; version=0.0.4; charset=utf-8");
   });
-  http.Get("/healthz", [serving](const httplib::Request&, httplib::Response& response) {
-    const bool ok = serving();
-    response.status = ok ? 200 : 503;
-    response.set_content(ok ? "ok\n" : "not serving\n", "text/plain");
-  });
+  RegisterHealthProbes(probes, http);
   server->port_ = BindHttpServer(http, host, port);
   if (server->port_ <= 0) {
     return absl::UnavailableError(absl::StrCat("metrics endpoint: cannot listen on ", address));

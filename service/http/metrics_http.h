@@ -1,13 +1,13 @@
-// The metrics endpoint: GET /metrics (Prometheus text format) and GET /healthz (200 "ok" when
-// serving, 503 otherwise) over plain HTTP on its own port (cpp-httplib, its own threads).
+// The metrics endpoint: GET /metrics (Prometheus text format) and the probes /livez, /readyz and
+// /healthz (health_probes.h) over plain HTTP on its own port (cpp-httplib, its own threads).
 #pragma once
 
-#include <functional>
 #include <memory>
 #include <string>
 #include <thread>
 
 #include "absl/status/statusor.h"
+#include "service/http/health_probes.h"
 #include "service/observability/metrics.h"
 
 namespace httplib {
@@ -21,7 +21,7 @@ class MetricsHttpServer {
   // Binds "host:port" (port 0 = any free port) and serves until Stop().
   static absl::StatusOr<std::unique_ptr<MetricsHttpServer>> Start(const std::string& address,
                                                                   const MetricsRegistry* registry,
-                                                                  std::function<bool()> serving);
+                                                                  const HealthProbes& probes);
   ~MetricsHttpServer();  // Stop()
   void Stop();
   int port() const { return port_; }

@@ -28,6 +28,12 @@ bool ConstantTimeEquals(absl::string_view a, absl::string_view b) {
   return a.empty() || CRYPTO_memcmp(a.data(), b.data(), a.size()) == 0;
 }
 
+// The token of an "authorization: Bearer <token>" value; empty when it is not one.
+absl::string_view OfferedToken(absl::string_view authorization) {
+  if (!absl::StartsWith(authorization, kBearer)) return "";
+  return authorization.substr(kBearer.size());
+}
+
 }  // namespace
 
 absl::Status TokenAuthenticator::Load(const std::string& path) {
@@ -93,11 +99,19 @@ absl::Status TokenAuthenticator::Check(const grpc::CallbackServerContext& contex
   if (!absl::StartsWith(value, kBearer)) {
     return absl::UnauthenticatedError("the authorization metadata is not 'Bearer <token>'");
   }
-  const absl::string_view offered = value.substr(kBearer.size());
+  const absl::string_view offered = OfferedToken(value);
   bool accepted = false;
   for (const std::string& token : *tokens) accepted |= ConstantTimeEquals(offered, token);
   if (!accepted) return absl::UnauthenticatedError("the bearer token is not valid on this server");
   return absl::OkStatus();
+}
+
+std::string TokenAuthenticator::ClientKey(const grpc::CallbackServerContext& context) const {
+  if (!enabled()) return "";
+  const auto& metadata = context.client_metadata();
+  const auto found = metadata.find("authorization");
+  if (found == metadata.end()) return "";
+  return std::string(OfferedToken(absl::string_view(found->second.data(), found->second.size())));
 }
 
 }  // namespace bailando::service

@@ -31,6 +31,9 @@ class TokenAuthenticator {
 
   // OK, or UNAUTHENTICATED saying what is missing or wrong (never echoing the token).
   absl::Status Check(const grpc::CallbackServerContext& context) const;
+  // Whose call it is, for the per-token limit (Admission): the bearer token the call carries
+  // (Check()ed before), or "" (Admission::kAnonymousClient) while authentication is off.
+  std::string ClientKey(const grpc::CallbackServerContext& context) const;
 
  private:
   mutable std::mutex mu_;

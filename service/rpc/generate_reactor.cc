@@ -262,7 +262,8 @@ absl::Status GenerateReactor::HandleMessage() {
       }
       const absl::Time deadline = absl::FromChrono(context_->deadline());
       absl::StatusOr<std::shared_ptr<StreamSession>> started =
-          service_->StartStream(request_.options(), /*audio_rpc=*/false, deadline, this, &live_);
+          service_->StartStream(request_.options(), /*audio_rpc=*/false, deadline,
+                                service_->ClientKey(*context_), this, &live_);
       if (!started.ok()) return started.status();
       // A live stream's whole-call limit is max_live_duration (the watchdog learns it now).
       if (live_ != nullptr && watch_ != nullptr) watch_->MarkLive();
@@ -438,7 +439,8 @@ GenerateFromAudioReactor::GenerateFromAudioReactor(ServiceContext* service,
     return;
   }
   absl::StatusOr<std::shared_ptr<StreamSession>> started = service->StartStream(
-      request->options(), /*audio_rpc=*/true, absl::FromChrono(context->deadline()), this);
+      request->options(), /*audio_rpc=*/true, absl::FromChrono(context->deadline()),
+      service->ClientKey(*context), this);
   if (!started.ok()) {
     FinishWithError(started.status());
     return;

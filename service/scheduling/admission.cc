@@ -1,4 +1,4 @@
-// Admission control: slots, wait queue, draining.
+// Admission control: slots, the per-client limit, the round-robin wait queue, draining.
 #include "service/scheduling/admission.h"
 
 #include <algorithm>
@@ -7,44 +7,115 @@
 
 namespace bailando::service {
 
-Admission::Admission(Limits limits) : limits_(limits) {}
-
-absl::StatusOr<Admission::Placement> Admission::Admit(uint64_t stream_id) {
-  std::lock_guard<std::mutex> lock(mu_);
-  if (draining_) return absl::UnavailableError("server is shutting down; retry on another replica");
-  // A free slot goes to the queue first (the queue is only non-empty while every slot is taken).
-  if (active_ < limits_.max_active && waiting_.empty()) {
-    ++active_;
-    return Placement::kActive;
+const char* Admission::RefusalLabel(Refusal refusal) {
+  switch (refusal) {
+    case Refusal::kDraining:
+      return "draining";
+    case Refusal::kFull:
+      return "queue_full";
+    case Refusal::kClientLimit:
+      return "token_limit";
+    case Refusal::kNone:
+      break;
   }
-  if (static_cast<int>(waiting_.size()) < limits_.max_queued) {
-    waiting_.push_back(stream_id);
-    return Placement::kQueued;
-  }
-  return absl::ResourceExhaustedError(
-      absl::StrCat("server is at capacity: ", active_, " active streams (max ", limits_.max_active,
-                   ") and ", waiting_.size(), " queued (max ", limits_.max_queued, ")"));
+  return "none";
 }
 
-std::optional<uint64_t> Admission::Release() {
+Admission::Admission(Limits limits) : limits_(limits) {}
+
+absl::StatusOr<Admission::Placement> Admission::Admit(uint64_t stream_id, const std::string& client,
+                                                      Refusal* refusal) {
+  const auto refuse = [refusal](Refusal why, absl::Status status) {
+    if (refusal != nullptr) *refusal = why;
+    return status;
+  };
   std::lock_guard<std::mutex> lock(mu_);
-  if (!waiting_.empty()) {  // the slot passes straight to the oldest waiting stream
-    const uint64_t next = waiting_.front();
-    waiting_.pop_front();
-    return next;
+  if (draining_) {
+    return refuse(Refusal::kDraining,
+                  absl::UnavailableError("server is shutting down; retry on another replica"));
   }
+  auto found = clients_.find(client);
+  const int held = found == clients_.end() ? 0 : found->second.held;
+  if (limits_.max_per_client > 0 && held >= limits_.max_per_client) {
+    return refuse(Refusal::kClientLimit,
+                  absl::ResourceExhaustedError(absl::StrCat(
+                      "this token already holds ", held, " streams (max_streams_per_token ",
+                      limits_.max_per_client,
+                      "; without --auth_tokens_file every caller shares one anonymous limit): "
+                      "retry when one of them ends")));
+  }
+  // A free slot goes to the queue first (the queue is only non-empty while every slot is taken).
+  Placement placement;
+  if (active_ < limits_.max_active && queued_ == 0) {
+    ++active_;
+    placement = Placement::kActive;
+  } else if (queued_ < limits_.max_queued) {
+    Client& queued_client = clients_[client];
+    if (queued_client.waiting.empty()) turns_.push_back(client);
+    queued_client.waiting.push_back(stream_id);
+    ++queued_;
+    placement = Placement::kQueued;
+  } else {
+    return refuse(Refusal::kFull, absl::ResourceExhaustedError(absl::StrCat(
+                                      "server is at capacity: ", active_, " active streams (max ",
+                                      limits_.max_active, ") and ", queued_, " queued (max ",
+                                      limits_.max_queued, ")")));
+  }
+  ++clients_[client].held;
+  client_of_[stream_id] = client;
+  if (refusal != nullptr) *refusal = Refusal::kNone;
+  return placement;
+}
+
+void Admission::ForgetLocked(uint64_t stream_id) {
+  auto owner = client_of_.find(stream_id);
+  if (owner == client_of_.end()) return;
+  auto client = clients_.find(owner->second);
+  if (client != clients_.end() && --client->second.held <= 0 && client->second.waiting.empty()) {
+    clients_.erase(client);
+  }
+  client_of_.erase(owner);
+}
+
+uint64_t Admission::PopNextWaitingLocked() {
+  const std::string client = turns_.front();
+  turns_.pop_front();
+  std::deque<uint64_t>& waiting = clients_[client].waiting;
+  const uint64_t next = waiting.front();
+  waiting.pop_front();
+  if (!waiting.empty()) turns_.push_back(client);  // its next stream waits for its next turn
+  --queued_;
+  return next;
+}
+
+std::optional<uint64_t> Admission::Release(uint64_t stream_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ForgetLocked(stream_id);
+  if (queued_ > 0) return PopNextWaitingLocked();  // the slot passes straight to it
   if (active_ > 0) --active_;
-  if (active_ == 0) idle_cv_.notify_all();
+  NotifyIfIdleLocked();
   return std::nullopt;
 }
 
 bool Admission::Withdraw(uint64_t stream_id) {
   std::lock_guard<std::mutex> lock(mu_);
-  auto it = std::find(waiting_.begin(), waiting_.end(), stream_id);
-  if (it == waiting_.end()) return false;
-  waiting_.erase(it);
-  if (active_ == 0 && waiting_.empty()) idle_cv_.notify_all();
+  auto owner = client_of_.find(stream_id);
+  if (owner == client_of_.end()) return false;
+  auto client = clients_.find(owner->second);
+  if (client == clients_.end()) return false;
+  std::deque<uint64_t>& waiting = client->second.waiting;
+  auto it = std::find(waiting.begin(), waiting.end(), stream_id);
+  if (it == waiting.end()) return false;  // active, not queued
+  waiting.erase(it);
+  --queued_;
+  if (waiting.empty()) turns_.erase(std::find(turns_.begin(), turns_.end(), owner->second));
+  ForgetLocked(stream_id);
+  NotifyIfIdleLocked();
   return true;
+}
+
+void Admission::NotifyIfIdleLocked() {
+  if (active_ == 0 && queued_ == 0) idle_cv_.notify_all();
 }
 
 void Admission::StartDraining() {
@@ -59,7 +130,7 @@ bool Admission::draining() const {
 
 bool Admission::WaitUntilIdle(absl::Duration timeout) {
   std::unique_lock<std::mutex> lock(mu_);
-  const auto idle = [&] { return active_ == 0 && waiting_.empty(); };
+  const auto idle = [&] { return active_ == 0 && queued_ == 0; };
   // Clamped: steady_clock::now() + an "infinite" chrono duration would overflow.
   const absl::Duration bounded = std::min(timeout, absl::Hours(24 * 365));
   return idle_cv_.wait_for(lock, absl::ToChronoNanoseconds(bounded), idle);
@@ -72,7 +143,13 @@ int Admission::active() const {
 
 int Admission::queued() const {
   std::lock_guard<std::mutex> lock(mu_);
-  return static_cast<int>(waiting_.size());
+  return queued_;
+}
+
+int Admission::held_by(const std::string& client) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto found = clients_.find(client);
+  return found == clients_.end() ? 0 : found->second.held;
 }
 
 }  // namespace bailando::service

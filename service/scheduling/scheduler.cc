@@ -50,11 +50,12 @@ absl::Status Scheduler::Submit(std::shared_ptr<StreamSession> session) {
   if (stopping_) return absl::UnavailableError("server is stopping");
   // Admission under mu_: a worker's Release() (also under mu_) cannot hand this stream a slot
   // before its entry exists.
-  absl::StatusOr<Admission::Placement> placement = admission_->Admit(id);
+  Admission::Refusal refusal = Admission::Refusal::kNone;
+  absl::StatusOr<Admission::Placement> placement =
+      admission_->Admit(id, session->client(), &refusal);
   if (!placement.ok()) {
     if (metrics_ != nullptr) {
-      const bool draining = placement.status().code() == absl::StatusCode::kUnavailable;
-      metrics_->rejections.WithLabel(draining ? "draining" : "queue_full").Increment();
+      metrics_->rejections.WithLabel(Admission::RefusalLabel(refusal)).Increment();
     }
     return placement.status();
   }
@@ -271,7 +272,7 @@ void Scheduler::RunBatch(std::vector<Entry*>& claimed) {
     if (actions[i] == StreamSession::Action::kFinish || last_step_done) session.Finish();
   }
 
-  int slots_freed = 0;
+  std::vector<uint64_t> ended;  // their slots are free
   {
     std::lock_guard<std::mutex> lock(mu_);
     const Clock::time_point queued_at = Clock::now();
@@ -281,7 +282,7 @@ void Scheduler::RunBatch(std::vector<Entry*>& claimed) {
       entry.first_frames_sent = entry.first_frames_sent || session.first_frames_sent();
       if (session.ended()) {
         entries_.erase(session.id());
-        ++slots_freed;
+        ended.push_back(session.id());
       } else if (entry.notified_while_running ||
                  (actions[i] != StreamSession::Action::kWaitOutput && session.Runnable())) {
         EnqueueLocked(entry, queued_at);
@@ -291,10 +292,12 @@ void Scheduler::RunBatch(std::vector<Entry*>& claimed) {
         entry.awaits_streamed_input = !entry.paused && session.AwaitsStreamedInput();
       }
     }
-    for (int i = 0; i < slots_freed; ++i) {
-      // Hand the slot to the oldest queued stream still held.
-      while (std::optional<uint64_t> next = admission_->Release()) {
+    for (uint64_t released : ended) {
+      // Hand the slot to the queued stream whose turn it is (admission.h), if it is still held;
+      // one that is gone passes the slot on.
+      while (std::optional<uint64_t> next = admission_->Release(released)) {
         auto it = entries_.find(*next);
+        released = *next;
         if (it == entries_.end() || it->second.state != State::kWaitingForSlot) continue;
         it->second.session->MarkActivated();
         EnqueueLocked(it->second, queued_at);
@@ -360,7 +363,7 @@ void Scheduler::Stop() {
       if (entry.state == State::kWaitingForSlot) admission_->Withdraw(id);
     }
     for (auto& [id, entry] : entries_) {
-      if (entry.state != State::kWaitingForSlot) admission_->Release();
+      if (entry.state != State::kWaitingForSlot) admission_->Release(id);
       remaining.push_back(entry.session);
     }
     entries_.clear();

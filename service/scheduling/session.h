@@ -10,6 +10,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -38,6 +39,9 @@ class StreamSession {
 
   struct Config {
     uint64_t id = 0;
+    // Whose stream it is, for the per-token limit (Admission): the bearer token, or
+    // Admission::kAnonymousClient. Never printed.
+    std::string client;
     StreamOptions options;
     // Sent first: at once for feature and PCM input, once the frame count is known for audio
     // input.
@@ -65,6 +69,7 @@ class StreamSession {
   ~StreamSession();
 
   uint64_t id() const { return config_.id; }
+  const std::string& client() const { return config_.client; }
   const StreamOptions& options() const { return config_.options; }
   absl::Time deadline() const { return config_.deadline; }
 

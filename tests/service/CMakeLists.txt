@@ -37,6 +37,10 @@ bailando_add_test(NAME service_grpc_test SOURCES service_grpc_test.cc LIBS baila
 bailando_add_test(NAME service_live_test SOURCES service_live_test.cc
                   LIBS bailando_service_grpc_testing bailando_audio TIMEOUT 300)
 
+# Probes (liveness, readiness while loading and draining) and the per-token stream limit.
+bailando_add_test(NAME service_operations_test SOURCES service_operations_test.cc
+                  LIBS bailando_service_grpc_testing TIMEOUT 120)
+
 # The HTTP/JSON gateway over plain HTTP (the same service behind it).
 bailando_add_test(NAME service_http_gateway_test SOURCES http_gateway_test.cc
                   LIBS bailando_service_grpc_testing PkgConfig::HTTPLIB TIMEOUT 300)

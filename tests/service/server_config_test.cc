@@ -180,4 +180,19 @@ TEST(StatusUtilTest, CodesAndMessagesCarryOver) {
 }
 
 }  // namespace
+TEST(ServerFlagsTest, MaxStreamsPerTokenHasADefaultAFlagAndARange) {
+  absl::FlagSaver restore_flags_at_exit;
+  EXPECT_EQ(ServerConfig{}.max_streams_per_token, ServerConfig{}.max_active_streams);
+  EXPECT_NE(Valid().ToString().find("max_streams_per_token=32\n"), std::string::npos);
+  setenv("BAILANDO_MAX_STREAMS_PER_TOKEN", "3", 1);
+  ASSERT_TRUE(ApplyEnvironmentToFlags().ok());
+  unsetenv("BAILANDO_MAX_STREAMS_PER_TOKEN");
+  EXPECT_EQ(ServerConfigFromFlags().max_streams_per_token, 3);
+  ServerConfig c = Valid();
+  c.max_streams_per_token = 0;  // no limit
+  EXPECT_TRUE(c.Validate().ok()) << c.Validate();
+  c.max_streams_per_token = -1;
+  EXPECT_NE(c.Validate().message().find("max_streams_per_token"), std::string::npos);
+}
+
 }  // namespace bailando::service
