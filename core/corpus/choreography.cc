@@ -93,6 +93,9 @@ std::vector<PhrasePlan> PlanPhrases(const SongPlan& plan, int beats_needed, Rand
   return phrases;
 }
 
+// `p` with y = 0.
+Eigen::Vector3d OnFloor(const Eigen::Vector3d& p) { return {p.x(), 0, p.z()}; }
+
 struct BeatKey {
   SkeletonPose pose;  // absolute: base + move deltas, root in world (x, z), yaw with the heading
   SkeletonPose lift;  // for the transition to the next beat
@@ -120,7 +123,7 @@ std::vector<BeatKey> BuildKeys(const SongPlan& plan, const std::vector<PhrasePla
     double heading_change = 0;
     const std::vector<MoveKey> lower = LowerMoveKeys(p.lower, params, &heading_change);
     const std::vector<MoveKey> upper = UpperMoveKeys(p.upper, params);
-    const Mat3 facing = RotationY(heading);
+    const Eigen::Matrix3d facing = RotationY(heading);
     for (int i = 0; i < p.num_beats; ++i) {
       BeatKey key;
       key.pose = base;
@@ -129,9 +132,9 @@ std::vector<BeatKey> BuildKeys(const SongPlan& plan, const std::vector<PhrasePla
       key.lift = lower[i].lift;
       AddScaled(key.lift, upper[i].lift, 1.0);
       // Moves give root offsets in the dancer's frame; the dancer faces +z rotated by the heading.
-      key.pose.root_position = facing * Vec3{key.pose.root_position.x, 0, key.pose.root_position.z};
-      key.lift.root_position = facing * Vec3{key.lift.root_position.x, 0, key.lift.root_position.z};
-      key.pose.euler[kPelvis].y += heading;
+      key.pose.root_position = facing * OnFloor(key.pose.root_position);
+      key.lift.root_position = facing * OnFloor(key.lift.root_position);
+      key.pose.euler[kPelvis].y() += heading;
       keys.push_back(key);
     }
     heading += heading_change;
@@ -146,14 +149,14 @@ double Ease(double phase, double sharpness) {
 
 }  // namespace
 
-std::array<Vec3, kNumJoints> PlaceOnFloor(SkeletonPose& pose) {
-  pose.root_position.y = 0;
-  std::array<Vec3, kNumJoints> joints = ForwardKinematics(pose);
+std::array<Eigen::Vector3d, kNumJoints> PlaceOnFloor(SkeletonPose& pose) {
+  pose.root_position.y() = 0;
+  std::array<Eigen::Vector3d, kNumJoints> joints = ForwardKinematics(pose);
   double lowest = 1e9;
   for (int j : {kLeftAnkle, kRightAnkle, kLeftFoot, kRightFoot})
-    lowest = std::min(lowest, joints[j].y - SoleHeight(j));
-  pose.root_position.y = -lowest;
-  for (Vec3& p : joints) p.y -= lowest;
+    lowest = std::min(lowest, joints[j].y() - SoleHeight(j));
+  pose.root_position.y() = -lowest;
+  for (Eigen::Vector3d& p : joints) p.y() -= lowest;
   return joints;
 }
 
@@ -193,13 +196,11 @@ absl::StatusOr<Dance> Choreograph(const SongPlan& plan) {
       AddScaled(pose, keys[b].lift, bump * bump);
     }
     pose = ClampToLimits(pose);
-    const std::array<Vec3, kNumJoints> joints = PlaceOnFloor(pose);
+    const std::array<Eigen::Vector3d, kNumJoints> joints = PlaceOnFloor(pose);
     dance.poses[f] = pose;
     float* out = &dance.positions[static_cast<size_t>(f) * kNumJoints * 3];
     for (int j = 0; j < kNumJoints; ++j) {
-      out[3 * j] = static_cast<float>(joints[j].x);
-      out[3 * j + 1] = static_cast<float>(joints[j].y);
-      out[3 * j + 2] = static_cast<float>(joints[j].z);
+      for (int c = 0; c < 3; ++c) out[3 * j + c] = static_cast<float>(joints[j][c]);
     }
   }
   return dance;

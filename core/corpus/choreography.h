@@ -46,6 +46,6 @@ absl::StatusOr<Dance> Choreograph(const SongPlan& plan);
 
 // Lifts or lowers a pose's root so the lowest foot sole touches the floor (y = 0); the bones keep
 // their lengths because only the root moves. Returns the world joint positions.
-std::array<Vec3, kNumJoints> PlaceOnFloor(SkeletonPose& pose);
+std::array<Eigen::Vector3d, kNumJoints> PlaceOnFloor(SkeletonPose& pose);
 
 }  // namespace bailando::corpus

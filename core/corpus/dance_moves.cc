@@ -8,7 +8,9 @@
 namespace bailando::corpus {
 namespace {
 
-Vec3 Deg(double x, double y, double z) { return {DegToRad(x), DegToRad(y), DegToRad(z)}; }
+Eigen::Vector3d Deg(double x, double y, double z) {
+  return {DegToRad(x), DegToRad(y), DegToRad(z)};
+}
 
 // Adds a left-convention rotation (degrees) to the joint on `side` (+1 left, -1 right).
 void AddLimb(SkeletonPose& pose, int left_joint, int side, double x, double y, double z) {
@@ -29,10 +31,10 @@ double LegLength() { return BoneLength(kLeftKnee) + BoneLength(kLeftAnkle); }
 // Shifts the pelvis sideways by dx metres while both feet stay where they were: the legs tilt by
 // the same world angle, and a pelvis roll is cancelled at the hips.
 void ShiftPelvisKeepFeet(SkeletonPose& pose, double dx, double pelvis_roll_deg) {
-  pose.root_position.x += dx;
+  pose.root_position.x() += dx;
   const double tilt = -std::asin(std::clamp(dx / LegLength(), -0.5, 0.5));
-  pose.euler[kPelvis].z += DegToRad(pelvis_roll_deg);
-  for (int hip : {kLeftHip, kRightHip}) pose.euler[hip].z += tilt - DegToRad(pelvis_roll_deg);
+  pose.euler[kPelvis].z() += DegToRad(pelvis_roll_deg);
+  for (int hip : {kLeftHip, kRightHip}) pose.euler[hip].z() += tilt - DegToRad(pelvis_roll_deg);
 }
 
 // A knee bend that keeps the shin-foot angle: hip flexes half, ankle dorsiflexes half.
@@ -111,7 +113,7 @@ SkeletonPose BasePosture(double elbow_carriage_rad, double lean_rad) {
     AddLimb(p, kLeftShoulder, side, -5, 0, -78);  // arms hang by the sides
     AddLimb(p, kLeftElbow, side, 0, -elbow_carriage_rad * 180.0 / M_PI, 0);
   }
-  for (int spine : {kSpine1, kSpine2, kSpine3}) p.euler[spine].x += lean_rad / 3;
+  for (int spine : {kSpine1, kSpine2, kSpine3}) p.euler[spine].x() += lean_rad / 3;
   return p;
 }
 
@@ -144,9 +146,9 @@ std::vector<MoveKey> LowerMoveKeys(LowerMove move, const MoveParams& params,
         // Weight on side s, the other foot touches beside it; the next supporting leg lifts
         // between the beats. Odd variants rock forward and back instead of side to side.
         if (params.variant % 2 == 1) {
-          d.root_position.z += s * 0.08 * a;
+          d.root_position.z() += s * 0.08 * a;
         } else {
-          d.root_position.x += s * 0.10 * a;
+          d.root_position.x() += s * 0.10 * a;
         }
         AddLimb(d, kLeftHip, -s, 0, 0,
                 -4);  // the touching leg reaches in (left convention: inward)
@@ -188,7 +190,7 @@ std::vector<MoveKey> LowerMoveKeys(LowerMove move, const MoveParams& params,
         // weak beats: back to the centre.
         if (w == 1.0 && params.variant % 2 == 1) {
           const int leg = alternate_side;
-          d.root_position.z += 0.14 * a;
+          d.root_position.z() += 0.14 * a;
           AddLimb(d, kLeftHip, leg, -55 * a, 0, 0);
           AddLimb(d, kLeftKnee, leg, 75 * a, 0, 0);
           AddLimb(d, kLeftAnkle, leg, -20 * a, 0, 0);
@@ -197,7 +199,7 @@ std::vector<MoveKey> LowerMoveKeys(LowerMove move, const MoveParams& params,
           AddMid(d, kSpine1, 5 * a, 0, 0);
         } else if (w == 1.0) {
           const int lunge_side = alternate_side;
-          d.root_position.x += lunge_side * 0.16 * a;
+          d.root_position.x() += lunge_side * 0.16 * a;
           AddLimb(d, kLeftHip, lunge_side, -40 * a, 0, 12 * a);
           AddLimb(d, kLeftKnee, lunge_side, 70 * a, 0, 0);
           AddLimb(d, kLeftAnkle, lunge_side, -25 * a, 0, 0);
@@ -212,7 +214,7 @@ std::vector<MoveKey> LowerMoveKeys(LowerMove move, const MoveParams& params,
         // A full turn in steps of one bar's beats, then bounces; knees dip on every beat.
         const int turn_beats = params.beats_per_bar;
         const double step = 2.0 * M_PI / turn_beats * params.turn_direction;
-        d.euler[kPelvis].y += step * std::min(i, turn_beats);
+        d.euler[kPelvis].y() += step * std::min(i, turn_beats);
         for (int side : {1, -1}) BendLeg(d, side, (6 + 14 * w) * a);
         break;
       }

@@ -2,7 +2,10 @@
 #include "core/corpus/skeleton.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
+
+#include "core/motion/forward_kinematics.h"
 
 namespace bailando::corpus {
 namespace {
@@ -52,26 +55,37 @@ std::array<JointLimit, kNumJoints> BuildLimits() {
   for (int j = 0; j < kNumJoints; ++j) {
     const bool right = JointSide(j) < 0;
     const LimitDegrees& d = kLimitDegrees[right ? MirrorJoint(j) : j];
-    Vec3 lo{d.min[0], d.min[1], d.min[2]};
-    Vec3 hi{d.max[0], d.max[1], d.max[2]};
+    Eigen::Vector3d lo(d.min[0], d.min[1], d.min[2]);
+    Eigen::Vector3d hi(d.max[0], d.max[1], d.max[2]);
     if (right) {  // mirror: (x, y, z) -> (x, -y, -z), so the bounds of y and z swap and negate
       lo = {d.min[0], -d.max[1], -d.max[2]};
       hi = {d.max[0], -d.min[1], -d.min[2]};
     }
     auto rad = [](double deg) { return std::abs(deg) >= kUnlimited ? deg : DegToRad(deg); };
-    limits[j] = JointLimit{{rad(lo.x), rad(lo.y), rad(lo.z)}, {rad(hi.x), rad(hi.y), rad(hi.z)}};
+    limits[j] = JointLimit{lo.unaryExpr(rad), hi.unaryExpr(rad)};
   }
   return limits;
 }
 
 }  // namespace
 
-Vec3 RestOffset(int joint) {
-  const std::array<double, 3> o = SmplRestOffset(joint);
-  return {o[0], o[1], o[2]};
+Eigen::Matrix3d RotationX(double radians) {
+  const double c = std::cos(radians), s = std::sin(radians);
+  return (Eigen::Matrix3d() << 1, 0, 0, 0, c, -s, 0, s, c).finished();
+}
+Eigen::Matrix3d RotationY(double radians) {
+  const double c = std::cos(radians), s = std::sin(radians);
+  return (Eigen::Matrix3d() << c, 0, s, 0, 1, 0, -s, 0, c).finished();
+}
+Eigen::Matrix3d RotationZ(double radians) {
+  const double c = std::cos(radians), s = std::sin(radians);
+  return (Eigen::Matrix3d() << c, -s, 0, s, c, 0, 0, 0, 1).finished();
+}
+Eigen::Matrix3d EulerToMatrix(const Eigen::Vector3d& euler) {
+  return RotationY(euler.y()) * RotationX(euler.x()) * RotationZ(euler.z());
 }
 
-double BoneLength(int joint) { return RestOffset(joint).Norm(); }
+double BoneLength(int joint) { return motion::SmplRestSkeleton().BoneLength(joint); }
 
 double SoleHeight(int joint) {
   switch (joint) {
@@ -80,7 +94,7 @@ double SoleHeight(int joint) {
       return kFootJointSoleHeight;
     case kLeftAnkle:
     case kRightAnkle:
-      return kFootJointSoleHeight - RestOffset(kLeftFoot).y;
+      return kFootJointSoleHeight - motion::SmplRestSkeleton().offsets[kLeftFoot].y();
     default:
       return 0;
   }
@@ -95,10 +109,8 @@ SkeletonPose ClampToLimits(const SkeletonPose& pose) {
   SkeletonPose clamped = pose;
   for (int j = 0; j < kNumJoints; ++j) {
     const JointLimit& l = JointLimits(j);
-    Vec3& e = clamped.euler[j];
-    e.x = std::clamp(e.x, l.min.x, l.max.x);
-    e.y = std::clamp(e.y, l.min.y, l.max.y);
-    e.z = std::clamp(e.z, l.min.z, l.max.z);
+    Eigen::Vector3d& e = clamped.euler[j];
+    e = e.cwiseMax(l.min).cwiseMin(l.max);
   }
   return clamped;
 }
@@ -106,25 +118,19 @@ SkeletonPose ClampToLimits(const SkeletonPose& pose) {
 bool WithinLimits(const SkeletonPose& pose, double tolerance_radians) {
   for (int j = 0; j < kNumJoints; ++j) {
     const JointLimit& l = JointLimits(j);
-    const Vec3& e = pose.euler[j];
-    if (e.x < l.min.x - tolerance_radians || e.x > l.max.x + tolerance_radians) return false;
-    if (e.y < l.min.y - tolerance_radians || e.y > l.max.y + tolerance_radians) return false;
-    if (e.z < l.min.z - tolerance_radians || e.z > l.max.z + tolerance_radians) return false;
+    const Eigen::Vector3d& e = pose.euler[j];
+    if ((e.array() < l.min.array() - tolerance_radians).any() ||
+        (e.array() > l.max.array() + tolerance_radians).any()) {
+      return false;
+    }
   }
   return true;
 }
 
-std::array<Vec3, kNumJoints> ForwardKinematics(const SkeletonPose& pose) {
-  std::array<Vec3, kNumJoints> position;
-  std::array<Mat3, kNumJoints> world_rotation;
-  position[0] = pose.root_position;
-  world_rotation[0] = EulerToMatrix(pose.euler[0]);
-  for (int j = 1; j < kNumJoints; ++j) {
-    const int parent = kSmplParents[j];
-    position[j] = position[parent] + world_rotation[parent] * RestOffset(j);
-    world_rotation[j] = world_rotation[parent] * EulerToMatrix(pose.euler[j]);
-  }
-  return position;
+std::array<Eigen::Vector3d, kNumJoints> ForwardKinematics(const SkeletonPose& pose) {
+  std::array<Eigen::Matrix3d, kNumJoints> local;
+  for (int j = 0; j < kNumJoints; ++j) local[j] = EulerToMatrix(pose.euler[j]);
+  return motion::JointPositions(pose.root_position, local, motion::SmplRestSkeleton().offsets);
 }
 
 }  // namespace bailando::corpus

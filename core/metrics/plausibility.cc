@@ -192,12 +192,7 @@ BoneLengthVariation MeasureBoneLengthVariation(absl::Span<const float> joints, i
   for (const auto& [parent, child] : bones) {
     double sum = 0;
     for (int64_t f = 0; f < frames; ++f) {
-      double sq = 0;
-      for (int c = 0; c < 3; ++c) {
-        const double d = static_cast<double>(At(joints, f, child, c)) - At(joints, f, parent, c);
-        sq += d * d;
-      }
-      lengths[f] = std::sqrt(sq);
+      lengths[f] = motion::BoneLength(&joints[f * kPoseChannels], child);
       sum += lengths[f];
     }
     const double n = static_cast<double>(frames);

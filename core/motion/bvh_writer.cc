@@ -24,7 +24,7 @@ void DepthFirst(int joint, std::vector<int>* order) {
 
 void WriteJoint(const RestSkeleton& skeleton, int joint, int depth, std::string* out) {
   const std::string indent(2 * depth, ' ');
-  const Vec3d& o = skeleton.offsets[joint];
+  const Eigen::Vector3d& o = skeleton.offsets[joint];
   absl::StrAppend(out, indent, joint == 0 ? "ROOT " : "JOINT ", kSmplJointNames[joint], "\n",
                   indent, "{\n");
   absl::StrAppendFormat(out, "%s  OFFSET %.6f %.6f %.6f\n", indent, o[0], o[1], o[2]);
@@ -35,7 +35,7 @@ void WriteJoint(const RestSkeleton& skeleton, int joint, int depth, std::string*
   const std::vector<int> children = SmplChildren(joint);
   for (int child : children) WriteJoint(skeleton, child, depth + 1, out);
   if (children.empty()) {
-    const Vec3d d = RestDirection(joint);
+    const Eigen::Vector3d d = RestDirection(joint);
     const double length = kEndSiteFraction * skeleton.BoneLength(joint);
     absl::StrAppend(out, indent, "  End Site\n", indent, "  {\n");
     absl::StrAppendFormat(out, "%s    OFFSET %.6f %.6f %.6f\n", indent, d[0] * length,

@@ -27,7 +27,7 @@ const char* DanceFileFormatName(DanceFileFormat format) {
 
 double FloorHeight(const RestSkeleton& skeleton) {
   double lowest = 0;
-  for (const Vec3d& p : skeleton.RestPositions()) lowest = std::min(lowest, p[1]);
+  for (const Eigen::Vector3d& p : skeleton.RestPositions()) lowest = std::min(lowest, p[1]);
   return -lowest;
 }
 

@@ -176,12 +176,11 @@ void AddJointNodes(tinygltf::Model& model, const RestSkeleton& skeleton) {
 
 // Mesh 0 and material 0: the figure in the rest pose, each part bound to the joint whose rotation
 // moves it.
-void AddFigureMesh(tinygltf::Model& model, const std::array<Vec3d, kNumJoints>& rest) {
-  auto at = [&](int j) { return Vector3d(rest[j][0], rest[j][1], rest[j][2]); };
+void AddFigureMesh(tinygltf::Model& model, const std::array<Vector3d, kNumJoints>& rest) {
   Mesh mesh;
   for (int j = 1; j < kNumJoints; ++j)
-    mesh.AddCapsule(at(kSmplParents[j]), at(j), BoneRadius(j), kSmplParents[j]);
-  const Vector3d head = at(kHead) + Vector3d(0, 0.6 * kHeadRadius, 0);
+    mesh.AddCapsule(rest[kSmplParents[j]], rest[j], BoneRadius(j), kSmplParents[j]);
+  const Vector3d head = rest[kHead] + Vector3d(0, 0.6 * kHeadRadius, 0);
   mesh.AddCapsule(head, head, kHeadRadius, kHead);
 
   tinygltf::Primitive primitive;
@@ -219,7 +218,7 @@ void AddFigureMesh(tinygltf::Model& model, const std::array<Vec3d, kNumJoints>& 
 
 // Skin 0 over the joint nodes. Bind pose = rest pose with identity rotations, so each inverse
 // bind matrix is a translation by minus the joint's rest position (column-major 4x4).
-void AddSkin(tinygltf::Model& model, const std::array<Vec3d, kNumJoints>& rest) {
+void AddSkin(tinygltf::Model& model, const std::array<Vector3d, kNumJoints>& rest) {
   std::vector<float> inverse_bind;
   for (int j = 0; j < kNumJoints; ++j) {
     float m[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
@@ -291,7 +290,7 @@ absl::StatusOr<std::string> GlbBytes(const RestSkeleton& skeleton, const MotionF
   model.asset.version = "2.0";
   model.asset.generator = "bailando-serve";
   model.buffers.resize(1);
-  const std::array<Vec3d, kNumJoints> rest = skeleton.RestPositions();
+  const std::array<Vector3d, kNumJoints> rest = skeleton.RestPositions();
   AddJointNodes(model, skeleton);
   AddFigureMesh(model, rest);
   AddSkin(model, rest);

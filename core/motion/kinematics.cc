@@ -10,6 +10,7 @@
 #include "core/common/smpl_skeleton.h"
 #include "core/common/status_macros.h"
 #include "core/motion/continuity.h"
+#include "core/motion/forward_kinematics.h"
 
 namespace bailando::motion {
 namespace {
@@ -47,8 +48,6 @@ constexpr double kPriorWeight = 0.5;
 // (slerp towards the fitted one), so that it never pops further than the joints jump; the margin
 // keeps float rounding of the output from crossing the allowance.
 constexpr double kGuardMarginDegrees = 0.5;
-
-Vector3d ToEigen(const Vec3d& v) { return {v[0], v[1], v[2]}; }
 
 // The rest normal of the limb plane for the joints whose twist follows their limb: hips (the
 // knee bends the shin backwards, about +x) and shoulders (the elbow brings the forearm forwards,
@@ -261,7 +260,7 @@ std::array<Quaterniond, kNumJoints> SolveWorldRotations(
     } else if (kids.size() > 1) {
       std::vector<Vector3d> rest, observed;
       for (int c : kids) {
-        rest.push_back(ToEigen(RestDirection(c)));
+        rest.push_back(RestDirection(c));
         observed.push_back(aim(c));
       }
       const std::array<double, 4>& w = state.world[j];
@@ -269,7 +268,7 @@ std::array<Quaterniond, kNumJoints> SolveWorldRotations(
       world[j] = BestFitRotation(rest, observed, first ? nullptr : &prior);
     } else {
       const int c = kids[0];
-      const Vector3d rest = ToEigen(RestDirection(c));
+      const Vector3d rest = RestDirection(c);
       const Vector3d normal_rest = LimbPlaneNormal(j);
       // A limb (hip or shoulder): aim the upper bone so that the fixed-length chain of thigh and
       // shin (upper arm and forearm) lands the knee and ankle (elbow and wrist) as close as it
@@ -299,7 +298,7 @@ std::array<Quaterniond, kNumJoints> SolveWorldRotations(
       world[j] = (base * limited).normalized();
     }
     state.world[j] = {world[j].x(), world[j].y(), world[j].z(), world[j].w()};
-    for (int c : kids) placed[c] = placed[j] + world[j] * ToEigen(skeleton.offsets[c]);
+    for (int c : kids) placed[c] = placed[j] + world[j] * skeleton.offsets[c];
   }
   return world;
 }
@@ -337,21 +336,16 @@ absl::StatusOr<MotionFrames> InverseKinematics::Convert(absl::Span<const float> 
 
 std::vector<float> ForwardKinematics(const RestSkeleton& skeleton, const MotionFrames& motion) {
   std::vector<float> joints(static_cast<size_t>(motion.num_frames) * kPoseChannels);
+  std::array<Quaterniond, kNumJoints> local;
   for (int64_t f = 0; f < motion.num_frames; ++f) {
-    std::array<Quaterniond, kNumJoints> world;
-    std::array<Vector3d, kNumJoints> p;
     for (int j = 0; j < kNumJoints; ++j) {
       const float* q = &motion.local_rotations[(f * kNumJoints + j) * 4];
-      const Quaterniond local = Quaterniond(q[3], q[0], q[1], q[2]).normalized();
-      if (j == 0) {
-        world[0] = local;
-        p[0] = Vector3d(motion.root_positions[f * 3], motion.root_positions[f * 3 + 1],
-                        motion.root_positions[f * 3 + 2]);
-      } else {
-        const int parent = kSmplParents[j];
-        world[j] = world[parent] * local;
-        p[j] = p[parent] + world[parent] * ToEigen(skeleton.offsets[j]);
-      }
+      local[j] = Quaterniond(q[3], q[0], q[1], q[2]).normalized();
+    }
+    const float* root = &motion.root_positions[f * 3];
+    const std::array<Vector3d, kNumJoints> p =
+        JointPositions(Vector3d(root[0], root[1], root[2]), local, skeleton.offsets);
+    for (int j = 0; j < kNumJoints; ++j) {
       for (int c = 0; c < 3; ++c)
         joints[(f * kNumJoints + j) * 3 + c] = static_cast<float>(p[j][c]);
     }

@@ -11,17 +11,24 @@
 namespace bailando::motion {
 namespace {
 
-Vec3d Normalized(const Vec3d& v) {
-  const double n = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-  return n > 0 ? Vec3d{v[0] / n, v[1] / n, v[2] / n} : Vec3d{0, 0, 0};
+Eigen::Vector3d Normalized(const std::array<double, 3>& a) {
+  const Eigen::Vector3d v(a[0], a[1], a[2]);
+  const double n = v.norm();
+  return n > 0 ? Eigen::Vector3d(v / n) : Eigen::Vector3d::Zero();
 }
 
 }  // namespace
 
-Vec3d RestDirection(int joint) {
+std::array<Eigen::Vector3d, kNumJoints> ZeroJointVectors() {
+  std::array<Eigen::Vector3d, kNumJoints> zero;
+  zero.fill(Eigen::Vector3d::Zero());
+  return zero;
+}
+
+Eigen::Vector3d RestDirection(int joint) {
   switch (joint) {
     case kPelvis:
-      return {0, 0, 0};
+      return Eigen::Vector3d::Zero();
     case kLeftKnee:
     case kRightKnee:
     case kLeftAnkle:
@@ -40,27 +47,39 @@ Vec3d RestDirection(int joint) {
   }
 }
 
-double RestSkeleton::BoneLength(int joint) const {
-  const Vec3d& o = offsets[joint];
-  return std::sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]);
-}
-
-std::array<Vec3d, kNumJoints> RestSkeleton::RestPositions() const {
-  std::array<Vec3d, kNumJoints> positions{};
-  for (int j = 1; j < kNumJoints; ++j) {
-    const Vec3d& p = positions[kSmplParents[j]];
-    positions[j] = {p[0] + offsets[j][0], p[1] + offsets[j][1], p[2] + offsets[j][2]};
-  }
+std::array<Eigen::Vector3d, kNumJoints> RestSkeleton::RestPositions() const {
+  std::array<Eigen::Vector3d, kNumJoints> positions = ZeroJointVectors();
+  for (int j = 1; j < kNumJoints; ++j) positions[j] = positions[kSmplParents[j]] + offsets[j];
   return positions;
 }
 
 RestSkeleton MakeRestSkeleton(const std::array<double, kNumJoints>& lengths) {
   RestSkeleton skeleton;
-  for (int j = 1; j < kNumJoints; ++j) {
-    const Vec3d d = RestDirection(j);
-    skeleton.offsets[j] = {d[0] * lengths[j], d[1] * lengths[j], d[2] * lengths[j]};
-  }
+  for (int j = 1; j < kNumJoints; ++j) skeleton.offsets[j] = RestDirection(j) * lengths[j];
   return skeleton;
+}
+
+const RestSkeleton& SmplRestSkeleton() {
+  static const RestSkeleton skeleton = [] {
+    RestSkeleton s;
+    for (int j = 1; j < kNumJoints; ++j) {
+      const std::array<double, 3> o = SmplRestOffset(j);
+      s.offsets[j] = Eigen::Vector3d(o[0], o[1], o[2]);
+    }
+    return s;
+  }();
+  return skeleton;
+}
+
+double BoneLength(const float* frame, int child) {
+  const float* a = &frame[child * 3];
+  const float* b = &frame[kSmplParents[child] * 3];
+  double d2 = 0;
+  for (int c = 0; c < 3; ++c) {
+    const double d = static_cast<double>(a[c]) - b[c];
+    d2 += d * d;
+  }
+  return std::sqrt(d2);
 }
 
 absl::StatusOr<RestSkeleton> EstimateRestSkeleton(absl::Span<const float> joints, int64_t frames) {
@@ -74,17 +93,11 @@ absl::StatusOr<RestSkeleton> EstimateRestSkeleton(absl::Span<const float> joints
   for (int j = 1; j < kNumJoints; ++j) {
     const int parent = kSmplParents[j];
     for (int64_t f = 0; f < frames; ++f) {
-      const float* a = &joints[(f * kNumJoints + j) * 3];
-      const float* b = &joints[(f * kNumJoints + parent) * 3];
-      double d2 = 0;
-      for (int c = 0; c < 3; ++c) {
-        if (!std::isfinite(a[c]) || !std::isfinite(b[c])) {
-          return absl::InvalidArgumentError(
-              absl::StrCat("joints: frame ", f, " has a non-finite coordinate"));
-        }
-        d2 += (static_cast<double>(a[c]) - b[c]) * (static_cast<double>(a[c]) - b[c]);
+      samples[f] = BoneLength(&joints[f * kPoseChannels], j);
+      if (!std::isfinite(samples[f])) {  // float coordinates cannot overflow the squares
+        return absl::InvalidArgumentError(
+            absl::StrCat("joints: frame ", f, " has a non-finite coordinate"));
       }
-      samples[f] = std::sqrt(d2);
     }
     // The lower median, so the result is one of the samples (no averaging).
     auto middle = samples.begin() + (frames - 1) / 2;

@@ -8,6 +8,7 @@
 // uses to read limb twist from the joints (kinematics.h).
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 
@@ -17,19 +18,36 @@
 
 namespace bailando::motion {
 
-using Vec3d = std::array<double, 3>;
+// The cleanup's name for Eigen::Vector3d (motion_cleanup.*, foot_contacts.*); the rest of the
+// project spells Eigen's.
+using Vec3d = Eigen::Vector3d;
 
 // Unit rest direction of the bone from a joint's parent to the joint; (0, 0, 0) for the root.
-Vec3d RestDirection(int joint);
+Eigen::Vector3d RestDirection(int joint);
+
+// 24 points or offsets, metres, all (0, 0, 0): Eigen leaves a default-constructed vector
+// uninitialised.
+std::array<Eigen::Vector3d, kNumJoints> ZeroJointVectors();
 
 struct RestSkeleton {
   // Offset of each joint from its parent in the rest pose, metres; (0, 0, 0) for the root.
-  std::array<Vec3d, kNumJoints> offsets{};
+  std::array<Eigen::Vector3d, kNumJoints> offsets = ZeroJointVectors();
 
-  double BoneLength(int joint) const;
+  // |offsets[joint]|: the length of the bone from the joint's parent to the joint, metres.
+  double BoneLength(int joint) const { return offsets[joint].norm(); }
   // World rest positions with the root at the origin, metres.
-  std::array<Vec3d, kNumJoints> RestPositions() const;
+  std::array<Eigen::Vector3d, kNumJoints> RestPositions() const;
 };
+
+// SMPL's canonical rest pose (SmplRestOffset) as a RestSkeleton: the body the synthetic corpus
+// dances with (its limbs are not straightened as RestDirection's are).
+const RestSkeleton& SmplRestSkeleton();
+
+// The length of the bone from joint `child`'s parent to `child` in one frame of world positions
+// ((24, 3) float32, metres), in double precision; NaN or infinity when a coordinate is not
+// finite. Every measured bone length (the rest skeleton's estimate, the metrics' stretch) is
+// this one.
+double BoneLength(const float* frame, int child);
 
 // The canonical directions with these bone lengths (metres; lengths[0] is ignored).
 RestSkeleton MakeRestSkeleton(const std::array<double, kNumJoints>& lengths);

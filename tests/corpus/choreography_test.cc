@@ -8,6 +8,7 @@
 #include "core/corpus/corpus_writer.h"
 #include "core/corpus/random.h"
 #include "core/metrics/collapse_metrics.h"
+#include "core/motion/rest_skeleton.h"
 #include "gtest/gtest.h"
 
 namespace bailando::corpus {
@@ -31,7 +32,7 @@ const std::vector<Case>& Cases() {
   return cases;
 }
 
-Vec3 Joint(const Dance& d, int frame, int joint) {
+Eigen::Vector3d Joint(const Dance& d, int frame, int joint) {
   const float* p = &d.positions[(static_cast<size_t>(frame) * kNumJoints + joint) * 3];
   return {p[0], p[1], p[2]};
 }
@@ -43,7 +44,7 @@ std::vector<int> MotionBeats(const Dance& d) {
   std::vector<double> speed(n);
   for (int f = 0; f < n; ++f) {
     double s = 0;
-    for (int j = 0; j < kNumJoints; ++j) s += (Joint(d, f + 1, j) - Joint(d, f, j)).Norm();
+    for (int j = 0; j < kNumJoints; ++j) s += (Joint(d, f + 1, j) - Joint(d, f, j)).norm();
     speed[f] = s / kNumJoints;
   }
   const double sigma = 5;
@@ -95,7 +96,7 @@ TEST(ChoreographyTest, BonesKeepTheirLengthInEveryFrame) {
     double worst = 0;
     for (int f = 0; f < c.dance.num_frames; ++f) {
       for (int j = 1; j < kNumJoints; ++j) {
-        const double length = (Joint(c.dance, f, j) - Joint(c.dance, f, kSmplParents[j])).Norm();
+        const double length = motion::BoneLength(&c.dance.positions[f * kPoseChannels], j);
         worst = std::max(worst, std::abs(length - BoneLength(j)));
       }
     }
@@ -108,15 +109,15 @@ TEST(ChoreographyTest, FeetStayOnTheFloorAndThePelvisAtARealisticHeight) {
     double lowest_foot = 1e9, root_sum = 0, root_min = 1e9, root_max = -1e9;
     for (int f = 0; f < c.dance.num_frames; ++f) {
       for (int j : {kLeftAnkle, kRightAnkle, kLeftFoot, kRightFoot}) {
-        lowest_foot = std::min(lowest_foot, Joint(c.dance, f, j).y);
+        lowest_foot = std::min(lowest_foot, Joint(c.dance, f, j).y());
       }
-      const double root = Joint(c.dance, f, kPelvis).y;
+      const double root = Joint(c.dance, f, kPelvis).y();
       root_sum += root;
       root_min = std::min(root_min, root);
       root_max = std::max(root_max, root);
       // Nothing goes through the floor, hands included.
       for (int j = 0; j < kNumJoints; ++j)
-        ASSERT_GT(Joint(c.dance, f, j).y, -0.005) << "frame " << f << " joint " << j;
+        ASSERT_GT(Joint(c.dance, f, j).y(), -0.005) << "frame " << f << " joint " << j;
     }
     EXPECT_GE(lowest_foot, SoleHeight(kLeftFoot) - 1e-5);
     EXPECT_NEAR(root_sum / c.dance.num_frames, 0.9, 0.06);
@@ -135,9 +136,9 @@ TEST(ChoreographyTest, PosesRespectTheJointLimits) {
                               {kRightHip, kRightKnee, kRightAnkle},
                               {kLeftShoulder, kLeftElbow, kLeftWrist},
                               {kRightShoulder, kRightElbow, kRightWrist}}) {
-        const Vec3 u = Joint(c.dance, f, a) - Joint(c.dance, f, b);
-        const Vec3 v = Joint(c.dance, f, cj) - Joint(c.dance, f, b);
-        const double inner = std::acos(std::clamp(u.Dot(v) / (u.Norm() * v.Norm()), -1.0, 1.0));
+        const Eigen::Vector3d u = Joint(c.dance, f, a) - Joint(c.dance, f, b);
+        const Eigen::Vector3d v = Joint(c.dance, f, cj) - Joint(c.dance, f, b);
+        const double inner = std::acos(std::clamp(u.dot(v) / (u.norm() * v.norm()), -1.0, 1.0));
         EXPECT_GT(inner, DegToRad(25)) << "frame " << f;
       }
     }
@@ -170,7 +171,7 @@ TEST(ChoreographyTest, MovementGrowsWithTheMusicsEnergy) {
       if (beat >= c.plan.num_beats()) break;
       double speed = 0;
       for (int j = 0; j < kNumJoints; ++j)
-        speed += (Joint(c.dance, f + 1, j) - Joint(c.dance, f, j)).Norm();
+        speed += (Joint(c.dance, f + 1, j) - Joint(c.dance, f, j)).norm();
       const double e = c.plan.EnergyAtBeat(beat);
       if (e < 0.35) quiet += speed, ++quiet_frames;
       if (e > 0.8) loud += speed, ++loud_frames;

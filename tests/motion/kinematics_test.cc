@@ -22,16 +22,8 @@ using ::testing::HasSubstr;
 
 RestSkeleton TestSkeleton() {
   std::array<double, kNumJoints> lengths{};
-  for (int j = 1; j < kNumJoints; ++j) {
-    const Vec3d o = SmplRestOffset(j);
-    lengths[j] = std::sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]) * 1.07;
-  }
+  for (int j = 1; j < kNumJoints; ++j) lengths[j] = SmplRestSkeleton().BoneLength(j) * 1.07;
   return MakeRestSkeleton(lengths);
-}
-
-Vector3d RestDir(int joint) {
-  const Vec3d d = RestDirection(joint);
-  return {d[0], d[1], d[2]};
 }
 
 Quaterniond RandomRotation(std::mt19937& rng) {
@@ -68,7 +60,7 @@ std::array<Quaterniond, kNumJoints> CanonicalPose(std::mt19937& rng) {
       case kRightHip:
       case kLeftShoulder:
       case kRightShoulder: {
-        const Vector3d limb = RestDir(children[0]);
+        const Vector3d limb = RestDirection(children[0]);
         q[j] = RandomSwing(rng, limb, DegToRad(100)) * Quaterniond(AngleAxisd(twist(rng), limb));
         break;
       }
@@ -84,7 +76,7 @@ std::array<Quaterniond, kNumJoints> CanonicalPose(std::mt19937& rng) {
         break;
       default:
         q[j] = children.empty() ? Quaterniond::Identity()
-                                : RandomSwing(rng, RestDir(children[0]), DegToRad(60));
+                                : RandomSwing(rng, RestDirection(children[0]), DegToRad(60));
     }
   }
   return q;
@@ -218,7 +210,7 @@ MotionFrames SmoothMotion(int frames, uint32_t seed) {
                                                                  : Vector3d(Vector3d::UnitY());
         pose[j] = AngleAxisd(DegToRad(60) + wave(j, 0, DegToRad(70)), hinge);
       } else {
-        const Vector3d limb = RestDir(children[0]);
+        const Vector3d limb = RestDirection(children[0]);
         const Vector3d across = (waves[j][0].axis - waves[j][0].axis.dot(limb) * limb).normalized();
         pose[j] = AngleAxisd(wave(j, 0, DegToRad(60)), across) *
                   AngleAxisd(wave(j, 1, DegToRad(40)), limb);

@@ -30,10 +30,7 @@ constexpr double kPelvisDrop = 0.08;   // metres the pelvis sits lower than at r
 
 RestSkeleton WalkSkeleton() {
   std::array<double, kNumJoints> lengths{};
-  for (int j = 1; j < kNumJoints; ++j) {
-    const Vec3d o = SmplRestOffset(j);
-    lengths[j] = std::sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]);
-  }
+  for (int j = 1; j < kNumJoints; ++j) lengths[j] = SmplRestSkeleton().BoneLength(j);
   return MakeRestSkeleton(lengths);
 }
 

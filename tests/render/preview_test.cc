@@ -23,7 +23,6 @@ namespace fs = std::filesystem;
 using corpus::BasePosture;
 using corpus::PlaceOnFloor;
 using corpus::SkeletonPose;
-using corpus::Vec3;
 
 // A fresh folder for this test program's files (removed when it ends).
 std::string TempPath(const std::string& name) {
@@ -36,9 +35,9 @@ std::vector<float> StandingFrames(int n) {
   const auto joints = PlaceOnFloor(pose);
   std::vector<float> out;
   for (int f = 0; f < n; ++f) {
-    for (const Vec3& j : joints)
+    for (const Eigen::Vector3d& j : joints)
       out.insert(out.end(),
-                 {static_cast<float>(j.x), static_cast<float>(j.y), static_cast<float>(j.z)});
+                 {static_cast<float>(j.x()), static_cast<float>(j.y()), static_cast<float>(j.z())});
   }
   return out;
 }
