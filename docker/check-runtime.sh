@@ -1,6 +1,6 @@
 #!/bin/sh
-# Checks a runtime image (run inside it): every shared library of the binaries resolves, and
-# LibTorch's BLAS/LAPACK resolve to OpenMP OpenBLAS, not the reference BLAS (~20x slower) or the
+# Checks a runtime image (run inside it): every shared library of the binaries resolves, the web
+# page and its three.js are where the server looks by default, and LibTorch's BLAS/LAPACK resolve to OpenMP OpenBLAS, not the reference BLAS (~20x slower) or the
 # pthread flavour (which would fight LibTorch's OpenMP threads). Exit 0 ok, 1 a check failed.
 # POSIX sh: the runtime image has no bash guarantee beyond Debian's Essential set.
 set -eu
@@ -16,6 +16,14 @@ for binary in /usr/local/bin/bailando-server /usr/local/bin/bailando-client /usr
   if [ -n "$missing" ]; then
     echo "check-runtime: $binary has unresolved libraries:" >&2
     echo "$missing" >&2
+    status=1
+  fi
+done
+
+# The server's default web root: bin/../share/bailando/web (the gateway serves it at /).
+for page_file in index.html app.js vendor/three/build/three.module.js vendor/three/build/three.core.js; do
+  if [ ! -f "/usr/local/share/bailando/web/$page_file" ]; then
+    echo "check-runtime: the web page's $page_file is missing from /usr/local/share/bailando/web" >&2
     status=1
   fi
 done

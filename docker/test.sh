@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # End-to-end test of the container image on a fresh Debian 12 machine, with podman: installs and
 # configures podman, builds the base image (debootstrap) if missing and the image, then runs it:
-# health, a dance over the published port checked against the offline generator (features and
-# audio), memory under load, SIGTERM drain during a stream, and the two-replica nginx setup of
-# docker/compose.yaml. Cleans up its containers and networks; keeps the images (a cache).
+# probes and the HEALTHCHECK (plaintext and TLS), a dance over the published port checked against
+# the offline generator (features and audio), the web page and the HTTP gateway, memory under
+# load, a model version copied into the mounted repository of a running server (reload), SIGTERM
+# drain during a stream, and the two-replica nginx setup of docker/compose.yaml. Cleans up its
+# containers and networks; keeps the images (a cache).
 #
 # Usage: docker/test.sh [STEP...]     (as root; default: every step, in order)
 #   steps: setup base image run scale
@@ -17,7 +19,7 @@
 #                           the original Bailando architecture)
 #   BASE_IMAGE, BAILANDO_IMAGE, BAILANDO_BUILD_IMAGE, BAILANDO_NOMODEL_IMAGE, BAILANDO_LB_IMAGE
 #                           image names (defaults below)
-#   BAILANDO_TEST_PORT      first of five host ports on 127.0.0.1 (default 15051)
+#   BAILANDO_TEST_PORT      first of ten host ports on 127.0.0.1 (default 15051)
 # Exit 0 when every check passed; 1 otherwise (the failing check is printed last).
 # shellcheck disable=SC2317  # main exits itself (see its end); shellcheck then calls every function unreachable
 set -euo pipefail
@@ -36,7 +38,13 @@ METRICS_PORT=$((GRPC_PORT + 1))
 LB_PORT=$((GRPC_PORT + 2))
 MOUNTED_PORT=$((GRPC_PORT + 3))
 MOUNTED_METRICS_PORT=$((GRPC_PORT + 4))
+GATEWAY_PORT=$((GRPC_PORT + 5))          # the main server's HTTP/JSON gateway and web page
+RELOAD_METRICS_PORT=$((GRPC_PORT + 6))   # the repository server (reload)
+RELOAD_GATEWAY_PORT=$((GRPC_PORT + 7))
+TLS_PORT=$((GRPC_PORT + 8))              # the TLS server (HEALTHCHECK over TLS)
+TLS_METRICS_PORT=$((GRPC_PORT + 9))
 REFERENCE_MODEL=$ROOT/tests/data/bailando-tiny   # the original code's checkpoints (tests/data)
+IMAGE_MODEL=/opt/bailando/models/demo/1         # the baked-in model: version 1 of "demo"
 
 NAME=bailando-test                # container name prefix and compose project name
 CONTEXT=$CACHE/context            # staged build context
@@ -89,9 +97,10 @@ step_setup() {
   # aardvark-dns so that compose service names resolve between containers (the CNI backend has
   # no DNS), iptables (netavark programs the container networks with it: without it "netavark:
   # No such file or directory" and no container starts), podman-compose (Debian 12 has 1.0.3),
-  # numpy for comparing results, curl for metrics.
+  # numpy for comparing results, curl for metrics and the gateway, openssl for the test
+  # certificates of the TLS check (tools/make-test-certs.sh).
   local packages=(podman runc debootstrap netavark aardvark-dns iptables podman-compose
-    python3-numpy curl ca-certificates) missing=()
+    python3-numpy curl ca-certificates openssl) missing=()
   for p in "${packages[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
@@ -228,8 +237,9 @@ check_image_config() {
   stop=$(podman image inspect --format '{{.Config.StopSignal}}' "$IMAGE")
   log "image config: user=$user ports=[$ports] stopsignal=$stop healthcheck=[$health]"
   case "$user" in 0 | 0:* | root* | "") fail "image runs as root" ;; esac
-  [[ "$ports" == *50051/tcp* && "$ports" == *9090/tcp* ]] || fail "image does not expose 50051 and 9090"
-  [[ "$health" == *bailando-client*--health* ]] || fail "image has no HEALTHCHECK with the client's probe"
+  [[ "$ports" == *50051/tcp* && "$ports" == *9090/tcp* && "$ports" == *8080/tcp* ]] \
+    || fail "image does not expose 50051, 9090 and 8080"
+  [[ "$health" == *healthcheck.sh*readyz* ]] || fail "image has no HEALTHCHECK with the readiness probe"
   [ "$stop" = SIGTERM ] || fail "image stop signal is '$stop'"
   # Shared libraries resolve; LibTorch's BLAS is OpenMP OpenBLAS (also checked during the build).
   podman run --rm --no-healthcheck --entrypoint /opt/bailando/check-runtime.sh "$IMAGE" >&2 || fail "check-runtime.sh"
@@ -289,7 +299,7 @@ check_mounted_model() {
   fi
   log "run: mounted model ($note)"
   start_server "$NAME-mounted" -p "127.0.0.1:$MOUNTED_PORT:50051" -p "127.0.0.1:$MOUNTED_METRICS_PORT:9090" \
-    -v "$dir:/models/custom:ro" -e BAILANDO_MODEL_DIR=/models/custom \
+    -v "$dir:/models/custom:ro" -e BAILANDO_MODEL_DIR=/models/custom -e BAILANDO_MODEL_REPOSITORY= \
     -e BAILANDO_DRAIN_TIMEOUT="${DRAIN_TIMEOUT_S}s" --stop-timeout "$STOP_TIMEOUT_S"
   wait_serving "127.0.0.1:$MOUNTED_PORT" 120
   client --server "127.0.0.1:$MOUNTED_PORT" --info | grep -q "^model $name " \
@@ -304,6 +314,109 @@ check_mounted_model() {
   compare close "$RUN_DIR/mounted_offline_joints.npy" "$RUN_DIR/mounted_joints.npy" "$JOINTS_REL_TOL" >&2 \
     || fail "mounted model: joints differ"
   record "mounted model ($note): served, result identical to offline"
+}
+
+http_code() {  # http_code URL: the HTTP status of a GET (000 when nothing answers)
+  curl -s -o /dev/null -w '%{http_code}' "$1" || true
+}
+
+check_probes() {  # check_probes METRICS_PORT [GATEWAY_PORT]: liveness and readiness, both 200
+  local port
+  for port in "$@"; do
+    for probe in livez readyz healthz; do
+      [ "$(http_code "http://127.0.0.1:$port/$probe")" = 200 ] || fail "/$probe on port $port is not 200 while serving"
+    done
+  done
+  # The image's HEALTHCHECK command itself, both probes (bash /dev/tcp inside the container).
+  podman exec "$NAME-server" /opt/bailando/healthcheck.sh livez >&2 || fail "healthcheck.sh livez"
+  record "probes: /livez, /readyz, /healthz 200 on the metrics and gateway ports; HEALTHCHECK healthy"
+}
+
+check_web_page() {  # check_web_page GATEWAY_PORT: the page and its three.js, served by the gateway
+  local base=http://127.0.0.1:$1 file
+  curl -fsS "$base/" | grep -q '<html' || fail "the gateway does not serve the web page at /"
+  for file in app.js vendor/three/build/three.module.js vendor/three/build/three.core.js; do
+    [ "$(http_code "$base/$file")" = 200 ] || fail "the web page's $file is not served"
+  done
+  curl -fsS "$base/v1/models" | grep -q '"name":"demo"' || fail "GET /v1/models does not list demo"
+  record "web page: / and three.js served by the gateway (BAILANDO_HTTP_LISTEN); GET /v1/models lists demo"
+}
+
+# The HEALTHCHECK of a TLS server with mTLS: it asks the metrics port (plain HTTP), so it is
+# healthy where a plaintext gRPC probe cannot even connect.
+check_tls_health() {
+  local tls=$RUN_DIR/tls name=$NAME-tls deadline=$((SECONDS + 120))
+  "$ROOT/tools/make-test-certs.sh" "$tls" >&2 || fail "tools/make-test-certs.sh"
+  chmod a+r "$tls"/*  # the image's user reads them (test keys only)
+  log "run: TLS + mTLS server, HEALTHCHECK"
+  start_server "$name" -p "127.0.0.1:$TLS_PORT:50051" -p "127.0.0.1:$TLS_METRICS_PORT:9090" \
+    -v "$tls:/secrets:ro" -e BAILANDO_TLS_CERT_FILE=/secrets/server.pem \
+    -e BAILANDO_TLS_KEY_FILE=/secrets/server.key -e BAILANDO_TLS_CLIENT_CA_FILE=/secrets/ca.pem
+  until no_timer_noise podman healthcheck run "$name" >/dev/null 2>&1; do
+    [ "$SECONDS" -lt "$deadline" ] || fail "the TLS server's HEALTHCHECK never turned healthy"
+    sleep 2
+  done
+  if client --server "127.0.0.1:$TLS_PORT" --health >/dev/null 2>&1; then
+    fail "a plaintext health probe reached the TLS server"
+  fi
+  in_image --network=host -v "$tls:/secrets:ro" -- bailando-client --server "localhost:$TLS_PORT" \
+    --health --tls --ca /secrets/ca.pem --cert /secrets/client.pem --key /secrets/client.key >&2 \
+    || fail "mTLS health probe"
+  record "TLS + mTLS server: HEALTHCHECK healthy (metrics port /readyz), a plaintext gRPC probe refused"
+  no_timer_noise podman rm -f "$name" >/dev/null
+}
+
+models_json_has() {  # models_json_has JSON NAME VERSION STATE: the repository lists that version so
+  /usr/bin/python3 -c 'import json, sys
+m = json.loads(sys.argv[1])
+sys.exit(0 if any(v.get("version") == sys.argv[3] and v.get("state") == sys.argv[4]
+                  for d in m.get("models", []) if d.get("name") == sys.argv[2]
+                  for v in d.get("versions", [])) else 1)' "$@"
+}
+
+header_model_version() {  # header_model_version PORT AUDIO: "model:version" of a new stream's header
+  curl -sN --data-binary "@$2" "http://127.0.0.1:$1/v1/generate" | head -n 1 |
+    /usr/bin/python3 -c 'import json, sys
+h = json.loads(sys.stdin.readline())["header"]
+print("%s:%s" % (h.get("model"), h.get("modelVersion", "0")))'
+}
+
+# A model repository mounted read-only at /opt/bailando/models; a version 2 copied into it while
+# the server runs: it loads (ListModels READY through GET /v1/models) and new streams take it.
+check_reload() {  # check_reload AUDIO_IN_RUN_DIR (/work/...)
+  local repo=$RUN_DIR/repository name=$NAME-reload gateway=http://127.0.0.1:$RELOAD_GATEWAY_PORT
+  local audio=$RUN_DIR/${1#/work/} json start deadline
+  rm -rf "$repo" "$RUN_DIR/staging"
+  mkdir -p "$repo/demo" "$RUN_DIR/staging"
+  in_image --user 0 -- cp -r "$IMAGE_MODEL" /work/repository/demo/1 || fail "copying the image's model out"
+  chmod -R a+rX "$repo"
+  log "run: a mounted model repository, reloaded while serving"
+  start_server "$name" -p "127.0.0.1:$RELOAD_METRICS_PORT:9090" -p "127.0.0.1:$RELOAD_GATEWAY_PORT:8080" \
+    -v "$repo:/opt/bailando/models:ro" -e BAILANDO_HTTP_LISTEN=0.0.0.0:8080 \
+    -e BAILANDO_MODEL_POLL_INTERVAL=1s
+  deadline=$((SECONDS + 300))
+  until [ "$(http_code "http://127.0.0.1:$RELOAD_METRICS_PORT/readyz")" = 200 ]; do
+    [ "$SECONDS" -lt "$deadline" ] || fail "the repository server never became ready"
+    sleep 2
+  done
+  [ "$(header_model_version "$RELOAD_GATEWAY_PORT" "$audio")" = demo:1 ] || fail "a stream before the reload is not demo:1"
+  # Version 2: copied next to the repository, then renamed into it (one rename: the server never
+  # sees a half-copied folder).
+  cp -r "$repo/demo/1" "$RUN_DIR/staging/2"
+  start=$SECONDS
+  mv "$RUN_DIR/staging/2" "$repo/demo/2"
+  deadline=$((SECONDS + 120))
+  until json=$(curl -fsS "$gateway/v1/models") && models_json_has "$json" demo 2 MODEL_VERSION_STATE_READY; do
+    [ "$SECONDS" -lt "$deadline" ] || fail "version 2 never READY in GET /v1/models: ${json:-no answer}"
+    sleep 1
+  done
+  local ready_s=$((SECONDS - start)) served
+  served=$(header_model_version "$RELOAD_GATEWAY_PORT" "$audio")
+  [ "$served" = demo:2 ] || fail "a new stream after the reload is served by $served, not demo:2"
+  [ "$(http_code "http://127.0.0.1:$RELOAD_METRICS_PORT/readyz")" = 200 ] || fail "not ready after the reload"
+  record "reload: version 2 copied into the mounted repository READY after ${ready_s} s" \
+    "(BAILANDO_MODEL_POLL_INTERVAL=1s); a new stream's header says demo:2; ready throughout"
+  no_timer_noise podman rm -f "$name" >/dev/null
 }
 
 step_run() {
@@ -322,12 +435,12 @@ step_run() {
   [ -n "$song" ] || fail "synth-corpus wrote no music file"
   in_image -- bailando features "/work/$song" --out /work/features.npy || fail "bailando features"
   local offline_start=$SECONDS
-  in_image -- bailando generate --model /opt/bailando/models/demo --features /work/features.npy \
+  in_image -- bailando generate --model "$IMAGE_MODEL" --features /work/features.npy \
     --out /work/offline_joints.npy --codes-out /work/offline_codes.npy || fail "bailando generate"
   record "offline generate of a ${CLIP_SECONDS} s song (one container): $((SECONDS - offline_start)) s"
   /usr/bin/python3 -c 'import sys, numpy as np; np.save(sys.argv[2], np.load(sys.argv[1])[:int(sys.argv[3])])' \
     "$RUN_DIR/features.npy" "$RUN_DIR/features_short.npy" "$SHORT_FRAMES"
-  in_image -- bailando generate --model /opt/bailando/models/demo --features /work/features_short.npy \
+  in_image -- bailando generate --model "$IMAGE_MODEL" --features /work/features_short.npy \
     --out /work/offline_short_joints.npy --codes-out /work/offline_short_codes.npy >/dev/null 2>&1 \
     || fail "bailando generate (short)"
 
@@ -335,6 +448,7 @@ step_run() {
   # Locked down as deploy/k8s/deployment.yaml's securityContext: read-only root (no tmpfs
   # either), no capabilities, no privilege escalation.
   start_server "$NAME-server" -p "127.0.0.1:$GRPC_PORT:50051" -p "127.0.0.1:$METRICS_PORT:9090" \
+    -p "127.0.0.1:$GATEWAY_PORT:8080" -e BAILANDO_HTTP_LISTEN=0.0.0.0:8080 \
     --read-only --read-only-tmpfs=false --cap-drop=ALL --security-opt no-new-privileges \
     -e BAILANDO_DRAIN_TIMEOUT="${DRAIN_TIMEOUT_S}s" --stop-timeout "$STOP_TIMEOUT_S"
   local up_start=$SECONDS
@@ -342,7 +456,9 @@ step_run() {
   record "container start to SERVING: $((SECONDS - up_start)) s"
   # The image's own HEALTHCHECK (podman runs it on demand: no systemd timers here).
   podman healthcheck run "$NAME-server" >/dev/null || fail "HEALTHCHECK reports unhealthy while SERVING"
+  check_probes "$METRICS_PORT" "$GATEWAY_PORT"
   log "run: HEALTHCHECK healthy; metrics: active=$(metric "http://127.0.0.1:$METRICS_PORT/metrics" bailando_active_streams)"
+  check_web_page "$GATEWAY_PORT"
 
   log "run: a dance over the published port, from features"
   local stream_start=$SECONDS
@@ -398,6 +514,8 @@ step_run() {
   record "idle server: podman stop -> exit 0 in $((SECONDS - stop_start)) s"
   no_timer_noise podman rm -f "$NAME-server" >/dev/null
 
+  check_tls_health
+  check_reload "/work/$song"
   check_mounted_model
   check_drain "$NAME-mounted" "$MOUNTED_PORT" "$MOUNTED_METRICS_PORT" mounted_offline
 }
@@ -424,6 +542,9 @@ check_drain() {  # check_drain CONTAINER GRPC_PORT METRICS_PORT REFERENCE_PREFIX
   if client --server "127.0.0.1:$port" --health >/dev/null 2>&1; then
     fail "health still SERVING while draining"
   fi
+  local probes_url=${metrics%/metrics}
+  [ "$(http_code "$probes_url/readyz")" = 503 ] || fail "/readyz not 503 while draining"
+  [ "$(http_code "$probes_url/livez")" = 200 ] || fail "/livez not 200 while draining"
   wait "$stopper" || fail "podman stop"
   local stop_s=$((SECONDS - stop_start)) exit_code paced_code
   exit_code=$(podman inspect --format '{{.State.ExitCode}}' "$server")
@@ -440,7 +561,7 @@ check_drain() {  # check_drain CONTAINER GRPC_PORT METRICS_PORT REFERENCE_PREFIX
   compare close "${ref}_joints.npy" "$RUN_DIR/drain_joints.npy" "$JOINTS_REL_TOL" >&2 \
     || fail "drained stream: joints differ"
   record "SIGTERM 2 s into a paced ${CLIP_SECONDS} s stream: stream complete and equal to offline, health NOT_SERVING" \
-    "during the drain, server exit 0 after $stop_s s (stop timeout $STOP_TIMEOUT_S s)"
+    "and /readyz 503 (/livez 200) during the drain, server exit 0 after $stop_s s (stop timeout $STOP_TIMEOUT_S s)"
   no_timer_noise podman rm -f "$server" "$NAME-paced" >/dev/null
 }
 
@@ -506,7 +627,7 @@ step_scale() {
 # --------------------------------------------------------------------------------------------
 cleanup() {
   local code=$?
-  podman rm -f "$NAME-server" "$NAME-paced" "$NAME-mounted" >/dev/null 2>&1 || true
+  podman rm -f "$NAME-server" "$NAME-paced" "$NAME-mounted" "$NAME-tls" "$NAME-reload" >/dev/null 2>&1 || true
   if command -v podman-compose >/dev/null && [ -n "$(podman ps -aq --filter "label=com.docker.compose.project=$NAME")" ]; then
     compose down >/dev/null 2>&1 || true
   fi

@@ -1,4 +1,6 @@
-# bailando-server pods. Probes ask the standard gRPC health service natively (Kubernetes >= 1.24);
+# bailando-server pods. Probes are HTTP GETs on the metrics port (plain HTTP, no token, also when
+# gRPC uses TLS): liveness /livez (the process answers; never the model), readiness /readyz (a
+# model is loaded and the pod is not draining), a startup probe on /readyz for the first load.
 # SIGTERM drains in-flight streams within the grace period; resources follow the memory measured
 # by docker/test.sh (docs/deployment.md, "Resources").
 apiVersion: apps/v1
@@ -49,8 +51,10 @@ spec:
           ports:
             - name: grpc
               containerPort: 50051
-            - name: metrics
+            - name: metrics  # /metrics and the probes
               containerPort: 9090
+            - name: http  # the HTTP/JSON gateway and the web page (BAILANDO_HTTP_LISTEN)
+              containerPort: 8080
           env:
             - name: BAILANDO_DRAIN_TIMEOUT
               value: 30s
@@ -74,33 +78,47 @@ spec:
               value: "6"
             - name: BAILANDO_MAX_QUEUED_STREAMS
               value: "32"
+            # Streams one client holds at most (active + queued; BAILANDO_MAX_STREAMS_PER_TOKEN,
+            # default 32). Without tokens every caller is the one anonymous client, so the default
+            # leaves it 32 of the 38 slots and queue places. With tokens (the Secret below), cap
+            # each token at half the slots so that no client can take them all:
+            # - name: BAILANDO_MAX_STREAMS_PER_TOKEN
+            #   value: "3"
+            # The HTTP/JSON gateway and the web page (remove to serve gRPC only).
+            - name: BAILANDO_HTTP_LISTEN
+              value: 0.0.0.0:8080
             # Input bytes buffered across all calls (768 MiB): with the measured peak below it
             # fits the memory limit (tests/service/server_config_test.cc reads this file).
             - name: BAILANDO_MAX_BUFFERED_BYTES
               value: "805306368"
-            # Another model than the image's demo model (see the volume below):
-            # - name: BAILANDO_MODEL_DIR
-            #   value: /models/bailando-aistpp
+            # The image serves the model repository /opt/bailando/models (demo/1 inside); mount
+            # yours there (the volume below): versions copied into it load within 10 s
+            # (BAILANDO_MODEL_POLL_INTERVAL) and take new streams once READY (docs/deployment.md).
           # Loading the full-size model takes 0.33 s (fp32) to 0.47 s (int8) once its file is read
           # (`model_bench --benchmark_filter=ModelLoad`, README "Loading"); allow up to 5 min on a
-          # cold node (pulling the image, reading the weights from disk) before liveness takes over.
+          # cold node (pulling the image, reading the weights from disk) for the first model to
+          # be ready; a pod that never gets one is restarted then.
           startupProbe:
-            grpc:
-              port: 50051
+            httpGet:
+              path: /readyz
+              port: metrics
             periodSeconds: 5
             failureThreshold: 60
-          # Out of the endpoints while NOT_SERVING (loading, draining).
+          # Out of the endpoints while not ready (loading, draining); /readyz's 503 body says why.
           readinessProbe:
-            grpc:
-              port: 50051
+            httpGet:
+              path: /readyz
+              port: metrics
             periodSeconds: 5
             timeoutSeconds: 3
             failureThreshold: 1
             successThreshold: 1
-          # 4 x 10 s = 40 s of NOT_SERVING before a restart: longer than a drain (30 s).
+          # The process answers (its locks are free); draining or a model reload never fails it,
+          # so a drain is never cut short by a restart. 4 x 10 s without an answer: restart.
           livenessProbe:
-            grpc:
-              port: 50051
+            httpGet:
+              path: /livez
+              port: metrics
             periodSeconds: 10
             timeoutSeconds: 5
             failureThreshold: 4
@@ -128,9 +146,9 @@ spec:
               drop: ["ALL"]
           # volumeMounts:
           #   - name: models
-          #     mountPath: /models
+          #     mountPath: /opt/bailando/models  # the repository: <name>/<version>/
           #     readOnly: true
       # volumes:
       #   - name: models
       #     persistentVolumeClaim:
-      #       claimName: bailando-models  # model directories from tools/convert_bailando_checkpoint.py
+      #       claimName: bailando-models  # versions from tools/convert_bailando_checkpoint.py

@@ -1,6 +1,7 @@
-# Who may reach the bailando pods: gRPC (50051) from anywhere the Service is exposed to, metrics
-# and /healthz (9090) only from the monitoring namespace (Prometheus, the adapter); the kubelet's
-# probes come from the node and are not subject to NetworkPolicy. No egress at all: the server
+# Who may reach the bailando pods: gRPC (50051) and the HTTP/JSON gateway with the web page (8080)
+# from anywhere the Service is exposed to, metrics and the probes (9090) only from the monitoring
+# namespace (Prometheus, the adapter); the kubelet's probes of /livez and /readyz come from the
+# node and are not subject to NetworkPolicy. No egress at all: the server
 # loads its model from the image (or a volume) and calls nothing.
 apiVersion: networking.k8s.io/v1
 kind: NetworkPolicy
@@ -17,6 +18,8 @@ spec:
   ingress:
     - ports:
         - port: 50051
+          protocol: TCP
+        - port: 8080
           protocol: TCP
     - from:
         - namespaceSelector:

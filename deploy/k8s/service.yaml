@@ -22,6 +22,11 @@ spec:
       targetPort: grpc
       protocol: TCP
       appProtocol: grpc
+    - name: http  # the HTTP/JSON gateway and the web page
+      port: 8080
+      targetPort: http
+      protocol: TCP
+      appProtocol: http
     - name: metrics
       port: 9090
       targetPort: metrics
