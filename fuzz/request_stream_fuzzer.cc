@@ -494,6 +494,10 @@ std::string Describe(const Call& call) {
 
 // ---- the spec oracle (docs/service.md, "A Generate stream", "Sampling", "Error codes") --------
 
+// Why a call names a model the server does not serve: NOT_FOUND, or INVALID_ARGUMENT for a
+// malformed name.
+constexpr char kUnservedModel[] = "a model the server does not serve";
+
 struct Expectation {
   bool valid = true;         // the server must accept the call (when it half-closes in time)
   bool client_ends = false;  // cancelled, or a deadline / idle input: any documented end
@@ -506,6 +510,13 @@ struct Expectation {
 // input kind is refused here as the double's server refuses it (no live front end).
 bool OptionsValid(const v1::GenerateOptions& o, std::string* why) {
   static const bailando::testing::FakeDanceModel model;  // the served double's dimensions
+  // The model is picked first: the double is the only one, by its name, with or without its
+  // version, or by default.
+  const std::string& asked = o.model();
+  if (!asked.empty() && asked != model.info().name && asked != model.info().name + ":1") {
+    *why = kUnservedModel;
+    return false;
+  }
   const absl::StatusOr<bailando::service::StreamOptions> resolved =
       bailando::service::ResolveStreamOptions(o, model.info(), kMaxMusicFrames, /*audio_rpc=*/false,
                                               /*validate_pcm=*/{});
@@ -783,6 +794,7 @@ void CheckStatus(const Call& call, const Expectation& e, const CallResult& r) {
   const grpc::StatusCode code = r.status.error_code();
   bool allowed = code == grpc::StatusCode::OK || code == grpc::StatusCode::INVALID_ARGUMENT;
   if (r.cancelled && code == grpc::StatusCode::CANCELLED) allowed = true;
+  if (e.why == kUnservedModel && code == grpc::StatusCode::NOT_FOUND) allowed = true;
   if ((call.deadline_ms > 0 || call.end == EndMode::kIdle) &&
       code == grpc::StatusCode::DEADLINE_EXCEEDED) {
     allowed = true;

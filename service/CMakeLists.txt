@@ -27,6 +27,9 @@ add_library(bailando_service
   rpc/status_util.cc
   rpc/stream_messages.cc
   rpc/stream_options.cc
+  # models/: the model repository on disk and the served versions (states, the pick, unloading)
+  models/model_registry.cc
+  models/model_repository.cc
   # scheduling/: admission, the input budget, the batching worker pool and the streams' sessions
   scheduling/admission.cc
   scheduling/memory_budget.cc

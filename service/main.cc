@@ -1,7 +1,7 @@
 // bailando-server: serves Bailando dance generation over gRPC. Flags (or BAILANDO_* environment
 // variables) configure it; SIGTERM/SIGINT drain it and it exits 0; SIGHUP re-reads
-// --auth_tokens_file. Exit 1: the model failed to load or an address could not be bound; exit 2:
-// bad flags.
+// --auth_tokens_file and --model_repository. Exit 1: the model failed to load or an address could
+// not be bound; exit 2: bad flags.
 #include <signal.h>
 
 #include <cerrno>
@@ -38,7 +38,8 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   absl::SetProgramUsageMessage(
-      "bailando-server --model_dir DIR [--listen HOST:PORT] [--metrics_listen HOST:PORT] ...\n"
+      "bailando-server --model_dir DIR | --model_repository DIR [--listen HOST:PORT]\n"
+      "                [--metrics_listen HOST:PORT] ...\n"
       "Every flag can also be set through BAILANDO_<FLAG_NAME> (e.g. BAILANDO_MAX_BATCH=16).");
   absl::Status from_env = ApplyEnvironmentToFlags();
   if (!from_env.ok()) {
@@ -79,6 +80,13 @@ int main(int argc, char** argv) {
     timespec tick{0, 200 * 1000 * 1000};
     const int signal = sigtimedwait(&signals, nullptr, &tick);
     if (signal == SIGHUP) {
+      // The model thread re-reads the repository (this thread only asks: no load blocks the
+      // signal loop).
+      if (!config.model_repository.empty()) {
+        (*server)->RequestModelReload();
+        LogInfo("SIGHUP: re-reading the model repository");
+      }
+      if (config.auth_tokens_file.empty()) continue;
       const absl::Status reloaded = (*server)->ReloadTokens();
       if (reloaded.ok()) {
         LogInfo("SIGHUP: auth tokens reloaded");

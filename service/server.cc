@@ -13,9 +13,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "core/common/file_io.h"
-#include "core/model/precision.h"
+#include "service/models/model_repository.h"
 #include "service/observability/logging.h"
-#include "service/rpc/status_util.h"
 
 namespace bailando::service {
 namespace {
@@ -154,7 +153,7 @@ absl::StatusOr<std::unique_ptr<DanceServer>> DanceServer::Start(const ServerConf
     if (!gateway.ok()) return gateway.status();
     server->http_gateway_ = *std::move(gateway);
   }
-  server->loader_ = std::thread([self, backend = std::move(backend)] { self->LoadModel(backend); });
+  server->model_thread_ = std::thread([self] { self->ManageModels(); });
   return server;
 }
 
@@ -162,43 +161,86 @@ DanceServer::~DanceServer() { Shutdown(); }
 
 int DanceServer::metrics_port() const { return metrics_http_ ? metrics_http_->port() : 0; }
 
+std::string DanceServer::ModelHealthName(const std::string& model) {
+  return absl::StrCat(v1::DanceService::service_full_name(), "/", model);
+}
+
 void DanceServer::SetHealth(bool serving) {
   grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
   if (health == nullptr) return;
   health->SetServingStatus(serving);  // the server as a whole ("")
   health->SetServingStatus(v1::DanceService::service_full_name(), serving);
+  // Per model: SERVING while it has a READY version; a model that left the repository stays
+  // known, NOT_SERVING.
+  const std::vector<std::string> ready = context_->models().ready_models();
+  for (const ModelListing& model : context_->models().List())
+    model_health_names_.insert(model.name);
+  for (const std::string& name : model_health_names_) {
+    const bool model_ready = std::find(ready.begin(), ready.end(), name) != ready.end();
+    health->SetServingStatus(ModelHealthName(name), serving && model_ready);
+  }
 }
 
-void DanceServer::LoadModel(ModelBackend backend) {
-  const auto start = std::chrono::steady_clock::now();
-  LoadOptions options;
-  options.intra_op_threads = config_.intra_op_threads;
-  if (!config_.precision.empty()) {
-    options.precision = bailando::model::ParsePrecision(config_.precision).value();  // Validate()d
-  }
-  absl::StatusOr<std::shared_ptr<DanceModel>> model = StatusFromExceptions(
-      "loading the model", [&] { return backend.load_model(config_.model_dir, options); });
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::lock_guard<std::mutex> lock(mu_);
-  if (!model.ok()) {
-    LogError(absl::StrCat("loading the model from ", config_.model_dir,
-                          " failed: ", model.status().ToString()));
-    load_status_ = model.status();
+absl::Status DanceServer::UpdateModels() {
+  std::vector<ModelVersionDir> found;
+  if (config_.model_repository.empty()) {
+    found.push_back(SingleModelVersion(
+        config_.model_dir, std::filesystem::path(config_.model_dir).filename().string()));
   } else {
-    context_->SetModel(*std::move(model));
-    const ModelInfo& info = context_->model()->info();
-    LogInfo(absl::StrCat("model '", info.name, "' loaded from ", config_.model_dir, " in ", seconds,
-                         " s (", info.num_parameters, " parameters)"));
-    // The reason reads "bf16 requested but ...: running fp32".
-    LogInfo(absl::StrCat("precision: ", bailando::model::PrecisionName(info.precision),
-                         info.precision_fallback_reason.empty()
-                             ? ""
-                             : absl::StrCat(" (", info.precision_fallback_reason, ")")));
-    load_status_ = absl::OkStatus();
-    if (!draining_ && !shut_down_) SetHealth(true);
+    absl::StatusOr<std::vector<ModelVersionDir>> scanned =
+        ScanModelRepository(config_.model_repository);
+    if (!scanned.ok()) {
+      LogError(absl::StrCat("model repository not read (what serves stays): ",
+                            scanned.status().ToString()));
+      return scanned.status();
+    }
+    found = *std::move(scanned);
   }
+  context_->models().Update(found);
+  return absl::OkStatus();
+}
+
+absl::Status DanceServer::LoadFirstModels() {
+  if (absl::Status read = UpdateModels(); !read.ok()) return read;
+  ModelRegistry& models = context_->models();
+  if (!models.ready()) {
+    if (!models.first_failure().ok()) return models.first_failure();
+    return absl::NotFoundError(absl::StrCat("the model repository ", config_.model_repository,
+                                            " has no version folder (<name>/<version>/)"));
+  }
+  return models.FixDefaultModel();
+}
+
+void DanceServer::ManageModels() {
+  const absl::Status first = LoadFirstModels();
+  std::unique_lock<std::mutex> lock(mu_);
+  load_status_ = first;
+  if (!first.ok()) LogError(absl::StrCat("no model to serve: ", first.ToString()));
+  if (!shut_down_) SetHealth(first.ok() && !draining_);
   loaded_cv_.notify_all();
+  // --model_dir is loaded once; a repository is re-read on SIGHUP and every poll interval.
+  if (!first.ok() || config_.model_repository.empty()) return;
+  const absl::Duration poll = config_.model_poll_interval;
+  while (true) {
+    const auto woken = [&] { return reload_requested_ || shut_down_; };
+    if (poll > absl::ZeroDuration()) {
+      reload_cv_.wait_for(lock, absl::ToChronoNanoseconds(poll), woken);
+    } else {
+      reload_cv_.wait(lock, woken);
+    }
+    if (shut_down_) return;
+    reload_requested_ = false;
+    lock.unlock();
+    UpdateModels().IgnoreError();  // logged; what serves stays
+    lock.lock();
+    if (!shut_down_) SetHealth(context_->model_loaded() && !draining_);
+  }
+}
+
+void DanceServer::RequestModelReload() {
+  std::lock_guard<std::mutex> lock(mu_);
+  reload_requested_ = true;
+  reload_cv_.notify_all();
 }
 
 absl::Status DanceServer::WaitForModel(absl::Duration timeout) {
@@ -262,6 +304,7 @@ void DanceServer::Shutdown() {
     std::lock_guard<std::mutex> lock(mu_);
     if (shut_down_) return;
     shut_down_ = true;
+    reload_cv_.notify_all();  // the model thread ends (after a load in progress)
   }
   // A Start() that failed (bad TLS or token files, an address it cannot bind) has no server.
   if (server_ != nullptr) {
@@ -272,7 +315,7 @@ void DanceServer::Shutdown() {
   if (http_gateway_ != nullptr) http_gateway_->Stop();
   context_->StopGeneration();
   if (metrics_http_ != nullptr) metrics_http_->Stop();
-  if (loader_.joinable()) loader_.join();
+  if (model_thread_.joinable()) model_thread_.join();
 }
 
 }  // namespace bailando::service

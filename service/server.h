@@ -1,12 +1,13 @@
 // The bailando gRPC server: DanceService + grpc.health.v1 + reflection on one port, metrics on
 // another, the HTTP/JSON gateway and web page on a third (optional), the model loaded in the
-// background (health NOT_SERVING until then), graceful drain.
+// background (health NOT_SERVING until then) and re-read while serving, graceful drain.
 #pragma once
 
 #include <condition_variable>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 
@@ -55,13 +56,23 @@ class DanceServer {
   ServiceContext& context() { return *context_; }
   // Re-reads --auth_tokens_file (SIGHUP); on error the tokens in use stay.
   absl::Status ReloadTokens() { return context_->auth().Reload(); }
+  // Re-reads --model_repository soon, on the model thread (SIGHUP); returns at once.
+  void RequestModelReload();
+  // The gRPC health service name of one model: "bailando.v1.DanceService/<name>", SERVING while
+  // the model has a READY version and the server is serving.
+  static std::string ModelHealthName(const std::string& model);
 
  private:
   explicit DanceServer(const ServerConfig& config) : config_(config) {}
   void SetHealth(bool serving);
   // What /livez, /readyz and /healthz answer on the metrics and gateway ports.
   HealthProbes Probes();
-  void LoadModel(ModelBackend backend);
+  // The model thread: the first load (WaitForModel's status), then the repository's re-reads
+  // (every model_poll_interval, and on RequestModelReload) until Shutdown.
+  void ManageModels();
+  absl::Status LoadFirstModels();
+  // Reads the repository (or --model_dir) into the registry; the read's error otherwise.
+  absl::Status UpdateModels();
 
   const ServerConfig config_;
   std::unique_ptr<ServiceContext> context_;
@@ -76,7 +87,10 @@ class DanceServer {
   std::optional<absl::Status> load_status_;  // set when loading ends
   bool draining_ = false;
   bool shut_down_ = false;
-  std::thread loader_;
+  std::condition_variable reload_cv_;
+  bool reload_requested_ = false;
+  std::set<std::string> model_health_names_;  // every model health has been told about
+  std::thread model_thread_;
 };
 
 }  // namespace bailando::service

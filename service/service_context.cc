@@ -2,9 +2,12 @@
 #include "service/service_context.h"
 
 #include <chrono>
+#include <map>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "core/model/precision.h"
+#include "proto/bad_request.h"
 #include "service/rpc/status_util.h"
 #include "service/rpc/stream_messages.h"
 #include "service/rpc/stream_options.h"
@@ -45,6 +48,38 @@ ModelBackend GuardedBackend(ModelBackend backend) {
   return guarded;
 }
 
+LoadOptions ModelLoadOptions(const ServerConfig& config) {
+  LoadOptions options;
+  options.intra_op_threads = config.intra_op_threads;
+  if (!config.precision.empty()) {
+    options.precision = bailando::model::ParsePrecision(config.precision).value();  // Validate()d
+  }
+  return options;
+}
+
+ModelRegistry::Options RegistryOptions(const ServerConfig& config) {
+  ModelRegistry::Options options;
+  options.default_model = config.default_model;
+  options.max_model_bytes = config.max_model_bytes;
+  options.name_from_config = config.model_repository.empty();  // --model_dir
+  return options;
+}
+
+// Versions by state, for the gauge (every state present, 0 included).
+std::map<std::string, double> VersionsByState(const ModelRegistry& models) {
+  std::map<std::string, double> counts;
+  for (ModelVersionState state : {ModelVersionState::kLoading, ModelVersionState::kReady,
+                                  ModelVersionState::kFailed, ModelVersionState::kUnloading}) {
+    counts[ModelVersionStateName(state)] = 0;
+  }
+  for (const ModelListing& model : models.List()) {
+    for (const ModelVersionListing& version : model.versions) {
+      counts[ModelVersionStateName(version.state)] += 1;
+    }
+  }
+  return counts;
+}
+
 }  // namespace
 
 ServiceContext::ServiceContext(ServerConfig config, ModelBackend backend)
@@ -56,7 +91,19 @@ ServiceContext::ServiceContext(ServerConfig config, ModelBackend backend)
       watchdog_(CallLimits{config_.options_timeout, config_.idle_timeout,
                            config_.max_stream_duration, config_.max_live_duration,
                            config_.write_stall_timeout}),
+      models_(
+          RegistryOptions(config_),
+          [this, options = ModelLoadOptions(config_)](const std::string& path) {
+            return backend_.load_model(path, options);
+          },
+          &metrics_.registry.AddCounterFamily("bailando_model_load_failures_total",
+                                              "Model versions that failed to load, by model.",
+                                              "model")),
+      scheduler_(config_.scheduler, &admission_, &metrics_),
       featurizers_(config_.featurize_threads) {
+  metrics_.registry.AddGaugeFamily("bailando_model_versions",
+                                   "Model versions in the repository, by state.", "state",
+                                   [this] { return VersionsByState(models_); });
   metrics_.SetStreamGauges([this] { return static_cast<double>(admission_.active()); },
                            [this] { return static_cast<double>(admission_.queued()); });
   metrics_.registry.AddGauge("bailando_buffered_input_bytes",
@@ -66,16 +113,19 @@ ServiceContext::ServiceContext(ServerConfig config, ModelBackend backend)
 
 ServiceContext::~ServiceContext() { StopGeneration(); }
 
-void ServiceContext::SetModel(std::shared_ptr<DanceModel> model) {
-  if (scheduler_owner_ != nullptr) return;
-  model_ = std::move(model);
-  scheduler_owner_ = std::make_unique<Scheduler>(model_, config_.scheduler, &admission_, &metrics_);
-  scheduler_.store(scheduler_owner_.get(), std::memory_order_release);
-}
-
-std::shared_ptr<const DanceModel> ServiceContext::model() const {
-  if (!model_loaded()) return nullptr;
-  return model_;
+absl::StatusOr<ServedModel> ServiceContext::PickModel(absl::string_view selector,
+                                                      absl::string_view field) {
+  if (!model_loaded()) {
+    metrics_.rejections.WithLabel("not_ready").Increment();
+    return ModelLoadingStatus();
+  }
+  absl::StatusOr<ServedModel> served = models_.Pick(selector, field);
+  if (served.status().code() == absl::StatusCode::kInvalidArgument) {
+    metrics_.rejections.WithLabel("invalid_argument").Increment();
+    return rpc::InvalidFieldError(field, served.status().message());  // with its BadRequest
+  }
+  if (!served.ok()) metrics_.rejections.WithLabel("model_not_served").Increment();
+  return served;
 }
 
 absl::Status ServiceContext::Authenticate(const grpc::CallbackServerContext& context) {
@@ -111,16 +161,14 @@ absl::Status ServiceContext::ModelLoadingStatus() {
 absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
     const v1::GenerateOptions& options, bool audio_rpc, absl::Time deadline,
     const std::string& client, OutputSink* sink, std::unique_ptr<LiveFeatureExtractor>* live) {
-  Scheduler* scheduler = scheduler_.load(std::memory_order_acquire);
-  if (scheduler == nullptr) {
-    metrics_.rejections.WithLabel("not_ready").Increment();
-    return ModelLoadingStatus();
-  }
   if (admission_.draining()) {
     metrics_.rejections.WithLabel("draining").Increment();
     return absl::UnavailableError("server is shutting down; retry on another replica");
   }
-  const ModelInfo& info = model_->info();
+  absl::StatusOr<ServedModel> served = PickModel(options.model(), "options.model");
+  if (!served.ok()) return served.status();
+  const DanceModel& model = *served->model;
+  const ModelInfo& info = model.info();
   absl::StatusOr<StreamOptions> resolved = ResolveStreamOptions(
       options, info, config_.max_music_frames, audio_rpc, backend_.validate_pcm_format);
   if (!resolved.ok()) {
@@ -141,20 +189,23 @@ absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
     extractor = *std::move(made);
   }
   absl::StatusOr<std::unique_ptr<GenerationSession>> generation =
-      model_->NewSession(resolved->session);
+      model.NewSession(resolved->session);
   if (!generation.ok()) return generation.status();
   absl::StatusOr<std::unique_ptr<StreamingDecoder>> decoder =
-      backend_.make_decoder(model_, resolved->low_latency);
+      backend_.make_decoder(served->model, resolved->low_latency);
   if (!decoder.ok()) return decoder.status();
 
   StreamSession::Config session_config;
   session_config.id = next_stream_id_.fetch_add(1);
   session_config.client = client;
   session_config.options = *resolved;
+  session_config.model = served->model;
   session_config.header =
       MakeStreamHeader(info, *resolved, resolved->declared_music_frames * info.frames_per_code);
+  session_config.header.set_model(served->name);
+  session_config.header.set_model_version(served->version);
   session_config.frames_per_code = info.frames_per_code;
-  session_config.decode_context_codes = model_->decode_context_codes();
+  session_config.decode_context_codes = model.decode_context_codes();
   session_config.min_codes_per_chunk = config_.min_codes_per_chunk;
   session_config.outbox_capacity = config_.outbox_messages;
   session_config.max_music_frames = config_.max_music_frames;
@@ -169,7 +220,7 @@ absl::StatusOr<std::shared_ptr<StreamSession>> ServiceContext::StartStream(
   auto session = std::make_shared<StreamSession>(std::move(session_config), *std::move(generation),
                                                  *std::move(decoder), &metrics_);
   session->AttachSink(sink);  // before Submit: no output notification can be missed
-  absl::Status submitted = scheduler->Submit(session);
+  absl::Status submitted = scheduler_.Submit(session);
   if (!submitted.ok()) {
     session->DetachSink();
     return submitted;
@@ -217,19 +268,10 @@ void ServiceContext::SubmitAudio(std::shared_ptr<StreamSession> session, std::st
   });
 }
 
-void ServiceContext::Notify(uint64_t stream_id) {
-  Scheduler* scheduler = scheduler_.load(std::memory_order_acquire);
-  if (scheduler != nullptr) scheduler->Notify(stream_id);
-}
+void ServiceContext::Notify(uint64_t stream_id) { scheduler_.Notify(stream_id); }
 
-Scheduler::Stats ServiceContext::scheduler_stats() const {
-  Scheduler* scheduler = scheduler_.load(std::memory_order_acquire);
-  return scheduler != nullptr ? scheduler->stats() : Scheduler::Stats{};
-}
+Scheduler::Stats ServiceContext::scheduler_stats() const { return scheduler_.stats(); }
 
-void ServiceContext::StopGeneration() {
-  Scheduler* scheduler = scheduler_.load(std::memory_order_acquire);
-  if (scheduler != nullptr) scheduler->Stop();
-}
+void ServiceContext::StopGeneration() { scheduler_.Stop(); }
 
 }  // namespace bailando::service

@@ -1,4 +1,4 @@
-// What every RPC handler shares: configuration, the loaded model and its scheduler, admission,
+// What every RPC handler shares: configuration, the served models and the scheduler, admission,
 // the featurizer pool, metrics. Starts generation streams (options -> StreamSession).
 #pragma once
 
@@ -12,6 +12,7 @@
 #include "bailando/v1/dance.pb.h"
 #include "service/config/server_config.h"
 #include "service/model_backend.h"
+#include "service/models/model_registry.h"
 #include "service/observability/service_metrics.h"
 #include "service/rpc/auth.h"
 #include "service/rpc/call_watchdog.h"
@@ -34,12 +35,16 @@ class ServiceContext {
   // gateway answers 503 with Retry-After), saying to retry.
   static absl::Status ModelLoadingStatus();
 
-  // Installs the loaded model and starts the scheduler; once only. Until then streams get
-  // ModelLoadingStatus().
-  void SetModel(std::shared_ptr<DanceModel> model);
-  // Null while loading.
-  std::shared_ptr<const DanceModel> model() const;
-  bool model_loaded() const { return scheduler_.load(std::memory_order_acquire) != nullptr; }
+  // The served models and their versions (--model_dir: one; --model_repository: its folders).
+  // The server's model thread loads them (ModelRegistry::Update).
+  ModelRegistry& models() { return models_; }
+  const ModelRegistry& models() const { return models_; }
+  // The version a call takes for GenerateOptions.model / GetModelInfoRequest.model = `selector`
+  // (`field` names it): ModelRegistry::Pick, with ModelLoadingStatus() before any model is
+  // ready, counting a refusal in bailando_rejections_total.
+  absl::StatusOr<ServedModel> PickModel(absl::string_view selector, absl::string_view field);
+  // Some model version is READY: a stream can start (readiness).
+  bool model_loaded() const { return models_.ready(); }
 
   // Options -> an admitted stream of `client` (ClientKey(): the per-token limit) whose output
   // goes to `sink`. INVALID_ARGUMENT (bad options), UNAVAILABLE (model loading, draining),
@@ -52,9 +57,9 @@ class ServiceContext {
       std::unique_ptr<LiveFeatureExtractor>* live = nullptr);
   // The audio input is complete: decode + featurise on the featurizer pool, then generate.
   void SubmitAudio(std::shared_ptr<StreamSession> session, std::string audio);
-  // Forwards to the scheduler (no-op before the model is loaded).
+  // Forwards to the scheduler.
   void Notify(uint64_t stream_id);
-  // Where the streams are (all zero before the model is loaded).
+  // Where the streams are.
   Scheduler::Stats scheduler_stats() const;
   // Stops the scheduler: remaining streams end with UNAVAILABLE. Idempotent.
   void StopGeneration();
@@ -69,15 +74,15 @@ class ServiceContext {
   TokenAuthenticator& auth() { return auth_; }
   // auth().Check(), counting a refusal in bailando_rejections_total{reason="unauthenticated"}.
   absl::Status Authenticate(const grpc::CallbackServerContext& context);
+  // Whose call it is (auth().ClientKey()): its bearer token, or the anonymous client.
+  std::string ClientKey(const grpc::CallbackServerContext& context) const {
+    return auth_.ClientKey(context);
+  }
   MemoryBudget& input_budget() { return input_budget_; }
   // Calls that have not sent their options (max_pending_calls): false when full.
   bool TryAddPendingCall();
   void RemovePendingCall();
   int pending_calls() const { return pending_calls_.load(); }
-  // Whose call it is (auth().ClientKey()): its bearer token, or the anonymous client.
-  std::string ClientKey(const grpc::CallbackServerContext& context) const {
-    return auth_.ClientKey(context);
-  }
 
  private:
   const ServerConfig config_;
@@ -90,9 +95,9 @@ class ServiceContext {
   TokenAuthenticator auth_;
   CallWatchdog watchdog_;
 
-  std::shared_ptr<DanceModel> model_;  // written once, before scheduler_ is published
-  std::unique_ptr<Scheduler> scheduler_owner_;
-  std::atomic<Scheduler*> scheduler_{nullptr};
+  ModelRegistry models_;
+  // One worker pool for every model version (each stream steps with its own model).
+  Scheduler scheduler_;
   // Destroyed first: its queued jobs may still call into the scheduler.
   WorkQueue featurizers_;
 };

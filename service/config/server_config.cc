@@ -18,8 +18,20 @@ absl::Status OutOfRange(const char* name, int64_t value, int64_t lo, int64_t hi)
 absl::Status ServerConfig::Validate() const {
   if (listen_address.empty())
     return absl::InvalidArgumentError("server config: listen_address is empty");
-  if (model_dir.empty())
-    return absl::InvalidArgumentError("server config: model_dir is empty (--model_dir)");
+  if (model_dir.empty() == model_repository.empty()) {
+    return absl::InvalidArgumentError(
+        "server config: set one of model_dir (--model_dir, one model) and model_repository "
+        "(--model_repository, models and versions)");
+  }
+  if (!default_model.empty() && model_repository.empty()) {
+    return absl::InvalidArgumentError(
+        "server config: default_model names a model of model_repository (--model_dir serves one)");
+  }
+  if (model_poll_interval < absl::ZeroDuration() || model_poll_interval > absl::Hours(24)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "server config: model_poll_interval = ", absl::FormatDuration(model_poll_interval),
+        " is outside [0, 24h]"));
+  }
   if (absl::Status status = scheduler.Validate(); !status.ok()) return status;
   struct IntRange {
     const char* name;
@@ -40,6 +52,7 @@ absl::Status ServerConfig::Validate() const {
       {"max_music_frames", max_music_frames, 2, int64_t{1} << 24},
       {"max_decoded_samples", max_decoded_samples, 1000, int64_t{1} << 40},
       {"max_buffered_bytes", max_buffered_bytes, int64_t{1} << 20, int64_t{1} << 40},
+      {"max_model_bytes", max_model_bytes, 1, int64_t{1} << 40},
   };
   for (const IntRange& r : ranges) {
     if (r.value < r.lo || r.value > r.hi) return OutOfRange(r.name, r.value, r.lo, r.hi);
@@ -96,16 +109,20 @@ absl::Status ServerConfig::Validate() const {
 }
 
 std::string ServerConfig::ToString() const {
-  return absl::StrCat(                                                                    //
-      "listen_address=", listen_address, "\n",                                            //
-      "metrics_address=", metrics_address.empty() ? "(off)" : metrics_address, "\n",      //
-      "http_address=", http_address.empty() ? "(off)" : http_address, "\n",               //
-      "web_root=", web_root.empty() ? "(beside the binary)" : web_root, "\n",             //
-      "http_cors_origin=", http_cors_origin.empty() ? "(none)" : http_cors_origin, "\n",  //
-      "http_threads=", http_threads, "\n",                                                //
-      "model_dir=", model_dir, "\n",                                                      //
-      "tls_cert_file=", tls_cert_file.empty() ? "(plaintext)" : tls_cert_file, "\n",      //
-      "tls_key_file=", tls_key_file, "\n",                                                //
+  return absl::StrCat(                                                                     //
+      "listen_address=", listen_address, "\n",                                             //
+      "metrics_address=", metrics_address.empty() ? "(off)" : metrics_address, "\n",       //
+      "http_address=", http_address.empty() ? "(off)" : http_address, "\n",                //
+      "web_root=", web_root.empty() ? "(beside the binary)" : web_root, "\n",              //
+      "http_cors_origin=", http_cors_origin.empty() ? "(none)" : http_cors_origin, "\n",   //
+      "http_threads=", http_threads, "\n",                                                 //
+      "model_dir=", model_dir.empty() ? "(none)" : model_dir, "\n",                        //
+      "model_repository=", model_repository.empty() ? "(none)" : model_repository, "\n",   //
+      "default_model=", default_model.empty() ? "(the only model)" : default_model, "\n",  //
+      "model_poll_interval=", absl::FormatDuration(model_poll_interval), "\n",             //
+      "max_model_bytes=", max_model_bytes, "\n",                                           //
+      "tls_cert_file=", tls_cert_file.empty() ? "(plaintext)" : tls_cert_file, "\n",       //
+      "tls_key_file=", tls_key_file, "\n",                                                 //
       "tls_client_ca_file=", tls_client_ca_file.empty() ? "(no mTLS)" : tls_client_ca_file,
       "\n",                                                                                  //
       "auth_tokens_file=", auth_tokens_file.empty() ? "(no auth)" : auth_tokens_file, "\n",  //

@@ -29,8 +29,21 @@ struct ServerConfig {
   // HTTP requests served at once (each streaming generation holds one until it ends).
   int http_threads = 16;
   // Model directory (config.json + weights) as written by tools/convert_bailando_checkpoint.py or
-  // `bailando init-model`.
+  // `bailando init-model`: a repository of one model (named by its config's "name", version 1),
+  // loaded once. Exactly one of model_dir and model_repository is set.
   std::string model_dir;
+  // A model repository, laid out <dir>/<name>/<version>/ (version: a positive integer; each a
+  // model directory as above), re-read every model_poll_interval and on SIGHUP
+  // (service/models/model_repository.h).
+  std::string model_repository;
+  // The model GenerateOptions.model = "" takes; empty = the repository's only model (several
+  // models and none named: INVALID_ARGUMENT at start-up). model_repository only.
+  std::string default_model;
+  // How often the repository is re-read (0 = only at start-up and on SIGHUP).
+  absl::Duration model_poll_interval = absl::Seconds(10);
+  // A version whose folder holds more bytes fails to load (FAILED) instead of filling memory.
+  // 4 GiB: room for several times the full-size model (610 MB of float32 safetensors, README).
+  int64_t max_model_bytes = int64_t{4} << 30;
   // TLS (PEM files): a certificate chain and its key serve TLS instead of plaintext; with a client
   // CA, clients must present a certificate it signed (mTLS). All empty = plaintext (behind a mesh
   // or on a private network).

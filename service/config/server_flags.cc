@@ -25,7 +25,17 @@ ABSL_FLAG(std::string, http_cors_origin, kDefaults.http_cors_origin,
           "Access-Control-Allow-Origin of the HTTP API; empty = no CORS");
 ABSL_FLAG(int, http_threads, kDefaults.http_threads,
           "HTTP requests served at once (a streaming generation holds one)");
-ABSL_FLAG(std::string, model_dir, kDefaults.model_dir, "Model directory (config.json + weights)");
+ABSL_FLAG(std::string, model_dir, kDefaults.model_dir,
+          "Model directory (config.json + weights): one model, version 1 (or --model_repository)");
+ABSL_FLAG(std::string, model_repository, kDefaults.model_repository,
+          "Model repository DIR/<name>/<version>/ (versions: positive integers), re-read every "
+          "--model_poll_interval and on SIGHUP (or --model_dir)");
+ABSL_FLAG(std::string, default_model, kDefaults.default_model,
+          "The model of GenerateOptions.model = \"\"; empty = the repository's only model");
+ABSL_FLAG(absl::Duration, model_poll_interval, kDefaults.model_poll_interval,
+          "How often --model_repository is re-read (e.g. 10s; 0 = only at start and on SIGHUP)");
+ABSL_FLAG(int64_t, max_model_bytes, kDefaults.max_model_bytes,
+          "A model version whose folder holds more bytes fails to load (FAILED)");
 ABSL_FLAG(std::string, tls_cert_file, kDefaults.tls_cert_file,
           "PEM certificate chain: serve TLS (with --tls_key_file)");
 ABSL_FLAG(std::string, tls_key_file, kDefaults.tls_key_file, "PEM private key of --tls_cert_file");
@@ -101,6 +111,10 @@ const std::vector<std::string>& ServerFlagNames() {
                                                  "http_cors_origin",
                                                  "http_threads",
                                                  "model_dir",
+                                                 "model_repository",
+                                                 "default_model",
+                                                 "model_poll_interval",
+                                                 "max_model_bytes",
                                                  "tls_cert_file",
                                                  "tls_key_file",
                                                  "tls_client_ca_file",
@@ -165,6 +179,10 @@ ServerConfig ServerConfigFromFlags() {
   config.http_cors_origin = absl::GetFlag(FLAGS_http_cors_origin);
   config.http_threads = absl::GetFlag(FLAGS_http_threads);
   config.model_dir = absl::GetFlag(FLAGS_model_dir);
+  config.model_repository = absl::GetFlag(FLAGS_model_repository);
+  config.default_model = absl::GetFlag(FLAGS_default_model);
+  config.model_poll_interval = absl::GetFlag(FLAGS_model_poll_interval);
+  config.max_model_bytes = absl::GetFlag(FLAGS_max_model_bytes);
   config.scheduler.max_batch = absl::GetFlag(FLAGS_max_batch);
   config.scheduler.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
   config.scheduler.model_threads = absl::GetFlag(FLAGS_model_threads);

@@ -129,6 +129,9 @@ class Routes {
     http.Get("/v1/model", [this](const httplib::Request& request, httplib::Response& response) {
       GetModel(request, response);
     });
+    http.Get("/v1/models", [this](const httplib::Request& request, httplib::Response& response) {
+      ListModels(request, response);
+    });
     // The live socket's path without an upgrade (a plain GET): 426, saying what it is.
     http.Get(kLivePath, [](const httplib::Request&, httplib::Response& response) {
       SetError(response, grpc::StatusCode::INVALID_ARGUMENT,
@@ -193,10 +196,21 @@ class Routes {
   void GetModel(const httplib::Request& request, httplib::Response& response) {
     grpc::ClientContext context;
     ForwardCredentials(request, &context);
+    v1::GetModelInfoRequest info_request;
+    info_request.set_model(request.get_param_value("model"));  // ?model=name[:version]
     v1::GetModelInfoResponse info;
-    const grpc::Status status = stub_->GetModelInfo(&context, v1::GetModelInfoRequest(), &info);
+    const grpc::Status status = stub_->GetModelInfo(&context, info_request, &info);
     if (!status.ok()) return SetError(response, status);
     response.set_content(ToJson(info), kJson);
+  }
+
+  void ListModels(const httplib::Request& request, httplib::Response& response) {
+    grpc::ClientContext context;
+    ForwardCredentials(request, &context);
+    v1::ListModelsResponse models;
+    const grpc::Status status = stub_->ListModels(&context, v1::ListModelsRequest(), &models);
+    if (!status.ok()) return SetError(response, status);
+    response.set_content(ToJson(models), kJson);
   }
 
   void Generate(const httplib::Request& request, httplib::Response& response,

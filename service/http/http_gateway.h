@@ -4,7 +4,8 @@
 // in-process channel: authentication, admission, batching, time limits, the memory budget and
 // the metrics are the gRPC path's own, and the gateway only translates (query parameters and
 // bodies to requests, responses to protobuf's JSON mapping, gRPC status codes to HTTP ones).
-//   GET  /v1/model                       -> GetModelInfoResponse as JSON
+//   GET  /v1/model?model=name[:version]  -> GetModelInfoResponse as JSON
+//   GET  /v1/models                      -> ListModelsResponse as JSON
 //   POST /v1/generate?<options>          audio file body -> application/x-ndjson, one
 //                                        GenerateResponse per line as it is generated
 //   POST /v1/features?profile=...        audio file body -> ExtractFeaturesResponse as JSON

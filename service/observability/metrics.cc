@@ -84,13 +84,15 @@ std::vector<double> ExponentialBuckets(double lo, double factor, int count) {
 }
 
 struct MetricsRegistry::Entry {
-  enum class Kind { kCounter, kCounterFamily, kHistogram, kGauge } kind;
+  enum class Kind { kCounter, kCounterFamily, kHistogram, kGauge, kGaugeFamily } kind;
   std::string name;
   std::string help;
   std::unique_ptr<Counter> counter;
   std::unique_ptr<CounterFamily> family;
   std::unique_ptr<Histogram> histogram;
   std::function<double()> gauge;
+  std::string gauge_label;  // kGaugeFamily
+  std::function<std::map<std::string, double>()> gauge_family;
 };
 
 MetricsRegistry::MetricsRegistry() = default;
@@ -179,6 +181,20 @@ void MetricsRegistry::AddGauge(const std::string& name, const std::string& help,
   entries_.push_back(std::move(e));
 }
 
+void MetricsRegistry::AddGaugeFamily(const std::string& name, const std::string& help,
+                                     const std::string& label_name,
+                                     std::function<std::map<std::string, double>()> read) {
+  std::lock_guard<std::mutex> lock(mu_);
+  CheckNew(name, help);
+  auto e = std::make_unique<Entry>();
+  e->kind = Entry::Kind::kGaugeFamily;
+  e->name = name;
+  e->help = help;
+  e->gauge_label = label_name;
+  e->gauge_family = std::move(read);
+  entries_.push_back(std::move(e));
+}
+
 namespace {
 
 prometheus::ClientMetric Sample(double value, prometheus::MetricType type) {
@@ -232,6 +248,14 @@ std::string MetricsRegistry::RenderText() const {
       case Entry::Kind::kGauge:
         family.type = prometheus::MetricType::Gauge;
         family.metric.push_back(Sample(e->gauge(), prometheus::MetricType::Gauge));
+        break;
+      case Entry::Kind::kGaugeFamily:
+        family.type = prometheus::MetricType::Gauge;
+        for (const auto& [label, value] : e->gauge_family()) {
+          prometheus::ClientMetric metric = Sample(value, prometheus::MetricType::Gauge);
+          metric.label.push_back({e->gauge_label, label});
+          family.metric.push_back(std::move(metric));
+        }
         break;
       case Entry::Kind::kHistogram:
         family.type = prometheus::MetricType::Histogram;

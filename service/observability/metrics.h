@@ -86,6 +86,10 @@ class MetricsRegistry {
                           std::vector<double> upper_bounds);
   // A gauge read at scrape time (e.g. the admission controller's current counts).
   void AddGauge(const std::string& name, const std::string& help, std::function<double()> read);
+  // Gauges that differ by the value of one label, all read at scrape time (label value -> value).
+  void AddGaugeFamily(const std::string& name, const std::string& help,
+                      const std::string& label_name,
+                      std::function<std::map<std::string, double>()> read);
 
   std::string RenderText() const;
 

@@ -14,6 +14,24 @@ namespace bailando::service {
 
 const char* ServerVersion() { return "bailando-server 0.2.0 (bailando.v1)"; }
 
+namespace {
+
+v1::ModelVersionState ModelVersionStateToProto(ModelVersionState state) {
+  switch (state) {
+    case ModelVersionState::kLoading:
+      return v1::MODEL_VERSION_STATE_LOADING;
+    case ModelVersionState::kReady:
+      return v1::MODEL_VERSION_STATE_READY;
+    case ModelVersionState::kFailed:
+      return v1::MODEL_VERSION_STATE_FAILED;
+    case ModelVersionState::kUnloading:
+      return v1::MODEL_VERSION_STATE_UNLOADING;
+  }
+  return v1::MODEL_VERSION_STATE_UNSPECIFIED;
+}
+
+}  // namespace
+
 grpc::ServerBidiReactor<v1::GenerateRequest, v1::GenerateResponse>* DanceServiceImpl::Generate(
     grpc::CallbackServerContext* context) {
   return new GenerateReactor(context_, context);
@@ -129,20 +147,22 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(
 }
 
 grpc::ServerUnaryReactor* DanceServiceImpl::GetModelInfo(grpc::CallbackServerContext* context,
-                                                         const v1::GetModelInfoRequest* /*request*/,
+                                                         const v1::GetModelInfoRequest* request,
                                                          v1::GetModelInfoResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   if (absl::Status auth = context_->Authenticate(*context); !auth.ok()) {
     reactor->Finish(ToGrpcStatus(auth));
     return reactor;
   }
-  std::shared_ptr<const DanceModel> model = context_->model();
-  if (model == nullptr) {
-    reactor->Finish(ToGrpcStatus(ServiceContext::ModelLoadingStatus()));
+  absl::StatusOr<ServedModel> served = context_->PickModel(request->model(), "model");
+  if (!served.ok()) {
+    reactor->Finish(ToGrpcStatus(served.status()));
     return reactor;
   }
+  const DanceModel* model = served->model.get();
   const ModelInfo& info = model->info();
-  response->set_name(info.name);
+  response->set_name(served->name);
+  response->set_model_version(served->version);
   response->set_config_json(info.config_json);
   response->set_codebook_size_up(info.codebook_size_up);
   response->set_codebook_size_down(info.codebook_size_down);
@@ -176,6 +196,31 @@ grpc::ServerUnaryReactor* DanceServiceImpl::GetModelInfo(grpc::CallbackServerCon
   return reactor;
 }
 
+grpc::ServerUnaryReactor* DanceServiceImpl::ListModels(grpc::CallbackServerContext* context,
+                                                       const v1::ListModelsRequest* /*request*/,
+                                                       v1::ListModelsResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  if (absl::Status auth = context_->Authenticate(*context); !auth.ok()) {
+    reactor->Finish(ToGrpcStatus(auth));
+    return reactor;
+  }
+  for (const ModelListing& model : context_->models().List()) {
+    v1::ModelStatus* out = response->add_models();
+    out->set_name(model.name);
+    for (const ModelVersionListing& version : model.versions) {
+      v1::ModelVersionStatus* v = out->add_versions();
+      v->set_version(version.version);
+      v->set_state(ModelVersionStateToProto(version.state));
+      v->set_failure_reason(version.failure_reason);
+      v->set_precision(version.precision);
+      v->set_memory_bytes(version.memory_bytes);
+    }
+  }
+  response->set_default_model(context_->models().default_model());
+  reactor->Finish(grpc::Status::OK);
+  return reactor;
+}
+
 grpc::ServerUnaryReactor* DanceServiceImpl::ExportDance(grpc::CallbackServerContext* context,
                                                         const v1::ExportDanceRequest* request,
                                                         v1::ExportDanceResponse* response) {
@@ -194,10 +239,13 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExportDance(grpc::CallbackServerCont
     return reject(absl::UnavailableError("server is shutting down; retry on another replica"),
                   "draining");
   }
-  std::shared_ptr<const DanceModel> model = context_->model();
-  if (model == nullptr) {
-    return reject(ServiceContext::ModelLoadingStatus(), "not_ready");
+  // The default model's newest READY version decodes codes and gives the skeleton.
+  absl::StatusOr<ServedModel> served = context_->PickModel("", "model");
+  if (!served.ok()) {
+    reactor->Finish(ToGrpcStatus(served.status()));  // counted by PickModel
+    return reactor;
   }
+  std::shared_ptr<const DanceModel> model = served->model;
   // The longest dance the server would generate.
   const int64_t max_frames = config.max_music_frames * kFramesPerCode;
   absl::Status valid = ValidateExportRequest(*request, model->info(), max_frames);

@@ -23,6 +23,9 @@ class DanceServiceImpl final : public v1::DanceService::CallbackService {
   grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context,
                                          const v1::GetModelInfoRequest* request,
                                          v1::GetModelInfoResponse* response) override;
+  grpc::ServerUnaryReactor* ListModels(grpc::CallbackServerContext* context,
+                                       const v1::ListModelsRequest* request,
+                                       v1::ListModelsResponse* response) override;
   grpc::ServerUnaryReactor* ExportDance(grpc::CallbackServerContext* context,
                                         const v1::ExportDanceRequest* request,
                                         v1::ExportDanceResponse* response) override;

@@ -91,18 +91,6 @@ absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& op
         absl::StrCat("options.pcm is for INPUT_KIND_PCM only (this stream's input is ",
                      v1::InputKind_Name(out.input), ")"));
   }
-  if (!options.model().empty() && options.model() != model.name) {
-    // The client's string is quoted back only in part: a status message is not an echo service.
-    constexpr size_t kEchoedChars = 64;
-    const std::string& asked = options.model();
-    const std::string shown =
-        asked.size() <= kEchoedChars
-            ? std::string(asked)
-            : absl::StrCat(asked.substr(0, kEchoedChars), "... (", asked.size(), " bytes)");
-    return rpc::InvalidFieldError(
-        "options.model",
-        absl::StrCat("options.model = '", shown, "': this server serves '", model.name, "'"));
-  }
   out.session.start_up =
       options.has_start_code_up() ? options.start_code_up() : model.default_start_up;
   out.session.start_down =

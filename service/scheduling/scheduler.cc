@@ -31,9 +31,8 @@ void LowerCallingThreadPriority(int increment) {
 
 }  // namespace
 
-Scheduler::Scheduler(std::shared_ptr<const DanceModel> model, SchedulerConfig config,
-                     Admission* admission, ServiceMetrics* metrics)
-    : model_(std::move(model)), config_(config), admission_(admission), metrics_(metrics) {
+Scheduler::Scheduler(SchedulerConfig config, Admission* admission, ServiceMetrics* metrics)
+    : config_(config), admission_(admission), metrics_(metrics) {
   for (int i = 0; i < config_.model_threads; ++i) {
     workers_.emplace_back([this] { WorkerLoop(/*express=*/false); });
   }
@@ -158,8 +157,9 @@ bool Scheduler::NewcomerReadyLocked() const {
 
 void Scheduler::WorkerLoop(bool express) {
   // An express worker's steps run beside the regular workers' batched steps: one intra-op
-  // thread, so that they do not add a whole second team of threads spinning for the cores.
-  if (express) model_->LimitCallingThreadIntraOpThreads(1);
+  // thread, so that they do not add a whole second team of threads spinning for the cores. (A
+  // setting of the calling thread, made through its first stream's model.)
+  bool intra_op_limited = false;
   if (!express && config_.worker_nice > 0) LowerCallingThreadPriority(config_.worker_nice);
   while (true) {
     std::vector<Entry*> claimed;
@@ -203,6 +203,10 @@ void Scheduler::WorkerLoop(bool express) {
       }
     }
     for (size_t i = 0; i < claimed.size(); ++i) claimed[i]->session->AddReadyWait(ready_waits[i]);
+    if (express && !intra_op_limited && !claimed.empty()) {
+      claimed.front()->session->model().LimitCallingThreadIntraOpThreads(1);
+      intra_op_limited = true;
+    }
     RunBatch(claimed);
   }
 }
@@ -264,7 +268,14 @@ void Scheduler::RunBatch(std::vector<Entry*>& claimed) {
     actions.push_back(session->Prepare(now));
     if (actions.back() == StreamSession::Action::kStep) to_step.push_back(session.get());
   }
-  if (!to_step.empty()) StepStreams(to_step);
+  // Streams of one model version step together (a rollout has two versions running at once).
+  while (!to_step.empty()) {
+    const DanceModel* model = &to_step.front()->model();
+    std::vector<StreamSession*> same_model, others;
+    for (StreamSession* s : to_step) (&s->model() == model ? same_model : others).push_back(s);
+    StepStreams(same_model);
+    to_step.swap(others);
+  }
   for (size_t i = 0; i < sessions.size(); ++i) {
     StreamSession& session = *sessions[i];
     const bool last_step_done = actions[i] == StreamSession::Action::kStep && !session.ended() &&
@@ -310,8 +321,9 @@ void Scheduler::RunBatch(std::vector<Entry*>& claimed) {
 }
 
 void Scheduler::StepStreams(const std::vector<StreamSession*>& streams) {
-  const auto run = [this](absl::Span<GenerationSession* const> batch) -> absl::Status {
-    return StatusFromExceptions("model step", [&] { return model_->Step(batch); });
+  const DanceModel& model = streams.front()->model();
+  const auto run = [&model](absl::Span<GenerationSession* const> batch) -> absl::Status {
+    return StatusFromExceptions("model step", [&] { return model.Step(batch); });
   };
   std::vector<GenerationSession*> batch;
   std::vector<int64_t> steps_before;

@@ -31,9 +31,10 @@ namespace bailando::service {
 
 class Scheduler {
  public:
-  // `metrics` may be null. `admission` must outlive the scheduler.
-  Scheduler(std::shared_ptr<const DanceModel> model, SchedulerConfig config, Admission* admission,
-            ServiceMetrics* metrics);
+  // `metrics` may be null. `admission` must outlive the scheduler. Each stream is stepped with its
+  // own model (StreamSession::model()): one scheduler serves every model version, a batch's
+  // streams of different versions take one DanceModel::Step per version.
+  Scheduler(SchedulerConfig config, Admission* admission, ServiceMetrics* metrics);
   ~Scheduler();  // Stop()
   Scheduler(const Scheduler&) = delete;
   Scheduler& operator=(const Scheduler&) = delete;
@@ -85,9 +86,9 @@ class Scheduler {
   // longest-waiting other streams up to `top_up` in all, into `claimed`.
   void ClaimNewcomersLocked(size_t top_up, std::vector<Entry*>* claimed);
   void RunBatch(std::vector<Entry*>& claimed);
+  // One batched Step of streams that share a model.
   void StepStreams(const std::vector<StreamSession*>& streams);
 
-  const std::shared_ptr<const DanceModel> model_;
   const SchedulerConfig config_;
   Admission* const admission_;
   ServiceMetrics* const metrics_;

@@ -43,6 +43,10 @@ class StreamSession {
     // Admission::kAnonymousClient. Never printed.
     std::string client;
     StreamOptions options;
+    // The model version the stream runs on (its GenerationSession's): the scheduler steps it with
+    // this model, and holding it keeps the version loaded until the stream ends
+    // (service/models/model_registry.h).
+    std::shared_ptr<const DanceModel> model;
     // Sent first: at once for feature and PCM input, once the frame count is known for audio
     // input.
     v1::StreamHeader header;
@@ -71,6 +75,7 @@ class StreamSession {
   uint64_t id() const { return config_.id; }
   const std::string& client() const { return config_.client; }
   const StreamOptions& options() const { return config_.options; }
+  const DanceModel& model() const { return *config_.model; }
   absl::Time deadline() const { return config_.deadline; }
 
   // ---- input: reactor and featurizer threads ----------------------------------------------

@@ -41,6 +41,11 @@ bailando_add_test(NAME service_live_test SOURCES service_live_test.cc
 bailando_add_test(NAME service_operations_test SOURCES service_operations_test.cc
                   LIBS bailando_service_grpc_testing TIMEOUT 120)
 
+# The model repository: its folder scan, hot reload with streams in flight, failed versions,
+# several models, the model statuses and per-model health (on the test double).
+bailando_add_test(NAME service_model_repository_test SOURCES model_repository_test.cc
+                  LIBS bailando_service_grpc_testing TIMEOUT 120)
+
 # The HTTP/JSON gateway over plain HTTP (the same service behind it).
 bailando_add_test(NAME service_http_gateway_test SOURCES http_gateway_test.cc
                   LIBS bailando_service_grpc_testing PkgConfig::HTTPLIB TIMEOUT 300)

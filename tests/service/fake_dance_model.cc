@@ -4,11 +4,15 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <new>
 #include <stdexcept>
 #include <thread>
 
+#include "absl/strings/ascii.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "core/common/file_io.h"
 
 namespace bailando::testing {
 namespace {
@@ -74,14 +78,14 @@ uint64_t FloatBits(float f) {
 }  // namespace
 
 FakeDanceModel::FakeDanceModel(Options options) : options_(options) {
-  info_.name = "fake-test-double";
-  info_.config_json = "{\"name\": \"fake-test-double\"}";
+  info_.name = options_.name;
+  info_.config_json = absl::StrCat("{\"name\": \"", options_.name, "\"}");
   info_.codebook_size_up = kCodebook;
   info_.codebook_size_down = kCodebook;
   info_.block_size = 29;
   info_.frames_per_code = kFramesPerCode;
-  info_.default_start_up = 5;
-  info_.default_start_down = 7;
+  info_.default_start_up = (5 + options_.start_code_offset) % kCodebook;
+  info_.default_start_down = (7 + options_.start_code_offset) % kCodebook;
   info_.num_parameters = 1;
   std::array<double, kNumJoints> lengths{};
   for (int j = 1; j < kNumJoints; ++j) lengths[j] = 0.1;
@@ -290,6 +294,38 @@ service::ModelBackend FakeBackend(std::shared_ptr<FakeDanceModel> model,
     return LiveFeatureExtractor::Create(format, options);
   };
   return backend;
+}
+
+FakeDanceModel::Options FakeModelOptionsFor(FakeDanceModel::Options options, int64_t offset) {
+  options.start_code_offset = offset;
+  return options;
+}
+
+service::ModelBackend FakeRepositoryBackend(FakeDanceModel::Options options) {
+  service::ModelBackend backend = FakeBackend(nullptr);
+  backend.load_model = [options](
+                           const std::string& dir,
+                           const LoadOptions&) -> absl::StatusOr<std::shared_ptr<DanceModel>> {
+    absl::StatusOr<std::string> text =
+        ReadFile((std::filesystem::path(dir) / kFakeModelFile).string(), 1024);
+    if (!text.ok()) return text.status();
+    int64_t offset = 0;
+    if (!absl::SimpleAtoi(absl::StripAsciiWhitespace(*text), &offset) || offset < 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(dir, "/", kFakeModelFile, ": not a start code offset: '", *text, "'"));
+    }
+    return std::make_shared<FakeDanceModel>(FakeModelOptionsFor(options, offset));
+  };
+  return backend;
+}
+
+void WriteFakeModelVersion(const std::string& dir, int64_t offset) {
+  std::filesystem::create_directories(dir);
+  if (!WriteFileAtomically((std::filesystem::path(dir) / kFakeModelFile).string(),
+                           absl::StrCat(offset, "\n"))
+           .ok()) {
+    std::abort();  // a test's own temporary folder
+  }
 }
 
 std::vector<float> MakeMusic(int64_t frames, uint32_t seed) {

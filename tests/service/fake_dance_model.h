@@ -38,6 +38,10 @@ class FakeDanceModel : public DanceModel {
     int64_t decode_context_codes = 2;
     // Called at the start of every valid batched Step with its sessions (tests hold a step here).
     std::function<void(absl::Span<GenerationSession* const>)> before_step;
+    std::string name = "fake-test-double";  // ModelInfo::name
+    // Added to the default start codes (mod the codebook): models that differ by it give
+    // different codes for the same music (model versions in the repository tests).
+    int64_t start_code_offset = 0;
   };
   explicit FakeDanceModel(Options options);
   FakeDanceModel() : FakeDanceModel(Options{}) {}
@@ -103,6 +107,16 @@ struct LoadGate {
 };
 service::ModelBackend FakeBackend(std::shared_ptr<FakeDanceModel> model,
                                   std::shared_ptr<LoadGate> load_gate = nullptr);
+
+// A ModelBackend for model repositories: load_model reads the version folder's kFakeModelFile,
+// which holds FakeDanceModel's start_code_offset (an integer; anything else fails the load with
+// INVALID_ARGUMENT), and makes a new model with it and `options` (FakeModelOptionsFor).
+inline constexpr char kFakeModelFile[] = "fake-model.txt";
+service::ModelBackend FakeRepositoryBackend(FakeDanceModel::Options options = {});
+// The options a version folder's model gets (to build its offline reference).
+FakeDanceModel::Options FakeModelOptionsFor(FakeDanceModel::Options options, int64_t offset);
+// Writes a version folder `dir` (created) holding a fake model with that offset.
+void WriteFakeModelVersion(const std::string& dir, int64_t offset);
 
 // Deterministic pseudo-random finite features (n, 438), different per seed.
 std::vector<float> MakeMusic(int64_t frames, uint32_t seed);

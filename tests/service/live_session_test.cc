@@ -38,6 +38,7 @@ struct LiveSession {
     StreamSession::Config config;
     config.id = 1;
     config.options = options;
+    config.model = model;
     config.header = MakeStreamHeader(model->info(), options, 0);
     config.header.set_feature_delay_seconds(0.25);
     config.decode_context_codes = model->decode_context_codes();

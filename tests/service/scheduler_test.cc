@@ -31,7 +31,7 @@ struct Harness {
                    FakeDanceModel::Options model_options = {})
       : model(std::make_shared<FakeDanceModel>(model_options)),
         admission(limits),
-        scheduler(model, config, &admission, nullptr) {}
+        scheduler(config, &admission, nullptr) {}
 
   std::shared_ptr<StreamSession> NewStream(StreamOptions options = {}, int outbox = 8,
                                            absl::Time deadline = absl::InfiniteFuture(),
@@ -42,6 +42,7 @@ struct Harness {
     StreamSession::Config config;
     config.id = next_id++;
     config.options = options;
+    config.model = model;
     config.header = MakeStreamHeader(model->info(), options, 0);
     config.decode_context_codes = model->decode_context_codes();
     config.min_codes_per_chunk = codes_per_chunk;

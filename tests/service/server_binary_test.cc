@@ -8,8 +8,11 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <regex>
 #include <thread>
+
+#include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "core/common/file_io.h"
@@ -211,6 +214,121 @@ TEST_F(ServerBinaryTest, PrecisionFromTheEnvironmentIsLoggedAndReported) {
     EXPECT_EQ(WaitExit(pid, std::chrono::seconds(30)), 0) << ReadText(log);
     guard.Release();  // WaitExit reaped it
   }
+}
+
+// A copy of the model folder `from` at `to` whose default start codes are moved by one: the
+// same weights, other codes for the same music.
+void CopyModelWithOtherStartCodes(const std::string& from, const std::string& to) {
+  std::filesystem::copy(from, to, std::filesystem::copy_options::recursive);
+  nlohmann::json config = nlohmann::json::parse(*ReadFile(to + "/config.json"));
+  const int64_t codebook = config["structure"]["up_half"]["l_bins"];
+  config["default_start_codes"]["up"] =
+      (config["default_start_codes"]["up"].get<int64_t>() + 1) % codebook;
+  ASSERT_TRUE(WriteFileAtomically(to + "/config.json", config.dump(2)).ok());
+}
+
+std::vector<std::string> VersionStates(v1::DanceService::Stub& stub) {
+  grpc::ClientContext context;
+  v1::ListModelsResponse response;
+  std::vector<std::string> states;
+  if (!stub.ListModels(&context, v1::ListModelsRequest(), &response).ok()) return states;
+  for (const v1::ModelStatus& model : response.models()) {
+    for (const v1::ModelVersionStatus& version : model.versions()) {
+      states.push_back(absl::StrCat(model.name(), ":", version.version(), "=",
+                                    v1::ModelVersionState_Name(version.state())));
+    }
+  }
+  return states;
+}
+
+// The rollout of docs/deployment.md on the binary: a repository with tiny/1, a stream running on
+// it; version 2 is staged beside it, moved into place and SIGHUP re-reads the repository. New
+// streams get version 2 (its own offline codes), the running one ends with version 1's, and
+// version 1 unloads after it. ListModels and GET /v1/models show the states.
+TEST_F(ServerBinaryTest, ModelRepositoryRolloutOnSighup) {
+  std::shared_ptr<ServiceTestEnv> env = MakeTinyModelEnv();
+  ASSERT_NE(env, nullptr);
+  const std::string repository = dir_ + "/repository";
+  std::filesystem::create_directories(repository + "/tiny");
+  std::filesystem::copy(env->model_dir, repository + "/tiny/1",
+                        std::filesystem::copy_options::recursive);
+  const std::string log = dir_ + "/repository.log";
+  // No polling: only SIGHUP re-reads the repository.
+  const pid_t pid = SpawnServer({"BAILANDO_MODEL_REPOSITORY=" + repository,
+                                 "BAILANDO_MODEL_POLL_INTERVAL=0", "BAILANDO_LISTEN=127.0.0.1:0",
+                                 "BAILANDO_METRICS_LISTEN=", "BAILANDO_HTTP_LISTEN=127.0.0.1:0"},
+                                log);
+  ASSERT_GT(pid, 0);
+  ServerGuard guard(pid);
+  const std::string port = WaitForPort(log);
+  ASSERT_FALSE(port.empty()) << ReadText(log);
+  auto channel = grpc::CreateChannel("127.0.0.1:" + port, grpc::InsecureChannelCredentials());
+  auto stub = v1::DanceService::NewStub(channel);
+  ASSERT_TRUE(WaitUntil([&] {
+    return VersionStates(*stub) == std::vector<std::string>{"tiny:1=MODEL_VERSION_STATE_READY"};
+  })) << ReadText(log);
+
+  const std::vector<float> music = MakeMusic(24, 11);
+  const auto part = [&](int from, int to) {
+    return std::vector<float>(music.begin() + from * kMusicFeatureDim,
+                              music.begin() + to * kMusicFeatureDim);
+  };
+  ManualStream running(channel);
+  ASSERT_TRUE(running.SendOptions(FeatureOptions()));
+  ASSERT_TRUE(running.SendFeatures(part(0, 12)));
+  // The header (sent at once for feature input): the stream has begun on version 1.
+  ASSERT_TRUE(WaitUntil([&] { return !running.responses().empty(); }));
+  EXPECT_EQ(running.responses()[0].header().model_version(), 1);
+
+  CopyModelWithOtherStartCodes(env->model_dir, repository + "/.tiny-2-incoming");
+  std::filesystem::rename(repository + "/.tiny-2-incoming", repository + "/tiny/2");
+  ASSERT_EQ(kill(pid, SIGHUP), 0);
+  ASSERT_TRUE(WaitUntil([&] {
+    return VersionStates(*stub) == std::vector<std::string>{"tiny:1=MODEL_VERSION_STATE_UNLOADING",
+                                                            "tiny:2=MODEL_VERSION_STATE_READY"};
+  })) << ReadText(log);
+  std::smatch match;
+  const std::string text = ReadText(log);
+  ASSERT_TRUE(
+      std::regex_search(text, match, std::regex("HTTP gateway listening on port ([0-9]+)")));
+  const auto [code, json] = HttpGet(std::stoi(match[1]), "/v1/models");
+  EXPECT_EQ(code, 200);
+  EXPECT_NE(json.find("{\"version\":\"2\",\"state\":\"MODEL_VERSION_STATE_READY\""),
+            std::string::npos)
+      << json;
+
+  absl::StatusOr<std::shared_ptr<DanceModel>> version2 = DanceModel::Load(repository + "/tiny/2");
+  ASSERT_TRUE(version2.ok()) << version2.status();
+  ManualStream fresh(channel);
+  ASSERT_TRUE(fresh.SendOptions(FeatureOptions()));
+  ASSERT_TRUE(fresh.SendFeatures(music));
+  fresh.CloseInput();
+  ASSERT_TRUE(fresh.Finish().ok());
+  const client::GenerationResult fresh_result = fresh.result();
+  EXPECT_EQ(fresh_result.header.model(), "tiny");
+  EXPECT_EQ(fresh_result.header.model_version(), 2);
+  const DanceCodes codes2 = *(*version2)->Generate(music, 24, {});
+  EXPECT_EQ(fresh_result.codes_up, codes2.up);
+  EXPECT_EQ(fresh_result.codes_down, codes2.down);
+
+  ASSERT_TRUE(running.SendFeatures(part(12, 24)));
+  running.CloseInput();
+  const grpc::Status status = running.Finish();
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  const client::GenerationResult result = running.result();
+  EXPECT_EQ(result.header.model_version(), 1);
+  const OfflineResult offline = Offline(*env, music);
+  EXPECT_EQ(result.codes_up, offline.codes.up);
+  EXPECT_EQ(result.codes_down, offline.codes.down);
+  EXPECT_NE(offline.codes.up, codes2.up);
+  EXPECT_TRUE(WaitUntil([&] {
+    return VersionStates(*stub) == std::vector<std::string>{"tiny:2=MODEL_VERSION_STATE_READY"};
+  })) << ReadText(log);
+  EXPECT_NE(ReadText(log).find("model tiny:1: unloaded"), std::string::npos) << ReadText(log);
+
+  ASSERT_EQ(kill(pid, SIGTERM), 0);
+  EXPECT_EQ(WaitExit(pid, std::chrono::seconds(30)), 0) << ReadText(log);
+  guard.Release();
 }
 
 TEST_F(ServerBinaryTest, BadConfigurationExits2AndAnUnloadableModelExits1) {

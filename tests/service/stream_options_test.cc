@@ -162,10 +162,6 @@ TEST(StreamOptionsTest, EveryBadFieldIsNamed) {
   unknown.set_input(static_cast<v1::InputKind>(4));
   ExpectInvalid(unknown, "options.input = 4");
   v1::GenerateOptions o = FeatureOptions();
-  o.set_model("other");
-  ExpectInvalid(o, "options.model = 'other'");
-  o.set_model(std::string(100000, 'x'));  // quoted back in part only
-  ExpectInvalid(o, "options.model = '" + std::string(64, 'x') + "... (100000 bytes)'");
   o = FeatureOptions();
   o.set_start_code_up(64);
   ExpectInvalid(o, "options.start_code_up = 64 is outside [0, 64)");
