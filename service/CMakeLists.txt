@@ -62,9 +62,15 @@ target_link_libraries(bailando_service
           prometheus-cpp::core
           websocketpp::websocketpp)
 
+# The scheduler's flags, shared by bailando-server and bailando-loadgen (defined once).
+add_library(bailando_scheduler_flags config/scheduler_flags.cc)
+bailando_target_defaults(bailando_scheduler_flags)
+target_link_libraries(bailando_scheduler_flags PUBLIC bailando_service absl::flags)
+
 add_library(bailando_server_flags config/server_flags.cc)
 bailando_target_defaults(bailando_server_flags)
-target_link_libraries(bailando_server_flags PUBLIC bailando_service absl::flags absl::flags_parse)
+target_link_libraries(bailando_server_flags PUBLIC bailando_service bailando_scheduler_flags
+                      absl::flags absl::flags_parse)
 
 # The real model and music front end behind the service's backend interface.
 add_library(bailando_service_facade facade_backend.cc)

@@ -3,8 +3,8 @@
 # model facade.
 add_executable(bailando-loadgen load_generator.cc)
 bailando_target_defaults(bailando-loadgen)
-target_link_libraries(bailando-loadgen PRIVATE bailando_service_facade bailando_client bailando_audio
-                      bailando_corpus PkgConfig::HTTPLIB absl::flags absl::flags_parse
+target_link_libraries(bailando-loadgen PRIVATE bailando_service_facade bailando_scheduler_flags
+                      bailando_client bailando_audio bailando_corpus PkgConfig::HTTPLIB absl::flags absl::flags_parse
                       absl::flags_usage)
 
 # bailando-soak: a long mixed load (normal, slow, cancelled, dropped, idle, bad and oversize

@@ -23,7 +23,6 @@
 #include <thread>
 #include <vector>
 
-#include <httplib.h>
 #include <sys/resource.h>
 
 #include "absl/flags/flag.h"
@@ -39,9 +38,14 @@
 #include "core/common/constants.h"
 #include "core/corpus/music_synth.h"
 #include "core/corpus/song_plan.h"
+#include "service/config/scheduler_flags.h"
 #include "service/facade_backend.h"
 #include "service/observability/metrics.h"
 #include "service/server.h"
+
+// After the project's headers: httplib's <resolv.h> defines the macro _res, a parameter name in
+// Eigen's headers (which the client's rest skeleton includes).
+#include <httplib.h>  // NOLINT(build/include_order)
 
 ABSL_FLAG(std::string, model_dir, "", "Model directory to serve in-process (or use --server)");
 ABSL_FLAG(std::string, server, "",
@@ -55,21 +59,14 @@ ABSL_FLAG(int, repeats, 1, "Rounds per concurrency level (more samples for the p
 ABSL_FLAG(bool, low_latency, false, "Request LATENCY_MODE_LOW");
 ABSL_FLAG(int, shift, 0, "Request this window shift (0 = the reference's sliding window)");
 ABSL_FLAG(bool, skip_serial, false, "Do not run the serial baseline");
-ABSL_FLAG(int, max_batch, 8, "In-process server: max_batch");
-ABSL_FLAG(int, model_threads, 1, "In-process server: model_threads");
+// The in-process server's scheduler takes bailando-server's own flags (--max_batch,
+// --max_queue_delay, --model_threads, --first_frame_batch, --first_frame_workers, --worker_nice:
+// service/config/scheduler_flags.h).
 ABSL_FLAG(int, intra_op_threads, 0, "In-process server: intra_op_threads");
 ABSL_FLAG(std::string, precision, "",
           "In-process server: precision, fp32 | bf16 | int8 (empty = the model config's, else "
           "fp32)");
-ABSL_FLAG(absl::Duration, max_queue_delay, absl::Milliseconds(2),
-          "In-process server: max_queue_delay");
 ABSL_FLAG(int, min_codes_per_chunk, 16, "In-process server: min_codes_per_chunk");
-ABSL_FLAG(int, first_frame_batch, bailando::service::ServerConfig{}.scheduler.first_frame_batch,
-          "In-process server: first_frame_batch (0 = no first-frame priority)");
-ABSL_FLAG(int, first_frame_workers, bailando::service::ServerConfig{}.scheduler.first_frame_workers,
-          "In-process server: express workers for streams before their first frames (0 = none)");
-ABSL_FLAG(int, worker_nice, bailando::service::ServerConfig{}.scheduler.worker_nice,
-          "In-process server: nice increment of the batching workers' threads (0 = none)");
 ABSL_FLAG(bool, join, false,
           "Per level N: N-1 streams generate back to back while --join_probes streams start one "
           "after another among them; reports the probes' time to first frame and the aggregate "
@@ -748,12 +745,7 @@ absl::Status StartInProcessServer(Target* target) {
   config.listen_address = "127.0.0.1:0";
   config.metrics_address = "127.0.0.1:0";
   config.model_dir = absl::GetFlag(FLAGS_model_dir);
-  config.scheduler.max_batch = absl::GetFlag(FLAGS_max_batch);
-  config.scheduler.model_threads = absl::GetFlag(FLAGS_model_threads);
-  config.scheduler.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
-  config.scheduler.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
-  config.scheduler.first_frame_workers = absl::GetFlag(FLAGS_first_frame_workers);
-  config.scheduler.worker_nice = absl::GetFlag(FLAGS_worker_nice);
+  config.scheduler = bailando::service::SchedulerConfigFromFlags();
   config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
   config.precision = absl::GetFlag(FLAGS_precision);
   config.min_codes_per_chunk = absl::GetFlag(FLAGS_min_codes_per_chunk);

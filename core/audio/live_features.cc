@@ -25,6 +25,7 @@
 #include "core/audio/resampler.h"
 #include "core/audio/tempogram.h"
 #include "core/audio/window.h"
+#include "core/common/field_error.h"
 #include "core/common/status_macros.h"
 
 namespace bailando {
@@ -510,16 +511,18 @@ double MeasureDelaySeconds(int rate) {
 
 absl::Status ValidatePcmFormat(const PcmFormat& format) {
   if (format.sample_rate_hz < kMinPcmSampleRateHz || format.sample_rate_hz > kMaxPcmSampleRateHz) {
-    return absl::InvalidArgumentError(absl::StrCat("pcm.sample_rate_hz = ", format.sample_rate_hz,
-                                                   " is outside [", kMinPcmSampleRateHz, ", ",
-                                                   kMaxPcmSampleRateHz, "]"));
+    return InvalidFieldArgument(
+        "pcm.sample_rate_hz",
+        absl::StrCat("pcm.sample_rate_hz = ", format.sample_rate_hz, " is outside [",
+                     kMinPcmSampleRateHz, ", ", kMaxPcmSampleRateHz, "]"));
   }
   if (format.channels < 1 || format.channels > kMaxPcmChannels) {
-    return absl::InvalidArgumentError(
+    return InvalidFieldArgument(
+        "pcm.channels",
         absl::StrCat("pcm.channels = ", format.channels, " is outside [1, ", kMaxPcmChannels, "]"));
   }
   if (format.encoding != PcmEncoding::kS16Le && format.encoding != PcmEncoding::kF32Le) {
-    return absl::InvalidArgumentError("pcm.encoding must be S16LE or F32LE");
+    return InvalidFieldArgument("pcm.encoding", "pcm.encoding must be S16LE or F32LE");
   }
   return absl::OkStatus();
 }

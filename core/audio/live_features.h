@@ -35,7 +35,8 @@ inline constexpr int kMinPcmSampleRateHz = 8000;
 inline constexpr int kMaxPcmSampleRateHz = 192000;
 inline constexpr int kMaxPcmChannels = 8;
 
-// InvalidArgument naming the field ("pcm.sample_rate_hz = 4000 is outside [8000, 192000]"), or OK.
+// InvalidArgument naming the field in its message ("pcm.sample_rate_hz = 4000 is outside [8000,
+// 192000]") and in its field payload (core/common/field_error.h: "pcm.sample_rate_hz"), or OK.
 absl::Status ValidatePcmFormat(const PcmFormat& format);
 
 struct LiveFeatureOptions {

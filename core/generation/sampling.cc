@@ -7,26 +7,29 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/field_error.h"
 #include "core/common/seed_mix.h"
 
 namespace bailando {
 
 absl::Status ValidateSampling(const SamplingOptions& options, int64_t codebook_size) {
   if (!(options.temperature >= 0 && options.temperature <= kMaxTemperature)) {
-    return absl::InvalidArgumentError(absl::StrCat("temperature = ", options.temperature,
-                                                   " is outside [0, ", kMaxTemperature,
-                                                   "] (0 = greedy)"));
+    return InvalidFieldArgument(
+        "temperature", absl::StrCat("temperature = ", options.temperature, " is outside [0, ",
+                                    kMaxTemperature, "] (0 = greedy)"));
   }
   if (options.top_k < 0 || options.top_k > codebook_size) {
-    return absl::InvalidArgumentError(absl::StrCat("top_k = ", options.top_k, " is outside [0, ",
-                                                   codebook_size, "] (0 = every code)"));
+    return InvalidFieldArgument("top_k", absl::StrCat("top_k = ", options.top_k, " is outside [0, ",
+                                                      codebook_size, "] (0 = every code)"));
   }
   if (!(options.top_p > 0 && options.top_p <= 1)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("top_p = ", options.top_p, " is outside (0, 1] (1 = every code)"));
+    return InvalidFieldArgument(
+        "top_p", absl::StrCat("top_p = ", options.top_p, " is outside (0, 1] (1 = every code)"));
   }
   if (options.temperature == 0 && (options.top_k != 0 || options.top_p != 1.0)) {
-    return absl::InvalidArgumentError(
+    // The field named is the one that asks for sampling (top_k when both do).
+    return InvalidFieldArgument(
+        options.top_k != 0 ? "top_k" : "top_p",
         "top_k and top_p need temperature > 0 (temperature 0 is greedy decoding)");
   }
   return absl::OkStatus();

@@ -23,8 +23,9 @@ struct SamplingOptions {
 
 inline constexpr double kMaxTemperature = 10.0;
 
-// INVALID_ARGUMENT naming the option: temperature in [0, 10], top_k in [0, codebook_size], top_p
-// in (0, 1]; top_k and top_p need temperature > 0.
+// INVALID_ARGUMENT naming the option in its message and, structurally, in its field payload
+// (core/common/field_error.h: "temperature", "top_k", "top_p"): temperature in [0, 10], top_k in
+// [0, codebook_size], top_p in (0, 1]; top_k and top_p need temperature > 0.
 absl::Status ValidateSampling(const SamplingOptions& options, int64_t codebook_size);
 
 // The uniform number in [0, 1) of step `step` (0-based) and body half `half` (0 up, 1 down) of a

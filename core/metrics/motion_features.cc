@@ -1,6 +1,8 @@
 // The AIST++ kinetic and geometric motion features, as Bailando's evaluation computes them.
 #include "core/metrics/motion_features.h"
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -87,22 +89,15 @@ KineticOfJoint KineticFeaturesOfJoint(const float* p, int64_t frames, int joint)
 // ---------------------------------------------------------------------------------------------
 // Geometric features (manual_new.py ManualFeatures with the predicates of utils.py), in float64.
 
-using Vec3 = std::array<double, 3>;
-
-Vec3 Sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-double Dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-double Norm(const Vec3& a) { return std::sqrt(Dot(a, a)); }
-Vec3 Cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
+using Eigen::Vector3d;
 
 // The body scale of ManualFeatures.__init__: distances between joints of one fixed SMPL rest pose
 // (metres; the original's literals), whatever the dancer's own proportions.
-constexpr Vec3 kRestLeftShoulder = {1.99113488e-01, 2.36807942e-01, -1.80702247e-02};
-constexpr Vec3 kRestLeftElbow = {4.54445392e-01, 2.21158922e-01, -4.10167128e-02};
-constexpr Vec3 kRestRightShoulder = {-1.91692337e-01, 2.36928746e-01, -1.23055102e-02};
-constexpr Vec3 kRestLeftHip = {5.64076714e-02, -3.23069185e-01, 1.09197125e-02};
-constexpr Vec3 kRestRightHip = {-6.24834076e-02, -3.31302464e-01, 1.50412619e-02};
+const Vector3d kRestLeftShoulder(1.99113488e-01, 2.36807942e-01, -1.80702247e-02);
+const Vector3d kRestLeftElbow(4.54445392e-01, 2.21158922e-01, -4.10167128e-02);
+const Vector3d kRestRightShoulder(-1.91692337e-01, 2.36928746e-01, -1.23055102e-02);
+const Vector3d kRestLeftHip(5.64076714e-02, -3.23069185e-01, 1.09197125e-02);
+const Vector3d kRestRightHip(-6.24834076e-02, -3.31302464e-01, 1.50412619e-02);
 
 // The points a relation may name besides the 24 joints (manual_new.py
 // transform_and_fetch_position): the origin, +y, -y, and (0, lowest joint height of the frame, 0).
@@ -188,44 +183,44 @@ class GeometricFrame {
     switch (r.relation) {
       case Relation::kMove: {
         // velocity_direction_above_threshold(j1, j1_prev, j2, j2_prev, j3, j3_prev)
-        const Vec3 velocity = Sub(Sub(Now(q[2]), Now(q[0])), Sub(Prev(q[2]), Prev(q[0])));
-        const Vec3 direction = Sub(Now(q[1]), Now(q[0]));
-        return Dot(velocity, direction) / Norm(direction) / kGeometricFrameTime > threshold;
+        const Vector3d velocity = (Now(q[2]) - Now(q[0])) - (Prev(q[2]) - Prev(q[0]));
+        const Vector3d direction = Now(q[1]) - Now(q[0]);
+        return velocity.dot(direction) / direction.norm() / kGeometricFrameTime > threshold;
       }
       case Relation::kNMove: {
         // velocity_direction_above_threshold_normal(j1, j1_prev, j2, j3, j4, j4_prev)
-        const Vec3 velocity = Sub(Sub(Now(q[3]), Now(q[0])), Sub(Prev(q[3]), Prev(q[0])));
-        const Vec3 direction = Cross(Sub(Now(q[2]), Now(q[0])), Sub(Now(q[1]), Now(q[0])));
-        return Dot(velocity, direction) / Norm(direction) / kGeometricFrameTime > threshold;
+        const Vector3d velocity = (Now(q[3]) - Now(q[0])) - (Prev(q[3]) - Prev(q[0]));
+        const Vector3d direction = (Now(q[2]) - Now(q[0])).cross(Now(q[1]) - Now(q[0]));
+        return velocity.dot(direction) / direction.norm() / kGeometricFrameTime > threshold;
       }
       case Relation::kPlane: {
         // distance_from_plane(a, b, c, p): cross(c - a, b - a) . (p - a) / |cross|
-        const Vec3 a = Now(q[0]);
-        const Vec3 cross = Cross(Sub(Now(q[2]), a), Sub(Now(q[1]), a));
-        return Dot(cross, Sub(Now(q[3]), a)) / Norm(cross) > threshold;
+        const Vector3d a = Now(q[0]);
+        const Vector3d cross = (Now(q[2]) - a).cross(Now(q[1]) - a);
+        return cross.dot(Now(q[3]) - a) / cross.norm() > threshold;
       }
       case Relation::kNPlane: {
         // distance_from_plane_normal(n1, n2, a, p): (n2 - n1) . (p - a) / |n2 - n1|
-        const Vec3 normal = Sub(Now(q[1]), Now(q[0]));
-        return Dot(normal, Sub(Now(q[3]), Now(q[2]))) / Norm(normal) > threshold;
+        const Vector3d normal = Now(q[1]) - Now(q[0]);
+        return normal.dot(Now(q[3]) - Now(q[2])) / normal.norm() > threshold;
       }
       case Relation::kAngle: {
         // angle_within_range: arccos of the cosine, in degrees, strictly inside the range. A
         // zero vector gives NaN, which is inside no range (as in numpy).
-        const Vec3 j = Sub(Now(q[1]), Now(q[0]));
-        const Vec3 k = Sub(Now(q[3]), Now(q[2]));
-        const double angle = RadToDeg(std::acos(Dot(j, k) / (Norm(j) * Norm(k))));
+        const Vector3d j = Now(q[1]) - Now(q[0]);
+        const Vector3d k = Now(q[3]) - Now(q[2]);
+        const double angle = RadToDeg(std::acos(j.dot(k) / (j.norm() * k.norm())));
         return angle > r.low && angle < r.high;
       }
       case Relation::kFast:
         // velocity_above_threshold
-        return Norm(Sub(Now(q[0]), Prev(q[0]))) / kGeometricFrameTime > threshold;
+        return (Now(q[0]) - Prev(q[0])).norm() / kGeometricFrameTime > threshold;
     }
     return false;
   }
 
  private:
-  Vec3 Now(int point) const {
+  Vector3d Now(int point) const {
     switch (point) {
       case kZero:
         return {0, 0, 0};
@@ -239,7 +234,7 @@ class GeometricFrame {
         return {now_[3 * point], now_[3 * point + 1], now_[3 * point + 2]};
     }
   }
-  Vec3 Prev(int joint) const {
+  Vector3d Prev(int joint) const {
     return {prev_[3 * joint], prev_[3 * joint + 1], prev_[3 * joint + 2]};
   }
 
@@ -277,9 +272,9 @@ absl::StatusOr<std::vector<float>> KineticFeatures(absl::Span<const float> posit
 absl::StatusOr<std::vector<float>> GeometricFeatures(absl::Span<const float> positions,
                                                      int64_t frames) {
   RETURN_IF_ERROR(CheckPositions(positions, frames, 2, "geometric features"));
-  const double humerus = Norm(Sub(kRestLeftShoulder, kRestLeftElbow));
-  const double shoulders = Norm(Sub(kRestLeftShoulder, kRestRightShoulder));
-  const double hips = Norm(Sub(kRestLeftHip, kRestRightHip));
+  const double humerus = (kRestLeftShoulder - kRestLeftElbow).norm();
+  const double shoulders = (kRestLeftShoulder - kRestRightShoulder).norm();
+  const double hips = (kRestLeftHip - kRestRightHip).norm();
   const auto& relations = GeometricRelations();
   std::array<int64_t, kGeometricFeatureDim> counts{};
   for (int64_t f = 1; f < frames; ++f) {

@@ -2,19 +2,10 @@
 #include "service/config/server_config.h"
 
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_format.h"
 #include "core/model/precision.h"
+#include "service/config/range_check.h"
 
 namespace bailando::service {
-namespace {
-
-absl::Status OutOfRange(const char* name, int64_t value, int64_t lo, int64_t hi) {
-  return absl::InvalidArgumentError(
-      absl::StrFormat("server config: %s = %d is outside [%d, %d]", name, value, lo, hi));
-}
-
-}  // namespace
-
 absl::Status ServerConfig::Validate() const {
   if (listen_address.empty())
     return absl::InvalidArgumentError("server config: listen_address is empty");
@@ -33,29 +24,25 @@ absl::Status ServerConfig::Validate() const {
         " is outside [0, 24h]"));
   }
   if (absl::Status status = scheduler.Validate(); !status.ok()) return status;
-  struct IntRange {
-    const char* name;
-    int64_t value, lo, hi;
-  };
-  const IntRange ranges[] = {
-      {"intra_op_threads", intra_op_threads, 0, 1024},
-      {"featurize_threads", featurize_threads, 1, 256},
-      {"min_codes_per_chunk", min_codes_per_chunk, 1, 4096},
-      {"max_active_streams", max_active_streams, 1, 1 << 20},
-      {"max_queued_streams", max_queued_streams, 0, 1 << 20},
-      {"max_streams_per_token", max_streams_per_token, 0, 1 << 20},
-      {"max_pending_calls", max_pending_calls, 1, 1 << 20},
-      {"http_threads", http_threads, 1, 4096},
-      {"outbox_messages", outbox_messages, 1, 1 << 16},
-      {"max_message_bytes", max_message_bytes, 1024, int64_t{1} << 30},
-      {"max_audio_bytes", max_audio_bytes, 1024, int64_t{1} << 31},
-      {"max_music_frames", max_music_frames, 2, int64_t{1} << 24},
-      {"max_decoded_samples", max_decoded_samples, 1000, int64_t{1} << 40},
-      {"max_buffered_bytes", max_buffered_bytes, int64_t{1} << 20, int64_t{1} << 40},
-      {"max_model_bytes", max_model_bytes, 1, int64_t{1} << 40},
-  };
-  for (const IntRange& r : ranges) {
-    if (r.value < r.lo || r.value > r.hi) return OutOfRange(r.name, r.value, r.lo, r.hi);
+  if (absl::Status status = CheckRanges({
+          {"intra_op_threads", intra_op_threads, 0, 1024},
+          {"featurize_threads", featurize_threads, 1, 256},
+          {"min_codes_per_chunk", min_codes_per_chunk, 1, 4096},
+          {"max_active_streams", max_active_streams, 1, 1 << 20},
+          {"max_queued_streams", max_queued_streams, 0, 1 << 20},
+          {"max_streams_per_token", max_streams_per_token, 0, 1 << 20},
+          {"max_pending_calls", max_pending_calls, 1, 1 << 20},
+          {"http_threads", http_threads, 1, 4096},
+          {"outbox_messages", outbox_messages, 1, 1 << 16},
+          {"max_message_bytes", max_message_bytes, 1024, int64_t{1} << 30},
+          {"max_audio_bytes", max_audio_bytes, 1024, int64_t{1} << 31},
+          {"max_music_frames", max_music_frames, 2, int64_t{1} << 24},
+          {"max_decoded_samples", max_decoded_samples, 1000, int64_t{1} << 40},
+          {"max_buffered_bytes", max_buffered_bytes, int64_t{1} << 20, int64_t{1} << 40},
+          {"max_model_bytes", max_model_bytes, 1, int64_t{1} << 40},
+      });
+      !status.ok()) {
+    return status;
   }
   if (!(max_audio_seconds > 0 && max_audio_seconds <= 24 * 3600)) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -88,24 +75,15 @@ absl::Status ServerConfig::Validate() const {
   if (drain_timeout < absl::ZeroDuration()) {
     return absl::InvalidArgumentError("server config: drain_timeout is negative");
   }
-  for (const auto& [name, value] :
-       {std::pair<const char*, absl::Duration>{"options_timeout", options_timeout},
-        {"idle_timeout", idle_timeout},
-        {"max_stream_duration", max_stream_duration},
-        {"write_stall_timeout", write_stall_timeout}}) {
-    if (value < absl::Milliseconds(10) || value > absl::Hours(24)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "server config: ", name, " = ", absl::FormatDuration(value), " is outside [10ms, 24h]"));
-    }
-  }
-  // A live source (a DJ set, a radio stream) may run for days; a week bounds what one client
-  // holds a slot for.
-  if (max_live_duration < absl::Milliseconds(10) || max_live_duration > absl::Hours(7 * 24)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("server config: max_live_duration = ", absl::FormatDuration(max_live_duration),
-                     " is outside [10ms, 168h]"));
-  }
-  return absl::OkStatus();
+  return CheckRanges({
+      {"options_timeout", options_timeout, absl::Milliseconds(10), absl::Hours(24)},
+      {"idle_timeout", idle_timeout, absl::Milliseconds(10), absl::Hours(24)},
+      {"max_stream_duration", max_stream_duration, absl::Milliseconds(10), absl::Hours(24)},
+      {"write_stall_timeout", write_stall_timeout, absl::Milliseconds(10), absl::Hours(24)},
+      // A live source (a DJ set, a radio stream) may run for days; a week bounds what one client
+      // holds a slot for.
+      {"max_live_duration", max_live_duration, absl::Milliseconds(10), absl::Hours(7 * 24)},
+  });
 }
 
 std::string ServerConfig::ToString() const {

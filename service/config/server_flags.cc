@@ -8,6 +8,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/time.h"
+#include "service/config/scheduler_flags.h"
 
 namespace {
 const bailando::service::ServerConfig kDefaults;
@@ -45,20 +46,7 @@ ABSL_FLAG(std::string, auth_tokens_file, kDefaults.auth_tokens_file,
           "Bearer tokens, one per line (re-read on SIGHUP); empty = no authentication");
 ABSL_FLAG(bool, reflection, kDefaults.reflection,
           "Serve gRPC reflection (grpcurl can list and call the API)");
-ABSL_FLAG(int, max_batch, kDefaults.scheduler.max_batch, "Streams per batched model step");
-ABSL_FLAG(absl::Duration, max_queue_delay, kDefaults.scheduler.max_queue_delay,
-          "How long a step may wait for a fuller batch (e.g. 2ms; 0 = never)");
-ABSL_FLAG(int, model_threads, kDefaults.scheduler.model_threads,
-          "Worker threads running batched steps");
-ABSL_FLAG(int, first_frame_batch, kDefaults.scheduler.first_frame_batch,
-          "Streams before their first frames step first, in batches topped up to this many "
-          "(0 = off)");
-ABSL_FLAG(int, first_frame_workers, kDefaults.scheduler.first_frame_workers,
-          "Extra workers that step only streams before their first frames, so that a newcomer "
-          "does not wait for the running batch (0 = none)");
-ABSL_FLAG(int, worker_nice, kDefaults.scheduler.worker_nice,
-          "Nice increment of the batching workers' threads, so that express workers, gRPC and "
-          "featurizer threads get a busy machine's cores first (0 = none)");
+// The scheduler's flags (--max_batch ... --worker_nice) are defined in scheduler_flags.cc.
 ABSL_FLAG(int, intra_op_threads, kDefaults.intra_op_threads,
           "LibTorch threads per forward pass (0 = LibTorch default)");
 ABSL_FLAG(std::string, precision, kDefaults.precision,
@@ -183,12 +171,7 @@ ServerConfig ServerConfigFromFlags() {
   config.default_model = absl::GetFlag(FLAGS_default_model);
   config.model_poll_interval = absl::GetFlag(FLAGS_model_poll_interval);
   config.max_model_bytes = absl::GetFlag(FLAGS_max_model_bytes);
-  config.scheduler.max_batch = absl::GetFlag(FLAGS_max_batch);
-  config.scheduler.max_queue_delay = absl::GetFlag(FLAGS_max_queue_delay);
-  config.scheduler.model_threads = absl::GetFlag(FLAGS_model_threads);
-  config.scheduler.first_frame_batch = absl::GetFlag(FLAGS_first_frame_batch);
-  config.scheduler.first_frame_workers = absl::GetFlag(FLAGS_first_frame_workers);
-  config.scheduler.worker_nice = absl::GetFlag(FLAGS_worker_nice);
+  config.scheduler = SchedulerConfigFromFlags();
   config.intra_op_threads = absl::GetFlag(FLAGS_intra_op_threads);
   config.precision = absl::GetFlag(FLAGS_precision);
   config.featurize_threads = absl::GetFlag(FLAGS_featurize_threads);

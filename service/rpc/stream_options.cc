@@ -4,19 +4,29 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <random>
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/field_error.h"
 #include "core/common/status_macros.h"
 #include "proto/bad_request.h"
 
 namespace bailando::service {
 namespace {
 
-// The field a message names first: "options.top_p = 2 is outside ..." -> "options.top_p".
-std::string LeadingField(absl::string_view message) {
-  return std::string(message.substr(0, message.find_first_of(" =:")));
+// A core validator's error about a field of the options (ValidateSampling's "top_p", the live
+// front end's "pcm.channels"): the field and the message are prefixed with "options.", and an
+// INVALID_ARGUMENT names its field in the BadRequest details from the status's payload
+// (core/common/field_error.h), not from the message.
+absl::Status OptionsFieldError(const absl::Status& status) {
+  const std::string message = absl::StrCat("options.", status.message());
+  if (status.code() != absl::StatusCode::kInvalidArgument)
+    return absl::Status(status.code(), message);
+  const std::optional<std::string> field = ErrorField(status);
+  return rpc::InvalidFieldError(field.has_value() ? absl::StrCat("options.", *field) : "options",
+                                message);
 }
 
 // A seed for a sampled stream that did not choose one: 64 bits from the system's entropy source.
@@ -48,12 +58,7 @@ absl::StatusOr<PcmFormat> ResolvePcmFormat(const v1::PcmFormat& pcm,
   if (!validate_pcm) {
     return absl::UnimplementedError("INPUT_KIND_PCM: this server has no live front end");
   }
-  if (absl::Status valid = validate_pcm(format); !valid.ok()) {
-    const std::string message = absl::StrCat("options.", valid.message());
-    if (valid.code() != absl::StatusCode::kInvalidArgument)
-      return absl::Status(valid.code(), message);
-    return rpc::InvalidFieldError(LeadingField(message), message);
-  }
+  if (absl::Status valid = validate_pcm(format); !valid.ok()) return OptionsFieldError(valid);
   return format;
 }
 
@@ -139,8 +144,7 @@ absl::StatusOr<StreamOptions> ResolveStreamOptions(const v1::GenerateOptions& op
   if (absl::Status sampling = ValidateSampling(
           out.session.sampling, std::min(model.codebook_size_up, model.codebook_size_down));
       !sampling.ok()) {
-    const std::string message = absl::StrCat("options.", sampling.message());
-    return rpc::InvalidFieldError(LeadingField(message), message);
+    return OptionsFieldError(sampling);
   }
   out.omit_joints = options.output().omit_joints();
   out.omit_codes = options.output().omit_codes();

@@ -30,7 +30,8 @@ struct StreamOptions {
 };
 
 // The live front end's format check (ValidatePcmFormat, live_features.h: InvalidArgument naming
-// "pcm.<field>"), injected so that this library does not link the DSP (service/model_backend.h).
+// "pcm.<field>" in its field payload, core/common/field_error.h), injected so that this library
+// does not link the DSP (service/model_backend.h).
 using PcmFormatValidator = std::function<absl::Status(const PcmFormat& format)>;
 
 // INVALID_ARGUMENT naming the field, its value and the allowed range. `audio_rpc`: the request

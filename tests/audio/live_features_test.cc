@@ -19,6 +19,7 @@
 #include "core/audio/power_to_db.h"
 #include "core/audio/stft.h"
 #include "core/common/constants.h"
+#include "core/common/field_error.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/status_matchers.h"
@@ -135,6 +136,14 @@ TEST(LiveFeaturesTest, FormatIsValidatedFieldByField) {
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("pcm.encoding")));
   EXPECT_OK(ValidatePcmFormat({8000, 1, PcmEncoding::kF32Le}));
   EXPECT_OK(ValidatePcmFormat({192000, 8, PcmEncoding::kS16Le}));
+}
+
+// The field travels beside the message (field_error.h), so the service names it without parsing.
+TEST(LiveFeaturesTest, FormatErrorsNameTheirFieldStructurally) {
+  EXPECT_EQ(ErrorField(ValidatePcmFormat({7999, 2, PcmEncoding::kS16Le})), "pcm.sample_rate_hz");
+  EXPECT_EQ(ErrorField(ValidatePcmFormat({48000, 9, PcmEncoding::kS16Le})), "pcm.channels");
+  EXPECT_EQ(ErrorField(ValidatePcmFormat({48000, 2, static_cast<PcmEncoding>(7)})), "pcm.encoding");
+  EXPECT_EQ(ErrorField(ValidatePcmFormat({48000, 2, PcmEncoding::kS16Le})), std::nullopt);
 }
 
 TEST(LiveFeaturesTest, NonFiniteF32SampleIsRejectedWithItsPosition) {

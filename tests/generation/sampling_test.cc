@@ -6,6 +6,7 @@
 #include <map>
 #include <random>
 
+#include "core/common/field_error.h"
 #include "core/generation/dance_model.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -85,6 +86,17 @@ TEST(SampleCodeTest, OptionsAreValidated) {
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("top_p")));
   EXPECT_THAT(ValidateSampling(Sampled(0, 0, 5), 64),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("need temperature > 0")));
+}
+
+// The field travels beside the message (field_error.h), so the service names it without parsing;
+// greedy decoding with a nucleus names top_p, the option that asked for sampling.
+TEST(SampleCodeTest, ErrorsNameTheirOptionStructurally) {
+  EXPECT_EQ(ErrorField(ValidateSampling(Sampled(-0.1, 0), 64)), "temperature");
+  EXPECT_EQ(ErrorField(ValidateSampling(Sampled(1, 0, 65), 64)), "top_k");
+  EXPECT_EQ(ErrorField(ValidateSampling(Sampled(1, 0, 0, 1.5), 64)), "top_p");
+  EXPECT_EQ(ErrorField(ValidateSampling(Sampled(0, 0, 5), 64)), "top_k");
+  EXPECT_EQ(ErrorField(ValidateSampling(Sampled(0, 0, 0, 0.5), 64)), "top_p");
+  EXPECT_EQ(ErrorField(ValidateSampling(SamplingOptions{}, 64)), std::nullopt);
 }
 
 std::vector<float> Music(int seed, int64_t frames) {

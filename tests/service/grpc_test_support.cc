@@ -1,7 +1,6 @@
 // In-process gRPC test helpers.
 #include "tests/service/grpc_test_support.h"
 
-#include <httplib.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -17,6 +16,10 @@
 #include "tests/model/test_models.h"
 #include "tests/service/fake_dance_model.h"
 #include "tests/support/test_data.h"
+
+// After the project's headers: httplib's <resolv.h> defines the macro _res, a parameter name in
+// Eigen's headers (which the motion layer's rest skeleton includes).
+#include <httplib.h>  // NOLINT(build/include_order)
 
 namespace bailando::testing {
 

@@ -4,7 +4,6 @@
 #include "service/http/http_gateway.h"
 
 #include <gtest/gtest.h>
-#include <httplib.h>
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -28,6 +27,10 @@
 #include "tests/service/grpc_test_support.h"
 #include "tests/support/temp_dir.h"
 #include "tests/support/test_data.h"
+
+// After the project's headers: httplib's <resolv.h> defines the macro _res, a parameter name in
+// Eigen's headers (which the motion layer's rest skeleton includes).
+#include <httplib.h>  // NOLINT(build/include_order)
 
 namespace bailando::testing {
 namespace {
