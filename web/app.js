@@ -230,10 +230,23 @@ function formOptions() {
   }
   number(ui.temperature, 'temperature', 'Temperature');
   number(ui.topK, 'topK', 'Top-k');
-  number(ui.topP, 'topP', 'Top-p');
+  // Top-p: empty = unset (the server's 1, every code); 0 is not "unset" but out of range, so any
+  // value typed is sent and the server's error names it.
+  if (ui.topP.validity.badInput) throw new Error('Top-p: not a number');
+  if (ui.topP.value.trim() !== '') options.topP = Number(ui.topP.value.trim());
   const seed = ui.seed.value.trim();
   if (seed !== '') options.seed = seed;
   return options;
+}
+
+// formOptions(), or null after showing why the form cannot be read.
+function readFormOptions() {
+  try {
+    return formOptions();
+  } catch (e) {
+    showError(e.message);
+    return null;
+  }
 }
 
 // The same options as v1/generate's query parameters.
@@ -280,13 +293,8 @@ async function generate() {
   if (take.streaming()) return;
   if (liveSource()) return startLive();
   if (!file) return;
-  let options;
-  try {
-    options = formOptions();
-  } catch (e) {
-    showError(e.message);
-    return;
-  }
+  const options = readFormOptions();
+  if (!options) return;
   startTake(false);
   // The music plays from the same file the server dances to.
   if (audioUrl) URL.revokeObjectURL(audioUrl);
@@ -331,13 +339,8 @@ async function generate() {
 async function startLive() {
   const source = ui.source.value === 'microphone' ? 'microphone' : file;
   if (!source) return;
-  let options;
-  try {
-    options = formOptions();
-  } catch (e) {
-    showError(e.message);
-    return;
-  }
+  const options = readFormOptions();
+  if (!options) return;
   startTake(true);
   ui.audio.removeAttribute('src');
   ui.audio.load();

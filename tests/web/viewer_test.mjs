@@ -92,8 +92,16 @@ async function desktop(base, summaryOut) {
   check(missing.length === 0, `Tab reaches ${wanted.join(', ')}` +
         (missing.length ? `; not reached: ${missing.join(', ')} (order: ${order.join(' ')})` : ''));
 
+  // An unset top-p is shown empty (its placeholder, 1, is the server's default), not as 0, and
+  // nothing is sent: the stream's header reports the default.
+  const topP = await page.$eval('#top-p', (e) => ({ value: e.value, placeholder: e.placeholder }));
+  check(topP.value === '' && topP.placeholder === '1',
+        `the unset Top-p field is empty with placeholder 1 (${JSON.stringify(topP)})`);
+
   const t0 = Date.now();
   const result = await generate(page);
+  const defaultTopP = await page.evaluate(() => window.bailandoViewer.header.topP);
+  check(defaultTopP === 1, `an unset Top-p sends nothing: the header's top_p is ${defaultTopP}`);
   log(`stream: state ${result.state}, ${result.framesReceived} frames received, expected ` +
       `${result.expectedFrames}, summary ${result.summaryFrames}, ${result.codes} codes, ` +
       `${result.beats} beats, playback asked for at ${result.playRequestedAtFrames} frames, ` +
