@@ -91,7 +91,8 @@ struct ClientArgs {
   int top_k = 0;
   std::optional<uint64_t> seed;  // unset: the server draws one (reported with the dance)
   bool low_latency = false, whole_file = false, quiet = false;
-  bool health = false, info = false;
+  bool health = false, info = false, models = false;
+  std::string model;  // GenerateOptions.model
   std::string health_service;
   double deadline_seconds = 0;
   ChannelSecurity security;
@@ -181,7 +182,15 @@ void AddFlags(CLI::App& app, ClientArgs& args) {
                                      "exit 0 iff the server (or --health-service) is SERVING");
   app.add_option("--health-service", args.health_service, "service name for --health")
       ->needs(health);
-  app.add_flag("--info", args.info, "print the served model's information")->excludes(health);
+  CLI::Option* info =
+      app.add_flag("--info", args.info, "print the served model's information")->excludes(health);
+  app.add_option("--model", args.model,
+                 "the model to generate with (and --info): NAME or NAME:VERSION (default: the "
+                 "server's default model)");
+  app.add_flag("--models", args.models,
+               "list the server's models, their versions and states (ListModels)")
+      ->excludes(health)
+      ->excludes(info);
   CLI::Option* tls = app.add_flag("--tls", args.security.tls, "connect with TLS");
   app.add_option("--ca", args.security.ca_file,
                  "with --tls: PEM CA to check the server against (default: the system's roots)")
@@ -283,15 +292,37 @@ void PrintSummary(std::ostream& out, const v1::GenerationSummary& s, const std::
       t.mean_batch_size());
 }
 
-int PrintInfo(DanceClient& client, const CallOptions& call, std::ostream& out, std::ostream& err) {
-  absl::StatusOr<v1::GetModelInfoResponse> info = client.GetModelInfo(call);
+// One line per version: "demo:2 READY fp32 5619470 bytes", a FAILED one with its reason.
+int PrintModels(DanceClient& client, const CallOptions& call, std::ostream& out,
+                std::ostream& err) {
+  absl::StatusOr<v1::ListModelsResponse> models = client.ListModels(call);
+  if (!models.ok()) return FailRemote(err, models.status());
+  constexpr size_t kStatePrefix = sizeof("MODEL_VERSION_STATE_") - 1;
+  for (const v1::ModelStatus& model : models->models()) {
+    for (const v1::ModelVersionStatus& v : model.versions()) {
+      out << absl::StrFormat("%s:%lld %s", model.name(), static_cast<long long>(v.version()),
+                             v1::ModelVersionState_Name(v.state()).substr(kStatePrefix));
+      if (!v.precision().empty()) out << " " << v.precision();
+      out << absl::StrFormat(" %lld bytes", static_cast<long long>(v.memory_bytes()));
+      if (!v.failure_reason().empty()) out << ": " << v.failure_reason();
+      out << (model.name() == models->default_model() ? " (default model)\n" : "\n");
+    }
+  }
+  return kExitOk;
+}
+
+int PrintInfo(DanceClient& client, const std::string& model, const CallOptions& call,
+              std::ostream& out, std::ostream& err) {
+  absl::StatusOr<v1::GetModelInfoResponse> info = client.GetModelInfo(model, call);
   if (!info.ok()) return FailRemote(err, info.status());
   out << absl::StrFormat(
-      "model %s (%lld parameters%s), codebooks %lld/%lld, block size %lld, default start codes "
+      "model %s version %lld (%lld parameters%s), codebooks %lld/%lld, block size %lld, default "
+      "start codes "
       "%lld,%lld, exact-mode lookahead %lld codes\nserver %s; precision %s%s; limits: %lld "
       "active + %lld queued streams, %.0f s audio, %lld music frames\n",
-      info->name(), static_cast<long long>(info->num_parameters()),
-      info->has_critic() ? ", actor-critic" : "", static_cast<long long>(info->codebook_size_up()),
+      info->name(), static_cast<long long>(info->model_version()),
+      static_cast<long long>(info->num_parameters()), info->has_critic() ? ", actor-critic" : "",
+      static_cast<long long>(info->codebook_size_up()),
       static_cast<long long>(info->codebook_size_down()),
       static_cast<long long>(info->block_size()),
       static_cast<long long>(info->default_start_code_up()),
@@ -400,6 +431,7 @@ int Generate(const ClientArgs& args, DanceClient& client, const CallOptions& cal
     dance_outs.emplace_back(path, *format);
   }
   v1::GenerateOptions options;
+  options.set_model(args.model);
   if (!dance_outs.empty()) options.mutable_output()->set_rotations(true);
   options.mutable_output()->set_cleanup(CleanupToProto(args.cleanup));
   if (!args.foot_contacts_out.empty()) options.mutable_output()->set_foot_contacts(true);
@@ -625,7 +657,8 @@ int RunClientCli(const std::vector<std::string>& arg_list, std::ostream& out, st
     if (!args.quiet) out << (*serving ? "SERVING" : "NOT_SERVING") << "\n";
     return *serving ? kExitOk : kExitFailure;
   }
-  if (args.info) return PrintInfo(*client, call, out, err);
+  if (args.info) return PrintInfo(*client, args.model, call, out, err);
+  if (args.models) return PrintModels(*client, call, out, err);
   return Generate(args, *client, call, io, out, err, err_is_tty);
 }
 

@@ -421,10 +421,26 @@ absl::StatusOr<GenerationResult> DanceClient::Collect(GenerateStream& stream) {
 }
 
 absl::StatusOr<v1::GetModelInfoResponse> DanceClient::GetModelInfo(const CallOptions& call) {
+  return GetModelInfo("", call);
+}
+
+absl::StatusOr<v1::GetModelInfoResponse> DanceClient::GetModelInfo(const std::string& model,
+                                                                   const CallOptions& call) {
   grpc::ClientContext context;
   ApplyCallOptions(call, &context);
+  v1::GetModelInfoRequest request;
+  request.set_model(model);
   v1::GetModelInfoResponse response;
-  grpc::Status status = stub_->GetModelInfo(&context, v1::GetModelInfoRequest(), &response);
+  grpc::Status status = stub_->GetModelInfo(&context, request, &response);
+  if (!status.ok()) return FromGrpcStatus(status);
+  return response;
+}
+
+absl::StatusOr<v1::ListModelsResponse> DanceClient::ListModels(const CallOptions& call) {
+  grpc::ClientContext context;
+  ApplyCallOptions(call, &context);
+  v1::ListModelsResponse response;
+  grpc::Status status = stub_->ListModels(&context, v1::ListModelsRequest(), &response);
   if (!status.ok()) return FromGrpcStatus(status);
   return response;
 }

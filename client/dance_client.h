@@ -191,6 +191,11 @@ class DanceClient {
   absl::StatusOr<GenerationResult> Collect(GenerateStream& stream);
 
   absl::StatusOr<v1::GetModelInfoResponse> GetModelInfo(const CallOptions& call = {});
+  // Of one served model: `model` as GenerateOptions.model ("name" or "name:version").
+  absl::StatusOr<v1::GetModelInfoResponse> GetModelInfo(const std::string& model,
+                                                        const CallOptions& call = {});
+  // The server's models and their versions (states, failure reasons).
+  absl::StatusOr<v1::ListModelsResponse> ListModels(const CallOptions& call = {});
   absl::StatusOr<v1::ExtractFeaturesResponse> ExtractFeatures(std::string audio,
                                                               v1::FeatureProfile profile,
                                                               const CallOptions& call = {});

@@ -297,6 +297,19 @@ TEST_F(ServerBinaryTest, ModelRepositoryRolloutOnSighup) {
             std::string::npos)
       << json;
 
+  // bailando-client --models lists the same; --model picks a version.
+  const std::string client = absl::StrCat(kClient, " --server 127.0.0.1:", port);
+  EXPECT_EQ(Shell(client + " --models > " + dir_ + "/models.txt"), 0);
+  EXPECT_NE(ReadText(dir_ + "/models.txt").find("tiny:1 UNLOADING"), std::string::npos)
+      << ReadText(dir_ + "/models.txt");
+  EXPECT_NE(ReadText(dir_ + "/models.txt").find("tiny:2 READY fp32"), std::string::npos);
+  EXPECT_EQ(Shell(client + " --info --model tiny:2 > " + dir_ + "/info.txt"), 0);
+  EXPECT_NE(ReadText(dir_ + "/info.txt").find("model tiny version 2"), std::string::npos)
+      << ReadText(dir_ + "/info.txt");
+  EXPECT_NE(Shell(client + " --quiet --info --model tiny:1 2> " + dir_ + "/gone.txt"), 0);
+  EXPECT_NE(ReadText(dir_ + "/gone.txt").find("available: tiny:2"), std::string::npos)
+      << ReadText(dir_ + "/gone.txt");
+
   absl::StatusOr<std::shared_ptr<DanceModel>> version2 = DanceModel::Load(repository + "/tiny/2");
   ASSERT_TRUE(version2.ok()) << version2.status();
   ManualStream fresh(channel);
