@@ -333,12 +333,14 @@ check_probes() {  # check_probes METRICS_PORT [GATEWAY_PORT]: liveness and readi
 }
 
 check_web_page() {  # check_web_page GATEWAY_PORT: the page and its three.js, served by the gateway
-  local base=http://127.0.0.1:$1 file
-  curl -fsS "$base/" | grep -q '<html' || fail "the gateway does not serve the web page at /"
+  local base=http://127.0.0.1:$1 file page models
+  page=$(curl -fsS "$base/") || fail "GET / on the gateway"
+  [[ "$page" == *"<html"* ]] || fail "the gateway does not serve the web page at /"
   for file in app.js vendor/three/build/three.module.js vendor/three/build/three.core.js; do
     [ "$(http_code "$base/$file")" = 200 ] || fail "the web page's $file is not served"
   done
-  curl -fsS "$base/v1/models" | grep -q '"name":"demo"' || fail "GET /v1/models does not list demo"
+  models=$(curl -fsS "$base/v1/models") || fail "GET /v1/models"
+  [[ "$models" == *'"name":"demo"'* ]] || fail "GET /v1/models does not list demo: $models"
   record "web page: / and three.js served by the gateway (BAILANDO_HTTP_LISTEN); GET /v1/models lists demo"
 }
 
@@ -375,7 +377,8 @@ sys.exit(0 if any(v.get("version") == sys.argv[3] and v.get("state") == sys.argv
 }
 
 header_model_version() {  # header_model_version PORT AUDIO: "model:version" of a new stream's header
-  curl -sN --data-binary "@$2" "http://127.0.0.1:$1/v1/generate" | head -n 1 |
+  # head ends the stream after its first line (the server cancels it): curl's SIGPIPE is expected.
+  { curl -sN --data-binary "@$2" "http://127.0.0.1:$1/v1/generate" || true; } | head -n 1 |
     /usr/bin/python3 -c 'import json, sys
 h = json.loads(sys.stdin.readline())["header"]
 print("%s:%s" % (h.get("model"), h.get("modelVersion", "0")))'
