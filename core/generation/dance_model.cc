@@ -358,10 +358,7 @@ class DanceModelImpl final : public DanceModel, public PoseDecoder {
       if (skeleton.ok()) return *skeleton;
     }
     std::array<double, kNumJoints> lengths{};
-    for (int j = 1; j < kNumJoints; ++j) {
-      const std::array<double, 3> o = SmplRestOffset(j);
-      lengths[j] = std::sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]);
-    }
+    for (int j = 1; j < kNumJoints; ++j) lengths[j] = motion::SmplRestSkeleton().BoneLength(j);
     return motion::MakeRestSkeleton(lengths);
   }
 
