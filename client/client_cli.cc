@@ -319,7 +319,8 @@ int PrintInfo(DanceClient& client, const std::string& model, const CallOptions& 
       "model %s version %lld (%lld parameters%s), codebooks %lld/%lld, block size %lld, default "
       "start codes "
       "%lld,%lld, exact-mode lookahead %lld codes\nserver %s; precision %s%s; limits: %lld "
-      "active + %lld queued streams, %.0f s audio, %lld music frames\n",
+      "active + %lld queued streams (%lld per token; 0 = no limit), %.0f s audio, %lld music "
+      "frames\n",
       info->name(), static_cast<long long>(info->model_version()),
       static_cast<long long>(info->num_parameters()), info->has_critic() ? ", actor-critic" : "",
       static_cast<long long>(info->codebook_size_up()),
@@ -334,6 +335,7 @@ int PrintInfo(DanceClient& client, const std::string& model, const CallOptions& 
           : absl::StrCat(" (", info->precision_fallback_reason(), ")"),
       static_cast<long long>(info->limits().max_active_streams()),
       static_cast<long long>(info->limits().max_queued_streams()),
+      static_cast<long long>(info->limits().max_streams_per_token()),
       info->limits().max_audio_seconds(),
       static_cast<long long>(info->limits().max_music_frames()));
   return kExitOk;

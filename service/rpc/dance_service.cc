@@ -189,6 +189,7 @@ grpc::ServerUnaryReactor* DanceServiceImpl::GetModelInfo(grpc::CallbackServerCon
   limits->set_max_music_frames(config.max_music_frames);
   limits->set_max_active_streams(config.max_active_streams);
   limits->set_max_queued_streams(config.max_queued_streams);
+  limits->set_max_streams_per_token(config.max_streams_per_token);
   limits->set_max_decoded_samples(config.max_decoded_samples);
   limits->set_max_buffered_bytes(config.max_buffered_bytes);
   limits->set_max_live_seconds(absl::ToDoubleSeconds(config.max_live_duration));

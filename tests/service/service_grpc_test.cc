@@ -685,6 +685,7 @@ TYPED_TEST(ServiceGrpcTest, GetModelInfoDescribesTheModelAndLimits) {
   EXPECT_EQ(info->decode_context_codes(), this->env().reference->decode_context_codes());
   EXPECT_EQ(info->joint_names_size(), 24);
   EXPECT_EQ(info->limits().max_active_streams(), 32);
+  EXPECT_EQ(info->limits().max_streams_per_token(), 32);
   EXPECT_FALSE(info->server_version().empty());
   EXPECT_EQ(info->precision(), "fp32");  // the default
   EXPECT_EQ(info->precision(), model::PrecisionName(expected.precision));
