@@ -10,9 +10,9 @@
 namespace bailando::motion {
 
 FootContactDetector::FootContactDetector(const RestSkeleton& skeleton, double fps) : fps_(fps) {
-  const std::array<Vec3d, kNumJoints> rest = skeleton.RestPositions();
+  const std::array<Eigen::Vector3d, kNumJoints> rest = skeleton.RestPositions();
   double lowest = 0;
-  for (const Vec3d& p : rest) lowest = std::min(lowest, p[1]);
+  for (const Eigen::Vector3d& p : rest) lowest = std::min(lowest, p[1]);
   for (int c = 0; c < kNumFootContacts; ++c) {
     rest_height_[c] = rest[kFootContactJoints[c]][1] - lowest;
   }
@@ -26,7 +26,7 @@ absl::StatusOr<std::vector<uint8_t>> FootContactDetector::Detect(absl::Span<cons
   }
   std::vector<uint8_t> contacts(frames * kNumFootContacts);
   for (int64_t f = 0; f < frames; ++f, ++frame_) {
-    std::array<Vec3d, kNumFootContacts> points;
+    std::array<Eigen::Vector3d, kNumFootContacts> points;
     double lowest = 0;
     for (int c = 0; c < kNumFootContacts; ++c) {
       const float* p = &joints[(f * kNumJoints + kFootContactJoints[c]) * 3];
@@ -43,7 +43,7 @@ absl::StatusOr<std::vector<uint8_t>> FootContactDetector::Detect(absl::Span<cons
       const double height = points[c][1] - rest_height_[c] - ground;
       double speed = 0;  // the first frame of a stream has no previous one: taken as still
       if (previous_) {
-        const Vec3d& q = (*previous_)[c];
+        const Eigen::Vector3d& q = (*previous_)[c];
         speed = std::hypot(points[c][0] - q[0], points[c][1] - q[1], points[c][2] - q[2]) * fps_;
       }
       if (in_contact_[c]) {

@@ -59,7 +59,8 @@ class FootContactDetector {
  private:
   double fps_;
   std::array<double, kNumFootContacts> rest_height_{};  // metres above the lowest rest joint
-  std::optional<std::array<Vec3d, kNumFootContacts>> previous_;  // the last frame's points
+  // The last frame's points.
+  std::optional<std::array<Eigen::Vector3d, kNumFootContacts>> previous_;
   std::array<bool, kNumFootContacts> in_contact_{};
   // The lowest (height - rest height) of the last kGroundWindowFrames frames, as a monotonic
   // deque of (frame, value): the front is the window's minimum.

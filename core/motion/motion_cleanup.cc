@@ -19,18 +19,22 @@ struct Leg {
 };
 constexpr std::array<Leg, 2> kLegs = {{{1, 4, 7, 10, 0, 2}, {2, 5, 8, 11, 1, 3}}};
 
-Vec3d At(const float* joints, int j) {
+Eigen::Vector3d At(const float* joints, int j) {
   return {joints[j * 3], joints[j * 3 + 1], joints[j * 3 + 2]};
 }
-void Store(float* joints, int j, const Vec3d& p) {
+void Store(float* joints, int j, const Eigen::Vector3d& p) {
   for (int c = 0; c < 3; ++c) joints[j * 3 + c] = static_cast<float>(p[c]);
 }
-Vec3d Sub(const Vec3d& a, const Vec3d& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec3d AddScaled(const Vec3d& a, const Vec3d& b, double s) {
+Eigen::Vector3d Sub(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+}
+Eigen::Vector3d AddScaled(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double s) {
   return {a[0] + b[0] * s, a[1] + b[1] * s, a[2] + b[2] * s};
 }
-double Dot(const Vec3d& a, const Vec3d& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-double Norm(const Vec3d& a) { return std::sqrt(Dot(a, a)); }
+double Dot(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+double Norm(const Eigen::Vector3d& a) { return std::sqrt(Dot(a, a)); }
 
 // Smoothstep of a blend's progress, so a pin's pull starts and ends with zero velocity.
 double BlendWeight(int blend) {
@@ -41,17 +45,18 @@ double BlendWeight(int blend) {
 // Two-bone IK: moves the knee and ankle of hip-knee-ankle (bone lengths kept) so that the ankle
 // reaches `target` (or the nearest point the leg reaches), the knee bending in the plane it bent
 // in before (`bend_direction`, updated; kept for a straight leg). Returns the ankle's new place.
-Vec3d SolveLeg(const Vec3d& hip, Vec3d& knee, const Vec3d& ankle, const Vec3d& target,
-               Vec3d& bend_direction) {
+Eigen::Vector3d SolveLeg(const Eigen::Vector3d& hip, Eigen::Vector3d& knee,
+                         const Eigen::Vector3d& ankle, const Eigen::Vector3d& target,
+                         Eigen::Vector3d& bend_direction) {
   const double thigh = Norm(Sub(knee, hip));
   const double shin = Norm(Sub(ankle, knee));
-  const Vec3d to_target = Sub(target, hip);
+  const Eigen::Vector3d to_target = Sub(target, hip);
   const double distance = Norm(to_target);
   if (distance < kMinBoneLength) return ankle;  // degenerate: leave the leg as it is
-  const Vec3d axis = AddScaled({0, 0, 0}, to_target, 1 / distance);
+  const Eigen::Vector3d axis = AddScaled({0, 0, 0}, to_target, 1 / distance);
   const double reach = std::clamp(distance, std::abs(thigh - shin) + 1e-6, thigh + shin - 1e-6);
-  const Vec3d knee_offset = Sub(knee, hip);
-  Vec3d bend = AddScaled(knee_offset, axis, -Dot(knee_offset, axis));
+  const Eigen::Vector3d knee_offset = Sub(knee, hip);
+  Eigen::Vector3d bend = AddScaled(knee_offset, axis, -Dot(knee_offset, axis));
   if (const double n = Norm(bend); n > 1e-6) {
     bend_direction = AddScaled({0, 0, 0}, bend, 1 / n);
   }
@@ -107,7 +112,7 @@ void MotionCleaner::LockFeet(float* joints, const uint8_t* contacts) {
   for (size_t l = 0; l < kLegs.size(); ++l) {
     const Leg& leg = kLegs[l];
     LegLock& lock = legs_[l];
-    const Vec3d ankle = At(joints, leg.ankle);
+    const Eigen::Vector3d ankle = At(joints, leg.ankle);
     const bool in_contact = contacts[leg.ankle_contact] != 0 || contacts[leg.toe_contact] != 0;
     if (lock.locked) {
       const double drift = std::hypot(ankle[0] - lock.pin_x, ankle[2] - lock.pin_z);
@@ -120,12 +125,13 @@ void MotionCleaner::LockFeet(float* joints, const uint8_t* contacts) {
     lock.blend = std::clamp(lock.blend + (lock.locked ? 1 : -1), 0, kLockBlendFrames);
     if (lock.blend == 0) continue;
     const double w = BlendWeight(lock.blend);
-    const Vec3d target = {ankle[0] + w * (lock.pin_x - ankle[0]), ankle[1],
-                          ankle[2] + w * (lock.pin_z - ankle[2])};
-    Vec3d knee = At(joints, leg.knee);
-    const Vec3d solved = SolveLeg(At(joints, leg.hip), knee, ankle, target, lock.bend_direction);
+    const Eigen::Vector3d target = {ankle[0] + w * (lock.pin_x - ankle[0]), ankle[1],
+                                    ankle[2] + w * (lock.pin_z - ankle[2])};
+    Eigen::Vector3d knee = At(joints, leg.knee);
+    const Eigen::Vector3d solved =
+        SolveLeg(At(joints, leg.hip), knee, ankle, target, lock.bend_direction);
     // The foot moves with the ankle, keeping its orientation.
-    const Vec3d shift = Sub(solved, ankle);
+    const Eigen::Vector3d shift = Sub(solved, ankle);
     Store(joints, leg.knee, knee);
     Store(joints, leg.ankle, solved);
     Store(joints, leg.toe, AddScaled(At(joints, leg.toe), shift, 1));

@@ -76,7 +76,7 @@ class MotionCleaner {
     bool locked = false;
     int blend = 0;  // 0 .. kLockBlendFrames: how far the pin has blended in
     double pin_x = 0, pin_z = 0;
-    Vec3d bend_direction{0, 0, 1};  // the knee's last bend direction (for a straight leg)
+    Eigen::Vector3d bend_direction{0, 0, 1};  // the knee's last bend direction (for a straight leg)
   };
   // Pins the legs of one frame of rigid joints (24 x 3, modified in place) by its contacts.
   void LockFeet(float* joints, const uint8_t* contacts);

@@ -18,10 +18,6 @@
 
 namespace bailando::motion {
 
-// The cleanup's name for Eigen::Vector3d (motion_cleanup.*, foot_contacts.*); the rest of the
-// project spells Eigen's.
-using Vec3d = Eigen::Vector3d;
-
 // Unit rest direction of the bone from a joint's parent to the joint; (0, 0, 0) for the root.
 Eigen::Vector3d RestDirection(int joint);
 

@@ -35,16 +35,17 @@ RestSkeleton WalkSkeleton() {
 }
 
 // The knee of a two-bone leg from hip to ankle, bending forwards (+z).
-Vec3d Knee(const Vec3d& hip, const Vec3d& ankle, double thigh, double shin) {
-  Vec3d axis = {ankle[0] - hip[0], ankle[1] - hip[1], ankle[2] - hip[2]};
+Eigen::Vector3d Knee(const Eigen::Vector3d& hip, const Eigen::Vector3d& ankle, double thigh,
+                     double shin) {
+  Eigen::Vector3d axis = {ankle[0] - hip[0], ankle[1] - hip[1], ankle[2] - hip[2]};
   const double d = std::sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]);
   for (double& v : axis) v /= d;
   // Forward (+z) made perpendicular to the axis.
-  Vec3d bend = {-axis[2] * axis[0], -axis[2] * axis[1], 1 - axis[2] * axis[2]};
+  Eigen::Vector3d bend = {-axis[2] * axis[0], -axis[2] * axis[1], 1 - axis[2] * axis[2]};
   const double n = std::sqrt(bend[0] * bend[0] + bend[1] * bend[1] + bend[2] * bend[2]);
   const double along = (thigh * thigh - shin * shin + d * d) / (2 * d);
   const double off = std::sqrt(std::max(0.0, thigh * thigh - along * along));
-  Vec3d knee;
+  Eigen::Vector3d knee;
   for (int c = 0; c < 3; ++c) knee[c] = hip[c] + axis[c] * along + bend[c] / n * off;
   return knee;
 }
@@ -57,21 +58,21 @@ Vec3d Knee(const Vec3d& hip, const Vec3d& ankle, double thigh, double shin) {
 // feet keep their rest orientation. (frames, 24, 3).
 std::vector<float> Walk(const RestSkeleton& skeleton, int64_t frames, double stance_slide = 0,
                         double sink = 0) {
-  const std::array<Vec3d, kNumJoints> rest = skeleton.RestPositions();
+  const std::array<Eigen::Vector3d, kNumJoints> rest = skeleton.RestPositions();
   constexpr int kHips[2] = {1, 2}, kKnees[2] = {4, 5}, kAnkles[2] = {7, 8}, kToes[2] = {10, 11};
   std::vector<float> joints(frames * kPoseChannels);
   for (int64_t f = 0; f < frames; ++f) {
     const int64_t step = f / kStepFrames;
     const double s = static_cast<double>(f % kStepFrames) / kStepFrames;
-    const Vec3d pelvis = {0, -kPelvisDrop - sink * f,
-                          (static_cast<double>(f) / kStepFrames - 0.5) * kStepLength};
-    std::array<Vec3d, kNumJoints> p;
+    const Eigen::Vector3d pelvis = {0, -kPelvisDrop - sink * f,
+                                    (static_cast<double>(f) / kStepFrames - 0.5) * kStepLength};
+    std::array<Eigen::Vector3d, kNumJoints> p;
     for (int j = 0; j < kNumJoints; ++j) {
       for (int c = 0; c < 3; ++c) p[j][c] = pelvis[c] + rest[j][c];
     }
     for (int leg = 0; leg < 2; ++leg) {
       const bool stance = step % 2 == leg;
-      Vec3d ankle = rest[kAnkles[leg]];
+      Eigen::Vector3d ankle = rest[kAnkles[leg]];
       ankle[1] -= sink * f;
       if (stance) {
         ankle[2] = step * kStepLength + stance_slide * (f % kStepFrames);
@@ -80,7 +81,7 @@ std::vector<float> Walk(const RestSkeleton& skeleton, int64_t frames, double sta
         ankle[2] = (step - 1 + 2 * s * s * (3 - 2 * s)) * kStepLength;
         ankle[1] += kSwingHeight * std::sin(M_PI * s);
       }
-      const Vec3d& hip = p[kHips[leg]];
+      const Eigen::Vector3d& hip = p[kHips[leg]];
       const double thigh = skeleton.BoneLength(kKnees[leg]);
       const double shin = skeleton.BoneLength(kAnkles[leg]);
       p[kKnees[leg]] = Knee(hip, ankle, thigh, shin);
