@@ -1,6 +1,8 @@
 // Continuity of a converted dance (see continuity.h).
 #include "core/motion/continuity.h"
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 
@@ -27,20 +29,17 @@ std::vector<int> BonesDecidingLocalRotation(int joint) {
 
 double ObservedBoneTurnDegrees(absl::Span<const float> joints, int64_t f, int joint) {
   const std::vector<int> bones = BonesDecidingLocalRotation(joint);
-  auto direction = [&](int64_t frame, int c) {
+  // The bone parent(c) -> c in a frame (the difference taken in float, as the joints are).
+  auto direction = [&](int64_t frame, int c) -> Eigen::Vector3d {
     const float* p = &joints[frame * kPoseChannels];
-    const int a = kSmplParents[c];
-    return std::array<double, 3>{p[3 * c] - p[3 * a], p[3 * c + 1] - p[3 * a + 1],
-                                 p[3 * c + 2] - p[3 * a + 2]};
+    return (Eigen::Map<const Eigen::Vector3f>(p + 3 * c) -
+            Eigen::Map<const Eigen::Vector3f>(p + 3 * kSmplParents[c]))
+        .cast<double>();
   };
   double worst = 0;
   for (int c : bones) {
-    const std::array<double, 3> a = direction(f - 1, c), b = direction(f, c);
-    const double cross[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                             a[0] * b[1] - a[1] * b[0]};
-    const double sine = std::sqrt(cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2]);
-    const double cosine = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    worst = std::max(worst, RadToDeg(std::atan2(sine, cosine)));
+    const Eigen::Vector3d a = direction(f - 1, c), b = direction(f, c);
+    worst = std::max(worst, RadToDeg(std::atan2(a.cross(b).norm(), a.dot(b))));
   }
   return worst;
 }
