@@ -104,7 +104,8 @@ void ModelRegistry::Load(const ModelVersionDir& dir) {
   const auto start = std::chrono::steady_clock::now();
   absl::StatusOr<std::shared_ptr<DanceModel>> model;
   if (dir.bytes > options_.max_model_bytes) {
-    model = absl::ResourceExhaustedError(
+    // INVALID_ARGUMENT: the project's code for a file or folder over a size limit.
+    model = absl::InvalidArgumentError(
         absl::StrCat("its folder holds ", dir.bytes,
                      " bytes, over --max_model_bytes = ", options_.max_model_bytes));
   } else {

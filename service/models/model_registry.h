@@ -56,7 +56,8 @@ class ModelRegistry {
   struct Options {
     std::string default_model;    // empty: the only model (FixDefaultModel)
     int64_t max_model_bytes = 0;  // a folder with more bytes fails without loading
-    // --model_dir: the one model is named by its config ("name") once it has loaded.
+    // --model_dir: the one model is named by its config ("name") once it has loaded. For one
+    // Update only (a re-read would find the folder's name, not the config's).
     bool name_from_config = false;
   };
 
