@@ -18,10 +18,10 @@ absl::Status ServerConfig::Validate() const {
     return absl::InvalidArgumentError(
         "server config: default_model names a model of model_repository (--model_dir serves one)");
   }
-  if (model_poll_interval < absl::ZeroDuration() || model_poll_interval > absl::Hours(24)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "server config: model_poll_interval = ", absl::FormatDuration(model_poll_interval),
-        " is outside [0, 24h]"));
+  if (absl::Status status = CheckRanges(
+          {{"model_poll_interval", model_poll_interval, absl::ZeroDuration(), absl::Hours(24)}});
+      !status.ok()) {
+    return status;
   }
   if (absl::Status status = scheduler.Validate(); !status.ok()) return status;
   if (absl::Status status = CheckRanges({

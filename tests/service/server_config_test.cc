@@ -48,6 +48,27 @@ TEST(ServerConfigTest, OutOfRangeKnobsAreNamed) {
   EXPECT_NE(c.Validate().message().find("outbox_messages"), std::string::npos);
 }
 
+// One range check (service/config/range_check.h) words every setting's message alike, integers and
+// durations, the server's and the scheduler's.
+TEST(ServerConfigTest, EveryRangeMessageHasOneForm) {
+  ServerConfig c = Valid();
+  c.scheduler.worker_nice = 20;
+  EXPECT_EQ(c.Validate().message(), "server config: worker_nice = 20 is outside [0, 19]");
+  c = Valid();
+  c.http_threads = 0;
+  EXPECT_EQ(c.Validate().message(), "server config: http_threads = 0 is outside [1, 4096]");
+  c = Valid();
+  c.scheduler.max_queue_delay = absl::Seconds(11);
+  EXPECT_EQ(c.Validate().message(), "server config: max_queue_delay = 11s is outside [0, 10s]");
+  c = Valid();
+  c.model_poll_interval = absl::Seconds(-1);
+  EXPECT_EQ(c.Validate().message(), "server config: model_poll_interval = -1s is outside [0, 24h]");
+  c = Valid();
+  c.max_live_duration = absl::Milliseconds(5);
+  EXPECT_EQ(c.Validate().message(),
+            "server config: max_live_duration = 5ms is outside [10ms, 168h]");
+}
+
 // deploy/k8s/deployment.yaml: the pod's memory limit holds the full-size model's measured peak
 // (1085 MiB with 8 streams, docs/deployment.md), a long song's featurisation (110 MiB) and the
 // whole input budget; the manifest's budget is the server's default.
