@@ -5,7 +5,7 @@ find_package(GTest CONFIG REQUIRED)
 # `sanitize` (bailando_add_test): `ctest -L sanitize` there runs what that script builds.
 set(BAILANDO_SANITIZE_TESTS service_grpc_test service_scheduler_test service_admission_test
     service_metrics_test service_stream_options_test service_config_test service_http_gateway_test client_cli_test
-    request_stream_fuzz_smoke)
+    service_model_repository_test request_stream_fuzz_smoke)
 add_subdirectory(support)
 add_subdirectory(common)
 add_subdirectory(audio)
