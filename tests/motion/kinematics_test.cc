@@ -3,10 +3,13 @@
 #include "core/motion/kinematics.h"
 
 #include <Eigen/Geometry>
+#include <cmath>
+#include <limits>
 #include <random>
 
 #include "core/common/smpl_skeleton.h"
 #include "core/motion/continuity.h"
+#include "core/motion/forward_kinematics.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/support/status_matchers.h"
@@ -382,6 +385,35 @@ TEST(KinematicsTest, EstimatedSkeletonHasTheBoneLengthsOfTheClip) {
     EXPECT_NEAR(estimated.BoneLength(j), skeleton.BoneLength(j), 1e-6) << kSmplJointNames[j];
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(estimated.offsets[j][c], skeleton.offsets[j][c], 1e-6);
   }
+}
+
+// The one forward kinematics takes any rotation type: quaternions and their matrices place the
+// joints alike, and bones keep their rest lengths (BoneLength of the frame).
+TEST(KinematicsTest, JointPositionsAgreeForQuaternionsAndMatrices) {
+  std::mt19937 rng(5);
+  std::array<Quaterniond, kNumJoints> quaternions;
+  std::array<Eigen::Matrix3d, kNumJoints> matrices;
+  for (int j = 0; j < kNumJoints; ++j) {
+    quaternions[j] = RandomRotation(rng);
+    matrices[j] = quaternions[j].toRotationMatrix();
+  }
+  const RestSkeleton& skeleton = SmplRestSkeleton();
+  const Vector3d root(0.1, 0.9, -0.2);
+  const std::array<Vector3d, kNumJoints> a = JointPositions(root, quaternions, skeleton.offsets);
+  const std::array<Vector3d, kNumJoints> b = JointPositions(root, matrices, skeleton.offsets);
+  std::vector<float> frame(kPoseChannels);
+  for (int j = 0; j < kNumJoints; ++j) {
+    EXPECT_LT((a[j] - b[j]).norm(), 1e-12) << kSmplJointNames[j];
+    for (int c = 0; c < 3; ++c) frame[3 * j + c] = static_cast<float>(a[j][c]);
+  }
+  EXPECT_EQ(a[0], root);
+  for (int j = 1; j < kNumJoints; ++j) {
+    EXPECT_NEAR(BoneLength(frame.data(), j), skeleton.BoneLength(j), 1e-6) << kSmplJointNames[j];
+    const std::array<double, 3> o = SmplRestOffset(j);
+    EXPECT_DOUBLE_EQ(skeleton.BoneLength(j), std::sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]));
+  }
+  frame[3 * kLeftKnee + 1] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_FALSE(std::isfinite(BoneLength(frame.data(), kLeftKnee)));
 }
 
 TEST(KinematicsTest, BadInputIsRefusedNamingTheFrameAndBone) {
