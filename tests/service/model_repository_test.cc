@@ -278,7 +278,7 @@ TEST_F(ModelRepositoryServiceTest, FailedVersionLeavesTheOldOneServing) {
 }
 
 // Two models at once each give their own output; GetModelInfo and health are per model; a
-// removed model unloads and its health goes NOT_SERVING.
+// removed model unloads after its last stream and its health goes NOT_SERVING.
 TEST_F(ModelRepositoryServiceTest, TwoModelsEachGiveTheirOwnOutput) {
   WriteFakeModelVersion(root_ + "/alpha/1", 0);
   WriteFakeModelVersion(root_ + "/beta/4", 3);
@@ -322,8 +322,22 @@ TEST_F(ModelRepositoryServiceTest, TwoModelsEachGiveTheirOwnOutput) {
 
   EXPECT_TRUE(*server->client().CheckHealth("bailando.v1.DanceService/alpha"));
   EXPECT_TRUE(*server->client().CheckHealth("bailando.v1.DanceService/beta"));
+  // A stream on alpha outlives its folder: alpha unloads after it.
+  ManualStream on_alpha(server->NewChannel());
+  v1::GenerateOptions alpha_options = FeatureOptions();
+  alpha_options.set_model("alpha");
+  ASSERT_TRUE(on_alpha.SendOptions(alpha_options));
+  ASSERT_TRUE(on_alpha.SendFeatures(
+      std::vector<float>(music.begin(), music.begin() + 6 * kMusicFeatureDim)));
+  ASSERT_TRUE(on_alpha.WaitForMotion(1));
   fs::remove_all(root_ + "/alpha");
   server->server().RequestModelReload();
+  ASSERT_TRUE(WaitForStates(*server, {"alpha:1=UNLOADING", "beta:4=READY"}));
+  ASSERT_TRUE(
+      on_alpha.SendFeatures(std::vector<float>(music.begin() + 6 * kMusicFeatureDim, music.end())));
+  on_alpha.CloseInput();
+  ASSERT_TRUE(on_alpha.Finish().ok());
+  ExpectCodes(on_alpha.result(), OfflineCodes(0, music));
   ASSERT_TRUE(WaitForStates(*server, {"beta:4=READY"}));
   EXPECT_TRUE(
       WaitUntil([&] { return !*server->client().CheckHealth("bailando.v1.DanceService/alpha"); }));
