@@ -27,10 +27,9 @@ services:
       BAILANDO_MAX_BATCH: "8"
       BAILANDO_MAX_ACTIVE_STREAMS: "32"
       BAILANDO_MAX_QUEUED_STREAMS: "64"
-      # Streams one bearer token may hold. Without tokens (as here) every caller is the one
-      # anonymous client, and a limit would cap the whole replica: 0 = none, so the 64 queue
-      # places stay usable. With BAILANDO_AUTH_TOKENS_FILE, set it (e.g. 16, half the slots).
-      BAILANDO_MAX_STREAMS_PER_TOKEN: "0"
+      # Streams one bearer token may hold (default 32; not applied without tokens, as here).
+      # With BAILANDO_AUTH_TOKENS_FILE, set it lower (e.g. 16, half the slots):
+      # BAILANDO_MAX_STREAMS_PER_TOKEN: "16"
       # The HTTP/JSON gateway and the web page of each replica (off by default):
       # BAILANDO_HTTP_LISTEN: 0.0.0.0:8080
       # TLS and tokens (mount the files; nginx.conf then needs grpc_pass grpcs://):

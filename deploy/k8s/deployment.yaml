@@ -79,9 +79,8 @@ spec:
             - name: BAILANDO_MAX_QUEUED_STREAMS
               value: "32"
             # Streams one client holds at most (active + queued; BAILANDO_MAX_STREAMS_PER_TOKEN,
-            # default 32). Without tokens every caller is the one anonymous client, so the default
-            # leaves it 32 of the 38 slots and queue places. With tokens (the Secret below), cap
-            # each token at half the slots so that no client can take them all:
+            # default 32; not applied without tokens). With tokens (the Secret below), cap each
+            # token at half the slots so that no client can take them all:
             # - name: BAILANDO_MAX_STREAMS_PER_TOKEN
             #   value: "3"
             # The HTTP/JSON gateway and the web page (remove to serve gRPC only).

@@ -25,7 +25,8 @@ ABSL_FLAG(std::string, web_root, kDefaults.web_root,
 ABSL_FLAG(std::string, http_cors_origin, kDefaults.http_cors_origin,
           "Access-Control-Allow-Origin of the HTTP API; empty = no CORS");
 ABSL_FLAG(int, http_threads, kDefaults.http_threads,
-          "HTTP requests served at once (a streaming generation holds one)");
+          "HTTP connections served at once (an open connection, a streaming generation or a live "
+          "socket, holds one)");
 ABSL_FLAG(std::string, model_dir, kDefaults.model_dir,
           "Model directory (config.json + weights): one model, version 1 (or --model_repository)");
 ABSL_FLAG(std::string, model_repository, kDefaults.model_repository,
@@ -60,7 +61,7 @@ ABSL_FLAG(int, max_queued_streams, kDefaults.max_queued_streams,
           "Streams waiting for an active slot; beyond: RESOURCE_EXHAUSTED");
 ABSL_FLAG(int, max_streams_per_token, kDefaults.max_streams_per_token,
           "Streams (active + queued) one bearer token may hold; beyond: RESOURCE_EXHAUSTED. "
-          "Without --auth_tokens_file all streams share one anonymous limit. 0 = no limit");
+          "Not applied without --auth_tokens_file (callers cannot be told apart). 0 = no limit");
 ABSL_FLAG(int, outbox_messages, kDefaults.outbox_messages,
           "Messages buffered per stream for a slow reader before its generation pauses");
 ABSL_FLAG(absl::Duration, options_timeout, kDefaults.options_timeout,

@@ -36,13 +36,11 @@ absl::StatusOr<Admission::Placement> Admission::Admit(uint64_t stream_id, const 
   }
   auto found = clients_.find(client);
   const int held = found == clients_.end() ? 0 : found->second.held;
-  if (limits_.max_per_client > 0 && held >= limits_.max_per_client) {
+  if (limits_.max_per_client > 0 && client != kAnonymousClient && held >= limits_.max_per_client) {
     return refuse(Refusal::kClientLimit,
                   absl::ResourceExhaustedError(absl::StrCat(
                       "this token already holds ", held, " streams (max_streams_per_token ",
-                      limits_.max_per_client,
-                      "; without --auth_tokens_file every caller shares one anonymous limit): "
-                      "retry when one of them ends")));
+                      limits_.max_per_client, "): retry when one of them ends")));
   }
   // A free slot goes to the queue first (the queue is only non-empty while every slot is taken).
   Placement placement;

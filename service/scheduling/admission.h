@@ -2,9 +2,10 @@
 // one, a per-client limit, and draining. Knows streams only by id and client key, so it can be
 // tested alone.
 //
-// Fairness: each client (a bearer token, or the one anonymous client of a server without tokens)
-// holds at most `max_per_client` streams, active and queued together, so no client can fill the
-// queue alone; and a freed slot goes to the clients with queued streams in turn (round robin,
+// Fairness: each client (a bearer token) holds at most `max_per_client` streams, active and queued
+// together, so no client can fill the queue alone (the one anonymous client of a server without
+// tokens is every caller at once, so the limit does not apply to it: it would only shrink the
+// server); and a freed slot goes to the clients with queued streams in turn (round robin,
 // each client's own streams oldest first), so one client's queued streams never make another
 // client's wait behind all of them.
 #pragma once
@@ -27,7 +28,8 @@ class Admission {
   struct Limits {
     int max_active = 32;
     int max_queued = 64;
-    // Streams (active + queued) one client may hold at once; 0 = no limit.
+    // Streams (active + queued) one token may hold at once; 0 = no limit. Not applied to
+    // kAnonymousClient.
     int max_per_client = 0;
   };
   enum class Placement { kActive, kQueued };

@@ -90,11 +90,12 @@ TEST(AdmissionTest, AClientHoldsAtMostItsLimitAndOthersStillGetIn) {
   EXPECT_EQ(admission.Release(1), std::nullopt);
   EXPECT_EQ(*admission.Admit(5, "token-a"), Admission::Placement::kActive);
   EXPECT_EQ(admission.held_by("token-a"), 2);
-  // Streams without a client are the anonymous client's, under the same limit.
+  // Streams without a token are the anonymous client's: every caller of a server without
+  // tokens, so the per-token limit does not apply; only the slots and the queue do.
   EXPECT_TRUE(admission.Admit(6).ok());
   EXPECT_EQ(*admission.Admit(7), Admission::Placement::kQueued);
-  EXPECT_EQ(admission.Admit(8).status().code(), absl::StatusCode::kResourceExhausted);
-  EXPECT_EQ(admission.held_by(Admission::kAnonymousClient), 2);
+  EXPECT_EQ(*admission.Admit(8), Admission::Placement::kQueued);
+  EXPECT_EQ(admission.held_by(Admission::kAnonymousClient), 3);
 }
 
 TEST(AdmissionTest, FreedSlotsGoToTheQueuedClientsInTurn) {

@@ -171,7 +171,7 @@ TEST(ServiceTokenLimitTest, ATokenAtItsLimitIsRefusedAndAnotherTokenStillGetsIn)
   EXPECT_TRUE(WaitUntil([&] { return admission.held_by(busy) == 0; }));
 }
 
-TEST(ServiceTokenLimitTest, WithoutTokensEveryStreamCountsAsTheAnonymousClient) {
+TEST(ServiceTokenLimitTest, WithoutTokensTheLimitDoesNotApply) {
   auto server =
       TestServer::Start(FakeEnv(), [](service::ServerConfig& c) { c.max_streams_per_token = 1; });
   ASSERT_NE(server, nullptr);
@@ -181,10 +181,11 @@ TEST(ServiceTokenLimitTest, WithoutTokensEveryStreamCountsAsTheAnonymousClient) 
   ASSERT_TRUE(holder.SendFeatures(MakeMusic(4, 3)));
   ASSERT_TRUE(
       WaitUntil([&] { return admission.held_by(service::Admission::kAnonymousClient) == 1; }));
-  auto refused = server->client().StartGenerate({}, MusicInput::Features(MakeMusic(8, 4)));
-  EXPECT_THAT(server->client().Collect(*refused),
-              StatusIs(absl::StatusCode::kResourceExhausted,
-                       ::testing::HasSubstr("max_streams_per_token 1")));
+  // Every caller is the one anonymous client: a limit of 1 would make the server serve one
+  // stream at a time, so a second stream is admitted.
+  auto second = server->client().StartGenerate({}, MusicInput::Features(MakeMusic(8, 4)));
+  ASSERT_NE(second, nullptr);
+  EXPECT_TRUE(server->client().Collect(*second).ok());
   holder.CloseInput();
   EXPECT_TRUE(holder.Finish().ok());
 }
