@@ -215,6 +215,28 @@ std::string ModelRegistry::AvailableLocked() const {
   return served.empty() ? "none yet" : absl::StrJoin(served, ", ");
 }
 
+const ModelRegistry::Version* ModelRegistry::Choose(const Versions& versions,
+                                                    std::optional<int64_t> version,
+                                                    int64_t* number) {
+  if (version) {
+    auto it = versions.find(*version);
+    if (it == versions.end() || it->second.state == ModelVersionState::kUnloading) return nullptr;
+    *number = it->first;
+    return &it->second;
+  }
+  // The newest READY version; else the newest LOADING one (retry soon); else the newest FAILED
+  // one (why).
+  for (ModelVersionState wanted :
+       {ModelVersionState::kReady, ModelVersionState::kLoading, ModelVersionState::kFailed}) {
+    for (auto it = versions.rbegin(); it != versions.rend(); ++it) {
+      if (it->second.state != wanted) continue;
+      *number = it->first;
+      return &it->second;
+    }
+  }
+  return nullptr;
+}
+
 absl::StatusOr<ServedModel> ModelRegistry::Pick(absl::string_view selector_text,
                                                 absl::string_view field) const {
   absl::StatusOr<ModelSelector> selector = ParseModelSelector(selector_text, field);
@@ -227,26 +249,8 @@ absl::StatusOr<ServedModel> ModelRegistry::Pick(absl::string_view selector_text,
     return absl::NotFoundError(absl::StrCat(field, " = '", selector_text, "': no model '", name,
                                             "' (available: ", AvailableLocked(), ")"));
   }
-  const Versions& versions = model->second;
-  const Version* chosen = nullptr;
   int64_t number = 0;
-  if (selector->version) {
-    auto it = versions.find(*selector->version);
-    if (it != versions.end() && it->second.state != ModelVersionState::kUnloading) {
-      chosen = &it->second;
-      number = it->first;
-    }
-  } else {
-    // The newest READY version; else the newest one that says why there is none.
-    for (auto it = versions.rbegin(); it != versions.rend(); ++it) {
-      if (chosen != nullptr && chosen->state == ModelVersionState::kReady) break;
-      if (it->second.state == ModelVersionState::kUnloading) continue;
-      if (chosen == nullptr || it->second.state == ModelVersionState::kReady) {
-        chosen = &it->second;
-        number = it->first;
-      }
-    }
-  }
+  const Version* chosen = Choose(model->second, selector->version, &number);
   if (chosen == nullptr) {
     return absl::NotFoundError(absl::StrCat(field, " = '", selector_text, "': ", asked,
                                             " is not served (available: ", AvailableLocked(), ")"));

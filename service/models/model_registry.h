@@ -13,6 +13,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -116,6 +117,10 @@ class ModelRegistry {
                            Version& v);
   // With mu_ held: "a:2, b:1" (what is served), for NOT_FOUND messages.
   std::string AvailableLocked() const;
+  // The version of `versions` (one model's) a pick takes (`version`: the one asked for), or null;
+  // its number in `*number`.
+  static const Version* Choose(const Versions& versions, std::optional<int64_t> version,
+                               int64_t* number);
   static bool Gone(const Version& v);  // kUnloading and no stream holds it any more
 
   const Options options_;

@@ -423,7 +423,8 @@ std::vector<float> AudioFeaturesOf(const ServiceTestEnv& env, const std::string&
 MusicBeats AudioMusicBeatsOf(const ServiceTestEnv& env, const std::string& audio) {
   absl::StatusOr<MusicFeatures> features = env.backend.extract_features(
       absl::MakeConstSpan(reinterpret_cast<const uint8_t*>(audio.data()), audio.size()),
-      FeatureProfile::k7_5Fps, AudioLimits{}, ExtractOptions{.music_beats = true});
+      FeatureProfile::k7_5Fps, AudioLimits{},
+      ExtractOptions{.music_beats = true, .keep_going = nullptr});
   EXPECT_TRUE(features.ok()) << features.status();
   if (!features.ok()) return {};
   return features->music_beats;
