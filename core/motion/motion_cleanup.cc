@@ -1,6 +1,8 @@
 // Motion cleanup: rigid bones, foot lock, no sinking (see motion_cleanup.h).
 #include "core/motion/motion_cleanup.h"
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 
@@ -19,53 +21,95 @@ struct Leg {
 };
 constexpr std::array<Leg, 2> kLegs = {{{1, 4, 7, 10, 0, 2}, {2, 5, 8, 11, 1, 3}}};
 
-Eigen::Vector3d At(const float* joints, int j) {
-  return {joints[j * 3], joints[j * 3 + 1], joints[j * 3 + 2]};
-}
-void Store(float* joints, int j, const Eigen::Vector3d& p) {
-  for (int c = 0; c < 3; ++c) joints[j * 3 + c] = static_cast<float>(p[c]);
-}
-Eigen::Vector3d Sub(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
-}
-Eigen::Vector3d AddScaled(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double s) {
-  return {a[0] + b[0] * s, a[1] + b[1] * s, a[2] + b[2] * s};
-}
-double Dot(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-double Norm(const Eigen::Vector3d& a) { return std::sqrt(Dot(a, a)); }
+using Eigen::Vector3d;
 
-// Smoothstep of a blend's progress, so a pin's pull starts and ends with zero velocity.
-double BlendWeight(int blend) {
-  const double t = static_cast<double>(blend) / kLockBlendFrames;
-  return t * t * (3 - 2 * t);
+Vector3d At(const float* joints, int j) {
+  return Eigen::Map<const Eigen::Vector3f>(joints + j * 3).cast<double>();
+}
+void Store(float* joints, int j, const Vector3d& p) {
+  Eigen::Map<Eigen::Vector3f>(joints + j * 3) = p.cast<float>();
+}
+
+// Smoothstep of a release's progress (0..1), so that the catching up starts and ends with zero
+// velocity.
+double Smoothstep(double t) { return t * t * (3 - 2 * t); }
+
+// The heading of a foot (radians about +y; 0 = +z) from its ankle -> toe.
+double Heading(const Vector3d& foot) { return std::atan2(foot[0], foot[2]); }
+
+// `angle` wrapped into (-pi, pi].
+double WrapAngle(double angle) { return std::remainder(angle, 2 * M_PI); }
+
+// Moves `lag` (how far the generated foot is ahead of its pin, in one coordinate or a distance)
+// back by the pin's creep: nothing within `slack`, then at most `creep` per frame, and always
+// enough to keep it within `max_lag`. Returns the new lag's length as a fraction of the old one
+// (1 when the pin stays); `overdrawn` says whether `max_lag` had to pull it.
+double CreepFraction(double lag, double slack, double creep, double max_lag, bool& overdrawn) {
+  if (lag <= slack) return 1;
+  double kept = std::max(slack, lag - creep);
+  overdrawn = kept > max_lag;
+  kept = std::min(kept, max_lag);
+  return kept / lag;
+}
+
+// Keeps `target` (the ankle's goal) within the reach of a leg from `hip` (thigh + shin, a hair
+// short of straight): the ankle rises over the pin as far as the leg needs (the heel lifts), and
+// a pin further away horizontally than the leg reaches is pulled towards the hip. Returns
+// whether it had to.
+bool KeepWithinReach(const Vector3d& hip, double reach, Vector3d& target) {
+  const double dx = target[0] - hip[0], dz = target[2] - hip[2];
+  const double dy = target[1] - hip[1];
+  const double horizontal = std::hypot(dx, dz);
+  if (horizontal * horizontal + dy * dy <= reach * reach) return false;
+  const double max_horizontal = 0.99 * reach;
+  if (horizontal > max_horizontal) {
+    target[0] = hip[0] + dx * max_horizontal / horizontal;
+    target[2] = hip[2] + dz * max_horizontal / horizontal;
+  }
+  const double h = std::min(horizontal, max_horizontal);
+  const double drop = std::sqrt(reach * reach - h * h);
+  target[1] = std::max(target[1], hip[1] - drop);
+  return true;
+}
+
+// The foot vector `foot` (ankle -> toe) of an ankle raised by `heel` metres over a toe that
+// stays: as long, pointing further down.
+Vector3d Pitched(const Vector3d& foot, double heel) {
+  if (heel <= 0) return foot;
+  const double length = foot.norm();
+  const double horizontal = std::hypot(foot[0], foot[2]);
+  const double down = std::max(foot[1] - heel, -length);
+  const double along = std::sqrt(std::max(0.0, length * length - down * down));
+  if (horizontal < 1e-9) return Vector3d(0, down, 0);
+  return Vector3d(foot[0] * along / horizontal, down, foot[2] * along / horizontal);
+}
+
+// The foot vector `foot` turned by `angle` radians about +y.
+Vector3d TurnedAboutY(const Vector3d& foot, double angle) {
+  const double c = std::cos(angle), s = std::sin(angle);
+  return Vector3d(c * foot[0] + s * foot[2], foot[1], -s * foot[0] + c * foot[2]);
 }
 
 // Two-bone IK: moves the knee and ankle of hip-knee-ankle (bone lengths kept) so that the ankle
 // reaches `target` (or the nearest point the leg reaches), the knee bending in the plane it bent
 // in before (`bend_direction`, updated; kept for a straight leg). Returns the ankle's new place.
-Eigen::Vector3d SolveLeg(const Eigen::Vector3d& hip, Eigen::Vector3d& knee,
-                         const Eigen::Vector3d& ankle, const Eigen::Vector3d& target,
-                         Eigen::Vector3d& bend_direction) {
-  const double thigh = Norm(Sub(knee, hip));
-  const double shin = Norm(Sub(ankle, knee));
-  const Eigen::Vector3d to_target = Sub(target, hip);
-  const double distance = Norm(to_target);
+Vector3d SolveLeg(const Vector3d& hip, Vector3d& knee, const Vector3d& ankle,
+                  const Vector3d& target, Vector3d& bend_direction) {
+  const double thigh = (knee - hip).norm();
+  const double shin = (ankle - knee).norm();
+  const Vector3d to_target = target - hip;
+  const double distance = to_target.norm();
   if (distance < kMinBoneLength) return ankle;  // degenerate: leave the leg as it is
-  const Eigen::Vector3d axis = AddScaled({0, 0, 0}, to_target, 1 / distance);
+  const Vector3d axis = to_target / distance;
   const double reach = std::clamp(distance, std::abs(thigh - shin) + 1e-6, thigh + shin - 1e-6);
-  const Eigen::Vector3d knee_offset = Sub(knee, hip);
-  Eigen::Vector3d bend = AddScaled(knee_offset, axis, -Dot(knee_offset, axis));
-  if (const double n = Norm(bend); n > 1e-6) {
-    bend_direction = AddScaled({0, 0, 0}, bend, 1 / n);
-  }
-  bend = bend_direction;
+  const Vector3d knee_offset = knee - hip;
+  const Vector3d bend = knee_offset - axis * knee_offset.dot(axis);
+  if (const double n = bend.norm(); n > 1e-6) bend_direction = bend / n;
   // Law of cosines: the knee's distance along the axis, then off it.
   const double along = (thigh * thigh - shin * shin + reach * reach) / (2 * reach);
   const double off = std::sqrt(std::max(0.0, thigh * thigh - along * along));
-  knee = AddScaled(AddScaled(hip, axis, along), bend, off);
-  return AddScaled(hip, axis, reach);
+  knee = hip + axis * along + bend_direction * off;
+  return hip + axis * reach;
 }
 
 }  // namespace
@@ -101,6 +145,7 @@ MotionCleaner::MotionCleaner(const RestSkeleton& skeleton, MotionCleanup cleanup
     : skeleton_(skeleton),
       cleanup_(cleanup),
       outputs_(outputs),
+      fps_(fps),
       floor_y_(-FloorHeight(skeleton)),
       ik_(skeleton) {
   if (cleanup == MotionCleanup::kFootLock) locked_ik_.emplace(skeleton);
@@ -108,33 +153,142 @@ MotionCleaner::MotionCleaner(const RestSkeleton& skeleton, MotionCleanup cleanup
     contacts_.emplace(skeleton, fps);
 }
 
-void MotionCleaner::LockFeet(float* joints, const uint8_t* contacts) {
+MotionCleaner::FootOffset MotionCleaner::Shown(const LegLock& lock, double ankle_x, double ankle_z,
+                                               double heading) {
+  FootOffset shown;
+  if (lock.locked) {
+    shown = {lock.pin_x - ankle_x, lock.pin_z - ankle_z, WrapAngle(lock.pin_heading - heading)};
+  } else if (lock.release_left > 0) {
+    const double w = Smoothstep(lock.release_left);
+    shown = {lock.released.x * w, lock.released.z * w, lock.released.heading * w};
+    if (lock.stepping) shown.lift = kStepLift * std::sin(M_PI * lock.release_left);
+  }
+  shown.heel = lock.heel;
+  return shown;
+}
+
+bool MotionCleaner::MovePin(LegLock& lock, double ankle_x, double ankle_z, double heading,
+                            double foot_length) const {
+  bool overdrawn = false, turned_too_far = false;
+  const double lag = std::hypot(ankle_x - lock.pin_x, ankle_z - lock.pin_z);
+  const double keep = CreepFraction(lag, kPinSlack, kPinCreepSpeed / fps_, kMaxPinDrift, overdrawn);
+  lock.pin_x = ankle_x + (lock.pin_x - ankle_x) * keep;
+  lock.pin_z = ankle_z + (lock.pin_z - ankle_z) * keep;
+  const double turn = WrapAngle(lock.pin_heading - heading);
+  const double keep_turn = CreepFraction(std::abs(turn), kHeadingSlack, kHeadingCreepSpeed / fps_,
+                                         kMaxHeadingDrift, turned_too_far);
+  const double old_heading = lock.pin_heading;
+  lock.pin_heading = heading + turn * keep_turn;
+  // A planted foot turns on its toe (the ball of the foot): the ankle's pin moves round it, and
+  // while it turns fast the heel lifts.
+  const double step = WrapAngle(lock.pin_heading - old_heading);
+  lock.pin_x += foot_length * (std::sin(old_heading) - std::sin(lock.pin_heading));
+  lock.pin_z += foot_length * (std::cos(old_heading) - std::cos(lock.pin_heading));
+  const double heel_goal = std::abs(step) * fps_ > kPivotTurnSpeed ? kPivotHeelLift : 0.0;
+  lock.heel += std::clamp(heel_goal - lock.heel, -kHeelSpeed / fps_, kHeelSpeed / fps_);
+  return overdrawn;
+}
+
+// Starts the catch-up of a released foot from where it is `shown`; `stepping`: it steps (lifted).
+// `foot_length` (metres) makes the heading's part of the gap a distance (the toe's arc).
+void MotionCleaner::Release(LegLock& lock, const FootOffset& shown, double foot_length,
+                            bool stepping) const {
+  lock.locked = false;
+  lock.stepping = stepping;
+  lock.released = shown;
+  lock.release_left = 1;
+  lock.release_gap = std::max(
+      {std::hypot(shown.x, shown.z), std::abs(shown.heading) * foot_length, kMinBoneLength});
+}
+
+// One frame of a catch-up: the gap closes by kCatchUpShare of the distance the generated ankle
+// moved (`moved`, metres), at least kMinCatchUpSpeed.
+void MotionCleaner::CatchUp(LegLock& lock, double moved) const {
+  const double closed = std::max(kCatchUpShare * moved, kMinCatchUpSpeed / fps_);
+  lock.release_left = std::max(0.0, lock.release_left - closed / lock.release_gap);
+}
+
+MotionCleaner::FootOffset MotionCleaner::UpdatePin(LegLock& lock, bool in_contact, double ankle_x,
+                                                   double ankle_z, double heading,
+                                                   double foot_length, FootLockStats& stats) const {
+  const double moved = lock.seen ? std::hypot(ankle_x - lock.last_x, ankle_z - lock.last_z) : 0.0;
+  lock.seen = true;
+  lock.last_x = ankle_x;
+  lock.last_z = ankle_z;
+  const bool catching_up = !lock.locked && lock.release_left > 0;
+  if (lock.locked && !in_contact) {  // lift-off: catch up with the generated foot
+    Release(lock, Shown(lock, ankle_x, ankle_z, heading), foot_length, /*stepping=*/false);
+  } else if (!lock.locked && in_contact && !(catching_up && lock.stepping)) {
+    // Touch-down: pin the foot where it is shown.
+    const FootOffset shown = Shown(lock, ankle_x, ankle_z, heading);
+    lock.locked = true;
+    lock.pin_x = ankle_x + shown.x;
+    lock.pin_z = ankle_z + shown.z;
+    lock.pin_heading = heading + shown.heading;
+  }
+  if (lock.locked) {
+    ++stats.pinned;
+    if (MovePin(lock, ankle_x, ankle_z, heading, foot_length)) {
+      // The generated foot has stepped on: so does the shown one, lifted, and pins afresh.
+      ++stats.stepped;
+      Release(lock, Shown(lock, ankle_x, ankle_z, heading), foot_length, /*stepping=*/true);
+    } else {
+      stats.pivoting += lock.heel > 0 ? 1 : 0;
+    }
+  } else {
+    lock.heel = std::max(0.0, lock.heel - kHeelSpeed / fps_);
+  }
+  if (!lock.locked && lock.release_left > 0) CatchUp(lock, moved);
+  return Shown(lock, ankle_x, ankle_z, heading);
+}
+
+void MotionCleaner::LockFeet(float* joints, const uint8_t* contacts, FootLockStats& stats) {
   for (size_t l = 0; l < kLegs.size(); ++l) {
     const Leg& leg = kLegs[l];
     LegLock& lock = legs_[l];
-    const Eigen::Vector3d ankle = At(joints, leg.ankle);
+    const Vector3d ankle = At(joints, leg.ankle);
+    const Vector3d foot = At(joints, leg.toe) - ankle;
     const bool in_contact = contacts[leg.ankle_contact] != 0 || contacts[leg.toe_contact] != 0;
-    if (lock.locked) {
-      const double drift = std::hypot(ankle[0] - lock.pin_x, ankle[2] - lock.pin_z);
-      if (!in_contact || drift > kMaxPinDrift) lock.locked = false;
-    } else if (in_contact && lock.blend == 0) {
-      lock.locked = true;  // touch-down: pin where the ankle is now
-      lock.pin_x = ankle[0];
-      lock.pin_z = ankle[2];
+    const Vector3d pitched = Pitched(foot, lock.heel);  // as shown last frame
+    const double foot_length = std::hypot(pitched[0], pitched[2]);
+    const FootOffset offset =
+        UpdatePin(lock, in_contact, ankle[0], ankle[2], Heading(foot), foot_length, stats);
+    if (offset.x == 0 && offset.z == 0 && offset.heading == 0 && offset.heel == 0 &&
+        offset.lift == 0) {
+      continue;
     }
-    lock.blend = std::clamp(lock.blend + (lock.locked ? 1 : -1), 0, kLockBlendFrames);
-    if (lock.blend == 0) continue;
-    const double w = BlendWeight(lock.blend);
-    const Eigen::Vector3d target = {ankle[0] + w * (lock.pin_x - ankle[0]), ankle[1],
-                                    ankle[2] + w * (lock.pin_z - ankle[2])};
-    Eigen::Vector3d knee = At(joints, leg.knee);
-    const Eigen::Vector3d solved =
-        SolveLeg(At(joints, leg.hip), knee, ankle, target, lock.bend_direction);
-    // The foot moves with the ankle, keeping its orientation.
-    const Eigen::Vector3d shift = Sub(solved, ankle);
+    const Vector3d hip = At(joints, leg.hip);
+    Vector3d knee = At(joints, leg.knee);
+    Vector3d target(ankle[0] + offset.x, ankle[1] + offset.heel + offset.lift, ankle[2] + offset.z);
+    const double reach = (knee - hip).norm() + (ankle - knee).norm() - 1e-4;
+    if (KeepWithinReach(hip, reach, target)) {
+      ++stats.out_of_reach;
+      if (lock.locked) {  // the pin follows what the leg reaches
+        lock.pin_x = target[0];
+        lock.pin_z = target[2];
+      }
+    }
+    Vector3d bend(lock.bend_direction[0], lock.bend_direction[1], lock.bend_direction[2]);
+    const Vector3d solved = SolveLeg(hip, knee, ankle, target, bend);
+    lock.bend_direction = {bend[0], bend[1], bend[2]};
     Store(joints, leg.knee, knee);
     Store(joints, leg.ankle, solved);
-    Store(joints, leg.toe, AddScaled(At(joints, leg.toe), shift, 1));
+    // The foot turns with the pin's heading; a lifted heel pitches it down over its toe.
+    Store(joints, leg.toe, solved + TurnedAboutY(Pitched(foot, offset.heel), offset.heading));
+  }
+}
+
+void MotionCleaner::LiftRoot(MotionFrames& motion, const std::vector<float>& joints,
+                             FootLockStats& stats) {
+  const double fall = kLiftFallSpeed / fps_;
+  for (int64_t f = 0; f < motion.num_frames; ++f) {
+    double lowest = floor_y_;
+    for (int j = 0; j < kNumJoints; ++j) {
+      lowest = std::min(lowest, static_cast<double>(joints[(f * kNumJoints + j) * 3 + 1]));
+    }
+    lift_ = std::max(floor_y_ - lowest, std::max(0.0, lift_ - fall));
+    stats.lifted_frames += lift_ > 0 ? 1 : 0;
+    motion.root_positions[f * 3 + 1] += static_cast<float>(lift_);
   }
 }
 
@@ -166,19 +320,13 @@ absl::StatusOr<CleanedMotion> MotionCleaner::Convert(absl::Span<const float> joi
   }
   if (cleanup_ == MotionCleanup::kFootLock) {
     for (int64_t f = 0; f < frames; ++f) {
-      LockFeet(&out.joints[f * kPoseChannels], &out.foot_contacts[f * kNumFootContacts]);
+      LockFeet(&out.joints[f * kPoseChannels], &out.foot_contacts[f * kNumFootContacts],
+               out.foot_lock);
     }
     ASSIGN_OR_RETURN(rotations, locked_ik_->Convert(out.joints, frames));
-    // Raise the root wherever the locked pose reaches under the floor, then re-read the joints
+    // Lift the root wherever the locked pose reaches under the floor, then re-read the joints
     // from the rotations so that they are exactly its forward kinematics.
-    std::vector<float> locked = ForwardKinematics(skeleton_, *rotations);
-    for (int64_t f = 0; f < frames; ++f) {
-      double lowest = floor_y_;
-      for (int j = 0; j < kNumJoints; ++j) {
-        lowest = std::min(lowest, static_cast<double>(locked[(f * kNumJoints + j) * 3 + 1]));
-      }
-      rotations->root_positions[f * 3 + 1] += static_cast<float>(floor_y_ - lowest);
-    }
+    LiftRoot(*rotations, ForwardKinematics(skeleton_, *rotations), out.foot_lock);
     out.joints = ForwardKinematics(skeleton_, *rotations);
   }
   if (!outputs_.foot_contacts) out.foot_contacts.clear();

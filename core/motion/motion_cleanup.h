@@ -4,10 +4,11 @@
 //   - kRigid: the joints become forward kinematics of their inverse-kinematics rotations on the
 //     rest skeleton (fixed bone lengths), so joints, rotations and files agree exactly;
 //   - kFootLock: kRigid, then each leg whose ankle or toe is in contact (foot_contacts.h) has its
-//     ankle pinned horizontally where it touched down (two-bone IK hip-knee-ankle; the foot keeps
-//     its orientation, the ankle its height), blended in and out over kLockBlendFrames; then the
-//     root is raised wherever a joint is under the floor (y = -FloorHeight, where the files
-//     stand). The rotations are re-read from the locked joints.
+//     ankle pinned horizontally, and its foot's heading, where it touched down (two-bone IK
+//     hip-knee-ankle; the ankle keeps its height, the foot its pitch); the pin creeps, pivots on
+//     the toe, steps and catches up as described below; then the root is lifted wherever a joint
+//     is under the floor (y = -FloorHeight, where the files stand), falling back slowly. The
+//     rotations are re-read from the locked joints.
 //
 // Every step is causal (a frame depends on it and the frames before it), so there is no
 // lookahead and a clip converted in chunks equals the whole clip: the cleaner carries the state
@@ -41,19 +42,58 @@ absl::StatusOr<MotionCleanup> MotionCleanupFromName(std::string_view name);
 const char* MotionCleanupName(MotionCleanup cleanup);
 std::vector<std::string> MotionCleanupNames();  // of kMotionCleanups, in order
 
-// How a pin blends in after touch-down and out after lift-off: 3 frames = 0.05 s at 60 fps
-// (smoothstep; longer blends let a landing foot slide on while the pin takes hold).
-inline constexpr int kLockBlendFrames = 3;
-// A pin is released (and blends out) once the generated ankle has moved this far from it
-// horizontally, metres: the dance has clearly stepped on, and a leg held back further would
-// stretch or snap when released.
-inline constexpr double kMaxPinDrift = 0.15;
+// FOOT_LOCK's pins (docs/motion.md "Cleanup"). A pin holds a locked leg's ankle horizontally
+// (x, z) and its foot's heading (the yaw of ankle -> toe) where they were at touch-down:
+//   - it holds still while the generated ankle stays within kPinSlack of it, then creeps after it
+//     at kPinCreepSpeed, slower than a foot that slides (Lodge's skating threshold is 0.3 m/s), so
+//     that a long contact does not pile up a lag to snap back at lift-off;
+//   - it never lags more than kMaxPinDrift: beyond, the foot steps after the generated one
+//     (kStepLift, below), so that the leg is never stretched further;
+//   - the heading does the same with kHeadingSlack, kHeadingCreepSpeed and kMaxHeadingDrift.
+// At lift-off the foot catches up with the generated one as the generated one moves: each frame
+// the gap closes by kCatchUpShare of the generated ankle's own step, and by at least
+// kMinCatchUpSpeed (smoothstep over the gap), so the shown foot speeds up and slows down when the
+// generated one does. A new contact pins the foot where it is shown, so nothing jumps.
+inline constexpr double kPinSlack = 0.10;          // metres
+inline constexpr double kPinCreepSpeed = 0.2;      // metres per second
+inline constexpr double kMaxPinDrift = 0.15;       // metres
+inline constexpr double kHeadingSlack = 0.1;       // radians (the toe: ~13 mm)
+inline constexpr double kHeadingCreepSpeed = 1.0;  // radians per second (the toe: ~0.13 m/s)
+inline constexpr double kMaxHeadingDrift = 1.0;    // radians
+inline constexpr double kCatchUpShare = 1.0;       // of the generated ankle's step
+inline constexpr double kMinCatchUpSpeed = 0.5;    // metres per second
+// A pin's heading turns about the toe (the ankle's pin moves round it). While it turns faster than
+// kPivotTurnSpeed the foot pivots on its ball: the heel rises to kPivotHeelLift at kHeelSpeed (and
+// comes down as fast), the toe keeping its height.
+inline constexpr double kPivotTurnSpeed = 2.0;  // radians per second
+inline constexpr double kPivotHeelLift = 0.03;  // metres
+inline constexpr double kHeelSpeed = 0.4;       // metres per second
+// A generated foot that gets kMaxPinDrift away from its pin while still in contact has stepped:
+// the shown foot follows it in a step, lifted by up to kStepLift (a sine arc over the catch-up),
+// and pins afresh where it lands.
+inline constexpr double kStepLift = 0.05;  // metres
+// The root's lift (y only, so that no joint is under the floor) rises as soon as a joint would
+// be under the floor but falls back at most this fast (metres per second), so that a jump or a
+// bounce of a dance that sinks keeps its height and its timing instead of being pressed flat onto
+// the floor frame by frame.
+inline constexpr double kLiftFallSpeed = 0.05;
+
+// What FOOT_LOCK did, in leg-frames (a frame counts once per leg).
+struct FootLockStats {
+  int64_t pinned = 0;         // a leg held by a pin
+  int64_t stepped = 0;        // pins the generated foot left kMaxPinDrift behind: the foot stepped
+  int64_t out_of_reach = 0;   // of which the pin was beyond the leg's reach: pulled in, or the
+                              // ankle raised to where the leg reaches over the pin
+  int64_t pivoting = 0;       // of which the foot pivoted on its toe, the heel lifted
+  int64_t lifted_frames = 0;  // frames whose root was lifted
+};
 
 struct CleanedMotion {
   int64_t num_frames = 0;
   std::vector<float> joints;              // (num_frames, 24, 3) world metres: what to send
   std::optional<MotionFrames> rotations;  // with Outputs::rotations: the rotations of `joints`
   std::vector<uint8_t> foot_contacts;     // with Outputs::foot_contacts: (num_frames, 4), 0 / 1
+  FootLockStats foot_lock;                // kFootLock: these frames' counts
 };
 
 class MotionCleaner {
@@ -72,23 +112,58 @@ class MotionCleaner {
   MotionCleanup cleanup() const { return cleanup_; }
 
  private:
+  // Where a leg's foot is shown, against the generated one: horizontal (x, z, metres) and the
+  // foot's heading (radians about +y).
+  struct FootOffset {
+    double x = 0, z = 0, heading = 0;
+    double heel = 0;  // metres the ankle is raised over the toe (a pivot)
+    double lift = 0;  // metres the whole foot is raised (a step)
+  };
   struct LegLock {
     bool locked = false;
-    int blend = 0;  // 0 .. kLockBlendFrames: how far the pin has blended in
-    double pin_x = 0, pin_z = 0;
-    Eigen::Vector3d bend_direction{0, 0, 1};  // the knee's last bend direction (for a straight leg)
+    double pin_x = 0, pin_z = 0, pin_heading = 0;  // while locked
+    // A catch-up: the offset at release, the share of it still shown (1 -> 0; smoothstep) and
+    // the gap it closes (metres).
+    FootOffset released;
+    double release_left = 0, release_gap = 0;
+    // The generated ankle's last x, z (once seen), for how far it moves.
+    bool seen = false;
+    double last_x = 0, last_z = 0;
+    bool stepping = false;  // the catch-up is a step: lifted, and no new pin before it lands
+    double heel = 0;        // metres the heel is lifted (while the foot pivots)
+    // The knee's last bend direction (unit, for a straight leg).
+    std::array<double, 3> bend_direction{0, 0, 1};
   };
+  // This frame's offset of a leg's foot after its contact (`in_contact`) moved its pin or
+  // released it; the ankle's x, z and the heading are the generated foot's.
+  // `foot_length`: the generated foot's horizontal length (ankle -> toe), metres.
+  FootOffset UpdatePin(LegLock& lock, bool in_contact, double ankle_x, double ankle_z,
+                       double heading, double foot_length, FootLockStats& stats) const;
+  // Where a leg's foot is shown now against the generated one.
+  static FootOffset Shown(const LegLock& lock, double ankle_x, double ankle_z, double heading);
+  // A locked pin's creep after the generated foot, its pivot about the toe and the heel's lift;
+  // true when the generated foot is further than kMaxPinDrift from it (it must step).
+  bool MovePin(LegLock& lock, double ankle_x, double ankle_z, double heading,
+               double foot_length) const;
+  // Releases a pin: the foot, where it is `shown`, catches up with the generated one.
+  void Release(LegLock& lock, const FootOffset& shown, double foot_length, bool stepping) const;
+  void CatchUp(LegLock& lock, double moved) const;
   // Pins the legs of one frame of rigid joints (24 x 3, modified in place) by its contacts.
-  void LockFeet(float* joints, const uint8_t* contacts);
+  void LockFeet(float* joints, const uint8_t* contacts, FootLockStats& stats);
+  // Lifts the root of each frame of `motion` so that no joint of its forward kinematics
+  // (`joints`, (frames, 24, 3)) is under the floor, falling back at most kLiftFallSpeed.
+  void LiftRoot(MotionFrames& motion, const std::vector<float>& joints, FootLockStats& stats);
 
   RestSkeleton skeleton_;
   MotionCleanup cleanup_;
   Outputs outputs_;
+  double fps_;
   double floor_y_;                               // -FloorHeight(skeleton)
   InverseKinematics ik_;                         // the generated joints' rotations
   std::optional<InverseKinematics> locked_ik_;   // kFootLock: the locked joints' rotations
   std::optional<FootContactDetector> contacts_;  // foot contacts or kFootLock
   std::array<LegLock, 2> legs_{};                // left, right
+  double lift_ = 0;                              // the last frame's root lift, metres
 };
 
 }  // namespace bailando::motion

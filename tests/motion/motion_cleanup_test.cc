@@ -55,9 +55,10 @@ Eigen::Vector3d Knee(const Eigen::Vector3d& hip, const Eigen::Vector3d& ankle, d
 // metres per frame (skating, as generated dances do), while the other swings from the plant
 // before to the next one along an arc kSwingHeight high, eased in and out. The pelvis moves at
 // constant speed, `sink` metres lower every frame (a root that drifts down). The upper body and the
-// feet keep their rest orientation. (frames, 24, 3).
+// swinging foot keep their rest orientation; the planted foot turns its heading (about its ankle)
+// by `stance_turn` radians a frame (a foot that twists on the floor). (frames, 24, 3).
 std::vector<float> Walk(const RestSkeleton& skeleton, int64_t frames, double stance_slide = 0,
-                        double sink = 0) {
+                        double sink = 0, double stance_turn = 0) {
   const std::array<Eigen::Vector3d, kNumJoints> rest = skeleton.RestPositions();
   constexpr int kHips[2] = {1, 2}, kKnees[2] = {4, 5}, kAnkles[2] = {7, 8}, kToes[2] = {10, 11};
   std::vector<float> joints(frames * kPoseChannels);
@@ -86,9 +87,12 @@ std::vector<float> Walk(const RestSkeleton& skeleton, int64_t frames, double sta
       const double shin = skeleton.BoneLength(kAnkles[leg]);
       p[kKnees[leg]] = Knee(hip, ankle, thigh, shin);
       p[kAnkles[leg]] = ankle;
-      for (int c = 0; c < 3; ++c) {
-        p[kToes[leg]][c] = ankle[c] + rest[kToes[leg]][c] - rest[kAnkles[leg]][c];
-      }
+      const double turn = stance ? stance_turn * static_cast<double>(f % kStepFrames) : 0;
+      const double fx = rest[kToes[leg]][0] - rest[kAnkles[leg]][0];
+      const double fz = rest[kToes[leg]][2] - rest[kAnkles[leg]][2];
+      p[kToes[leg]][0] = ankle[0] + std::cos(turn) * fx + std::sin(turn) * fz;
+      p[kToes[leg]][1] = ankle[1] + rest[kToes[leg]][1] - rest[kAnkles[leg]][1];
+      p[kToes[leg]][2] = ankle[2] - std::sin(turn) * fx + std::cos(turn) * fz;
     }
     for (int j = 0; j < kNumJoints; ++j) {
       for (int c = 0; c < 3; ++c)
@@ -114,6 +118,10 @@ CleanedMotion Clean(const RestSkeleton& skeleton, MotionCleanup cleanup,
     EXPECT_TRUE(part.ok()) << part.status();
     if (!part.ok()) return all;
     all.num_frames += n;
+    all.foot_lock.pinned += part->foot_lock.pinned;
+    all.foot_lock.stepped += part->foot_lock.stepped;
+    all.foot_lock.pivoting += part->foot_lock.pivoting;
+    all.foot_lock.lifted_frames += part->foot_lock.lifted_frames;
     all.joints.insert(all.joints.end(), part->joints.begin(), part->joints.end());
     all.foot_contacts.insert(all.foot_contacts.end(), part->foot_contacts.begin(),
                              part->foot_contacts.end());
@@ -205,15 +213,15 @@ TEST(MotionCleanupTest, RigidJointsAreTheForwardKinematicsOfItsRotations) {
   EXPECT_EQ(Clean(skeleton, MotionCleanup::kNone, joints, kFrames).joints, joints);
 }
 
-TEST(MotionCleanupTest, ChunksEqualTheWholeClip) {
-  const RestSkeleton skeleton = WalkSkeleton();
-  constexpr int64_t kFrames = 5 * kStepFrames + 3;
-  const std::vector<float> joints = Walk(skeleton, kFrames, 0.002, 0.0004);
+// Every option converts `joints` ((frames, 24, 3)) in chunks of 1, 8 and 13 frames exactly as
+// in one call.
+void ExpectChunksEqualTheWholeClip(const RestSkeleton& skeleton, const std::vector<float>& joints,
+                                   int64_t frames) {
   for (MotionCleanup cleanup :
        {MotionCleanup::kNone, MotionCleanup::kRigid, MotionCleanup::kFootLock}) {
-    const CleanedMotion whole = Clean(skeleton, cleanup, joints, kFrames);
+    const CleanedMotion whole = Clean(skeleton, cleanup, joints, frames);
     for (int64_t chunk : {1, 8, 13}) {
-      const CleanedMotion chunked = Clean(skeleton, cleanup, joints, kFrames, chunk);
+      const CleanedMotion chunked = Clean(skeleton, cleanup, joints, frames, chunk);
       EXPECT_EQ(chunked.joints, whole.joints) << MotionCleanupName(cleanup) << " chunk " << chunk;
       EXPECT_EQ(chunked.rotations->local_rotations, whole.rotations->local_rotations);
       EXPECT_EQ(chunked.rotations->root_positions, whole.rotations->root_positions);
@@ -222,17 +230,32 @@ TEST(MotionCleanupTest, ChunksEqualTheWholeClip) {
   }
 }
 
+TEST(MotionCleanupTest, ChunksEqualTheWholeClip) {
+  const RestSkeleton skeleton = WalkSkeleton();
+  constexpr int64_t kFrames = 5 * kStepFrames + 3;
+  // A sinking walk (the root's lift), and one whose planted feet slide far and spin at 3 rad/s
+  // (the steps, the pivots and their heels, the catch-ups).
+  const std::vector<float> sinking = Walk(skeleton, kFrames, 0.002, 0.0004);
+  const std::vector<float> spinning = Walk(skeleton, kFrames, 0.006, 0, 0.05);
+  for (const std::vector<float>* joints : {&sinking, &spinning}) {
+    ExpectChunksEqualTheWholeClip(skeleton, *joints, kFrames);
+  }
+  const CleanedMotion spun = Clean(skeleton, MotionCleanup::kFootLock, spinning, kFrames);
+  EXPECT_GT(spun.foot_lock.stepped, 0);
+  EXPECT_GT(spun.foot_lock.pivoting, 0);
+}
+
 TEST(MotionCleanupTest, FootLockHoldsFeetStillWhileInContact) {
   const RestSkeleton skeleton = WalkSkeleton();
   constexpr int64_t kFrames = 6 * kStepFrames;
-  // The planted foot skates forwards at 0.12 m/s.
-  const std::vector<float> joints = Walk(skeleton, kFrames, 0.002);
+  // The planted foot skates forwards at 0.09 m/s.
+  const std::vector<float> joints = Walk(skeleton, kFrames, 0.0015);
   const CleanedMotion rigid = Clean(skeleton, MotionCleanup::kRigid, joints, kFrames);
   const CleanedMotion locked = Clean(skeleton, MotionCleanup::kFootLock, joints, kFrames);
   const int kAnkles[2] = {7, 8}, kToes[2] = {10, 11};
   int64_t checked = 0;
   // Each stance (step k, foot k % 2): the foot has been pinned since it came low before landing,
-  // and it skates 0.08 m during the stance, within kMaxPinDrift.
+  // and it skates 0.06 m during the stance, within kPinSlack.
   for (int64_t step = 1; step * kStepFrames < kFrames; ++step) {
     const int leg = static_cast<int>(step % 2);
     const int64_t first = step * kStepFrames, last = first + kStepFrames - 1;
@@ -246,7 +269,7 @@ TEST(MotionCleanupTest, FootLockHoldsFeetStillWhileInContact) {
       }
     }
     // The raw foot did move: the test would fail without the lock.
-    EXPECT_GT(Horizontal(rigid.joints, last, kAnkles[leg], first), 0.07);
+    EXPECT_GT(Horizontal(rigid.joints, last, kAnkles[leg], first), 0.05);
   }
   EXPECT_GT(checked, 300);
 }
@@ -291,6 +314,101 @@ TEST(MotionCleanupTest, FootLockKeepsJointsAboveTheFloorAndChangesLittleOutsideC
           << "frame " << f << " joint " << j;
     }
   }
+}
+
+// The largest horizontal step any of `joints` makes between consecutive frames in which leg
+// `leg`'s foot is in contact (both frames), metres.
+double LargestStepInContact(const CleanedMotion& motion, int leg,
+                            std::initializer_list<int> joints) {
+  double largest = 0;
+  for (int64_t f = 1; f < motion.num_frames; ++f) {
+    auto contact = [&](int64_t g) {
+      return motion.foot_contacts[g * 4 + leg] || motion.foot_contacts[g * 4 + 2 + leg];
+    };
+    if (!contact(f) || !contact(f - 1)) continue;
+    for (int j : joints) largest = std::max(largest, Horizontal(motion.joints, f, j, f - 1));
+  }
+  return largest;
+}
+
+TEST(MotionCleanupTest, FootLockHoldsATwistingFootStill) {
+  // The planted foot turns by 0.2 degrees a frame (8 degrees a stance) about its ankle: its toe
+  // sweeps ~18 mm over the floor. The pin holds the foot's heading (within kHeadingSlack, then
+  // creeping, turning on the toe): the toe stays within a few millimetres over the stance, and
+  // no contact frame moves the foot faster than the pin's creep. Before, the foot kept the
+  // generated heading and its toe swept on (17 mm a stance).
+  const RestSkeleton skeleton = WalkSkeleton();
+  constexpr int64_t kFrames = 6 * kStepFrames;
+  const double turn = 0.2 * M_PI / 180;
+  const std::vector<float> joints = Walk(skeleton, kFrames, 0, 0, turn);
+  const CleanedMotion rigid = Clean(skeleton, MotionCleanup::kRigid, joints, kFrames);
+  const CleanedMotion locked = Clean(skeleton, MotionCleanup::kFootLock, joints, kFrames);
+  for (int leg = 0; leg < 2; ++leg) {
+    EXPECT_LT(LargestStepInContact(locked, leg, {7 + leg, 10 + leg}), kPinCreepSpeed / kFps + 1e-4)
+        << "leg " << leg;
+  }
+  for (int64_t step = 1; step < 6; ++step) {
+    const int toe = 10 + static_cast<int>(step % 2);
+    const int64_t first = step * kStepFrames, last = first + kStepFrames - 1;
+    EXPECT_GT(Horizontal(rigid.joints, last, toe, first), 0.015) << "step " << step;
+    EXPECT_LT(Horizontal(locked.joints, last, toe, first), 0.005) << "step " << step;
+  }
+}
+
+TEST(MotionCleanupTest, FootLockFollowsALongSlideWithoutSnapping) {
+  // The planted foot skates 0.24 m a stance (0.36 m/s), beyond kMaxPinDrift: the pin holds, then
+  // creeps after it, and once the generated foot is kMaxPinDrift ahead the foot steps after it
+  // (lifted), catching up as fast as the generated foot moves plus kMinCatchUpSpeed: no frame
+  // moves it by more than 20 mm. Before, the pin was let go at 0.15 m and the foot snapped
+  // forwards on the floor (79 mm in one frame).
+  const RestSkeleton skeleton = WalkSkeleton();
+  constexpr int64_t kFrames = 6 * kStepFrames;
+  const double slide = 0.006;
+  const std::vector<float> joints = Walk(skeleton, kFrames, slide);
+  const CleanedMotion locked = Clean(skeleton, MotionCleanup::kFootLock, joints, kFrames);
+  for (int leg = 0; leg < 2; ++leg) {
+    EXPECT_LT(LargestStepInContact(locked, leg, {7 + leg, 10 + leg}), 0.02) << "leg " << leg;
+  }
+  EXPECT_GT(locked.foot_lock.stepped, 0);
+}
+
+TEST(MotionCleanupTest, FootLockKeepsTheJumpOfASinkingDance) {
+  // A dancer standing on the floor whose root sinks 1 mm a frame (as generated dances drift), and
+  // who jumps 0.15 m at frame 120 (0.5 s in the air). The root is lifted so that no joint is under
+  // the floor, and the lift falls back no faster than kLiftFallSpeed: the feet still leave the
+  // floor by most of the jump. Before, the lift followed the lowest joint frame by frame, and the
+  // jump of a sunk dance was pressed flat onto the floor (its feet rose 15 mm, not 0.15 m).
+  const RestSkeleton skeleton = WalkSkeleton();
+  constexpr int64_t kFrames = 200, kJumpStart = 120, kJumpFrames = 30;
+  constexpr double kJumpHeight = 0.15, kSink = 0.001;
+  const std::vector<float> stand = Walk(skeleton, 1);
+  std::vector<float> joints(kFrames * kPoseChannels);
+  for (int64_t f = 0; f < kFrames; ++f) {
+    const int64_t t = f - kJumpStart;
+    const double jump =
+        t >= 0 && t < kJumpFrames ? kJumpHeight * std::sin(M_PI * t / kJumpFrames) : 0;
+    for (int j = 0; j < kNumJoints; ++j) {
+      for (int c = 0; c < 3; ++c) {
+        joints[(f * kNumJoints + j) * 3 + c] =
+            stand[j * 3 + c] + static_cast<float>(c == 1 ? jump - kSink * f : 0);
+      }
+    }
+  }
+  const CleanedMotion locked = Clean(skeleton, MotionCleanup::kFootLock, joints, kFrames);
+  const double floor = -FloorHeight(skeleton);
+  double lowest = 0, peak = -1;
+  for (int64_t f = 0; f < kFrames; ++f) {
+    double frame_lowest = 1e9;
+    for (int j = 0; j < kNumJoints; ++j) {
+      frame_lowest = std::min<double>(frame_lowest, locked.joints[(f * kNumJoints + j) * 3 + 1]);
+    }
+    lowest = std::min(lowest, frame_lowest - floor);
+    if (f >= kJumpStart && f < kJumpStart + kJumpFrames)
+      peak = std::max(peak, frame_lowest - floor);
+  }
+  EXPECT_GT(lowest, -1e-4);             // nothing under the floor
+  EXPECT_GT(peak, 0.75 * kJumpHeight);  // the feet leave it by most of the jump
+  EXPECT_GT(locked.foot_lock.lifted_frames, 100);
 }
 
 TEST(MotionCleanupTest, NamesAndBadInput) {

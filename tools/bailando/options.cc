@@ -109,6 +109,14 @@ void ReportCleanup(motion::MotionCleanup cleanup, absl::Span<const float> raw,
       "contact by mean %.2f mm\n",
       motion::MotionCleanupName(cleanup), sum / (joints * std::max<int64_t>(1, cleaned.num_frames)),
       max, free_frames, free_frames > 0 ? free_sum / (joints * free_frames) : 0.0);
+  if (cleanup != motion::MotionCleanup::kFootLock) return;
+  const motion::FootLockStats& lock = cleaned.foot_lock;
+  std::cerr << absl::StrFormat(
+      "foot lock: %d leg-frames pinned (%d out of the leg's reach: moved to where it reaches; %d "
+      "pivoting on the toe), %d steps (the generated foot %.2f m away), the root lifted in %d "
+      "frames\n",
+      lock.pinned, lock.out_of_reach, lock.pivoting, lock.stepped, motion::kMaxPinDrift,
+      lock.lifted_frames);
 }
 
 void ReportPrecisionFallback(const ModelInfo& info) {
