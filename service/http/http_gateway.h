@@ -28,8 +28,8 @@
 #include "absl/status/statusor.h"
 #include "bailando/v1/dance.pb.h"
 #include "service/http/gateway_json.h"  // HttpStatusFor
-
 #include "service/http/health_probes.h"
+
 namespace bailando::service {
 
 class GatewayConnections;
