@@ -205,7 +205,9 @@ TEST(GeneratedDanceTest, SynthesisedSongsInSampledAndLiveModesDoNotPop) {
                                   {codes.down.begin(), codes.down.begin() + known}};
           ASSERT_OK_AND_ASSIGN(const StreamingDecoder::Chunk chunk,
                                decoder->Push(prefix, /*final=*/known == n));
-          if (chunk.num_frames > 0) ASSERT_OK(convert(chunk.joints));
+          if (chunk.num_frames > 0) {
+            ASSERT_OK(convert(chunk.joints));
+          }
         }
       } else {
         ASSERT_OK_AND_ASSIGN(const std::vector<float> decoded, model->DecodeJoints(codes));
