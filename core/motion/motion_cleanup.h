@@ -61,7 +61,7 @@ inline constexpr double kHeadingSlack = 0.1;       // radians (the toe: ~13 mm)
 inline constexpr double kHeadingCreepSpeed = 1.0;  // radians per second (the toe: ~0.13 m/s)
 inline constexpr double kMaxHeadingDrift = 1.0;    // radians
 inline constexpr double kCatchUpShare = 1.0;       // of the generated ankle's step
-inline constexpr double kMinCatchUpSpeed = 0.5;    // metres per second
+inline constexpr double kMinCatchUpSpeed = 2.0;    // metres per second
 // A pin's heading turns about the toe (the ankle's pin moves round it). While it turns faster than
 // kPivotTurnSpeed the foot pivots on its ball: the heel rises to kPivotHeelLift at kHeelSpeed (and
 // comes down as fast), the toe keeping its height.

@@ -357,18 +357,32 @@ TEST(MotionCleanupTest, FootLockHoldsATwistingFootStill) {
 
 TEST(MotionCleanupTest, FootLockFollowsALongSlideWithoutSnapping) {
   // The planted foot skates 0.24 m a stance (0.36 m/s), beyond kMaxPinDrift: the pin holds, then
-  // creeps after it, and once the generated foot is kMaxPinDrift ahead the foot steps after it
-  // (lifted), catching up as fast as the generated foot moves plus kMinCatchUpSpeed: no frame
-  // moves it by more than 20 mm. Before, the pin was let go at 0.15 m and the foot snapped
-  // forwards on the floor (79 mm in one frame).
+  // creeps after it, and once the generated foot is kMaxPinDrift ahead the foot steps after it,
+  // lifted: every contact frame that moves the foot by more than 20 mm (three times the generated
+  // foot's own step) has it at least 10 mm off the ground it stood on. Before, the pin was let go
+  // at 0.15 m and the foot snapped forwards on the floor (79 mm in one frame).
   const RestSkeleton skeleton = WalkSkeleton();
   constexpr int64_t kFrames = 6 * kStepFrames;
   const double slide = 0.006;
   const std::vector<float> joints = Walk(skeleton, kFrames, slide);
+  const CleanedMotion rigid = Clean(skeleton, MotionCleanup::kRigid, joints, kFrames);
   const CleanedMotion locked = Clean(skeleton, MotionCleanup::kFootLock, joints, kFrames);
-  for (int leg = 0; leg < 2; ++leg) {
-    EXPECT_LT(LargestStepInContact(locked, leg, {7 + leg, 10 + leg}), 0.02) << "leg " << leg;
+  int64_t fast = 0;
+  for (int64_t f = 1; f < kFrames; ++f) {
+    for (int leg = 0; leg < 2; ++leg) {
+      auto contact = [&](int64_t g) {
+        return locked.foot_contacts[g * 4 + leg] || locked.foot_contacts[g * 4 + 2 + leg];
+      };
+      const int ankle = 7 + leg;
+      if (!contact(f) || !contact(f - 1)) continue;
+      if (Horizontal(locked.joints, f, ankle, f - 1) <= 0.02) continue;
+      ++fast;
+      const double lifted = locked.joints[(f * kNumJoints + ankle) * 3 + 1] -
+                            rigid.joints[(f * kNumJoints + ankle) * 3 + 1];
+      EXPECT_GT(lifted, 0.01) << "frame " << f << " leg " << leg;
+    }
   }
+  EXPECT_GT(fast, 0);  // the steps happen
   EXPECT_GT(locked.foot_lock.stepped, 0);
 }
 
