@@ -84,7 +84,7 @@ std::vector<double> ExponentialBuckets(double lo, double factor, int count) {
 }
 
 struct MetricsRegistry::Entry {
-  enum class Kind { kCounter, kCounterFamily, kHistogram, kGauge, kGaugeFamily } kind;
+  EntryKind kind;
   std::string name;
   std::string help;
   std::unique_ptr<Counter> counter;
@@ -113,7 +113,8 @@ bool ValidMetricName(const std::string& name) {
 
 }  // namespace
 
-void MetricsRegistry::CheckNew(const std::string& name, const std::string& help) const {
+MetricsRegistry::Entry& MetricsRegistry::AddEntryLocked(EntryKind kind, const std::string& name,
+                                                        const std::string& help) {
   bool ok = ValidMetricName(name);
   for (const auto& e : entries_) ok = ok && e->name != name;
   if (!ok) {
@@ -126,73 +127,50 @@ void MetricsRegistry::CheckNew(const std::string& name, const std::string& help)
               << "' must be one line without backslashes\n";
     std::abort();
   }
+  auto e = std::make_unique<Entry>();
+  e->kind = kind;
+  e->name = name;
+  e->help = help;
+  entries_.push_back(std::move(e));
+  return *entries_.back();
 }
 
 Counter& MetricsRegistry::AddCounter(const std::string& name, const std::string& help) {
   std::lock_guard<std::mutex> lock(mu_);
-  CheckNew(name, help);
-  auto e = std::make_unique<Entry>();
-  e->kind = Entry::Kind::kCounter;
-  e->name = name;
-  e->help = help;
-  e->counter = std::make_unique<Counter>();
-  Counter& ref = *e->counter;
-  entries_.push_back(std::move(e));
-  return ref;
+  Entry& e = AddEntryLocked(EntryKind::kCounter, name, help);
+  e.counter = std::make_unique<Counter>();
+  return *e.counter;
 }
 
 CounterFamily& MetricsRegistry::AddCounterFamily(const std::string& name, const std::string& help,
                                                  const std::string& label_name) {
   std::lock_guard<std::mutex> lock(mu_);
-  CheckNew(name, help);
-  auto e = std::make_unique<Entry>();
-  e->kind = Entry::Kind::kCounterFamily;
-  e->name = name;
-  e->help = help;
-  e->family = std::make_unique<CounterFamily>(label_name);
-  CounterFamily& ref = *e->family;
-  entries_.push_back(std::move(e));
-  return ref;
+  Entry& e = AddEntryLocked(EntryKind::kCounterFamily, name, help);
+  e.family = std::make_unique<CounterFamily>(label_name);
+  return *e.family;
 }
 
 Histogram& MetricsRegistry::AddHistogram(const std::string& name, const std::string& help,
                                          std::vector<double> upper_bounds) {
   std::lock_guard<std::mutex> lock(mu_);
-  CheckNew(name, help);
-  auto e = std::make_unique<Entry>();
-  e->kind = Entry::Kind::kHistogram;
-  e->name = name;
-  e->help = help;
-  e->histogram = std::make_unique<Histogram>(std::move(upper_bounds));
-  Histogram& ref = *e->histogram;
-  entries_.push_back(std::move(e));
-  return ref;
+  Entry& e = AddEntryLocked(EntryKind::kHistogram, name, help);
+  e.histogram = std::make_unique<Histogram>(std::move(upper_bounds));
+  return *e.histogram;
 }
 
 void MetricsRegistry::AddGauge(const std::string& name, const std::string& help,
                                std::function<double()> read) {
   std::lock_guard<std::mutex> lock(mu_);
-  CheckNew(name, help);
-  auto e = std::make_unique<Entry>();
-  e->kind = Entry::Kind::kGauge;
-  e->name = name;
-  e->help = help;
-  e->gauge = std::move(read);
-  entries_.push_back(std::move(e));
+  AddEntryLocked(EntryKind::kGauge, name, help).gauge = std::move(read);
 }
 
 void MetricsRegistry::AddGaugeFamily(const std::string& name, const std::string& help,
                                      const std::string& label_name,
                                      std::function<std::map<std::string, double>()> read) {
   std::lock_guard<std::mutex> lock(mu_);
-  CheckNew(name, help);
-  auto e = std::make_unique<Entry>();
-  e->kind = Entry::Kind::kGaugeFamily;
-  e->name = name;
-  e->help = help;
-  e->gauge_label = label_name;
-  e->gauge_family = std::move(read);
-  entries_.push_back(std::move(e));
+  Entry& e = AddEntryLocked(EntryKind::kGaugeFamily, name, help);
+  e.gauge_label = label_name;
+  e.gauge_family = std::move(read);
 }
 
 namespace {
@@ -231,12 +209,12 @@ std::string MetricsRegistry::RenderText() const {
     family.name = e->name;
     family.help = e->help;
     switch (e->kind) {
-      case Entry::Kind::kCounter:
+      case EntryKind::kCounter:
         family.type = prometheus::MetricType::Counter;
         family.metric.push_back(
             Sample(static_cast<double>(e->counter->value()), prometheus::MetricType::Counter));
         break;
-      case Entry::Kind::kCounterFamily:
+      case EntryKind::kCounterFamily:
         family.type = prometheus::MetricType::Counter;
         for (const auto& [label, value] : e->family->Snapshot()) {
           prometheus::ClientMetric metric =
@@ -245,11 +223,11 @@ std::string MetricsRegistry::RenderText() const {
           family.metric.push_back(std::move(metric));
         }
         break;
-      case Entry::Kind::kGauge:
+      case EntryKind::kGauge:
         family.type = prometheus::MetricType::Gauge;
         family.metric.push_back(Sample(e->gauge(), prometheus::MetricType::Gauge));
         break;
-      case Entry::Kind::kGaugeFamily:
+      case EntryKind::kGaugeFamily:
         family.type = prometheus::MetricType::Gauge;
         for (const auto& [label, value] : e->gauge_family()) {
           prometheus::ClientMetric metric = Sample(value, prometheus::MetricType::Gauge);
@@ -257,7 +235,7 @@ std::string MetricsRegistry::RenderText() const {
           family.metric.push_back(std::move(metric));
         }
         break;
-      case Entry::Kind::kHistogram:
+      case EntryKind::kHistogram:
         family.type = prometheus::MetricType::Histogram;
         family.metric.push_back(HistogramSample(e->histogram->snapshot()));
         break;

@@ -94,8 +94,11 @@ class MetricsRegistry {
   std::string RenderText() const;
 
  private:
+  enum class EntryKind { kCounter, kCounterFamily, kHistogram, kGauge, kGaugeFamily };
   struct Entry;
-  void CheckNew(const std::string& name, const std::string& help) const;
+  // With mu_ held: a new entry, after checking that `name` is a valid, unused metric name and
+  // `help` one line (a programming error aborts).
+  Entry& AddEntryLocked(EntryKind kind, const std::string& name, const std::string& help);
 
   mutable std::mutex mu_;
   std::vector<std::unique_ptr<Entry>> entries_;

@@ -16,6 +16,13 @@ const char* ServerVersion() { return "bailando-server 0.2.0 (bailando.v1)"; }
 
 namespace {
 
+// Finishes a unary call with `status` and returns its reactor (the early exit of a handler).
+grpc::ServerUnaryReactor* FinishWith(grpc::ServerUnaryReactor* reactor,
+                                     const absl::Status& status) {
+  reactor->Finish(ToGrpcStatus(status));
+  return reactor;
+}
+
 v1::ModelVersionState ModelVersionStateToProto(ModelVersionState state) {
   switch (state) {
     case ModelVersionState::kLoading:
@@ -46,15 +53,10 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExtractFeatures(
     grpc::CallbackServerContext* context, const v1::ExtractFeaturesRequest* request,
     v1::ExtractFeaturesResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  if (absl::Status auth = context_->Authenticate(*context); !auth.ok()) {
-    reactor->Finish(ToGrpcStatus(auth));
-    return reactor;
-  }
+  const absl::Status auth = context_->Authenticate(*context);
+  if (!auth.ok()) return FinishWith(reactor, auth);
   const ServerConfig& config = context_->config();
-  const auto reject = [&](const absl::Status& status) {
-    reactor->Finish(ToGrpcStatus(status));
-    return reactor;
-  };
+  const auto reject = [&](const absl::Status& status) { return FinishWith(reactor, status); };
   if (context_->admission().draining()) {
     context_->metrics().rejections.WithLabel("draining").Increment();
     return reject(absl::UnavailableError("server is shutting down; retry on another replica"));
@@ -150,15 +152,10 @@ grpc::ServerUnaryReactor* DanceServiceImpl::GetModelInfo(grpc::CallbackServerCon
                                                          const v1::GetModelInfoRequest* request,
                                                          v1::GetModelInfoResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  if (absl::Status auth = context_->Authenticate(*context); !auth.ok()) {
-    reactor->Finish(ToGrpcStatus(auth));
-    return reactor;
-  }
+  const absl::Status auth = context_->Authenticate(*context);
+  if (!auth.ok()) return FinishWith(reactor, auth);
   absl::StatusOr<ServedModel> served = context_->PickModel(request->model(), "model");
-  if (!served.ok()) {
-    reactor->Finish(ToGrpcStatus(served.status()));
-    return reactor;
-  }
+  if (!served.ok()) return FinishWith(reactor, served.status());
   const DanceModel* model = served->model.get();
   const ModelInfo& info = model->info();
   response->set_name(served->name);
@@ -201,10 +198,8 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ListModels(grpc::CallbackServerConte
                                                        const v1::ListModelsRequest* /*request*/,
                                                        v1::ListModelsResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  if (absl::Status auth = context_->Authenticate(*context); !auth.ok()) {
-    reactor->Finish(ToGrpcStatus(auth));
-    return reactor;
-  }
+  const absl::Status auth = context_->Authenticate(*context);
+  if (!auth.ok()) return FinishWith(reactor, auth);
   for (const ModelListing& model : context_->models().List()) {
     v1::ModelStatus* out = response->add_models();
     out->set_name(model.name);
@@ -226,15 +221,12 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExportDance(grpc::CallbackServerCont
                                                         const v1::ExportDanceRequest* request,
                                                         v1::ExportDanceResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  if (absl::Status auth = context_->Authenticate(*context); !auth.ok()) {
-    reactor->Finish(ToGrpcStatus(auth));
-    return reactor;
-  }
+  const absl::Status auth = context_->Authenticate(*context);
+  if (!auth.ok()) return FinishWith(reactor, auth);
   const ServerConfig& config = context_->config();
   const auto reject = [&](const absl::Status& status, const char* reason) {
     context_->metrics().rejections.WithLabel(reason).Increment();
-    reactor->Finish(ToGrpcStatus(status));
-    return reactor;
+    return FinishWith(reactor, status);
   };
   if (context_->admission().draining()) {
     return reject(absl::UnavailableError("server is shutting down; retry on another replica"),
@@ -242,10 +234,7 @@ grpc::ServerUnaryReactor* DanceServiceImpl::ExportDance(grpc::CallbackServerCont
   }
   // The default model's newest READY version decodes codes and gives the skeleton.
   absl::StatusOr<ServedModel> served = context_->PickModel("", "model");
-  if (!served.ok()) {
-    reactor->Finish(ToGrpcStatus(served.status()));  // counted by PickModel
-    return reactor;
-  }
+  if (!served.ok()) return FinishWith(reactor, served.status());  // counted by PickModel
   std::shared_ptr<const DanceModel> model = served->model;
   // The longest dance the server would generate.
   const int64_t max_frames = config.max_music_frames * kFramesPerCode;
