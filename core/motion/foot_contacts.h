@@ -31,13 +31,15 @@
 
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "core/common/smpl_skeleton.h"
 #include "core/motion/rest_skeleton.h"
 
 namespace bailando::motion {
 
 inline constexpr int kNumFootContacts = 4;
-// SMPL joint of each contact point: L_Ankle, R_Ankle, L_Foot (toe), R_Foot (toe).
-inline constexpr std::array<int, kNumFootContacts> kFootContactJoints = {7, 8, 10, 11};
+// SMPL joint of each contact point: the ankles, then the toes (SMPL's "foot" joints).
+inline constexpr std::array<int, kNumFootContacts> kFootContactJoints = {kLeftAnkle, kRightAnkle,
+                                                                         kLeftFoot, kRightFoot};
 
 // Thresholds (metres above the ground, after the point's rest height; metres per second).
 inline constexpr double kContactHeightOn = 0.05;

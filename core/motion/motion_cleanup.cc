@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/constants.h"
+#include "core/common/smpl_skeleton.h"
 #include "core/common/status_macros.h"
 #include "core/motion/dance_file.h"
 
@@ -19,7 +20,8 @@ struct Leg {
   int hip, knee, ankle, toe;
   int ankle_contact, toe_contact;
 };
-constexpr std::array<Leg, 2> kLegs = {{{1, 4, 7, 10, 0, 2}, {2, 5, 8, 11, 1, 3}}};
+constexpr std::array<Leg, 2> kLegs = {{{kLeftHip, kLeftKnee, kLeftAnkle, kLeftFoot, 0, 2},
+                                       {kRightHip, kRightKnee, kRightAnkle, kRightFoot, 1, 3}}};
 
 using Eigen::Vector3d;
 
