@@ -4,8 +4,10 @@
 # `bailando evaluate-motion`'s plausibility measures (foot skating with Lodge's floor and with
 # --floor-window 2, penetration under Lodge's floor and under the files' floor) and Beat Align
 # Score, and by how far the foot lock moved the joints outside contact (the root's lift aside);
-# RIGID's forward-kinematics error (bailando export of its joints); a sampled dance (temperature 1) exported with each cleanup and read
-# back by Blender (tests/motion/interop/blender_check.py); the cost per frame (cleanup_bench).
+# RIGID's forward-kinematics error (bailando export of its joints); BAS's noise floor (how far RIGID
+# alone and 5 mm of smooth noise move each dance's BAS); a sampled dance (temperature 1) exported
+# with each cleanup and read back by Blender (tests/motion/interop/blender_check.py); the cost per
+# frame (cleanup_bench).
 # Run from the repository root with Debian's python3 (numpy) after building bailando and
 # cleanup_bench:
 #   /usr/bin/python3 tools/measure_cleanup.py --out out/cleanup SONG...
@@ -30,6 +32,23 @@ def run(cmd, log=None):
         sys.exit('failed (exit %d): %s\n%s' % (result.returncode, ' '.join(cmd),
                                                 result.stderr[-3000:]))
     return result.stderr
+
+
+# The Beat Align Score's noise floor: the raw dance with smooth random noise added to every joint
+# coordinate (white noise through a Gaussian of NOISE_SIGMA_FRAMES, scaled to NOISE_MM standard
+# deviation; seeded by the dance's name), a change nobody would see. How far BAS moves under it
+# says how far a 60 s dance's BAS moves by chance.
+NOISE_MM = 5.0
+NOISE_SIGMA_FRAMES = 10
+
+
+def smooth_noise(shape, seed):
+    rng = np.random.default_rng(seed)
+    radius = 4 * NOISE_SIGMA_FRAMES
+    kernel = np.exp(-0.5 * (np.arange(-radius, radius + 1) / NOISE_SIGMA_FRAMES) ** 2)
+    white = rng.normal(size=(shape[0] + 2 * radius,) + tuple(shape[1:]))
+    smooth = np.apply_along_axis(lambda x: np.convolve(x, kernel, mode='valid'), 0, white)
+    return smooth * (NOISE_MM / 1000 / smooth.std())
 
 
 def main():
@@ -66,7 +85,9 @@ def main():
     for name in sorted(os.listdir(corpus)):
         d = os.path.join(corpus, name)
         if os.path.isdir(d):
-            clips.append((name, os.path.join(d, 'features.npy'), os.path.join(d, 'music.flac')))
+            # synth-corpus writes music.wav, or music.flac with --audio-format flac16.
+            audio = [f for f in sorted(os.listdir(d)) if f.startswith('music.')]
+            clips.append((name, os.path.join(d, 'features.npy'), os.path.join(d, audio[0])))
     for song in args.songs:
         name = re.sub(r'[^A-Za-z0-9]+', '_', os.path.splitext(os.path.basename(song))[0]).strip('_')
         features = os.path.join(out, 'features', name + '.npy')
@@ -103,11 +124,22 @@ def main():
             if os.path.exists(src):
                 os.replace(src, os.path.join(cdir, name + '.npy'))
 
+    os.makedirs(os.path.join(out, 'noise'), exist_ok=True)
+    for name, _, _ in clips:
+        noisy = os.path.join(out, 'noise', name + '.npy')
+        if not os.path.exists(noisy):
+            raw_j = np.load(os.path.join(out, 'none', name + '.npy'))
+            seed = int.from_bytes(name.encode(), 'little') % (2 ** 32)
+            np.save(noisy, (raw_j + smooth_noise(raw_j.shape, seed)).astype(np.float32))
+
     floor = None
     metrics = {}
-    for cleanup in ('none', 'foot-lock'):  # RIGID's own figure is its FK error, below
-        for floor_name, extra in (('lodge', []), ('window', ['--floor-window', '2']),
-                                  ('rest', None)):
+    # RIGID's and the noisy dances' figure here is their BAS (RIGID's own is its FK error, below).
+    for cleanup, floors in (('none', ('lodge', 'window', 'rest')),
+                            ('foot-lock', ('lodge', 'window', 'rest')),
+                            ('rigid', ('lodge',)), ('noise', ('lodge',))):
+        for floor_name in floors:
+            extra = {'lodge': [], 'window': ['--floor-window', '2'], 'rest': None}[floor_name]
             if extra is None:
                 # The files' floor: minus the rest pose's pelvis height (export --fk-out lifts by
                 # it; frame 0's pelvis of a RIGID dance is at the root position).
@@ -133,10 +165,12 @@ def main():
     print('| dance | frames | skating raw / foot-lock (Lodge\'s floor) | skating raw / foot-lock '
           '(--floor-window 2) | penetration raw / foot-lock (mm, rest floor) | foot-lock under Lodge\'s '
           'floor (mm) | root raised (max mm) | pose change outside contact (mean mm, frames) | '
-          'swinging leg change (mean mm, leg-frames) | BAS raw / foot-lock | RIGID FK error (max mm) |')
-    print('|---|---|---|---|---|---|---|---|---|---|---|')
+          'swinging leg change (mean mm, leg-frames) | BAS raw / foot-lock | BAS rigid / raw + '
+          '%g mm noise | RIGID FK error (max mm) |' % NOISE_MM)
+    print('|---|---|---|---|---|---|---|---|---|---|---|---|')
     totals = {'lodge_raw': [], 'lodge_lock': [], 'moving_raw': [], 'moving_lock': [],
-              'change': [], 'bas': [], 'leg': []}
+              'change': [], 'bas': [], 'leg': [], 'bas_raw': [], 'bas_lock': [],
+              'bas_rigid_change': [], 'bas_noise_change': []}
     fmt = lambda v, p='%.3f': ('-' if v is None else p % v)
     for name, _, _ in clips:
         raw_j = np.load(os.path.join(out, 'none', name + '.npy')).astype(np.float64)
@@ -157,6 +191,8 @@ def main():
         pen_lock_lodge = clip_metric('foot-lock', 'lodge', name, 'ground_penetration_mm')
         bas_raw = clip_metric('none', 'lodge', name, 'bas')
         bas_lock = clip_metric('foot-lock', 'lodge', name, 'bas')
+        bas_rigid = clip_metric('rigid', 'lodge', name, 'bas')
+        bas_noise = clip_metric('noise', 'lodge', name, 'bas')
         # RIGID's rotations against its joints, as `bailando export --cleanup rigid` reports them.
         fk_log = run([b, 'export', '--model', args.model, '--joints',
                       os.path.join(out, 'none', name + '.npy'), '--cleanup', 'rigid', '--out',
@@ -176,15 +212,19 @@ def main():
                            ('moving_raw', mg_raw), ('moving_lock', mg_lock), ('change', change)):
             if value is not None:
                 totals[key].append(value)
-        if bas_raw is not None and bas_lock is not None:
+        if None not in (bas_raw, bas_lock, bas_rigid, bas_noise):
             totals['bas'].append(abs(bas_lock - bas_raw))
+            totals['bas_raw'].append(bas_raw)
+            totals['bas_lock'].append(bas_lock)
+            totals['bas_rigid_change'].append(abs(bas_rigid - bas_raw))
+            totals['bas_noise_change'].append(abs(bas_noise - bas_raw))
         print('| %s | %d | %s / %s | %s / %s | %s / %s | %s | %.0f | %s (%d) | %s (%d) | %s / %s '
-              '| %.4f |' % (
+              '| %s / %s | %.4f |' % (
             name, raw_j.shape[0], fmt(lodge_raw), fmt(lodge_lock), fmt(mg_raw), fmt(mg_lock),
             fmt(pen_raw, '%.1f'), fmt(pen_lock, '%.1f'), fmt(pen_lock_lodge, '%.1f'),
             lift.max() * 1000, fmt(change, '%.1f'), free.sum(), fmt(leg_change, '%.1f'),
             leg_frames, fmt(bas_raw, '%.4f'),
-            fmt(bas_lock, '%.4f'), fk_max))
+            fmt(bas_lock, '%.4f'), fmt(bas_rigid, '%.4f'), fmt(bas_noise, '%.4f'), fk_max))
     mean = lambda k: float(np.mean(totals[k])) if totals[k] else float('nan')
     print('means: skating (Lodge) raw %.3f, foot-lock %.3f (%.0f %% of raw); skating (tracking '
           'floor) raw %.3f, foot-lock %.3f (%.0f %% of raw); pose change outside contact %.1f mm; '
@@ -193,6 +233,15 @@ def main():
               mean('moving_raw'), mean('moving_lock'),
               100 * mean('moving_lock') / mean('moving_raw'), mean('change'), mean('leg'),
               max(totals['bas']) if totals['bas'] else float('nan')))
+    # BAS as the paper reports it (the mean over the dances), and each dance's change against what
+    # RIGID alone and the noise move it by.
+    if totals['bas']:
+        print('BAS over the dances: raw %.4f, foot-lock %.4f (change %+.4f); per dance |change| '
+              'foot-lock mean %.4f max %.4f, rigid mean %.4f max %.4f, %g mm noise mean %.4f max '
+              '%.4f' % (mean('bas_raw'), mean('bas_lock'), mean('bas_lock') - mean('bas_raw'),
+                        mean('bas'), max(totals['bas']), mean('bas_rigid_change'),
+                        max(totals['bas_rigid_change']), NOISE_MM, mean('bas_noise_change'),
+                        max(totals['bas_noise_change'])))
 
     # A sampled dance (temperature 1) exported as GLB and read back by Blender, against the joints
     # generate wrote with the same cleanup (lifted to the files' floor).
