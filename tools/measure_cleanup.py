@@ -5,7 +5,8 @@
 # --floor-window 2, penetration under Lodge's floor and under the files' floor) and Beat Align
 # Score, and by how far the foot lock moved the joints outside contact (the root's lift aside);
 # RIGID's forward-kinematics error (bailando export of its joints); BAS's noise floor (how far RIGID
-# alone and 5 mm of smooth noise move each dance's BAS); a sampled dance (temperature 1) exported
+# alone and 5 mm of smooth noise move each dance's BAS); how often the legs come within 6 cm of
+# each other (shins and feet, centre lines: they pass through each other); a sampled dance (temperature 1) exported
 # with each cleanup and read back by Blender (tests/motion/interop/blender_check.py); the cost per
 # frame (cleanup_bench).
 # Run from the repository root with Debian's python3 (numpy) after building bailando and
@@ -49,6 +50,32 @@ def smooth_noise(shape, seed):
     white = rng.normal(size=(shape[0] + 2 * radius,) + tuple(shape[1:]))
     smooth = np.apply_along_axis(lambda x: np.convolve(x, kernel, mode='valid'), 0, white)
     return smooth * (NOISE_MM / 1000 / smooth.std())
+
+
+# The legs' shins (knee -> ankle) and feet (ankle -> toe): SMPL joints, left and right.
+LEFT_LEG_SEGMENTS = ((4, 7), (7, 10))
+RIGHT_LEG_SEGMENTS = ((5, 8), (8, 11))
+
+
+def segment_distance(a0, a1, b0, b1):
+    """Per frame, the shortest distance between segments a0-a1 and b0-b1 ((T, 3) each): the
+    closest points' parameters clamped to the segments, as core/motion/motion_cleanup.cc."""
+    d1, d2, r = a1 - a0, b1 - b0, a0 - b0
+    a, e = (d1 * d1).sum(-1), (d2 * d2).sum(-1)
+    b, c, f = (d1 * d2).sum(-1), (d1 * r).sum(-1), (d2 * r).sum(-1)
+    denom = np.maximum(a * e - b * b, 1e-12)
+    s = np.clip((b * f - c * e) / denom, 0, 1)
+    t = (b * s + f) / np.maximum(e, 1e-12)
+    s = np.where(t < 0, np.clip(-c / np.maximum(a, 1e-12), 0, 1),
+                 np.where(t > 1, np.clip((b - c) / np.maximum(a, 1e-12), 0, 1), s))
+    t = np.clip(t, 0, 1)
+    return np.linalg.norm(a0 + d1 * s[:, None] - (b0 + d2 * t[:, None]), axis=-1)
+
+
+def leg_gap(joints):
+    """Per frame, how close the two legs' shins and feet come (metres, centre lines)."""
+    return np.min([segment_distance(joints[:, p], joints[:, q], joints[:, u], joints[:, v])
+                   for p, q in LEFT_LEG_SEGMENTS for u, v in RIGHT_LEG_SEGMENTS], axis=0)
 
 
 def main():
@@ -166,11 +193,13 @@ def main():
           '(--floor-window 2) | penetration raw / foot-lock (mm, rest floor) | foot-lock under Lodge\'s '
           'floor (mm) | root raised (max mm) | pose change outside contact (mean mm, frames) | '
           'swinging leg change (mean mm, leg-frames) | BAS raw / foot-lock | BAS rigid / raw + '
-          '%g mm noise | RIGID FK error (max mm) |' % NOISE_MM)
-    print('|---|---|---|---|---|---|---|---|---|---|---|---|')
+          '%g mm noise | legs within 6 cm raw / foot-lock (%% of frames) | RIGID FK error (max mm) |'
+          % NOISE_MM)
+    print('|---|---|---|---|---|---|---|---|---|---|---|---|---|')
     totals = {'lodge_raw': [], 'lodge_lock': [], 'moving_raw': [], 'moving_lock': [],
               'change': [], 'bas': [], 'leg': [], 'bas_raw': [], 'bas_lock': [],
-              'bas_rigid_change': [], 'bas_noise_change': []}
+              'bas_rigid_change': [], 'bas_noise_change': [], 'frames': [], 'close_raw': [],
+              'close_lock': []}
     fmt = lambda v, p='%.3f': ('-' if v is None else p % v)
     for name, _, _ in clips:
         raw_j = np.load(os.path.join(out, 'none', name + '.npy')).astype(np.float64)
@@ -218,13 +247,19 @@ def main():
             totals['bas_lock'].append(bas_lock)
             totals['bas_rigid_change'].append(abs(bas_rigid - bas_raw))
             totals['bas_noise_change'].append(abs(bas_noise - bas_raw))
+        close_raw = int((leg_gap(raw_j) < 0.06).sum())
+        close_lock = int((leg_gap(lock_j) < 0.06).sum())
+        totals['frames'].append(raw_j.shape[0])
+        totals['close_raw'].append(close_raw)
+        totals['close_lock'].append(close_lock)
         print('| %s | %d | %s / %s | %s / %s | %s / %s | %s | %.0f | %s (%d) | %s (%d) | %s / %s '
-              '| %s / %s | %.4f |' % (
+              '| %s / %s | %.2f / %.2f | %.4f |' % (
             name, raw_j.shape[0], fmt(lodge_raw), fmt(lodge_lock), fmt(mg_raw), fmt(mg_lock),
             fmt(pen_raw, '%.1f'), fmt(pen_lock, '%.1f'), fmt(pen_lock_lodge, '%.1f'),
             lift.max() * 1000, fmt(change, '%.1f'), free.sum(), fmt(leg_change, '%.1f'),
             leg_frames, fmt(bas_raw, '%.4f'),
-            fmt(bas_lock, '%.4f'), fmt(bas_rigid, '%.4f'), fmt(bas_noise, '%.4f'), fk_max))
+            fmt(bas_lock, '%.4f'), fmt(bas_rigid, '%.4f'), fmt(bas_noise, '%.4f'),
+            100 * close_raw / raw_j.shape[0], 100 * close_lock / raw_j.shape[0], fk_max))
     mean = lambda k: float(np.mean(totals[k])) if totals[k] else float('nan')
     print('means: skating (Lodge) raw %.3f, foot-lock %.3f (%.0f %% of raw); skating (tracking '
           'floor) raw %.3f, foot-lock %.3f (%.0f %% of raw); pose change outside contact %.1f mm; '
@@ -233,6 +268,10 @@ def main():
               mean('moving_raw'), mean('moving_lock'),
               100 * mean('moving_lock') / mean('moving_raw'), mean('change'), mean('leg'),
               max(totals['bas']) if totals['bas'] else float('nan')))
+    if totals['frames']:
+        print('legs within 6 cm of each other: raw %.2f %%, foot-lock %.2f %% of the frames' % (
+            100 * sum(totals['close_raw']) / sum(totals['frames']),
+            100 * sum(totals['close_lock']) / sum(totals['frames'])))
     # BAS as the paper reports it (the mean over the dances), and each dance's change against what
     # RIGID alone and the noise move it by.
     if totals['bas']:

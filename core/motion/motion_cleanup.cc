@@ -5,6 +5,8 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "core/common/constants.h"
@@ -90,6 +92,55 @@ Vector3d Pitched(const Vector3d& foot, double heel) {
 Vector3d TurnedAboutY(const Vector3d& foot, double angle) {
   const double c = std::cos(angle), s = std::sin(angle);
   return Vector3d(c * foot[0] + s * foot[2], foot[1], -s * foot[0] + c * foot[2]);
+}
+
+// The shortest distance between the segments a0-a1 and b0-b1 (metres), by the closest points'
+// parameters clamped to the segments (Ericson, Real-Time Collision Detection, 5.1.9).
+double SegmentDistance(const Vector3d& a0, const Vector3d& a1, const Vector3d& b0,
+                       const Vector3d& b1) {
+  const Vector3d d1 = a1 - a0, d2 = b1 - b0, r = a0 - b0;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  constexpr double kTiny = 1e-12;
+  double s = 0, t = 0;
+  if (a <= kTiny && e <= kTiny) return r.norm();
+  if (a <= kTiny) {
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = d1.dot(r);
+    if (e <= kTiny) {
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = d1.dot(d2), denom = a * e - b * b;
+      s = denom > kTiny ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0) {
+        t = 0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1) {
+        t = 1;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return ((a0 + d1 * s) - (b0 + d2 * t)).norm();
+}
+
+// How close the left and right legs' shins (knee -> ankle) and feet (ankle -> toe) of one frame
+// come (metres, between centre lines).
+double LegGap(const float* joints) {
+  const Leg& l = kLegs[0];
+  const Leg& r = kLegs[1];
+  const std::array<std::pair<Vector3d, Vector3d>, 2> left = {
+      std::pair{At(joints, l.knee), At(joints, l.ankle)},
+      std::pair{At(joints, l.ankle), At(joints, l.toe)}};
+  const std::array<std::pair<Vector3d, Vector3d>, 2> right = {
+      std::pair{At(joints, r.knee), At(joints, r.ankle)},
+      std::pair{At(joints, r.ankle), At(joints, r.toe)}};
+  double gap = std::numeric_limits<double>::infinity();
+  for (const auto& [a0, a1] : left) {
+    for (const auto& [b0, b1] : right) gap = std::min(gap, SegmentDistance(a0, a1, b0, b1));
+  }
+  return gap;
 }
 
 // Two-bone IK: moves the knee and ankle of hip-knee-ankle (bone lengths kept) so that the ankle
@@ -280,6 +331,30 @@ void MotionCleaner::LockFeet(float* joints, const uint8_t* contacts, FootLockSta
   }
 }
 
+void MotionCleaner::KeepLegsApart(const float* joints, const float* generated,
+                                  FootLockStats& stats) {
+  if (LegGap(joints) >= kMinLegGap || LegGap(generated) < kMinLegGap) return;
+  // The pin that moved its foot furthest from the generated one lets go.
+  int release = -1;
+  double largest = -1;
+  for (size_t l = 0; l < kLegs.size(); ++l) {
+    if (!legs_[l].locked) continue;
+    const double offset = (At(joints, kLegs[l].ankle) - At(generated, kLegs[l].ankle)).norm();
+    if (offset > largest) {
+      largest = offset;
+      release = static_cast<int>(l);
+    }
+  }
+  if (release < 0) return;  // no pin to let go: the feet already catch up
+  const Leg& leg = kLegs[release];
+  LegLock& lock = legs_[release];
+  const Vector3d ankle = At(generated, leg.ankle);
+  const Vector3d foot = Pitched(At(generated, leg.toe) - ankle, lock.heel);
+  Release(lock, Shown(lock, ankle[0], ankle[2], Heading(At(generated, leg.toe) - ankle)),
+          std::hypot(foot[0], foot[2]), /*stepping=*/true);
+  ++stats.kept_apart;
+}
+
 void MotionCleaner::LiftRoot(MotionFrames& motion, const std::vector<float>& joints,
                              FootLockStats& stats) {
   const double fall = kLiftFallSpeed / fps_;
@@ -321,9 +396,12 @@ absl::StatusOr<CleanedMotion> MotionCleaner::Convert(absl::Span<const float> joi
     ASSIGN_OR_RETURN(out.foot_contacts, contacts_->Detect(out.joints, frames));
   }
   if (cleanup_ == MotionCleanup::kFootLock) {
+    std::array<float, kPoseChannels> generated;
     for (int64_t f = 0; f < frames; ++f) {
-      LockFeet(&out.joints[f * kPoseChannels], &out.foot_contacts[f * kNumFootContacts],
-               out.foot_lock);
+      float* frame = &out.joints[f * kPoseChannels];
+      std::copy(frame, frame + kPoseChannels, generated.begin());
+      LockFeet(frame, &out.foot_contacts[f * kNumFootContacts], out.foot_lock);
+      KeepLegsApart(frame, generated.data(), out.foot_lock);
     }
     ASSIGN_OR_RETURN(rotations, locked_ik_->Convert(out.joints, frames));
     // Lift the root wherever the locked pose reaches under the floor, then re-read the joints

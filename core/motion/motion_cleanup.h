@@ -77,6 +77,13 @@ inline constexpr double kStepLift = 0.05;  // metres
 // bounce of a dance that sinks keeps its height and its timing instead of being pressed flat onto
 // the floor frame by frame.
 inline constexpr double kLiftFallSpeed = 0.05;
+// A pin holds a foot where the generated one has left, so the other leg can come through that
+// place. The generated legs seldom touch, the pinned ones did: shins and feet within 10 cm of
+// each other (centre lines; a shin or a foot is about 10 cm thick) in 1.8-1.9 % of the demo
+// model's frames, against 0.04 % generated. Where the two legs' shins or feet come within
+// kMinLegGap while the generated legs are further apart, the pin that moved its foot furthest
+// lets go and the foot steps back to the generated one (docs/motion.md, "Cleanup").
+inline constexpr double kMinLegGap = 0.10;  // metres
 
 // What FOOT_LOCK did, in leg-frames (a frame counts once per leg).
 struct FootLockStats {
@@ -85,6 +92,7 @@ struct FootLockStats {
   int64_t out_of_reach = 0;   // of which the pin was beyond the leg's reach: pulled in, or the
                               // ankle raised to where the leg reaches over the pin
   int64_t pivoting = 0;       // of which the foot pivoted on its toe, the heel lifted
+  int64_t kept_apart = 0;     // pins let go because the legs came within kMinLegGap
   int64_t lifted_frames = 0;  // frames whose root was lifted
 };
 
@@ -150,6 +158,9 @@ class MotionCleaner {
   void CatchUp(LegLock& lock, double moved) const;
   // Pins the legs of one frame of rigid joints (24 x 3, modified in place) by its contacts.
   void LockFeet(float* joints, const uint8_t* contacts, FootLockStats& stats);
+  // After LockFeet's legs of one frame: `joints` the locked frame, `generated` its rigid joints.
+  // Lets go of a pin that brought the legs within kMinLegGap (see there).
+  void KeepLegsApart(const float* joints, const float* generated, FootLockStats& stats);
   // Lifts the root of each frame of `motion` so that no joint of its forward kinematics
   // (`joints`, (frames, 24, 3)) is under the floor, falling back at most kLiftFallSpeed.
   void LiftRoot(MotionFrames& motion, const std::vector<float>& joints, FootLockStats& stats);

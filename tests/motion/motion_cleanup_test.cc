@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "core/common/smpl_skeleton.h"
@@ -121,6 +123,7 @@ CleanedMotion Clean(const RestSkeleton& skeleton, MotionCleanup cleanup,
     all.foot_lock.pinned += part->foot_lock.pinned;
     all.foot_lock.stepped += part->foot_lock.stepped;
     all.foot_lock.pivoting += part->foot_lock.pivoting;
+    all.foot_lock.kept_apart += part->foot_lock.kept_apart;
     all.foot_lock.lifted_frames += part->foot_lock.lifted_frames;
     all.joints.insert(all.joints.end(), part->joints.begin(), part->joints.end());
     all.foot_contacts.insert(all.foot_contacts.end(), part->foot_contacts.begin(),
@@ -423,6 +426,75 @@ TEST(MotionCleanupTest, FootLockKeepsTheJumpOfASinkingDance) {
   EXPECT_GT(lowest, -1e-4);             // nothing under the floor
   EXPECT_GT(peak, 0.75 * kJumpHeight);  // the feet leave it by most of the jump
   EXPECT_GT(locked.foot_lock.lifted_frames, 100);
+}
+
+// The shortest distance (metres) between the left and the right leg's shins (knee -> ankle) and
+// feet (ankle -> toe) in frame f, from 21 points along each segment (a few millimetres over).
+double LegGap(const std::vector<float>& joints, int64_t f) {
+  auto at = [&](int j) {
+    return Eigen::Vector3d(joints[(f * kNumJoints + j) * 3], joints[(f * kNumJoints + j) * 3 + 1],
+                           joints[(f * kNumJoints + j) * 3 + 2]);
+  };
+  const std::pair<int, int> left[] = {{kLeftKnee, kLeftAnkle}, {kLeftAnkle, kLeftFoot}};
+  const std::pair<int, int> right[] = {{kRightKnee, kRightAnkle}, {kRightAnkle, kRightFoot}};
+  double gap = 1e9;
+  for (const auto& [a0, a1] : left) {
+    for (const auto& [b0, b1] : right) {
+      for (int i = 0; i <= 20; ++i) {
+        for (int k = 0; k <= 20; ++k) {
+          const Eigen::Vector3d p = at(a0) + (at(a1) - at(a0)) * (i / 20.0);
+          const Eigen::Vector3d q = at(b0) + (at(b1) - at(b0)) * (k / 20.0);
+          gap = std::min(gap, (p - q).norm());
+        }
+      }
+    }
+  }
+  return gap;
+}
+
+TEST(MotionCleanupTest, FootLockKeepsTheLegsApart) {
+  // The dancer stands; then, over one second, the planted left foot slides 0.11 m outwards (+x)
+  // on the floor while the right foot, raised 8 cm (out of contact), crosses over to x = +0.07,
+  // where the left foot stood. Generated, the legs stay at least 10 cm apart. The pin holds the
+  // left foot near where it stood (the slide is about kPinSlack), so the right leg would come
+  // through it; the pin lets go and the foot steps out of the way: the legs are closer than
+  // kMinLegGap in at most a few frames. Before, they were, in 98 frames (1.6 s).
+  const RestSkeleton skeleton = WalkSkeleton();
+  const std::array<Eigen::Vector3d, kNumJoints> rest = skeleton.RestPositions();
+  constexpr int64_t kFrames = 150, kMoveStart = 30, kMoveFrames = 60;
+  constexpr double kSlide = 0.11, kRaise = 0.08, kCrossTo = 0.07;
+  std::vector<float> joints(kFrames * kPoseChannels);
+  for (int64_t f = 0; f < kFrames; ++f) {
+    const double s = std::clamp(static_cast<double>(f - kMoveStart) / kMoveFrames, 0.0, 1.0);
+    std::array<Eigen::Vector3d, kNumJoints> p;
+    for (int j = 0; j < kNumJoints; ++j) p[j] = rest[j] + Eigen::Vector3d(0, -kPelvisDrop, 0);
+    Eigen::Vector3d left = rest[kLeftAnkle], right = rest[kRightAnkle];
+    left[0] += kSlide * s;
+    right[0] += (kCrossTo - right[0]) * s;
+    right[1] += kRaise * std::min(1.0, 4 * s);
+    for (const auto& [hip, knee, ankle, toe, position] :
+         {std::tuple{kLeftHip, kLeftKnee, kLeftAnkle, kLeftFoot, left},
+          std::tuple{kRightHip, kRightKnee, kRightAnkle, kRightFoot, right}}) {
+      p[knee] = Knee(p[hip], position, skeleton.BoneLength(knee), skeleton.BoneLength(ankle));
+      p[ankle] = position;
+      p[toe] = position + rest[toe] - rest[ankle];
+    }
+    for (int j = 0; j < kNumJoints; ++j) {
+      for (int c = 0; c < 3; ++c)
+        joints[(f * kNumJoints + j) * 3 + c] = static_cast<float>(p[j][c]);
+    }
+  }
+  const CleanedMotion rigid = Clean(skeleton, MotionCleanup::kRigid, joints, kFrames);
+  const CleanedMotion locked = Clean(skeleton, MotionCleanup::kFootLock, joints, kFrames);
+  int64_t close = 0;
+  for (int64_t f = 0; f < kFrames; ++f) {
+    ASSERT_GE(LegGap(rigid.joints, f), kMinLegGap) << "frame " << f;  // the generated legs
+    close += LegGap(locked.joints, f) < kMinLegGap ? 1 : 0;
+  }
+  EXPECT_LE(close, 4);
+  EXPECT_GT(locked.foot_lock.kept_apart, 0);
+  // The pin held the left foot until then: it did not just follow the generated foot.
+  EXPECT_LT(Horizontal(locked.joints, kMoveStart + kMoveFrames / 4, kLeftAnkle, kMoveStart), 0.005);
 }
 
 TEST(MotionCleanupTest, NamesAndBadInput) {

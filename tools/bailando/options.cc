@@ -113,10 +113,10 @@ void ReportCleanup(motion::MotionCleanup cleanup, absl::Span<const float> raw,
   const motion::FootLockStats& lock = cleaned.foot_lock;
   std::cerr << absl::StrFormat(
       "foot lock: %d leg-frames pinned (%d out of the leg's reach: moved to where it reaches; %d "
-      "pivoting on the toe), %d steps (the generated foot %.2f m away), the root lifted in %d "
-      "frames\n",
+      "pivoting on the toe), %d steps (the generated foot %.2f m away), %d pins let go to keep "
+      "the legs %.2f m apart, the root lifted in %d frames\n",
       lock.pinned, lock.out_of_reach, lock.pivoting, lock.stepped, motion::kMaxPinDrift,
-      lock.lifted_frames);
+      lock.kept_apart, motion::kMinLegGap, lock.lifted_frames);
 }
 
 void ReportPrecisionFallback(const ModelInfo& info) {
