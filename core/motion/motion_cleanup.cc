@@ -349,9 +349,10 @@ void MotionCleaner::KeepLegsApart(const float* joints, const float* generated,
   const Leg& leg = kLegs[release];
   LegLock& lock = legs_[release];
   const Vector3d ankle = At(generated, leg.ankle);
-  const Vector3d foot = Pitched(At(generated, leg.toe) - ankle, lock.heel);
-  Release(lock, Shown(lock, ankle[0], ankle[2], Heading(At(generated, leg.toe) - ankle)),
-          std::hypot(foot[0], foot[2]), /*stepping=*/true);
+  const Vector3d foot = At(generated, leg.toe) - ankle;
+  const Vector3d pitched = Pitched(foot, lock.heel);  // as LockFeet shows it
+  Release(lock, Shown(lock, ankle[0], ankle[2], Heading(foot)), std::hypot(pitched[0], pitched[2]),
+          /*stepping=*/true);
   ++stats.kept_apart;
 }
 
