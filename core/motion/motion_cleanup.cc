@@ -255,10 +255,15 @@ void MotionCleaner::Release(LegLock& lock, const FootOffset& shown, double foot_
 }
 
 // One frame of a catch-up: the gap closes by kCatchUpShare of the distance the generated ankle
-// moved (`moved`, metres), at least kMinCatchUpSpeed.
+// moved (`moved`, metres), at least kMinCatchUpSpeed, and the heading turns at most
+// kMaxCatchUpTurnSpeed (the smoothstep turns it at up to 1.5 times its mean rate).
 void MotionCleaner::CatchUp(LegLock& lock, double moved) const {
   const double closed = std::max(kCatchUpShare * moved, kMinCatchUpSpeed / fps_);
-  lock.release_left = std::max(0.0, lock.release_left - closed / lock.release_gap);
+  double progress = closed / lock.release_gap;
+  if (const double turn = std::abs(lock.released.heading); turn > 0) {
+    progress = std::min(progress, kMaxCatchUpTurnSpeed / fps_ / (1.5 * turn));
+  }
+  lock.release_left = std::max(0.0, lock.release_left - progress);
 }
 
 MotionCleaner::FootOffset MotionCleaner::UpdatePin(LegLock& lock, bool in_contact, double ankle_x,

@@ -53,7 +53,8 @@ std::vector<std::string> MotionCleanupNames();  // of kMotionCleanups, in order
 // At lift-off the foot catches up with the generated one as the generated one moves: each frame
 // the gap closes by kCatchUpShare of the generated ankle's own step, and by at least
 // kMinCatchUpSpeed (smoothstep over the gap), so the shown foot speeds up and slows down when the
-// generated one does. A new contact pins the foot where it is shown, so nothing jumps.
+// generated one does; its heading turns no faster than kMaxCatchUpTurnSpeed. A new contact pins the
+// foot where it is shown, so nothing jumps.
 inline constexpr double kPinSlack = 0.10;          // metres
 inline constexpr double kPinCreepSpeed = 0.2;      // metres per second
 inline constexpr double kMaxPinDrift = 0.15;       // metres
@@ -62,6 +63,10 @@ inline constexpr double kHeadingCreepSpeed = 1.0;  // radians per second (the to
 inline constexpr double kMaxHeadingDrift = 1.0;    // radians
 inline constexpr double kCatchUpShare = 1.0;       // of the generated ankle's step
 inline constexpr double kMinCatchUpSpeed = 2.0;    // metres per second
+// The heading's part of a catch-up turns the foot at most this fast (radians per second; the
+// generated feet spin at up to 6-11): closing a 45 degree heading gap at kMinCatchUpSpeed snapped
+// the foot round by 15-27 degrees a frame.
+inline constexpr double kMaxCatchUpTurnSpeed = 8.0;
 // A pin's heading turns about the toe (the ankle's pin moves round it). While it turns faster than
 // kPivotTurnSpeed the foot pivots on its ball: the heel rises to kPivotHeelLift at kHeelSpeed (and
 // comes down as fast), the toe keeping its height.
