@@ -63,10 +63,11 @@ inline constexpr double kHeadingCreepSpeed = 1.0;  // radians per second (the to
 inline constexpr double kMaxHeadingDrift = 1.0;    // radians
 inline constexpr double kCatchUpShare = 1.0;       // of the generated ankle's step
 inline constexpr double kMinCatchUpSpeed = 2.0;    // metres per second
-// The heading's part of a catch-up turns the foot at most this fast (radians per second; the
-// generated feet spin at up to 6-11): closing a 45 degree heading gap at kMinCatchUpSpeed snapped
-// the foot round by 15-27 degrees a frame.
-inline constexpr double kMaxCatchUpTurnSpeed = 8.0;
+// The heading's part of a catch-up turns the foot at most this fast (radians per second, as fast as
+// the generated feet spin): closing a 45 degree heading gap at kMinCatchUpSpeed snapped the foot
+// round by 15-27 degrees a frame. Slower, a foot still turning comes in the other leg's way more
+// often (8 rad/s: the legs within 6 cm in 0.17 % of the frames, 12: 0.09 %, no limit: 0.04 %).
+inline constexpr double kMaxCatchUpTurnSpeed = 12.0;
 // A pin's heading turns about the toe (the ankle's pin moves round it). While it turns faster than
 // kPivotTurnSpeed the foot pivots on its ball: the heel rises to kPivotHeelLift at kHeelSpeed (and
 // comes down as fast), the toe keeping its height.

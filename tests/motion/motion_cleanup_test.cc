@@ -359,14 +359,14 @@ TEST(MotionCleanupTest, FootLockHoldsATwistingFootStill) {
 }
 
 TEST(MotionCleanupTest, FootLockTurnsAReleasedFootRoundSmoothly) {
-  // The planted foot turns 1.2 degrees a frame (48 degrees a stance); the pin holds its heading
+  // The planted foot turns 2 degrees a frame (80 degrees a stance); the pin holds its heading
   // behind (creeping, at most kMaxHeadingDrift), and at lift-off the generated foot is back at
   // its rest heading: the shown foot has a heading gap of tens of degrees to close. It turns no
   // faster than kMaxCatchUpTurnSpeed (and the pin's creep), never snaps round. Before, the gap
-  // closed with the catch-up's distance and the foot turned up to 14 degrees in a frame.
+  // closed with the catch-up's distance and the foot turned up to 15 degrees in a frame.
   const RestSkeleton skeleton = WalkSkeleton();
   constexpr int64_t kFrames = 6 * kStepFrames;
-  const std::vector<float> joints = Walk(skeleton, kFrames, 0, 0, 1.2 * M_PI / 180);
+  const std::vector<float> joints = Walk(skeleton, kFrames, 0, 0, 2.0 * M_PI / 180);
   const CleanedMotion locked = Clean(skeleton, MotionCleanup::kFootLock, joints, kFrames);
   auto heading = [&](int64_t f, int leg) {
     const float* p = &locked.joints[f * kPoseChannels];
@@ -380,7 +380,7 @@ TEST(MotionCleanupTest, FootLockTurnsAReleasedFootRoundSmoothly) {
                          std::abs(std::remainder(heading(f, leg) - heading(f - 1, leg), 2 * M_PI)));
     }
   }
-  EXPECT_LT(fastest, (kMaxCatchUpTurnSpeed + kHeadingCreepSpeed) / kFps + 1e-3);
+  EXPECT_LT(fastest, (kMaxCatchUpTurnSpeed + kHeadingCreepSpeed) / kFps + 1e-3) << fastest;
   EXPECT_GT(fastest, 0.5 * kMaxCatchUpTurnSpeed / kFps);  // the heading does catch up
 }
 
