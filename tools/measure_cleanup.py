@@ -6,7 +6,9 @@
 # Score, and by how far the foot lock moved the joints outside contact (the root's lift aside);
 # RIGID's forward-kinematics error (bailando export of its joints); BAS's noise floor (how far RIGID
 # alone and 5 mm of smooth noise move each dance's BAS); how often the legs come within 6 cm of
-# each other (shins and feet, centre lines: they pass through each other); a sampled dance (temperature 1) exported
+# each other (shins and feet, centre lines: they pass through each other) and their bones jump
+# (turn by more than 15 degrees in a frame), and the rotation pops of RIGID and FOOT_LOCK on the
+# model's skeleton; a sampled dance (temperature 1) exported
 # with each cleanup and read back by Blender (tests/motion/interop/blender_check.py); the cost per
 # frame (cleanup_bench).
 # Run from the repository root with Debian's python3 (numpy) after building bailando and
@@ -70,6 +72,23 @@ def segment_distance(a0, a1, b0, b1):
                  np.where(t > 1, np.clip((b - c) / np.maximum(a, 1e-12), 0, 1), s))
     t = np.clip(t, 0, 1)
     return np.linalg.norm(a0 + d1 * s[:, None] - (b0 + d2 * t[:, None]), axis=-1)
+
+
+# A bone of the legs (thigh, shin, foot) that turns by more than this between consecutive frames
+# jumps (the inverse kinematics' kJumpDegrees: only there may a local rotation pop).
+JUMP_DEGREES = 15.0
+LEG_BONES = ((1, 4), (4, 7), (7, 10), (2, 5), (5, 8), (8, 11))
+
+
+def leg_bone_jumps(joints):
+    """How many times a leg bone turns by more than JUMP_DEGREES from one frame to the next."""
+    jumps = 0
+    for parent, child in LEG_BONES:
+        bone = joints[:, child] - joints[:, parent]
+        bone /= np.linalg.norm(bone, axis=-1, keepdims=True)
+        cos = np.clip((bone[1:] * bone[:-1]).sum(-1), -1, 1)
+        jumps += int((np.degrees(np.arccos(cos)) > JUMP_DEGREES).sum())
+    return jumps
 
 
 def leg_gap(joints):
@@ -162,11 +181,13 @@ def main():
     floor = None
     metrics = {}
     # RIGID's and the noisy dances' figure here is their BAS (RIGID's own is its FK error, below).
+    # 'model': the rotation turns on the model's skeleton, as a stream's rotations are read.
     for cleanup, floors in (('none', ('lodge', 'window', 'rest')),
-                            ('foot-lock', ('lodge', 'window', 'rest')),
-                            ('rigid', ('lodge',)), ('noise', ('lodge',))):
+                            ('foot-lock', ('lodge', 'window', 'rest', 'model')),
+                            ('rigid', ('lodge', 'model')), ('noise', ('lodge',))):
         for floor_name in floors:
-            extra = {'lodge': [], 'window': ['--floor-window', '2'], 'rest': None}[floor_name]
+            extra = {'lodge': [], 'window': ['--floor-window', '2'], 'rest': None,
+                     'model': ['--model', args.model]}[floor_name]
             if extra is None:
                 # The files' floor: minus the rest pose's pelvis height (export --fk-out lifts by
                 # it; frame 0's pelvis of a RIGID dance is at the root position).
@@ -193,13 +214,14 @@ def main():
           '(--floor-window 2) | penetration raw / foot-lock (mm, rest floor) | foot-lock under Lodge\'s '
           'floor (mm) | root raised (max mm) | pose change outside contact (mean mm, frames) | '
           'swinging leg change (mean mm, leg-frames) | BAS raw / foot-lock | BAS rigid / raw + '
-          '%g mm noise | legs within 6 cm raw / foot-lock (%% of frames) | RIGID FK error (max mm) |'
-          % NOISE_MM)
-    print('|---|---|---|---|---|---|---|---|---|---|---|---|---|')
+          '%g mm noise | legs within 6 cm raw / foot-lock (%% of frames) | leg bones jumping, rigid / '
+          'foot-lock | rotation pops, rigid / foot-lock | RIGID FK error (max mm) |' % NOISE_MM)
+    print('|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|')
     totals = {'lodge_raw': [], 'lodge_lock': [], 'moving_raw': [], 'moving_lock': [],
               'change': [], 'bas': [], 'leg': [], 'bas_raw': [], 'bas_lock': [],
               'bas_rigid_change': [], 'bas_noise_change': [], 'frames': [], 'close_raw': [],
-              'close_lock': []}
+              'close_lock': [], 'jumps_rigid': [], 'jumps_lock': [], 'pops_rigid': [],
+              'pops_lock': []}
     fmt = lambda v, p='%.3f': ('-' if v is None else p % v)
     for name, _, _ in clips:
         raw_j = np.load(os.path.join(out, 'none', name + '.npy')).astype(np.float64)
@@ -252,14 +274,22 @@ def main():
         totals['frames'].append(raw_j.shape[0])
         totals['close_raw'].append(close_raw)
         totals['close_lock'].append(close_lock)
+        jumps_rigid, jumps_lock = leg_bone_jumps(rigid_j), leg_bone_jumps(lock_j)
+        totals['jumps_rigid'].append(jumps_rigid)
+        totals['jumps_lock'].append(jumps_lock)
+        pops_rigid = clip_metric('rigid', 'model', name, 'rotation_pops') or 0
+        pops_lock = clip_metric('foot-lock', 'model', name, 'rotation_pops') or 0
+        totals['pops_rigid'].append(pops_rigid)
+        totals['pops_lock'].append(pops_lock)
         print('| %s | %d | %s / %s | %s / %s | %s / %s | %s | %.0f | %s (%d) | %s (%d) | %s / %s '
-              '| %s / %s | %.2f / %.2f | %.4f |' % (
+              '| %s / %s | %.2f / %.2f | %d / %d | %d / %d | %.4f |' % (
             name, raw_j.shape[0], fmt(lodge_raw), fmt(lodge_lock), fmt(mg_raw), fmt(mg_lock),
             fmt(pen_raw, '%.1f'), fmt(pen_lock, '%.1f'), fmt(pen_lock_lodge, '%.1f'),
             lift.max() * 1000, fmt(change, '%.1f'), free.sum(), fmt(leg_change, '%.1f'),
             leg_frames, fmt(bas_raw, '%.4f'),
             fmt(bas_lock, '%.4f'), fmt(bas_rigid, '%.4f'), fmt(bas_noise, '%.4f'),
-            100 * close_raw / raw_j.shape[0], 100 * close_lock / raw_j.shape[0], fk_max))
+            100 * close_raw / raw_j.shape[0], 100 * close_lock / raw_j.shape[0], jumps_rigid,
+            jumps_lock, pops_rigid, pops_lock, fk_max))
     mean = lambda k: float(np.mean(totals[k])) if totals[k] else float('nan')
     print('means: skating (Lodge) raw %.3f, foot-lock %.3f (%.0f %% of raw); skating (tracking '
           'floor) raw %.3f, foot-lock %.3f (%.0f %% of raw); pose change outside contact %.1f mm; '
@@ -272,6 +302,11 @@ def main():
         print('legs within 6 cm of each other: raw %.2f %%, foot-lock %.2f %% of the frames' % (
             100 * sum(totals['close_raw']) / sum(totals['frames']),
             100 * sum(totals['close_lock']) / sum(totals['frames'])))
+        print('leg bones turning more than %g degrees in a frame: rigid %d, foot-lock %d times in '
+              '%d frames' % (JUMP_DEGREES, sum(totals['jumps_rigid']), sum(totals['jumps_lock']),
+                             sum(totals['frames'])))
+        print('frames with a local rotation turning more than 30 degrees (the model\'s skeleton): '
+              'rigid %d, foot-lock %d' % (sum(totals['pops_rigid']), sum(totals['pops_lock'])))
     # BAS as the paper reports it (the mean over the dances), and each dance's change against what
     # RIGID alone and the noise move it by.
     if totals['bas']:
