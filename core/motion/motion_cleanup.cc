@@ -88,6 +88,13 @@ Vector3d Pitched(const Vector3d& foot, double heel) {
   return Vector3d(foot[0] * along / horizontal, down, foot[2] * along / horizontal);
 }
 
+// The horizontal length (metres) of the foot vector `foot` with its heel raised by `heel`: what a
+// heading's turn moves the ankle round the toe by.
+double ShownFootLength(const Vector3d& foot, double heel) {
+  const Vector3d pitched = Pitched(foot, heel);
+  return std::hypot(pitched[0], pitched[2]);
+}
+
 // The foot vector `foot` turned by `angle` radians about +y.
 Vector3d TurnedAboutY(const Vector3d& foot, double angle) {
   const double c = std::cos(angle), s = std::sin(angle);
@@ -307,8 +314,7 @@ void MotionCleaner::LockFeet(float* joints, const uint8_t* contacts, FootLockSta
     const Vector3d ankle = At(joints, leg.ankle);
     const Vector3d foot = At(joints, leg.toe) - ankle;
     const bool in_contact = contacts[leg.ankle_contact] != 0 || contacts[leg.toe_contact] != 0;
-    const Vector3d pitched = Pitched(foot, lock.heel);  // as shown last frame
-    const double foot_length = std::hypot(pitched[0], pitched[2]);
+    const double foot_length = ShownFootLength(foot, lock.heel);  // as shown last frame
     const FootOffset offset =
         UpdatePin(lock, in_contact, ankle[0], ankle[2], Heading(foot), foot_length, stats);
     if (offset.x == 0 && offset.z == 0 && offset.heading == 0 && offset.heel == 0 &&
@@ -326,9 +332,7 @@ void MotionCleaner::LockFeet(float* joints, const uint8_t* contacts, FootLockSta
         lock.pin_z = target[2];
       }
     }
-    Vector3d bend(lock.bend_direction[0], lock.bend_direction[1], lock.bend_direction[2]);
-    const Vector3d solved = SolveLeg(hip, knee, ankle, target, bend);
-    lock.bend_direction = {bend[0], bend[1], bend[2]};
+    const Vector3d solved = SolveLeg(hip, knee, ankle, target, lock.bend_direction);
     Store(joints, leg.knee, knee);
     Store(joints, leg.ankle, solved);
     // The foot turns with the pin's heading; a lifted heel pitches it down over its toe.
@@ -355,8 +359,7 @@ void MotionCleaner::KeepLegsApart(const float* joints, const float* generated,
   LegLock& lock = legs_[release];
   const Vector3d ankle = At(generated, leg.ankle);
   const Vector3d foot = At(generated, leg.toe) - ankle;
-  const Vector3d pitched = Pitched(foot, lock.heel);  // as LockFeet shows it
-  Release(lock, Shown(lock, ankle[0], ankle[2], Heading(foot)), std::hypot(pitched[0], pitched[2]),
+  Release(lock, Shown(lock, ankle[0], ankle[2], Heading(foot)), ShownFootLength(foot, lock.heel),
           /*stepping=*/true);
   ++stats.kept_apart;
 }

@@ -146,7 +146,7 @@ class MotionCleaner {
     bool stepping = false;  // the catch-up is a step: lifted, and no new pin before it lands
     double heel = 0;        // metres the heel is lifted (while the foot pivots)
     // The knee's last bend direction (unit, for a straight leg).
-    std::array<double, 3> bend_direction{0, 0, 1};
+    Eigen::Vector3d bend_direction{0, 0, 1};
   };
   // This frame's offset of a leg's foot after its contact (`in_contact`) moved its pin or
   // released it; the ankle's x, z and the heading are the generated foot's.

@@ -57,7 +57,8 @@ absl::Status WriteFootContacts(const std::string& path, const std::vector<uint8_
 // On stderr, what a cleanup did to `raw` ((frames, 24, 3)): how far the joints moved (mean, max)
 // over all frames and over the frames without any foot contact (cleaned.foot_contacts, which
 // must be filled), in millimetres; nothing for kNone. With kFootLock also what the lock did
-// (cleaned.foot_lock: leg-frames pinned, out of reach, pivoting; steps; frames lifted).
+// (cleaned.foot_lock: leg-frames pinned, out of reach, pivoting; steps; pins let go to keep the
+// legs apart; frames lifted).
 void ReportCleanup(motion::MotionCleanup cleanup, absl::Span<const float> raw,
                    const motion::CleanedMotion& cleaned);
 
