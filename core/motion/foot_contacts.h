@@ -46,8 +46,10 @@ inline constexpr double kContactHeightOn = 0.05;
 inline constexpr double kContactHeightOff = 0.07;
 inline constexpr double kContactSpeedOn = 3.0;
 inline constexpr double kContactSpeedOff = 4.0;
-// 2 s at 60 fps: long enough to span a jump or a raised leg, short enough to follow root drift.
-inline constexpr int kGroundWindowFrames = 120;
+// 1 s at 60 fps: long enough to span a jump (both feet off the ground; a raised leg leaves the
+// other on it), short enough to follow a root that drifts or bounces up and stays there (a
+// held-out dance rose 0.1 m and slid on out of contact for as long as a 2 s window lasted).
+inline constexpr int kGroundWindowFrames = 60;
 
 class FootContactDetector {
  public:

@@ -195,6 +195,64 @@ TEST(FootContactsTest, AStillFootSlightlyAboveTheThresholdDoesNotFlicker) {
   for (int64_t f = 0; f < kFrames; ++f) EXPECT_EQ(contacts[f * 4], 1) << "frame " << f;
 }
 
+// A standing pose (the walk's first frame) held for `frames` frames, the whole body raised by
+// height(f) metres in frame f. (frames, 24, 3).
+template <typename Height>
+std::vector<float> StandingRaisedBy(const RestSkeleton& skeleton, int64_t frames, Height height) {
+  const std::vector<float> pose = Walk(skeleton, 1);
+  std::vector<float> joints(frames * kPoseChannels);
+  for (int64_t f = 0; f < frames; ++f) {
+    for (int v = 0; v < kPoseChannels; ++v) {
+      joints[f * kPoseChannels + v] = pose[v] + (v % 3 == 1 ? static_cast<float>(height(f)) : 0);
+    }
+  }
+  return joints;
+}
+
+TEST(FootContactsTest, FeetStandingHigherAfterTheBodyRoseAreInContactWithinASecond) {
+  // The body stands, rises 0.10 m in 10 frames (a generated root that bounced up out of a sink)
+  // and stands there: within a second the feet are on the ground again. (With a 2 s window the
+  // feet of a held-out dance that did this slid on, out of contact, for 2 s.)
+  const RestSkeleton skeleton = WalkSkeleton();
+  constexpr int64_t kRise = 60, kRiseFrames = 10, kFrames = 260;
+  const std::vector<float> joints = StandingRaisedBy(skeleton, kFrames, [](int64_t f) {
+    return 0.10 * std::clamp(static_cast<double>(f - kRise) / kRiseFrames, 0.0, 1.0);
+  });
+  FootContactDetector detector(skeleton, kFps);
+  ASSERT_OK_AND_ASSIGN(const std::vector<uint8_t> contacts, detector.Detect(joints, kFrames));
+  for (int64_t f = 0; f < kFrames; ++f) {
+    const bool before_rise = f < kRise;
+    const bool ground_caught_up = f >= kRise + kRiseFrames + static_cast<int64_t>(kFps);
+    if (!before_rise && !ground_caught_up) continue;
+    for (int c = 0; c < kNumFootContacts; ++c) {
+      EXPECT_EQ(contacts[f * kNumFootContacts + c], 1) << "frame " << f << " point " << c;
+    }
+  }
+}
+
+TEST(FootContactsTest, FeetInTheAirOfAJumpAreNotInContact) {
+  // A 0.6 s jump, 0.30 m high at its top: the ground's window still holds the take-off, so the
+  // feet are in the air while they are above the contact height.
+  const RestSkeleton skeleton = WalkSkeleton();
+  constexpr int64_t kTakeOff = 60, kAirFrames = 36, kFrames = 140;
+  const auto height = [](int64_t f) {
+    const double s = static_cast<double>(f - kTakeOff) / kAirFrames;
+    return s > 0 && s < 1 ? 4 * 0.30 * s * (1 - s) : 0.0;
+  };
+  const std::vector<float> joints = StandingRaisedBy(skeleton, kFrames, height);
+  FootContactDetector detector(skeleton, kFps);
+  ASSERT_OK_AND_ASSIGN(const std::vector<uint8_t> contacts, detector.Detect(joints, kFrames));
+  int64_t airborne = 0;
+  for (int64_t f = 0; f < kFrames; ++f) {
+    if (height(f) <= kContactHeightOff) continue;
+    ++airborne;
+    for (int c = 0; c < kNumFootContacts; ++c) {
+      EXPECT_EQ(contacts[f * kNumFootContacts + c], 0) << "frame " << f << " point " << c;
+    }
+  }
+  EXPECT_GT(airborne, kAirFrames / 2);
+}
+
 TEST(MotionCleanupTest, RigidJointsAreTheForwardKinematicsOfItsRotations) {
   const RestSkeleton skeleton = WalkSkeleton();
   constexpr int64_t kFrames = 4 * kStepFrames;
