@@ -262,11 +262,13 @@ void MotionCleaner::Release(LegLock& lock, const FootOffset& shown, double foot_
 }
 
 // One frame of a catch-up: the gap closes by kCatchUpShare of the distance the generated ankle
-// moved (`moved`, metres), at least kMinCatchUpSpeed, and the heading turns at most
-// kMaxCatchUpTurnSpeed (the smoothstep turns it at up to 1.5 times its mean rate).
+// moved (`moved`, metres), at least kMinCatchUpSpeed, a step over kMinStepSeconds at least, and
+// the heading turns at most kMaxCatchUpTurnSpeed (the smoothstep turns it at up to 1.5 times its
+// mean rate).
 void MotionCleaner::CatchUp(LegLock& lock, double moved) const {
   const double closed = std::max(kCatchUpShare * moved, kMinCatchUpSpeed / fps_);
   double progress = closed / lock.release_gap;
+  if (lock.stepping) progress = std::min(progress, 1 / (kMinStepSeconds * fps_));
   if (const double turn = std::abs(lock.released.heading); turn > 0) {
     progress = std::min(progress, kMaxCatchUpTurnSpeed / fps_ / (1.5 * turn));
   }

@@ -53,8 +53,8 @@ std::vector<std::string> MotionCleanupNames();  // of kMotionCleanups, in order
 // At lift-off the foot catches up with the generated one as the generated one moves: each frame
 // the gap closes by kCatchUpShare of the generated ankle's own step, and by at least
 // kMinCatchUpSpeed (smoothstep over the gap), so the shown foot speeds up and slows down when the
-// generated one does; its heading turns no faster than kMaxCatchUpTurnSpeed. A new contact pins the
-// foot where it is shown, so nothing jumps.
+// generated one does (a step over kMinStepSeconds at least); its heading turns no faster than
+// kMaxCatchUpTurnSpeed. A new contact pins the foot where it is shown, so nothing jumps.
 inline constexpr double kPinSlack = 0.10;          // metres
 inline constexpr double kPinCreepSpeed = 0.2;      // metres per second
 inline constexpr double kMaxPinDrift = 0.15;       // metres
@@ -68,6 +68,12 @@ inline constexpr double kMinCatchUpSpeed = 2.0;    // metres per second
 // round by 15-27 degrees a frame. Slower, a foot still turning comes in the other leg's way more
 // often (8 rad/s: the legs within 6 cm in 0.17 % of the frames, 12: 0.09 %, no limit: 0.04 %).
 inline constexpr double kMaxCatchUpTurnSpeed = 12.0;
+// A step (a catch-up that lifts the foot) takes at least this long (seconds). At kMinCatchUpSpeed
+// a step closed its 0.15 m in 4-5 frames, and in fewer with a fast generated foot, the lift
+// rising 30-40 mm in the first: the shin and thigh snapped round by more than 15 degrees a frame
+// (docs/motion.md, "Leg bones that jump"). A lift-off's catch-up is not held back: the foot in the
+// air would lag the generated one.
+inline constexpr double kMinStepSeconds = 0.1;
 // A pin's heading turns about the toe (the ankle's pin moves round it). While it turns faster than
 // kPivotTurnSpeed the foot pivots on its ball: the heel rises to kPivotHeelLift at kHeelSpeed (and
 // comes down as fast), the toe keeping its height.

@@ -473,6 +473,41 @@ TEST(MotionCleanupTest, FootLockFollowsALongSlideWithoutSnapping) {
   EXPECT_GT(locked.foot_lock.stepped, 0);
 }
 
+TEST(MotionCleanupTest, FootLockStepsOverATenthOfASecondAtLeast) {
+  // The planted foot skates at 1.2 m/s, as the demo model's do: the foot steps after it again and
+  // again, lifted. Each step takes kMinStepSeconds at least (the lift lasts 5 frames or more).
+  // Before, a step closed its 0.15 m in 4-5 frames here (lifted in 4), the lift rising 30 mm in
+  // the first: on the model's bent legs the shin and thigh snapped round by more than 15 degrees
+  // a frame.
+  const RestSkeleton skeleton = WalkSkeleton();
+  constexpr int64_t kFrames = 6 * kStepFrames;
+  const std::vector<float> joints = Walk(skeleton, kFrames, 0.02);
+  const CleanedMotion rigid = Clean(skeleton, MotionCleanup::kRigid, joints, kFrames);
+  const CleanedMotion locked = Clean(skeleton, MotionCleanup::kFootLock, joints, kFrames);
+  EXPECT_GT(locked.foot_lock.stepped, 2);
+  const int64_t shortest_step = std::llround(kMinStepSeconds * kFps) - 1;  // lifted frames
+  int64_t steps = 0;
+  for (int leg = 0; leg < 2; ++leg) {
+    const int ankle = kLeftAnkle + leg;
+    int64_t lifted_run = 0;
+    for (int64_t f = 0; f < kFrames; ++f) {
+      const double lift = locked.joints[(f * kNumJoints + ankle) * 3 + 1] -
+                          rigid.joints[(f * kNumJoints + ankle) * 3 + 1];
+      const bool in_contact = locked.foot_contacts[f * 4 + leg] != 0;
+      if (lift > 0.002 && in_contact) {
+        ++lifted_run;
+        continue;
+      }
+      if (lifted_run > 0) {
+        ++steps;
+        EXPECT_GE(lifted_run, shortest_step) << "a step ending at frame " << f << " leg " << leg;
+      }
+      lifted_run = 0;
+    }
+  }
+  EXPECT_GT(steps, 2);
+}
+
 TEST(MotionCleanupTest, FootLockKeepsTheJumpOfASinkingDance) {
   // A dancer standing on the floor whose root sinks 1 mm a frame (as generated dances drift), and
   // who jumps 0.15 m at frame 120 (0.5 s in the air). The root is lifted so that no joint is under
@@ -542,7 +577,8 @@ TEST(MotionCleanupTest, FootLockKeepsTheLegsApart) {
   // where the left foot stood. Generated, the legs stay at least 10 cm apart. The pin holds the
   // left foot near where it stood (the slide is about kPinSlack), so the right leg would come
   // through it; the pin lets go and the foot steps out of the way: the legs are closer than
-  // kMinLegGap in at most a few frames. Before, they were, in 98 frames (1.6 s).
+  // kMinLegGap for about as long as the step takes (kMinStepSeconds). Before, they were for 98
+  // frames (1.6 s).
   const RestSkeleton skeleton = WalkSkeleton();
   const std::array<Eigen::Vector3d, kNumJoints> rest = skeleton.RestPositions();
   constexpr int64_t kFrames = 150, kMoveStart = 30, kMoveFrames = 60;
@@ -575,7 +611,7 @@ TEST(MotionCleanupTest, FootLockKeepsTheLegsApart) {
     ASSERT_GE(LegGap(rigid.joints, f), kMinLegGap) << "frame " << f;  // the generated legs
     close += LegGap(locked.joints, f) < kMinLegGap ? 1 : 0;
   }
-  EXPECT_LE(close, 4);
+  EXPECT_LE(close, std::llround(kMinStepSeconds * kFps) + 2);
   EXPECT_GT(locked.foot_lock.kept_apart, 0);
   // The pin held the left foot until then: it did not just follow the generated foot.
   EXPECT_LT(Horizontal(locked.joints, kMoveStart + kMoveFrames / 4, kLeftAnkle, kMoveStart), 0.005);
