@@ -262,11 +262,11 @@ void MotionCleaner::Release(LegLock& lock, const FootOffset& shown, double foot_
 }
 
 // One frame of a catch-up: the gap closes by kCatchUpShare of the distance the generated ankle
-// moved (`moved`, metres), at least kMinCatchUpSpeed, a step over kMinStepSeconds at least, and
-// the heading turns at most kMaxCatchUpTurnSpeed (the smoothstep turns it at up to 1.5 times its
-// mean rate).
-void MotionCleaner::CatchUp(LegLock& lock, double moved) const {
-  const double closed = std::max(kCatchUpShare * moved, kMinCatchUpSpeed / fps_);
+// moved (`moved`, metres), at least kMinCatchUpSpeed x `pace`, a step over kMinStepSeconds at
+// least, and the heading turns at most kMaxCatchUpTurnSpeed (the smoothstep turns it at up to 1.5
+// times its mean rate).
+void MotionCleaner::CatchUp(LegLock& lock, double moved, double pace) const {
+  const double closed = std::max(kCatchUpShare * moved, kMinCatchUpSpeed * pace / fps_);
   double progress = closed / lock.release_gap;
   if (lock.stepping) progress = std::min(progress, 1 / (kMinStepSeconds * fps_));
   if (const double turn = std::abs(lock.released.heading); turn > 0) {
@@ -277,7 +277,8 @@ void MotionCleaner::CatchUp(LegLock& lock, double moved) const {
 
 MotionCleaner::FootOffset MotionCleaner::UpdatePin(LegLock& lock, bool in_contact, double ankle_x,
                                                    double ankle_z, double heading,
-                                                   double foot_length, FootLockStats& stats) const {
+                                                   double foot_length, double pace,
+                                                   FootLockStats& stats) const {
   const double moved = lock.seen ? std::hypot(ankle_x - lock.last_x, ankle_z - lock.last_z) : 0.0;
   lock.seen = true;
   lock.last_x = ankle_x;
@@ -305,11 +306,32 @@ MotionCleaner::FootOffset MotionCleaner::UpdatePin(LegLock& lock, bool in_contac
   } else {
     lock.heel = std::max(0.0, lock.heel - kHeelSpeed / fps_);
   }
-  if (!lock.locked && lock.release_left > 0) CatchUp(lock, moved);
+  if (!lock.locked && lock.release_left > 0) CatchUp(lock, moved, pace);
   return Shown(lock, ankle_x, ankle_z, heading);
 }
 
-void MotionCleaner::LockFeet(float* joints, const uint8_t* contacts, FootLockStats& stats) {
+double MotionCleaner::UpdatePace(const float* generated) {
+  double pace = 1;
+  if (last_generated_) {
+    double speed = 0;  // metres this frame, the mean over the joints
+    for (int j = 0; j < kNumJoints; ++j) {
+      speed += (At(generated, j) - At(last_generated_->data(), j)).norm() / kNumJoints;
+    }
+    average_body_speed_ =
+        average_body_speed_ > 0
+            ? average_body_speed_ + (speed - average_body_speed_) / (kPaceAverageSeconds * fps_)
+            : speed;
+    if (average_body_speed_ > 0) {
+      pace = std::clamp(speed / average_body_speed_, kMinCatchUpPace, 1.0);
+    }
+  }
+  last_generated_.emplace();
+  std::copy(generated, generated + kPoseChannels, last_generated_->begin());
+  return pace;
+}
+
+void MotionCleaner::LockFeet(float* joints, const uint8_t* contacts, double pace,
+                             FootLockStats& stats) {
   for (size_t l = 0; l < kLegs.size(); ++l) {
     const Leg& leg = kLegs[l];
     LegLock& lock = legs_[l];
@@ -318,7 +340,7 @@ void MotionCleaner::LockFeet(float* joints, const uint8_t* contacts, FootLockSta
     const bool in_contact = contacts[leg.ankle_contact] != 0 || contacts[leg.toe_contact] != 0;
     const double foot_length = ShownFootLength(foot, lock.heel);  // as shown last frame
     const FootOffset offset =
-        UpdatePin(lock, in_contact, ankle[0], ankle[2], Heading(foot), foot_length, stats);
+        UpdatePin(lock, in_contact, ankle[0], ankle[2], Heading(foot), foot_length, pace, stats);
     if (offset.x == 0 && offset.z == 0 && offset.heading == 0 && offset.heel == 0 &&
         offset.lift == 0) {
       continue;
@@ -411,7 +433,8 @@ absl::StatusOr<CleanedMotion> MotionCleaner::Convert(absl::Span<const float> joi
     for (int64_t f = 0; f < frames; ++f) {
       float* frame = &out.joints[f * kPoseChannels];
       std::copy(frame, frame + kPoseChannels, generated.begin());
-      LockFeet(frame, &out.foot_contacts[f * kNumFootContacts], out.foot_lock);
+      const double pace = UpdatePace(generated.data());
+      LockFeet(frame, &out.foot_contacts[f * kNumFootContacts], pace, out.foot_lock);
       KeepLegsApart(frame, generated.data(), out.foot_lock);
     }
     ASSIGN_OR_RETURN(rotations, locked_ik_->Convert(out.joints, frames));

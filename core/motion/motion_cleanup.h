@@ -52,9 +52,10 @@ std::vector<std::string> MotionCleanupNames();  // of kMotionCleanups, in order
 //   - the heading does the same with kHeadingSlack, kHeadingCreepSpeed and kMaxHeadingDrift.
 // At lift-off the foot catches up with the generated one as the generated one moves: each frame
 // the gap closes by kCatchUpShare of the generated ankle's own step, and by at least
-// kMinCatchUpSpeed (smoothstep over the gap), so the shown foot speeds up and slows down when the
-// generated one does (a step over kMinStepSeconds at least); its heading turns no faster than
-// kMaxCatchUpTurnSpeed. A new contact pins the foot where it is shown, so nothing jumps.
+// kMinCatchUpSpeed x the dance's pace (below; smoothstep over the gap), so the shown foot speeds
+// up and slows down when the generated one does (a step over kMinStepSeconds at least); its heading
+// turns no faster than kMaxCatchUpTurnSpeed. A new contact pins the foot where it is shown, so
+// nothing jumps.
 inline constexpr double kPinSlack = 0.10;          // metres
 inline constexpr double kPinCreepSpeed = 0.2;      // metres per second
 inline constexpr double kMaxPinDrift = 0.15;       // metres
@@ -68,6 +69,15 @@ inline constexpr double kMinCatchUpSpeed = 2.0;    // metres per second
 // round by 15-27 degrees a frame. Slower, a foot still turning comes in the other leg's way more
 // often (8 rad/s: the legs within 6 cm in 0.17 % of the frames, 12: 0.09 %, no limit: 0.04 %).
 inline constexpr double kMaxCatchUpTurnSpeed = 12.0;
+// The dance's pace: the generated body's speed this frame (the mean over its 24 joints) over its
+// exponential average over kPaceAverageSeconds, at most 1 and at least kMinCatchUpPace. Where the
+// dance slows into a motion beat (a minimum of that speed, what the Beat Align Score counts) a
+// catch-up at kMinCatchUpSpeed filled the minimum in and moved or removed the beat; scaled by the
+// pace it slows down with the dance (docs/motion.md, "Cleanup", step 5). Never below a quarter, so
+// a catch-up in a still passage still ends (in 0.3 s for kMaxPinDrift; a tenth let a dance skate
+// again), and never above 1 (faster catch-ups where the dance speeds up snapped more shins).
+inline constexpr double kPaceAverageSeconds = 0.5;
+inline constexpr double kMinCatchUpPace = 0.25;
 // A step (a catch-up that lifts the foot) takes at least this long (seconds). At kMinCatchUpSpeed
 // a step closed its 0.15 m in 4-5 frames, and in fewer with a fast generated foot, the lift
 // rising 30-40 mm in the first: the shin and thigh snapped round by more than 15 degrees a frame
@@ -157,8 +167,9 @@ class MotionCleaner {
   // This frame's offset of a leg's foot after its contact (`in_contact`) moved its pin or
   // released it; the ankle's x, z and the heading are the generated foot's.
   // `foot_length`: the generated foot's horizontal length (ankle -> toe), metres.
+  // `pace`: the dance's pace this frame (UpdatePace).
   FootOffset UpdatePin(LegLock& lock, bool in_contact, double ankle_x, double ankle_z,
-                       double heading, double foot_length, FootLockStats& stats) const;
+                       double heading, double foot_length, double pace, FootLockStats& stats) const;
   // Where a leg's foot is shown now against the generated one.
   static FootOffset Shown(const LegLock& lock, double ankle_x, double ankle_z, double heading);
   // A locked pin's creep after the generated foot, its pivot about the toe and the heel's lift;
@@ -167,9 +178,12 @@ class MotionCleaner {
                double foot_length) const;
   // Releases a pin: the foot, where it is `shown`, catches up with the generated one.
   void Release(LegLock& lock, const FootOffset& shown, double foot_length, bool stepping) const;
-  void CatchUp(LegLock& lock, double moved) const;
+  void CatchUp(LegLock& lock, double moved, double pace) const;
+  // The dance's pace at this frame of rigid generated joints (24 x 3; see kMinCatchUpPace), and
+  // the body's speed carried on to the next frame.
+  double UpdatePace(const float* generated);
   // Pins the legs of one frame of rigid joints (24 x 3, modified in place) by its contacts.
-  void LockFeet(float* joints, const uint8_t* contacts, FootLockStats& stats);
+  void LockFeet(float* joints, const uint8_t* contacts, double pace, FootLockStats& stats);
   // After LockFeet's legs of one frame: `joints` the locked frame, `generated` its rigid joints.
   // Lets go of a pin that brought the legs within kMinLegGap (see there).
   void KeepLegsApart(const float* joints, const float* generated, FootLockStats& stats);
@@ -187,6 +201,10 @@ class MotionCleaner {
   std::optional<FootContactDetector> contacts_;  // foot contacts or kFootLock
   std::array<LegLock, 2> legs_{};                // left, right
   double lift_ = 0;                              // the last frame's root lift, metres
+  // UpdatePace's state: the last generated frame (once seen) and the body's average speed
+  // (metres a frame; 0 until it has moved).
+  std::optional<std::array<float, kPoseChannels>> last_generated_;
+  double average_body_speed_ = 0;
 };
 
 }  // namespace bailando::motion

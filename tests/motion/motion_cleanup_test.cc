@@ -508,6 +508,52 @@ TEST(MotionCleanupTest, FootLockStepsOverATenthOfASecondAtLeast) {
   EXPECT_GT(steps, 2);
 }
 
+// `joints` (frames, 24, 3) played at `speed(t)` walk frames per frame (linear between frames, so
+// the bones stretch a little; RIGID makes them rigid again), up to the walk's last frame.
+template <typename Speed>
+std::vector<float> Retimed(const std::vector<float>& joints, int64_t frames, Speed speed) {
+  std::vector<float> out;
+  for (double t = 0; t <= frames - 1; t += speed(t)) {
+    const int64_t f = std::min<int64_t>(static_cast<int64_t>(t), frames - 2);
+    const double w = t - f;
+    for (int64_t i = 0; i < kPoseChannels; ++i) {
+      out.push_back(static_cast<float>((1 - w) * joints[f * kPoseChannels + i] +
+                                       w * joints[(f + 1) * kPoseChannels + i]));
+    }
+  }
+  return out;
+}
+
+TEST(MotionCleanupTest, FootLockCatchesUpSlowlyWhereTheDanceSlowsDown) {
+  // The walk slows to a fifth of its speed over walk frames 44-60 (a motion beat, as the Beat
+  // Align Score finds them). In it the left foot starts its swing low over the floor, its pin
+  // holding it back (~80 mm by lift-off), and then catches up in the air. The catch-up slows with
+  // the dance (the pace, kMinCatchUpPace): no frame of the slow passage moves the shown ankle by
+  // more than 30 mm, and the foot has caught up before the passage ends. Before, the catch-up
+  // closed the gap at kMinCatchUpSpeed whatever the dance did (the ankle moving 49 mm in a frame),
+  // and the fast foot filled the beat in.
+  const RestSkeleton skeleton = WalkSkeleton();
+  constexpr int64_t kWalkFrames = 4 * kStepFrames;
+  constexpr double kSlowFrom = 44, kSlowTo = 60, kSlowSpeed = 0.2;  // walk frames, speed
+  const std::vector<float> joints =
+      Retimed(Walk(skeleton, kWalkFrames, 0.003), kWalkFrames,
+              [&](double t) { return t >= kSlowFrom && t < kSlowTo ? kSlowSpeed : 1.0; });
+  const int64_t frames = static_cast<int64_t>(joints.size()) / kPoseChannels;
+  const CleanedMotion rigid = Clean(skeleton, MotionCleanup::kRigid, joints, frames);
+  const CleanedMotion locked = Clean(skeleton, MotionCleanup::kFootLock, joints, frames);
+  // The passage's frames of the retimed walk.
+  const auto slow_first = static_cast<int64_t>(kSlowFrom);
+  const auto slow_last = slow_first + static_cast<int64_t>((kSlowTo - kSlowFrom) / kSlowSpeed) - 1;
+  double fastest = 0, largest_offset = 0;
+  for (int64_t f = slow_first + 1; f <= slow_last; ++f) {
+    fastest = std::max(fastest, Horizontal(locked.joints, f, kLeftAnkle, f - 1));
+    largest_offset = std::max(largest_offset, Distance(locked.joints, rigid.joints, f, kLeftAnkle));
+  }
+  EXPECT_GT(largest_offset, 0.05);  // there is a gap to catch up
+  EXPECT_LT(fastest, 0.03);
+  EXPECT_LT(Distance(locked.joints, rigid.joints, slow_last, kLeftAnkle), 1e-3);
+}
+
 TEST(MotionCleanupTest, FootLockKeepsTheJumpOfASinkingDance) {
   // A dancer standing on the floor whose root sinks 1 mm a frame (as generated dances drift), and
   // who jumps 0.15 m at frame 120 (0.5 s in the air). The root is lifted so that no joint is under
