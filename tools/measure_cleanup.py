@@ -8,7 +8,8 @@
 # alone and 5 mm of smooth noise move each dance's BAS); how often the legs come within 6 cm of
 # each other (shins and feet, centre lines: they pass through each other) and their bones jump
 # (turn by more than 15 degrees in a frame), and the rotation pops of RIGID and FOOT_LOCK on the
-# model's skeleton; a sampled dance (temperature 1) exported
+# model's skeleton; how far the foot lock moves the motion beats; a sampled dance (temperature 1)
+# exported
 # with each cleanup and read back by Blender (tests/motion/interop/blender_check.py); the cost per
 # frame (cleanup_bench).
 # Run from the repository root with Debian's python3 (numpy) after building bailando and
@@ -89,6 +90,34 @@ def leg_bone_jumps(joints):
         cos = np.clip((bone[1:] * bone[:-1]).sum(-1), -1, 1)
         jumps += int((np.degrees(np.arccos(cos)) > JUMP_DEGREES).sum())
     return jumps
+
+
+# Motion beats as the Beat Align Score finds them (docs/metrics.md): strict local minima of the
+# mean joint speed, smoothed by scipy's gaussian_filter1d (sigma 5 frames, reflect mode, radius
+# 20). A beat of the foot-locked dance further than BEAT_MATCH_FRAMES from every generated one
+# is lost.
+BEAT_SIGMA_FRAMES = 5
+BEAT_MATCH_FRAMES = 5
+
+
+def motion_beats(joints):
+    speed = np.linalg.norm(np.diff(joints, axis=0), axis=-1).mean(axis=1)
+    radius = 4 * BEAT_SIGMA_FRAMES
+    kernel = np.exp(-0.5 * (np.arange(-radius, radius + 1) / BEAT_SIGMA_FRAMES) ** 2)
+    smooth = np.convolve(np.pad(speed, radius, mode='symmetric'), kernel / kernel.sum(), 'valid')
+    inner = np.arange(1, len(smooth) - 1)
+    return inner[(smooth[inner] < smooth[inner - 1]) & (smooth[inner] < smooth[inner + 1])]
+
+
+def beat_shifts(raw_joints, locked_joints):
+    """For each motion beat of the raw dance, the frames to the foot-locked dance's nearest one
+    (positive: later), and how many have none within BEAT_MATCH_FRAMES."""
+    raw, locked = motion_beats(raw_joints), motion_beats(locked_joints)
+    if len(raw) == 0 or len(locked) == 0:
+        return [], len(raw)
+    nearest = locked[np.abs(locked[None, :] - raw[:, None]).argmin(axis=1)] - raw
+    return [int(d) for d in nearest if abs(d) <= BEAT_MATCH_FRAMES], int(
+        (np.abs(nearest) > BEAT_MATCH_FRAMES).sum())
 
 
 def leg_gap(joints):
@@ -221,7 +250,7 @@ def main():
               'change': [], 'bas': [], 'leg': [], 'bas_raw': [], 'bas_lock': [],
               'bas_rigid_change': [], 'bas_noise_change': [], 'frames': [], 'close_raw': [],
               'close_lock': [], 'jumps_rigid': [], 'jumps_lock': [], 'pops_rigid': [],
-              'pops_lock': []}
+              'pops_lock': [], 'beat_shifts': [], 'beats_lost': []}
     fmt = lambda v, p='%.3f': ('-' if v is None else p % v)
     for name, _, _ in clips:
         raw_j = np.load(os.path.join(out, 'none', name + '.npy')).astype(np.float64)
@@ -281,6 +310,9 @@ def main():
         pops_lock = clip_metric('foot-lock', 'model', name, 'rotation_pops') or 0
         totals['pops_rigid'].append(pops_rigid)
         totals['pops_lock'].append(pops_lock)
+        shifts, lost = beat_shifts(raw_j, lock_j)
+        totals['beat_shifts'] += shifts
+        totals['beats_lost'].append(lost)
         print('| %s | %d | %s / %s | %s / %s | %s / %s | %s | %.0f | %s (%d) | %s (%d) | %s / %s '
               '| %s / %s | %.2f / %.2f | %d / %d | %d / %d | %.4f |' % (
             name, raw_j.shape[0], fmt(lodge_raw), fmt(lodge_lock), fmt(mg_raw), fmt(mg_lock),
@@ -307,6 +339,14 @@ def main():
                              sum(totals['frames'])))
         print('frames with a local rotation turning more than 30 degrees (the model\'s skeleton): '
               'rigid %d, foot-lock %d' % (sum(totals['pops_rigid']), sum(totals['pops_lock'])))
+        shifts = np.array(totals['beat_shifts'])
+        beats = len(shifts) + sum(totals['beats_lost'])
+        if beats:
+            print('motion beats, foot-lock against raw: %d beats, %+.3f frames later on average, '
+                  '%.0f %% of those matched moved, %d none within %d frames' % (
+                      beats, shifts.mean() if len(shifts) else float('nan'),
+                      100 * (shifts != 0).mean() if len(shifts) else float('nan'),
+                      sum(totals['beats_lost']), BEAT_MATCH_FRAMES))
     # BAS as the paper reports it (the mean over the dances), and each dance's change against what
     # RIGID alone and the noise move it by.
     if totals['bas']:
