@@ -94,8 +94,7 @@ def leg_bone_jumps(joints):
 
 # Motion beats as the Beat Align Score finds them (docs/metrics.md): strict local minima of the
 # mean joint speed, smoothed by scipy's gaussian_filter1d (sigma 5 frames, reflect mode, radius
-# 20). A beat of the foot-locked dance further than BEAT_MATCH_FRAMES from every generated one
-# is lost.
+# 20). A generated beat with no foot-locked one within BEAT_MATCH_FRAMES is lost.
 BEAT_SIGMA_FRAMES = 5
 BEAT_MATCH_FRAMES = 5
 
